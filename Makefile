@@ -1,0 +1,59 @@
+# speclink: two entry points, `make demo` and `make test`. Each installs missing Debian
+# packages (scripts/setup.sh), configures once (Release, Ninja) and builds incrementally.
+BUILD_DIR ?= build
+ASAN_DIR  ?= build-asan
+FUZZ_DIR  ?= build-fuzz
+JOBS      ?= $(shell nproc)
+FUZZ_SECONDS ?= 60
+DEMO_DIR  ?= $(BUILD_DIR)/demo
+
+.PHONY: all setup build demo test sanitize fuzz bench format format-check clean
+
+all: build
+
+setup:
+	@bash scripts/setup.sh
+
+build: setup
+	@[ -f $(BUILD_DIR)/build.ninja ] || cmake -S . -B $(BUILD_DIR) -G Ninja -DCMAKE_BUILD_TYPE=Release
+	@cmake --build $(BUILD_DIR) -j $(JOBS)
+
+demo: build
+	@mkdir -p $(DEMO_DIR)
+	$(BUILD_DIR)/bin/speclink info data/stanford-bunny/scans/bun000.ply \
+	  data/stanford-bunny/scans/bun.conf data/pcl/table_scene_mug_stereo_textured.pcd
+	@$(BUILD_DIR)/bin/speclink info --json data/stanford-bunny/scans/bun000.ply \
+	  data/stanford-bunny/scans/bun.conf data/pcl/table_scene_mug_stereo_textured.pcd \
+	  > $(DEMO_DIR)/info.json
+	@echo "demo: JSON summary written to $(DEMO_DIR)/info.json"
+
+test: build
+	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS)
+
+# The same suite under AddressSanitizer + UndefinedBehaviorSanitizer.
+sanitize: setup
+	@[ -f $(ASAN_DIR)/build.ninja ] || cmake -S . -B $(ASAN_DIR) -G Ninja \
+	  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSPECLINK_SANITIZE=ON -DSPECLINK_BUILD_BENCH=OFF
+	@cmake --build $(ASAN_DIR) -j $(JOBS)
+	cd $(ASAN_DIR) && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
+	  ctest --output-on-failure -j $(JOBS)
+
+# libFuzzer targets for the PLY and PCD readers, run briefly over the broken-file corpus.
+fuzz: setup
+	@[ -f $(FUZZ_DIR)/build.ninja ] || CC=clang CXX=clang++ cmake -S . -B $(FUZZ_DIR) -G Ninja \
+	  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSPECLINK_FUZZ=ON -DSPECLINK_BUILD_TESTS=OFF \
+	  -DSPECLINK_BUILD_BENCH=OFF
+	@cmake --build $(FUZZ_DIR) -j $(JOBS)
+	bash scripts/run_fuzzers.sh $(FUZZ_DIR) $(FUZZ_SECONDS)
+
+bench: build
+	bash scripts/run_benchmarks.sh $(BUILD_DIR)
+
+format:
+	clang-format -i $$(git ls-files '*.h' '*.cpp')
+
+format-check:
+	clang-format --dry-run --Werror $$(git ls-files '*.h' '*.cpp')
+
+clean:
+	rm -rf $(BUILD_DIR) $(ASAN_DIR) $(FUZZ_DIR)

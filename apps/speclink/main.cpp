@@ -1,0 +1,70 @@
+// speclink: specular light paths through point clouds, meshes and analytic
+// shapes.
+#include <cstdio>
+#include <exception>
+#include <string_view>
+
+#include "cli.h"
+
+namespace {
+
+struct Command {
+  std::string_view name;
+  int (*run)(speclink::cli::Args &);
+  std::string_view summary;
+};
+
+constexpr Command kCommands[] = {
+    {"info", speclink::cli::run_info,
+     "summarize point cloud files (PLY, PCD, XYZ/CSV, .conf)"},
+};
+
+void print_usage(std::FILE *out) {
+  std::fprintf(out, "usage: speclink COMMAND [options]\n\ncommands:\n");
+  for (const Command &c : kCommands)
+    std::fprintf(out, "  %-10s %.*s\n", c.name.data(), int(c.summary.size()),
+                 c.summary.data());
+  std::fprintf(out, "\n'speclink COMMAND --help' shows a command's options.\n");
+}
+
+} // namespace
+
+int main(int argc, char **argv) {
+  if (argc < 2) {
+    print_usage(stderr);
+    return 2;
+  }
+  const std::string_view name = argv[1];
+  if (name == "--help" || name == "-h" || name == "help") {
+    print_usage(stdout);
+    return 0;
+  }
+  if (name == "--version") {
+    std::printf("speclink 0.1.0\n");
+    return 0;
+  }
+  for (const Command &c : kCommands) {
+    if (c.name != name)
+      continue;
+    try {
+      speclink::cli::Args args({argv + 2, argv + argc});
+      return c.run(args);
+    } catch (const speclink::cli::UsageError &e) {
+      std::fprintf(stderr, "speclink %s: %s\n", argv[1], e.what());
+      return 2;
+    } catch (const speclink::Error &e) {
+      std::fprintf(stderr, "speclink %s: %s\n", argv[1], e.what());
+      return 1;
+    } catch (const std::bad_alloc &) {
+      std::fprintf(stderr, "speclink %s: out of memory\n", argv[1]);
+      return 1;
+    } catch (const std::exception &e) {
+      std::fprintf(stderr, "speclink %s: internal error: %s\n", argv[1],
+                   e.what());
+      return 3;
+    }
+  }
+  std::fprintf(stderr, "speclink: unknown command '%s'\n\n", argv[1]);
+  print_usage(stderr);
+  return 2;
+}

@@ -1,0 +1,420 @@
+#include "speclink/cloud/kd_tree.h"
+
+#include <algorithm>
+#include <bit>
+#include <climits>
+#include <cmath>
+#include <cstddef>
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+#include <flann/algorithms/dist.h>
+#include <flann/algorithms/kdtree_single_index.h>
+#include <glm/common.hpp>
+
+#include "speclink/core/parallel.h"
+
+namespace speclink {
+namespace {
+
+// L2_3D<float>: squared distance ((0 + dx*dx) + dy*dy) + dz*dz in float, unrolled for 3-D.
+using FlannIndex = flann::KDTreeSingleIndex<flann::L2_3D<float>>;
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+constexpr std::uint32_t kNoExclude = kNoNeighbour;
+constexpr std::size_t kGrain = 256;  // queries per parallel block
+
+// Bound handed to FLANN for pruning when the acceptance bound is d (>= 0). FLANN updates the
+// distance from the query to a cell incrementally in float, which can overshoot by a few ulps;
+// the margin keeps such cells (which may hold a point at exactly d, a tie) in the search. The
+// exact test is done in addPoint.
+inline float prune_bound(float d) {
+  return d + d * 0x1p-16f + std::numeric_limits<float>::denorm_min();
+}
+
+// (dist2, index) packed so that one integer comparison orders them lexicographically: the bits
+// of a float >= 0 (or +inf) order like its value. The packing is Neighbour's own layout on a
+// little-endian machine, so keys and Neighbours convert with a bit_cast.
+static_assert(std::endian::native == std::endian::little);
+static_assert(sizeof(Neighbour) == 8 && offsetof(Neighbour, index) == 0 &&
+              offsetof(Neighbour, dist2) == 4);
+using Key = std::uint64_t;
+inline Key make_key(float dist2, std::uint32_t index) {
+  return Key(std::bit_cast<std::uint32_t>(dist2)) << 32 | index;
+}
+inline float key_dist2(Key key) { return std::bit_cast<float>(std::uint32_t(key >> 32)); }
+inline Key key_of(const Neighbour& n) { return std::bit_cast<Key>(n); }
+
+inline bool key_less(const Neighbour& a, const Neighbour& b) { return key_of(a) < key_of(b); }
+
+// The (up to) cap smallest Neighbours (by key) with dist2 <= max_dist2, kept sorted in
+// buf[0, cap) by insertion (O(k) moves per accepted candidate, yet faster than a binary heap
+// even for k = 200 in tests/bench). buf[-1] must exist too: it holds a sentinel (the smallest
+// key) that ends the insertion loop.
+class KnnSet final : public flann::ResultSet<float> {
+ public:
+  KnnSet(Neighbour* buf, std::size_t cap, float max_dist2, std::uint32_t exclude)
+      : buf_((buf[-1] = Neighbour{0, 0.0f}, buf)),
+        cap_(cap),
+        max_key_(make_key(max_dist2, kNoNeighbour)),
+        bound_(prune_bound(max_dist2)),
+        exclude_(exclude) {}
+
+  bool full() const override { return count_ == cap_; }
+  float worstDist() const override { return bound_; }
+  void addPoint(float dist, std::size_t index) override {
+    // FLANN passes every point closer than worstDist() as it was at the start of the leaf.
+    const Key key = make_key(dist, static_cast<std::uint32_t>(index));
+    if (key > max_key_ || index == exclude_) return;
+    std::size_t i = count_ < cap_ ? count_++ : cap_ - 1;           // when full, replaces the last
+    for (; key_of(buf_[i - 1]) > key; --i) buf_[i] = buf_[i - 1];  // stops at the sentinel
+    buf_[i] = std::bit_cast<Neighbour>(key);
+    if (count_ == cap_) {
+      max_key_ = key_of(buf_[cap_ - 1]);  // keys are distinct: `>` above rejects ties too
+      bound_ = prune_bound(key_dist2(max_key_));
+    }
+  }
+  std::size_t count() const { return count_; }
+
+ private:
+  Neighbour* buf_;
+  std::size_t cap_;
+  std::size_t count_ = 0;
+  Key max_key_;  // largest key accepted
+  float bound_;  // prune_bound(dist2 of max_key_)
+  std::size_t exclude_;
+};
+
+// Every point with dist2 <= r2, unsorted.
+class RadiusSet final : public flann::ResultSet<float> {
+ public:
+  RadiusSet(std::vector<Neighbour>& out, float r2, std::uint32_t exclude)
+      : out_(out), r2_(r2), bound_(prune_bound(r2)), exclude_(exclude) {}
+
+  bool full() const override { return true; }
+  float worstDist() const override { return bound_; }
+  void addPoint(float dist, std::size_t index) override {
+    const auto idx = static_cast<std::uint32_t>(index);
+    if (dist <= r2_ && idx != exclude_) out_.push_back(Neighbour{idx, dist});
+  }
+
+ private:
+  std::vector<Neighbour>& out_;
+  float r2_, bound_;
+  std::uint32_t exclude_;
+};
+
+// Query q as float offsets from c; false if that is not finite.
+inline bool to_local(const glm::dvec3& q, const glm::dvec3& c, float* out) {
+  for (int d = 0; d < 3; ++d) {
+    out[d] = static_cast<float>(q[d] - c[d]);
+    if (!std::isfinite(out[d])) return false;  // also catches a NaN or infinite q
+  }
+  return true;
+}
+
+// float(r * r); false for a negative or NaN r.
+inline bool to_radius2(double r, float& r2) {
+  if (!(r >= 0.0)) return false;
+  r2 = static_cast<float>(r * r);
+  return true;
+}
+
+// A table of `rows` rows without neighbours.
+void empty_table(std::size_t rows, NeighbourTable& out) {
+  out.k = 0;
+  out.index.clear();
+  out.dist2.clear();
+  out.count.assign(rows, 0);
+}
+
+// Lists of `rows` rows without neighbours.
+void empty_lists(std::size_t rows, NeighbourLists& out) {
+  out.offset.assign(rows + 1, 0);
+  out.index.clear();
+  out.dist2.clear();
+}
+
+inline float local_dist2(const float* a, const float* b) { return flann::L2_3D<float>()(a, b, 3); }
+
+}  // namespace
+
+struct KdTree::Impl {
+  std::vector<float> coords;  // 3 per point: offsets from the centre
+  FlannIndex index;
+  flann::SearchParams params{flann::FLANN_CHECKS_UNLIMITED, 0.0f, true};  // exact
+  float lo[3], inv_extent[3];  // the points' box in offsets: low corner, 1 / size (0 if flat)
+
+  Impl(std::vector<float> c, const glm::dvec3& extent, int leaf_size)
+      : coords(std::move(c)),
+        index(flann::Matrix<float>(coords.data(), coords.size() / 3, 3),
+              flann::KDTreeSingleIndexParams(leaf_size, /*reorder=*/true)) {
+    index.buildIndex();
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = static_cast<float>(-0.5 * extent[a]);
+      inv_extent[a] = extent[a] > 0 ? static_cast<float>(1.0 / extent[a]) : 0.0f;
+    }
+  }
+
+  const float* point(std::size_t i) const { return coords.data() + 3 * i; }
+
+  // Qualified calls: no virtual dispatch to the index. buf: see KnnSet.
+  std::size_t knn(const float* q, std::size_t cap, float max_dist2, std::uint32_t exclude,
+                  Neighbour* buf) const {
+    KnnSet set(buf, cap, max_dist2, exclude);
+    index.FlannIndex::findNeighbors(set, q, params);
+    return set.count();
+  }
+
+  void radius(const float* q, float r2, std::uint32_t exclude, std::vector<Neighbour>& out) const {
+    out.clear();
+    RadiusSet set(out, r2, exclude);
+    index.FlannIndex::findNeighbors(set, q, params);
+    std::sort(out.begin(), out.end(), key_less);
+  }
+
+  // The rows of a batch of queries (float offsets, 3 per row) in an order that walks through
+  // space coherently, so that consecutive queries touch the same parts of the tree: rows sorted
+  // by the Morton code of their cell in a grid over the tree's box (counting sort, O(rows)).
+  std::vector<std::size_t> coherent_order(const float* q, std::size_t rows) const {
+    std::vector<std::size_t> order(rows);
+    int bits = 0;  // per axis: about 4 rows per occupied cell of a volume-filling cloud
+    while (bits < 6 && std::size_t(1) << (3 * (bits + 1) + 2) <= rows) ++bits;
+    if (bits == 0) {
+      for (std::size_t i = 0; i < rows; ++i) order[i] = i;
+      return order;
+    }
+    const float cells = float(1 << bits);
+    std::vector<std::uint32_t> code(rows);
+    parallel_for(rows, 4096, [&](std::size_t begin, std::size_t end) {
+      for (std::size_t i = begin; i < end; ++i) {
+        std::uint32_t c = 0;
+        for (int a = 0; a < 3; ++a) {
+          // Outside the box clamps to the border cells; NaN (invalid rows) goes to cell 0.
+          const float t = (q[3 * i + a] - lo[a]) * inv_extent[a] * cells;
+          const auto cell = std::uint32_t(t >= 0.0f ? std::min(t, cells - 1.0f) : 0.0f);
+          for (int b = 0; b < bits; ++b) c |= (cell >> b & 1u) << (3 * b + a);
+        }
+        code[i] = c;
+      }
+    });
+    std::vector<std::size_t> start(std::size_t(1) << (3 * bits), 0);
+    for (std::uint32_t c : code) ++start[c];
+    std::size_t sum = 0;
+    for (std::size_t& s : start) sum += std::exchange(s, sum);
+    for (std::size_t i = 0; i < rows; ++i) order[start[code[i]]++] = i;
+    return order;
+  }
+
+  // Fills a NeighbourTable with stride cap: row i answers the query q[3i..3i+3) (NaN: invalid,
+  // no neighbours), leaving out point i if exclude_self.
+  void table(const float* q, std::size_t rows, std::size_t cap, float max_dist2, bool exclude_self,
+             NeighbourTable& out) const {
+    out.k = cap;
+    out.index.resize(rows * cap);
+    out.dist2.resize(rows * cap);
+    out.count.resize(rows);
+    const std::vector<std::size_t> order = coherent_order(q, rows);
+    parallel_for(rows, kGrain, [&](std::size_t begin, std::size_t end) {
+      std::vector<Neighbour> scratch(cap + 1);
+      Neighbour* buf = scratch.data() + 1;
+      for (std::size_t p = begin; p < end; ++p) {
+        const std::size_t i = order[p];
+        const float* qi = q + 3 * i;
+        const std::uint32_t exclude = exclude_self ? static_cast<std::uint32_t>(i) : kNoExclude;
+        const std::size_t n =
+            cap > 0 && !std::isnan(qi[0]) ? knn(qi, cap, max_dist2, exclude, buf) : 0;
+        std::uint32_t* index_row = out.index.data() + i * cap;
+        float* dist2_row = out.dist2.data() + i * cap;
+        for (std::size_t j = 0; j < n; ++j) {
+          index_row[j] = buf[j].index;
+          dist2_row[j] = buf[j].dist2;
+        }
+        std::fill(index_row + n, index_row + cap, kNoNeighbour);
+        std::fill(dist2_row + n, dist2_row + cap, kInf);
+        out.count[i] = static_cast<std::uint32_t>(n);
+      }
+    });
+  }
+
+  // Fills NeighbourLists: row i lists the points with dist2 <= r2 from the query q[3i..3i+3)
+  // (NaN: invalid, none), leaving out point i if exclude_self.
+  void lists(const float* q, std::size_t rows, float r2, bool exclude_self,
+             NeighbourLists& out) const {
+    out.offset.assign(rows + 1, 0);
+    const std::vector<std::size_t> order = coherent_order(q, rows);
+    // Block b of `order` keeps its rows' neighbours, one row after the other, in parts[b].
+    const std::size_t blocks = rows == 0 ? 0 : (rows - 1) / kGrain + 1;
+    std::vector<std::vector<Neighbour>> parts(blocks);
+    parallel_for(rows, kGrain, [&](std::size_t begin, std::size_t end) {
+      std::vector<Neighbour>& part = parts[begin / kGrain];
+      std::vector<Neighbour> row;
+      for (std::size_t p = begin; p < end; ++p) {
+        const std::size_t i = order[p];
+        const float* qi = q + 3 * i;
+        if (std::isnan(qi[0])) continue;
+        radius(qi, r2, exclude_self ? static_cast<std::uint32_t>(i) : kNoExclude, row);
+        part.insert(part.end(), row.begin(), row.end());
+        out.offset[i + 1] = row.size();
+      }
+    });
+    for (std::size_t i = 0; i < rows; ++i) out.offset[i + 1] += out.offset[i];
+    out.index.resize(out.offset[rows]);
+    out.dist2.resize(out.offset[rows]);
+    parallel_for(blocks, 1, [&](std::size_t begin, std::size_t end) {
+      for (std::size_t b = begin; b < end; ++b) {
+        const Neighbour* from = parts[b].data();
+        for (std::size_t p = b * kGrain; p < std::min(rows, (b + 1) * kGrain); ++p) {
+          const std::size_t i = order[p];
+          for (std::size_t j = out.offset[i]; j < out.offset[i + 1]; ++j, ++from) {
+            out.index[j] = from->index;
+            out.dist2[j] = from->dist2;
+          }
+        }
+      }
+    });
+  }
+};
+
+KdTree::KdTree() = default;
+KdTree::~KdTree() = default;
+
+KdTree::KdTree(KdTree&& other) noexcept
+    : impl_(std::move(other.impl_)),
+      size_(std::exchange(other.size_, 0)),
+      centre_(std::exchange(other.centre_, glm::dvec3(0.0))) {}
+
+KdTree& KdTree::operator=(KdTree&& other) noexcept {
+  impl_ = std::move(other.impl_);
+  size_ = std::exchange(other.size_, 0);
+  centre_ = std::exchange(other.centre_, glm::dvec3(0.0));
+  return *this;
+}
+
+KdTree::KdTree(std::span<const glm::dvec3> points, int leaf_size) {
+  if (leaf_size < 1) throw std::invalid_argument("KdTree: leaf size must be at least 1");
+  if (points.size() > std::size_t(INT_MAX))
+    throw std::invalid_argument("KdTree: more than 2^31 - 1 points");
+  if (points.empty()) return;
+  glm::dvec3 lo = points[0], hi = points[0];
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const glm::dvec3& p = points[i];
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
+      throw std::invalid_argument("KdTree: point " + std::to_string(i) + " is not finite");
+    lo = glm::min(lo, p);
+    hi = glm::max(hi, p);
+  }
+  const glm::dvec3 centre = lo + 0.5 * (hi - lo);
+  std::vector<float> coords(3 * points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    if (!to_local(points[i], centre, &coords[3 * i]))
+      throw std::invalid_argument("KdTree: point " + std::to_string(i) +
+                                  " lies beyond float range of the centre");
+  }
+  impl_ = std::make_unique<Impl>(std::move(coords), hi - lo, leaf_size);
+  size_ = points.size();
+  centre_ = centre;
+}
+
+float KdTree::dist2(const glm::dvec3& q, std::uint32_t i) const {
+  float ql[3];
+  if (!impl_ || i >= size_ || !to_local(q, centre_, ql))
+    return std::numeric_limits<float>::quiet_NaN();
+  return local_dist2(ql, impl_->point(i));
+}
+
+void KdTree::knn(const glm::dvec3& q, int k, std::vector<Neighbour>& out) const {
+  hybrid(q, k, std::numeric_limits<double>::infinity(), out);
+}
+
+void KdTree::hybrid(const glm::dvec3& q, int k, double r, std::vector<Neighbour>& out) const {
+  float ql[3], r2;
+  if (!impl_ || k <= 0 || !to_radius2(r, r2) || !to_local(q, centre_, ql)) {
+    out.clear();
+    return;
+  }
+  // Search into out[1, cap]; out[0] is KnnSet's sentinel.
+  const std::size_t cap = std::min<std::size_t>(std::size_t(k), size_);
+  out.resize(cap + 1);
+  const std::size_t n = impl_->knn(ql, cap, r2, kNoExclude, out.data() + 1);
+  out.erase(out.begin());
+  out.resize(n);
+}
+
+void KdTree::radius(const glm::dvec3& q, double r, std::vector<Neighbour>& out) const {
+  float ql[3], r2;
+  if (!impl_ || !to_radius2(r, r2) || !to_local(q, centre_, ql)) {
+    out.clear();
+    return;
+  }
+  impl_->radius(ql, r2, kNoExclude, out);
+}
+
+// Float offsets of the queries, 3 per row; NaN for a query that is not valid.
+std::vector<float> KdTree::local_queries(std::span<const glm::dvec3> queries) const {
+  std::vector<float> q(3 * queries.size());
+  parallel_for(queries.size(), 4096, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i)
+      if (!to_local(queries[i], centre_, &q[3 * i]))
+        q[3 * i] = std::numeric_limits<float>::quiet_NaN();
+  });
+  return q;
+}
+
+void KdTree::knn_batch(std::span<const glm::dvec3> queries, int k, NeighbourTable& out) const {
+  hybrid_batch(queries, k, std::numeric_limits<double>::infinity(), out);
+}
+
+void KdTree::hybrid_batch(std::span<const glm::dvec3> queries, int k, double r,
+                          NeighbourTable& out) const {
+  float r2 = 0.0f;
+  if (!impl_ || k <= 0 || !to_radius2(r, r2)) {
+    empty_table(queries.size(), out);
+    return;
+  }
+  const std::size_t cap = std::min<std::size_t>(std::size_t(k), size_);
+  impl_->table(local_queries(queries).data(), queries.size(), cap, r2, false, out);
+}
+
+void KdTree::radius_batch(std::span<const glm::dvec3> queries, double r,
+                          NeighbourLists& out) const {
+  float r2 = 0.0f;
+  if (!impl_ || !to_radius2(r, r2)) {
+    empty_lists(queries.size(), out);
+    return;
+  }
+  impl_->lists(local_queries(queries).data(), queries.size(), r2, false, out);
+}
+
+void KdTree::knn_self(int k, SelfMatch self, NeighbourTable& out) const {
+  hybrid_self(k, std::numeric_limits<double>::infinity(), self, out);
+}
+
+void KdTree::hybrid_self(int k, double r, SelfMatch self, NeighbourTable& out) const {
+  float r2 = 0.0f;
+  if (!impl_ || k <= 0 || !to_radius2(r, r2)) {
+    empty_table(size_, out);
+    return;
+  }
+  const bool exclude = self == SelfMatch::kExclude;
+  const std::size_t cap = std::min<std::size_t>(std::size_t(k), exclude ? size_ - 1 : size_);
+  impl_->table(impl_->coords.data(), size_, cap, r2, exclude, out);
+}
+
+void KdTree::radius_self(double r, SelfMatch self, NeighbourLists& out) const {
+  float r2 = 0.0f;
+  if (!impl_ || !to_radius2(r, r2)) {
+    empty_lists(size_, out);
+    return;
+  }
+  impl_->lists(impl_->coords.data(), size_, r2, self == SelfMatch::kExclude, out);
+}
+
+NeighbourTable knn_all(const KdTree& tree, int k, SelfMatch self) {
+  NeighbourTable table;
+  tree.knn_self(k, self, table);
+  return table;
+}
+
+}  // namespace speclink

@@ -1,0 +1,93 @@
+#include "speclink/cloud/point_cloud.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+#include "speclink/core/error.h"
+
+namespace speclink {
+
+std::string_view ply_name(ScalarType type) {
+  static constexpr std::array<std::string_view, 8> kNames = {"char", "uchar", "short", "ushort",
+                                                             "int",  "uint",  "float", "double"};
+  return kNames[static_cast<std::size_t>(type)];
+}
+
+std::size_t byte_size(ScalarType type) {
+  static constexpr std::array<std::size_t, 8> kSizes = {1, 1, 2, 2, 4, 4, 4, 8};
+  return kSizes[static_cast<std::size_t>(type)];
+}
+
+std::optional<ScalarType> parse_ply_type(std::string_view name) {
+  struct Entry {
+    std::string_view name;
+    ScalarType type;
+  };
+  static constexpr std::array<Entry, 16> kTable = {{
+      {"char", ScalarType::kInt8},
+      {"int8", ScalarType::kInt8},
+      {"uchar", ScalarType::kUInt8},
+      {"uint8", ScalarType::kUInt8},
+      {"short", ScalarType::kInt16},
+      {"int16", ScalarType::kInt16},
+      {"ushort", ScalarType::kUInt16},
+      {"uint16", ScalarType::kUInt16},
+      {"int", ScalarType::kInt32},
+      {"int32", ScalarType::kInt32},
+      {"uint", ScalarType::kUInt32},
+      {"uint32", ScalarType::kUInt32},
+      {"float", ScalarType::kFloat32},
+      {"float32", ScalarType::kFloat32},
+      {"double", ScalarType::kFloat64},
+      {"float64", ScalarType::kFloat64},
+  }};
+  for (const Entry& e : kTable)
+    if (e.name == name) return e.type;
+  return std::nullopt;
+}
+
+double Bounds::diagonal() const { return valid ? glm::length(max - min) : 0.0; }
+
+const Channel* PointCloud::find_channel(std::string_view name) const {
+  for (const Channel& c : channels)
+    if (c.name == name) return &c;
+  return nullptr;
+}
+
+Channel* PointCloud::find_channel(std::string_view name) {
+  for (Channel& c : channels)
+    if (c.name == name) return &c;
+  return nullptr;
+}
+
+void PointCloud::check_consistent() const {
+  const std::size_t n = positions.size();
+  auto fail = [&](const std::string& what) {
+    throw Error("point cloud: " + what + " has a size other than the " + std::to_string(n) +
+                " points");
+  };
+  if (!normals.empty() && normals.size() != n) fail("normals");
+  for (const Channel& c : channels)
+    if (c.values.size() != n) fail("channel '" + c.name + "'");
+  if (!scan_of_point.empty() && scan_of_point.size() != n) fail("scan_of_point");
+  if (!grid.empty() && grid.cell_point.size() != std::size_t{grid.width} * grid.height)
+    throw Error("point cloud: grid cell table does not match its width x height");
+}
+
+Bounds compute_bounds(const PointCloud& cloud) {
+  Bounds b;
+  for (const glm::dvec3& p : cloud.positions) {
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) continue;
+    if (!b.valid) {
+      b.min = b.max = p;
+      b.valid = true;
+    } else {
+      b.min = glm::min(b.min, p);
+      b.max = glm::max(b.max, p);
+    }
+  }
+  return b;
+}
+
+}  // namespace speclink

@@ -1,0 +1,23 @@
+#include "speclink/core/error.h"
+
+namespace speclink {
+
+namespace {
+std::string compose(const std::string& file, const std::string& where, const std::string& msg) {
+  std::string s = file;
+  if (!where.empty()) s += ": " + where;
+  s += ": " + msg;
+  return s;
+}
+}  // namespace
+
+FileError::FileError(std::string file, std::string where, std::string message)
+    : Error(compose(file, where, message)),
+      file_(std::move(file)),
+      where_(std::move(where)),
+      message_(std::move(message)) {}
+
+std::string at_line(std::uint64_t line) { return "line " + std::to_string(line); }
+std::string at_byte(std::uint64_t offset) { return "byte " + std::to_string(offset); }
+
+}  // namespace speclink

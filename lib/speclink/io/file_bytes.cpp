@@ -1,0 +1,53 @@
+#include "speclink/io/file_bytes.h"
+
+#include <cerrno>
+#include <charconv>
+#include <cstdio>
+#include <cstring>
+#include <memory>
+
+#include "speclink/core/error.h"
+
+namespace speclink {
+
+std::string read_file_bytes(const std::filesystem::path& path) {
+  const std::string name = path.string();
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) throw FileError(name, "", "no such file");
+  if (std::filesystem::is_directory(path, ec))
+    throw FileError(name, "", "is a directory, expected a file");
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(name.c_str(), "rb"), &std::fclose);
+  if (!f) throw FileError(name, "", std::string("cannot open: ") + std::strerror(errno));
+  std::string bytes;
+  const auto size = std::filesystem::file_size(path, ec);
+  if (!ec) bytes.reserve(size);
+  char chunk[1 << 16];
+  for (;;) {
+    const std::size_t got = std::fread(chunk, 1, sizeof chunk, f.get());
+    bytes.append(chunk, got);
+    if (got < sizeof chunk) break;
+  }
+  if (std::ferror(f.get())) throw FileError(name, "", "read error");
+  return bytes;
+}
+
+std::string_view next_line(std::string_view text, std::size_t& pos) {
+  const std::size_t start = pos;
+  const std::size_t end = text.find('\n', start);
+  std::size_t stop = end == std::string_view::npos ? text.size() : end;
+  pos = end == std::string_view::npos ? text.size() : end + 1;
+  if (stop > start && text[stop - 1] == '\r') --stop;
+  return text.substr(start, stop - start);
+}
+
+bool parse_double(std::string_view token, double& value) {
+  if (token.empty()) return false;
+  const char* first = token.data();
+  const char* last = token.data() + token.size();
+  if (*first == '+') ++first;  // from_chars rejects a leading '+'
+  const auto [ptr, ec] = std::from_chars(first, last, value);
+  if (ec == std::errc::result_out_of_range) return false;
+  return ec == std::errc() && ptr == last;
+}
+
+}  // namespace speclink

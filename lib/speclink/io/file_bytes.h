@@ -1,0 +1,23 @@
+// Whole-file reads for the parsers (one read, then parse in memory).
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <string_view>
+
+namespace speclink {
+
+// Reads the whole file. Throws FileError if it is missing, a directory, or unreadable.
+std::string read_file_bytes(const std::filesystem::path& path);
+
+// Parsing helpers shared by the text formats.
+// Splits off the next line (without its '\n' and a trailing '\r'); advances `pos`.
+std::string_view next_line(std::string_view text, std::size_t& pos);
+// True for ' ', '\t', '\r', '\n', '\v', '\f'.
+constexpr bool is_space(char c) {
+  return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\v' || c == '\f';
+}
+// Parses a whole token as a double (accepts nan/inf spellings). False if it is not a number.
+bool parse_double(std::string_view token, double& value);
+
+}  // namespace speclink

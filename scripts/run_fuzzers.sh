@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Runs every libFuzzer target in BUILD/bin for SECONDS each, seeded with the broken-file
+# corpus and small real samples. Corpora and crash artifacts stay under BUILD/.
+set -euo pipefail
+build=${1:-build-fuzz}
+seconds=${2:-60}
+root=$(cd "$(dirname "$0")/.." && pwd)
+shopt -s nullglob
+fuzzers=("$build"/bin/*_fuzz)
+if [ ${#fuzzers[@]} -eq 0 ]; then
+  echo "run_fuzzers: no fuzz targets in $build/bin" >&2
+  exit 1
+fi
+for fuzzer in "${fuzzers[@]}"; do
+  name=$(basename "$fuzzer")
+  kind=${name%_fuzz}
+  corpus="$build/corpus/$name"
+  artifacts="$build/artifacts/$name/"
+  mkdir -p "$corpus" "$artifacts"
+  cp -n "$root"/tests/data/bad/*."$kind" "$corpus"/ 2>/dev/null || true
+  case "$kind" in
+    ply) cp -n "$root"/data/stanford-bunny/reconstruction/bun_zipper_res4.ply "$corpus"/ ;;
+    pcd) cp -n "$root"/data/pcl/bun0.pcd "$root"/data/pcl/bunny.pcd "$corpus"/ ;;
+  esac
+  echo "run_fuzzers: $name for ${seconds}s"
+  "$fuzzer" -max_total_time="$seconds" -max_len=65536 -rss_limit_mb=2048 -timeout=10 \
+    -artifact_prefix="$artifacts" -print_final_stats=1 "$corpus" 2>"$build/$name.log" || {
+    tail -n 60 "$build/$name.log" >&2
+    echo "run_fuzzers: $name FAILED (artifacts in $artifacts)" >&2
+    exit 1
+  }
+  grep -E "stat::number_of_executed_units|stat::peak_rss_mb" "$build/$name.log" || true
+done
+echo "run_fuzzers: all targets ran clean"

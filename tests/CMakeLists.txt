@@ -1,0 +1,42 @@
+set(SPECLINK_DATA_DIR ${PROJECT_SOURCE_DIR}/data)
+set(SPECLINK_TEST_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/data)
+
+if(SPECLINK_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  file(GLOB_RECURSE test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+  add_executable(speclink_tests ${test_sources} ${CMAKE_CURRENT_SOURCE_DIR}/test_paths.cpp)
+  target_link_libraries(speclink_tests PRIVATE speclink::speclink speclink_options
+                                               GTest::gtest GTest::gtest_main speclink_flann
+                                               nlohmann_json::nlohmann_json)
+  target_include_directories(speclink_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(speclink_tests PRIVATE
+    SPECLINK_DATA_DIR="${SPECLINK_DATA_DIR}" SPECLINK_TEST_DATA_DIR="${SPECLINK_TEST_DATA_DIR}"
+    SPECLINK_CLI="$<TARGET_FILE:speclink_cli>")
+  add_dependencies(speclink_tests speclink_cli)
+  gtest_discover_tests(speclink_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endif()
+
+if(SPECLINK_BUILD_BENCH AND NOT SPECLINK_SANITIZE AND NOT SPECLINK_FUZZ)
+  find_package(benchmark REQUIRED)
+  file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*_bench.cpp)
+  foreach(src ${bench_sources})
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(${name} ${src})
+    target_link_libraries(${name} PRIVATE speclink::speclink speclink_options benchmark::benchmark
+                                          speclink_flann ${PCL_LIBRARIES})
+    target_include_directories(${name} SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+    target_compile_definitions(${name} PRIVATE ${PCL_DEFINITIONS}
+                                               SPECLINK_DATA_DIR="${SPECLINK_DATA_DIR}")
+  endforeach()
+endif()
+
+if(SPECLINK_FUZZ)
+  file(GLOB fuzz_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/*_fuzz.cpp)
+  foreach(src ${fuzz_sources})
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(${name} ${src})
+    target_link_libraries(${name} PRIVATE speclink::speclink speclink_options)
+    target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+  endforeach()
+endif()

@@ -1,0 +1,82 @@
+// `speclink info` as a user runs it: the binary, its output and its exit codes.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "test_paths.h"
+
+namespace speclink {
+namespace {
+
+struct CliRun {
+  int exit_code = -1;
+  std::string out;  // stdout and stderr together
+};
+
+CliRun run(const std::string& args) {
+  const std::string cmd = test::cli_path().string() + " " + args + " 2>&1";
+  CliRun r;
+  std::FILE* p = ::popen(cmd.c_str(), "r");
+  if (!p) return r;
+  std::array<char, 4096> buf;
+  std::size_t n;
+  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
+  const int status = ::pclose(p);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+std::string data(const std::string& rel) { return (test::data_dir() / rel).string(); }
+
+TEST(CliInfo, StanfordScanSummary) {
+  const CliRun r = run("info " + data("stanford-bunny/scans/bun000.ply"));
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("40,256"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("512 x 400"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("x:float"), std::string::npos) << r.out;
+}
+
+TEST(CliInfo, JsonForConfAndPcd) {
+  const CliRun r = run("info --json " + data("stanford-bunny/scans/bun.conf") + " " +
+                       data("pcl/table_scene_mug_stereo_textured.pcd"));
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const auto j = nlohmann::json::parse(r.out);
+  ASSERT_TRUE(j.is_array());
+  ASSERT_EQ(j.size(), 2u);
+  EXPECT_EQ(j[0]["format"], "conf");
+  EXPECT_EQ(j[0]["scans"].size(), 10u);
+  EXPECT_EQ(j[1]["format"], "pcd");
+  EXPECT_EQ(j[1]["grid"]["width"], 640);
+  EXPECT_EQ(j[1]["points"].get<std::size_t>() + j[1]["nonfinite_dropped"].get<std::size_t>(),
+            640u * 480u);
+  EXPECT_EQ(j[1]["scans"][0]["sensor"]["kind"], "point");
+}
+
+TEST(CliInfo, SingleFileJsonIsAnObject) {
+  const CliRun r = run("info --json " + data("pcl/bun0.pcd"));
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const auto j = nlohmann::json::parse(r.out);
+  ASSERT_TRUE(j.is_object());
+  EXPECT_EQ(j["points"], 397);
+}
+
+TEST(CliInfo, BadFileNamesFileAndExitsNonZero) {
+  const std::string bad = (test::test_data_dir() / "bad" / "pcd_ascii_short_line.pcd").string();
+  const CliRun r = run("info " + bad);
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("pcd_ascii_short_line.pcd: line 13"), std::string::npos) << r.out;
+}
+
+TEST(CliInfo, UsageErrors) {
+  EXPECT_EQ(run("info").exit_code, 2);
+  EXPECT_EQ(run("info --bogus x.ply").exit_code, 2);
+  EXPECT_EQ(run("frobnicate").exit_code, 2);
+  EXPECT_EQ(run("--help").exit_code, 0);
+}
+
+}  // namespace
+}  // namespace speclink

@@ -1,0 +1,32 @@
+// libFuzzer target for the PCD path: speclink's header/body checks, then PCL's reader.
+// PCL reads only from files, so each input goes through a file in a private temp folder.
+#include <unistd.h>
+
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include "speclink/core/error.h"
+#include "speclink/io/pcd.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  static const std::filesystem::path file = [] {
+    const std::filesystem::path base =
+        std::filesystem::exists("/dev/shm") ? "/dev/shm" : std::filesystem::temp_directory_path();
+    return base / ("speclink-pcd-fuzz-" + std::to_string(::getpid()) + ".pcd");
+  }();
+  speclink::ReadOptions options;
+  options.max_points = 1 << 20;
+  try {
+    // Cheap checks in memory first; only inputs that pass them reach PCL.
+    speclink::check_pcd({reinterpret_cast<const char*>(data), size}, "fuzz.pcd", options);
+    if (std::FILE* f = std::fopen(file.c_str(), "wb")) {
+      std::fwrite(data, 1, size, f);
+      std::fclose(f);
+    }
+    (void)speclink::read_pcd(file, options);
+  } catch (const speclink::Error&) {
+  }
+  return 0;
+}
