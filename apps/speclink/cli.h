@@ -1,6 +1,7 @@
 // The speclink command line: one file per subcommand, thin over the library.
 #pragma once
 
+#include <cstdint>
 #include <span>
 #include <string>
 #include <string_view>
@@ -12,29 +13,32 @@ namespace speclink::cli {
 
 // A mistake in the command line itself (exit code 2, with the usage line).
 class UsageError : public Error {
-public:
+ public:
   using Error::Error;
 };
 
-// Minimal argument list: flags `--name`, options `--name value` or
-// `--name=value`, and positional arguments, in order.
+// Minimal argument list: flags `--name`, options `--name value` or `--name=value`, and
+// positional arguments, in order.
 class Args {
-public:
-  Args(std::span<char *const> argv);
+ public:
+  Args(std::span<char* const> argv);
   // Returns and removes `--name` (a flag without value).
   bool flag(std::string_view name);
-  // Returns and removes the value of `--name VALUE` / `--name=VALUE`, or
-  // `fallback`.
+  // Returns and removes the value of `--name VALUE` / `--name=VALUE`, or `fallback`.
   std::string option(std::string_view name, std::string_view fallback = "");
   bool has_option(std::string_view name) const;
   // The positional arguments; throws UsageError for any option left unconsumed.
   std::vector<std::string> positionals(std::string_view command) const;
 
-private:
+ private:
   std::vector<std::string> items_;
 };
 
-int run_info(Args &args);
-int run_normals(Args &args);
+// 40256 -> "40,256".
+std::string grouped(std::uint64_t n);
 
-} // namespace speclink::cli
+int run_info(Args& args);
+int run_accuracy(Args& args);
+int run_normals(Args& args);
+
+}  // namespace speclink::cli

@@ -18,15 +18,6 @@ constexpr std::string_view kUsage =
     "  --json    print JSON instead (an object for one file, an array for several)\n"
     "  --strict  fail on non-finite coordinates instead of dropping and counting them\n";
 
-std::string grouped(std::uint64_t n) {
-  std::string digits = std::to_string(n), out;
-  for (std::size_t i = 0; i < digits.size(); ++i) {
-    if (i > 0 && (digits.size() - i) % 3 == 0) out += ',';
-    out += digits[i];
-  }
-  return out;
-}
-
 std::string vec(const glm::dvec3& v) {
   char buf[96];
   std::snprintf(buf, sizeof buf, "(%.6g, %.6g, %.6g)", v.x, v.y, v.z);
@@ -40,7 +31,7 @@ std::string sensor_text(const Sensor& s) {
     case Sensor::Kind::kPoint:
       return "point at " + vec(s.origin);
     case Sensor::Kind::kDirection:
-      return "direction to sensor " + vec(s.direction);
+      return "at infinity along " + vec(s.direction);
     case Sensor::Kind::kNone:
       break;
   }

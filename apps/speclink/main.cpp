@@ -1,5 +1,4 @@
-// speclink: specular light paths through point clouds, meshes and analytic
-// shapes.
+// speclink: specular light paths through point clouds, meshes and analytic shapes.
 #include <cstdio>
 #include <exception>
 #include <string_view>
@@ -10,26 +9,28 @@ namespace {
 
 struct Command {
   std::string_view name;
-  int (*run)(speclink::cli::Args &);
+  int (*run)(speclink::cli::Args&);
   std::string_view summary;
 };
 
 constexpr Command kCommands[] = {
-    {"info", speclink::cli::run_info,
-     "summarize point cloud files (PLY, PCD, XYZ/CSV, .conf)"},
+    {"info", speclink::cli::run_info, "summarize point cloud files (PLY, PCD, XYZ/CSV, .conf)"},
+    {"normals", speclink::cli::run_normals,
+     "estimate normals and curvature (PCA / jet, auto scale), write PLY"},
+    {"accuracy", speclink::cli::run_accuracy,
+     "normal and curvature accuracy on analytic surfaces and raw scans (vs PCL)"},
 };
 
-void print_usage(std::FILE *out) {
+void print_usage(std::FILE* out) {
   std::fprintf(out, "usage: speclink COMMAND [options]\n\ncommands:\n");
-  for (const Command &c : kCommands)
-    std::fprintf(out, "  %-10s %.*s\n", c.name.data(), int(c.summary.size()),
-                 c.summary.data());
+  for (const Command& c : kCommands)
+    std::fprintf(out, "  %-10s %.*s\n", c.name.data(), int(c.summary.size()), c.summary.data());
   std::fprintf(out, "\n'speclink COMMAND --help' shows a command's options.\n");
 }
 
-} // namespace
+}  // namespace
 
-int main(int argc, char **argv) {
+int main(int argc, char** argv) {
   if (argc < 2) {
     print_usage(stderr);
     return 2;
@@ -43,24 +44,22 @@ int main(int argc, char **argv) {
     std::printf("speclink 0.1.0\n");
     return 0;
   }
-  for (const Command &c : kCommands) {
-    if (c.name != name)
-      continue;
+  for (const Command& c : kCommands) {
+    if (c.name != name) continue;
     try {
       speclink::cli::Args args({argv + 2, argv + argc});
       return c.run(args);
-    } catch (const speclink::cli::UsageError &e) {
+    } catch (const speclink::cli::UsageError& e) {
       std::fprintf(stderr, "speclink %s: %s\n", argv[1], e.what());
       return 2;
-    } catch (const speclink::Error &e) {
+    } catch (const speclink::Error& e) {
       std::fprintf(stderr, "speclink %s: %s\n", argv[1], e.what());
       return 1;
-    } catch (const std::bad_alloc &) {
+    } catch (const std::bad_alloc&) {
       std::fprintf(stderr, "speclink %s: out of memory\n", argv[1]);
       return 1;
-    } catch (const std::exception &e) {
-      std::fprintf(stderr, "speclink %s: internal error: %s\n", argv[1],
-                   e.what());
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "speclink %s: internal error: %s\n", argv[1], e.what());
       return 3;
     }
   }

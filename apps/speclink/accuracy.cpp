@@ -1,0 +1,422 @@
+// speclink accuracy: the PCA-curvature accuracy test. Samples analytic surfaces with known
+// normals and curvatures, sweeps neighbourhood size and method (speclink pca, jet, and PCL's
+// NormalEstimationOMP as a baseline in the same run), and reports error against time. With
+// --scans, the same on the raw Stanford scans against the zipper reconstruction's normals.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "cli.h"
+#include "progress.h"
+#include "speclink/cloud/error_metrics.h"
+#include "speclink/cloud/kd_tree.h"
+#include "speclink/cloud/normals.h"
+#include "speclink/cloud/pcl_baseline.h"
+#include "speclink/cloud/reference_surface.h"
+#include "speclink/cloud/surface_samples.h"
+#include "speclink/core/parallel.h"
+#include "speclink/io/conf.h"
+#include "speclink/io/ply.h"
+
+namespace speclink::cli {
+namespace {
+
+constexpr std::string_view kUsage =
+    "usage: speclink accuracy [-o DIR] [--surfaces LIST] [--noise LIST] [--density LIST]\n"
+    "                         [--k LIST] [--methods LIST] [--n N] [--threads N] [--seed S]\n"
+    "                         [--scans CONF --reference MESH.ply] [--force]\n"
+    "  Normal and curvature accuracy on analytic surfaces, error against time.\n"
+    "  --surfaces  plane,sphere,cylinder,torus,paraboloid,saddle (default: all)\n"
+    "  --noise     Gaussian noise in percent of the bounding-box diagonal (default "
+    "0,0.125,0.6,1.2)\n"
+    "  --density   uniform,nonuniform (default: both)\n"
+    "  --k         neighbourhood sizes, 'auto' for speclink's scale selection\n"
+    "              (default 8,16,32,64,128,256,auto)\n"
+    "  --methods   pca,jet,pcl (default: all; pcl = PCL NormalEstimationOMP)\n"
+    "  --n         points per surface (default 10000)\n"
+    "  --threads   threads for every method (default: all cores)\n"
+    "  --scans     a Stanford .conf: also score each raw scan against --reference\n"
+    "  -o DIR      output folder (default accuracy): accuracy.csv, accuracy.md, accuracy.png\n"
+    "  --force     overwrite existing outputs\n";
+
+std::vector<std::string> split_list(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ','))
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+double parse_number(const std::string& s, const std::string& what) {
+  try {
+    std::size_t used = 0;
+    const double v = std::stod(s, &used);
+    if (used != s.size() || !std::isfinite(v)) throw std::invalid_argument(s);
+    return v;
+  } catch (const std::exception&) {
+    throw UsageError(what + ": '" + s + "' is not a number");
+  }
+}
+
+Surface surface_by_name(const std::string& name) {
+  if (name == "plane") return Surface::plane();
+  if (name == "sphere") return Surface::sphere();
+  if (name == "cylinder") return Surface::cylinder();
+  if (name == "torus") return Surface::torus();
+  if (name == "paraboloid") return Surface::paraboloid();
+  if (name == "saddle") return Surface::saddle();
+  throw UsageError("--surfaces: unknown surface '" + name +
+                   "', expected plane, sphere, cylinder, torus, paraboloid or saddle");
+}
+
+struct Row {
+  std::string surface, density, method, k;
+  double noise_pct = 0;
+  std::size_t n = 0;
+  double mean_k = 0;                                // neighbours used on average
+  ErrorStats normal;                                // degrees
+  std::optional<ErrorStats> mean_curv, gauss_curv;  // relative to the largest true |k|
+  double us_per_point = 0;
+};
+
+struct Truth {
+  std::vector<glm::dvec3> normal;
+  std::vector<double> k1, k2;        // empty: no curvature truth (scans)
+  std::vector<std::uint8_t> scored;  // empty: every point; else 0 = no truth here
+  double flat_scale = 1.0;           // curvature scale where the truth is flat (1 / diagonal)
+};
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+// One method's output over a cloud.
+struct Estimate {
+  std::vector<glm::vec3> normal;
+  std::vector<std::uint8_t> valid;
+  std::optional<SurfaceEstimates> jet;  // speclink's estimates (curvature when kJet)
+  double seconds = 0;                   // tree + estimation
+  double mean_k = 0;
+};
+
+Estimate estimate(const PointCloud& cloud, const std::string& method, int k, int threads,
+                  double tree_seconds, const KdTree& tree) {
+  Estimate e;
+  if (method == "pcl") {
+    PclNormals p = pcl_normals(cloud, k, threads);
+    e.valid.resize(p.normal.size());
+    for (std::size_t i = 0; i < e.valid.size(); ++i)
+      e.valid[i] = std::isfinite(p.normal[i].x + p.normal[i].y + p.normal[i].z);
+    e.normal = std::move(p.normal);
+    e.seconds = p.tree_seconds + p.estimate_seconds;
+    e.mean_k = k;
+    return e;
+  }
+  NormalOptions options;
+  options.method = method == "pca" ? NormalOptions::Method::kPca : NormalOptions::Method::kJet;
+  options.k = k;
+  const auto t0 = Clock::now();
+  SurfaceEstimates s = estimate_normals(cloud, options, &tree);
+  e.seconds = tree_seconds + seconds_since(t0);
+  e.valid.resize(s.size());
+  double ksum = 0;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    e.valid[i] = has_normal(s.status[i]);
+    ksum += s.k_used[i];
+  }
+  e.mean_k = s.size() ? ksum / double(s.size()) : 0;
+  e.normal = s.normal;
+  e.jet = std::move(s);
+  return e;
+}
+
+// Per-point errors of an estimate, appended to the pools (so that scans can be pooled).
+struct ErrorPool {
+  std::vector<double> angle, mean_curv, gauss_curv;
+  std::vector<std::uint8_t> angle_valid, curv_valid;
+  bool has_curvature = false;
+
+  void add(const Truth& truth, const Estimate& e) {
+    const std::size_t n = e.normal.size();
+    const bool curv = e.jet && e.jet->has_curvature() && !truth.k1.empty();
+    has_curvature |= curv;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!truth.scored.empty() && !truth.scored[i]) continue;
+      angle.push_back(unoriented_angle_deg(glm::dvec3(e.normal[i]), truth.normal[i]));
+      angle_valid.push_back(e.valid[i]);
+      if (!curv) continue;
+      const SurfaceEstimates& j = *e.jet;
+      curv_valid.push_back(j.status[i] == EstimateStatus::kOk);
+      const double kref =
+          std::max({std::abs(truth.k1[i]), std::abs(truth.k2[i]), truth.flat_scale});
+      // Curvature signs follow the normal: bring the estimate to the truth's orientation.
+      const double sign = glm::dot(glm::dvec3(e.normal[i]), truth.normal[i]) < 0 ? -1.0 : 1.0;
+      mean_curv.push_back((sign * j.mean_curvature(i) - 0.5 * (truth.k1[i] + truth.k2[i])) / kref);
+      gauss_curv.push_back((j.gaussian_curvature(i) - truth.k1[i] * truth.k2[i]) / (kref * kref));
+    }
+  }
+  void fill(Row& row) const {
+    row.normal = error_stats(angle, angle_valid);
+    if (has_curvature) {
+      row.mean_curv = error_stats(mean_curv, curv_valid);
+      row.gauss_curv = error_stats(gauss_curv, curv_valid);
+    }
+  }
+};
+
+int k_value(const std::string& k) { return k == "auto" ? 0 : int(std::stod(k)); }
+
+std::string fmt(double v, const char* f = "%.4g") {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, f, v);
+  return buf;
+}
+
+void write_csv(const std::filesystem::path& path, const std::vector<Row>& rows) {
+  std::ofstream f(path);
+  f << "surface,density,noise_pct,method,k,mean_k,n,normal_rms_deg,normal_p95_deg,"
+       "normal_max_deg,invalid,mean_curv_rel_rms,mean_curv_rel_p95,gauss_curv_rel_rms,"
+       "us_per_point\n";
+  for (const Row& r : rows) {
+    f << r.surface << ',' << r.density << ',' << r.noise_pct << ',' << r.method << ',' << r.k << ','
+      << fmt(r.mean_k) << ',' << r.n << ',' << fmt(r.normal.rms, "%.6g") << ','
+      << fmt(r.normal.p95, "%.6g") << ',' << fmt(r.normal.max, "%.6g") << ',' << r.normal.invalid
+      << ',' << (r.mean_curv ? fmt(r.mean_curv->rms, "%.6g") : "") << ','
+      << (r.mean_curv ? fmt(r.mean_curv->p95, "%.6g") : "") << ','
+      << (r.gauss_curv ? fmt(r.gauss_curv->rms, "%.6g") : "") << ',' << fmt(r.us_per_point, "%.4g")
+      << '\n';
+  }
+  if (!f) throw Error("cannot write " + path.string());
+}
+
+void write_markdown(const std::filesystem::path& path, const std::vector<Row>& rows, int threads) {
+  std::ofstream f(path);
+  f << "# speclink accuracy\n\n"
+    << threads << " threads. Normal errors are unoriented angles in "
+    << "degrees; curvature errors are relative to the largest true principal curvature "
+    << "(1/diagonal where the surface is flat); time is tree + estimation per point.\n\n";
+  f << "| surface | density | noise % | method | k | mean k | normal RMS deg | normal p95 deg "
+       "| invalid | H rel RMS | K rel RMS | us/point |\n";
+  f << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const Row& r : rows)
+    f << "| " << r.surface << " | " << r.density << " | " << r.noise_pct << " | " << r.method
+      << " | " << r.k << " | " << fmt(r.mean_k, "%.1f") << " | " << fmt(r.normal.rms) << " | "
+      << fmt(r.normal.p95) << " | " << r.normal.invalid << " | "
+      << (r.mean_curv ? fmt(r.mean_curv->rms) : "-") << " | "
+      << (r.gauss_curv ? fmt(r.gauss_curv->rms) : "-") << " | " << fmt(r.us_per_point, "%.3g")
+      << " |\n";
+  if (!f) throw Error("cannot write " + path.string());
+}
+
+// The plot: one panel per surface (columns) and noise level (rows); x = microseconds per point,
+// y = normal RMS error; one curve per method and density, points along k, 'auto' starred.
+constexpr const char* kPlotScript = R"PY(
+import csv, sys, math
+import matplotlib
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+rows = list(csv.DictReader(open(sys.argv[1])))
+surfaces = list(dict.fromkeys(r["surface"] for r in rows))
+noises = list(dict.fromkeys(r["noise_pct"] for r in rows))
+fig, axes = plt.subplots(len(noises), len(surfaces), squeeze=False,
+                         figsize=(3.2 * len(surfaces), 2.8 * len(noises)))
+colors = {"pca": "tab:blue", "jet": "tab:orange", "pcl": "tab:green"}
+for i, noise in enumerate(noises):
+    for j, surf in enumerate(surfaces):
+        ax = axes[i][j]
+        sel = [r for r in rows if r["surface"] == surf and r["noise_pct"] == noise]
+        for method in colors:
+            for dens, style in (("uniform", "-"), ("nonuniform", "--"), ("raw", "-")):
+                pts = [r for r in sel if r["method"] == method and r["density"] == dens]
+                fixed = [r for r in pts if r["k"] != "auto"]
+                fixed.sort(key=lambda r: float(r["k"]))
+                if fixed:
+                    ax.plot([float(r["us_per_point"]) for r in fixed],
+                            [max(float(r["normal_rms_deg"]), 1e-6) for r in fixed], style,
+                            marker="o", ms=3, color=colors[method],
+                            label=f"{method} {dens}" if (i, j) == (0, 0) else None)
+                    for r in fixed:
+                        ax.annotate(r["k"], (float(r["us_per_point"]),
+                                    max(float(r["normal_rms_deg"]), 1e-6)), fontsize=5)
+                for r in pts:
+                    if r["k"] == "auto":
+                        ax.plot(float(r["us_per_point"]), max(float(r["normal_rms_deg"]), 1e-6),
+                                "*", ms=9, color=colors[method])
+        ax.set_xscale("log"); ax.set_yscale("log")
+        ax.set_title(f"{surf}, noise {noise}%", fontsize=8)
+        ax.tick_params(which="both", labelsize=6)
+        if i == len(noises) - 1: ax.set_xlabel("us / point", fontsize=7)
+        if j == 0: ax.set_ylabel("normal RMS error (deg)", fontsize=7)
+fig.legend(loc="upper right", fontsize=7)
+fig.suptitle("speclink accuracy: error against time (points along k, * = auto)", fontsize=10)
+fig.tight_layout(rect=(0, 0, 0.93, 0.97))
+fig.savefig(sys.argv[2], dpi=110)
+)PY";
+
+bool write_plot(const std::filesystem::path& csv, const std::filesystem::path& png) {
+  const std::filesystem::path script = png.parent_path() / ".plot_accuracy.py";
+  std::ofstream(script) << kPlotScript;
+  // Debian's python3 carries python3-matplotlib; a python3 earlier on PATH may not.
+  const std::string python =
+      std::filesystem::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
+  const std::string cmd =
+      python + " '" + script.string() + "' '" + csv.string() + "' '" + png.string() + "' >&2";
+  const int rc = std::system(cmd.c_str());
+  std::filesystem::remove(script);
+  return rc == 0 && std::filesystem::exists(png);
+}
+
+// The raw scans of a .conf against the reconstruction's interpolated normals: each scan is
+// estimated on its own (as a user would), errors pooled over the points within 1 mm of the
+// reconstruction.
+void run_scans(const std::filesystem::path& conf, const std::filesystem::path& reference,
+               const std::vector<std::string>& methods, const std::vector<std::string>& ks,
+               int threads, std::vector<Row>& rows) {
+  std::vector<glm::uvec3> triangles;
+  PointCloud mesh = read_ply(reference, {}, nullptr, &triangles);
+  if (triangles.empty()) throw Error(reference.string() + ": no faces, expected a triangle mesh");
+  const ReferenceSurface surface(std::move(mesh.positions), std::move(triangles), 0.001);
+  const PointCloud merged = read_conf(conf);
+  std::vector<PointCloud> scans(merged.scans.size());
+  std::vector<Truth> truths(merged.scans.size());
+  for (std::size_t i = 0; i < merged.size(); ++i) {
+    const std::size_t s = merged.scan_index(i);
+    const auto c = surface.closest(merged.positions[i]);
+    scans[s].positions.push_back(merged.positions[i]);
+    truths[s].normal.push_back(c ? c->normal : glm::dvec3(0, 0, 1));
+    truths[s].scored.push_back(c.has_value());
+  }
+  std::vector<KdTree> trees;
+  std::vector<double> tree_seconds;
+  for (const PointCloud& s : scans) {
+    const auto t0 = Clock::now();
+    trees.emplace_back(s.positions);
+    tree_seconds.push_back(seconds_since(t0));
+  }
+  Progress progress("accuracy scans", methods.size() * ks.size());
+  for (const std::string& method : methods)
+    for (const std::string& k : ks) {
+      progress.advance(method + " k=" + k);
+      if (method == "pcl" && k == "auto") continue;
+      Row row{"bunny-scans", "raw", method, k};
+      ErrorPool pool;
+      double seconds = 0, ksum = 0;
+      for (std::size_t s = 0; s < scans.size(); ++s) {
+        const Estimate e =
+            estimate(scans[s], method, k_value(k), threads, tree_seconds[s], trees[s]);
+        pool.add(truths[s], e);
+        seconds += e.seconds;
+        ksum += e.mean_k * double(scans[s].size());
+        row.n += scans[s].size();
+      }
+      pool.fill(row);
+      row.us_per_point = 1e6 * seconds / double(row.n);
+      row.mean_k = ksum / double(row.n);
+      rows.push_back(std::move(row));
+    }
+}
+
+}  // namespace
+
+int run_accuracy(Args& args) {
+  if (args.flag("--help")) {
+    std::printf("%.*s", int(kUsage.size()), kUsage.data());
+    return 0;
+  }
+  const std::filesystem::path out_dir = args.option("-o", "accuracy");
+  const auto surfaces =
+      split_list(args.option("--surfaces", "plane,sphere,cylinder,torus,paraboloid,saddle"));
+  const auto noises = split_list(args.option("--noise", "0,0.125,0.6,1.2"));
+  const auto densities = split_list(args.option("--density", "uniform,nonuniform"));
+  const auto ks = split_list(args.option("--k", "8,16,32,64,128,256,auto"));
+  const auto methods = split_list(args.option("--methods", "pca,jet,pcl"));
+  const double n_value = parse_number(args.option("--n", "10000"), "--n");
+  const int threads = int(parse_number(args.option("--threads", "0"), "--threads"));
+  const auto seed = std::uint64_t(parse_number(args.option("--seed", "1"), "--seed"));
+  const std::string scans = args.option("--scans");
+  const std::string reference = args.option("--reference");
+  const bool force = args.flag("--force");
+  if (!args.positionals("accuracy").empty()) throw UsageError("accuracy takes no file arguments");
+  if (!(n_value >= 16 && n_value <= 1e8)) throw UsageError("--n must be in 16..1e8");
+  if (threads < 0) throw UsageError("--threads must be >= 0");
+  if (scans.empty() != reference.empty()) throw UsageError("--scans and --reference go together");
+  for (const std::string& m : methods)
+    if (m != "pca" && m != "jet" && m != "pcl")
+      throw UsageError("--methods: unknown method '" + m + "', expected pca, jet or pcl");
+  for (const std::string& k : ks)
+    if (k != "auto") {
+      const double v = parse_number(k, "--k");
+      if (!(v >= 3 && v <= 65535 && v == std::floor(v)))
+        throw UsageError("--k: '" + k + "' is not an integer in 3..65535 or auto");
+    }
+  std::vector<Surface> surface_list;
+  for (const std::string& s : surfaces) surface_list.push_back(surface_by_name(s));
+  std::vector<double> noise_list;
+  for (const std::string& s : noises) {
+    const double v = parse_number(s, "--noise");
+    if (!(v >= 0 && v <= 50)) throw UsageError("--noise: percentages must be in 0..50");
+    noise_list.push_back(v);
+  }
+  for (const std::string& d : densities)
+    if (d != "uniform" && d != "nonuniform")
+      throw UsageError("--density: unknown '" + d + "', expected uniform or nonuniform");
+
+  std::filesystem::create_directories(out_dir);
+  const auto csv = out_dir / "accuracy.csv", md = out_dir / "accuracy.md",
+             png = out_dir / "accuracy.png";
+  for (const auto& p : {csv, md, png})
+    if (std::filesystem::exists(p) && !force)
+      throw Error(p.string() + " exists; pass --force to overwrite");
+
+  const ThreadLimit limit(threads);
+  const int used_threads = max_threads();
+  const auto n = std::size_t(n_value);
+  std::vector<Row> rows;
+  Progress progress("accuracy", surface_list.size() * noise_list.size() * densities.size());
+  for (std::size_t si = 0; si < surface_list.size(); ++si)
+    for (const double noise : noise_list)
+      for (const std::string& density : densities) {
+        progress.advance(surfaces[si] + " " + fmt(noise) + "% " + density);
+        Truth truth;
+        const PointCloud cloud =
+            sample_surface(surface_list[si], n, noise / 100.0,
+                           density == "uniform" ? Density::kUniform : Density::kNonUniform, seed,
+                           &truth.normal, &truth.k1, &truth.k2);
+        truth.flat_scale = 1.0 / surface_bounds(surface_list[si]).diagonal();
+        const auto t0 = Clock::now();
+        const KdTree tree(cloud.positions);
+        const double tree_seconds = seconds_since(t0);
+        for (const std::string& method : methods)
+          for (const std::string& k : ks) {
+            if (method == "pcl" && k == "auto") continue;
+            const Estimate e =
+                estimate(cloud, method, k_value(k), used_threads, tree_seconds, tree);
+            Row r{surfaces[si], density, method, k, noise, cloud.size(), e.mean_k};
+            ErrorPool pool;
+            pool.add(truth, e);
+            pool.fill(r);
+            r.us_per_point = 1e6 * e.seconds / double(cloud.size());
+            rows.push_back(std::move(r));
+          }
+      }
+  progress.finish();
+  if (!scans.empty()) run_scans(scans, reference, methods, ks, used_threads, rows);
+
+  write_csv(csv, rows);
+  write_markdown(md, rows, used_threads);
+  const bool plotted = write_plot(csv, png);
+  std::printf("accuracy: %zu rows, %d threads\n  %s\n  %s\n  %s\n", rows.size(), used_threads,
+              csv.string().c_str(), md.string().c_str(),
+              plotted ? png.string().c_str() : "(no plot: python3 with matplotlib not found)");
+  return 0;
+}
+
+}  // namespace speclink::cli

@@ -1,0 +1,189 @@
+// speclink normals IN -o OUT.ply: normals and curvature for a cloud, written as binary PLY.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include "cli.h"
+#include "speclink/cloud/normals.h"
+#include "speclink/cloud/orientation.h"
+#include "speclink/core/parallel.h"
+#include "speclink/io/cloud_io.h"
+
+namespace speclink::cli {
+namespace {
+
+constexpr std::string_view kUsage =
+    "usage: speclink normals IN -o OUT.ply [--k N|auto] [--radius R] [--method pca|jet]\n"
+    "                        [--orient viewpoint|mst|none] [--viewpoint x,y,z] [--threads N]\n"
+    "                        [--ascii] [--force]\n"
+    "  Estimates a normal, surface variation and principal curvatures per point and writes\n"
+    "  PLY: x y z nx ny nz curvature k1 k2 valid status (+ the input's other properties),\n"
+    "  points in input order (non-finite input points are dropped and counted).\n"
+    "  --k        neighbourhood size including the point, or auto (default): chosen per\n"
+    "             point from local noise, curvature and density\n"
+    "  --radius   leave out neighbours farther than R (default: no limit)\n"
+    "  --method   jet (default: PCA refined by a quadric fit, with curvature) or pca\n"
+    "  --orient   viewpoint (default when the input knows its sensor: PCD VIEWPOINT, Stanford\n"
+    "             scans, .conf), mst (Hoppe et al. propagation; default otherwise) or none\n"
+    "  --viewpoint x,y,z   orient towards this point (implies --orient viewpoint)\n"
+    "  --threads  threads (default: all cores); results do not depend on it\n"
+    "  --ascii    write ascii PLY instead of binary\n"
+    "  --force    overwrite OUT if it exists\n"
+    "  status codes: 0 ok, 1 too few neighbours, 2 coincident points, 3 collinear,\n"
+    "  4 ill-conditioned fit (PCA normal kept, no curvature)\n";
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point& t) {
+  const auto now = Clock::now();
+  const double s = std::chrono::duration<double>(now - t).count();
+  t = now;
+  return s;
+}
+
+glm::dvec3 parse_point(const std::string& s) {
+  glm::dvec3 p;
+  char tail = 0;
+  if (std::sscanf(s.c_str(), "%lf,%lf,%lf%c", &p.x, &p.y, &p.z, &tail) != 3 ||
+      !std::isfinite(p.x + p.y + p.z))
+    throw UsageError("--viewpoint: '" + s + "' is not x,y,z");
+  return p;
+}
+
+bool knows_sensor(const PointCloud& c) {
+  if (c.scans.empty()) return false;
+  for (const Scan& s : c.scans)
+    if (s.sensor.kind == Sensor::Kind::kNone) return false;
+  return true;
+}
+
+// The output: input positions and properties, the estimates replacing any same-named ones.
+PointCloud output_cloud(PointCloud in, const SurfaceEstimates& e) {
+  PointCloud out;
+  out.positions = std::move(in.positions);
+  out.position_type = in.position_type;
+  out.normals = e.normal;
+  out.normal_type = ScalarType::kFloat32;
+  const std::size_t n = e.size();
+  auto add = [&](const char* name, ScalarType type, auto value) {
+    Channel c{name, type, std::vector<double>(n)};
+    for (std::size_t i = 0; i < n; ++i) c.values[i] = double(value(i));
+    out.channels.push_back(std::move(c));
+  };
+  add("curvature", ScalarType::kFloat32, [&](std::size_t i) { return e.variation[i]; });
+  add("k1", ScalarType::kFloat32,
+      [&](std::size_t i) { return e.has_curvature() ? e.k1[i] : 0.0f; });
+  add("k2", ScalarType::kFloat32,
+      [&](std::size_t i) { return e.has_curvature() ? e.k2[i] : 0.0f; });
+  add("valid", ScalarType::kUInt8, [&](std::size_t i) { return has_normal(e.status[i]) ? 1 : 0; });
+  add("status", ScalarType::kUInt8, [&](std::size_t i) { return int(e.status[i]); });
+  for (Channel& c : in.channels)
+    if (!out.find_channel(c.name)) out.channels.push_back(std::move(c));
+  return out;
+}
+
+}  // namespace
+
+int run_normals(Args& args) {
+  if (args.flag("--help")) {
+    std::printf("%.*s", int(kUsage.size()), kUsage.data());
+    return 0;
+  }
+  const std::string out_path = args.option("-o");
+  const std::string k_text = args.option("--k", "auto");
+  const std::string radius_text = args.option("--radius", "0");
+  const std::string method = args.option("--method", "jet");
+  const bool has_viewpoint = args.has_option("--viewpoint");
+  const std::string viewpoint_text = args.option("--viewpoint");
+  std::string orient = args.option("--orient", has_viewpoint ? "viewpoint" : "");
+  const int threads = std::atoi(args.option("--threads", "0").c_str());
+  const bool ascii = args.flag("--ascii");
+  const bool force = args.flag("--force");
+  const auto inputs = args.positionals("normals");
+  if (inputs.size() != 1)
+    throw UsageError(std::string("expected one input file\n") + std::string(kUsage));
+  if (out_path.empty()) throw UsageError("-o OUT.ply is required");
+  NormalOptions options;
+  if (method == "jet")
+    options.method = NormalOptions::Method::kJet;
+  else if (method == "pca")
+    options.method = NormalOptions::Method::kPca;
+  else
+    throw UsageError("--method: '" + method + "', expected pca or jet");
+  if (k_text != "auto") {
+    char* end = nullptr;
+    const long k = std::strtol(k_text.c_str(), &end, 10);
+    if (*end != 0 || k < 3 || k > 65535)
+      throw UsageError("--k: '" + k_text + "', expected an integer in 3..65535 or auto");
+    options.k = int(k);
+  }
+  {
+    char* end = nullptr;
+    options.radius = std::strtod(radius_text.c_str(), &end);
+    if (*end != 0 || !(options.radius >= 0) || !std::isfinite(options.radius))
+      throw UsageError("--radius: '" + radius_text + "', expected a distance >= 0");
+  }
+  if (!orient.empty() && orient != "viewpoint" && orient != "mst" && orient != "none")
+    throw UsageError("--orient: '" + orient + "', expected viewpoint, mst or none");
+  if (threads < 0) throw UsageError("--threads must be >= 0");
+  const std::filesystem::path in_path = inputs[0], out = out_path;
+  std::error_code ec;
+  if (std::filesystem::exists(out, ec)) {
+    if (std::filesystem::equivalent(in_path, out, ec))
+      throw UsageError("-o names the input file; choose another output");
+    if (!force) throw Error(out.string() + " exists; pass --force to overwrite");
+  }
+
+  const ThreadLimit limit(threads);
+  auto t = Clock::now();
+  PointCloud cloud = read_cloud(in_path);
+  const double read_s = seconds_since(t);
+  if (cloud.empty()) throw Error(in_path.string() + ": no finite points to estimate normals for");
+  // estimate_normals builds its own (Morton-sorted, faster) tree.
+  SurfaceEstimates e = estimate_normals(cloud, options);
+  const double estimate_s = seconds_since(t);
+
+  OrientOptions orient_options;
+  if (orient.empty()) orient = knows_sensor(cloud) ? "viewpoint" : "mst";
+  if (orient == "viewpoint") {
+    if (has_viewpoint) {
+      orient_options.method = OrientOptions::Method::kViewpoint;
+      orient_options.viewpoint = parse_point(viewpoint_text);
+    } else {
+      if (!knows_sensor(cloud))
+        throw UsageError(in_path.string() +
+                         " has no sensor pose; give --viewpoint x,y,z or use --orient mst");
+      orient_options.method = OrientOptions::Method::kSensor;
+    }
+  } else if (orient == "mst") {
+    orient_options.method = OrientOptions::Method::kMst;
+  } else {
+    orient_options.method = OrientOptions::Method::kNone;
+  }
+  const OrientReport report = orient_normals(cloud, e, orient_options);
+  const double orient_s = seconds_since(t);
+
+  const std::size_t points = cloud.size(), dropped = cloud.nonfinite_dropped;
+  const auto counts = e.status_counts();
+  double k_sum = 0;
+  for (std::uint16_t k : e.k_used) k_sum += k;
+  write_ply(out, output_cloud(std::move(cloud), e),
+            ascii ? PlyEncoding::kAscii : PlyEncoding::kBinaryLittleEndian);
+  const double write_s = seconds_since(t);
+
+  std::size_t invalid = 0;
+  for (std::size_t s = 1; s < counts.size(); ++s) invalid += counts[s];
+  std::printf(
+      "normals: %s points (%s non-finite dropped), %s k=%s (mean %.1f), orient %s "
+      "(%zu flipped, %zu unoriented), %zu not ok [few %zu, coincident %zu, collinear %zu, "
+      "ill-conditioned %zu] | "
+      "read %.3f s, tree + estimate %.3f s, orient %.3f s, write %.3f s -> %s\n",
+      grouped(points).c_str(), grouped(dropped).c_str(), method.c_str(), k_text.c_str(),
+      points ? k_sum / double(points) : 0.0, orient.c_str(), report.flipped, report.unoriented,
+      invalid, counts[1], counts[2], counts[3], counts[4], read_s, estimate_s, orient_s, write_s,
+      out.string().c_str());
+  return 0;
+}
+
+}  // namespace speclink::cli

@@ -1,0 +1,539 @@
+#include "speclink/cloud/normals.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cfloat>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <stdexcept>
+#include <string>
+
+#include <tbb/parallel_invoke.h>
+#include <tbb/parallel_sort.h>
+#include <glm/geometric.hpp>
+
+#include "speclink/core/parallel.h"
+
+namespace speclink {
+namespace {
+
+constexpr std::size_t kGrain = 256;  // points per parallel block
+// Above this k, neighbourhoods come from radius queries and shared candidate lists (query(),
+// GroupSearch): fewer tree searches for the same neighbours.
+constexpr int kLargeK = 128;
+constexpr std::size_t kGroupSize = 16;  // GroupSearch: members per group, at most
+constexpr double kGroupReach = 0.75;    // members within this times p0's k-th distance
+constexpr double kGroupMargin = 1.15;   // members' k-th distance assumed below this times p0's
+// Scale selection: neighbourhood sizes of the noise estimate and of the curvature and density
+// estimates; seeds whose estimates are pooled (median); seeds whose choices a point takes the
+// geometric median of.
+constexpr int kNoiseScale = 32;
+constexpr int kModelScale = 64;
+constexpr int kSmoothSeeds = 16;
+constexpr int kSpreadSeeds = 8;
+
+using Method = NormalOptions::Method;
+
+// Per-block scratch, reused for every point of the block.
+struct Workspace {
+  std::vector<Neighbour> neighbours;
+  std::vector<glm::dvec3> offsets;
+};
+
+void check_options(const NormalOptions& o) {
+  if (o.k < 0 || o.k > 65535)
+    throw std::invalid_argument("estimate_normals: k must be in [0, 65535], got " +
+                                std::to_string(o.k));
+  if (!(o.radius >= 0.0)) throw std::invalid_argument("estimate_normals: radius must be >= 0");
+  if (o.k == 0 &&
+      (o.scale.k_min < 3 || o.scale.k_max < o.scale.k_min || o.scale.k_max > 65535 ||
+       !(o.scale.jet_constant > 0.0) || !(o.scale.pca_constant > 0.0) || o.scale.seed_stride < 1))
+    throw std::invalid_argument("estimate_normals: bad ScaleOptions");
+}
+
+void check_tree(const PointCloud& cloud, const KdTree& tree) {
+  if (tree.size() != cloud.size())
+    throw std::invalid_argument("estimate_normals: the tree has " + std::to_string(tree.size()) +
+                                " points, the cloud " + std::to_string(cloud.size()));
+}
+
+// Spreads the bits of a 21-bit integer to every third bit.
+std::uint64_t spread3(std::uint64_t x) {
+  x &= 0x1fffff;
+  x = (x | x << 32) & 0x1f00000000ffffULL;
+  x = (x | x << 16) & 0x1f0000ff0000ffULL;
+  x = (x | x << 8) & 0x100f00f00f00f00fULL;
+  x = (x | x << 4) & 0x10c30c30c30c30c3ULL;
+  x = (x | x << 2) & 0x1249249249249249ULL;
+  return x;
+}
+
+// The points in Morton (Z-curve) order: neighbouring queries touch the same part of the tree.
+std::vector<std::uint32_t> spatial_order(const std::vector<glm::dvec3>& p) {
+  const std::size_t n = p.size();
+  std::vector<std::uint32_t> order(n);
+  if (n == 0) return order;
+  glm::dvec3 lo = p[0], hi = p[0];
+  for (const glm::dvec3& x : p) lo = glm::min(lo, x), hi = glm::max(hi, x);
+  const double extent = std::max({hi.x - lo.x, hi.y - lo.y, hi.z - lo.z});
+  const double scale = extent > 0.0 ? double((1 << 21) - 1) / extent : 0.0;
+  std::vector<std::uint64_t> key(n);
+  parallel_for(n, 4096, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) {
+      const glm::dvec3 c = (p[i] - lo) * scale;
+      key[i] = spread3(std::uint64_t(c.x)) | spread3(std::uint64_t(c.y)) << 1 |
+               spread3(std::uint64_t(c.z)) << 2;
+      order[i] = static_cast<std::uint32_t>(i);
+    }
+  });
+  // (key, index) is a total order, so the result does not depend on the sort's schedule.
+  tbb::parallel_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+    return key[a] < key[b] || (key[a] == key[b] && a < b);
+  });
+  return order;
+}
+
+void allocate(SurfaceEstimates& out, std::size_t n, Method method) {
+  out = SurfaceEstimates{};
+  out.method = method;
+  out.normal.assign(n, glm::vec3(0.0f));
+  out.variation.assign(n, 0.0f);
+  out.status.assign(n, EstimateStatus::kTooFewNeighbours);
+  out.k_used.assign(n, 0);
+  if (method == Method::kJet) {
+    out.k1.assign(n, 0.0f);
+    out.k2.assign(n, 0.0f);
+    out.dir1.assign(n, glm::vec3(0.0f));
+    out.shape.assign(n, std::array<float, 6>{});
+  }
+}
+
+// Whether n is outside the canonical hemisphere (n.z > 0, then n.y > 0, then n.x > 0).
+bool non_canonical(const glm::dvec3& n) {
+  if (n.z != 0.0) return n.z < 0.0;
+  if (n.y != 0.0) return n.y < 0.0;
+  return n.x < 0.0;
+}
+
+// Offsets from point i to its neighbours, exact for nearby points far from the origin.
+void fill_offsets(const std::vector<glm::dvec3>& positions, std::size_t i,
+                  std::span<const Neighbour> neighbours, std::vector<glm::dvec3>& offsets) {
+  const glm::dvec3 q = positions[i];
+  offsets.resize(neighbours.size());
+  for (std::size_t j = 0; j < neighbours.size(); ++j)
+    offsets[j] = positions[neighbours[j].index] - q;
+}
+
+// Offsets below a few ulps of the coordinates are rounding noise.
+double resolution_of(const glm::dvec3& q) {
+  return 8.0 * DBL_EPSILON * std::max({std::abs(q.x), std::abs(q.y), std::abs(q.z)});
+}
+
+// Fits point i of `positions` from its neighbourhood (which includes the point) and stores the
+// result as estimate o of `out`.
+void estimate_point(const std::vector<glm::dvec3>& positions, std::size_t i, std::size_t o,
+                    std::span<const Neighbour> neighbours, const NormalOptions& options,
+                    std::vector<glm::dvec3>& offsets, SurfaceEstimates& out) {
+  const std::size_t n = neighbours.size();
+  fill_offsets(positions, i, neighbours, offsets);
+  const PcaFrame frame = fit_pca(offsets, resolution_of(positions[i]), options.solver);
+  out.k_used[o] = static_cast<std::uint16_t>(std::min<std::size_t>(n, 65535));
+  out.status[o] = frame.status;
+  if (frame.status != EstimateStatus::kOk) return;
+  out.variation[o] = static_cast<float>(frame.variation);
+  if (options.method == Method::kPca) {
+    out.normal[o] = glm::vec3(non_canonical(frame.normal) ? -frame.normal : frame.normal);
+    return;
+  }
+  JetFit jet = fit_jet(offsets, frame, options.jet);
+  out.status[o] = jet.status;
+  if (non_canonical(jet.normal)) {
+    jet.normal = -jet.normal;
+    jet.shape = {-jet.shape.xx, -jet.shape.xy, -jet.shape.xz,
+                 -jet.shape.yy, -jet.shape.yz, -jet.shape.zz};
+    std::swap(jet.k1, jet.k2);
+    jet.k1 = -jet.k1, jet.k2 = -jet.k2;
+    std::swap(jet.dir1, jet.dir2);
+  }
+  out.normal[o] = glm::vec3(jet.normal);
+  if (jet.status != EstimateStatus::kOk) return;
+  out.k1[o] = static_cast<float>(jet.k1);
+  out.k2[o] = static_cast<float>(jet.k2);
+  out.dir1[o] = glm::vec3(jet.dir1);
+  const SymMat3& s = jet.shape;
+  out.shape[o] = {float(s.xx), float(s.xy), float(s.xz), float(s.yy), float(s.yz), float(s.zz)};
+}
+
+// The k nearest neighbours of q (within options.radius if > 0), sorted by (dist2, index), from a
+// single tree query. Large neighbourhoods come from a radius query sized by the 16th
+// neighbour's distance, cut to k: the same points in the same order (both sort by
+// (dist2, index)), found faster because the kNN result set's insertion costs O(k) per candidate.
+void query(const KdTree& tree, const glm::dvec3& q, int k, const NormalOptions& options,
+           std::vector<Neighbour>& out) {
+  const double cap =
+      options.radius > 0.0 ? options.radius : std::numeric_limits<double>::infinity();
+  tree.hybrid(q, std::min(k, kLargeK), cap, out);
+  if (k <= kLargeK || out.size() < std::size_t(kLargeK)) return;
+  const double r16 = std::sqrt(double(out[15].dist2));
+  double r = std::min(cap, 1.25 * r16 * std::sqrt(double(k) / 16.0));
+  if (!(r > 0.0)) {  // duplicates: no usable scale
+    tree.hybrid(q, k, cap, out);
+    return;
+  }
+  for (;;) {
+    tree.radius(q, r, out);
+    if (out.size() >= std::size_t(k)) {
+      out.resize(std::size_t(k));
+      return;
+    }
+    if (r >= cap || out.size() == tree.size()) return;
+    r = std::min(cap, 1.5 * r);
+  }
+}
+
+bool before(const Neighbour& a, const Neighbour& b) {
+  return a.dist2 < b.dist2 || (a.dist2 == b.dist2 && a.index < b.index);
+}
+
+// Exact neighbourhoods of groups of nearby queries from one shared candidate list. A group
+// starts at an unclaimed point p0 with a tree query, which gives its k-th neighbour distance d;
+// its unclaimed neighbours within kGroupReach d (up to kGroupSize - 1) join it, and one radius
+// query around p0 with R = max over members of (kGroupMargin d' + |p - p0|), d' scaled to the
+// member's k, lists candidates. Each member takes its k nearest candidates by the tree's own
+// float distance (KdTree::dist2: ((dx*dx + dy*dy) + dz*dz) on float offsets from the tree's
+// centre); that is its exact answer when the triangle inequality shows that nothing outside the
+// list can be nearer (e + |p - p0| < R, e its k-th distance), and otherwise it gets its own tree
+// query. So every point's neighbourhood equals KdTree::hybrid's exactly, whichever thread and
+// group computes it, and results stay bitwise independent of the schedule. Points are claimed
+// through `claimed` (pre-set entries are skipped).
+class GroupSearch {
+ public:
+  GroupSearch(const KdTree& tree, const std::vector<glm::dvec3>& positions,
+              const NormalOptions& options, std::vector<std::atomic<std::uint8_t>>& claimed)
+      : tree_(tree),
+        pos_(positions),
+        options_(options),
+        claimed_(claimed),
+        centre_(tree.centre()),
+        cap_(options.radius > 0.0 ? options.radius : std::numeric_limits<double>::infinity()),
+        cap2_(options.radius > 0.0 ? float(options.radius * options.radius)
+                                   : std::numeric_limits<float>::infinity()) {}
+
+  // For every unclaimed i in `points` (and the neighbours it takes into its group), calls
+  // f(i, the k_of(i) nearest neighbours of point i).
+  template <class KOf, class F>
+  void run(std::span<const std::uint32_t> points, KOf k_of, F&& f) {
+    for (const std::uint32_t i0 : points) {
+      if (!claim(i0)) continue;
+      const int k0 = k_of(i0);
+      query(tree_, pos_[i0], k0, options_, first_);
+      f(i0, std::span<const Neighbour>(first_));
+      if (first_.size() < std::size_t(k0) || k0 <= 0) continue;  // small cloud or capped
+      const double d0 = std::sqrt(double(first_.back().dist2));
+      if (!(d0 > 0.0) || k0 <= kLargeK) continue;  // small k: plain queries are faster
+      // Members (nearest first) and the candidate radius.
+      members_.clear();
+      double radius = 0.0;
+      for (const Neighbour& nb : first_) {
+        if (members_.size() + 1 >= kGroupSize) break;
+        const double delta = std::sqrt(double(nb.dist2));  // float dist2 is symmetric
+        if (!(delta <= kGroupReach * d0)) break;
+        if (nb.index == i0 || !claim(nb.index)) continue;
+        members_.push_back(nb.index);
+        const double dk =
+            std::min(cap_, kGroupMargin * d0 * std::sqrt(double(k_of(nb.index)) / double(k0)));
+        radius = std::max(radius, dk + delta);
+      }
+      if (members_.empty()) continue;
+      tree_.radius(pos_[i0], radius, candidates_);
+      const std::size_t m = candidates_.size();
+      cx_.resize(m), cy_.resize(m), cz_.resize(m), cd2_.resize(m);
+      for (std::size_t j = 0; j < m; ++j) {
+        const glm::vec3 c = local(pos_[candidates_[j].index]);
+        cx_[j] = c.x, cy_[j] = c.y, cz_[j] = c.z;
+      }
+      const glm::vec3 l0 = local(pos_[i0]);
+      for (const std::uint32_t i : members_) {
+        const std::size_t k = std::size_t(k_of(i));
+        const glm::vec3 q = local(pos_[i]);
+        for (std::size_t j = 0; j < m; ++j) {  // FLANN's L2_3D: diff = query - point
+          const float dx = q.x - cx_[j], dy = q.y - cy_[j], dz = q.z - cz_[j];
+          float d2 = 0.0f;
+          d2 += dx * dx;
+          d2 += dy * dy;
+          d2 += dz * dz;
+          cd2_[j] = d2;
+        }
+        result_.clear();
+        for (std::size_t j = 0; j < m; ++j)
+          if (cd2_[j] <= cap2_) result_.push_back(Neighbour{candidates_[j].index, cd2_[j]});
+        if (result_.size() > k) {
+          std::nth_element(result_.begin(), result_.begin() + std::ptrdiff_t(k), result_.end(),
+                           before);
+          result_.resize(k);
+        }
+        std::sort(result_.begin(), result_.end(), before);
+        // The k-th distance, or the cap when fewer are within it.
+        const double e = result_.size() == k ? std::sqrt(double(result_.back().dist2)) : cap_;
+        const double delta = std::sqrt(double(dist2(q, l0)));
+        if (e + delta < radius * (1.0 - 1e-5)) {
+          f(i, std::span<const Neighbour>(result_));
+        } else {
+          query(tree_, pos_[i], int(k), options_, first_);
+          f(i, std::span<const Neighbour>(first_));
+        }
+      }
+    }
+  }
+
+ private:
+  // Offsets from the tree's centre as the tree stores them.
+  glm::vec3 local(const glm::dvec3& p) const {
+    return glm::vec3(float(p.x - centre_.x), float(p.y - centre_.y), float(p.z - centre_.z));
+  }
+  static float dist2(const glm::vec3& a, const glm::vec3& b) {
+    const float dx = a.x - b.x, dy = a.y - b.y, dz = a.z - b.z;
+    float d2 = 0.0f;
+    d2 += dx * dx;
+    d2 += dy * dy;
+    d2 += dz * dz;
+    return d2;
+  }
+
+  bool claim(std::uint32_t i) {
+    return claimed_[i].load(std::memory_order_relaxed) == 0 &&
+           claimed_[i].exchange(1, std::memory_order_relaxed) == 0;
+  }
+
+  const KdTree& tree_;
+  const std::vector<glm::dvec3>& pos_;
+  const NormalOptions& options_;
+  std::vector<std::atomic<std::uint8_t>>& claimed_;
+  glm::dvec3 centre_;
+  double cap_;
+  float cap2_;
+  std::vector<Neighbour> first_, candidates_, result_;
+  std::vector<std::uint32_t> members_;
+  std::vector<float> cx_, cy_, cz_, cd2_;
+};
+
+// The points the fits run over: those a tree was built over, the order to visit them in, and
+// where each one's estimate goes.
+struct Space {
+  const std::vector<glm::dvec3>& pos;
+  const KdTree& tree;
+  std::vector<std::uint32_t> visit;             // indices into pos, space-filling-curve order
+  const std::vector<std::uint32_t>* out_index;  // pos index -> estimate index; null: the same
+  std::size_t out(std::size_t i) const { return out_index ? (*out_index)[i] : i; }
+};
+
+// Fills `out` (allocated) for every point; k_of(i) is the neighbourhood size of pos index i.
+template <class KOf>
+void estimate_all(const Space& space, const NormalOptions& options, KOf k_of,
+                  SurfaceEstimates& out) {
+  const std::size_t n = space.pos.size();
+  std::vector<std::atomic<std::uint8_t>> claimed(n);
+  parallel_for(n, kGrain, [&](std::size_t begin, std::size_t end) {
+    std::vector<glm::dvec3> offsets;
+    GroupSearch search(space.tree, space.pos, options, claimed);
+    search.run(std::span<const std::uint32_t>(space.visit).subspan(begin, end - begin), k_of,
+               [&](std::size_t i, std::span<const Neighbour> neighbours) {
+                 estimate_point(space.pos, i, space.out(i), neighbours, options, offsets, out);
+               });
+  });
+}
+
+}  // namespace
+
+namespace {
+std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& options);
+}  // namespace
+
+glm::vec3 SurfaceEstimates::dir2(std::size_t i) const { return glm::cross(normal[i], dir1[i]); }
+
+glm::mat3 SurfaceEstimates::shape_operator(std::size_t i) const {
+  const std::array<float, 6>& s = shape[i];
+  return glm::mat3(s[0], s[1], s[2], s[1], s[3], s[4], s[2], s[4], s[5]);
+}
+
+void SurfaceEstimates::flip(std::size_t i) {
+  if (has_curvature()) {
+    const glm::vec3 d2 = dir2(i);
+    const float a = k1[i];
+    k1[i] = -k2[i];
+    k2[i] = -a;
+    dir1[i] = d2;
+    for (float& x : shape[i]) x = -x;
+  }
+  normal[i] = -normal[i];
+}
+
+std::array<std::size_t, 5> SurfaceEstimates::status_counts() const {
+  std::array<std::size_t, 5> counts{};
+  for (EstimateStatus s : status) ++counts[static_cast<std::size_t>(s)];
+  return counts;
+}
+
+SurfaceEstimates estimate_normals(const PointCloud& cloud, const NormalOptions& options,
+                                  const KdTree* tree) {
+  check_options(options);
+  const std::size_t n = cloud.size();
+  SurfaceEstimates out;
+  if (tree) {
+    check_tree(cloud, *tree);
+    allocate(out, n, options.method);
+    const Space space{cloud.positions, *tree, spatial_order(cloud.positions), nullptr};
+    if (options.k > 0)
+      estimate_all(
+          space, options, [k = options.k](std::size_t) { return k; }, out);
+    else
+      estimate_all(
+          space, options, [k = scales(space, options)](std::size_t i) { return int(k[i]); }, out);
+    return out;
+  }
+  // Own tree: over the points in space-filling-curve order, so that neighbours are close in
+  // memory too; the tree build (sequential) overlaps with the allocation of the results.
+  const std::vector<std::uint32_t> order = spatial_order(cloud.positions);
+  std::vector<glm::dvec3> sorted(n);
+  std::vector<std::uint32_t> identity(n);
+  parallel_for(n, 4096, [&](std::size_t b, std::size_t e) {
+    for (std::size_t t = b; t < e; ++t) {
+      sorted[t] = cloud.positions[order[t]];
+      identity[t] = static_cast<std::uint32_t>(t);
+    }
+  });
+  KdTree own;
+  tbb::parallel_invoke([&] { own = KdTree(sorted); }, [&] { allocate(out, n, options.method); });
+  const Space space{sorted, own, std::move(identity), &order};
+  if (options.k > 0)
+    estimate_all(
+        space, options, [k = options.k](std::size_t) { return k; }, out);
+  else
+    estimate_all(
+        space, options, [k = scales(space, options)](std::size_t i) { return int(k[i]); }, out);
+  return out;
+}
+
+SurfaceEstimates estimate_normals(const PointCloud& cloud, std::span<const std::uint16_t> k,
+                                  const NormalOptions& options, const KdTree& tree) {
+  check_tree(cloud, tree);
+  if (k.size() != cloud.size())
+    throw std::invalid_argument("estimate_normals: one neighbourhood size per point expected");
+  NormalOptions o = options;
+  o.k = 1;
+  check_options(o);
+  SurfaceEstimates out;
+  allocate(out, cloud.size(), options.method);
+  const Space space{cloud.positions, tree, spatial_order(cloud.positions), nullptr};
+  estimate_all(
+      space, options, [&](std::size_t i) { return int(k[i]); }, out);
+  return out;
+}
+
+std::vector<std::uint16_t> select_scales(const PointCloud& cloud, const NormalOptions& options,
+                                         const KdTree& tree) {
+  check_tree(cloud, tree);
+  NormalOptions o = options;
+  o.k = 0;
+  check_options(o);
+  return scales(Space{cloud.positions, tree, spatial_order(cloud.positions), nullptr}, options);
+}
+
+namespace {
+
+// Neighbourhood sizes per pos index of `space` (see select_scales).
+std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& options) {
+  const ScaleOptions& so = options.scale;
+  const std::vector<glm::dvec3>& pos = space.pos;
+  const KdTree& tree = space.tree;
+  const std::vector<std::uint32_t>& order = space.visit;
+  const std::size_t n = pos.size();
+  if (n == 0) return {};
+
+  // Seeds: every seed_stride-th point along the space-filling curve.
+  const std::size_t stride = std::size_t(so.seed_stride);
+  const std::size_t seeds = (n - 1) / stride + 1;
+  std::vector<glm::dvec3> seed_pos(seeds);
+  for (std::size_t s = 0; s < seeds; ++s) seed_pos[s] = pos[order[s * stride]];
+  const KdTree seed_tree(seed_pos);
+
+  // 1. At every seed: noise variance (jet residual over kNoiseScale neighbours), squared
+  // curvature k1^2 + k2^2 and density (jet and k-th neighbour distance over kModelScale).
+  const int k_noise = std::clamp(kNoiseScale, so.k_min, so.k_max);
+  const int k_model = std::max(k_noise, std::clamp(kModelScale, so.k_min, so.k_max));
+  std::vector<double> noise(seeds, -1.0), curv2(seeds, -1.0), density(seeds, -1.0);
+  parallel_for(seeds, kGrain, [&](std::size_t begin, std::size_t end) {
+    Workspace ws;
+    for (std::size_t s = begin; s < end; ++s) {
+      const std::size_t i = order[s * stride];
+      query(tree, pos[i], k_model, options, ws.neighbours);
+      fill_offsets(pos, i, ws.neighbours, ws.offsets);
+      const double res = resolution_of(pos[i]);
+      const std::span<const glm::dvec3> all(ws.offsets);
+      const std::span<const glm::dvec3> inner =
+          all.first(std::min<std::size_t>(all.size(), k_noise));
+      JetStats stats;
+      const JetFit jn = fit_jet(inner, fit_pca(inner, res, options.solver), JetOptions{}, &stats);
+      if (jn.status == EstimateStatus::kOk && stats.dof >= 4.0) noise[s] = stats.residual_variance;
+      const JetFit jm = fit_jet(all, fit_pca(all, res, options.solver));
+      if (jm.status == EstimateStatus::kOk) curv2[s] = jm.k1 * jm.k1 + jm.k2 * jm.k2;
+      const double r2 = ws.neighbours.empty() ? 0.0 : double(ws.neighbours.back().dist2);
+      if (r2 > 0.0 && all.size() >= 3) density[s] = double(all.size()) / (std::numbers::pi * r2);
+    }
+  });
+
+  // 2. Medians over nearby seeds, then the neighbourhood that balances the variance of the
+  // normal, 8 sigma^2 / (pi rho h^4), against a bias growing like kappa^2 h^2:
+  // h* = C (sigma^2 / (rho kappa^4))^(1/8), k* = pi rho h*^2.
+  NeighbourTable near_seeds;
+  seed_tree.knn_self(kSmoothSeeds, SelfMatch::kInclude, near_seeds);
+  const bool jet = options.method == Method::kJet;
+  const double c_h = jet ? so.jet_constant : so.pca_constant;
+  std::vector<std::uint16_t> seed_k(seeds, std::uint16_t(so.k_min));
+  parallel_for(seeds, kGrain, [&](std::size_t begin, std::size_t end) {
+    std::vector<double> v;
+    auto median = [&](const std::vector<double>& x, std::span<const std::uint32_t> near) {
+      v.clear();
+      for (std::uint32_t j : near)
+        if (x[j] >= 0.0) v.push_back(x[j]);
+      if (v.empty()) return -1.0;
+      std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+      return v[v.size() / 2];
+    };
+    for (std::size_t s = begin; s < end; ++s) {
+      const auto near = near_seeds.indices(s);
+      const double sigma2 = median(noise, near), kappa2 = median(curv2, near),
+                   rho = median(density, near);
+      if (sigma2 < 0.0 || rho <= 0.0) continue;  // keep k_min
+      double k = so.k_max;
+      if (kappa2 > 0.0) {
+        const double h = jet ? c_h * std::pow(sigma2 / (rho * kappa2 * kappa2), 1.0 / 8.0)
+                             : c_h * std::pow(sigma2 / (rho * kappa2), 1.0 / 6.0);
+        k = std::numbers::pi * rho * h * h;
+      }
+      seed_k[s] = std::uint16_t(std::clamp(k, double(so.k_min), double(so.k_max)) + 0.5);
+    }
+  });
+
+  // 3. Every point: the geometric median of the sizes chosen at its nearest seeds.
+  std::vector<std::uint16_t> k(n);
+  parallel_for(n, kGrain, [&](std::size_t begin, std::size_t end) {
+    std::vector<Neighbour> near;
+    std::vector<std::uint16_t> v;
+    for (std::size_t i = begin; i < end; ++i) {
+      seed_tree.knn(pos[i], kSpreadSeeds, near);
+      v.clear();
+      for (const Neighbour& nb : near) v.push_back(seed_k[nb.index]);
+      std::sort(v.begin(), v.end());
+      const std::size_t m = v.size();
+      k[i] =
+          m % 2 ? v[m / 2] : std::uint16_t(std::lround(std::sqrt(double(v[m / 2 - 1]) * v[m / 2])));
+    }
+  });
+  return k;
+}
+
+}  // namespace
+
+}  // namespace speclink

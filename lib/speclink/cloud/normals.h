@@ -1,0 +1,107 @@
+// Normals, curvature and shape operators of a whole point cloud (METHOD.md section 7), from the
+// k nearest neighbours of each point: local PCA, optionally refined by a quadric (jet) fit, with
+// a per-point status, and automatic per-point neighbourhood sizes (k = 0).
+//
+// Signs follow cloud/local_fit.h (S = dn/dx of the normal as oriented; outward sphere: k = +1/r).
+// The normals returned here are unoriented: each is put in the canonical hemisphere n.z > 0
+// (n.y > 0 when n.z == 0, then n.x > 0), with its curvature and shape operator to match. Orient
+// them with cloud/orientation.h.
+//
+// Parallel over points with TBB; every point's estimate depends only on its neighbourhood, so
+// results are bitwise identical for any thread count. Neighbourhoods are exact kNN (ties by
+// index, KdTree's float distance), found in space-filling-curve order; for k > 128 groups of
+// nearby points share one radius query (same neighbours, fewer tree searches).
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include <glm/mat3x3.hpp>
+#include <glm/vec3.hpp>
+
+#include "speclink/cloud/kd_tree.h"
+#include "speclink/cloud/local_fit.h"
+#include "speclink/cloud/point_cloud.h"
+
+namespace speclink {
+
+// Automatic neighbourhood sizes (NormalOptions::k == 0); see select_scales.
+struct ScaleOptions {
+  int k_min = 8;    // smallest neighbourhood, including the point
+  int k_max = 512;  // largest
+  // C in the optimal radius h* (see select_scales), per method; calibrated on tori and spheres
+  // with 0.125% and 0.6% noise, uniform and non-uniform density, 20k and 50k points.
+  double jet_constant = 3.3;
+  double pca_constant = 5.5;
+  int seed_stride = 4;  // the local estimates are made at every seed_stride-th point (in
+                        // space-filling-curve order) and carried to the others; 1 = all points
+};
+
+struct NormalOptions {
+  enum class Method : std::uint8_t {
+    kPca,  // smallest-eigenvalue eigenvector of the neighbourhood covariance; no curvature
+    kJet,  // PCA frame refined by the quadric fit; curvature and shape operator
+  };
+  Method method = Method::kJet;
+  int k = 0;            // neighbourhood size including the point itself; 0 = automatic
+  double radius = 0.0;  // > 0: neighbours farther than this are left out (hybrid search)
+  ScaleOptions scale;   // used when k == 0
+  JetOptions jet;       // used by kJet
+  EigenSolver solver = EigenSolver::kAuto;
+};
+
+struct SurfaceEstimates {
+  NormalOptions::Method method = NormalOptions::Method::kJet;
+  // Per point. Values without a valid estimate are 0 (see status), never NaN.
+  std::vector<glm::vec3> normal;            // unit where has_normal(status)
+  std::vector<float> variation;             // PCA surface variation l0 / (l0 + l1 + l2)
+  std::vector<float> k1, k2;                // kJet only (else empty): k1 >= k2, 0 unless kOk
+  std::vector<glm::vec3> dir1;              // kJet only: unit direction of k1, 0 unless kOk
+  std::vector<std::array<float, 6>> shape;  // kJet only: S = dn/dx as xx xy xz yy yz zz
+  std::vector<EstimateStatus> status;
+  std::vector<std::uint16_t> k_used;  // neighbours used, including the point itself
+
+  std::size_t size() const { return status.size(); }
+  bool has_curvature() const { return !k1.empty(); }
+  // The direction of k2: cross(normal, dir1), so that (dir1, dir2, normal) is right-handed.
+  glm::vec3 dir2(std::size_t i) const;
+  glm::mat3 shape_operator(std::size_t i) const;
+  float mean_curvature(std::size_t i) const { return 0.5f * (k1[i] + k2[i]); }
+  float gaussian_curvature(std::size_t i) const { return k1[i] * k2[i]; }
+  // Reverses point i's normal and everything that depends on its sign: S -> -S,
+  // (k1, k2) -> (-k2, -k1), dir1 -> the old dir2 (so dir2 becomes the old dir1).
+  void flip(std::size_t i);
+  // How many points have each status, indexed by the enum's value.
+  std::array<std::size_t, 5> status_counts() const;
+};
+
+// Estimates every point of `cloud`. `tree` must have been built over cloud.positions; when null
+// one is built. Throws std::invalid_argument for k < 0, k > 65535, a negative or NaN radius, or
+// a tree of the wrong size.
+SurfaceEstimates estimate_normals(const PointCloud& cloud, const NormalOptions& options = {},
+                                  const KdTree* tree = nullptr);
+
+// The same with a given neighbourhood size per point (options.k is ignored).
+SurfaceEstimates estimate_normals(const PointCloud& cloud, std::span<const std::uint16_t> k,
+                                  const NormalOptions& options, const KdTree& tree);
+
+// Per-point neighbourhood sizes for options.method, as estimate_normals uses them when
+// options.k == 0 (METHOD.md section 7). A plug-in rule in the spirit of Mitra & Nguyen (2003):
+// the normal's error is noise variance, 8 sigma^2 / (pi rho h^4) for a fit over radius h at
+// density rho, plus a curvature bias, growing like kappa h for PCA and like kappa^2 h^2 for the
+// jet (whose quadric absorbs the first-order term; its bias really comes from third derivatives,
+// for which kappa^2 stands in, as for curvature that varies over about its own radius).
+// Minimising their sum gives
+//     PCA: h* = C (sigma^2 / (rho kappa^2))^(1/6),   jet: h* = C (sigma^2 / (rho kappa^4))^(1/8),
+// and k* = pi rho h*^2, clamped to [k_min, k_max]. At every seed_stride-th point (seeds) sigma^2
+// is the residual variance of a jet over 32 neighbours, kappa^2 = k1^2 + k2^2 and rho come from
+// a jet over 64; each is replaced by its median over the 16 nearest seeds, and every point takes
+// the geometric median of the k* of its 8 nearest seeds. Noisy clouds get large neighbourhoods,
+// clean curved regions small ones (8 to 20 on noise-free tori and spheres).
+std::vector<std::uint16_t> select_scales(const PointCloud& cloud, const NormalOptions& options,
+                                         const KdTree& tree);
+
+}  // namespace speclink

@@ -1,0 +1,56 @@
+// Consistent orientation of estimated normals (METHOD.md section 7): towards the sensor that
+// captured each point, towards one viewpoint, or by propagation over a minimum spanning tree of
+// the kNN graph (Hoppe et al. 1992, "Surface reconstruction from unorganized points").
+//
+// Reversing a normal reverses everything that depends on its sign (SurfaceEstimates::flip):
+// S -> -S and (k1, k2) -> (-k2, -k1), so a sphere oriented outward has k1 = k2 = +1/r and
+// oriented inward -1/r (see cloud/local_fit.h). Points without a normal are left alone.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <span>
+
+#include <glm/vec3.hpp>
+
+#include "speclink/cloud/kd_tree.h"
+#include "speclink/cloud/normals.h"
+#include "speclink/cloud/point_cloud.h"
+
+namespace speclink {
+
+struct OrientOptions {
+  enum class Method : std::uint8_t {
+    kNone,       // leave the normals as estimated (canonical hemisphere n.z > 0)
+    kSensor,     // towards each point's sensor (PointCloud::scans / scan_of_point): a
+                 // Sensor::kPoint towards its origin, a kDirection along its direction; points
+                 // whose scan has no sensor are left alone (counted as unoriented)
+    kViewpoint,  // every normal towards `viewpoint`
+    kMst,        // propagation along a minimum spanning tree of the symmetric kNN graph with
+                 // edge weights 1 - |n_i . n_j|, from the highest point (max z; ties: lowest
+                 // index) of each connected component, whose normal is turned to n.z >= 0
+  };
+  Method method = Method::kMst;
+  glm::dvec3 viewpoint{0.0};  // kViewpoint
+  int k = 10;                 // kMst: neighbours per point in the graph (the point excluded)
+};
+
+struct OrientReport {
+  std::size_t flipped = 0;     // normals reversed
+  std::size_t unoriented = 0;  // normals the method could not orient (no sensor; on the
+                               // sensor's or viewpoint's plane, n . (v - p) == 0)
+  std::size_t components = 0;  // kMst: connected components (points with a normal only)
+};
+
+// Orients `estimates` (made over `cloud`) in place. `tree` must be built over cloud.positions
+// (kMst only; built when null). Deterministic: sequential where order matters, ties broken by
+// index. Throws std::invalid_argument on size mismatches or k < 1 for kMst.
+OrientReport orient_normals(const PointCloud& cloud, SurfaceEstimates& estimates,
+                            const OrientOptions& options, const KdTree* tree = nullptr);
+
+// The same for bare normals (one per point, e.g. PointCloud::normals); zero normals count as
+// missing.
+OrientReport orient_normals(const PointCloud& cloud, std::span<glm::vec3> normals,
+                            const OrientOptions& options, const KdTree* tree = nullptr);
+
+}  // namespace speclink

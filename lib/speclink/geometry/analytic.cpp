@@ -1,0 +1,176 @@
+#include "speclink/geometry/analytic.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include <glm/geometric.hpp>
+#include <glm/matrix.hpp>
+
+namespace speclink {
+namespace {
+
+bool finite(const glm::dvec3& v) {
+  return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
+}
+
+// Frame (u, v, w) with w = unit(n).
+void orthonormal_frame(const glm::dvec3& n, glm::dvec3& u, glm::dvec3& v, glm::dvec3& w) {
+  w = glm::normalize(n);
+  const glm::dvec3 a = std::abs(w.x) < 0.9 ? glm::dvec3(1, 0, 0) : glm::dvec3(0, 1, 0);
+  u = glm::normalize(glm::cross(a, w));
+  v = glm::cross(w, u);
+}
+
+// Real roots of a t^2 + 2 bh t + c = 0 in ascending order (numerically stable form).
+int solve_quadratic(double a, double bh, double c, std::array<double, 2>& t) {
+  if (a <= 0.0) return 0;  // a = |e|^2 >= 0; 0: the ray is parallel (no proper intersection)
+  const double disc = bh * bh - a * c;
+  if (disc < 0.0) return 0;
+  const double q = -(bh + std::copysign(std::sqrt(disc), bh));
+  if (q == 0.0) {  // bh == 0 and disc == 0: c == 0, tangent at the origin
+    t[0] = 0.0;
+    return 1;
+  }
+  double t0 = q / a, t1 = c / q;
+  if (t0 > t1) std::swap(t0, t1);
+  t[0] = t0;
+  t[1] = t1;
+  return 2;
+}
+
+}  // namespace
+
+AnalyticShape::AnalyticShape(Kind kind, const glm::dmat3& linear, const glm::dvec3& offset)
+    : kind_(kind), linear_(linear), offset_(offset) {
+  const double det = glm::determinant(linear);
+  if (!std::isfinite(det) || det == 0.0 || !finite(offset) || !finite(linear[0]) ||
+      !finite(linear[1]) || !finite(linear[2]))
+    throw std::invalid_argument("AnalyticShape: singular or non-finite transform");
+  inv_linear_ = glm::inverse(linear);
+  normal_matrix_ = glm::transpose(inv_linear_);
+}
+
+AnalyticShape AnalyticShape::sphere(const glm::dvec3& centre, double radius) {
+  return AnalyticShape(Kind::kSphere, glm::dmat3(radius), centre);
+}
+
+AnalyticShape AnalyticShape::quad(const glm::dvec3& corner, const glm::dvec3& e1,
+                                  const glm::dvec3& e2) {
+  const glm::dvec3 c = glm::cross(e1, e2);
+  const double len = glm::length(c);
+  // The third column only fixes the normal direction; any length works, use a comparable one.
+  const glm::dvec3 w = len > 0.0 ? c / std::sqrt(len) : glm::dvec3(0.0);
+  return AnalyticShape(Kind::kQuad, glm::dmat3(0.5 * e1, 0.5 * e2, w), corner + 0.5 * (e1 + e2));
+}
+
+AnalyticShape AnalyticShape::disk(const glm::dvec3& centre, const glm::dvec3& normal,
+                                  double radius) {
+  glm::dvec3 u, v, w;
+  orthonormal_frame(normal, u, v, w);
+  return AnalyticShape(Kind::kDisk, glm::dmat3(radius * u, radius * v, radius * w), centre);
+}
+
+AnalyticShape AnalyticShape::cylinder(const glm::dvec3& centre, const glm::dvec3& axis,
+                                      double radius, double half_height) {
+  glm::dvec3 u, v, w;
+  orthonormal_frame(axis, u, v, w);
+  return AnalyticShape(Kind::kCylinder, glm::dmat3(radius * u, radius * v, half_height * w),
+                       centre);
+}
+
+int AnalyticShape::local_roots(const Ray& ray, std::array<double, 2>& t) const {
+  const glm::dvec3 y0 = inv_linear_ * (ray.origin - offset_);
+  const glm::dvec3 e = inv_linear_ * ray.dir;
+  switch (kind_) {
+    case Kind::kSphere:
+      return solve_quadratic(glm::dot(e, e), glm::dot(y0, e), glm::dot(y0, y0) - 1.0, t);
+    case Kind::kCylinder:
+      return solve_quadratic(e.x * e.x + e.y * e.y, y0.x * e.x + y0.y * e.y,
+                             y0.x * y0.x + y0.y * y0.y - 1.0, t);
+    case Kind::kQuad:
+    case Kind::kDisk:
+      if (e.z == 0.0) return 0;  // parallel to the plane
+      t[0] = -y0.z / e.z;
+      return std::isfinite(t[0]) ? 1 : 0;
+  }
+  return 0;
+}
+
+std::optional<HitRecord> AnalyticShape::intersect(const Ray& ray) const {
+  std::array<double, 2> roots{};
+  const int count = local_roots(ray, roots);
+  const glm::dvec3 y0 = inv_linear_ * (ray.origin - offset_);
+  const glm::dvec3 e = inv_linear_ * ray.dir;
+  for (int i = 0; i < count; ++i) {
+    const double t = roots[i];
+    if (!(t > ray.tnear && t < ray.tfar)) continue;
+    const glm::dvec3 y = y0 + t * e;
+    bool inside = true;
+    switch (kind_) {
+      case Kind::kSphere:
+        break;
+      case Kind::kCylinder:
+        inside = std::abs(y.z) <= 1.0;
+        break;
+      case Kind::kQuad:
+        inside = std::abs(y.x) <= 1.0 && std::abs(y.y) <= 1.0;
+        break;
+      case Kind::kDisk:
+        inside = y.x * y.x + y.y * y.y <= 1.0;
+        break;
+    }
+    if (!inside) continue;
+    HitRecord hit;
+    hit.t = t;
+    hit.p = ray.origin + t * ray.dir;
+    normal_and_shape(hit.p, hit.ng, hit.dn_dp);
+    hit.ns = hit.ng;
+    return hit;
+  }
+  return std::nullopt;
+}
+
+bool AnalyticShape::occluded(const Ray& ray) const { return intersect(ray).has_value(); }
+
+void AnalyticShape::normal_and_shape(const glm::dvec3& p, glm::dvec3& n, glm::dmat3& dn_dp) const {
+  const glm::dvec3 y = inv_linear_ * (p - offset_);
+  glm::dvec3 grad(0.0, 0.0, 1.0);
+  glm::dmat3 hess(0.0);
+  switch (kind_) {
+    case Kind::kSphere:
+      grad = 2.0 * y;
+      hess = glm::dmat3(2.0);
+      break;
+    case Kind::kCylinder:
+      grad = {2.0 * y.x, 2.0 * y.y, 0.0};
+      hess[0][0] = hess[1][1] = 2.0;
+      break;
+    case Kind::kQuad:
+    case Kind::kDisk:
+      break;
+  }
+  const glm::dvec3 big_n = normal_matrix_ * grad;
+  const double len = glm::length(big_n);
+  if (!(len > 0.0)) {  // the centre of a sphere or the axis of a cylinder: no normal
+    n = glm::dvec3(0.0);
+    dn_dp = glm::dmat3(0.0);
+    return;
+  }
+  n = big_n / len;
+  dn_dp = tangent_shape_operator(normal_matrix_ * hess * inv_linear_, len, n, n);
+}
+
+Aabb AnalyticShape::bounds() const {
+  const double zext = (kind_ == Kind::kQuad || kind_ == Kind::kDisk) ? 0.0 : 1.0;
+  // |A| applied to the local half-extents gives the exact box of the transformed local box.
+  glm::dvec3 half(0.0);
+  for (int r = 0; r < 3; ++r)
+    half[r] = std::abs(linear_[0][r]) + std::abs(linear_[1][r]) + zext * std::abs(linear_[2][r]);
+  const double pad =
+      1e-9 * (std::max({half.x, half.y, half.z}) +
+              std::max({std::abs(offset_.x), std::abs(offset_.y), std::abs(offset_.z)}));
+  return {offset_ - half - pad, offset_ + half + pad};
+}
+
+}  // namespace speclink

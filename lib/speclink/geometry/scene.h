@@ -1,0 +1,60 @@
+// One Embree scene holding any mix of analytic shapes, triangle meshes and splat clouds
+// (docs/architecture.md; METHOD.md sections 2 and 7). Embree stays inside scene.cpp: callers
+// see Ray and HitRecord only. Analytic shapes and splats are Embree user geometry whose
+// callbacks intersect in double against the caller's double ray; triangles are Embree's
+// built-in ones with a filter that re-intersects every candidate in double, so tnear / tfar are
+// honoured exactly for every backend. A geomID table (geomID == object id) dispatches hits to
+// the backend: a closed set, no virtual calls.
+//
+// Build: add objects, then commit() (required before tracing; adding after commit needs another
+// commit). intersect / occluded are const and may be called from many threads at once.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <optional>
+
+#include "speclink/geometry/analytic.h"
+#include "speclink/geometry/hit_record.h"
+#include "speclink/geometry/mesh.h"
+#include "speclink/geometry/splats.h"
+
+namespace speclink {
+
+class Scene {
+ public:
+  Scene();
+  ~Scene();
+  Scene(Scene&&) noexcept;
+  Scene& operator=(Scene&&) noexcept;
+  Scene(const Scene&) = delete;
+  Scene& operator=(const Scene&) = delete;
+
+  // Each returns the new object's id (HitRecord::object_id), 0, 1, 2, ... in order of adding.
+  std::uint32_t add(AnalyticShape shape, std::uint32_t material_id = 0);
+  // Throws std::invalid_argument if mesh.check() fails.
+  std::uint32_t add(TriangleMesh mesh, std::uint32_t material_id = 0);
+  std::uint32_t add(SplatCloud splats, std::uint32_t material_id = 0);
+  // The same disks as Embree's built-in RTC_GEOMETRY_TYPE_ORIENTED_DISC_POINT: flat shading
+  // (ns = ng, dn_dp = 0), float intersection refined in double, no self-hit handling beyond
+  // tnear. A baseline for benchmarks, not for specular work.
+  std::uint32_t add_embree_discs(SplatCloud splats, std::uint32_t material_id = 0);
+
+  // Builds the BVH. Throws speclink::Error if Embree reports an error.
+  void commit();
+  std::size_t object_count() const;
+  // Bytes Embree currently holds for this scene (BVH and its own buffers).
+  std::size_t embree_memory_bytes() const;
+
+  // Nearest hit with t in (ray.tnear, ray.tfar); nullopt on a miss or before commit().
+  std::optional<HitRecord> intersect(const Ray& ray) const;
+  // Whether anything is hit with t in (ray.tnear, ray.tfar).
+  bool occluded(const Ray& ray) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace speclink

@@ -1,0 +1,282 @@
+#include "speclink/geometry/splats.h"
+
+#include <algorithm>
+#include <limits>
+#include <stdexcept>
+#include <utility>
+
+#include <glm/gtc/matrix_transform.hpp>
+#include <glm/mat3x3.hpp>
+
+#include "speclink/cloud/kd_tree.h"
+#include "speclink/cloud/normals.h"
+#include "speclink/cloud/point_cloud.h"
+#include "speclink/core/parallel.h"
+
+namespace speclink {
+namespace {
+
+glm::dmat3 shape_matrix(const std::array<float, 6>& s) {
+  // glm is column-major; the matrix is symmetric so the layout does not matter.
+  return glm::dmat3(s[0], s[1], s[2], s[1], s[3], s[4], s[2], s[4], s[5]);
+}
+
+bool finite3(const glm::dvec3& v) {
+  return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
+}
+
+std::vector<SplatCloud::Splat> make_splats(std::span<const glm::dvec3> centres,
+                                           std::span<const glm::dvec3> normals,
+                                           std::span<const std::array<float, 6>> shapes) {
+  if (normals.size() != centres.size())
+    throw std::invalid_argument("SplatCloud: need one normal per centre");
+  if (!shapes.empty() && shapes.size() != centres.size())
+    throw std::invalid_argument("SplatCloud: shapes must be empty or one per centre");
+  std::vector<SplatCloud::Splat> splats(centres.size());
+  for (std::size_t i = 0; i < centres.size(); ++i) {
+    const double len = glm::length(normals[i]);
+    if (!finite3(centres[i]) || !finite3(normals[i]) || !(len > 0.0))
+      throw std::invalid_argument("SplatCloud: non-finite centre or zero / non-finite normal");
+    splats[i].centre = centres[i];
+    splats[i].normal = glm::vec3(normals[i] / len);
+    if (!shapes.empty()) {
+      for (float v : shapes[i])
+        if (!std::isfinite(v)) throw std::invalid_argument("SplatCloud: non-finite shape");
+      splats[i].shape = shapes[i];
+    }
+  }
+  return splats;
+}
+
+}  // namespace
+
+SplatCloud SplatCloud::build(std::span<const glm::dvec3> centres,
+                             std::span<const glm::dvec3> normals,
+                             std::span<const std::array<float, 6>> shapes,
+                             const SplatOptions& options) {
+  if (options.k < 1 || !(options.radius_scale > 0.0))
+    throw std::invalid_argument("SplatCloud: need k >= 1 and radius_scale > 0");
+  if (centres.size() < 2) throw std::invalid_argument("SplatCloud: need at least 2 points");
+  SplatCloud cloud;
+  cloud.splats_ = make_splats(centres, normals, shapes);
+  cloud.sort_spatially();
+  std::vector<glm::dvec3> sorted(cloud.size());
+  for (std::size_t i = 0; i < sorted.size(); ++i) sorted[i] = cloud.splats_[i].centre;
+  const KdTree tree(sorted);
+  NeighbourTable table;
+  tree.knn_self(options.k, SelfMatch::kExclude, table);
+  for (std::size_t i = 0; i < cloud.splats_.size(); ++i) {
+    const std::span<const float> d2 = table.dist2s(i);
+    cloud.splats_[i].radius = float(options.radius_scale * std::sqrt(double(d2.back())));
+  }
+  cloud.finish(&tree);
+  return cloud;
+}
+
+SplatCloud SplatCloud::build_with_radii(std::span<const glm::dvec3> centres,
+                                        std::span<const glm::dvec3> normals,
+                                        std::span<const std::array<float, 6>> shapes,
+                                        std::span<const double> radii) {
+  if (radii.size() != centres.size())
+    throw std::invalid_argument("SplatCloud: need one radius per centre");
+  SplatCloud cloud;
+  cloud.splats_ = make_splats(centres, normals, shapes);
+  for (std::size_t i = 0; i < radii.size(); ++i) {
+    if (!(radii[i] > 0.0) || !std::isfinite(radii[i]))
+      throw std::invalid_argument("SplatCloud: radii must be positive");
+    cloud.splats_[i].radius = float(radii[i]);
+  }
+  cloud.sort_spatially();
+  cloud.finish(nullptr);
+  return cloud;
+}
+
+SplatCloud SplatCloud::from_estimates(const PointCloud& cloud, const SurfaceEstimates& estimates,
+                                      const SplatOptions& options) {
+  if (estimates.size() != cloud.size())
+    throw std::invalid_argument("SplatCloud: estimates do not match the cloud");
+  std::vector<glm::dvec3> centres, normals;
+  std::vector<std::array<float, 6>> shapes;
+  std::vector<std::uint32_t> kept;
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    if (!has_normal(estimates.status[i])) continue;
+    kept.push_back(std::uint32_t(i));
+    centres.push_back(cloud.positions[i]);
+    normals.push_back(glm::dvec3(estimates.normal[i]));
+    std::array<float, 6> s{};
+    if (estimates.has_curvature() && estimates.status[i] == EstimateStatus::kOk)
+      s = estimates.shape[i];
+    shapes.push_back(s);
+  }
+  SplatCloud out = build(centres, normals, shapes, options);
+  for (std::uint32_t& s : out.source_) s = kept[s];
+  return out;
+}
+
+void SplatCloud::sort_spatially() {
+  const std::size_t n = splats_.size();
+  glm::dvec3 lo(std::numeric_limits<double>::infinity()), hi(-lo);
+  for (const Splat& s : splats_) {
+    lo = glm::min(lo, s.centre);
+    hi = glm::max(hi, s.centre);
+  }
+  const glm::dvec3 scale = 2097151.0 / glm::max(hi - lo, glm::dvec3(1e-300));
+  auto spread = [](std::uint64_t x) {  // 21 bits -> every third bit
+    x &= 0x1fffff;
+    x = (x | x << 32) & 0x1f00000000ffffULL;
+    x = (x | x << 16) & 0x1f0000ff0000ffULL;
+    x = (x | x << 8) & 0x100f00f00f00f00fULL;
+    x = (x | x << 4) & 0x10c30c30c30c30c3ULL;
+    x = (x | x << 2) & 0x1249249249249249ULL;
+    return x;
+  };
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> keys(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const glm::dvec3 q = (splats_[i].centre - lo) * scale;
+    keys[i] = {spread(std::uint64_t(q.x)) | spread(std::uint64_t(q.y)) << 1 |
+                   spread(std::uint64_t(q.z)) << 2,
+               std::uint32_t(i)};
+  }
+  std::sort(keys.begin(), keys.end());
+  std::vector<Splat> sorted(n);
+  source_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    sorted[i] = splats_[keys[i].second];
+    source_[i] = keys[i].second;
+  }
+  splats_ = std::move(sorted);
+}
+
+void SplatCloud::finish(const KdTree* given_tree) {
+  const std::size_t n = splats_.size();
+  if (n > std::numeric_limits<std::uint32_t>::max() - 1)
+    throw std::invalid_argument("SplatCloud: too many splats");
+  KdTree own_tree;
+  if (!given_tree) {
+    std::vector<glm::dvec3> centres(n);
+    for (std::size_t i = 0; i < n; ++i) centres[i] = splats_[i].centre;
+    own_tree = KdTree(centres);
+  }
+  const KdTree& tree = given_tree ? *given_tree : own_tree;
+  // Each overlapping pair (|p_i - p_j| < r_i + r_j) is found once, from the splat with the
+  // larger radius (ties: the larger index), whose query radius 2 r_i then covers it.
+  auto owns = [&](std::size_t i, std::size_t j) {
+    const float ri = splats_[i].radius, rj = splats_[j].radius;
+    return rj < ri || (rj == ri && j < i);
+  };
+  constexpr std::size_t kGrain = 4096;
+  const std::size_t blocks = n == 0 ? 0 : (n - 1) / kGrain + 1;
+  std::vector<std::vector<std::pair<std::uint32_t, std::uint32_t>>> pairs(blocks);
+  parallel_for(n, kGrain, [&](std::size_t begin, std::size_t end) {
+    std::vector<Neighbour> found;
+    auto& out = pairs[begin / kGrain];
+    for (std::size_t i = begin; i < end; ++i) {
+      const Splat& s = splats_[i];
+      const double ri = s.radius;
+      tree.radius(s.centre, 2.0 * ri * (1.0 + 1e-5), found);
+      for (const Neighbour& nb : found) {
+        if (nb.index == i || !owns(i, nb.index)) continue;
+        const Splat& o = splats_[nb.index];
+        if (glm::length(o.centre - s.centre) < ri + double(o.radius))
+          out.emplace_back(std::uint32_t(i), nb.index);
+      }
+    }
+  });
+  // Both directions into compressed rows, each row sorted.
+  overlap_offset_.assign(n + 1, 0);
+  for (const auto& block : pairs)
+    for (const auto& [i, j] : block) {
+      ++overlap_offset_[i + 1];
+      ++overlap_offset_[j + 1];
+    }
+  for (std::size_t i = 0; i < n; ++i) overlap_offset_[i + 1] += overlap_offset_[i];
+  overlap_index_.resize(overlap_offset_[n]);
+  {
+    std::vector<std::uint64_t> fill(overlap_offset_.begin(), overlap_offset_.end() - 1);
+    for (const auto& block : pairs)
+      for (const auto& [i, j] : block) {
+        overlap_index_[fill[i]++] = j;
+        overlap_index_[fill[j]++] = i;
+      }
+  }
+  pairs.clear();
+  parallel_for(n, kGrain, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      Splat& s = splats_[i];
+      const auto row = overlap_index_.begin() + std::ptrdiff_t(overlap_offset_[i]);
+      std::sort(row, overlap_index_.begin() + std::ptrdiff_t(overlap_offset_[i + 1]));
+      const glm::dvec3 ni(s.normal);
+      const double ri = s.radius;
+      double h = 0.0, reach = ri;
+      for (std::uint32_t j : overlaps(i)) {
+        const Splat& o = splats_[j];
+        const glm::dvec3 d = o.centre - s.centre;
+        h = std::max(h, std::abs(glm::dot(d, ni)) +
+                            double(o.radius) * glm::length(glm::cross(ni, glm::dvec3(o.normal))));
+        reach = std::max(reach, glm::length(d) + double(o.radius));
+      }
+      // Floor: rounding of hit points (~64 ulp of the coordinates) and of the float normal.
+      const double coord =
+          std::max({std::abs(s.centre.x), std::abs(s.centre.y), std::abs(s.centre.z)});
+      h = std::max(h, 1e-6 * ri + 64.0 * std::numeric_limits<double>::epsilon() * coord);
+      s.thickness = float(h * (1.0 + 1e-6));
+      s.reach = float(reach * (1.0 + 1e-6));
+    }
+  });
+}
+
+std::size_t SplatCloud::memory_bytes() const {
+  return splats_.capacity() * sizeof(Splat) + overlap_offset_.capacity() * sizeof(std::uint64_t) +
+         overlap_index_.capacity() * sizeof(std::uint32_t) +
+         source_.capacity() * sizeof(std::uint32_t);
+}
+
+void SplatCloud::shade(std::size_t i, const glm::dvec3& x, HitRecord& hit) const {
+  const Splat& si = splats_[i];
+  hit.prim_id = source_[i];
+  hit.p = x;
+  hit.ng = glm::normalize(glm::dvec3(si.normal));
+  glm::dvec3 big_n(0.0);
+  glm::dmat3 jac(0.0);
+  auto add = [&](const Splat& s) {
+    const glm::dvec3 d = x - s.centre;
+    const double r2 = double(s.radius) * double(s.radius);
+    const double q = 1.0 - glm::dot(d, d) / r2;
+    if (!(q > 0.0)) return;
+    const double w = q * q;
+    const glm::dvec3 grad_w = (-4.0 * q / r2) * d;
+    const glm::dmat3 shape = shape_matrix(s.shape);
+    const glm::dvec3 field = glm::dvec3(s.normal) + shape * d;
+    big_n += w * field;
+    jac += glm::outerProduct(field, grad_w) + w * shape;
+  };
+  add(si);
+  for (std::uint32_t j : overlaps(i)) add(splats_[j]);
+  double len = glm::length(big_n);
+  if (!(len > 1e-200)) {  // x on the rim of an isolated splat: its own field
+    const glm::dmat3 shape = shape_matrix(si.shape);
+    big_n = glm::dvec3(si.normal) + shape * (x - si.centre);
+    jac = shape;
+    len = glm::length(big_n);
+  }
+  hit.ns = big_n / len;
+  hit.dn_dp = tangent_shape_operator(jac, len, hit.ns, hit.ng);
+}
+
+std::optional<HitRecord> SplatCloud::intersect_brute_force(const Ray& ray) const {
+  Ray r = ray;
+  std::size_t best = size();
+  for (std::size_t i = 0; i < size(); ++i) {
+    if (const std::optional<double> t = hit_splat(i, r)) {
+      r.tfar = *t;
+      best = i;
+    }
+  }
+  if (best == size()) return std::nullopt;
+  HitRecord hit;
+  hit.t = r.tfar;
+  shade(best, ray.origin + r.tfar * ray.dir, hit);
+  return hit;
+}
+
+}  // namespace speclink

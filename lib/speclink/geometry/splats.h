@@ -1,0 +1,137 @@
+// Point clouds as splats (METHOD.md section 7): every point is a disk (centre, oriented normal,
+// radius from the local spacing) with a linear normal field n_i(x) = n_i + S_i (x - p_i), S_i the
+// point's shape operator (cloud/local_fit.h sign convention). In a Scene they are Embree user
+// geometry; the functions here are the exact double-precision pieces the callbacks use.
+//
+// Radius: r_i = radius_scale * (distance from p_i to its k-th nearest other point). With the
+// defaults (k = 8, radius_scale = 1.25) neighbouring disks overlap by about 3 spacings, enough
+// to close uniformly sampled closed surfaces (tests/geometry/splats_test.cpp measures leaks);
+// raise radius_scale for very uneven sampling.
+//
+// Shading: at a point x on splat i the normal is the blend of the fields of every splat whose
+// ball contains x, N(x) = sum_j w_j(x) n_j(x), w_j = (1 - |x - p_j|^2 / r_j^2)^2 (C1, zero at the
+// rim), ns = N / |N|, and dn_dp its exact derivative (weights and normalization differentiated)
+// restricted to the plane of splat i (hit_record.h). The blend depends on x only, not on which
+// splat was hit, so it is continuous across splat boundaries up to the small jump of the hit
+// point between overlapping planes. The candidates are the precomputed overlap lists
+// (|p_i - p_j| < r_i + r_j), which contain every splat that can cover a point of disk i.
+//
+// Self-intersection: the splats that overlap form a sheet of thickness h_i about plane i (the
+// largest distance of an overlapping disk from it). A hit on splat j is ignored when the ray
+// origin lies in that sheet: |(o - p_j) . n_j| <= h_j and |o - p_j| <= reach_j (the farthest
+// point of any disk overlapping j). So a ray leaving a splat surface never re-hits it at t ~ 0,
+// whatever tnear; origins closer to the sheet than its thickness count as on it.
+//
+// Normals must be consistently oriented (cloud/orientation.h); blending opposite normals fails.
+#pragma once
+
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <vector>
+
+#include <glm/geometric.hpp>
+#include <glm/vec3.hpp>
+
+#include "speclink/geometry/hit_record.h"
+
+namespace speclink {
+
+class KdTree;
+struct PointCloud;
+struct SurfaceEstimates;
+
+struct SplatOptions {
+  int k = 8;                   // neighbour whose distance sets the radius (excluding the point)
+  double radius_scale = 1.25;  // c in r_i = c * d_k(i)
+};
+
+class SplatCloud {
+ public:
+  struct Splat {
+    glm::dvec3 centre{0.0};
+    glm::vec3 normal{0.0f, 0.0f, 1.0f};  // unit
+    float radius = 0.0f;
+    float thickness = 0.0f;        // h_i
+    float reach = 0.0f;            // farthest point of any disk overlapping this one, from centre
+    std::array<float, 6> shape{};  // S_i: xx xy xz yy yz zz
+  };
+
+  SplatCloud() = default;
+
+  // Radii from the spacing (SplatOptions). normals: one per centre, oriented (normalized here);
+  // shapes: empty (S = 0) or one per centre. Throws std::invalid_argument on size mismatches,
+  // non-finite input, zero normals, k < 1, radius_scale <= 0, or fewer than 2 points.
+  static SplatCloud build(std::span<const glm::dvec3> centres, std::span<const glm::dvec3> normals,
+                          std::span<const std::array<float, 6>> shapes,
+                          const SplatOptions& options = {});
+  // The same with given radii (> 0); any number of points.
+  static SplatCloud build_with_radii(std::span<const glm::dvec3> centres,
+                                     std::span<const glm::dvec3> normals,
+                                     std::span<const std::array<float, 6>> shapes,
+                                     std::span<const double> radii);
+  // Splats at the points of `cloud` whose estimate has a normal (has_normal(status)); shape
+  // operators where the status is kOk and the estimates have curvature. The normals must
+  // already be oriented. prim_id of hits is the cloud's point index.
+  static SplatCloud from_estimates(const PointCloud& cloud, const SurfaceEstimates& estimates,
+                                   const SplatOptions& options = {});
+
+  std::size_t size() const { return splats_.size(); }
+  bool empty() const { return splats_.empty(); }
+  const Splat& splat(std::size_t i) const { return splats_[i]; }
+  std::span<const std::uint32_t> overlaps(std::size_t i) const {
+    return {overlap_index_.data() + overlap_offset_[i],
+            overlap_offset_[i + 1] - overlap_offset_[i]};
+  }
+  // Splats are stored in spatial (Morton) order so that overlapping splats sit close in memory;
+  // splat i came from input point source(i), which is what hits report as prim_id.
+  std::uint32_t source(std::size_t i) const { return source_[i]; }
+  // Heap bytes held (splats and overlap lists), without the Embree BVH.
+  std::size_t memory_bytes() const;
+
+  // Ray parameter of the crossing of splat i's disk, if any (no tnear/tfar/self test).
+  std::optional<double> intersect_disk(std::size_t i, const Ray& ray) const {
+    const Splat& s = splats_[i];
+    const glm::dvec3 n(s.normal);
+    const double dn = glm::dot(ray.dir, n);
+    if (dn == 0.0) return std::nullopt;
+    const double t = glm::dot(s.centre - ray.origin, n) / dn;
+    if (!std::isfinite(t)) return std::nullopt;
+    const glm::dvec3 d = ray.origin + t * ray.dir - s.centre;
+    if (glm::dot(d, d) > double(s.radius) * double(s.radius)) return std::nullopt;
+    return t;
+  }
+  // Whether `origin` lies in the sheet of splat i (hits on i from there are ignored).
+  bool in_sheet(std::size_t i, const glm::dvec3& origin) const {
+    const Splat& s = splats_[i];
+    const glm::dvec3 d = origin - s.centre;
+    return std::abs(glm::dot(d, glm::dvec3(s.normal))) <= double(s.thickness) &&
+           glm::dot(d, d) <= double(s.reach) * double(s.reach);
+  }
+  // A valid hit on splat i: crosses the disk, t in (tnear, tfar), origin not in its sheet.
+  std::optional<double> hit_splat(std::size_t i, const Ray& ray) const {
+    const std::optional<double> t = intersect_disk(i, ray);
+    if (!t || !(*t > ray.tnear && *t < ray.tfar) || in_sheet(i, ray.origin)) return std::nullopt;
+    return t;
+  }
+  // Fills p = x, ng = n_i, ns, dn_dp and prim_id = source(i) for a point x on disk i.
+  void shade(std::size_t i, const glm::dvec3& x, HitRecord& hit) const;
+  // Nearest valid hit over all splats, shaded (reference for tests; the Scene uses Embree).
+  std::optional<HitRecord> intersect_brute_force(const Ray& ray) const;
+
+ private:
+  // Thickness, reach and overlap lists from centres, normals, radii; tree: over the centres,
+  // or null to build one.
+  void finish(const KdTree* tree);
+  void sort_spatially();  // Morton order of the centres; fills source_
+
+  std::vector<Splat> splats_;
+  std::vector<std::uint64_t> overlap_offset_{0};
+  std::vector<std::uint32_t> overlap_index_;
+  std::vector<std::uint32_t> source_;
+};
+
+}  // namespace speclink

@@ -1,0 +1,71 @@
+// `speclink accuracy` on a small sweep: the files it writes and what they say.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "cli_run.h"
+#include "test_paths.h"
+
+namespace speclink {
+namespace {
+
+std::vector<std::map<std::string, std::string>> read_csv(const std::filesystem::path& p) {
+  std::ifstream f(p);
+  std::string line;
+  std::getline(f, line);
+  std::vector<std::string> header;
+  std::stringstream hs(line);
+  for (std::string h; std::getline(hs, h, ',');) header.push_back(h);
+  std::vector<std::map<std::string, std::string>> rows;
+  while (std::getline(f, line)) {
+    std::stringstream ls(line);
+    std::map<std::string, std::string> row;
+    std::string v;
+    for (std::size_t i = 0; i < header.size() && std::getline(ls, v, ','); ++i) row[header[i]] = v;
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+TEST(CliAccuracy, SphereSweepWritesTablesAndPlot) {
+  const auto dir = test::scratch_dir() / "acc";
+  const CliRun r = run("accuracy -o '" + dir.string() +
+                       "' --surfaces sphere,saddle --noise 0 --density uniform --k 16,auto "
+                       "--methods pca,jet,pcl --n 4000 --threads 2");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const auto rows = read_csv(dir / "accuracy.csv");
+  ASSERT_EQ(rows.size(), 2u * (2 + 2 + 1));  // pca and jet at 16 and auto, pcl at 16
+  EXPECT_TRUE(std::filesystem::exists(dir / "accuracy.md"));
+  EXPECT_GT(std::filesystem::file_size(dir / "accuracy.png"), 10000u);
+  std::map<std::string, double> err;
+  for (const auto& row : rows)
+    if (row.at("k") == "16")
+      err[row.at("surface") + "/" + row.at("method")] = std::stod(row.at("normal_rms_deg"));
+  // PCL and our PCA are the same estimator; the quadric fit is far better on curved surfaces.
+  EXPECT_NEAR(err["sphere/pca"], err["sphere/pcl"], 0.02 * err["sphere/pcl"] + 1e-4);
+  EXPECT_LT(err["sphere/jet"], 0.1 * err["sphere/pca"]);
+  EXPECT_LT(err["saddle/jet"], 0.1 * err["saddle/pca"]);
+  for (const auto& row : rows)
+    if (row.at("method") == "jet") {
+      EXPECT_LT(std::stod(row.at("mean_curv_rel_rms")), 0.05) << row.at("surface");
+    }
+  // Outputs are not overwritten without --force.
+  const CliRun again =
+      run("accuracy -o '" + dir.string() + "' --surfaces sphere --noise 0 --n 500");
+  EXPECT_EQ(again.exit_code, 1);
+  EXPECT_NE(again.out.find("--force"), std::string::npos) << again.out;
+}
+
+TEST(CliAccuracy, RejectsBadLists) {
+  const auto dir = test::scratch_dir() / "bad";
+  EXPECT_EQ(run("accuracy -o '" + dir.string() + "' --surfaces klein").exit_code, 2);
+  EXPECT_EQ(run("accuracy -o '" + dir.string() + "' --k 2").exit_code, 2);
+  EXPECT_EQ(run("accuracy -o '" + dir.string() + "' --noise x").exit_code, 2);
+  EXPECT_EQ(run("accuracy -o '" + dir.string() + "' --methods magic").exit_code, 2);
+  EXPECT_FALSE(std::filesystem::exists(dir / "accuracy.csv"));
+}
+
+}  // namespace
+}  // namespace speclink

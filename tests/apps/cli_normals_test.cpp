@@ -1,0 +1,97 @@
+// `speclink normals` round trip on real scans: what it writes, in what order, oriented how.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "cli_run.h"
+#include "speclink/io/cloud_io.h"
+#include "test_paths.h"
+
+namespace speclink {
+namespace {
+
+std::string quoted(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
+
+TEST(CliNormals, StanfordScanRoundTripOrientedTowardsScanner) {
+  const auto in = test::data_dir() / "stanford-bunny" / "scans" / "bun000.ply";
+  const auto out = test::scratch_dir() / "bun000-normals.ply";
+  const CliRun r = run("normals " + quoted(in) + " -o " + quoted(out) + " --k 16");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("40,256 points"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("orient viewpoint"), std::string::npos) << r.out;
+
+  const PointCloud input = read_cloud(in), result = read_cloud(out);
+  ASSERT_EQ(result.size(), input.size());
+  ASSERT_TRUE(result.has_normals());
+  for (const char* name : {"curvature", "k1", "k2", "valid", "status"})
+    ASSERT_NE(result.find_channel(name), nullptr) << name;
+  const Channel& valid = *result.find_channel("valid");
+  std::size_t towards = 0, ok = 0;
+  for (std::size_t i = 0; i < result.size(); ++i) {
+    ASSERT_EQ(result.positions[i], input.positions[i]) << i;  // input order, exact
+    if (!valid.values[i]) continue;
+    ++ok;
+    const glm::vec3 n = result.normals[i];
+    ASSERT_NEAR(std::sqrt(n.x * n.x + n.y * n.y + n.z * n.z), 1.0f, 1e-5f);
+    ASSERT_TRUE(std::isfinite(result.find_channel("k1")->values[i]));
+    towards += n.z >= 0;  // the Cyberware scanner looks along -z from +z
+  }
+  EXPECT_GT(ok, input.size() * 99 / 100);
+  EXPECT_EQ(towards, ok);
+}
+
+TEST(CliNormals, OrganizedKinectFrameDropsNanAndOrientsToSensor) {
+  const auto in = test::data_dir() / "pcl" / "table_scene_mug_stereo_textured.pcd";
+  const auto out = test::scratch_dir() / "table.ply";
+  const CliRun r = run("normals " + quoted(in) + " -o " + quoted(out) + " --k 16 --method pca");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("97,920 non-finite dropped"), std::string::npos) << r.out;
+  const PointCloud result = read_cloud(out);
+  EXPECT_EQ(result.size(), 640u * 480u - 97920u);
+  // Sensor at the origin: every valid normal faces it.
+  const Channel& valid = *result.find_channel("valid");
+  std::size_t facing = 0, ok = 0;
+  for (std::size_t i = 0; i < result.size(); ++i) {
+    if (!valid.values[i]) continue;
+    ++ok;
+    facing += glm::dot(glm::dvec3(result.normals[i]), -result.positions[i]) >= 0;
+  }
+  EXPECT_EQ(facing, ok);
+}
+
+TEST(CliNormals, RefusesToOverwriteAndRejectsBadOptions) {
+  const auto dir = test::scratch_dir();
+  const auto in = test::data_dir() / "pcl" / "bun0.pcd";
+  const auto out = dir / "o.ply";
+  ASSERT_EQ(run("normals " + quoted(in) + " -o " + quoted(out)).exit_code, 0);
+  const auto size = std::filesystem::file_size(out);
+  const CliRun again = run("normals " + quoted(in) + " -o " + quoted(out) + " --k 8");
+  EXPECT_EQ(again.exit_code, 1);
+  EXPECT_NE(again.out.find("--force"), std::string::npos) << again.out;
+  EXPECT_EQ(std::filesystem::file_size(out), size);
+  EXPECT_EQ(run("normals " + quoted(in) + " -o " + quoted(in) + " --force").exit_code, 2);
+  EXPECT_EQ(run("normals " + quoted(in) + " -o " + quoted(out) + " --k 2").exit_code, 2);
+  EXPECT_EQ(run("normals " + quoted(in) + " -o " + quoted(out) + " --method magic").exit_code, 2);
+  EXPECT_EQ(run("normals " + quoted(in) + " -o " + quoted(out) + " --orient up").exit_code, 2);
+  EXPECT_EQ(run("normals " + quoted(in)).exit_code, 2);
+  const CliRun missing =
+      run("normals " + quoted(dir / "nope.ply") + " -o " + quoted(dir / "x.ply"));
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_NE(missing.out.find("nope.ply: no such file"), std::string::npos) << missing.out;
+}
+
+TEST(CliNormals, ViewpointOptionOrientsTowardsThePoint) {
+  const auto in = test::data_dir() / "pcl" / "bun0.pcd";
+  const auto out = test::scratch_dir() / "v.ply";
+  ASSERT_EQ(run("normals " + quoted(in) + " -o " + quoted(out) + " --viewpoint 0,0,-5").exit_code,
+            0);
+  const PointCloud result = read_cloud(out);
+  const Channel& valid = *result.find_channel("valid");
+  for (std::size_t i = 0; i < result.size(); ++i)
+    if (valid.values[i])
+      EXPECT_GE(glm::dot(glm::dvec3(result.normals[i]), glm::dvec3(0, 0, -5) - result.positions[i]),
+                0.0);
+}
+
+}  // namespace
+}  // namespace speclink

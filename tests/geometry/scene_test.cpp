@@ -1,0 +1,212 @@
+#include "speclink/geometry/scene.h"
+
+#include <atomic>
+#include <cmath>
+#include <optional>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <glm/geometric.hpp>
+
+#include "geometry/geometry_test_util.h"
+#include "speclink/core/parallel.h"
+#include "speclink/geometry/denormals.h"
+
+namespace speclink {
+namespace {
+
+using test::max_abs;
+using test::Rng;
+
+struct Mixed {
+  std::vector<AnalyticShape> shapes;
+  TriangleMesh mesh;
+  SplatCloud splats;
+  Scene scene;
+  std::vector<std::uint32_t> shape_ids;
+  std::uint32_t mesh_id = 0, splat_id = 0;
+
+  Mixed() {
+    shapes.push_back(AnalyticShape::sphere({0, 0, 0}, 1.0));
+    shapes.push_back(AnalyticShape::quad({-4, -4, -2}, {8, 0, 0}, {0, 8, 0}));
+    shapes.push_back(AnalyticShape::disk({2.5, 0, 0}, {1, 0, 0}, 0.8));
+    shapes.push_back(AnalyticShape::cylinder({-2.5, 0, 0}, {0, 1, 1}, 0.7, 0.8));
+    shapes.push_back(AnalyticShape(
+        AnalyticShape::Kind::kSphere,
+        glm::dmat3(glm::dvec3(0.5, 0, 0), glm::dvec3(0.1, 0.3, 0), glm::dvec3(0, 0, 0.8)),
+        {0, 2.5, 0}));
+    for (std::size_t i = 0; i < shapes.size(); ++i)
+      shape_ids.push_back(scene.add(shapes[i], std::uint32_t(10 + i)));
+    mesh.positions = {{-1, -1, 2}, {1, -1, 2}, {1, 1, 2.5}, {-1, 1, 2.5}};
+    mesh.triangles = {{0, 1, 2}, {0, 2, 3}};
+    mesh.normals = {{0, -0.2, 1}, {0.1, -0.2, 1}, {0, 0.2, 1}, {-0.1, 0.3, 1}};
+    mesh_id = scene.add(mesh, 20);
+    std::vector<glm::dvec3> c, n;
+    for (int i = 0; i < 20; ++i)
+      for (int j = 0; j < 20; ++j) {
+        c.push_back({-1 + 0.1 * i, -2.5 + 0.02 * std::sin(i + 0.3 * j), -1 + 0.1 * j});
+        n.push_back({0.05 * std::cos(j), 1, 0});
+      }
+    splats = SplatCloud::build(c, n, {});
+    splat_id = scene.add(splats, 30);
+    scene.commit();
+  }
+
+  // Nearest hit over all backends, each intersected on its own.
+  std::optional<HitRecord> reference(const Ray& ray) const {
+    std::optional<HitRecord> best;
+    auto consider = [&](std::optional<HitRecord> h, std::uint32_t id, std::uint32_t material) {
+      if (h && (!best || h->t < best->t)) {
+        h->object_id = id;
+        h->material_id = material;
+        best = h;
+      }
+    };
+    for (std::size_t i = 0; i < shapes.size(); ++i)
+      consider(shapes[i].intersect(ray), shape_ids[i], std::uint32_t(10 + i));
+    consider(intersect_brute_force(mesh, ray), mesh_id, 20);
+    consider(splats.intersect_brute_force(ray), splat_id, 30);
+    return best;
+  }
+};
+
+TEST(SceneMixed, MatchesEachBackendOnItsOwn) {
+  const Mixed m;
+  EXPECT_EQ(m.scene.object_count(), 7u);
+  Rng rng(41);
+  int hits[8] = {};
+  for (int k = 0; k < 5000; ++k) {
+    const glm::dvec3 o = rng.box(4.0);
+    Ray ray{o, rng.unit()};
+    if (k % 3 == 0) ray.tfar = rng.uniform(0.5, 4.0);
+    const std::optional<HitRecord> want = m.reference(ray);
+    const std::optional<HitRecord> got = m.scene.intersect(ray);
+    ASSERT_EQ(got.has_value(), want.has_value()) << k;
+    EXPECT_EQ(m.scene.occluded(ray), want.has_value()) << k;
+    if (!got) continue;
+    ++hits[got->object_id];
+    EXPECT_EQ(got->object_id, want->object_id) << k;
+    EXPECT_EQ(got->material_id, want->material_id);
+    EXPECT_EQ(got->prim_id, want->prim_id);
+    EXPECT_NEAR(got->t, want->t, 1e-12 * (1 + want->t));
+    EXPECT_LT(glm::length(got->ns - want->ns), 1e-12);
+    EXPECT_LT(glm::length(got->ng - want->ng), 1e-12);
+    EXPECT_LT(max_abs(got->dn_dp - want->dn_dp), 1e-9);
+    EXPECT_LT(glm::length(got->p - (ray.origin + got->t * ray.dir)), 1e-12);
+  }
+  for (int id = 0; id < 7; ++id) EXPECT_GT(hits[id], 10) << id;
+}
+
+TEST(SceneMixed, TnearAndTfarAreExactInDouble) {
+  const Mixed m;
+  // From (0, 0, -1.5): the unit sphere's front is at t = 0.5 upwards, its back at t = 2.5; the
+  // floor (z = -2) is at t = 0.5 downwards. A bound a hair either side decides.
+  const glm::dvec3 o(0, 0, -1.5), up(0, 0, 1), down(0, 0, -1);
+  std::optional<HitRecord> hit = m.scene.intersect({o, up, 0.0, 0.5 + 1e-12});
+  ASSERT_TRUE(hit);
+  EXPECT_EQ(hit->t, 0.5);
+  EXPECT_EQ(hit->object_id, m.shape_ids[0]);
+  EXPECT_FALSE(m.scene.intersect({o, up, 0.0, 0.5 - 1e-12}));
+  hit = m.scene.intersect({o, up, 0.5 + 1e-12});
+  ASSERT_TRUE(hit);
+  EXPECT_NEAR(hit->t, 2.5, 1e-15);
+  hit = m.scene.intersect({o, down, 0.0, 0.5 + 1e-12});
+  ASSERT_TRUE(hit);
+  EXPECT_EQ(hit->object_id, m.shape_ids[1]);
+  EXPECT_FALSE(m.scene.intersect({o, down, 0.0, 0.5 - 1e-12}));
+  EXPECT_FALSE(m.scene.occluded({o, down, 0.0, 0.5 - 1e-12}));
+  EXPECT_TRUE(m.scene.occluded({o, down, 0.0, 0.5 + 1e-12}));
+  EXPECT_FALSE(m.scene.occluded({o, up, 0.0, 0.5 - 1e-12}));
+  EXPECT_TRUE(m.scene.occluded({o, up, 0.0, 0.5 + 1e-12}));
+  // The mesh (z = 2 .. 2.5 over [-1, 1]^2) from above: exact double plane hit.
+  hit = m.scene.intersect({{0, 0, 5}, down});
+  ASSERT_TRUE(hit);
+  EXPECT_EQ(hit->object_id, m.mesh_id);
+  EXPECT_NEAR(hit->t, 2.75, 1e-15);
+  EXPECT_FALSE(m.scene.intersect({{0, 0, 5}, down, 0.0, 2.75 - 1e-12}));
+  EXPECT_FALSE(m.scene.occluded({{0, 0, 5}, down, 0.0, 2.75 - 1e-12}));
+}
+
+TEST(SceneMixed, ParallelTracingMatchesSerial) {
+  const Mixed m;
+  Rng rng(42);
+  std::vector<Ray> rays(20000);
+  for (Ray& r : rays) r = {rng.box(4.0), rng.unit()};
+  std::vector<std::optional<HitRecord>> serial(rays.size()), parallel(rays.size());
+  for (std::size_t i = 0; i < rays.size(); ++i) serial[i] = m.scene.intersect(rays[i]);
+  parallel_for(rays.size(), 256, [&](std::size_t b, std::size_t e) {
+    DenormalsZeroScope denormals;
+    for (std::size_t i = b; i < e; ++i) parallel[i] = m.scene.intersect(rays[i]);
+  });
+  for (std::size_t i = 0; i < rays.size(); ++i) {
+    ASSERT_EQ(serial[i].has_value(), parallel[i].has_value());
+    if (serial[i]) {
+      EXPECT_EQ(serial[i]->t, parallel[i]->t);
+      EXPECT_EQ(serial[i]->object_id, parallel[i]->object_id);
+    }
+  }
+}
+
+TEST(SceneBasics, EmptyUncommittedAndMoved) {
+  Scene scene;
+  scene.commit();
+  EXPECT_FALSE(scene.intersect({{0, 0, 0}, {1, 0, 0}}));
+  EXPECT_FALSE(scene.occluded({{0, 0, 0}, {1, 0, 0}}));
+  Scene other;
+  other.add(AnalyticShape::sphere({5, 0, 0}, 1.0));
+  EXPECT_FALSE(other.intersect({{0, 0, 0}, {1, 0, 0}}));  // not committed yet
+  other.commit();
+  Scene moved = std::move(other);
+  const std::optional<HitRecord> hit = moved.intersect({{0, 0, 0}, {1, 0, 0}});
+  ASSERT_TRUE(hit);
+  EXPECT_DOUBLE_EQ(hit->t, 4.0);
+}
+
+TEST(SceneBasics, FarFromTheOriginAnalyticHitsStayExact) {
+  Scene scene;
+  const glm::dvec3 c(2e5, -3e5, 1e5);
+  const AnalyticShape s = AnalyticShape::sphere(c, 1.0);
+  scene.add(s);
+  scene.commit();
+  Rng rng(43);
+  for (int k = 0; k < 2000; ++k) {
+    const glm::dvec3 o = c + rng.unit() * 5.0;
+    const Ray ray{o, glm::normalize(c + rng.box(0.9) - o)};
+    const std::optional<HitRecord> want = s.intersect(ray);
+    const std::optional<HitRecord> got = scene.intersect(ray);
+    ASSERT_EQ(got.has_value(), want.has_value()) << k;
+    if (got) {
+      EXPECT_EQ(got->t, want->t);
+    }
+  }
+}
+
+TEST(GeometryDenormals, ScopeSetsAndRestoresFlags) {
+#ifdef SPECLINK_HAS_MXCSR
+  const unsigned before = _mm_getcsr();
+  {
+    DenormalsZeroScope scope;
+    EXPECT_EQ(_MM_GET_FLUSH_ZERO_MODE(), unsigned(_MM_FLUSH_ZERO_ON));
+    EXPECT_EQ(_MM_GET_DENORMALS_ZERO_MODE(), unsigned(_MM_DENORMALS_ZERO_ON));
+  }
+  EXPECT_EQ(_mm_getcsr(), before);
+#endif
+}
+
+TEST(HitRecordShapeOperator, ObliqueProjectionKeepsPlaneVectors) {
+  Rng rng(44);
+  for (int k = 0; k < 100; ++k) {
+    glm::dmat3 j;
+    for (int c = 0; c < 3; ++c) j[c] = rng.box(1.0);
+    const glm::dvec3 ng = rng.unit(), n = glm::normalize(ng + 0.2 * rng.unit());
+    const glm::dmat3 s = tangent_shape_operator(j, 2.0, n, ng);
+    EXPECT_LT(glm::length(s * n), 1e-14);
+    EXPECT_LT(glm::length(glm::transpose(s) * n), 1e-14);
+    const glm::dvec3 u = test::tangent_of(ng, rng.unit());
+    const glm::dvec3 want = (j * u - n * glm::dot(n, j * u)) / 2.0;
+    EXPECT_LT(glm::length(s * u - want), 1e-14);
+  }
+}
+
+}  // namespace
+}  // namespace speclink

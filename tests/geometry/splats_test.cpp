@@ -1,0 +1,291 @@
+#include "speclink/geometry/splats.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <optional>
+#include <stdexcept>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <glm/geometric.hpp>
+#include <glm/gtc/matrix_transform.hpp>
+
+#include "geometry/geometry_test_util.h"
+#include "speclink/cloud/normals.h"
+#include "speclink/cloud/surface_samples.h"
+#include "speclink/geometry/scene.h"
+
+namespace speclink {
+namespace {
+
+using test::max_abs;
+using test::Rng;
+
+// Unit sphere samples with exact outward normals and S = I - n n^T.
+SplatCloud sphere_splats(std::size_t n, std::uint64_t seed, const SplatOptions& options = {}) {
+  std::vector<glm::dvec3> normals;
+  const PointCloud cloud =
+      sample_surface(Surface::sphere(1.0), n, 0.0, Density::kUniform, seed, &normals);
+  std::vector<std::array<float, 6>> shapes(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const glm::dvec3 v = normals[i];
+    shapes[i] = {float(1 - v.x * v.x), float(-v.x * v.y), float(-v.x * v.z),
+                 float(1 - v.y * v.y), float(-v.y * v.z), float(1 - v.z * v.z)};
+  }
+  return SplatCloud::build(cloud.positions, normals, shapes, options);
+}
+
+class SplatSphere : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    splats_ = new SplatCloud(sphere_splats(20000, 21));
+    scene_ = new Scene;
+    scene_->add(*splats_, 3);
+    scene_->commit();
+  }
+  static void TearDownTestSuite() {
+    delete scene_;
+    delete splats_;
+  }
+  static SplatCloud* splats_;
+  static Scene* scene_;
+};
+SplatCloud* SplatSphere::splats_ = nullptr;
+Scene* SplatSphere::scene_ = nullptr;
+
+TEST_F(SplatSphere, RadiiOverlapsAndThickness) {
+  double r_mean = 0, h_mean = 0;
+  std::size_t overlaps = 0;
+  for (std::size_t i = 0; i < splats_->size(); ++i) {
+    const SplatCloud::Splat& s = splats_->splat(i);
+    r_mean += s.radius;
+    overlaps += splats_->overlaps(i).size();
+    EXPECT_GT(s.radius, 0.0f);
+    EXPECT_GE(s.reach, s.radius);
+    EXPECT_LT(s.thickness, 0.03f);  // ~ 2 r_max^2 / R on the unit sphere
+    h_mean += s.thickness;
+    for (std::uint32_t j : splats_->overlaps(i)) {
+      EXPECT_NE(j, i);
+      EXPECT_LT(glm::length(splats_->splat(j).centre - s.centre),
+                double(s.radius) + double(splats_->splat(j).radius));
+    }
+  }
+  r_mean /= double(splats_->size());
+  h_mean /= double(splats_->size());
+  EXPECT_LT(h_mean, 0.3 * r_mean);
+  std::printf("mean radius %.4f, mean thickness %.4f, overlaps per splat %.1f, %.1f bytes/splat\n",
+              r_mean, h_mean, double(overlaps) / double(splats_->size()),
+              double(splats_->memory_bytes()) / double(splats_->size()));
+  // Spacing of 20000 points on the unit sphere ~ sqrt(4 pi / 20000) = 0.025.
+  EXPECT_GT(r_mean, 0.03);
+  EXPECT_LT(r_mean, 0.08);
+  EXPECT_GT(double(overlaps) / double(splats_->size()), 8.0);
+}
+
+TEST_F(SplatSphere, ShadingDerivativeMatchesFiniteDifferences) {
+  Rng rng(22);
+  for (int k = 0; k < 500; ++k) {
+    const std::uint32_t i = rng.index(std::uint32_t(splats_->size()));
+    const SplatCloud::Splat& s = splats_->splat(i);
+    const glm::dvec3 n = glm::normalize(glm::dvec3(s.normal));
+    const glm::dvec3 u = test::tangent_of(n, rng.unit());
+    const glm::dvec3 x =
+        s.centre + rng.uniform(0.0, 0.7) * s.radius * test::tangent_of(n, rng.unit());
+    HitRecord hit, a, b;
+    splats_->shade(i, x, hit);
+    EXPECT_LT(glm::length(hit.dn_dp * hit.ns), 1e-12);
+    const double h = 1e-6 * s.radius;
+    splats_->shade(i, x + h * u, a);
+    splats_->shade(i, x - h * u, b);
+    const glm::dvec3 fd = (a.ns - b.ns) / (2 * h), predicted = hit.dn_dp * u;
+    EXPECT_LT(glm::length(fd - predicted), 1e-5 * (1 + glm::length(predicted))) << k;
+    // The blend of the linear fields is close to the true normal and shape operator.
+    EXPECT_LT(glm::length(hit.ns - glm::normalize(x)), 2e-3);
+    const glm::dmat3 p = glm::dmat3(1.0) - glm::outerProduct(hit.ns, hit.ns);
+    EXPECT_LT(max_abs(hit.dn_dp - p), 0.3) << k;
+  }
+}
+
+TEST_F(SplatSphere, NoLeaksFromInside) {
+  Rng rng(23);
+  for (int k = 0; k < 20000; ++k) {
+    const Ray ray{rng.unit() * rng.uniform(0.0, 0.9), rng.unit()};
+    const std::optional<HitRecord> hit = scene_->intersect(ray);
+    ASSERT_TRUE(hit) << k;
+    EXPECT_NEAR(glm::length(hit->p), 1.0, 5e-3);
+    EXPECT_GT(glm::dot(hit->ns, ray.dir), 0.0);
+    EXPECT_EQ(hit->material_id, 3u);
+    ASSERT_TRUE(scene_->occluded(ray));
+  }
+}
+
+TEST_F(SplatSphere, SceneMatchesBruteForce) {
+  Rng rng(24);
+  for (int k = 0; k < 200; ++k) {
+    const glm::dvec3 o = rng.unit() * rng.uniform(0.0, 3.0);
+    const Ray ray{o, glm::normalize(rng.box(1.2) - o)};
+    const std::optional<HitRecord> want = splats_->intersect_brute_force(ray);
+    const std::optional<HitRecord> got = scene_->intersect(ray);
+    ASSERT_EQ(got.has_value(), want.has_value()) << k;
+    if (!got) continue;
+    EXPECT_EQ(got->prim_id, want->prim_id);
+    EXPECT_EQ(got->t, want->t);
+    EXPECT_EQ(got->ns, want->ns);
+  }
+}
+
+TEST_F(SplatSphere, NormalIsContinuousAcrossSplatBoundaries) {
+  // Sweep parallel rays across the sphere in tiny steps: the splat that is hit changes many
+  // times; the blended normal must not jump like the per-splat (faceted) normal does.
+  Rng rng(25);
+  double max_blend = 0, max_facet = 0;
+  int switches = 0;
+  for (int line = 0; line < 20; ++line) {
+    const glm::dvec3 d = rng.unit();
+    const glm::dvec3 a = test::tangent_of(d, rng.unit()), b = glm::cross(d, a);
+    const double y = rng.uniform(-0.5, 0.5);
+    std::optional<HitRecord> prev;
+    const double step = 2e-4;
+    for (double x = -0.6; x <= 0.6; x += step) {
+      const std::optional<HitRecord> hit = scene_->intersect({-3.0 * d + x * a + y * b, d});
+      ASSERT_TRUE(hit);
+      if (prev) {
+        max_blend = std::max(max_blend, glm::length(hit->ns - prev->ns));
+        max_facet = std::max(max_facet, glm::length(hit->ng - prev->ng));
+        switches += hit->prim_id != prev->prim_id;
+      }
+      prev = hit;
+    }
+  }
+  EXPECT_GT(switches, 1000);
+  EXPECT_GT(max_facet, 0.02);  // the disks' own normals jump by ~ radius / R
+  // The smooth field changes by ~ step / R between samples, plus the small jump of the hit
+  // point between overlapping planes.
+  std::printf("max normal jump between rays 2e-4 apart: blended %.2e, per-splat %.2e\n", max_blend,
+              max_facet);
+  EXPECT_LT(max_blend, 0.03 * max_facet) << max_blend << " " << max_facet;
+}
+
+TEST_F(SplatSphere, RaysLeavingTheSurfaceDoNotSelfHit) {
+  Rng rng(26);
+  int grazing = 0;
+  for (int k = 0; k < 2000; ++k) {
+    const glm::dvec3 o = rng.unit() * 3.0;
+    const glm::dvec3 target = rng.unit() * rng.uniform(0.0, 0.9);
+    const std::optional<HitRecord> hit = scene_->intersect({o, glm::normalize(target - o)});
+    ASSERT_TRUE(hit);
+    // Reflected about the shading normal, or any outward direction down to grazing.
+    glm::dvec3 d = glm::normalize(rng.unit() + hit->ng * rng.uniform(0.0, 0.5));
+    if (glm::dot(d, hit->ng) < 0) d = d - 2.0 * glm::dot(d, hit->ng) * hit->ng;
+    grazing += glm::dot(d, hit->ng) < 0.05;
+    EXPECT_FALSE(scene_->intersect({hit->p, d})) << k;
+    EXPECT_FALSE(scene_->occluded({hit->p, d})) << k;
+    // Continuing inwards: the far side, not a neighbour at t ~ 0.
+    const glm::dvec3 in = -hit->ng;
+    const std::optional<HitRecord> far = scene_->intersect({hit->p, in});
+    ASSERT_TRUE(far) << k;
+    EXPECT_GT(far->t, 1.9);
+  }
+  EXPECT_GT(grazing, 20);
+}
+
+TEST_F(SplatSphere, GrazingRaysFromOutside) {
+  Rng rng(27);
+  for (int k = 0; k < 2000; ++k) {
+    const glm::dvec3 d = rng.unit();
+    const glm::dvec3 a = test::tangent_of(d, rng.unit());
+    const double b = rng.uniform(0.9, 0.995);  // impact parameter: passes through the sphere
+    const std::optional<HitRecord> hit = scene_->intersect({-3.0 * d + b * a, d});
+    ASSERT_TRUE(hit) << k;
+    EXPECT_NEAR(glm::length(hit->p), 1.0, 5e-3);
+    EXPECT_FALSE(scene_->intersect({-3.0 * d + 1.02 * a, d}));
+  }
+}
+
+TEST(SplatSingle, ParallelAndSelfHitRays) {
+  const std::vector<glm::dvec3> c{{0, 0, 0}}, n{{0, 0, 1}};
+  const std::vector<double> r{1.0};
+  const SplatCloud s = SplatCloud::build_with_radii(c, n, {}, r);
+  Scene scene;
+  scene.add(s);
+  scene.commit();
+  EXPECT_FALSE(scene.intersect({{-5, 0, 0}, {1, 0, 0}}));     // in the plane
+  EXPECT_FALSE(scene.intersect({{-5, 0, 1e-6}, {1, 0, 0}}));  // parallel above it
+  EXPECT_FALSE(scene.intersect({{0.2, 0, 0}, glm::normalize(glm::dvec3(1, 0, -1e-3))}));
+  std::optional<HitRecord> hit = scene.intersect({{0.5, 0.2, 2}, {0, 0, -1}});
+  ASSERT_TRUE(hit);
+  EXPECT_DOUBLE_EQ(hit->t, 2.0);
+  EXPECT_EQ(hit->ns, glm::dvec3(0, 0, 1));
+  EXPECT_EQ(max_abs(hit->dn_dp), 0.0);
+  // Grazing from above: still a hit, in double.
+  hit = scene.intersect({{-3, 0, 1e-3}, glm::normalize(glm::dvec3(3, 0, -1e-3))});
+  ASSERT_TRUE(hit);
+  EXPECT_NEAR(hit->p.x, 0.0, 1e-9);
+  EXPECT_FALSE(scene.intersect({{1.01, 0, 1}, {0, 0, -1}}));  // outside the disk
+}
+
+TEST(SplatSingle, PrimIdIsTheInputIndex) {
+  Rng rng(28);
+  std::vector<glm::dvec3> c, n;
+  for (int i = 0; i < 500; ++i) {
+    c.push_back({rng.uniform(-1, 1), rng.uniform(-1, 1), 0.0});
+    n.push_back({0, 0, 1});
+  }
+  const SplatCloud s = SplatCloud::build(c, n, {});
+  std::vector<int> seen(c.size(), 0);
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    ASSERT_LT(s.source(i), c.size());
+    ++seen[s.source(i)];
+    EXPECT_EQ(s.splat(i).centre, c[s.source(i)]);
+  }
+  for (int v : seen) EXPECT_EQ(v, 1);
+  Scene scene;
+  scene.add(s);
+  scene.commit();
+  for (std::size_t k = 0; k < 20; ++k) {  // straight down onto a centre: that splat or one
+    const std::optional<HitRecord> hit = scene.intersect({c[k] + glm::dvec3(0, 0, 1), {0, 0, -1}});
+    ASSERT_TRUE(hit);
+    EXPECT_LT(glm::length(c[hit->prim_id] - c[k]), 0.5);
+  }
+}
+
+TEST(SplatSingle, BuildRejectsBadInput) {
+  const std::vector<glm::dvec3> c{{0, 0, 0}, {1, 0, 0}}, n{{0, 0, 1}, {0, 0, 0}};
+  EXPECT_THROW(SplatCloud::build(c, n, {}), std::invalid_argument);
+  const std::vector<glm::dvec3> n1{{0, 0, 1}};
+  EXPECT_THROW(SplatCloud::build(c, n1, {}), std::invalid_argument);
+  const std::vector<glm::dvec3> n2{{0, 0, 1}, {0, 0, 2}};
+  SplatOptions bad;
+  bad.k = 0;
+  EXPECT_THROW(SplatCloud::build(c, n2, {}, bad), std::invalid_argument);
+  EXPECT_NO_THROW(SplatCloud::build(c, n2, {}));
+}
+
+TEST(SplatEstimates, EstimatedNormalsCloseAJetSampledSphere) {
+  std::vector<glm::dvec3> truth;
+  const PointCloud cloud =
+      sample_surface(Surface::sphere(1.0), 20000, 0.0, Density::kUniform, 31, &truth);
+  NormalOptions options;
+  options.k = 20;
+  SurfaceEstimates est = estimate_normals(cloud, options);
+  for (std::size_t i = 0; i < est.size(); ++i)  // orient outwards
+    if (glm::dot(glm::dvec3(est.normal[i]), cloud.positions[i]) < 0) est.flip(i);
+  const SplatCloud splats = SplatCloud::from_estimates(cloud, est);
+  ASSERT_GT(splats.size(), 19900u);
+  Scene scene;
+  scene.add(splats);
+  scene.commit();
+  Rng rng(32);
+  double max_err = 0;
+  for (int k = 0; k < 5000; ++k) {
+    const Ray ray{rng.unit() * rng.uniform(0.0, 0.9), rng.unit()};
+    const std::optional<HitRecord> hit = scene.intersect(ray);
+    ASSERT_TRUE(hit) << k;
+    max_err = std::max(max_err, glm::length(hit->ns - glm::normalize(hit->p)));
+  }
+  EXPECT_LT(max_err, 1e-2);
+}
+
+}  // namespace
+}  // namespace speclink
