@@ -25,7 +25,12 @@ demo: build
 	@$(BUILD_DIR)/bin/speclink info --json data/stanford-bunny/scans/bun000.ply \
 	  data/stanford-bunny/scans/bun.conf data/pcl/table_scene_mug_stereo_textured.pcd \
 	  > $(DEMO_DIR)/info.json
-	@echo "demo: JSON summary written to $(DEMO_DIR)/info.json"
+	$(BUILD_DIR)/bin/speclink normals data/stanford-bunny/scans/bun.conf \
+	  -o $(DEMO_DIR)/bunny-normals.ply --force
+	$(BUILD_DIR)/bin/speclink accuracy -o $(DEMO_DIR)/accuracy --force \
+	  --surfaces sphere,torus,saddle --noise 0,0.6 --density uniform --k 8,16,32,64,auto --n 10000
+	@echo "demo: outputs in $(DEMO_DIR)/: info.json (file summaries), bunny-normals.ply"
+	@echo "      (merged bunny scans with normals and curvature), accuracy/accuracy.{csv,md,png}"
 
 test: build
 	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS)

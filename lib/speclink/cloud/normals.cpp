@@ -13,6 +13,7 @@
 #include <tbb/parallel_sort.h>
 #include <glm/geometric.hpp>
 
+#include "speclink/core/morton.h"
 #include "speclink/core/parallel.h"
 
 namespace speclink {
@@ -56,42 +57,6 @@ void check_tree(const PointCloud& cloud, const KdTree& tree) {
   if (tree.size() != cloud.size())
     throw std::invalid_argument("estimate_normals: the tree has " + std::to_string(tree.size()) +
                                 " points, the cloud " + std::to_string(cloud.size()));
-}
-
-// Spreads the bits of a 21-bit integer to every third bit.
-std::uint64_t spread3(std::uint64_t x) {
-  x &= 0x1fffff;
-  x = (x | x << 32) & 0x1f00000000ffffULL;
-  x = (x | x << 16) & 0x1f0000ff0000ffULL;
-  x = (x | x << 8) & 0x100f00f00f00f00fULL;
-  x = (x | x << 4) & 0x10c30c30c30c30c3ULL;
-  x = (x | x << 2) & 0x1249249249249249ULL;
-  return x;
-}
-
-// The points in Morton (Z-curve) order: neighbouring queries touch the same part of the tree.
-std::vector<std::uint32_t> spatial_order(const std::vector<glm::dvec3>& p) {
-  const std::size_t n = p.size();
-  std::vector<std::uint32_t> order(n);
-  if (n == 0) return order;
-  glm::dvec3 lo = p[0], hi = p[0];
-  for (const glm::dvec3& x : p) lo = glm::min(lo, x), hi = glm::max(hi, x);
-  const double extent = std::max({hi.x - lo.x, hi.y - lo.y, hi.z - lo.z});
-  const double scale = extent > 0.0 ? double((1 << 21) - 1) / extent : 0.0;
-  std::vector<std::uint64_t> key(n);
-  parallel_for(n, 4096, [&](std::size_t b, std::size_t e) {
-    for (std::size_t i = b; i < e; ++i) {
-      const glm::dvec3 c = (p[i] - lo) * scale;
-      key[i] = spread3(std::uint64_t(c.x)) | spread3(std::uint64_t(c.y)) << 1 |
-               spread3(std::uint64_t(c.z)) << 2;
-      order[i] = static_cast<std::uint32_t>(i);
-    }
-  });
-  // (key, index) is a total order, so the result does not depend on the sort's schedule.
-  tbb::parallel_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
-    return key[a] < key[b] || (key[a] == key[b] && a < b);
-  });
-  return order;
 }
 
 void allocate(SurfaceEstimates& out, std::size_t n, Method method) {
@@ -383,7 +348,7 @@ SurfaceEstimates estimate_normals(const PointCloud& cloud, const NormalOptions& 
   if (tree) {
     check_tree(cloud, *tree);
     allocate(out, n, options.method);
-    const Space space{cloud.positions, *tree, spatial_order(cloud.positions), nullptr};
+    const Space space{cloud.positions, *tree, morton_order(cloud.positions), nullptr};
     if (options.k > 0)
       estimate_all(
           space, options, [k = options.k](std::size_t) { return k; }, out);
@@ -394,7 +359,7 @@ SurfaceEstimates estimate_normals(const PointCloud& cloud, const NormalOptions& 
   }
   // Own tree: over the points in space-filling-curve order, so that neighbours are close in
   // memory too; the tree build (sequential) overlaps with the allocation of the results.
-  const std::vector<std::uint32_t> order = spatial_order(cloud.positions);
+  const std::vector<std::uint32_t> order = morton_order(cloud.positions);
   std::vector<glm::dvec3> sorted(n);
   std::vector<std::uint32_t> identity(n);
   parallel_for(n, 4096, [&](std::size_t b, std::size_t e) {
@@ -425,7 +390,7 @@ SurfaceEstimates estimate_normals(const PointCloud& cloud, std::span<const std::
   check_options(o);
   SurfaceEstimates out;
   allocate(out, cloud.size(), options.method);
-  const Space space{cloud.positions, tree, spatial_order(cloud.positions), nullptr};
+  const Space space{cloud.positions, tree, morton_order(cloud.positions), nullptr};
   estimate_all(
       space, options, [&](std::size_t i) { return int(k[i]); }, out);
   return out;
@@ -437,7 +402,7 @@ std::vector<std::uint16_t> select_scales(const PointCloud& cloud, const NormalOp
   NormalOptions o = options;
   o.k = 0;
   check_options(o);
-  return scales(Space{cloud.positions, tree, spatial_order(cloud.positions), nullptr}, options);
+  return scales(Space{cloud.positions, tree, morton_order(cloud.positions), nullptr}, options);
 }
 
 namespace {

@@ -11,6 +11,7 @@
 #include "speclink/cloud/kd_tree.h"
 #include "speclink/cloud/normals.h"
 #include "speclink/cloud/point_cloud.h"
+#include "speclink/core/morton.h"
 #include "speclink/core/parallel.h"
 
 namespace speclink {
@@ -115,35 +116,11 @@ SplatCloud SplatCloud::from_estimates(const PointCloud& cloud, const SurfaceEsti
 
 void SplatCloud::sort_spatially() {
   const std::size_t n = splats_.size();
-  glm::dvec3 lo(std::numeric_limits<double>::infinity()), hi(-lo);
-  for (const Splat& s : splats_) {
-    lo = glm::min(lo, s.centre);
-    hi = glm::max(hi, s.centre);
-  }
-  const glm::dvec3 scale = 2097151.0 / glm::max(hi - lo, glm::dvec3(1e-300));
-  auto spread = [](std::uint64_t x) {  // 21 bits -> every third bit
-    x &= 0x1fffff;
-    x = (x | x << 32) & 0x1f00000000ffffULL;
-    x = (x | x << 16) & 0x1f0000ff0000ffULL;
-    x = (x | x << 8) & 0x100f00f00f00f00fULL;
-    x = (x | x << 4) & 0x10c30c30c30c30c3ULL;
-    x = (x | x << 2) & 0x1249249249249249ULL;
-    return x;
-  };
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> keys(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const glm::dvec3 q = (splats_[i].centre - lo) * scale;
-    keys[i] = {spread(std::uint64_t(q.x)) | spread(std::uint64_t(q.y)) << 1 |
-                   spread(std::uint64_t(q.z)) << 2,
-               std::uint32_t(i)};
-  }
-  std::sort(keys.begin(), keys.end());
+  std::vector<glm::dvec3> centres(n);
+  for (std::size_t i = 0; i < n; ++i) centres[i] = splats_[i].centre;
+  source_ = morton_order(centres);
   std::vector<Splat> sorted(n);
-  source_.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    sorted[i] = splats_[keys[i].second];
-    source_[i] = keys[i].second;
-  }
+  for (std::size_t i = 0; i < n; ++i) sorted[i] = splats_[source_[i]];
   splats_ = std::move(sorted);
 }
 

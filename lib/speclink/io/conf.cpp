@@ -7,21 +7,6 @@
 #include "speclink/io/file_bytes.h"
 
 namespace speclink {
-namespace {
-
-std::vector<std::string_view> split(std::string_view line) {
-  std::vector<std::string_view> out;
-  std::size_t i = 0;
-  while (i < line.size()) {
-    while (i < line.size() && is_space(line[i])) ++i;
-    const std::size_t start = i;
-    while (i < line.size() && !is_space(line[i])) ++i;
-    if (i > start) out.push_back(line.substr(start, i - start));
-  }
-  return out;
-}
-
-}  // namespace
 
 std::vector<ConfScan> parse_conf(const std::filesystem::path& path) {
   const std::string name = path.string();
@@ -34,7 +19,7 @@ std::vector<ConfScan> parse_conf(const std::filesystem::path& path) {
   while (pos < text.size()) {
     const std::string_view line = next_line(text, pos);
     ++line_no;
-    const auto tok = split(line);
+    const auto tok = split_tokens(line);
     if (tok.empty() || tok[0][0] == '#') continue;
     const std::string where = at_line(line_no);
     if (tok[0] == "camera") continue;

@@ -40,6 +40,24 @@ std::string_view next_line(std::string_view text, std::size_t& pos) {
   return text.substr(start, stop - start);
 }
 
+void split_tokens(std::string_view line, std::vector<std::string_view>& out, bool commas) {
+  out.clear();
+  auto separator = [commas](char c) { return is_space(c) || (commas && c == ','); };
+  std::size_t i = 0;
+  while (i < line.size()) {
+    while (i < line.size() && separator(line[i])) ++i;
+    const std::size_t start = i;
+    while (i < line.size() && !separator(line[i])) ++i;
+    if (i > start) out.push_back(line.substr(start, i - start));
+  }
+}
+
+std::vector<std::string_view> split_tokens(std::string_view line) {
+  std::vector<std::string_view> out;
+  split_tokens(line, out);
+  return out;
+}
+
 bool parse_double(std::string_view token, double& value) {
   if (token.empty()) return false;
   const char* first = token.data();

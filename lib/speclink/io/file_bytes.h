@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace speclink {
 
@@ -17,6 +18,10 @@ std::string_view next_line(std::string_view text, std::size_t& pos);
 constexpr bool is_space(char c) {
   return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\v' || c == '\f';
 }
+// Splits a line into the tokens between separators (whitespace, and commas when `commas`),
+// into `out` (cleared first; its capacity is reused). Empty tokens are skipped.
+void split_tokens(std::string_view line, std::vector<std::string_view>& out, bool commas = false);
+std::vector<std::string_view> split_tokens(std::string_view line);
 // Parses a whole token as a double (accepts nan/inf spellings). False if it is not a number.
 bool parse_double(std::string_view token, double& value);
 

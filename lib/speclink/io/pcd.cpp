@@ -41,18 +41,6 @@ struct PcdHeader {
   }
 };
 
-std::vector<std::string_view> split(std::string_view line) {
-  std::vector<std::string_view> out;
-  std::size_t i = 0;
-  while (i < line.size()) {
-    while (i < line.size() && is_space(line[i])) ++i;
-    const std::size_t start = i;
-    while (i < line.size() && !is_space(line[i])) ++i;
-    if (i > start) out.push_back(line.substr(start, i - start));
-  }
-  return out;
-}
-
 bool parse_count(std::string_view token, std::uint64_t& value) {
   double d = 0;
   if (!parse_double(token, d) || !(d >= 0) || d != std::floor(d) || d > 1e15) return false;
@@ -69,12 +57,18 @@ PcdHeader parse_header(std::string_view bytes, const std::string& name,
   std::size_t pos = 0;
   std::uint64_t line_no = 0;
   while (pos < bytes.size()) {
+    const std::size_t start = pos;
     const std::string_view line = next_line(bytes, pos);
     ++line_no;
     const std::string where = at_line(line_no);
     if (line.find('\0') != std::string_view::npos)
       throw FileError(name, where, "binary data in the header, expected a PCD header line");
-    const auto tok = split(line);
+    const auto tok = split_tokens(line);
+    // PCL skips only truly empty lines; one of spaces or a bare '\r' ends its header there.
+    if (tok.empty() && bytes[start] != '\n')
+      throw FileError(name, where,
+                      "blank line of whitespace in the header, expected a header line or an "
+                      "empty line (PCL's reader stops at it)");
     if (tok.empty() || tok[0][0] == '#') continue;
     const std::string_view key = tok[0];
     const std::size_t n = tok.size() - 1;
@@ -196,7 +190,34 @@ PcdHeader parse_header(std::string_view bytes, const std::string& name,
   return h;
 }
 
+// PCL's header reader does not stop at DATA: it goes on reading lines as header lines (keywords
+// matched by prefix, '#' comments and empty lines skipped) until one matches nothing, so a
+// keyword line right after DATA would silently redefine the cloud (or its size) for PCL.
+void check_nothing_after_data(std::string_view bytes, const PcdHeader& h, const std::string& name) {
+  static constexpr std::string_view kKeywords[] = {"VERSION",   "FIELDS", "COLUMNS", "SIZE",
+                                                   "TYPE",      "COUNT",  "WIDTH",   "HEIGHT",
+                                                   "VIEWPOINT", "POINTS", "DATA"};
+  std::size_t pos = h.data_offset;
+  std::uint64_t line_no = h.data_line;
+  while (pos < bytes.size()) {
+    const std::size_t start = pos;
+    const std::string_view line = next_line(bytes, pos);
+    ++line_no;
+    std::size_t i = 0;
+    while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r')) ++i;
+    const std::string_view rest = line.substr(i);
+    if (rest.empty() || rest[0] == '#') continue;
+    for (std::string_view k : kKeywords)
+      if (rest.starts_with(k))
+        throw FileError(name, h.data == "ascii" ? at_line(line_no) : at_byte(start),
+                        "header keyword " + std::string(k) +
+                            " after DATA, expected the body (PCL would read it as header)");
+    return;
+  }
+}
+
 void check_body(std::string_view bytes, const PcdHeader& h, const std::string& name) {
+  check_nothing_after_data(bytes, h, name);
   const std::size_t remaining = bytes.size() - h.data_offset;
   const std::uint64_t need = h.points * h.point_size();
   if (h.data == "binary") {
@@ -230,7 +251,7 @@ void check_body(std::string_view bytes, const PcdHeader& h, const std::string& n
     while (pos < bytes.size()) {
       const std::string_view line = next_line(bytes, pos);
       ++line_no;
-      const auto tok = split(line);
+      const auto tok = split_tokens(line);
       if (tok.empty()) continue;
       if (rows == h.points)
         throw FileError(name, at_line(line_no),

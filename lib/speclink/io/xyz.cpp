@@ -10,21 +10,6 @@
 namespace speclink {
 namespace {
 
-constexpr bool is_separator(char c) { return is_space(c) || c == ','; }
-
-// Splits a line on separators into `out` (reused); empty fields between commas are kept
-// out, so "1,,2" reads as two values.
-void split(std::string_view line, std::vector<std::string_view>& out) {
-  out.clear();
-  std::size_t i = 0;
-  while (i < line.size()) {
-    while (i < line.size() && is_separator(line[i])) ++i;
-    const std::size_t start = i;
-    while (i < line.size() && !is_separator(line[i])) ++i;
-    if (i > start) out.push_back(line.substr(start, i - start));
-  }
-}
-
 std::string_view strip_comment(std::string_view line) {
   const std::size_t hash = line.find('#');
   return hash == std::string_view::npos ? line : line.substr(0, hash);
@@ -90,7 +75,7 @@ PointCloud read_xyz_buffer(std::string_view text, std::string_view name_view,
   while (pos < text.size()) {
     const std::string_view line = strip_comment(next_line(text, pos));
     ++line_no;
-    split(line, tok);
+    split_tokens(line, tok, /*commas=*/true);
     if (tok.empty()) continue;
     if (columns == 0) {
       double v;
