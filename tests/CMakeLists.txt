@@ -12,8 +12,8 @@ if(SPECLINK_BUILD_TESTS)
   target_include_directories(speclink_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(speclink_tests PRIVATE
     SPECLINK_DATA_DIR="${SPECLINK_DATA_DIR}" SPECLINK_TEST_DATA_DIR="${SPECLINK_TEST_DATA_DIR}"
-    SPECLINK_CLI="$<TARGET_FILE:speclink_cli>")
-  add_dependencies(speclink_tests speclink_cli)
+    SPECLINK_CLI="$<TARGET_FILE:speclink>")
+  add_dependencies(speclink_tests speclink)
   gtest_discover_tests(speclink_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endif()
 

@@ -17,6 +17,7 @@
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <pcl/search/kdtree.h>
+#include <sys/resource.h>
 #include <glm/geometric.hpp>
 
 #include "speclink/cloud/kd_tree.h"
@@ -342,9 +343,16 @@ void print_summary() {
   ratio("pca/50000/16/0", "pcl/50000/16/0");
   ratio("jet/1000000/16/0", "pcl/1000000/16/0");
   ratio("jet/50000/256/600", "pcl/50000/256/600");
+  std::printf("Auto scales against PCL at the best fixed k (target <= 1):\n");
+  ratio("jet/50000/0/600", "pcl/50000/256/600");
+  ratio("jet/50000/0/125", "pcl/50000/256/600");
   const auto m = s.find("jet/1000000/16/0");
   if (m != s.end())
     std::printf("1M points, jet k=16, 2 threads: %.3f s (target < 2 s)\n", m->second);
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  std::printf("peak resident memory of this benchmark process: %.0f MB\n",
+              double(usage.ru_maxrss) / 1024.0);
 }
 
 }  // namespace

@@ -61,8 +61,10 @@ INSTANTIATE_TEST_SUITE_P(
         BadFile{"pcd_binary_garbage_header.pcd", "line 3", "binary data in the header"},
         BadFile{"pcd_points_after_data.pcd", "line 14", "header keyword POINTS after DATA"},
         BadFile{"pcd_spaces_line_in_header.pcd", "line 3", "blank line of whitespace"},
-        // Found by pcd_fuzz: PCL's reader crashed (SEGV) on the first, asked for 12 TB on the
-        // second.
+        BadFile{"pcd_size_not_integer.pcd", "line 4", "SIZE '4.'"},
+        BadFile{"pcd_fuzz_size_with_dot.pcd", "*", "SIZE '4.'"},
+        // Found by pcd_fuzz (with pcd_fuzz_size_with_dot above): PCL's reader crashed (SEGV) on
+        // the first, asked for 12 TB on the second.
         BadFile{"pcd_fuzz_blank_header_line.pcd", "line 2", "blank line of whitespace"},
         BadFile{"pcd_fuzz_header_after_data.pcd", "*", "header keyword VERSION after DATA"},
         BadFile{"xyz_ragged.xyz", "line 3", "2 values, expected 3"},

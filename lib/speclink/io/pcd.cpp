@@ -1,9 +1,11 @@
 #include "speclink/io/pcd.h"
 
 #include <pcl/PCLPointCloud2.h>
+#include <pcl/common/io.h>
 #include <pcl/console/print.h>
 #include <pcl/io/pcd_io.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <mutex>
@@ -41,10 +43,17 @@ struct PcdHeader {
   }
 };
 
+// A plain decimal integer ("+" allowed, as PCL's stream extraction takes it); nothing else,
+// so that PCL and speclink read the same numbers ("4." would be 4 for one, 4 for the other
+// and then a failed read).
 bool parse_count(std::string_view token, std::uint64_t& value) {
-  double d = 0;
-  if (!parse_double(token, d) || !(d >= 0) || d != std::floor(d) || d > 1e15) return false;
-  value = static_cast<std::uint64_t>(d);
+  if (!token.empty() && token[0] == '+') token.remove_prefix(1);
+  if (token.empty() || token.size() > 15) return false;
+  value = 0;
+  for (char c : token) {
+    if (c < '0' || c > '9') return false;
+    value = value * 10 + std::uint64_t(c - '0');
+  }
   return true;
 }
 
@@ -363,8 +372,22 @@ PointCloud read_pcd(const std::filesystem::path& path, const ReadOptions& option
   }
   if (rc < 0) throw FileError(name, "", "PCL's PCD reader could not read the file");
   const std::size_t n_in = std::size_t{blob.width} * blob.height;
-  if (n_in != header.points || blob.data.size() < n_in * blob.point_step)
-    throw FileError(name, "", "PCL's PCD reader returned a cloud of unexpected size");
+  // PCL's own reading of the header must agree with ours before its buffer is indexed.
+  auto unexpected = [&](const std::string& what) {
+    return FileError(name, "", "PCL's PCD reader returned " + what + "; the header is ambiguous");
+  };
+  if (n_in != header.points || blob.fields.size() != header.fields.size())
+    throw unexpected("a cloud of another size or field count");
+  if (blob.point_step != header.point_size() ||
+      std::uint64_t{blob.row_step} * blob.height < n_in * std::uint64_t{blob.point_step} ||
+      (n_in > 0 && blob.data.size() < std::size_t{blob.row_step} * (blob.height - 1) +
+                                          std::size_t{blob.point_step} * blob.width))
+    throw unexpected("a buffer that does not match its layout");
+  for (const pcl::PCLPointField& f : blob.fields) {
+    const std::size_t size = pcl::getFieldSize(f.datatype);
+    if (size == 0 || f.offset + size * std::max<std::size_t>(f.count, 1) > blob.point_step)
+      throw unexpected("field '" + f.name + "' outside its point");
+  }
 
   // Map fields to the cloud's parts.
   const pcl::PCLPointField *fx = nullptr, *fy = nullptr, *fz = nullptr;
