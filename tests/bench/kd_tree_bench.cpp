@@ -35,6 +35,7 @@
 #include <nanoflann.hpp>
 
 #include "speclink/cloud/kd_tree.h"
+#include "speclink/core/morton.h"
 #include "speclink/core/parallel.h"
 
 namespace speclink {
@@ -59,29 +60,12 @@ const char* dataset_name(int dataset) {
   return kNames[dataset];
 }
 
-std::uint64_t spread_bits(std::uint64_t x) {  // 21 bits -> every third bit
-  x &= 0x1fffff;
-  x = (x | x << 32) & 0x1f00000000ffffULL;
-  x = (x | x << 16) & 0x1f0000ff0000ffULL;
-  x = (x | x << 8) & 0x100f00f00f00f00fULL;
-  x = (x | x << 4) & 0x10c30c30c30c30c3ULL;
-  x = (x | x << 2) & 0x1249249249249249ULL;
-  return x;
-}
-
-// Sorts points along a Morton curve over [0, 100]^3.
+// Sorts points along a Morton curve (as a real scan's order would be).
 void morton_sort(std::vector<glm::dvec3>& p) {
-  auto code = [](const glm::dvec3& x) {
-    const auto q = [](double v) {
-      return std::uint64_t(std::clamp(v / 100.0, 0.0, 1.0) * 2097151);
-    };
-    return spread_bits(q(x.x)) | spread_bits(q(x.y)) << 1 | spread_bits(q(x.z)) << 2;
-  };
-  std::vector<std::pair<std::uint64_t, glm::dvec3>> keyed;
-  for (const glm::dvec3& x : p) keyed.push_back({code(x), x});
-  std::sort(keyed.begin(), keyed.end(),
-            [](const auto& a, const auto& b) { return a.first < b.first; });
-  for (std::size_t i = 0; i < p.size(); ++i) p[i] = keyed[i].second;
+  const std::vector<std::uint32_t> order = morton_order(p);
+  std::vector<glm::dvec3> sorted(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i) sorted[i] = p[order[i]];
+  p = std::move(sorted);
 }
 
 std::vector<glm::dvec3> make_cloud(int dataset) {
