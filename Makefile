@@ -5,6 +5,7 @@ ASAN_DIR  ?= build-asan
 FUZZ_DIR  ?= build-fuzz
 JOBS      ?= $(shell nproc)
 FUZZ_SECONDS ?= 60
+FUZZ_RUNS ?=
 DEMO_DIR  ?= $(BUILD_DIR)/demo
 
 .PHONY: all setup build demo test sanitize fuzz bench format format-check clean
@@ -49,7 +50,7 @@ fuzz: setup
 	  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSPECLINK_FUZZ=ON -DSPECLINK_BUILD_TESTS=OFF \
 	  -DSPECLINK_BUILD_BENCH=OFF
 	@cmake --build $(FUZZ_DIR) -j $(JOBS)
-	bash scripts/run_fuzzers.sh $(FUZZ_DIR) $(FUZZ_SECONDS)
+	FUZZ_RUNS=$(FUZZ_RUNS) bash scripts/run_fuzzers.sh $(FUZZ_DIR) $(FUZZ_SECONDS)
 
 bench: build
 	bash scripts/run_benchmarks.sh $(BUILD_DIR)

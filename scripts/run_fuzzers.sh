@@ -1,6 +1,9 @@
 #!/usr/bin/env bash
-# Runs every libFuzzer target in BUILD/bin for SECONDS each, seeded with the broken-file
-# corpus and small real samples. Corpora and crash artifacts stay under BUILD/.
+# Runs every libFuzzer target in BUILD/bin, seeded with the broken-file corpus and small real
+# samples: for SECONDS each (random exploration), or, when FUZZ_RUNS is set, for that many
+# inputs with the fixed seed FUZZ_SEED (default 1), which repeats exactly: CI uses that, so
+# that it is not failed at random by an input a longer exploration should find first.
+# Corpora and crash artifacts stay under BUILD/.
 set -euo pipefail
 build=${1:-build-fuzz}
 seconds=${2:-60}
@@ -22,8 +25,14 @@ for fuzzer in "${fuzzers[@]}"; do
     ply) cp -n "$root"/data/stanford-bunny/reconstruction/bun_zipper_res4.ply "$corpus"/ ;;
     pcd) cp -n "$root"/data/pcl/bun0.pcd "$root"/data/pcl/bunny.pcd "$corpus"/ ;;
   esac
-  echo "run_fuzzers: $name for ${seconds}s"
-  "$fuzzer" -max_total_time="$seconds" -max_len=65536 -rss_limit_mb=2048 -timeout=10 \
+  if [ -n "${FUZZ_RUNS:-}" ]; then
+    budget=(-runs="$FUZZ_RUNS" -seed="${FUZZ_SEED:-1}")
+    echo "run_fuzzers: $name for $FUZZ_RUNS inputs, seed ${FUZZ_SEED:-1}"
+  else
+    budget=(-max_total_time="$seconds")
+    echo "run_fuzzers: $name for ${seconds}s"
+  fi
+  "$fuzzer" "${budget[@]}" -max_len=65536 -rss_limit_mb=2048 -timeout=10 \
     -artifact_prefix="$artifacts" -print_final_stats=1 "$corpus" 2>"$build/$name.log" || {
     tail -n 60 "$build/$name.log" >&2
     echo "run_fuzzers: $name FAILED (artifacts in $artifacts)" >&2
