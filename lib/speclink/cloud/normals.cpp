@@ -340,6 +340,17 @@ std::array<std::size_t, 5> SurfaceEstimates::status_counts() const {
   return counts;
 }
 
+// Fixed k for every point, or per-point sizes selected over the same space (k == 0).
+static void estimate_space(const Space& space, const NormalOptions& options,
+                           SurfaceEstimates& out) {
+  if (options.k > 0)
+    estimate_all(
+        space, options, [k = options.k](std::size_t) { return k; }, out);
+  else
+    estimate_all(
+        space, options, [k = scales(space, options)](std::size_t i) { return int(k[i]); }, out);
+}
+
 SurfaceEstimates estimate_normals(const PointCloud& cloud, const NormalOptions& options,
                                   const KdTree* tree) {
   check_options(options);
@@ -349,12 +360,7 @@ SurfaceEstimates estimate_normals(const PointCloud& cloud, const NormalOptions& 
     check_tree(cloud, *tree);
     allocate(out, n, options.method);
     const Space space{cloud.positions, *tree, morton_order(cloud.positions), nullptr};
-    if (options.k > 0)
-      estimate_all(
-          space, options, [k = options.k](std::size_t) { return k; }, out);
-    else
-      estimate_all(
-          space, options, [k = scales(space, options)](std::size_t i) { return int(k[i]); }, out);
+    estimate_space(space, options, out);
     return out;
   }
   // Own tree: over the points in space-filling-curve order, so that neighbours are close in
@@ -371,12 +377,7 @@ SurfaceEstimates estimate_normals(const PointCloud& cloud, const NormalOptions& 
   KdTree own;
   tbb::parallel_invoke([&] { own = KdTree(sorted); }, [&] { allocate(out, n, options.method); });
   const Space space{sorted, own, std::move(identity), &order};
-  if (options.k > 0)
-    estimate_all(
-        space, options, [k = options.k](std::size_t) { return k; }, out);
-  else
-    estimate_all(
-        space, options, [k = scales(space, options)](std::size_t i) { return int(k[i]); }, out);
+  estimate_space(space, options, out);
   return out;
 }
 
