@@ -7,7 +7,7 @@ target_include_directories(speclink_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(speclink_lib
   PUBLIC glm::glm Eigen3::Eigen TBB::tbb
   PRIVATE embree
-  PRIVATE speclink_options speclink_flann ${PCL_LIBRARIES})
+  PRIVATE speclink_options speclink_flann nlohmann_json::nlohmann_json ${PCL_LIBRARIES})
 target_include_directories(speclink_lib SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(speclink_lib PRIVATE ${PCL_DEFINITIONS})
 set_target_properties(speclink_lib PROPERTIES OUTPUT_NAME speclink POSITION_INDEPENDENT_CODE ON)

@@ -26,8 +26,10 @@ if(SPECLINK_BUILD_BENCH AND NOT SPECLINK_SANITIZE AND NOT SPECLINK_FUZZ)
     target_link_libraries(${name} PRIVATE speclink::speclink speclink_options benchmark::benchmark
                                           speclink_flann ${PCL_LIBRARIES})
     target_include_directories(${name} SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+    target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
     target_compile_definitions(${name} PRIVATE ${PCL_DEFINITIONS}
-                                               SPECLINK_DATA_DIR="${SPECLINK_DATA_DIR}")
+                                               SPECLINK_DATA_DIR="${SPECLINK_DATA_DIR}"
+                                               SPECLINK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   endforeach()
 endif()
 

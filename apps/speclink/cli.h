@@ -40,5 +40,6 @@ std::string grouped(std::uint64_t n);
 int run_info(Args& args);
 int run_accuracy(Args& args);
 int run_normals(Args& args);
+int run_connect(Args& args);
 
 }  // namespace speclink::cli

@@ -19,6 +19,8 @@ constexpr Command kCommands[] = {
      "estimate normals and curvature (PCA / jet, auto scale), write PLY"},
     {"accuracy", speclink::cli::run_accuracy,
      "normal and curvature accuracy on analytic surfaces and raw scans (vs PCL)"},
+    {"connect", speclink::cli::run_connect,
+     "specular connections from a point to a target through mirrors and glass"},
 };
 
 void print_usage(std::FILE* out) {

@@ -1,22 +1,36 @@
 // Splat clouds in Embree (geometry/splats.h, METHOD.md section 7): our user-geometry splats with
-// blended smooth shading against Embree's built-in RTC_GEOMETRY_TYPE_ORIENTED_DISC_POINT on the
-// same disks (flat, no self-hit handling), on a 1M-point uniformly sampled unit sphere with
-// exact normals and S = I - n n^T, default SplatOptions.
+// blended smooth shading and dn/dx against Embree's built-in RTC_GEOMETRY_TYPE_ORIENTED_DISC_POINT
+// on the same disks (flat, no self-hit handling), in one run. Two clouds (arg "cloud"):
+//   0  1M-point uniformly sampled unit sphere, exact normals, S = I - n n^T
+//   1  the merged Stanford bunny scans (data/stanford-bunny/scans/bun.conf, ~362k points), jet
+//      normals (k = 20) oriented towards the scanners, SplatCloud::from_estimates
+// default SplatOptions. backend 0 = ours, 1 = Embree discs.
 //
-//   BM_Build/<backend>        build once (splat radii + overlap lists + BVH, TBB threads for the
-//                             splat part); counters build_s, splat_lists_s (ours: the
-//                             SplatCloud part of build_s), bytes_per_splat (ours: SplatCloud
-//                             arrays + Embree; discs: Embree only, whose vertex/normal buffers it
-//                             owns)
-//   BM_ClosestHit/<backend>   single thread, 1M incoherent rays (origins on the radius-3 sphere,
-//                             aimed at random points of the unit ball, so nearly all hit), full
-//                             HitRecord; counter hit_fraction
-//   BM_Watertight/<backend>   10^6 rays from random points inside radius 0.9 in random
-//                             directions; counter leak_fraction (should be 0)
-// backend 0 = ours, 1 = Embree discs. SPECLINK_GEO_RADIUS_SCALE overrides radius_scale.
+//   BM_Build/<cloud>/<backend>        build once (splat radii + overlap lists + BVH); counters
+//                                     build_s, splat_lists_s (ours: the SplatCloud part),
+//                                     bytes_per_splat (ours: SplatCloud arrays + Embree BVH;
+//                                     discs: Embree, which owns its vertex/normal buffers)
+//   BM_ClosestHit/<cloud>/<backend>/<threads>
+//                                     incoherent rays (origins on a sphere of 3x the cloud's
+//                                     half-diagonal aimed at random points of its bounding
+//                                     ball), full HitRecord, batches of 16384 rays; 2 threads:
+//                                     tbb parallel_for over blocks of 256 rays of the batch
+//                                     (both backends the same way); real time per ray
+//   BM_Packets/<cloud>/<backend>/<width>  the same rays through Scene::intersect(span, span, w)
+//   BM_Watertight/<cloud>/<backend>   10^6 rays from inside towards random directions; counter
+//                                     leak_fraction. Sphere: from random points within radius
+//                                     0.9. Bunny: from 1000 points inside the zipper
+//                                     reconstruction (bun_zipper.ply, inside by ray parity in 3
+//                                     directions, at least 3 mm deep), 1000 directions each;
+//                                     counters leaks_bottom (leaks leaving through the lowest
+//                                     15 mm of the zipper mesh, where the scans have holes)
+// SPECLINK_GEO_RADIUS_SCALE overrides radius_scale.
+#include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <memory>
 #include <optional>
@@ -26,16 +40,23 @@
 #include <benchmark/benchmark.h>
 #include <glm/geometric.hpp>
 
+#include "speclink/cloud/normals.h"
+#include "speclink/cloud/orientation.h"
 #include "speclink/cloud/surface_samples.h"
+#include "speclink/core/parallel.h"
 #include "speclink/geometry/denormals.h"
+#include "speclink/geometry/mesh.h"
 #include "speclink/geometry/scene.h"
 #include "speclink/geometry/splats.h"
+#include "speclink/io/cloud_io.h"
+#include "speclink/io/ply.h"
 
 namespace speclink {
 namespace {
 
-constexpr std::size_t kSplats = 1'000'000;
+constexpr std::size_t kSphereSplats = 1'000'000;
 constexpr std::size_t kRays = 1'000'000;
+constexpr std::size_t kBatch = 16384;
 
 glm::dvec3 random_unit(std::mt19937_64& rng) {
   std::normal_distribution<double> g;
@@ -45,109 +66,265 @@ glm::dvec3 random_unit(std::mt19937_64& rng) {
   return glm::normalize(v);
 }
 
-struct State {
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+SplatOptions splat_options() {
+  SplatOptions options;
+  if (const char* c = std::getenv("SPECLINK_GEO_RADIUS_SCALE")) options.radius_scale = std::atof(c);
+  return options;
+}
+
+struct Bench {
   std::unique_ptr<Scene> scene[2];
   double build_s[2] = {0, 0};
-  double splat_s = 0;  // ours: SplatCloud::build (radii, overlap lists) without the BVH
+  double splat_s = 0;
   double bytes_per_splat[2] = {0, 0};
+  std::size_t splats = 0;
   std::vector<Ray> outside, inside;
+  std::vector<std::uint8_t> inside_bottom;  // bunny: the ray leaves the zipper mesh at the bottom
 
-  State() {
-    std::vector<glm::dvec3> normals;
-    const PointCloud cloud =
-        sample_surface(Surface::sphere(1.0), kSplats, 0.0, Density::kUniform, 7, &normals);
-    std::vector<std::array<float, 6>> shapes(kSplats);
-    for (std::size_t i = 0; i < kSplats; ++i) {
-      const glm::dvec3 v = normals[i];
-      shapes[i] = {float(1 - v.x * v.x), float(-v.x * v.y), float(-v.x * v.z),
-                   float(1 - v.y * v.y), float(-v.y * v.z), float(1 - v.z * v.z)};
-    }
-    SplatOptions options;
-    if (const char* c = std::getenv("SPECLINK_GEO_RADIUS_SCALE"))
-      options.radius_scale = std::atof(c);
-    using Clock = std::chrono::steady_clock;
+  // Builds both scenes from `cloud_of` (a callable returning the SplatCloud, timed).
+  template <class Make>
+  void build(Make&& make) {
     auto t0 = Clock::now();
-    SplatCloud splats = SplatCloud::build(cloud.positions, normals, shapes, options);
-    auto t1 = Clock::now();
-    const double cloud_bytes = double(splats.memory_bytes());
-    SplatCloud copy = splats;
-    const auto tc = Clock::now();  // the copy for the disc baseline is not part of the build
+    SplatCloud sc = make();
+    splat_s = seconds_since(t0);
+    splats = sc.size();
+    const double cloud_bytes = double(sc.memory_bytes());
+    SplatCloud copy = sc;
+    auto t1 = Clock::now();  // the copy for the disc baseline is not part of the build
     scene[0] = std::make_unique<Scene>();
-    scene[0]->add(std::move(splats));
+    scene[0]->add(std::move(sc));
     scene[0]->commit();
+    build_s[0] = splat_s + seconds_since(t1);
+    bytes_per_splat[0] = (cloud_bytes + double(scene[0]->embree_memory_bytes())) / double(splats);
     auto t2 = Clock::now();
-    splat_s = std::chrono::duration<double>(t1 - t0).count();
-    build_s[0] = splat_s + std::chrono::duration<double>(t2 - tc).count();
-    bytes_per_splat[0] = (cloud_bytes + double(scene[0]->embree_memory_bytes())) / kSplats;
-    auto t3 = Clock::now();
     scene[1] = std::make_unique<Scene>();
     scene[1]->add_embree_discs(std::move(copy));
     scene[1]->commit();
-    auto t4 = Clock::now();
-    build_s[1] = std::chrono::duration<double>(t4 - t3).count();
-    bytes_per_splat[1] = double(scene[1]->embree_memory_bytes()) / kSplats;
+    build_s[1] = seconds_since(t2);
+    bytes_per_splat[1] = double(scene[1]->embree_memory_bytes()) / double(splats);
+  }
 
-    std::mt19937_64 rng(11);
+  void outside_rays(glm::dvec3 centre, double radius, std::uint64_t seed) {
+    std::mt19937_64 rng(seed);
     std::uniform_real_distribution<double> u(0.0, 1.0);
     outside.resize(kRays);
-    inside.resize(kRays);
-    for (std::size_t i = 0; i < kRays; ++i) {
-      const glm::dvec3 o = 3.0 * random_unit(rng);
-      const glm::dvec3 target = std::cbrt(u(rng)) * random_unit(rng);
-      outside[i] = {o, glm::normalize(target - o)};
-      inside[i] = {0.9 * std::cbrt(u(rng)) * random_unit(rng), random_unit(rng)};
+    for (Ray& r : outside) {
+      const glm::dvec3 o = centre + 3.0 * radius * random_unit(rng);
+      const glm::dvec3 target = centre + radius * std::cbrt(u(rng)) * random_unit(rng);
+      r = {o, glm::normalize(target - o)};
     }
   }
 };
 
-State& state() {
-  static State s;
-  return s;
+Bench make_sphere() {
+  Bench b;
+  std::vector<glm::dvec3> normals;
+  const PointCloud cloud =
+      sample_surface(Surface::sphere(1.0), kSphereSplats, 0.0, Density::kUniform, 7, &normals);
+  std::vector<std::array<float, 6>> shapes(kSphereSplats);
+  for (std::size_t i = 0; i < kSphereSplats; ++i) {
+    const glm::dvec3 v = normals[i];
+    shapes[i] = {float(1 - v.x * v.x), float(-v.x * v.y), float(-v.x * v.z),
+                 float(1 - v.y * v.y), float(-v.y * v.z), float(1 - v.z * v.z)};
+  }
+  b.build([&] { return SplatCloud::build(cloud.positions, normals, shapes, splat_options()); });
+  b.outside_rays(glm::dvec3(0.0), 1.0, 11);
+  std::mt19937_64 rng(12);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  b.inside.resize(kRays);
+  for (Ray& r : b.inside) r = {0.9 * std::cbrt(u(rng)) * random_unit(rng), random_unit(rng)};
+  return b;
+}
+
+// Crossings of the ray's line beyond its origin with the mesh scene (parity = inside).
+int crossings(const Scene& mesh, Ray ray, glm::dvec3* last = nullptr) {
+  int n = 0;
+  while (const std::optional<HitRecord> h = mesh.intersect(ray)) {
+    ++n;
+    if (last) *last = h->p;
+    ray.tnear = h->t + 1e-9;
+    if (n > 1000) break;
+  }
+  return n;
+}
+
+Bench make_bunny() {
+  Bench b;
+  const PointCloud cloud = read_cloud(SPECLINK_DATA_DIR "/stanford-bunny/scans/bun.conf");
+  std::vector<glm::uvec3> tris;
+  const PointCloud zipper = read_ply(
+      SPECLINK_DATA_DIR "/stanford-bunny/reconstruction/bun_zipper.ply", {}, nullptr, &tris);
+  double normals_s = 0;
+  b.build([&] {
+    auto t0 = Clock::now();
+    NormalOptions no;
+    no.k = 20;
+    SurfaceEstimates est = estimate_normals(cloud, no);
+    OrientOptions oo;
+    oo.method = OrientOptions::Method::kSensor;
+    orient_normals(cloud, est, oo);
+    normals_s = seconds_since(t0);
+    auto t1 = Clock::now();
+    SplatCloud sc = SplatCloud::from_estimates(cloud, est, splat_options());
+    const double splat_only = seconds_since(t1);
+    std::fprintf(stderr, "bunny: %zu points, %zu splats, normals %.2f s, splats %.2f s\n",
+                 cloud.size(), sc.size(), normals_s, splat_only);
+    return sc;
+  });
+  b.splat_s -= normals_s;  // the build counters are the splat part only
+  const Bounds box = compute_bounds(cloud);
+  const glm::dvec3 centre = 0.5 * (box.min + box.max);
+  b.outside_rays(centre, 0.5 * glm::length(box.max - box.min), 13);
+
+  Scene mesh;
+  mesh.add(make_mesh(zipper, tris));
+  mesh.commit();
+  const Bounds zb = compute_bounds(zipper);
+  std::mt19937_64 rng(14);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<glm::dvec3> points;
+  while (points.size() < 1000) {
+    const glm::dvec3 p = zb.min + glm::dvec3(u(rng), u(rng), u(rng)) * (zb.max - zb.min);
+    int odd = 0;
+    for (int k = 0; k < 3; ++k) odd += crossings(mesh, {p, random_unit(rng)}) % 2;
+    if (odd != 3) continue;
+    bool deep = true;
+    for (int k = 0; k < 14 && deep; ++k)
+      if (const auto h = mesh.intersect({p, random_unit(rng)})) deep = h->t > 3e-3;
+    if (deep) points.push_back(p);
+  }
+  b.inside.resize(kRays);
+  b.inside_bottom.resize(kRays);
+  const double bottom = zb.min.y + 0.015;
+  for (std::size_t i = 0; i < kRays; ++i) {
+    b.inside[i] = {points[i % points.size()], random_unit(rng)};
+    glm::dvec3 exit(0.0);
+    crossings(mesh, b.inside[i], &exit);
+    b.inside_bottom[i] = exit.y < bottom;
+  }
+  return b;
+}
+
+Bench& bench(int cloud) {
+  static std::unique_ptr<Bench> b[2];
+  if (!b[cloud]) b[cloud] = std::make_unique<Bench>(cloud == 0 ? make_sphere() : make_bunny());
+  return *b[cloud];
+}
+
+const char* label(int cloud, int backend) {
+  static const char* names[2][2] = {{"sphere ours", "sphere embree_discs"},
+                                    {"bunny ours", "bunny embree_discs"}};
+  return names[cloud][backend];
 }
 
 void BM_Build(benchmark::State& bm) {
-  State& s = state();
-  const int b = int(bm.range(0));
+  Bench& s = bench(int(bm.range(0)));
+  const int b = int(bm.range(1));
   for (auto _ : bm) benchmark::DoNotOptimize(s.scene[b].get());
   bm.counters["build_s"] = s.build_s[b];
   if (b == 0) bm.counters["splat_lists_s"] = s.splat_s;
   bm.counters["bytes_per_splat"] = s.bytes_per_splat[b];
-  bm.SetLabel(b == 0 ? "ours" : "embree_discs");
+  bm.counters["splats"] = double(s.splats);
+  bm.SetLabel(label(int(bm.range(0)), b));
 }
-BENCHMARK(BM_Build)->Arg(0)->Arg(1)->Iterations(1);
+BENCHMARK(BM_Build)->ArgsProduct({{0, 1}, {0, 1}})->Iterations(1);
 
 void BM_ClosestHit(benchmark::State& bm) {
-  State& s = state();
-  const int b = int(bm.range(0));
+  Bench& s = bench(int(bm.range(0)));
+  const int b = int(bm.range(1));
+  const int threads = int(bm.range(2));
   const Scene& scene = *s.scene[b];
-  DenormalsZeroScope denormals;
-  std::size_t i = 0, hits = 0, traced = 0;
+  ThreadLimit limit(threads);
+  std::size_t base = 0, hits = 0, traced = 0;
+  std::vector<std::uint8_t> hit(kBatch);
   for (auto _ : bm) {
-    const std::optional<HitRecord> hit = scene.intersect(s.outside[i]);
-    hits += hit.has_value();
-    benchmark::DoNotOptimize(hit);
-    ++traced;
-    if (++i == s.outside.size()) i = 0;
+    const Ray* rays = s.outside.data() + base;
+    if (threads == 1) {
+      DenormalsZeroScope denormals;
+      for (std::size_t i = 0; i < kBatch; ++i) {
+        const std::optional<HitRecord> h = scene.intersect(rays[i]);
+        benchmark::DoNotOptimize(h);
+        hit[i] = h.has_value();
+      }
+    } else {
+      parallel_for(kBatch, 256, [&](std::size_t begin, std::size_t end) {
+        DenormalsZeroScope denormals;
+        for (std::size_t i = begin; i < end; ++i) {
+          const std::optional<HitRecord> h = scene.intersect(rays[i]);
+          benchmark::DoNotOptimize(h);
+          hit[i] = h.has_value();
+        }
+      });
+    }
+    for (std::uint8_t h : hit) hits += h;
+    traced += kBatch;
+    base += kBatch;
+    if (base + kBatch > s.outside.size()) base = 0;
   }
   bm.SetItemsProcessed(std::int64_t(traced));
   bm.counters["hit_fraction"] = double(hits) / double(traced);
-  bm.SetLabel(b == 0 ? "ours" : "embree_discs");
+  bm.counters["ns_per_ray"] = benchmark::Counter(
+      double(traced) * 1e-9, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  bm.SetLabel(label(int(bm.range(0)), b));
 }
-BENCHMARK(BM_ClosestHit)->Arg(0)->Arg(1)->Unit(benchmark::kNanosecond);
+BENCHMARK(BM_ClosestHit)
+    ->ArgsProduct({{0, 1}, {0, 1}, {1, 2}})
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
+
+void BM_Packets(benchmark::State& bm) {
+  Bench& s = bench(int(bm.range(0)));
+  const int b = int(bm.range(1));
+  const int width = int(bm.range(2));
+  const Scene& scene = *s.scene[b];
+  std::size_t base = 0, traced = 0;
+  std::vector<std::optional<HitRecord>> hits(kBatch);
+  for (auto _ : bm) {
+    scene.intersect(std::span<const Ray>(s.outside.data() + base, kBatch), hits, width);
+    benchmark::DoNotOptimize(hits.data());
+    traced += kBatch;
+    base += kBatch;
+    if (base + kBatch > s.outside.size()) base = 0;
+  }
+  bm.SetItemsProcessed(std::int64_t(traced));
+  bm.counters["ns_per_ray"] = benchmark::Counter(
+      double(traced) * 1e-9, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  bm.SetLabel(label(int(bm.range(0)), b));
+}
+BENCHMARK(BM_Packets)
+    ->ArgsProduct({{0, 1}, {0, 1}, {8}})
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
 
 void BM_Watertight(benchmark::State& bm) {
-  State& s = state();
-  const int b = int(bm.range(0));
+  Bench& s = bench(int(bm.range(0)));
+  const int b = int(bm.range(1));
   const Scene& scene = *s.scene[b];
-  DenormalsZeroScope denormals;
-  std::size_t leaks = 0;
+  std::vector<std::uint8_t> leak(s.inside.size());
   for (auto _ : bm)
-    for (const Ray& r : s.inside) leaks += !scene.intersect(r).has_value();
+    parallel_for(s.inside.size(), 4096, [&](std::size_t begin, std::size_t end) {
+      DenormalsZeroScope denormals;
+      for (std::size_t i = begin; i < end; ++i) leak[i] = !scene.intersect(s.inside[i]);
+    });
+  std::size_t leaks = 0, bottom = 0;
+  for (std::size_t i = 0; i < leak.size(); ++i) {
+    leaks += leak[i];
+    if (!s.inside_bottom.empty()) bottom += leak[i] && s.inside_bottom[i];
+  }
   bm.counters["leak_fraction"] = double(leaks) / double(s.inside.size());
   bm.counters["leaks"] = double(leaks);
-  bm.SetLabel(b == 0 ? "ours" : "embree_discs");
+  if (!s.inside_bottom.empty()) bm.counters["leaks_bottom"] = double(bottom);
+  bm.SetLabel(label(int(bm.range(0)), b));
 }
-BENCHMARK(BM_Watertight)->Arg(0)->Arg(1)->Iterations(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Watertight)
+    ->ArgsProduct({{0, 1}, {0, 1}})
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace speclink

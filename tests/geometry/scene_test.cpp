@@ -3,6 +3,7 @@
 #include <atomic>
 #include <cmath>
 #include <optional>
+#include <stdexcept>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -205,6 +206,103 @@ TEST(HitRecordShapeOperator, ObliqueProjectionKeepsPlaneVectors) {
     const glm::dvec3 u = test::tangent_of(ng, rng.unit());
     const glm::dvec3 want = (j * u - n * glm::dot(n, j * u)) / 2.0;
     EXPECT_LT(glm::length(s * u - want), 1e-14);
+  }
+}
+
+TEST(SceneMixed, PacketQueriesMatchSingleRays) {
+  // Every backend (analytic user geometry, triangles with the double filter, splats, Embree
+  // discs) through rtcIntersect4/8/16 and rtcOccluded4/8/16: lane for lane the single-ray
+  // answer, including partial last packets and rays with tnear / tfar cutting the scene.
+  Mixed m;
+  std::vector<glm::dvec3> c, n;
+  for (int i = 0; i < 15; ++i)
+    for (int j = 0; j < 15; ++j) {
+      c.push_back({3.0 + 0.1 * i, 2.5 + 0.1 * j, 0.01 * std::cos(i + j)});
+      n.push_back({0.02 * std::sin(i), 0.0, 1.0});
+    }
+  const std::uint32_t discs = m.scene.add_embree_discs(SplatCloud::build(c, n, {}), 40);
+  m.scene.commit();
+  Rng rng(47);
+  std::vector<Ray> rays(1003);
+  for (Ray& r : rays) {
+    const glm::dvec3 o = rng.box(4.0);
+    r = {o, rng.unit()};
+    if (rng.uniform() < 0.3) r.dir = glm::normalize(glm::dvec3(3.7, 3.2, 0.0) - o);
+    if (rng.uniform() < 0.2) r.tnear = rng.uniform(0.0, 2.0);
+    if (rng.uniform() < 0.2) r.tfar = rng.uniform(r.tnear + 0.1, 6.0);
+  }
+  std::vector<std::optional<HitRecord>> want(rays.size());
+  std::vector<std::uint8_t> want_occ(rays.size());
+  for (std::size_t i = 0; i < rays.size(); ++i) {
+    want[i] = m.scene.intersect(rays[i]);
+    want_occ[i] = m.scene.occluded(rays[i]);
+  }
+  int per_object[9] = {};
+  for (const auto& h : want)
+    if (h) ++per_object[std::min<std::uint32_t>(h->object_id, 8)];
+  for (std::uint32_t id : {m.shape_ids[0], m.mesh_id, m.splat_id, discs})
+    EXPECT_GT(per_object[id], 5) << id;
+  for (int width : {1, 4, 8, 16}) {
+    std::vector<std::optional<HitRecord>> got(rays.size());
+    std::vector<std::uint8_t> occ(rays.size(), 7);
+    m.scene.intersect(rays, got, width);
+    m.scene.occluded(rays, occ, width);
+    for (std::size_t i = 0; i < rays.size(); ++i) {
+      ASSERT_EQ(got[i].has_value(), want[i].has_value()) << width << " " << i;
+      EXPECT_EQ(occ[i], want_occ[i]) << width << " " << i;
+      if (!got[i]) continue;
+      EXPECT_EQ(got[i]->object_id, want[i]->object_id) << width << " " << i;
+      EXPECT_EQ(got[i]->prim_id, want[i]->prim_id) << width << " " << i;
+      EXPECT_EQ(got[i]->t, want[i]->t) << width << " " << i;
+      EXPECT_EQ(got[i]->ns, want[i]->ns) << width << " " << i;
+      EXPECT_EQ(got[i]->material_id, want[i]->material_id);
+    }
+  }
+  std::vector<std::optional<HitRecord>> wrong(3);
+  EXPECT_THROW(m.scene.intersect(rays, wrong), std::invalid_argument);
+  std::vector<std::optional<HitRecord>> some(rays.size());
+  EXPECT_THROW(m.scene.intersect(rays, some, 3), std::invalid_argument);
+}
+
+TEST(SplatPretest, FloatTestNeverRejectsADoubleHit) {
+  // SplatCloud::may_hit must be conservative: every (splat, ray) pair hit_splat accepts passes,
+  // including grazing rays, rays from far away and a cloud far from the origin.
+  Rng rng(48);
+  for (const glm::dvec3 offset : {glm::dvec3(0.0), glm::dvec3(4e5, -3e5, 120.0)}) {
+    std::vector<glm::dvec3> c, n;
+    for (int i = 0; i < 400; ++i) {
+      c.push_back(offset + rng.box(1.0) * glm::dvec3(1.0, 1.0, 0.05));
+      n.push_back(glm::normalize(glm::dvec3(0, 0, 1) + 0.3 * rng.unit()));
+    }
+    const SplatCloud s = SplatCloud::build(c, n, {});
+    int accepted = 0, rejected = 0;
+    for (int k = 0; k < 20000; ++k) {
+      const std::uint32_t i = rng.index(std::uint32_t(s.size()));
+      const SplatCloud::Splat& sp = s.splat(i);
+      const glm::dvec3 ni(s.hot(i).normal);
+      // Aim at (or just beside) the disk, from near or far, down to grazing.
+      const glm::dvec3 target = sp.centre + test::tangent_of(ni, rng.unit()) *
+                                                (double(sp.radius) * rng.uniform(0.9, 1.1));
+      const double dist = std::pow(10.0, rng.uniform(-3.0, 3.0));
+      const double graze = std::pow(10.0, rng.uniform(-7.0, 0.0));
+      glm::dvec3 dir = glm::normalize(test::tangent_of(ni, rng.unit()) + graze * ni);
+      if (rng.uniform() < 0.5) dir = -dir;
+      Ray ray{target - dist * dir, dir * rng.uniform(0.5, 3.0)};
+      if (rng.uniform() < 0.3) ray.tnear = rng.uniform(0.0, 1.0) * dist / glm::length(ray.dir);
+      const std::optional<double> t = s.hit_splat(i, ray);
+      const double tfar = t ? *t : rng.uniform(0.0, 2.0) * dist;
+      float tfar_f = float(tfar);
+      if (double(tfar_f) < tfar) tfar_f = std::nextafter(tfar_f, 1e30f);
+      const bool pass = s.may_hit(i, s.float_ray(ray), tfar_f);
+      if (t) {
+        ++accepted;
+        ASSERT_TRUE(pass) << k << " t " << *t << " graze " << graze << " dist " << dist;
+      } else {
+        rejected += !pass;
+      }
+    }
+    EXPECT_GT(accepted, 3000);
+    EXPECT_GT(rejected, 3000);  // and it does reject
   }
 }
 

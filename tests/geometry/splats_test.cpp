@@ -62,9 +62,9 @@ TEST_F(SplatSphere, RadiiOverlapsAndThickness) {
     r_mean += s.radius;
     overlaps += splats_->overlaps(i).size();
     EXPECT_GT(s.radius, 0.0f);
-    EXPECT_GE(s.reach, s.radius);
-    EXPECT_LT(s.thickness, 0.03f);  // ~ 2 r_max^2 / R on the unit sphere
-    h_mean += s.thickness;
+    EXPECT_GE(splats_->reach(i), s.radius);
+    EXPECT_LT(splats_->thickness(i), 0.03f);  // ~ 2 r_max^2 / R on the unit sphere
+    h_mean += splats_->thickness(i);
     for (std::uint32_t j : splats_->overlaps(i)) {
       EXPECT_NE(j, i);
       EXPECT_LT(glm::length(splats_->splat(j).centre - s.centre),

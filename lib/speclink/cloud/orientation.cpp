@@ -85,9 +85,14 @@ struct Edge {
   }
 };
 
+// A point in no component (it has no normal).
+constexpr std::uint32_t kNoComponent = ~std::uint32_t{0};
+
+// Fills component_of, if given, with each point's component index (or kNoComponent).
 template <class Access>
 void orient_mst(const PointCloud& cloud, Access& a, const OrientOptions& options,
-                const KdTree* tree, OrientReport& report) {
+                const KdTree* tree, OrientReport& report,
+                std::vector<std::uint32_t>* component_of = nullptr) {
   if (options.k < 1) throw std::invalid_argument("orient_normals: k must be at least 1");
   const std::size_t n = a.size();
   KdTree own;
@@ -130,6 +135,7 @@ void orient_mst(const PointCloud& cloud, Access& a, const OrientOptions& options
     return zx > zy || (zx == zy && x < y);
   });
   std::vector<char> visited(n, 0);
+  if (component_of) component_of->assign(n, kNoComponent);
   std::priority_queue<Edge, std::vector<Edge>, std::greater<Edge>> frontier;
   auto push_edges = [&](std::uint32_t from) {
     const glm::dvec3 nf = a.normal(from);
@@ -142,8 +148,9 @@ void orient_mst(const PointCloud& cloud, Access& a, const OrientOptions& options
   };
   for (const std::uint32_t seed : by_height) {
     if (visited[seed] || !a.valid(seed)) continue;
-    ++report.components;
+    const auto component = static_cast<std::uint32_t>(report.components++);
     visited[seed] = 1;
+    if (component_of) (*component_of)[seed] = component;
     face(a, seed, glm::dvec3(0.0, 0.0, 1.0), report);
     push_edges(seed);
     while (!frontier.empty()) {
@@ -151,12 +158,49 @@ void orient_mst(const PointCloud& cloud, Access& a, const OrientOptions& options
       frontier.pop();
       if (visited[e.to]) continue;
       visited[e.to] = 1;
+      if (component_of) (*component_of)[e.to] = component;
       if (glm::dot(a.normal(e.from), a.normal(e.to)) < 0.0) {
         a.flip(e.to);
         ++report.flipped;
       }
       push_edges(e.to);
     }
+  }
+}
+
+// kMst, then each component flipped as a whole if sum n . (p - centroid) < 0 over it.
+template <class Access>
+void orient_outward(const PointCloud& cloud, Access& a, const OrientOptions& options,
+                    const KdTree* tree, OrientReport& report) {
+  const std::size_t n = a.size();
+  std::vector<char> before(n, 0);  // sign bit of one nonzero component, to count net flips
+  auto sign_of = [&a](std::size_t i) {
+    const glm::dvec3 v = a.normal(i);
+    return char(v.x != 0.0 ? v.x < 0.0 : v.y != 0.0 ? v.y < 0.0 : v.z < 0.0);
+  };
+  for (std::size_t i = 0; i < n; ++i)
+    if (a.valid(i)) before[i] = sign_of(i);
+  std::vector<std::uint32_t> component_of;
+  orient_mst(cloud, a, options, tree, report, &component_of);
+  std::vector<glm::dvec3> centroid(report.components, glm::dvec3(0.0));
+  std::vector<std::size_t> count(report.components, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (component_of[i] == kNoComponent) continue;
+    centroid[component_of[i]] += cloud.positions[i];
+    ++count[component_of[i]];
+  }
+  for (std::size_t c = 0; c < centroid.size(); ++c) centroid[c] /= double(count[c]);
+  std::vector<double> balance(report.components, 0.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint32_t c = component_of[i];
+    if (c != kNoComponent) balance[c] += glm::dot(a.normal(i), cloud.positions[i] - centroid[c]);
+  }
+  report.flipped = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint32_t c = component_of[i];
+    if (c == kNoComponent) continue;
+    if (balance[c] < 0.0) a.flip(i);
+    report.flipped += sign_of(i) != before[i];
   }
 }
 
@@ -179,6 +223,9 @@ OrientReport orient(const PointCloud& cloud, Access a, const OrientOptions& opti
       break;
     case Method::kMst:
       orient_mst(cloud, a, options, tree, report);
+      break;
+    case Method::kOutward:
+      orient_outward(cloud, a, options, tree, report);
       break;
   }
   return report;

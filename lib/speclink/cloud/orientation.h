@@ -29,22 +29,25 @@ struct OrientOptions {
     kMst,        // propagation along a minimum spanning tree of the symmetric kNN graph with
                  // edge weights 1 - |n_i . n_j|, from the highest point (max z; ties: lowest
                  // index) of each connected component, whose normal is turned to n.z >= 0
+    kOutward,    // for closed surfaces: kMst, then every connected component whose normals
+                 // point inward on balance (sum over it of n . (p - c) < 0, c its centroid) is
+                 // flipped as a whole
   };
   Method method = Method::kMst;
   glm::dvec3 viewpoint{0.0};  // kViewpoint
-  int k = 10;                 // kMst: neighbours per point in the graph (the point excluded)
+  int k = 10;  // kMst, kOutward: neighbours per point in the graph (the point excluded)
 };
 
 struct OrientReport {
   std::size_t flipped = 0;     // normals reversed
   std::size_t unoriented = 0;  // normals the method could not orient (no sensor; on the
                                // sensor's or viewpoint's plane, n . (v - p) == 0)
-  std::size_t components = 0;  // kMst: connected components (points with a normal only)
+  std::size_t components = 0;  // kMst, kOutward: connected components (points with a normal)
 };
 
 // Orients `estimates` (made over `cloud`) in place. `tree` must be built over cloud.positions
-// (kMst only; built when null). Deterministic: sequential where order matters, ties broken by
-// index. Throws std::invalid_argument on size mismatches or k < 1 for kMst.
+// (kMst and kOutward only; built when null). Deterministic: sequential where order matters, ties
+// broken by index. Throws std::invalid_argument on size mismatches or k < 1 for kMst or kOutward.
 OrientReport orient_normals(const PointCloud& cloud, SurfaceEstimates& estimates,
                             const OrientOptions& options, const KdTree* tree = nullptr);
 

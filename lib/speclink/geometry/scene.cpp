@@ -55,40 +55,47 @@ void set_bounds(RTCBounds* b, glm::dvec3 lo, glm::dvec3 hi) {
   b->upper_z = round_up(hi.z);
 }
 
-// The intersect context: Embree's first (it is passed to the callbacks by pointer), then the
-// caller's double ray and the best user-geometry hit found so far, in double. Only single rays
-// (N == 1) are traced.
-struct TraceContext {
-  RTCIntersectContext rtc;
+// The intersect context: Embree's first (it is passed to the callbacks by pointer), then per
+// lane (packet queries; lane 0 for single rays) the caller's double ray and the best
+// user-geometry hit found so far, in double, plus the float ray of the last splat cloud seen.
+struct Lane {
   Ray ray;
   double t = 0.0;
   std::uint32_t geom = RTC_INVALID_GEOMETRY_ID;
   std::uint32_t prim = 0;
-  const std::vector<TriangleMesh*>* meshes = nullptr;
+  const SplatCloud* float_cloud = nullptr;  // the cloud `fray` was made for
+  SplatCloud::FloatRay fray;
+};
+
+struct TraceContext {
+  RTCIntersectContext rtc;
+  Lane* lanes = nullptr;
 };
 
 TraceContext* trace_context(RTCIntersectContext* c) { return reinterpret_cast<TraceContext*>(c); }
 
-// The double ray with tfar lowered to the current closest hit.
-Ray current_ray(const TraceContext& ctx, RTCRayHit& rh) {
-  Ray r = ctx.ray;
-  r.tfar = std::min(r.tfar, double(rh.ray.tfar));
-  if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID && rh.hit.geomID == ctx.geom)
-    r.tfar = std::min(r.tfar, ctx.t);
-  return r;
+// The double ray's tfar lowered to the current closest hit of lane i.
+double current_tfar(const Lane& lane, float ray_tfar, std::uint32_t hit_geom) {
+  double tfar = std::min(lane.ray.tfar, double(ray_tfar));
+  if (hit_geom != RTC_INVALID_GEOMETRY_ID && hit_geom == lane.geom) tfar = std::min(tfar, lane.t);
+  return tfar;
 }
 
-void accept(TraceContext& ctx, RTCRayHit& rh, double t, std::uint32_t geom, std::uint32_t prim) {
-  ctx.t = t;
-  ctx.geom = geom;
-  ctx.prim = prim;
-  rh.ray.tfar = round_up(t);
-  rh.hit.geomID = geom;
-  rh.hit.primID = prim;
-  rh.hit.u = rh.hit.v = 0.0f;
-  rh.hit.Ng_x = rh.hit.Ng_y = 0.0f;
-  rh.hit.Ng_z = 1.0f;
-  rh.hit.instID[0] = ctx.rtc.instID[0];
+void accept(TraceContext& ctx, RTCRayHitN* rayhit, unsigned n, unsigned i, double t,
+            std::uint32_t geom, std::uint32_t prim) {
+  Lane& lane = ctx.lanes[i];
+  lane.t = t;
+  lane.geom = geom;
+  lane.prim = prim;
+  RTCRayN* ray = RTCRayHitN_RayN(rayhit, n);
+  RTCHitN* hit = RTCRayHitN_HitN(rayhit, n);
+  RTCRayN_tfar(ray, n, i) = round_up(t);
+  RTCHitN_geomID(hit, n, i) = geom;
+  RTCHitN_primID(hit, n, i) = prim;
+  RTCHitN_u(hit, n, i) = RTCHitN_v(hit, n, i) = 0.0f;
+  RTCHitN_Ng_x(hit, n, i) = RTCHitN_Ng_y(hit, n, i) = 0.0f;
+  RTCHitN_Ng_z(hit, n, i) = 1.0f;
+  RTCHitN_instID(hit, n, i, 0) = ctx.rtc.instID[0];
 }
 
 // --- analytic shapes: one user primitive per shape
@@ -100,20 +107,26 @@ void analytic_bounds(const RTCBoundsFunctionArguments* args) {
 }
 
 void analytic_intersect(const RTCIntersectFunctionNArguments* args) {
-  if (args->N != 1 || !args->valid[0]) return;
   TraceContext& ctx = *trace_context(args->context);
-  auto& rh = *reinterpret_cast<RTCRayHit*>(args->rayhit);
   const auto* shape = static_cast<const AnalyticShape*>(args->geometryUserPtr);
-  const std::optional<HitRecord> hit = shape->intersect(current_ray(ctx, rh));
-  if (hit) accept(ctx, rh, hit->t, args->geomID, args->primID);
+  RTCRayN* ray = RTCRayHitN_RayN(args->rayhit, args->N);
+  RTCHitN* hit = RTCRayHitN_HitN(args->rayhit, args->N);
+  for (unsigned i = 0; i < args->N; ++i) {
+    if (!args->valid[i]) continue;
+    Ray r = ctx.lanes[i].ray;
+    r.tfar =
+        current_tfar(ctx.lanes[i], RTCRayN_tfar(ray, args->N, i), RTCHitN_geomID(hit, args->N, i));
+    const std::optional<HitRecord> h = shape->intersect(r);
+    if (h) accept(ctx, args->rayhit, args->N, i, h->t, args->geomID, args->primID);
+  }
 }
 
 void analytic_occluded(const RTCOccludedFunctionNArguments* args) {
-  if (args->N != 1 || !args->valid[0]) return;
   TraceContext& ctx = *trace_context(args->context);
-  auto& ray = *reinterpret_cast<RTCRay*>(args->ray);
   const auto* shape = static_cast<const AnalyticShape*>(args->geometryUserPtr);
-  if (shape->occluded(ctx.ray)) ray.tfar = -kInfF;
+  for (unsigned i = 0; i < args->N; ++i)
+    if (args->valid[i] && shape->occluded(ctx.lanes[i].ray))
+      RTCRayN_tfar(args->ray, args->N, i) = -kInfF;
 }
 
 // --- splat clouds: one user primitive per splat
@@ -130,21 +143,42 @@ void splat_bounds(const RTCBoundsFunctionArguments* args) {
   set_bounds(args->bounds_o, s.centre - half - pad, s.centre + half + pad);
 }
 
+const SplatCloud::FloatRay& float_ray(Lane& lane, const SplatCloud& cloud) {
+  if (lane.float_cloud != &cloud) {
+    lane.fray = cloud.float_ray(lane.ray);
+    lane.float_cloud = &cloud;
+  }
+  return lane.fray;
+}
+
+// Float pre-test first (rejects nearly every candidate), then the exact double test.
 void splat_intersect(const RTCIntersectFunctionNArguments* args) {
-  if (args->N != 1 || !args->valid[0]) return;
   TraceContext& ctx = *trace_context(args->context);
-  auto& rh = *reinterpret_cast<RTCRayHit*>(args->rayhit);
   const auto* cloud = static_cast<const SplatCloud*>(args->geometryUserPtr);
-  if (const std::optional<double> t = cloud->hit_splat(args->primID, current_ray(ctx, rh)))
-    accept(ctx, rh, *t, args->geomID, args->primID);
+  RTCRayN* ray = RTCRayHitN_RayN(args->rayhit, args->N);
+  RTCHitN* hit = RTCRayHitN_HitN(args->rayhit, args->N);
+  for (unsigned i = 0; i < args->N; ++i) {
+    if (!args->valid[i]) continue;
+    Lane& lane = ctx.lanes[i];
+    const float tfar_f = RTCRayN_tfar(ray, args->N, i);
+    if (!cloud->may_hit(args->primID, float_ray(lane, *cloud), tfar_f)) continue;
+    const double tfar = current_tfar(lane, tfar_f, RTCHitN_geomID(hit, args->N, i));
+    if (const std::optional<double> t = cloud->hit_splat(args->primID, lane.ray, tfar))
+      accept(ctx, args->rayhit, args->N, i, *t, args->geomID, args->primID);
+  }
 }
 
 void splat_occluded(const RTCOccludedFunctionNArguments* args) {
-  if (args->N != 1 || !args->valid[0]) return;
   TraceContext& ctx = *trace_context(args->context);
-  auto& ray = *reinterpret_cast<RTCRay*>(args->ray);
   const auto* cloud = static_cast<const SplatCloud*>(args->geometryUserPtr);
-  if (cloud->hit_splat(args->primID, ctx.ray)) ray.tfar = -kInfF;
+  for (unsigned i = 0; i < args->N; ++i) {
+    if (!args->valid[i]) continue;
+    Lane& lane = ctx.lanes[i];
+    float& tfar_f = RTCRayN_tfar(args->ray, args->N, i);
+    if (!(tfar_f >= 0.0f)) continue;  // already occluded
+    if (!cloud->may_hit(args->primID, float_ray(lane, *cloud), tfar_f)) continue;
+    if (cloud->hit_splat(args->primID, lane.ray)) tfar_f = -kInfF;
+  }
 }
 
 // --- triangles: Embree's, each candidate re-intersected in double by this filter
@@ -154,9 +188,9 @@ void triangle_filter(const RTCFilterFunctionNArguments* args) {
   const auto* mesh = static_cast<const TriangleMesh*>(args->geometryUserPtr);
   for (unsigned i = 0; i < args->N; ++i) {
     if (!args->valid[i]) continue;
-    if (args->N != 1) continue;  // only single rays carry a double ray
-    const TriangleHit h = intersect_triangle(*mesh, RTCHitN_primID(args->hit, args->N, i), ctx.ray);
-    if (!(h.t > ctx.ray.tnear && h.t < ctx.ray.tfar)) args->valid[i] = 0;
+    const Ray& ray = ctx.lanes[i].ray;
+    const TriangleHit h = intersect_triangle(*mesh, RTCHitN_primID(args->hit, args->N, i), ray);
+    if (!(h.t > ray.tnear && h.t < ray.tfar)) args->valid[i] = 0;
   }
 }
 
@@ -168,6 +202,60 @@ bool memory_callback(void* user, ssize_t bytes, bool) {
 void error_callback(void* user, RTCError, const char* message) {
   auto* last = static_cast<std::string*>(user);
   *last = message ? message : "unknown Embree error";
+}
+
+float ray_tnear(const Ray& ray) { return std::max(0.0f, round_down(ray.tnear)); }
+
+template <int N>
+struct Packet;
+template <>
+struct Packet<4> {
+  using RayHit = RTCRayHit4;
+  using RayT = RTCRay4;
+  static void intersect(const int* v, RTCScene s, RTCIntersectContext* c, RayHit* r) {
+    rtcIntersect4(v, s, c, r);
+  }
+  static void occluded(const int* v, RTCScene s, RTCIntersectContext* c, RayT* r) {
+    rtcOccluded4(v, s, c, r);
+  }
+};
+template <>
+struct Packet<8> {
+  using RayHit = RTCRayHit8;
+  using RayT = RTCRay8;
+  static void intersect(const int* v, RTCScene s, RTCIntersectContext* c, RayHit* r) {
+    rtcIntersect8(v, s, c, r);
+  }
+  static void occluded(const int* v, RTCScene s, RTCIntersectContext* c, RayT* r) {
+    rtcOccluded8(v, s, c, r);
+  }
+};
+template <>
+struct Packet<16> {
+  using RayHit = RTCRayHit16;
+  using RayT = RTCRay16;
+  static void intersect(const int* v, RTCScene s, RTCIntersectContext* c, RayHit* r) {
+    rtcIntersect16(v, s, c, r);
+  }
+  static void occluded(const int* v, RTCScene s, RTCIntersectContext* c, RayT* r) {
+    rtcOccluded16(v, s, c, r);
+  }
+};
+
+template <class R>
+void fill_ray(R& r, int k, const Ray& ray) {
+  r.org_x[k] = float(ray.origin.x);
+  r.org_y[k] = float(ray.origin.y);
+  r.org_z[k] = float(ray.origin.z);
+  r.dir_x[k] = float(ray.dir.x);
+  r.dir_y[k] = float(ray.dir.y);
+  r.dir_z[k] = float(ray.dir.z);
+  r.tnear[k] = ray_tnear(ray);
+  r.tfar[k] = round_up(ray.tfar);
+  r.time[k] = 0.0f;
+  r.mask[k] = 0xffffffffu;
+  r.id[k] = unsigned(k);
+  r.flags[k] = 0;
 }
 
 }  // namespace
@@ -225,6 +313,104 @@ struct Scene::Impl {
     rtcSetGeometryIntersectFunction(geom, intersect);
     rtcSetGeometryOccludedFunction(geom, occluded);
     return geom;
+  }
+
+  // The record of a hit Embree reported (geom valid) for `lane`.
+  HitRecord record(const Lane& lane, std::uint32_t geom, std::uint32_t prim, float tfar) const {
+    const Impl& m = *this;
+    const Ray& ray = lane.ray;
+    const Object& object = m.objects[geom];
+    HitRecord hit;
+    switch (object.backend) {
+      case Backend::kAnalytic: {
+        hit.t = lane.t;
+        hit.p = ray.origin + lane.t * ray.dir;
+        m.shapes[object.index]->normal_and_shape(hit.p, hit.ng, hit.dn_dp);
+        hit.ns = hit.ng;
+        hit.prim_id = 0;
+        break;
+      }
+      case Backend::kMesh: {
+        const TriangleMesh& mesh = *m.meshes[object.index];
+        const TriangleHit h = intersect_triangle(mesh, prim, ray);
+        shade_triangle(mesh, prim, h.u, h.v, hit);
+        hit.t = h.t;
+        hit.p = ray.origin + h.t * ray.dir;
+        break;
+      }
+      case Backend::kSplats: {
+        hit.t = lane.t;
+        m.splats[object.index]->shade(prim, ray.origin + lane.t * ray.dir, hit);
+        break;
+      }
+      case Backend::kDiscs: {
+        const SplatCloud& sc = *m.splats[object.index];
+        const glm::dvec3 n = glm::normalize(glm::dvec3(sc.splat(prim).normal));
+        const double dn = glm::dot(ray.dir, n);
+        const double t = dn != 0.0 ? glm::dot(sc.splat(prim).centre - ray.origin, n) / dn : 0.0;
+        hit.t = std::isfinite(t) && t > 0.0 ? t : double(tfar);
+        hit.p = ray.origin + hit.t * ray.dir;
+        hit.ng = hit.ns = n;
+        hit.dn_dp = glm::dmat3(0.0);
+        hit.prim_id = sc.source(prim);
+        break;
+      }
+    }
+    hit.object_id = geom;
+    hit.material_id = object.material_id;
+    return hit;
+  }
+
+  template <int N>
+  void intersect_packets(std::span<const Ray> rays,
+                         std::span<std::optional<HitRecord>> hits) const {
+    const Impl& m = *this;
+    using P = Packet<N>;
+    for (std::size_t base = 0; base < rays.size(); base += N) {
+      const int count = int(std::min<std::size_t>(N, rays.size() - base));
+      Lane lanes[N];
+      alignas(64) int valid[N];
+      alignas(64) typename P::RayHit rh;
+      for (int k = 0; k < N; ++k) {
+        valid[k] = k < count ? -1 : 0;
+        fill_ray(rh.ray, k, k < count ? rays[base + k] : Ray{});
+        rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+        rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+        if (k < count) lanes[k].ray = rays[base + k];
+      }
+      TraceContext ctx;
+      rtcInitIntersectContext(&ctx.rtc);
+      ctx.lanes = lanes;
+      P::intersect(valid, m.scene, &ctx.rtc, &rh);
+      for (int k = 0; k < count; ++k) {
+        if (rh.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID)
+          hits[base + k].reset();
+        else
+          hits[base + k] = m.record(lanes[k], rh.hit.geomID[k], rh.hit.primID[k], rh.ray.tfar[k]);
+      }
+    }
+  }
+
+  template <int N>
+  void occluded_packets(std::span<const Ray> rays, std::span<std::uint8_t> out) const {
+    const Impl& m = *this;
+    using P = Packet<N>;
+    for (std::size_t base = 0; base < rays.size(); base += N) {
+      const int count = int(std::min<std::size_t>(N, rays.size() - base));
+      Lane lanes[N];
+      alignas(64) int valid[N];
+      alignas(64) typename P::RayT r;
+      for (int k = 0; k < N; ++k) {
+        valid[k] = k < count ? -1 : 0;
+        fill_ray(r, k, k < count ? rays[base + k] : Ray{});
+        if (k < count) lanes[k].ray = rays[base + k];
+      }
+      TraceContext ctx;
+      rtcInitIntersectContext(&ctx.rtc);
+      ctx.lanes = lanes;
+      P::occluded(valid, m.scene, &ctx.rtc, &r);
+      for (int k = 0; k < count; ++k) out[base + k] = r.tfar[k] < 0.0f;
+    }
   }
 };
 
@@ -316,9 +502,11 @@ std::optional<HitRecord> Scene::intersect(const Ray& ray) const {
   const Impl& m = *impl_;
   if (!m.committed) return std::nullopt;
   DenormalsZeroScope denormals;
+  Lane lane;
+  lane.ray = ray;
   TraceContext ctx;
   rtcInitIntersectContext(&ctx.rtc);
-  ctx.ray = ray;
+  ctx.lanes = &lane;
   alignas(16) RTCRayHit rh;
   rh.ray.org_x = float(ray.origin.x);
   rh.ray.org_y = float(ray.origin.y);
@@ -326,7 +514,7 @@ std::optional<HitRecord> Scene::intersect(const Ray& ray) const {
   rh.ray.dir_x = float(ray.dir.x);
   rh.ray.dir_y = float(ray.dir.y);
   rh.ray.dir_z = float(ray.dir.z);
-  rh.ray.tnear = std::max(0.0f, round_down(ray.tnear));
+  rh.ray.tnear = ray_tnear(ray);
   rh.ray.tfar = round_up(ray.tfar);
   rh.ray.time = 0.0f;
   rh.ray.mask = 0xffffffffu;
@@ -336,57 +524,18 @@ std::optional<HitRecord> Scene::intersect(const Ray& ray) const {
   rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
   rtcIntersect1(m.scene, &ctx.rtc, &rh);
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return std::nullopt;
-
-  const Object& object = m.objects[rh.hit.geomID];
-  const std::uint32_t prim = rh.hit.primID;
-  HitRecord hit;
-  switch (object.backend) {
-    case Backend::kAnalytic: {
-      hit.t = ctx.t;
-      hit.p = ray.origin + ctx.t * ray.dir;
-      m.shapes[object.index]->normal_and_shape(hit.p, hit.ng, hit.dn_dp);
-      hit.ns = hit.ng;
-      hit.prim_id = 0;
-      break;
-    }
-    case Backend::kMesh: {
-      const TriangleMesh& mesh = *m.meshes[object.index];
-      const TriangleHit h = intersect_triangle(mesh, prim, ray);
-      shade_triangle(mesh, prim, h.u, h.v, hit);
-      hit.t = h.t;
-      hit.p = ray.origin + h.t * ray.dir;
-      break;
-    }
-    case Backend::kSplats: {
-      hit.t = ctx.t;
-      m.splats[object.index]->shade(prim, ray.origin + ctx.t * ray.dir, hit);
-      break;
-    }
-    case Backend::kDiscs: {
-      const SplatCloud& sc = *m.splats[object.index];
-      const glm::dvec3 n = glm::normalize(glm::dvec3(sc.splat(prim).normal));
-      const double dn = glm::dot(ray.dir, n);
-      const double t = dn != 0.0 ? glm::dot(sc.splat(prim).centre - ray.origin, n) / dn : 0.0;
-      hit.t = std::isfinite(t) && t > 0.0 ? t : double(rh.ray.tfar);
-      hit.p = ray.origin + hit.t * ray.dir;
-      hit.ng = hit.ns = n;
-      hit.dn_dp = glm::dmat3(0.0);
-      hit.prim_id = sc.source(prim);
-      break;
-    }
-  }
-  hit.object_id = rh.hit.geomID;
-  hit.material_id = object.material_id;
-  return hit;
+  return m.record(lane, rh.hit.geomID, rh.hit.primID, rh.ray.tfar);
 }
 
 bool Scene::occluded(const Ray& ray) const {
   const Impl& m = *impl_;
   if (!m.committed) return false;
   DenormalsZeroScope denormals;
+  Lane lane;
+  lane.ray = ray;
   TraceContext ctx;
   rtcInitIntersectContext(&ctx.rtc);
-  ctx.ray = ray;
+  ctx.lanes = &lane;
   alignas(16) RTCRay r;
   r.org_x = float(ray.origin.x);
   r.org_y = float(ray.origin.y);
@@ -394,7 +543,7 @@ bool Scene::occluded(const Ray& ray) const {
   r.dir_x = float(ray.dir.x);
   r.dir_y = float(ray.dir.y);
   r.dir_z = float(ray.dir.z);
-  r.tnear = std::max(0.0f, round_down(ray.tnear));
+  r.tnear = ray_tnear(ray);
   r.tfar = round_up(ray.tfar);
   r.time = 0.0f;
   r.mask = 0xffffffffu;
@@ -402,6 +551,60 @@ bool Scene::occluded(const Ray& ray) const {
   r.flags = 0;
   rtcOccluded1(m.scene, &ctx.rtc, &r);
   return r.tfar < 0.0f;
+}
+
+void Scene::intersect(std::span<const Ray> rays, std::span<std::optional<HitRecord>> hits,
+                      int packet_width) const {
+  if (hits.size() != rays.size())
+    throw std::invalid_argument("Scene::intersect: need one hit slot per ray");
+  if (!impl_->committed) {
+    for (auto& h : hits) h.reset();
+    return;
+  }
+  DenormalsZeroScope denormals;
+  switch (packet_width) {
+    case 1:
+      for (std::size_t i = 0; i < rays.size(); ++i) hits[i] = intersect(rays[i]);
+      break;
+    case 4:
+      impl_->intersect_packets<4>(rays, hits);
+      break;
+    case 8:
+      impl_->intersect_packets<8>(rays, hits);
+      break;
+    case 16:
+      impl_->intersect_packets<16>(rays, hits);
+      break;
+    default:
+      throw std::invalid_argument("Scene::intersect: packet width must be 1, 4, 8 or 16");
+  }
+}
+
+void Scene::occluded(std::span<const Ray> rays, std::span<std::uint8_t> out,
+                     int packet_width) const {
+  if (out.size() != rays.size())
+    throw std::invalid_argument("Scene::occluded: need one slot per ray");
+  if (!impl_->committed) {
+    std::fill(out.begin(), out.end(), std::uint8_t{0});
+    return;
+  }
+  DenormalsZeroScope denormals;
+  switch (packet_width) {
+    case 1:
+      for (std::size_t i = 0; i < rays.size(); ++i) out[i] = occluded(rays[i]);
+      break;
+    case 4:
+      impl_->occluded_packets<4>(rays, out);
+      break;
+    case 8:
+      impl_->occluded_packets<8>(rays, out);
+      break;
+    case 16:
+      impl_->occluded_packets<16>(rays, out);
+      break;
+    default:
+      throw std::invalid_argument("Scene::occluded: packet width must be 1, 4, 8 or 16");
+  }
 }
 
 }  // namespace speclink

@@ -6,6 +6,9 @@
 // honoured exactly for every backend. A geomID table (geomID == object id) dispatches hits to
 // the backend: a closed set, no virtual calls.
 //
+// Splat candidates are first tested in float against a compact 32-byte copy of the splat
+// (SplatCloud::may_hit, conservative), then exactly in double; only the final hit is shaded.
+//
 // Build: add objects, then commit() (required before tracing; adding after commit needs another
 // commit). intersect / occluded are const and may be called from many threads at once.
 #pragma once
@@ -14,6 +17,7 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <span>
 
 #include "speclink/geometry/analytic.h"
 #include "speclink/geometry/hit_record.h"
@@ -51,6 +55,16 @@ class Scene {
   std::optional<HitRecord> intersect(const Ray& ray) const;
   // Whether anything is hit with t in (ray.tnear, ray.tfar).
   bool occluded(const Ray& ray) const;
+  // Many rays at once: hits[i] == intersect(rays[i]) for every backend, traced as Embree packets
+  // of packet_width (1 = rtcIntersect1 per ray; 4, 8, 16 = rtcIntersect4/8/16, whose
+  // user-geometry callbacks and filters handle every valid lane). Coherent rays (camera tiles)
+  // gain from packets; incoherent ones usually do not. Throws std::invalid_argument on a size
+  // mismatch or another width.
+  void intersect(std::span<const Ray> rays, std::span<std::optional<HitRecord>> hits,
+                 int packet_width = 8) const;
+  // occluded[i] = occluded(rays[i]) (1 or 0), the same way.
+  void occluded(std::span<const Ray> rays, std::span<std::uint8_t> occluded,
+                int packet_width = 8) const;
 
  private:
   struct Impl;

@@ -55,7 +55,7 @@ SplatCloud SplatCloud::build(std::span<const glm::dvec3> centres,
                              std::span<const glm::dvec3> normals,
                              std::span<const std::array<float, 6>> shapes,
                              const SplatOptions& options) {
-  if (options.k < 1 || !(options.radius_scale > 0.0))
+  if (options.k < 1 || !(options.radius_scale > 0.0) || std::isnan(options.max_radius_ratio))
     throw std::invalid_argument("SplatCloud: need k >= 1 and radius_scale > 0");
   if (centres.size() < 2) throw std::invalid_argument("SplatCloud: need at least 2 points");
   SplatCloud cloud;
@@ -66,10 +66,25 @@ SplatCloud SplatCloud::build(std::span<const glm::dvec3> centres,
   const KdTree tree(sorted);
   NeighbourTable table;
   tree.knn_self(options.k, SelfMatch::kExclude, table);
-  for (std::size_t i = 0; i < cloud.splats_.size(); ++i) {
+  const std::size_t n = cloud.splats_.size();
+  std::vector<float> raw(n);
+  for (std::size_t i = 0; i < n; ++i) {
     const std::span<const float> d2 = table.dist2s(i);
-    cloud.splats_[i].radius = float(options.radius_scale * std::sqrt(double(d2.back())));
+    raw[i] = float(options.radius_scale * std::sqrt(double(d2.back())));
   }
+  parallel_for(n, 4096, [&](std::size_t begin, std::size_t end) {
+    std::vector<float> r;
+    for (std::size_t i = begin; i < end; ++i) {
+      float radius = raw[i];
+      if (options.max_radius_ratio > 0.0) {
+        r.clear();
+        for (std::uint32_t j : table.indices(i)) r.push_back(raw[j]);
+        std::nth_element(r.begin(), r.begin() + std::ptrdiff_t(r.size() / 2), r.end());
+        radius = std::min(radius, float(options.max_radius_ratio * double(r[r.size() / 2])));
+      }
+      cloud.splats_[i].radius = radius;
+    }
+  });
   cloud.finish(&tree);
   return cloud;
 }
@@ -147,6 +162,7 @@ void SplatCloud::finish(const KdTree* given_tree) {
   parallel_for(n, kGrain, [&](std::size_t begin, std::size_t end) {
     std::vector<Neighbour> found;
     auto& out = pairs[begin / kGrain];
+    out.reserve((end - begin) * 32);
     for (std::size_t i = begin; i < end; ++i) {
       const Splat& s = splats_[i];
       const double ri = s.radius;
@@ -154,22 +170,26 @@ void SplatCloud::finish(const KdTree* given_tree) {
       for (const Neighbour& nb : found) {
         if (nb.index == i || !owns(i, nb.index)) continue;
         const Splat& o = splats_[nb.index];
-        if (glm::length(o.centre - s.centre) < ri + double(o.radius))
-          out.emplace_back(std::uint32_t(i), nb.index);
+        const glm::dvec3 d = o.centre - s.centre;
+        const double sum = ri + double(o.radius);
+        if (glm::dot(d, d) < sum * sum) out.emplace_back(std::uint32_t(i), nb.index);
       }
     }
   });
   // Both directions into compressed rows, each row sorted.
-  overlap_offset_.assign(n + 1, 0);
+  std::vector<std::uint64_t> offset(n + 1, 0);
   for (const auto& block : pairs)
     for (const auto& [i, j] : block) {
-      ++overlap_offset_[i + 1];
-      ++overlap_offset_[j + 1];
+      ++offset[i + 1];
+      ++offset[j + 1];
     }
-  for (std::size_t i = 0; i < n; ++i) overlap_offset_[i + 1] += overlap_offset_[i];
-  overlap_index_.resize(overlap_offset_[n]);
+  for (std::size_t i = 0; i < n; ++i) offset[i + 1] += offset[i];
+  if (offset[n] > std::numeric_limits<std::uint32_t>::max())
+    throw std::invalid_argument("SplatCloud: too many overlapping pairs");
+  overlap_offset_.assign(offset.begin(), offset.end());
+  overlap_index_.resize(offset[n]);
   {
-    std::vector<std::uint64_t> fill(overlap_offset_.begin(), overlap_offset_.end() - 1);
+    std::vector<std::uint64_t>& fill = offset;
     for (const auto& block : pairs)
       for (const auto& [i, j] : block) {
         overlap_index_[fill[i]++] = j;
@@ -177,9 +197,22 @@ void SplatCloud::finish(const KdTree* given_tree) {
       }
   }
   pairs.clear();
+  pairs.shrink_to_fit();
+
+  // The frame of the float copies: the bounding-box centre.
+  glm::dvec3 lo(std::numeric_limits<double>::infinity()), hi(-lo);
+  for (const Splat& s : splats_) {
+    lo = glm::min(lo, s.centre);
+    hi = glm::max(hi, s.centre);
+  }
+  origin_ = n ? 0.5 * (lo + hi) : glm::dvec3(0.0);
+  const glm::dvec3 half = n ? 0.5 * (hi - lo) : glm::dvec3(0.0);
+  extent_ = float(std::max({half.x, half.y, half.z}) * (1.0 + 1e-6));
+  hot_.resize(n);
+  reach_.resize(n);
   parallel_for(n, kGrain, [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
-      Splat& s = splats_[i];
+      const Splat& s = splats_[i];
       const auto row = overlap_index_.begin() + std::ptrdiff_t(overlap_offset_[i]);
       std::sort(row, overlap_index_.begin() + std::ptrdiff_t(overlap_offset_[i + 1]));
       const glm::dvec3 ni(s.normal);
@@ -196,20 +229,49 @@ void SplatCloud::finish(const KdTree* given_tree) {
       const double coord =
           std::max({std::abs(s.centre.x), std::abs(s.centre.y), std::abs(s.centre.z)});
       h = std::max(h, 1e-6 * ri + 64.0 * std::numeric_limits<double>::epsilon() * coord);
-      s.thickness = float(h * (1.0 + 1e-6));
-      s.reach = float(reach * (1.0 + 1e-6));
+      HotSplat& hs = hot_[i];
+      hs.centre = glm::vec3(s.centre - origin_);
+      hs.radius = s.radius;
+      hs.normal = s.normal;
+      hs.thickness = float(h * (1.0 + 1e-6));
+      reach_[i] = float(reach * (1.0 + 1e-6));
     }
   });
 }
 
 std::size_t SplatCloud::memory_bytes() const {
-  return splats_.capacity() * sizeof(Splat) + overlap_offset_.capacity() * sizeof(std::uint64_t) +
+  return splats_.capacity() * sizeof(Splat) + hot_.capacity() * sizeof(HotSplat) +
+         reach_.capacity() * sizeof(float) + overlap_offset_.capacity() * sizeof(std::uint32_t) +
          overlap_index_.capacity() * sizeof(std::uint32_t) +
          source_.capacity() * sizeof(std::uint32_t);
 }
 
+SplatCloud::FloatRay SplatCloud::float_ray(const Ray& ray) const {
+  FloatRay r;
+  const glm::dvec3 o = ray.origin - origin_;
+  r.origin = glm::vec3(o);
+  r.dir = glm::vec3(ray.dir);
+  float tn = float(ray.tnear);
+  if (double(tn) > ray.tnear) tn = std::nextafter(tn, -std::numeric_limits<float>::infinity());
+  r.tnear = tn;
+  // A bounds every coordinate of c - origin, o - origin and c - o; the double test's own
+  // rounding (relative to the absolute coordinates) is covered by the last term.
+  const double big = std::max({std::abs(origin_.x), std::abs(origin_.y), std::abs(origin_.z)});
+  const double a =
+      double(extent_) + std::max({std::abs(o.x), std::abs(o.y), std::abs(o.z)}) + 1e-8 * big;
+  const double dlen = glm::length(ray.dir);
+  // About 16x the worst-case float rounding (u = 2^-24) of each quantity (splats.h).
+  r.margin_a = float(2e-6 * a);
+  r.margin_b = float(1e-6 * dlen);
+  r.margin_v = float(6e-6 * a * dlen);
+  return r;
+}
+
 void SplatCloud::shade(std::size_t i, const glm::dvec3& x, HitRecord& hit) const {
   const Splat& si = splats_[i];
+  const std::span<const std::uint32_t> row = overlaps(i);
+  // Independent cache misses first (the lists of random hits are rarely cached).
+  for (std::uint32_t j : row) __builtin_prefetch(&hot_[j]);
   hit.prim_id = source_[i];
   hit.p = x;
   hit.ng = glm::normalize(glm::dvec3(si.normal));
@@ -228,7 +290,19 @@ void SplatCloud::shade(std::size_t i, const glm::dvec3& x, HitRecord& hit) const
     jac += glm::outerProduct(field, grad_w) + w * shape;
   };
   add(si);
-  for (std::uint32_t j : overlaps(i)) add(splats_[j]);
+  // Float pre-filter: skips only splats whose ball certainly misses x (those add nothing), so
+  // the blend is bit-identical to testing every overlap in double.
+  const glm::dvec3 xo = x - origin_;
+  const glm::vec3 xf(xo);
+  const float margin =
+      float(4e-6 * (double(extent_) + std::max({std::abs(xo.x), std::abs(xo.y), std::abs(xo.z)})));
+  for (std::uint32_t j : row) {
+    const HotSplat& h = hot_[j];
+    const glm::vec3 d = xf - h.centre;
+    const float lim = h.radius + margin;
+    if (glm::dot(d, d) > lim * lim * (1.0f + 1e-5f)) continue;
+    add(splats_[j]);
+  }
   double len = glm::length(big_n);
   if (!(len > 1e-200)) {  // x on the rim of an isolated splat: its own field
     const glm::dmat3 shape = shape_matrix(si.shape);

@@ -6,7 +6,8 @@
 // Radius: r_i = radius_scale * (distance from p_i to its k-th nearest other point). With the
 // defaults (k = 8, radius_scale = 1.25) neighbouring disks overlap by about 3 spacings, enough
 // to close uniformly sampled closed surfaces (tests/geometry/splats_test.cpp measures leaks);
-// raise radius_scale for very uneven sampling.
+// raise radius_scale for very uneven sampling. Radii are capped at max_radius_ratio x the
+// median radius of the k neighbours, so isolated outliers stay small.
 //
 // Shading: at a point x on splat i the normal is the blend of the fields of every splat whose
 // ball contains x, N(x) = sum_j w_j(x) n_j(x), w_j = (1 - |x - p_j|^2 / r_j^2)^2 (C1, zero at the
@@ -47,17 +48,36 @@ struct SurfaceEstimates;
 struct SplatOptions {
   int k = 8;                   // neighbour whose distance sets the radius (excluding the point)
   double radius_scale = 1.25;  // c in r_i = c * d_k(i)
+  // Outliers: r_i is at most this times the median radius of its k neighbours (<= 0: no cap).
+  // A stray scan point far from the surface would otherwise get a disk the size of the object,
+  // overlapping (and thickening the sheet of) everything.
+  double max_radius_ratio = 3.0;
 };
 
 class SplatCloud {
  public:
-  struct Splat {
+  // What shading needs of a splat, one cache line.
+  struct alignas(64) Splat {
     glm::dvec3 centre{0.0};
     glm::vec3 normal{0.0f, 0.0f, 1.0f};  // unit
     float radius = 0.0f;
-    float thickness = 0.0f;        // h_i
-    float reach = 0.0f;            // farthest point of any disk overlapping this one, from centre
     std::array<float, 6> shape{};  // S_i: xx xy xz yy yz zz
+  };
+  // What the float pre-tests need (32 bytes): centre relative to origin() in float, radius,
+  // normal (the same floats as Splat::normal) and the sheet thickness h_i.
+  struct alignas(32) HotSplat {
+    glm::vec3 centre{0.0f};
+    float radius = 0.0f;
+    glm::vec3 normal{0.0f, 0.0f, 1.0f};
+    float thickness = 0.0f;
+  };
+  // A ray in float relative to origin(), with the error bounds of the pre-test (see may_hit).
+  struct FloatRay {
+    glm::vec3 origin{0.0f}, dir{0.0f};
+    float tnear = 0.0f;
+    float margin_a = 0.0f;  // bound on the error of (c - o) . n
+    float margin_b = 0.0f;  // bound on the error of d . n
+    float margin_v = 0.0f;  // bound on the error of |a d - b (c - o)|, radius-free part
   };
 
   SplatCloud() = default;
@@ -82,14 +102,21 @@ class SplatCloud {
   std::size_t size() const { return splats_.size(); }
   bool empty() const { return splats_.empty(); }
   const Splat& splat(std::size_t i) const { return splats_[i]; }
+  const HotSplat& hot(std::size_t i) const { return hot_[i]; }
+  // h_i: the largest distance of an overlapping disk from plane i.
+  float thickness(std::size_t i) const { return hot_[i].thickness; }
+  // Farthest point of any disk overlapping splat i, from its centre.
+  float reach(std::size_t i) const { return reach_[i]; }
   std::span<const std::uint32_t> overlaps(std::size_t i) const {
     return {overlap_index_.data() + overlap_offset_[i],
-            overlap_offset_[i + 1] - overlap_offset_[i]};
+            std::size_t(overlap_offset_[i + 1] - overlap_offset_[i])};
   }
   // Splats are stored in spatial (Morton) order so that overlapping splats sit close in memory;
   // splat i came from input point source(i), which is what hits report as prim_id.
   std::uint32_t source(std::size_t i) const { return source_[i]; }
-  // Heap bytes held (splats and overlap lists), without the Embree BVH.
+  // The point HotSplat centres are relative to (bounding-box centre of the centres).
+  const glm::dvec3& origin() const { return origin_; }
+  // Heap bytes held (splats, hot copies, sheets and overlap lists), without the Embree BVH.
   std::size_t memory_bytes() const;
 
   // Ray parameter of the crossing of splat i's disk, if any (no tnear/tfar/self test).
@@ -108,14 +135,42 @@ class SplatCloud {
   bool in_sheet(std::size_t i, const glm::dvec3& origin) const {
     const Splat& s = splats_[i];
     const glm::dvec3 d = origin - s.centre;
-    return std::abs(glm::dot(d, glm::dvec3(s.normal))) <= double(s.thickness) &&
-           glm::dot(d, d) <= double(s.reach) * double(s.reach);
+    const double reach = reach_[i];
+    return std::abs(glm::dot(d, glm::dvec3(s.normal))) <= double(hot_[i].thickness) &&
+           glm::dot(d, d) <= reach * reach;
   }
   // A valid hit on splat i: crosses the disk, t in (tnear, tfar), origin not in its sheet.
   std::optional<double> hit_splat(std::size_t i, const Ray& ray) const {
+    return hit_splat(i, ray, ray.tfar);
+  }
+  // The same with tfar replaced.
+  std::optional<double> hit_splat(std::size_t i, const Ray& ray, double tfar) const {
     const std::optional<double> t = intersect_disk(i, ray);
-    if (!t || !(*t > ray.tnear && *t < ray.tfar) || in_sheet(i, ray.origin)) return std::nullopt;
+    if (!t || !(*t > ray.tnear && *t < tfar) || in_sheet(i, ray.origin)) return std::nullopt;
     return t;
+  }
+
+  // Float pre-test (the Scene's callbacks run it before hit_splat). Conservative: false only
+  // when hit_splat(i, ray, t) with t <= tfar is certainly empty; the margins bound the float
+  // rounding of the inputs and of every operation (a = (c - o) . n, b = d . n, the disk test
+  // |a d - b (c - o)| <= r |b| and tnear < a / b < tfar without a division). NaN passes.
+  FloatRay float_ray(const Ray& ray) const;
+  bool may_hit(std::size_t i, const FloatRay& r, float tfar) const {
+    const HotSplat& h = hot_[i];
+    const glm::vec3 w = h.centre - r.origin;
+    float a = glm::dot(w, h.normal), b = glm::dot(r.dir, h.normal);
+    if (b < 0.0f) {
+      a = -a;
+      b = -b;
+    }
+    constexpr float kU = 1.2e-7f;  // 2 ulp(1)
+    // a / b < tfar and a / b > tnear, with tfar = inf or b = 0 never rejecting.
+    if (a - b * tfar > r.margin_a + r.margin_b * tfar + kU * (std::abs(a) + b * tfar)) return false;
+    if (b * r.tnear - a > r.margin_a + r.margin_b * r.tnear + kU * (std::abs(a) + b * r.tnear))
+      return false;
+    const glm::vec3 v = a * r.dir - b * w;
+    const float lim = h.radius * (b + r.margin_b) + r.margin_v;
+    return !(glm::dot(v, v) > lim * lim * (1.0f + 1e-5f));
   }
   // Fills p = x, ng = n_i, ns, dn_dp and prim_id = source(i) for a point x on disk i.
   void shade(std::size_t i, const glm::dvec3& x, HitRecord& hit) const;
@@ -124,14 +179,18 @@ class SplatCloud {
 
  private:
   // Thickness, reach and overlap lists from centres, normals, radii; tree: over the centres,
-  // or null to build one.
+  // or null to build one. Fills the hot copies.
   void finish(const KdTree* tree);
   void sort_spatially();  // Morton order of the centres; fills source_
 
   std::vector<Splat> splats_;
-  std::vector<std::uint64_t> overlap_offset_{0};
+  std::vector<HotSplat> hot_;
+  std::vector<float> reach_;
+  std::vector<std::uint32_t> overlap_offset_{0};
   std::vector<std::uint32_t> overlap_index_;
   std::vector<std::uint32_t> source_;
+  glm::dvec3 origin_{0.0};
+  float extent_ = 0.0f;  // max |c - origin| over the centres, per coordinate
 };
 
 }  // namespace speclink

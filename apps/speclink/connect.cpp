@@ -1,0 +1,307 @@
+// speclink connect --scene S.json --from x,y,z [--to x,y,z]: specular connections from a point
+// to a target through the scene's mirrors and glass (METHOD.md sections 2 to 6).
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "cli.h"
+#include "speclink/connect/search.h"
+#include "speclink/io/scene_file.h"
+
+namespace speclink::cli {
+namespace {
+
+constexpr std::string_view kUsage =
+    "usage: speclink connect --scene S.json --from x,y,z [--to x,y,z | --light N]\n"
+    "                        [--bounces K] [--solver lm|gd] [--seeds N] [--seed S]\n"
+    "                        [--tolerance T] [--loss last|min] [--no-tir] [--casters A,B]\n"
+    "                        [--json OUT] [--obj OUT] [--force] [--quiet]\n"
+    "  Finds initial directions at --from whose specular path (reflections, refractions,\n"
+    "  total internal reflection; at most --bounces events, default 2) passes through the\n"
+    "  target, from --seeds random seeds (default 64) aimed at the specular objects, and\n"
+    "  prints the distinct solutions: objects and events, vertices, residual, iterations.\n"
+    "  --to        the target point (default: the position of the scene's only light)\n"
+    "  --light N   the target is light N's position / centre (0-based, file order)\n"
+    "  --solver    lm (default: Gauss-Newton in a trust region) or gd (the thesis's descent)\n"
+    "  --tolerance converged when |residual| <= T x the scene's diagonal (default 1e-7)\n"
+    "  --loss      last (default: the last segment's closest point) or min (the closest of\n"
+    "              all segments, METHOD.md section 3)\n"
+    "  --no-tir    total internal reflection ends a path instead of reflecting it\n"
+    "  --casters   only these objects (names, comma-separated) may carry specular vertices\n"
+    "  --json OUT  write the solutions and statistics as JSON\n"
+    "  --obj OUT   write each solution as a polyline (x0, vertices, target) to view beside\n"
+    "              the scene\n"
+    "  --force     overwrite existing output files\n";
+
+glm::dvec3 parse_point(std::string_view option, const std::string& s) {
+  glm::dvec3 p;
+  char tail = 0;
+  if (std::sscanf(s.c_str(), "%lf,%lf,%lf%c", &p.x, &p.y, &p.z, &tail) != 3 ||
+      !std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
+    throw UsageError(std::string(option) + ": '" + s + "' is not x,y,z (three finite numbers)");
+  return p;
+}
+
+long parse_int(std::string_view option, const std::string& s, long lo, long hi) {
+  char* end = nullptr;
+  errno = 0;
+  const long v = std::strtol(s.c_str(), &end, 10);
+  if (s.empty() || *end != '\0' || errno != 0 || v < lo || v > hi)
+    throw UsageError(std::string(option) + ": '" + s + "' is not an integer in [" +
+                     std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  return v;
+}
+
+double parse_positive(std::string_view option, const std::string& s) {
+  char* end = nullptr;
+  const double v = std::strtod(s.c_str(), &end);
+  if (s.empty() || *end != '\0' || !std::isfinite(v) || !(v > 0.0))
+    throw UsageError(std::string(option) + ": '" + s + "' is not a positive number");
+  return v;
+}
+
+const char* event_name(SpecularEvent e) {
+  switch (e) {
+    case SpecularEvent::kReflect:
+      return "reflect";
+    case SpecularEvent::kRefractIn:
+      return "refract-in";
+    case SpecularEvent::kRefractOut:
+      return "refract-out";
+    case SpecularEvent::kTotalInternalReflection:
+      return "tir";
+  }
+  return "?";
+}
+
+std::string object_name(const World& w, std::uint32_t id) {
+  const std::string& n = w.object(id).name;
+  if (!n.empty()) return n;
+  std::string anonymous = "#";
+  anonymous += std::to_string(id);
+  return anonymous;
+}
+
+nlohmann::json json_vec(const glm::dvec3& v) { return {v.x, v.y, v.z}; }
+
+void check_output(const std::filesystem::path& p, bool force) {
+  std::error_code ec;
+  if (std::filesystem::exists(p, ec) && !force)
+    throw Error(p.string() + " exists; pass --force to overwrite");
+}
+
+// Writes beside the target and renames, so a failed write leaves no partial file.
+void write_text(const std::filesystem::path& p, const std::string& text) {
+  const std::filesystem::path tmp = p.string() + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::binary);
+    f << text;
+    f.flush();
+    if (!f) throw Error(p.string() + ": cannot write");
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, p, ec);
+  if (ec) {
+    std::filesystem::remove(tmp, ec);
+    throw Error(p.string() + ": cannot write (" + ec.message() + ")");
+  }
+}
+
+}  // namespace
+
+int run_connect(Args& args) {
+  if (args.flag("--help") || args.flag("-h")) {
+    std::fputs(kUsage.data(), stdout);
+    return 0;
+  }
+  const std::string scene_path = args.option("--scene");
+  const std::string from = args.option("--from");
+  const std::string to = args.option("--to");
+  const std::string light = args.option("--light");
+  const std::string bounces = args.option("--bounces", "2");
+  const std::string solver = args.option("--solver", "lm");
+  const std::string seeds = args.option("--seeds", "64");
+  const std::string seed = args.option("--seed", "1");
+  const std::string tolerance = args.option("--tolerance", "1e-7");
+  const std::string loss = args.option("--loss", "last");
+  const std::string casters = args.option("--casters");
+  const std::string json_out = args.option("--json");
+  const std::string obj_out = args.option("--obj");
+  const bool no_tir = args.flag("--no-tir");
+  const bool force = args.flag("--force");
+  const bool quiet = args.flag("--quiet");
+  if (!args.positionals("connect").empty())
+    throw UsageError("unexpected argument (see speclink connect --help)");
+  if (scene_path.empty()) throw UsageError("--scene S.json is required\n" + std::string(kUsage));
+  if (from.empty()) throw UsageError("--from x,y,z is required\n" + std::string(kUsage));
+  if (!to.empty() && !light.empty()) throw UsageError("give --to or --light, not both");
+
+  SearchOptions options;
+  const glm::dvec3 x0 = parse_point("--from", from);
+  options.solve.trace.max_events = int(parse_int("--bounces", bounces, 1, 64));
+  if (solver == "lm") {
+    options.solve.solver = SolverKind::kLm;
+  } else if (solver == "gd") {
+    options.solve.solver = SolverKind::kGd;
+  } else {
+    throw UsageError("--solver: '" + solver + "' is not lm or gd");
+  }
+  options.seeds = int(parse_int("--seeds", seeds, 1, 10'000'000));
+  options.rng_seed = std::uint64_t(parse_int("--seed", seed, 0, 0x7fffffffffffffffL));
+  options.solve.tolerance = parse_positive("--tolerance", tolerance);
+  if (loss == "last") {
+    options.solve.trace.loss = LossKind::kLastSegment;
+  } else if (loss == "min") {
+    options.solve.trace.loss = LossKind::kMinOverSegments;
+  } else {
+    throw UsageError("--loss: '" + loss + "' is not last or min");
+  }
+  options.solve.trace.allow_tir = !no_tir;
+  if (!json_out.empty()) check_output(json_out, force);
+  if (!obj_out.empty()) check_output(obj_out, force);
+
+  const auto t_load = std::chrono::steady_clock::now();
+  LoadedScene loaded = load_scene(scene_path);
+  const World& world = loaded.world;
+  if (!quiet) {
+    std::printf("scene %s: built in %.2f s\n", scene_path.c_str(),
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - t_load).count());
+    for (const std::string& line : loaded.log) std::printf("  %s\n", line.c_str());
+  }
+
+  glm::dvec3 target;
+  if (!to.empty()) {
+    target = parse_point("--to", to);
+  } else {
+    const auto& lights = world.lights();
+    std::size_t index = 0;
+    if (!light.empty()) {
+      index = std::size_t(parse_int("--light", light, 0, 1'000'000));
+      if (index >= lights.size())
+        throw UsageError("--light " + light + ": the scene has " + std::to_string(lights.size()) +
+                         " light(s)");
+    } else if (lights.size() != 1) {
+      throw UsageError("--to x,y,z is required: the scene has " + std::to_string(lights.size()) +
+                       " lights (or pick one with --light N)");
+    }
+    const Light& l = lights[index];
+    target = l.kind == Light::Kind::kQuad ? l.position + 0.5 * (l.e1 + l.e2) : l.position;
+  }
+
+  std::vector<std::uint8_t> allowed;
+  if (!casters.empty()) {
+    allowed.assign(world.object_count(), 0);
+    std::size_t start = 0;
+    while (start <= casters.size()) {
+      const std::size_t comma = std::min(casters.find(',', start), casters.size());
+      const std::string name = casters.substr(start, comma - start);
+      bool found = false;
+      for (std::uint32_t id = 0; id < world.object_count(); ++id)
+        if (world.object(id).name == name) allowed[id] = 1, found = true;
+      if (!found) throw UsageError("--casters: the scene has no object named '" + name + "'");
+      start = comma + 1;
+    }
+    options.solve.trace.allowed_objects = allowed;
+  }
+  if (default_casters(world, options.solve.trace).empty())
+    throw Error(scene_path + ": no specular object (mirror or dielectric) to connect through");
+
+  SpecularTracer tracer(world);
+  const SearchResult result = find_connections(tracer, x0, target, options);
+  const SearchStats& st = result.stats;
+  std::printf(
+      "%zu solution%s from %d seeds (%d reached a caster, %d converged) in %.2f ms, "
+      "%s, tolerance %.1e x %.3g\n",
+      result.solutions.size(), result.solutions.size() == 1 ? "" : "s", st.seeds,
+      st.seeds_on_caster, st.converged, 1e3 * st.seconds,
+      std::string(to_string(options.solve.solver)).c_str(), options.solve.tolerance, world.scale());
+  nlohmann::json j_solutions = nlohmann::json::array();
+  std::string obj = "# speclink connect: one polyline per solution, x0 -> vertices -> target\n";
+  std::size_t obj_vertices = 0;
+  for (std::size_t i = 0; i < result.solutions.size(); ++i) {
+    const Solution& sol = result.solutions[i];
+    const Connection& c = sol.connection;
+    std::string signature;
+    for (const PathVertex& v : c.vertices) {
+      if (!signature.empty()) signature += " -> ";
+      signature += object_name(world, v.object_id) + ":" + event_name(v.event);
+    }
+    const double g = c.jacobian_det != 0.0 ? 1.0 / std::abs(c.jacobian_det) : 0.0;
+    std::printf("solution %zu: %s\n", i + 1, signature.c_str());
+    std::printf("  direction (%.9f, %.9f, %.9f), found by %d of %d converged seeds\n",
+                c.direction.x, c.direction.y, c.direction.z, sol.found, st.converged);
+    for (const PathVertex& v : c.vertices)
+      std::printf("  vertex (%.9g, %.9g, %.9g) on %s, normal (%.6f, %.6f, %.6f)\n", v.p.x, v.p.y,
+                  v.p.z, object_name(world, v.object_id).c_str(), v.n.x, v.n.y, v.n.z);
+    std::printf(
+        "  residual %.3g (%.2g of the scene size), %d iterations, geometry term "
+        "1/|det J_perp| = %.6g per steradian\n",
+        c.residual, c.residual / c.length_scale, c.iterations, g);
+    nlohmann::json jv = nlohmann::json::array();
+    for (const PathVertex& v : c.vertices)
+      jv.push_back({{"position", json_vec(v.p)},
+                    {"normal", json_vec(v.n)},
+                    {"object", object_name(world, v.object_id)},
+                    {"object_id", v.object_id},
+                    {"primitive", v.prim_id},
+                    {"event", event_name(v.event)}});
+    j_solutions.push_back({{"signature", signature},
+                           {"direction", json_vec(c.direction)},
+                           {"vertices", jv},
+                           {"residual", c.residual},
+                           {"residual_relative", c.residual / c.length_scale},
+                           {"iterations", c.iterations},
+                           {"found", sol.found},
+                           {"jacobian_det", c.jacobian_det},
+                           {"final_direction", json_vec(c.final_dir)}});
+    obj.append("o solution_").append(std::to_string(i + 1)).append("\n");
+    const auto add_v = [&](const glm::dvec3& p) {
+      char line[128];
+      std::snprintf(line, sizeof line, "v %.9g %.9g %.9g\n", p.x, p.y, p.z);
+      obj += line;
+    };
+    add_v(x0);
+    for (const PathVertex& v : c.vertices) add_v(v.p);
+    add_v(target);
+    obj += "l";
+    for (std::size_t k = 0; k < c.vertices.size() + 2; ++k)
+      obj.append(" ").append(std::to_string(obj_vertices + k + 1));
+    obj += "\n";
+    obj_vertices += c.vertices.size() + 2;
+  }
+  if (!json_out.empty()) {
+    const nlohmann::json j = {{"scene", scene_path},
+                              {"from", json_vec(x0)},
+                              {"to", json_vec(target)},
+                              {"solver", to_string(options.solve.solver)},
+                              {"bounces", options.solve.trace.max_events},
+                              {"tolerance", options.solve.tolerance},
+                              {"length_scale", world.scale()},
+                              {"stats",
+                               {{"seeds", st.seeds},
+                                {"seeds_on_caster", st.seeds_on_caster},
+                                {"converged", st.converged},
+                                {"iterations", st.iterations},
+                                {"ray_casts", st.ray_casts},
+                                {"seconds", st.seconds}}},
+                              {"solutions", j_solutions}};
+    write_text(json_out, j.dump(2) + "\n");
+    if (!quiet) std::printf("wrote %s\n", json_out.c_str());
+  }
+  if (!obj_out.empty()) {
+    write_text(obj_out, obj);
+    if (!quiet) std::printf("wrote %s\n", obj_out.c_str());
+  }
+  return 0;
+}
+
+}  // namespace speclink::cli

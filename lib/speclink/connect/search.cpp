@@ -1,0 +1,107 @@
+#include "speclink/connect/search.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include <glm/geometric.hpp>
+
+namespace speclink {
+
+std::vector<std::uint32_t> default_casters(const World& world, const TraceOptions& trace) {
+  std::vector<std::uint32_t> casters;
+  for (std::uint32_t id = 0; id < world.object_count(); ++id) {
+    if (!world.material(world.object(id).material_id).specular()) continue;
+    if (!trace.allowed_objects.empty() &&
+        (id >= trace.allowed_objects.size() || trace.allowed_objects[id] == 0))
+      continue;
+    casters.push_back(id);
+  }
+  return casters;
+}
+
+std::optional<glm::dvec3> sample_seed(const World& world, const glm::dvec3& x0,
+                                      std::span<const std::uint32_t> casters, Rng& rng) {
+  if (casters.empty()) return std::nullopt;
+  const std::uint32_t id = casters[rng.below(std::uint32_t(casters.size()))];
+  const double u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform();
+  const glm::dvec3 d = world.sample_point(id, u1, u2, u3) - x0;
+  const double len = glm::length(d);
+  if (!(len > 0.0) || !std::isfinite(len)) return std::nullopt;
+  return d / len;
+}
+
+bool same_solution(const Connection& a, const Connection& b, double distinct_angle) {
+  if (a.vertices.size() != b.vertices.size()) return false;
+  for (std::size_t i = 0; i < a.vertices.size(); ++i) {
+    if (a.vertices[i].object_id != b.vertices[i].object_id ||
+        a.vertices[i].event != b.vertices[i].event)
+      return false;
+  }
+  // acos loses precision near 1; the half-angle chord is exact: |a - b| = 2 sin(angle / 2).
+  const double angle = 2.0 * std::asin(std::min(1.0, 0.5 * glm::length(a.direction - b.direction)));
+  return angle <= distinct_angle;
+}
+
+SearchResult find_connections(const SpecularTracer& tracer, const glm::dvec3& x0,
+                              const glm::dvec3& target, const SearchOptions& options,
+                              std::span<const glm::dvec3> extra_seeds) {
+  const auto start = std::chrono::steady_clock::now();
+  SearchResult result;
+  const std::vector<std::uint32_t> casters =
+      options.casters.empty() ? default_casters(tracer.world(), options.solve.trace)
+                              : options.casters;
+  Rng rng(options.rng_seed);
+  SolveWorkspace ws;
+  const auto run = [&](const glm::dvec3& seed) {
+    Connection c = solve_connection(tracer, x0, target, seed, options.solve, ws);
+    ++result.stats.seeds;
+    result.stats.seeds_on_caster += c.seed_on_caster ? 1 : 0;
+    result.stats.iterations += c.iterations;
+    result.stats.ray_casts += c.ray_casts;
+    if (!c.converged()) return;
+    ++result.stats.converged;
+    for (Solution& s : result.solutions) {
+      if (same_solution(s.connection, c, options.distinct_angle)) {
+        ++s.found;
+        if (c.residual < s.connection.residual) s.connection = std::move(c);
+        return;
+      }
+    }
+    result.solutions.push_back({std::move(c), 1});
+  };
+  for (const glm::dvec3& seed : extra_seeds) run(seed);
+  for (int i = 0; i < options.seeds; ++i) {
+    if (const auto seed = sample_seed(tracer.world(), x0, casters, rng)) {
+      run(*seed);
+    } else {
+      ++result.stats.seeds;
+    }
+  }
+  result.stats.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return result;
+}
+
+InverseProbability estimate_inverse_probability(const SpecularTracer& tracer, const glm::dvec3& x0,
+                                                const glm::dvec3& target,
+                                                const Connection& solution,
+                                                const SearchOptions& options, Rng& rng,
+                                                int max_trials) {
+  const std::vector<std::uint32_t> casters =
+      options.casters.empty() ? default_casters(tracer.world(), options.solve.trace)
+                              : options.casters;
+  SolveWorkspace ws;
+  InverseProbability out;
+  for (out.trials = 1; out.trials <= max_trials; ++out.trials) {
+    const auto seed = sample_seed(tracer.world(), x0, casters, rng);
+    if (!seed) continue;
+    const Connection c = solve_connection(tracer, x0, target, *seed, options.solve, ws);
+    if (c.converged() && same_solution(solution, c, options.distinct_angle)) return out;
+  }
+  out.trials = max_trials;
+  out.capped = true;
+  return out;
+}
+
+}  // namespace speclink

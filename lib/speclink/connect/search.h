@@ -1,0 +1,78 @@
+// Seeding, multi-start and the probability estimates of a connection (METHOD.md sections 5
+// and 6). A seed aims at a random point of a random specular caster (for a point cloud a random
+// point of the cloud), the solver runs from it, and converged connections are merged into
+// distinct solutions: same path signature (the sequence of objects and events) and directions
+// within `distinct_angle`.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+#include "speclink/connect/solver.h"
+#include "speclink/core/rng.h"
+
+namespace speclink {
+
+struct SearchOptions {
+  SolveOptions solve;
+  int seeds = 16;                      // random seeds per search
+  std::vector<std::uint32_t> casters;  // objects seeds aim at; empty: every specular object
+                                       // the trace options allow
+  double distinct_angle = 1e-4;        // radians
+  std::uint64_t rng_seed = 1;
+};
+
+struct SearchStats {
+  int seeds = 0;            // solves started (random and caller-given)
+  int seeds_on_caster = 0;  // of those, seeds whose path had a specular vertex
+  int converged = 0;
+  long iterations = 0;  // summed over all solves
+  long ray_casts = 0;
+  double seconds = 0.0;
+};
+
+struct Solution {
+  Connection connection;
+  int found = 1;  // converged solves that landed on this solution
+};
+
+struct SearchResult {
+  std::vector<Solution> solutions;  // distinct, in order of first discovery
+  SearchStats stats;
+};
+
+// The objects seeds aim at by default: specular ones, filtered by trace.allowed_objects.
+std::vector<std::uint32_t> default_casters(const World& world, const TraceOptions& trace);
+
+// A random seed direction from x0 towards a point of a random caster; nullopt if there is no
+// caster or the point coincides with x0.
+std::optional<glm::dvec3> sample_seed(const World& world, const glm::dvec3& x0,
+                                      std::span<const std::uint32_t> casters, Rng& rng);
+
+// Whether two converged connections are the same solution.
+bool same_solution(const Connection& a, const Connection& b, double distinct_angle);
+
+// Runs options.seeds random seeds plus every caller seed (directions from x0), keeps the
+// distinct converged solutions (the biased M-seed estimate of section 6 adds each once).
+SearchResult find_connections(const SpecularTracer& tracer, const glm::dvec3& x0,
+                              const glm::dvec3& target, const SearchOptions& options,
+                              std::span<const glm::dvec3> extra_seeds = {});
+
+// The unbiased estimate of 1 / p(solution) of section 6: the number of independent random
+// seed + solve trials until the same solution is found again (geometric, mean 1 / p). Stops at
+// max_trials (then capped is set and the estimate is a lower bound).
+struct InverseProbability {
+  int trials = 0;
+  bool capped = false;
+};
+InverseProbability estimate_inverse_probability(const SpecularTracer& tracer, const glm::dvec3& x0,
+                                                const glm::dvec3& target,
+                                                const Connection& solution,
+                                                const SearchOptions& options, Rng& rng,
+                                                int max_trials);
+
+}  // namespace speclink

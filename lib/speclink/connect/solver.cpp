@@ -1,0 +1,246 @@
+#include "speclink/connect/solver.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <utility>
+
+#include <glm/geometric.hpp>
+
+namespace speclink {
+namespace {
+
+bool finite(const glm::dvec3& v) {
+  return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
+}
+
+// The status a trace with no residual implies.
+SolveStatus status_without_residual(const TraceResult& r) {
+  switch (r.end) {
+    case PathEnd::kTirNotAllowed:
+      return SolveStatus::kTotalInternalReflection;
+    case PathEnd::kDegenerate:
+      return SolveStatus::kDegenerateJacobian;
+    default:
+      return SolveStatus::kLeftCaster;
+  }
+}
+
+std::uint32_t first_object(const TraceResult& r) {
+  if (!r.vertices.empty()) return r.vertices.front().object_id;
+  return r.end_hit ? r.end_object : std::numeric_limits<std::uint32_t>::max();
+}
+
+struct Normal2 {
+  double a00, a01, a11;  // J^T J
+  double g0, g1;         // J^T r
+};
+Normal2 normal_equations(const TraceResult& r) {
+  const glm::dvec3& j0 = r.jacobian[0];
+  const glm::dvec3& j1 = r.jacobian[1];
+  return {glm::dot(j0, j0), glm::dot(j0, j1), glm::dot(j1, j1), glm::dot(j0, r.residual),
+          glm::dot(j1, r.residual)};
+}
+
+void finish(const TraceResult& r, const glm::dvec3& direction, Connection& c) {
+  c.direction = direction;
+  c.vertices.assign(r.vertices.begin(),
+                    r.vertices.begin() + std::clamp<std::ptrdiff_t>(
+                                             r.segment, 0, std::ptrdiff_t(r.vertices.size())));
+  c.closest = r.closest;
+  c.residual = r.has_residual ? std::sqrt(r.loss) : std::numeric_limits<double>::infinity();
+  c.final_dir = r.segment_dir;
+  if (r.has_residual) {
+    glm::dvec3 b1, b2;
+    orthonormal_basis(r.segment_dir, b1, b2);
+    c.jacobian_perp = glm::dmat2(glm::dot(b1, r.jacobian[0]), glm::dot(b2, r.jacobian[0]),
+                                 glm::dot(b1, r.jacobian[1]), glm::dot(b2, r.jacobian[1]));
+    c.jacobian_det = c.jacobian_perp[0][0] * c.jacobian_perp[1][1] -
+                     c.jacobian_perp[1][0] * c.jacobian_perp[0][1];
+  }
+}
+
+}  // namespace
+
+std::string_view to_string(SolverKind kind) { return kind == SolverKind::kGd ? "gd" : "lm"; }
+
+std::string_view to_string(SolveStatus status) {
+  switch (status) {
+    case SolveStatus::kConverged:
+      return "converged";
+    case SolveStatus::kMaxIterations:
+      return "max_iterations";
+    case SolveStatus::kLocalMinimum:
+      return "local_minimum";
+    case SolveStatus::kLeftCaster:
+      return "left_caster";
+    case SolveStatus::kTotalInternalReflection:
+      return "total_internal_reflection";
+    case SolveStatus::kDegenerateJacobian:
+      return "degenerate_jacobian";
+    case SolveStatus::kInvalidInput:
+      return "invalid_input";
+  }
+  return "unknown";
+}
+
+void orthonormal_basis(const glm::dvec3& w, glm::dvec3& b1, glm::dvec3& b2) {
+  const double sign = std::copysign(1.0, w.z);
+  const double a = -1.0 / (sign + w.z);
+  const double b = w.x * w.y * a;
+  b1 = {1.0 + sign * w.x * w.x * a, sign * b, -sign * w.x};
+  b2 = {b, sign + w.y * w.y * a, -w.y};
+}
+
+DualVec3 centred_direction(const glm::dvec3& w) {
+  glm::dvec3 b1, b2;
+  orthonormal_basis(w, b1, b2);
+  // v(theta, phi) = w sin(theta) cos(phi) + b1 sin(theta) sin(phi) + b2 cos(theta) at
+  // (pi/2, 0): dv/dtheta = -b2, dv/dphi = b1.
+  return {w, -b2, b1};
+}
+
+glm::dvec3 step_direction(const glm::dvec3& w, double d_theta, double d_phi) {
+  glm::dvec3 b1, b2;
+  orthonormal_basis(w, b1, b2);
+  const double st = std::cos(d_theta);   // sin(pi/2 + d_theta)
+  const double ct = -std::sin(d_theta);  // cos(pi/2 + d_theta)
+  return glm::normalize(w * (st * std::cos(d_phi)) + b1 * (st * std::sin(d_phi)) + b2 * ct);
+}
+
+Connection solve_connection(const SpecularTracer& tracer, const glm::dvec3& x0,
+                            const glm::dvec3& target, const glm::dvec3& seed_direction,
+                            const SolveOptions& options, SolveWorkspace& ws) {
+  Connection c;
+  c.length_scale = options.length_scale > 0.0 ? options.length_scale : tracer.world().scale();
+  const double len = glm::length(seed_direction);
+  if (!finite(x0) || !finite(target) || !finite(seed_direction) || !(len > 0.0) ||
+      !std::isfinite(len)) {
+    c.status = SolveStatus::kInvalidInput;
+    c.residual = std::numeric_limits<double>::infinity();
+    return c;
+  }
+  const bool lm = options.solver == SolverKind::kLm;
+  const int max_iterations = options.max_iterations > 0 ? options.max_iterations : (lm ? 40 : 2000);
+  const double tol = options.tolerance * c.length_scale;
+  const double tol2 = tol * tol;
+  const double inv_scale2 = 1.0 / (c.length_scale * c.length_scale);
+
+  TraceResult& cur = ws.current;
+  TraceResult& trial = ws.trial;
+  glm::dvec3 v = seed_direction / len;
+  tracer.trace(x0, centred_direction(v), target, options.trace, cur);
+  c.ray_casts += cur.ray_casts;
+  c.seed_on_caster = !cur.vertices.empty();
+  if (!cur.has_residual) {
+    c.status = status_without_residual(cur);
+    finish(cur, v, c);
+    return c;
+  }
+
+  double radius = options.max_step;  // lm trust region (radians)
+  double beta = options.beta_max;
+  SolveStatus status = SolveStatus::kMaxIterations;
+  int it = 0;
+  for (; it <= max_iterations; ++it) {
+    if (cur.loss <= tol2) {
+      status = SolveStatus::kConverged;
+      break;
+    }
+    if (it == max_iterations) break;
+    const Normal2 ne = normal_equations(cur);
+    const double trace2 = 0.5 * (ne.a00 + ne.a11);
+    if (!(trace2 > 0.0) || !std::isfinite(trace2)) {
+      status = SolveStatus::kDegenerateJacobian;
+      break;
+    }
+    // A stationary point with |r| > tol: r is (numerically) orthogonal to both columns of J,
+    // the reachable surface's closest point to s (a fold of the caustic, typically).
+    if (std::hypot(ne.g0, ne.g1) <= 1e-9 * std::sqrt(2.0 * trace2) * std::sqrt(cur.loss)) {
+      status = SolveStatus::kLocalMinimum;
+      break;
+    }
+    double d0, d1;
+    if (lm) {
+      // Powell's dogleg in the trust region: the Gauss-Newton step if it fits, else the path
+      // from the Cauchy point (the model's minimum along -g) towards it, cut at the radius.
+      const double gg = ne.g0 * ne.g0 + ne.g1 * ne.g1;
+      const double gag =
+          ne.a00 * ne.g0 * ne.g0 + 2.0 * ne.a01 * ne.g0 * ne.g1 + ne.a11 * ne.g1 * ne.g1;
+      const double sd = gag > 0.0 ? gg / gag : radius / std::sqrt(gg);
+      const double c0 = -sd * ne.g0, c1 = -sd * ne.g1;  // Cauchy point
+      const double det = ne.a00 * ne.a11 - ne.a01 * ne.a01;
+      const bool has_gn = det > 1e-24 * trace2 * trace2;
+      const double n0 = has_gn ? -(ne.a11 * ne.g0 - ne.a01 * ne.g1) / det : c0;
+      const double n1 = has_gn ? -(ne.a00 * ne.g1 - ne.a01 * ne.g0) / det : c1;
+      const double cauchy_len = std::hypot(c0, c1);
+      if (std::hypot(n0, n1) <= radius) {
+        d0 = n0, d1 = n1;
+      } else if (cauchy_len >= radius || !has_gn) {
+        d0 = c0 * radius / cauchy_len, d1 = c1 * radius / cauchy_len;
+      } else {
+        // |c + tau (n - c)| = radius, tau in (0, 1).
+        const double e0 = n0 - c0, e1 = n1 - c1;
+        const double qa = e0 * e0 + e1 * e1, qb = 2.0 * (c0 * e0 + c1 * e1),
+                     qc = cauchy_len * cauchy_len - radius * radius;
+        const double tau = (-qb + std::sqrt(std::max(0.0, qb * qb - 4.0 * qa * qc))) / (2.0 * qa);
+        d0 = c0 + tau * e0, d1 = c1 + tau * e1;
+      }
+    } else {
+      d0 = -beta * 2.0 * ne.g0 * inv_scale2;
+      d1 = -beta * 2.0 * ne.g1 * inv_scale2;
+      const double gd_len = std::hypot(d0, d1);
+      if (gd_len > options.max_step) {
+        d0 *= options.max_step / gd_len;
+        d1 *= options.max_step / gd_len;
+      }
+    }
+    const double step = std::hypot(d0, d1);
+    const glm::dvec3 v_trial = step_direction(v, d0, d1);
+    tracer.trace(x0, centred_direction(v_trial), target, options.trace, trial);
+    c.ray_casts += trial.ray_casts;
+
+    if (lm) {
+      if (trial.has_residual && trial.loss < cur.loss) {
+        // Reduction predicted by the linear model |r + J d|^2, and the ratio achieved.
+        const double predicted = -(2.0 * (ne.g0 * d0 + ne.g1 * d1) + ne.a00 * d0 * d0 +
+                                   2.0 * ne.a01 * d0 * d1 + ne.a11 * d1 * d1);
+        const double rho = (cur.loss - trial.loss) / predicted;
+        if (rho > 0.75 && step >= 0.99 * radius) radius = std::min(2.0 * radius, options.max_step);
+        if (rho < 0.25) radius = 0.5 * step;
+        v = v_trial;
+        std::swap(cur, trial);
+      } else {
+        radius = 0.25 * step;
+        // No step inside the trust region can move r by 1 % of the tolerance: stuck on a kink
+        // (the path leaving the caster's edge) or a stationary point.
+        if (radius * std::sqrt(2.0 * trace2) < 0.01 * tol) {
+          status = trial.has_residual ? SolveStatus::kLocalMinimum : status_without_residual(trial);
+          ++it;
+          break;
+        }
+      }
+    } else {
+      if (!trial.has_residual) {
+        beta *= 0.5;
+        if (beta < 1e-30) {
+          status = status_without_residual(trial);
+          ++it;
+          break;
+        }
+        continue;
+      }
+      if (trial.loss > cur.loss) beta *= 0.5;
+      if (first_object(trial) != first_object(cur)) beta *= 0.5;
+      beta = std::min(beta * options.beta_scale, options.beta_max);
+      v = v_trial;
+      std::swap(cur, trial);
+    }
+  }
+  c.iterations = std::min(it, max_iterations);
+  c.status = status;
+  finish(cur, v, c);
+  return c;
+}
+
+}  // namespace speclink

@@ -1,0 +1,93 @@
+// Direction-space connection solvers (METHOD.md section 5): given x0, a target s and a seed
+// direction, find v0 whose specular path passes through s.
+//
+// The unknowns are two angles of v0 in a frame re-centred on the current direction at every
+// iteration (v0 on the frame's equator, so the angles are locally orthonormal and the poles are
+// never near). Two solvers, same tracer and same stopping rule:
+// - kGd: the thesis's adaptive gradient descent on L / length_scale^2 (the reference):
+//   beta <- min(beta * beta_scale, beta_max), halved when L increases or the first hit changes
+//   object; the step is always taken (as in the thesis), except onto paths with no residual.
+// - kLm: Gauss-Newton on the 3-vector residual, delta = -(J^T J)^-1 J^T r, in a trust region
+//   (Levenberg-Marquardt in Powell's dogleg form): steps accepted only when L decreases, the
+//   radius (radians) grown or shrunk by how well the linear model predicted the decrease; it
+//   also bounds jumps when the path changes surfaces.
+// Converged when |r| <= tolerance * length_scale (length_scale: the scene's size, or the
+// target's extent when the caller gives one), never an absolute threshold.
+#pragma once
+
+#include <cstdint>
+#include <string_view>
+#include <vector>
+
+#include <glm/mat2x2.hpp>
+#include <glm/vec3.hpp>
+
+#include "speclink/connect/tracer.h"
+
+namespace speclink {
+
+enum class SolverKind : std::uint8_t { kGd, kLm };
+std::string_view to_string(SolverKind kind);
+
+enum class SolveStatus : std::uint8_t {
+  kConverged,
+  kMaxIterations,            // still descending when the iteration budget ran out
+  kLocalMinimum,             // no step decreases the loss (lm: damping exhausted)
+  kLeftCaster,               // the path no longer reaches a specular surface (no residual)
+  kTotalInternalReflection,  // the path needs TIR and the caller did not allow it
+  kDegenerateJacobian,       // dr/dv0 has rank < 2 at the current direction
+  kInvalidInput,             // non-finite x0, target or seed, or a zero seed direction
+};
+std::string_view to_string(SolveStatus status);
+
+struct SolveOptions {
+  SolverKind solver = SolverKind::kLm;
+  TraceOptions trace;
+  double tolerance = 1e-7;    // relative to length_scale
+  double length_scale = 0.0;  // <= 0: the world's scale()
+  int max_iterations = 0;     // 0: 40 for lm, 2000 for gd
+  double max_step = 0.5;      // radians, per iteration (both solvers; lm's trust radius)
+  // gd (thesis eq. 54-55 with the erratum: min, not max)
+  double beta_max = 1.0;  // for L / length_scale^2; the thesis's 0.1 was in its scenes' units
+  double beta_scale = 1.0 + 1e-5;
+};
+
+struct Connection {
+  SolveStatus status = SolveStatus::kInvalidInput;
+  glm::dvec3 direction{0.0};         // unit v0 at the end
+  std::vector<PathVertex> vertices;  // the specular vertices up to the minimizing segment
+  glm::dvec3 closest{0.0};           // s* of the final iterate
+  double residual = 0.0;             // |s* - s|
+  double length_scale = 1.0;         // what the tolerance was relative to
+  bool seed_on_caster = false;       // the seed's path had a specular vertex
+  int iterations = 0;                // traces after the seed (one per step tried)
+  int ray_casts = 0;
+  // The 2x2 Jacobian of the point where the final segment crosses the plane through s
+  // perpendicular to it, with respect to solid angle at x0 (orthonormal angles at v0), in
+  // the basis (b1, b2) of that plane: the renderer's geometry term is 1 / |det| (section 6).
+  glm::dmat2 jacobian_perp{0.0};
+  double jacobian_det = 0.0;
+  glm::dvec3 final_dir{0.0};  // unit direction of the segment through s
+
+  bool converged() const { return status == SolveStatus::kConverged; }
+};
+
+// Scratch space reused across solves on one thread.
+struct SolveWorkspace {
+  TraceResult current, trial;
+};
+
+// An orthonormal frame (w, b1, b2) around unit w (Duff et al. 2017, branchless).
+void orthonormal_basis(const glm::dvec3& w, glm::dvec3& b1, glm::dvec3& b2);
+
+// The dual direction at the centre of the frame around unit w: value w, Jacobian columns
+// along -b2 (theta) and b1 (phi), orthonormal.
+DualVec3 centred_direction(const glm::dvec3& w);
+// The direction reached from w by the angle step (d_theta, d_phi) in that frame.
+glm::dvec3 step_direction(const glm::dvec3& w, double d_theta, double d_phi);
+
+Connection solve_connection(const SpecularTracer& tracer, const glm::dvec3& x0,
+                            const glm::dvec3& target, const glm::dvec3& seed_direction,
+                            const SolveOptions& options, SolveWorkspace& workspace);
+
+}  // namespace speclink

@@ -1,0 +1,150 @@
+#include "speclink/connect/tracer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <glm/geometric.hpp>
+
+namespace speclink {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+bool finite(const glm::dvec3& v) {
+  return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
+}
+bool finite(const DualVec3& v) { return finite(v.v) && finite(v.d0) && finite(v.d1); }
+
+double max_abs(const glm::dvec3& v) {
+  return std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)});
+}
+
+// Section 3: closest point to s on the segment x + t v, t in [0, t_end] (t_end may be +inf),
+// v unit. The clamp is inactive almost everywhere; where it is active dt* = 0.
+DualVec3 closest_on_segment(const DualVec3& x, const DualVec3& v, const DualVec3* end, double t_end,
+                            const glm::dvec3& s) {
+  const Dual t = dot(DualVec3(s) - x, v);
+  if (t.v <= 0.0) return x;
+  if (t.v >= t_end && end != nullptr) return *end;
+  return x + t * v;
+}
+
+DualVec3 reflect(const DualVec3& v, const DualVec3& n) { return v - (Dual(2.0) * dot(v, n)) * n; }
+
+}  // namespace
+
+SpecularTracer::SpecularTracer(const World& world)
+    : world_(&world), tnear_base_(1e-9 * world.scale()) {}
+
+void SpecularTracer::trace(const glm::dvec3& x0, const DualVec3& v0, const glm::dvec3& target,
+                           const TraceOptions& options, TraceResult& out) const {
+  out.vertices.clear();
+  out.end = PathEnd::kEscaped;
+  out.end_hit = false;
+  out.has_residual = false;
+  out.segment = -1;
+  out.loss = kInf;
+  out.ray_casts = 0;
+  if (!finite(x0) || !finite(v0) || !finite(target) || glm::dot(v0.v, v0.v) == 0.0) {
+    out.end = PathEnd::kDegenerate;
+    return;
+  }
+
+  const auto consider = [&](int segment, const DualVec3& x, const DualVec3& v, const DualVec3* end,
+                            double t_end) {
+    if (segment < options.min_events) return;
+    const DualVec3 c = closest_on_segment(x, v, end, t_end, target);
+    const DualVec3 r = c - DualVec3(target);
+    const double loss = glm::dot(r.v, r.v);
+    const bool replace = options.loss == LossKind::kLastSegment ? true : loss < out.loss;
+    if (replace && finite(r)) {
+      out.has_residual = true;
+      out.segment = segment;
+      out.closest = c.v;
+      out.residual = r.v;
+      out.jacobian[0] = r.d0;
+      out.jacobian[1] = r.d1;
+      out.segment_dir = v.v;
+      out.loss = loss;
+    }
+  };
+
+  const Scene& scene = world_->scene();
+  DualVec3 x(x0);
+  DualVec3 v = normalize(v0);
+  for (int events = 0;; ++events) {
+    Ray ray{x.v, v.v, tnear_base_ + 4e-15 * max_abs(x.v), kInf};
+    ++out.ray_casts;
+    const std::optional<HitRecord> hit = scene.intersect(ray);
+    if (!hit) {
+      consider(events, x, v, nullptr, kInf);
+      out.end = PathEnd::kEscaped;
+      break;
+    }
+    // Re-intersect the dual ray with the primitive's plane: exact t and dt (section 4).
+    const Dual t = dot(DualVec3(hit->ng), DualVec3(hit->p) - x) / dot(DualVec3(hit->ng), v);
+    DualVec3 xh = x + t * v;
+    xh.v = hit->p;  // the backend's double hit point (equal up to rounding)
+    consider(events, x, v, &xh, t.v);
+
+    const Material& material = world_->material_of(*hit);
+    out.end_hit = true;
+    out.end_point = hit->p;
+    out.end_object = hit->object_id;
+    if (!material.specular()) {
+      out.end = PathEnd::kDiffuse;
+      break;
+    }
+    if (!options.allowed_objects.empty() && (hit->object_id >= options.allowed_objects.size() ||
+                                             options.allowed_objects[hit->object_id] == 0)) {
+      out.end = PathEnd::kExcluded;
+      break;
+    }
+    if (events >= options.max_events) {
+      out.end = PathEnd::kMaxEvents;
+      break;
+    }
+
+    const DualVec3 n(hit->ns, hit->dn_dp * xh.d0, hit->dn_dp * xh.d1);
+    PathVertex vertex{hit->p,       hit->ns,          hit->object_id,
+                      hit->prim_id, hit->material_id, SpecularEvent::kReflect};
+    DualVec3 v_next;
+    if (material.kind == Material::Kind::kMirror) {
+      v_next = reflect(v, n);
+    } else {
+      const bool entering = glm::dot(v.v, hit->ng) < 0.0;
+      const DualVec3 nf = entering ? n : -n;  // facing the incoming ray
+      const double eta = entering ? 1.0 / material.ior : material.ior;
+      const Dual c = -dot(v, nf);
+      if (!(c.v > 0.0)) {  // the shading normal disagrees with the geometric side
+        out.end = PathEnd::kDegenerate;
+        break;
+      }
+      const Dual k = Dual(1.0) - Dual(eta * eta) * (Dual(1.0) - c * c);
+      if (k.v <= 0.0) {
+        if (!options.allow_tir) {
+          out.end = PathEnd::kTirNotAllowed;
+          break;
+        }
+        v_next = reflect(v, nf);
+        vertex.event = SpecularEvent::kTotalInternalReflection;
+      } else {
+        v_next = Dual(eta) * v + (Dual(eta) * c - sqrt(k)) * nf;
+        vertex.event = entering ? SpecularEvent::kRefractIn : SpecularEvent::kRefractOut;
+      }
+    }
+    if (!finite(v_next) || !finite(xh)) {
+      out.end = PathEnd::kDegenerate;
+      break;
+    }
+    out.vertices.push_back(vertex);
+    x = xh;
+    v = v_next;
+  }
+  if (!out.has_residual) {
+    out.loss = kInf;
+  }
+}
+
+}  // namespace speclink

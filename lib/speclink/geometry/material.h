@@ -1,0 +1,31 @@
+// What a surface does to light, as far as the connection solver and the renderer need it
+// (METHOD.md sections 4 and 6). Every object in a World has one material.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+
+#include <glm/vec3.hpp>
+
+namespace speclink {
+
+struct Material {
+  enum class Kind : std::uint8_t {
+    kDiffuse,     // Lambertian, reflectance `albedo`; ends a specular chain
+    kMirror,      // perfect reflection, tinted by `albedo`
+    kDielectric,  // smooth glass: refraction (or TIR) with index `ior` inside, air (1) outside;
+                  // `albedo` tints transmission. The side is the surface normal's: normals point
+                  // out of the glass.
+  };
+  Kind kind = Kind::kDiffuse;
+  glm::dvec3 albedo{0.8};
+  double ior = 1.5;
+  std::string name;
+
+  bool specular() const { return kind != Kind::kDiffuse; }
+};
+
+std::string_view to_string(Material::Kind kind);
+
+}  // namespace speclink

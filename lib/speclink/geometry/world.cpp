@@ -1,0 +1,148 @@
+#include "speclink/geometry/world.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <utility>
+
+#include <glm/geometric.hpp>
+
+#include "speclink/geometry/tessellate.h"
+
+namespace speclink {
+namespace {
+
+bool finite(const glm::dvec3& v) {
+  return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
+}
+
+Aabb merge(const Aabb& a, const Aabb& b) {
+  return {glm::min(a.min, b.min), glm::max(a.max, b.max)};
+}
+
+}  // namespace
+
+std::string_view to_string(Material::Kind kind) {
+  switch (kind) {
+    case Material::Kind::kDiffuse:
+      return "diffuse";
+    case Material::Kind::kMirror:
+      return "mirror";
+    case Material::Kind::kDielectric:
+      return "dielectric";
+  }
+  return "unknown";
+}
+
+double Light::extent() const {
+  switch (kind) {
+    case Kind::kPoint:
+      return 0.0;
+    case Kind::kSphere:
+      return radius;
+    case Kind::kQuad:
+      return std::max(glm::length(e1), glm::length(e2));
+  }
+  return 0.0;
+}
+
+std::uint32_t World::add_material(Material material) {
+  if (!finite(material.albedo))
+    throw std::invalid_argument("material '" + material.name + "': albedo is not finite");
+  if (material.kind == Material::Kind::kDielectric &&
+      !(std::isfinite(material.ior) && material.ior > 0.0))
+    throw std::invalid_argument("material '" + material.name + "': ior must be finite and > 0");
+  materials_.push_back(std::move(material));
+  return std::uint32_t(materials_.size() - 1);
+}
+
+std::uint32_t World::finish_add(std::uint32_t id, WorldObject object, Sampler sampler) {
+  bounds_ = objects_.empty() ? object.bounds : merge(bounds_, object.bounds);
+  objects_.push_back(std::move(object));
+  samplers_.push_back(std::move(sampler));
+  return id;
+}
+
+std::uint32_t World::add(AnalyticShape shape, std::uint32_t material_id, std::string name) {
+  if (material_id >= materials_.size())
+    throw std::invalid_argument("object '" + name + "': material id out of range");
+  WorldObject object{std::move(name), WorldObject::Backend::kAnalytic, material_id, shape.bounds(),
+                     1};
+  Sampler sampler;
+  sampler.shape = shape;
+  const std::uint32_t id = scene_.add(std::move(shape), material_id);
+  return finish_add(id, std::move(object), std::move(sampler));
+}
+
+std::uint32_t World::add(TriangleMesh mesh, std::uint32_t material_id, std::string name) {
+  if (material_id >= materials_.size())
+    throw std::invalid_argument("object '" + name + "': material id out of range");
+  mesh.check();
+  if (mesh.triangles.empty()) throw std::invalid_argument("mesh '" + name + "' has no triangles");
+  Aabb box{glm::dvec3(std::numeric_limits<double>::infinity()),
+           glm::dvec3(-std::numeric_limits<double>::infinity())};
+  for (const auto& p : mesh.positions) box = merge(box, {p, p});
+  Sampler sampler;
+  sampler.points = mesh.positions;
+  sampler.triangles = mesh.triangles;
+  sampler.area_cdf.reserve(mesh.triangles.size());
+  double total = 0.0;
+  for (const glm::uvec3& tri : mesh.triangles) {
+    const glm::dvec3 a = mesh.positions[tri.x], b = mesh.positions[tri.y],
+                     c = mesh.positions[tri.z];
+    total += 0.5 * glm::length(glm::cross(b - a, c - a));
+    sampler.area_cdf.push_back(total);
+  }
+  if (!(total > 0.0)) throw std::invalid_argument("mesh '" + name + "' has zero area");
+  for (double& a : sampler.area_cdf) a /= total;
+  WorldObject object{std::move(name), WorldObject::Backend::kMesh, material_id, box,
+                     mesh.triangles.size()};
+  const std::uint32_t id = scene_.add(std::move(mesh), material_id);
+  return finish_add(id, std::move(object), std::move(sampler));
+}
+
+std::uint32_t World::add(SplatCloud splats, std::uint32_t material_id, std::string name) {
+  if (material_id >= materials_.size())
+    throw std::invalid_argument("object '" + name + "': material id out of range");
+  if (splats.empty()) throw std::invalid_argument("cloud '" + name + "' has no splats");
+  Aabb box{glm::dvec3(std::numeric_limits<double>::infinity()),
+           glm::dvec3(-std::numeric_limits<double>::infinity())};
+  Sampler sampler;
+  sampler.points.reserve(splats.size());
+  for (std::size_t i = 0; i < splats.size(); ++i) {
+    const auto& s = splats.splat(i);
+    box = merge(box, {s.centre - glm::dvec3(s.radius), s.centre + glm::dvec3(s.radius)});
+    sampler.points.push_back(s.centre);
+  }
+  WorldObject object{std::move(name), WorldObject::Backend::kCloud, material_id, box,
+                     splats.size()};
+  const std::uint32_t id = scene_.add(std::move(splats), material_id);
+  return finish_add(id, std::move(object), std::move(sampler));
+}
+
+void World::commit() { scene_.commit(); }
+
+double World::scale() const {
+  if (objects_.empty()) return 1.0;
+  const double d = glm::length(bounds_.max - bounds_.min);
+  return d > 0.0 && std::isfinite(d) ? d : 1.0;
+}
+
+glm::dvec3 World::sample_point(std::uint32_t id, double u1, double u2, double u3) const {
+  const Sampler& s = samplers_.at(id);
+  if (s.shape) return point_on(*s.shape, u1, u2);
+  if (!s.triangles.empty()) {
+    const auto it = std::lower_bound(s.area_cdf.begin(), s.area_cdf.end(), u1);
+    const std::size_t tri = std::min<std::size_t>(it - s.area_cdf.begin(), s.triangles.size() - 1);
+    double a = u2, b = u3;
+    if (a + b > 1.0) a = 1.0 - a, b = 1.0 - b;
+    const glm::uvec3 t = s.triangles[tri];
+    return (1.0 - a - b) * s.points[t.x] + a * s.points[t.y] + b * s.points[t.z];
+  }
+  const std::size_t i =
+      std::min<std::size_t>(std::size_t(u1 * double(s.points.size())), s.points.size() - 1);
+  return s.points[i];
+}
+
+}  // namespace speclink

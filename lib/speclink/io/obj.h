@@ -1,0 +1,45 @@
+// Wavefront OBJ triangle meshes: `v` positions (x y z, an optional w or r g b ignored), `vn`
+// normals and `f` faces with corners `v`, `v/vt`, `v//vn` or `v/vt/vn` (1-based indices, or
+// negative ones counting back from the last element defined so far). Polygons are
+// fan-triangulated from their first corner. `vt`, `vp`, `o`, `g`, `s`, `usemtl`, `mtllib`, `l`,
+// `p` and comments are accepted and ignored; any other statement is an error.
+//
+// OBJ attaches normals to face corners; TriangleMesh has one normal per vertex. A position
+// used with one normal index becomes one vertex; a position used with several different normal
+// indices is split into one vertex per (position, normal) pair. Unreferenced positions are
+// dropped. Normals are kept only if every corner names one (otherwise the mesh is flat and
+// ObjInfo::normals_ignored says why).
+#pragma once
+
+#include <cstddef>
+#include <filesystem>
+#include <string>
+#include <string_view>
+
+#include "speclink/geometry/mesh.h"
+
+namespace speclink {
+
+// What the reader found, for logs and `speclink info`.
+struct ObjInfo {
+  std::size_t positions = 0;  // `v` statements
+  std::size_t normals = 0;    // `vn`
+  std::size_t texcoords = 0;  // `vt` (ignored)
+  std::size_t faces = 0;      // `f` (polygons, before triangulation)
+  std::size_t triangles = 0;
+  std::size_t split_vertices = 0;    // extra vertices made for positions with several normals
+  std::size_t unused_positions = 0;  // positions no face refers to (dropped)
+  bool normals_ignored = false;      // some corners had normals but not all
+};
+
+// Reads an OBJ mesh. Throws FileError (file, "line N", what was expected) for a missing file,
+// malformed or non-finite numbers, an index of 0 or out of range, a face with fewer than 3
+// corners, an unknown statement, binary data, or a file without faces. Zero normals (`vn 0 0 0`)
+// are an error too. Allocations are bounded by the file's size.
+TriangleMesh read_obj(const std::filesystem::path& path, ObjInfo* info = nullptr);
+
+// The same from a buffer in memory (`name` is used in error messages).
+TriangleMesh read_obj_buffer(std::string_view bytes, std::string_view name,
+                             ObjInfo* info = nullptr);
+
+}  // namespace speclink

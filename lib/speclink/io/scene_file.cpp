@@ -1,0 +1,855 @@
+#include "speclink/io/scene_file.h"
+
+#include <algorithm>
+#include <array>
+#include <cctype>
+#include <chrono>
+#include <cmath>
+#include <cstdarg>
+#include <cstdio>
+#include <initializer_list>
+#include <map>
+#include <optional>
+#include <set>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <glm/geometric.hpp>
+#include <glm/gtc/quaternion.hpp>
+#include <glm/mat3x3.hpp>
+#include <glm/matrix.hpp>
+#include <nlohmann/json.hpp>
+
+#include "speclink/cloud/normals.h"
+#include "speclink/cloud/orientation.h"
+#include "speclink/cloud/shape_from_normals.h"
+#include "speclink/core/error.h"
+#include "speclink/geometry/splats.h"
+#include "speclink/io/cloud_io.h"
+#include "speclink/io/file_bytes.h"
+#include "speclink/io/obj.h"
+#include "speclink/io/ply.h"
+
+namespace speclink {
+namespace {
+
+using Json = nlohmann::ordered_json;
+using Clock = std::chrono::steady_clock;
+
+std::string strf(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
+std::string strf(const char* fmt, ...) {
+  char buf[512];
+  va_list args;
+  va_start(args, fmt);
+  std::vsnprintf(buf, sizeof buf, fmt, args);
+  va_end(args);
+  return buf;
+}
+
+double seconds_since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+// A JSON Pointer token (RFC 6901): '~' -> "~0", '/' -> "~1".
+std::string pointer_token(std::string_view key) {
+  std::string out;
+  for (char c : key) {
+    if (c == '~')
+      out += "~0";
+    else if (c == '/')
+      out += "~1";
+    else
+      out += c;
+  }
+  return out;
+}
+
+// A value for error messages, shortened.
+std::string show(const Json& j) {
+  std::string s = j.dump();
+  if (s.size() > 48) s = s.substr(0, 45) + "...";
+  return s;
+}
+
+std::string type_name(const Json& j) {
+  if (j.is_number()) return "a number";
+  if (j.is_string()) return "a string";
+  if (j.is_boolean()) return "a boolean";
+  if (j.is_array()) return "an array";
+  if (j.is_object()) return "an object";
+  return "null";
+}
+
+// Where we are in the document: the scene file's name and the JSON pointer of a value.
+class Node {
+ public:
+  Node(const Json& j, std::string path, const std::string& file)
+      : j_(&j), path_(std::move(path)), file_(&file) {}
+
+  const Json& json() const { return *j_; }
+  const std::string& path() const { return path_; }
+
+  [[noreturn]] void fail(const std::string& message) const {
+    throw FileError(*file_, path_.empty() ? "/" : path_, message);
+  }
+
+  bool has(std::string_view key) const { return j_->is_object() && j_->contains(key); }
+  Node operator[](std::string_view key) const {
+    if (!has(key)) fail("missing key '" + std::string(key) + "'");
+    return child(key);
+  }
+  std::optional<Node> get(std::string_view key) const {
+    if (!has(key)) return std::nullopt;
+    return child(key);
+  }
+  std::size_t size() const { return j_->size(); }
+  Node operator[](std::size_t i) const {
+    return Node((*j_)[i], path_ + "/" + std::to_string(i), *file_);
+  }
+
+  // Requires an object whose keys are all in `allowed`.
+  void object(std::initializer_list<std::string_view> allowed) const {
+    object(std::span<const std::string_view>(allowed.begin(), allowed.size()));
+  }
+  void object(std::span<const std::string_view> allowed) const {
+    if (!j_->is_object()) fail("expected an object, got " + type_name(*j_));
+    for (const auto& [key, value] : j_->items()) {
+      if (std::find(allowed.begin(), allowed.end(), key) != allowed.end()) continue;
+      std::string list;
+      for (std::string_view a : allowed) list += (list.empty() ? "" : ", ") + std::string(a);
+      child(key).fail("unknown key '" + key + "', expected one of: " + list);
+    }
+  }
+  void array() const {
+    if (!j_->is_array()) fail("expected an array, got " + type_name(*j_));
+  }
+
+  double number() const {
+    if (!j_->is_number()) fail("expected a number, got " + show(*j_));
+    const double v = j_->get<double>();
+    if (!std::isfinite(v)) fail("expected a finite number, got " + show(*j_));
+    return v;
+  }
+  double positive() const {
+    const double v = number();
+    if (!(v > 0.0)) fail("expected a positive number, got " + show(*j_));
+    return v;
+  }
+  double in_range(double lo, double hi, const char* what) const {
+    const double v = number();
+    if (!(v >= lo && v <= hi)) fail(std::string("expected ") + what + ", got " + show(*j_));
+    return v;
+  }
+  long long integer(long long lo, long long hi) const {
+    if (!j_->is_number_integer())
+      fail(strf("expected an integer in %lld..%lld, got %s", lo, hi, show(*j_).c_str()));
+    const long long v = j_->get<long long>();
+    if (v < lo || v > hi)
+      fail(strf("expected an integer in %lld..%lld, got %s", lo, hi, show(*j_).c_str()));
+    return v;
+  }
+  bool boolean() const {
+    if (!j_->is_boolean()) fail("expected true or false, got " + show(*j_));
+    return j_->get<bool>();
+  }
+  std::string string() const {
+    if (!j_->is_string()) fail("expected a string, got " + show(*j_));
+    return j_->get<std::string>();
+  }
+  // One of `choices`.
+  std::string choice(std::initializer_list<std::string_view> choices) const {
+    const std::string s = string();
+    if (std::find(choices.begin(), choices.end(), s) != choices.end()) return s;
+    std::string list;
+    for (std::string_view c : choices) list += (list.empty() ? "'" : ", '") + std::string(c) + "'";
+    fail("expected one of " + list + ", got '" + s + "'");
+  }
+  std::vector<double> numbers(std::size_t n) const {
+    if (!j_->is_array() || j_->size() != n)
+      fail(strf("expected an array of %zu numbers, got %s", n, show(*j_).c_str()));
+    std::vector<double> v(n);
+    for (std::size_t i = 0; i < n; ++i) v[i] = (*this)[i].number();
+    return v;
+  }
+  glm::dvec3 vec3() const {
+    const std::vector<double> v = numbers(3);
+    return {v[0], v[1], v[2]};
+  }
+  // A non-zero vector.
+  glm::dvec3 direction() const {
+    const glm::dvec3 v = vec3();
+    if (!(glm::length(v) > 0.0) || !std::isfinite(glm::length(v)))
+      fail("expected a non-zero direction, got " + show(*j_));
+    return v;
+  }
+  // [r, g, b] or one number for all three; each in [lo, hi].
+  glm::dvec3 colour(double lo, double hi) const {
+    glm::dvec3 c;
+    if (j_->is_number()) {
+      c = glm::dvec3(number());
+    } else if (j_->is_array()) {
+      c = vec3();
+    } else {
+      fail("expected a number or [r, g, b], got " + show(*j_));
+    }
+    for (int i = 0; i < 3; ++i)
+      if (!(c[i] >= lo && c[i] <= hi))
+        fail(strf("expected values in [%g, %g], got %s", lo, hi, show(*j_).c_str()));
+    return c;
+  }
+
+ private:
+  Node child(std::string_view key) const {
+    return Node(j_->at(std::string(key)), path_ + "/" + pointer_token(key), *file_);
+  }
+
+  const Json* j_;
+  std::string path_;
+  const std::string* file_;
+};
+
+// Parses JSON, rejecting duplicate keys (with their JSON pointer) and reporting syntax errors by
+// line.
+Json parse_json(std::string_view text, const std::string& file) {
+  struct Frame {
+    bool is_object;
+    std::set<std::string> keys;
+    std::string key;  // object: the current key
+    long index = -1;  // array: the current element
+  };
+  std::vector<Frame> stack;
+  auto pointer = [&stack]() {
+    std::string p;
+    for (const Frame& f : stack) {
+      if (f.is_object && !f.key.empty())
+        p += "/" + pointer_token(f.key);
+      else if (!f.is_object && f.index >= 0)
+        p += "/" + std::to_string(f.index);
+    }
+    return p;
+  };
+  auto element_starts = [&stack]() {
+    if (!stack.empty() && !stack.back().is_object) ++stack.back().index;
+  };
+  const Json::parser_callback_t callback = [&](int, Json::parse_event_t event, Json& parsed) {
+    using E = Json::parse_event_t;
+    switch (event) {
+      case E::object_start:
+        element_starts();
+        stack.push_back({true, {}, {}, -1});
+        break;
+      case E::array_start:
+        element_starts();
+        stack.push_back({false, {}, {}, -1});
+        break;
+      case E::object_end:
+      case E::array_end:
+        if (!stack.empty()) stack.pop_back();
+        break;
+      case E::key: {
+        Frame& f = stack.back();
+        const std::string key = parsed.get<std::string>();
+        f.key = key;
+        if (!f.keys.insert(key).second)
+          throw FileError(file, pointer(), "duplicate key '" + key + "'");
+        break;
+      }
+      case E::value:
+        element_starts();
+        break;
+    }
+    return true;
+  };
+  try {
+    return Json::parse(text.begin(), text.end(), callback);
+  } catch (const Json::out_of_range& e) {
+    // Number overflow ("1e999"): nlohmann gives no position; find the literal it quotes.
+    std::string what = e.what();
+    if (const std::size_t bracket = what.find("] "); bracket != std::string::npos)
+      what = what.substr(bracket + 2);
+    std::string where;
+    const std::size_t q0 = what.find('\''), q1 = what.rfind('\'');
+    if (q0 != std::string::npos && q1 > q0) {
+      const std::size_t at = text.find(what.substr(q0 + 1, q1 - q0 - 1));
+      if (at != std::string_view::npos)
+        where = at_line(1 + std::count(text.begin(), text.begin() + at, '\n'));
+    }
+    throw FileError(file, where, "invalid JSON: " + what);
+  } catch (const Json::parse_error& e) {
+    const std::size_t byte = std::min<std::size_t>(e.byte ? e.byte - 1 : 0, text.size());
+    const std::size_t line = 1 + std::count(text.begin(), text.begin() + byte, '\n');
+    std::string what = e.what();
+    // "[json.exception.parse_error.101] parse error at line 3, column 5: syntax error ..."
+    if (const std::size_t colon = what.find(": "); colon != std::string::npos)
+      what = what.substr(colon + 2);
+    throw FileError(file, at_line(line), "invalid JSON: " + what);
+  }
+}
+
+// --- transforms
+
+struct Affine {
+  glm::dmat3 linear{1.0};
+  glm::dvec3 offset{0.0};
+
+  glm::dvec3 point(const glm::dvec3& p) const { return linear * p + offset; }
+  Affine then(const Affine& next) const {  // next after this
+    return {next.linear * linear, next.linear * offset + next.offset};
+  }
+  bool identity() const { return linear == glm::dmat3(1.0) && offset == glm::dvec3(0.0); }
+};
+
+glm::dmat3 rotation(glm::dvec3 axis, double degrees) {
+  axis = glm::normalize(axis);
+  const double a = degrees * (3.14159265358979323846 / 180.0);
+  const double c = std::cos(a), s = std::sin(a), t = 1.0 - c;
+  const double x = axis.x, y = axis.y, z = axis.z;
+  // Rodrigues, column-major (glm): columns are the images of the basis vectors.
+  return glm::dmat3(t * x * x + c, t * x * y + s * z, t * x * z - s * y,  //
+                    t * x * y - s * z, t * y * y + c, t * y * z + s * x,  //
+                    t * x * z + s * y, t * y * z - s * x, t * z * z + c);
+}
+
+Affine parse_transform(const Node& node) {
+  node.object({"translate", "rotate", "scale", "matrix"});
+  Affine m;
+  if (const auto mat = node.get("matrix")) {
+    std::vector<double> v;
+    const Json& j = mat->json();
+    if (j.is_array() && j.size() == 4 && j[0].is_array()) {
+      for (std::size_t r = 0; r < 4; ++r) {
+        const std::vector<double> row = (*mat)[r].numbers(4);
+        v.insert(v.end(), row.begin(), row.end());
+      }
+    } else if (j.is_array() && j.size() == 16) {
+      v = mat->numbers(16);
+    } else {
+      mat->fail("expected a 4x4 matrix (4 rows of 4 numbers, or 16 numbers row-major), got " +
+                show(j));
+    }
+    if (v[12] != 0.0 || v[13] != 0.0 || v[14] != 0.0 || v[15] != 1.0)
+      mat->fail("expected an affine matrix with last row [0, 0, 0, 1]");
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) m.linear[c][r] = v[r * 4 + c];
+      m.offset[r] = v[r * 4 + 3];
+    }
+  }
+  if (const auto s = node.get("scale")) {
+    glm::dvec3 k;
+    if (s->json().is_number())
+      k = glm::dvec3(s->number());
+    else
+      k = s->vec3();
+    if (k.x == 0.0 || k.y == 0.0 || k.z == 0.0)
+      s->fail("expected non-zero scale factors, got " + show(s->json()));
+    Affine sm;
+    sm.linear = glm::dmat3(k.x, 0, 0, 0, k.y, 0, 0, 0, k.z);
+    m = m.then(sm);
+  }
+  if (const auto r = node.get("rotate")) {
+    r->object({"axis", "degrees"});
+    Affine rm;
+    rm.linear = rotation((*r)["axis"].direction(), (*r)["degrees"].number());
+    m = m.then(rm);
+  }
+  if (const auto t = node.get("translate")) {
+    Affine tm;
+    tm.offset = t->vec3();
+    m = m.then(tm);
+  }
+  // Singular: |det| tiny relative to the product of the column lengths.
+  const double det = glm::determinant(m.linear);
+  const double scale =
+      glm::length(m.linear[0]) * glm::length(m.linear[1]) * glm::length(m.linear[2]);
+  if (!(std::abs(det) > 1e-12 * scale) || !std::isfinite(det))
+    node.fail(strf("the transform is singular (determinant %g)", det));
+  return m;
+}
+
+// --- materials
+
+struct Materials {
+  std::map<std::string, std::uint32_t> id;
+};
+
+void parse_materials(const Node& node, World& world, Materials& out) {
+  if (!node.json().is_object()) node.fail("expected an object of named materials");
+  for (const auto& item : node.json().items()) {
+    const std::string& name = item.key();
+    const Node m = node[name];
+    if (name.empty()) m.fail("expected a non-empty material name");
+    m.object({"type", "albedo", "ior"});
+    Material mat;
+    mat.name = name;
+    const std::string type = m["type"].choice({"diffuse", "mirror", "dielectric"});
+    mat.kind = type == "diffuse"  ? Material::Kind::kDiffuse
+               : type == "mirror" ? Material::Kind::kMirror
+                                  : Material::Kind::kDielectric;
+    mat.albedo = glm::dvec3(mat.kind == Material::Kind::kDiffuse ? 0.8 : 1.0);
+    if (const auto a = m.get("albedo")) mat.albedo = a->colour(0.0, 1.0);
+    if (const auto ior = m.get("ior")) {
+      if (mat.kind != Material::Kind::kDielectric)
+        ior->fail("'ior' applies only to dielectric materials");
+      mat.ior = ior->positive();
+      if (mat.ior > 10.0) ior->fail("expected an ior in (0, 10], got " + show(ior->json()));
+    }
+    out.id[name] = world.add_material(mat);
+  }
+}
+
+// --- objects
+
+// Composes an analytic shape's own map with the object's transform.
+AnalyticShape transformed(const AnalyticShape& s, const Affine& t, const Node& node) {
+  try {
+    return AnalyticShape(s.kind(), t.linear * s.linear(), t.linear * s.offset() + t.offset);
+  } catch (const std::invalid_argument& e) {
+    node.fail(std::string("cannot build the shape: ") + e.what());
+  }
+}
+
+AnalyticShape parse_analytic(const Node& o, const std::string& type) {
+  auto attempt = [&](auto&& build) {
+    try {
+      return build();
+    } catch (const std::invalid_argument& e) {
+      o.fail(std::string("cannot build the ") + type + ": " + e.what());
+    }
+  };
+  if (type == "sphere") {
+    const glm::dvec3 c = o["center"].vec3();
+    const double r = o["radius"].positive();
+    return attempt([&] { return AnalyticShape::sphere(c, r); });
+  }
+  if (type == "quad" || type == "plane") {
+    const bool by_corner = o.has("corner") || o.has("e1") || o.has("e2");
+    const bool by_centre = o.has("center") || o.has("size");
+    if (by_corner && by_centre) o.fail("give either corner, e1, e2 or center, size, not both");
+    if (!by_corner && !by_centre) o.fail("missing key 'corner' (or 'center' and 'size')");
+    glm::dvec3 corner, e1, e2;
+    if (by_corner) {
+      corner = o["corner"].vec3();
+      e1 = o["e1"].direction();
+      e2 = o["e2"].direction();
+      if (!(glm::length(glm::cross(e1, e2)) > 1e-12 * glm::length(e1) * glm::length(e2)))
+        o["e2"].fail("e1 and e2 are parallel: the quad has no area");
+    } else {
+      const glm::dvec3 c = o["center"].vec3();
+      const Node size = o["size"];
+      const std::vector<double> wh = size.numbers(2);
+      if (!(wh[0] > 0.0 && wh[1] > 0.0))
+        size.fail("expected two positive numbers [w, h], got " + show(size.json()));
+      e1 = {wh[0], 0.0, 0.0};
+      e2 = {0.0, wh[1], 0.0};
+      corner = c - 0.5 * (e1 + e2);
+    }
+    return attempt([&] { return AnalyticShape::quad(corner, e1, e2); });
+  }
+  if (type == "disk") {
+    const glm::dvec3 c = o["center"].vec3();
+    const glm::dvec3 n = o["normal"].direction();
+    const double r = o["radius"].positive();
+    return attempt([&] { return AnalyticShape::disk(c, n, r); });
+  }
+  // cylinder
+  const glm::dvec3 c = o["center"].vec3();
+  const glm::dvec3 axis = o["axis"].direction();
+  const double r = o["radius"].positive();
+  const double hh = o["half_height"].positive();
+  return attempt([&] { return AnalyticShape::cylinder(c, axis, r, hh); });
+}
+
+std::filesystem::path resolve(const Node& file_node, const std::filesystem::path& base) {
+  const std::string name = file_node.string();
+  if (name.empty()) file_node.fail("expected a file name, got an empty string");
+  std::filesystem::path p(name);
+  if (p.is_relative()) p = base / p;
+  return p.lexically_normal();
+}
+
+// Rethrows a reader's error at the object's "file" key, keeping the reader's message.
+[[noreturn]] void reader_failed(const Node& file_node, const std::filesystem::path& path,
+                                const std::exception& e) {
+  file_node.fail("cannot read '" + path.string() + "': " + e.what());
+}
+
+void transform_normals(std::span<glm::vec3> normals, const glm::dmat3& normal_matrix) {
+  for (glm::vec3& n : normals) {
+    const glm::dvec3 m = normal_matrix * glm::dvec3(n);
+    const double len = glm::length(m);
+    n = len > 0.0 && std::isfinite(len) ? glm::vec3(m / len) : glm::vec3(0.0f);
+  }
+}
+
+std::string build_mesh(const Node& o, const Affine& t, const std::filesystem::path& base,
+                       World& world, std::uint32_t material, const std::string& name) {
+  const Node file = o["file"];
+  const std::filesystem::path path = resolve(file, base);
+  const bool smooth = o.has("smooth") ? o["smooth"].boolean() : true;
+  std::string ext = path.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
+  if (ext != ".obj" && ext != ".ply")
+    file.fail("unknown mesh format '" + ext + "', expected .obj or .ply");
+  TriangleMesh mesh;
+  std::string source;
+  try {
+    if (ext == ".obj") {
+      ObjInfo info;
+      mesh = read_obj(path, &info);
+      source = strf("OBJ, %zu faces", info.faces);
+      if (info.split_vertices) source += strf(", %zu vertices split", info.split_vertices);
+      if (info.normals_ignored) source += ", normals on some corners only: ignored";
+    } else if (ext == ".ply") {
+      std::vector<glm::uvec3> triangles;
+      const PointCloud cloud = read_ply(path, {}, nullptr, &triangles);
+      if (cloud.nonfinite_dropped)
+        throw Error(strf("%zu non-finite vertices", cloud.nonfinite_dropped));
+      if (triangles.empty()) throw Error("the PLY file has no faces");
+      mesh = make_mesh(cloud, std::move(triangles));
+      source = "PLY";
+    }
+  } catch (const std::exception& e) {
+    reader_failed(file, path, e);
+  }
+  const bool had_normals = !mesh.normals.empty();
+  // Transform: positions affinely, normals by the inverse transpose; a mirroring transform
+  // reverses the winding so that winding and normals keep agreeing.
+  const glm::dmat3 nm = glm::transpose(glm::inverse(t.linear));
+  for (glm::dvec3& p : mesh.positions) p = t.point(p);
+  for (glm::dvec3& n : mesh.normals) {
+    const glm::dvec3 m = nm * n;
+    const double len = glm::length(m);
+    n = len > 0.0 ? m / len : glm::dvec3(0.0);
+  }
+  if (glm::determinant(t.linear) < 0.0)
+    for (glm::uvec3& tri : mesh.triangles) std::swap(tri.y, tri.z);
+  std::string normals;
+  if (!smooth) {
+    mesh.normals.clear();
+    normals = "flat";
+  } else if (had_normals) {
+    normals = "normals from file";
+  } else {
+    compute_vertex_normals(mesh);
+    normals = "normals computed (smooth)";
+  }
+  const std::size_t tris = mesh.triangles.size(), verts = mesh.positions.size();
+  try {
+    world.add(std::move(mesh), material, name);
+  } catch (const std::invalid_argument& e) {
+    o.fail(std::string("cannot add the mesh: ") + e.what());
+  }
+  return strf("mesh, %zu triangles, %zu vertices (%s: %s), %s", tris, verts,
+              path.filename().string().c_str(), source.c_str(), normals.c_str());
+}
+
+bool knows_sensors(const PointCloud& cloud) {
+  if (cloud.scans.empty()) return false;
+  for (const Scan& s : cloud.scans)
+    if (s.sensor.kind == Sensor::Kind::kNone) return false;
+  return true;
+}
+
+void transform_cloud(PointCloud& cloud, const Affine& t) {
+  if (t.identity()) return;
+  for (glm::dvec3& p : cloud.positions) p = t.point(p);
+  const glm::dmat3 nm = glm::transpose(glm::inverse(t.linear));
+  transform_normals(cloud.normals, nm);
+  // Sensors: origins affinely; directions (surface -> sensor) by the linear part, which keeps
+  // the sign of n . d for normals transformed by the inverse transpose; the orientation only
+  // when the linear part is a rotation times a positive uniform scale.
+  const double det = glm::determinant(t.linear);
+  const double s = std::cbrt(det);
+  const glm::dmat3 r = t.linear / s;
+  const glm::dmat3 rtr = glm::transpose(r) * r;
+  double off = 0.0;
+  for (int c = 0; c < 3; ++c)
+    for (int k = 0; k < 3; ++k) off = std::max(off, std::abs(rtr[c][k] - (c == k ? 1.0 : 0.0)));
+  const bool similarity = det > 0.0 && off < 1e-9;
+  for (Scan& scan : cloud.scans) {
+    scan.sensor.origin = t.point(scan.sensor.origin);
+    const glm::dvec3 d = t.linear * scan.sensor.direction;
+    if (glm::length(d) > 0.0) scan.sensor.direction = glm::normalize(d);
+    if (similarity) scan.sensor.orientation = glm::quat_cast(r) * scan.sensor.orientation;
+  }
+}
+
+std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::path& base,
+                        World& world, std::uint32_t material, const std::string& name) {
+  const Node file = o["file"];
+  const std::filesystem::path path = resolve(file, base);
+
+  // Options first, so that a typo fails before a long read.
+  std::string source = "auto", method = "jet", orient;
+  int k = 0;
+  std::optional<glm::dvec3> viewpoint;
+  std::optional<Node> normals_node = o.get("normals");
+  if (normals_node) {
+    const Node& nn = *normals_node;
+    nn.object({"source", "method", "k", "orient", "viewpoint"});
+    if (const auto s = nn.get("source")) source = s->choice({"auto", "file", "estimate"});
+    if (const auto m = nn.get("method")) {
+      if (source == "file") m->fail("'method' applies only when normals are estimated");
+      method = m->choice({"jet", "pca"});
+    }
+    if (const auto kk = nn.get("k")) {
+      k = int(kk->integer(0, 65535));
+      if (k > 0 && k < 3) kk->fail(strf("expected 0 (automatic) or at least 3, got %d", k));
+    }
+    if (const auto ori = nn.get("orient"))
+      orient = ori->choice({"outward", "mst", "sensor", "viewpoint", "none"});
+    if (const auto vp = nn.get("viewpoint")) {
+      if (orient != "viewpoint") vp->fail("'viewpoint' needs \"orient\": \"viewpoint\"");
+      viewpoint = vp->vec3();
+    }
+    if (orient == "viewpoint" && !viewpoint)
+      nn.fail("missing key 'viewpoint' for orient viewpoint");
+  }
+  SplatOptions splat_options;
+  if (const auto sp = o.get("splats")) {
+    sp->object({"k", "radius_scale"});
+    if (const auto kk = sp->get("k")) splat_options.k = int(kk->integer(1, 256));
+    if (const auto rs = sp->get("radius_scale")) {
+      splat_options.radius_scale = rs->positive();
+      if (splat_options.radius_scale > 100.0)
+        rs->fail("expected a radius_scale in (0, 100], got " + show(rs->json()));
+    }
+  }
+
+  PointCloud cloud;
+  try {
+    cloud = read_cloud(path);
+  } catch (const std::exception& e) {
+    reader_failed(file, path, e);
+  }
+  if (cloud.size() < 3)
+    file.fail(strf("'%s' has %zu finite points, expected at least 3", path.string().c_str(),
+                   cloud.size()));
+  transform_cloud(cloud, t);
+
+  const bool from_file = source == "file" || (source == "auto" && cloud.has_normals());
+  if (source == "file" && !cloud.has_normals())
+    (*normals_node)["source"].fail("'" + path.filename().string() + "' has no normals");
+  if (orient.empty()) orient = from_file ? "none" : knows_sensors(cloud) ? "sensor" : "outward";
+  if (orient == "sensor" && !knows_sensors(cloud))
+    (*normals_node)["orient"].fail("'" + path.filename().string() +
+                                   "' has no sensor poses for every scan; use outward, mst or "
+                                   "viewpoint");
+  OrientOptions orient_options;
+  orient_options.method = orient == "outward"     ? OrientOptions::Method::kOutward
+                          : orient == "mst"       ? OrientOptions::Method::kMst
+                          : orient == "sensor"    ? OrientOptions::Method::kSensor
+                          : orient == "viewpoint" ? OrientOptions::Method::kViewpoint
+                                                  : OrientOptions::Method::kNone;
+  if (viewpoint) orient_options.viewpoint = *viewpoint;
+
+  std::string normals_text;
+  SurfaceEstimates estimates;
+  OrientReport report;
+  const Clock::time_point start = Clock::now();
+  try {
+    if (from_file) {
+      std::vector<glm::vec3> normals = std::move(cloud.normals);
+      cloud.normals.clear();
+      report = orient_normals(cloud, normals, orient_options);
+      ShapeFromNormalsOptions so;
+      if (k > 0) so.k = k;
+      estimates = shape_from_normals(cloud, normals, so);
+      normals_text = strf("normals from file, shape operators fitted to them (k %d)", so.k);
+    } else {
+      NormalOptions no;
+      no.method = method == "pca" ? NormalOptions::Method::kPca : NormalOptions::Method::kJet;
+      no.k = k;
+      estimates = estimate_normals(cloud, no);
+      double k_sum = 0.0;
+      for (std::uint16_t ku : estimates.k_used) k_sum += ku;
+      normals_text = strf("normals estimated (%s, k %s, mean %.1f%s)", method.c_str(),
+                          k ? std::to_string(k).c_str() : "auto", k_sum / double(estimates.size()),
+                          method == "pca" ? ", no curvature" : "");
+      report = orient_normals(cloud, estimates, orient_options);
+    }
+  } catch (const std::invalid_argument& e) {
+    o.fail(std::string("cannot estimate normals: ") + e.what());
+  }
+  const auto counts = estimates.status_counts();
+  const std::size_t without = counts[1] + counts[2] + counts[3];
+  std::string orient_text = "orient " + orient;
+  if (orient != "none")
+    orient_text += strf(" (%zu flipped, %zu unoriented)", report.flipped, report.unoriented);
+  SplatCloud splats;
+  try {
+    splats = SplatCloud::from_estimates(cloud, estimates, splat_options);
+  } catch (const std::invalid_argument& e) {
+    o.fail(std::string("cannot build splats: ") + e.what());
+  }
+  const std::size_t count = splats.size();
+  try {
+    world.add(std::move(splats), material, name);
+  } catch (const std::invalid_argument& e) {
+    o.fail(std::string("cannot add the cloud: ") + e.what());
+  }
+  std::string text = strf("cloud, %zu points (%s", cloud.size(), path.filename().string().c_str());
+  if (cloud.nonfinite_dropped) text += strf(", %zu non-finite dropped", cloud.nonfinite_dropped);
+  text += "), " + normals_text + ", " + orient_text;
+  if (without) text += strf(", %zu without a normal", without);
+  if (counts[4]) text += strf(", %zu without curvature", counts[4]);
+  text += strf(", %zu splats (k %d, radius_scale %g) in %.3f s", count, splat_options.k,
+               splat_options.radius_scale, seconds_since(start));
+  return text;
+}
+
+void parse_objects(const Node& node, const std::filesystem::path& base, const Materials& materials,
+                   World& world, std::vector<std::string>& log) {
+  node.array();
+  if (node.size() == 0) node.fail("expected at least one object");
+  std::set<std::string> names;
+  for (std::size_t i = 0; i < node.size(); ++i) {
+    const Clock::time_point start = Clock::now();
+    const Node o = node[i];
+    if (!o.json().is_object()) o.fail("expected an object, got " + type_name(o.json()));
+    const std::string type =
+        o["type"].choice({"sphere", "quad", "plane", "disk", "cylinder", "mesh", "cloud"});
+    static const std::map<std::string, std::vector<std::string_view>> kKeys = {
+        {"sphere", {"name", "type", "material", "transform", "center", "radius"}},
+        {"quad", {"name", "type", "material", "transform", "corner", "e1", "e2", "center", "size"}},
+        {"plane",
+         {"name", "type", "material", "transform", "corner", "e1", "e2", "center", "size"}},
+        {"disk", {"name", "type", "material", "transform", "center", "normal", "radius"}},
+        {"cylinder",
+         {"name", "type", "material", "transform", "center", "axis", "radius", "half_height"}},
+        {"mesh", {"name", "type", "material", "transform", "file", "smooth"}},
+        {"cloud", {"name", "type", "material", "transform", "file", "normals", "splats"}},
+    };
+    o.object(kKeys.at(type));
+    std::string name = o.has("name") ? o["name"].string() : type + " " + std::to_string(i);
+    if (name.empty()) o["name"].fail("expected a non-empty name");
+    if (!names.insert(name).second) o["name"].fail("duplicate object name '" + name + "'");
+    const Node mat = o["material"];
+    const std::string mat_name = mat.string();
+    const auto it = materials.id.find(mat_name);
+    if (it == materials.id.end()) {
+      std::string known;
+      for (const auto& [n, id] : materials.id) known += (known.empty() ? "'" : ", '") + n + "'";
+      mat.fail("unknown material '" + mat_name + "'" +
+               (known.empty() ? std::string(", no materials defined") : ", expected " + known));
+    }
+    const std::uint32_t material = it->second;
+    const Affine t = o.has("transform") ? parse_transform(o["transform"]) : Affine{};
+    std::string summary;
+    if (type == "mesh") {
+      summary = build_mesh(o, t, base, world, material, name);
+    } else if (type == "cloud") {
+      summary = build_cloud(o, t, base, world, material, name);
+    } else {
+      const AnalyticShape shape = transformed(parse_analytic(o, type), t, o);
+      try {
+        world.add(shape, material, name);
+      } catch (const std::invalid_argument& e) {
+        o.fail(std::string("cannot add the shape: ") + e.what());
+      }
+      summary = type + " (analytic)";
+    }
+    const Material& m = world.material(material);
+    log.push_back(strf("object %zu '%s' (material '%s', %s): %s; %.3f s", i, name.c_str(),
+                       m.name.c_str(), std::string(to_string(m.kind)).c_str(), summary.c_str(),
+                       seconds_since(start)));
+  }
+}
+
+void parse_lights(const Node& node, World& world) {
+  node.array();
+  for (std::size_t i = 0; i < node.size(); ++i) {
+    const Node l = node[i];
+    if (!l.json().is_object()) l.fail("expected an object, got " + type_name(l.json()));
+    const std::string type = l["type"].choice({"point", "sphere", "quad"});
+    constexpr double kMaxEmission = 1e12;
+    Light light;
+    if (type == "point") {
+      l.object({"type", "name", "position", "intensity"});
+      light.kind = Light::Kind::kPoint;
+      light.position = l["position"].vec3();
+      if (l.has("intensity")) light.emission = l["intensity"].colour(0.0, kMaxEmission);
+    } else if (type == "sphere") {
+      l.object({"type", "name", "center", "radius", "radiance"});
+      light.kind = Light::Kind::kSphere;
+      light.position = l["center"].vec3();
+      light.radius = l["radius"].positive();
+      if (l.has("radiance")) light.emission = l["radiance"].colour(0.0, kMaxEmission);
+    } else {
+      l.object({"type", "name", "corner", "e1", "e2", "radiance"});
+      light.kind = Light::Kind::kQuad;
+      light.position = l["corner"].vec3();
+      light.e1 = l["e1"].direction();
+      light.e2 = l["e2"].direction();
+      if (!(glm::length(glm::cross(light.e1, light.e2)) >
+            1e-12 * glm::length(light.e1) * glm::length(light.e2)))
+        l["e2"].fail("e1 and e2 are parallel: the light has no area");
+      if (l.has("radiance")) light.emission = l["radiance"].colour(0.0, kMaxEmission);
+    }
+    light.name = l.has("name") ? l["name"].string() : type + " light " + std::to_string(i);
+    world.add_light(light);
+  }
+}
+
+void parse_camera(const Node& c, World& world) {
+  c.object({"eye", "look_at", "up", "fov", "width", "height"});
+  Camera cam;
+  cam.up = {0.0, 0.0, 1.0};
+  cam.eye = c["eye"].vec3();
+  cam.look_at = c["look_at"].vec3();
+  if (c.has("up")) cam.up = c["up"].direction();
+  if (c.has("fov")) {
+    cam.fov_deg = c["fov"].number();
+    if (!(cam.fov_deg > 0.0 && cam.fov_deg < 180.0))
+      c["fov"].fail("expected a vertical field of view in (0, 180) degrees, got " +
+                    show(c["fov"].json()));
+  }
+  if (c.has("width")) cam.width = int(c["width"].integer(1, 16384));
+  if (c.has("height")) cam.height = int(c["height"].integer(1, 16384));
+  const glm::dvec3 view = cam.look_at - cam.eye;
+  if (!(glm::length(view) > 0.0)) c.fail("eye and look_at coincide");
+  if (!(glm::length(glm::cross(glm::normalize(view), glm::normalize(cam.up))) > 1e-9))
+    c[c.has("up") ? "up" : "look_at"].fail("up is parallel to the view direction");
+  world.set_camera(cam);
+}
+
+LoadedScene load(std::string_view text, const std::filesystem::path& base,
+                 const std::string& file) {
+  const Clock::time_point start = Clock::now();
+  const Json doc = parse_json(text, file);
+  const Node root(doc, "", file);
+  root.object({"description", "materials", "objects", "lights", "camera"});
+  if (root.has("description")) root["description"].string();
+  LoadedScene out;
+  Materials materials;
+  if (root.has("materials")) parse_materials(root["materials"], out.world, materials);
+  parse_objects(root["objects"], base, materials, out.world, out.log);
+  if (root.has("lights")) parse_lights(root["lights"], out.world);
+  if (root.has("camera")) parse_camera(root["camera"], out.world);
+  out.world.commit();
+  const World& w = out.world;
+  out.log.push_back(
+      strf("scene: %zu objects, %zu materials, %zu lights, %s, scale %.3g, "
+           "loaded in %.3f s",
+           w.object_count(), w.materials().size(), w.lights().size(),
+           w.camera() ? "camera" : "no camera", w.scale(), seconds_since(start)));
+  return out;
+}
+
+}  // namespace
+
+LoadedScene load_scene(const std::filesystem::path& path) {
+  const std::string bytes = read_file_bytes(path);
+  return load(bytes, path.parent_path(), path.string());
+}
+
+LoadedScene load_scene_string(std::string_view json, const std::filesystem::path& base_dir,
+                              std::string_view name) {
+  return load(json, base_dir, std::string(name));
+}
+
+}  // namespace speclink

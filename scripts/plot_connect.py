@@ -1,0 +1,48 @@
+#!/usr/bin/env python3
+"""Plots connect_bench's CSV: success rate against microseconds per successful solve, one
+marker per scene / representation / solver, lm and gd side by side (log time axis)."""
+import csv
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def main(src, dst):
+    rows = list(csv.DictReader(open(src)))
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(13, 5))
+    markers = {"analytic": "o", "mesh": "s", "cloud": "^"}
+    scenes = sorted({r["scene"] for r in rows})
+    colors = {s: f"C{i}" for i, s in enumerate(scenes)}
+    for r in rows:
+        us = float(r["us_per_success"])
+        if us <= 0:
+            continue
+        face = colors[r["scene"]] if r["solver"] == "lm" else "none"
+        ax.scatter(us, 100 * float(r["success_rate"]), marker=markers[r["representation"]],
+                   facecolors=face, edgecolors=colors[r["scene"]], s=60)
+        bx.scatter(int(r["median_iterations"]), 100 * float(r["success_rate"]),
+                   marker=markers[r["representation"]], facecolors=face,
+                   edgecolors=colors[r["scene"]], s=60)
+    for a, label in ((ax, "microseconds per successful solve (1 thread)"),
+                     (bx, "median iterations (traces) per successful solve")):
+        a.set_xscale("log")
+        a.set_xlabel(label)
+        a.set_ylabel("success among seeds reaching a caster (%)")
+        a.grid(True, which="both", alpha=0.3)
+    handles = [plt.Line2D([], [], color=colors[s], marker="o", ls="", label=s) for s in scenes]
+    handles += [plt.Line2D([], [], color="k", marker=m, ls="", label=k, mfc="none")
+                for k, m in markers.items()]
+    handles += [plt.Line2D([], [], color="k", marker="o", ls="", label="lm (filled)"),
+                plt.Line2D([], [], color="k", marker="o", ls="", mfc="none",
+                           label="gd (hollow)")]
+    bx.legend(handles=handles, fontsize=8, loc="lower left")
+    fig.suptitle("speclink connect: lm vs the thesis's gd")
+    fig.tight_layout()
+    fig.savefig(dst, dpi=110)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1], sys.argv[2])

@@ -1,0 +1,280 @@
+// The connection solvers side by side (issue 5): for each scene (glass sphere, mirror ring,
+// glass layer on a mirror, plus two hard variants) in each representation (analytic, mesh,
+// point cloud), random seeds aimed at the casters are solved by lm and by the thesis's gd
+// (at two step caps), single-threaded. Reports success among seeds whose path reaches a caster,
+// median / 95th-percentile iterations, microseconds per successful solve, final residuals, and
+// how far the point-cloud and mesh solutions lie from the analytic ones. Writes
+// connect.csv, connect.md and (with matplotlib) connect.png.
+//
+// Not a Google Benchmark program (each row is a sweep, not a kernel); it accepts and ignores
+// --benchmark_* flags so that scripts/run_benchmarks.sh can run it with the others.
+//   connect_bench [--out DIR] [--seeds N] [--gd-seeds N] [--quick]
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <glm/geometric.hpp>
+
+#include "connect/connect_scenes.h"
+#include "speclink/connect/search.h"
+#include "speclink/core/rng.h"
+
+namespace speclink {
+namespace {
+
+using test::ConnectScene;
+using test::Representation;
+
+struct Row {
+  std::string scene, rep, solver;
+  int seeds = 0, valid = 0, converged = 0;
+  double success = 0.0;
+  int median_it = 0, p95_it = 0;
+  double us_per_success = 0.0, us_per_solve = 0.0;
+  double median_residual = 0.0, max_residual = 0.0;  // relative to the length scale
+  int solutions = 0;
+  double vertex_dist_median = -1.0, vertex_dist_max = -1.0, spacing = 0.0;
+  double build_seconds = 0.0;
+};
+
+int percentile(std::vector<int> v, double q) {
+  if (v.empty()) return -1;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, std::size_t(q * double(v.size())))];
+}
+double median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+struct Run {
+  Row row;
+  std::vector<Solution> solutions;
+};
+
+Run run(const ConnectScene& s, SolveOptions options, const std::string& solver_name, int seeds) {
+  SpecularTracer tracer(s.world);
+  SolveWorkspace ws;
+  options.trace.max_events = s.max_events;
+  Rng rng(12345);
+  // Seeds first, so that the timed loop is the solver alone.
+  std::vector<glm::dvec3> dirs;
+  while (int(dirs.size()) < seeds)
+    if (auto d = sample_seed(s.world, s.x0, s.casters, rng)) dirs.push_back(*d);
+  Run out;
+  Row& row = out.row;
+  row.scene = s.name.substr(0, s.name.find('/'));
+  row.rep = s.name.substr(s.name.find('/') + 1);
+  row.solver = solver_name;
+  row.seeds = seeds;
+  std::vector<int> its;
+  std::vector<double> residuals;
+  std::vector<Connection> results;
+  results.reserve(seeds);
+  const auto t0 = std::chrono::steady_clock::now();
+  for (const glm::dvec3& d : dirs)
+    results.push_back(solve_connection(tracer, s.x0, s.target, d, options, ws));
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  for (Connection& c : results) {
+    if (!c.seed_on_caster) continue;
+    ++row.valid;
+    if (!c.converged()) continue;
+    ++row.converged;
+    its.push_back(c.iterations);
+    residuals.push_back(c.residual / c.length_scale);
+    bool merged = false;
+    for (Solution& sol : out.solutions)
+      if (same_solution(sol.connection, c, 1e-4)) {
+        ++sol.found;
+        merged = true;
+        break;
+      }
+    if (!merged) out.solutions.push_back({c, 1});
+  }
+  row.success = row.valid ? double(row.converged) / row.valid : 0.0;
+  row.median_it = percentile(its, 0.5);
+  row.p95_it = percentile(its, 0.95);
+  row.us_per_solve = 1e6 * seconds / seeds;
+  row.us_per_success = row.converged ? 1e6 * seconds / row.converged : 0.0;
+  row.median_residual = median(residuals);
+  row.max_residual =
+      residuals.empty() ? 0.0 : *std::max_element(residuals.begin(), residuals.end());
+  row.solutions = int(out.solutions.size());
+  return out;
+}
+
+// Distance between the vertices of matching solutions (same objects and events; nearest
+// direction) of a representation and the analytic scene.
+void compare(const std::vector<Solution>& analytic, const std::vector<Solution>& other, Row& row) {
+  std::vector<double> d;
+  for (const Solution& a : analytic) {
+    if (a.found < 3) continue;  // rare solutions may be missed by either
+    double best = -1.0;
+    for (const Solution& o : other) {
+      const Connection &ca = a.connection, &co = o.connection;
+      if (ca.vertices.size() != co.vertices.size()) continue;
+      bool same = true;
+      for (std::size_t i = 0; i < ca.vertices.size(); ++i)
+        same &= ca.vertices[i].object_id == co.vertices[i].object_id &&
+                ca.vertices[i].event == co.vertices[i].event;
+      if (!same) continue;
+      double m = 0.0;
+      for (std::size_t i = 0; i < ca.vertices.size(); ++i)
+        m = std::max(m, glm::length(ca.vertices[i].p - co.vertices[i].p));
+      if (best < 0.0 || m < best) best = m;
+    }
+    if (best >= 0.0) d.push_back(best);
+  }
+  if (d.empty()) return;
+  row.vertex_dist_median = median(d);
+  row.vertex_dist_max = *std::max_element(d.begin(), d.end());
+}
+
+int main_impl(int argc, char** argv) {
+  std::filesystem::path out_dir = "build/bench/connect";
+  int seeds = 2000, gd_seeds = 300;
+  test::SceneDetail detail;
+  detail.cloud_density = 1e4;
+  for (int i = 1; i < argc; ++i) {
+    const std::string_view a = argv[i];
+    if (a == "--out" && i + 1 < argc) {
+      out_dir = argv[++i];
+    } else if (a == "--seeds" && i + 1 < argc) {
+      seeds = std::atoi(argv[++i]);
+    } else if (a == "--gd-seeds" && i + 1 < argc) {
+      gd_seeds = std::atoi(argv[++i]);
+    } else if (a == "--quick") {
+      seeds = 300, gd_seeds = 40, detail.cloud_density = 3e3;
+    } else if (a.starts_with("--benchmark_out=")) {
+      out_dir = std::filesystem::path(a.substr(16)).parent_path() / "connect";
+    } else if (a.starts_with("--benchmark")) {
+      // Google Benchmark flags from scripts/run_benchmarks.sh: not ours.
+    } else {
+      std::fprintf(stderr,
+                   "usage: connect_bench [--out DIR] [--seeds N] [--gd-seeds N] [--quick]\n");
+      return 2;
+    }
+  }
+  std::filesystem::create_directories(out_dir);
+
+  using Builder = ConnectScene (*)(Representation, const test::SceneDetail&);
+  struct SceneKind {
+    Builder build;
+    bool all_reps;
+  };
+  const SceneKind kinds[] = {
+      {[](Representation r, const test::SceneDetail& d) { return test::glass_sphere(r, d); }, true},
+      {[](Representation r, const test::SceneDetail& d) { return test::mirror_ring(r, d); }, true},
+      {[](Representation r, const test::SceneDetail& d) { return test::slab_mirror(r, d); }, true},
+      {[](Representation r, const test::SceneDetail& d) { return test::glass_sphere(r, d, 1.5); },
+       false},
+      {[](Representation r, const test::SceneDetail& d) {
+         return test::mirror_ring(r, d, {-1.6, 0.4, 1.6});
+       },
+       false},
+  };
+  std::vector<Row> rows;
+  for (const SceneKind& kind : kinds) {
+    std::vector<Solution> analytic_solutions;
+    for (Representation rep :
+         {Representation::kAnalytic, Representation::kMesh, Representation::kCloud}) {
+      if (!kind.all_reps && rep != Representation::kAnalytic) continue;
+      const auto b0 = std::chrono::steady_clock::now();
+      const ConnectScene s = kind.build(rep, detail);
+      const double build =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - b0).count();
+      double spacing = 0.0;
+      if (rep == Representation::kCloud) spacing = 1.0 / std::sqrt(detail.cloud_density);
+      std::fprintf(stderr, "%s: built in %.2f s\n", s.name.c_str(), build);
+      struct Config {
+        const char* name;
+        SolverKind kind;
+        double beta_max;
+        int seeds;
+      };
+      for (const Config& cfg : {Config{"lm", SolverKind::kLm, 1.0, seeds},
+                                Config{"gd(beta_max=1)", SolverKind::kGd, 1.0, gd_seeds},
+                                Config{"gd(beta_max=10)", SolverKind::kGd, 10.0, gd_seeds}}) {
+        SolveOptions o;
+        o.solver = cfg.kind;
+        o.beta_max = cfg.beta_max;
+        Run r = run(s, o, cfg.name, cfg.seeds);
+        r.row.spacing = spacing;
+        r.row.build_seconds = build;
+        if (cfg.kind == SolverKind::kLm) {
+          if (rep == Representation::kAnalytic)
+            analytic_solutions = r.solutions;
+          else
+            compare(analytic_solutions, r.solutions, r.row);
+        }
+        const Row& w = r.row;
+        std::fprintf(stderr,
+                     "  %-16s success %5.1f%% (%d/%d)  it median %4d p95 %4d  %8.2f us/success"
+                     "  residual %.1e  solutions %d\n",
+                     w.solver.c_str(), 100.0 * w.success, w.converged, w.valid, w.median_it,
+                     w.p95_it, w.us_per_success, w.median_residual, w.solutions);
+        rows.push_back(r.row);
+      }
+    }
+  }
+
+  std::ofstream csv(out_dir / "connect.csv");
+  csv << "scene,representation,solver,seeds,valid_seeds,converged,success_rate,median_iterations,"
+         "p95_iterations,us_per_success,us_per_solve,median_residual_rel,max_residual_rel,"
+         "solutions,vertex_dist_median,vertex_dist_max,splat_spacing,build_seconds\n";
+  for (const Row& r : rows) {
+    char line[512];
+    std::snprintf(line, sizeof line,
+                  "%s,%s,%s,%d,%d,%d,%.4f,%d,%d,%.3f,%.3f,%.3e,%.3e,%d,%.3e,%.3e,%.3e,%.3f\n",
+                  r.scene.c_str(), r.rep.c_str(), r.solver.c_str(), r.seeds, r.valid, r.converged,
+                  r.success, r.median_it, r.p95_it, r.us_per_success, r.us_per_solve,
+                  r.median_residual, r.max_residual, r.solutions, r.vertex_dist_median,
+                  r.vertex_dist_max, r.spacing, r.build_seconds);
+    csv << line;
+  }
+  csv.close();
+  std::ofstream md(out_dir / "connect.md");
+  md << "| scene | repr. | solver | success | median it | p95 it | us / success | solves/s | "
+        "residual (rel.) | solutions | vertex dist. to analytic (median / max) |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const Row& r : rows) {
+    char line[512];
+    char dist[96] = "";
+    if (r.vertex_dist_median >= 0.0)
+      std::snprintf(dist, sizeof dist, "%.1e / %.1e%s", r.vertex_dist_median, r.vertex_dist_max,
+                    r.spacing > 0
+                        ? (" (spacing " + std::to_string(r.spacing).substr(0, 6) + ")").c_str()
+                        : "");
+    std::snprintf(line, sizeof line,
+                  "| %s | %s | %s | %.1f%% (%d/%d) | %d | %d | %.2f | %.0f | %.1e | %d | %s |\n",
+                  r.scene.c_str(), r.rep.c_str(), r.solver.c_str(), 100.0 * r.success, r.converged,
+                  r.valid, r.median_it, r.p95_it, r.us_per_success,
+                  r.us_per_success > 0 ? 1e6 / r.us_per_success : 0.0, r.median_residual,
+                  r.solutions, dist);
+    md << line;
+  }
+  md.close();
+  std::printf("connect_bench: %s, %s\n", (out_dir / "connect.csv").c_str(),
+              (out_dir / "connect.md").c_str());
+  const std::string plot = "/usr/bin/python3 " SPECLINK_SOURCE_DIR "/scripts/plot_connect.py " +
+                           (out_dir / "connect.csv").string() + " " +
+                           (out_dir / "connect.png").string();
+  if (std::system(plot.c_str()) != 0)
+    std::fprintf(stderr, "connect_bench: plot failed (matplotlib?)\n");
+  return 0;
+}
+
+}  // namespace
+}  // namespace speclink
+
+int main(int argc, char** argv) { return speclink::main_impl(argc, argv); }

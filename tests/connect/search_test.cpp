@@ -1,0 +1,103 @@
+// Seeding, multi-start, distinct solutions and the two probability estimates of METHOD.md
+// section 6.
+#include "speclink/connect/search.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "connect/connect_scenes.h"
+
+namespace speclink {
+namespace {
+
+TEST(Search, MirrorPlaneHasExactlyOneSolution) {
+  World w;
+  const auto m = w.add_material({Material::Kind::kMirror, glm::dvec3(1.0), 1.0, "m"});
+  w.add(AnalyticShape::quad({-10, -10, 0}, {20, 0, 0}, {0, 20, 0}), m);
+  w.commit();
+  SpecularTracer tracer(w);
+  SearchOptions o;
+  o.solve.trace.max_events = 1;
+  o.seeds = 32;
+  const glm::dvec3 x0(-1, 0.3, 1), s(0.8, -0.2, 2);
+  const glm::dvec3 extra[] = {glm::normalize(glm::dvec3(0.9, -0.25, -3.0))};
+  const SearchResult r = find_connections(tracer, x0, s, o, extra);
+  EXPECT_EQ(r.stats.seeds, 33);
+  ASSERT_EQ(r.solutions.size(), 1u);
+  EXPECT_EQ(r.solutions[0].found, r.stats.converged);
+  EXPECT_GE(r.stats.converged, 30);
+  EXPECT_GT(r.stats.iterations, 0);
+  EXPECT_GE(r.stats.ray_casts, 2 * r.stats.seeds);
+}
+
+TEST(Search, MirrorRingHasSeveralDistinctSolutionsEachObeyingReflection) {
+  const test::ConnectScene s = test::mirror_ring(test::Representation::kAnalytic);
+  SpecularTracer tracer(s.world);
+  SearchOptions o;
+  o.solve.trace.max_events = 1;
+  o.seeds = 400;
+  const SearchResult r = find_connections(tracer, s.x0, s.target, o);
+  ASSERT_GE(r.solutions.size(), 2u);
+  int found = 0;
+  for (std::size_t i = 0; i < r.solutions.size(); ++i) {
+    const Connection& c = r.solutions[i].connection;
+    found += r.solutions[i].found;
+    ASSERT_EQ(c.vertices.size(), 1u);
+    const glm::dvec3 p = c.vertices[0].p;
+    EXPECT_NEAR(std::hypot(p.x, p.y), 1.0, 1e-9);
+    const glm::dvec3 n = glm::normalize(glm::dvec3(p.x, p.y, 0.0));
+    const glm::dvec3 bisector =
+        glm::normalize(glm::normalize(s.x0 - p) + glm::normalize(s.target - p));
+    EXPECT_LT(glm::length(glm::cross(bisector, n)), 1e-6);
+    for (std::size_t j = 0; j < i; ++j)
+      EXPECT_FALSE(same_solution(c, r.solutions[j].connection, o.distinct_angle));
+  }
+  EXPECT_EQ(found, r.stats.converged);
+}
+
+TEST(Search, BernoulliTrialsEstimateTheInverseProbabilityOfASolution) {
+  const test::ConnectScene s = test::mirror_ring(test::Representation::kAnalytic);
+  SpecularTracer tracer(s.world);
+  SearchOptions o;
+  o.solve.trace.max_events = 1;
+  o.seeds = 4000;
+  o.rng_seed = 21;
+  const SearchResult r = find_connections(tracer, s.x0, s.target, o);
+  ASSERT_GE(r.solutions.size(), 2u);
+  // The least likely solution: p from the 4000-seed search, 1/p from geometric trials.
+  const Solution* rare = &r.solutions[0];
+  for (const Solution& sol : r.solutions)
+    if (sol.found < rare->found) rare = &sol;
+  const double p = double(rare->found) / r.stats.seeds;
+  ASSERT_GT(p, 0.02);
+  Rng rng(99);
+  const int estimates = 400;
+  double sum = 0.0;
+  for (int i = 0; i < estimates; ++i) {
+    const InverseProbability e =
+        estimate_inverse_probability(tracer, s.x0, s.target, rare->connection, o, rng, 10000);
+    ASSERT_FALSE(e.capped);
+    sum += e.trials;
+  }
+  const double mean = sum / estimates;
+  // Geometric trials: mean 1/p, standard deviation of the mean sqrt((1 - p) / p^2 / n).
+  const double sigma = std::sqrt((1.0 - p) / (p * p) / estimates);
+  EXPECT_NEAR(mean, 1.0 / p, 4.0 * sigma + 0.05 / p);
+}
+
+TEST(Search, NoCasterMeansNoSeeds) {
+  World w;
+  const auto d = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.5), 1.0, "d"});
+  w.add(AnalyticShape::quad({-1, -1, 0}, {2, 0, 0}, {0, 2, 0}), d);
+  w.commit();
+  SpecularTracer tracer(w);
+  SearchOptions o;
+  EXPECT_TRUE(default_casters(w, o.solve.trace).empty());
+  const SearchResult r = find_connections(tracer, {0, 0, 1}, {0, 0, 2}, o);
+  EXPECT_TRUE(r.solutions.empty());
+  EXPECT_EQ(r.stats.converged, 0);
+}
+
+}  // namespace
+}  // namespace speclink

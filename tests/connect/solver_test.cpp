@@ -1,0 +1,270 @@
+// The connection solvers on closed-form cases (mirror plane: the image point and the free-space
+// geometry term; convex mirror sphere: the law of reflection at the vertex; glass sphere:
+// Snell's law at both vertices) and stress cases that must end with a clear status and no NaN
+// (grazing seeds, the TIR boundary, coordinates offset by 1e6, scenes scaled by 1e-4 and 1e4).
+#include "speclink/connect/solver.h"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "connect/connect_scenes.h"
+#include "speclink/connect/search.h"
+#include "speclink/core/rng.h"
+
+namespace speclink {
+namespace {
+
+bool finite(const glm::dvec3& v) {
+  return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
+}
+
+World mirror_plane_world() {
+  World w;
+  const auto m = w.add_material({Material::Kind::kMirror, glm::dvec3(1.0), 1.0, "m"});
+  w.add(AnalyticShape::quad({-10, -10, 0}, {20, 0, 0}, {0, 20, 0}), m);
+  w.commit();
+  return w;
+}
+
+SolveOptions options_for(SolverKind kind, int max_events) {
+  SolveOptions o;
+  o.solver = kind;
+  o.trace.max_events = max_events;
+  return o;
+}
+
+TEST(Solver, MirrorPlaneFindsTheImagePointWithBothSolvers) {
+  const World w = mirror_plane_world();
+  SpecularTracer tracer(w);
+  const glm::dvec3 x0(-1, 0.3, 1), s(0.8, -0.2, 2), image(0.8, -0.2, -2);
+  SolveWorkspace ws;
+  for (SolverKind kind : {SolverKind::kLm, SolverKind::kGd}) {
+    SCOPED_TRACE(std::string(to_string(kind)));
+    SolveOptions o = options_for(kind, 1);
+    o.tolerance = 1e-11;  // relative to the scene's diagonal, 28
+    const Connection c = solve_connection(tracer, x0, s, glm::dvec3(0.3, 0.1, -1.0), o, ws);
+    ASSERT_EQ(c.status, SolveStatus::kConverged);
+    ASSERT_EQ(c.vertices.size(), 1u);
+    EXPECT_LE(c.residual, 1e-11 * w.scale());
+    const glm::dvec3 expected = glm::normalize(image - x0);
+    EXPECT_LT(glm::length(c.direction - expected), 1e-10);
+    // The vertex is where x0 -> image crosses the mirror.
+    const double t = x0.z / (x0.z - image.z);
+    EXPECT_LT(glm::length(c.vertices[0].p - (x0 + t * (image - x0))), 1e-9);
+    // A plane mirror spreads like free space: |det J_perp| = (path length)^2 per steradian.
+    const double d = glm::length(image - x0);
+    EXPECT_NEAR(std::abs(c.jacobian_det), d * d, 1e-5 * d * d);
+  }
+}
+
+TEST(Solver, LmNeedsFarFewerIterationsThanGd) {
+  const World w = mirror_plane_world();
+  SpecularTracer tracer(w);
+  SolveWorkspace ws;
+  const glm::dvec3 x0(-1, 0.3, 1), s(0.8, -0.2, 2);
+  const Connection lm = solve_connection(tracer, x0, s, glm::dvec3(0.3, 0.1, -1.0),
+                                         options_for(SolverKind::kLm, 1), ws);
+  const Connection gd = solve_connection(tracer, x0, s, glm::dvec3(0.3, 0.1, -1.0),
+                                         options_for(SolverKind::kGd, 1), ws);
+  ASSERT_TRUE(lm.converged());
+  ASSERT_TRUE(gd.converged());
+  EXPECT_LE(lm.iterations, 6);
+  EXPECT_GE(gd.iterations, 10 * lm.iterations);
+}
+
+TEST(Solver, ConvexMirrorSphereObeysTheLawOfReflection) {
+  World w;
+  const auto m = w.add_material({Material::Kind::kMirror, glm::dvec3(1.0), 1.0, "m"});
+  w.add(AnalyticShape::sphere({0, 0, 0}, 1.0), m);
+  w.commit();
+  SpecularTracer tracer(w);
+  SolveWorkspace ws;
+  Rng rng(3);
+  int converged = 0;
+  for (int i = 0; i < 50; ++i) {
+    const glm::dvec3 x0(3.0, 0.5, 0.0), s(-0.5, 2.5, 0.7);
+    const glm::dvec3 seed = glm::normalize(
+        point_on(AnalyticShape::sphere({0, 0, 0}, 1.0), rng.uniform(), rng.uniform()) - x0);
+    const Connection c = solve_connection(tracer, x0, s, seed, options_for(SolverKind::kLm, 1), ws);
+    if (!c.converged()) continue;
+    ++converged;
+    ASSERT_EQ(c.vertices.size(), 1u);
+    const glm::dvec3 p = c.vertices[0].p;
+    EXPECT_NEAR(glm::length(p), 1.0, 1e-12);
+    // The normal bisects the directions to x0 and s (Alhazen's problem).
+    const glm::dvec3 bisector = glm::normalize(glm::normalize(x0 - p) + glm::normalize(s - p));
+    EXPECT_LT(glm::length(glm::cross(bisector, glm::normalize(p))), 1e-6);
+    EXPECT_LT(glm::length(c.direction - glm::normalize(p - x0)), 1e-9);
+  }
+  // Every seed on the visible cap can reach the one solution; seeds on the far side cannot
+  // hit the sphere first, so roughly half converge.
+  EXPECT_GE(converged, 20);
+}
+
+// Snell's law at a vertex: eta_in (v_in x n) = eta_out (v_out x n).
+void expect_snell(const glm::dvec3& v_in, const glm::dvec3& v_out, const glm::dvec3& n,
+                  double eta_in, double eta_out) {
+  EXPECT_LT(glm::length(eta_in * glm::cross(v_in, n) - eta_out * glm::cross(v_out, n)), 1e-6);
+}
+
+TEST(Solver, GlassSphereObeysSnellsLawAtBothVertices) {
+  const test::ConnectScene s = test::glass_sphere(test::Representation::kAnalytic);
+  SpecularTracer tracer(s.world);
+  SearchOptions options;
+  options.solve = options_for(SolverKind::kLm, 2);
+  options.seeds = 64;
+  const SearchResult r = find_connections(tracer, s.x0, s.target, options);
+  ASSERT_GE(r.solutions.size(), 1u);
+  for (const Solution& sol : r.solutions) {
+    const Connection& c = sol.connection;
+    ASSERT_EQ(c.vertices.size(), 2u);
+    EXPECT_EQ(c.vertices[0].event, SpecularEvent::kRefractIn);
+    EXPECT_EQ(c.vertices[1].event, SpecularEvent::kRefractOut);
+    const glm::dvec3 v0 = glm::normalize(c.vertices[0].p - s.x0);
+    const glm::dvec3 v1 = glm::normalize(c.vertices[1].p - c.vertices[0].p);
+    const glm::dvec3 v2 = glm::normalize(s.target - c.vertices[1].p);
+    expect_snell(v0, v1, c.vertices[0].n, 1.0, 1.5);
+    expect_snell(v1, v2, c.vertices[1].n, 1.5, 1.0);
+    EXPECT_LT(glm::length(v2 - c.final_dir), 1e-6);
+  }
+}
+
+// Success rate and median iterations of the analytic glass sphere under a similarity map.
+struct Rates {
+  int valid = 0, converged = 0;
+  std::vector<int> iterations;
+  int median() {
+    if (iterations.empty()) return -1;
+    std::nth_element(iterations.begin(), iterations.begin() + iterations.size() / 2,
+                     iterations.end());
+    return iterations[iterations.size() / 2];
+  }
+};
+
+Rates glass_sphere_rates(double scale, const glm::dvec3& offset, int seeds) {
+  World w;
+  const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"});
+  const auto glass = w.add_material({Material::Kind::kDielectric, glm::dvec3(1.0), 1.5, "glass"});
+  const auto map = [&](glm::dvec3 p) { return offset + scale * p; };
+  w.add(AnalyticShape::quad(map({-4, -4, 0}), scale * glm::dvec3(8, 0, 0),
+                            scale * glm::dvec3(0, 8, 0)),
+        floor);
+  const AnalyticShape ball = AnalyticShape::sphere(map({0, 0, 1.2}), scale);
+  w.add(ball, glass);
+  w.commit();
+  SpecularTracer tracer(w);
+  SolveWorkspace ws;
+  Rng rng(5);
+  Rates rates;
+  const glm::dvec3 x0 = map({0.15, -0.1, 0.0}), s = map({0.3, 0.2, 5.0});
+  for (int i = 0; i < seeds; ++i) {
+    const glm::dvec3 seed = glm::normalize(point_on(ball, rng.uniform(), rng.uniform()) - x0);
+    const Connection c = solve_connection(tracer, x0, s, seed, options_for(SolverKind::kLm, 2), ws);
+    EXPECT_TRUE(finite(c.direction));
+    EXPECT_FALSE(std::isnan(c.residual));
+    if (!c.seed_on_caster) continue;
+    ++rates.valid;
+    if (c.converged()) {
+      ++rates.converged;
+      rates.iterations.push_back(c.iterations);
+      EXPECT_LE(c.residual, 1e-7 * c.length_scale);
+    }
+  }
+  return rates;
+}
+
+TEST(SolverStress, SameSuccessAndIterationsAtAnyScaleAndOffset) {
+  Rates unit = glass_sphere_rates(1.0, glm::dvec3(0.0), 400);
+  ASSERT_GT(unit.valid, 300);
+  const double unit_rate = double(unit.converged) / unit.valid;
+  EXPECT_GE(unit_rate, 0.95);
+  const int unit_median = unit.median();
+  struct Case {
+    double scale;
+    glm::dvec3 offset;
+  };
+  for (const Case& c : {Case{1e-4, glm::dvec3(0.0)}, Case{1e4, glm::dvec3(0.0)},
+                        Case{1.0, glm::dvec3(1e6, -1e6, 1e6)}}) {
+    SCOPED_TRACE("scale " + std::to_string(c.scale) + " offset " + std::to_string(c.offset.x));
+    Rates r = glass_sphere_rates(c.scale, c.offset, 400);
+    EXPECT_EQ(r.valid, unit.valid);
+    EXPECT_NEAR(double(r.converged) / r.valid, unit_rate, 0.01);
+    EXPECT_NEAR(r.median(), unit_median, 1);
+  }
+}
+
+TEST(SolverStress, GrazingAndTangentSeedsEndWithAStatus) {
+  const test::ConnectScene s = test::glass_sphere(test::Representation::kAnalytic);
+  SpecularTracer tracer(s.world);
+  SolveWorkspace ws;
+  // Directions tangent to the ball from x0: the cone around x0 -> centre with half-angle
+  // asin(r / d), perturbed by +-1e-9 rad so that some just hit and some just miss.
+  const glm::dvec3 c(0, 0, 1.5);
+  const glm::dvec3 axis = glm::normalize(c - s.x0);
+  const double half = std::asin(1.0 / glm::length(c - s.x0));
+  glm::dvec3 b1, b2;
+  orthonormal_basis(axis, b1, b2);
+  for (int i = 0; i < 64; ++i) {
+    const double ph = 2.0 * 3.14159265358979 * i / 64.0;
+    const double a = half + (i % 3 - 1) * 1e-9;
+    const glm::dvec3 seed =
+        std::cos(a) * axis + std::sin(a) * (std::cos(ph) * b1 + std::sin(ph) * b2);
+    const Connection r =
+        solve_connection(tracer, s.x0, s.target, seed, options_for(SolverKind::kLm, 2), ws);
+    EXPECT_TRUE(finite(r.direction)) << i;
+    EXPECT_FALSE(std::isnan(r.residual)) << i;
+    if (r.converged()) {
+      EXPECT_LE(r.residual, 1e-7 * r.length_scale);
+    }
+  }
+}
+
+TEST(SolverStress, TirBoundaryEndsWithAStatusWhenTirIsNotAllowed) {
+  // From inside a glass ball towards a target outside: seeds around the critical angle.
+  World w;
+  const auto glass = w.add_material({Material::Kind::kDielectric, glm::dvec3(1.0), 1.5, "glass"});
+  w.add(AnalyticShape::sphere({0, 0, 0}, 1.0), glass);
+  w.commit();
+  SpecularTracer tracer(w);
+  SolveWorkspace ws;
+  SolveOptions o = options_for(SolverKind::kLm, 1);
+  o.trace.allow_tir = false;
+  const glm::dvec3 x0(0.0, 0.0, 0.0);  // at the centre every ray leaves normally...
+  const glm::dvec3 x1(0.9, 0.0, 0.0);  // ...off-centre, steep rays are totally reflected
+  int tir = 0, converged = 0;
+  Rng rng(9);
+  for (int i = 0; i < 200; ++i) {
+    const glm::dvec3 from = i % 2 ? x0 : x1;
+    const glm::dvec3 seed = glm::normalize(
+        point_on(AnalyticShape::sphere({0, 0, 0}, 1.0), rng.uniform(), rng.uniform()) - from);
+    const Connection c = solve_connection(tracer, from, {0.0, 3.0, 0.5}, seed, o, ws);
+    EXPECT_TRUE(finite(c.direction));
+    EXPECT_FALSE(std::isnan(c.residual));
+    if (c.status == SolveStatus::kTotalInternalReflection) ++tir;
+    if (c.converged()) {
+      ++converged;
+      EXPECT_NE(c.vertices.at(0).event, SpecularEvent::kTotalInternalReflection);
+    }
+  }
+  EXPECT_GT(tir, 0);
+  EXPECT_GT(converged, 0);
+}
+
+TEST(Solver, InvalidInputIsReportedNotTraced) {
+  const World w = mirror_plane_world();
+  SpecularTracer tracer(w);
+  SolveWorkspace ws;
+  const double nan = std::nan("");
+  EXPECT_EQ(solve_connection(tracer, {0, 0, 1}, {1, 0, 1}, {0, 0, 0}, {}, ws).status,
+            SolveStatus::kInvalidInput);
+  EXPECT_EQ(solve_connection(tracer, {nan, 0, 1}, {1, 0, 1}, {0, 0, -1}, {}, ws).status,
+            SolveStatus::kInvalidInput);
+  EXPECT_EQ(solve_connection(tracer, {0, 0, 1}, {1, 0, 1}, {0, 0, 1}, {}, ws).status,
+            SolveStatus::kLeftCaster);
+}
+
+}  // namespace
+}  // namespace speclink
