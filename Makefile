@@ -30,8 +30,11 @@ demo: build
 	  -o $(DEMO_DIR)/bunny-normals.ply --force
 	$(BUILD_DIR)/bin/speclink accuracy -o $(DEMO_DIR)/accuracy --force \
 	  --surfaces sphere,torus,saddle --noise 0,0.6 --density uniform --k 8,16,32,64,auto --n 10000
+	$(BUILD_DIR)/bin/speclink connect --scene data/scenes/glass-sphere.json --from 0.2,0.1,0 \
+	  --json $(DEMO_DIR)/connect-glass-sphere.json --obj $(DEMO_DIR)/connect-glass-sphere.obj --force
 	@echo "demo: outputs in $(DEMO_DIR)/: info.json (file summaries), bunny-normals.ply"
-	@echo "      (merged bunny scans with normals and curvature), accuracy/accuracy.{csv,md,png}"
+	@echo "      (merged bunny scans with normals and curvature), accuracy/accuracy.{csv,md,png},"
+	@echo "      connect-glass-sphere.{json,obj} (light paths through the glass ball, as polylines)"
 
 test: build
 	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS)

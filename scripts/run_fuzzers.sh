@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# Runs every libFuzzer target in BUILD/bin, seeded with the broken-file corpus and small real
-# samples: for SECONDS each (random exploration), or, when FUZZ_RUNS is set, for that many
-# inputs with the fixed seed FUZZ_SEED (default 1), which repeats exactly: CI uses that, so
-# that it is not failed at random by an input a longer exploration should find first.
+# Runs every libFuzzer target in BUILD/bin (ply, pcd, obj, scene), seeded with the broken-file
+# corpus, small real samples and the example scenes: for SECONDS each (random exploration), or,
+# when FUZZ_RUNS is set, for that many inputs with the fixed seed FUZZ_SEED (default 1), which
+# repeats exactly: CI uses that, so that it is not failed at random by an input a longer
+# exploration should find first.
 # Corpora and crash artifacts stay under BUILD/.
 set -euo pipefail
 build=${1:-build-fuzz}
@@ -24,6 +25,18 @@ for fuzzer in "${fuzzers[@]}"; do
   case "$kind" in
     ply) cp -n "$root"/data/stanford-bunny/reconstruction/bun_zipper_res4.ply "$corpus"/ ;;
     pcd) cp -n "$root"/data/pcl/bun0.pcd "$root"/data/pcl/bunny.pcd "$corpus"/ ;;
+    obj)  # a valid cube using every corner form, negative indices and a quad
+      printf '%s\n' 'o cube' 'v 0 0 0' 'v 1 0 0' 'v 1 1 0' 'v 0 1 0' 'v 0 0 1' 'v 1 0 1' \
+        'v 1 1 1' 'v 0 1 1' 'vn 0 0 -1' 'vn 0 0 1' 'vn 1 0 0' 'vt 0 0' 'vt 1 0' 'vt 1 1' \
+        'f 1//1 4//1 3//1 2//1' 'f 5/1/2 6/2/2 7/3/2' 'f -4/-3/-2 -2/-1/-2 -1/-1/-2' 'g side' \
+        's 1' 'f 2/1 3/2 7/3' 'f 2 7 6' >"$corpus"/cube.obj ;;
+    scene)
+      # The example scenes; their "file" keys name the small stand-ins scene_fuzz stages in its
+      # own folder (a path with a '/' is skipped by the fuzzer, so the bunny's becomes bun.conf).
+      cp -n "$root"/data/scenes/*.json "$corpus"/
+      sed 's|"[^"]*/bun\.conf"|"bun.conf"|' "$root"/data/scenes/bunny-mirror.json \
+        >"$corpus"/bunny-mirror-local.json
+      ;;
   esac
   if [ -n "${FUZZ_RUNS:-}" ]; then
     budget=(-runs="$FUZZ_RUNS" -seed="${FUZZ_SEED:-1}")

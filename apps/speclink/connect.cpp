@@ -93,7 +93,16 @@ std::string object_name(const World& w, std::uint32_t id) {
 
 nlohmann::json json_vec(const glm::dvec3& v) { return {v.x, v.y, v.z}; }
 
-void check_output(const std::filesystem::path& p, bool force) {
+bool same_file(const std::filesystem::path& a, const std::filesystem::path& b) {
+  std::error_code ea, eb;
+  const std::filesystem::path ca = std::filesystem::weakly_canonical(a, ea);
+  const std::filesystem::path cb = std::filesystem::weakly_canonical(b, eb);
+  return !ea && !eb && ca == cb;
+}
+
+void check_output(const std::filesystem::path& p, const std::filesystem::path& scene, bool force) {
+  if (same_file(p, scene))
+    throw UsageError(p.string() + " is the scene file; choose another output");
   std::error_code ec;
   if (std::filesystem::exists(p, ec) && !force)
     throw Error(p.string() + " exists; pass --force to overwrite");
@@ -123,22 +132,29 @@ int run_connect(Args& args) {
     std::fputs(kUsage.data(), stdout);
     return 0;
   }
-  const std::string scene_path = args.option("--scene");
-  const std::string from = args.option("--from");
-  const std::string to = args.option("--to");
-  const std::string light = args.option("--light");
-  const std::string bounces = args.option("--bounces", "2");
-  const std::string solver = args.option("--solver", "lm");
-  const std::string seeds = args.option("--seeds", "64");
-  const std::string seed = args.option("--seed", "1");
-  const std::string tolerance = args.option("--tolerance", "1e-7");
-  const std::string loss = args.option("--loss", "last");
-  const std::string casters = args.option("--casters");
-  const std::string json_out = args.option("--json");
-  const std::string obj_out = args.option("--obj");
+  // Flags first, so that `--json --force` is a missing value, not an output named "--force".
   const bool no_tir = args.flag("--no-tir");
   const bool force = args.flag("--force");
   const bool quiet = args.flag("--quiet");
+  const auto option = [&args](std::string_view name, std::string_view fallback = "") {
+    std::string v = args.option(name, fallback);
+    if (v.starts_with("--"))
+      throw UsageError(std::string(name) + " needs a value, got the option '" + v + "'");
+    return v;
+  };
+  const std::string scene_path = option("--scene");
+  const std::string from = option("--from");
+  const std::string to = option("--to");
+  const std::string light = option("--light");
+  const std::string bounces = option("--bounces", "2");
+  const std::string solver = option("--solver", "lm");
+  const std::string seeds = option("--seeds", "64");
+  const std::string seed = option("--seed", "1");
+  const std::string tolerance = option("--tolerance", "1e-7");
+  const std::string loss = option("--loss", "last");
+  const std::string casters = option("--casters");
+  const std::string json_out = option("--json");
+  const std::string obj_out = option("--obj");
   if (!args.positionals("connect").empty())
     throw UsageError("unexpected argument (see speclink connect --help)");
   if (scene_path.empty()) throw UsageError("--scene S.json is required\n" + std::string(kUsage));
@@ -147,6 +163,10 @@ int run_connect(Args& args) {
 
   SearchOptions options;
   const glm::dvec3 x0 = parse_point("--from", from);
+  // Checked before the (possibly long) scene load; the light's index against the scene after.
+  const glm::dvec3 to_point = to.empty() ? glm::dvec3(0.0) : parse_point("--to", to);
+  const std::size_t light_index =
+      light.empty() ? 0 : std::size_t(parse_int("--light", light, 0, 1'000'000));
   options.solve.trace.max_events = int(parse_int("--bounces", bounces, 1, 64));
   if (solver == "lm") {
     options.solve.solver = SolverKind::kLm;
@@ -166,8 +186,10 @@ int run_connect(Args& args) {
     throw UsageError("--loss: '" + loss + "' is not last or min");
   }
   options.solve.trace.allow_tir = !no_tir;
-  if (!json_out.empty()) check_output(json_out, force);
-  if (!obj_out.empty()) check_output(obj_out, force);
+  if (!json_out.empty()) check_output(json_out, scene_path, force);
+  if (!obj_out.empty()) check_output(obj_out, scene_path, force);
+  if (!json_out.empty() && !obj_out.empty() && same_file(json_out, obj_out))
+    throw UsageError("--json and --obj name the same file");
 
   const auto t_load = std::chrono::steady_clock::now();
   LoadedScene loaded = load_scene(scene_path);
@@ -180,12 +202,11 @@ int run_connect(Args& args) {
 
   glm::dvec3 target;
   if (!to.empty()) {
-    target = parse_point("--to", to);
+    target = to_point;
   } else {
     const auto& lights = world.lights();
-    std::size_t index = 0;
+    const std::size_t index = light_index;
     if (!light.empty()) {
-      index = std::size_t(parse_int("--light", light, 0, 1'000'000));
       if (index >= lights.size())
         throw UsageError("--light " + light + ": the scene has " + std::to_string(lights.size()) +
                          " light(s)");

@@ -4,7 +4,8 @@
 //   0  1M-point uniformly sampled unit sphere, exact normals, S = I - n n^T
 //   1  the merged Stanford bunny scans (data/stanford-bunny/scans/bun.conf, ~362k points), jet
 //      normals (k = 20) oriented towards the scanners, SplatCloud::from_estimates
-// default SplatOptions. backend 0 = ours, 1 = Embree discs.
+// default SplatOptions. backend 0 = ours on the disks (SplatOptions::Surface::kDisks, the same
+// surface as the baseline), 1 = Embree discs, 2 = ours on the smooth surface (the default).
 //
 //   BM_Build/<cloud>/<backend>        build once (splat radii + overlap lists + BVH); counters
 //                                     build_s, splat_lists_s (ours: the SplatCloud part),
@@ -78,7 +79,7 @@ SplatOptions splat_options() {
 }
 
 struct Bench {
-  std::unique_ptr<Scene> scene[2];
+  std::unique_ptr<Scene> scene[3];
   double build_s[2] = {0, 0};
   double splat_s = 0;
   double bytes_per_splat[2] = {0, 0};
@@ -94,7 +95,9 @@ struct Bench {
     splat_s = seconds_since(t0);
     splats = sc.size();
     const double cloud_bytes = double(sc.memory_bytes());
-    SplatCloud copy = sc;
+    SplatCloud copy = sc, smooth = sc;
+    sc.set_surface(SplatOptions::Surface::kDisks);
+    smooth.set_surface(SplatOptions::Surface::kSmooth);
     auto t1 = Clock::now();  // the copy for the disc baseline is not part of the build
     scene[0] = std::make_unique<Scene>();
     scene[0]->add(std::move(sc));
@@ -107,6 +110,9 @@ struct Bench {
     scene[1]->commit();
     build_s[1] = seconds_since(t2);
     bytes_per_splat[1] = double(scene[1]->embree_memory_bytes()) / double(splats);
+    scene[2] = std::make_unique<Scene>();
+    scene[2]->add(std::move(smooth));
+    scene[2]->commit();
   }
 
   void outside_rays(glm::dvec3 centre, double radius, std::uint64_t seed) {
@@ -217,8 +223,9 @@ Bench& bench(int cloud) {
 }
 
 const char* label(int cloud, int backend) {
-  static const char* names[2][2] = {{"sphere ours", "sphere embree_discs"},
-                                    {"bunny ours", "bunny embree_discs"}};
+  static const char* names[2][3] = {
+      {"sphere ours_disks", "sphere embree_discs", "sphere ours_smooth"},
+      {"bunny ours_disks", "bunny embree_discs", "bunny ours_smooth"}};
   return names[cloud][backend];
 }
 
@@ -273,7 +280,7 @@ void BM_ClosestHit(benchmark::State& bm) {
   bm.SetLabel(label(int(bm.range(0)), b));
 }
 BENCHMARK(BM_ClosestHit)
-    ->ArgsProduct({{0, 1}, {0, 1}, {1, 2}})
+    ->ArgsProduct({{0, 1}, {0, 1, 2}, {1, 2}})
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 

@@ -135,36 +135,78 @@ TEST_F(SplatSphere, SceneMatchesBruteForce) {
   }
 }
 
-TEST_F(SplatSphere, NormalIsContinuousAcrossSplatBoundaries) {
+TEST_F(SplatSphere, NormalAndHitPointAreContinuousAcrossSplatBoundaries) {
   // Sweep parallel rays across the sphere in tiny steps: the splat that is hit changes many
-  // times; the blended normal must not jump like the per-splat (faceted) normal does.
+  // times. On the disks themselves the per-splat normal jumps by ~ radius / R and the hit point
+  // by ~ radius^2 / (2 R) where the nearest disk changes; on the smooth surface neither jumps.
+  SplatOptions disk_options;
+  disk_options.surface = SplatOptions::Surface::kDisks;
+  Scene disks;
+  disks.add(sphere_splats(20000, 21, disk_options), 3);
+  disks.commit();
   Rng rng(25);
-  double max_blend = 0, max_facet = 0;
+  double max_blend = 0, max_facet = 0, max_step_smooth = 0, max_step_disks = 0;
   int switches = 0;
+  const double step = 2e-4;
   for (int line = 0; line < 20; ++line) {
     const glm::dvec3 d = rng.unit();
     const glm::dvec3 a = test::tangent_of(d, rng.unit()), b = glm::cross(d, a);
     const double y = rng.uniform(-0.5, 0.5);
-    std::optional<HitRecord> prev;
-    const double step = 2e-4;
+    std::optional<HitRecord> prev, prev_disk;
     for (double x = -0.6; x <= 0.6; x += step) {
-      const std::optional<HitRecord> hit = scene_->intersect({-3.0 * d + x * a + y * b, d});
+      const Ray ray{-3.0 * d + x * a + y * b, d};
+      const std::optional<HitRecord> hit = scene_->intersect(ray);
+      const std::optional<HitRecord> disk = disks.intersect(ray);
       ASSERT_TRUE(hit);
+      ASSERT_TRUE(disk);
       if (prev) {
         max_blend = std::max(max_blend, glm::length(hit->ns - prev->ns));
-        max_facet = std::max(max_facet, glm::length(hit->ng - prev->ng));
+        max_facet = std::max(max_facet, glm::length(disk->ng - prev_disk->ng));
+        max_step_smooth = std::max(max_step_smooth, glm::length(hit->p - prev->p));
+        max_step_disks = std::max(max_step_disks, glm::length(disk->p - prev_disk->p));
         switches += hit->prim_id != prev->prim_id;
       }
       prev = hit;
+      prev_disk = disk;
     }
   }
   EXPECT_GT(switches, 1000);
-  EXPECT_GT(max_facet, 0.02);  // the disks' own normals jump by ~ radius / R
-  // The smooth field changes by ~ step / R between samples, plus the small jump of the hit
-  // point between overlapping planes.
-  std::printf("max normal jump between rays 2e-4 apart: blended %.2e, per-splat %.2e\n", max_blend,
-              max_facet);
+  EXPECT_GT(max_facet, 0.02);
+  std::printf("max jump between rays 2e-4 apart: normal blended %.2e / per-disk %.2e; hit point "
+              "smooth %.2e / disks %.2e\n",
+              max_blend, max_facet, max_step_smooth, max_step_disks);
+  // The smooth field changes by ~ step / R between samples.
   EXPECT_LT(max_blend, 0.03 * max_facet) << max_blend << " " << max_facet;
+  // Hit points move by step / cos(incidence) <= 1.6 step here; the disks' jump more.
+  EXPECT_LT(max_step_smooth, 1.7 * step);
+  EXPECT_GT(max_step_disks, 2.0 * step);
+}
+
+TEST_F(SplatSphere, SmoothSurfaceIsSecondOrderCloseToTheSphere) {
+  // Hits on the blended quadrics lie much closer to the sampled sphere than the disks do.
+  SplatOptions disk_options;
+  disk_options.surface = SplatOptions::Surface::kDisks;
+  Scene disks;
+  disks.add(sphere_splats(20000, 21, disk_options), 3);
+  disks.commit();
+  Rng rng(26);
+  double smooth_max = 0, disk_max = 0;
+  for (int k = 0; k < 2000; ++k) {
+    const glm::dvec3 o = rng.unit() * 3.0;
+    // Aimed inside the ball (|box corner| = 0.87): incidence cosines >= 0.5, no grazing rays
+    // (those may cross a disk's rim outside the smooth surface; see SplatCloud::surface_hit).
+    const Ray ray{o, glm::normalize(rng.box(0.5) - o)};
+    const auto s = scene_->intersect(ray);
+    const auto d = disks.intersect(ray);
+    ASSERT_TRUE(s) << k;
+    ASSERT_TRUE(d) << k;
+    smooth_max = std::max(smooth_max, std::abs(glm::length(s->p) - 1.0));
+    disk_max = std::max(disk_max, std::abs(glm::length(d->p) - 1.0));
+    // ng is the smooth surface's normal there: close to the sphere's.
+    EXPECT_GT(glm::dot(s->ng, glm::normalize(s->p)), 1.0 - 1e-6);
+  }
+  std::printf("max distance to the sphere: smooth %.2e, disks %.2e\n", smooth_max, disk_max);
+  EXPECT_LT(smooth_max, 0.1 * disk_max);
 }
 
 TEST_F(SplatSphere, RaysLeavingTheSurfaceDoNotSelfHit) {

@@ -4,10 +4,12 @@
 #include "speclink/io/scene_file.h"
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <map>
 #include <random>
@@ -221,7 +223,7 @@ struct BallHits {
   std::size_t hits = 0, outward = 0;
   double mean_angle = 0.0, max_angle = 0.0;  // ng against the exact normal at the splat centre
 };
-BallHits shoot_at_ball(const World& w, const std::vector<glm::dvec3>& centres) {
+BallHits shoot_at_ball(const World& w) {
   std::mt19937 gen(7);
   std::normal_distribution<double> g;
   const glm::dvec3 c(0, 0, 1);
@@ -233,7 +235,7 @@ BallHits shoot_at_ball(const World& w, const std::vector<glm::dvec3>& centres) {
     if (!hit || hit->object_id != 0) continue;
     ++out.hits;
     out.outward += glm::dot(hit->ng, hit->p - c) > 0.0;
-    const glm::dvec3 truth = glm::normalize(centres.at(hit->prim_id) - c);
+    const glm::dvec3 truth = glm::normalize(hit->p - c);
     const double a = std::acos(std::clamp(glm::dot(hit->ng, truth), -1.0, 1.0));
     out.mean_angle += a;
     out.max_angle = std::max(out.max_angle, a);
@@ -248,8 +250,7 @@ TEST(SceneFile, EstimatedCloudNormalsAreOutward) {
   EXPECT_TRUE(log_mentions(s, "orient outward"));
   PointCloud file = read_cloud(scenes_dir() / "sphere-cloud.ply");
   ASSERT_FALSE(file.has_normals());
-  for (glm::dvec3& p : file.positions) p += glm::dvec3(0, 0, 1);
-  const BallHits h = shoot_at_ball(s.world, file.positions);
+  const BallHits h = shoot_at_ball(s.world);
   ASSERT_GT(h.hits, 10000u);
   EXPECT_GT(double(h.outward) / double(h.hits), 0.999);
   EXPECT_LT(h.mean_angle, 2e-3);
@@ -259,7 +260,12 @@ TEST(SceneFile, EstimatedCloudNormalsAreOutward) {
 }
 
 TEST(SceneFile, FileNormalsAreUsedAsTheyAre) {
-  const LoadedScene s = load_scene(scenes_dir() / "glass-sphere-cloud-normals.json");
+  // On the disks themselves (not the smooth surface, whose normal blends the neighbours) the
+  // geometric normal of a hit is its splat's normal.
+  std::ifstream json_file(scenes_dir() / "glass-sphere-cloud-normals.json");
+  nlohmann::json j = nlohmann::json::parse(json_file);
+  j["objects"][0]["splats"] = {{"surface", "disks"}};
+  const LoadedScene s = load_scene_string(j.dump(), scenes_dir(), "glass-sphere-cloud-normals");
   EXPECT_TRUE(log_mentions(s, "normals from file"));
   EXPECT_FALSE(log_mentions(s, "normals estimated"));
   PointCloud file = read_cloud(scenes_dir() / "sphere-cloud-normals.ply");

@@ -156,7 +156,7 @@ Connection solve_connection(const SpecularTracer& tracer, const glm::dvec3& x0,
     }
     // A stationary point with |r| > tol: r is (numerically) orthogonal to both columns of J,
     // the reachable surface's closest point to s (a fold of the caustic, typically).
-    if (std::hypot(ne.g0, ne.g1) <= 1e-9 * std::sqrt(2.0 * trace2) * std::sqrt(cur.loss)) {
+    if (std::sqrt(ne.g0 * ne.g0 + ne.g1 * ne.g1) <= 1e-9 * std::sqrt(2.0 * trace2) * std::sqrt(cur.loss)) {
       status = SolveStatus::kLocalMinimum;
       break;
     }
@@ -173,8 +173,8 @@ Connection solve_connection(const SpecularTracer& tracer, const glm::dvec3& x0,
       const bool has_gn = det > 1e-24 * trace2 * trace2;
       const double n0 = has_gn ? -(ne.a11 * ne.g0 - ne.a01 * ne.g1) / det : c0;
       const double n1 = has_gn ? -(ne.a00 * ne.g1 - ne.a01 * ne.g0) / det : c1;
-      const double cauchy_len = std::hypot(c0, c1);
-      if (std::hypot(n0, n1) <= radius) {
+      const double cauchy_len = std::sqrt(c0 * c0 + c1 * c1);
+      if (std::sqrt(n0 * n0 + n1 * n1) <= radius) {
         d0 = n0, d1 = n1;
       } else if (cauchy_len >= radius || !has_gn) {
         d0 = c0 * radius / cauchy_len, d1 = c1 * radius / cauchy_len;
@@ -189,13 +189,13 @@ Connection solve_connection(const SpecularTracer& tracer, const glm::dvec3& x0,
     } else {
       d0 = -beta * 2.0 * ne.g0 * inv_scale2;
       d1 = -beta * 2.0 * ne.g1 * inv_scale2;
-      const double gd_len = std::hypot(d0, d1);
+      const double gd_len = std::sqrt(d0 * d0 + d1 * d1);
       if (gd_len > options.max_step) {
         d0 *= options.max_step / gd_len;
         d1 *= options.max_step / gd_len;
       }
     }
-    const double step = std::hypot(d0, d1);
+    const double step = std::sqrt(d0 * d0 + d1 * d1);
     const glm::dvec3 v_trial = step_direction(v, d0, d1);
     tracer.trace(x0, centred_direction(v_trial), target, options.trace, trial);
     c.ray_casts += trial.ray_casts;

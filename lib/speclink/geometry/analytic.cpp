@@ -49,6 +49,11 @@ AnalyticShape::AnalyticShape(Kind kind, const glm::dmat3& linear, const glm::dve
     throw std::invalid_argument("AnalyticShape: singular or non-finite transform");
   inv_linear_ = glm::inverse(linear);
   normal_matrix_ = glm::transpose(inv_linear_);
+  // A^-T H_f A^-1, constant for every kind (f is at most quadratic).
+  glm::dmat3 hess(0.0);
+  if (kind_ == Kind::kSphere) hess = glm::dmat3(2.0);
+  if (kind_ == Kind::kCylinder) hess[0][0] = hess[1][1] = 2.0;
+  world_hessian_ = normal_matrix_ * hess * inv_linear_;
 }
 
 AnalyticShape AnalyticShape::sphere(const glm::dvec3& centre, double radius) {
@@ -136,15 +141,12 @@ bool AnalyticShape::occluded(const Ray& ray) const { return intersect(ray).has_v
 void AnalyticShape::normal_and_shape(const glm::dvec3& p, glm::dvec3& n, glm::dmat3& dn_dp) const {
   const glm::dvec3 y = inv_linear_ * (p - offset_);
   glm::dvec3 grad(0.0, 0.0, 1.0);
-  glm::dmat3 hess(0.0);
   switch (kind_) {
     case Kind::kSphere:
       grad = 2.0 * y;
-      hess = glm::dmat3(2.0);
       break;
     case Kind::kCylinder:
       grad = {2.0 * y.x, 2.0 * y.y, 0.0};
-      hess[0][0] = hess[1][1] = 2.0;
       break;
     case Kind::kQuad:
     case Kind::kDisk:
@@ -158,7 +160,18 @@ void AnalyticShape::normal_and_shape(const glm::dvec3& p, glm::dvec3& n, glm::dm
     return;
   }
   n = big_n / len;
-  dn_dp = tangent_shape_operator(normal_matrix_ * hess * inv_linear_, len, n, n);
+  if (kind_ == Kind::kQuad || kind_ == Kind::kDisk) {
+    dn_dp = glm::dmat3(0.0);
+    return;
+  }
+  // P H P / len with P = I - n n^T, expanded: H - n (n^T H) - (H n) n^T + (n^T H n) n n^T.
+  const glm::dmat3& h = world_hessian_;  // symmetric
+  const glm::dvec3 hn = h * n;
+  const double nhn = glm::dot(n, hn);
+  const double inv = 1.0 / len;
+  for (int c = 0; c < 3; ++c)
+    for (int r = 0; r < 3; ++r)
+      dn_dp[c][r] = (h[c][r] - n[r] * hn[c] - hn[r] * n[c] + nhn * n[r] * n[c]) * inv;
 }
 
 Aabb AnalyticShape::bounds() const {

@@ -66,6 +66,7 @@ class AnalyticShape {
   glm::dmat3 linear_;         // A
   glm::dmat3 inv_linear_;     // A^-1
   glm::dmat3 normal_matrix_;  // A^-T
+  glm::dmat3 world_hessian_;  // A^-T H_f A^-1
   glm::dvec3 offset_;         // b
 };
 

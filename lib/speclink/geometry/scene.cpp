@@ -339,8 +339,7 @@ struct Scene::Impl {
         break;
       }
       case Backend::kSplats: {
-        hit.t = lane.t;
-        m.splats[object.index]->shade(prim, ray.origin + lane.t * ray.dir, hit);
+        m.splats[object.index]->surface_hit(prim, ray, lane.t, hit);
         break;
       }
       case Backend::kDiscs: {

@@ -59,6 +59,7 @@ SplatCloud SplatCloud::build(std::span<const glm::dvec3> centres,
     throw std::invalid_argument("SplatCloud: need k >= 1 and radius_scale > 0");
   if (centres.size() < 2) throw std::invalid_argument("SplatCloud: need at least 2 points");
   SplatCloud cloud;
+  cloud.surface_ = options.surface;
   cloud.splats_ = make_splats(centres, normals, shapes);
   cloud.sort_spatially();
   std::vector<glm::dvec3> sorted(cloud.size());
@@ -267,29 +268,31 @@ SplatCloud::FloatRay SplatCloud::float_ray(const Ray& ray) const {
   return r;
 }
 
-void SplatCloud::shade(std::size_t i, const glm::dvec3& x, HitRecord& hit) const {
-  const Splat& si = splats_[i];
+void SplatCloud::blend(std::size_t i, const glm::dvec3& x, Blend& b) const {
   const std::span<const std::uint32_t> row = overlaps(i);
   // Independent cache misses first (the lists of random hits are rarely cached).
   for (std::uint32_t j : row) __builtin_prefetch(&hot_[j]);
-  hit.prim_id = source_[i];
-  hit.p = x;
-  hit.ng = glm::normalize(glm::dvec3(si.normal));
-  glm::dvec3 big_n(0.0);
-  glm::dmat3 jac(0.0);
+  b = Blend{};
   auto add = [&](const Splat& s) {
-    const glm::dvec3 d = x - s.centre;
+    const glm::dvec3 e = x - s.centre;
     const double r2 = double(s.radius) * double(s.radius);
-    const double q = 1.0 - glm::dot(d, d) / r2;
+    const double q = 1.0 - glm::dot(e, e) / r2;
     if (!(q > 0.0)) return;
     const double w = q * q;
-    const glm::dvec3 grad_w = (-4.0 * q / r2) * d;
+    const glm::dvec3 grad_w = (-4.0 * q / r2) * e;
     const glm::dmat3 shape = shape_matrix(s.shape);
-    const glm::dvec3 field = glm::dvec3(s.normal) + shape * d;
-    big_n += w * field;
-    jac += glm::outerProduct(field, grad_w) + w * shape;
+    const glm::dvec3 n(s.normal);
+    const glm::dvec3 se = shape * e;
+    const glm::dvec3 field = n + se;  // n_j(x), also grad d_j
+    const double d = glm::dot(n, e) + 0.5 * glm::dot(e, se);
+    b.w += w;
+    b.wd += w * d;
+    b.grad_w += grad_w;
+    b.grad_wd += w * field + d * grad_w;
+    b.big_n += w * field;
+    b.jac += glm::outerProduct(field, grad_w) + w * shape;
   };
-  add(si);
+  add(splats_[i]);
   // Float pre-filter: skips only splats whose ball certainly misses x (those add nothing), so
   // the blend is bit-identical to testing every overlap in double.
   const glm::dvec3 xo = x - origin_;
@@ -303,6 +306,16 @@ void SplatCloud::shade(std::size_t i, const glm::dvec3& x, HitRecord& hit) const
     if (glm::dot(d, d) > lim * lim * (1.0f + 1e-5f)) continue;
     add(splats_[j]);
   }
+}
+
+void SplatCloud::shade_blend(std::size_t i, const glm::dvec3& x, const Blend& b,
+                             const glm::dvec3* ng, HitRecord& hit) const {
+  const Splat& si = splats_[i];
+  hit.prim_id = source_[i];
+  hit.p = x;
+  hit.ng = ng ? *ng : glm::normalize(glm::dvec3(si.normal));
+  glm::dvec3 big_n = b.big_n;
+  glm::dmat3 jac = b.jac;
   double len = glm::length(big_n);
   if (!(len > 1e-200)) {  // x on the rim of an isolated splat: its own field
     const glm::dmat3 shape = shape_matrix(si.shape);
@@ -312,6 +325,59 @@ void SplatCloud::shade(std::size_t i, const glm::dvec3& x, HitRecord& hit) const
   }
   hit.ns = big_n / len;
   hit.dn_dp = tangent_shape_operator(jac, len, hit.ns, hit.ng);
+}
+
+void SplatCloud::shade(std::size_t i, const glm::dvec3& x, HitRecord& hit) const {
+  Blend b;
+  blend(i, x, b);
+  shade_blend(i, x, b, nullptr, hit);
+}
+
+void SplatCloud::surface_hit(std::size_t i, const Ray& ray, double t, HitRecord& hit) const {
+  Blend b;
+  const glm::dvec3 x_disk = ray.origin + t * ray.dir;
+  if (surface_ == SplatOptions::Surface::kDisks) {
+    blend(i, x_disk, b);
+    hit.t = t;
+    shade_blend(i, x_disk, b, nullptr, hit);
+    return;
+  }
+  const double r = double(splats_[i].radius);
+  const double dir_len = glm::length(ray.dir);
+  // Converged when f is at the rounding level of the coordinates or 1e-13 of the splat size.
+  const double f_tol = std::max(1e-13 * r, 8e-16 * std::max({std::abs(x_disk.x),
+                                                             std::abs(x_disk.y),
+                                                             std::abs(x_disk.z)}));
+  double tk = t;
+  glm::dvec3 x = x_disk;
+  bool ok = false;
+  glm::dvec3 grad(0.0);
+  for (int it = 0; it < 6; ++it) {
+    blend(i, x, b);
+    if (!(b.w > 0.0)) break;
+    const double f = b.wd / b.w;
+    grad = (b.grad_wd - f * b.grad_w) / b.w;
+    if (std::abs(f) <= f_tol) {
+      ok = true;
+      break;
+    }
+    const double slope = glm::dot(grad, ray.dir);
+    // Nearly tangent rays: the root is ill-conditioned; keep the disk hit.
+    if (!(std::abs(slope) > 1e-3 * glm::length(grad) * dir_len)) break;
+    tk -= f / slope;
+    x = ray.origin + tk * ray.dir;
+    if (!(glm::length(x - x_disk) <= r)) break;
+  }
+  const double glen = glm::length(grad);
+  if (!ok || !(glen > 0.0) || !(tk > ray.tnear && tk < ray.tfar)) {
+    blend(i, x_disk, b);
+    hit.t = t;
+    shade_blend(i, x_disk, b, nullptr, hit);
+    return;
+  }
+  const glm::dvec3 ng = grad / glen;
+  hit.t = tk;
+  shade_blend(i, x, b, &ng, hit);
 }
 
 std::optional<HitRecord> SplatCloud::intersect_brute_force(const Ray& ray) const {
@@ -325,8 +391,7 @@ std::optional<HitRecord> SplatCloud::intersect_brute_force(const Ray& ray) const
   }
   if (best == size()) return std::nullopt;
   HitRecord hit;
-  hit.t = r.tfar;
-  shade(best, ray.origin + r.tfar * ray.dir, hit);
+  surface_hit(best, ray, r.tfar, hit);
   return hit;
 }
 

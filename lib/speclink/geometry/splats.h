@@ -52,6 +52,14 @@ struct SplatOptions {
   // A stray scan point far from the surface would otherwise get a disk the size of the object,
   // overlapping (and thickening the sheet of) everything.
   double max_radius_ratio = 3.0;
+  // The surface rays hit. kSmooth (default): the zero set of f(x) = sum_j w_j d_j(x) / sum_j w_j,
+  // d_j the signed distance to splat j's osculating quadric n_j.(x - p_j) + (x - p_j)^T S_j
+  // (x - p_j) / 2, found by Newton's method from the disk hit: continuous (C1) across splats,
+  // second-order accurate, ng = grad f / |grad f| (what the connection solver differentiates).
+  // kDisks: the flat disks themselves (faster; hit points jump between overlapping disks by
+  // about r^2 curvature / 2, which breaks specular connections on coarse clouds).
+  enum class Surface : std::uint8_t { kSmooth, kDisks };
+  Surface surface = Surface::kSmooth;
 };
 
 class SplatCloud {
@@ -174,6 +182,13 @@ class SplatCloud {
   }
   // Fills p = x, ng = n_i, ns, dn_dp and prim_id = source(i) for a point x on disk i.
   void shade(std::size_t i, const glm::dvec3& x, HitRecord& hit) const;
+  // The hit of `ray` on the cloud's surface (SplatOptions::surface) given its crossing of disk i
+  // at t: t, p, ng, ns, dn_dp and prim_id. kDisks: shade(i, o + t d). kSmooth: Newton steps on
+  // f(o + t d) = 0 from t (at most 6; falls back to the disk hit if they leave the disk's
+  // neighbourhood or the ray is tangent to the surface).
+  void surface_hit(std::size_t i, const Ray& ray, double t, HitRecord& hit) const;
+  SplatOptions::Surface surface() const { return surface_; }
+  void set_surface(SplatOptions::Surface s) { surface_ = s; }
   // Nearest valid hit over all splats, shaded (reference for tests; the Scene uses Embree).
   std::optional<HitRecord> intersect_brute_force(const Ray& ray) const;
 
@@ -189,7 +204,21 @@ class SplatCloud {
   std::vector<std::uint32_t> overlap_offset_{0};
   std::vector<std::uint32_t> overlap_index_;
   std::vector<std::uint32_t> source_;
+  // Sums over the splats whose ball contains x (splat i's overlap list): the normal field blend
+  // and the implicit function f and its gradient.
+  struct Blend {
+    double w = 0.0, wd = 0.0;          // sum w_j, sum w_j d_j
+    glm::dvec3 grad_w{0.0};            // sum grad w_j
+    glm::dvec3 grad_wd{0.0};           // sum grad (w_j d_j)
+    glm::dvec3 big_n{0.0};             // sum w_j n_j(x)
+    glm::dmat3 jac{0.0};               // d big_n / dx
+  };
+  void blend(std::size_t i, const glm::dvec3& x, Blend& b) const;
+  void shade_blend(std::size_t i, const glm::dvec3& x, const Blend& b, const glm::dvec3* ng,
+                   HitRecord& hit) const;
+
   glm::dvec3 origin_{0.0};
+  SplatOptions::Surface surface_ = SplatOptions::Surface::kSmooth;
   float extent_ = 0.0f;  // max |c - origin| over the centres, per coordinate
 };
 

@@ -611,7 +611,17 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
   }
   SplatOptions splat_options;
   if (const auto sp = o.get("splats")) {
-    sp->object({"k", "radius_scale"});
+    sp->object({"k", "radius_scale", "surface"});
+    if (const auto sf = sp->get("surface")) {
+      const std::string v = sf->string();
+      if (v == "smooth") {
+        splat_options.surface = SplatOptions::Surface::kSmooth;
+      } else if (v == "disks") {
+        splat_options.surface = SplatOptions::Surface::kDisks;
+      } else {
+        sf->fail("expected \"smooth\" or \"disks\", got " + show(sf->json()));
+      }
+    }
     if (const auto kk = sp->get("k")) splat_options.k = int(kk->integer(1, 256));
     if (const auto rs = sp->get("radius_scale")) {
       splat_options.radius_scale = rs->positive();
@@ -697,8 +707,10 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
   text += "), " + normals_text + ", " + orient_text;
   if (without) text += strf(", %zu without a normal", without);
   if (counts[4]) text += strf(", %zu without curvature", counts[4]);
-  text += strf(", %zu splats (k %d, radius_scale %g) in %.3f s", count, splat_options.k,
-               splat_options.radius_scale, seconds_since(start));
+  text += strf(", %zu splats (k %d, radius_scale %g, %s surface) in %.3f s", count,
+               splat_options.k, splat_options.radius_scale,
+               splat_options.surface == SplatOptions::Surface::kSmooth ? "smooth" : "disks",
+               seconds_since(start));
   return text;
 }
 
