@@ -47,7 +47,8 @@ sanitize: setup
 	cd $(ASAN_DIR) && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
 	  ctest --output-on-failure -j $(JOBS)
 
-# libFuzzer targets for the PLY and PCD readers, run briefly over the broken-file corpus.
+# libFuzzer targets for the PLY, PCD and OBJ readers and the scene loader, run briefly over
+# the broken-file corpus.
 fuzz: setup
 	@[ -f $(FUZZ_DIR)/build.ninja ] || CC=clang CXX=clang++ cmake -S . -B $(FUZZ_DIR) -G Ninja \
 	  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSPECLINK_FUZZ=ON -DSPECLINK_BUILD_TESTS=OFF \

@@ -32,10 +32,13 @@ for fuzzer in "${fuzzers[@]}"; do
         's 1' 'f 2/1 3/2 7/3' 'f 2 7 6' >"$corpus"/cube.obj ;;
     scene)
       # The example scenes; their "file" keys name the small stand-ins scene_fuzz stages in its
-      # own folder (a path with a '/' is skipped by the fuzzer, so the bunny's becomes bun.conf).
+      # own folder (a path with a '/' is skipped by the fuzzer, so the bunny's becomes bun.conf,
+      # whose stand-in scan has no sensor: also oriented outward).
       cp -n "$root"/data/scenes/*.json "$corpus"/
       sed 's|"[^"]*/bun\.conf"|"bun.conf"|' "$root"/data/scenes/bunny-mirror.json \
         >"$corpus"/bunny-mirror-local.json
+      sed 's|"sensor"|"outward"|' "$corpus"/bunny-mirror-local.json \
+        >"$corpus"/bunny-mirror-outward.json
       ;;
   esac
   if [ -n "${FUZZ_RUNS:-}" ]; then

@@ -26,6 +26,10 @@ std::string Args::option(std::string_view name, std::string_view fallback) {
       if (it + 1 == items_.end())
         throw UsageError("option " + std::string(name) + " needs a value");
       std::string value = *(it + 1);
+      // "--out --force" is a forgotten value, not a file named "--force".
+      if (value.starts_with("--"))
+        throw UsageError("option " + std::string(name) + " needs a value, got the option '" +
+                         value + "'");
       items_.erase(it, it + 2);
       return value;
     }

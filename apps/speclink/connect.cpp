@@ -264,9 +264,9 @@ int run_connect(Args& args) {
       std::printf("  vertex (%.9g, %.9g, %.9g) on %s, normal (%.6f, %.6f, %.6f)\n", v.p.x, v.p.y,
                   v.p.z, object_name(world, v.object_id).c_str(), v.n.x, v.n.y, v.n.z);
     std::printf(
-        "  residual %.3g (%.2g of the scene size), %d iterations, geometry term "
+        "  residual %.3g (%.2g of the scene size), %d iterations (%d traces), geometry term "
         "1/|det J_perp| = %.6g per steradian\n",
-        c.residual, c.residual / c.length_scale, c.iterations, g);
+        c.residual, c.residual / c.length_scale, c.iterations, c.evaluations, g);
     nlohmann::json jv = nlohmann::json::array();
     for (const PathVertex& v : c.vertices)
       jv.push_back({{"position", json_vec(v.p)},
@@ -281,6 +281,7 @@ int run_connect(Args& args) {
                            {"residual", c.residual},
                            {"residual_relative", c.residual / c.length_scale},
                            {"iterations", c.iterations},
+                           {"evaluations", c.evaluations},
                            {"found", sol.found},
                            {"jacobian_det", c.jacobian_det},
                            {"final_direction", json_vec(c.final_dir)}});
@@ -312,6 +313,7 @@ int run_connect(Args& args) {
                                 {"seeds_on_caster", st.seeds_on_caster},
                                 {"converged", st.converged},
                                 {"iterations", st.iterations},
+                                {"evaluations", st.evaluations},
                                 {"ray_casts", st.ray_casts},
                                 {"seconds", st.seconds}}},
                               {"solutions", j_solutions}};

@@ -1,10 +1,10 @@
 // The connection solvers side by side (issue 5): for each scene (glass sphere, mirror ring,
 // glass layer on a mirror, plus two hard variants) in each representation (analytic, mesh,
 // point cloud), random seeds aimed at the casters are solved by lm and by the thesis's gd
-// (at two step caps), single-threaded. Reports success among seeds whose path reaches a caster,
-// median / 95th-percentile iterations, microseconds per successful solve, final residuals, and
-// how far the point-cloud and mesh solutions lie from the analytic ones. Writes
-// connect.csv, connect.md and (with matplotlib) connect.png.
+// (at three step caps: 0.1 as in the thesis, 1 and 10), single-threaded. Reports success among
+// seeds whose path reaches a caster, median / 95th-percentile iterations, microseconds per
+// successful solve, final residuals, and how far the point-cloud and mesh solutions lie from the
+// analytic ones. Writes connect.csv, connect.md and (with matplotlib) connect.png.
 //
 // Not a Google Benchmark program (each row is a sweep, not a kernel); it accepts and ignores
 // --benchmark_* flags so that scripts/run_benchmarks.sh can run it with the others.
@@ -37,7 +37,8 @@ struct Row {
   std::string scene, rep, solver;
   int seeds = 0, valid = 0, converged = 0;
   double success = 0.0;
-  int median_it = 0, p95_it = 0;
+  int median_it = 0, p95_it = 0;      // iterations (steps taken)
+  int median_eval = 0, p95_eval = 0;  // evaluations (traces after the seed's)
   double us_per_success = 0.0, us_per_solve = 0.0;
   double median_residual = 0.0, max_residual = 0.0;  // relative to the length scale
   int solutions = 0;
@@ -77,7 +78,7 @@ Run run(const ConnectScene& s, SolveOptions options, const std::string& solver_n
   row.rep = s.name.substr(s.name.find('/') + 1);
   row.solver = solver_name;
   row.seeds = seeds;
-  std::vector<int> its;
+  std::vector<int> its, evals;
   std::vector<double> residuals;
   std::vector<Connection> results;
   results.reserve(seeds);
@@ -97,6 +98,7 @@ Run run(const ConnectScene& s, SolveOptions options, const std::string& solver_n
     if (!c.converged()) continue;
     ++row.converged;
     its.push_back(c.iterations);
+    evals.push_back(c.evaluations);
     residuals.push_back(c.residual / c.length_scale);
     bool merged = false;
     for (Solution& sol : out.solutions)
@@ -110,6 +112,8 @@ Run run(const ConnectScene& s, SolveOptions options, const std::string& solver_n
   row.success = row.valid ? double(row.converged) / row.valid : 0.0;
   row.median_it = percentile(its, 0.5);
   row.p95_it = percentile(its, 0.95);
+  row.median_eval = percentile(evals, 0.5);
+  row.p95_eval = percentile(evals, 0.95);
   row.us_per_solve = 1e6 * seconds / seeds;
   row.us_per_success = row.converged ? 1e6 * seconds / row.converged : 0.0;
   row.median_residual = median(residuals);
@@ -169,8 +173,9 @@ int main_impl(int argc, char** argv) {
     } else if (a.starts_with("--benchmark")) {
       // Google Benchmark flags from scripts/run_benchmarks.sh: not ours.
     } else {
-      std::fprintf(stderr,
-                   "usage: connect_bench [--out DIR] [--seeds N] [--gd-seeds N] [--quick] [--only NAME]\n");
+      std::fprintf(
+          stderr,
+          "usage: connect_bench [--out DIR] [--seeds N] [--gd-seeds N] [--quick] [--only NAME]\n");
       return 2;
     }
   }
@@ -216,6 +221,7 @@ int main_impl(int argc, char** argv) {
         int seeds;
       };
       for (const Config& cfg : {Config{"lm", SolverKind::kLm, 1.0, seeds},
+                                Config{"gd(beta_max=0.1)", SolverKind::kGd, 0.1, gd_seeds},
                                 Config{"gd(beta_max=1)", SolverKind::kGd, 1.0, gd_seeds},
                                 Config{"gd(beta_max=10)", SolverKind::kGd, 10.0, gd_seeds}}) {
         SolveOptions o;
@@ -243,22 +249,24 @@ int main_impl(int argc, char** argv) {
 
   std::ofstream csv(out_dir / "connect.csv");
   csv << "scene,representation,solver,seeds,valid_seeds,converged,success_rate,median_iterations,"
-         "p95_iterations,us_per_success,us_per_solve,median_residual_rel,max_residual_rel,"
+         "p95_iterations,median_evaluations,p95_evaluations,us_per_success,us_per_solve,median_"
+         "residual_rel,max_residual_rel,"
          "solutions,vertex_dist_median,vertex_dist_max,splat_spacing,build_seconds\n";
   for (const Row& r : rows) {
     char line[512];
     std::snprintf(line, sizeof line,
-                  "%s,%s,%s,%d,%d,%d,%.4f,%d,%d,%.3f,%.3f,%.3e,%.3e,%d,%.3e,%.3e,%.3e,%.3f\n",
+                  "%s,%s,%s,%d,%d,%d,%.4f,%d,%d,%d,%d,%.3f,%.3f,%.3e,%.3e,%d,%.3e,%.3e,%.3e,%.3f\n",
                   r.scene.c_str(), r.rep.c_str(), r.solver.c_str(), r.seeds, r.valid, r.converged,
-                  r.success, r.median_it, r.p95_it, r.us_per_success, r.us_per_solve,
-                  r.median_residual, r.max_residual, r.solutions, r.vertex_dist_median,
-                  r.vertex_dist_max, r.spacing, r.build_seconds);
+                  r.success, r.median_it, r.p95_it, r.median_eval, r.p95_eval, r.us_per_success,
+                  r.us_per_solve, r.median_residual, r.max_residual, r.solutions,
+                  r.vertex_dist_median, r.vertex_dist_max, r.spacing, r.build_seconds);
     csv << line;
   }
   csv.close();
   std::ofstream md(out_dir / "connect.md");
-  md << "| scene | repr. | solver | success | median it | p95 it | us / success | solves/s | "
-        "residual (rel.) | solutions | vertex dist. to analytic (median / max) |\n"
+  md << "| scene | repr. | solver | success | iterations median / p95 | traces median / p95 | "
+        "us / success | solves/s | residual (rel.) | solutions | vertex dist. to analytic "
+        "(median / max) |\n"
         "|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const Row& r : rows) {
     char line[512];
@@ -268,12 +276,36 @@ int main_impl(int argc, char** argv) {
                     r.spacing > 0
                         ? (" (spacing " + std::to_string(r.spacing).substr(0, 6) + ")").c_str()
                         : "");
+    std::snprintf(
+        line, sizeof line,
+        "| %s | %s | %s | %.1f%% (%d/%d) | %d / %d | %d / %d | %.2f | %.0f | %.1e | %d | %s |\n",
+        r.scene.c_str(), r.rep.c_str(), r.solver.c_str(), 100.0 * r.success, r.converged, r.valid,
+        r.median_it, r.p95_it, r.median_eval, r.p95_eval, r.us_per_success,
+        r.us_per_success > 0 ? 1e6 / r.us_per_success : 0.0, r.median_residual, r.solutions, dist);
+    md << line;
+  }
+  // The issue's targets, checked on this run.
+  md << "\n## Targets\n\n";
+  for (const Row& lm : rows) {
+    if (lm.solver != "lm") continue;
+    std::string gd_part;
+    for (const Row& gd : rows) {
+      if (gd.scene != lm.scene || gd.rep != lm.rep || gd.solver == "lm" || gd.median_it <= 0)
+        continue;
+      char buf[160];
+      std::snprintf(buf, sizeof buf, "%s%s %.1fx fewer iterations (%.1fx fewer traces) at %.1f%%",
+                    gd_part.empty() ? "" : "; ", gd.solver.c_str(),
+                    double(gd.median_it) / std::max(1, lm.median_it),
+                    double(gd.median_eval) / std::max(1, lm.median_eval), 100.0 * gd.success);
+      gd_part += buf;
+    }
+    char line[768];
     std::snprintf(line, sizeof line,
-                  "| %s | %s | %s | %.1f%% (%d/%d) | %d | %d | %.2f | %.0f | %.1e | %d | %s |\n",
-                  r.scene.c_str(), r.rep.c_str(), r.solver.c_str(), 100.0 * r.success, r.converged,
-                  r.valid, r.median_it, r.p95_it, r.us_per_success,
-                  r.us_per_success > 0 ? 1e6 / r.us_per_success : 0.0, r.median_residual,
-                  r.solutions, dist);
+                  "- %s/%s: lm median %d iterations (%d traces), success %.1f%%, %.0f solves/s; "
+                  "vs %s\n",
+                  lm.scene.c_str(), lm.rep.c_str(), lm.median_it, lm.median_eval,
+                  100.0 * lm.success, lm.us_per_success > 0 ? 1e6 / lm.us_per_success : 0.0,
+                  gd_part.c_str());
     md << line;
   }
   md.close();

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -49,6 +50,11 @@ std::filesystem::path make_base_dir() {
     normals << x << ' ' << y << ' ' << z + 1.0 << ' ' << x << ' ' << y << ' ' << z << '\n';
   }
   std::ofstream(dir / "bun.conf") << "camera 0 0 0 0 0 0 1\nbmesh sphere-cloud.ply 0 0 0 0 0 0 1\n";
+  static const std::filesystem::path cleanup = dir;
+  std::atexit([] {
+    std::error_code ec;
+    std::filesystem::remove_all(cleanup, ec);
+  });
   return dir;
 }
 

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cctype>
+#include <cmath>
 #include <filesystem>
 #include <set>
 #include <string>
@@ -240,6 +241,26 @@ TEST(ObjBadInput, EveryObjFileInTheCorpusIsListed) {
   for (const auto& entry : std::filesystem::directory_iterator(test::test_data_dir() / "bad"))
     if (entry.path().extension() == ".obj") present.insert(entry.path().filename().string());
   EXPECT_EQ(present, listed);
+}
+
+}  // namespace
+}  // namespace speclink
+
+namespace speclink {
+namespace {
+
+TEST(ObjReader, HugeAndTinyNormalsNormalizeWithoutOverflow) {
+  // |(1e308, 1e308, 1e308)| overflows to inf and (1e-320, 0, 0) squares to 0: both must still
+  // give unit normals along their direction.
+  const TriangleMesh m = read_obj_buffer(
+      "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 1e308 1e308 1e308\nvn 1e-320 0 0\nvn 0 0 1\n"
+      "f 1//1 2//2 3//3\n",
+      "extreme.obj");
+  ASSERT_EQ(m.normals.size(), 3u);
+  const double s = 1.0 / std::sqrt(3.0);
+  EXPECT_NEAR(glm::length(m.normals[0] - glm::dvec3(s, s, s)), 0.0, 1e-12);
+  EXPECT_NEAR(glm::length(m.normals[1] - glm::dvec3(1, 0, 0)), 0.0, 1e-12);
+  EXPECT_NEAR(glm::length(m.normals[2] - glm::dvec3(0, 0, 1)), 0.0, 1e-12);
 }
 
 }  // namespace

@@ -58,6 +58,7 @@ SearchResult find_connections(const SpecularTracer& tracer, const glm::dvec3& x0
     ++result.stats.seeds;
     result.stats.seeds_on_caster += c.seed_on_caster ? 1 : 0;
     result.stats.iterations += c.iterations;
+    result.stats.evaluations += c.evaluations;
     result.stats.ray_casts += c.ray_casts;
     if (!c.converged()) return;
     ++result.stats.converged;

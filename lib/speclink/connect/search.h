@@ -30,7 +30,8 @@ struct SearchStats {
   int seeds = 0;            // solves started (random and caller-given)
   int seeds_on_caster = 0;  // of those, seeds whose path had a specular vertex
   int converged = 0;
-  long iterations = 0;  // summed over all solves
+  long iterations = 0;   // summed over all solves (Connection::iterations)
+  long evaluations = 0;  // summed over all solves (Connection::evaluations)
   long ray_casts = 0;
   double seconds = 0.0;
 };

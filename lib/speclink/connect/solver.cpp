@@ -141,7 +141,7 @@ Connection solve_connection(const SpecularTracer& tracer, const glm::dvec3& x0,
   double radius = options.max_step;  // lm trust region (radians)
   double beta = options.beta_max;
   SolveStatus status = SolveStatus::kMaxIterations;
-  int it = 0;
+  int it = 0, accepted = 0;
   for (; it <= max_iterations; ++it) {
     if (cur.loss <= tol2) {
       status = SolveStatus::kConverged;
@@ -156,7 +156,8 @@ Connection solve_connection(const SpecularTracer& tracer, const glm::dvec3& x0,
     }
     // A stationary point with |r| > tol: r is (numerically) orthogonal to both columns of J,
     // the reachable surface's closest point to s (a fold of the caustic, typically).
-    if (std::sqrt(ne.g0 * ne.g0 + ne.g1 * ne.g1) <= 1e-9 * std::sqrt(2.0 * trace2) * std::sqrt(cur.loss)) {
+    if (std::sqrt(ne.g0 * ne.g0 + ne.g1 * ne.g1) <=
+        1e-9 * std::sqrt(2.0 * trace2) * std::sqrt(cur.loss)) {
       status = SolveStatus::kLocalMinimum;
       break;
     }
@@ -210,6 +211,7 @@ Connection solve_connection(const SpecularTracer& tracer, const glm::dvec3& x0,
         if (rho < 0.25) radius = 0.5 * step;
         v = v_trial;
         std::swap(cur, trial);
+        ++accepted;
       } else {
         radius = 0.25 * step;
         // No step inside the trust region can move r by 1 % of the tolerance: stuck on a kink
@@ -235,9 +237,11 @@ Connection solve_connection(const SpecularTracer& tracer, const glm::dvec3& x0,
       beta = std::min(beta * options.beta_scale, options.beta_max);
       v = v_trial;
       std::swap(cur, trial);
+      ++accepted;
     }
   }
-  c.iterations = std::min(it, max_iterations);
+  c.evaluations = std::min(it, max_iterations);
+  c.iterations = accepted;
   c.status = status;
   finish(cur, v, c);
   return c;

@@ -45,7 +45,7 @@ struct SolveOptions {
   TraceOptions trace;
   double tolerance = 1e-7;    // relative to length_scale
   double length_scale = 0.0;  // <= 0: the world's scale()
-  int max_iterations = 0;     // 0: 40 for lm, 2000 for gd
+  int max_iterations = 0;     // budget of evaluations (traces); 0: 40 for lm, 2000 for gd
   double max_step = 0.5;      // radians, per iteration (both solvers; lm's trust radius)
   // gd (thesis eq. 54-55 with the erratum: min, not max)
   double beta_max = 1.0;  // for L / length_scale^2; the thesis's 0.1 was in its scenes' units
@@ -60,7 +60,11 @@ struct Connection {
   double residual = 0.0;             // |s* - s|
   double length_scale = 1.0;         // what the tolerance was relative to
   bool seed_on_caster = false;       // the seed's path had a specular vertex
-  int iterations = 0;                // traces after the seed (one per step tried)
+  // Iterations as MINPACK counts them: steps taken (lm: accepted; a rejected trial shrinks the
+  // trust region inside the same iteration). evaluations: every trace after the seed's (each
+  // gives r and J), which is what a solve costs.
+  int iterations = 0;
+  int evaluations = 0;
   int ray_casts = 0;
   // The 2x2 Jacobian of the point where the final segment crosses the plane through s
   // perpendicular to it, with respect to solid angle at x0 (orthonormal angles at v0), in

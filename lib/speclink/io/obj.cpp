@@ -1,5 +1,6 @@
 #include "speclink/io/obj.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
@@ -139,8 +140,11 @@ TriangleMesh ObjParser::parse(ObjInfo* info_out) {
       if (tokens.size() != 4)
         fail("'vn' with " + std::to_string(tokens.size() - 1) + " values, expected 3");
       const glm::dvec3 n = vec3(tokens, "normal component");
-      if (!(glm::length(n) > 0.0)) fail("zero-length normal, expected a direction");
-      normals_.push_back(n);
+      const double m = std::max({std::abs(n.x), std::abs(n.y), std::abs(n.z)});
+      if (!(m > 0.0)) fail("zero-length normal, expected a direction");
+      // Scaled to a largest component of 1, so that normalizing cannot overflow (vn 1e308 1e308
+      // 1e308 became a zero normal) or underflow.
+      normals_.push_back(n / m);
     } else if (key == "f") {
       if (tokens.size() < 4)
         fail("face with " + std::to_string(tokens.size() - 1) + " corners, expected at least 3");
