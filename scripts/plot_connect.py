@@ -27,7 +27,7 @@ def main(src, dst):
                    marker=markers[r["representation"]], facecolors=face,
                    edgecolors=colors[r["scene"]], s=60)
     for a, label in ((ax, "microseconds per successful solve (1 thread)"),
-                     (bx, "median iterations (traces) per successful solve")):
+                     (bx, "median iterations (steps taken) per successful solve")):
         a.set_xscale("log")
         a.set_xlabel(label)
         a.set_ylabel("success among seeds reaching a caster (%)")

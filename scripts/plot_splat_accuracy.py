@@ -15,24 +15,34 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 def main(src, dst):
     with open(src, newline="") as f:
-        rows = [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
-    t = [r["ns_per_ray"] for r in rows]
+        all_rows = [{k: (v if k == "surface" else float(v)) for k, v in r.items()}
+                    for r in csv.DictReader(f)]
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.2))
-    for key, name in (("hit", "to the analytic ray hit"), ("dist", "to the sphere")):
-        a.loglog(t, [r[key + "_rms"] for r in rows], "o-", label=f"RMS {name}")
-        a.loglog(t, [r[key + "_max"] for r in rows], "s--", label=f"max {name}")
+    colours = {"smooth": ("tab:blue", "tab:cyan"), "disks": ("tab:red", "tab:orange")}
+    for surface in ("smooth", "disks"):
+        rows = [r for r in all_rows if r.get("surface", "disks") == surface]
+        if not rows:
+            continue
+        t = [r["ns_per_ray"] for r in rows]
+        for (key, name), c in zip((("dist", "to the sphere"), ("hit", "to the analytic hit")),
+                                  colours[surface]):
+            a.loglog(t, [r[key + "_rms"] for r in rows], "o-", color=c,
+                     label=f"{surface}: RMS {name}")
+            a.loglog(t, [r[key + "_max"] for r in rows], "s:", color=c,
+                     label=f"{surface}: max {name}")
+        c = colours[surface][0]
+        b.loglog(t, [r["normal_rms_deg"] for r in rows], "o-", color=c, label=f"{surface}: RMS")
+        b.loglog(t, [r["normal_max_deg"] for r in rows], "s:", color=c, label=f"{surface}: max")
+    rows = all_rows
     a.set_xlabel("time per closest-hit ray (ns, 1 thread)")
     a.set_ylabel("hit-position error (sphere radius 1)")
     a.legend(fontsize=8)
-    b.loglog(t, [r["normal_rms_deg"] for r in rows], "o-", label="RMS")
-    b.loglog(t, [r["normal_mean_deg"] for r in rows], "^-", label="mean")
-    b.loglog(t, [r["normal_max_deg"] for r in rows], "s--", label="max")
     b.set_xlabel("time per closest-hit ray (ns, 1 thread)")
     b.set_ylabel("shading-normal error (degrees)")
     b.legend(fontsize=8)
-    for ax, key in ((a, "hit_rms"), (b, "normal_rms_deg")):
+    for ax, key in ((a, "dist_rms"), (b, "normal_rms_deg")):
         for r in rows:
-            ax.annotate(f"N={int(r['n']):.0e}".replace("e+0", "e"), (r["ns_per_ray"], r[key]),
+            ax.annotate(f"{int(r['n']):.0e}".replace("e+0", "e"), (r["ns_per_ray"], r[key]),
                         textcoords="offset points", xytext=(4, 4), fontsize=7)
         ax.grid(True, which="both", alpha=0.3)
     fig.suptitle("Splats on a sampled unit sphere (jet normals k=20): error against time")

@@ -8,7 +8,7 @@
 //
 // Not a Google Benchmark program (each row is a sweep, not a kernel); it accepts and ignores
 // --benchmark_* flags so that scripts/run_benchmarks.sh can run it with the others.
-//   connect_bench [--out DIR] [--seeds N] [--gd-seeds N] [--quick] [--only NAME]
+//   connect_bench [--out DIR] [--seeds N] [--gd-seeds N] [--quick] [--only NAME] [--max-step RAD]
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -153,6 +153,7 @@ void compare(const std::vector<Solution>& analytic, const std::vector<Solution>&
 int main_impl(int argc, char** argv) {
   std::filesystem::path out_dir = "build/bench/connect";
   int seeds = 2000, gd_seeds = 300;
+  double max_step = SolveOptions{}.max_step;
   std::string only;  // run only scenes whose name (e.g. "glass-sphere/analytic") contains this
   test::SceneDetail detail;
   detail.cloud_density = 1e4;
@@ -164,6 +165,8 @@ int main_impl(int argc, char** argv) {
       seeds = std::atoi(argv[++i]);
     } else if (a == "--gd-seeds" && i + 1 < argc) {
       gd_seeds = std::atoi(argv[++i]);
+    } else if (a == "--max-step" && i + 1 < argc) {
+      max_step = std::atof(argv[++i]);
     } else if (a == "--only" && i + 1 < argc) {
       only = argv[++i];
     } else if (a == "--quick") {
@@ -175,7 +178,7 @@ int main_impl(int argc, char** argv) {
     } else {
       std::fprintf(
           stderr,
-          "usage: connect_bench [--out DIR] [--seeds N] [--gd-seeds N] [--quick] [--only NAME]\n");
+          "usage: connect_bench [--out DIR] [--seeds N] [--gd-seeds N] [--quick] [--only NAME] [--max-step RAD]\n");
       return 2;
     }
   }
@@ -227,6 +230,7 @@ int main_impl(int argc, char** argv) {
         SolveOptions o;
         o.solver = cfg.kind;
         o.beta_max = cfg.beta_max;
+        o.max_step = max_step;
         Run r = run(s, o, cfg.name, cfg.seeds, cfg.kind == SolverKind::kLm ? 5 : 1);
         r.row.spacing = spacing;
         r.row.build_seconds = build;
