@@ -176,9 +176,9 @@ int main_impl(int argc, char** argv) {
     } else if (a.starts_with("--benchmark")) {
       // Google Benchmark flags from scripts/run_benchmarks.sh: not ours.
     } else {
-      std::fprintf(
-          stderr,
-          "usage: connect_bench [--out DIR] [--seeds N] [--gd-seeds N] [--quick] [--only NAME] [--max-step RAD]\n");
+      std::fprintf(stderr,
+                   "usage: connect_bench [--out DIR] [--seeds N] [--gd-seeds N] [--quick] [--only "
+                   "NAME] [--max-step RAD]\n");
       return 2;
     }
   }

@@ -172,9 +172,10 @@ TEST_F(SplatSphere, NormalAndHitPointAreContinuousAcrossSplatBoundaries) {
   }
   EXPECT_GT(switches, 1000);
   EXPECT_GT(max_facet, 0.02);
-  std::printf("max jump between rays 2e-4 apart: normal blended %.2e / per-disk %.2e; hit point "
-              "smooth %.2e / disks %.2e\n",
-              max_blend, max_facet, max_step_smooth, max_step_disks);
+  std::printf(
+      "max jump between rays 2e-4 apart: normal blended %.2e / per-disk %.2e; hit point "
+      "smooth %.2e / disks %.2e\n",
+      max_blend, max_facet, max_step_smooth, max_step_disks);
   // The smooth field changes by ~ step / R between samples.
   EXPECT_LT(max_blend, 0.03 * max_facet) << max_blend << " " << max_facet;
   // Hit points move by step / cos(incidence) <= 1.6 step here; the disks' jump more.

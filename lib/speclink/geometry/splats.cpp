@@ -345,9 +345,8 @@ void SplatCloud::surface_hit(std::size_t i, const Ray& ray, double t, HitRecord&
   const double r = double(splats_[i].radius);
   const double dir_len = glm::length(ray.dir);
   // Converged when f is at the rounding level of the coordinates or 1e-13 of the splat size.
-  const double f_tol = std::max(1e-13 * r, 8e-16 * std::max({std::abs(x_disk.x),
-                                                             std::abs(x_disk.y),
-                                                             std::abs(x_disk.z)}));
+  const double f_tol = std::max(
+      1e-13 * r, 8e-16 * std::max({std::abs(x_disk.x), std::abs(x_disk.y), std::abs(x_disk.z)}));
   double tk = t;
   glm::dvec3 x = x_disk;
   bool ok = false;

@@ -207,11 +207,11 @@ class SplatCloud {
   // Sums over the splats whose ball contains x (splat i's overlap list): the normal field blend
   // and the implicit function f and its gradient.
   struct Blend {
-    double w = 0.0, wd = 0.0;          // sum w_j, sum w_j d_j
-    glm::dvec3 grad_w{0.0};            // sum grad w_j
-    glm::dvec3 grad_wd{0.0};           // sum grad (w_j d_j)
-    glm::dvec3 big_n{0.0};             // sum w_j n_j(x)
-    glm::dmat3 jac{0.0};               // d big_n / dx
+    double w = 0.0, wd = 0.0;  // sum w_j, sum w_j d_j
+    glm::dvec3 grad_w{0.0};    // sum grad w_j
+    glm::dvec3 grad_wd{0.0};   // sum grad (w_j d_j)
+    glm::dvec3 big_n{0.0};     // sum w_j n_j(x)
+    glm::dmat3 jac{0.0};       // d big_n / dx
   };
   void blend(std::size_t i, const glm::dvec3& x, Blend& b) const;
   void shade_blend(std::size_t i, const glm::dvec3& x, const Blend& b, const glm::dvec3* ng,

@@ -707,8 +707,8 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
   text += "), " + normals_text + ", " + orient_text;
   if (without) text += strf(", %zu without a normal", without);
   if (counts[4]) text += strf(", %zu without curvature", counts[4]);
-  text += strf(", %zu splats (k %d, radius_scale %g, %s surface) in %.3f s", count,
-               splat_options.k, splat_options.radius_scale,
+  text += strf(", %zu splats (k %d, radius_scale %g, %s surface) in %.3f s", count, splat_options.k,
+               splat_options.radius_scale,
                splat_options.surface == SplatOptions::Surface::kSmooth ? "smooth" : "disks",
                seconds_since(start));
   return text;
