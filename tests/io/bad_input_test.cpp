@@ -62,7 +62,9 @@ INSTANTIATE_TEST_SUITE_P(
         BadFile{"pcd_points_after_data.pcd", "line 14", "header keyword POINTS after DATA"},
         BadFile{"pcd_spaces_line_in_header.pcd", "line 3", "blank line of whitespace"},
         BadFile{"pcd_size_not_integer.pcd", "line 4", "SIZE '4.'"},
-        BadFile{"pcd_fuzz_size_with_dot.pcd", "*", "SIZE '4.'"},
+        BadFile{"pcd_points_twice.pcd", "line 10", "header keyword POINTS appears twice"},
+        BadFile{"pcd_fuzz_repeated_keywords.pcd", "line 4", "header keyword FIELDS appears twice"},
+        BadFile{"pcd_fuzz_size_with_dot.pcd", "line 5", "FIELDS appears twice"},
         // Found by pcd_fuzz (with pcd_fuzz_size_with_dot above): PCL's reader crashed (SEGV) on
         // the first, asked for 12 TB on the second.
         BadFile{"pcd_fuzz_blank_header_line.pcd", "line 2", "blank line of whitespace"},

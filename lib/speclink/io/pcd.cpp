@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstring>
 #include <mutex>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -63,6 +64,7 @@ PcdHeader parse_header(std::string_view bytes, const std::string& name,
   PcdHeader h;
   bool have_fields = false, have_size = false, have_type = false, have_width = false,
        have_points = false;
+  std::set<std::string> seen;  // header keywords read so far
   std::size_t pos = 0;
   std::uint64_t line_no = 0;
   while (pos < bytes.size()) {
@@ -81,6 +83,13 @@ PcdHeader parse_header(std::string_view bytes, const std::string& name,
     if (tok.empty() || tok[0][0] == '#') continue;
     const std::string_view key = tok[0];
     const std::size_t n = tok.size() - 1;
+    // PCL acts on every keyword line as it reads it (a POINTS line resizes the cloud's buffer
+    // to POINTS x the current point size), so a repeated keyword is never harmless: a first
+    // "POINTS 10000000000007" allocates before a later "POINTS 4" is seen.
+    if (key != "VERSION" && !seen.insert(std::string(key == "COLUMNS" ? "FIELDS" : key)).second)
+      throw FileError(
+          name, where,
+          "header keyword " + std::string(key) + " appears twice, expected each header line once");
     auto need_values = [&](std::size_t expected) {
       if (n != expected)
         throw FileError(name, where,
