@@ -306,5 +306,35 @@ TEST(SplatPretest, FloatTestNeverRejectsADoubleHit) {
   }
 }
 
+TEST(SplatPretest, ClusterTestEqualsPerSplatTest) {
+  // may_hit_cluster is may_hit in SIMD: bit k set iff may_hit(kClusterSize c + k) passes.
+  Rng rng(49);
+  std::vector<glm::dvec3> c, n;
+  for (int i = 0; i < 403; ++i) {
+    c.push_back(rng.box(1.0) * glm::dvec3(1.0, 1.0, 0.05));
+    n.push_back(glm::normalize(glm::dvec3(0, 0, 1) + 0.3 * rng.unit()));
+  }
+  const SplatCloud s = SplatCloud::build(c, n, {});
+  ASSERT_EQ(s.cluster_count(),
+            (s.size() + SplatCloud::kClusterSize - 1) / SplatCloud::kClusterSize);
+  int passes = 0;
+  for (int k = 0; k < 5000; ++k) {
+    const std::size_t cl = rng.index(std::uint32_t(s.cluster_count()));
+    const glm::dvec3 target = s.splat(cl * SplatCloud::kClusterSize).centre;
+    const glm::dvec3 dir = rng.unit();
+    const Ray ray{target - 2.0 * dir + 0.02 * rng.unit(), dir};
+    const float tfar = rng.uniform() < 0.5 ? 1e30f : float(rng.uniform(0.0, 4.0));
+    const SplatCloud::FloatRay fr = s.float_ray(ray);
+    const unsigned mask = s.may_hit_cluster(cl, fr, tfar);
+    for (std::size_t j = 0; j < SplatCloud::kClusterSize; ++j) {
+      const bool want =
+          j < s.cluster_size(cl) && s.may_hit(cl * SplatCloud::kClusterSize + j, fr, tfar);
+      ASSERT_EQ(bool(mask >> j & 1u), want) << k << " " << j;
+      passes += want;
+    }
+  }
+  EXPECT_GT(passes, 500);
+}
+
 }  // namespace
 }  // namespace speclink

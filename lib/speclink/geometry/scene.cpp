@@ -129,18 +129,25 @@ void analytic_occluded(const RTCOccludedFunctionNArguments* args) {
       RTCRayN_tfar(args->ray, args->N, i) = -kInfF;
 }
 
-// --- splat clouds: one user primitive per splat
+// --- splat clouds: one user primitive per cluster of SplatCloud::kClusterSize splats; hits
+// report the splat index as primID
 
 void splat_bounds(const RTCBoundsFunctionArguments* args) {
   const auto* cloud = static_cast<const SplatCloud*>(args->geometryUserPtr);
-  const SplatCloud::Splat& s = cloud->splat(args->primID);
-  const glm::dvec3 n(s.normal);
-  const double r = double(s.radius) * (1.0 + 1e-6);
-  const glm::dvec3 half(r * std::sqrt(std::max(0.0, 1.0 - n.x * n.x)),
-                        r * std::sqrt(std::max(0.0, 1.0 - n.y * n.y)),
-                        r * std::sqrt(std::max(0.0, 1.0 - n.z * n.z)));
-  const glm::dvec3 pad(1e-7 * r);
-  set_bounds(args->bounds_o, s.centre - half - pad, s.centre + half + pad);
+  const std::size_t first = std::size_t(args->primID) * SplatCloud::kClusterSize;
+  glm::dvec3 lo(std::numeric_limits<double>::infinity()), hi(-lo);
+  for (std::size_t i = first; i < first + cloud->cluster_size(args->primID); ++i) {
+    const SplatCloud::Splat& s = cloud->splat(i);
+    const glm::dvec3 n(s.normal);
+    const double r = double(s.radius) * (1.0 + 1e-6);
+    const glm::dvec3 half(r * std::sqrt(std::max(0.0, 1.0 - n.x * n.x)),
+                          r * std::sqrt(std::max(0.0, 1.0 - n.y * n.y)),
+                          r * std::sqrt(std::max(0.0, 1.0 - n.z * n.z)));
+    const glm::dvec3 pad(1e-7 * r);
+    lo = glm::min(lo, s.centre - half - pad);
+    hi = glm::max(hi, s.centre + half + pad);
+  }
+  set_bounds(args->bounds_o, lo, hi);
 }
 
 const SplatCloud::FloatRay& float_ray(Lane& lane, const SplatCloud& cloud) {
@@ -151,33 +158,47 @@ const SplatCloud::FloatRay& float_ray(Lane& lane, const SplatCloud& cloud) {
   return lane.fray;
 }
 
-// Float pre-test first (rejects nearly every candidate), then the exact double test.
+// Float pre-test of the whole cluster first (rejects nearly every candidate), then the exact
+// double test of the splats that pass, in index order.
 void splat_intersect(const RTCIntersectFunctionNArguments* args) {
   TraceContext& ctx = *trace_context(args->context);
   const auto* cloud = static_cast<const SplatCloud*>(args->geometryUserPtr);
   RTCRayN* ray = RTCRayHitN_RayN(args->rayhit, args->N);
   RTCHitN* hit = RTCRayHitN_HitN(args->rayhit, args->N);
+  const std::size_t first = std::size_t(args->primID) * SplatCloud::kClusterSize;
   for (unsigned i = 0; i < args->N; ++i) {
     if (!args->valid[i]) continue;
     Lane& lane = ctx.lanes[i];
     const float tfar_f = RTCRayN_tfar(ray, args->N, i);
-    if (!cloud->may_hit(args->primID, float_ray(lane, *cloud), tfar_f)) continue;
-    const double tfar = current_tfar(lane, tfar_f, RTCHitN_geomID(hit, args->N, i));
-    if (const std::optional<double> t = cloud->hit_splat(args->primID, lane.ray, tfar))
-      accept(ctx, args->rayhit, args->N, i, *t, args->geomID, args->primID);
+    unsigned mask = cloud->may_hit_cluster(args->primID, float_ray(lane, *cloud), tfar_f);
+    if (!mask) continue;
+    double tfar = current_tfar(lane, tfar_f, RTCHitN_geomID(hit, args->N, i));
+    for (; mask; mask &= mask - 1) {
+      const std::size_t j = first + std::size_t(__builtin_ctz(mask));
+      if (const std::optional<double> t = cloud->hit_splat(j, lane.ray, tfar)) {
+        accept(ctx, args->rayhit, args->N, i, *t, args->geomID, std::uint32_t(j));
+        tfar = *t;
+      }
+    }
   }
 }
 
 void splat_occluded(const RTCOccludedFunctionNArguments* args) {
   TraceContext& ctx = *trace_context(args->context);
   const auto* cloud = static_cast<const SplatCloud*>(args->geometryUserPtr);
+  const std::size_t first = std::size_t(args->primID) * SplatCloud::kClusterSize;
   for (unsigned i = 0; i < args->N; ++i) {
     if (!args->valid[i]) continue;
     Lane& lane = ctx.lanes[i];
     float& tfar_f = RTCRayN_tfar(args->ray, args->N, i);
     if (!(tfar_f >= 0.0f)) continue;  // already occluded
-    if (!cloud->may_hit(args->primID, float_ray(lane, *cloud), tfar_f)) continue;
-    if (cloud->hit_splat(args->primID, lane.ray)) tfar_f = -kInfF;
+    for (unsigned mask = cloud->may_hit_cluster(args->primID, float_ray(lane, *cloud), tfar_f);
+         mask; mask &= mask - 1) {
+      if (cloud->hit_splat(first + std::size_t(__builtin_ctz(mask)), lane.ray)) {
+        tfar_f = -kInfF;
+        break;
+      }
+    }
   }
 }
 
@@ -461,7 +482,8 @@ std::uint32_t Scene::add(SplatCloud splats, std::uint32_t material_id) {
   Impl& m = *impl_;
   m.splats.push_back(std::make_unique<SplatCloud>(std::move(splats)));
   SplatCloud& sc = *m.splats.back();
-  RTCGeometry geom = m.user_geometry(sc.size(), &sc, splat_bounds, splat_intersect, splat_occluded);
+  RTCGeometry geom =
+      m.user_geometry(sc.cluster_count(), &sc, splat_bounds, splat_intersect, splat_occluded);
   return m.attach(geom, Backend::kSplats, std::uint32_t(m.splats.size() - 1), material_id);
 }
 

@@ -6,8 +6,9 @@
 // honoured exactly for every backend. A geomID table (geomID == object id) dispatches hits to
 // the backend: a closed set, no virtual calls.
 //
-// Splat candidates are first tested in float against a compact 32-byte copy of the splat
-// (SplatCloud::may_hit, conservative), then exactly in double; only the final hit is shaded.
+// Splats are Embree primitives in clusters of SplatCloud::kClusterSize neighbours, first tested
+// in float (SIMD) against compact copies (SplatCloud::may_hit_cluster, conservative), then
+// exactly in double; only the final hit is shaded.
 //
 // Build: add objects, then commit() (required before tracing; adding after commit needs another
 // commit). intersect / occluded are const and may be called from many threads at once.

@@ -1,9 +1,15 @@
 #include "speclink/geometry/splats.h"
 
 #include <algorithm>
+#include <cstdlib>
 #include <limits>
+#include <new>
 #include <stdexcept>
 #include <utility>
+
+#ifdef __linux__
+#include <sys/mman.h>
+#endif
 
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/mat3x3.hpp>
@@ -15,6 +21,21 @@
 #include "speclink/core/parallel.h"
 
 namespace speclink {
+
+void* detail::big_allocate(std::size_t bytes) {
+  constexpr std::size_t kHuge = std::size_t(2) << 20;
+  const std::size_t align = bytes >= kHuge / 2 ? kHuge : 64;
+  const std::size_t size = (std::max<std::size_t>(bytes, 1) + align - 1) / align * align;
+  void* p = std::aligned_alloc(align, size);
+  if (!p) throw std::bad_alloc();
+#ifdef __linux__
+  if (align == kHuge) madvise(p, size, MADV_HUGEPAGE);  // a hint; failure is harmless
+#endif
+  return p;
+}
+
+void detail::big_free(void* p) noexcept { std::free(p); }
+
 namespace {
 
 glm::dmat3 shape_matrix(const std::array<float, 6>& s) {
@@ -26,14 +47,14 @@ bool finite3(const glm::dvec3& v) {
   return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
 }
 
-std::vector<SplatCloud::Splat> make_splats(std::span<const glm::dvec3> centres,
-                                           std::span<const glm::dvec3> normals,
-                                           std::span<const std::array<float, 6>> shapes) {
+detail::BigVector<SplatCloud::Splat> make_splats(std::span<const glm::dvec3> centres,
+                                                 std::span<const glm::dvec3> normals,
+                                                 std::span<const std::array<float, 6>> shapes) {
   if (normals.size() != centres.size())
     throw std::invalid_argument("SplatCloud: need one normal per centre");
   if (!shapes.empty() && shapes.size() != centres.size())
     throw std::invalid_argument("SplatCloud: shapes must be empty or one per centre");
-  std::vector<SplatCloud::Splat> splats(centres.size());
+  detail::BigVector<SplatCloud::Splat> splats(centres.size());
   for (std::size_t i = 0; i < centres.size(); ++i) {
     const double len = glm::length(normals[i]);
     if (!finite3(centres[i]) || !finite3(normals[i]) || !(len > 0.0))
@@ -130,12 +151,55 @@ SplatCloud SplatCloud::from_estimates(const PointCloud& cloud, const SurfaceEsti
   return out;
 }
 
+namespace {
+
+// Order of the centres in which every aligned run of `leaf` indices is a leaf of a median-split
+// k-d tree (longest axis of the range's box, split points at multiples of `leaf`): the runs
+// become the clusters, spatially tighter than runs of the Morton order. Starts from the Morton
+// order so that ties stay spatially coherent.
+std::vector<std::uint32_t> kd_order(std::span<const glm::dvec3> centres, std::size_t leaf) {
+  struct Item {
+    glm::dvec3 p;
+    std::uint32_t index;
+  };
+  const std::vector<std::uint32_t> morton = morton_order(centres);
+  std::vector<Item> items(centres.size());
+  for (std::size_t i = 0; i < items.size(); ++i) items[i] = {centres[morton[i]], morton[i]};
+  std::vector<std::pair<std::size_t, std::size_t>> stack{{0, items.size()}};
+  while (!stack.empty()) {
+    const auto [begin, end] = stack.back();
+    stack.pop_back();
+    const std::size_t m = end - begin;
+    if (m <= leaf) continue;
+    glm::dvec3 lo(std::numeric_limits<double>::infinity()), hi(-lo);
+    for (std::size_t i = begin; i < end; ++i) {
+      lo = glm::min(lo, items[i].p);
+      hi = glm::max(hi, items[i].p);
+    }
+    const glm::dvec3 ext = hi - lo;
+    const int axis = ext.x >= ext.y && ext.x >= ext.z ? 0 : ext.y >= ext.z ? 1 : 2;
+    const std::size_t mid = begin + (m + leaf) / (2 * leaf) * leaf;
+    std::nth_element(items.begin() + std::ptrdiff_t(begin), items.begin() + std::ptrdiff_t(mid),
+                     items.begin() + std::ptrdiff_t(end), [axis](const Item& a, const Item& b) {
+                       return a.p[axis] < b.p[axis] ||
+                              (a.p[axis] == b.p[axis] && a.index < b.index);
+                     });
+    stack.emplace_back(begin, mid);
+    stack.emplace_back(mid, end);
+  }
+  std::vector<std::uint32_t> order(items.size());
+  for (std::size_t i = 0; i < items.size(); ++i) order[i] = items[i].index;
+  return order;
+}
+
+}  // namespace
+
 void SplatCloud::sort_spatially() {
   const std::size_t n = splats_.size();
   std::vector<glm::dvec3> centres(n);
   for (std::size_t i = 0; i < n; ++i) centres[i] = splats_[i].centre;
-  source_ = morton_order(centres);
-  std::vector<Splat> sorted(n);
+  source_ = kd_order(centres, kClusterSize);
+  detail::BigVector<Splat> sorted(n);
   for (std::size_t i = 0; i < n; ++i) sorted[i] = splats_[source_[i]];
   splats_ = std::move(sorted);
 }
@@ -209,8 +273,7 @@ void SplatCloud::finish(const KdTree* given_tree) {
   origin_ = n ? 0.5 * (lo + hi) : glm::dvec3(0.0);
   const glm::dvec3 half = n ? 0.5 * (hi - lo) : glm::dvec3(0.0);
   extent_ = float(std::max({half.x, half.y, half.z}) * (1.0 + 1e-6));
-  hot_.resize(n);
-  reach_.resize(n);
+  clusters_.assign((n + kClusterSize - 1) / kClusterSize, HotCluster{});
   parallel_for(n, kGrain, [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
       const Splat& s = splats_[i];
@@ -230,19 +293,25 @@ void SplatCloud::finish(const KdTree* given_tree) {
       const double coord =
           std::max({std::abs(s.centre.x), std::abs(s.centre.y), std::abs(s.centre.z)});
       h = std::max(h, 1e-6 * ri + 64.0 * std::numeric_limits<double>::epsilon() * coord);
-      HotSplat& hs = hot_[i];
-      hs.centre = glm::vec3(s.centre - origin_);
-      hs.radius = s.radius;
-      hs.normal = s.normal;
-      hs.thickness = float(h * (1.0 + 1e-6));
-      reach_[i] = float(reach * (1.0 + 1e-6));
+      HotCluster& hc = clusters_[i / kClusterSize];
+      const std::size_t k = i % kClusterSize;
+      const glm::vec3 c(s.centre - origin_);
+      hc.cx[k] = c.x;
+      hc.cy[k] = c.y;
+      hc.cz[k] = c.z;
+      hc.radius[k] = s.radius;
+      hc.nx[k] = s.normal.x;
+      hc.ny[k] = s.normal.y;
+      hc.nz[k] = s.normal.z;
+      hc.thickness[k] = float(h * (1.0 + 1e-6));
+      hc.reach[k] = float(reach * (1.0 + 1e-6));
     }
   });
 }
 
 std::size_t SplatCloud::memory_bytes() const {
-  return splats_.capacity() * sizeof(Splat) + hot_.capacity() * sizeof(HotSplat) +
-         reach_.capacity() * sizeof(float) + overlap_offset_.capacity() * sizeof(std::uint32_t) +
+  return splats_.capacity() * sizeof(Splat) + clusters_.capacity() * sizeof(HotCluster) +
+         overlap_offset_.capacity() * sizeof(std::uint32_t) +
          overlap_index_.capacity() * sizeof(std::uint32_t) +
          source_.capacity() * sizeof(std::uint32_t);
 }
@@ -271,7 +340,11 @@ SplatCloud::FloatRay SplatCloud::float_ray(const Ray& ray) const {
 void SplatCloud::blend(std::size_t i, const glm::dvec3& x, Blend& b) const {
   const std::span<const std::uint32_t> row = overlaps(i);
   // Independent cache misses first (the lists of random hits are rarely cached).
-  for (std::uint32_t j : row) __builtin_prefetch(&hot_[j]);
+  for (std::uint32_t j : row) {
+    const HotCluster& c = clusters_[j / kClusterSize];
+    __builtin_prefetch(&c.cx[j % kClusterSize]);
+    __builtin_prefetch(&c.cz[j % kClusterSize]);
+  }
   b = Blend{};
   auto add = [&](const Splat& s) {
     const glm::dvec3 e = x - s.centre;
@@ -300,7 +373,7 @@ void SplatCloud::blend(std::size_t i, const glm::dvec3& x, Blend& b) const {
   const float margin =
       float(4e-6 * (double(extent_) + std::max({std::abs(xo.x), std::abs(xo.y), std::abs(xo.z)})));
   for (std::uint32_t j : row) {
-    const HotSplat& h = hot_[j];
+    const HotSplat h = hot(j);
     const glm::vec3 d = xf - h.centre;
     const float lim = h.radius + margin;
     if (glm::dot(d, d) > lim * lim * (1.0f + 1e-5f)) continue;
@@ -345,9 +418,8 @@ void SplatCloud::surface_hit(std::size_t i, const Ray& ray, double t, HitRecord&
   const double r = double(splats_[i].radius);
   const double dir_len = glm::length(ray.dir);
   // Converged when f is at the rounding level of the coordinates or 1e-13 of the splat size.
-  const double f_tol = std::max(1e-13 * r, 8e-16 * std::max({std::abs(x_disk.x),
-                                                             std::abs(x_disk.y),
-                                                             std::abs(x_disk.z)}));
+  const double f_tol = std::max(
+      1e-13 * r, 8e-16 * std::max({std::abs(x_disk.x), std::abs(x_disk.y), std::abs(x_disk.z)}));
   double tk = t;
   glm::dvec3 x = x_disk;
   bool ok = false;

@@ -26,6 +26,7 @@
 // Normals must be consistently oriented (cloud/orientation.h); blending opposite normals fails.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstddef>
@@ -61,6 +62,25 @@ struct SplatOptions {
   enum class Surface : std::uint8_t { kSmooth, kDisks };
   Surface surface = Surface::kSmooth;
 };
+
+namespace detail {
+// Large arrays on transparent huge pages (Linux madvise; elsewhere plain aligned memory): the
+// traversal reads splats at random over 100+ MB, where 4 KiB pages make every access a TLB miss.
+void* big_allocate(std::size_t bytes);
+void big_free(void* p) noexcept;
+template <class T>
+struct BigAllocator {
+  using value_type = T;
+  BigAllocator() = default;
+  template <class U>
+  BigAllocator(const BigAllocator<U>&) noexcept {}
+  T* allocate(std::size_t n) { return static_cast<T*>(big_allocate(n * sizeof(T))); }
+  void deallocate(T* p, std::size_t) noexcept { big_free(p); }
+  friend bool operator==(const BigAllocator&, const BigAllocator&) { return true; }
+};
+template <class T>
+using BigVector = std::vector<T, BigAllocator<T>>;
+}  // namespace detail
 
 class SplatCloud {
  public:
@@ -110,16 +130,36 @@ class SplatCloud {
   std::size_t size() const { return splats_.size(); }
   bool empty() const { return splats_.empty(); }
   const Splat& splat(std::size_t i) const { return splats_[i]; }
-  const HotSplat& hot(std::size_t i) const { return hot_[i]; }
+  HotSplat hot(std::size_t i) const {
+    const HotCluster& c = clusters_[i / kClusterSize];
+    const std::size_t k = i % kClusterSize;
+    return {{c.cx[k], c.cy[k], c.cz[k]}, c.radius[k], {c.nx[k], c.ny[k], c.nz[k]}, c.thickness[k]};
+  }
   // h_i: the largest distance of an overlapping disk from plane i.
-  float thickness(std::size_t i) const { return hot_[i].thickness; }
+  float thickness(std::size_t i) const {
+    return clusters_[i / kClusterSize].thickness[i % kClusterSize];
+  }
   // Farthest point of any disk overlapping splat i, from its centre.
-  float reach(std::size_t i) const { return reach_[i]; }
+  float reach(std::size_t i) const { return clusters_[i / kClusterSize].reach[i % kClusterSize]; }
+
+  // Clusters: splats kClusterSize c ... kClusterSize c + cluster_size(c) - 1 (the leaves of a
+  // median-split k-d tree, so spatially tight) with their hot float data (SoA, the pre-test's
+  // fields in the first two cache lines) and sheet data stored together; one Embree primitive
+  // each in a Scene, pre-tested in SIMD.
+  static constexpr std::size_t kClusterSize = 4;
+  struct alignas(64) HotCluster {
+    std::array<float, kClusterSize> cx, cy, cz, radius, nx, ny, nz, thickness, reach;
+  };
+  std::size_t cluster_count() const { return clusters_.size(); }
+  std::size_t cluster_size(std::size_t c) const {
+    return std::min(kClusterSize, size() - c * kClusterSize);
+  }
+  const HotCluster& cluster(std::size_t c) const { return clusters_[c]; }
   std::span<const std::uint32_t> overlaps(std::size_t i) const {
     return {overlap_index_.data() + overlap_offset_[i],
             std::size_t(overlap_offset_[i + 1] - overlap_offset_[i])};
   }
-  // Splats are stored in spatial (Morton) order so that overlapping splats sit close in memory;
+  // Splats are stored in spatial (k-d leaf) order so that overlapping splats sit close in memory;
   // splat i came from input point source(i), which is what hits report as prim_id.
   std::uint32_t source(std::size_t i) const { return source_[i]; }
   // The point HotSplat centres are relative to (bounding-box centre of the centres).
@@ -143,8 +183,9 @@ class SplatCloud {
   bool in_sheet(std::size_t i, const glm::dvec3& origin) const {
     const Splat& s = splats_[i];
     const glm::dvec3 d = origin - s.centre;
-    const double reach = reach_[i];
-    return std::abs(glm::dot(d, glm::dvec3(s.normal))) <= double(hot_[i].thickness) &&
+    const HotCluster& c = clusters_[i / kClusterSize];
+    const double reach = c.reach[i % kClusterSize];
+    return std::abs(glm::dot(d, glm::dvec3(s.normal))) <= double(c.thickness[i % kClusterSize]) &&
            glm::dot(d, d) <= reach * reach;
   }
   // A valid hit on splat i: crosses the disk, t in (tnear, tfar), origin not in its sheet.
@@ -164,7 +205,7 @@ class SplatCloud {
   // |a d - b (c - o)| <= r |b| and tnear < a / b < tfar without a division). NaN passes.
   FloatRay float_ray(const Ray& ray) const;
   bool may_hit(std::size_t i, const FloatRay& r, float tfar) const {
-    const HotSplat& h = hot_[i];
+    const HotSplat h = hot(i);
     const glm::vec3 w = h.centre - r.origin;
     float a = glm::dot(w, h.normal), b = glm::dot(r.dir, h.normal);
     if (b < 0.0f) {
@@ -179,6 +220,44 @@ class SplatCloud {
     const glm::vec3 v = a * r.dir - b * w;
     const float lim = h.radius * (b + r.margin_b) + r.margin_v;
     return !(glm::dot(v, v) > lim * lim * (1.0f + 1e-5f));
+  }
+  // may_hit for every splat of cluster c at once: bit k set iff may_hit(kClusterSize c + k, r,
+  // tfar) (the same float operations, in SIMD), for k < cluster_size(c).
+  unsigned may_hit_cluster(std::size_t c, const FloatRay& r, float tfar) const {
+    using V = float __attribute__((vector_size(4 * kClusterSize)));
+    using M = int __attribute__((vector_size(4 * kClusterSize)));
+    const HotCluster& h = clusters_[c];
+    // By reference: vectors as values would change the ABI with and without AVX (-Wpsabi).
+    auto load = [](V& v, const std::array<float, kClusterSize>& a) {
+      __builtin_memcpy(&v, a.data(), sizeof(v));
+    };
+    V nx, ny, nz, wx, wy, wz, rad;
+    load(nx, h.nx);
+    load(ny, h.ny);
+    load(nz, h.nz);
+    load(wx, h.cx);
+    load(wy, h.cy);
+    load(wz, h.cz);
+    load(rad, h.radius);
+    wx -= r.origin.x;
+    wy -= r.origin.y;
+    wz -= r.origin.z;
+    V a = (wx * nx + wy * ny) + wz * nz;
+    V b = (r.dir.x * nx + r.dir.y * ny) + r.dir.z * nz;
+    const M neg = b < 0.0f;
+    a = neg ? -a : a;
+    b = neg ? -b : b;
+    const V abs_a = a < 0.0f ? -a : a;
+    constexpr float kU = 1.2e-7f;
+    const V btf = b * tfar, btn = b * r.tnear;
+    M ok = ~((a - btf) > (r.margin_a + r.margin_b * tfar) + kU * (abs_a + btf));
+    ok &= ~((btn - a) > (r.margin_a + r.margin_b * r.tnear) + kU * (abs_a + btn));
+    const V vx = a * r.dir.x - b * wx, vy = a * r.dir.y - b * wy, vz = a * r.dir.z - b * wz;
+    const V lim = rad * (b + r.margin_b) + r.margin_v;
+    ok &= ~(((vx * vx + vy * vy) + vz * vz) > lim * lim * (1.0f + 1e-5f));
+    unsigned mask = 0;
+    for (std::size_t k = 0; k < kClusterSize; ++k) mask |= unsigned(ok[k] & 1) << k;
+    return mask & ((1u << cluster_size(c)) - 1u);
   }
   // Fills p = x, ng = n_i, ns, dn_dp and prim_id = source(i) for a point x on disk i.
   void shade(std::size_t i, const glm::dvec3& x, HitRecord& hit) const;
@@ -196,22 +275,21 @@ class SplatCloud {
   // Thickness, reach and overlap lists from centres, normals, radii; tree: over the centres,
   // or null to build one. Fills the hot copies.
   void finish(const KdTree* tree);
-  void sort_spatially();  // Morton order of the centres; fills source_
+  void sort_spatially();  // k-d leaf order of the centres (clusters); fills source_
 
-  std::vector<Splat> splats_;
-  std::vector<HotSplat> hot_;
-  std::vector<float> reach_;
+  detail::BigVector<Splat> splats_;
+  detail::BigVector<HotCluster> clusters_;
   std::vector<std::uint32_t> overlap_offset_{0};
-  std::vector<std::uint32_t> overlap_index_;
+  detail::BigVector<std::uint32_t> overlap_index_;
   std::vector<std::uint32_t> source_;
   // Sums over the splats whose ball contains x (splat i's overlap list): the normal field blend
   // and the implicit function f and its gradient.
   struct Blend {
-    double w = 0.0, wd = 0.0;          // sum w_j, sum w_j d_j
-    glm::dvec3 grad_w{0.0};            // sum grad w_j
-    glm::dvec3 grad_wd{0.0};           // sum grad (w_j d_j)
-    glm::dvec3 big_n{0.0};             // sum w_j n_j(x)
-    glm::dmat3 jac{0.0};               // d big_n / dx
+    double w = 0.0, wd = 0.0;  // sum w_j, sum w_j d_j
+    glm::dvec3 grad_w{0.0};    // sum grad w_j
+    glm::dvec3 grad_wd{0.0};   // sum grad (w_j d_j)
+    glm::dvec3 big_n{0.0};     // sum w_j n_j(x)
+    glm::dmat3 jac{0.0};       // d big_n / dx
   };
   void blend(std::size_t i, const glm::dvec3& x, Blend& b) const;
   void shade_blend(std::size_t i, const glm::dvec3& x, const Blend& b, const glm::dvec3* ng,
