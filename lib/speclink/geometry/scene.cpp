@@ -170,14 +170,25 @@ void splat_intersect(const RTCIntersectFunctionNArguments* args) {
     if (!args->valid[i]) continue;
     Lane& lane = ctx.lanes[i];
     const float tfar_f = RTCRayN_tfar(ray, args->N, i);
-    unsigned mask = cloud->may_hit_cluster(args->primID, float_ray(lane, *cloud), tfar_f);
+    const SplatCloud::FloatRay& fray = float_ray(lane, *cloud);
+    float depth[SplatCloud::kClusterSize];
+    unsigned mask = cloud->may_hit_cluster(args->primID, fray, tfar_f, depth);
     if (!mask) continue;
     double tfar = current_tfar(lane, tfar_f, RTCHitN_geomID(hit, args->N, i));
-    for (; mask; mask &= mask - 1) {
-      const std::size_t j = first + std::size_t(__builtin_ctz(mask));
+    while (mask) {
+      // Nearest estimate first (NaN last; ties in index order): a hit there usually lets the
+      // pre-test with the lowered tfar reject the others without their double test.
+      unsigned k = unsigned(__builtin_ctz(mask));
+      for (unsigned rest = mask & (mask - 1); rest; rest &= rest - 1) {
+        const unsigned l = unsigned(__builtin_ctz(rest));
+        if (depth[l] < depth[k] || std::isnan(depth[k])) k = l;
+      }
+      mask &= ~(1u << k);
+      const std::size_t j = first + k;
       if (const std::optional<double> t = cloud->hit_splat(j, lane.ray, tfar)) {
         accept(ctx, args->rayhit, args->N, i, *t, args->geomID, std::uint32_t(j));
         tfar = *t;
+        if (mask) mask &= cloud->may_hit_cluster(args->primID, fray, round_up(*t));
       }
     }
   }

@@ -222,8 +222,10 @@ class SplatCloud {
     return !(glm::dot(v, v) > lim * lim * (1.0f + 1e-5f));
   }
   // may_hit for every splat of cluster c at once: bit k set iff may_hit(kClusterSize c + k, r,
-  // tfar) (the same float operations, in SIMD), for k < cluster_size(c).
-  unsigned may_hit_cluster(std::size_t c, const FloatRay& r, float tfar) const {
+  // tfar) (the same float operations, in SIMD), for k < cluster_size(c). depth (optional): the
+  // float estimates (c - o) . n / (d . n) of the ray parameters, to test the nearest first.
+  unsigned may_hit_cluster(std::size_t c, const FloatRay& r, float tfar,
+                           float* depth = nullptr) const {
     using V = float __attribute__((vector_size(4 * kClusterSize)));
     using M = int __attribute__((vector_size(4 * kClusterSize)));
     const HotCluster& h = clusters_[c];
@@ -257,6 +259,10 @@ class SplatCloud {
     ok &= ~(((vx * vx + vy * vy) + vz * vz) > lim * lim * (1.0f + 1e-5f));
     unsigned mask = 0;
     for (std::size_t k = 0; k < kClusterSize; ++k) mask |= unsigned(ok[k] & 1) << k;
+    if (depth) {
+      const V t = a / b;
+      __builtin_memcpy(depth, &t, sizeof(t));
+    }
     return mask & ((1u << cluster_size(c)) - 1u);
   }
   // Fills p = x, ng = n_i, ns, dn_dp and prim_id = source(i) for a point x on disk i.
