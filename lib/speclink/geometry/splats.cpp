@@ -1,6 +1,7 @@
 #include "speclink/geometry/splats.h"
 
 #include <algorithm>
+#include <cstddef>
 #include <cstdlib>
 #include <limits>
 #include <new>
@@ -340,10 +341,16 @@ SplatCloud::FloatRay SplatCloud::float_ray(const Ray& ray) const {
 void SplatCloud::blend(std::size_t i, const glm::dvec3& x, Blend& b) const {
   const std::span<const std::uint32_t> row = overlaps(i);
   // Independent cache misses first (the lists of random hits are rarely cached).
+  // The row is sorted: one prefetch per cluster of the centre and radius fields (too many
+  // outstanding prefetches stall).
+  std::size_t last = std::size_t(-1);
   for (std::uint32_t j : row) {
-    const HotCluster& c = clusters_[j / kClusterSize];
-    __builtin_prefetch(&c.cx[j % kClusterSize]);
-    __builtin_prefetch(&c.cz[j % kClusterSize]);
+    const std::size_t c = j / kClusterSize;
+    if (c == last) continue;
+    last = c;
+    __builtin_prefetch(&clusters_[c].cx);
+    if constexpr (offsetof(HotCluster, radius) + sizeof(HotCluster::radius) > 64)
+      __builtin_prefetch(&clusters_[c].cz);
   }
   b = Blend{};
   auto add = [&](const Splat& s) {
