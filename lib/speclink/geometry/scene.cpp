@@ -174,6 +174,10 @@ void splat_intersect(const RTCIntersectFunctionNArguments* args) {
     float depth[SplatCloud::kClusterSize];
     unsigned mask = cloud->may_hit_cluster(args->primID, fray, tfar_f, depth);
     if (!mask) continue;
+    // The double records of every candidate at once (independent cache misses).
+    for (unsigned m = mask; m; m &= m - 1)
+      __builtin_prefetch(&cloud->splat(first + unsigned(__builtin_ctz(m))));
+    __builtin_prefetch(&cloud->cluster(args->primID).reach);
     double tfar = current_tfar(lane, tfar_f, RTCHitN_geomID(hit, args->N, i));
     while (mask) {
       // Nearest estimate first (NaN last; ties in index order): a hit there usually lets the

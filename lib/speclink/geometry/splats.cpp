@@ -252,14 +252,14 @@ void SplatCloud::finish(const KdTree* given_tree) {
   for (std::size_t i = 0; i < n; ++i) offset[i + 1] += offset[i];
   if (offset[n] > std::numeric_limits<std::uint32_t>::max())
     throw std::invalid_argument("SplatCloud: too many overlapping pairs");
-  overlap_offset_.assign(offset.begin(), offset.end());
-  overlap_index_.resize(offset[n]);
+  const std::vector<std::uint64_t> row_offset = offset;
+  detail::BigVector<std::uint32_t> index(offset[n]);
   {
     std::vector<std::uint64_t>& fill = offset;
     for (const auto& block : pairs)
       for (const auto& [i, j] : block) {
-        overlap_index_[fill[i]++] = j;
-        overlap_index_[fill[j]++] = i;
+        index[fill[i]++] = j;
+        index[fill[j]++] = i;
       }
   }
   pairs.clear();
@@ -278,12 +278,13 @@ void SplatCloud::finish(const KdTree* given_tree) {
   parallel_for(n, kGrain, [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
       const Splat& s = splats_[i];
-      const auto row = overlap_index_.begin() + std::ptrdiff_t(overlap_offset_[i]);
-      std::sort(row, overlap_index_.begin() + std::ptrdiff_t(overlap_offset_[i + 1]));
+      const std::span<std::uint32_t> row(index.data() + row_offset[i],
+                                         std::size_t(row_offset[i + 1] - row_offset[i]));
+      std::sort(row.begin(), row.end());
       const glm::dvec3 ni(s.normal);
       const double ri = s.radius;
       double h = 0.0, reach = ri;
-      for (std::uint32_t j : overlaps(i)) {
+      for (std::uint32_t j : row) {
         const Splat& o = splats_[j];
         const glm::dvec3 d = o.centre - s.centre;
         h = std::max(h, std::abs(glm::dot(d, ni)) +
@@ -308,12 +309,41 @@ void SplatCloud::finish(const KdTree* given_tree) {
       hc.reach[k] = float(reach * (1.0 + 1e-6));
     }
   });
+  // Compressed rows: 16-bit offsets from the first index, or both halves of each index.
+  overlap_base_.resize(n);
+  overlap_offset_.assign(n + 1, 0);
+  std::uint64_t units = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint64_t b = row_offset[i], e = row_offset[i + 1];
+    const bool wide = e > b && index[e - 1] - index[b] > 0xffffu;
+    overlap_base_[i] = e == b ? 0 : wide ? kWide : index[b];
+    units += (e - b) * (wide ? 2 : 1);
+    if (units > std::numeric_limits<std::uint32_t>::max())
+      throw std::invalid_argument("SplatCloud: too many overlapping pairs");
+    overlap_offset_[i + 1] = std::uint32_t(units);
+  }
+  overlap_units_.resize(units);
+  parallel_for(n, kGrain, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      std::uint16_t* out = overlap_units_.data() + overlap_offset_[i];
+      const std::uint32_t base = overlap_base_[i];
+      for (std::uint64_t k = row_offset[i]; k < row_offset[i + 1]; ++k) {
+        if (base == kWide) {
+          *out++ = std::uint16_t(index[k] & 0xffffu);
+          *out++ = std::uint16_t(index[k] >> 16);
+        } else {
+          *out++ = std::uint16_t(index[k] - base);
+        }
+      }
+    }
+  });
 }
 
 std::size_t SplatCloud::memory_bytes() const {
   return splats_.capacity() * sizeof(Splat) + clusters_.capacity() * sizeof(HotCluster) +
          overlap_offset_.capacity() * sizeof(std::uint32_t) +
-         overlap_index_.capacity() * sizeof(std::uint32_t) +
+         overlap_base_.capacity() * sizeof(std::uint32_t) +
+         overlap_units_.capacity() * sizeof(std::uint16_t) +
          source_.capacity() * sizeof(std::uint32_t);
 }
 
@@ -339,7 +369,7 @@ SplatCloud::FloatRay SplatCloud::float_ray(const Ray& ray) const {
 }
 
 void SplatCloud::blend(std::size_t i, const glm::dvec3& x, Blend& b) const {
-  const std::span<const std::uint32_t> row = overlaps(i);
+  const OverlapRow row = overlaps(i);
   // Independent cache misses first (the lists of random hits are rarely cached).
   // The row is sorted: one prefetch per cluster of the centre and radius fields (too many
   // outstanding prefetches stall).

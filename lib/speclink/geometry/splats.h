@@ -155,9 +155,51 @@ class SplatCloud {
     return std::min(kClusterSize, size() - c * kClusterSize);
   }
   const HotCluster& cluster(std::size_t c) const { return clusters_[c]; }
-  std::span<const std::uint32_t> overlaps(std::size_t i) const {
-    return {overlap_index_.data() + overlap_offset_[i],
-            std::size_t(overlap_offset_[i + 1] - overlap_offset_[i])};
+  // Splat i's overlap list, sorted: a range of std::uint32_t, stored as 16-bit offsets from the
+  // row's first index (the spatial order keeps neighbours close) or, for the few rows spanning
+  // more, as pairs of 16-bit halves.
+  class OverlapRow {
+   public:
+    class iterator {
+     public:
+      using value_type = std::uint32_t;
+      using difference_type = std::ptrdiff_t;
+      iterator() = default;
+      iterator(const std::uint16_t* p, std::uint32_t base) : p_(p), base_(base) {}
+      std::uint32_t operator*() const {
+        return base_ == kWide ? std::uint32_t(p_[0]) | std::uint32_t(p_[1]) << 16 : base_ + p_[0];
+      }
+      iterator& operator++() {
+        p_ += base_ == kWide ? 2 : 1;
+        return *this;
+      }
+      iterator operator++(int) {
+        iterator t = *this;
+        ++*this;
+        return t;
+      }
+      bool operator==(const iterator& o) const { return p_ == o.p_; }
+
+     private:
+      const std::uint16_t* p_ = nullptr;
+      std::uint32_t base_ = 0;
+    };
+    OverlapRow(const std::uint16_t* p, std::size_t units, std::uint32_t base)
+        : p_(p), units_(units), base_(base) {}
+    iterator begin() const { return {p_, base_}; }
+    iterator end() const { return {p_ + units_, base_}; }
+    std::size_t size() const { return base_ == kWide ? units_ / 2 : units_; }
+    bool empty() const { return units_ == 0; }
+
+   private:
+    const std::uint16_t* p_;
+    std::size_t units_;
+    std::uint32_t base_;
+  };
+  static constexpr std::uint32_t kWide = 0xffffffffu;  // OverlapRow base of wide rows
+  OverlapRow overlaps(std::size_t i) const {
+    return {overlap_units_.data() + overlap_offset_[i],
+            std::size_t(overlap_offset_[i + 1] - overlap_offset_[i]), overlap_base_[i]};
   }
   // Splats are stored in spatial (k-d leaf) order so that overlapping splats sit close in memory;
   // splat i came from input point source(i), which is what hits report as prim_id.
@@ -285,8 +327,9 @@ class SplatCloud {
 
   detail::BigVector<Splat> splats_;
   detail::BigVector<HotCluster> clusters_;
-  std::vector<std::uint32_t> overlap_offset_{0};
-  detail::BigVector<std::uint32_t> overlap_index_;
+  std::vector<std::uint32_t> overlap_offset_{0};  // into overlap_units_
+  std::vector<std::uint32_t> overlap_base_;       // first index of each row, or kWide
+  detail::BigVector<std::uint16_t> overlap_units_;
   std::vector<std::uint32_t> source_;
   // Sums over the splats whose ball contains x (splat i's overlap list): the normal field blend
   // and the implicit function f and its gradient.
