@@ -1,9 +1,16 @@
 #include "speclink/geometry/splats.h"
 
 #include <algorithm>
+#include <cstddef>
+#include <cstdlib>
 #include <limits>
+#include <new>
 #include <stdexcept>
 #include <utility>
+
+#ifdef __linux__
+#include <sys/mman.h>
+#endif
 
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/mat3x3.hpp>
@@ -15,6 +22,21 @@
 #include "speclink/core/parallel.h"
 
 namespace speclink {
+
+void* detail::big_allocate(std::size_t bytes) {
+  constexpr std::size_t kHuge = std::size_t(2) << 20;
+  const std::size_t align = bytes >= kHuge / 2 ? kHuge : 64;
+  const std::size_t size = (std::max<std::size_t>(bytes, 1) + align - 1) / align * align;
+  void* p = std::aligned_alloc(align, size);
+  if (!p) throw std::bad_alloc();
+#ifdef __linux__
+  if (align == kHuge) madvise(p, size, MADV_HUGEPAGE);  // a hint; failure is harmless
+#endif
+  return p;
+}
+
+void detail::big_free(void* p) noexcept { std::free(p); }
+
 namespace {
 
 glm::dmat3 shape_matrix(const std::array<float, 6>& s) {
@@ -26,14 +48,14 @@ bool finite3(const glm::dvec3& v) {
   return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
 }
 
-std::vector<SplatCloud::Splat> make_splats(std::span<const glm::dvec3> centres,
-                                           std::span<const glm::dvec3> normals,
-                                           std::span<const std::array<float, 6>> shapes) {
+detail::BigVector<SplatCloud::Splat> make_splats(std::span<const glm::dvec3> centres,
+                                                 std::span<const glm::dvec3> normals,
+                                                 std::span<const std::array<float, 6>> shapes) {
   if (normals.size() != centres.size())
     throw std::invalid_argument("SplatCloud: need one normal per centre");
   if (!shapes.empty() && shapes.size() != centres.size())
     throw std::invalid_argument("SplatCloud: shapes must be empty or one per centre");
-  std::vector<SplatCloud::Splat> splats(centres.size());
+  detail::BigVector<SplatCloud::Splat> splats(centres.size());
   for (std::size_t i = 0; i < centres.size(); ++i) {
     const double len = glm::length(normals[i]);
     if (!finite3(centres[i]) || !finite3(normals[i]) || !(len > 0.0))
@@ -130,12 +152,55 @@ SplatCloud SplatCloud::from_estimates(const PointCloud& cloud, const SurfaceEsti
   return out;
 }
 
+namespace {
+
+// Order of the centres in which every aligned run of `leaf` indices is a leaf of a median-split
+// k-d tree (longest axis of the range's box, split points at multiples of `leaf`): the runs
+// become the clusters, spatially tighter than runs of the Morton order. Starts from the Morton
+// order so that ties stay spatially coherent.
+std::vector<std::uint32_t> kd_order(std::span<const glm::dvec3> centres, std::size_t leaf) {
+  struct Item {
+    glm::dvec3 p;
+    std::uint32_t index;
+  };
+  const std::vector<std::uint32_t> morton = morton_order(centres);
+  std::vector<Item> items(centres.size());
+  for (std::size_t i = 0; i < items.size(); ++i) items[i] = {centres[morton[i]], morton[i]};
+  std::vector<std::pair<std::size_t, std::size_t>> stack{{0, items.size()}};
+  while (!stack.empty()) {
+    const auto [begin, end] = stack.back();
+    stack.pop_back();
+    const std::size_t m = end - begin;
+    if (m <= leaf) continue;
+    glm::dvec3 lo(std::numeric_limits<double>::infinity()), hi(-lo);
+    for (std::size_t i = begin; i < end; ++i) {
+      lo = glm::min(lo, items[i].p);
+      hi = glm::max(hi, items[i].p);
+    }
+    const glm::dvec3 ext = hi - lo;
+    const int axis = ext.x >= ext.y && ext.x >= ext.z ? 0 : ext.y >= ext.z ? 1 : 2;
+    const std::size_t mid = begin + (m + leaf) / (2 * leaf) * leaf;
+    std::nth_element(items.begin() + std::ptrdiff_t(begin), items.begin() + std::ptrdiff_t(mid),
+                     items.begin() + std::ptrdiff_t(end), [axis](const Item& a, const Item& b) {
+                       return a.p[axis] < b.p[axis] ||
+                              (a.p[axis] == b.p[axis] && a.index < b.index);
+                     });
+    stack.emplace_back(begin, mid);
+    stack.emplace_back(mid, end);
+  }
+  std::vector<std::uint32_t> order(items.size());
+  for (std::size_t i = 0; i < items.size(); ++i) order[i] = items[i].index;
+  return order;
+}
+
+}  // namespace
+
 void SplatCloud::sort_spatially() {
   const std::size_t n = splats_.size();
   std::vector<glm::dvec3> centres(n);
   for (std::size_t i = 0; i < n; ++i) centres[i] = splats_[i].centre;
-  source_ = morton_order(centres);
-  std::vector<Splat> sorted(n);
+  source_ = kd_order(centres, kClusterSize);
+  detail::BigVector<Splat> sorted(n);
   for (std::size_t i = 0; i < n; ++i) sorted[i] = splats_[source_[i]];
   splats_ = std::move(sorted);
 }
@@ -187,14 +252,14 @@ void SplatCloud::finish(const KdTree* given_tree) {
   for (std::size_t i = 0; i < n; ++i) offset[i + 1] += offset[i];
   if (offset[n] > std::numeric_limits<std::uint32_t>::max())
     throw std::invalid_argument("SplatCloud: too many overlapping pairs");
-  overlap_offset_.assign(offset.begin(), offset.end());
-  overlap_index_.resize(offset[n]);
+  const std::vector<std::uint64_t> row_offset = offset;
+  detail::BigVector<std::uint32_t> index(offset[n]);
   {
     std::vector<std::uint64_t>& fill = offset;
     for (const auto& block : pairs)
       for (const auto& [i, j] : block) {
-        overlap_index_[fill[i]++] = j;
-        overlap_index_[fill[j]++] = i;
+        index[fill[i]++] = j;
+        index[fill[j]++] = i;
       }
   }
   pairs.clear();
@@ -209,17 +274,17 @@ void SplatCloud::finish(const KdTree* given_tree) {
   origin_ = n ? 0.5 * (lo + hi) : glm::dvec3(0.0);
   const glm::dvec3 half = n ? 0.5 * (hi - lo) : glm::dvec3(0.0);
   extent_ = float(std::max({half.x, half.y, half.z}) * (1.0 + 1e-6));
-  hot_.resize(n);
-  reach_.resize(n);
+  clusters_.assign((n + kClusterSize - 1) / kClusterSize, HotCluster{});
   parallel_for(n, kGrain, [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
       const Splat& s = splats_[i];
-      const auto row = overlap_index_.begin() + std::ptrdiff_t(overlap_offset_[i]);
-      std::sort(row, overlap_index_.begin() + std::ptrdiff_t(overlap_offset_[i + 1]));
+      const std::span<std::uint32_t> row(index.data() + row_offset[i],
+                                         std::size_t(row_offset[i + 1] - row_offset[i]));
+      std::sort(row.begin(), row.end());
       const glm::dvec3 ni(s.normal);
       const double ri = s.radius;
       double h = 0.0, reach = ri;
-      for (std::uint32_t j : overlaps(i)) {
+      for (std::uint32_t j : row) {
         const Splat& o = splats_[j];
         const glm::dvec3 d = o.centre - s.centre;
         h = std::max(h, std::abs(glm::dot(d, ni)) +
@@ -230,20 +295,55 @@ void SplatCloud::finish(const KdTree* given_tree) {
       const double coord =
           std::max({std::abs(s.centre.x), std::abs(s.centre.y), std::abs(s.centre.z)});
       h = std::max(h, 1e-6 * ri + 64.0 * std::numeric_limits<double>::epsilon() * coord);
-      HotSplat& hs = hot_[i];
-      hs.centre = glm::vec3(s.centre - origin_);
-      hs.radius = s.radius;
-      hs.normal = s.normal;
-      hs.thickness = float(h * (1.0 + 1e-6));
-      reach_[i] = float(reach * (1.0 + 1e-6));
+      HotCluster& hc = clusters_[i / kClusterSize];
+      const std::size_t k = i % kClusterSize;
+      const glm::vec3 c(s.centre - origin_);
+      hc.cx[k] = c.x;
+      hc.cy[k] = c.y;
+      hc.cz[k] = c.z;
+      hc.radius[k] = s.radius;
+      hc.nx[k] = s.normal.x;
+      hc.ny[k] = s.normal.y;
+      hc.nz[k] = s.normal.z;
+      hc.thickness[k] = float(h * (1.0 + 1e-6));
+      hc.reach[k] = float(reach * (1.0 + 1e-6));
+    }
+  });
+  // Compressed rows: 16-bit offsets from the first index, or both halves of each index.
+  overlap_base_.resize(n);
+  overlap_offset_.assign(n + 1, 0);
+  std::uint64_t units = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint64_t b = row_offset[i], e = row_offset[i + 1];
+    const bool wide = e > b && index[e - 1] - index[b] > 0xffffu;
+    overlap_base_[i] = e == b ? 0 : wide ? kWide : index[b];
+    units += (e - b) * (wide ? 2 : 1);
+    if (units > std::numeric_limits<std::uint32_t>::max())
+      throw std::invalid_argument("SplatCloud: too many overlapping pairs");
+    overlap_offset_[i + 1] = std::uint32_t(units);
+  }
+  overlap_units_.resize(units);
+  parallel_for(n, kGrain, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      std::uint16_t* out = overlap_units_.data() + overlap_offset_[i];
+      const std::uint32_t base = overlap_base_[i];
+      for (std::uint64_t k = row_offset[i]; k < row_offset[i + 1]; ++k) {
+        if (base == kWide) {
+          *out++ = std::uint16_t(index[k] & 0xffffu);
+          *out++ = std::uint16_t(index[k] >> 16);
+        } else {
+          *out++ = std::uint16_t(index[k] - base);
+        }
+      }
     }
   });
 }
 
 std::size_t SplatCloud::memory_bytes() const {
-  return splats_.capacity() * sizeof(Splat) + hot_.capacity() * sizeof(HotSplat) +
-         reach_.capacity() * sizeof(float) + overlap_offset_.capacity() * sizeof(std::uint32_t) +
-         overlap_index_.capacity() * sizeof(std::uint32_t) +
+  return splats_.capacity() * sizeof(Splat) + clusters_.capacity() * sizeof(HotCluster) +
+         overlap_offset_.capacity() * sizeof(std::uint32_t) +
+         overlap_base_.capacity() * sizeof(std::uint32_t) +
+         overlap_units_.capacity() * sizeof(std::uint16_t) +
          source_.capacity() * sizeof(std::uint32_t);
 }
 
@@ -269,9 +369,19 @@ SplatCloud::FloatRay SplatCloud::float_ray(const Ray& ray) const {
 }
 
 void SplatCloud::blend(std::size_t i, const glm::dvec3& x, Blend& b) const {
-  const std::span<const std::uint32_t> row = overlaps(i);
+  const OverlapRow row = overlaps(i);
   // Independent cache misses first (the lists of random hits are rarely cached).
-  for (std::uint32_t j : row) __builtin_prefetch(&hot_[j]);
+  // The row is sorted: one prefetch per cluster of the centre and radius fields (too many
+  // outstanding prefetches stall).
+  std::size_t last = std::size_t(-1);
+  for (std::uint32_t j : row) {
+    const std::size_t c = j / kClusterSize;
+    if (c == last) continue;
+    last = c;
+    __builtin_prefetch(&clusters_[c].cx);
+    if constexpr (offsetof(HotCluster, radius) + sizeof(HotCluster::radius) > 64)
+      __builtin_prefetch(&clusters_[c].cz);
+  }
   b = Blend{};
   auto add = [&](const Splat& s) {
     const glm::dvec3 e = x - s.centre;
@@ -300,7 +410,7 @@ void SplatCloud::blend(std::size_t i, const glm::dvec3& x, Blend& b) const {
   const float margin =
       float(4e-6 * (double(extent_) + std::max({std::abs(xo.x), std::abs(xo.y), std::abs(xo.z)})));
   for (std::uint32_t j : row) {
-    const HotSplat& h = hot_[j];
+    const HotSplat h = hot(j);
     const glm::vec3 d = xf - h.centre;
     const float lim = h.radius + margin;
     if (glm::dot(d, d) > lim * lim * (1.0f + 1e-5f)) continue;
