@@ -1,5 +1,8 @@
 #include "cli.h"
 
+#include <cmath>
+#include <cstdio>
+
 namespace speclink::cli {
 
 Args::Args(std::span<char* const> argv) : items_(argv.begin(), argv.end()) {}
@@ -40,6 +43,15 @@ std::string Args::option(std::string_view name, std::string_view fallback) {
     }
   }
   return std::string(fallback);
+}
+
+glm::dvec3 parse_point(std::string_view option, const std::string& text) {
+  glm::dvec3 p;
+  char tail = 0;
+  if (std::sscanf(text.c_str(), "%lf,%lf,%lf%c", &p.x, &p.y, &p.z, &tail) != 3 ||
+      !std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
+    throw UsageError(std::string(option) + ": '" + text + "' is not x,y,z (three finite numbers)");
+  return p;
 }
 
 std::string grouped(std::uint64_t n) {

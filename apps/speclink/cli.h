@@ -7,6 +7,8 @@
 #include <string_view>
 #include <vector>
 
+#include <glm/vec3.hpp>
+
 #include "speclink/core/error.h"
 
 namespace speclink::cli {
@@ -33,6 +35,9 @@ class Args {
  private:
   std::vector<std::string> items_;
 };
+
+// "x,y,z" -> a point; UsageError naming `option` unless three finite numbers.
+glm::dvec3 parse_point(std::string_view option, const std::string& text);
 
 // 40256 -> "40,256".
 std::string grouped(std::uint64_t n);

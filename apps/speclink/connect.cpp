@@ -42,15 +42,6 @@ constexpr std::string_view kUsage =
     "              the scene\n"
     "  --force     overwrite existing output files\n";
 
-glm::dvec3 parse_point(std::string_view option, const std::string& s) {
-  glm::dvec3 p;
-  char tail = 0;
-  if (std::sscanf(s.c_str(), "%lf,%lf,%lf%c", &p.x, &p.y, &p.z, &tail) != 3 ||
-      !std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
-    throw UsageError(std::string(option) + ": '" + s + "' is not x,y,z (three finite numbers)");
-  return p;
-}
-
 long parse_int(std::string_view option, const std::string& s, long lo, long hi) {
   char* end = nullptr;
   errno = 0;

@@ -42,15 +42,6 @@ double seconds_since(Clock::time_point& t) {
   return s;
 }
 
-glm::dvec3 parse_point(const std::string& s) {
-  glm::dvec3 p;
-  char tail = 0;
-  if (std::sscanf(s.c_str(), "%lf,%lf,%lf%c", &p.x, &p.y, &p.z, &tail) != 3 ||
-      !std::isfinite(p.x + p.y + p.z))
-    throw UsageError("--viewpoint: '" + s + "' is not x,y,z");
-  return p;
-}
-
 bool knows_sensor(const PointCloud& c) {
   if (c.scans.empty()) return false;
   for (const Scan& s : c.scans)
@@ -149,7 +140,7 @@ int run_normals(Args& args) {
   if (orient == "viewpoint") {
     if (has_viewpoint) {
       orient_options.method = OrientOptions::Method::kViewpoint;
-      orient_options.viewpoint = parse_point(viewpoint_text);
+      orient_options.viewpoint = parse_point("--viewpoint", viewpoint_text);
     } else {
       if (!knows_sensor(cloud))
         throw UsageError(in_path.string() +

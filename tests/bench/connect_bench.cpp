@@ -207,10 +207,11 @@ int main_impl(int argc, char** argv) {
          {Representation::kAnalytic, Representation::kMesh, Representation::kCloud}) {
       if (!kind.all_reps && rep != Representation::kAnalytic) continue;
       const auto b0 = std::chrono::steady_clock::now();
-      const std::string name = kind.build(Representation::kAnalytic, detail).name;
-      if (!only.empty() &&
-          (name.substr(0, name.find('/') + 1) + to_string(rep)).find(only) == std::string::npos)
-        continue;
+      if (!only.empty()) {  // the scene's name without building its cloud or mesh
+        const std::string name = kind.build(Representation::kAnalytic, detail).name;
+        if ((name.substr(0, name.find('/') + 1) + to_string(rep)).find(only) == std::string::npos)
+          continue;
+      }
       const ConnectScene s = kind.build(rep, detail);
       const double build =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - b0).count();

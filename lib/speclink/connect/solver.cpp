@@ -1,4 +1,5 @@
 #include "speclink/connect/solver.h"
+#include "speclink/core/finite.h"
 
 #include <algorithm>
 #include <cmath>
@@ -9,10 +10,6 @@
 
 namespace speclink {
 namespace {
-
-bool finite(const glm::dvec3& v) {
-  return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
-}
 
 // The status a trace with no residual implies.
 SolveStatus status_without_residual(const TraceResult& r) {

@@ -1,4 +1,5 @@
 #include "speclink/connect/tracer.h"
+#include "speclink/core/finite.h"
 
 #include <algorithm>
 #include <cmath>
@@ -11,10 +12,9 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-bool finite(const glm::dvec3& v) {
-  return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
+bool finite(const DualVec3& v) {
+  return speclink::finite(v.v) && speclink::finite(v.d0) && speclink::finite(v.d1);
 }
-bool finite(const DualVec3& v) { return finite(v.v) && finite(v.d0) && finite(v.d1); }
 
 double max_abs(const glm::dvec3& v) {
   return std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)});
@@ -141,9 +141,6 @@ void SpecularTracer::trace(const glm::dvec3& x0, const DualVec3& v0, const glm::
     out.vertices.push_back(vertex);
     x = xh;
     v = v_next;
-  }
-  if (!out.has_residual) {
-    out.loss = kInf;
   }
 }
 

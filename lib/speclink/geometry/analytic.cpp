@@ -1,4 +1,5 @@
 #include "speclink/geometry/analytic.h"
+#include "speclink/core/finite.h"
 
 #include <algorithm>
 #include <cmath>
@@ -9,10 +10,6 @@
 
 namespace speclink {
 namespace {
-
-bool finite(const glm::dvec3& v) {
-  return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
-}
 
 // Frame (u, v, w) with w = unit(n).
 void orthonormal_frame(const glm::dvec3& n, glm::dvec3& u, glm::dvec3& v, glm::dvec3& w) {

@@ -8,14 +8,11 @@
 
 #include <glm/geometric.hpp>
 
+#include "speclink/core/finite.h"
 #include "speclink/geometry/tessellate.h"
 
 namespace speclink {
 namespace {
-
-bool finite(const glm::dvec3& v) {
-  return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
-}
 
 Aabb merge(const Aabb& a, const Aabb& b) {
   return {glm::min(a.min, b.min), glm::max(a.max, b.max)};
