@@ -9,6 +9,7 @@
 // Not a Google Benchmark program (each row is a sweep, not a kernel); it accepts and ignores
 // --benchmark_* flags so that scripts/run_benchmarks.sh can run it with the others.
 //   connect_bench [--out DIR] [--seeds N] [--gd-seeds N] [--quick] [--only NAME] [--max-step RAD]
+//                 [--no-surface-step]
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -39,6 +40,8 @@ struct Row {
   double success = 0.0;
   int median_it = 0, p95_it = 0;      // iterations (steps taken)
   int median_eval = 0, p95_eval = 0;  // evaluations (traces after the seed's)
+  double within6 =
+      0.0;  // share of converged solves taking <= 6 iterations (median <= 6 iff >= 0.5)
   double us_per_success = 0.0, us_per_solve = 0.0;
   double median_residual = 0.0, max_residual = 0.0;  // relative to the length scale
   int solutions = 0;
@@ -112,6 +115,10 @@ Run run(const ConnectScene& s, SolveOptions options, const std::string& solver_n
   row.success = row.valid ? double(row.converged) / row.valid : 0.0;
   row.median_it = percentile(its, 0.5);
   row.p95_it = percentile(its, 0.95);
+  row.within6 = its.empty()
+                    ? 0.0
+                    : double(std::count_if(its.begin(), its.end(), [](int k) { return k <= 6; })) /
+                          double(its.size());
   row.median_eval = percentile(evals, 0.5);
   row.p95_eval = percentile(evals, 0.95);
   row.us_per_solve = 1e6 * seconds / seeds;
@@ -154,6 +161,7 @@ int main_impl(int argc, char** argv) {
   std::filesystem::path out_dir = "build/bench/connect";
   int seeds = 2000, gd_seeds = 300;
   double max_step = SolveOptions{}.max_step;
+  bool surface_step = SolveOptions{}.surface_step;
   std::string only;  // run only scenes whose name (e.g. "glass-sphere/analytic") contains this
   test::SceneDetail detail;
   detail.cloud_density = 1e4;
@@ -167,6 +175,8 @@ int main_impl(int argc, char** argv) {
       gd_seeds = std::atoi(argv[++i]);
     } else if (a == "--max-step" && i + 1 < argc) {
       max_step = std::atof(argv[++i]);
+    } else if (a == "--no-surface-step") {
+      surface_step = false;
     } else if (a == "--only" && i + 1 < argc) {
       only = argv[++i];
     } else if (a == "--quick") {
@@ -178,7 +188,7 @@ int main_impl(int argc, char** argv) {
     } else {
       std::fprintf(stderr,
                    "usage: connect_bench [--out DIR] [--seeds N] [--gd-seeds N] [--quick] [--only "
-                   "NAME] [--max-step RAD]\n");
+                   "NAME] [--max-step RAD] [--no-surface-step]\n");
       return 2;
     }
   }
@@ -232,6 +242,7 @@ int main_impl(int argc, char** argv) {
         o.solver = cfg.kind;
         o.beta_max = cfg.beta_max;
         o.max_step = max_step;
+        o.surface_step = surface_step;
         Run r = run(s, o, cfg.name, cfg.seeds, cfg.kind == SolverKind::kLm ? 5 : 1);
         r.row.spacing = spacing;
         r.row.build_seconds = build;
@@ -243,10 +254,10 @@ int main_impl(int argc, char** argv) {
         }
         const Row& w = r.row;
         std::fprintf(stderr,
-                     "  %-16s success %5.1f%% (%d/%d)  it median %4d p95 %4d  %8.2f us/success"
-                     "  residual %.1e  solutions %d\n",
+                     "  %-16s success %5.1f%% (%d/%d)  it median %4d p95 %4d (%3.0f%% <= 6)"
+                     "  %8.2f us/success  residual %.1e  solutions %d\n",
                      w.solver.c_str(), 100.0 * w.success, w.converged, w.valid, w.median_it,
-                     w.p95_it, w.us_per_success, w.median_residual, w.solutions);
+                     w.p95_it, 100.0 * w.within6, w.us_per_success, w.median_residual, w.solutions);
         rows.push_back(r.row);
       }
     }
@@ -254,22 +265,25 @@ int main_impl(int argc, char** argv) {
 
   std::ofstream csv(out_dir / "connect.csv");
   csv << "scene,representation,solver,seeds,valid_seeds,converged,success_rate,median_iterations,"
-         "p95_iterations,median_evaluations,p95_evaluations,us_per_success,us_per_solve,median_"
+         "p95_iterations,share_within_6,median_evaluations,p95_evaluations,us_per_success,us_per_"
+         "solve,median_"
          "residual_rel,max_residual_rel,"
          "solutions,vertex_dist_median,vertex_dist_max,splat_spacing,build_seconds\n";
   for (const Row& r : rows) {
     char line[512];
-    std::snprintf(line, sizeof line,
-                  "%s,%s,%s,%d,%d,%d,%.4f,%d,%d,%d,%d,%.3f,%.3f,%.3e,%.3e,%d,%.3e,%.3e,%.3e,%.3f\n",
-                  r.scene.c_str(), r.rep.c_str(), r.solver.c_str(), r.seeds, r.valid, r.converged,
-                  r.success, r.median_it, r.p95_it, r.median_eval, r.p95_eval, r.us_per_success,
-                  r.us_per_solve, r.median_residual, r.max_residual, r.solutions,
-                  r.vertex_dist_median, r.vertex_dist_max, r.spacing, r.build_seconds);
+    std::snprintf(
+        line, sizeof line,
+        "%s,%s,%s,%d,%d,%d,%.4f,%d,%d,%.4f,%d,%d,%.3f,%.3f,%.3e,%.3e,%d,%.3e,%.3e,%.3e,%.3f\n",
+        r.scene.c_str(), r.rep.c_str(), r.solver.c_str(), r.seeds, r.valid, r.converged, r.success,
+        r.median_it, r.p95_it, r.within6, r.median_eval, r.p95_eval, r.us_per_success,
+        r.us_per_solve, r.median_residual, r.max_residual, r.solutions, r.vertex_dist_median,
+        r.vertex_dist_max, r.spacing, r.build_seconds);
     csv << line;
   }
   csv.close();
   std::ofstream md(out_dir / "connect.md");
-  md << "| scene | repr. | solver | success | iterations median / p95 | traces median / p95 | "
+  md << "| scene | repr. | solver | success | iterations median / p95 (share <= 6) | traces median "
+        "/ p95 | "
         "us / success | solves/s | residual (rel.) | solutions | vertex dist. to analytic "
         "(median / max) |\n"
         "|---|---|---|---|---|---|---|---|---|---|---|\n";
@@ -281,12 +295,13 @@ int main_impl(int argc, char** argv) {
                     r.spacing > 0
                         ? (" (spacing " + std::to_string(r.spacing).substr(0, 6) + ")").c_str()
                         : "");
-    std::snprintf(
-        line, sizeof line,
-        "| %s | %s | %s | %.1f%% (%d/%d) | %d / %d | %d / %d | %.2f | %.0f | %.1e | %d | %s |\n",
-        r.scene.c_str(), r.rep.c_str(), r.solver.c_str(), 100.0 * r.success, r.converged, r.valid,
-        r.median_it, r.p95_it, r.median_eval, r.p95_eval, r.us_per_success,
-        r.us_per_success > 0 ? 1e6 / r.us_per_success : 0.0, r.median_residual, r.solutions, dist);
+    std::snprintf(line, sizeof line,
+                  "| %s | %s | %s | %.1f%% (%d/%d) | %d / %d (%.0f%%) | %d / %d | %.2f | %.0f | "
+                  "%.1e | %d | %s |\n",
+                  r.scene.c_str(), r.rep.c_str(), r.solver.c_str(), 100.0 * r.success, r.converged,
+                  r.valid, r.median_it, r.p95_it, 100.0 * r.within6, r.median_eval, r.p95_eval,
+                  r.us_per_success, r.us_per_success > 0 ? 1e6 / r.us_per_success : 0.0,
+                  r.median_residual, r.solutions, dist);
     md << line;
   }
   // The targets, checked on this run.

@@ -75,6 +75,48 @@ TEST(Solver, LmNeedsFarFewerIterationsThanGd) {
   EXPECT_GE(gd.iterations, 10 * lm.iterations);
 }
 
+// Seeds that enter the glass ball near its silhouette: there the entry point moves like the
+// square root of the direction, and plain Gauss-Newton in direction space creeps inwards a
+// little further each step. Mapping the step through the surface (the default) converges to
+// the same solutions in far fewer traces.
+TEST(Solver, SurfaceStepConvergesFromSilhouetteSeedsInFewerTraces) {
+  const test::ConnectScene s = test::glass_sphere(test::Representation::kAnalytic);
+  SpecularTracer tracer(s.world);
+  SolveWorkspace ws;
+  const glm::dvec3 c(0.0, 0.0, 1.2);
+  const double distance = glm::length(c - s.x0);
+  const glm::dvec3 w = (c - s.x0) / distance;
+  glm::dvec3 b1, b2;
+  orthonormal_basis(w, b1, b2);
+  Rng rng(11);
+  std::vector<int> with, without;
+  int converged_with = 0, converged_without = 0;
+  for (int i = 0; i < 200; ++i) {
+    // Impact parameter 0.95 .. 0.999 of the radius.
+    const double sin_t = (0.95 + 0.049 * rng.uniform()) / distance;
+    const double phi = 2.0 * 3.14159265358979 * rng.uniform();
+    const glm::dvec3 seed =
+        std::sqrt(1.0 - sin_t * sin_t) * w + sin_t * (std::cos(phi) * b1 + std::sin(phi) * b2);
+    for (const bool surface : {true, false}) {
+      SolveOptions o = options_for(SolverKind::kLm, s.max_events);
+      o.surface_step = surface;
+      const Connection r = solve_connection(tracer, s.x0, s.target, seed, o, ws);
+      ASSERT_TRUE(r.seed_on_caster);
+      if (!r.converged()) continue;
+      EXPECT_LE(r.residual, o.tolerance * r.length_scale);
+      (surface ? converged_with : converged_without) += 1;
+      (surface ? with : without).push_back(r.evaluations);
+    }
+  }
+  EXPECT_GE(converged_with, converged_without);
+  EXPECT_GE(converged_with, 190);
+  std::sort(with.begin(), with.end());
+  std::sort(without.begin(), without.end());
+  const int median_with = with[with.size() / 2], median_without = without[without.size() / 2];
+  EXPECT_LE(median_with + 3, median_without) << median_with << " vs " << median_without;
+  EXPECT_LE(median_with, 8);
+}
+
 TEST(Solver, ConvexMirrorSphereObeysTheLawOfReflection) {
   World w;
   const auto m = w.add_material({Material::Kind::kMirror, glm::dvec3(1.0), 1.0, "m"});

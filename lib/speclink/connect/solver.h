@@ -47,6 +47,11 @@ struct SolveOptions {
   double length_scale = 0.0;  // <= 0: the world's scale()
   int max_iterations = 0;     // budget of evaluations (traces); 0: 40 for lm, 2000 for gd
   double max_step = 0.5;      // radians, per iteration (both solvers; lm's trust radius)
+  // lm: take the step (d theta, d phi) as the motion u = (dx1/dp) d of the first vertex, carried
+  // along the surface's osculating quadric x1 + u - (u^T S u / 2) n, and aim the trial ray at
+  // that point. The step is the same to first order; near a silhouette, where x1 moves like the
+  // square root of the direction, it removes the singularity that makes Gauss-Newton creep.
+  bool surface_step = true;
   // gd (thesis eq. 54-55 with the erratum: min, not max)
   double beta_max = 1.0;  // for L / length_scale^2; the thesis's 0.1 was in its scenes' units
   double beta_scale = 1.0 + 1e-5;

@@ -138,6 +138,12 @@ void SpecularTracer::trace(const glm::dvec3& x0, const DualVec3& v0, const glm::
       out.end = PathEnd::kDegenerate;
       break;
     }
+    if (out.vertices.empty()) {
+      out.first_dp[0] = xh.d0;
+      out.first_dp[1] = xh.d1;
+      out.first_normal = hit->ns;
+      out.first_shape = hit->dn_dp;
+    }
     out.vertices.push_back(vertex);
     x = xh;
     v = v_next;
