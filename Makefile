@@ -32,9 +32,15 @@ demo: build
 	  --surfaces sphere,torus,saddle --noise 0,0.6 --density uniform --k 8,16,32,64,auto --n 10000
 	$(BUILD_DIR)/bin/speclink connect --scene data/scenes/glass-sphere.json --from 0.2,0.1,0 \
 	  --json $(DEMO_DIR)/connect-glass-sphere.json --obj $(DEMO_DIR)/connect-glass-sphere.obj --force
+	$(BUILD_DIR)/bin/speclink render --scene data/scenes/glass-ball-caustic.json --samples 16 \
+	  --width 320 --height 240 \
+	  --out $(DEMO_DIR)/glass-ball-caustic.exr --force
+	$(BUILD_DIR)/bin/speclink render --scene data/scenes/mirror-ring.json --samples 16 --bounces 1 \
+	  --width 320 --height 240 --exposure 0.5 --out $(DEMO_DIR)/mirror-ring.exr --force
 	@echo "demo: outputs in $(DEMO_DIR)/: info.json (file summaries), bunny-normals.ply"
 	@echo "      (merged bunny scans with normals and curvature), accuracy/accuracy.{csv,md,png},"
-	@echo "      connect-glass-sphere.{json,obj} (light paths through the glass ball, as polylines)"
+	@echo "      connect-glass-sphere.{json,obj} (light paths through the glass ball, as polylines),"
+	@echo "      glass-ball-caustic.{exr,png} and mirror-ring.{exr,png} (renders with caustics)"
 
 test: build
 	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS)

@@ -6,7 +6,7 @@ add_library(speclink::speclink ALIAS speclink_lib)
 target_include_directories(speclink_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(speclink_lib
   PUBLIC glm::glm Eigen3::Eigen TBB::tbb
-  PRIVATE embree
+  PRIVATE embree OpenEXR::OpenEXR PNG::PNG
   PRIVATE speclink_options speclink_flann nlohmann_json::nlohmann_json ${PCL_LIBRARIES})
 target_include_directories(speclink_lib SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(speclink_lib PRIVATE ${PCL_DEFINITIONS})

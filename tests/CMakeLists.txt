@@ -8,7 +8,7 @@ if(SPECLINK_BUILD_TESTS)
   add_executable(speclink_tests ${test_sources} ${CMAKE_CURRENT_SOURCE_DIR}/test_paths.cpp)
   target_link_libraries(speclink_tests PRIVATE speclink::speclink speclink_options
                                                GTest::gtest GTest::gtest_main speclink_flann
-                                               nlohmann_json::nlohmann_json)
+                                               nlohmann_json::nlohmann_json PNG::PNG)
   target_include_directories(speclink_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(speclink_tests PRIVATE
     SPECLINK_DATA_DIR="${SPECLINK_DATA_DIR}" SPECLINK_TEST_DATA_DIR="${SPECLINK_TEST_DATA_DIR}"

@@ -1,7 +1,10 @@
 #include "cli.h"
 
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <system_error>
 
 namespace speclink::cli {
 
@@ -52,6 +55,39 @@ glm::dvec3 parse_point(std::string_view option, const std::string& text) {
       !std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
     throw UsageError(std::string(option) + ": '" + text + "' is not x,y,z (three finite numbers)");
   return p;
+}
+
+long parse_int(std::string_view option, const std::string& s, long lo, long hi) {
+  char* end = nullptr;
+  errno = 0;
+  const long v = std::strtol(s.c_str(), &end, 10);
+  if (s.empty() || *end != '\0' || errno != 0 || v < lo || v > hi)
+    throw UsageError(std::string(option) + ": '" + s + "' is not an integer in [" +
+                     std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  return v;
+}
+
+double parse_positive(std::string_view option, const std::string& s) {
+  char* end = nullptr;
+  const double v = std::strtod(s.c_str(), &end);
+  if (s.empty() || *end != '\0' || !std::isfinite(v) || !(v > 0.0))
+    throw UsageError(std::string(option) + ": '" + s + "' is not a positive number");
+  return v;
+}
+
+bool same_file(const std::filesystem::path& a, const std::filesystem::path& b) {
+  std::error_code ea, eb;
+  const std::filesystem::path ca = std::filesystem::weakly_canonical(a, ea);
+  const std::filesystem::path cb = std::filesystem::weakly_canonical(b, eb);
+  return !ea && !eb && ca == cb;
+}
+
+void check_output(const std::filesystem::path& p, const std::filesystem::path& scene, bool force) {
+  if (same_file(p, scene))
+    throw UsageError(p.string() + " is the scene file; choose another output");
+  std::error_code ec;
+  if (std::filesystem::exists(p, ec) && !force)
+    throw Error(p.string() + " exists; pass --force to overwrite");
 }
 
 std::string grouped(std::uint64_t n) {

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdint>
+#include <filesystem>
 #include <span>
 #include <string>
 #include <string_view>
@@ -39,6 +40,16 @@ class Args {
 // "x,y,z" -> a point; UsageError naming `option` unless three finite numbers.
 glm::dvec3 parse_point(std::string_view option, const std::string& text);
 
+// Whole numbers in [lo, hi] and positive finite numbers; UsageError naming `option` otherwise.
+long parse_int(std::string_view option, const std::string& s, long lo, long hi);
+double parse_positive(std::string_view option, const std::string& s);
+
+// Whether two paths name the same file (after resolving what exists of them).
+bool same_file(const std::filesystem::path& a, const std::filesystem::path& b);
+// An output path may not be the scene file, and may not exist unless force (nothing the user
+// gave is overwritten without being asked): UsageError / Error naming it.
+void check_output(const std::filesystem::path& p, const std::filesystem::path& scene, bool force);
+
 // 40256 -> "40,256".
 std::string grouped(std::uint64_t n);
 
@@ -46,5 +57,6 @@ int run_info(Args& args);
 int run_accuracy(Args& args);
 int run_normals(Args& args);
 int run_connect(Args& args);
+int run_render(Args& args);
 
 }  // namespace speclink::cli

@@ -42,24 +42,6 @@ constexpr std::string_view kUsage =
     "              the scene\n"
     "  --force     overwrite existing output files\n";
 
-long parse_int(std::string_view option, const std::string& s, long lo, long hi) {
-  char* end = nullptr;
-  errno = 0;
-  const long v = std::strtol(s.c_str(), &end, 10);
-  if (s.empty() || *end != '\0' || errno != 0 || v < lo || v > hi)
-    throw UsageError(std::string(option) + ": '" + s + "' is not an integer in [" +
-                     std::to_string(lo) + ", " + std::to_string(hi) + "]");
-  return v;
-}
-
-double parse_positive(std::string_view option, const std::string& s) {
-  char* end = nullptr;
-  const double v = std::strtod(s.c_str(), &end);
-  if (s.empty() || *end != '\0' || !std::isfinite(v) || !(v > 0.0))
-    throw UsageError(std::string(option) + ": '" + s + "' is not a positive number");
-  return v;
-}
-
 const char* event_name(SpecularEvent e) {
   switch (e) {
     case SpecularEvent::kReflect:
@@ -83,21 +65,6 @@ std::string object_name(const World& w, std::uint32_t id) {
 }
 
 nlohmann::json json_vec(const glm::dvec3& v) { return {v.x, v.y, v.z}; }
-
-bool same_file(const std::filesystem::path& a, const std::filesystem::path& b) {
-  std::error_code ea, eb;
-  const std::filesystem::path ca = std::filesystem::weakly_canonical(a, ea);
-  const std::filesystem::path cb = std::filesystem::weakly_canonical(b, eb);
-  return !ea && !eb && ca == cb;
-}
-
-void check_output(const std::filesystem::path& p, const std::filesystem::path& scene, bool force) {
-  if (same_file(p, scene))
-    throw UsageError(p.string() + " is the scene file; choose another output");
-  std::error_code ec;
-  if (std::filesystem::exists(p, ec) && !force)
-    throw Error(p.string() + " exists; pass --force to overwrite");
-}
 
 // Writes beside the target and renames, so a failed write leaves no partial file.
 void write_text(const std::filesystem::path& p, const std::string& text) {

@@ -21,6 +21,8 @@ constexpr Command kCommands[] = {
      "normal and curvature accuracy on analytic surfaces and raw scans (vs PCL)"},
     {"connect", speclink::cli::run_connect,
      "specular connections from a point to a target through mirrors and glass"},
+    {"render", speclink::cli::run_render,
+     "render the scene's camera view with caustics (OpenEXR + PNG)"},
 };
 
 void print_usage(std::FILE* out) {

@@ -52,6 +52,7 @@ TEST(SceneFile, EveryExampleSceneLoads) {
   using B = WorldObject::Backend;
   const std::vector<ExampleScene> expected = {
       {"glass-sphere.json", 2, 2, 1, B::kAnalytic, 1},
+      {"glass-ball-caustic.json", 2, 2, 1, B::kAnalytic, 1},
       {"mirror-ring.json", 2, 2, 1, B::kAnalytic, 1},
       {"slab-mirror.json", 8, 3, 1, B::kAnalytic, 1},
       {"glass-sphere-mesh.json", 2, 2, 1, B::kMesh, 5120},

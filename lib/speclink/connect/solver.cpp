@@ -212,11 +212,18 @@ Connection solve_connection(const SpecularTracer& tracer, const glm::dvec3& x0,
         const double predicted = -(2.0 * (ne.g0 * d0 + ne.g1 * d1) + ne.a00 * d0 * d0 +
                                    2.0 * ne.a01 * d0 * d1 + ne.a11 * d1 * d1);
         const double rho = (cur.loss - trial.loss) / predicted;
+        const bool stalled = cur.loss - trial.loss <= options.stall * cur.loss &&
+                             predicted <= options.stall * cur.loss;
         if (rho > 0.75 && step >= 0.99 * radius) radius = std::min(2.0 * radius, options.max_step);
         if (rho < 0.25) radius = 0.5 * step;
         v = v_trial;
         std::swap(cur, trial);
         ++accepted;
+        if (stalled && cur.loss > tol2) {
+          status = SolveStatus::kLocalMinimum;
+          ++it;
+          break;
+        }
       } else {
         radius = 0.25 * step;
         // No step inside the trust region can move r by 1 % of the tolerance: stuck on a kink

@@ -52,6 +52,11 @@ struct SolveOptions {
   // that point. The step is the same to first order; near a silhouette, where x1 moves like the
   // square root of the direction, it removes the singularity that makes Gauss-Newton creep.
   bool surface_step = true;
+  // lm: a step that lowers the loss by less than this fraction while the linear model also
+  // predicts less than this fraction (MINPACK's ftol) ends the solve as kLocalMinimum: the
+  // loss has stalled above the tolerance (no solution in this basin). Converging solves reduce
+  // it by orders of magnitude per step. 0 disables.
+  double stall = 1e-3;
   // gd (thesis eq. 54-55 with the erratum: min, not max)
   double beta_max = 1.0;  // for L / length_scale^2; the thesis's 0.1 was in its scenes' units
   double beta_scale = 1.0 + 1e-5;

@@ -1,0 +1,212 @@
+// speclink render --scene S.json: an OpenEXR image (and a PNG beside it) of the scene's camera
+// view, with caustics from specular connections (METHOD.md section 6).
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <mutex>
+#include <string>
+#include <system_error>
+
+#include "cli.h"
+#include "progress.h"
+#include "speclink/core/parallel.h"
+#include "speclink/io/scene_file.h"
+#include "speclink/render/integrator.h"
+
+namespace speclink::cli {
+namespace {
+
+constexpr std::string_view kUsage =
+    "usage: speclink render --scene S.json [--out IMAGE.exr] [--samples N]\n"
+    "                       [--caustics connect|path-trace|none] [--bounces K] [--seeds M]\n"
+    "                       [--warm-seeds W]\n"
+    "                       [--depth D] [--diffuse-bounces B] [--no-glass-reflection]\n"
+    "                       [--width W] [--height H] [--exposure E] [--seed S] [--threads T]\n"
+    "                       [--force] [--quiet]\n"
+    "  Renders the scene's camera view: camera paths through mirrors and glass to the first\n"
+    "  diffuse surface, lit by direct light and by caustics (light focused through mirrors\n"
+    "  and glass), and writes linear RGB as OpenEXR plus an sRGB PNG beside it.\n"
+    "  --out       the OpenEXR image (default render.exr); the PNG gets the same name\n"
+    "  --samples   camera samples per pixel (default 16)\n"
+    "  --caustics  connect (default: specular connections to each light, which also renders\n"
+    "              caustics of point lights), path-trace (sample directions and hope to hit a\n"
+    "              light: noisy, black for point lights) or none\n"
+    "  --bounces   specular events in a caustic chain (default 2: in and out of glass)\n"
+    "  --seeds     random seeds per connection search (default 8); a search seeded with\n"
+    "              the previous pixel's solutions runs --warm-seeds random ones (default 4)\n"
+    "  --depth     specular bounces of a camera path (default 8)\n"
+    "  --diffuse-bounces  indirect diffuse bounces (default 0)\n"
+    "  --no-glass-reflection  glass only refracts on sampled paths (weight 1 - Fresnel), the\n"
+    "              model connections use\n"
+    "  --width, --height  override the scene camera's image size\n"
+    "  --exposure  PNG only: multiply before the sRGB curve (default 1)\n"
+    "  --threads   worker threads (default: all cores)\n"
+    "  --force     overwrite existing images\n";
+
+std::filesystem::path png_beside(const std::filesystem::path& exr) {
+  std::filesystem::path p = exr;
+  p.replace_extension(".png");
+  return p;
+}
+
+// Writes through a temporary name and renames, so a failed write leaves no partial image.
+template <typename Write>
+void write_atomically(const std::filesystem::path& p, Write&& write) {
+  std::filesystem::path tmp = p;
+  tmp += ".tmp";
+  write(tmp);
+  std::error_code ec;
+  std::filesystem::rename(tmp, p, ec);
+  if (ec) {
+    std::filesystem::remove(tmp, ec);
+    throw Error(p.string() + ": cannot write (" + ec.message() + ")");
+  }
+}
+
+}  // namespace
+
+int run_render(Args& args) {
+  if (args.flag("--help") || args.flag("-h")) {
+    std::fputs(kUsage.data(), stdout);
+    return 0;
+  }
+  const bool force = args.flag("--force");
+  const bool quiet = args.flag("--quiet");
+  const bool no_glass_reflection = args.flag("--no-glass-reflection");
+  const auto option = [&args](std::string_view name, std::string_view fallback = "") {
+    std::string v = args.option(name, fallback);
+    if (v.starts_with("--"))
+      throw UsageError(std::string(name) + " needs a value, got the option '" + v + "'");
+    return v;
+  };
+  const std::string scene_path = option("--scene");
+  const std::string out = option("--out", "render.exr");
+  const std::string samples = option("--samples", "16");
+  const std::string caustics = option("--caustics", "connect");
+  const std::string bounces = option("--bounces", "2");
+  const std::string seeds = option("--seeds", "8");
+  const std::string warm_seeds = option("--warm-seeds", "4");
+  const std::string depth = option("--depth", "8");
+  const std::string diffuse = option("--diffuse-bounces", "0");
+  const std::string width = option("--width");
+  const std::string height = option("--height");
+  const std::string exposure = option("--exposure", "1");
+  const std::string seed = option("--seed", "1");
+  const std::string threads = option("--threads", "0");
+  if (!args.positionals("render").empty())
+    throw UsageError("unexpected argument (see speclink render --help)");
+  if (scene_path.empty()) throw UsageError("--scene S.json is required\n" + std::string(kUsage));
+
+  RenderOptions options;
+  options.samples = int(parse_int("--samples", samples, 1, 1'000'000));
+  if (caustics == "connect") {
+    options.caustics = CausticMethod::kConnect;
+  } else if (caustics == "path-trace") {
+    options.caustics = CausticMethod::kPathTrace;
+  } else if (caustics == "none") {
+    options.caustics = CausticMethod::kNone;
+  } else {
+    throw UsageError("--caustics: '" + caustics + "' is not connect, path-trace or none");
+  }
+  options.max_events = int(parse_int("--bounces", bounces, 1, 64));
+  options.connect_seeds = int(parse_int("--seeds", seeds, 0, 100'000));
+  options.warm_random_seeds = int(parse_int("--warm-seeds", warm_seeds, 0, 100'000));
+  options.max_depth = int(parse_int("--depth", depth, 0, 1000));
+  options.diffuse_bounces = int(parse_int("--diffuse-bounces", diffuse, 0, 100));
+  options.glass_reflection = !no_glass_reflection;
+  options.seed = std::uint64_t(parse_int("--seed", seed, 0, 0x7fffffffffffffffL));
+  const double exposure_value = parse_positive("--exposure", exposure);
+  const int thread_count = int(parse_int("--threads", threads, 0, 4096));
+  const int width_value = width.empty() ? 0 : int(parse_int("--width", width, 1, 16384));
+  const int height_value = height.empty() ? 0 : int(parse_int("--height", height, 1, 16384));
+
+  const std::filesystem::path exr_path = out;
+  if (exr_path.extension() != ".exr")
+    throw UsageError("--out: '" + out + "' does not end in .exr (the PNG is written beside it)");
+  const std::filesystem::path png_path = png_beside(exr_path);
+  check_output(exr_path, scene_path, force);
+  check_output(png_path, scene_path, force);
+
+  const auto t_load = std::chrono::steady_clock::now();
+  LoadedScene loaded = load_scene(scene_path);
+  const World& world = loaded.world;
+  if (!quiet) {
+    std::printf("scene %s: built in %.2f s\n", scene_path.c_str(),
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - t_load).count());
+    for (const std::string& line : loaded.log) std::printf("  %s\n", line.c_str());
+  }
+  if (!world.camera())
+    throw Error(scene_path + ": no camera to render from (add \"camera\": {\"eye\": ..., "
+                             "\"look_at\": ...}; see docs/scene-format.md)");
+  Camera camera = *world.camera();
+  if (width_value) camera.width = width_value;
+  if (height_value) camera.height = height_value;
+  if (world.lights().empty() && !quiet)
+    std::printf("warning: %s has no lights; only emitters seen directly would show (none)\n",
+                scene_path.c_str());
+
+  // What the render will do, so that the user sees what the scene needs and gets.
+  const std::vector<std::uint32_t> casters =
+      default_casters(world, TraceOptions{});
+  std::string caster_names;
+  for (const std::uint32_t id : casters) {
+    if (!caster_names.empty()) caster_names += ", ";
+    caster_names += world.object(id).name.empty() ? "#" + std::to_string(id) : world.object(id).name;
+  }
+  std::printf("render: %d x %d, %d samples per pixel, direct light from %zu light%s\n",
+              camera.width, camera.height, options.samples, world.lights().size(),
+              world.lights().size() == 1 ? "" : "s");
+  if (options.caustics == CausticMethod::kNone) {
+    std::printf("  caustics: off\n");
+  } else if (casters.empty() || world.lights().empty()) {
+    std::printf("  caustics: none needed (%s)\n",
+                casters.empty() ? "no mirror or glass object" : "no light");
+    options.caustics = CausticMethod::kNone;
+  } else if (options.caustics == CausticMethod::kConnect) {
+    std::printf(
+        "  caustics: specular connections through %s (up to %d events, %d seeds per search; "
+        "%d plus the previous pixel's solutions where it had some)\n",
+        caster_names.c_str(), options.max_events, options.connect_seeds,
+        std::min(options.connect_seeds, options.warm_random_seeds));
+  } else {
+    std::printf("  caustics: path traced through %s (up to %d events)\n", caster_names.c_str(),
+                options.max_events);
+  }
+
+  const ThreadLimit limit(thread_count);
+  RenderStats stats;
+  Image image;
+  {
+    Progress progress("render", std::size_t(camera.height));
+    std::mutex mutex;
+    image = render(world, camera, options, &stats, [&] {
+      if (quiet) return;
+      const std::lock_guard<std::mutex> lock(mutex);
+      progress.advance();
+    });
+  }
+  if (options.caustics == CausticMethod::kConnect && options.guide_photons > 0)
+    std::printf(
+        "  caustic guide: %s photons per light traced in %.2f s, %s landed after a specular "
+        "chain, %s cells marked; %s searches skipped outside them\n",
+        grouped(std::uint64_t(options.guide_photons)).c_str(), stats.guide_seconds,
+        grouped(stats.guide_landed).c_str(), grouped(stats.guide_cells).c_str(),
+        grouped(stats.caustic_skipped).c_str());
+  double sum = 0.0;
+  for (const glm::vec3& p : image.pixels) sum += (double(p.x) + p.y + p.z) / 3.0;
+  std::printf(
+      "rendered in %.2f s on %d thread%s: %s camera samples, %s caustic searches (%s solves), "
+      "%s caustic paths; mean radiance %.4g\n",
+      stats.seconds, max_threads(), max_threads() == 1 ? "" : "s",
+      grouped(stats.camera_samples).c_str(), grouped(stats.caustic_searches).c_str(),
+      grouped(stats.caustic_solves).c_str(), grouped(stats.caustic_paths).c_str(),
+      image.pixels.empty() ? 0.0 : sum / double(image.pixels.size()));
+  write_atomically(exr_path, [&](const std::filesystem::path& p) { write_exr(p, image); });
+  write_atomically(png_path,
+                   [&](const std::filesystem::path& p) { write_png(p, image, exposure_value); });
+  std::printf("wrote %s and %s\n", exr_path.c_str(), png_path.c_str());
+  return 0;
+}
+
+}  // namespace speclink::cli

@@ -1,0 +1,545 @@
+#include "speclink/render/integrator.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <mutex>
+#include <numbers>
+#include <stdexcept>
+
+#include <glm/geometric.hpp>
+
+#include "speclink/core/finite.h"
+#include "speclink/core/parallel.h"
+#include "speclink/geometry/denormals.h"
+
+namespace speclink {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kPi = std::numbers::pi;
+
+// A direction about n with density cos(theta) / pi.
+glm::dvec3 cosine_direction(const glm::dvec3& n, Rng& rng) {
+  const double u1 = rng.uniform(), u2 = rng.uniform();
+  const double r = std::sqrt(u1), phi = 2.0 * kPi * u2;
+  glm::dvec3 b1, b2;
+  orthonormal_basis(n, b1, b2);
+  return glm::normalize(r * std::cos(phi) * b1 + r * std::sin(phi) * b2 +
+                        std::sqrt(std::max(0.0, 1.0 - u1)) * n);
+}
+
+glm::dvec3 reflect(const glm::dvec3& v, const glm::dvec3& n) {
+  return v - 2.0 * glm::dot(v, n) * n;
+}
+
+// The nearer root t > tnear of |o + t d - c| = r (d unit), or nullopt.
+std::optional<double> sphere_root(const glm::dvec3& o, const glm::dvec3& d, const glm::dvec3& c,
+                                  double r, double tnear) {
+  const glm::dvec3 oc = o - c;
+  const double b = glm::dot(oc, d);
+  const double q = glm::dot(oc, oc) - r * r;
+  const double disc = b * b - q;
+  if (disc < 0.0) return std::nullopt;
+  const double s = std::sqrt(disc);
+  // The larger-magnitude root without cancellation, the other from t0 t1 = q.
+  const double big = b > 0.0 ? -b - s : -b + s;
+  double t0 = big, t1 = big != 0.0 ? q / big : big;
+  if (t0 > t1) std::swap(t0, t1);
+  if (t0 > tnear) return t0;
+  if (t1 > tnear) return t1;
+  return std::nullopt;
+}
+
+// The same sequence of objects and events.
+bool same_path(const Connection& a, const Connection& b) {
+  if (a.vertices.size() != b.vertices.size()) return false;
+  for (std::size_t i = 0; i < a.vertices.size(); ++i)
+    if (a.vertices[i].object_id != b.vertices[i].object_id ||
+        a.vertices[i].event != b.vertices[i].event)
+      return false;
+  return true;
+}
+
+}  // namespace
+
+std::string_view to_string(CausticMethod method) {
+  switch (method) {
+    case CausticMethod::kConnect:
+      return "connect";
+    case CausticMethod::kPathTrace:
+      return "path-trace";
+    case CausticMethod::kNone:
+      return "none";
+  }
+  return "unknown";
+}
+
+void RenderStats::add(const RenderStats& o) {
+  camera_samples += o.camera_samples;
+  diffuse_vertices += o.diffuse_vertices;
+  caustic_searches += o.caustic_searches;
+  caustic_solves += o.caustic_solves;
+  caustic_paths += o.caustic_paths;
+  caustic_skipped += o.caustic_skipped;
+}
+
+double fresnel_dielectric(double cos_i, double eta) {
+  cos_i = std::clamp(cos_i, 0.0, 1.0);
+  const double k = 1.0 - eta * eta * (1.0 - cos_i * cos_i);
+  if (k <= 0.0) return 1.0;
+  const double cos_t = std::sqrt(k);
+  const double rs = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
+  const double rp = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
+  return 0.5 * (rs * rs + rp * rp);
+}
+
+Integrator::Integrator(const World& world, const RenderOptions& options)
+    : world_(&world), options_(options), tracer_(world), scale_(world.scale()) {
+  if (options.samples < 1) throw std::invalid_argument("render: samples must be >= 1");
+  if (options.max_depth < 0 || options.diffuse_bounces < 0)
+    throw std::invalid_argument("render: depths must be >= 0");
+  if (options.max_events < 1) throw std::invalid_argument("render: max_events must be >= 1");
+  if (options.connect_seeds < 0 || options.warm_random_seeds < 0)
+    throw std::invalid_argument("render: connect_seeds and warm_random_seeds must be >= 0");
+  if (options.guide_photons < 0 || options.guide_resolution < 1 ||
+      options.guide_resolution > 1'000'000)
+    throw std::invalid_argument("render: guide_photons must be >= 0, guide_resolution 1..1e6");
+  options_.solve.trace.max_events = options.max_events;
+  casters_ = default_casters(world, options_.solve.trace);
+  build_guide();
+}
+
+std::uint64_t Integrator::cell_key(const glm::dvec3& x) const {
+  constexpr double kMax = double((1 << 21) - 1);
+  std::uint64_t key = 0;
+  for (int a = 0; a < 3; ++a) {
+    const double c = std::floor((x[a] - guide_origin_[a]) / guide_cell_);
+    key = (key << 21) | std::uint64_t(std::clamp(std::isfinite(c) ? c : 0.0, 0.0, kMax));
+  }
+  return key;
+}
+
+void Integrator::build_guide() {
+  const std::vector<Light>& lights = world_->lights();
+  if (options_.caustics != CausticMethod::kConnect || options_.guide_photons == 0 ||
+      casters_.empty() || lights.empty())
+    return;
+  guide_cell_ = scale_ / options_.guide_resolution;
+  // One cell of margin below the bounds, so that dilation never wraps.
+  guide_origin_ = world_->bounds().min - glm::dvec3(2.0 * guide_cell_);
+  guide_.assign(lights.size(), {});
+  constexpr std::size_t kBlock = 4096;
+  const std::size_t n = std::size_t(options_.guide_photons);
+  for (std::size_t li = 0; li < lights.size(); ++li) {
+    const Light& l = lights[li];
+    std::vector<std::vector<std::uint64_t>> blocks((n + kBlock - 1) / kBlock);
+    parallel_for(n, kBlock, [&](std::size_t begin, std::size_t end) {
+      DenormalsZeroScope denormals;
+      Rng rng(Rng::mix(options_.seed ^ 0x9e3779b97f4a7c15ULL, li * 1'000'003 + begin / kBlock));
+      std::vector<std::uint64_t>& keys = blocks[begin / kBlock];
+      for (std::size_t i = begin; i < end; ++i) {
+        glm::dvec3 p = l.position, nl(0.0);
+        if (l.kind == Light::Kind::kSphere) {
+          const double z = 1.0 - 2.0 * rng.uniform(), phi = 2.0 * kPi * rng.uniform();
+          const double rxy = std::sqrt(std::max(0.0, 1.0 - z * z));
+          nl = {rxy * std::cos(phi), rxy * std::sin(phi), z};
+          p += l.radius * nl;
+        } else if (l.kind == Light::Kind::kQuad) {
+          p += rng.uniform() * l.e1 + rng.uniform() * l.e2;
+          nl = glm::cross(l.e1, l.e2);
+        }
+        const std::optional<glm::dvec3> d = sample_seed(*world_, p, casters_, rng);
+        if (!d || (l.kind != Light::Kind::kPoint && glm::dot(*d, nl) <= 0.0)) continue;
+        Ray ray{p, *d, tnear(p), kInf};
+        glm::dvec3 weight(1.0);
+        for (int events = 0;; ++events) {
+          const std::optional<HitRecord> hit = world_->scene().intersect(ray);
+          if (!hit) break;
+          const Material& m = world_->material_of(*hit);
+          if (!m.specular()) {
+            if (events >= 1) keys.push_back(cell_key(hit->p));
+            break;
+          }
+          if (events >= options_.max_events ||
+              !scatter_specular(*hit, m, ray, weight, rng, false))
+            break;
+        }
+      }
+    });
+    std::vector<std::uint64_t> landed;
+    for (const auto& b : blocks) landed.insert(landed.end(), b.begin(), b.end());
+    guide_landed_ += landed.size();
+    std::sort(landed.begin(), landed.end());
+    landed.erase(std::unique(landed.begin(), landed.end()), landed.end());
+    // Dilate by one cell in every direction (27 neighbours).
+    constexpr std::uint64_t kMask = (1u << 21) - 1;
+    std::vector<std::uint64_t>& cells = guide_[li];
+    cells.reserve(landed.size() * 27);
+    for (const std::uint64_t k : landed) {
+      const std::uint64_t x = k >> 42, y = (k >> 21) & kMask, z = k & kMask;
+      for (std::uint64_t dx = x - 1; dx <= x + 1; ++dx)
+        for (std::uint64_t dy = y - 1; dy <= y + 1; ++dy)
+          for (std::uint64_t dz = z - 1; dz <= z + 1; ++dz)
+            cells.push_back((dx << 42) | (dy << 21) | dz);
+    }
+    std::sort(cells.begin(), cells.end());
+    cells.erase(std::unique(cells.begin(), cells.end()), cells.end());
+  }
+}
+
+std::size_t Integrator::guide_cells() const {
+  std::size_t n = 0;
+  for (const auto& g : guide_) n += g.size();
+  return n;
+}
+
+bool Integrator::guide_allows(std::size_t light, const glm::dvec3& x) const {
+  if (guide_.empty()) return true;
+  const std::vector<std::uint64_t>& cells = guide_[light];
+  return std::binary_search(cells.begin(), cells.end(), cell_key(x));
+}
+
+double Integrator::tnear(const glm::dvec3& x) const {
+  return 1e-9 * scale_ + 4e-15 * std::max({std::abs(x.x), std::abs(x.y), std::abs(x.z)});
+}
+
+bool Integrator::visible(const glm::dvec3& from, const glm::dvec3& to) const {
+  const glm::dvec3 d = to - from;
+  const double dist = glm::length(d);
+  if (!(dist > 0.0)) return true;
+  const Ray ray{from, d / dist, tnear(from), dist * (1.0 - 1e-9)};
+  return !world_->scene().occluded(ray);
+}
+
+std::optional<Integrator::LightHit> Integrator::hit_light(const Ray& ray, double tmax) const {
+  std::optional<LightHit> best;
+  for (const Light& l : world_->lights()) {
+    if (l.kind == Light::Kind::kSphere) {
+      const std::optional<double> t = sphere_root(ray.origin, ray.dir, l.position, l.radius,
+                                                  ray.tnear);
+      if (t && *t < tmax && (!best || *t < best->t)) best = LightHit{*t, l.emission};
+    } else if (l.kind == Light::Kind::kQuad) {
+      const glm::dvec3 n = glm::cross(l.e1, l.e2);
+      const double dn = glm::dot(ray.dir, n);
+      if (dn == 0.0) continue;
+      const double t = glm::dot(l.position - ray.origin, n) / dn;
+      if (!(t > ray.tnear && t < tmax) || (best && t >= best->t)) continue;
+      // Coordinates of the hit in (e1, e2).
+      const glm::dvec3 p = ray.origin + t * ray.dir - l.position;
+      const double n2 = glm::dot(n, n);
+      const double a = glm::dot(glm::cross(p, l.e2), n) / n2;
+      const double b = glm::dot(glm::cross(l.e1, p), n) / n2;
+      if (a < 0.0 || a > 1.0 || b < 0.0 || b > 1.0) continue;
+      // Emits on the cross(e1, e2) side; its back is black (and still blocks the path).
+      best = LightHit{t, dn < 0.0 ? l.emission : glm::dvec3(0.0)};
+    }
+  }
+  return best;
+}
+
+glm::dvec3 Integrator::direct_irradiance(const glm::dvec3& x, const glm::dvec3& n,
+                                         Rng& rng) const {
+  glm::dvec3 e(0.0);
+  for (const Light& l : world_->lights()) {
+    switch (l.kind) {
+      case Light::Kind::kPoint: {
+        const glm::dvec3 d = l.position - x;
+        const double d2 = glm::dot(d, d);
+        const double cos_x = glm::dot(d, n) / std::sqrt(d2);
+        if (cos_x > 0.0 && visible(x, l.position)) e += l.emission * (cos_x / d2);
+        break;
+      }
+      case Light::Kind::kSphere: {
+        // Uniform in the cone the sphere subtends: pdf 1 / (2 pi (1 - cos_max)).
+        const glm::dvec3 to_c = l.position - x;
+        const double dist = glm::length(to_c);
+        if (!(dist > l.radius)) break;
+        const double sin_max = l.radius / dist;
+        const double cos_max = std::sqrt(std::max(0.0, 1.0 - sin_max * sin_max));
+        const double cos_t = 1.0 - rng.uniform() * (1.0 - cos_max);
+        const double sin_t = std::sqrt(std::max(0.0, 1.0 - cos_t * cos_t));
+        const double phi = 2.0 * kPi * rng.uniform();
+        const glm::dvec3 w = to_c / dist;
+        glm::dvec3 b1, b2;
+        orthonormal_basis(w, b1, b2);
+        const glm::dvec3 dir =
+            glm::normalize(cos_t * w + sin_t * (std::cos(phi) * b1 + std::sin(phi) * b2));
+        const double cos_x = glm::dot(dir, n);
+        if (!(cos_x > 0.0)) break;
+        const std::optional<double> t = sphere_root(x, dir, l.position, l.radius, 0.0);
+        const double t_hit = t ? *t : dist;  // grazing the cone's edge
+        if (!visible(x, x + t_hit * dir)) break;
+        e += l.emission * (cos_x * 2.0 * kPi * (1.0 - cos_max));
+        break;
+      }
+      case Light::Kind::kQuad: {
+        const glm::dvec3 y = l.position + rng.uniform() * l.e1 + rng.uniform() * l.e2;
+        const glm::dvec3 nl = glm::cross(l.e1, l.e2);
+        const double area = glm::length(nl);
+        const glm::dvec3 d = y - x;
+        const double d2 = glm::dot(d, d);
+        const double dist = std::sqrt(d2);
+        const double cos_x = glm::dot(d, n) / dist;
+        const double cos_l = -glm::dot(d, nl) / (dist * area);
+        if (cos_x > 0.0 && cos_l > 0.0 && visible(x, y))
+          e += l.emission * (cos_x * cos_l * area / d2);
+        break;
+      }
+    }
+  }
+  return e;
+}
+
+glm::dvec3 Integrator::chain_throughput(const Connection& c, const glm::dvec3& x0) const {
+  glm::dvec3 t(1.0);
+  glm::dvec3 prev = x0;
+  for (const PathVertex& v : c.vertices) {
+    const Material& m = world_->material(v.material_id);
+    const glm::dvec3 d = glm::normalize(v.p - prev);
+    prev = v.p;
+    switch (v.event) {
+      case SpecularEvent::kReflect:
+        t *= m.albedo;
+        break;
+      case SpecularEvent::kTotalInternalReflection:
+        break;
+      case SpecularEvent::kRefractIn:
+      case SpecularEvent::kRefractOut: {
+        const double eta = v.event == SpecularEvent::kRefractIn ? 1.0 / m.ior : m.ior;
+        t *= m.albedo * (1.0 - fresnel_dielectric(std::abs(glm::dot(d, v.n)), eta));
+        break;
+      }
+    }
+  }
+  return t;
+}
+
+glm::dvec3 Integrator::caustic_irradiance_connect(const glm::dvec3& x, const glm::dvec3& n,
+                                                  Rng& rng, Warm& warm,
+                                                  RenderStats& stats) const {
+  glm::dvec3 e(0.0);
+  const std::vector<Light>& lights = world_->lights();
+  if (casters_.empty() || lights.empty()) return e;
+  if (warm.size() != lights.size()) warm.assign(lights.size(), {});
+  SolveWorkspace ws;
+  for (std::size_t li = 0; li < lights.size(); ++li) {
+    const Light& l = lights[li];
+    if (!guide_allows(li, x)) {
+      ++stats.caustic_skipped;
+      warm[li].clear();
+      continue;
+    }
+    // Stage 1: the distinct chains to the light's position (point) or centre (sphere, quad),
+    // a fixed target, so the previous pixel's solutions are good seeds.
+    glm::dvec3 centre = l.position;
+    if (l.kind == Light::Kind::kQuad) centre += 0.5 * (l.e1 + l.e2);
+    SearchOptions so;
+    so.solve = options_.solve;
+    so.casters = casters_;
+    so.seeds = warm[li].empty() ? options_.connect_seeds
+                                : std::min(options_.connect_seeds, options_.warm_random_seeds);
+    so.rng_seed = rng.next_u64();
+    const SearchResult r = find_connections(tracer_, x, centre, so, warm[li]);
+    ++stats.caustic_searches;
+    stats.caustic_solves += std::uint64_t(r.stats.seeds);
+    if (options_.reuse_solutions) warm[li].clear();
+    for (const Solution& sol : r.solutions) {
+      if (options_.reuse_solutions) warm[li].push_back(sol.connection.direction);
+      // Stage 2 (area lights): a random point s of the light, solved from the chain's
+      // direction, weighted by the light's area element towards the chain per unit pdf.
+      //   sphere: s uniform in the projected disk seen along the chain's final direction f
+      //           (pdf cos(n_s, -f) / (pi R^2) per area): weight pi R^2 cos_l / cos(n_s, -f);
+      //   quad:   s uniform on the quad: weight area cos_l.
+      Connection staged;
+      const Connection* c = &sol.connection;
+      double weight = 1.0;  // point light: intensity = emission
+      if (l.kind != Light::Kind::kPoint) {
+        glm::dvec3 s, nl;
+        double pdf_cos = 1.0;  // the cosine in the sampling pdf (sphere)
+        if (l.kind == Light::Kind::kSphere) {
+          const glm::dvec3 f = sol.connection.final_dir;
+          glm::dvec3 b1, b2;
+          orthonormal_basis(f, b1, b2);
+          const double rad = std::sqrt(rng.uniform()), phi = 2.0 * kPi * rng.uniform();
+          const double a = rad * std::cos(phi), b = rad * std::sin(phi);
+          pdf_cos = std::sqrt(std::max(0.0, 1.0 - a * a - b * b));
+          nl = a * b1 + b * b2 - pdf_cos * f;
+          s = l.position + l.radius * nl;
+          weight = kPi * l.radius * l.radius;
+        } else {
+          s = l.position + rng.uniform() * l.e1 + rng.uniform() * l.e2;
+          const glm::dvec3 cr = glm::cross(l.e1, l.e2);
+          weight = glm::length(cr);
+          nl = cr / weight;
+        }
+        staged = solve_connection(tracer_, x, s, sol.connection.direction, so.solve, ws);
+        ++stats.caustic_solves;
+        if (!staged.converged() || !same_path(staged, sol.connection)) continue;
+        c = &staged;
+        const double cos_l = -glm::dot(c->final_dir, nl);
+        if (!(cos_l > 0.0) || !(pdf_cos > 1e-6)) continue;
+        weight *= cos_l / pdf_cos;
+      }
+      const double cos0 = glm::dot(c->direction, n);
+      const double det = std::abs(c->jacobian_det);
+      if (!(cos0 > 0.0) || !(det > 0.0) || !std::isfinite(det)) continue;
+      const glm::dvec3 add = chain_throughput(*c, x) * l.emission * (weight * cos0 / det);
+      if (!finite(add)) continue;
+      e += add;
+      ++stats.caustic_paths;
+    }
+  }
+  return e;
+}
+
+bool Integrator::scatter_specular(const HitRecord& hit, const Material& m, Ray& ray,
+                                  glm::dvec3& weight, Rng& rng, bool sample_reflection) const {
+  const glm::dvec3 v = ray.dir;
+  const bool front = glm::dot(v, hit.ng) < 0.0;
+  const glm::dvec3 ng = front ? hit.ng : -hit.ng;  // facing the incoming ray
+  glm::dvec3 ns = glm::dot(hit.ns, hit.ng) >= 0.0 ? hit.ns : -hit.ns;
+  if (!front) ns = -ns;
+  const double cos_i = -glm::dot(v, ns);
+  if (!(cos_i > 0.0)) return false;  // the shading normal disagrees with the side
+  glm::dvec3 out;
+  if (m.kind == Material::Kind::kMirror) {
+    out = reflect(v, ns);
+    weight *= m.albedo;
+    if (glm::dot(out, ng) <= 0.0) return false;
+  } else {
+    const double eta = front ? 1.0 / m.ior : m.ior;
+    const double k = 1.0 - eta * eta * (1.0 - cos_i * cos_i);
+    const double f = fresnel_dielectric(cos_i, eta);
+    bool reflected = k <= 0.0;
+    if (!reflected) {
+      if (sample_reflection) {
+        reflected = rng.uniform() < f;
+        if (!reflected) weight *= m.albedo;
+      } else {
+        weight *= m.albedo * (1.0 - f);
+      }
+    }
+    if (reflected) {
+      out = reflect(v, ns);
+      if (glm::dot(out, ng) <= 0.0) return false;
+    } else {
+      out = eta * v + (eta * cos_i - std::sqrt(k)) * ns;
+      if (glm::dot(out, ng) >= 0.0) return false;
+    }
+  }
+  ray = Ray{hit.p, glm::normalize(out), tnear(hit.p), kInf};
+  return true;
+}
+
+glm::dvec3 Integrator::caustic_irradiance_path_traced(const glm::dvec3& x, const glm::dvec3& n,
+                                                      Rng& rng) const {
+  if (casters_.empty()) return glm::dvec3(0.0);
+  Ray ray{x, cosine_direction(n, rng), tnear(x), kInf};
+  glm::dvec3 weight(1.0);
+  for (int events = 0;; ++events) {
+    const std::optional<HitRecord> hit = world_->scene().intersect(ray);
+    const std::optional<LightHit> lh = hit_light(ray, hit ? hit->t : kInf);
+    // E = integral of L cos = pi E[L] for cosine-sampled directions.
+    if (lh) return events >= 1 ? kPi * weight * lh->radiance : glm::dvec3(0.0);
+    if (!hit || events >= options_.max_events) return glm::dvec3(0.0);
+    const Material& m = world_->material_of(*hit);
+    if (!m.specular()) return glm::dvec3(0.0);
+    if (!scatter_specular(*hit, m, ray, weight, rng, options_.glass_reflection))
+      return glm::dvec3(0.0);
+  }
+}
+
+glm::dvec3 Integrator::radiance(const Ray& camera, Rng& rng, Warm& warm,
+                                RenderStats& stats) const {
+  glm::dvec3 l(0.0), weight(1.0);
+  Ray ray = camera;
+  bool after_diffuse = false;
+  int specular = 0, diffuse = 0;
+  for (;;) {
+    const std::optional<HitRecord> hit = world_->scene().intersect(ray);
+    const std::optional<LightHit> lh = hit_light(ray, hit ? hit->t : kInf);
+    if (lh) {
+      if (!after_diffuse) l += weight * lh->radiance;
+      break;
+    }
+    if (!hit) break;
+    const Material& m = world_->material_of(*hit);
+    if (m.specular()) {
+      if (++specular > options_.max_depth) break;
+      if (!scatter_specular(*hit, m, ray, weight, rng, options_.glass_reflection)) break;
+      continue;
+    }
+    // Diffuse, two-sided: gather on the side the ray came from.
+    ++stats.diffuse_vertices;
+    glm::dvec3 n = glm::dot(hit->ns, hit->ng) >= 0.0 ? hit->ns : -hit->ns;
+    if (glm::dot(ray.dir, hit->ng) > 0.0) n = -n;
+    glm::dvec3 e = direct_irradiance(hit->p, n, rng);
+    if (options_.caustics == CausticMethod::kConnect)
+      e += caustic_irradiance_connect(hit->p, n, rng, warm, stats);
+    else if (options_.caustics == CausticMethod::kPathTrace)
+      e += caustic_irradiance_path_traced(hit->p, n, rng);
+    l += weight * m.albedo * e / kPi;
+    if (++diffuse > options_.diffuse_bounces) break;
+    // Cosine sampling: the weight albedo / pi * cos / pdf is the albedo.
+    weight *= m.albedo;
+    after_diffuse = true;
+    specular = 0;
+    ray = Ray{hit->p, cosine_direction(n, rng), tnear(hit->p), kInf};
+  }
+  return l;
+}
+
+Ray Integrator::camera_ray(const Camera& camera, double px, double py) {
+  const glm::dvec3 f = glm::normalize(camera.look_at - camera.eye);
+  const glm::dvec3 r = glm::normalize(glm::cross(f, camera.up));
+  const glm::dvec3 u = glm::cross(r, f);
+  const double tan_half = std::tan(0.5 * camera.fov_deg * kPi / 180.0);
+  const double aspect = double(camera.width) / double(camera.height);
+  const double sx = (2.0 * px / camera.width - 1.0) * tan_half * aspect;
+  const double sy = (1.0 - 2.0 * py / camera.height) * tan_half;
+  return Ray{camera.eye, glm::normalize(f + sx * r + sy * u), 0.0, kInf};
+}
+
+Image render(const World& world, const Camera& camera, const RenderOptions& options,
+             RenderStats* stats, const std::function<void()>& row_done) {
+  const auto start = std::chrono::steady_clock::now();
+  const Integrator integrator(world, options);
+  Image image(camera.width, camera.height);
+  RenderStats total;
+  total.guide_landed = integrator.guide_landed();
+  total.guide_cells = integrator.guide_cells();
+  total.guide_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::mutex mutex;
+  parallel_for(std::size_t(camera.height), 1, [&](std::size_t begin, std::size_t end) {
+    DenormalsZeroScope denormals;
+    RenderStats local;
+    for (std::size_t y = begin; y < end; ++y) {
+      Integrator::Warm warm;  // per row: the result does not depend on the thread count
+      for (int x = 0; x < camera.width; ++x) {
+        glm::dvec3 sum(0.0);
+        const std::uint64_t pixel = std::uint64_t(y) * std::uint64_t(camera.width) + x;
+        for (int s = 0; s < options.samples; ++s) {
+          Rng rng(Rng::mix(options.seed, pixel * std::uint64_t(options.samples) + s));
+          const double jx = rng.uniform(), jy = rng.uniform();
+          const Ray ray = Integrator::camera_ray(camera, x + jx, double(y) + jy);
+          const glm::dvec3 l = integrator.radiance(ray, rng, warm, local);
+          if (finite(l)) sum += l;
+          ++local.camera_samples;
+        }
+        image.at(x, int(y)) = glm::vec3(sum / double(options.samples));
+      }
+      if (row_done) row_done();
+    }
+    const std::lock_guard<std::mutex> lock(mutex);
+    total.add(local);
+  });
+  total.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (stats) *stats = total;
+  return image;
+}
+
+}  // namespace speclink

@@ -1,0 +1,148 @@
+// The renderer (METHOD.md section 6): camera paths through mirrors and glass to the first
+// diffuse vertex, where the radiance is albedo / pi times the irradiance from
+//   - direct light: one sample per light with a shadow ray (point, sphere and quad lights);
+//   - caustics (light reaching the vertex through a chain of specular events), by one of
+//     - kConnect: specular connections to a point of each light (find_connections with M
+//       seeds plus the previous pixel's solutions; the biased M-seed estimate adds each
+//       distinct solution once), E += T I cos(theta_0) / |det J_perp|;
+//     - kPathTrace: one cosine-sampled direction followed through the specular chain until it
+//       hits a light (point lights can never be hit: their caustics are black);
+//     - kNone.
+//   - optionally diffuse interreflection (diffuse_bounces).
+// Each light path is counted by exactly one technique: emission hit by a camera path counts
+// only before its first diffuse vertex; after it, direct light and caustics come from the
+// estimators at the diffuse vertices.
+//
+// Materials: diffuse (albedo / pi, two-sided), mirror (albedo tint), dielectric (Fresnel; the
+// albedo tints each refraction). Connections only refract at dielectrics (and reflect on TIR):
+// caustics through a Fresnel reflection off glass are not searched, so kConnect misses them;
+// `glass_reflection = false` makes sampled paths use the same model (refract with weight
+// 1 - F), which is how the two caustic methods are compared.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string_view>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+#include "speclink/connect/search.h"
+#include "speclink/connect/tracer.h"
+#include "speclink/core/rng.h"
+#include "speclink/geometry/world.h"
+#include "speclink/render/image.h"
+
+namespace speclink {
+
+enum class CausticMethod : std::uint8_t { kConnect, kPathTrace, kNone };
+std::string_view to_string(CausticMethod method);
+
+struct RenderOptions {
+  int samples = 16;         // per pixel, jittered
+  int max_depth = 8;        // specular bounces of a camera path before its diffuse vertex
+  int diffuse_bounces = 0;  // indirect diffuse bounces (0: direct light and caustics only)
+  CausticMethod caustics = CausticMethod::kConnect;
+  int max_events = 2;     // specular events of a caustic chain (both methods)
+  int connect_seeds = 8;  // random seeds per caustic search and light
+  // Seed each search also with the solutions of the previous pixel in the row (they converge in
+  // a few steps, and a solution found once is rarely missed next door); a search that has them
+  // runs only warm_random_seeds random seeds besides, to find solutions that appear.
+  bool reuse_solutions = true;
+  int warm_random_seeds = 4;
+  bool glass_reflection = true;  // Fresnel reflection at dielectrics on sampled paths
+  // kConnect: before rendering, trace this many photons per light through the casters and
+  // search for connections only at diffuse points within one cell of where one landed (cells
+  // of the scene diagonal / guide_resolution). Most diffuse points receive no caustic, and a
+  // search that finds nothing costs every seed its whole budget. 0: search everywhere.
+  int guide_photons = 200000;
+  int guide_resolution = 256;
+  std::uint64_t seed = 1;
+  SolveOptions solve;  // the connection solver; trace.max_events is set from max_events
+};
+
+struct RenderStats {
+  std::uint64_t camera_samples = 0;
+  std::uint64_t diffuse_vertices = 0;
+  std::uint64_t caustic_searches = 0;  // connection searches (one per diffuse vertex and light)
+  std::uint64_t caustic_solves = 0;    // solver runs in them
+  std::uint64_t caustic_paths = 0;     // distinct solutions that contributed
+  std::uint64_t caustic_skipped = 0;   // searches the guide skipped (no photon landed near)
+  std::uint64_t guide_landed = 0;      // render(): the guide's photons that landed
+  std::uint64_t guide_cells = 0;       // render(): the cells they marked, after dilation
+  double guide_seconds = 0.0;          // render(): time to build the guide
+  double seconds = 0.0;
+  void add(const RenderStats& o);
+};
+
+// Fresnel reflectance of a dielectric interface for unpolarized light: cos_i > 0 the incident
+// cosine, eta = n_incident / n_transmitted. 1 under total internal reflection.
+double fresnel_dielectric(double cos_i, double eta);
+
+class Integrator {
+ public:
+  // The world must be committed and outlive the integrator. Throws std::invalid_argument for
+  // options out of range (samples < 1, negative depths, max_events < 1, connect_seeds < 0).
+  Integrator(const World& world, const RenderOptions& options);
+
+  // Per-row state of the kConnect estimator: the last solutions per light.
+  using Warm = std::vector<std::vector<glm::dvec3>>;
+
+  // Irradiance at x (unit normal n, the side light is gathered from), each a one-sample
+  // estimate for the light sampling (exact for point lights).
+  glm::dvec3 direct_irradiance(const glm::dvec3& x, const glm::dvec3& n, Rng& rng) const;
+  glm::dvec3 caustic_irradiance_connect(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
+                                        Warm& warm, RenderStats& stats) const;
+  glm::dvec3 caustic_irradiance_path_traced(const glm::dvec3& x, const glm::dvec3& n,
+                                            Rng& rng) const;
+
+  // Radiance along a camera ray (one sample).
+  glm::dvec3 radiance(const Ray& ray, Rng& rng, Warm& warm, RenderStats& stats) const;
+
+  // The primary ray through image position (px, py) in pixels (0..width, 0..height, y down).
+  static Ray camera_ray(const Camera& camera, double px, double py);
+
+  const RenderOptions& options() const { return options_; }
+  // The caustic guide: photons that landed on a diffuse surface after a specular chain, and
+  // the cells marked (after dilation), summed over the lights.
+  std::uint64_t guide_landed() const { return guide_landed_; }
+  std::size_t guide_cells() const;
+  // Whether light `light` may reach x through the casters (always true without a guide).
+  bool guide_allows(std::size_t light, const glm::dvec3& x) const;
+
+ private:
+  struct LightHit {
+    double t;
+    glm::dvec3 radiance;
+  };
+  std::optional<LightHit> hit_light(const Ray& ray, double tmax) const;
+  bool visible(const glm::dvec3& from, const glm::dvec3& to) const;
+  double tnear(const glm::dvec3& x) const;
+  // Scatters `ray` at a specular hit in place (false: the path ends); weight *= the BSDF weight.
+  // sample_reflection: choose Fresnel reflection at glass with probability F (else always
+  // refract, weight 1 - F).
+  bool scatter_specular(const HitRecord& hit, const Material& m, Ray& ray, glm::dvec3& weight,
+                        Rng& rng, bool sample_reflection) const;
+  void build_guide();
+  std::uint64_t cell_key(const glm::dvec3& x) const;
+  // T of a connection: the product of the tints and Fresnel transmittances of its vertices.
+  glm::dvec3 chain_throughput(const Connection& c, const glm::dvec3& x0) const;
+
+  const World* world_;
+  RenderOptions options_;
+  SpecularTracer tracer_;
+  std::vector<std::uint32_t> casters_;
+  double scale_;
+  // Per light, the sorted keys of the guide's cells (empty vectors and guide_cell_ 0: no guide).
+  std::vector<std::vector<std::uint64_t>> guide_;
+  double guide_cell_ = 0.0;
+  glm::dvec3 guide_origin_{0.0};
+  std::uint64_t guide_landed_ = 0;
+};
+
+// Renders the world through `camera` with TBB over rows (deterministic for a seed, any thread
+// count). row_done is called once per finished row, from the worker threads.
+Image render(const World& world, const Camera& camera, const RenderOptions& options,
+             RenderStats* stats = nullptr, const std::function<void()>& row_done = {});
+
+}  // namespace speclink

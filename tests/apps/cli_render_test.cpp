@@ -1,0 +1,164 @@
+// `speclink render` as a user runs it: the EXR and the PNG beside it, caustics that light the
+// glass ball's shadow, what the command says it built, and bad command lines and scenes.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "cli_run.h"
+#include "speclink/render/image.h"
+#include "test_paths.h"
+
+namespace speclink {
+namespace {
+
+std::string quoted(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
+
+void write_text(const std::filesystem::path& p, const std::string& text) {
+  std::ofstream(p, std::ios::binary) << text;
+}
+
+std::string read_text(const std::filesystem::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+bool contains(const std::string& haystack, const std::string& needle) {
+  return haystack.find(needle) != std::string::npos;
+}
+
+// A glass ball 1.2 above a floor, seen from the side and below it so that the focused light
+// in its shadow is in view; 40 x 30 pixels.
+constexpr const char* kBallScene = R"({
+  "materials": {"glass": {"type": "dielectric", "ior": 1.5},
+                "floor": {"type": "diffuse", "albedo": 0.8}},
+  "objects": [
+    {"name": "ball", "type": "sphere", "material": "glass", "center": [0, 0, 2.2], "radius": 1},
+    {"name": "floor", "type": "plane", "material": "floor", "center": [0, 0, 0], "size": [10, 10]}
+  ],
+  "lights": [{"type": "point", "position": [0.3, 0.2, 5], "intensity": 50}],
+  "camera": {"eye": [0, -5, 1.5], "look_at": [0, 0, 0.4], "up": [0, 0, 1], "fov": 45,
+             "width": 40, "height": 30}
+})";
+
+double total(const Image& im) {
+  double s = 0.0;
+  for (const glm::vec3& p : im.pixels) s += double(p.x) + p.y + p.z;
+  return s;
+}
+
+TEST(CliRender, WritesExrAndPngAndConnectionsAddTheCaustic) {
+  const auto dir = test::scratch_dir();
+  const auto scene = dir / "ball.json";
+  write_text(scene, kBallScene);
+  // Without Fresnel sampling the camera paths are the same with and without caustics.
+  const CliRun r = run("render --scene " + quoted(scene) + " --out " + quoted(dir / "c.exr") +
+                       " --samples 2 --no-glass-reflection");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_TRUE(contains(r.out, "render: 40 x 30, 2 samples per pixel")) << r.out;
+  EXPECT_TRUE(contains(r.out, "caustics: specular connections through ball")) << r.out;
+  EXPECT_TRUE(contains(r.out, "caustic guide:")) << r.out;
+  EXPECT_TRUE(contains(r.out, "wrote " + (dir / "c.exr").string())) << r.out;
+  const Image c = read_exr(dir / "c.exr");
+  ASSERT_EQ(c.width, 40);
+  ASSERT_EQ(c.height, 30);
+  for (const glm::vec3& p : c.pixels) {
+    ASSERT_TRUE(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z));
+    ASSERT_GE(std::min({p.x, p.y, p.z}), 0.0f);
+  }
+  EXPECT_TRUE(read_text(dir / "c.png").starts_with("\x89PNG"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "c.exr.tmp"));
+
+  const CliRun none = run("render --scene " + quoted(scene) + " --out " +
+                          quoted(dir / "n.exr") + " --samples 2 --caustics none --width 20");
+  ASSERT_EQ(none.exit_code, 0) << none.out;
+  EXPECT_TRUE(contains(none.out, "caustics: off")) << none.out;
+  const Image n = read_exr(dir / "n.exr");
+  EXPECT_EQ(n.width, 20);
+  // The same view at full width without caustics: darker (the shadow stays black).
+  const CliRun none_full = run("render --scene " + quoted(scene) + " --out " +
+                               quoted(dir / "nf.exr") +
+                               " --samples 2 --caustics none --no-glass-reflection");
+  ASSERT_EQ(none_full.exit_code, 0) << none_full.out;
+  const Image nf = read_exr(dir / "nf.exr");
+  EXPECT_GT(total(c), 1.1 * total(nf));
+  // Caustics only add light: no pixel darker than without them.
+  for (std::size_t i = 0; i < c.pixels.size(); ++i)
+    ASSERT_GE(c.pixels[i].x, nf.pixels[i].x) << i;
+}
+
+TEST(CliRender, RefusesToOverwriteWithoutForce) {
+  const auto dir = test::scratch_dir();
+  const auto scene = dir / "ball.json";
+  write_text(scene, kBallScene);
+  const auto png = dir / "out.png";
+  write_text(png, "keep me\n");
+  const std::string base =
+      "render --scene " + quoted(scene) + " --out " + quoted(dir / "out.exr") + " --samples 1";
+  const CliRun refused = run(base);
+  EXPECT_EQ(refused.exit_code, 1);
+  EXPECT_TRUE(contains(refused.out, png.string() + " exists; pass --force")) << refused.out;
+  EXPECT_EQ(read_text(png), "keep me\n");
+  EXPECT_FALSE(std::filesystem::exists(dir / "out.exr"));  // refused before rendering
+  const CliRun forced = run(base + " --force --quiet");
+  ASSERT_EQ(forced.exit_code, 0) << forced.out;
+  EXPECT_TRUE(read_text(png).starts_with("\x89PNG"));
+  const CliRun over_scene = run("render --scene " + quoted(scene) + " --out " + quoted(scene));
+  EXPECT_EQ(over_scene.exit_code, 2);
+  EXPECT_EQ(read_text(scene), kBallScene);
+}
+
+TEST(CliRender, BadCommandLinesAndScenes) {
+  const auto dir = test::scratch_dir();
+  const auto scene = dir / "ball.json";
+  write_text(scene, kBallScene);
+  const std::string base = "render --scene " + quoted(scene) + " --out " + quoted(dir / "x.exr");
+  struct Case {
+    std::string args, message;
+  };
+  for (const Case& c : {Case{" --caustics photons", "--caustics: 'photons' is not connect"},
+                        Case{" --samples 0", "--samples: '0' is not an integer in [1,"},
+                        Case{" --width -3", "--width"},
+                        Case{" --exposure nan", "--exposure: 'nan' is not a positive number"},
+                        Case{" --seeds", "--seeds"}}) {
+    SCOPED_TRACE(c.args);
+    const CliRun r = run(base + c.args);
+    EXPECT_EQ(r.exit_code, 2);
+    EXPECT_TRUE(contains(r.out, c.message)) << r.out;
+  }
+  const CliRun png_out =
+      run("render --scene " + quoted(scene) + " --out " + quoted(dir / "x.png"));
+  EXPECT_EQ(png_out.exit_code, 2);
+  EXPECT_TRUE(contains(png_out.out, "does not end in .exr")) << png_out.out;
+  const CliRun no_scene = run("render");
+  EXPECT_EQ(no_scene.exit_code, 2);
+  EXPECT_TRUE(contains(no_scene.out, "--scene S.json is required")) << no_scene.out;
+
+  // A scene without a camera names itself and what is missing.
+  const auto blind = dir / "blind.json";
+  write_text(blind, R"({"materials": {"chalk": {"type": "diffuse"}},
+    "objects": [{"type": "sphere", "material": "chalk", "center": [0, 0, 1], "radius": 1}],
+    "lights": [{"type": "point", "position": [0, 0, 5]}]})");
+  const CliRun r = run("render --scene " + quoted(blind) + " --out " + quoted(dir / "b.exr"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.out, blind.string() + ": no camera to render from")) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "b.exr"));
+
+  // Nothing specular: nothing to connect through, said so, and still an image.
+  const auto chalk = dir / "chalk.json";
+  write_text(chalk, R"({"materials": {"chalk": {"type": "diffuse"}},
+    "objects": [{"type": "sphere", "material": "chalk", "center": [0, 0, 1], "radius": 1}],
+    "lights": [{"type": "point", "position": [0, 0, 5]}],
+    "camera": {"eye": [0, -5, 2], "look_at": [0, 0, 1], "width": 8, "height": 8}})");
+  const CliRun d = run("render --scene " + quoted(chalk) + " --out " + quoted(dir / "d.exr"));
+  ASSERT_EQ(d.exit_code, 0) << d.out;
+  EXPECT_TRUE(contains(d.out, "caustics: none needed (no mirror or glass object)")) << d.out;
+  EXPECT_GT(total(read_exr(dir / "d.exr")), 0.0);
+}
+
+}  // namespace
+}  // namespace speclink

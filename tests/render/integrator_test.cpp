@@ -1,0 +1,339 @@
+// The renderer's estimators against closed forms (Fresnel, point, sphere and quad light
+// irradiance, the mirror image of a point light), the two caustic methods against each other
+// (METHOD.md section 6: with a small spherical light, path tracing and connections must agree),
+// and whole renders (determinism over thread counts, no NaN).
+#include "speclink/render/integrator.h"
+
+#include <cmath>
+#include <numbers>
+
+#include <gtest/gtest.h>
+
+#include "speclink/core/parallel.h"
+
+namespace speclink {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+TEST(Fresnel, NormalIncidenceGrazingAndTotalInternalReflection) {
+  EXPECT_NEAR(fresnel_dielectric(1.0, 1.0 / 1.5), 0.04, 1e-12);
+  EXPECT_NEAR(fresnel_dielectric(1.0, 1.5), 0.04, 1e-12);
+  EXPECT_NEAR(fresnel_dielectric(1e-9, 1.0 / 1.5), 1.0, 1e-6);
+  EXPECT_EQ(fresnel_dielectric(0.5, 1.5), 1.0);  // sin = 0.87 > 1 / 1.5
+  EXPECT_EQ(fresnel_dielectric(1.0, 1.0), 0.0);
+  // Reciprocity: the same F from either side of the interface.
+  for (double cos_i : {0.2, 0.5, 0.9}) {
+    const double eta = 1.0 / 1.5;
+    const double cos_t = std::sqrt(1.0 - eta * eta * (1.0 - cos_i * cos_i));
+    EXPECT_NEAR(fresnel_dielectric(cos_i, eta), fresnel_dielectric(cos_t, 1.0 / eta), 1e-12);
+  }
+}
+
+// Diffuse floor z = 0, a mirror wall x = 2 facing -x, a light at (1, 0, 1).
+World mirror_wall_world(const Light& light) {
+  World w;
+  const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.5), 1.0, "floor"});
+  const auto mirror =
+      w.add_material({Material::Kind::kMirror, glm::dvec3(0.9, 0.8, 0.7), 1.0, "mirror"});
+  w.add(AnalyticShape::quad({-5, -5, 0}, {10, 0, 0}, {0, 10, 0}), floor, "floor");
+  w.add(AnalyticShape::quad({2, -5, 0}, {0, 0, 5}, {0, 10, 0}), mirror, "mirror");
+  w.add_light(light);
+  w.commit();
+  return w;
+}
+
+Light point_light(const glm::dvec3& p, double intensity) {
+  Light l;
+  l.kind = Light::Kind::kPoint;
+  l.position = p;
+  l.emission = glm::dvec3(intensity);
+  return l;
+}
+
+TEST(Integrator, PointLightAndItsMirrorImageMatchTheClosedForms) {
+  const glm::dvec3 light(1, 0, 1), image(3, 0, 1);
+  const World w = mirror_wall_world(point_light(light, 10.0));
+  RenderOptions o;
+  o.max_events = 1;
+  o.solve.tolerance = 1e-12;
+  const Integrator integ(w, o);
+  Rng rng(1);
+  RenderStats stats;
+  Integrator::Warm warm;
+  const glm::dvec3 n(0, 0, 1);
+  for (const glm::dvec3 x : {glm::dvec3(0.5, 0.3, 0), glm::dvec3(-1, -2, 0), glm::dvec3(1.5, 1, 0)}) {
+    SCOPED_TRACE(x.x);
+    const glm::dvec3 d = light - x;
+    const double direct = 10.0 * d.z / std::pow(glm::length(d), 3.0);
+    const glm::dvec3 e = integ.direct_irradiance(x, n, rng);
+    EXPECT_NEAR(e.x, direct, 1e-12 * direct);
+    // Through the mirror: the image point, attenuated by the tint (a plane mirror spreads like
+    // free space, |det J_perp| = distance^2).
+    const glm::dvec3 di = image - x;
+    const double mirrored = 10.0 * di.z / std::pow(glm::length(di), 3.0);
+    const glm::dvec3 c = integ.caustic_irradiance_connect(x, n, rng, warm, stats);
+    EXPECT_NEAR(c.x, 0.9 * mirrored, 1e-6 * mirrored);
+    EXPECT_NEAR(c.y, 0.8 * mirrored, 1e-6 * mirrored);
+    EXPECT_NEAR(c.z, 0.7 * mirrored, 1e-6 * mirrored);
+  }
+  EXPECT_EQ(stats.caustic_paths, 3u);
+  // Behind the floor's normal nothing arrives.
+  const glm::dvec3 below = integ.caustic_irradiance_connect({0.5, 0.3, 0}, -n, rng, warm, stats);
+  EXPECT_EQ(below, glm::dvec3(0.0));
+}
+
+// The mean and standard error of n one-sample estimates (x component).
+struct Mean {
+  double mean, sigma;
+};
+template <typename F>
+Mean estimate(int n, F&& sample) {
+  double s = 0.0, s2 = 0.0;
+  for (int i = 0; i < n; ++i) {
+    const double v = sample();
+    s += v;
+    s2 += v * v;
+  }
+  const double m = s / n;
+  return {m, std::sqrt(std::max(0.0, s2 / n - m * m) / n)};
+}
+
+TEST(Integrator, SphereAndQuadLightIrradianceMatchTheClosedForms) {
+  // Sphere of radius 0.5 and radiance 2, 3 above the point: E = pi L sin^2(theta_max).
+  {
+    World w;
+    const auto d = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.5), 1.0, "d"});
+    w.add(AnalyticShape::quad({-5, -5, -1}, {10, 0, 0}, {0, 10, 0}), d);
+    Light l;
+    l.kind = Light::Kind::kSphere;
+    l.position = {0, 0, 3};
+    l.radius = 0.5;
+    l.emission = glm::dvec3(2.0);
+    w.add_light(l);
+    w.commit();
+    const Integrator integ(w, RenderOptions{});
+    Rng rng(2);
+    const Mean m = estimate(20000, [&] {
+      return integ.direct_irradiance({0, 0, 0}, {0, 0, 1}, rng).x;
+    });
+    const double expected = kPi * 2.0 * (0.5 / 3.0) * (0.5 / 3.0);
+    EXPECT_NEAR(m.mean, expected, 4.0 * m.sigma + 1e-12);
+  }
+  // A 1 x 2 quad light 1.5 above a corner, facing down: E = pi L F with the corner form factor.
+  {
+    World w;
+    const auto d = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.5), 1.0, "d"});
+    w.add(AnalyticShape::quad({-5, -5, -1}, {10, 0, 0}, {0, 10, 0}), d);
+    Light l;
+    l.kind = Light::Kind::kQuad;
+    l.position = {0, 0, 1.5};
+    l.e1 = {0, 2, 0};
+    l.e2 = {1, 0, 0};  // cross(e1, e2) = -z: emits downwards
+    l.emission = glm::dvec3(3.0);
+    w.add_light(l);
+    w.commit();
+    const Integrator integ(w, RenderOptions{});
+    Rng rng(3);
+    const Mean m = estimate(40000, [&] {
+      return integ.direct_irradiance({0, 0, 0}, {0, 0, 1}, rng).x;
+    });
+    const double a = 1.0 / 1.5, b = 2.0 / 1.5;
+    const double f = (a / std::sqrt(1 + a * a) * std::atan(b / std::sqrt(1 + a * a)) +
+                      b / std::sqrt(1 + b * b) * std::atan(a / std::sqrt(1 + b * b))) /
+                     (2.0 * kPi);
+    EXPECT_NEAR(m.mean, kPi * 3.0 * f, 4.0 * m.sigma);
+    // From above the light's back nothing arrives.
+    EXPECT_EQ(integ.direct_irradiance({0.5, 0.5, 3}, {0, 0, -1}, rng), glm::dvec3(0.0));
+  }
+}
+
+// A glass ball (ior 1.5) over a diffuse floor under a small spherical light: the caustic
+// irradiance at floor points by connections (M = 32 seeds, random light points) and by path
+// tracing (cosine-sampled directions) must agree. Both use the same optical model
+// (glass_reflection off: refract with weight 1 - F).
+TEST(Integrator, ConnectionsAndPathTracingAgreeOnAGlassBallCaustic) {
+  World w;
+  const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"});
+  const auto glass =
+      w.add_material({Material::Kind::kDielectric, glm::dvec3(1.0, 0.9, 0.8), 1.5, "glass"});
+  w.add(AnalyticShape::quad({-4, -4, 0}, {8, 0, 0}, {0, 8, 0}), floor, "floor");
+  w.add(AnalyticShape::sphere({0, 0, 1.2}, 1.0), glass, "ball");
+  Light l;
+  l.kind = Light::Kind::kSphere;
+  l.position = {0.3, 0.2, 5.0};
+  l.radius = 0.15;
+  l.emission = glm::dvec3(100.0);
+  w.add_light(l);
+  w.commit();
+  RenderOptions o;
+  o.glass_reflection = false;
+  o.max_events = 2;
+  o.connect_seeds = 32;
+  o.reuse_solutions = false;
+  const Integrator integ(w, o);
+  const glm::dvec3 n(0, 0, 1);
+  int lit = 0;
+  for (const glm::dvec3 x : {glm::dvec3(0.15, -0.1, 0), glm::dvec3(-0.1, 0.0, 0),
+                             glm::dvec3(0.4, 0.3, 0), glm::dvec3(-0.5, 0.2, 0)}) {
+    SCOPED_TRACE(x.x);
+    Rng rng_c(5), rng_p(6);
+    RenderStats stats;
+    Integrator::Warm warm;
+    const Mean c = estimate(1000, [&] {
+      return integ.caustic_irradiance_connect(x, n, rng_c, warm, stats).y;
+    });
+    const Mean p = estimate(300000, [&] {
+      return integ.caustic_irradiance_path_traced(x, n, rng_p).y;
+    });
+    const double sigma = std::hypot(c.sigma, p.sigma);
+    if (p.mean > 10.0 * p.sigma) {
+      ++lit;
+      EXPECT_LT(sigma, 0.05 * p.mean);  // the comparison has teeth where there is a caustic
+    }
+    EXPECT_NEAR(c.mean, p.mean, 4.0 * sigma + 0.01 * p.mean)
+        << "connect " << c.mean << " +- " << c.sigma << ", path traced " << p.mean << " +- "
+        << p.sigma;
+  }
+  EXPECT_GE(lit, 2);  // the comparison is not between two zeros
+}
+
+World glass_ball_scene_with_camera(Camera& cam) {
+  World w;
+  const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"});
+  const auto glass = w.add_material({Material::Kind::kDielectric, glm::dvec3(1.0), 1.5, "glass"});
+  w.add(AnalyticShape::quad({-4, -4, 0}, {8, 0, 0}, {0, 8, 0}), floor, "floor");
+  w.add(AnalyticShape::sphere({0, 0, 1.2}, 1.0), glass, "ball");
+  w.add_light(point_light({0.3, 0.2, 5.0}, 50.0));
+  w.commit();
+  cam.eye = {0, -6, 4};
+  cam.look_at = {0, 0, 0.6};
+  cam.up = {0, 0, 1};
+  cam.fov_deg = 40;
+  cam.width = 24;
+  cam.height = 16;
+  return w;
+}
+
+TEST(Render, SameImageForAnyThreadCountAndNoNaN) {
+  Camera cam;
+  const World w = glass_ball_scene_with_camera(cam);
+  RenderOptions o;
+  o.samples = 2;
+  o.connect_seeds = 4;
+  Image one, two;
+  RenderStats s1, s2;
+  {
+    ThreadLimit limit(1);
+    one = render(w, cam, o, &s1);
+  }
+  {
+    ThreadLimit limit(2);
+    two = render(w, cam, o, &s2);
+  }
+  ASSERT_EQ(one.pixels.size(), 24u * 16u);
+  EXPECT_EQ(one.pixels, two.pixels);
+  EXPECT_EQ(s1.camera_samples, 24u * 16u * 2u);
+  EXPECT_EQ(s1.caustic_paths, s2.caustic_paths);
+  EXPECT_GT(s1.caustic_paths, 0u);
+  double sum = 0.0;
+  for (const glm::vec3& p : one.pixels) {
+    for (int c = 0; c < 3; ++c) {
+      EXPECT_TRUE(std::isfinite(p[c]));
+      EXPECT_GE(p[c], 0.0f);
+    }
+    sum += p.x;
+  }
+  EXPECT_GT(sum, 0.0);
+}
+
+// Without caustics the floor under the ball is in the ball's shadow (glass blocks shadow
+// rays); with connections the focused light appears there.
+TEST(Render, ConnectionsLightTheShadowOfAGlassBall) {
+  Camera cam;
+  const World w = glass_ball_scene_with_camera(cam);
+  cam.eye = {0.15, -0.1, 0.001};  // unused: rays are built below
+  RenderOptions o;
+  o.connect_seeds = 8;
+  const glm::dvec3 x(0.15, -0.1, 0.0), n(0, 0, 1);
+  for (const CausticMethod m : {CausticMethod::kNone, CausticMethod::kConnect}) {
+    o.caustics = m;
+    const Integrator integ(w, o);
+    Rng rng(1);
+    RenderStats stats;
+    Integrator::Warm warm;
+    // A ray straight down onto x from just above it (inside the ball's shadow).
+    const Ray ray{x + glm::dvec3(0, 0, 0.1), {0, 0, -1}, 0.0,
+                  std::numeric_limits<double>::infinity()};
+    const glm::dvec3 l = integ.radiance(ray, rng, warm, stats);
+    if (m == CausticMethod::kNone)
+      EXPECT_EQ(l, glm::dvec3(0.0));
+    else
+      EXPECT_GT(l.x, 0.0);
+  }
+}
+
+// The photon guide skips the searches at points no caustic reaches, and loses (almost)
+// nothing: the same caustic paths and the same image as searching everywhere.
+TEST(Render, CausticGuideSkipsSearchesWithoutLosingCaustics) {
+  Camera cam;
+  const World w = glass_ball_scene_with_camera(cam);
+  cam.width = 48;
+  cam.height = 32;
+  RenderOptions o;
+  o.samples = 2;
+  RenderStats guided, everywhere;
+  const Image a = render(w, cam, o, &guided);
+  o.guide_photons = 0;
+  const Image b = render(w, cam, o, &everywhere);
+  EXPECT_GT(guided.guide_landed, 100000u);
+  EXPECT_GT(guided.guide_cells, 0u);
+  EXPECT_EQ(everywhere.caustic_skipped, 0u);
+  // The same diffuse vertices; in this close-up of the ball a third of them is skipped (0.6 %
+  // searched in the bundled scene's wider view).
+  EXPECT_EQ(guided.caustic_searches + guided.caustic_skipped, everywhere.caustic_searches);
+  EXPECT_GT(guided.caustic_skipped, 0.3 * double(everywhere.caustic_searches));
+  EXPECT_GT(everywhere.caustic_paths, 100u);
+  // The few paths lost (faint, near-grazing chains where photons are sparse) carry no visible
+  // energy.
+  EXPECT_GE(double(guided.caustic_paths), 0.95 * double(everywhere.caustic_paths));
+  EXPECT_LE(guided.caustic_paths, everywhere.caustic_paths);
+  double sa = 0.0, sb = 0.0;
+  for (std::size_t i = 0; i < a.pixels.size(); ++i) sa += a.pixels[i].x, sb += b.pixels[i].x;
+  EXPECT_NEAR(sa, sb, 1e-3 * sb);
+}
+
+TEST(Render, CameraRayThroughTheImageCentreIsTheViewDirection) {
+  Camera cam;
+  cam.eye = {1, 2, 3};
+  cam.look_at = {4, 6, 3};
+  cam.up = {0, 0, 1};
+  cam.width = 64;
+  cam.height = 32;
+  cam.fov_deg = 60;
+  const Ray centre = Integrator::camera_ray(cam, 32, 16);
+  EXPECT_LT(glm::length(centre.dir - glm::dvec3(0.6, 0.8, 0)), 1e-12);
+  // The top edge is fov / 2 above it, and up is up.
+  const Ray top = Integrator::camera_ray(cam, 32, 0);
+  EXPECT_NEAR(std::acos(glm::dot(top.dir, centre.dir)), kPi / 6, 1e-12);
+  EXPECT_GT(top.dir.z, 0.0);
+  const Ray right = Integrator::camera_ray(cam, 64, 16);
+  EXPECT_GT(glm::dot(right.dir, glm::dvec3(0.8, -0.6, 0)), 0.0);
+}
+
+TEST(Render, OptionsOutOfRangeAreRejected) {
+  Camera cam;
+  const World w = glass_ball_scene_with_camera(cam);
+  RenderOptions o;
+  o.samples = 0;
+  EXPECT_THROW(Integrator(w, o), std::invalid_argument);
+  o = RenderOptions{};
+  o.max_events = 0;
+  EXPECT_THROW(Integrator(w, o), std::invalid_argument);
+  o = RenderOptions{};
+  o.connect_seeds = -1;
+  EXPECT_THROW(Integrator(w, o), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace speclink
