@@ -137,8 +137,9 @@ int run_render(Args& args) {
     for (const std::string& line : loaded.log) std::printf("  %s\n", line.c_str());
   }
   if (!world.camera())
-    throw Error(scene_path + ": no camera to render from (add \"camera\": {\"eye\": ..., "
-                             "\"look_at\": ...}; see docs/scene-format.md)");
+    throw Error(scene_path +
+                ": no camera to render from (add \"camera\": {\"eye\": ..., "
+                "\"look_at\": ...}; see docs/scene-format.md)");
   Camera camera = *world.camera();
   if (width_value) camera.width = width_value;
   if (height_value) camera.height = height_value;
@@ -147,12 +148,12 @@ int run_render(Args& args) {
                 scene_path.c_str());
 
   // What the render will do, so that the user sees what the scene needs and gets.
-  const std::vector<std::uint32_t> casters =
-      default_casters(world, TraceOptions{});
+  const std::vector<std::uint32_t> casters = default_casters(world, TraceOptions{});
   std::string caster_names;
   for (const std::uint32_t id : casters) {
     if (!caster_names.empty()) caster_names += ", ";
-    caster_names += world.object(id).name.empty() ? "#" + std::to_string(id) : world.object(id).name;
+    caster_names +=
+        world.object(id).name.empty() ? "#" + std::to_string(id) : world.object(id).name;
   }
   std::printf("render: %d x %d, %d samples per pixel, direct light from %zu light%s\n",
               camera.width, camera.height, options.samples, world.lights().size(),

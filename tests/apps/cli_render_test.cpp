@@ -73,22 +73,21 @@ TEST(CliRender, WritesExrAndPngAndConnectionsAddTheCaustic) {
   EXPECT_TRUE(read_text(dir / "c.png").starts_with("\x89PNG"));
   EXPECT_FALSE(std::filesystem::exists(dir / "c.exr.tmp"));
 
-  const CliRun none = run("render --scene " + quoted(scene) + " --out " +
-                          quoted(dir / "n.exr") + " --samples 2 --caustics none --width 20");
+  const CliRun none = run("render --scene " + quoted(scene) + " --out " + quoted(dir / "n.exr") +
+                          " --samples 2 --caustics none --width 20");
   ASSERT_EQ(none.exit_code, 0) << none.out;
   EXPECT_TRUE(contains(none.out, "caustics: off")) << none.out;
   const Image n = read_exr(dir / "n.exr");
   EXPECT_EQ(n.width, 20);
   // The same view at full width without caustics: darker (the shadow stays black).
-  const CliRun none_full = run("render --scene " + quoted(scene) + " --out " +
-                               quoted(dir / "nf.exr") +
-                               " --samples 2 --caustics none --no-glass-reflection");
+  const CliRun none_full =
+      run("render --scene " + quoted(scene) + " --out " + quoted(dir / "nf.exr") +
+          " --samples 2 --caustics none --no-glass-reflection");
   ASSERT_EQ(none_full.exit_code, 0) << none_full.out;
   const Image nf = read_exr(dir / "nf.exr");
   EXPECT_GT(total(c), 1.1 * total(nf));
   // Caustics only add light: no pixel darker than without them.
-  for (std::size_t i = 0; i < c.pixels.size(); ++i)
-    ASSERT_GE(c.pixels[i].x, nf.pixels[i].x) << i;
+  for (std::size_t i = 0; i < c.pixels.size(); ++i) ASSERT_GE(c.pixels[i].x, nf.pixels[i].x) << i;
 }
 
 TEST(CliRender, RefusesToOverwriteWithoutForce) {
@@ -130,8 +129,7 @@ TEST(CliRender, BadCommandLinesAndScenes) {
     EXPECT_EQ(r.exit_code, 2);
     EXPECT_TRUE(contains(r.out, c.message)) << r.out;
   }
-  const CliRun png_out =
-      run("render --scene " + quoted(scene) + " --out " + quoted(dir / "x.png"));
+  const CliRun png_out = run("render --scene " + quoted(scene) + " --out " + quoted(dir / "x.png"));
   EXPECT_EQ(png_out.exit_code, 2);
   EXPECT_TRUE(contains(png_out.out, "does not end in .exr")) << png_out.out;
   const CliRun no_scene = run("render");

@@ -62,7 +62,8 @@ TEST(Integrator, PointLightAndItsMirrorImageMatchTheClosedForms) {
   RenderStats stats;
   Integrator::Warm warm;
   const glm::dvec3 n(0, 0, 1);
-  for (const glm::dvec3 x : {glm::dvec3(0.5, 0.3, 0), glm::dvec3(-1, -2, 0), glm::dvec3(1.5, 1, 0)}) {
+  for (const glm::dvec3 x :
+       {glm::dvec3(0.5, 0.3, 0), glm::dvec3(-1, -2, 0), glm::dvec3(1.5, 1, 0)}) {
     SCOPED_TRACE(x.x);
     const glm::dvec3 d = light - x;
     const double direct = 10.0 * d.z / std::pow(glm::length(d), 3.0);
@@ -180,12 +181,10 @@ TEST(Integrator, ConnectionsAndPathTracingAgreeOnAGlassBallCaustic) {
     Rng rng_c(5), rng_p(6);
     RenderStats stats;
     Integrator::Warm warm;
-    const Mean c = estimate(1000, [&] {
-      return integ.caustic_irradiance_connect(x, n, rng_c, warm, stats).y;
-    });
-    const Mean p = estimate(300000, [&] {
-      return integ.caustic_irradiance_path_traced(x, n, rng_p).y;
-    });
+    const Mean c = estimate(
+        1000, [&] { return integ.caustic_irradiance_connect(x, n, rng_c, warm, stats).y; });
+    const Mean p =
+        estimate(300000, [&] { return integ.caustic_irradiance_path_traced(x, n, rng_p).y; });
     const double sigma = std::hypot(c.sigma, p.sigma);
     if (p.mean > 10.0 * p.sigma) {
       ++lit;
@@ -263,8 +262,8 @@ TEST(Render, ConnectionsLightTheShadowOfAGlassBall) {
     RenderStats stats;
     Integrator::Warm warm;
     // A ray straight down onto x from just above it (inside the ball's shadow).
-    const Ray ray{x + glm::dvec3(0, 0, 0.1), {0, 0, -1}, 0.0,
-                  std::numeric_limits<double>::infinity()};
+    const Ray ray{
+        x + glm::dvec3(0, 0, 0.1), {0, 0, -1}, 0.0, std::numeric_limits<double>::infinity()};
     const glm::dvec3 l = integ.radiance(ray, rng, warm, stats);
     if (m == CausticMethod::kNone)
       EXPECT_EQ(l, glm::dvec3(0.0));

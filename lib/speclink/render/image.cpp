@@ -47,8 +47,7 @@ void write_exr(const std::filesystem::path& path, const Image& image) {
     for (const char* c : {"R", "G", "B"}) header.channels().insert(c, Imf::Channel(Imf::FLOAT));
     Imf::OutputFile file(path.c_str(), header, 1);
     // OpenEXR does not write through a const pointer's type; the data is only read.
-    file.setFrameBuffer(
-        frame_buffer(const_cast<float*>(&image.pixels[0].x), image.width, 0, 0));
+    file.setFrameBuffer(frame_buffer(const_cast<float*>(&image.pixels[0].x), image.width, 0, 0));
     file.writePixels(image.height);
   } catch (const std::exception& e) {
     throw Error(path.string() + ": cannot write OpenEXR: " + e.what());
@@ -74,7 +73,8 @@ Image read_exr(const std::filesystem::path& path) {
   } catch (const FileError&) {
     throw;
   } catch (const std::exception& e) {
-    throw FileError(path.string(), "file", std::string("not a readable OpenEXR image: ") + e.what());
+    throw FileError(path.string(), "file",
+                    std::string("not a readable OpenEXR image: ") + e.what());
   }
 }
 

@@ -163,8 +163,7 @@ void Integrator::build_guide() {
             if (events >= 1) keys.push_back(cell_key(hit->p));
             break;
           }
-          if (events >= options_.max_events ||
-              !scatter_specular(*hit, m, ray, weight, rng, false))
+          if (events >= options_.max_events || !scatter_specular(*hit, m, ray, weight, rng, false))
             break;
         }
       }
@@ -218,8 +217,8 @@ std::optional<Integrator::LightHit> Integrator::hit_light(const Ray& ray, double
   std::optional<LightHit> best;
   for (const Light& l : world_->lights()) {
     if (l.kind == Light::Kind::kSphere) {
-      const std::optional<double> t = sphere_root(ray.origin, ray.dir, l.position, l.radius,
-                                                  ray.tnear);
+      const std::optional<double> t =
+          sphere_root(ray.origin, ray.dir, l.position, l.radius, ray.tnear);
       if (t && *t < tmax && (!best || *t < best->t)) best = LightHit{*t, l.emission};
     } else if (l.kind == Light::Kind::kQuad) {
       const glm::dvec3 n = glm::cross(l.e1, l.e2);
@@ -240,8 +239,7 @@ std::optional<Integrator::LightHit> Integrator::hit_light(const Ray& ray, double
   return best;
 }
 
-glm::dvec3 Integrator::direct_irradiance(const glm::dvec3& x, const glm::dvec3& n,
-                                         Rng& rng) const {
+glm::dvec3 Integrator::direct_irradiance(const glm::dvec3& x, const glm::dvec3& n, Rng& rng) const {
   glm::dvec3 e(0.0);
   for (const Light& l : world_->lights()) {
     switch (l.kind) {
@@ -318,8 +316,7 @@ glm::dvec3 Integrator::chain_throughput(const Connection& c, const glm::dvec3& x
 }
 
 glm::dvec3 Integrator::caustic_irradiance_connect(const glm::dvec3& x, const glm::dvec3& n,
-                                                  Rng& rng, Warm& warm,
-                                                  RenderStats& stats) const {
+                                                  Rng& rng, Warm& warm, RenderStats& stats) const {
   glm::dvec3 e(0.0);
   const std::vector<Light>& lights = world_->lights();
   if (casters_.empty() || lights.empty()) return e;
@@ -452,8 +449,7 @@ glm::dvec3 Integrator::caustic_irradiance_path_traced(const glm::dvec3& x, const
   }
 }
 
-glm::dvec3 Integrator::radiance(const Ray& camera, Rng& rng, Warm& warm,
-                                RenderStats& stats) const {
+glm::dvec3 Integrator::radiance(const Ray& camera, Rng& rng, Warm& warm, RenderStats& stats) const {
   glm::dvec3 l(0.0), weight(1.0);
   Ray ray = camera;
   bool after_diffuse = false;
