@@ -20,7 +20,7 @@ namespace {
 constexpr std::string_view kUsage =
     "usage: speclink render --scene S.json [--out IMAGE.exr] [--samples N]\n"
     "                       [--caustics connect|path-trace|none] [--bounces K] [--seeds M]\n"
-    "                       [--warm-seeds W]\n"
+    "                       [--warm-seeds W] [--estimator biased|unbiased] [--max-trials T]\n"
     "                       [--depth D] [--diffuse-bounces B] [--no-glass-reflection]\n"
     "                       [--width W] [--height H] [--exposure E] [--seed S] [--threads T]\n"
     "                       [--force] [--quiet]\n"
@@ -35,6 +35,9 @@ constexpr std::string_view kUsage =
     "  --bounces   specular events in a caustic chain (default 2: in and out of glass)\n"
     "  --seeds     random seeds per connection search (default 8); a search seeded with\n"
     "              the previous pixel's solutions runs --warm-seeds random ones (default 4)\n"
+    "  --estimator biased (default: each distinct solution of the seeds once) or unbiased\n"
+    "              (--seeds independent trials, each solution weighted by 1/p from Bernoulli\n"
+    "              trials, at most --max-trials, default 256)\n"
     "  --depth     specular bounces of a camera path (default 8)\n"
     "  --diffuse-bounces  indirect diffuse bounces (default 0)\n"
     "  --no-glass-reflection  glass only refracts on sampled paths (weight 1 - Fresnel), the\n"
@@ -87,6 +90,8 @@ int run_render(Args& args) {
   const std::string bounces = option("--bounces", "2");
   const std::string seeds = option("--seeds", "8");
   const std::string warm_seeds = option("--warm-seeds", "4");
+  const std::string estimator = option("--estimator", "biased");
+  const std::string max_trials = option("--max-trials", "256");
   const std::string depth = option("--depth", "8");
   const std::string diffuse = option("--diffuse-bounces", "0");
   const std::string width = option("--width");
@@ -112,6 +117,14 @@ int run_render(Args& args) {
   options.max_events = int(parse_int("--bounces", bounces, 1, 64));
   options.connect_seeds = int(parse_int("--seeds", seeds, 0, 100'000));
   options.warm_random_seeds = int(parse_int("--warm-seeds", warm_seeds, 0, 100'000));
+  if (estimator == "biased") {
+    options.estimator = ConnectEstimator::kBiased;
+  } else if (estimator == "unbiased") {
+    options.estimator = ConnectEstimator::kUnbiased;
+  } else {
+    throw UsageError("--estimator: '" + estimator + "' is not biased or unbiased");
+  }
+  options.max_trials = int(parse_int("--max-trials", max_trials, 1, 10'000'000));
   options.max_depth = int(parse_int("--depth", depth, 0, 1000));
   options.diffuse_bounces = int(parse_int("--diffuse-bounces", diffuse, 0, 100));
   options.glass_reflection = !no_glass_reflection;
@@ -164,6 +177,12 @@ int run_render(Args& args) {
     std::printf("  caustics: none needed (%s)\n",
                 casters.empty() ? "no mirror or glass object" : "no light");
     options.caustics = CausticMethod::kNone;
+  } else if (options.caustics == CausticMethod::kConnect &&
+             options.estimator == ConnectEstimator::kUnbiased) {
+    std::printf(
+        "  caustics: specular connections through %s (up to %d events), unbiased: %d trials "
+        "per search, 1/p from at most %d Bernoulli trials\n",
+        caster_names.c_str(), options.max_events, options.connect_seeds, options.max_trials);
   } else if (options.caustics == CausticMethod::kConnect) {
     std::printf(
         "  caustics: specular connections through %s (up to %d events, %d seeds per search; "
@@ -194,6 +213,9 @@ int run_render(Args& args) {
         grouped(std::uint64_t(options.guide_photons)).c_str(), stats.guide_seconds,
         grouped(stats.guide_landed).c_str(), grouped(stats.guide_cells).c_str(),
         grouped(stats.caustic_skipped).c_str());
+  if (stats.caustic_capped > 0)
+    std::printf("  %s estimates of 1/p reached --max-trials %d (lower bounds: raise it)\n",
+                grouped(stats.caustic_capped).c_str(), options.max_trials);
   double sum = 0.0;
   for (const glm::vec3& p : image.pixels) sum += (double(p.x) + p.y + p.z) / 3.0;
   std::printf(

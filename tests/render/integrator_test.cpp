@@ -173,26 +173,38 @@ TEST(Integrator, ConnectionsAndPathTracingAgreeOnAGlassBallCaustic) {
   o.connect_seeds = 32;
   o.reuse_solutions = false;
   const Integrator integ(w, o);
+  RenderOptions ou = o;
+  ou.estimator = ConnectEstimator::kUnbiased;
+  ou.connect_seeds = 2;
+  ou.max_trials = 2048;
+  const Integrator unbiased(w, ou);
   const glm::dvec3 n(0, 0, 1);
   int lit = 0;
   for (const glm::dvec3 x : {glm::dvec3(0.15, -0.1, 0), glm::dvec3(-0.1, 0.0, 0),
                              glm::dvec3(0.4, 0.3, 0), glm::dvec3(-0.5, 0.2, 0)}) {
     SCOPED_TRACE(x.x);
-    Rng rng_c(5), rng_p(6);
+    Rng rng_c(5), rng_u(7), rng_p(6);
     RenderStats stats;
     Integrator::Warm warm;
     const Mean c = estimate(
         1000, [&] { return integ.caustic_irradiance_connect(x, n, rng_c, warm, stats).y; });
+    const Mean u = estimate(
+        1000, [&] { return unbiased.caustic_irradiance_connect(x, n, rng_u, warm, stats).y; });
     const Mean p =
         estimate(300000, [&] { return integ.caustic_irradiance_path_traced(x, n, rng_p).y; });
     const double sigma = std::hypot(c.sigma, p.sigma);
+    const double sigma_u = std::hypot(u.sigma, p.sigma);
     if (p.mean > 10.0 * p.sigma) {
       ++lit;
       EXPECT_LT(sigma, 0.05 * p.mean);  // the comparison has teeth where there is a caustic
+      EXPECT_LT(sigma_u, 0.1 * p.mean);
     }
     EXPECT_NEAR(c.mean, p.mean, 4.0 * sigma + 0.01 * p.mean)
         << "connect " << c.mean << " +- " << c.sigma << ", path traced " << p.mean << " +- "
         << p.sigma;
+    EXPECT_NEAR(u.mean, p.mean, 4.0 * sigma_u) << "unbiased connect " << u.mean << " +- " << u.sigma
+                                               << ", path traced " << p.mean << " +- " << p.sigma;
+    EXPECT_EQ(stats.caustic_capped, 0u);
   }
   EXPECT_GE(lit, 2);  // the comparison is not between two zeros
 }

@@ -65,6 +65,10 @@ bool same_path(const Connection& a, const Connection& b) {
 
 }  // namespace
 
+std::string_view to_string(ConnectEstimator estimator) {
+  return estimator == ConnectEstimator::kBiased ? "biased" : "unbiased";
+}
+
 std::string_view to_string(CausticMethod method) {
   switch (method) {
     case CausticMethod::kConnect:
@@ -84,6 +88,7 @@ void RenderStats::add(const RenderStats& o) {
   caustic_solves += o.caustic_solves;
   caustic_paths += o.caustic_paths;
   caustic_skipped += o.caustic_skipped;
+  caustic_capped += o.caustic_capped;
 }
 
 double fresnel_dielectric(double cos_i, double eta) {
@@ -102,6 +107,7 @@ Integrator::Integrator(const World& world, const RenderOptions& options)
   if (options.max_depth < 0 || options.diffuse_bounces < 0)
     throw std::invalid_argument("render: depths must be >= 0");
   if (options.max_events < 1) throw std::invalid_argument("render: max_events must be >= 1");
+  if (options.max_trials < 1) throw std::invalid_argument("render: max_trials must be >= 1");
   if (options.connect_seeds < 0 || options.warm_random_seeds < 0)
     throw std::invalid_argument("render: connect_seeds and warm_random_seeds must be >= 0");
   if (options.guide_photons < 0 || options.guide_resolution < 1 ||
@@ -336,45 +342,73 @@ glm::dvec3 Integrator::caustic_irradiance_connect(const glm::dvec3& x, const glm
     SearchOptions so;
     so.solve = options_.solve;
     so.casters = casters_;
-    so.seeds = warm[li].empty() ? options_.connect_seeds
-                                : std::min(options_.connect_seeds, options_.warm_random_seeds);
-    so.rng_seed = rng.next_u64();
-    const SearchResult r = find_connections(tracer_, x, centre, so, warm[li]);
+    // The chains found, each with its weight: 1 for the biased M-seed estimate (each distinct
+    // solution once); for the unbiased one, 1 / p(solution) by Bernoulli trials over the
+    // number of random seeds.
+    struct Found {
+      Connection connection;
+      double weight;
+    };
+    std::vector<Found> found;
+    if (options_.estimator == ConnectEstimator::kBiased) {
+      so.seeds = warm[li].empty() ? options_.connect_seeds
+                                  : std::min(options_.connect_seeds, options_.warm_random_seeds);
+      so.rng_seed = rng.next_u64();
+      const SearchResult r = find_connections(tracer_, x, centre, so, warm[li]);
+      stats.caustic_solves += std::uint64_t(r.stats.seeds);
+      if (options_.reuse_solutions) warm[li].clear();
+      for (const Solution& sol : r.solutions) {
+        if (options_.reuse_solutions) warm[li].push_back(sol.connection.direction);
+        found.push_back({sol.connection, 1.0});
+      }
+    } else {
+      for (int t = 0; t < options_.connect_seeds; ++t) {
+        const std::optional<glm::dvec3> seed = sample_seed(*world_, x, casters_, rng);
+        if (!seed) continue;
+        Connection c = solve_connection(tracer_, x, centre, *seed, so.solve, ws);
+        ++stats.caustic_solves;
+        if (!c.converged()) continue;
+        const InverseProbability ip =
+            estimate_inverse_probability(tracer_, x, centre, c, so, rng, options_.max_trials);
+        stats.caustic_solves += std::uint64_t(ip.trials);
+        stats.caustic_capped += ip.capped ? 1 : 0;
+        found.push_back({std::move(c), double(ip.trials) / options_.connect_seeds});
+      }
+    }
     ++stats.caustic_searches;
-    stats.caustic_solves += std::uint64_t(r.stats.seeds);
-    if (options_.reuse_solutions) warm[li].clear();
-    for (const Solution& sol : r.solutions) {
-      if (options_.reuse_solutions) warm[li].push_back(sol.connection.direction);
+    for (const Found& f : found) {
+      const Connection& chain = f.connection;
       // Stage 2 (area lights): a random point s of the light, solved from the chain's
       // direction, weighted by the light's area element towards the chain per unit pdf.
       //   sphere: s uniform in the projected disk seen along the chain's final direction f
       //           (pdf cos(n_s, -f) / (pi R^2) per area): weight pi R^2 cos_l / cos(n_s, -f);
       //   quad:   s uniform on the quad: weight area cos_l.
       Connection staged;
-      const Connection* c = &sol.connection;
-      double weight = 1.0;  // point light: intensity = emission
+      const Connection* c = &chain;
+      double weight = f.weight;  // point light: intensity = emission
       if (l.kind != Light::Kind::kPoint) {
         glm::dvec3 s, nl;
         double pdf_cos = 1.0;  // the cosine in the sampling pdf (sphere)
         if (l.kind == Light::Kind::kSphere) {
-          const glm::dvec3 f = sol.connection.final_dir;
+          const glm::dvec3 fd = chain.final_dir;
           glm::dvec3 b1, b2;
-          orthonormal_basis(f, b1, b2);
+          orthonormal_basis(fd, b1, b2);
           const double rad = std::sqrt(rng.uniform()), phi = 2.0 * kPi * rng.uniform();
           const double a = rad * std::cos(phi), b = rad * std::sin(phi);
           pdf_cos = std::sqrt(std::max(0.0, 1.0 - a * a - b * b));
-          nl = a * b1 + b * b2 - pdf_cos * f;
+          nl = a * b1 + b * b2 - pdf_cos * fd;
           s = l.position + l.radius * nl;
-          weight = kPi * l.radius * l.radius;
+          weight *= kPi * l.radius * l.radius;
         } else {
           s = l.position + rng.uniform() * l.e1 + rng.uniform() * l.e2;
           const glm::dvec3 cr = glm::cross(l.e1, l.e2);
-          weight = glm::length(cr);
-          nl = cr / weight;
+          const double area = glm::length(cr);
+          weight *= area;
+          nl = cr / area;
         }
-        staged = solve_connection(tracer_, x, s, sol.connection.direction, so.solve, ws);
+        staged = solve_connection(tracer_, x, s, chain.direction, so.solve, ws);
         ++stats.caustic_solves;
-        if (!staged.converged() || !same_path(staged, sol.connection)) continue;
+        if (!staged.converged() || !same_path(staged, chain)) continue;
         c = &staged;
         const double cos_l = -glm::dot(c->final_dir, nl);
         if (!(cos_l > 0.0) || !(pdf_cos > 1e-6)) continue;

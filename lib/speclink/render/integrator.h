@@ -38,6 +38,18 @@ namespace speclink {
 enum class CausticMethod : std::uint8_t { kConnect, kPathTrace, kNone };
 std::string_view to_string(CausticMethod method);
 
+// How kConnect weighs what it finds (METHOD.md section 6).
+enum class ConnectEstimator : std::uint8_t {
+  // connect_seeds random seeds (plus warm ones), each distinct solution added once: low
+  // variance, biased low when a solution's basin is small enough for M seeds to miss it.
+  kBiased,
+  // connect_seeds independent seed + solve trials, each converged one weighted by 1 / p from
+  // Bernoulli trials (re-seeding until it is found again, at most max_trials; a capped estimate
+  // is counted in RenderStats::caustic_capped and is a lower bound). No warm seeds.
+  kUnbiased,
+};
+std::string_view to_string(ConnectEstimator estimator);
+
 struct RenderOptions {
   int samples = 16;         // per pixel, jittered
   int max_depth = 8;        // specular bounces of a camera path before its diffuse vertex
@@ -50,6 +62,8 @@ struct RenderOptions {
   // runs only warm_random_seeds random seeds besides, to find solutions that appear.
   bool reuse_solutions = true;
   int warm_random_seeds = 4;
+  ConnectEstimator estimator = ConnectEstimator::kBiased;
+  int max_trials = 256;          // kUnbiased: cap of the Bernoulli trials per solution
   bool glass_reflection = true;  // Fresnel reflection at dielectrics on sampled paths
   // kConnect: before rendering, trace this many photons per light through the casters and
   // search for connections only at diffuse points within one cell of where one landed (cells
@@ -68,6 +82,7 @@ struct RenderStats {
   std::uint64_t caustic_solves = 0;    // solver runs in them
   std::uint64_t caustic_paths = 0;     // distinct solutions that contributed
   std::uint64_t caustic_skipped = 0;   // searches the guide skipped (no photon landed near)
+  std::uint64_t caustic_capped = 0;    // kUnbiased: 1 / p estimates that hit max_trials
   std::uint64_t guide_landed = 0;      // render(): the guide's photons that landed
   std::uint64_t guide_cells = 0;       // render(): the cells they marked, after dilation
   double guide_seconds = 0.0;          // render(): time to build the guide
