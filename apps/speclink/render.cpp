@@ -198,7 +198,7 @@ int run_render(Args& args) {
   RenderStats stats;
   Image image;
   {
-    Progress progress("render", std::size_t(camera.height));
+    Progress progress("rendering rows", std::size_t(camera.height));
     std::mutex mutex;
     image = render(world, camera, options, &stats, [&] {
       if (quiet) return;
