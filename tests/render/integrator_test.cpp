@@ -9,6 +9,7 @@
 
 #include <gtest/gtest.h>
 
+#include "connect/connect_scenes.h"
 #include "speclink/core/parallel.h"
 
 namespace speclink {
@@ -207,6 +208,38 @@ TEST(Integrator, ConnectionsAndPathTracingAgreeOnAGlassBallCaustic) {
     EXPECT_EQ(stats.caustic_capped, 0u);
   }
   EXPECT_GE(lit, 2);  // the comparison is not between two zeros
+}
+
+// The same glass ball as analytic sphere, triangle mesh and point cloud (smooth splats from
+// jet normals): the caustic irradiance a point light gives floor points must agree: the
+// cloud's within 0.1 % (measured 5e-5), the faceted mesh's within 5 % (measured 0.1-2.3 %).
+TEST(Integrator, CausticIrradianceAgreesAcrossRepresentations) {
+  using test::Representation;
+  const glm::dvec3 points[] = {{0.15, -0.1, 0}, {-0.1, 0.05, 0}, {0.05, 0.1, 0}};
+  std::vector<std::vector<double>> e;
+  for (const Representation rep :
+       {Representation::kAnalytic, Representation::kMesh, Representation::kCloud}) {
+    test::ConnectScene s = test::glass_sphere(rep);
+    s.world.add_light(point_light(s.target, 50.0));
+    RenderOptions o;
+    o.connect_seeds = 32;
+    o.reuse_solutions = false;
+    const Integrator integ(s.world, o);
+    std::vector<double> row;
+    for (const glm::dvec3& x : points) {
+      Rng rng(3);
+      RenderStats stats;
+      Integrator::Warm warm;
+      row.push_back(integ.caustic_irradiance_connect(x, {0, 0, 1}, rng, warm, stats).x);
+    }
+    e.push_back(row);
+  }
+  for (std::size_t i = 0; i < std::size(points); ++i) {
+    SCOPED_TRACE(i);
+    EXPECT_GT(e[0][i], 1.0);  // in the caustic (direct light there is blocked by the ball)
+    EXPECT_NEAR(e[1][i], e[0][i], 0.05 * e[0][i]) << "mesh";
+    EXPECT_NEAR(e[2][i], e[0][i], 1e-3 * e[0][i]) << "cloud";
+  }
 }
 
 World glass_ball_scene_with_camera(Camera& cam) {
