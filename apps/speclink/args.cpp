@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <system_error>
 
 namespace speclink::cli {
@@ -88,6 +89,33 @@ void check_output(const std::filesystem::path& p, const std::filesystem::path& s
   std::error_code ec;
   if (std::filesystem::exists(p, ec) && !force)
     throw Error(p.string() + " exists; pass --force to overwrite");
+}
+
+void write_atomically(const std::filesystem::path& p,
+                      const std::function<void(const std::filesystem::path&)>& write) {
+  std::filesystem::path tmp = p;
+  tmp += ".tmp";
+  std::error_code ec;
+  try {
+    write(tmp);
+  } catch (...) {
+    std::filesystem::remove(tmp, ec);
+    throw;
+  }
+  std::filesystem::rename(tmp, p, ec);
+  if (ec) {
+    std::filesystem::remove(tmp, ec);
+    throw Error(p.string() + ": cannot write (" + ec.message() + ")");
+  }
+}
+
+void write_text_atomically(const std::filesystem::path& p, const std::string& text) {
+  write_atomically(p, [&](const std::filesystem::path& tmp) {
+    std::ofstream f(tmp, std::ios::binary);
+    f << text;
+    f.flush();
+    if (!f) throw Error(p.string() + ": cannot write");
+  });
 }
 
 std::string grouped(std::uint64_t n) {

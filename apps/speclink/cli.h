@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -49,6 +50,12 @@ bool same_file(const std::filesystem::path& a, const std::filesystem::path& b);
 // An output path may not be the scene file, and may not exist unless force (nothing the user
 // gave is overwritten without being asked): UsageError / Error naming it.
 void check_output(const std::filesystem::path& p, const std::filesystem::path& scene, bool force);
+
+// Writes p through a temporary file beside it (write(tmp) creates it) and renames it into
+// place, so that a failed write leaves no partial file; Error naming p on failure.
+void write_atomically(const std::filesystem::path& p,
+                      const std::function<void(const std::filesystem::path&)>& write);
+void write_text_atomically(const std::filesystem::path& p, const std::string& text);
 
 // 40256 -> "40,256".
 std::string grouped(std::uint64_t n);

@@ -14,8 +14,8 @@
 #include <nlohmann/json.hpp>
 
 #include "cli.h"
+#include "load_scene.h"
 #include "speclink/connect/search.h"
-#include "speclink/io/scene_file.h"
 
 namespace speclink::cli {
 namespace {
@@ -66,23 +66,6 @@ std::string object_name(const World& w, std::uint32_t id) {
 
 nlohmann::json json_vec(const glm::dvec3& v) { return {v.x, v.y, v.z}; }
 
-// Writes beside the target and renames, so a failed write leaves no partial file.
-void write_text(const std::filesystem::path& p, const std::string& text) {
-  const std::filesystem::path tmp = p.string() + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary);
-    f << text;
-    f.flush();
-    if (!f) throw Error(p.string() + ": cannot write");
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, p, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ec);
-    throw Error(p.string() + ": cannot write (" + ec.message() + ")");
-  }
-}
-
 }  // namespace
 
 int run_connect(Args& args) {
@@ -94,25 +77,19 @@ int run_connect(Args& args) {
   const bool no_tir = args.flag("--no-tir");
   const bool force = args.flag("--force");
   const bool quiet = args.flag("--quiet");
-  const auto option = [&args](std::string_view name, std::string_view fallback = "") {
-    std::string v = args.option(name, fallback);
-    if (v.starts_with("--"))
-      throw UsageError(std::string(name) + " needs a value, got the option '" + v + "'");
-    return v;
-  };
-  const std::string scene_path = option("--scene");
-  const std::string from = option("--from");
-  const std::string to = option("--to");
-  const std::string light = option("--light");
-  const std::string bounces = option("--bounces", "2");
-  const std::string solver = option("--solver", "lm");
-  const std::string seeds = option("--seeds", "64");
-  const std::string seed = option("--seed", "1");
-  const std::string tolerance = option("--tolerance", "1e-7");
-  const std::string loss = option("--loss", "last");
-  const std::string casters = option("--casters");
-  const std::string json_out = option("--json");
-  const std::string obj_out = option("--obj");
+  const std::string scene_path = args.option("--scene");
+  const std::string from = args.option("--from");
+  const std::string to = args.option("--to");
+  const std::string light = args.option("--light");
+  const std::string bounces = args.option("--bounces", "2");
+  const std::string solver = args.option("--solver", "lm");
+  const std::string seeds = args.option("--seeds", "64");
+  const std::string seed = args.option("--seed", "1");
+  const std::string tolerance = args.option("--tolerance", "1e-7");
+  const std::string loss = args.option("--loss", "last");
+  const std::string casters = args.option("--casters");
+  const std::string json_out = args.option("--json");
+  const std::string obj_out = args.option("--obj");
   if (!args.positionals("connect").empty())
     throw UsageError("unexpected argument (see speclink connect --help)");
   if (scene_path.empty()) throw UsageError("--scene S.json is required\n" + std::string(kUsage));
@@ -149,14 +126,8 @@ int run_connect(Args& args) {
   if (!json_out.empty() && !obj_out.empty() && same_file(json_out, obj_out))
     throw UsageError("--json and --obj name the same file");
 
-  const auto t_load = std::chrono::steady_clock::now();
-  LoadedScene loaded = load_scene(scene_path);
+  const LoadedScene loaded = load_scene_reporting(scene_path, quiet);
   const World& world = loaded.world;
-  if (!quiet) {
-    std::printf("scene %s: built in %.2f s\n", scene_path.c_str(),
-                std::chrono::duration<double>(std::chrono::steady_clock::now() - t_load).count());
-    for (const std::string& line : loaded.log) std::printf("  %s\n", line.c_str());
-  }
 
   glm::dvec3 target;
   if (!to.empty()) {
@@ -275,11 +246,11 @@ int run_connect(Args& args) {
                                 {"ray_casts", st.ray_casts},
                                 {"seconds", st.seconds}}},
                               {"solutions", j_solutions}};
-    write_text(json_out, j.dump(2) + "\n");
+    write_text_atomically(json_out, j.dump(2) + "\n");
     if (!quiet) std::printf("wrote %s\n", json_out.c_str());
   }
   if (!obj_out.empty()) {
-    write_text(obj_out, obj);
+    write_text_atomically(obj_out, obj);
     if (!quiet) std::printf("wrote %s\n", obj_out.c_str());
   }
   return 0;

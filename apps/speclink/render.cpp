@@ -9,9 +9,9 @@
 #include <system_error>
 
 #include "cli.h"
+#include "load_scene.h"
 #include "progress.h"
 #include "speclink/core/parallel.h"
-#include "speclink/io/scene_file.h"
 #include "speclink/render/integrator.h"
 
 namespace speclink::cli {
@@ -53,20 +53,6 @@ std::filesystem::path png_beside(const std::filesystem::path& exr) {
   return p;
 }
 
-// Writes through a temporary name and renames, so a failed write leaves no partial image.
-template <typename Write>
-void write_atomically(const std::filesystem::path& p, Write&& write) {
-  std::filesystem::path tmp = p;
-  tmp += ".tmp";
-  write(tmp);
-  std::error_code ec;
-  std::filesystem::rename(tmp, p, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ec);
-    throw Error(p.string() + ": cannot write (" + ec.message() + ")");
-  }
-}
-
 }  // namespace
 
 int run_render(Args& args) {
@@ -77,28 +63,22 @@ int run_render(Args& args) {
   const bool force = args.flag("--force");
   const bool quiet = args.flag("--quiet");
   const bool no_glass_reflection = args.flag("--no-glass-reflection");
-  const auto option = [&args](std::string_view name, std::string_view fallback = "") {
-    std::string v = args.option(name, fallback);
-    if (v.starts_with("--"))
-      throw UsageError(std::string(name) + " needs a value, got the option '" + v + "'");
-    return v;
-  };
-  const std::string scene_path = option("--scene");
-  const std::string out = option("--out", "render.exr");
-  const std::string samples = option("--samples", "16");
-  const std::string caustics = option("--caustics", "connect");
-  const std::string bounces = option("--bounces", "2");
-  const std::string seeds = option("--seeds", "8");
-  const std::string warm_seeds = option("--warm-seeds", "4");
-  const std::string estimator = option("--estimator", "biased");
-  const std::string max_trials = option("--max-trials", "256");
-  const std::string depth = option("--depth", "8");
-  const std::string diffuse = option("--diffuse-bounces", "0");
-  const std::string width = option("--width");
-  const std::string height = option("--height");
-  const std::string exposure = option("--exposure", "1");
-  const std::string seed = option("--seed", "1");
-  const std::string threads = option("--threads", "0");
+  const std::string scene_path = args.option("--scene");
+  const std::string out = args.option("--out", "render.exr");
+  const std::string samples = args.option("--samples", "16");
+  const std::string caustics = args.option("--caustics", "connect");
+  const std::string bounces = args.option("--bounces", "2");
+  const std::string seeds = args.option("--seeds", "8");
+  const std::string warm_seeds = args.option("--warm-seeds", "4");
+  const std::string estimator = args.option("--estimator", "biased");
+  const std::string max_trials = args.option("--max-trials", "256");
+  const std::string depth = args.option("--depth", "8");
+  const std::string diffuse = args.option("--diffuse-bounces", "0");
+  const std::string width = args.option("--width");
+  const std::string height = args.option("--height");
+  const std::string exposure = args.option("--exposure", "1");
+  const std::string seed = args.option("--seed", "1");
+  const std::string threads = args.option("--threads", "0");
   if (!args.positionals("render").empty())
     throw UsageError("unexpected argument (see speclink render --help)");
   if (scene_path.empty()) throw UsageError("--scene S.json is required\n" + std::string(kUsage));
@@ -141,14 +121,8 @@ int run_render(Args& args) {
   check_output(exr_path, scene_path, force);
   check_output(png_path, scene_path, force);
 
-  const auto t_load = std::chrono::steady_clock::now();
-  LoadedScene loaded = load_scene(scene_path);
+  const LoadedScene loaded = load_scene_reporting(scene_path, quiet);
   const World& world = loaded.world;
-  if (!quiet) {
-    std::printf("scene %s: built in %.2f s\n", scene_path.c_str(),
-                std::chrono::duration<double>(std::chrono::steady_clock::now() - t_load).count());
-    for (const std::string& line : loaded.log) std::printf("  %s\n", line.c_str());
-  }
   if (!world.camera())
     throw Error(scene_path +
                 ": no camera to render from (add \"camera\": {\"eye\": ..., "
@@ -165,8 +139,10 @@ int run_render(Args& args) {
   std::string caster_names;
   for (const std::uint32_t id : casters) {
     if (!caster_names.empty()) caster_names += ", ";
-    caster_names +=
-        world.object(id).name.empty() ? "#" + std::to_string(id) : world.object(id).name;
+    if (world.object(id).name.empty())
+      caster_names.append("#").append(std::to_string(id));
+    else
+      caster_names += world.object(id).name;
   }
   std::printf("render: %d x %d, %d samples per pixel, direct light from %zu light%s\n",
               camera.width, camera.height, options.samples, world.lights().size(),

@@ -1,0 +1,23 @@
+// Loading a scene file for a command, with its build log unless quiet.
+#pragma once
+
+#include <chrono>
+#include <cstdio>
+#include <string>
+
+#include "speclink/io/scene_file.h"
+
+namespace speclink::cli {
+
+inline LoadedScene load_scene_reporting(const std::string& path, bool quiet) {
+  const auto start = std::chrono::steady_clock::now();
+  LoadedScene loaded = load_scene(path);
+  if (!quiet) {
+    std::printf("scene %s: built in %.2f s\n", path.c_str(),
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    for (const std::string& line : loaded.log) std::printf("  %s\n", line.c_str());
+  }
+  return loaded;
+}
+
+}  // namespace speclink::cli
