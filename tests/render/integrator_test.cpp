@@ -347,6 +347,41 @@ TEST(Render, CausticGuideSkipsSearchesWithoutLosingCaustics) {
   EXPECT_NEAR(sa, sb, 1e-3 * sb);
 }
 
+// Diffuse interreflection: a lone plane cannot light itself, so a bounce adds exactly nothing;
+// a wall beside it adds light to the floor (and only adds).
+TEST(Render, DiffuseBouncesAddOnlyInterreflectedLight) {
+  Camera cam;
+  cam.eye = {0, -4, 2};
+  cam.look_at = {0, 0, 0};
+  cam.up = {0, 0, 1};
+  cam.width = 24;
+  cam.height = 16;
+  for (const bool wall : {false, true}) {
+    SCOPED_TRACE(wall);
+    World w;
+    const auto d = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.7), 1.0, "d"});
+    w.add(AnalyticShape::quad({-5, -5, 0}, {10, 0, 0}, {0, 10, 0}), d, "floor");
+    if (wall) w.add(AnalyticShape::quad({-5, 1, 0}, {10, 0, 0}, {0, 0, 5}), d, "wall");
+    w.add_light(point_light({0.5, -0.5, 2}, 20.0));
+    w.commit();
+    RenderOptions o;
+    o.samples = 4;
+    const Image direct = render(w, cam, o);
+    o.diffuse_bounces = 1;
+    const Image bounced = render(w, cam, o);
+    double sd = 0.0, sb = 0.0;
+    for (std::size_t i = 0; i < direct.pixels.size(); ++i) {
+      ASSERT_GE(bounced.pixels[i].x, direct.pixels[i].x) << i;
+      sd += direct.pixels[i].x;
+      sb += bounced.pixels[i].x;
+    }
+    if (wall)
+      EXPECT_GT(sb, 1.02 * sd);
+    else
+      EXPECT_EQ(sb, sd);
+  }
+}
+
 TEST(Render, CameraRayThroughTheImageCentreIsTheViewDirection) {
   Camera cam;
   cam.eye = {1, 2, 3};
