@@ -2,7 +2,6 @@
 // to a target through the scene's mirrors and glass (METHOD.md sections 2 to 6).
 #include <algorithm>
 #include <cerrno>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -54,14 +53,6 @@ const char* event_name(SpecularEvent e) {
       return "tir";
   }
   return "?";
-}
-
-std::string object_name(const World& w, std::uint32_t id) {
-  const std::string& n = w.object(id).name;
-  if (!n.empty()) return n;
-  std::string anonymous = "#";
-  anonymous += std::to_string(id);
-  return anonymous;
 }
 
 nlohmann::json json_vec(const glm::dvec3& v) { return {v.x, v.y, v.z}; }
@@ -144,7 +135,7 @@ int run_connect(Args& args) {
                        " lights (or pick one with --light N)");
     }
     const Light& l = lights[index];
-    target = l.kind == Light::Kind::kQuad ? l.position + 0.5 * (l.e1 + l.e2) : l.position;
+    target = l.centre();
   }
 
   std::vector<std::uint8_t> allowed;

@@ -1,13 +1,20 @@
-// Loading a scene file for a command, with its build log unless quiet.
+// Loading a scene file for a command (with its build log unless quiet), and naming its objects.
 #pragma once
 
 #include <chrono>
+#include <cstdint>
 #include <cstdio>
 #include <string>
 
 #include "speclink/io/scene_file.h"
 
 namespace speclink::cli {
+
+// An object's name for messages: its own, or "#id" if it has none.
+inline std::string object_name(const World& w, std::uint32_t id) {
+  const std::string& n = w.object(id).name;
+  return n.empty() ? std::string("#").append(std::to_string(id)) : n;
+}
 
 inline LoadedScene load_scene_reporting(const std::string& path, bool quiet) {
   const auto start = std::chrono::steady_clock::now();

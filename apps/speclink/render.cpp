@@ -1,6 +1,5 @@
 // speclink render --scene S.json: an OpenEXR image (and a PNG beside it) of the scene's camera
 // view, with caustics from specular connections (METHOD.md section 6).
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -139,10 +138,7 @@ int run_render(Args& args) {
   std::string caster_names;
   for (const std::uint32_t id : casters) {
     if (!caster_names.empty()) caster_names += ", ";
-    if (world.object(id).name.empty())
-      caster_names.append("#").append(std::to_string(id));
-    else
-      caster_names += world.object(id).name;
+    caster_names += object_name(world, id);
   }
   std::printf("render: %d x %d, %d samples per pixel, direct light from %zu light%s\n",
               camera.width, camera.height, options.samples, world.lights().size(),

@@ -31,13 +31,17 @@ std::optional<glm::dvec3> sample_seed(const World& world, const glm::dvec3& x0,
   return d / len;
 }
 
-bool same_solution(const Connection& a, const Connection& b, double distinct_angle) {
+bool same_path(const Connection& a, const Connection& b) {
   if (a.vertices.size() != b.vertices.size()) return false;
-  for (std::size_t i = 0; i < a.vertices.size(); ++i) {
+  for (std::size_t i = 0; i < a.vertices.size(); ++i)
     if (a.vertices[i].object_id != b.vertices[i].object_id ||
         a.vertices[i].event != b.vertices[i].event)
       return false;
-  }
+  return true;
+}
+
+bool same_solution(const Connection& a, const Connection& b, double distinct_angle) {
+  if (!same_path(a, b)) return false;
   // acos loses precision near 1; the half-angle chord is exact: |a - b| = 2 sin(angle / 2).
   const double angle = 2.0 * std::asin(std::min(1.0, 0.5 * glm::length(a.direction - b.direction)));
   return angle <= distinct_angle;

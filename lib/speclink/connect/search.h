@@ -54,7 +54,10 @@ std::vector<std::uint32_t> default_casters(const World& world, const TraceOption
 std::optional<glm::dvec3> sample_seed(const World& world, const glm::dvec3& x0,
                                       std::span<const std::uint32_t> casters, Rng& rng);
 
-// Whether two converged connections are the same solution.
+// Whether two connections have the same path signature: objects and events, vertex by vertex.
+bool same_path(const Connection& a, const Connection& b);
+// Whether two converged connections are the same solution: the same path and directions within
+// distinct_angle.
 bool same_solution(const Connection& a, const Connection& b, double distinct_angle);
 
 // Runs options.seeds random seeds plus every caller seed (directions from x0), keeps the

@@ -194,15 +194,18 @@ Connection solve_connection(const SpecularTracer& tracer, const glm::dvec3& x0,
       }
     }
     const double step = std::sqrt(d0 * d0 + d1 * d1);
-    glm::dvec3 v_trial = step_direction(v, d0, d1);
+    glm::dvec3 v_trial(0.0);
+    bool through_surface = false;
     if (lm && options.surface_step && !cur.vertices.empty()) {
       const glm::dvec3 u = cur.first_dp[0] * d0 + cur.first_dp[1] * d1;
       const glm::dvec3 x1 =
           cur.vertices.front().p + u - (0.5 * glm::dot(u, cur.first_shape * u)) * cur.first_normal;
       const glm::dvec3 aim = x1 - x0;
       const double aim_len = glm::length(aim);
-      if (aim_len > 0.0 && std::isfinite(aim_len)) v_trial = aim / aim_len;
+      through_surface = aim_len > 0.0 && std::isfinite(aim_len);
+      if (through_surface) v_trial = aim / aim_len;
     }
+    if (!through_surface) v_trial = step_direction(v, d0, d1);
     tracer.trace(x0, centred_direction(v_trial), target, options.trace, trial);
     c.ray_casts += trial.ray_casts;
 

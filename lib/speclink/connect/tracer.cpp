@@ -16,10 +16,6 @@ bool finite(const DualVec3& v) {
   return speclink::finite(v.v) && speclink::finite(v.d0) && speclink::finite(v.d1);
 }
 
-double max_abs(const glm::dvec3& v) {
-  return std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)});
-}
-
 // Section 3: closest point to s on the segment x + t v, t in [0, t_end] (t_end may be +inf),
 // v unit. The clamp is inactive almost everywhere; where it is active dt* = 0.
 DualVec3 closest_on_segment(const DualVec3& x, const DualVec3& v, const DualVec3* end, double t_end,
@@ -74,7 +70,7 @@ void SpecularTracer::trace(const glm::dvec3& x0, const DualVec3& v0, const glm::
   DualVec3 x(x0);
   DualVec3 v = normalize(v0);
   for (int events = 0;; ++events) {
-    Ray ray{x.v, v.v, tnear_base_ + 4e-15 * max_abs(x.v), kInf};
+    Ray ray{x.v, v.v, tnear(x.v), kInf};
     ++out.ray_casts;
     const std::optional<HitRecord> hit = scene.intersect(ray);
     if (!hit) {

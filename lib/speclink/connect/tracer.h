@@ -16,6 +16,9 @@
 //   the caller excluded, or a specular hit after max_events events.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
+
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -106,6 +109,11 @@ class SpecularTracer {
              const TraceOptions& options, TraceResult& out) const;
 
   const World& world() const { return *world_; }
+  // The self-intersection offset of a ray leaving x: 1e-9 of the scene scale plus the rounding
+  // of x's coordinates.
+  double tnear(const glm::dvec3& x) const {
+    return tnear_base_ + 4e-15 * std::max({std::abs(x.x), std::abs(x.y), std::abs(x.z)});
+  }
 
  private:
   const World* world_;

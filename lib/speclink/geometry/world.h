@@ -32,6 +32,9 @@ struct Light {
 
   // A characteristic size: the radius, the quad's longer edge, 0 for a point.
   double extent() const;
+  // The position of a point light, the centre of a sphere or quad: what a connection to the
+  // light as a whole aims at.
+  glm::dvec3 centre() const { return kind == Kind::kQuad ? position + 0.5 * (e1 + e2) : position; }
 };
 
 struct Camera {

@@ -1,7 +1,6 @@
 #include "speclink/render/integrator.h"
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -51,16 +50,6 @@ std::optional<double> sphere_root(const glm::dvec3& o, const glm::dvec3& d, cons
   if (t0 > tnear) return t0;
   if (t1 > tnear) return t1;
   return std::nullopt;
-}
-
-// The same sequence of objects and events.
-bool same_path(const Connection& a, const Connection& b) {
-  if (a.vertices.size() != b.vertices.size()) return false;
-  for (std::size_t i = 0; i < a.vertices.size(); ++i)
-    if (a.vertices[i].object_id != b.vertices[i].object_id ||
-        a.vertices[i].event != b.vertices[i].event)
-      return false;
-  return true;
 }
 
 }  // namespace
@@ -159,7 +148,7 @@ void Integrator::build_guide() {
         }
         const std::optional<glm::dvec3> d = sample_seed(*world_, p, casters_, rng);
         if (!d || (l.kind != Light::Kind::kPoint && glm::dot(*d, nl) <= 0.0)) continue;
-        Ray ray{p, *d, tnear(p), kInf};
+        Ray ray{p, *d, tracer_.tnear(p), kInf};
         glm::dvec3 weight(1.0);
         for (int events = 0;; ++events) {
           const std::optional<HitRecord> hit = world_->scene().intersect(ray);
@@ -207,15 +196,11 @@ bool Integrator::guide_allows(std::size_t light, const glm::dvec3& x) const {
   return std::binary_search(cells.begin(), cells.end(), cell_key(x));
 }
 
-double Integrator::tnear(const glm::dvec3& x) const {
-  return 1e-9 * scale_ + 4e-15 * std::max({std::abs(x.x), std::abs(x.y), std::abs(x.z)});
-}
-
 bool Integrator::visible(const glm::dvec3& from, const glm::dvec3& to) const {
   const glm::dvec3 d = to - from;
   const double dist = glm::length(d);
   if (!(dist > 0.0)) return true;
-  const Ray ray{from, d / dist, tnear(from), dist * (1.0 - 1e-9)};
+  const Ray ray{from, d / dist, tracer_.tnear(from), dist * (1.0 - 1e-9)};
   return !world_->scene().occluded(ray);
 }
 
@@ -337,8 +322,7 @@ glm::dvec3 Integrator::caustic_irradiance_connect(const glm::dvec3& x, const glm
     }
     // Stage 1: the distinct chains to the light's position (point) or centre (sphere, quad),
     // a fixed target, so the previous pixel's solutions are good seeds.
-    glm::dvec3 centre = l.position;
-    if (l.kind == Light::Kind::kQuad) centre += 0.5 * (l.e1 + l.e2);
+    const glm::dvec3 centre = l.centre();
     SearchOptions so;
     so.solve = options_.solve;
     so.casters = casters_;
@@ -461,14 +445,14 @@ bool Integrator::scatter_specular(const HitRecord& hit, const Material& m, Ray& 
       if (glm::dot(out, ng) >= 0.0) return false;
     }
   }
-  ray = Ray{hit.p, glm::normalize(out), tnear(hit.p), kInf};
+  ray = Ray{hit.p, glm::normalize(out), tracer_.tnear(hit.p), kInf};
   return true;
 }
 
 glm::dvec3 Integrator::caustic_irradiance_path_traced(const glm::dvec3& x, const glm::dvec3& n,
                                                       Rng& rng) const {
   if (casters_.empty()) return glm::dvec3(0.0);
-  Ray ray{x, cosine_direction(n, rng), tnear(x), kInf};
+  Ray ray{x, cosine_direction(n, rng), tracer_.tnear(x), kInf};
   glm::dvec3 weight(1.0);
   for (int events = 0;; ++events) {
     const std::optional<HitRecord> hit = world_->scene().intersect(ray);
@@ -517,7 +501,7 @@ glm::dvec3 Integrator::radiance(const Ray& camera, Rng& rng, Warm& warm, RenderS
     weight *= m.albedo;
     after_diffuse = true;
     specular = 0;
-    ray = Ray{hit->p, cosine_direction(n, rng), tnear(hit->p), kInf};
+    ray = Ray{hit->p, cosine_direction(n, rng), tracer_.tnear(hit->p), kInf};
   }
   return l;
 }

@@ -132,7 +132,6 @@ class Integrator {
   };
   std::optional<LightHit> hit_light(const Ray& ray, double tmax) const;
   bool visible(const glm::dvec3& from, const glm::dvec3& to) const;
-  double tnear(const glm::dvec3& x) const;
   // Scatters `ray` at a specular hit in place (false: the path ends); weight *= the BSDF weight.
   // sample_reflection: choose Fresnel reflection at glass with probability F (else always
   // refract, weight 1 - F).
