@@ -85,6 +85,51 @@ TEST(Integrator, PointLightAndItsMirrorImageMatchTheClosedForms) {
   EXPECT_EQ(below, glm::dvec3(0.0));
 }
 
+// Two facing mirrors x = +1 and x = -1 with a point light between them: a floor point sees the
+// light through four chains of at most two reflections, each the light's image point
+// (reflections across x = a: x -> 2a - x). The one-reflection chains pass the light and hit the
+// other mirror beyond it, so they are found only if a chain may end at the light with fewer
+// events than max_events.
+TEST(Integrator, ChainsThatReachTheLightBeforeMaxEventsAreFound) {
+  World w;
+  const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.5), 1.0, "floor"});
+  const auto mirror = w.add_material({Material::Kind::kMirror, glm::dvec3(0.9), 1.0, "mirror"});
+  w.add(AnalyticShape::quad({-5, -5, 0}, {10, 0, 0}, {0, 10, 0}), floor, "floor");
+  w.add(AnalyticShape::quad({1, -5, 0}, {0, 0, 3}, {0, 10, 0}), mirror, "a");
+  w.add(AnalyticShape::quad({-1, -5, 0}, {0, 0, 3}, {0, 10, 0}), mirror, "b");
+  const glm::dvec3 light(0.3, 0.0, 1.0);
+  w.add_light(point_light(light, 10.0));
+  w.commit();
+  RenderOptions o;
+  o.max_events = 2;
+  o.connect_seeds = 32;
+  o.reuse_solutions = false;
+  o.solve.tolerance = 1e-12;
+  const Integrator integ(w, o);
+  Rng rng(2);
+  RenderStats stats;
+  Integrator::Warm warm;
+  const auto mirror_x = [](double a, glm::dvec3 p) { return glm::dvec3(2.0 * a - p.x, p.y, p.z); };
+  const struct {
+    glm::dvec3 image;
+    int reflections;
+  } images[] = {{mirror_x(1, light), 1},
+                {mirror_x(-1, light), 1},
+                {mirror_x(-1, mirror_x(1, light)), 2},
+                {mirror_x(1, mirror_x(-1, light)), 2}};
+  for (const glm::dvec3 x : {glm::dvec3(0.5, 0.2, 0), glm::dvec3(-0.4, -0.3, 0)}) {
+    SCOPED_TRACE(x.x);
+    double expected = 0.0;
+    for (const auto& im : images) {
+      const glm::dvec3 d = im.image - x;
+      expected += std::pow(0.9, im.reflections) * 10.0 * d.z / std::pow(glm::length(d), 3.0);
+    }
+    const glm::dvec3 c = integ.caustic_irradiance_connect(x, {0, 0, 1}, rng, warm, stats);
+    EXPECT_NEAR(c.x, expected, 1e-6 * expected);
+  }
+  EXPECT_EQ(stats.caustic_paths, 8u);
+}
+
 // The mean and standard error of n one-sample estimates (x component).
 struct Mean {
   double mean, sigma;
@@ -188,7 +233,7 @@ TEST(Integrator, ConnectionsAndPathTracingAgreeOnAGlassBallCaustic) {
     RenderStats stats;
     Integrator::Warm warm;
     const Mean c = estimate(
-        1000, [&] { return integ.caustic_irradiance_connect(x, n, rng_c, warm, stats).y; });
+        4000, [&] { return integ.caustic_irradiance_connect(x, n, rng_c, warm, stats).y; });
     const Mean u = estimate(
         1000, [&] { return unbiased.caustic_irradiance_connect(x, n, rng_u, warm, stats).y; });
     const Mean p =

@@ -125,16 +125,19 @@ void Integrator::build_guide() {
   guide_cell_ = scale_ / options_.guide_resolution;
   // One cell of margin below the bounds, so that dilation never wraps.
   guide_origin_ = world_->bounds().min - glm::dvec3(2.0 * guide_cell_);
-  guide_.assign(lights.size(), {});
+  const auto chains = std::size_t(options_.max_events);
+  guide_.assign(lights.size() * chains, {});
   constexpr std::size_t kBlock = 4096;
   const std::size_t n = std::size_t(options_.guide_photons);
   for (std::size_t li = 0; li < lights.size(); ++li) {
     const Light& l = lights[li];
-    std::vector<std::vector<std::uint64_t>> blocks((n + kBlock - 1) / kBlock);
+    // Per block, the landing cells per event count.
+    std::vector<std::vector<std::vector<std::uint64_t>>> blocks(
+        (n + kBlock - 1) / kBlock, std::vector<std::vector<std::uint64_t>>(chains));
     parallel_for(n, kBlock, [&](std::size_t begin, std::size_t end) {
       DenormalsZeroScope denormals;
       Rng rng(Rng::mix(options_.seed ^ 0x9e3779b97f4a7c15ULL, li * 1'000'003 + begin / kBlock));
-      std::vector<std::uint64_t>& keys = blocks[begin / kBlock];
+      std::vector<std::vector<std::uint64_t>>& keys = blocks[begin / kBlock];
       for (std::size_t i = begin; i < end; ++i) {
         glm::dvec3 p = l.position, nl(0.0);
         if (l.kind == Light::Kind::kSphere) {
@@ -155,7 +158,7 @@ void Integrator::build_guide() {
           if (!hit) break;
           const Material& m = world_->material_of(*hit);
           if (!m.specular()) {
-            if (events >= 1) keys.push_back(cell_key(hit->p));
+            if (events >= 1) keys[std::size_t(events - 1)].push_back(cell_key(hit->p));
             break;
           }
           if (events >= options_.max_events || !scatter_specular(*hit, m, ray, weight, rng, false))
@@ -163,24 +166,26 @@ void Integrator::build_guide() {
         }
       }
     });
-    std::vector<std::uint64_t> landed;
-    for (const auto& b : blocks) landed.insert(landed.end(), b.begin(), b.end());
-    guide_landed_ += landed.size();
-    std::sort(landed.begin(), landed.end());
-    landed.erase(std::unique(landed.begin(), landed.end()), landed.end());
-    // Dilate by one cell in every direction (27 neighbours).
-    constexpr std::uint64_t kMask = (1u << 21) - 1;
-    std::vector<std::uint64_t>& cells = guide_[li];
-    cells.reserve(landed.size() * 27);
-    for (const std::uint64_t k : landed) {
-      const std::uint64_t x = k >> 42, y = (k >> 21) & kMask, z = k & kMask;
-      for (std::uint64_t dx = x - 1; dx <= x + 1; ++dx)
-        for (std::uint64_t dy = y - 1; dy <= y + 1; ++dy)
-          for (std::uint64_t dz = z - 1; dz <= z + 1; ++dz)
-            cells.push_back((dx << 42) | (dy << 21) | dz);
+    for (std::size_t e = 0; e < chains; ++e) {
+      std::vector<std::uint64_t> landed;
+      for (const auto& b : blocks) landed.insert(landed.end(), b[e].begin(), b[e].end());
+      guide_landed_ += landed.size();
+      std::sort(landed.begin(), landed.end());
+      landed.erase(std::unique(landed.begin(), landed.end()), landed.end());
+      // Dilate by one cell in every direction (27 neighbours).
+      constexpr std::uint64_t kMask = (1u << 21) - 1;
+      std::vector<std::uint64_t>& cells = guide_[li * chains + e];
+      cells.reserve(landed.size() * 27);
+      for (const std::uint64_t k : landed) {
+        const std::uint64_t x = k >> 42, y = (k >> 21) & kMask, z = k & kMask;
+        for (std::uint64_t dx = x - 1; dx <= x + 1; ++dx)
+          for (std::uint64_t dy = y - 1; dy <= y + 1; ++dy)
+            for (std::uint64_t dz = z - 1; dz <= z + 1; ++dz)
+              cells.push_back((dx << 42) | (dy << 21) | dz);
+      }
+      std::sort(cells.begin(), cells.end());
+      cells.erase(std::unique(cells.begin(), cells.end()), cells.end());
     }
-    std::sort(cells.begin(), cells.end());
-    cells.erase(std::unique(cells.begin(), cells.end()), cells.end());
   }
 }
 
@@ -190,10 +195,18 @@ std::size_t Integrator::guide_cells() const {
   return n;
 }
 
-bool Integrator::guide_allows(std::size_t light, const glm::dvec3& x) const {
+bool Integrator::guide_allows(std::size_t light, int events, const glm::dvec3& x) const {
   if (guide_.empty()) return true;
-  const std::vector<std::uint64_t>& cells = guide_[light];
+  if (events < 1 || events > options_.max_events) return false;
+  const std::vector<std::uint64_t>& cells =
+      guide_[light * std::size_t(options_.max_events) + std::size_t(events - 1)];
   return std::binary_search(cells.begin(), cells.end(), cell_key(x));
+}
+
+bool Integrator::guide_allows(std::size_t light, const glm::dvec3& x) const {
+  for (int events = 1; events <= options_.max_events; ++events)
+    if (guide_allows(light, events, x)) return true;
+  return false;
 }
 
 bool Integrator::visible(const glm::dvec3& from, const glm::dvec3& to) const {
@@ -307,106 +320,126 @@ glm::dvec3 Integrator::chain_throughput(const Connection& c, const glm::dvec3& x
 }
 
 glm::dvec3 Integrator::caustic_irradiance_connect(const glm::dvec3& x, const glm::dvec3& n,
-                                                  Rng& rng, Warm& warm, RenderStats& stats) const {
+                                                  Rng& rng_in, Warm& warm,
+                                                  RenderStats& stats) const {
   glm::dvec3 e(0.0);
   const std::vector<Light>& lights = world_->lights();
   if (casters_.empty() || lights.empty()) return e;
-  if (warm.size() != lights.size()) warm.assign(lights.size(), {});
+  const auto chains = std::size_t(options_.max_events);
+  if (warm.size() != lights.size() * chains) warm.assign(lights.size() * chains, {});
   SolveWorkspace ws;
-  for (std::size_t li = 0; li < lights.size(); ++li) {
-    const Light& l = lights[li];
-    if (!guide_allows(li, x)) {
-      ++stats.caustic_skipped;
-      warm[li].clear();
-      continue;
-    }
-    // Stage 1: the distinct chains to the light's position (point) or centre (sphere, quad),
-    // a fixed target, so the previous pixel's solutions are good seeds.
-    const glm::dvec3 centre = l.centre();
-    SearchOptions so;
-    so.solve = options_.solve;
-    so.casters = casters_;
-    // The chains found, each with its weight: 1 for the biased M-seed estimate (each distinct
-    // solution once); for the unbiased one, 1 / p(solution) by Bernoulli trials over the
-    // number of random seeds.
-    struct Found {
-      Connection connection;
-      double weight;
-    };
-    std::vector<Found> found;
-    if (options_.estimator == ConnectEstimator::kBiased) {
-      so.seeds = warm[li].empty() ? options_.connect_seeds
-                                  : std::min(options_.connect_seeds, options_.warm_random_seeds);
-      so.rng_seed = rng.next_u64();
-      const SearchResult r = find_connections(tracer_, x, centre, so, warm[li]);
-      stats.caustic_solves += std::uint64_t(r.stats.seeds);
-      if (options_.reuse_solutions) warm[li].clear();
-      for (const Solution& sol : r.solutions) {
-        if (options_.reuse_solutions) warm[li].push_back(sol.connection.direction);
-        found.push_back({sol.connection, 1.0});
+  // Each search draws from its own stream, so skipping one (the guide) changes no other.
+  const std::uint64_t stream = rng_in.next_u64();
+  // One search per light and number of events: a chain ends at the light, whatever lies
+  // beyond it. (A single search for up to max_events events would follow a chain that passes
+  // the light on to the next caster behind it and miss it.)
+  for (std::size_t li = 0; li < lights.size(); ++li)
+    for (int events = 1; events <= options_.max_events; ++events) {
+      const Light& l = lights[li];
+      std::vector<glm::dvec3>& warm_seeds = warm[li * chains + std::size_t(events - 1)];
+      if (!guide_allows(li, events, x)) {
+        ++stats.caustic_skipped;
+        warm_seeds.clear();
+        continue;
       }
-    } else {
-      for (int t = 0; t < options_.connect_seeds; ++t) {
-        const std::optional<glm::dvec3> seed = sample_seed(*world_, x, casters_, rng);
-        if (!seed) continue;
-        Connection c = solve_connection(tracer_, x, centre, *seed, so.solve, ws);
-        ++stats.caustic_solves;
-        if (!c.converged()) continue;
-        const InverseProbability ip =
-            estimate_inverse_probability(tracer_, x, centre, c, so, rng, options_.max_trials);
-        stats.caustic_solves += std::uint64_t(ip.trials);
-        stats.caustic_capped += ip.capped ? 1 : 0;
-        found.push_back({std::move(c), double(ip.trials) / options_.connect_seeds});
-      }
-    }
-    ++stats.caustic_searches;
-    for (const Found& f : found) {
-      const Connection& chain = f.connection;
-      // Stage 2 (area lights): a random point s of the light, solved from the chain's
-      // direction, weighted by the light's area element towards the chain per unit pdf.
-      //   sphere: s uniform in the projected disk seen along the chain's final direction f
-      //           (pdf cos(n_s, -f) / (pi R^2) per area): weight pi R^2 cos_l / cos(n_s, -f);
-      //   quad:   s uniform on the quad: weight area cos_l.
-      Connection staged;
-      const Connection* c = &chain;
-      double weight = f.weight;  // point light: intensity = emission
-      if (l.kind != Light::Kind::kPoint) {
-        glm::dvec3 s, nl;
-        double pdf_cos = 1.0;  // the cosine in the sampling pdf (sphere)
-        if (l.kind == Light::Kind::kSphere) {
-          const glm::dvec3 fd = chain.final_dir;
-          glm::dvec3 b1, b2;
-          orthonormal_basis(fd, b1, b2);
-          const double rad = std::sqrt(rng.uniform()), phi = 2.0 * kPi * rng.uniform();
-          const double a = rad * std::cos(phi), b = rad * std::sin(phi);
-          pdf_cos = std::sqrt(std::max(0.0, 1.0 - a * a - b * b));
-          nl = a * b1 + b * b2 - pdf_cos * fd;
-          s = l.position + l.radius * nl;
-          weight *= kPi * l.radius * l.radius;
-        } else {
-          s = l.position + rng.uniform() * l.e1 + rng.uniform() * l.e2;
-          const glm::dvec3 cr = glm::cross(l.e1, l.e2);
-          const double area = glm::length(cr);
-          weight *= area;
-          nl = cr / area;
+      Rng rng(Rng::mix(stream, li * chains + std::size_t(events - 1)));
+      // Stage 1: the distinct chains to the light's position (point) or centre (sphere, quad),
+      // a fixed target, so the previous pixel's solutions are good seeds.
+      const glm::dvec3 centre = l.centre();
+      SearchOptions so;
+      so.solve = options_.solve;
+      // Up to `events` events, keeping the chains of exactly that many: a chain of fewer is
+      // the business of its own search. (Fewer-event paths still have a residual, on their
+      // last segment, so seeds that start with too few events can gain one; with min_events =
+      // events they would fail at once.)
+      so.solve.trace.max_events = events;
+      so.casters = casters_;
+      const auto exact = [events](const Connection& c) {
+        return c.converged() && c.vertices.size() == std::size_t(events);
+      };
+      // The chains found, each with its weight: 1 for the biased M-seed estimate (each distinct
+      // solution once); for the unbiased one, 1 / p(solution) by Bernoulli trials over the
+      // number of random seeds.
+      struct Found {
+        Connection connection;
+        double weight;
+      };
+      std::vector<Found> found;
+      if (options_.estimator == ConnectEstimator::kBiased) {
+        so.seeds = warm_seeds.empty()
+                       ? options_.connect_seeds
+                       : std::min(options_.connect_seeds, options_.warm_random_seeds);
+        so.rng_seed = rng.next_u64();
+        const SearchResult r = find_connections(tracer_, x, centre, so, warm_seeds);
+        stats.caustic_solves += std::uint64_t(r.stats.seeds);
+        if (options_.reuse_solutions) warm_seeds.clear();
+        for (const Solution& sol : r.solutions) {
+          if (!exact(sol.connection)) continue;
+          if (options_.reuse_solutions) warm_seeds.push_back(sol.connection.direction);
+          found.push_back({sol.connection, 1.0});
         }
-        staged = solve_connection(tracer_, x, s, chain.direction, so.solve, ws);
-        ++stats.caustic_solves;
-        if (!staged.converged() || !same_path(staged, chain)) continue;
-        c = &staged;
-        const double cos_l = -glm::dot(c->final_dir, nl);
-        if (!(cos_l > 0.0) || !(pdf_cos > 1e-6)) continue;
-        weight *= cos_l / pdf_cos;
+      } else {
+        for (int t = 0; t < options_.connect_seeds; ++t) {
+          const std::optional<glm::dvec3> seed = sample_seed(*world_, x, casters_, rng);
+          if (!seed) continue;
+          Connection c = solve_connection(tracer_, x, centre, *seed, so.solve, ws);
+          ++stats.caustic_solves;
+          if (!exact(c)) continue;
+          const InverseProbability ip =
+              estimate_inverse_probability(tracer_, x, centre, c, so, rng, options_.max_trials);
+          stats.caustic_solves += std::uint64_t(ip.trials);
+          stats.caustic_capped += ip.capped ? 1 : 0;
+          found.push_back({std::move(c), double(ip.trials) / options_.connect_seeds});
+        }
       }
-      const double cos0 = glm::dot(c->direction, n);
-      const double det = std::abs(c->jacobian_det);
-      if (!(cos0 > 0.0) || !(det > 0.0) || !std::isfinite(det)) continue;
-      const glm::dvec3 add = chain_throughput(*c, x) * l.emission * (weight * cos0 / det);
-      if (!finite(add)) continue;
-      e += add;
-      ++stats.caustic_paths;
+      ++stats.caustic_searches;
+      for (const Found& f : found) {
+        const Connection& chain = f.connection;
+        // Stage 2 (area lights): a random point s of the light, solved from the chain's
+        // direction, weighted by the light's area element towards the chain per unit pdf.
+        //   sphere: s uniform in the projected disk seen along the chain's final direction f
+        //           (pdf cos(n_s, -f) / (pi R^2) per area): weight pi R^2 cos_l / cos(n_s, -f);
+        //   quad:   s uniform on the quad: weight area cos_l.
+        Connection staged;
+        const Connection* c = &chain;
+        double weight = f.weight;  // point light: intensity = emission
+        if (l.kind != Light::Kind::kPoint) {
+          glm::dvec3 s, nl;
+          double pdf_cos = 1.0;  // the cosine in the sampling pdf (sphere)
+          if (l.kind == Light::Kind::kSphere) {
+            const glm::dvec3 fd = chain.final_dir;
+            glm::dvec3 b1, b2;
+            orthonormal_basis(fd, b1, b2);
+            const double rad = std::sqrt(rng.uniform()), phi = 2.0 * kPi * rng.uniform();
+            const double a = rad * std::cos(phi), b = rad * std::sin(phi);
+            pdf_cos = std::sqrt(std::max(0.0, 1.0 - a * a - b * b));
+            nl = a * b1 + b * b2 - pdf_cos * fd;
+            s = l.position + l.radius * nl;
+            weight *= kPi * l.radius * l.radius;
+          } else {
+            s = l.position + rng.uniform() * l.e1 + rng.uniform() * l.e2;
+            const glm::dvec3 cr = glm::cross(l.e1, l.e2);
+            const double area = glm::length(cr);
+            weight *= area;
+            nl = cr / area;
+          }
+          staged = solve_connection(tracer_, x, s, chain.direction, so.solve, ws);
+          ++stats.caustic_solves;
+          if (!staged.converged() || !same_path(staged, chain)) continue;
+          c = &staged;
+          const double cos_l = -glm::dot(c->final_dir, nl);
+          if (!(cos_l > 0.0) || !(pdf_cos > 1e-6)) continue;
+          weight *= cos_l / pdf_cos;
+        }
+        const double cos0 = glm::dot(c->direction, n);
+        const double det = std::abs(c->jacobian_det);
+        if (!(cos0 > 0.0) || !(det > 0.0) || !std::isfinite(det)) continue;
+        const glm::dvec3 add = chain_throughput(*c, x) * l.emission * (weight * cos0 / det);
+        if (!finite(add)) continue;
+        e += add;
+        ++stats.caustic_paths;
+      }
     }
-  }
   return e;
 }
 

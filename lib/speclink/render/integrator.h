@@ -4,7 +4,10 @@
 //   - caustics (light reaching the vertex through a chain of specular events), by one of
 //     - kConnect: specular connections to a point of each light (find_connections with M
 //       seeds plus the previous pixel's solutions; the biased M-seed estimate adds each
-//       distinct solution once), E += T I cos(theta_0) / |det J_perp|;
+//       distinct solution once), E += T I cos(theta_0) / |det J_perp|; one search per
+//       number of events 1 .. max_events, each for chains of exactly that many that end at
+//       the light (what lies beyond the light does not matter), where the guide's photons of
+//       that many events landed;
 //     - kPathTrace: one cosine-sampled direction followed through the specular chain until it
 //       hits a light (point lights can never be hit: their caustics are black);
 //     - kNone.
@@ -78,7 +81,7 @@ struct RenderOptions {
 struct RenderStats {
   std::uint64_t camera_samples = 0;
   std::uint64_t diffuse_vertices = 0;
-  std::uint64_t caustic_searches = 0;  // connection searches (one per diffuse vertex and light)
+  std::uint64_t caustic_searches = 0;  // connection searches (per diffuse vertex, light, events)
   std::uint64_t caustic_solves = 0;    // solver runs in them
   std::uint64_t caustic_paths = 0;     // distinct solutions that contributed
   std::uint64_t caustic_skipped = 0;   // searches the guide skipped (no photon landed near)
@@ -100,7 +103,7 @@ class Integrator {
   // options out of range (samples < 1, negative depths, max_events < 1, connect_seeds < 0).
   Integrator(const World& world, const RenderOptions& options);
 
-  // Per-row state of the kConnect estimator: the last solutions per light.
+  // Per-row state of the kConnect estimator: the last solutions per light and event count.
   using Warm = std::vector<std::vector<glm::dvec3>>;
 
   // Irradiance at x (unit normal n, the side light is gathered from), each a one-sample
@@ -122,7 +125,9 @@ class Integrator {
   // the cells marked (after dilation), summed over the lights.
   std::uint64_t guide_landed() const { return guide_landed_; }
   std::size_t guide_cells() const;
-  // Whether light `light` may reach x through the casters (always true without a guide).
+  // Whether light `light` may reach x through the casters by a chain of `events` events (1 ..
+  // max_events), or by any number of them (always true without a guide).
+  bool guide_allows(std::size_t light, int events, const glm::dvec3& x) const;
   bool guide_allows(std::size_t light, const glm::dvec3& x) const;
 
  private:
@@ -147,7 +152,8 @@ class Integrator {
   SpecularTracer tracer_;
   std::vector<std::uint32_t> casters_;
   double scale_;
-  // Per light, the sorted keys of the guide's cells (empty vectors and guide_cell_ 0: no guide).
+  // Per light and event count (index light * max_events + events - 1), the sorted keys of the
+  // cells where photons of that many events landed (empty and guide_cell_ 0: no guide).
   std::vector<std::vector<std::uint64_t>> guide_;
   double guide_cell_ = 0.0;
   glm::dvec3 guide_origin_{0.0};
