@@ -26,7 +26,8 @@ constexpr std::string_view kUsage =
     "                        [--json OUT] [--obj OUT] [--force] [--quiet]\n"
     "  Finds initial directions at --from whose specular path (reflections, refractions,\n"
     "  total internal reflection; at most --bounces events, default 2) passes through the\n"
-    "  target, from --seeds random seeds (default 64) aimed at the specular objects, and\n"
+    "  target, from --seeds random seeds (default 64) aimed at the specular objects for each\n"
+    "  number of events 1 .. K (a path ends at the target, whatever lies beyond it), and\n"
     "  prints the distinct solutions: objects and events, vertices, residual, iterations.\n"
     "  --to        the target point (default: the position of the scene's only light)\n"
     "  --light N   the target is light N's position / centre (0-based, file order)\n"
@@ -160,10 +161,10 @@ int run_connect(Args& args) {
   const SearchResult result = find_connections(tracer, x0, target, options);
   const SearchStats& st = result.stats;
   std::printf(
-      "%zu solution%s from %d seeds (%d reached a caster, %d converged) in %.2f ms, "
-      "%s, tolerance %.1e x %.3g\n",
-      result.solutions.size(), result.solutions.size() == 1 ? "" : "s", st.seeds,
-      st.seeds_on_caster, st.converged, 1e3 * st.seconds,
+      "%zu solution%s from %d seeds (%d for each of 1 .. %d events; %d reached a caster, %d "
+      "converged) in %.2f ms, %s, tolerance %.1e x %.3g\n",
+      result.solutions.size(), result.solutions.size() == 1 ? "" : "s", st.seeds, options.seeds,
+      options.solve.trace.max_events, st.seeds_on_caster, st.converged, 1e3 * st.seconds,
       std::string(to_string(options.solve.solver)).c_str(), options.solve.tolerance, world.scale());
   nlohmann::json j_solutions = nlohmann::json::array();
   std::string obj = "# speclink connect: one polyline per solution, x0 -> vertices -> target\n";

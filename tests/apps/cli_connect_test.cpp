@@ -183,7 +183,8 @@ TEST(CliConnect, GradientDescentSolverAlsoConverges) {
     const Connected c = connect(scene(file), args + " --solver gd --seeds 16");
     ASSERT_EQ(c.run.exit_code, 0) << c.run.out;
     EXPECT_EQ(c.j.at("solver"), "gd");
-    EXPECT_EQ(c.j.at("stats").at("seeds"), 16);
+    // 16 seeds for each event count up to --bounces (default 2).
+    EXPECT_EQ(c.j.at("stats").at("seeds"), 16 * c.j.at("bounces").get<int>());
     EXPECT_GE(c.j.at("solutions").size(), 1u) << c.run.out;
     expect_physical(c.j, 1e-5);  // gd stops nearer the tolerance
   }

@@ -86,6 +86,51 @@ TEST(Search, BernoulliTrialsEstimateTheInverseProbabilityOfASolution) {
   EXPECT_NEAR(mean, 1.0 / p, 4.0 * sigma + 0.05 / p);
 }
 
+// Two facing mirrors x = +1 and x = -1, the target between them: four chains of at most two
+// reflections (the target's images across x = a: x -> 2a - x). Both one-reflection chains pass
+// the target and go on to the other mirror, so a single search through up to two events follows
+// them there and misses them; a search per event count finds all four, none twice.
+TEST(Search, EachEventCountFindsChainsThatPassTheTargetBeforeTheNextCaster) {
+  World w;
+  const auto m = w.add_material({Material::Kind::kMirror, glm::dvec3(1.0), 1.0, "m"});
+  w.add(AnalyticShape::quad({1, -5, 0}, {0, 0, 3}, {0, 10, 0}), m, "a");
+  w.add(AnalyticShape::quad({-1, -5, 0}, {0, 0, 3}, {0, 10, 0}), m, "b");
+  w.commit();
+  SpecularTracer tracer(w);
+  const glm::dvec3 x0(0.5, 0.2, 0.0), s(0.3, 0.0, 1.0);
+  const auto image = [](double a, glm::dvec3 p) { return glm::dvec3(2.0 * a - p.x, p.y, p.z); };
+  const glm::dvec3 images[] = {image(1, s), image(-1, s), image(-1, image(1, s)),
+                               image(1, image(-1, s))};
+  SearchOptions o;
+  o.solve.trace.max_events = 2;
+  o.seeds = 64;
+  o.solve.tolerance = 1e-12;
+  const SearchResult each = find_connections(tracer, x0, s, o);
+  EXPECT_EQ(each.stats.seeds, 2 * 64);  // one pass per event count
+  ASSERT_EQ(each.solutions.size(), 4u);
+  for (const glm::dvec3& im : images) {
+    // The chain towards an image point starts along x0 -> image.
+    const glm::dvec3 d = glm::normalize(im - x0);
+    int matches = 0;
+    for (const Solution& sol : each.solutions)
+      matches += glm::length(sol.connection.direction - d) < 1e-6 ? 1 : 0;
+    EXPECT_EQ(matches, 1) << im.x;
+  }
+  EXPECT_EQ(each.solutions[0].connection.vertices.size(), 1u);  // found in order of events
+  EXPECT_EQ(each.solutions[3].connection.vertices.size(), 2u);
+
+  o.events = SearchOptions::Events::kUpTo;  // the single search: only the two-reflection chains
+  const SearchResult up_to = find_connections(tracer, x0, s, o);
+  EXPECT_EQ(up_to.solutions.size(), 2u);
+  for (const Solution& sol : up_to.solutions) EXPECT_EQ(sol.connection.vertices.size(), 2u);
+
+  o.events = SearchOptions::Events::kExact;  // exactly max_events
+  o.solve.trace.max_events = 1;
+  const SearchResult exact = find_connections(tracer, x0, s, o);
+  EXPECT_EQ(exact.solutions.size(), 2u);
+  for (const Solution& sol : exact.solutions) EXPECT_EQ(sol.connection.vertices.size(), 1u);
+}
+
 TEST(Search, NoCasterMeansNoSeeds) {
   World w;
   const auto d = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.5), 1.0, "d"});

@@ -57,14 +57,17 @@ SearchResult find_connections(const SpecularTracer& tracer, const glm::dvec3& x0
                               : options.casters;
   Rng rng(options.rng_seed);
   SolveWorkspace ws;
+  SolveOptions solve = options.solve;
+  // The event count a converged chain must have (0: any).
+  std::size_t exact = 0;
   const auto run = [&](const glm::dvec3& seed) {
-    Connection c = solve_connection(tracer, x0, target, seed, options.solve, ws);
+    Connection c = solve_connection(tracer, x0, target, seed, solve, ws);
     ++result.stats.seeds;
     result.stats.seeds_on_caster += c.seed_on_caster ? 1 : 0;
     result.stats.iterations += c.iterations;
     result.stats.evaluations += c.evaluations;
     result.stats.ray_casts += c.ray_casts;
-    if (!c.converged()) return;
+    if (!c.converged() || (exact != 0 && c.vertices.size() != exact)) return;
     ++result.stats.converged;
     for (Solution& s : result.solutions) {
       if (same_solution(s.connection, c, options.distinct_angle)) {
@@ -75,13 +78,32 @@ SearchResult find_connections(const SpecularTracer& tracer, const glm::dvec3& x0
     }
     result.solutions.push_back({std::move(c), 1});
   };
-  for (const glm::dvec3& seed : extra_seeds) run(seed);
-  for (int i = 0; i < options.seeds; ++i) {
-    if (const auto seed = sample_seed(tracer.world(), x0, casters, rng)) {
-      run(*seed);
-    } else {
-      ++result.stats.seeds;
+  const auto pass = [&] {
+    for (const glm::dvec3& seed : extra_seeds) run(seed);
+    for (int i = 0; i < options.seeds; ++i) {
+      if (const auto seed = sample_seed(tracer.world(), x0, casters, rng)) {
+        run(*seed);
+      } else {
+        ++result.stats.seeds;
+      }
     }
+  };
+  const int max_events = options.solve.trace.max_events;
+  switch (options.events) {
+    case SearchOptions::Events::kEach:
+      for (int k = std::max(options.solve.trace.min_events, 1); k <= max_events; ++k) {
+        solve.trace.max_events = k;
+        exact = std::size_t(k);
+        pass();
+      }
+      break;
+    case SearchOptions::Events::kExact:
+      exact = std::size_t(std::max(max_events, 0));
+      if (exact != 0) pass();
+      break;
+    case SearchOptions::Events::kUpTo:
+      pass();
+      break;
   }
   result.stats.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -98,10 +120,14 @@ InverseProbability estimate_inverse_probability(const SpecularTracer& tracer, co
                               : options.casters;
   SolveWorkspace ws;
   InverseProbability out;
+  // The pass that finds the solution (kEach: the one for its event count).
+  SolveOptions solve = options.solve;
+  if (options.events == SearchOptions::Events::kEach)
+    solve.trace.max_events = int(solution.vertices.size());
   for (out.trials = 1; out.trials <= max_trials; ++out.trials) {
     const auto seed = sample_seed(tracer.world(), x0, casters, rng);
     if (!seed) continue;
-    const Connection c = solve_connection(tracer, x0, target, *seed, options.solve, ws);
+    const Connection c = solve_connection(tracer, x0, target, *seed, solve, ws);
     if (c.converged() && same_solution(solution, c, options.distinct_angle)) return out;
   }
   out.trials = max_trials;

@@ -24,14 +24,25 @@ struct SearchOptions {
                                        // the trace options allow
   double distinct_angle = 1e-4;        // radians
   std::uint64_t rng_seed = 1;
+  // Which event counts are searched.
+  //   kEach (default): one pass per count k = max(trace.min_events, 1) .. trace.max_events, each
+  //     tracing through up to k events and keeping the chains of exactly k: a chain ends at the
+  //     target even when a caster lies beyond it. `seeds` random seeds (and the extra seeds)
+  //     per pass; solutions in order of k.
+  //   kExact: one pass through up to trace.max_events, keeping chains of exactly that many.
+  //   kUpTo: one pass through up to trace.max_events, any chain that converges. A chain that
+  //     reaches the target with fewer events and then meets another caster is followed on to it
+  //     (the residual is the last segment's) and missed.
+  enum class Events : std::uint8_t { kEach, kExact, kUpTo };
+  Events events = Events::kEach;
 };
 
 struct SearchStats {
   int seeds = 0;            // solves started (random and caller-given)
   int seeds_on_caster = 0;  // of those, seeds whose path had a specular vertex
-  int converged = 0;
-  long iterations = 0;   // summed over all solves (Connection::iterations)
-  long evaluations = 0;  // summed over all solves (Connection::evaluations)
+  int converged = 0;        // of those, converged with the event count their pass searched
+  long iterations = 0;      // summed over all solves (Connection::iterations)
+  long evaluations = 0;     // summed over all solves (Connection::evaluations)
   long ray_casts = 0;
   double seconds = 0.0;
 };
@@ -61,7 +72,8 @@ bool same_path(const Connection& a, const Connection& b);
 bool same_solution(const Connection& a, const Connection& b, double distinct_angle);
 
 // Runs options.seeds random seeds plus every caller seed (directions from x0), keeps the
-// distinct converged solutions (the biased M-seed estimate of section 6 adds each once).
+// distinct converged solutions (the biased M-seed estimate of section 6 adds each once); per
+// event count for SearchOptions::Events::kEach.
 SearchResult find_connections(const SpecularTracer& tracer, const glm::dvec3& x0,
                               const glm::dvec3& target, const SearchOptions& options,
                               std::span<const glm::dvec3> extra_seeds = {});

@@ -353,6 +353,7 @@ glm::dvec3 Integrator::caustic_irradiance_connect(const glm::dvec3& x, const glm
       // last segment, so seeds that start with too few events can gain one; with min_events =
       // events they would fail at once.)
       so.solve.trace.max_events = events;
+      so.events = SearchOptions::Events::kExact;
       so.casters = casters_;
       const auto exact = [events](const Connection& c) {
         return c.converged() && c.vertices.size() == std::size_t(events);
@@ -374,7 +375,6 @@ glm::dvec3 Integrator::caustic_irradiance_connect(const glm::dvec3& x, const glm
         stats.caustic_solves += std::uint64_t(r.stats.seeds);
         if (options_.reuse_solutions) warm_seeds.clear();
         for (const Solution& sol : r.solutions) {
-          if (!exact(sol.connection)) continue;
           if (options_.reuse_solutions) warm_seeds.push_back(sol.connection.direction);
           found.push_back({sol.connection, 1.0});
         }
