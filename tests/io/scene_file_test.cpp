@@ -59,6 +59,7 @@ TEST(SceneFile, EveryExampleSceneLoads) {
       {"glass-sphere-cloud.json", 2, 2, 1, B::kCloud, 19900},
       {"glass-sphere-cloud-normals.json", 2, 2, 1, B::kCloud, 20000},
       {"bunny-mirror.json", 2, 2, 1, B::kCloud, 300000},
+      {"kinect-mirror.json", 2, 2, 1, B::kCloud, 30000},
   };
   std::set<std::string> listed, present;
   for (const auto& e : expected) listed.insert(e.file);
@@ -287,6 +288,33 @@ TEST(SceneFile, FileNormalsAreUsedAsTheyAre) {
     ASSERT_GT(glm::dot(hit->ns, glm::normalize(hit->p - glm::dvec3(0, 0, 1))), 0.9999);
   }
   EXPECT_GT(hits, 2500u);
+}
+
+TEST(SceneFile, CropKeepsTheCloudPointsInABoxInSceneCoordinates) {
+  // The ball (centre (0, 0, 1) after the transform) cropped to its upper half: z >= 1.2 in scene
+  // coordinates, which is z >= 0.2 in the file's.
+  std::ifstream json_file(scenes_dir() / "glass-sphere-cloud-normals.json");
+  nlohmann::json j = nlohmann::json::parse(json_file);
+  j["objects"][0]["crop"] = {{"min", {-2, -2, 1.2}}, {"max", {2, 2, 3}}};
+  const LoadedScene s = load_scene_string(j.dump(), scenes_dir(), "cropped");
+  const PointCloud file = read_cloud(scenes_dir() / "sphere-cloud-normals.ply");
+  std::size_t above = 0;
+  for (const glm::dvec3& p : file.positions) above += p.z >= 0.2 ? 1 : 0;
+  ASSERT_GT(above, 1000u);
+  ASSERT_LT(above, file.size());
+  const std::string n = std::to_string(above);
+  EXPECT_TRUE(log_mentions(s, "cloud, " + n +
+                                  " points (sphere-cloud-normals.ply, cropped from "
+                                  "20000)"))
+      << s.log[0];
+  EXPECT_TRUE(log_mentions(s, n + " splats")) << s.log[0];
+  // From the centre the top cap is there and the bottom is gone.
+  const auto up = s.world.scene().intersect(Ray{{0, 0, 1}, {0, 0, 1}});
+  ASSERT_TRUE(up);
+  EXPECT_EQ(up->object_id, 0u);
+  EXPECT_NEAR(up->p.z, 2.0, 0.01);
+  const auto down = s.world.scene().intersect(Ray{{0, 0, 1}, {0, 0, -1}});
+  EXPECT_TRUE(!down || down->object_id != 0);
 }
 
 TEST(SceneFile, LogDescribesWhatWasBuilt) {
@@ -528,6 +556,18 @@ const std::vector<BadScene>& bad_scenes() {
        with_object(R"({"type": "cloud", "material": "glass", "file": "sphere-cloud.ply",
                        "splats": {"radius_scale": 0}})"),
        "/objects/0/splats/radius_scale", "expected a positive number, got 0"},
+      {"cloud_crop_inverted",
+       with_object(R"({"type": "cloud", "material": "glass", "file": "sphere-cloud.ply",
+                       "crop": {"min": [0, 0, 0], "max": [1, -1, 1]}})"),
+       "/objects/0/crop/max", "expected max > min in every coordinate, got -1 <= 0 in y"},
+      {"cloud_crop_empty",
+       with_object(R"({"type": "cloud", "material": "glass", "file": "sphere-cloud.ply",
+                       "crop": {"min": [5, 5, 5], "max": [6, 6, 6]}})"),
+       "/objects/0/crop", "keeps 0 of the 20000 points of 'sphere-cloud.ply'"},
+      {"cloud_crop_typo",
+       with_object(R"({"type": "cloud", "material": "glass", "file": "sphere-cloud.ply",
+                       "crop": {"min": [0, 0, 0], "maximum": [1, 1, 1]}})"),
+       "/objects/0/crop/maximum", "unknown key 'maximum', expected one of: min, max"},
       {"cloud_missing_file",
        with_object(R"({"type": "cloud", "material": "glass", "file": "none.pcd"})"),
        "/objects/0/file", "no such file"},

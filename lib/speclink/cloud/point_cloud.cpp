@@ -90,4 +90,30 @@ Bounds compute_bounds(const PointCloud& cloud) {
   return b;
 }
 
+std::size_t crop(PointCloud& cloud, const glm::dvec3& lo, const glm::dvec3& hi) {
+  cloud.check_consistent();
+  const std::size_t n = cloud.size();
+  std::vector<std::int32_t> new_index(n, -1);
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const glm::dvec3& p = cloud.positions[i];
+    const bool inside =
+        p.x >= lo.x && p.x <= hi.x && p.y >= lo.y && p.y <= hi.y && p.z >= lo.z && p.z <= hi.z;
+    if (!inside) continue;
+    new_index[i] = std::int32_t(kept);
+    cloud.positions[kept] = p;
+    if (!cloud.normals.empty()) cloud.normals[kept] = cloud.normals[i];
+    for (Channel& c : cloud.channels) c.values[kept] = c.values[i];
+    if (!cloud.scan_of_point.empty()) cloud.scan_of_point[kept] = cloud.scan_of_point[i];
+    ++kept;
+  }
+  cloud.positions.resize(kept);
+  if (!cloud.normals.empty()) cloud.normals.resize(kept);
+  for (Channel& c : cloud.channels) c.values.resize(kept);
+  if (!cloud.scan_of_point.empty()) cloud.scan_of_point.resize(kept);
+  for (std::int32_t& cell : cloud.grid.cell_point)
+    if (cell >= 0) cell = std::size_t(cell) < n ? new_index[std::size_t(cell)] : -1;
+  return n - kept;
+}
+
 }  // namespace speclink

@@ -98,4 +98,9 @@ struct PointCloud {
 
 Bounds compute_bounds(const PointCloud& cloud);
 
+// Keeps the points with lo <= p <= hi (per coordinate) and their normals, channel values, scan
+// indices and grid cells (cells of removed points become empty); the scans stay. Returns the
+// number of points removed.
+std::size_t crop(PointCloud& cloud, const glm::dvec3& lo, const glm::dvec3& hi);
+
 }  // namespace speclink

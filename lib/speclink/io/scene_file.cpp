@@ -630,6 +630,19 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
     }
   }
 
+  // crop: a box in scene coordinates (after the transform).
+  std::optional<Node> crop_node = o.get("crop");
+  glm::dvec3 crop_lo(0.0), crop_hi(0.0);
+  if (crop_node) {
+    crop_node->object({"min", "max"});
+    crop_lo = (*crop_node)["min"].vec3();
+    crop_hi = (*crop_node)["max"].vec3();
+    for (int a = 0; a < 3; ++a)
+      if (!(crop_lo[a] < crop_hi[a]))
+        (*crop_node)["max"].fail(strf("expected max > min in every coordinate, got %g <= %g in %c",
+                                      crop_hi[a], crop_lo[a], "xyz"[a]));
+  }
+
   PointCloud cloud;
   try {
     cloud = read_cloud(path);
@@ -640,6 +653,15 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
     file.fail(strf("'%s' has %zu finite points, expected at least 3", path.string().c_str(),
                    cloud.size()));
   transform_cloud(cloud, t);
+  const std::size_t read_points = cloud.size();
+  if (crop_node) {
+    crop(cloud, crop_lo, crop_hi);
+    if (cloud.size() < 3)
+      crop_node->fail(
+          strf("keeps %zu of the %zu points of '%s' (in scene coordinates, after the "
+               "transform), expected at least 3",
+               cloud.size(), read_points, path.filename().string().c_str()));
+  }
 
   const bool from_file = source == "file" || (source == "auto" && cloud.has_normals());
   if (source == "file" && !cloud.has_normals())
@@ -704,6 +726,7 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
   }
   std::string text = strf("cloud, %zu points (%s", cloud.size(), path.filename().string().c_str());
   if (cloud.nonfinite_dropped) text += strf(", %zu non-finite dropped", cloud.nonfinite_dropped);
+  if (crop_node) text += strf(", cropped from %zu", read_points);
   text += "), " + normals_text + ", " + orient_text;
   if (without) text += strf(", %zu without a normal", without);
   if (counts[4]) text += strf(", %zu without curvature", counts[4]);
@@ -734,7 +757,7 @@ void parse_objects(const Node& node, const std::filesystem::path& base, const Ma
         {"cylinder",
          {"name", "type", "material", "transform", "center", "axis", "radius", "half_height"}},
         {"mesh", {"name", "type", "material", "transform", "file", "smooth"}},
-        {"cloud", {"name", "type", "material", "transform", "file", "normals", "splats"}},
+        {"cloud", {"name", "type", "material", "transform", "file", "normals", "splats", "crop"}},
     };
     o.object(kKeys.at(type));
     std::string name = o.has("name") ? o["name"].string() : type + " " + std::to_string(i);
