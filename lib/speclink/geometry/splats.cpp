@@ -457,8 +457,27 @@ void SplatCloud::surface_hit(std::size_t i, const Ray& ray, double t, HitRecord&
   // Converged when f is at the rounding level of the coordinates or 1e-13 of the splat size.
   const double f_tol = std::max(
       1e-13 * r, 8e-16 * std::max({std::abs(x_disk.x), std::abs(x_disk.y), std::abs(x_disk.z)}));
+  // Start from the ray's crossing of splat i's own osculating quadric (its neighbours' nearly
+  // agree, so f is already small there): d_i(o + t d) = a t^2 + b t + c, the root nearest the
+  // disk hit by Newton from it (one blend evaluation fewer than starting on the disk).
   double tk = t;
-  glm::dvec3 x = x_disk;
+  {
+    const Splat& s = splats_[i];
+    const glm::dmat3 shape = shape_matrix(s.shape);
+    const glm::dvec3 n(s.normal), e0 = x_disk - s.centre;
+    const glm::dvec3 se0 = shape * e0, sd = shape * ray.dir;
+    const double qa = 0.5 * glm::dot(ray.dir, sd);
+    const double qb = glm::dot(n, ray.dir) + glm::dot(ray.dir, se0);
+    double u = 0.0;  // t - t_disk; d_i(u) = qa u^2 + qb u + qc
+    const double qc = glm::dot(n, e0) + 0.5 * glm::dot(e0, se0);
+    for (int it = 0; it < 4; ++it) {
+      const double slope = 2.0 * qa * u + qb;
+      if (!(std::abs(slope) > 0.0)) break;
+      u -= (qa * u * u + qb * u + qc) / slope;
+    }
+    if (std::isfinite(u) && std::abs(u) * dir_len <= 0.5 * r) tk = t + u;
+  }
+  glm::dvec3 x = ray.origin + tk * ray.dir;
   bool ok = false;
   glm::dvec3 grad(0.0);
   for (int it = 0; it < 6; ++it) {
