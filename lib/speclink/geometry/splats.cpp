@@ -310,23 +310,27 @@ void SplatCloud::finish(const KdTree* given_tree) {
     }
   });
   // Compressed rows: 16-bit offsets from the first index, or both halves of each index.
-  overlap_base_.resize(n);
-  overlap_offset_.assign(n + 1, 0);
   std::uint64_t units = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const std::uint64_t b = row_offset[i], e = row_offset[i + 1];
     const bool wide = e > b && index[e - 1] - index[b] > 0xffffu;
-    overlap_base_[i] = e == b ? 0 : wide ? kWide : index[b];
-    units += (e - b) * (wide ? 2 : 1);
-    if (units > std::numeric_limits<std::uint32_t>::max())
+    HotCluster& hc = clusters_[i / kClusterSize];
+    const std::size_t k = i % kClusterSize;
+    const std::uint64_t row = (e - b) * (wide ? 2 : 1);
+    if (units + row > std::numeric_limits<std::uint32_t>::max())
       throw std::invalid_argument("SplatCloud: too many overlapping pairs");
-    overlap_offset_[i + 1] = std::uint32_t(units);
+    hc.row_begin[k] = std::uint32_t(units);
+    hc.row_units[k] = std::uint32_t(row);
+    hc.row_base[k] = e == b ? 0 : wide ? kWide : index[b];
+    units += row;
   }
   overlap_units_.resize(units);
   parallel_for(n, kGrain, [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
-      std::uint16_t* out = overlap_units_.data() + overlap_offset_[i];
-      const std::uint32_t base = overlap_base_[i];
+      const HotCluster& hc = clusters_[i / kClusterSize];
+      const std::size_t c = i % kClusterSize;
+      std::uint16_t* out = overlap_units_.data() + hc.row_begin[c];
+      const std::uint32_t base = hc.row_base[c];
       for (std::uint64_t k = row_offset[i]; k < row_offset[i + 1]; ++k) {
         if (base == kWide) {
           *out++ = std::uint16_t(index[k] & 0xffffu);
@@ -341,8 +345,6 @@ void SplatCloud::finish(const KdTree* given_tree) {
 
 std::size_t SplatCloud::memory_bytes() const {
   return splats_.capacity() * sizeof(Splat) + clusters_.capacity() * sizeof(HotCluster) +
-         overlap_offset_.capacity() * sizeof(std::uint32_t) +
-         overlap_base_.capacity() * sizeof(std::uint32_t) +
          overlap_units_.capacity() * sizeof(std::uint16_t) +
          source_.capacity() * sizeof(std::uint32_t);
 }

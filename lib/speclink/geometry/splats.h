@@ -149,7 +149,14 @@ class SplatCloud {
   static constexpr std::size_t kClusterSize = 4;
   struct alignas(64) HotCluster {
     std::array<float, kClusterSize> cx, cy, cz, radius, nx, ny, nz, thickness, reach;
+    // Each splat's overlap row (see overlaps()): first unit, number of units, first index or
+    // kWide. In the line `reach` shares, which the intersection has just read for the hit
+    // splat, so shading finds its row without another miss.
+    std::array<std::uint32_t, kClusterSize> row_begin, row_units, row_base;
   };
+  static_assert(sizeof(HotCluster) == 192 && offsetof(HotCluster, reach) / 64 == 2 &&
+                    offsetof(HotCluster, row_base) / 64 == 2,
+                "the row fields share the cache line of reach");
   std::size_t cluster_count() const { return clusters_.size(); }
   std::size_t cluster_size(std::size_t c) const {
     return std::min(kClusterSize, size() - c * kClusterSize);
@@ -198,8 +205,9 @@ class SplatCloud {
   };
   static constexpr std::uint32_t kWide = 0xffffffffu;  // OverlapRow base of wide rows
   OverlapRow overlaps(std::size_t i) const {
-    return {overlap_units_.data() + overlap_offset_[i],
-            std::size_t(overlap_offset_[i + 1] - overlap_offset_[i]), overlap_base_[i]};
+    const HotCluster& c = clusters_[i / kClusterSize];
+    const std::size_t k = i % kClusterSize;
+    return {overlap_units_.data() + c.row_begin[k], c.row_units[k], c.row_base[k]};
   }
   // Splats are stored in spatial (k-d leaf) order so that overlapping splats sit close in memory;
   // splat i came from input point source(i), which is what hits report as prim_id.
@@ -327,8 +335,6 @@ class SplatCloud {
 
   detail::BigVector<Splat> splats_;
   detail::BigVector<HotCluster> clusters_;
-  std::vector<std::uint32_t> overlap_offset_{0};  // into overlap_units_
-  std::vector<std::uint32_t> overlap_base_;       // first index of each row, or kWide
   detail::BigVector<std::uint16_t> overlap_units_;
   std::vector<std::uint32_t> source_;
   // Sums over the splats whose ball contains x (splat i's overlap list): the normal field blend
