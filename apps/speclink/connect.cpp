@@ -22,7 +22,8 @@ namespace {
 constexpr std::string_view kUsage =
     "usage: speclink connect --scene S.json --from x,y,z [--to x,y,z | --light N]\n"
     "                        [--bounces K] [--solver lm|gd] [--seeds N] [--seed S]\n"
-    "                        [--tolerance T] [--loss last|min] [--no-tir] [--casters A,B]\n"
+    "                        [--tolerance T] [--loss last|min] [--no-tir] [--fresnel]\n"
+    "                        [--casters A,B]\n"
     "                        [--json OUT] [--obj OUT] [--force] [--quiet]\n"
     "  Finds initial directions at --from whose specular path (reflections, refractions,\n"
     "  total internal reflection; at most --bounces events, default 2) passes through the\n"
@@ -36,6 +37,8 @@ constexpr std::string_view kUsage =
     "  --loss      last (default: the last segment's closest point) or min (the closest of\n"
     "              all segments, METHOD.md section 3)\n"
     "  --no-tir    total internal reflection ends a path instead of reflecting it\n"
+    "  --fresnel   also the paths that reflect off glass where it could refract (Fresnel\n"
+    "              reflection; event 'fresnel-reflect'), one pass per subset of the events\n"
     "  --casters   only these objects (names, comma-separated) may carry specular vertices\n"
     "  --json OUT  write the solutions and statistics as JSON\n"
     "  --obj OUT   write each solution as a polyline (x0, vertices, target) to view beside\n"
@@ -52,6 +55,8 @@ const char* event_name(SpecularEvent e) {
       return "refract-out";
     case SpecularEvent::kTotalInternalReflection:
       return "tir";
+    case SpecularEvent::kFresnelReflection:
+      return "fresnel-reflect";
   }
   return "?";
 }
@@ -67,6 +72,7 @@ int run_connect(Args& args) {
   }
   // Flags first, so that `--json --force` is a missing value, not an output named "--force".
   const bool no_tir = args.flag("--no-tir");
+  const bool fresnel = args.flag("--fresnel");
   const bool force = args.flag("--force");
   const bool quiet = args.flag("--quiet");
   const std::string scene_path = args.option("--scene");
@@ -113,6 +119,7 @@ int run_connect(Args& args) {
     throw UsageError("--loss: '" + loss + "' is not last or min");
   }
   options.solve.trace.allow_tir = !no_tir;
+  options.fresnel = fresnel;
   if (!json_out.empty()) check_output(json_out, scene_path, force);
   if (!obj_out.empty()) check_output(obj_out, scene_path, force);
   if (!json_out.empty() && !obj_out.empty() && same_file(json_out, obj_out))
@@ -227,6 +234,7 @@ int run_connect(Args& args) {
                               {"to", json_vec(target)},
                               {"solver", to_string(options.solve.solver)},
                               {"bounces", options.solve.trace.max_events},
+                              {"fresnel", options.fresnel},
                               {"tolerance", options.solve.tolerance},
                               {"length_scale", world.scale()},
                               {"stats",

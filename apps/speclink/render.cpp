@@ -39,8 +39,9 @@ constexpr std::string_view kUsage =
     "              trials, at most --max-trials, default 256)\n"
     "  --depth     specular bounces of a camera path (default 8)\n"
     "  --diffuse-bounces  indirect diffuse bounces (default 0)\n"
-    "  --no-glass-reflection  glass only refracts on sampled paths (weight 1 - Fresnel), the\n"
-    "              model connections use\n"
+    "  --no-glass-reflection  glass only refracts (weight 1 - Fresnel): camera paths do not\n"
+    "              sample its reflection, and caustics are not searched through reflections\n"
+    "              off glass (by default they are, which costs more searches)\n"
     "  --width, --height  override the scene camera's image size\n"
     "  --exposure  PNG only: multiply before the sRGB curve (default 1)\n"
     "  --threads   worker threads (default: all cores)\n"
@@ -181,9 +182,12 @@ int run_render(Args& args) {
   if (options.caustics == CausticMethod::kConnect && options.guide_photons > 0)
     std::printf(
         "  caustic guide: %s photons per light traced in %.2f s, %s landed after a specular "
-        "chain, %s cells marked; %s searches skipped outside them\n",
+        "chain, %s cells marked for %s chain kind%s (event counts%s); %s searches skipped "
+        "outside them\n",
         grouped(std::uint64_t(options.guide_photons)).c_str(), stats.guide_seconds,
         grouped(stats.guide_landed).c_str(), grouped(stats.guide_cells).c_str(),
+        grouped(stats.chain_kinds).c_str(), stats.chain_kinds == 1 ? "" : "s",
+        options.glass_reflection ? " x reflections off glass" : "",
         grouped(stats.caustic_skipped).c_str());
   if (stats.caustic_capped > 0)
     std::printf("  %s estimates of 1/p reached --max-trials %d (lower bounds: raise it)\n",

@@ -73,7 +73,7 @@ void expect_physical(const json& run, double angle_tol) {
       const glm::dvec3 din = glm::normalize(path[i + 1] - path[i]);
       const glm::dvec3 dout = glm::normalize(path[i + 2] - path[i + 1]);
       const std::string event = v.at("event");
-      if (event == "reflect" || event == "tir") {
+      if (event == "reflect" || event == "tir" || event == "fresnel-reflect") {
         EXPECT_LT(glm::length(dout - (din - 2.0 * glm::dot(din, n) * n)), angle_tol);
         if (event == "tir") {  // inside the glass, beyond the critical angle
           EXPECT_GT(glm::dot(din, n), 0.0);
@@ -140,6 +140,23 @@ TEST(CliConnect, GlassSphereRefractsTwice) {
       EXPECT_LT(glm::length(vec(v.at("normal")) - (p - glm::dvec3(0, 0, 1))), 1e-9);
     }
   }
+  expect_physical(c.j, 1e-6);
+}
+
+TEST(CliConnect, FresnelAddsTheReflectionOffTheGlassBall) {
+  const Connected plain = connect(scene("glass-sphere.json"), "--from 1.6,0.2,0");
+  ASSERT_EQ(plain.run.exit_code, 0) << plain.run.out;
+  const Connected c = connect(scene("glass-sphere.json"), "--from 1.6,0.2,0 --fresnel");
+  ASSERT_EQ(c.run.exit_code, 0) << c.run.out;
+  EXPECT_EQ(c.j.at("fresnel"), true);
+  EXPECT_EQ(c.j.at("stats").at("seeds"), 6 * 64);  // 1 and 2 events, each subset reflecting
+  int reflections = 0;
+  for (const json& sol : c.j.at("solutions"))
+    if (events(sol) == std::vector<std::string>{"fresnel-reflect"}) ++reflections;
+  EXPECT_EQ(reflections, 1);
+  EXPECT_EQ(c.j.at("solutions").size(), plain.j.at("solutions").size() + 1);
+  for (const json& sol : plain.j.at("solutions"))
+    EXPECT_EQ(events(sol), (std::vector<std::string>{"refract-in", "refract-out"}));
   expect_physical(c.j, 1e-6);
 }
 

@@ -131,6 +131,45 @@ TEST(Search, EachEventCountFindsChainsThatPassTheTargetBeforeTheNextCaster) {
   for (const Solution& sol : exact.solutions) EXPECT_EQ(sol.connection.vertices.size(), 1u);
 }
 
+// A glass ball beside a floor point, the target above it: with `fresnel` the search also finds
+// the chain that reflects off the ball's outside (one vertex, law of reflection), besides the
+// refracted ones, and counts each once (six passes: 1 and 2 events, each subset reflecting).
+TEST(Search, FresnelFindsTheReflectionOffGlass) {
+  World w;
+  const auto glass = w.add_material({Material::Kind::kDielectric, glm::dvec3(1.0), 1.5, "glass"});
+  w.add(AnalyticShape::sphere({0, 0, 1}, 1.0), glass, "ball");
+  w.commit();
+  SpecularTracer tracer(w);
+  const glm::dvec3 x0(1.6, 0.2, 0.0), s(0.3, 0.1, 4.0);
+  SearchOptions o;
+  o.solve.trace.max_events = 2;
+  o.seeds = 64;
+  const SearchResult plain = find_connections(tracer, x0, s, o);
+  for (const Solution& sol : plain.solutions) EXPECT_EQ(fresnel_mask(sol.connection), 0u);
+  o.fresnel = true;
+  const SearchResult r = find_connections(tracer, x0, s, o);
+  EXPECT_EQ(r.stats.seeds, 6 * 64);
+  int reflections = 0, refracted = 0;
+  for (std::size_t i = 0; i < r.solutions.size(); ++i) {
+    const Connection& c = r.solutions[i].connection;
+    for (std::size_t j = 0; j < i; ++j)
+      EXPECT_FALSE(same_solution(c, r.solutions[j].connection, o.distinct_angle));
+    if (fresnel_mask(c) == 0) {
+      ++refracted;
+      continue;
+    }
+    ASSERT_EQ(c.vertices.size(), 1u);
+    ASSERT_EQ(c.vertices[0].event, SpecularEvent::kFresnelReflection);
+    ++reflections;
+    const glm::dvec3 p = c.vertices[0].p;
+    EXPECT_NEAR(glm::length(p - glm::dvec3(0, 0, 1)), 1.0, 1e-9);
+    const glm::dvec3 bisector = glm::normalize(glm::normalize(x0 - p) + glm::normalize(s - p));
+    EXPECT_LT(glm::length(glm::cross(bisector, glm::normalize(p - glm::dvec3(0, 0, 1)))), 1e-6);
+  }
+  EXPECT_EQ(reflections, 1);  // a convex ball has one reflection point
+  EXPECT_EQ(refracted, int(plain.solutions.size()));
+}
+
 TEST(Search, NoCasterMeansNoSeeds) {
   World w;
   const auto d = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.5), 1.0, "d"});

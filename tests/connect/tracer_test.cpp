@@ -33,16 +33,18 @@ bool same_path(const TraceResult& a, const TraceResult& b) {
 
 struct FdReport {
   int checked = 0;
-  int events[4] = {0, 0, 0, 0};
+  int events[5] = {0, 0, 0, 0, 0};
   double worst = 0.0;  // max relative error
 };
 
 // Traces random seeds towards the casters and compares dr/d(angles) with central differences
 // wherever the path (objects, primitives, events, minimizing segment) is the same at +-h.
-FdReport check_jacobians(const ConnectScene& s, const glm::dvec3& x0, int seeds, double h) {
+FdReport check_jacobians(const ConnectScene& s, const glm::dvec3& x0, int seeds, double h,
+                         std::uint32_t fresnel = 0) {
   SpecularTracer tracer(s.world);
   TraceOptions options;
   options.max_events = s.max_events;
+  options.fresnel = fresnel;
   Rng rng(7);
   FdReport report;
   TraceResult base, plus, minus;
@@ -137,6 +139,23 @@ TEST(TracerJacobian, TotalInternalReflectionInsideGlassSphere) {
     SCOPED_TRACE(s.name);
     EXPECT_GE(r.checked, 60);
     EXPECT_GT(r.events[int(SpecularEvent::kTotalInternalReflection)], 10);
+  }
+}
+
+TEST(TracerJacobian, FresnelReflectionOffAndInsideGlassSphere) {
+  for (Representation rep : kAll) {
+    ConnectScene s = test::glass_sphere(rep, small_detail());
+    SCOPED_TRACE(s.name);
+    // Off the outside (event 0 reflects), and inside (event 1 reflects: in, back, out).
+    s.max_events = 1;
+    const FdReport outside = check_jacobians(s, s.x0, 200, 1e-6, 0b1);
+    EXPECT_GE(outside.checked, 60);
+    EXPECT_GT(outside.events[int(SpecularEvent::kFresnelReflection)], 60);
+    s.max_events = 3;
+    const FdReport inside = check_jacobians(s, s.x0, 300, 1e-6, 0b10);
+    EXPECT_GE(inside.checked, 60);
+    EXPECT_GT(inside.events[int(SpecularEvent::kFresnelReflection)], 60);
+    EXPECT_GT(inside.events[int(SpecularEvent::kRefractOut)], 60);
   }
 }
 

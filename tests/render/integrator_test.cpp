@@ -255,6 +255,61 @@ TEST(Integrator, ConnectionsAndPathTracingAgreeOnAGlassBallCaustic) {
   EXPECT_GE(lit, 2);  // the comparison is not between two zeros
 }
 
+// With glass_reflection on (the default) connections also follow the light a glass ball
+// reflects onto the floor around it (a Fresnel reflection, weight F). Under a point light, at
+// floor points beside the ball where only reflected light arrives, that is exactly F(cos_i) times
+// what the same ball as a perfect mirror gives through the same reflection point.
+TEST(Integrator, FresnelReflectionOffGlassIsTheMirrorChainTimesF) {
+  const auto ball_world = [](Material::Kind kind) {
+    World w;
+    const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"});
+    const auto ball = w.add_material({kind, glm::dvec3(1.0), 1.5, "ball"});
+    w.add(AnalyticShape::quad({-4, -4, 0}, {8, 0, 0}, {0, 8, 0}), floor, "floor");
+    w.add(AnalyticShape::sphere({0, 0, 1.2}, 1.0), ball, "ball");
+    w.add_light(point_light({2.0, 0.5, 3.0}, 10.0));
+    w.commit();
+    return w;
+  };
+  const World glass = ball_world(Material::Kind::kDielectric);
+  const World mirror = ball_world(Material::Kind::kMirror);
+  RenderOptions o;
+  o.max_events = 1;
+  o.connect_seeds = 32;
+  o.reuse_solutions = false;
+  o.solve.tolerance = 1e-12;
+  const Integrator with_reflection(glass, o);
+  const Integrator on_mirror(mirror, o);
+  RenderOptions off = o;
+  off.glass_reflection = false;
+  const Integrator without(glass, off);
+  EXPECT_EQ(with_reflection.chain_kinds(), 1u);  // one event, reflecting: (1, 0b1)
+  EXPECT_EQ(without.chain_kinds(), 0u);          // no photon lands after one refraction
+  const glm::dvec3 n(0, 0, 1);
+  for (const glm::dvec3 x : {glm::dvec3(1.3, 0.2, 0), glm::dvec3(1.8, -0.4, 0),
+                             glm::dvec3(2.4, 0.9, 0), glm::dvec3(1.1, 1.0, 0)}) {
+    SCOPED_TRACE(x.x);
+    Rng rng(5);
+    RenderStats stats;
+    Integrator::Warm warm;
+    const double e_glass = with_reflection.caustic_irradiance_connect(x, n, rng, warm, stats).x;
+    const double e_mirror = on_mirror.caustic_irradiance_connect(x, n, rng, warm, stats).x;
+    EXPECT_EQ(without.caustic_irradiance_connect(x, n, rng, warm, stats).x, 0.0);
+    // The mirror's reflection point gives the incidence angle.
+    SpecularTracer tracer(mirror);
+    SearchOptions so;
+    so.solve = o.solve;
+    so.solve.trace.max_events = 1;
+    so.seeds = 32;
+    const SearchResult r = find_connections(tracer, x, {2.0, 0.5, 3.0}, so);
+    ASSERT_EQ(r.solutions.size(), 1u);
+    const PathVertex& v = r.solutions[0].connection.vertices.at(0);
+    const double cos_i = std::abs(glm::dot(glm::normalize(v.p - x), v.n));
+    const double f = fresnel_dielectric(cos_i, 1.0 / 1.5);
+    ASSERT_GT(e_mirror, 0.0);
+    EXPECT_NEAR(e_glass, f * e_mirror, 1e-6 * f * e_mirror) << "F = " << f;
+  }
+}
+
 // The same glass ball as analytic sphere, triangle mesh and point cloud (smooth splats from
 // jet normals): the caustic irradiance a point light gives floor points must agree: the
 // cloud's within 0.1 % (measured 5e-5), the faceted mesh's within 5 % (measured 0.1-2.3 %).
@@ -371,6 +426,7 @@ TEST(Render, CausticGuideSkipsSearchesWithoutLosingCaustics) {
   cam.height = 32;
   RenderOptions o;
   o.samples = 2;
+  o.glass_reflection = false;  // the same chain kinds (refraction only) in both renders
   RenderStats guided, everywhere;
   const Image a = render(w, cam, o, &guided);
   o.guide_photons = 0;
@@ -380,8 +436,14 @@ TEST(Render, CausticGuideSkipsSearchesWithoutLosingCaustics) {
   EXPECT_EQ(everywhere.caustic_skipped, 0u);
   // The same diffuse vertices; in this close-up of the ball a third of them is skipped (0.6 %
   // searched in the bundled scene's wider view).
-  EXPECT_EQ(guided.caustic_searches + guided.caustic_skipped, everywhere.caustic_searches);
-  EXPECT_GT(guided.caustic_skipped, 0.3 * double(everywhere.caustic_searches));
+  // Per diffuse vertex one search or skip per chain kind: the guide keeps only the kind its
+  // photons showed (two refractions), of the two searched without it.
+  EXPECT_EQ(guided.diffuse_vertices, everywhere.diffuse_vertices);
+  EXPECT_EQ(guided.chain_kinds, 1u);
+  EXPECT_EQ(everywhere.chain_kinds, 2u);
+  EXPECT_EQ(guided.caustic_searches + guided.caustic_skipped, guided.diffuse_vertices);
+  EXPECT_EQ(everywhere.caustic_searches, 2 * everywhere.diffuse_vertices);
+  EXPECT_GT(guided.caustic_skipped, 0.3 * double(guided.diffuse_vertices));
   EXPECT_GT(everywhere.caustic_paths, 100u);
   // The few paths lost (faint, near-grazing chains where photons are sparse) carry no visible
   // energy.

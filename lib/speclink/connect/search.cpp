@@ -31,6 +31,13 @@ std::optional<glm::dvec3> sample_seed(const World& world, const glm::dvec3& x0,
   return d / len;
 }
 
+std::uint32_t fresnel_mask(const Connection& c) {
+  std::uint32_t mask = 0;
+  for (std::size_t j = 0; j < c.vertices.size() && j < 32; ++j)
+    if (c.vertices[j].event == SpecularEvent::kFresnelReflection) mask |= 1u << j;
+  return mask;
+}
+
 bool same_path(const Connection& a, const Connection& b) {
   if (a.vertices.size() != b.vertices.size()) return false;
   for (std::size_t i = 0; i < a.vertices.size(); ++i)
@@ -67,7 +74,9 @@ SearchResult find_connections(const SpecularTracer& tracer, const glm::dvec3& x0
     result.stats.iterations += c.iterations;
     result.stats.evaluations += c.evaluations;
     result.stats.ray_casts += c.ray_casts;
-    if (!c.converged() || (exact != 0 && c.vertices.size() != exact)) return;
+    if (!c.converged() || (exact != 0 && c.vertices.size() != exact) ||
+        (options.events != SearchOptions::Events::kUpTo && fresnel_mask(c) != solve.trace.fresnel))
+      return;
     ++result.stats.converged;
     for (Solution& s : result.solutions) {
       if (same_solution(s.connection, c, options.distinct_angle)) {
@@ -89,12 +98,22 @@ SearchResult find_connections(const SpecularTracer& tracer, const glm::dvec3& x0
     }
   };
   const int max_events = options.solve.trace.max_events;
+  bool fresnel = false;  // kEach: Fresnel subsets are searched only if a caster is glass
+  if (options.fresnel)
+    for (const std::uint32_t id : casters)
+      fresnel = fresnel || tracer.world().material(tracer.world().object(id).material_id).kind ==
+                               Material::Kind::kDielectric;
   switch (options.events) {
     case SearchOptions::Events::kEach:
       for (int k = std::max(options.solve.trace.min_events, 1); k <= max_events; ++k) {
         solve.trace.max_events = k;
         exact = std::size_t(k);
-        pass();
+        // Subsets of the k events that reflect off glass (at most the first 16 events).
+        const std::uint32_t masks = fresnel ? 1u << std::min(k, 16) : 1u;
+        for (std::uint32_t mask = 0; mask < masks; ++mask) {
+          solve.trace.fresnel = mask;
+          pass();
+        }
       }
       break;
     case SearchOptions::Events::kExact:
@@ -122,8 +141,10 @@ InverseProbability estimate_inverse_probability(const SpecularTracer& tracer, co
   InverseProbability out;
   // The pass that finds the solution (kEach: the one for its event count).
   SolveOptions solve = options.solve;
-  if (options.events == SearchOptions::Events::kEach)
+  if (options.events == SearchOptions::Events::kEach) {
     solve.trace.max_events = int(solution.vertices.size());
+    solve.trace.fresnel = fresnel_mask(solution);
+  }
   for (out.trials = 1; out.trials <= max_trials; ++out.trials) {
     const auto seed = sample_seed(tracer.world(), x0, casters, rng);
     if (!seed) continue;

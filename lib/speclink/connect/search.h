@@ -35,6 +35,12 @@ struct SearchOptions {
   //     (the residual is the last segment's) and missed.
   enum class Events : std::uint8_t { kEach, kExact, kUpTo };
   Events events = Events::kEach;
+  // kEach: also the chains that reflect off glass where it could refract (Fresnel reflection):
+  // per event count k, one pass per subset of the k events that reflect (TraceOptions::fresnel),
+  // if a caster is a dielectric. Every pass keeps the chains whose Fresnel reflections are
+  // exactly its subset (so none is counted twice). kExact and kUpTo take solve.trace.fresnel as
+  // given, and keep exactly that subset.
+  bool fresnel = false;
 };
 
 struct SearchStats {
@@ -65,6 +71,8 @@ std::vector<std::uint32_t> default_casters(const World& world, const TraceOption
 std::optional<glm::dvec3> sample_seed(const World& world, const glm::dvec3& x0,
                                       std::span<const std::uint32_t> casters, Rng& rng);
 
+// The events of c that are Fresnel reflections, as a TraceOptions::fresnel mask.
+std::uint32_t fresnel_mask(const Connection& c);
 // Whether two connections have the same path signature: objects and events, vertex by vertex.
 bool same_path(const Connection& a, const Connection& b);
 // Whether two converged connections are the same solution: the same path and directions within

@@ -118,7 +118,10 @@ void SpecularTracer::trace(const glm::dvec3& x0, const DualVec3& v0, const glm::
         break;
       }
       const Dual k = Dual(1.0) - Dual(eta * eta) * (Dual(1.0) - c * c);
-      if (k.v <= 0.0) {
+      if (k.v > 0.0 && events < 32 && ((options.fresnel >> events) & 1u) != 0) {
+        v_next = reflect(v, nf);
+        vertex.event = SpecularEvent::kFresnelReflection;
+      } else if (k.v <= 0.0) {
         if (!options.allow_tir) {
           out.end = PathEnd::kTirNotAllowed;
           break;

@@ -11,7 +11,8 @@
 //   primitive (p, ng), which gives dt = -ng.(dx + t dv) / (ng.v) exactly (section 4).
 // - Normal: dn = (dn/dx) dx with the record's shape operator.
 // - Mirrors reflect on both sides. Dielectrics are entered when v.ng < 0 (normals point out of
-//   the glass), with eta = 1 / ior, and left with eta = ior; k < 0 is total internal reflection.
+//   the glass), with eta = 1 / ior, and left with eta = ior; k < 0 is total internal reflection;
+//   events TraceOptions::fresnel selects reflect there instead of refracting.
 // - Diffuse surfaces end the path (a connection may not pass them), as does a specular surface
 //   the caller excluded, or a specular hit after max_events events.
 #pragma once
@@ -35,6 +36,7 @@ enum class SpecularEvent : std::uint8_t {
   kRefractIn,                // into a dielectric
   kRefractOut,               // out of a dielectric
   kTotalInternalReflection,  // inside a dielectric, k < 0
+  kFresnelReflection,        // off a dielectric where it could refract (TraceOptions::fresnel)
 };
 
 struct PathVertex {
@@ -70,6 +72,9 @@ struct TraceOptions {
   int min_events = 1;
   bool allow_tir = true;
   LossKind loss = LossKind::kLastSegment;
+  // Bit j set: the path's event j (0-based), if at a dielectric that would refract, reflects
+  // instead (the Fresnel-reflected branch). 0: dielectrics always refract (or reflect totally).
+  std::uint32_t fresnel = 0;
   // Empty: every specular object may carry a vertex. Else allowed_objects[object_id] != 0.
   std::span<const std::uint8_t> allowed_objects;
 };

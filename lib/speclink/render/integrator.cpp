@@ -104,7 +104,7 @@ Integrator::Integrator(const World& world, const RenderOptions& options)
     throw std::invalid_argument("render: guide_photons must be >= 0, guide_resolution 1..1e6");
   options_.solve.trace.max_events = options.max_events;
   casters_ = default_casters(world, options_.solve.trace);
-  build_guide();
+  build_kinds();
 }
 
 std::uint64_t Integrator::cell_key(const glm::dvec3& x) const {
@@ -117,27 +117,48 @@ std::uint64_t Integrator::cell_key(const glm::dvec3& x) const {
   return key;
 }
 
+void Integrator::build_kinds() {
+  const std::vector<Light>& lights = world_->lights();
+  fresnel_ = false;
+  if (options_.glass_reflection)
+    for (const std::uint32_t id : casters_)
+      fresnel_ = fresnel_ || world_->material(world_->object(id).material_id).kind ==
+                                 Material::Kind::kDielectric;
+  kinds_.assign(lights.size(), {});
+  if (options_.caustics != CausticMethod::kConnect || casters_.empty()) return;
+  if (options_.guide_photons > 0) {
+    build_guide();
+  } else {
+    // Every event count, and with Fresnel reflection every subset of its first kMaxFresnel
+    // events that reflects.
+    for (auto& kinds : kinds_)
+      for (int k = 1; k <= options_.max_events; ++k) {
+        const std::uint32_t masks = fresnel_ ? 1u << std::min(k, kMaxFresnel) : 1u;
+        for (std::uint32_t mask = 0; mask < masks; ++mask) kinds.push_back({k, mask, {}});
+      }
+  }
+  std::size_t total = 0;
+  for (const auto& kinds : kinds_) total += kinds.size();
+  chain_kinds_ = total;
+}
+
 void Integrator::build_guide() {
   const std::vector<Light>& lights = world_->lights();
-  if (options_.caustics != CausticMethod::kConnect || options_.guide_photons == 0 ||
-      casters_.empty() || lights.empty())
-    return;
+  guided_ = true;
   guide_cell_ = scale_ / options_.guide_resolution;
   // One cell of margin below the bounds, so that dilation never wraps.
   guide_origin_ = world_->bounds().min - glm::dvec3(2.0 * guide_cell_);
-  const auto chains = std::size_t(options_.max_events);
-  guide_.assign(lights.size() * chains, {});
   constexpr std::size_t kBlock = 4096;
   const std::size_t n = std::size_t(options_.guide_photons);
+  // A photon's chain: (events << 32) | Fresnel mask.
+  using Landing = std::pair<std::uint64_t, std::uint64_t>;  // chain, cell
   for (std::size_t li = 0; li < lights.size(); ++li) {
     const Light& l = lights[li];
-    // Per block, the landing cells per event count.
-    std::vector<std::vector<std::vector<std::uint64_t>>> blocks(
-        (n + kBlock - 1) / kBlock, std::vector<std::vector<std::uint64_t>>(chains));
+    std::vector<std::vector<Landing>> blocks((n + kBlock - 1) / kBlock);
     parallel_for(n, kBlock, [&](std::size_t begin, std::size_t end) {
       DenormalsZeroScope denormals;
       Rng rng(Rng::mix(options_.seed ^ 0x9e3779b97f4a7c15ULL, li * 1'000'003 + begin / kBlock));
-      std::vector<std::vector<std::uint64_t>>& keys = blocks[begin / kBlock];
+      std::vector<Landing>& keys = blocks[begin / kBlock];
       for (std::size_t i = begin; i < end; ++i) {
         glm::dvec3 p = l.position, nl(0.0);
         if (l.kind == Light::Kind::kSphere) {
@@ -151,61 +172,93 @@ void Integrator::build_guide() {
         }
         const std::optional<glm::dvec3> d = sample_seed(*world_, p, casters_, rng);
         if (!d || (l.kind != Light::Kind::kPoint && glm::dot(*d, nl) <= 0.0)) continue;
-        Ray ray{p, *d, tracer_.tnear(p), kInf};
-        glm::dvec3 weight(1.0);
-        for (int events = 0;; ++events) {
-          const std::optional<HitRecord> hit = world_->scene().intersect(ray);
-          if (!hit) break;
-          const Material& m = world_->material_of(*hit);
-          if (!m.specular()) {
-            if (events >= 1) keys[std::size_t(events - 1)].push_back(cell_key(hit->p));
-            break;
+        // The photon splits at glass (within the first kMaxFresnel events, with fresnel_):
+        // the guide needs where each kind of chain lands, not how much light it carries, so
+        // both branches are followed instead of one chosen by F.
+        struct Branch {
+          Ray ray;
+          int events;
+          std::uint32_t reflected;  // photon events that were Fresnel reflections
+        };
+        std::vector<Branch> stack{{Ray{p, *d, tracer_.tnear(p), kInf}, 0, 0u}};
+        while (!stack.empty()) {
+          Branch br = stack.back();
+          stack.pop_back();
+          for (;; ++br.events) {
+            const std::optional<HitRecord> hit = world_->scene().intersect(br.ray);
+            if (!hit) break;
+            const Material& m = world_->material_of(*hit);
+            if (!m.specular()) {
+              if (br.events < 1) break;
+              // The connection runs from the diffuse point back to the light: its event j is
+              // the photon's event (events - 1 - j).
+              std::uint32_t mask = 0;
+              for (int j = 0; j < br.events && j < 32; ++j)
+                if ((br.reflected >> j) & 1u) mask |= 1u << (br.events - 1 - j);
+              keys.emplace_back(std::uint64_t(br.events) << 32 | mask, cell_key(hit->p));
+              break;
+            }
+            if (br.events >= options_.max_events) break;
+            if (fresnel_ && m.kind == Material::Kind::kDielectric && br.events < kMaxFresnel) {
+              Branch mirrored = br;
+              glm::dvec3 w(1.0);
+              bool fresnel = false;
+              if (scatter_specular(*hit, m, mirrored.ray, w, rng, false, &fresnel, true) &&
+                  fresnel) {
+                mirrored.reflected |= 1u << br.events;
+                ++mirrored.events;
+                stack.push_back(mirrored);
+              }
+            }
+            glm::dvec3 weight(1.0);
+            if (!scatter_specular(*hit, m, br.ray, weight, rng, false)) break;
           }
-          if (events >= options_.max_events || !scatter_specular(*hit, m, ray, weight, rng, false))
-            break;
         }
       }
     });
-    for (std::size_t e = 0; e < chains; ++e) {
-      std::vector<std::uint64_t> landed;
-      for (const auto& b : blocks) landed.insert(landed.end(), b[e].begin(), b[e].end());
-      guide_landed_ += landed.size();
-      std::sort(landed.begin(), landed.end());
-      landed.erase(std::unique(landed.begin(), landed.end()), landed.end());
-      // Dilate by one cell in every direction (27 neighbours).
-      constexpr std::uint64_t kMask = (1u << 21) - 1;
-      std::vector<std::uint64_t>& cells = guide_[li * chains + e];
-      cells.reserve(landed.size() * 27);
-      for (const std::uint64_t k : landed) {
+    std::vector<Landing> landed;
+    for (const auto& b : blocks) landed.insert(landed.end(), b.begin(), b.end());
+    guide_landed_ += landed.size();
+    std::sort(landed.begin(), landed.end());
+    landed.erase(std::unique(landed.begin(), landed.end()), landed.end());
+    // Per chain, the landing cells dilated by one cell in every direction (27 neighbours).
+    constexpr std::uint64_t kMask = (1u << 21) - 1;
+    for (std::size_t a = 0; a < landed.size();) {
+      std::size_t b = a;
+      while (b < landed.size() && landed[b].first == landed[a].first) ++b;
+      ChainKind kind{int(landed[a].first >> 32), std::uint32_t(landed[a].first), {}};
+      kind.cells.reserve((b - a) * 27);
+      for (std::size_t q = a; q < b; ++q) {
+        const std::uint64_t k = landed[q].second;
         const std::uint64_t x = k >> 42, y = (k >> 21) & kMask, z = k & kMask;
         for (std::uint64_t dx = x - 1; dx <= x + 1; ++dx)
           for (std::uint64_t dy = y - 1; dy <= y + 1; ++dy)
             for (std::uint64_t dz = z - 1; dz <= z + 1; ++dz)
-              cells.push_back((dx << 42) | (dy << 21) | dz);
+              kind.cells.push_back((dx << 42) | (dy << 21) | dz);
       }
-      std::sort(cells.begin(), cells.end());
-      cells.erase(std::unique(cells.begin(), cells.end()), cells.end());
+      std::sort(kind.cells.begin(), kind.cells.end());
+      kind.cells.erase(std::unique(kind.cells.begin(), kind.cells.end()), kind.cells.end());
+      kinds_[li].push_back(std::move(kind));
+      a = b;
     }
   }
 }
 
 std::size_t Integrator::guide_cells() const {
   std::size_t n = 0;
-  for (const auto& g : guide_) n += g.size();
+  for (const auto& kinds : kinds_)
+    for (const ChainKind& k : kinds) n += k.cells.size();
   return n;
 }
 
-bool Integrator::guide_allows(std::size_t light, int events, const glm::dvec3& x) const {
-  if (guide_.empty()) return true;
-  if (events < 1 || events > options_.max_events) return false;
-  const std::vector<std::uint64_t>& cells =
-      guide_[light * std::size_t(options_.max_events) + std::size_t(events - 1)];
-  return std::binary_search(cells.begin(), cells.end(), cell_key(x));
+bool Integrator::kind_allows(const ChainKind& kind, const glm::dvec3& x) const {
+  return !guided_ || std::binary_search(kind.cells.begin(), kind.cells.end(), cell_key(x));
 }
 
 bool Integrator::guide_allows(std::size_t light, const glm::dvec3& x) const {
-  for (int events = 1; events <= options_.max_events; ++events)
-    if (guide_allows(light, events, x)) return true;
+  if (!guided_) return true;
+  for (const ChainKind& kind : kinds_.at(light))
+    if (kind_allows(kind, x)) return true;
   return false;
 }
 
@@ -314,6 +367,11 @@ glm::dvec3 Integrator::chain_throughput(const Connection& c, const glm::dvec3& x
         t *= m.albedo * (1.0 - fresnel_dielectric(std::abs(glm::dot(d, v.n)), eta));
         break;
       }
+      case SpecularEvent::kFresnelReflection: {  // untinted; from outside when d.n < 0
+        const double eta = glm::dot(d, v.n) < 0.0 ? 1.0 / m.ior : m.ior;
+        t *= fresnel_dielectric(std::abs(glm::dot(d, v.n)), eta);
+        break;
+      }
     }
   }
   return t;
@@ -325,24 +383,27 @@ glm::dvec3 Integrator::caustic_irradiance_connect(const glm::dvec3& x, const glm
   glm::dvec3 e(0.0);
   const std::vector<Light>& lights = world_->lights();
   if (casters_.empty() || lights.empty()) return e;
-  const auto chains = std::size_t(options_.max_events);
-  if (warm.size() != lights.size() * chains) warm.assign(lights.size() * chains, {});
+  if (warm.size() != chain_kinds_) warm.assign(chain_kinds_, {});
   SolveWorkspace ws;
   // Each search draws from its own stream, so skipping one (the guide) changes no other.
   const std::uint64_t stream = rng_in.next_u64();
-  // One search per light and number of events: a chain ends at the light, whatever lies
-  // beyond it. (A single search for up to max_events events would follow a chain that passes
-  // the light on to the next caster behind it and miss it.)
+  // One search per light and chain kind (number of events, and which reflect off glass): a
+  // chain ends at the light, whatever lies beyond it. (A single search for up to max_events
+  // events would follow a chain that passes the light on to the next caster behind it and miss
+  // it.)
+  std::size_t slot = 0;
   for (std::size_t li = 0; li < lights.size(); ++li)
-    for (int events = 1; events <= options_.max_events; ++events) {
+    for (const ChainKind& kind : kinds_[li]) {
       const Light& l = lights[li];
-      std::vector<glm::dvec3>& warm_seeds = warm[li * chains + std::size_t(events - 1)];
-      if (!guide_allows(li, events, x)) {
+      const int events = kind.events;
+      std::vector<glm::dvec3>& warm_seeds = warm[slot++];
+      // Seeded by what the search is, not by its place in the list (which the guide changes).
+      Rng rng(Rng::mix(Rng::mix(stream, li), std::uint64_t(events) << 32 | kind.fresnel));
+      if (!kind_allows(kind, x)) {
         ++stats.caustic_skipped;
         warm_seeds.clear();
         continue;
       }
-      Rng rng(Rng::mix(stream, li * chains + std::size_t(events - 1)));
       // Stage 1: the distinct chains to the light's position (point) or centre (sphere, quad),
       // a fixed target, so the previous pixel's solutions are good seeds.
       const glm::dvec3 centre = l.centre();
@@ -353,10 +414,12 @@ glm::dvec3 Integrator::caustic_irradiance_connect(const glm::dvec3& x, const glm
       // last segment, so seeds that start with too few events can gain one; with min_events =
       // events they would fail at once.)
       so.solve.trace.max_events = events;
+      so.solve.trace.fresnel = kind.fresnel;
       so.events = SearchOptions::Events::kExact;
       so.casters = casters_;
-      const auto exact = [events](const Connection& c) {
-        return c.converged() && c.vertices.size() == std::size_t(events);
+      const auto exact = [&kind](const Connection& c) {
+        return c.converged() && c.vertices.size() == std::size_t(kind.events) &&
+               fresnel_mask(c) == kind.fresnel;
       };
       // The chains found, each with its weight: 1 for the biased M-seed estimate (each distinct
       // solution once); for the unbiased one, 1 / p(solution) by Bernoulli trials over the
@@ -444,7 +507,8 @@ glm::dvec3 Integrator::caustic_irradiance_connect(const glm::dvec3& x, const glm
 }
 
 bool Integrator::scatter_specular(const HitRecord& hit, const Material& m, Ray& ray,
-                                  glm::dvec3& weight, Rng& rng, bool sample_reflection) const {
+                                  glm::dvec3& weight, Rng& rng, bool sample_reflection,
+                                  bool* fresnel_reflected, bool force_reflection) const {
   const glm::dvec3 v = ray.dir;
   const bool front = glm::dot(v, hit.ng) < 0.0;
   const glm::dvec3 ng = front ? hit.ng : -hit.ng;  // facing the incoming ray
@@ -461,7 +525,7 @@ bool Integrator::scatter_specular(const HitRecord& hit, const Material& m, Ray& 
     const double eta = front ? 1.0 / m.ior : m.ior;
     const double k = 1.0 - eta * eta * (1.0 - cos_i * cos_i);
     const double f = fresnel_dielectric(cos_i, eta);
-    bool reflected = k <= 0.0;
+    bool reflected = k <= 0.0 || force_reflection;
     if (!reflected) {
       if (sample_reflection) {
         reflected = rng.uniform() < f;
@@ -471,6 +535,7 @@ bool Integrator::scatter_specular(const HitRecord& hit, const Material& m, Ray& 
       }
     }
     if (reflected) {
+      if (fresnel_reflected) *fresnel_reflected = k > 0.0;
       out = reflect(v, ns);
       if (glm::dot(out, ng) <= 0.0) return false;
     } else {
@@ -558,6 +623,7 @@ Image render(const World& world, const Camera& camera, const RenderOptions& opti
   RenderStats total;
   total.guide_landed = integrator.guide_landed();
   total.guide_cells = integrator.guide_cells();
+  total.chain_kinds = integrator.chain_kinds();
   total.guide_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   std::mutex mutex;

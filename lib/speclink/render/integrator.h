@@ -17,10 +17,11 @@
 // estimators at the diffuse vertices.
 //
 // Materials: diffuse (albedo / pi, two-sided), mirror (albedo tint), dielectric (Fresnel; the
-// albedo tints each refraction). Connections only refract at dielectrics (and reflect on TIR):
-// caustics through a Fresnel reflection off glass are not searched, so kConnect misses them;
-// `glass_reflection = false` makes sampled paths use the same model (refract with weight
-// 1 - F), which is how the two caustic methods are compared.
+// albedo tints each refraction, reflection is untinted). With `glass_reflection` (default)
+// camera paths sample the Fresnel reflection with probability F, and connections also search
+// the chains in which events reflect off glass (weight F; every subset of the first kMaxFresnel
+// events of a chain, where the guide's photons, split at glass, landed). `glass_reflection =
+// false` makes glass only refract (weight 1 - F) everywhere.
 #pragma once
 
 #include <cstdint>
@@ -67,7 +68,7 @@ struct RenderOptions {
   int warm_random_seeds = 4;
   ConnectEstimator estimator = ConnectEstimator::kBiased;
   int max_trials = 256;          // kUnbiased: cap of the Bernoulli trials per solution
-  bool glass_reflection = true;  // Fresnel reflection at dielectrics on sampled paths
+  bool glass_reflection = true;  // Fresnel reflection at dielectrics (sampled and connected)
   // kConnect: before rendering, trace this many photons per light through the casters and
   // search for connections only at diffuse points within one cell of where one landed (cells
   // of the scene diagonal / guide_resolution). Most diffuse points receive no caustic, and a
@@ -88,6 +89,7 @@ struct RenderStats {
   std::uint64_t caustic_capped = 0;    // kUnbiased: 1 / p estimates that hit max_trials
   std::uint64_t guide_landed = 0;      // render(): the guide's photons that landed
   std::uint64_t guide_cells = 0;       // render(): the cells they marked, after dilation
+  std::uint64_t chain_kinds = 0;       // render(): kinds searched (events, Fresnel subsets)
   double guide_seconds = 0.0;          // render(): time to build the guide
   double seconds = 0.0;
   void add(const RenderStats& o);
@@ -125,10 +127,12 @@ class Integrator {
   // the cells marked (after dilation), summed over the lights.
   std::uint64_t guide_landed() const { return guide_landed_; }
   std::size_t guide_cells() const;
-  // Whether light `light` may reach x through the casters by a chain of `events` events (1 ..
-  // max_events), or by any number of them (always true without a guide).
-  bool guide_allows(std::size_t light, int events, const glm::dvec3& x) const;
+  // Whether light `light` may reach x through the casters by some chain (always true without a
+  // guide).
   bool guide_allows(std::size_t light, const glm::dvec3& x) const;
+  // The chain kinds searched per light: (events, Fresnel mask) pairs whose photons landed
+  // somewhere (with a guide), else every one.
+  std::size_t chain_kinds() const { return chain_kinds_; }
 
  private:
   struct LightHit {
@@ -140,9 +144,24 @@ class Integrator {
   // Scatters `ray` at a specular hit in place (false: the path ends); weight *= the BSDF weight.
   // sample_reflection: choose Fresnel reflection at glass with probability F (else always
   // refract, weight 1 - F).
+  // fresnel_reflected (optional): set to whether it chose a Fresnel reflection (not TIR).
+  // force_reflection: reflect at glass (weight unchanged), for the guide's photons.
   bool scatter_specular(const HitRecord& hit, const Material& m, Ray& ray, glm::dvec3& weight,
-                        Rng& rng, bool sample_reflection) const;
+                        Rng& rng, bool sample_reflection, bool* fresnel_reflected = nullptr,
+                        bool force_reflection = false) const;
+  // A kind of caustic chain: its number of events, which of them reflect off glass
+  // (TraceOptions::fresnel, in connection order from the diffuse point), and with a guide the
+  // sorted cells where photons of that kind landed (dilated).
+  struct ChainKind {
+    int events;
+    std::uint32_t fresnel;
+    std::vector<std::uint64_t> cells;
+  };
+  // Fresnel reflections are searched in chains of at most this many events.
+  static constexpr int kMaxFresnel = 4;
+  void build_kinds();
   void build_guide();
+  bool kind_allows(const ChainKind& kind, const glm::dvec3& x) const;
   std::uint64_t cell_key(const glm::dvec3& x) const;
   // T of a connection: the product of the tints and Fresnel transmittances of its vertices.
   glm::dvec3 chain_throughput(const Connection& c, const glm::dvec3& x0) const;
@@ -152,9 +171,11 @@ class Integrator {
   SpecularTracer tracer_;
   std::vector<std::uint32_t> casters_;
   double scale_;
-  // Per light and event count (index light * max_events + events - 1), the sorted keys of the
-  // cells where photons of that many events landed (empty and guide_cell_ 0: no guide).
-  std::vector<std::vector<std::uint64_t>> guide_;
+  // Per light, the chain kinds to search; fresnel_: glass_reflection and a dielectric caster.
+  std::vector<std::vector<ChainKind>> kinds_;
+  std::size_t chain_kinds_ = 0;
+  bool fresnel_ = false;
+  bool guided_ = false;
   double guide_cell_ = 0.0;
   glm::dvec3 guide_origin_{0.0};
   std::uint64_t guide_landed_ = 0;
