@@ -146,6 +146,57 @@ Mean estimate(int n, F&& sample) {
   return {m, std::sqrt(std::max(0.0, s2 / n - m * m) / n)};
 }
 
+// A quad light seen through a small mirror, so that only part of it reaches a floor point by
+// reflection (its centre does not): the caustic irradiance is the integral over the light
+// points whose image line crosses the mirror, E = rho L int cos_0 cos_l / d^2 dA (d from the
+// floor point to the light point's mirror image), here by a fine midpoint rule. Connections
+// aim at sampled light points, so they must find that part.
+TEST(Integrator, AChainThatReachesOnlyPartOfAnAreaLightCounts) {
+  World w;
+  const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.5), 1.0, "floor"});
+  const auto mirror = w.add_material({Material::Kind::kMirror, glm::dvec3(0.9), 1.0, "mirror"});
+  w.add(AnalyticShape::quad({-5, -5, 0}, {10, 0, 0}, {0, 10, 0}), floor, "floor");
+  w.add(AnalyticShape::quad({2, -0.5, 0}, {0, 0, 2}, {0, 1, 0}), mirror, "mirror");
+  Light l;
+  l.kind = Light::Kind::kQuad;
+  l.position = {1.0, 0.3, 1.0};  // corner; faces +x (cross(e1, e2)), towards the mirror
+  l.e1 = {0, 1, 0};
+  l.e2 = {0, 0, 0.5};
+  l.emission = glm::dvec3(3.0);
+  w.add_light(l);
+  w.commit();
+  const glm::dvec3 x(0, 0, 0), n(0, 0, 1);
+  // Reference: midpoint rule over the light, 2000 x 1000 cells.
+  double reference = 0.0;
+  const int nu = 2000, nv = 1000;
+  const double da = 1.0 * 0.5 / (nu * nv);
+  for (int i = 0; i < nu; ++i)
+    for (int j = 0; j < nv; ++j) {
+      const glm::dvec3 s = l.position + (i + 0.5) / nu * l.e1 + (j + 0.5) / nv * l.e2;
+      const glm::dvec3 image(4.0 - s.x, s.y, s.z);  // across x = 2
+      const glm::dvec3 d = image - x;
+      const double f = (2.0 - x.x) / d.x;  // where x -> image crosses the mirror plane
+      const glm::dvec3 m = x + f * d;
+      if (std::abs(m.y) > 0.5 || m.z < 0.0 || m.z > 2.0) continue;
+      const double dist = glm::length(d);
+      reference += 0.9 * 3.0 * (d.z / dist) * (d.x / dist) / (dist * dist) * da;
+    }
+  // The light's centre (1, 0.8, 1.25) reflects outside the mirror (y 0.53 > 0.5).
+  ASSERT_GT(reference, 0.0);
+  RenderOptions o;
+  o.max_events = 1;
+  o.reuse_solutions = false;
+  const Integrator integ(w, o);
+  Rng rng(3);
+  RenderStats stats;
+  Integrator::Warm warm;
+  const Mean c =
+      estimate(4000, [&] { return integ.caustic_irradiance_connect(x, n, rng, warm, stats).x; });
+  EXPECT_LT(c.sigma, 0.05 * reference);
+  EXPECT_NEAR(c.mean, reference, 4.0 * c.sigma + 0.005 * reference)
+      << "connect " << c.mean << " +- " << c.sigma << ", reference " << reference;
+}
+
 TEST(Integrator, SphereAndQuadLightIrradianceMatchTheClosedForms) {
   // Sphere of radius 0.5 and radiance 2, 3 above the point: E = pi L sin^2(theta_max).
   {

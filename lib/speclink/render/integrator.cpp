@@ -404,9 +404,39 @@ glm::dvec3 Integrator::caustic_irradiance_connect(const glm::dvec3& x, const glm
         warm_seeds.clear();
         continue;
       }
-      // Stage 1: the distinct chains to the light's position (point) or centre (sphere, quad),
-      // a fixed target, so the previous pixel's solutions are good seeds.
-      const glm::dvec3 centre = l.centre();
+      // The target: the point light, or a point s of an area light sampled per area, weight
+      // cos_l / pdf for the chains that arrive at its front (so a chain that reaches only part
+      // of the light is found where it exists; aiming at the centre first missed it). Sphere:
+      // one-sample mixture of the projected disk facing x (pdf cos(n_s, x - c) / (pi R^2) on
+      // that half) and the whole sphere (1 / (4 pi R^2): chains that arrive from behind).
+      // Quad: uniform. The previous pixel's solutions, found for another point of the light,
+      // are still good seeds.
+      glm::dvec3 target = l.position, nl(0.0);
+      double area = 1.0;  // 1 / pdf
+      if (l.kind == Light::Kind::kSphere) {
+        const double r2 = l.radius * l.radius;
+        const glm::dvec3 to_x = glm::normalize(x - l.position);
+        if (rng.uniform() < 0.5) {
+          glm::dvec3 b1, b2;
+          orthonormal_basis(to_x, b1, b2);
+          const double rad = std::sqrt(rng.uniform()), phi = 2.0 * kPi * rng.uniform();
+          const double a = rad * std::cos(phi), b = rad * std::sin(phi);
+          nl = a * b1 + b * b2 + std::sqrt(std::max(0.0, 1.0 - a * a - b * b)) * to_x;
+        } else {
+          const double z = 1.0 - 2.0 * rng.uniform(), phi = 2.0 * kPi * rng.uniform();
+          const double rxy = std::sqrt(std::max(0.0, 1.0 - z * z));
+          nl = {rxy * std::cos(phi), rxy * std::sin(phi), z};
+        }
+        target = l.position + l.radius * nl;
+        const double pdf =
+            0.5 * std::max(0.0, glm::dot(nl, to_x)) / (kPi * r2) + 0.5 / (4.0 * kPi * r2);
+        area = 1.0 / pdf;
+      } else if (l.kind == Light::Kind::kQuad) {
+        target = l.position + rng.uniform() * l.e1 + rng.uniform() * l.e2;
+        const glm::dvec3 cr = glm::cross(l.e1, l.e2);
+        area = glm::length(cr);
+        nl = cr / area;
+      }
       SearchOptions so;
       so.solve = options_.solve;
       // Up to `events` events, keeping the chains of exactly that many: a chain of fewer is
@@ -434,7 +464,7 @@ glm::dvec3 Integrator::caustic_irradiance_connect(const glm::dvec3& x, const glm
                        ? options_.connect_seeds
                        : std::min(options_.connect_seeds, options_.warm_random_seeds);
         so.rng_seed = rng.next_u64();
-        const SearchResult r = find_connections(tracer_, x, centre, so, warm_seeds);
+        const SearchResult r = find_connections(tracer_, x, target, so, warm_seeds);
         stats.caustic_solves += std::uint64_t(r.stats.seeds);
         if (options_.reuse_solutions) warm_seeds.clear();
         for (const Solution& sol : r.solutions) {
@@ -445,11 +475,11 @@ glm::dvec3 Integrator::caustic_irradiance_connect(const glm::dvec3& x, const glm
         for (int t = 0; t < options_.connect_seeds; ++t) {
           const std::optional<glm::dvec3> seed = sample_seed(*world_, x, casters_, rng);
           if (!seed) continue;
-          Connection c = solve_connection(tracer_, x, centre, *seed, so.solve, ws);
+          Connection c = solve_connection(tracer_, x, target, *seed, so.solve, ws);
           ++stats.caustic_solves;
           if (!exact(c)) continue;
           const InverseProbability ip =
-              estimate_inverse_probability(tracer_, x, centre, c, so, rng, options_.max_trials);
+              estimate_inverse_probability(tracer_, x, target, c, so, rng, options_.max_trials);
           stats.caustic_solves += std::uint64_t(ip.trials);
           stats.caustic_capped += ip.capped ? 1 : 0;
           found.push_back({std::move(c), double(ip.trials) / options_.connect_seeds});
@@ -457,42 +487,12 @@ glm::dvec3 Integrator::caustic_irradiance_connect(const glm::dvec3& x, const glm
       }
       ++stats.caustic_searches;
       for (const Found& f : found) {
-        const Connection& chain = f.connection;
-        // Stage 2 (area lights): a random point s of the light, solved from the chain's
-        // direction, weighted by the light's area element towards the chain per unit pdf.
-        //   sphere: s uniform in the projected disk seen along the chain's final direction f
-        //           (pdf cos(n_s, -f) / (pi R^2) per area): weight pi R^2 cos_l / cos(n_s, -f);
-        //   quad:   s uniform on the quad: weight area cos_l.
-        Connection staged;
-        const Connection* c = &chain;
-        double weight = f.weight;  // point light: intensity = emission
+        const Connection* c = &f.connection;
+        double weight = f.weight * area;  // point light: intensity = emission
         if (l.kind != Light::Kind::kPoint) {
-          glm::dvec3 s, nl;
-          double pdf_cos = 1.0;  // the cosine in the sampling pdf (sphere)
-          if (l.kind == Light::Kind::kSphere) {
-            const glm::dvec3 fd = chain.final_dir;
-            glm::dvec3 b1, b2;
-            orthonormal_basis(fd, b1, b2);
-            const double rad = std::sqrt(rng.uniform()), phi = 2.0 * kPi * rng.uniform();
-            const double a = rad * std::cos(phi), b = rad * std::sin(phi);
-            pdf_cos = std::sqrt(std::max(0.0, 1.0 - a * a - b * b));
-            nl = a * b1 + b * b2 - pdf_cos * fd;
-            s = l.position + l.radius * nl;
-            weight *= kPi * l.radius * l.radius;
-          } else {
-            s = l.position + rng.uniform() * l.e1 + rng.uniform() * l.e2;
-            const glm::dvec3 cr = glm::cross(l.e1, l.e2);
-            const double area = glm::length(cr);
-            weight *= area;
-            nl = cr / area;
-          }
-          staged = solve_connection(tracer_, x, s, chain.direction, so.solve, ws);
-          ++stats.caustic_solves;
-          if (!staged.converged() || !same_path(staged, chain)) continue;
-          c = &staged;
           const double cos_l = -glm::dot(c->final_dir, nl);
-          if (!(cos_l > 0.0) || !(pdf_cos > 1e-6)) continue;
-          weight *= cos_l / pdf_cos;
+          if (!(cos_l > 0.0)) continue;  // arrives at the light's back
+          weight *= cos_l;
         }
         const double cos0 = glm::dot(c->direction, n);
         const double det = std::abs(c->jacobian_det);
