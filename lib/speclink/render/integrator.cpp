@@ -408,15 +408,17 @@ glm::dvec3 Integrator::caustic_irradiance_connect(const glm::dvec3& x, const glm
       // cos_l / pdf for the chains that arrive at its front (so a chain that reaches only part
       // of the light is found where it exists; aiming at the centre first missed it). Sphere:
       // one-sample mixture of the projected disk facing x (pdf cos(n_s, x - c) / (pi R^2) on
-      // that half) and the whole sphere (1 / (4 pi R^2): chains that arrive from behind).
+      // that half; most chains arrive from there) and, for a tenth of the samples, the whole
+      // sphere (1 / (4 pi R^2): chains that arrive from behind).
       // Quad: uniform. The previous pixel's solutions, found for another point of the light,
       // are still good seeds.
+      constexpr double kDiskShare = 0.9;
       glm::dvec3 target = l.position, nl(0.0);
       double area = 1.0;  // 1 / pdf
       if (l.kind == Light::Kind::kSphere) {
         const double r2 = l.radius * l.radius;
         const glm::dvec3 to_x = glm::normalize(x - l.position);
-        if (rng.uniform() < 0.5) {
+        if (rng.uniform() < kDiskShare) {
           glm::dvec3 b1, b2;
           orthonormal_basis(to_x, b1, b2);
           const double rad = std::sqrt(rng.uniform()), phi = 2.0 * kPi * rng.uniform();
@@ -428,8 +430,8 @@ glm::dvec3 Integrator::caustic_irradiance_connect(const glm::dvec3& x, const glm
           nl = {rxy * std::cos(phi), rxy * std::sin(phi), z};
         }
         target = l.position + l.radius * nl;
-        const double pdf =
-            0.5 * std::max(0.0, glm::dot(nl, to_x)) / (kPi * r2) + 0.5 / (4.0 * kPi * r2);
+        const double pdf = kDiskShare * std::max(0.0, glm::dot(nl, to_x)) / (kPi * r2) +
+                           (1.0 - kDiskShare) / (4.0 * kPi * r2);
         area = 1.0 / pdf;
       } else if (l.kind == Light::Kind::kQuad) {
         target = l.position + rng.uniform() * l.e1 + rng.uniform() * l.e2;
