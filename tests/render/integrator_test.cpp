@@ -85,6 +85,13 @@ TEST(Integrator, PointLightAndItsMirrorImageMatchTheClosedForms) {
   EXPECT_EQ(below, glm::dvec3(0.0));
 }
 
+// A diffuse floor (z = 0, 10 x 10, albedo 0.5) and a grey mirror material (0.9), returned.
+std::uint32_t add_floor_and_mirror_material(World& w) {
+  const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.5), 1.0, "floor"});
+  w.add(AnalyticShape::quad({-5, -5, 0}, {10, 0, 0}, {0, 10, 0}), floor, "floor");
+  return w.add_material({Material::Kind::kMirror, glm::dvec3(0.9), 1.0, "mirror"});
+}
+
 // Two facing mirrors x = +1 and x = -1 with a point light between them: a floor point sees the
 // light through four chains of at most two reflections, each the light's image point
 // (reflections across x = a: x -> 2a - x). The one-reflection chains pass the light and hit the
@@ -92,9 +99,7 @@ TEST(Integrator, PointLightAndItsMirrorImageMatchTheClosedForms) {
 // events than max_events.
 TEST(Integrator, ChainsThatReachTheLightBeforeMaxEventsAreFound) {
   World w;
-  const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.5), 1.0, "floor"});
-  const auto mirror = w.add_material({Material::Kind::kMirror, glm::dvec3(0.9), 1.0, "mirror"});
-  w.add(AnalyticShape::quad({-5, -5, 0}, {10, 0, 0}, {0, 10, 0}), floor, "floor");
+  const auto mirror = add_floor_and_mirror_material(w);
   w.add(AnalyticShape::quad({1, -5, 0}, {0, 0, 3}, {0, 10, 0}), mirror, "a");
   w.add(AnalyticShape::quad({-1, -5, 0}, {0, 0, 3}, {0, 10, 0}), mirror, "b");
   const glm::dvec3 light(0.3, 0.0, 1.0);
@@ -153,9 +158,7 @@ Mean estimate(int n, F&& sample) {
 // aim at sampled light points, so they must find that part.
 TEST(Integrator, AChainThatReachesOnlyPartOfAnAreaLightCounts) {
   World w;
-  const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.5), 1.0, "floor"});
-  const auto mirror = w.add_material({Material::Kind::kMirror, glm::dvec3(0.9), 1.0, "mirror"});
-  w.add(AnalyticShape::quad({-5, -5, 0}, {10, 0, 0}, {0, 10, 0}), floor, "floor");
+  const auto mirror = add_floor_and_mirror_material(w);
   w.add(AnalyticShape::quad({2, -0.5, 0}, {0, 0, 2}, {0, 1, 0}), mirror, "mirror");
   Light l;
   l.kind = Light::Kind::kQuad;

@@ -38,6 +38,17 @@ std::uint32_t fresnel_mask(const Connection& c) {
   return mask;
 }
 
+bool has_kind(const Connection& c, std::size_t events, std::uint32_t fresnel) {
+  return c.vertices.size() == events && fresnel_mask(c) == fresnel;
+}
+
+bool any_dielectric(const World& world, std::span<const std::uint32_t> objects) {
+  for (const std::uint32_t id : objects)
+    if (world.material(world.object(id).material_id).kind == Material::Kind::kDielectric)
+      return true;
+  return false;
+}
+
 bool same_path(const Connection& a, const Connection& b) {
   if (a.vertices.size() != b.vertices.size()) return false;
   for (std::size_t i = 0; i < a.vertices.size(); ++i)
@@ -65,7 +76,8 @@ SearchResult find_connections(const SpecularTracer& tracer, const glm::dvec3& x0
   Rng rng(options.rng_seed);
   SolveWorkspace ws;
   SolveOptions solve = options.solve;
-  // The event count a converged chain must have (0: any).
+  // The event count a converged chain must have, with solve.trace.fresnel as its Fresnel
+  // reflections (0: any count and any reflections, kUpTo).
   std::size_t exact = 0;
   const auto run = [&](const glm::dvec3& seed) {
     Connection c = solve_connection(tracer, x0, target, seed, solve, ws);
@@ -74,9 +86,7 @@ SearchResult find_connections(const SpecularTracer& tracer, const glm::dvec3& x0
     result.stats.iterations += c.iterations;
     result.stats.evaluations += c.evaluations;
     result.stats.ray_casts += c.ray_casts;
-    if (!c.converged() || (exact != 0 && c.vertices.size() != exact) ||
-        (options.events != SearchOptions::Events::kUpTo && fresnel_mask(c) != solve.trace.fresnel))
-      return;
+    if (!c.converged() || (exact != 0 && !has_kind(c, exact, solve.trace.fresnel))) return;
     ++result.stats.converged;
     for (Solution& s : result.solutions) {
       if (same_solution(s.connection, c, options.distinct_angle)) {
@@ -98,11 +108,8 @@ SearchResult find_connections(const SpecularTracer& tracer, const glm::dvec3& x0
     }
   };
   const int max_events = options.solve.trace.max_events;
-  bool fresnel = false;  // kEach: Fresnel subsets are searched only if a caster is glass
-  if (options.fresnel)
-    for (const std::uint32_t id : casters)
-      fresnel = fresnel || tracer.world().material(tracer.world().object(id).material_id).kind ==
-                               Material::Kind::kDielectric;
+  // kEach: Fresnel subsets are searched only if a caster is glass.
+  const bool fresnel = options.fresnel && any_dielectric(tracer.world(), casters);
   switch (options.events) {
     case SearchOptions::Events::kEach:
       for (int k = std::max(options.solve.trace.min_events, 1); k <= max_events; ++k) {

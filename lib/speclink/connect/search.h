@@ -73,6 +73,10 @@ std::optional<glm::dvec3> sample_seed(const World& world, const glm::dvec3& x0,
 
 // The events of c that are Fresnel reflections, as a TraceOptions::fresnel mask.
 std::uint32_t fresnel_mask(const Connection& c);
+// Whether c has exactly `events` events, of which exactly the `fresnel` mask reflect off glass.
+bool has_kind(const Connection& c, std::size_t events, std::uint32_t fresnel);
+// Whether any of the objects is a dielectric (so Fresnel reflections can occur).
+bool any_dielectric(const World& world, std::span<const std::uint32_t> objects);
 // Whether two connections have the same path signature: objects and events, vertex by vertex.
 bool same_path(const Connection& a, const Connection& b);
 // Whether two converged connections are the same solution: the same path and directions within

@@ -30,6 +30,13 @@ glm::dvec3 cosine_direction(const glm::dvec3& n, Rng& rng) {
                         std::sqrt(std::max(0.0, 1.0 - u1)) * n);
 }
 
+// A direction uniform on the unit sphere.
+glm::dvec3 uniform_sphere(Rng& rng) {
+  const double z = 1.0 - 2.0 * rng.uniform(), phi = 2.0 * kPi * rng.uniform();
+  const double rxy = std::sqrt(std::max(0.0, 1.0 - z * z));
+  return {rxy * std::cos(phi), rxy * std::sin(phi), z};
+}
+
 glm::dvec3 reflect(const glm::dvec3& v, const glm::dvec3& n) {
   return v - 2.0 * glm::dot(v, n) * n;
 }
@@ -119,11 +126,7 @@ std::uint64_t Integrator::cell_key(const glm::dvec3& x) const {
 
 void Integrator::build_kinds() {
   const std::vector<Light>& lights = world_->lights();
-  fresnel_ = false;
-  if (options_.glass_reflection)
-    for (const std::uint32_t id : casters_)
-      fresnel_ = fresnel_ || world_->material(world_->object(id).material_id).kind ==
-                                 Material::Kind::kDielectric;
+  fresnel_ = options_.glass_reflection && any_dielectric(*world_, casters_);
   kinds_.assign(lights.size(), {});
   if (options_.caustics != CausticMethod::kConnect || casters_.empty()) return;
   if (options_.guide_photons > 0) {
@@ -162,9 +165,7 @@ void Integrator::build_guide() {
       for (std::size_t i = begin; i < end; ++i) {
         glm::dvec3 p = l.position, nl(0.0);
         if (l.kind == Light::Kind::kSphere) {
-          const double z = 1.0 - 2.0 * rng.uniform(), phi = 2.0 * kPi * rng.uniform();
-          const double rxy = std::sqrt(std::max(0.0, 1.0 - z * z));
-          nl = {rxy * std::cos(phi), rxy * std::sin(phi), z};
+          nl = uniform_sphere(rng);
           p += l.radius * nl;
         } else if (l.kind == Light::Kind::kQuad) {
           p += rng.uniform() * l.e1 + rng.uniform() * l.e2;
@@ -253,13 +254,6 @@ std::size_t Integrator::guide_cells() const {
 
 bool Integrator::kind_allows(const ChainKind& kind, const glm::dvec3& x) const {
   return !guided_ || std::binary_search(kind.cells.begin(), kind.cells.end(), cell_key(x));
-}
-
-bool Integrator::guide_allows(std::size_t light, const glm::dvec3& x) const {
-  if (!guided_) return true;
-  for (const ChainKind& kind : kinds_.at(light))
-    if (kind_allows(kind, x)) return true;
-  return false;
 }
 
 bool Integrator::visible(const glm::dvec3& from, const glm::dvec3& to) const {
@@ -418,17 +412,8 @@ glm::dvec3 Integrator::caustic_irradiance_connect(const glm::dvec3& x, const glm
       if (l.kind == Light::Kind::kSphere) {
         const double r2 = l.radius * l.radius;
         const glm::dvec3 to_x = glm::normalize(x - l.position);
-        if (rng.uniform() < kDiskShare) {
-          glm::dvec3 b1, b2;
-          orthonormal_basis(to_x, b1, b2);
-          const double rad = std::sqrt(rng.uniform()), phi = 2.0 * kPi * rng.uniform();
-          const double a = rad * std::cos(phi), b = rad * std::sin(phi);
-          nl = a * b1 + b * b2 + std::sqrt(std::max(0.0, 1.0 - a * a - b * b)) * to_x;
-        } else {
-          const double z = 1.0 - 2.0 * rng.uniform(), phi = 2.0 * kPi * rng.uniform();
-          const double rxy = std::sqrt(std::max(0.0, 1.0 - z * z));
-          nl = {rxy * std::cos(phi), rxy * std::sin(phi), z};
-        }
+        // Uniform on the projected disk = cosine-distributed normal about to_x.
+        nl = rng.uniform() < kDiskShare ? cosine_direction(to_x, rng) : uniform_sphere(rng);
         target = l.position + l.radius * nl;
         const double pdf = kDiskShare * std::max(0.0, glm::dot(nl, to_x)) / (kPi * r2) +
                            (1.0 - kDiskShare) / (4.0 * kPi * r2);
@@ -449,10 +434,6 @@ glm::dvec3 Integrator::caustic_irradiance_connect(const glm::dvec3& x, const glm
       so.solve.trace.fresnel = kind.fresnel;
       so.events = SearchOptions::Events::kExact;
       so.casters = casters_;
-      const auto exact = [&kind](const Connection& c) {
-        return c.converged() && c.vertices.size() == std::size_t(kind.events) &&
-               fresnel_mask(c) == kind.fresnel;
-      };
       // The chains found, each with its weight: 1 for the biased M-seed estimate (each distinct
       // solution once); for the unbiased one, 1 / p(solution) by Bernoulli trials over the
       // number of random seeds.
@@ -479,7 +460,7 @@ glm::dvec3 Integrator::caustic_irradiance_connect(const glm::dvec3& x, const glm
           if (!seed) continue;
           Connection c = solve_connection(tracer_, x, target, *seed, so.solve, ws);
           ++stats.caustic_solves;
-          if (!exact(c)) continue;
+          if (!c.converged() || !has_kind(c, std::size_t(events), kind.fresnel)) continue;
           const InverseProbability ip =
               estimate_inverse_probability(tracer_, x, target, c, so, rng, options_.max_trials);
           stats.caustic_solves += std::uint64_t(ip.trials);

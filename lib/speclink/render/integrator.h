@@ -127,9 +127,6 @@ class Integrator {
   // the cells marked (after dilation), summed over the lights.
   std::uint64_t guide_landed() const { return guide_landed_; }
   std::size_t guide_cells() const;
-  // Whether light `light` may reach x through the casters by some chain (always true without a
-  // guide).
-  bool guide_allows(std::size_t light, const glm::dvec3& x) const;
   // The chain kinds searched per light: (events, Fresnel mask) pairs whose photons landed
   // somewhere (with a guide), else every one.
   std::size_t chain_kinds() const { return chain_kinds_; }
