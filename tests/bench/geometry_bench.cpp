@@ -18,6 +18,8 @@
 //                                     tbb parallel_for over blocks of 256 rays of the batch
 //                                     (both backends the same way); real time per ray
 //   BM_Packets/<cloud>/<backend>/<width>  the same rays through Scene::intersect(span, span, w)
+//   BM_SmoothSurface/<cloud>          counter on_surface_fraction: smooth hits on f = 0, not
+//                                     fallen back to their disk (first 20,000 hits)
 //   BM_Watertight/<cloud>/<backend>   10^6 rays from inside towards random directions; counter
 //                                     leak_fraction. Sphere: from random points within radius
 //                                     0.9. Bunny: from 1000 points inside the zipper
@@ -41,6 +43,7 @@
 #include <benchmark/benchmark.h>
 #include <glm/geometric.hpp>
 
+#include "speclink/cloud/kd_tree.h"
 #include "speclink/cloud/normals.h"
 #include "speclink/cloud/orientation.h"
 #include "speclink/cloud/surface_samples.h"
@@ -85,7 +88,8 @@ struct Bench {
   double bytes_per_splat[2] = {0, 0};
   std::size_t splats = 0;
   std::vector<Ray> outside, inside;
-  std::vector<std::uint8_t> inside_bottom;  // bunny: the ray leaves the zipper mesh at the bottom
+  std::vector<std::uint8_t> inside_bottom;   // bunny: the ray leaves the zipper mesh at the bottom
+  std::unique_ptr<SplatCloud> smooth_cloud;  // a copy of scene[2]'s, for BM_SmoothSurface
 
   // Builds both scenes from `cloud_of` (a callable returning the SplatCloud, timed).
   template <class Make>
@@ -110,6 +114,7 @@ struct Bench {
     scene[1]->commit();
     build_s[1] = seconds_since(t2);
     bytes_per_splat[1] = double(scene[1]->embree_memory_bytes()) / double(splats);
+    smooth_cloud = std::make_unique<SplatCloud>(smooth);
     scene[2] = std::make_unique<Scene>();
     scene[2]->add(std::move(smooth));
     scene[2]->commit();
@@ -283,6 +288,43 @@ BENCHMARK(BM_ClosestHit)
     ->ArgsProduct({{0, 1}, {0, 1, 2}, {1, 2}})
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
+
+// The share of smooth-surface hits that lie on the surface (|f| <= 1e-9 x the median radius,
+// f evaluated over every splat within the largest radius) rather than on the disk they fell
+// back to (SplatCloud::surface_hit), over the first 20,000 outside rays that hit.
+void BM_SmoothSurface(benchmark::State& bm) {
+  Bench& s = bench(int(bm.range(0)));
+  const SplatCloud& cloud = *s.smooth_cloud;
+  std::vector<glm::dvec3> centres(cloud.size());
+  std::vector<float> radii(cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    centres[i] = cloud.splat(i).centre;
+    radii[i] = cloud.splat(i).radius;
+  }
+  const float max_r = *std::max_element(radii.begin(), radii.end());
+  std::nth_element(radii.begin(), radii.begin() + std::ptrdiff_t(radii.size() / 2), radii.end());
+  const double tol = 1e-9 * double(radii[radii.size() / 2]);
+  const KdTree tree(centres);
+  std::size_t hits = 0, on = 0;
+  for (auto _ : bm) {
+    std::vector<Neighbour> found;
+    std::vector<std::uint32_t> candidates;
+    for (std::size_t i = 0; i < s.outside.size() && hits < 20000; ++i) {
+      const std::optional<HitRecord> h = s.scene[2]->intersect(s.outside[i]);
+      if (!h) continue;
+      ++hits;
+      tree.radius(h->p, double(max_r), found);
+      candidates.clear();
+      for (const Neighbour& nb : found) candidates.push_back(nb.index);
+      const std::optional<double> f = cloud.implicit(h->p, candidates);
+      on += f && std::abs(*f) <= tol;
+    }
+  }
+  bm.counters["on_surface_fraction"] = double(on) / double(hits);
+  bm.counters["hits"] = double(hits);
+  bm.SetLabel(label(int(bm.range(0)), 2));
+}
+BENCHMARK(BM_SmoothSurface)->DenseRange(0, 1)->Iterations(1)->Unit(benchmark::kMillisecond);
 
 void BM_Packets(benchmark::State& bm) {
   Bench& s = bench(int(bm.range(0)));

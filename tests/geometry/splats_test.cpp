@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <numbers>
 #include <optional>
 #include <stdexcept>
 #include <vector>
@@ -291,6 +292,64 @@ TEST(SplatSingle, PrimIdIsTheInputIndex) {
     ASSERT_TRUE(hit);
     EXPECT_LT(glm::length(c[hit->prim_id] - c[k]), 0.5);
   }
+}
+
+// Two scans of a plane, registered 0.7 spacings apart (what merged range scans look like): the
+// blended surface lies midway, half a layer gap below the top disks. Oblique rays cross it 2-4
+// radii from their disk hit, outside the hit splat's ball: the Newton iteration has to move on
+// to the splats whose balls it reaches, and still end on f = 0 and not on the disk.
+TEST(SplatSmooth, ObliqueRaysFollowTheSurfaceAcrossSplats) {
+  Rng rng(41);
+  const double h = 0.02, gap = 0.7 * h;
+  std::vector<glm::dvec3> c, n;
+  for (int layer = 0; layer < 2; ++layer)
+    for (int ix = -60; ix <= 60; ++ix)
+      for (int iy = -60; iy <= 60; ++iy) {
+        const double shift = layer * 0.5 * h;
+        c.push_back({ix * h + shift + rng.uniform(-0.1, 0.1) * h,
+                     iy * h + shift + rng.uniform(-0.1, 0.1) * h, layer ? -gap / 2 : gap / 2});
+        n.push_back({0, 0, 1});
+      }
+  SplatCloud cloud = SplatCloud::build(c, n, {});
+  const double r = cloud.splat(0).radius;
+  ASSERT_LT(gap, 0.6 * r);  // the layers overlap: one blended sheet
+  Scene scene;
+  scene.add(cloud);
+  scene.commit();
+  int smooth = 0, near_mid = 0;
+  const int rays = 2000;
+  for (int k = 0; k < rays; ++k) {
+    const double cos_t = rng.uniform(0.15, 0.3), phi = rng.uniform(0.0, 2.0 * std::numbers::pi);
+    const double sin_t = std::sqrt(1.0 - cos_t * cos_t);
+    const glm::dvec3 d(sin_t * std::cos(phi), sin_t * std::sin(phi), -cos_t);
+    const glm::dvec3 target(rng.uniform(-0.6, 0.6), rng.uniform(-0.6, 0.6), 0.0);
+    const std::optional<HitRecord> hit = scene.intersect({target - 0.1 / cos_t * d, d});
+    ASSERT_TRUE(hit) << k;
+    const std::optional<double> f = cloud.implicit_brute_force(hit->p);
+    ASSERT_TRUE(f) << k;
+    // On the blended surface (to the solver's tolerance, 1e-13 r), not on the top disk
+    // (f = +gap / 2 there).
+    smooth += std::abs(*f) <= 1e-12 * r;
+    near_mid += std::abs(hit->p.z) < 0.25 * gap;
+    EXPECT_GT(glm::dot(hit->ng, glm::dvec3(0, 0, 1)), 0.9) << k;
+  }
+  std::printf("on the blended surface: %d of %d oblique rays\n", smooth, rays);
+  EXPECT_GE(smooth, rays * 99 / 100);
+  EXPECT_GE(near_mid, rays * 99 / 100);
+}
+
+TEST(SplatSmooth, ImplicitFunctionIsTheWeightedDistance) {
+  // Two parallel unit disks at z = +-0.1: f = (w1 (z - 0.1) + w2 (z + 0.1)) / (w1 + w2) with
+  // w_j = (1 - rho^2 - (z - z_j)^2)^2, zero on the midplane; outside both balls no surface.
+  const std::vector<glm::dvec3> c{{0, 0, 0.1}, {0, 0, -0.1}}, n{{0, 0, 1}, {0, 0, 1}};
+  const std::vector<double> r{1.0, 1.0};
+  const SplatCloud s = SplatCloud::build_with_radii(c, n, {}, r);
+  EXPECT_NEAR(*s.implicit_brute_force({-0.5, 0.1, 0.0}), 0.0, 1e-16);
+  const double rho2 = 0.13, z = 0.05;
+  const double w1 = std::pow(1 - rho2 - 0.05 * 0.05, 2), w2 = std::pow(1 - rho2 - 0.15 * 0.15, 2);
+  EXPECT_NEAR(*s.implicit_brute_force({0.3, 0.2, z}), (w1 * (z - 0.1) + w2 * (z + 0.1)) / (w1 + w2),
+              1e-15);
+  EXPECT_FALSE(s.implicit_brute_force({2.0, 0.0, 0.0}));
 }
 
 TEST(SplatSingle, BuildRejectsBadInput) {

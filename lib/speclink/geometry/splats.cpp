@@ -482,8 +482,32 @@ void SplatCloud::surface_hit(std::size_t i, const Ray& ray, double t, HitRecord&
   glm::dvec3 x = ray.origin + tk * ray.dir;
   bool ok = false;
   glm::dvec3 grad(0.0);
-  for (int it = 0; it < 6; ++it) {
-    blend(i, x, b);
+  // blend(a, x) is exact while x is in splat a's ball; when an iterate leaves it (oblique rays
+  // on misregistered scans meet the blended sheet radii away from the disk), move on to a
+  // splat whose ball holds x.
+  std::size_t a = i;
+  // Newton's method, safeguarded: where f wiggles along an oblique ray (the blend of layers a
+  // fraction of r apart), a Newton step can shoot off or stall. Until a sign change brackets
+  // the root, steps longer than r / 2 become r / 2 towards where the disk's orientation puts
+  // the surface; once bracketed, steps that leave the bracket bisect it.
+  const double max_step = 0.5 * r / dir_len;
+  double sigma = 0.0;  // march direction in t, from the first f
+  double t_prev = 0.0, f_prev = 0.0;
+  bool have_prev = false, bracketed = false;
+  double t_pos = 0.0, t_neg = 0.0;  // bracket: f(t_pos) > 0 > f(t_neg)
+  for (int it = 0; it < kSmoothIterations; ++it) {
+    if (!in_ball(a, x)) {
+      const std::size_t found = find_ball(a, x);
+      if (found == kNone) {
+        // Off the sheet (no ball holds x): back half way to the last iterate.
+        if (!have_prev) break;
+        tk = 0.5 * (tk + t_prev);
+        x = ray.origin + tk * ray.dir;
+        continue;
+      }
+      a = found;
+    }
+    blend(a, x, b);
     if (!(b.w > 0.0)) break;
     const double f = b.wd / b.w;
     grad = (b.grad_wd - f * b.grad_w) / b.w;
@@ -491,12 +515,33 @@ void SplatCloud::surface_hit(std::size_t i, const Ray& ray, double t, HitRecord&
       ok = true;
       break;
     }
+    if (!std::isfinite(f)) break;
+    if (bracketed) {
+      (f > 0.0 ? t_pos : t_neg) = tk;
+    } else if (have_prev && (f > 0.0) != (f_prev > 0.0)) {
+      bracketed = true;
+      t_pos = f > 0.0 ? tk : t_prev;
+      t_neg = f > 0.0 ? t_prev : tk;
+    }
+    if (sigma == 0.0) {
+      const double dn = glm::dot(ray.dir, glm::dvec3(splats_[i].normal));
+      sigma = (f > 0.0) != (dn > 0.0) ? 1.0 : -1.0;  // f falls along the ray where d . n < 0
+    }
+    t_prev = tk;
+    f_prev = f;
+    have_prev = true;
     const double slope = glm::dot(grad, ray.dir);
-    // Nearly tangent rays: the root is ill-conditioned; keep the disk hit.
-    if (!(std::abs(slope) > 1e-3 * glm::length(grad) * dir_len)) break;
-    tk -= f / slope;
+    const bool steep = std::abs(slope) > 1e-3 * glm::length(grad) * dir_len;
+    double next = steep ? tk - f / slope : std::numeric_limits<double>::quiet_NaN();
+    if (bracketed) {
+      if (!(next > std::min(t_pos, t_neg) && next < std::max(t_pos, t_neg)))
+        next = 0.5 * (t_pos + t_neg);
+    } else if (!(std::abs(next - tk) <= max_step)) {
+      next = tk + sigma * max_step;
+    }
+    tk = next;
     x = ray.origin + tk * ray.dir;
-    if (!(glm::length(x - x_disk) <= r)) break;
+    if (!(glm::length(x - x_disk) <= kSmoothReach * r)) break;
   }
   const double glen = glm::length(grad);
   if (!ok || !(glen > 0.0) || !(tk > ray.tnear && tk < ray.tfar)) {
@@ -507,7 +552,61 @@ void SplatCloud::surface_hit(std::size_t i, const Ray& ray, double t, HitRecord&
   }
   const glm::dvec3 ng = grad / glen;
   hit.t = tk;
-  shade_blend(i, x, b, &ng, hit);
+  shade_blend(a, x, b, &ng, hit);
+}
+
+bool SplatCloud::in_ball(std::size_t a, const glm::dvec3& x) const {
+  const Splat& s = splats_[a];
+  const glm::dvec3 e = x - s.centre;
+  return glm::dot(e, e) <= double(s.radius) * double(s.radius);
+}
+
+std::size_t SplatCloud::find_ball(std::size_t a, const glm::dvec3& x) const {
+  // Greedy walk over the overlap lists towards the splat with the smallest |x - p_j| / r_j
+  // (float ranking, double check of the winner); a handful of steps at most in practice.
+  const glm::vec3 xf(x - origin_);
+  auto ratio = [&](std::size_t j) {
+    const HotSplat h = hot(j);
+    const glm::vec3 d = xf - h.centre;
+    return glm::dot(d, d) / (h.radius * h.radius);
+  };
+  float best = ratio(a);
+  for (int step = 0; step < 8; ++step) {
+    std::size_t next = a;
+    for (std::uint32_t j : overlaps(a)) {
+      const float q = ratio(j);
+      if (q < best) {
+        best = q;
+        next = j;
+      }
+    }
+    if (next == a) return kNone;
+    a = next;
+    if (in_ball(a, x)) return a;
+  }
+  return kNone;
+}
+
+std::optional<double> SplatCloud::implicit(const glm::dvec3& x,
+                                           std::span<const std::uint32_t> candidates) const {
+  double w_sum = 0.0, wd = 0.0;
+  for (std::uint32_t j : candidates) {
+    const Splat& s = splats_[j];
+    const glm::dvec3 e = x - s.centre;
+    const double q = 1.0 - glm::dot(e, e) / (double(s.radius) * double(s.radius));
+    if (!(q > 0.0)) continue;
+    const glm::dvec3 n(s.normal);
+    w_sum += q * q;
+    wd += q * q * (glm::dot(n, e) + 0.5 * glm::dot(e, shape_matrix(s.shape) * e));
+  }
+  if (!(w_sum > 0.0)) return std::nullopt;
+  return wd / w_sum;
+}
+
+std::optional<double> SplatCloud::implicit_brute_force(const glm::dvec3& x) const {
+  std::vector<std::uint32_t> all(size());
+  for (std::size_t i = 0; i < all.size(); ++i) all[i] = std::uint32_t(i);
+  return implicit(x, all);
 }
 
 std::optional<HitRecord> SplatCloud::intersect_brute_force(const Ray& ray) const {

@@ -319,13 +319,23 @@ class SplatCloud {
   void shade(std::size_t i, const glm::dvec3& x, HitRecord& hit) const;
   // The hit of `ray` on the cloud's surface (SplatOptions::surface) given its crossing of disk i
   // at t: t, p, ng, ns, dn_dp and prim_id. kDisks: shade(i, o + t d). kSmooth: Newton steps on
-  // f(o + t d) = 0 from t (at most 6; falls back to the disk hit if they leave the disk's
-  // neighbourhood or the ray is tangent to the surface).
+  // f(o + t d) = 0 from t, at most kSmoothIterations, each blending over a splat whose ball holds
+  // the iterate (found along the overlap lists once it leaves splat i's; prim_id is that
+  // splat's). Safeguarded: steps of at most r / 2 until a sign change brackets the root, then
+  // bisection where Newton leaves the bracket; an iterate off the sheet (in no ball) goes back
+  // half way. Falls back to the disk hit if the root is not found within kSmoothReach radii.
   void surface_hit(std::size_t i, const Ray& ray, double t, HitRecord& hit) const;
   SplatOptions::Surface surface() const { return surface_; }
   void set_surface(SplatOptions::Surface s) { surface_ = s; }
   // Nearest valid hit over all splats, shaded (reference for tests; the Scene uses Embree).
   std::optional<HitRecord> intersect_brute_force(const Ray& ray) const;
+  // The smooth surface's implicit function f(x) (SplatOptions::kSmooth) summed over the given
+  // splats (indices as in splat(i); the result is exact if they include every splat whose ball
+  // holds x), or nullopt where none of their balls holds x. For tests and benchmarks.
+  std::optional<double> implicit(const glm::dvec3& x,
+                                 std::span<const std::uint32_t> candidates) const;
+  // The same over every splat.
+  std::optional<double> implicit_brute_force(const glm::dvec3& x) const;
 
  private:
   // Thickness, reach and overlap lists from centres, normals, radii; tree: over the centres,
@@ -347,6 +357,13 @@ class SplatCloud {
     glm::dmat3 jac{0.0};       // d big_n / dx
   };
   void blend(std::size_t i, const glm::dvec3& x, Blend& b) const;
+  // Smooth hits: Newton steps, and how far (in radii of the disk hit) the root may lie from it.
+  static constexpr int kSmoothIterations = 16;
+  static constexpr double kSmoothReach = 6.0;
+  static constexpr std::size_t kNone = std::size_t(-1);
+  bool in_ball(std::size_t a, const glm::dvec3& x) const;  // |x - p_a| <= r_a
+  // A splat whose ball holds x, walking the overlap lists from a; kNone if none is found.
+  std::size_t find_ball(std::size_t a, const glm::dvec3& x) const;
   void shade_blend(std::size_t i, const glm::dvec3& x, const Blend& b, const glm::dvec3* ng,
                    HitRecord& hit) const;
 
