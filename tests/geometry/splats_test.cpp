@@ -57,31 +57,50 @@ Scene* SplatSphere::scene_ = nullptr;
 
 TEST_F(SplatSphere, RadiiOverlapsAndThickness) {
   double r_mean = 0, h_mean = 0;
-  std::size_t overlaps = 0;
   for (std::size_t i = 0; i < splats_->size(); ++i) {
     const SplatCloud::Splat& s = splats_->splat(i);
     r_mean += s.radius;
-    overlaps += splats_->overlaps(i).size();
     EXPECT_GT(s.radius, 0.0f);
     EXPECT_GE(splats_->reach(i), s.radius);
     EXPECT_LT(splats_->thickness(i), 0.03f);  // ~ 2 r_max^2 / R on the unit sphere
     h_mean += splats_->thickness(i);
-    for (std::uint32_t j : splats_->overlaps(i)) {
-      EXPECT_NE(j, i);
-      EXPECT_LT(glm::length(splats_->splat(j).centre - s.centre),
-                double(s.radius) + double(splats_->splat(j).radius));
+  }
+  // Every overlapping pair is in the rows: the cluster of j in the row of i's cluster (brute
+  // force over a sample of splats i), and the rows list each cluster once, sorted.
+  std::size_t row_entries = 0;
+  for (std::size_t c = 0; c < splats_->cluster_count(); ++c) {
+    const SplatCloud::NeighbourRow row = splats_->neighbours(c);
+    row_entries += row.size();
+    EXPECT_TRUE(std::is_sorted(row.begin(), row.end()));
+    EXPECT_EQ(std::adjacent_find(row.begin(), row.end()), row.end());
+    EXPECT_NE(std::find(row.begin(), row.end(), std::uint32_t(c)), row.end());
+  }
+  std::size_t pairs = 0;
+  for (std::size_t i = 0; i < splats_->size(); i += 97) {
+    const SplatCloud::Splat& s = splats_->splat(i);
+    const SplatCloud::NeighbourRow row = splats_->neighbours(i / SplatCloud::kClusterSize);
+    for (std::size_t j = 0; j < splats_->size(); ++j) {
+      const SplatCloud::Splat& o = splats_->splat(j);
+      if (!(glm::length(o.centre - s.centre) < double(s.radius) + double(o.radius))) continue;
+      ++pairs;
+      EXPECT_NE(std::find(row.begin(), row.end(), std::uint32_t(j / SplatCloud::kClusterSize)),
+                row.end())
+          << i << " " << j;
     }
   }
   r_mean /= double(splats_->size());
   h_mean /= double(splats_->size());
   EXPECT_LT(h_mean, 0.3 * r_mean);
-  std::printf("mean radius %.4f, mean thickness %.4f, overlaps per splat %.1f, %.1f bytes/splat\n",
-              r_mean, h_mean, double(overlaps) / double(splats_->size()),
-              double(splats_->memory_bytes()) / double(splats_->size()));
+  std::printf(
+      "mean radius %.4f, mean thickness %.4f, overlapping splats per sampled splat %.1f, "
+      "neighbour clusters per cluster %.1f, %.1f bytes/splat\n",
+      r_mean, h_mean, double(pairs) / double((splats_->size() + 96) / 97),
+      double(row_entries) / double(splats_->cluster_count()),
+      double(splats_->memory_bytes()) / double(splats_->size()));
   // Spacing of 20000 points on the unit sphere ~ sqrt(4 pi / 20000) = 0.025.
   EXPECT_GT(r_mean, 0.03);
   EXPECT_LT(r_mean, 0.08);
-  EXPECT_GT(double(overlaps) / double(splats_->size()), 8.0);
+  EXPECT_GT(double(pairs) / double((splats_->size() + 96) / 97), 8.0);
 }
 
 TEST_F(SplatSphere, ShadingDerivativeMatchesFiniteDifferences) {
@@ -281,7 +300,8 @@ TEST(SplatSingle, PrimIdIsTheInputIndex) {
   for (std::size_t i = 0; i < s.size(); ++i) {
     ASSERT_LT(s.source(i), c.size());
     ++seen[s.source(i)];
-    EXPECT_EQ(s.splat(i).centre, c[s.source(i)]);
+    // Rounded to a float offset from the box centre: within an ulp of 1 (the extent).
+    EXPECT_LT(glm::length(s.splat(i).centre - c[s.source(i)]), 2e-7);
   }
   for (int v : seen) EXPECT_EQ(v, 1);
   Scene scene;
@@ -344,11 +364,12 @@ TEST(SplatSmooth, ImplicitFunctionIsTheWeightedDistance) {
   const std::vector<glm::dvec3> c{{0, 0, 0.1}, {0, 0, -0.1}}, n{{0, 0, 1}, {0, 0, 1}};
   const std::vector<double> r{1.0, 1.0};
   const SplatCloud s = SplatCloud::build_with_radii(c, n, {}, r);
-  EXPECT_NEAR(*s.implicit_brute_force({-0.5, 0.1, 0.0}), 0.0, 1e-16);
+  // (The centres are stored as float offsets: 0.1 to within 1.5e-9.)
+  EXPECT_NEAR(*s.implicit_brute_force({-0.5, 0.1, 0.0}), 0.0, 1e-8);
   const double rho2 = 0.13, z = 0.05;
   const double w1 = std::pow(1 - rho2 - 0.05 * 0.05, 2), w2 = std::pow(1 - rho2 - 0.15 * 0.15, 2);
   EXPECT_NEAR(*s.implicit_brute_force({0.3, 0.2, z}), (w1 * (z - 0.1) + w2 * (z + 0.1)) / (w1 + w2),
-              1e-15);
+              1e-8);
   EXPECT_FALSE(s.implicit_brute_force({2.0, 0.0, 0.0}));
 }
 

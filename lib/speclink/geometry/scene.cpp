@@ -174,10 +174,11 @@ void splat_intersect(const RTCIntersectFunctionNArguments* args) {
     float depth[SplatCloud::kClusterSize];
     unsigned mask = cloud->may_hit_cluster(args->primID, fray, tfar_f, depth);
     if (!mask) continue;
-    // The double records of every candidate at once (independent cache misses).
+    // The exact test reads the cluster's floats and the candidates' sheets (one miss); the
+    // shading of the hit reads its splat record, fetched now, alongside the traversal.
+    __builtin_prefetch(&cloud->sheet(first));
     for (unsigned m = mask; m; m &= m - 1)
       __builtin_prefetch(&cloud->splat(first + unsigned(__builtin_ctz(m))));
-    __builtin_prefetch(&cloud->cluster(args->primID).reach);
     double tfar = current_tfar(lane, tfar_f, RTCHitN_geomID(hit, args->N, i));
     while (mask) {
       // Nearest estimate first (NaN last; ties in index order): a hit there usually lets the
@@ -191,6 +192,7 @@ void splat_intersect(const RTCIntersectFunctionNArguments* args) {
       const std::size_t j = first + k;
       if (const std::optional<double> t = cloud->hit_splat(j, lane.ray, tfar)) {
         accept(ctx, args->rayhit, args->N, i, *t, args->geomID, std::uint32_t(j));
+        __builtin_prefetch(cloud->neighbours_address(args->primID));  // for its shading
         tfar = *t;
         if (mask) mask &= cloud->may_hit_cluster(args->primID, fray, round_up(*t));
       }

@@ -203,6 +203,15 @@ void SplatCloud::sort_spatially() {
   detail::BigVector<Splat> sorted(n);
   for (std::size_t i = 0; i < n; ++i) sorted[i] = splats_[source_[i]];
   splats_ = std::move(sorted);
+  // The frame of the float copies, the bounding-box centre; each centre becomes exactly
+  // origin + its float offset, so that the exact test can rebuild it from the cluster's floats.
+  glm::dvec3 lo(std::numeric_limits<double>::infinity()), hi(-lo);
+  for (const Splat& s : splats_) {
+    lo = glm::min(lo, s.centre);
+    hi = glm::max(hi, s.centre);
+  }
+  origin_ = n ? 0.5 * (lo + hi) : glm::dvec3(0.0);
+  for (Splat& s : splats_) s.centre = origin_ + glm::dvec3(glm::vec3(s.centre - origin_));
 }
 
 void SplatCloud::finish(const KdTree* given_tree) {
@@ -265,22 +274,21 @@ void SplatCloud::finish(const KdTree* given_tree) {
   pairs.clear();
   pairs.shrink_to_fit();
 
-  // The frame of the float copies: the bounding-box centre.
   glm::dvec3 lo(std::numeric_limits<double>::infinity()), hi(-lo);
   for (const Splat& s : splats_) {
     lo = glm::min(lo, s.centre);
     hi = glm::max(hi, s.centre);
   }
-  origin_ = n ? 0.5 * (lo + hi) : glm::dvec3(0.0);
-  const glm::dvec3 half = n ? 0.5 * (hi - lo) : glm::dvec3(0.0);
+  const glm::dvec3 half = n ? glm::max(hi - origin_, origin_ - lo) : glm::dvec3(0.0);
   extent_ = float(std::max({half.x, half.y, half.z}) * (1.0 + 1e-6));
-  clusters_.assign((n + kClusterSize - 1) / kClusterSize, HotCluster{});
+  const std::size_t clusters = (n + kClusterSize - 1) / kClusterSize;
+  clusters_.assign(clusters, HotCluster{});
+  sheets_.assign(n, Sheet{});
   parallel_for(n, kGrain, [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
       const Splat& s = splats_[i];
-      const std::span<std::uint32_t> row(index.data() + row_offset[i],
-                                         std::size_t(row_offset[i + 1] - row_offset[i]));
-      std::sort(row.begin(), row.end());
+      const std::span<const std::uint32_t> row(index.data() + row_offset[i],
+                                               std::size_t(row_offset[i + 1] - row_offset[i]));
       const glm::dvec3 ni(s.normal);
       const double ri = s.radius;
       double h = 0.0, reach = ri;
@@ -305,38 +313,52 @@ void SplatCloud::finish(const KdTree* given_tree) {
       hc.nx[k] = s.normal.x;
       hc.ny[k] = s.normal.y;
       hc.nz[k] = s.normal.z;
-      hc.thickness[k] = float(h * (1.0 + 1e-6));
-      hc.reach[k] = float(reach * (1.0 + 1e-6));
+      sheets_[i] = {float(h * (1.0 + 1e-6)), float(reach * (1.0 + 1e-6))};
     }
   });
+  // Bit-identical to what the exact tests rebuild from the floats (SplatCloud::centre_of).
+  for (std::size_t i = 0; i < n; ++i) splats_[i].centre = centre_of(i);
+  // Cluster rows: the clusters of every splat overlapping one of the cluster's, and itself.
+  std::vector<std::vector<std::uint32_t>> rows(clusters);
+  parallel_for(clusters, 1024, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t c = begin; c < end; ++c) {
+      std::vector<std::uint32_t>& row = rows[c];
+      row.push_back(std::uint32_t(c));
+      for (std::size_t i = c * kClusterSize; i < std::min(n, (c + 1) * kClusterSize); ++i)
+        for (std::uint64_t k = row_offset[i]; k < row_offset[i + 1]; ++k)
+          row.push_back(std::uint32_t(index[k] / kClusterSize));
+      std::sort(row.begin(), row.end());
+      row.erase(std::unique(row.begin(), row.end()), row.end());
+      row.shrink_to_fit();
+    }
+  });
+  index.clear();
+  index.shrink_to_fit();
   // Compressed rows: 16-bit offsets from the first index, or both halves of each index.
   std::uint64_t units = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::uint64_t b = row_offset[i], e = row_offset[i + 1];
-    const bool wide = e > b && index[e - 1] - index[b] > 0xffffu;
-    HotCluster& hc = clusters_[i / kClusterSize];
-    const std::size_t k = i % kClusterSize;
-    const std::uint64_t row = (e - b) * (wide ? 2 : 1);
-    if (units + row > std::numeric_limits<std::uint32_t>::max())
+  for (std::size_t c = 0; c < clusters; ++c) {
+    const std::vector<std::uint32_t>& row = rows[c];
+    const bool wide = row.back() - row.front() > 0xffffu;
+    const std::uint64_t count = row.size() * (wide ? 2 : 1);
+    if (units + count > std::numeric_limits<std::uint32_t>::max())
       throw std::invalid_argument("SplatCloud: too many overlapping pairs");
-    hc.row_begin[k] = std::uint32_t(units);
-    hc.row_units[k] = std::uint32_t(row);
-    hc.row_base[k] = e == b ? 0 : wide ? kWide : index[b];
-    units += row;
+    HotCluster& hc = clusters_[c];
+    hc.row_begin = std::uint32_t(units);
+    hc.row_units = std::uint32_t(count);
+    hc.row_base = wide ? kWide : row.front();
+    units += count;
   }
-  overlap_units_.resize(units);
-  parallel_for(n, kGrain, [&](std::size_t begin, std::size_t end) {
-    for (std::size_t i = begin; i < end; ++i) {
-      const HotCluster& hc = clusters_[i / kClusterSize];
-      const std::size_t c = i % kClusterSize;
-      std::uint16_t* out = overlap_units_.data() + hc.row_begin[c];
-      const std::uint32_t base = hc.row_base[c];
-      for (std::uint64_t k = row_offset[i]; k < row_offset[i + 1]; ++k) {
-        if (base == kWide) {
-          *out++ = std::uint16_t(index[k] & 0xffffu);
-          *out++ = std::uint16_t(index[k] >> 16);
+  row_units_.resize(units);
+  parallel_for(clusters, 1024, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t c = begin; c < end; ++c) {
+      const HotCluster& hc = clusters_[c];
+      std::uint16_t* out = row_units_.data() + hc.row_begin;
+      for (std::uint32_t d : rows[c]) {
+        if (hc.row_base == kWide) {
+          *out++ = std::uint16_t(d & 0xffffu);
+          *out++ = std::uint16_t(d >> 16);
         } else {
-          *out++ = std::uint16_t(index[k] - base);
+          *out++ = std::uint16_t(d - hc.row_base);
         }
       }
     }
@@ -345,7 +367,7 @@ void SplatCloud::finish(const KdTree* given_tree) {
 
 std::size_t SplatCloud::memory_bytes() const {
   return splats_.capacity() * sizeof(Splat) + clusters_.capacity() * sizeof(HotCluster) +
-         overlap_units_.capacity() * sizeof(std::uint16_t) +
+         sheets_.capacity() * sizeof(Sheet) + row_units_.capacity() * sizeof(std::uint16_t) +
          source_.capacity() * sizeof(std::uint32_t);
 }
 
@@ -370,20 +392,30 @@ SplatCloud::FloatRay SplatCloud::float_ray(const Ray& ray) const {
   return r;
 }
 
+unsigned SplatCloud::covers_cluster(std::size_t c, const glm::vec3& x, float margin) const {
+  using V = float __attribute__((vector_size(4 * kClusterSize)));
+  using M = int __attribute__((vector_size(4 * kClusterSize)));
+  const HotCluster& h = clusters_[c];
+  V dx, dy, dz, lim;
+  __builtin_memcpy(&dx, h.cx.data(), sizeof(V));
+  __builtin_memcpy(&dy, h.cy.data(), sizeof(V));
+  __builtin_memcpy(&dz, h.cz.data(), sizeof(V));
+  __builtin_memcpy(&lim, h.radius.data(), sizeof(V));
+  dx = x.x - dx;
+  dy = x.y - dy;
+  dz = x.z - dz;
+  lim += margin;
+  const M in = ((dx * dx + dy * dy) + dz * dz) <= lim * lim * (1.0f + 1e-5f);
+  unsigned mask = 0;
+  for (std::size_t k = 0; k < kClusterSize; ++k) mask |= unsigned(in[k] & 1) << k;
+  return mask & ((1u << cluster_size(c)) - 1u);
+}
+
 void SplatCloud::blend(std::size_t i, const glm::dvec3& x, Blend& b) const {
-  const OverlapRow row = overlaps(i);
-  // Independent cache misses first (the lists of random hits are rarely cached).
-  // The row is sorted: one prefetch per cluster of the centre and radius fields (too many
-  // outstanding prefetches stall).
-  std::size_t last = std::size_t(-1);
-  for (std::uint32_t j : row) {
-    const std::size_t c = j / kClusterSize;
-    if (c == last) continue;
-    last = c;
-    __builtin_prefetch(&clusters_[c].cx);
-    if constexpr (offsetof(HotCluster, radius) + sizeof(HotCluster::radius) > 64)
-      __builtin_prefetch(&clusters_[c].cz);
-  }
+  const NeighbourRow row = neighbours(i / kClusterSize);
+  // Independent cache misses first (the rows of random hits are rarely cached): each row
+  // cluster's first line, its centres and radii.
+  for (std::uint32_t c : row) __builtin_prefetch(&clusters_[c]);
   b = Blend{};
   auto add = [&](const Splat& s) {
     const glm::dvec3 e = x - s.centre;
@@ -404,20 +436,30 @@ void SplatCloud::blend(std::size_t i, const glm::dvec3& x, Blend& b) const {
     b.big_n += w * field;
     b.jac += glm::outerProduct(field, grad_w) + w * shape;
   };
-  add(splats_[i]);
-  // Float pre-filter: skips only splats whose ball certainly misses x (those add nothing), so
-  // the blend is bit-identical to testing every overlap in double.
+  // Float pre-filter, four splats at a time: skips only splats whose ball certainly misses x
+  // (those add nothing), so the blend equals testing every splat of the row in double. First
+  // every cluster's mask, prefetching the records of the splats that pass (independent misses),
+  // then the sums.
   const glm::dvec3 xo = x - origin_;
   const glm::vec3 xf(xo);
   const float margin =
       float(4e-6 * (double(extent_) + std::max({std::abs(xo.x), std::abs(xo.y), std::abs(xo.z)})));
-  for (std::uint32_t j : row) {
-    const HotSplat h = hot(j);
-    const glm::vec3 d = xf - h.centre;
-    const float lim = h.radius + margin;
-    if (glm::dot(d, d) > lim * lim * (1.0f + 1e-5f)) continue;
-    add(splats_[j]);
+  constexpr std::size_t kBatch = 64;
+  std::uint32_t pass[kBatch];
+  std::size_t count = 0;
+  auto flush = [&] {
+    for (std::size_t k = 0; k < count; ++k) add(splats_[pass[k]]);
+    count = 0;
+  };
+  for (std::uint32_t c : row) {
+    for (unsigned m = covers_cluster(c, xf, margin); m; m &= m - 1) {
+      const std::uint32_t j = c * std::uint32_t(kClusterSize) + unsigned(__builtin_ctz(m));
+      __builtin_prefetch(&splats_[j]);
+      pass[count++] = j;
+    }
+    if (count > kBatch - kClusterSize) flush();
   }
+  flush();
 }
 
 void SplatCloud::shade_blend(std::size_t i, const glm::dvec3& x, const Blend& b,
@@ -562,7 +604,7 @@ bool SplatCloud::in_ball(std::size_t a, const glm::dvec3& x) const {
 }
 
 std::size_t SplatCloud::find_ball(std::size_t a, const glm::dvec3& x) const {
-  // Greedy walk over the overlap lists towards the splat with the smallest |x - p_j| / r_j
+  // Greedy walk over the neighbour rows towards the splat with the smallest |x - p_j| / r_j
   // (float ranking, double check of the winner); a handful of steps at most in practice.
   const glm::vec3 xf(x - origin_);
   auto ratio = [&](std::size_t j) {
@@ -573,13 +615,14 @@ std::size_t SplatCloud::find_ball(std::size_t a, const glm::dvec3& x) const {
   float best = ratio(a);
   for (int step = 0; step < 8; ++step) {
     std::size_t next = a;
-    for (std::uint32_t j : overlaps(a)) {
-      const float q = ratio(j);
-      if (q < best) {
-        best = q;
-        next = j;
+    for (std::uint32_t c : neighbours(a / kClusterSize))
+      for (std::size_t j = c * kClusterSize; j < c * kClusterSize + cluster_size(c); ++j) {
+        const float q = ratio(j);
+        if (q < best) {
+          best = q;
+          next = j;
+        }
       }
-    }
     if (next == a) return kNone;
     a = next;
     if (in_ball(a, x)) return a;

@@ -14,8 +14,9 @@
 // rim), ns = N / |N|, and dn_dp its exact derivative (weights and normalization differentiated)
 // restricted to the plane of splat i (hit_record.h). The blend depends on x only, not on which
 // splat was hit, so it is continuous across splat boundaries up to the small jump of the hit
-// point between overlapping planes. The candidates are the precomputed overlap lists
-// (|p_i - p_j| < r_i + r_j), which contain every splat that can cover a point of disk i.
+// point between overlapping planes. The candidates are the splats of the hit splat's cluster's
+// precomputed neighbour clusters (those holding a splat j with |p_i - p_j| < r_i + r_j for
+// some i of the cluster), which contain every splat that can cover a point of disk i.
 //
 // Self-intersection: the splats that overlap form a sheet of thickness h_i about plane i (the
 // largest distance of an overlapping disk from it). A hit on splat j is ignored when the ray
@@ -84,7 +85,8 @@ using BigVector = std::vector<T, BigAllocator<T>>;
 
 class SplatCloud {
  public:
-  // What shading needs of a splat, one cache line.
+  // What shading needs of a splat, one cache line. The centre is the input point rounded to
+  // origin() + a float offset (a relative change of at most 6e-8 of the cloud's extent).
   struct alignas(64) Splat {
     glm::dvec3 centre{0.0};
     glm::vec3 normal{0.0f, 0.0f, 1.0f};  // unit
@@ -133,39 +135,46 @@ class SplatCloud {
   HotSplat hot(std::size_t i) const {
     const HotCluster& c = clusters_[i / kClusterSize];
     const std::size_t k = i % kClusterSize;
-    return {{c.cx[k], c.cy[k], c.cz[k]}, c.radius[k], {c.nx[k], c.ny[k], c.nz[k]}, c.thickness[k]};
+    return {{c.cx[k], c.cy[k], c.cz[k]},
+            c.radius[k],
+            {c.nx[k], c.ny[k], c.nz[k]},
+            sheets_[i].thickness};
   }
-  // h_i: the largest distance of an overlapping disk from plane i.
-  float thickness(std::size_t i) const {
-    return clusters_[i / kClusterSize].thickness[i % kClusterSize];
-  }
+  // The self-intersection sheet of splat i (see above), read only by the exact test.
+  struct Sheet {
+    float thickness = 0.0f;  // h_i: the largest distance of an overlapping disk from plane i
+    float reach = 0.0f;      // farthest point of any disk overlapping splat i, from its centre
+  };
+  const Sheet& sheet(std::size_t i) const { return sheets_[i]; }
+  float thickness(std::size_t i) const { return sheets_[i].thickness; }
   // Farthest point of any disk overlapping splat i, from its centre.
-  float reach(std::size_t i) const { return clusters_[i / kClusterSize].reach[i % kClusterSize]; }
+  float reach(std::size_t i) const { return sheets_[i].reach; }
 
   // Clusters: splats kClusterSize c ... kClusterSize c + cluster_size(c) - 1 (the leaves of a
-  // median-split k-d tree, so spatially tight) with their hot float data (SoA, the pre-test's
-  // fields in the first two cache lines) and sheet data stored together; one Embree primitive
-  // each in a Scene, pre-tested in SIMD.
+  // median-split k-d tree, so spatially tight) with their hot float data (SoA: what the
+  // pre-test reads, in two cache lines of one 128-byte pair) and the cluster's neighbour row;
+  // one Embree primitive each in a Scene, pre-tested in SIMD.
   static constexpr std::size_t kClusterSize = 4;
-  struct alignas(64) HotCluster {
-    std::array<float, kClusterSize> cx, cy, cz, radius, nx, ny, nz, thickness, reach;
-    // Each splat's overlap row (see overlaps()): first unit, number of units, first index or
-    // kWide. In the line `reach` shares, which the intersection has just read for the hit
-    // splat, so shading finds its row without another miss.
-    std::array<std::uint32_t, kClusterSize> row_begin, row_units, row_base;
+  struct alignas(128) HotCluster {
+    std::array<float, kClusterSize> cx, cy, cz, radius, nx, ny, nz;
+    // The cluster's neighbour row (see neighbours()): first unit, number of units, first index
+    // or kWide. In the line of the normals, which the pre-test has just read, so shading finds
+    // its row without another miss.
+    std::uint32_t row_begin = 0, row_units = 0, row_base = 0;
   };
-  static_assert(sizeof(HotCluster) == 192 && offsetof(HotCluster, reach) / 64 == 2 &&
-                    offsetof(HotCluster, row_base) / 64 == 2,
-                "the row fields share the cache line of reach");
+  static_assert(sizeof(HotCluster) == 128 && offsetof(HotCluster, row_base) < 128,
+                "a cluster is one 128-byte pair of cache lines");
   std::size_t cluster_count() const { return clusters_.size(); }
   std::size_t cluster_size(std::size_t c) const {
     return std::min(kClusterSize, size() - c * kClusterSize);
   }
   const HotCluster& cluster(std::size_t c) const { return clusters_[c]; }
-  // Splat i's overlap list, sorted: a range of std::uint32_t, stored as 16-bit offsets from the
+  // Cluster c's neighbour row, sorted: every cluster (c itself included) holding a splat that
+  // overlaps one of c's (|p_i - p_j| < r_i + r_j), so every splat whose ball can contain a
+  // point of one of c's disks. A range of std::uint32_t, stored as 16-bit offsets from the
   // row's first index (the spatial order keeps neighbours close) or, for the few rows spanning
   // more, as pairs of 16-bit halves.
-  class OverlapRow {
+  class NeighbourRow {
    public:
     class iterator {
      public:
@@ -191,7 +200,7 @@ class SplatCloud {
       const std::uint16_t* p_ = nullptr;
       std::uint32_t base_ = 0;
     };
-    OverlapRow(const std::uint16_t* p, std::size_t units, std::uint32_t base)
+    NeighbourRow(const std::uint16_t* p, std::size_t units, std::uint32_t base)
         : p_(p), units_(units), base_(base) {}
     iterator begin() const { return {p_, base_}; }
     iterator end() const { return {p_ + units_, base_}; }
@@ -203,39 +212,54 @@ class SplatCloud {
     std::size_t units_;
     std::uint32_t base_;
   };
-  static constexpr std::uint32_t kWide = 0xffffffffu;  // OverlapRow base of wide rows
-  OverlapRow overlaps(std::size_t i) const {
-    const HotCluster& c = clusters_[i / kClusterSize];
-    const std::size_t k = i % kClusterSize;
-    return {overlap_units_.data() + c.row_begin[k], c.row_units[k], c.row_base[k]};
+  static constexpr std::uint32_t kWide = 0xffffffffu;  // NeighbourRow base of wide rows
+  // Where cluster c's row is stored (to prefetch it).
+  const void* neighbours_address(std::size_t c) const {
+    return row_units_.data() + clusters_[c].row_begin;
+  }
+  NeighbourRow neighbours(std::size_t c) const {
+    const HotCluster& h = clusters_[c];
+    return {row_units_.data() + h.row_begin, h.row_units, h.row_base};
   }
   // Splats are stored in spatial (k-d leaf) order so that overlapping splats sit close in memory;
   // splat i came from input point source(i), which is what hits report as prim_id.
   std::uint32_t source(std::size_t i) const { return source_[i]; }
   // The point HotSplat centres are relative to (bounding-box centre of the centres).
   const glm::dvec3& origin() const { return origin_; }
-  // Heap bytes held (splats, hot copies, sheets and overlap lists), without the Embree BVH.
+  // Heap bytes held (splats, hot copies, sheets and neighbour rows), without the Embree BVH.
   std::size_t memory_bytes() const;
 
+  // The exact tests read the cluster (which the pre-test has just loaded), not splat(i): the
+  // centre is origin() + its float offset, exactly splat(i).centre, and the normal and radius
+  // are the same floats.
+  glm::dvec3 centre_of(std::size_t i) const {
+    const HotCluster& c = clusters_[i / kClusterSize];
+    const std::size_t k = i % kClusterSize;
+    return origin_ + glm::dvec3(glm::vec3(c.cx[k], c.cy[k], c.cz[k]));
+  }
+  glm::dvec3 normal_of(std::size_t i) const {
+    const HotCluster& c = clusters_[i / kClusterSize];
+    const std::size_t k = i % kClusterSize;
+    return {c.nx[k], c.ny[k], c.nz[k]};
+  }
   // Ray parameter of the crossing of splat i's disk, if any (no tnear/tfar/self test).
   std::optional<double> intersect_disk(std::size_t i, const Ray& ray) const {
-    const Splat& s = splats_[i];
-    const glm::dvec3 n(s.normal);
+    const glm::dvec3 centre = centre_of(i), n = normal_of(i);
+    const double radius = clusters_[i / kClusterSize].radius[i % kClusterSize];
     const double dn = glm::dot(ray.dir, n);
     if (dn == 0.0) return std::nullopt;
-    const double t = glm::dot(s.centre - ray.origin, n) / dn;
+    const double t = glm::dot(centre - ray.origin, n) / dn;
     if (!std::isfinite(t)) return std::nullopt;
-    const glm::dvec3 d = ray.origin + t * ray.dir - s.centre;
-    if (glm::dot(d, d) > double(s.radius) * double(s.radius)) return std::nullopt;
+    const glm::dvec3 d = ray.origin + t * ray.dir - centre;
+    if (glm::dot(d, d) > radius * radius) return std::nullopt;
     return t;
   }
   // Whether `origin` lies in the sheet of splat i (hits on i from there are ignored).
   bool in_sheet(std::size_t i, const glm::dvec3& origin) const {
-    const Splat& s = splats_[i];
-    const glm::dvec3 d = origin - s.centre;
-    const HotCluster& c = clusters_[i / kClusterSize];
-    const double reach = c.reach[i % kClusterSize];
-    return std::abs(glm::dot(d, glm::dvec3(s.normal))) <= double(c.thickness[i % kClusterSize]) &&
+    const glm::dvec3 d = origin - centre_of(i);
+    const Sheet& sh = sheets_[i];
+    const double reach = sh.reach;
+    return std::abs(glm::dot(d, normal_of(i))) <= double(sh.thickness) &&
            glm::dot(d, d) <= reach * reach;
   }
   // A valid hit on splat i: crosses the disk, t in (tnear, tfar), origin not in its sheet.
@@ -320,7 +344,7 @@ class SplatCloud {
   // The hit of `ray` on the cloud's surface (SplatOptions::surface) given its crossing of disk i
   // at t: t, p, ng, ns, dn_dp and prim_id. kDisks: shade(i, o + t d). kSmooth: Newton steps on
   // f(o + t d) = 0 from t, at most kSmoothIterations, each blending over a splat whose ball holds
-  // the iterate (found along the overlap lists once it leaves splat i's; prim_id is that
+  // the iterate (found along the neighbour rows once it leaves splat i's; prim_id is that
   // splat's). Safeguarded: steps of at most r / 2 until a sign change brackets the root, then
   // bisection where Newton leaves the bracket; an iterate off the sheet (in no ball) goes back
   // half way. Falls back to the disk hit if the root is not found within kSmoothReach radii.
@@ -338,16 +362,17 @@ class SplatCloud {
   std::optional<double> implicit_brute_force(const glm::dvec3& x) const;
 
  private:
-  // Thickness, reach and overlap lists from centres, normals, radii; tree: over the centres,
+  // Thickness, reach and neighbour rows from centres, normals, radii; tree: over the centres,
   // or null to build one. Fills the hot copies.
   void finish(const KdTree* tree);
   void sort_spatially();  // k-d leaf order of the centres (clusters); fills source_
 
   detail::BigVector<Splat> splats_;
   detail::BigVector<HotCluster> clusters_;
-  detail::BigVector<std::uint16_t> overlap_units_;
+  detail::BigVector<Sheet> sheets_;
+  detail::BigVector<std::uint16_t> row_units_;
   std::vector<std::uint32_t> source_;
-  // Sums over the splats whose ball contains x (splat i's overlap list): the normal field blend
+  // Sums over the splats whose ball contains x (splat i's cluster's row): the normal field blend
   // and the implicit function f and its gradient.
   struct Blend {
     double w = 0.0, wd = 0.0;  // sum w_j, sum w_j d_j
@@ -357,12 +382,15 @@ class SplatCloud {
     glm::dmat3 jac{0.0};       // d big_n / dx
   };
   void blend(std::size_t i, const glm::dvec3& x, Blend& b) const;
+  // Bit k set if the ball of splat kClusterSize c + k may hold x (float, relative to origin(),
+  // widened by margin).
+  unsigned covers_cluster(std::size_t c, const glm::vec3& x, float margin) const;
   // Smooth hits: Newton steps, and how far (in radii of the disk hit) the root may lie from it.
   static constexpr int kSmoothIterations = 16;
   static constexpr double kSmoothReach = 6.0;
   static constexpr std::size_t kNone = std::size_t(-1);
   bool in_ball(std::size_t a, const glm::dvec3& x) const;  // |x - p_a| <= r_a
-  // A splat whose ball holds x, walking the overlap lists from a; kNone if none is found.
+  // A splat whose ball holds x, walking the neighbour rows from a; kNone if none is found.
   std::size_t find_ball(std::size_t a, const glm::dvec3& x) const;
   void shade_blend(std::size_t i, const glm::dvec3& x, const Blend& b, const glm::dvec3* ng,
                    HitRecord& hit) const;
