@@ -18,8 +18,8 @@
 //                                     tbb parallel_for over blocks of 256 rays of the batch
 //                                     (both backends the same way); real time per ray
 //   BM_Packets/<cloud>/<backend>/<width>  the same rays through Scene::intersect(span, span, w)
-//   BM_Ratio/<cloud>                  ours (disks, smooth) and Embree's discs interleaved batch
-//                                     by batch, 1 thread: throughput ratios disks_vs_discs and
+//   BM_Ratio/<cloud>/<threads>        ours (disks, smooth) and Embree's discs interleaved batch
+//                                     by batch: throughput ratios disks_vs_discs and
 //                                     smooth_vs_discs, robust to the drift of a shared machine
 //   BM_SmoothSurface/<cloud>          counter on_surface_fraction: smooth hits on f = 0, not
 //                                     fallen back to their disk (first 20,000 hits)
@@ -297,21 +297,29 @@ BENCHMARK(BM_ClosestHit)
 // ours on the disks, Embree's discs and ours on the smooth surface, so that the drift of a
 // shared machine (other tenants, memory bandwidth) hits all three alike. Counters: the
 // throughput ratios disks_vs_discs and smooth_vs_discs (>= 1: ours is faster) and the three
-// times per ray. 1 thread.
+// times per ray (wall). Threads 1 or 2 (tbb, blocks of 256 rays, as BM_ClosestHit).
 void BM_Ratio(benchmark::State& bm) {
   Bench& s = bench(int(bm.range(0)));
+  const int threads = int(bm.range(1));
+  ThreadLimit limit(threads);
   double seconds[3] = {0, 0, 0};
   std::size_t base = 0, traced = 0;
   for (auto _ : bm) {
     const Ray* rays = s.outside.data() + base;
-    DenormalsZeroScope denormals;
     for (int b : {0, 1, 2}) {
       const Scene& scene = *s.scene[b];
+      auto trace = [&](std::size_t begin, std::size_t end) {
+        DenormalsZeroScope denormals;
+        for (std::size_t i = begin; i < end; ++i) {
+          const std::optional<HitRecord> h = scene.intersect(rays[i]);
+          benchmark::DoNotOptimize(h);
+        }
+      };
       const auto t0 = Clock::now();
-      for (std::size_t i = 0; i < kBatch; ++i) {
-        const std::optional<HitRecord> h = scene.intersect(rays[i]);
-        benchmark::DoNotOptimize(h);
-      }
+      if (threads == 1)
+        trace(0, kBatch);
+      else
+        parallel_for(kBatch, 256, trace);
       seconds[b] += seconds_since(t0);
     }
     traced += kBatch;
@@ -324,7 +332,7 @@ void BM_Ratio(benchmark::State& bm) {
     bm.counters[std::string(label(0, b) + 7) + "_ns"] = 1e9 * seconds[b] / double(traced);
   bm.SetLabel(int(bm.range(0)) == 0 ? "sphere" : "bunny");
 }
-BENCHMARK(BM_Ratio)->DenseRange(0, 1)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Ratio)->ArgsProduct({{0, 1}, {1, 2}})->UseRealTime()->Unit(benchmark::kMillisecond);
 
 // The share of smooth-surface hits that lie on the surface (|f| <= 1e-9 x the median radius,
 // f evaluated over every splat within the largest radius) rather than on the disk they fell

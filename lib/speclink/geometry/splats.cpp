@@ -411,11 +411,7 @@ unsigned SplatCloud::covers_cluster(std::size_t c, const glm::vec3& x, float mar
   return mask & ((1u << cluster_size(c)) - 1u);
 }
 
-void SplatCloud::blend(std::size_t i, const glm::dvec3& x, Blend& b) const {
-  const NeighbourRow row = neighbours(i / kClusterSize);
-  // Independent cache misses first (the rows of random hits are rarely cached): each row
-  // cluster's first line, its centres and radii.
-  for (std::uint32_t c : row) __builtin_prefetch(&clusters_[c]);
+void SplatCloud::blend(std::size_t i, const glm::dvec3& x, Blend& b, BlendCache* cache) const {
   b = Blend{};
   auto add = [&](const Splat& s) {
     const glm::dvec3 e = x - s.centre;
@@ -436,19 +432,48 @@ void SplatCloud::blend(std::size_t i, const glm::dvec3& x, Blend& b) const {
     b.big_n += w * field;
     b.jac += glm::outerProduct(field, grad_w) + w * shape;
   };
+  // The candidates of an earlier call near x (Newton iterates): every splat whose ball reaches
+  // within `slack` of x0, so every one whose ball holds x.
+  if (cache && cache->anchor == i) {
+    const glm::dvec3 dx = x - cache->x0;
+    if (glm::dot(dx, dx) <= cache->slack * cache->slack) {
+      for (std::uint32_t k = 0; k < cache->count; ++k) add(splats_[cache->index[k]]);
+      return;
+    }
+  }
+  const NeighbourRow row = neighbours(i / kClusterSize);
+  // Independent cache misses first (the rows of random hits are rarely cached): each row
+  // cluster's first line, its centres and radii.
+  for (std::uint32_t c : row) __builtin_prefetch(&clusters_[c]);
   // Float pre-filter, four splats at a time: skips only splats whose ball certainly misses x
   // (those add nothing), so the blend equals testing every splat of the row in double. First
   // every cluster's mask, prefetching the records of the splats that pass (independent misses),
-  // then the sums.
+  // then the sums. With a cache, the filter is widened by its slack and what passes is kept.
   const glm::dvec3 xo = x - origin_;
   const glm::vec3 xf(xo);
-  const float margin =
+  float margin =
       float(4e-6 * (double(extent_) + std::max({std::abs(xo.x), std::abs(xo.y), std::abs(xo.z)})));
+  if (cache) {
+    cache->anchor = kNone;
+    cache->x0 = x;
+    cache->slack = 0.0625 * double(splats_[i].radius);
+    cache->count = 0;
+    margin += float(cache->slack);
+  }
   constexpr std::size_t kBatch = 64;
   std::uint32_t pass[kBatch];
   std::size_t count = 0;
+  bool fits = true;
   auto flush = [&] {
-    for (std::size_t k = 0; k < count; ++k) add(splats_[pass[k]]);
+    for (std::size_t k = 0; k < count; ++k) {
+      add(splats_[pass[k]]);
+      if (cache && fits) {
+        if (cache->count < BlendCache::kSize)
+          cache->index[cache->count++] = pass[k];
+        else
+          fits = false;
+      }
+    }
     count = 0;
   };
   for (std::uint32_t c : row) {
@@ -460,6 +485,7 @@ void SplatCloud::blend(std::size_t i, const glm::dvec3& x, Blend& b) const {
     if (count > kBatch - kClusterSize) flush();
   }
   flush();
+  if (cache && fits) cache->anchor = i;
 }
 
 void SplatCloud::shade_blend(std::size_t i, const glm::dvec3& x, const Blend& b,
@@ -528,6 +554,7 @@ void SplatCloud::surface_hit(std::size_t i, const Ray& ray, double t, HitRecord&
   // on misregistered scans meet the blended sheet radii away from the disk), move on to a
   // splat whose ball holds x.
   std::size_t a = i;
+  BlendCache cache;
   // Newton's method, safeguarded: where f wiggles along an oblique ray (the blend of layers a
   // fraction of r apart), a Newton step can shoot off or stall. Until a sign change brackets
   // the root, steps longer than r / 2 become r / 2 towards where the disk's orientation puts
@@ -549,7 +576,7 @@ void SplatCloud::surface_hit(std::size_t i, const Ray& ray, double t, HitRecord&
       }
       a = found;
     }
-    blend(a, x, b);
+    blend(a, x, b, &cache);
     if (!(b.w > 0.0)) break;
     const double f = b.wd / b.w;
     grad = (b.grad_wd - f * b.grad_w) / b.w;

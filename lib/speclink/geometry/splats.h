@@ -381,7 +381,16 @@ class SplatCloud {
     glm::dvec3 big_n{0.0};     // sum w_j n_j(x)
     glm::dmat3 jac{0.0};       // d big_n / dx
   };
-  void blend(std::size_t i, const glm::dvec3& x, Blend& b) const;
+  // The candidates found for a point x0, reusable within `slack` of it (blend()).
+  struct BlendCache {
+    static constexpr std::uint32_t kSize = 96;
+    std::size_t anchor = std::size_t(-1);  // the i they were found for; kNone: empty
+    glm::dvec3 x0{0.0};
+    double slack = 0.0;
+    std::uint32_t count = 0;
+    std::uint32_t index[kSize];
+  };
+  void blend(std::size_t i, const glm::dvec3& x, Blend& b, BlendCache* cache = nullptr) const;
   // Bit k set if the ball of splat kClusterSize c + k may hold x (float, relative to origin(),
   // widened by margin).
   unsigned covers_cluster(std::size_t c, const glm::vec3& x, float margin) const;
