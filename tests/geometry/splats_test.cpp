@@ -300,8 +300,9 @@ TEST(SplatSingle, PrimIdIsTheInputIndex) {
   for (std::size_t i = 0; i < s.size(); ++i) {
     ASSERT_LT(s.source(i), c.size());
     ++seen[s.source(i)];
-    // Rounded to a float offset from the box centre: within an ulp of 1 (the extent).
-    EXPECT_LT(glm::length(s.splat(i).centre - c[s.source(i)]), 2e-7);
+    EXPECT_EQ(s.splat(i).centre, c[s.source(i)]);
+    // The exact test's disk: the centre as a float offset, within an ulp of the extent (1).
+    EXPECT_LT(glm::length(s.disk_centre(i) - c[s.source(i)]), 2e-7);
   }
   for (int v : seen) EXPECT_EQ(v, 1);
   Scene scene;
@@ -364,12 +365,11 @@ TEST(SplatSmooth, ImplicitFunctionIsTheWeightedDistance) {
   const std::vector<glm::dvec3> c{{0, 0, 0.1}, {0, 0, -0.1}}, n{{0, 0, 1}, {0, 0, 1}};
   const std::vector<double> r{1.0, 1.0};
   const SplatCloud s = SplatCloud::build_with_radii(c, n, {}, r);
-  // (The centres are stored as float offsets: 0.1 to within 1.5e-9.)
-  EXPECT_NEAR(*s.implicit_brute_force({-0.5, 0.1, 0.0}), 0.0, 1e-8);
+  EXPECT_NEAR(*s.implicit_brute_force({-0.5, 0.1, 0.0}), 0.0, 1e-16);
   const double rho2 = 0.13, z = 0.05;
   const double w1 = std::pow(1 - rho2 - 0.05 * 0.05, 2), w2 = std::pow(1 - rho2 - 0.15 * 0.15, 2);
   EXPECT_NEAR(*s.implicit_brute_force({0.3, 0.2, z}), (w1 * (z - 0.1) + w2 * (z + 0.1)) / (w1 + w2),
-              1e-8);
+              1e-15);
   EXPECT_FALSE(s.implicit_brute_force({2.0, 0.0, 0.0}));
 }
 

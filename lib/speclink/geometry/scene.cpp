@@ -138,14 +138,14 @@ void splat_bounds(const RTCBoundsFunctionArguments* args) {
   glm::dvec3 lo(std::numeric_limits<double>::infinity()), hi(-lo);
   for (std::size_t i = first; i < first + cloud->cluster_size(args->primID); ++i) {
     const SplatCloud::Splat& s = cloud->splat(i);
-    const glm::dvec3 n(s.normal);
+    const glm::dvec3 n(s.normal), c = cloud->disk_centre(i);  // the disk the exact test meets
     const double r = double(s.radius) * (1.0 + 1e-6);
     const glm::dvec3 half(r * std::sqrt(std::max(0.0, 1.0 - n.x * n.x)),
                           r * std::sqrt(std::max(0.0, 1.0 - n.y * n.y)),
                           r * std::sqrt(std::max(0.0, 1.0 - n.z * n.z)));
     const glm::dvec3 pad(1e-7 * r);
-    lo = glm::min(lo, s.centre - half - pad);
-    hi = glm::max(hi, s.centre + half + pad);
+    lo = glm::min(lo, c - half - pad);
+    hi = glm::max(hi, c + half + pad);
   }
   set_bounds(args->bounds_o, lo, hi);
 }

@@ -203,15 +203,13 @@ void SplatCloud::sort_spatially() {
   detail::BigVector<Splat> sorted(n);
   for (std::size_t i = 0; i < n; ++i) sorted[i] = splats_[source_[i]];
   splats_ = std::move(sorted);
-  // The frame of the float copies, the bounding-box centre; each centre becomes exactly
-  // origin + its float offset, so that the exact test can rebuild it from the cluster's floats.
+  // The frame of the float copies: the bounding-box centre.
   glm::dvec3 lo(std::numeric_limits<double>::infinity()), hi(-lo);
   for (const Splat& s : splats_) {
     lo = glm::min(lo, s.centre);
     hi = glm::max(hi, s.centre);
   }
   origin_ = n ? 0.5 * (lo + hi) : glm::dvec3(0.0);
-  for (Splat& s : splats_) s.centre = origin_ + glm::dvec3(glm::vec3(s.centre - origin_));
 }
 
 void SplatCloud::finish(const KdTree* given_tree) {
@@ -303,6 +301,13 @@ void SplatCloud::finish(const KdTree* given_tree) {
       const double coord =
           std::max({std::abs(s.centre.x), std::abs(s.centre.y), std::abs(s.centre.z)});
       h = std::max(h, 1e-6 * ri + 64.0 * std::numeric_limits<double>::epsilon() * coord);
+      // The exact test's disk (disk_centre) is the centre rounded to a float offset: widen the
+      // sheet by twice that rounding, so that points of the exact surface stay in it.
+      const glm::dvec3 off = s.centre - origin_;
+      const double rounding = 2.0 * std::sqrt(3.0) * 0x1p-24 *
+                              std::max({std::abs(off.x), std::abs(off.y), std::abs(off.z)});
+      h += rounding;
+      reach += rounding;
       HotCluster& hc = clusters_[i / kClusterSize];
       const std::size_t k = i % kClusterSize;
       const glm::vec3 c(s.centre - origin_);
@@ -316,8 +321,6 @@ void SplatCloud::finish(const KdTree* given_tree) {
       sheets_[i] = {float(h * (1.0 + 1e-6)), float(reach * (1.0 + 1e-6))};
     }
   });
-  // Bit-identical to what the exact tests rebuild from the floats (SplatCloud::centre_of).
-  for (std::size_t i = 0; i < n; ++i) splats_[i].centre = centre_of(i);
   // Cluster rows: the clusters of every splat overlapping one of the cluster's, and itself.
   std::vector<std::vector<std::uint32_t>> rows(clusters);
   parallel_for(clusters, 1024, [&](std::size_t begin, std::size_t end) {

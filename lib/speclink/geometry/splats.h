@@ -85,8 +85,7 @@ using BigVector = std::vector<T, BigAllocator<T>>;
 
 class SplatCloud {
  public:
-  // What shading needs of a splat, one cache line. The centre is the input point rounded to
-  // origin() + a float offset (a relative change of at most 6e-8 of the cloud's extent).
+  // What shading needs of a splat, one cache line.
   struct alignas(64) Splat {
     glm::dvec3 centre{0.0};
     glm::vec3 normal{0.0f, 0.0f, 1.0f};  // unit
@@ -229,10 +228,11 @@ class SplatCloud {
   // Heap bytes held (splats, hot copies, sheets and neighbour rows), without the Embree BVH.
   std::size_t memory_bytes() const;
 
-  // The exact tests read the cluster (which the pre-test has just loaded), not splat(i): the
-  // centre is origin() + its float offset, exactly splat(i).centre, and the normal and radius
-  // are the same floats.
-  glm::dvec3 centre_of(std::size_t i) const {
+  // The disk the exact tests intersect: they read the cluster (which the pre-test has just
+  // loaded), not splat(i), so its centre is origin() + the float offset, within 1.1e-7 of the
+  // cloud's extent of splat(i).centre (the sheet is widened by twice that); normal and radius
+  // are splat(i)'s floats. Shading and the smooth surface use splat(i).centre.
+  glm::dvec3 disk_centre(std::size_t i) const {
     const HotCluster& c = clusters_[i / kClusterSize];
     const std::size_t k = i % kClusterSize;
     return origin_ + glm::dvec3(glm::vec3(c.cx[k], c.cy[k], c.cz[k]));
@@ -244,7 +244,7 @@ class SplatCloud {
   }
   // Ray parameter of the crossing of splat i's disk, if any (no tnear/tfar/self test).
   std::optional<double> intersect_disk(std::size_t i, const Ray& ray) const {
-    const glm::dvec3 centre = centre_of(i), n = normal_of(i);
+    const glm::dvec3 centre = disk_centre(i), n = normal_of(i);
     const double radius = clusters_[i / kClusterSize].radius[i % kClusterSize];
     const double dn = glm::dot(ray.dir, n);
     if (dn == 0.0) return std::nullopt;
@@ -256,7 +256,7 @@ class SplatCloud {
   }
   // Whether `origin` lies in the sheet of splat i (hits on i from there are ignored).
   bool in_sheet(std::size_t i, const glm::dvec3& origin) const {
-    const glm::dvec3 d = origin - centre_of(i);
+    const glm::dvec3 d = origin - disk_centre(i);
     const Sheet& sh = sheets_[i];
     const double reach = sh.reach;
     return std::abs(glm::dot(d, normal_of(i))) <= double(sh.thickness) &&
