@@ -19,8 +19,9 @@ namespace {
 constexpr std::string_view kUsage =
     "usage: speclink render --scene S.json [--out IMAGE.exr] [--samples N]\n"
     "                       [--caustics connect|path-trace|none] [--bounces K] [--seeds M]\n"
-    "                       [--warm-seeds W] [--estimator biased|unbiased] [--max-trials T]\n"
-    "                       [--depth D] [--diffuse-bounces B] [--no-glass-reflection]\n"
+    "                       [--warm-seeds W] [--fresnel-seeds F] [--estimator biased|unbiased]\n"
+    "                       [--max-trials T] [--depth D] [--diffuse-bounces B]\n"
+    "                       [--no-glass-reflection]\n"
     "                       [--width W] [--height H] [--exposure E] [--seed S] [--threads T]\n"
     "                       [--force] [--quiet]\n"
     "  Renders the scene's camera view: camera paths through mirrors and glass to the first\n"
@@ -34,6 +35,8 @@ constexpr std::string_view kUsage =
     "  --bounces   specular events in a caustic chain (default 2: in and out of glass)\n"
     "  --seeds     random seeds per connection search (default 8); a search seeded with\n"
     "              the previous pixel's solutions runs --warm-seeds random ones (default 4)\n"
+    "  --fresnel-seeds  random seeds per search of a chain that reflects off glass (default\n"
+    "              2: those carry the Fresnel factor, a few %)\n"
     "  --estimator biased (default: each distinct solution of the seeds once) or unbiased\n"
     "              (--seeds independent trials, each solution weighted by 1/p from Bernoulli\n"
     "              trials, at most --max-trials, default 256)\n"
@@ -70,6 +73,7 @@ int run_render(Args& args) {
   const std::string bounces = args.option("--bounces", "2");
   const std::string seeds = args.option("--seeds", "8");
   const std::string warm_seeds = args.option("--warm-seeds", "4");
+  const std::string fresnel_seeds = args.option("--fresnel-seeds", "2");
   const std::string estimator = args.option("--estimator", "biased");
   const std::string max_trials = args.option("--max-trials", "256");
   const std::string depth = args.option("--depth", "8");
@@ -97,6 +101,7 @@ int run_render(Args& args) {
   options.max_events = int(parse_int("--bounces", bounces, 1, 64));
   options.connect_seeds = int(parse_int("--seeds", seeds, 0, 100'000));
   options.warm_random_seeds = int(parse_int("--warm-seeds", warm_seeds, 0, 100'000));
+  options.fresnel_seeds = int(parse_int("--fresnel-seeds", fresnel_seeds, 0, 100'000));
   if (estimator == "biased") {
     options.estimator = ConnectEstimator::kBiased;
   } else if (estimator == "unbiased") {

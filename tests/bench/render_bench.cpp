@@ -120,6 +120,7 @@ int main_impl(int argc, char** argv) {
     ref_options.samples = quick ? 32 : 128;
     ref_options.connect_seeds = 32;
     ref_options.warm_random_seeds = 32;
+    ref_options.fresnel_seeds = 32;
     ref_options.seed = 99;
     RenderStats ref_stats;
     const Image ref = render(w, cam, ref_options, &ref_stats);

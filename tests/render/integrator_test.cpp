@@ -329,9 +329,24 @@ TEST(Integrator, FresnelReflectionOffGlassIsTheMirrorChainTimesF) {
   RenderOptions o;
   o.max_events = 1;
   o.connect_seeds = 32;
+  o.fresnel_seeds = 32;
   o.reuse_solutions = false;
   o.solve.tolerance = 1e-12;
   const Integrator with_reflection(glass, o);
+  {
+    // The reflecting kind runs fresnel_seeds seeds per search, the mirror connect_seeds.
+    RenderOptions few = o;
+    few.fresnel_seeds = 3;
+    const Integrator glass_few(glass, few), mirror_few(mirror, few);
+    Rng rng(4);
+    Integrator::Warm warm;
+    RenderStats on_glass, on_mirror;
+    glass_few.caustic_irradiance_connect({1.3, 0.2, 0}, {0, 0, 1}, rng, warm, on_glass);
+    mirror_few.caustic_irradiance_connect({1.3, 0.2, 0}, {0, 0, 1}, rng, warm, on_mirror);
+    EXPECT_EQ(on_glass.caustic_searches, 1u);
+    EXPECT_EQ(on_glass.caustic_solves, 3u);
+    EXPECT_EQ(on_mirror.caustic_solves, 32u);
+  }
   const Integrator on_mirror(mirror, o);
   RenderOptions off = o;
   off.glass_reflection = false;
@@ -572,6 +587,9 @@ TEST(Render, OptionsOutOfRangeAreRejected) {
   EXPECT_THROW(Integrator(w, o), std::invalid_argument);
   o = RenderOptions{};
   o.connect_seeds = -1;
+  EXPECT_THROW(Integrator(w, o), std::invalid_argument);
+  o = RenderOptions{};
+  o.fresnel_seeds = -1;
   EXPECT_THROW(Integrator(w, o), std::invalid_argument);
 }
 

@@ -176,7 +176,13 @@ void splat_intersect(const RTCIntersectFunctionNArguments* args) {
     if (!mask) continue;
     // The exact test reads the cluster's floats and the candidates' sheets (one miss); the
     // shading of the hit reads its splat record, fetched now, alongside the traversal.
-    __builtin_prefetch(&cloud->sheet(first));
+    {
+      // Only rays that start near the cluster test a sheet (SplatCloud::in_sheet; its other
+      // splats lie within about a reach of the first).
+      const glm::dvec3 d = lane.ray.origin - cloud->disk_centre(first);
+      const double near = 2.0 * cloud->max_reach();
+      if (glm::dot(d, d) <= near * near) __builtin_prefetch(&cloud->sheet(first));
+    }
     for (unsigned m = mask; m; m &= m - 1)
       __builtin_prefetch(&cloud->splat(first + unsigned(__builtin_ctz(m))));
     double tfar = current_tfar(lane, tfar_f, RTCHitN_geomID(hit, args->N, i));

@@ -321,6 +321,8 @@ void SplatCloud::finish(const KdTree* given_tree) {
       sheets_[i] = {float(h * (1.0 + 1e-6)), float(reach * (1.0 + 1e-6))};
     }
   });
+  max_reach_ = 0.0;
+  for (const Sheet& sh : sheets_) max_reach_ = std::max(max_reach_, double(sh.reach));
   // Cluster rows: the clusters of every splat overlapping one of the cluster's, and itself.
   std::vector<std::vector<std::uint32_t>> rows(clusters);
   parallel_for(clusters, 1024, [&](std::size_t begin, std::size_t end) {

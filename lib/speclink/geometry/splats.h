@@ -22,7 +22,8 @@
 // largest distance of an overlapping disk from it). A hit on splat j is ignored when the ray
 // origin lies in that sheet: |(o - p_j) . n_j| <= h_j and |o - p_j| <= reach_j (the farthest
 // point of any disk overlapping j). So a ray leaving a splat surface never re-hits it at t ~ 0,
-// whatever tnear; origins closer to the sheet than its thickness count as on it.
+// whatever tnear; origins closer to the sheet than its thickness count as on it. Origins farther
+// than max_reach() from a splat's centre skip the test (and the load of its sheet).
 //
 // Normals must be consistently oriented (cloud/orientation.h); blending opposite normals fails.
 #pragma once
@@ -145,6 +146,8 @@ class SplatCloud {
     float reach = 0.0f;      // farthest point of any disk overlapping splat i, from its centre
   };
   const Sheet& sheet(std::size_t i) const { return sheets_[i]; }
+  // The largest reach: origins farther than it from a splat's centre are never in its sheet.
+  double max_reach() const { return max_reach_; }
   float thickness(std::size_t i) const { return sheets_[i].thickness; }
   // Farthest point of any disk overlapping splat i, from its centre.
   float reach(std::size_t i) const { return sheets_[i].reach; }
@@ -257,6 +260,9 @@ class SplatCloud {
   // Whether `origin` lies in the sheet of splat i (hits on i from there are ignored).
   bool in_sheet(std::size_t i, const glm::dvec3& origin) const {
     const glm::dvec3 d = origin - disk_centre(i);
+    // Farther than any splat's reach (rays from the camera or the light): no need to load the
+    // sheet.
+    if (glm::dot(d, d) > max_reach_ * max_reach_) return false;
     const Sheet& sh = sheets_[i];
     const double reach = sh.reach;
     return std::abs(glm::dot(d, normal_of(i))) <= double(sh.thickness) &&
@@ -406,7 +412,8 @@ class SplatCloud {
 
   glm::dvec3 origin_{0.0};
   SplatOptions::Surface surface_ = SplatOptions::Surface::kSmooth;
-  float extent_ = 0.0f;  // max |c - origin| over the centres, per coordinate
+  float extent_ = 0.0f;     // max |c - origin| over the centres, per coordinate
+  double max_reach_ = 0.0;  // the largest Sheet::reach
 };
 
 }  // namespace speclink

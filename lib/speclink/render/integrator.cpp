@@ -104,8 +104,9 @@ Integrator::Integrator(const World& world, const RenderOptions& options)
     throw std::invalid_argument("render: depths must be >= 0");
   if (options.max_events < 1) throw std::invalid_argument("render: max_events must be >= 1");
   if (options.max_trials < 1) throw std::invalid_argument("render: max_trials must be >= 1");
-  if (options.connect_seeds < 0 || options.warm_random_seeds < 0)
-    throw std::invalid_argument("render: connect_seeds and warm_random_seeds must be >= 0");
+  if (options.connect_seeds < 0 || options.warm_random_seeds < 0 || options.fresnel_seeds < 0)
+    throw std::invalid_argument(
+        "render: connect_seeds, warm_random_seeds and fresnel_seeds must be >= 0");
   if (options.guide_photons < 0 || options.guide_resolution < 1 ||
       options.guide_resolution > 1'000'000)
     throw std::invalid_argument("render: guide_photons must be >= 0, guide_resolution 1..1e6");
@@ -442,10 +443,9 @@ glm::dvec3 Integrator::caustic_irradiance_connect(const glm::dvec3& x, const glm
         double weight;
       };
       std::vector<Found> found;
+      const int seeds = kind.fresnel ? options_.fresnel_seeds : options_.connect_seeds;
       if (options_.estimator == ConnectEstimator::kBiased) {
-        so.seeds = warm_seeds.empty()
-                       ? options_.connect_seeds
-                       : std::min(options_.connect_seeds, options_.warm_random_seeds);
+        so.seeds = warm_seeds.empty() ? seeds : std::min(seeds, options_.warm_random_seeds);
         so.rng_seed = rng.next_u64();
         const SearchResult r = find_connections(tracer_, x, target, so, warm_seeds);
         stats.caustic_solves += std::uint64_t(r.stats.seeds);
@@ -455,7 +455,7 @@ glm::dvec3 Integrator::caustic_irradiance_connect(const glm::dvec3& x, const glm
           found.push_back({sol.connection, 1.0});
         }
       } else {
-        for (int t = 0; t < options_.connect_seeds; ++t) {
+        for (int t = 0; t < seeds; ++t) {
           const std::optional<glm::dvec3> seed = sample_seed(*world_, x, casters_, rng);
           if (!seed) continue;
           Connection c = solve_connection(tracer_, x, target, *seed, so.solve, ws);
@@ -465,7 +465,7 @@ glm::dvec3 Integrator::caustic_irradiance_connect(const glm::dvec3& x, const glm
               estimate_inverse_probability(tracer_, x, target, c, so, rng, options_.max_trials);
           stats.caustic_solves += std::uint64_t(ip.trials);
           stats.caustic_capped += ip.capped ? 1 : 0;
-          found.push_back({std::move(c), double(ip.trials) / options_.connect_seeds});
+          found.push_back({std::move(c), double(ip.trials) / seeds});
         }
       }
       ++stats.caustic_searches;

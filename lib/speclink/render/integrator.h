@@ -66,6 +66,10 @@ struct RenderOptions {
   // runs only warm_random_seeds random seeds besides, to find solutions that appear.
   bool reuse_solutions = true;
   int warm_random_seeds = 4;
+  // Random seeds per search of a chain kind that reflects off glass (glass_reflection): those
+  // carry the Fresnel factor F (a few % at normal incidence) and doubled the searches of a
+  // glass scene; warm searches run min(fresnel_seeds, warm_random_seeds).
+  int fresnel_seeds = 2;
   ConnectEstimator estimator = ConnectEstimator::kBiased;
   int max_trials = 256;          // kUnbiased: cap of the Bernoulli trials per solution
   bool glass_reflection = true;  // Fresnel reflection at dielectrics (sampled and connected)
