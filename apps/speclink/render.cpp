@@ -167,6 +167,9 @@ int run_render(Args& args) {
         "%d plus the previous pixel's solutions where it had some)\n",
         caster_names.c_str(), options.max_events, options.connect_seeds,
         std::min(options.connect_seeds, options.warm_random_seeds));
+    if (options.glass_reflection && any_dielectric(world, casters))
+      std::printf("  chains that reflect off glass: %d seeds per search (--fresnel-seeds)\n",
+                  options.fresnel_seeds);
   } else {
     std::printf("  caustics: path traced through %s (up to %d events)\n", caster_names.c_str(),
                 options.max_events);
