@@ -296,6 +296,8 @@ TEST(SplatSingle, PrimIdIsTheInputIndex) {
     n.push_back({0, 0, 1});
   }
   const SplatCloud s = SplatCloud::build(c, n, {});
+  // Small arrays too are aligned for their type (a cluster is one 128-byte pair of lines).
+  EXPECT_EQ(reinterpret_cast<std::uintptr_t>(&s.cluster(0)) % alignof(SplatCloud::HotCluster), 0u);
   std::vector<int> seen(c.size(), 0);
   for (std::size_t i = 0; i < s.size(); ++i) {
     ASSERT_LT(s.source(i), c.size());

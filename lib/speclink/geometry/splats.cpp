@@ -23,9 +23,10 @@
 
 namespace speclink {
 
-void* detail::big_allocate(std::size_t bytes) {
+void* detail::big_allocate(std::size_t bytes, std::size_t alignment) {
   constexpr std::size_t kHuge = std::size_t(2) << 20;
-  const std::size_t align = bytes >= kHuge / 2 ? kHuge : 64;
+  const std::size_t align =
+      bytes >= kHuge / 2 ? std::max(kHuge, alignment) : std::max<std::size_t>(64, alignment);
   const std::size_t size = (std::max<std::size_t>(bytes, 1) + align - 1) / align * align;
   void* p = std::aligned_alloc(align, size);
   if (!p) throw std::bad_alloc();

@@ -68,7 +68,7 @@ struct SplatOptions {
 namespace detail {
 // Large arrays on transparent huge pages (Linux madvise; elsewhere plain aligned memory): the
 // traversal reads splats at random over 100+ MB, where 4 KiB pages make every access a TLB miss.
-void* big_allocate(std::size_t bytes);
+void* big_allocate(std::size_t bytes, std::size_t alignment);  // alignment: a power of 2
 void big_free(void* p) noexcept;
 template <class T>
 struct BigAllocator {
@@ -76,7 +76,7 @@ struct BigAllocator {
   BigAllocator() = default;
   template <class U>
   BigAllocator(const BigAllocator<U>&) noexcept {}
-  T* allocate(std::size_t n) { return static_cast<T*>(big_allocate(n * sizeof(T))); }
+  T* allocate(std::size_t n) { return static_cast<T*>(big_allocate(n * sizeof(T), alignof(T))); }
   void deallocate(T* p, std::size_t) noexcept { big_free(p); }
   friend bool operator==(const BigAllocator&, const BigAllocator&) { return true; }
 };
