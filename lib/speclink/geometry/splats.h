@@ -93,13 +93,12 @@ class SplatCloud {
     float radius = 0.0f;
     std::array<float, 6> shape{};  // S_i: xx xy xz yy yz zz
   };
-  // What the float pre-tests need (32 bytes): centre relative to origin() in float, radius,
-  // normal (the same floats as Splat::normal) and the sheet thickness h_i.
-  struct alignas(32) HotSplat {
+  // What the float pre-tests read of one splat (a copy out of its HotCluster): centre relative
+  // to origin() in float, radius, normal (the same floats as Splat::normal).
+  struct HotSplat {
     glm::vec3 centre{0.0f};
     float radius = 0.0f;
     glm::vec3 normal{0.0f, 0.0f, 1.0f};
-    float thickness = 0.0f;
   };
   // A ray in float relative to origin(), with the error bounds of the pre-test (see may_hit).
   struct FloatRay {
@@ -135,10 +134,7 @@ class SplatCloud {
   HotSplat hot(std::size_t i) const {
     const HotCluster& c = clusters_[i / kClusterSize];
     const std::size_t k = i % kClusterSize;
-    return {{c.cx[k], c.cy[k], c.cz[k]},
-            c.radius[k],
-            {c.nx[k], c.ny[k], c.nz[k]},
-            sheets_[i].thickness};
+    return {{c.cx[k], c.cy[k], c.cz[k]}, c.radius[k], {c.nx[k], c.ny[k], c.nz[k]}};
   }
   // The self-intersection sheet of splat i (see above), read only by the exact test.
   struct Sheet {
