@@ -33,7 +33,7 @@ endif()
 
 # --- dependencies (Debian 12 packages; see scripts/setup.sh) ---
 find_package(MPI REQUIRED COMPONENTS C)  # must precede PCL: VTK's config needs MPI::MPI_C
-find_package(PCL 1.13 REQUIRED COMPONENTS common io search kdtree features)
+find_package(PCL 1.13 REQUIRED COMPONENTS common io search kdtree features surface)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(glm REQUIRED)
 find_package(TBB REQUIRED)

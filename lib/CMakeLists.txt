@@ -1,5 +1,5 @@
 # One static library (target speclink::speclink, file libspeclink.a). Sources are found by
-# glob, so a new concept file pair only needs to be created. Only io/pcd.cpp and cloud/pcl_baseline.cpp include PCL headers.
+# glob, so a new concept file pair only needs to be created. Only io/pcd.cpp, cloud/pcl_baseline.cpp and cloud/hole_fill.cpp include PCL headers.
 file(GLOB_RECURSE speclink_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/speclink/*.cpp)
 add_library(speclink_lib STATIC ${speclink_sources})
 add_library(speclink::speclink ALIAS speclink_lib)

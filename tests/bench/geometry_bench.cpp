@@ -4,6 +4,8 @@
 //   0  1M-point uniformly sampled unit sphere, exact normals, S = I - n n^T
 //   1  the merged Stanford bunny scans (data/stanford-bunny/scans/bun.conf, ~362k points), jet
 //      normals (k = 20) oriented towards the scanners, SplatCloud::from_estimates
+//   2  the same with its holes filled (cloud/hole_fill.h, default options), BM_Watertight only;
+//      counters fill_points, fill_s
 // default SplatOptions. backend 0 = ours on the disks (SplatOptions::Surface::kDisks, the same
 // surface as the baseline), 1 = Embree discs, 2 = ours on the smooth surface (the default).
 //
@@ -30,7 +32,7 @@
 //                                     directions, at least 3 mm deep), 1000 directions each;
 //                                     counters leaks_bottom (leaks leaving through the lowest
 //                                     15 mm of the zipper mesh, where the scans have holes)
-// SPECLINK_GEO_RADIUS_SCALE overrides radius_scale.
+// SPECLINK_GEO_RADIUS_SCALE overrides radius_scale, SPECLINK_GEO_FILL_DEPTH the Poisson depth.
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -47,6 +49,7 @@
 #include <benchmark/benchmark.h>
 #include <glm/geometric.hpp>
 
+#include "speclink/cloud/hole_fill.h"
 #include "speclink/cloud/kd_tree.h"
 #include "speclink/cloud/normals.h"
 #include "speclink/cloud/orientation.h"
@@ -91,6 +94,8 @@ struct Bench {
   double splat_s = 0;
   double bytes_per_splat[2] = {0, 0};
   std::size_t splats = 0;
+  std::size_t fill_points = 0;  // bunny_filled: points added by fill_holes
+  double fill_s = 0;
   std::vector<Ray> outside, inside;
   std::vector<std::uint8_t> inside_bottom;   // bunny: the ray leaves the zipper mesh at the bottom
   std::unique_ptr<SplatCloud> smooth_cloud;  // a copy of scene[2]'s, for BM_SmoothSurface
@@ -168,9 +173,10 @@ int crossings(const Scene& mesh, Ray ray, glm::dvec3* last = nullptr) {
   return n;
 }
 
-Bench make_bunny() {
+// filled: with cloud/hole_fill.h's points added (the unscanned bottom closed).
+Bench make_bunny(bool filled) {
   Bench b;
-  const PointCloud cloud = read_cloud(SPECLINK_DATA_DIR "/stanford-bunny/scans/bun.conf");
+  PointCloud cloud = read_cloud(SPECLINK_DATA_DIR "/stanford-bunny/scans/bun.conf");
   std::vector<glm::uvec3> tris;
   const PointCloud zipper = read_ply(
       SPECLINK_DATA_DIR "/stanford-bunny/reconstruction/bun_zipper.ply", {}, nullptr, &tris);
@@ -183,6 +189,20 @@ Bench make_bunny() {
     OrientOptions oo;
     oo.method = OrientOptions::Method::kSensor;
     orient_normals(cloud, est, oo);
+    if (filled) {
+      HoleFillOptions fo;
+      if (const char* d = std::getenv("SPECLINK_GEO_FILL_DEPTH")) fo.depth = std::atoi(d);
+      const HoleFill fill = fill_holes(cloud, est, fo);
+      std::fprintf(stderr,
+                   "bunny hole fill: %zu points (spacing %.2f mm, Poisson depth %d, %zu "
+                   "triangles) in %.2f s\n",
+                   fill.size(), 1e3 * fill.spacing, fill.depth, fill.mesh_triangles, fill.seconds);
+      b.fill_points = fill.size();
+      b.fill_s = fill.seconds;
+      cloud.positions.insert(cloud.positions.end(), fill.positions.begin(), fill.positions.end());
+      cloud.scan_of_point.clear();
+      append(est, fill.estimates);
+    }
     normals_s = seconds_since(t0);
     auto t1 = Clock::now();
     SplatCloud sc = SplatCloud::from_estimates(cloud, est, splat_options());
@@ -226,15 +246,17 @@ Bench make_bunny() {
 }
 
 Bench& bench(int cloud) {
-  static std::unique_ptr<Bench> b[2];
-  if (!b[cloud]) b[cloud] = std::make_unique<Bench>(cloud == 0 ? make_sphere() : make_bunny());
+  static std::unique_ptr<Bench> b[3];
+  if (!b[cloud])
+    b[cloud] = std::make_unique<Bench>(cloud == 0 ? make_sphere() : make_bunny(cloud == 2));
   return *b[cloud];
 }
 
 const char* label(int cloud, int backend) {
-  static const char* names[2][3] = {
+  static const char* names[3][3] = {
       {"sphere ours_disks", "sphere embree_discs", "sphere ours_smooth"},
-      {"bunny ours_disks", "bunny embree_discs", "bunny ours_smooth"}};
+      {"bunny ours_disks", "bunny embree_discs", "bunny ours_smooth"},
+      {"bunny_filled ours_disks", "bunny_filled embree_discs", "bunny_filled ours_smooth"}};
   return names[cloud][backend];
 }
 
@@ -413,10 +435,14 @@ void BM_Watertight(benchmark::State& bm) {
   bm.counters["leak_fraction"] = double(leaks) / double(s.inside.size());
   bm.counters["leaks"] = double(leaks);
   if (!s.inside_bottom.empty()) bm.counters["leaks_bottom"] = double(bottom);
+  if (s.fill_points) {
+    bm.counters["fill_points"] = double(s.fill_points);
+    bm.counters["fill_s"] = s.fill_s;
+  }
   bm.SetLabel(label(int(bm.range(0)), b));
 }
 BENCHMARK(BM_Watertight)
-    ->ArgsProduct({{0, 1}, {0, 1}})
+    ->ArgsProduct({{0, 1, 2}, {0, 1}})
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond);
 

@@ -59,6 +59,7 @@ TEST(SceneFile, EveryExampleSceneLoads) {
       {"glass-sphere-cloud.json", 2, 2, 1, B::kCloud, 19900},
       {"glass-sphere-cloud-normals.json", 2, 2, 1, B::kCloud, 20000},
       {"bunny-mirror.json", 2, 2, 1, B::kCloud, 300000},
+      {"bunny-glass.json", 2, 2, 1, B::kCloud, 300000},
       {"kinect-mirror.json", 2, 2, 1, B::kCloud, 30000},
   };
   std::set<std::string> listed, present;
@@ -317,6 +318,32 @@ TEST(SceneFile, CropKeepsTheCloudPointsInABoxInSceneCoordinates) {
   EXPECT_TRUE(!down || down->object_id != 0);
 }
 
+TEST(SceneFile, FillHolesClosesACroppedCloud) {
+  // The ball (centre (0, 0, 1), radius 1) without its bottom (z < 0.4), which is then filled:
+  // a ray down from the centre hits the fill, near the crop plane and above the floor.
+  std::ifstream json_file(scenes_dir() / "glass-sphere-cloud-normals.json");
+  nlohmann::json j = nlohmann::json::parse(json_file);
+  j["objects"][0]["crop"] = {{"min", {-2, -2, 0.4}}, {"max", {2, 2, 3}}};
+  j["objects"][0]["fill_holes"] = true;
+  const LoadedScene s = load_scene_string(j.dump(), scenes_dir(), "filled");
+  const std::string& line = s.log[0];
+  const std::size_t at = line.find(" points filling holes (Poisson depth ");
+  ASSERT_NE(at, std::string::npos) << line;
+  const std::size_t filled = std::stoul(line.substr(line.rfind(", ", at) + 2));
+  EXPECT_GT(filled, 1000u) << line;
+  const std::size_t kept = s.world.object(0).primitive_count - filled;
+  EXPECT_TRUE(log_mentions(s, "cloud, " + std::to_string(kept) + " points")) << line;
+  const auto down = s.world.scene().intersect(Ray{{0, 0, 1}, {0, 0, -1}});
+  ASSERT_TRUE(down);
+  EXPECT_EQ(down->object_id, 0u);
+  EXPECT_NEAR(down->p.z, 0.3, 0.2) << down->p.z;
+  // false is the default: no fill.
+  j["objects"][0]["fill_holes"] = false;
+  const LoadedScene plain = load_scene_string(j.dump(), scenes_dir(), "plain");
+  EXPECT_EQ(plain.log[0].find("filling holes"), std::string::npos);
+  EXPECT_EQ(plain.world.object(0).primitive_count, kept);
+}
+
 TEST(SceneFile, LogDescribesWhatWasBuilt) {
   const LoadedScene s = load_scene(scenes_dir() / "glass-sphere-cloud-normals.json");
   ASSERT_EQ(s.log.size(), 3u);
@@ -568,6 +595,18 @@ const std::vector<BadScene>& bad_scenes() {
        with_object(R"({"type": "cloud", "material": "glass", "file": "sphere-cloud.ply",
                        "crop": {"min": [0, 0, 0], "maximum": [1, 1, 1]}})"),
        "/objects/0/crop/maximum", "unknown key 'maximum', expected one of: min, max"},
+      {"cloud_fill_holes_depth",
+       with_object(R"({"type": "cloud", "material": "glass", "file": "sphere-cloud.ply",
+                       "fill_holes": {"depth": 3}})"),
+       "/objects/0/fill_holes/depth", "expected 0 (automatic) or a depth in 5..12, got 3"},
+      {"cloud_fill_holes_gap",
+       with_object(R"({"type": "cloud", "material": "glass", "file": "sphere-cloud.ply",
+                       "fill_holes": {"gap": 0.1}})"),
+       "/objects/0/fill_holes/gap", "expected a gap in [0.5, 100], got 0.1"},
+      {"cloud_fill_holes_not_bool",
+       with_object(R"({"type": "cloud", "material": "glass", "file": "sphere-cloud.ply",
+                       "fill_holes": "yes"})"),
+       "/objects/0/fill_holes", "expected true or false, got \"yes\""},
       {"cloud_missing_file",
        with_object(R"({"type": "cloud", "material": "glass", "file": "none.pcd"})"),
        "/objects/0/file", "no such file"},

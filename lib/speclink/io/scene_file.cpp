@@ -23,6 +23,7 @@
 #include <glm/matrix.hpp>
 #include <nlohmann/json.hpp>
 
+#include "speclink/cloud/hole_fill.h"
 #include "speclink/cloud/normals.h"
 #include "speclink/cloud/orientation.h"
 #include "speclink/cloud/shape_from_normals.h"
@@ -630,6 +631,24 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
     }
   }
 
+  // fill_holes: true, false, or {"depth": D, "gap": G} (cloud/hole_fill.h).
+  std::optional<HoleFillOptions> fill_options;
+  if (const auto fh = o.get("fill_holes")) {
+    if (fh->json().is_object()) {
+      fh->object({"depth", "gap"});
+      HoleFillOptions fo;
+      if (const auto d = fh->get("depth")) {
+        fo.depth = int(d->integer(0, 12));
+        if (fo.depth >= 1 && fo.depth < 5)
+          d->fail(strf("expected 0 (automatic) or a depth in 5..12, got %d", fo.depth));
+      }
+      if (const auto g = fh->get("gap")) fo.gap = g->in_range(0.5, 100.0, "a gap in [0.5, 100]");
+      fill_options = fo;
+    } else if (fh->boolean()) {
+      fill_options = HoleFillOptions{};
+    }
+  }
+
   // crop: a box in scene coordinates (after the transform).
   std::optional<Node> crop_node = o.get("crop");
   glm::dvec3 crop_lo(0.0), crop_hi(0.0);
@@ -708,7 +727,20 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
     o.fail(std::string("cannot estimate normals: ") + e.what());
   }
   const auto counts = estimates.status_counts();
+  const std::size_t cloud_points = cloud.size();  // as read (and cropped), before any fill
   const std::size_t without = counts[1] + counts[2] + counts[3];
+  std::string fill_text;
+  if (fill_options) {
+    try {
+      const HoleFill fill = fill_holes(cloud, estimates, *fill_options);
+      cloud.positions.insert(cloud.positions.end(), fill.positions.begin(), fill.positions.end());
+      append(estimates, fill.estimates);
+      fill_text = strf(", %zu points filling holes (Poisson depth %d, gap %g spacings of %.3g)",
+                       fill.size(), fill.depth, fill_options->gap, fill.spacing);
+    } catch (const std::invalid_argument& e) {
+      o.fail(std::string("cannot fill holes: ") + e.what());
+    }
+  }
   std::string orient_text = "orient " + orient;
   if (orient != "none")
     orient_text += strf(" (%zu flipped, %zu unoriented)", report.flipped, report.unoriented);
@@ -724,12 +756,13 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
   } catch (const std::invalid_argument& e) {
     o.fail(std::string("cannot add the cloud: ") + e.what());
   }
-  std::string text = strf("cloud, %zu points (%s", cloud.size(), path.filename().string().c_str());
+  std::string text = strf("cloud, %zu points (%s", cloud_points, path.filename().string().c_str());
   if (cloud.nonfinite_dropped) text += strf(", %zu non-finite dropped", cloud.nonfinite_dropped);
   if (crop_node) text += strf(", cropped from %zu", read_points);
   text += "), " + normals_text + ", " + orient_text;
   if (without) text += strf(", %zu without a normal", without);
   if (counts[4]) text += strf(", %zu without curvature", counts[4]);
+  text += fill_text;
   text += strf(", %zu splats (k %d, radius_scale %g, %s surface) in %.3f s", count, splat_options.k,
                splat_options.radius_scale,
                splat_options.surface == SplatOptions::Surface::kSmooth ? "smooth" : "disks",
@@ -757,7 +790,9 @@ void parse_objects(const Node& node, const std::filesystem::path& base, const Ma
         {"cylinder",
          {"name", "type", "material", "transform", "center", "axis", "radius", "half_height"}},
         {"mesh", {"name", "type", "material", "transform", "file", "smooth"}},
-        {"cloud", {"name", "type", "material", "transform", "file", "normals", "splats", "crop"}},
+        {"cloud",
+         {"name", "type", "material", "transform", "file", "normals", "splats", "crop",
+          "fill_holes"}},
     };
     o.object(kKeys.at(type));
     std::string name = o.has("name") ? o["name"].string() : type + " " + std::to_string(i);
