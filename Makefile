@@ -51,6 +51,7 @@ sanitize: setup
 	  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSPECLINK_SANITIZE=ON -DSPECLINK_BUILD_BENCH=OFF
 	@cmake --build $(ASAN_DIR) -j $(JOBS)
 	cd $(ASAN_DIR) && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
+	  LSAN_OPTIONS=suppressions=$(CURDIR)/tests/lsan.supp \
 	  ctest --output-on-failure -j $(JOBS)
 
 # libFuzzer targets for the PLY, PCD and OBJ readers and the scene loader, run briefly over

@@ -48,7 +48,9 @@ for fuzzer in "${fuzzers[@]}"; do
     budget=(-max_total_time="$seconds")
     echo "run_fuzzers: $name for ${seconds}s"
   fi
-  "$fuzzer" "${budget[@]}" -max_len=65536 -rss_limit_mb=2048 -timeout=10 \
+  # PCL's Poisson (fill_holes in scenes) leaks tables of its own: tests/lsan.supp.
+  LSAN_OPTIONS=suppressions="$root/tests/lsan.supp" \
+    "$fuzzer" "${budget[@]}" -max_len=65536 -rss_limit_mb=2048 -timeout=10 \
     -artifact_prefix="$artifacts" -print_final_stats=1 "$corpus" 2>"$build/$name.log" || {
     tail -n 60 "$build/$name.log" >&2
     echo "run_fuzzers: $name FAILED (artifacts in $artifacts)" >&2

@@ -150,6 +150,17 @@ TEST(HoleFill, PcaEstimatesGetFillWithoutCurvature) {
   EXPECT_EQ(all.normal.size(), all.size());
 }
 
+TEST(HoleFill, AGivenDepthIsCappedTwoAboveTheAutomaticOne) {
+  const Cloud c = cut_sphere(2000, 0.5, 6);
+  const int automatic = fill_holes(c.cloud, c.estimates).depth;
+  EXPECT_GE(automatic, 5);
+  HoleFillOptions o;
+  o.depth = 12;
+  EXPECT_EQ(fill_holes(c.cloud, c.estimates, o).depth, automatic + 2);
+  o.depth = 5;
+  EXPECT_EQ(fill_holes(c.cloud, c.estimates, o).depth, 5);
+}
+
 TEST(HoleFill, RejectsBadInput) {
   const Cloud c = cut_sphere(2000, 0.5, 4);
   SurfaceEstimates shorter = c.estimates;

@@ -598,7 +598,7 @@ const std::vector<BadScene>& bad_scenes() {
       {"cloud_fill_holes_depth",
        with_object(R"({"type": "cloud", "material": "glass", "file": "sphere-cloud.ply",
                        "fill_holes": {"depth": 3}})"),
-       "/objects/0/fill_holes/depth", "expected 0 (automatic) or a depth in 5..12, got 3"},
+       "/objects/0/fill_holes/depth", "expected 0 (automatic) or a depth in 5..10, got 3"},
       {"cloud_fill_holes_gap",
        with_object(R"({"type": "cloud", "material": "glass", "file": "sphere-cloud.ply",
                        "fill_holes": {"gap": 0.1}})"),

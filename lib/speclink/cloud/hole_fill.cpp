@@ -105,9 +105,8 @@ HoleFill fill_holes(const PointCloud& cloud, const SurfaceEstimates& estimates,
   // that closes a hole at the edge of the box, like the bunny's bottom).
   constexpr double kScale = 1.6;
   const double extent = kScale * std::max({hi.x - lo.x, hi.y - lo.y, hi.z - lo.z});
-  fill.depth = options.depth;
-  if (fill.depth == 0)
-    fill.depth = std::clamp(int(std::ceil(std::log2(extent / (3.0 * a)))), 5, 10);
+  const int automatic = std::clamp(int(std::ceil(std::log2(extent / (3.0 * a)))), 5, 10);
+  fill.depth = options.depth == 0 ? automatic : std::min(options.depth, automatic + 2);
 
   // The Poisson surface, in float coordinates about the centre.
   pcl::PointCloud<pcl::PointNormal>::Ptr input(new pcl::PointCloud<pcl::PointNormal>);

@@ -67,7 +67,9 @@ class KnnSet final : public flann::ResultSet<float> {
     // FLANN passes every point closer than worstDist() as it was at the start of the leaf.
     const Key key = make_key(dist, static_cast<std::uint32_t>(index));
     if (key > max_key_ || index == exclude_) return;
-    std::size_t i = count_ < cap_ ? count_++ : cap_ - 1;           // when full, replaces the last
+    // When full, replaces the last. Signed, so that buf_[i - 1] at i = 0 is the sentinel slot
+    // before buf_ and not an unsigned offset that wraps around.
+    std::ptrdiff_t i = count_ < cap_ ? std::ptrdiff_t(count_++) : std::ptrdiff_t(cap_) - 1;
     for (; key_of(buf_[i - 1]) > key; --i) buf_[i] = buf_[i - 1];  // stops at the sentinel
     buf_[i] = std::bit_cast<Neighbour>(key);
     if (count_ == cap_) {

@@ -638,9 +638,9 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
       fh->object({"depth", "gap"});
       HoleFillOptions fo;
       if (const auto d = fh->get("depth")) {
-        fo.depth = int(d->integer(0, 12));
+        fo.depth = int(d->integer(0, 10));
         if (fo.depth >= 1 && fo.depth < 5)
-          d->fail(strf("expected 0 (automatic) or a depth in 5..12, got %d", fo.depth));
+          d->fail(strf("expected 0 (automatic) or a depth in 5..10, got %d", fo.depth));
       }
       if (const auto g = fh->get("gap")) fo.gap = g->in_range(0.5, 100.0, "a gap in [0.5, 100]");
       fill_options = fo;
