@@ -3,9 +3,12 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "cli.h"
+#include "speclink/cloud/hole_fill.h"
 #include "speclink/cloud/normals.h"
 #include "speclink/cloud/orientation.h"
 #include "speclink/core/parallel.h"
@@ -17,7 +20,7 @@ namespace {
 constexpr std::string_view kUsage =
     "usage: speclink normals IN -o OUT.ply [--k N|auto] [--radius R] [--method pca|jet]\n"
     "                        [--orient viewpoint|mst|none] [--viewpoint x,y,z] [--threads N]\n"
-    "                        [--ascii] [--force]\n"
+    "                        [--fill-holes] [--ascii] [--force]\n"
     "  Estimates a normal, surface variation and principal curvatures per point and writes\n"
     "  PLY: x y z nx ny nz curvature k1 k2 valid status (+ the input's other properties),\n"
     "  points in input order (non-finite input points are dropped and counted).\n"
@@ -29,6 +32,9 @@ constexpr std::string_view kUsage =
     "             scans, .conf), mst (Hoppe et al. propagation; default otherwise) or none\n"
     "  --viewpoint x,y,z   orient towards this point (implies --orient viewpoint)\n"
     "  --threads  threads (default: all cores); results do not depend on it\n"
+    "  --fill-holes  for scans of closed objects: append points where the scans saw nothing\n"
+    "             (Poisson surface of the oriented cloud, cloud/hole_fill.h), flagged filled=1\n"
+    "             (input points: 0); needs an orientation (not --orient none)\n"
     "  --ascii    write ascii PLY instead of binary\n"
     "  --force    overwrite OUT if it exists\n"
     "  status codes: 0 ok, 1 too few neighbours, 2 coincident points, 3 collinear,\n"
@@ -49,10 +55,14 @@ bool knows_sensor(const PointCloud& c) {
   return true;
 }
 
-// The output: input positions and properties, the estimates replacing any same-named ones.
-PointCloud output_cloud(PointCloud in, const SurfaceEstimates& e) {
+// The output: input positions and properties, the estimates replacing any same-named ones;
+// then the `filled` points (their input properties 0), when hole filling ran.
+PointCloud output_cloud(PointCloud in, const SurfaceEstimates& e,
+                        const std::vector<glm::dvec3>* filled) {
   PointCloud out;
+  const std::size_t read = in.positions.size();
   out.positions = std::move(in.positions);
+  if (filled) out.positions.insert(out.positions.end(), filled->begin(), filled->end());
   out.position_type = in.position_type;
   out.normals = e.normal;
   out.normal_type = ScalarType::kFloat32;
@@ -69,8 +79,12 @@ PointCloud output_cloud(PointCloud in, const SurfaceEstimates& e) {
       [&](std::size_t i) { return e.has_curvature() ? e.k2[i] : 0.0f; });
   add("valid", ScalarType::kUInt8, [&](std::size_t i) { return has_normal(e.status[i]) ? 1 : 0; });
   add("status", ScalarType::kUInt8, [&](std::size_t i) { return int(e.status[i]); });
-  for (Channel& c : in.channels)
-    if (!out.find_channel(c.name)) out.channels.push_back(std::move(c));
+  if (filled) add("filled", ScalarType::kUInt8, [&](std::size_t i) { return i >= read ? 1 : 0; });
+  for (Channel& c : in.channels) {
+    if (out.find_channel(c.name)) continue;
+    c.values.resize(n, 0.0);
+    out.channels.push_back(std::move(c));
+  }
   return out;
 }
 
@@ -89,6 +103,7 @@ int run_normals(Args& args) {
   const std::string viewpoint_text = args.option("--viewpoint");
   std::string orient = args.option("--orient", has_viewpoint ? "viewpoint" : "");
   const int threads = std::atoi(args.option("--threads", "0").c_str());
+  const bool fill = args.flag("--fill-holes");
   const bool ascii = args.flag("--ascii");
   const bool force = args.flag("--force");
   const auto inputs = args.positionals("normals");
@@ -118,6 +133,8 @@ int run_normals(Args& args) {
   if (!orient.empty() && orient != "viewpoint" && orient != "mst" && orient != "none")
     throw UsageError("--orient: '" + orient + "', expected viewpoint, mst or none");
   if (threads < 0) throw UsageError("--threads must be >= 0");
+  if (fill && orient == "none")
+    throw UsageError("--fill-holes needs oriented normals; use --orient viewpoint or mst");
   const std::filesystem::path in_path = inputs[0], out = out_path;
   std::error_code ec;
   if (std::filesystem::exists(out, ec)) {
@@ -159,7 +176,21 @@ int run_normals(Args& args) {
   const auto counts = e.status_counts();
   double k_sum = 0;
   for (std::uint16_t k : e.k_used) k_sum += k;
-  write_ply(out, output_cloud(std::move(cloud), e),
+  std::string fill_text;
+  std::optional<HoleFill> holes;
+  if (fill) {
+    try {
+      holes = fill_holes(cloud, e);
+    } catch (const std::invalid_argument& x) {
+      throw Error(in_path.string() + ": cannot fill holes: " + x.what());
+    }
+    append(e, holes->estimates);
+    char buf[128];
+    std::snprintf(buf, sizeof buf, ", %s points filling holes (Poisson depth %d, %.3f s)",
+                  grouped(holes->size()).c_str(), holes->depth, seconds_since(t));
+    fill_text = buf;
+  }
+  write_ply(out, output_cloud(std::move(cloud), e, holes ? &holes->positions : nullptr),
             ascii ? PlyEncoding::kAscii : PlyEncoding::kBinaryLittleEndian);
   const double write_s = seconds_since(t);
 
@@ -168,12 +199,12 @@ int run_normals(Args& args) {
   std::printf(
       "normals: %s points (%s non-finite dropped), %s k=%s (mean %.1f), orient %s "
       "(%zu flipped, %zu unoriented), %zu not ok [few %zu, coincident %zu, collinear %zu, "
-      "ill-conditioned %zu] | "
+      "ill-conditioned %zu]%s | "
       "read %.3f s, tree + estimate %.3f s, orient %.3f s, write %.3f s -> %s\n",
       grouped(points).c_str(), grouped(dropped).c_str(), method.c_str(), k_text.c_str(),
       points ? k_sum / double(points) : 0.0, orient.c_str(), report.flipped, report.unoriented,
-      invalid, counts[1], counts[2], counts[3], counts[4], read_s, estimate_s, orient_s, write_s,
-      out.string().c_str());
+      invalid, counts[1], counts[2], counts[3], counts[4], fill_text.c_str(), read_s, estimate_s,
+      orient_s, write_s, out.string().c_str());
   return 0;
 }
 

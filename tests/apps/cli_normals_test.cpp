@@ -2,8 +2,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
+
+#include <glm/geometric.hpp>
 
 #include "cli_run.h"
+#include "speclink/cloud/surface_samples.h"
 #include "speclink/io/cloud_io.h"
 #include "test_paths.h"
 
@@ -80,6 +84,51 @@ TEST(CliNormals, RefusesToOverwriteAndRejectsBadOptions) {
   EXPECT_NE(missing.out.find("nope.ply: no such file"), std::string::npos) << missing.out;
 }
 
+TEST(CliNormals, FillHolesAppendsFlaggedPointsWhereTheScanHasNone) {
+  // A unit sphere without its top cap (z > 0.6), as ascii PLY with an extra property.
+  const PointCloud sphere = sample_surface(Surface::sphere(1.0), 8000, 0.0, Density::kUniform, 3);
+  PointCloud cut;
+  Channel tag{"intensity", ScalarType::kFloat32, {}};
+  for (const glm::dvec3& p : sphere.positions) {
+    if (p.z > 0.6) continue;
+    cut.positions.push_back(p);
+    tag.values.push_back(7.0);
+  }
+  cut.channels.push_back(tag);
+  const auto in = test::scratch_dir() / "cut-sphere.ply";
+  const auto out = test::scratch_dir() / "cut-sphere-filled.ply";
+  std::filesystem::remove(out);
+  write_ply(in, cut, PlyEncoding::kAscii);
+  const CliRun r = run("normals " + quoted(in) + " -o " + quoted(out) + " --k 16 --fill-holes");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find(" points filling holes (Poisson depth "), std::string::npos) << r.out;
+  const PointCloud result = read_cloud(out);
+  ASSERT_GT(result.size(), cut.size() + 500);
+  const Channel* filled = result.find_channel("filled");
+  const Channel* intensity = result.find_channel("intensity");
+  ASSERT_NE(filled, nullptr);
+  ASSERT_NE(intensity, nullptr);
+  for (std::size_t i = 0; i < result.size(); ++i) {
+    const bool added = i >= cut.size();
+    ASSERT_EQ(filled->values[i], added ? 1.0 : 0.0) << i;
+    ASSERT_EQ(intensity->values[i], added ? 0.0 : 7.0) << i;
+    if (!added) {
+      ASSERT_NEAR(result.positions[i].z, cut.positions[i].z, 1e-6) << i;
+      continue;
+    }
+    // In the cap, facing out like the rest (MST orientation, outward on balance here).
+    ASSERT_GT(result.positions[i].z, 0.5) << i;
+    ASSERT_GT(
+        std::abs(glm::dot(glm::dvec3(result.normals[i]), glm::normalize(result.positions[i]))), 0.8)
+        << i;
+  }
+  // Hole filling needs an orientation.
+  EXPECT_EQ(
+      run("normals " + quoted(in) + " -o " + quoted(out) + " --force --orient none --fill-holes")
+          .exit_code,
+      2);
+}
+
 TEST(CliNormals, ViewpointOptionOrientsTowardsThePoint) {
   const auto in = test::data_dir() / "pcl" / "bun0.pcd";
   const auto out = test::scratch_dir() / "v.ply";
@@ -87,10 +136,11 @@ TEST(CliNormals, ViewpointOptionOrientsTowardsThePoint) {
             0);
   const PointCloud result = read_cloud(out);
   const Channel& valid = *result.find_channel("valid");
-  for (std::size_t i = 0; i < result.size(); ++i)
-    if (valid.values[i])
-      EXPECT_GE(glm::dot(glm::dvec3(result.normals[i]), glm::dvec3(0, 0, -5) - result.positions[i]),
-                0.0);
+  for (std::size_t i = 0; i < result.size(); ++i) {
+    if (!valid.values[i]) continue;
+    EXPECT_GE(glm::dot(glm::dvec3(result.normals[i]), glm::dvec3(0, 0, -5) - result.positions[i]),
+              0.0);
+  }
 }
 
 }  // namespace
