@@ -208,14 +208,17 @@ HoleFill fill_holes(const PointCloud& cloud, const SurfaceEstimates& estimates,
     }
   }
 
-  // Samples on a barycentric lattice finer than a / 2, one kept per cell of a grid of pitch a
-  // (the one nearest the cell's centre), on triangles not entirely near the cloud.
+  // Samples on a barycentric lattice finer than pitch / 2, one kept per cell of a grid (the one
+  // nearest the cell's centre), on triangles not entirely near the cloud.
   struct Best {
     glm::dvec3 p, n;
     double d2;
   };
   std::unordered_map<std::uint64_t, Best> cells;
-  const glm::dvec3 origin = centre - glm::dvec3(0.5 * extent + a);
+  // The grid's pitch is the spacing, or 2^-20 of the cube if that is coarser (Poisson's cells
+  // are at least 2^-10 of it), so that cell coordinates fit 21 bits.
+  const double pitch = std::max(a, extent * 0x1p-20);
+  const glm::dvec3 origin = centre - glm::dvec3(0.5 * extent + pitch);
   const double gap = options.gap * a;
   for (const glm::uvec3& t : triangles) {
     const glm::dvec3 p0 = vertex[t.x], p1 = vertex[t.y], p2 = vertex[t.z];
@@ -227,16 +230,13 @@ HoleFill fill_holes(const PointCloud& cloud, const SurfaceEstimates& estimates,
     const double dmin =
         std::min({vertex_distance[t.x], vertex_distance[t.y], vertex_distance[t.z]});
     if (dmin + edge <= gap) continue;
-    const int m = std::clamp(int(std::ceil(edge / (0.5 * a))), 1, 64);
+    const int m = std::clamp(int(std::ceil(edge / (0.5 * pitch))), 1, 64);
     for (int i = 0; i <= m; ++i)
       for (int j = 0; i + j <= m; ++j) {
         const double u = double(i) / m, v = double(j) / m, w = 1.0 - u - v;
         const glm::dvec3 p = w * p0 + u * p1 + v * p2;
-        const glm::dvec3 g = (p - origin) / a;  // cell coordinates, >= 0 inside Poisson's cube
+        const glm::dvec3 g = (p - origin) / pitch;  // in [0, 2^20 + 2): Poisson's cube
         const glm::dvec3 cell = glm::floor(g);
-        if (glm::any(glm::lessThan(cell, glm::dvec3(0.0))) ||
-            glm::any(glm::greaterThan(cell, glm::dvec3(2097151.0))))
-          continue;
         const std::uint64_t key =
             std::uint64_t(cell.x) | std::uint64_t(cell.y) << 21 | std::uint64_t(cell.z) << 42;
         const glm::dvec3 off = g - cell - 0.5;
