@@ -22,7 +22,7 @@ def read_ply(path):
     with open(path, "rb") as f:
         if f.readline().strip() != b"ply":
             sys.exit(f"{path}: not a PLY file")
-        fmt, count, props = None, 0, []
+        fmt, count, props, element = None, 0, [], None
         while True:
             line = f.readline()
             if not line:
@@ -32,9 +32,13 @@ def read_ply(path):
                 continue
             if words[0] == "format":
                 fmt = words[1]
-            elif words[0] == "element" and words[1] == "vertex":
-                count = int(words[2])
-            elif words[0] == "property" and words[1] != "list" and count and len(props) >= 0:
+            elif words[0] == "element":
+                element = words[1]
+                if element == "vertex":
+                    count = int(words[2])
+            elif words[0] == "property" and element == "vertex":
+                if words[1] == "list" or words[1] not in TYPES:
+                    sys.exit(f"{path}: vertex property '{' '.join(words[1:])}' not supported")
                 props.append((words[2], TYPES[words[1]]))
             elif words[0] == "end_header":
                 break
@@ -71,10 +75,8 @@ def main():
     fig, ax = plt.subplots(1, 2, figsize=(12, 5.5))
     for axis, (u, v, title) in zip(ax, [(h1, h2, f"from below ({up} up)"),
                                         (h1, a, "from the side")]):
-        if title.startswith("from below"):
-            scan_sorted = sorted(scan, key=lambda p: -p[a])  # lowest points drawn last
-        else:
-            scan_sorted = scan
+        # From below, the lowest points are drawn last (on top).
+        scan_sorted = sorted(scan, key=lambda p: -p[a]) if v == h2 else scan
         axis.scatter([p[u] for p in scan_sorted], [p[v] for p in scan_sorted], s=0.2,
                      c="0.6", label=f"scan points ({len(pts) - len(fill):,}, 1 in 4 drawn)")
         axis.scatter([p[u] for p in fill], [p[v] for p in fill], s=0.6, c="tab:red",

@@ -56,13 +56,11 @@ bool knows_sensor(const PointCloud& c) {
 }
 
 // The output: input positions and properties, the estimates replacing any same-named ones;
-// then the `filled` points (their input properties 0), when hole filling ran.
+// with hole filling, a `filled` flag for the points from index `first_filled` on.
 PointCloud output_cloud(PointCloud in, const SurfaceEstimates& e,
-                        const std::vector<glm::dvec3>* filled) {
+                        std::optional<std::size_t> first_filled) {
   PointCloud out;
-  const std::size_t read = in.positions.size();
   out.positions = std::move(in.positions);
-  if (filled) out.positions.insert(out.positions.end(), filled->begin(), filled->end());
   out.position_type = in.position_type;
   out.normals = e.normal;
   out.normal_type = ScalarType::kFloat32;
@@ -79,12 +77,10 @@ PointCloud output_cloud(PointCloud in, const SurfaceEstimates& e,
       [&](std::size_t i) { return e.has_curvature() ? e.k2[i] : 0.0f; });
   add("valid", ScalarType::kUInt8, [&](std::size_t i) { return has_normal(e.status[i]) ? 1 : 0; });
   add("status", ScalarType::kUInt8, [&](std::size_t i) { return int(e.status[i]); });
-  if (filled) add("filled", ScalarType::kUInt8, [&](std::size_t i) { return i >= read ? 1 : 0; });
-  for (Channel& c : in.channels) {
-    if (out.find_channel(c.name)) continue;
-    c.values.resize(n, 0.0);
-    out.channels.push_back(std::move(c));
-  }
+  if (first_filled)
+    add("filled", ScalarType::kUInt8, [&](std::size_t i) { return i >= *first_filled ? 1 : 0; });
+  for (Channel& c : in.channels)
+    if (!out.find_channel(c.name)) out.channels.push_back(std::move(c));
   return out;
 }
 
@@ -177,21 +173,24 @@ int run_normals(Args& args) {
   double k_sum = 0;
   for (std::uint16_t k : e.k_used) k_sum += k;
   std::string fill_text;
-  std::optional<HoleFill> holes;
   if (fill) {
+    HoleFillOptions fo;
+    fo.threads = threads;
     try {
-      holes = fill_holes(cloud, e);
+      const HoleFill holes = fill_holes(cloud, e, fo);
+      append(cloud, e, holes);
+      char buf[128];
+      std::snprintf(buf, sizeof buf, ", %s points filling holes (Poisson depth %d, %.3f s)",
+                    grouped(holes.size()).c_str(), holes.depth, seconds_since(t));
+      fill_text = buf;
     } catch (const std::invalid_argument& x) {
       throw Error(in_path.string() + ": cannot fill holes: " + x.what());
     }
-    append(e, holes->estimates);
-    char buf[128];
-    std::snprintf(buf, sizeof buf, ", %s points filling holes (Poisson depth %d, %.3f s)",
-                  grouped(holes->size()).c_str(), holes->depth, seconds_since(t));
-    fill_text = buf;
   }
-  write_ply(out, output_cloud(std::move(cloud), e, holes ? &holes->positions : nullptr),
-            ascii ? PlyEncoding::kAscii : PlyEncoding::kBinaryLittleEndian);
+  write_ply(
+      out,
+      output_cloud(std::move(cloud), e, fill ? std::optional<std::size_t>(points) : std::nullopt),
+      ascii ? PlyEncoding::kAscii : PlyEncoding::kBinaryLittleEndian);
   const double write_s = seconds_since(t);
 
   std::size_t invalid = 0;

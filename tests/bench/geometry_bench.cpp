@@ -199,9 +199,7 @@ Bench make_bunny(bool filled) {
                    fill.size(), 1e3 * fill.spacing, fill.depth, fill.mesh_triangles, fill.seconds);
       b.fill_points = fill.size();
       b.fill_s = fill.seconds;
-      cloud.positions.insert(cloud.positions.end(), fill.positions.begin(), fill.positions.end());
-      cloud.scan_of_point.clear();
-      append(est, fill.estimates);
+      append(cloud, est, fill);
     }
     normals_s = seconds_since(t0);
     auto t1 = Clock::now();

@@ -150,6 +150,40 @@ TEST(HoleFill, PcaEstimatesGetFillWithoutCurvature) {
   EXPECT_EQ(all.normal.size(), all.size());
 }
 
+TEST(HoleFill, AppendKeepsTheCloudConsistent) {
+  Cloud c = cut_sphere(5000, 0.5, 7);
+  const std::size_t n = c.cloud.size();
+  c.cloud.normals.assign(n, glm::vec3(0, 0, 1));
+  c.cloud.channels.push_back({"intensity", ScalarType::kFloat32, std::vector<double>(n, 7.0)});
+  c.cloud.scans.push_back({"one.ply", Sensor{}, n});  // one scan: no scan_of_point
+  const HoleFill fill = fill_holes(c.cloud, c.estimates);
+  ASSERT_GT(fill.size(), 100u);
+  PointCloud cloud = c.cloud;
+  SurfaceEstimates estimates = c.estimates;
+  append(cloud, estimates, fill);
+  EXPECT_NO_THROW(cloud.check_consistent());
+  ASSERT_EQ(cloud.size(), n + fill.size());
+  ASSERT_EQ(estimates.size(), cloud.size());
+  ASSERT_EQ(cloud.scans.size(), 2u);
+  EXPECT_EQ(cloud.scans[1].source, "fill_holes");
+  EXPECT_EQ(cloud.scans[1].point_count, fill.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const bool added = i >= n;
+    ASSERT_EQ(cloud.scan_index(i), added ? 1u : 0u) << i;
+    ASSERT_EQ(cloud.channels[0].values[i], added ? 0.0 : 7.0) << i;
+    if (added) {
+      ASSERT_EQ(cloud.positions[i], fill.positions[i - n]) << i;
+      ASSERT_EQ(cloud.normals[i], fill.estimates.normal[i - n]) << i;
+      ASSERT_EQ(estimates.normal[i], fill.estimates.normal[i - n]) << i;
+    }
+  }
+  SurfaceEstimates shorter = c.estimates;
+  shorter.status.pop_back();
+  PointCloud again = c.cloud;
+  EXPECT_THROW(append(again, shorter, fill), std::invalid_argument);
+  EXPECT_EQ(again.size(), n);  // unchanged
+}
+
 TEST(HoleFill, AGivenDepthIsCappedTwoAboveTheAutomaticOne) {
   const Cloud c = cut_sphere(2000, 0.5, 6);
   const int automatic = fill_holes(c.cloud, c.estimates).depth;

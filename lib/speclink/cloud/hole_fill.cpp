@@ -7,7 +7,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
-#include <functional>
 #include <numeric>
 #include <stdexcept>
 #include <string>
@@ -50,6 +49,24 @@ void append(SurfaceEstimates& a, const SurfaceEstimates& b) {
   append_vector(a.shape, b.shape);
   append_vector(a.status, b.status);
   append_vector(a.k_used, b.k_used);
+}
+
+void append(PointCloud& cloud, SurfaceEstimates& estimates, const HoleFill& fill) {
+  if (estimates.size() != cloud.size())
+    throw std::invalid_argument("append: " + std::to_string(estimates.size()) + " estimates for " +
+                                std::to_string(cloud.size()) + " points");
+  if (!cloud.scans.empty() && cloud.scans.size() >= 65535)
+    throw std::invalid_argument("append: the cloud has no scan index left for the fill");
+  append(estimates, fill.estimates);
+  const std::size_t before = cloud.size();
+  append_vector(cloud.positions, fill.positions);
+  if (cloud.has_normals()) append_vector(cloud.normals, fill.estimates.normal);
+  for (Channel& c : cloud.channels) c.values.resize(cloud.size(), 0.0);
+  if (!cloud.scans.empty()) {
+    cloud.scan_of_point.resize(before, 0);  // materialized if there was one scan
+    cloud.scan_of_point.resize(cloud.size(), std::uint16_t(cloud.scans.size()));
+    cloud.scans.push_back({"fill_holes", Sensor{}, fill.size()});
+  }
 }
 
 HoleFill fill_holes(const PointCloud& cloud, const SurfaceEstimates& estimates,
@@ -135,30 +152,13 @@ HoleFill fill_holes(const PointCloud& cloud, const SurfaceEstimates& estimates,
   std::vector<glm::dvec3> vertex(nv);
   for (std::size_t i = 0; i < nv; ++i)
     vertex[i] = centre + glm::dvec3(mesh_points[i].x, mesh_points[i].y, mesh_points[i].z);
-  // Equal positions are welded (Poisson keeps in-core and out-of-core vertex lists), so that the
-  // components and vertex normals below do not depend on how it split them.
-  std::vector<std::uint32_t> weld(nv);
-  {
-    struct Hash {
-      std::size_t operator()(const glm::vec3& p) const {
-        return std::hash<float>()(p.x) * 73856093u ^ std::hash<float>()(p.y) * 19349663u ^
-               std::hash<float>()(p.z) * 83492791u;
-      }
-    };
-    std::unordered_map<glm::vec3, std::uint32_t, Hash> first;
-    for (std::size_t i = 0; i < nv; ++i) {
-      const glm::vec3 key(mesh_points[i].x, mesh_points[i].y, mesh_points[i].z);
-      weld[i] = first.try_emplace(key, std::uint32_t(i)).first->second;
-    }
-  }
   std::vector<glm::uvec3> triangles;
   for (const pcl::Vertices& poly : polygons) {
     const auto& v = poly.vertices;
     const auto valid = [nv](auto i) { return i >= 0 && std::size_t(i) < nv; };
     for (std::size_t j = 2; j < v.size(); ++j)  // fans, in case a polygon is not a triangle
       if (valid(v[0]) && valid(v[j - 1]) && valid(v[j]))
-        triangles.push_back(
-            {weld[std::size_t(v[0])], weld[std::size_t(v[j - 1])], weld[std::size_t(v[j])]});
+        triangles.push_back({std::uint32_t(v[0]), std::uint32_t(v[j - 1]), std::uint32_t(v[j])});
   }
   fill.mesh_vertices = nv;
   fill.mesh_triangles = triangles.size();
@@ -173,17 +173,6 @@ HoleFill fill_holes(const PointCloud& cloud, const SurfaceEstimates& estimates,
     const std::uint32_t r0 = find_root(parent, t.x);
     parent[find_root(parent, t.y)] = r0;
     parent[find_root(parent, t.z)] = r0;
-  }
-  // Vertices closer than a finest cell join components too: an adaptive octree's surface may
-  // have cracks where the cell size changes, and those are in the holes, far from the samples.
-  {
-    const double cell = extent / double(1 << fill.depth);
-    const KdTree vertex_tree(vertex);
-    NeighbourLists close;
-    vertex_tree.radius_batch(vertex, cell, close);
-    for (std::size_t i = 0; i < nv; ++i)
-      for (const std::uint32_t j : close.indices(i))
-        parent[find_root(parent, j)] = find_root(parent, std::uint32_t(i));
   }
   std::vector<double> vertex_distance(nv, 0.0);
   {

@@ -55,4 +55,10 @@ HoleFill fill_holes(const PointCloud& cloud, const SurfaceEstimates& estimates,
 // one). Throws std::invalid_argument if a and b differ in method or in having curvature.
 void append(SurfaceEstimates& a, const SurfaceEstimates& b);
 
+// Appends the fill's points to the cloud they were made for, and their estimates to its: the
+// positions; the normals if the cloud has some; 0 in every channel; and, if the cloud lists
+// scans, a scan "fill_holes" (no sensor) that holds them. Throws std::invalid_argument if
+// estimates do not match the cloud, or as append above.
+void append(PointCloud& cloud, SurfaceEstimates& estimates, const HoleFill& fill);
+
 }  // namespace speclink

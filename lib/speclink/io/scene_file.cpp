@@ -733,8 +733,7 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
   if (fill_options) {
     try {
       const HoleFill fill = fill_holes(cloud, estimates, *fill_options);
-      cloud.positions.insert(cloud.positions.end(), fill.positions.begin(), fill.positions.end());
-      append(estimates, fill.estimates);
+      append(cloud, estimates, fill);
       fill_text = strf(", %zu points filling holes (Poisson depth %d, gap %g spacings of %.3g)",
                        fill.size(), fill.depth, fill_options->gap, fill.spacing);
     } catch (const std::invalid_argument& e) {
