@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <numbers>
 #include <optional>
+#include <span>
 #include <stdexcept>
 #include <vector>
 
@@ -385,6 +387,189 @@ TEST(SplatSingle, BuildRejectsBadInput) {
   bad.k = 0;
   EXPECT_THROW(SplatCloud::build(c, n2, {}, bad), std::invalid_argument);
   EXPECT_NO_THROW(SplatCloud::build(c, n2, {}));
+}
+
+// --- the cloud's own BVH (SplatCloud::bvh, closest_hit, occluded)
+
+// The closest valid hit over every splat: the reference the BVH must reproduce exactly.
+std::optional<SplatCloud::SplatHit> brute_closest(const SplatCloud& s, const Ray& ray) {
+  std::optional<SplatCloud::SplatHit> best;
+  double tfar = ray.tfar;
+  for (std::size_t i = 0; i < s.size(); ++i)
+    if (const std::optional<double> t = s.hit_splat(i, ray, tfar)) {
+      tfar = *t;
+      best = SplatCloud::SplatHit{*t, std::uint32_t(i)};
+    }
+  return best;
+}
+
+// Walks the BVH from the root: every cluster is reached exactly once, every box holds what is
+// below it (a disk's rim, sampled, and its centre; a node's child boxes), empty slots have empty
+// boxes, and nodes are reached once (a tree).
+void check_bvh(const SplatCloud& s) {
+  const std::span<const SplatCloud::BvhNode> nodes = s.bvh();
+  ASSERT_FALSE(nodes.empty());
+  std::vector<int> cluster_seen(s.cluster_count(), 0), node_seen(nodes.size(), 0);
+  struct Box {
+    glm::dvec3 lo, hi;
+  };
+  auto contains = [](const Box& b, const glm::dvec3& p) {
+    return p.x >= b.lo.x && p.x <= b.hi.x && p.y >= b.lo.y && p.y <= b.hi.y && p.z >= b.lo.z &&
+           p.z <= b.hi.z;
+  };
+  std::vector<std::pair<std::size_t, Box>> stack{
+      {0, Box{glm::dvec3(-std::numeric_limits<double>::infinity()),
+              glm::dvec3(std::numeric_limits<double>::infinity())}}};
+  while (!stack.empty()) {
+    const auto [index, parent] = stack.back();
+    stack.pop_back();
+    ASSERT_LT(index, nodes.size());
+    ++node_seen[index];
+    const SplatCloud::BvhNode& node = nodes[index];
+    for (int k = 0; k < 4; ++k) {
+      const Box box{{node.lo_x[k], node.lo_y[k], node.lo_z[k]},
+                    {node.hi_x[k], node.hi_y[k], node.hi_z[k]}};
+      const std::int32_t child = node.child[k];
+      if (child == SplatCloud::kNoChild) {
+        EXPECT_GT(box.lo.x, box.hi.x);
+        continue;
+      }
+      EXPECT_TRUE(contains(parent, box.lo) && contains(parent, box.hi)) << index << " " << k;
+      if (child >= 0) {
+        stack.push_back({std::size_t(child), box});
+        continue;
+      }
+      const std::size_t c = std::size_t(~child);
+      ASSERT_LT(c, s.cluster_count());
+      ++cluster_seen[c];
+      for (std::size_t i = c * SplatCloud::kClusterSize;
+           i < c * SplatCloud::kClusterSize + s.cluster_size(c); ++i) {
+        const glm::dvec3 centre = s.disk_centre(i) - s.origin(), n = s.normal_of(i);
+        const double r = s.cluster(c).radius[i % SplatCloud::kClusterSize];
+        const glm::dvec3 u = test::tangent_of(n, {1, 0, 0}), v = glm::cross(n, u);
+        EXPECT_TRUE(contains(box, centre)) << i;
+        for (int a = 0; a < 32; ++a) {
+          const double phi = 2.0 * std::numbers::pi * a / 32;
+          EXPECT_TRUE(contains(box, centre + r * (std::cos(phi) * u + std::sin(phi) * v))) << i;
+        }
+      }
+    }
+  }
+  for (int seen : cluster_seen) EXPECT_EQ(seen, 1);
+  for (int seen : node_seen) EXPECT_EQ(seen, 1);
+}
+
+TEST(SplatBvh, EveryClusterOnceInsideItsBoxes) {
+  for (const std::size_t n : {2, 3, 5, 17, 4001, 20000}) {
+    SCOPED_TRACE(n);
+    check_bvh(sphere_splats(n, 51 + n));
+  }
+  const std::vector<glm::dvec3> c{{0, 0, 0}}, nrm{{0, 0, 1}};
+  check_bvh(SplatCloud::build_with_radii(c, nrm, {}, std::vector<double>{0.5}));
+}
+
+// Rays of every kind the traversal's float slab test could get wrong: axis-parallel directions
+// (zero components, infinite reciprocals), origins inside boxes and on splats, far origins,
+// tnear > 0 and finite tfar; on a sphere, on a flat plane (boxes of zero height, rays in its
+// plane) and on a plane 1e6 from the origin.
+TEST(SplatBvh, ClosestHitAndOcclusionMatchBruteForce) {
+  Rng rng(52);
+  std::vector<glm::dvec3> pc, pn;
+  for (int ix = 0; ix < 60; ++ix)
+    for (int iy = 0; iy < 60; ++iy) {
+      pc.push_back({ix * 0.02 + rng.uniform(-0.004, 0.004), iy * 0.02, 0.0});
+      pn.push_back({0, 0, 1});
+    }
+  std::vector<glm::dvec3> far = pc;
+  for (glm::dvec3& p : far) p += glm::dvec3(1e6, -2e6, 3e6);
+  const SplatCloud sphere = sphere_splats(5000, 53);
+  const SplatCloud plane = SplatCloud::build(pc, pn, {});
+  const SplatCloud offset = SplatCloud::build(far, pn, {});
+  const glm::dvec3 axes[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  int hits = 0, total = 0;
+  for (const SplatCloud* s : {&sphere, &plane, &offset}) {
+    const glm::dvec3 base = s == &offset ? glm::dvec3(1e6, -2e6, 3e6) : glm::dvec3(0.0);
+    const glm::dvec3 mid = s == &sphere ? glm::dvec3(0.0) : base + glm::dvec3(0.6, 0.6, 0.0);
+    for (int k = 0; k < 3000; ++k) {
+      Ray ray;
+      const int kind = k % 6;
+      if (kind == 0) {  // from anywhere near towards anywhere near
+        ray.origin = mid + rng.box(1.5);
+        ray.dir = glm::normalize(mid + rng.box(1.0) - ray.origin);
+      } else if (kind == 1) {  // axis-parallel
+        ray.origin = mid + rng.box(1.2);
+        ray.dir = axes[rng.index(6)];
+      } else if (kind == 2) {  // leaving a splat centre
+        const std::size_t i = rng.index(std::uint32_t(s->size()));
+        ray.origin = s->splat(i).centre;
+        ray.dir = rng.unit();
+      } else if (kind == 3) {  // from far away, tnear > 0
+        ray.origin = mid + 1e3 * rng.unit();
+        ray.dir = glm::normalize(mid + rng.box(0.8) - ray.origin);
+        ray.tnear = rng.uniform(0.0, 1e3);
+      } else if (kind == 4) {  // in the plane z = 0 (grazes the flat cloud), axis-parallel or not
+        ray.origin = mid + glm::dvec3(rng.uniform(-1, 1), rng.uniform(-1, 1), 0.0);
+        ray.origin.z = base.z;
+        ray.dir = k % 12 == 4
+                      ? axes[rng.index(4)]
+                      : glm::normalize(glm::dvec3(rng.uniform(-1, 1), rng.uniform(-1, 1), 0));
+      } else {  // short rays: tfar cuts the hit off half the time
+        ray.origin = mid + rng.box(1.2);
+        ray.dir = glm::normalize(mid + rng.box(0.5) - ray.origin);
+        ray.tfar = rng.uniform(0.0, 2.0);
+      }
+      const std::optional<SplatCloud::SplatHit> want = brute_closest(*s, ray);
+      const std::optional<SplatCloud::SplatHit> got = s->closest_hit(ray, ray.tfar);
+      ++total;
+      ASSERT_EQ(got.has_value(), want.has_value()) << k;
+      ASSERT_EQ(s->occluded(ray), want.has_value()) << k;
+      if (!got) continue;
+      ++hits;
+      EXPECT_EQ(got->t, want->t) << k;
+      EXPECT_EQ(s->hit_splat(got->splat, ray), got->t) << k;
+    }
+  }
+  EXPECT_GT(hits, total / 4);  // the rays do meet the clouds
+}
+
+// Rays aimed at a disk's rim where it touches its box (within 1e-9 r inside it), from near and from
+// 1e3 away (where the float ray origin is off by ~6e-5, far more than the disks' box padding): the
+// BVH must not cull the box of a disk the exact test hits. Sparse disks with random normals, so the
+// rim point is on that disk alone.
+TEST(SplatBvh, RaysAtDiskRimsAreNotCulled) {
+  Rng rng(54);
+  std::vector<glm::dvec3> c, n;
+  std::vector<double> r;
+  for (int i = 0; i < 400; ++i) {
+    c.push_back(rng.box(1.0) + glm::dvec3(5.0, -3.0, 2.0));
+    n.push_back(rng.unit());
+    r.push_back(rng.uniform(0.002, 0.01));
+  }
+  const SplatCloud s = SplatCloud::build_with_radii(c, n, {}, r);
+  int hits = 0;
+  for (int k = 0; k < 4000; ++k) {
+    const std::size_t i = rng.index(std::uint32_t(s.size()));
+    const glm::dvec3 centre = s.disk_centre(i), nrm = glm::normalize(s.normal_of(i));
+    const double radius =
+        s.cluster(i / SplatCloud::kClusterSize).radius[i % SplatCloud::kClusterSize];
+    // The rim's extreme point along a random axis: on a face of the disk's box.
+    glm::dvec3 axis(0.0);
+    axis[int(rng.index(3))] = rng.uniform() < 0.5 ? -1.0 : 1.0;
+    const glm::dvec3 u = test::tangent_of(nrm, axis);
+    const glm::dvec3 target = centre + radius * (1.0 - 1e-9) * u;
+    glm::dvec3 d;
+    do d = rng.unit();
+    while (std::abs(glm::dot(d, nrm)) < 0.2);
+    const Ray ray{target - (k % 2 ? 1e3 : 1.0) * d, d};
+    const std::optional<SplatCloud::SplatHit> want = brute_closest(s, ray);
+    const std::optional<SplatCloud::SplatHit> got = s.closest_hit(ray, ray.tfar);
+    ASSERT_EQ(got.has_value(), want.has_value()) << k;
+    ASSERT_EQ(s.occluded(ray), want.has_value()) << k;
+    if (!got) continue;
+    ++hits;
+    EXPECT_EQ(got->t, want->t) << k;
+  }
+  EXPECT_GT(hits, 3900);
 }
 
 TEST(SplatEstimates, EstimatedNormalsCloseAJetSampledSphere) {

@@ -57,14 +57,12 @@ void set_bounds(RTCBounds* b, glm::dvec3 lo, glm::dvec3 hi) {
 
 // The intersect context: Embree's first (it is passed to the callbacks by pointer), then per
 // lane (packet queries; lane 0 for single rays) the caller's double ray and the best
-// user-geometry hit found so far, in double, plus the float ray of the last splat cloud seen.
+// user-geometry hit found so far, in double.
 struct Lane {
   Ray ray;
   double t = 0.0;
   std::uint32_t geom = RTC_INVALID_GEOMETRY_ID;
   std::uint32_t prim = 0;
-  const SplatCloud* float_cloud = nullptr;  // the cloud `fray` was made for
-  SplatCloud::FloatRay fray;
 };
 
 struct TraceContext {
@@ -129,99 +127,37 @@ void analytic_occluded(const RTCOccludedFunctionNArguments* args) {
       RTCRayN_tfar(args->ray, args->N, i) = -kInfF;
 }
 
-// --- splat clouds: one user primitive per cluster of SplatCloud::kClusterSize splats; hits
-// report the splat index as primID
+// --- splat clouds: one user primitive per cloud, whose callbacks traverse the cloud's own BVH
+// (SplatCloud::closest_hit); hits report the splat index as primID
 
 void splat_bounds(const RTCBoundsFunctionArguments* args) {
   const auto* cloud = static_cast<const SplatCloud*>(args->geometryUserPtr);
-  const std::size_t first = std::size_t(args->primID) * SplatCloud::kClusterSize;
-  glm::dvec3 lo(std::numeric_limits<double>::infinity()), hi(-lo);
-  for (std::size_t i = first; i < first + cloud->cluster_size(args->primID); ++i) {
-    const SplatCloud::Splat& s = cloud->splat(i);
-    const glm::dvec3 n(s.normal), c = cloud->disk_centre(i);  // the disk the exact test meets
-    const double r = double(s.radius) * (1.0 + 1e-6);
-    const glm::dvec3 half(r * std::sqrt(std::max(0.0, 1.0 - n.x * n.x)),
-                          r * std::sqrt(std::max(0.0, 1.0 - n.y * n.y)),
-                          r * std::sqrt(std::max(0.0, 1.0 - n.z * n.z)));
-    const glm::dvec3 pad(1e-7 * r);
-    lo = glm::min(lo, c - half - pad);
-    hi = glm::max(hi, c + half + pad);
-  }
-  set_bounds(args->bounds_o, lo, hi);
+  set_bounds(args->bounds_o, cloud->bounds_lo(), cloud->bounds_hi());
 }
 
-const SplatCloud::FloatRay& float_ray(Lane& lane, const SplatCloud& cloud) {
-  if (lane.float_cloud != &cloud) {
-    lane.fray = cloud.float_ray(lane.ray);
-    lane.float_cloud = &cloud;
-  }
-  return lane.fray;
-}
-
-// Float pre-test of the whole cluster first (rejects nearly every candidate), then the exact
-// double test of the splats that pass, in index order.
 void splat_intersect(const RTCIntersectFunctionNArguments* args) {
   TraceContext& ctx = *trace_context(args->context);
   const auto* cloud = static_cast<const SplatCloud*>(args->geometryUserPtr);
   RTCRayN* ray = RTCRayHitN_RayN(args->rayhit, args->N);
   RTCHitN* hit = RTCRayHitN_HitN(args->rayhit, args->N);
-  const std::size_t first = std::size_t(args->primID) * SplatCloud::kClusterSize;
   for (unsigned i = 0; i < args->N; ++i) {
     if (!args->valid[i]) continue;
     Lane& lane = ctx.lanes[i];
-    const float tfar_f = RTCRayN_tfar(ray, args->N, i);
-    const SplatCloud::FloatRay& fray = float_ray(lane, *cloud);
-    float depth[SplatCloud::kClusterSize];
-    unsigned mask = cloud->may_hit_cluster(args->primID, fray, tfar_f, depth);
-    if (!mask) continue;
-    // The exact test reads the cluster's floats and the candidates' sheets (one miss); the
-    // shading of the hit reads its splat record, fetched now, alongside the traversal.
-    {
-      // Only rays that start near the cluster test a sheet (SplatCloud::in_sheet; its other
-      // splats lie within about a reach of the first).
-      const glm::dvec3 d = lane.ray.origin - cloud->disk_centre(first);
-      const double near = 2.0 * cloud->max_reach();
-      if (glm::dot(d, d) <= near * near) __builtin_prefetch(&cloud->sheet(first));
-    }
-    for (unsigned m = mask; m; m &= m - 1)
-      __builtin_prefetch(&cloud->splat(first + unsigned(__builtin_ctz(m))));
-    double tfar = current_tfar(lane, tfar_f, RTCHitN_geomID(hit, args->N, i));
-    while (mask) {
-      // Nearest estimate first (NaN last; ties in index order): a hit there usually lets the
-      // pre-test with the lowered tfar reject the others without their double test.
-      unsigned k = unsigned(__builtin_ctz(mask));
-      for (unsigned rest = mask & (mask - 1); rest; rest &= rest - 1) {
-        const unsigned l = unsigned(__builtin_ctz(rest));
-        if (depth[l] < depth[k] || std::isnan(depth[k])) k = l;
-      }
-      mask &= ~(1u << k);
-      const std::size_t j = first + k;
-      if (const std::optional<double> t = cloud->hit_splat(j, lane.ray, tfar)) {
-        accept(ctx, args->rayhit, args->N, i, *t, args->geomID, std::uint32_t(j));
-        __builtin_prefetch(cloud->neighbours_address(args->primID));  // for its shading
-        tfar = *t;
-        if (mask) mask &= cloud->may_hit_cluster(args->primID, fray, round_up(*t));
-      }
-    }
+    const double tfar =
+        current_tfar(lane, RTCRayN_tfar(ray, args->N, i), RTCHitN_geomID(hit, args->N, i));
+    if (const std::optional<SplatCloud::SplatHit> h = cloud->closest_hit(lane.ray, tfar))
+      accept(ctx, args->rayhit, args->N, i, h->t, args->geomID, h->splat);
   }
 }
 
 void splat_occluded(const RTCOccludedFunctionNArguments* args) {
   TraceContext& ctx = *trace_context(args->context);
   const auto* cloud = static_cast<const SplatCloud*>(args->geometryUserPtr);
-  const std::size_t first = std::size_t(args->primID) * SplatCloud::kClusterSize;
   for (unsigned i = 0; i < args->N; ++i) {
     if (!args->valid[i]) continue;
-    Lane& lane = ctx.lanes[i];
     float& tfar_f = RTCRayN_tfar(args->ray, args->N, i);
     if (!(tfar_f >= 0.0f)) continue;  // already occluded
-    for (unsigned mask = cloud->may_hit_cluster(args->primID, float_ray(lane, *cloud), tfar_f);
-         mask; mask &= mask - 1) {
-      if (cloud->hit_splat(first + std::size_t(__builtin_ctz(mask)), lane.ray)) {
-        tfar_f = -kInfF;
-        break;
-      }
-    }
+    if (cloud->occluded(ctx.lanes[i].ray)) tfar_f = -kInfF;
   }
 }
 
@@ -506,7 +442,7 @@ std::uint32_t Scene::add(SplatCloud splats, std::uint32_t material_id) {
   m.splats.push_back(std::make_unique<SplatCloud>(std::move(splats)));
   SplatCloud& sc = *m.splats.back();
   RTCGeometry geom =
-      m.user_geometry(sc.cluster_count(), &sc, splat_bounds, splat_intersect, splat_occluded);
+      m.user_geometry(sc.empty() ? 0 : 1, &sc, splat_bounds, splat_intersect, splat_occluded);
   return m.attach(geom, Backend::kSplats, std::uint32_t(m.splats.size() - 1), material_id);
 }
 

@@ -369,12 +369,311 @@ void SplatCloud::finish(const KdTree* given_tree) {
       }
     }
   });
+  build_bvh();
 }
 
 std::size_t SplatCloud::memory_bytes() const {
   return splats_.capacity() * sizeof(Splat) + clusters_.capacity() * sizeof(HotCluster) +
          sheets_.capacity() * sizeof(Sheet) + row_units_.capacity() * sizeof(std::uint16_t) +
-         source_.capacity() * sizeof(std::uint32_t);
+         source_.capacity() * sizeof(std::uint32_t) + nodes_.capacity() * sizeof(BvhNode);
+}
+
+namespace {
+
+float float_down(double x) {
+  float f = float(x);
+  if (double(f) > x) f = std::nextafter(f, -std::numeric_limits<float>::infinity());
+  return f;
+}
+float float_up(double x) {
+  float f = float(x);
+  if (double(f) < x) f = std::nextafter(f, std::numeric_limits<float>::infinity());
+  return f;
+}
+
+struct BuildBox {
+  glm::dvec3 lo{std::numeric_limits<double>::infinity()},
+      hi{-std::numeric_limits<double>::infinity()};
+  void grow(const BuildBox& b) {
+    lo = glm::min(lo, b.lo);
+    hi = glm::max(hi, b.hi);
+  }
+  double half_area() const {
+    const glm::dvec3 e = hi - lo;
+    return e.x * e.y + e.y * e.z + e.z * e.x;
+  }
+};
+
+}  // namespace
+
+void SplatCloud::build_bvh() {
+  nodes_.clear();
+  const std::size_t n = size(), clusters = cluster_count();
+  if (clusters == 0) {
+    bounds_lo_ = bounds_hi_ = origin_;
+    box_extent_ = 0.0f;
+    return;
+  }
+  // Cluster boxes relative to origin_: the disks the exact test meets (the float centre and
+  // normal of the cluster, its float radius), whose extent along axis a is
+  // r sqrt(n_b^2 + n_c^2) / |n|, padded by 1e-6 r (the float boxes are rounded outwards on top).
+  std::vector<BuildBox> cluster_box(clusters);
+  parallel_for(clusters, 1024, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t c = begin; c < end; ++c) {
+      const HotCluster& h = clusters_[c];
+      BuildBox& box = cluster_box[c];
+      for (std::size_t k = 0; k < cluster_size(c); ++k) {
+        const glm::dvec3 centre(h.cx[k], h.cy[k], h.cz[k]), nrm(h.nx[k], h.ny[k], h.nz[k]);
+        const double r = double(h.radius[k]) * (1.0 + 1e-6), len = glm::length(nrm);
+        const glm::dvec3 half = r / len *
+                                    glm::dvec3(std::sqrt(nrm.y * nrm.y + nrm.z * nrm.z),
+                                               std::sqrt(nrm.x * nrm.x + nrm.z * nrm.z),
+                                               std::sqrt(nrm.x * nrm.x + nrm.y * nrm.y)) +
+                                1e-6 * r;
+        box.lo = glm::min(box.lo, centre - half);
+        box.hi = glm::max(box.hi, centre + half);
+      }
+    }
+  });
+  // The binary k-d tree of sort_spatially (the same splits, kd_order): refs >= 0 are binary
+  // nodes, < 0 clusters ~ref.
+  struct Binary {
+    BuildBox box;
+    std::int32_t left, right;
+  };
+  std::vector<Binary> binary;
+  binary.reserve(clusters);
+  auto box_of = [&](std::int32_t ref) -> const BuildBox& {
+    return ref < 0 ? cluster_box[std::size_t(~ref)] : binary[std::size_t(ref)].box;
+  };
+  auto make = [&](auto& self, std::size_t begin, std::size_t end) -> std::int32_t {
+    const std::size_t m = end - begin;
+    if (m <= kClusterSize) return ~std::int32_t(begin / kClusterSize);
+    const std::size_t mid = begin + (m + kClusterSize) / (2 * kClusterSize) * kClusterSize;
+    const std::int32_t l = self(self, begin, mid), r = self(self, mid, end);
+    Binary b{box_of(l), l, r};
+    b.box.grow(box_of(r));
+    binary.push_back(b);
+    return std::int32_t(binary.size() - 1);
+  };
+  const std::int32_t root = make(make, 0, n);
+  // Collapse to 4-wide nodes, depth first (a node's first inner child follows it).
+  auto emit = [&](auto& self, std::array<std::int32_t, 4> kids, int count) -> std::int32_t {
+    for (;;) {  // expand the inner child of largest area until there are 4
+      int pick = -1;
+      for (int k = 0; k < count; ++k)
+        if (kids[k] >= 0 &&
+            (pick < 0 || box_of(kids[k]).half_area() > box_of(kids[pick]).half_area()))
+          pick = k;
+      if (count == 4 || pick < 0) break;
+      const Binary& b = binary[std::size_t(kids[pick])];
+      kids[pick] = b.left;
+      kids[count++] = b.right;
+    }
+    const std::int32_t index = std::int32_t(nodes_.size());
+    nodes_.emplace_back();
+    std::array<std::int32_t, 4> child{kNoChild, kNoChild, kNoChild, kNoChild};
+    for (int k = 0; k < count; ++k) {
+      const BuildBox& b = box_of(kids[k]);
+      BvhNode& node = nodes_[std::size_t(index)];
+      node.lo_x[k] = float_down(b.lo.x);
+      node.lo_y[k] = float_down(b.lo.y);
+      node.lo_z[k] = float_down(b.lo.z);
+      node.hi_x[k] = float_up(b.hi.x);
+      node.hi_y[k] = float_up(b.hi.y);
+      node.hi_z[k] = float_up(b.hi.z);
+      if (kids[k] < 0) {
+        child[k] = kids[k];
+      } else {
+        const Binary& inner = binary[std::size_t(kids[k])];
+        child[k] = self(self, {inner.left, inner.right, 0, 0}, 2);
+      }
+    }
+    BvhNode& node = nodes_[std::size_t(index)];
+    for (int k = count; k < 4; ++k) {
+      node.lo_x[k] = node.lo_y[k] = node.lo_z[k] = std::numeric_limits<float>::infinity();
+      node.hi_x[k] = node.hi_y[k] = node.hi_z[k] = -std::numeric_limits<float>::infinity();
+    }
+    node.child = child;
+    return index;
+  };
+  nodes_.reserve(binary.size() / 2 + 1);
+  if (root < 0)
+    emit(emit, {root, 0, 0, 0}, 1);
+  else
+    emit(emit, {binary[std::size_t(root)].left, binary[std::size_t(root)].right, 0, 0}, 2);
+  const BuildBox& all = box_of(root);
+  box_extent_ = float_up(std::max({std::abs(all.lo.x), std::abs(all.lo.y), std::abs(all.lo.z),
+                                   std::abs(all.hi.x), std::abs(all.hi.y), std::abs(all.hi.z)}));
+  // World bounds: the float boxes' corners, plus the rounding of adding origin_.
+  const double pad = 4.0 * std::numeric_limits<double>::epsilon() *
+                     (std::max({std::abs(origin_.x), std::abs(origin_.y), std::abs(origin_.z)}) +
+                      double(box_extent_));
+  bounds_lo_ =
+      origin_ + glm::dvec3(float_down(all.lo.x), float_down(all.lo.y), float_down(all.lo.z)) - pad;
+  bounds_hi_ =
+      origin_ + glm::dvec3(float_up(all.hi.x), float_up(all.hi.y), float_up(all.hi.z)) + pad;
+}
+
+namespace {
+
+// Stack-based traversal of a SplatCloud's BVH for one ray (FloatRay, relative to the cloud's
+// origin). Each slab test is widened by eps in space: it bounds the float rounding of the ray's
+// origin (from double) and of the boxes' and the slab parameters' arithmetic, so that no box is
+// culled whose splats the exact double test would accept. Ordered: children nearest first (closest
+// hit). leaf(c) tests cluster c and may lower tfar; it returns true to stop.
+static_assert(offsetof(SplatCloud::BvhNode, lo_x) == 0 &&
+                  offsetof(SplatCloud::BvhNode, hi_z) == 20 * sizeof(float) &&
+                  offsetof(SplatCloud::BvhNode, child) == 24 * sizeof(float),
+              "traverse reads a node's boxes as 24 consecutive floats");
+template <bool kOrdered, class Leaf>
+void traverse(std::span<const SplatCloud::BvhNode> nodes, const SplatCloud::HotCluster* clusters,
+              const SplatCloud::FloatRay& r, float box_extent, const float& tfar, Leaf&& leaf) {
+  using V = float __attribute__((vector_size(16)));
+  using M = int __attribute__((vector_size(16)));
+  const float eps =
+      2e-6f *
+      (box_extent + std::max({std::abs(r.origin.x), std::abs(r.origin.y), std::abs(r.origin.z)}));
+  int near_plane[3], far_plane[3];
+  float inv[3], near_o[3], far_o[3];
+  for (int a = 0; a < 3; ++a) {
+    const float d = r.dir[a];
+    const bool neg = std::signbit(d);
+    // A (near) zero component: a large finite reciprocal, so that no 0 x inf appears.
+    const float dd = std::abs(d) < 1e-18f ? (neg ? -1e-18f : 1e-18f) : d;
+    inv[a] = 1.0f / dd;
+    near_plane[a] = 8 * a + (neg ? 4 : 0);  // float offset of lo_a (or hi_a) in a node
+    far_plane[a] = 8 * a + (neg ? 0 : 4);
+    near_o[a] = r.origin[a] + (neg ? -eps : eps);
+    far_o[a] = r.origin[a] - (neg ? -eps : eps);
+  }
+  const float tnear = std::max(0.0f, r.tnear);
+  struct Entry {
+    std::int32_t ref;
+    float t;
+  };
+  Entry stack[128];  // depth <= 32 (binary k-d depth for 2^32 splats), <= 3 pushes per level
+  int sp = 0;
+  std::int32_t ref = 0;
+  for (;;) {
+    if (ref >= 0) {
+      const SplatCloud::BvhNode& node = nodes[std::size_t(ref)];
+      const float* f = reinterpret_cast<const float*>(&node);
+      auto plane = [f](int offset) {
+        V v;
+        __builtin_memcpy(&v, f + offset, sizeof(v));
+        return v;
+      };
+      const V nx = (plane(near_plane[0]) - near_o[0]) * inv[0];
+      const V ny = (plane(near_plane[1]) - near_o[1]) * inv[1];
+      const V nz = (plane(near_plane[2]) - near_o[2]) * inv[2];
+      const V fx = (plane(far_plane[0]) - far_o[0]) * inv[0];
+      const V fy = (plane(far_plane[1]) - far_o[1]) * inv[1];
+      const V fz = (plane(far_plane[2]) - far_o[2]) * inv[2];
+      V t0 = nx > ny ? nx : ny;
+      t0 = t0 > nz ? t0 : nz;
+      t0 = t0 > tnear ? t0 : V{tnear, tnear, tnear, tnear};
+      V t1 = fx < fy ? fx : fy;
+      t1 = t1 < fz ? t1 : fz;
+      const float tf = tfar;
+      t1 = t1 < tf ? t1 : V{tf, tf, tf, tf};
+      const M hit = t0 <= t1;
+      Entry found[4];
+      int count = 0;
+      for (int k = 0; k < 4; ++k) {
+        if (!hit[k]) continue;
+        const std::int32_t c = node.child[std::size_t(k)];
+        const void* p = c >= 0 ? static_cast<const void*>(&nodes[std::size_t(c)])
+                               : static_cast<const void*>(&clusters[std::size_t(~c)]);
+        __builtin_prefetch(p);
+        __builtin_prefetch(static_cast<const char*>(p) + 64);
+        // Insertion, farthest first.
+        int at = count++;
+        if constexpr (kOrdered)
+          for (; at > 0 && found[at - 1].t < t0[k]; --at) found[at] = found[at - 1];
+        found[at] = {c, t0[k]};
+      }
+      if (count > 0) {
+        for (int k = 0; k < count - 1; ++k) stack[sp++] = found[k];
+        ref = found[count - 1].ref;
+        continue;
+      }
+    } else if (leaf(std::size_t(~ref))) {
+      return;
+    }
+    for (;;) {  // pop the next entry still in front of tfar
+      if (sp == 0) return;
+      const Entry e = stack[--sp];
+      if (e.t <= tfar) {
+        ref = e.ref;
+        break;
+      }
+    }
+  }
+}
+
+}  // namespace
+
+void SplatCloud::hit_cluster(std::size_t c, const Ray& ray, const FloatRay& fray, double& tfar,
+                             float& tfar_f, std::optional<SplatHit>& best) const {
+  float depth[kClusterSize];
+  unsigned mask = may_hit_cluster(c, fray, tfar_f, depth);
+  if (!mask) return;
+  const std::size_t first = c * kClusterSize;
+  // The exact test reads the cluster's floats and the candidates' sheets (one miss); the
+  // shading of the hit reads its splat record, fetched now, alongside the traversal.
+  {
+    // Only rays that start near the cluster test a sheet (in_sheet; its other splats lie
+    // within about a reach of the first).
+    const glm::dvec3 d = ray.origin - disk_centre(first);
+    const double near = 2.0 * max_reach_;
+    if (glm::dot(d, d) <= near * near) __builtin_prefetch(&sheets_[first]);
+  }
+  for (unsigned m = mask; m; m &= m - 1)
+    __builtin_prefetch(&splats_[first + unsigned(__builtin_ctz(m))]);
+  while (mask) {
+    // Nearest estimate first (NaN last; ties in index order): a hit there usually lets the
+    // pre-test with the lowered tfar reject the others without their double test.
+    unsigned k = unsigned(__builtin_ctz(mask));
+    for (unsigned rest = mask & (mask - 1); rest; rest &= rest - 1) {
+      const unsigned l = unsigned(__builtin_ctz(rest));
+      if (depth[l] < depth[k] || std::isnan(depth[k])) k = l;
+    }
+    mask &= ~(1u << k);
+    const std::size_t j = first + k;
+    if (const std::optional<double> t = hit_splat(j, ray, tfar)) {
+      best = SplatHit{*t, std::uint32_t(j)};
+      __builtin_prefetch(neighbours_address(c));  // for its shading
+      tfar = *t;
+      tfar_f = float_up(*t);
+      if (mask) mask &= may_hit_cluster(c, fray, tfar_f);
+    }
+  }
+}
+
+std::optional<SplatCloud::SplatHit> SplatCloud::closest_hit(const Ray& ray, double tfar) const {
+  std::optional<SplatHit> best;
+  if (nodes_.empty() || !(tfar > ray.tnear)) return best;
+  const FloatRay fray = float_ray(ray);
+  float tfar_f = float_up(tfar);
+  traverse<true>(nodes_, clusters_.data(), fray, box_extent_, tfar_f, [&](std::size_t c) {
+    hit_cluster(c, ray, fray, tfar, tfar_f, best);
+    return false;
+  });
+  return best;
+}
+
+bool SplatCloud::occluded(const Ray& ray) const {
+  if (nodes_.empty() || !(ray.tfar > ray.tnear)) return false;
+  const FloatRay fray = float_ray(ray);
+  const float tfar_f = float_up(ray.tfar);
+  bool found = false;
+  traverse<false>(nodes_, clusters_.data(), fray, box_extent_, tfar_f, [&](std::size_t c) {
+    for (unsigned mask = may_hit_cluster(c, fray, tfar_f); mask; mask &= mask - 1)
+      if (hit_splat(c * kClusterSize + std::size_t(__builtin_ctz(mask)), ray)) return found = true;
+    return false;
+  });
+  return found;
 }
 
 SplatCloud::FloatRay SplatCloud::float_ray(const Ray& ray) const {

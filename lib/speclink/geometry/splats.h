@@ -33,6 +33,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <span>
 #include <vector>
@@ -341,6 +342,35 @@ class SplatCloud {
     }
     return mask & ((1u << cluster_size(c)) - 1u);
   }
+  // The cloud's own BVH over its clusters, built with it: 4 children per node, each child's box
+  // in float relative to origin(), rounded outwards. A leaf child is a cluster, whose HotCluster
+  // is then the only line the leaf test reads, so a Scene makes the whole cloud one Embree user
+  // primitive whose callbacks run this traversal (rather than one primitive per cluster, where
+  // Embree's leaf record and the callback's dispatch come before that line). The hierarchy is the
+  // k-d tree that ordered the clusters (sort_spatially), collapsed to 4-wide nodes by expanding
+  // the child of largest surface area. Node 0 is the root.
+  static constexpr std::int32_t kNoChild = std::numeric_limits<std::int32_t>::min();
+  struct alignas(64) BvhNode {
+    // Child k's box; an empty slot (child kNoChild) has lo = +inf, hi = -inf. The order of the
+    // arrays matters: the traversal picks each axis's near and far planes by offset.
+    std::array<float, 4> lo_x, hi_x, lo_y, hi_y, lo_z, hi_z;
+    std::array<std::int32_t, 4> child;  // >= 0: node index; < 0: cluster ~child; or kNoChild
+  };
+  std::span<const BvhNode> bvh() const { return {nodes_.data(), nodes_.size()}; }
+  // The box of every splat's disk, in world coordinates (outward-rounded doubles).
+  const glm::dvec3& bounds_lo() const { return bounds_lo_; }
+  const glm::dvec3& bounds_hi() const { return bounds_hi_; }
+  // The nearest valid hit (hit_splat) with t < tfar over every splat, by the BVH: the same t as
+  // the brute force over every splat. Candidates are pre-tested a cluster at a time in float,
+  // nearest first, and the records a hit's shading reads are prefetched.
+  struct SplatHit {
+    double t = 0.0;
+    std::uint32_t splat = 0;
+  };
+  std::optional<SplatHit> closest_hit(const Ray& ray, double tfar) const;
+  // Whether any splat has a valid hit (hit_splat) on `ray`.
+  bool occluded(const Ray& ray) const;
+
   // Fills p = x, ng = n_i, ns, dn_dp and prim_id = source(i) for a point x on disk i.
   void shade(std::size_t i, const glm::dvec3& x, HitRecord& hit) const;
   // The hit of `ray` on the cloud's surface (SplatOptions::surface) given its crossing of disk i
@@ -368,11 +398,19 @@ class SplatCloud {
   // or null to build one. Fills the hot copies.
   void finish(const KdTree* tree);
   void sort_spatially();  // k-d leaf order of the centres (clusters); fills source_
+  void build_bvh();       // nodes_ and bounds from the clusters (after finish's hot copies)
+  // The leaf test of closest_hit: cluster c's splats against the ray, nearest first; lowers
+  // tfar / tfar_f and sets best on a hit.
+  void hit_cluster(std::size_t c, const Ray& ray, const FloatRay& fray, double& tfar, float& tfar_f,
+                   std::optional<SplatHit>& best) const;
 
   detail::BigVector<Splat> splats_;
   detail::BigVector<HotCluster> clusters_;
   detail::BigVector<Sheet> sheets_;
   detail::BigVector<std::uint16_t> row_units_;
+  detail::BigVector<BvhNode> nodes_;
+  glm::dvec3 bounds_lo_{0.0}, bounds_hi_{0.0};
+  float box_extent_ = 0.0f;  // the largest |coordinate| of any BVH box (relative to origin_)
   std::vector<std::uint32_t> source_;
   // Sums over the splats whose ball contains x (splat i's cluster's row): the normal field blend
   // and the implicit function f and its gradient.
