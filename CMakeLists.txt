@@ -14,6 +14,7 @@ option(SPECLINK_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(SPECLINK_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(SPECLINK_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(SPECLINK_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+option(SPECLINK_NATIVE "Compile the ray-traversal hot paths for this machine's CPU" ON)
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 

@@ -11,3 +11,15 @@ target_link_libraries(speclink_lib
 target_include_directories(speclink_lib SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(speclink_lib PRIVATE ${PCL_DEFINITIONS})
 set_target_properties(speclink_lib PROPERTIES OUTPUT_NAME speclink POSITION_INDEPENDENT_CODE ON)
+
+# The ray-traversal hot paths are compiled for the build machine's instruction set (Embree
+# dispatches to it at run time; plain x86-64 is SSE2): 10-12 % more splat throughput
+# (docs/benchmarks.md). Only files without Eigen or PCL headers, whose layouts would no longer
+# match the precompiled libraries (a -march build of the whole library crashes in PCL's
+# Poisson). SPECLINK_NATIVE=OFF builds a binary that runs on any x86-64.
+include(CheckCXXCompilerFlag)
+check_cxx_compiler_flag(-march=native SPECLINK_HAS_MARCH_NATIVE)
+if(SPECLINK_NATIVE AND SPECLINK_HAS_MARCH_NATIVE)
+  set_source_files_properties(speclink/geometry/splats.cpp speclink/geometry/scene.cpp
+                              PROPERTIES COMPILE_OPTIONS "-march=native;-ffp-contract=off")
+endif()

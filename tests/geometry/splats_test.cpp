@@ -426,7 +426,7 @@ void check_bvh(const SplatCloud& s) {
     ASSERT_LT(index, nodes.size());
     ++node_seen[index];
     const SplatCloud::BvhNode& node = nodes[index];
-    for (int k = 0; k < 4; ++k) {
+    for (std::size_t k = 0; k < SplatCloud::kBvhWidth; ++k) {
       const Box box{{node.lo_x[k], node.lo_y[k], node.lo_z[k]},
                     {node.hi_x[k], node.hi_y[k], node.hi_z[k]}};
       const std::int32_t child = node.child[k];

@@ -1,5 +1,8 @@
 #include "speclink/geometry/scene.h"
 
+// Compiled with -march=native (lib/CMakeLists.txt, SPECLINK_NATIVE): include no Eigen or PCL
+// header here, directly or through a speclink header.
+
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -14,6 +17,10 @@
 
 #include "speclink/core/error.h"
 #include "speclink/geometry/denormals.h"
+
+#ifdef EIGEN_WORLD_VERSION
+#error "compiled with -march=native: Eigen's layouts would not match the precompiled libraries"
+#endif
 
 namespace speclink {
 namespace {

@@ -1,5 +1,8 @@
 #include "speclink/geometry/splats.h"
 
+// Compiled with -march=native (lib/CMakeLists.txt, SPECLINK_NATIVE): include no Eigen or PCL
+// header here, directly or through a speclink header.
+
 #include <algorithm>
 #include <cstddef>
 #include <cstdlib>
@@ -20,6 +23,10 @@
 #include "speclink/cloud/point_cloud.h"
 #include "speclink/core/morton.h"
 #include "speclink/core/parallel.h"
+
+#ifdef EIGEN_WORLD_VERSION
+#error "compiled with -march=native: Eigen's layouts would not match the precompiled libraries"
+#endif
 
 namespace speclink {
 
@@ -457,22 +464,25 @@ void SplatCloud::build_bvh() {
     return std::int32_t(binary.size() - 1);
   };
   const std::int32_t root = make(make, 0, n);
-  // Collapse to 4-wide nodes, depth first (a node's first inner child follows it).
-  auto emit = [&](auto& self, std::array<std::int32_t, 4> kids, int count) -> std::int32_t {
-    for (;;) {  // expand the inner child of largest area until there are 4
+  // Collapse to kBvhWidth-wide nodes, depth first (a node's first inner child follows it).
+  constexpr int kW = int(kBvhWidth);
+  using Kids = std::array<std::int32_t, kBvhWidth>;
+  auto emit = [&](auto& self, Kids kids, int count) -> std::int32_t {
+    for (;;) {  // expand the inner child of largest area until there are kW
       int pick = -1;
       for (int k = 0; k < count; ++k)
         if (kids[k] >= 0 &&
             (pick < 0 || box_of(kids[k]).half_area() > box_of(kids[pick]).half_area()))
           pick = k;
-      if (count == 4 || pick < 0) break;
+      if (count == kW || pick < 0) break;
       const Binary& b = binary[std::size_t(kids[pick])];
       kids[pick] = b.left;
       kids[count++] = b.right;
     }
     const std::int32_t index = std::int32_t(nodes_.size());
     nodes_.emplace_back();
-    std::array<std::int32_t, 4> child{kNoChild, kNoChild, kNoChild, kNoChild};
+    Kids child;
+    child.fill(kNoChild);
     for (int k = 0; k < count; ++k) {
       const BuildBox& b = box_of(kids[k]);
       BvhNode& node = nodes_[std::size_t(index)];
@@ -486,11 +496,11 @@ void SplatCloud::build_bvh() {
         child[k] = kids[k];
       } else {
         const Binary& inner = binary[std::size_t(kids[k])];
-        child[k] = self(self, {inner.left, inner.right, 0, 0}, 2);
+        child[k] = self(self, Kids{inner.left, inner.right}, 2);
       }
     }
     BvhNode& node = nodes_[std::size_t(index)];
-    for (int k = count; k < 4; ++k) {
+    for (int k = count; k < kW; ++k) {
       node.lo_x[k] = node.lo_y[k] = node.lo_z[k] = std::numeric_limits<float>::infinity();
       node.hi_x[k] = node.hi_y[k] = node.hi_z[k] = -std::numeric_limits<float>::infinity();
     }
@@ -499,9 +509,9 @@ void SplatCloud::build_bvh() {
   };
   nodes_.reserve(binary.size() / 2 + 1);
   if (root < 0)
-    emit(emit, {root, 0, 0, 0}, 1);
+    emit(emit, Kids{root}, 1);
   else
-    emit(emit, {binary[std::size_t(root)].left, binary[std::size_t(root)].right, 0, 0}, 2);
+    emit(emit, Kids{binary[std::size_t(root)].left, binary[std::size_t(root)].right}, 2);
   const BuildBox& all = box_of(root);
   box_extent_ = float_up(std::max({std::abs(all.lo.x), std::abs(all.lo.y), std::abs(all.lo.z),
                                    std::abs(all.hi.x), std::abs(all.hi.y), std::abs(all.hi.z)}));
@@ -523,14 +533,16 @@ namespace {
 // culled whose splats the exact double test would accept. Ordered: children nearest first (closest
 // hit). leaf(c) tests cluster c and may lower tfar; it returns true to stop.
 static_assert(offsetof(SplatCloud::BvhNode, lo_x) == 0 &&
-                  offsetof(SplatCloud::BvhNode, hi_z) == 20 * sizeof(float) &&
-                  offsetof(SplatCloud::BvhNode, child) == 24 * sizeof(float),
-              "traverse reads a node's boxes as 24 consecutive floats");
+                  offsetof(SplatCloud::BvhNode, hi_z) ==
+                      5 * SplatCloud::kBvhWidth * sizeof(float) &&
+                  offsetof(SplatCloud::BvhNode, child) == 6 * SplatCloud::kBvhWidth * sizeof(float),
+              "traverse reads a node's boxes as 6 consecutive arrays of floats");
 template <bool kOrdered, class Leaf>
 void traverse(std::span<const SplatCloud::BvhNode> nodes, const SplatCloud::HotCluster* clusters,
               const SplatCloud::FloatRay& r, float box_extent, const float& tfar, Leaf&& leaf) {
-  using V = float __attribute__((vector_size(16)));
-  using M = int __attribute__((vector_size(16)));
+  constexpr int kW = int(SplatCloud::kBvhWidth);
+  using V = float __attribute__((vector_size(4 * SplatCloud::kBvhWidth)));
+  using M = int __attribute__((vector_size(4 * SplatCloud::kBvhWidth)));
   const float eps =
       2e-6f *
       (box_extent + std::max({std::abs(r.origin.x), std::abs(r.origin.y), std::abs(r.origin.z)}));
@@ -542,8 +554,8 @@ void traverse(std::span<const SplatCloud::BvhNode> nodes, const SplatCloud::HotC
     // A (near) zero component: a large finite reciprocal, so that no 0 x inf appears.
     const float dd = std::abs(d) < 1e-18f ? (neg ? -1e-18f : 1e-18f) : d;
     inv[a] = 1.0f / dd;
-    near_plane[a] = 8 * a + (neg ? 4 : 0);  // float offset of lo_a (or hi_a) in a node
-    far_plane[a] = 8 * a + (neg ? 0 : 4);
+    near_plane[a] = 2 * kW * a + (neg ? kW : 0);  // float offset of lo_a (or hi_a) in a node
+    far_plane[a] = 2 * kW * a + (neg ? 0 : kW);
     near_o[a] = r.origin[a] + (neg ? -eps : eps);
     far_o[a] = r.origin[a] - (neg ? -eps : eps);
   }
@@ -552,7 +564,8 @@ void traverse(std::span<const SplatCloud::BvhNode> nodes, const SplatCloud::HotC
     std::int32_t ref;
     float t;
   };
-  Entry stack[128];  // depth <= 32 (binary k-d depth for 2^32 splats), <= 3 pushes per level
+  // Depth <= 32 (the binary k-d depth for 2^32 splats), at most kW - 1 pushes per level.
+  Entry stack[32 * (kW - 1) + 1];
   int sp = 0;
   std::int32_t ref = 0;
   for (;;) {
@@ -572,15 +585,15 @@ void traverse(std::span<const SplatCloud::BvhNode> nodes, const SplatCloud::HotC
       const V fz = (plane(far_plane[2]) - far_o[2]) * inv[2];
       V t0 = nx > ny ? nx : ny;
       t0 = t0 > nz ? t0 : nz;
-      t0 = t0 > tnear ? t0 : V{tnear, tnear, tnear, tnear};
+      t0 = t0 > tnear ? t0 : tnear + V{};
       V t1 = fx < fy ? fx : fy;
       t1 = t1 < fz ? t1 : fz;
       const float tf = tfar;
-      t1 = t1 < tf ? t1 : V{tf, tf, tf, tf};
+      t1 = t1 < tf ? t1 : tf + V{};
       const M hit = t0 <= t1;
-      Entry found[4];
+      Entry found[kW];
       int count = 0;
-      for (int k = 0; k < 4; ++k) {
+      for (int k = 0; k < kW; ++k) {
         if (!hit[k]) continue;
         const std::int32_t c = node.child[std::size_t(k)];
         const void* p = c >= 0 ? static_cast<const void*>(&nodes[std::size_t(c)])
@@ -629,8 +642,6 @@ void SplatCloud::hit_cluster(std::size_t c, const Ray& ray, const FloatRay& fray
     const double near = 2.0 * max_reach_;
     if (glm::dot(d, d) <= near * near) __builtin_prefetch(&sheets_[first]);
   }
-  for (unsigned m = mask; m; m &= m - 1)
-    __builtin_prefetch(&splats_[first + unsigned(__builtin_ctz(m))]);
   while (mask) {
     // Nearest estimate first (NaN last; ties in index order): a hit there usually lets the
     // pre-test with the lowered tfar reject the others without their double test.
@@ -644,6 +655,7 @@ void SplatCloud::hit_cluster(std::size_t c, const Ray& ray, const FloatRay& fray
     if (const std::optional<double> t = hit_splat(j, ray, tfar)) {
       best = SplatHit{*t, std::uint32_t(j)};
       __builtin_prefetch(neighbours_address(c));  // for its shading
+      __builtin_prefetch(&splats_[j]);
       tfar = *t;
       tfar_f = float_up(*t);
       if (mask) mask &= may_hit_cluster(c, fray, tfar_f);

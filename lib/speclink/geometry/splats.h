@@ -350,11 +350,12 @@ class SplatCloud {
   // k-d tree that ordered the clusters (sort_spatially), collapsed to 4-wide nodes by expanding
   // the child of largest surface area. Node 0 is the root.
   static constexpr std::int32_t kNoChild = std::numeric_limits<std::int32_t>::min();
+  static constexpr std::size_t kBvhWidth = 4;
   struct alignas(64) BvhNode {
     // Child k's box; an empty slot (child kNoChild) has lo = +inf, hi = -inf. The order of the
     // arrays matters: the traversal picks each axis's near and far planes by offset.
-    std::array<float, 4> lo_x, hi_x, lo_y, hi_y, lo_z, hi_z;
-    std::array<std::int32_t, 4> child;  // >= 0: node index; < 0: cluster ~child; or kNoChild
+    std::array<float, kBvhWidth> lo_x, hi_x, lo_y, hi_y, lo_z, hi_z;
+    std::array<std::int32_t, kBvhWidth> child;  // >= 0: node; < 0: cluster ~child; or kNoChild
   };
   std::span<const BvhNode> bvh() const { return {nodes_.data(), nodes_.size()}; }
   // The box of every splat's disk, in world coordinates (outward-rounded doubles).
