@@ -152,7 +152,7 @@ class SplatCloud {
   // Clusters: splats kClusterSize c ... kClusterSize c + cluster_size(c) - 1 (the leaves of a
   // median-split k-d tree, so spatially tight) with their hot float data (SoA: what the
   // pre-test reads, in two cache lines of one 128-byte pair) and the cluster's neighbour row;
-  // one Embree primitive each in a Scene, pre-tested in SIMD.
+  // the leaves of bvh(), pre-tested in SIMD.
   static constexpr std::size_t kClusterSize = 4;
   struct alignas(128) HotCluster {
     std::array<float, kClusterSize> cx, cy, cz, radius, nx, ny, nz;
@@ -276,7 +276,7 @@ class SplatCloud {
     return t;
   }
 
-  // Float pre-test (the Scene's callbacks run it before hit_splat). Conservative: false only
+  // Float pre-test (closest_hit and occluded run it before hit_splat). Conservative: false only
   // when hit_splat(i, ray, t) with t <= tfar is certainly empty; the margins bound the float
   // rounding of the inputs and of every operation (a = (c - o) . n, b = d . n, the disk test
   // |a d - b (c - o)| <= r |b| and tnear < a / b < tfar without a division). NaN passes.
@@ -384,7 +384,7 @@ class SplatCloud {
   void surface_hit(std::size_t i, const Ray& ray, double t, HitRecord& hit) const;
   SplatOptions::Surface surface() const { return surface_; }
   void set_surface(SplatOptions::Surface s) { surface_ = s; }
-  // Nearest valid hit over all splats, shaded (reference for tests; the Scene uses Embree).
+  // Nearest valid hit over all splats, shaded (reference for tests; the Scene uses closest_hit).
   std::optional<HitRecord> intersect_brute_force(const Ray& ray) const;
   // The smooth surface's implicit function f(x) (SplatOptions::kSmooth) summed over the given
   // splats (indices as in splat(i); the result is exact if they include every splat whose ball
