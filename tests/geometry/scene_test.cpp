@@ -266,7 +266,8 @@ TEST(SceneMixed, PacketQueriesMatchSingleRays) {
 
 TEST(SplatPretest, FloatTestNeverRejectsADoubleHit) {
   // SplatCloud::may_hit must be conservative: every (splat, ray) pair hit_splat accepts passes,
-  // including grazing rays, rays from far away and a cloud far from the origin.
+  // including grazing rays, rays from far away, disks behind the origin with tnear < 0 just
+  // below their t, and a cloud far from the origin.
   Rng rng(48);
   for (const glm::dvec3 offset : {glm::dvec3(0.0), glm::dvec3(4e5, -3e5, 120.0)}) {
     std::vector<glm::dvec3> c, n;
@@ -288,7 +289,13 @@ TEST(SplatPretest, FloatTestNeverRejectsADoubleHit) {
       glm::dvec3 dir = glm::normalize(test::tangent_of(ni, rng.unit()) + graze * ni);
       if (rng.uniform() < 0.5) dir = -dir;
       Ray ray{target - dist * dir, dir * rng.uniform(0.5, 3.0)};
-      if (rng.uniform() < 0.3) ray.tnear = rng.uniform(0.0, 1.0) * dist / glm::length(ray.dir);
+      const double behind = rng.uniform();
+      if (behind < 0.3) {
+        ray.tnear = rng.uniform(0.0, 1.0) * dist / glm::length(ray.dir);
+      } else if (behind < 0.5) {  // the disk behind the origin, tnear just below its t < 0
+        ray.origin = target + dist * dir;
+        ray.tnear = -dist / glm::length(ray.dir) * (1.0 + std::pow(10.0, rng.uniform(-7.0, -1.0)));
+      }
       const std::optional<double> t = s.hit_splat(i, ray);
       const double tfar = t ? *t : rng.uniform(0.0, 2.0) * dist;
       float tfar_f = float(tfar);

@@ -513,10 +513,11 @@ TEST(SplatBvh, ClosestHitAndOcclusionMatchBruteForce) {
         ray.dir = k % 12 == 4
                       ? axes[rng.index(4)]
                       : glm::normalize(glm::dvec3(rng.uniform(-1, 1), rng.uniform(-1, 1), 0));
-      } else {  // short rays: tfar cuts the hit off half the time
+      } else {  // short rays: tfar cuts the hit off half the time; some start behind the origin
         ray.origin = mid + rng.box(1.2);
         ray.dir = glm::normalize(mid + rng.box(0.5) - ray.origin);
         ray.tfar = rng.uniform(0.0, 2.0);
+        if (k % 12 == 11) ray.tnear = -rng.uniform(0.0, 1.0);
       }
       const std::optional<SplatCloud::SplatHit> want = brute_closest(*s, ray);
       const std::optional<SplatCloud::SplatHit> got = s->closest_hit(ray, ray.tfar);

@@ -559,7 +559,7 @@ void traverse(std::span<const SplatCloud::BvhNode> nodes, const SplatCloud::HotC
     near_o[a] = r.origin[a] + (neg ? -eps : eps);
     far_o[a] = r.origin[a] - (neg ? -eps : eps);
   }
-  const float tnear = std::max(0.0f, r.tnear);
+  const float tnear = r.tnear;  // rounded down; may be negative (hits behind the origin)
   struct Entry {
     std::int32_t ref;
     float t;

@@ -290,9 +290,12 @@ class SplatCloud {
       b = -b;
     }
     constexpr float kU = 1.2e-7f;  // 2 ulp(1)
-    // a / b < tfar and a / b > tnear, with tfar = inf or b = 0 never rejecting.
-    if (a - b * tfar > r.margin_a + r.margin_b * tfar + kU * (std::abs(a) + b * tfar)) return false;
-    if (b * r.tnear - a > r.margin_a + r.margin_b * r.tnear + kU * (std::abs(a) + b * r.tnear))
+    // a / b < tfar and a / b > tnear, with tfar = inf or b = 0 never rejecting (either bound may
+    // be negative: the error terms take its magnitude).
+    const float btf = b * tfar, btn = b * r.tnear;
+    if (a - btf > r.margin_a + r.margin_b * std::abs(tfar) + kU * (std::abs(a) + std::abs(btf)))
+      return false;
+    if (btn - a > r.margin_a + r.margin_b * std::abs(r.tnear) + kU * (std::abs(a) + std::abs(btn)))
       return false;
     const glm::vec3 v = a * r.dir - b * w;
     const float lim = h.radius * (b + r.margin_b) + r.margin_v;
@@ -329,8 +332,9 @@ class SplatCloud {
     const V abs_a = a < 0.0f ? -a : a;
     constexpr float kU = 1.2e-7f;
     const V btf = b * tfar, btn = b * r.tnear;
-    M ok = ~((a - btf) > (r.margin_a + r.margin_b * tfar) + kU * (abs_a + btf));
-    ok &= ~((btn - a) > (r.margin_a + r.margin_b * r.tnear) + kU * (abs_a + btn));
+    const V abs_btf = btf < 0.0f ? -btf : btf, abs_btn = btn < 0.0f ? -btn : btn;
+    M ok = ~((a - btf) > (r.margin_a + r.margin_b * std::abs(tfar)) + kU * (abs_a + abs_btf));
+    ok &= ~((btn - a) > (r.margin_a + r.margin_b * std::abs(r.tnear)) + kU * (abs_a + abs_btn));
     const V vx = a * r.dir.x - b * wx, vy = a * r.dir.y - b * wy, vz = a * r.dir.z - b * wz;
     const V lim = rad * (b + r.margin_b) + r.margin_v;
     ok &= ~(((vx * vx + vy * vy) + vz * vz) > lim * lim * (1.0f + 1e-5f));
