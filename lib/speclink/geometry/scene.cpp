@@ -16,6 +16,7 @@
 #include <glm/geometric.hpp>
 
 #include "speclink/core/error.h"
+#include "speclink/core/rounding.h"
 #include "speclink/geometry/denormals.h"
 
 #ifdef EIGEN_WORLD_VERSION
@@ -35,17 +36,6 @@ struct Object {
   std::uint32_t material_id;
 };
 
-float round_down(double x) {
-  float f = float(x);
-  if (double(f) > x) f = std::nextafter(f, -kInfF);
-  return f;
-}
-float round_up(double x) {
-  float f = float(x);
-  if (double(f) < x) f = std::nextafter(f, kInfF);
-  return f;
-}
-
 // Rounded outwards and padded by 2 float ulps of the coordinates, so that Embree's float
 // traversal (float ray origin) does not cull candidates the double test would accept.
 void set_bounds(RTCBounds* b, glm::dvec3 lo, glm::dvec3 hi) {
@@ -54,12 +44,12 @@ void set_bounds(RTCBounds* b, glm::dvec3 lo, glm::dvec3 hi) {
   const glm::dvec3 pad(2.4e-7 * m);
   lo -= pad;
   hi += pad;
-  b->lower_x = round_down(lo.x);
-  b->lower_y = round_down(lo.y);
-  b->lower_z = round_down(lo.z);
-  b->upper_x = round_up(hi.x);
-  b->upper_y = round_up(hi.y);
-  b->upper_z = round_up(hi.z);
+  b->lower_x = float_down(lo.x);
+  b->lower_y = float_down(lo.y);
+  b->lower_z = float_down(lo.z);
+  b->upper_x = float_up(hi.x);
+  b->upper_y = float_up(hi.y);
+  b->upper_z = float_up(hi.z);
 }
 
 // The intersect context: Embree's first (it is passed to the callbacks by pointer), then per
@@ -94,7 +84,7 @@ void accept(TraceContext& ctx, RTCRayHitN* rayhit, unsigned n, unsigned i, doubl
   lane.prim = prim;
   RTCRayN* ray = RTCRayHitN_RayN(rayhit, n);
   RTCHitN* hit = RTCRayHitN_HitN(rayhit, n);
-  RTCRayN_tfar(ray, n, i) = round_up(t);
+  RTCRayN_tfar(ray, n, i) = float_up(t);
   RTCHitN_geomID(hit, n, i) = geom;
   RTCHitN_primID(hit, n, i) = prim;
   RTCHitN_u(hit, n, i) = RTCHitN_v(hit, n, i) = 0.0f;
@@ -191,7 +181,7 @@ void error_callback(void* user, RTCError, const char* message) {
   *last = message ? message : "unknown Embree error";
 }
 
-float ray_tnear(const Ray& ray) { return std::max(0.0f, round_down(ray.tnear)); }
+float ray_tnear(const Ray& ray) { return std::max(0.0f, float_down(ray.tnear)); }
 
 template <int N>
 struct Packet;
@@ -238,7 +228,7 @@ void fill_ray(R& r, int k, const Ray& ray) {
   r.dir_y[k] = float(ray.dir.y);
   r.dir_z[k] = float(ray.dir.z);
   r.tnear[k] = ray_tnear(ray);
-  r.tfar[k] = round_up(ray.tfar);
+  r.tfar[k] = float_up(ray.tfar);
   r.time[k] = 0.0f;
   r.mask[k] = 0xffffffffu;
   r.id[k] = unsigned(k);
@@ -502,7 +492,7 @@ std::optional<HitRecord> Scene::intersect(const Ray& ray) const {
   rh.ray.dir_y = float(ray.dir.y);
   rh.ray.dir_z = float(ray.dir.z);
   rh.ray.tnear = ray_tnear(ray);
-  rh.ray.tfar = round_up(ray.tfar);
+  rh.ray.tfar = float_up(ray.tfar);
   rh.ray.time = 0.0f;
   rh.ray.mask = 0xffffffffu;
   rh.ray.id = 0;
@@ -531,7 +521,7 @@ bool Scene::occluded(const Ray& ray) const {
   r.dir_y = float(ray.dir.y);
   r.dir_z = float(ray.dir.z);
   r.tnear = ray_tnear(ray);
-  r.tfar = round_up(ray.tfar);
+  r.tfar = float_up(ray.tfar);
   r.time = 0.0f;
   r.mask = 0xffffffffu;
   r.id = 0;

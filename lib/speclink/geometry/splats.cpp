@@ -23,6 +23,7 @@
 #include "speclink/cloud/point_cloud.h"
 #include "speclink/core/morton.h"
 #include "speclink/core/parallel.h"
+#include "speclink/core/rounding.h"
 
 #ifdef EIGEN_WORLD_VERSION
 #error "compiled with -march=native: Eigen's layouts would not match the precompiled libraries"
@@ -387,17 +388,6 @@ std::size_t SplatCloud::memory_bytes() const {
 
 namespace {
 
-float float_down(double x) {
-  float f = float(x);
-  if (double(f) > x) f = std::nextafter(f, -std::numeric_limits<float>::infinity());
-  return f;
-}
-float float_up(double x) {
-  float f = float(x);
-  if (double(f) < x) f = std::nextafter(f, std::numeric_limits<float>::infinity());
-  return f;
-}
-
 struct BuildBox {
   glm::dvec3 lo{std::numeric_limits<double>::infinity()},
       hi{-std::numeric_limits<double>::infinity()};
@@ -693,9 +683,7 @@ SplatCloud::FloatRay SplatCloud::float_ray(const Ray& ray) const {
   const glm::dvec3 o = ray.origin - origin_;
   r.origin = glm::vec3(o);
   r.dir = glm::vec3(ray.dir);
-  float tn = float(ray.tnear);
-  if (double(tn) > ray.tnear) tn = std::nextafter(tn, -std::numeric_limits<float>::infinity());
-  r.tnear = tn;
+  r.tnear = float_down(ray.tnear);
   // A bounds every coordinate of c - origin, o - origin and c - o; the double test's own
   // rounding (relative to the absolute coordinates) is covered by the last term.
   const double big = std::max({std::abs(origin_.x), std::abs(origin_.y), std::abs(origin_.z)});
