@@ -13,7 +13,7 @@ target_compile_definitions(speclink_lib PRIVATE ${PCL_DEFINITIONS})
 set_target_properties(speclink_lib PROPERTIES OUTPUT_NAME speclink POSITION_INDEPENDENT_CODE ON)
 
 # The ray-traversal hot paths are compiled for the build machine's instruction set (Embree
-# dispatches to it at run time; plain x86-64 is SSE2): 10-12 % more splat throughput
+# dispatches to it at run time; plain x86-64 is SSE2): 5-10 % more splat throughput
 # (docs/benchmarks.md). Only files without Eigen or PCL headers, whose layouts would no longer
 # match the precompiled libraries (a -march build of the whole library crashes in PCL's
 # Poisson). SPECLINK_NATIVE=OFF builds a binary that runs on any x86-64.

@@ -167,6 +167,12 @@ namespace {
 // k-d tree (longest axis of the range's box, split points at multiples of `leaf`): the runs
 // become the clusters, spatially tighter than runs of the Morton order. Starts from the Morton
 // order so that ties stay spatially coherent.
+// Where kd_order splits the range [begin, end) of more than `leaf` indices: at a multiple of
+// `leaf` from begin, near the middle. build_bvh rebuilds the same tree from it.
+std::size_t kd_split(std::size_t begin, std::size_t end, std::size_t leaf) {
+  return begin + (end - begin + leaf) / (2 * leaf) * leaf;
+}
+
 std::vector<std::uint32_t> kd_order(std::span<const glm::dvec3> centres, std::size_t leaf) {
   struct Item {
     glm::dvec3 p;
@@ -188,7 +194,7 @@ std::vector<std::uint32_t> kd_order(std::span<const glm::dvec3> centres, std::si
     }
     const glm::dvec3 ext = hi - lo;
     const int axis = ext.x >= ext.y && ext.x >= ext.z ? 0 : ext.y >= ext.z ? 1 : 2;
-    const std::size_t mid = begin + (m + leaf) / (2 * leaf) * leaf;
+    const std::size_t mid = kd_split(begin, end, leaf);
     std::nth_element(items.begin() + std::ptrdiff_t(begin), items.begin() + std::ptrdiff_t(mid),
                      items.begin() + std::ptrdiff_t(end), [axis](const Item& a, const Item& b) {
                        return a.p[axis] < b.p[axis] ||
@@ -432,7 +438,7 @@ void SplatCloud::build_bvh() {
       }
     }
   });
-  // The binary k-d tree of sort_spatially (the same splits, kd_order): refs >= 0 are binary
+  // The binary k-d tree of sort_spatially (kd_order's splits, kd_split): refs >= 0 are binary
   // nodes, < 0 clusters ~ref.
   struct Binary {
     BuildBox box;
@@ -444,9 +450,8 @@ void SplatCloud::build_bvh() {
     return ref < 0 ? cluster_box[std::size_t(~ref)] : binary[std::size_t(ref)].box;
   };
   auto make = [&](auto& self, std::size_t begin, std::size_t end) -> std::int32_t {
-    const std::size_t m = end - begin;
-    if (m <= kClusterSize) return ~std::int32_t(begin / kClusterSize);
-    const std::size_t mid = begin + (m + kClusterSize) / (2 * kClusterSize) * kClusterSize;
+    if (end - begin <= kClusterSize) return ~std::int32_t(begin / kClusterSize);
+    const std::size_t mid = kd_split(begin, end, kClusterSize);
     const std::int32_t l = self(self, begin, mid), r = self(self, mid, end);
     Binary b{box_of(l), l, r};
     b.box.grow(box_of(r));
@@ -623,8 +628,8 @@ void SplatCloud::hit_cluster(std::size_t c, const Ray& ray, const FloatRay& fray
   unsigned mask = may_hit_cluster(c, fray, tfar_f, depth);
   if (!mask) return;
   const std::size_t first = c * kClusterSize;
-  // The exact test reads the cluster's floats and the candidates' sheets (one miss); the
-  // shading of the hit reads its splat record, fetched now, alongside the traversal.
+  // The exact test reads the cluster's floats and the candidates' sheets (one miss); a hit's
+  // splat record and row, which its shading reads, are prefetched when it is found.
   {
     // Only rays that start near the cluster test a sheet (in_sheet; its other splats lie
     // within about a reach of the first).
