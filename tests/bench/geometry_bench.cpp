@@ -23,6 +23,10 @@
 //   BM_Ratio/<cloud>/<threads>        ours (disks, smooth) and Embree's discs interleaved batch
 //                                     by batch: throughput ratios disks_vs_discs and
 //                                     smooth_vs_discs, robust to the drift of a shared machine
+//   BM_Shading/<cloud>                where a kDisks hit's time goes: the query alone, with
+//                                     shading from the clusters tested, with shading from the
+//                                     neighbour rows, and Embree's discs (ns per ray)
+//   BM_Counts/<cloud>                 per hit: clusters tested, rows, splats covering the hit
 //   BM_SmoothSurface/<cloud>          counter on_surface_fraction: smooth hits on f = 0, not
 //                                     fallen back to their disk (first 20,000 hits)
 //   BM_Watertight/<cloud>/<backend>   10^6 rays from inside towards random directions; counter
@@ -443,6 +447,97 @@ BENCHMARK(BM_Watertight)
     ->ArgsProduct({{0, 1, 2}, {0, 1}})
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond);
+
+// Where the time of a kDisks hit goes, per ray (wall, one thread), each part on its own batch of
+// the outside rays in turn: query_ns (SplatCloud::closest_hit alone), tested_ns (closest_hit
+// collecting the clusters it tested, then surface_hit shading from them where the hit cluster
+// allows it), rows_ns (closest_hit, then surface_hit from the neighbour rows), discs_ns (Embree's
+// discs through Scene::intersect, the baseline).
+void BM_Shading(benchmark::State& bm) {
+  Bench& s = bench(int(bm.range(0)));
+  SplatCloud cloud = *s.smooth_cloud;
+  cloud.set_surface(SplatOptions::Surface::kDisks);
+  double seconds[4] = {0, 0, 0, 0};
+  std::size_t base = 0, traced = 0;
+  for (auto _ : bm) {
+    DenormalsZeroScope denormals;
+    for (int part = 0; part < 4; ++part) {
+      const Ray* rays = s.outside.data() + (base + std::size_t(part) * kBatch) % s.outside.size();
+      const auto t0 = Clock::now();
+      for (std::size_t i = 0; i < kBatch; ++i) {
+        if (part == 3) {
+          benchmark::DoNotOptimize(s.scene[1]->intersect(rays[i]));
+          continue;
+        }
+        SplatCloud::Tested tested;
+        SplatCloud::Tested* t = part == 1 ? &tested : nullptr;
+        const std::optional<SplatCloud::SplatHit> h = cloud.closest_hit(rays[i], rays[i].tfar, t);
+        if (part == 0 || !h) {
+          benchmark::DoNotOptimize(h);
+          continue;
+        }
+        HitRecord rec;
+        cloud.surface_hit(h->splat, rays[i], h->t, rec, t);
+        benchmark::DoNotOptimize(rec);
+      }
+      seconds[part] += seconds_since(t0);
+    }
+    traced += kBatch;
+    base = (base + kBatch) % (s.outside.size() - s.outside.size() % kBatch);
+  }
+  const char* names[4] = {"query_ns", "tested_ns", "rows_ns", "discs_ns"};
+  for (int part = 0; part < 4; ++part)
+    bm.counters[names[part]] = 1e9 * seconds[part] / double(traced);
+  bm.SetLabel(int(bm.range(0)) == 0 ? "sphere" : "bunny");
+}
+BENCHMARK(BM_Shading)->Arg(0)->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+// Per hit of the first 20,000 outside rays that hit: clusters the query tested, whether the hit
+// cluster shades from them (shade_tested), the hit cluster's row (clusters, 64-byte lines of
+// offsets), and the splats whose ball holds the hit point and the clusters they are in.
+void BM_Counts(benchmark::State& bm) {
+  Bench& s = bench(int(bm.range(0)));
+  const SplatCloud& cloud = *s.smooth_cloud;
+  double hits = 0, tested_n = 0, shade_tested = 0, row = 0, row_lines = 0, covering = 0,
+         covering_clusters = 0;
+  for (auto _ : bm) {
+    for (std::size_t i = 0; i < s.outside.size() && hits < 20000; ++i) {
+      const Ray& r = s.outside[i];
+      SplatCloud::Tested tested;
+      const std::optional<SplatCloud::SplatHit> h = cloud.closest_hit(r, r.tfar, &tested);
+      if (!h) continue;
+      ++hits;
+      tested_n += tested.count;
+      const std::size_t c = h->splat / SplatCloud::kClusterSize;
+      shade_tested += cloud.cluster(c).shade_tested;
+      const glm::dvec3 x = r.origin + h->t * r.dir;
+      const SplatCloud::NeighbourRow nr = cloud.neighbours(c);
+      row += double(nr.size());
+      const auto a = reinterpret_cast<std::uintptr_t>(cloud.neighbours_address(c));
+      row_lines += double((a + 2 * nr.size() - 1) / 64 - a / 64 + 1);
+      for (std::uint32_t d : nr) {
+        bool any = false;
+        for (std::size_t j = d * SplatCloud::kClusterSize;
+             j < d * SplatCloud::kClusterSize + cloud.cluster_size(d); ++j) {
+          const SplatCloud::Splat& sp = cloud.splat(j);
+          if (glm::length(x - sp.centre) < double(sp.radius)) {
+            ++covering;
+            any = true;
+          }
+        }
+        covering_clusters += any;
+      }
+    }
+  }
+  bm.counters["tested_clusters"] = tested_n / hits;
+  bm.counters["shade_tested"] = shade_tested / hits;
+  bm.counters["row_clusters"] = row / hits;
+  bm.counters["row_lines"] = row_lines / hits;
+  bm.counters["covering_splats"] = covering / hits;
+  bm.counters["covering_clusters"] = covering_clusters / hits;
+  bm.SetLabel(int(bm.range(0)) == 0 ? "sphere" : "bunny");
+}
+BENCHMARK(BM_Counts)->Arg(0)->Arg(1)->Iterations(1);
 
 }  // namespace
 }  // namespace speclink

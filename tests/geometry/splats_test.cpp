@@ -403,9 +403,9 @@ std::optional<SplatCloud::SplatHit> brute_closest(const SplatCloud& s, const Ray
   return best;
 }
 
-// Walks the BVH from the root: every cluster is reached exactly once, every box holds what is
-// below it (a disk's rim, sampled, and its centre; a node's child boxes), empty slots have empty
-// boxes, and nodes are reached once (a tree).
+// Walks the BVH from the root: every cluster is reached exactly once, the boxes on its path
+// (intersected) hold its disks (the rim, sampled, and the centre), empty slots have empty boxes,
+// and nodes are reached once (a tree).
 void check_bvh(const SplatCloud& s) {
   const std::span<const SplatCloud::BvhNode> nodes = s.bvh();
   ASSERT_FALSE(nodes.empty());
@@ -427,14 +427,13 @@ void check_bvh(const SplatCloud& s) {
     ++node_seen[index];
     const SplatCloud::BvhNode& node = nodes[index];
     for (std::size_t k = 0; k < SplatCloud::kBvhWidth; ++k) {
-      const Box box{{node.lo_x[k], node.lo_y[k], node.lo_z[k]},
-                    {node.hi_x[k], node.hi_y[k], node.hi_z[k]}};
+      const SplatCloud::BvhNode::Box b = node.box(k);
       const std::int32_t child = node.child[k];
       if (child == SplatCloud::kNoChild) {
-        EXPECT_GT(box.lo.x, box.hi.x);
+        EXPECT_GT(b.lo.x, b.hi.x);
         continue;
       }
-      EXPECT_TRUE(contains(parent, box.lo) && contains(parent, box.hi)) << index << " " << k;
+      const Box box{glm::max(parent.lo, glm::dvec3(b.lo)), glm::min(parent.hi, glm::dvec3(b.hi))};
       if (child >= 0) {
         stack.push_back({std::size_t(child), box});
         continue;
@@ -571,6 +570,120 @@ TEST(SplatBvh, RaysAtDiskRimsAreNotCulled) {
     EXPECT_EQ(got->t, want->t) << k;
   }
   EXPECT_GT(hits, 3900);
+}
+
+// A cap of the sphere of radius 10 through the origin (centre (0, 0, -10)), over about
+// [-0.5, 0.5]^2, sampled on a jittered grid of spacing 0.02, with exact normals and shape
+// operators: curved, but dense enough for its sheets to be thin (h ~ 0.02 r).
+SplatCloud cap_splats(Rng& rng, const SplatOptions& options = {}) {
+  constexpr double kR = 10.0;
+  std::vector<glm::dvec3> c, n;
+  std::vector<std::array<float, 6>> shapes;
+  for (int ix = 0; ix < 50; ++ix)
+    for (int iy = 0; iy < 50; ++iy) {
+      const double x = (ix - 24.5) * 0.02 + rng.uniform(-0.004, 0.004);
+      const double y = (iy - 24.5) * 0.02 + rng.uniform(-0.004, 0.004);
+      const glm::dvec3 v = glm::normalize(glm::dvec3(x, y, kR));
+      c.push_back(kR * v - glm::dvec3(0, 0, kR));
+      n.push_back(v);
+      shapes.push_back({float((1 - v.x * v.x) / kR), float(-v.x * v.y / kR), float(-v.x * v.z / kR),
+                        float((1 - v.y * v.y) / kR), float(-v.y * v.z / kR),
+                        float((1 - v.z * v.z) / kR)});
+    }
+  return SplatCloud::build(c, n, shapes, options);
+}
+
+// The clusters closest_hit reports as tested hold every thin splat whose ball holds the hit
+// point (what lets the kDisks shading blend over them): on a dense cap and a noisy plane (thin
+// everywhere: every cluster shades from its tested clusters), and on a coarse sphere and two
+// overlapping layers half a radius apart (thick: no cluster does, and the few thin splats at the
+// layers' edges still count).
+TEST(SplatBvh, TestedClustersHoldEveryThinSplatCoveringTheHit) {
+  Rng rng(55);
+  std::vector<glm::dvec3> pc, pn, lc, ln;
+  for (int ix = 0; ix < 50; ++ix)
+    for (int iy = 0; iy < 50; ++iy) {
+      pc.push_back({ix * 0.02 + rng.uniform(-0.004, 0.004), iy * 0.02, rng.uniform(-1e-4, 1e-4)});
+      pn.push_back(glm::normalize(glm::dvec3(rng.uniform(-0.01, 0.01), 0.0, 1.0)));
+      for (const double z : {0.0, 0.02}) {  // radius ~ 0.04
+        lc.push_back({ix * 0.02 + rng.uniform(-0.004, 0.004), iy * 0.02, z});
+        ln.push_back({0, 0, 1});
+      }
+    }
+  const SplatCloud cap = cap_splats(rng);
+  const SplatCloud plane = SplatCloud::build(pc, pn, {});
+  const SplatCloud sphere = sphere_splats(5000, 56);
+  const SplatCloud layers = SplatCloud::build(lc, ln, {});
+  for (const SplatCloud* s : {&cap, &plane, &sphere, &layers}) {
+    const bool dense = s == &cap || s == &plane;
+    SCOPED_TRACE(s == &cap ? "cap" : s == &plane ? "plane" : s == &sphere ? "sphere" : "layers");
+    std::size_t thin = 0, flagged = 0;
+    for (std::size_t i = 0; i < s->size(); ++i) thin += s->thin(i);
+    for (std::size_t c = 0; c < s->cluster_count(); ++c) flagged += s->cluster(c).shade_tested;
+    if (dense) {
+      EXPECT_EQ(thin, s->size());
+      EXPECT_EQ(flagged, s->cluster_count());
+    } else {
+      EXPECT_LT(thin, s->size() / 4);
+      EXPECT_EQ(flagged, 0u);
+    }
+    const glm::dvec3 mid = s == &sphere ? glm::dvec3(0.0)
+                           : s == &cap  ? glm::dvec3(0.0, 0.0, -0.01)
+                                        : glm::dvec3(0.5, 0.5, 0.0);
+    int hits = 0, checked = 0, covering = 0;
+    for (int k = 0; k < 2000; ++k) {
+      Ray ray;
+      ray.origin = mid + (k % 2 ? 3.0 : 1.0) * rng.unit();
+      ray.dir = glm::normalize(mid + rng.box(0.6) - ray.origin);
+      SplatCloud::Tested tested;
+      const std::optional<SplatCloud::SplatHit> h = s->closest_hit(ray, ray.tfar, &tested);
+      if (!h) continue;
+      ++hits;
+      if (!tested.complete) continue;  // grazing rays through the layers
+      ++checked;
+      const glm::dvec3 x = ray.origin + h->t * ray.dir;
+      const std::uint32_t* begin = tested.cluster;
+      const std::uint32_t* end = begin + tested.count;
+      EXPECT_NE(std::find(begin, end, std::uint32_t(h->splat / SplatCloud::kClusterSize)), end);
+      for (std::size_t j = 0; j < s->size(); ++j) {
+        const SplatCloud::Splat& sj = s->splat(j);
+        if (!s->thin(j) || !(glm::length(x - sj.centre) < double(sj.radius))) continue;
+        ++covering;
+        EXPECT_NE(std::find(begin, end, std::uint32_t(j / SplatCloud::kClusterSize)), end)
+            << k << " " << j;
+      }
+    }
+    EXPECT_GT(hits, 500);
+    EXPECT_GT(checked, hits * 9 / 10);
+    if (dense) EXPECT_GT(covering, 5 * hits);
+  }
+}
+
+// A Scene shades a kDisks hit from the clusters its ray tested: the same record, bit for bit, as
+// the neighbour rows give (intersect_brute_force), including the derivative.
+TEST(SplatBvh, ShadingFromTestedClustersEqualsTheRows) {
+  Rng rng(58);
+  SplatOptions options;
+  options.surface = SplatOptions::Surface::kDisks;
+  const SplatCloud s = cap_splats(rng, options);
+  for (std::size_t c = 0; c < s.cluster_count(); ++c) ASSERT_TRUE(s.cluster(c).shade_tested) << c;
+  Scene scene;
+  scene.add(s, 0);
+  scene.commit();
+  int hits = 0;
+  for (int k = 0; k < 1000; ++k) {
+    const glm::dvec3 o = 3.0 * rng.unit();
+    const Ray ray{o, glm::normalize(rng.box(0.45) - o)};
+    const std::optional<HitRecord> want = s.intersect_brute_force(ray);
+    const std::optional<HitRecord> got = scene.intersect(ray);
+    ASSERT_EQ(got.has_value(), want.has_value()) << k;
+    if (!got) continue;
+    ++hits;
+    EXPECT_EQ(got->t, want->t) << k;
+    EXPECT_EQ(got->ns, want->ns) << k;
+    EXPECT_EQ(got->dn_dp, want->dn_dp) << k;
+  }
+  EXPECT_GT(hits, 300);
 }
 
 TEST(SplatEstimates, EstimatedNormalsCloseAJetSampledSphere) {

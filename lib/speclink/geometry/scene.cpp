@@ -60,6 +60,10 @@ struct Lane {
   double t = 0.0;
   std::uint32_t geom = RTC_INVALID_GEOMETRY_ID;
   std::uint32_t prim = 0;
+  // The clusters tested by the query of the splat hit accepted last (tested[kept]), for its
+  // shading; the other slot is scratch for the next cloud's query.
+  SplatCloud::Tested tested[2];
+  int kept = 0;
 };
 
 struct TraceContext {
@@ -142,8 +146,11 @@ void splat_intersect(const RTCIntersectFunctionNArguments* args) {
     Lane& lane = ctx.lanes[i];
     const double tfar =
         current_tfar(lane, RTCRayN_tfar(ray, args->N, i), RTCHitN_geomID(hit, args->N, i));
-    if (const std::optional<SplatCloud::SplatHit> h = cloud->closest_hit(lane.ray, tfar))
+    if (const std::optional<SplatCloud::SplatHit> h =
+            cloud->closest_hit(lane.ray, tfar, &lane.tested[1 - lane.kept])) {
       accept(ctx, args->rayhit, args->N, i, h->t, args->geomID, h->splat);
+      lane.kept = 1 - lane.kept;
+    }
   }
 }
 
@@ -316,7 +323,7 @@ struct Scene::Impl {
         break;
       }
       case Backend::kSplats: {
-        m.splats[object.index]->surface_hit(prim, ray, lane.t, hit);
+        m.splats[object.index]->surface_hit(prim, ray, lane.t, hit, &lane.tested[lane.kept]);
         break;
       }
       case Backend::kDiscs: {

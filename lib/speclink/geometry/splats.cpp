@@ -420,19 +420,37 @@ void SplatCloud::build_bvh() {
   // Cluster boxes relative to origin_: the disks the exact test meets (the float centre and
   // normal of the cluster, its float radius), whose extent along axis a is
   // r sqrt(n_b^2 + n_c^2) / |n|, padded by 1e-6 r (the float boxes are rounded outwards on top).
+  // A thin splat (sheet thickness h <= kThinSheet r) also gets h |n_a| / |n| plus the rounding
+  // of its centre to float: its box then holds every point within h of its plane and inside its
+  // ball (|x - p| < r, p the double centre: |x_a - p_a| <= r sqrt(1 - n_a^2) + h |n_a|), which
+  // is where the hit points whose shading blends it lie. A cluster whose row holds only thin
+  // splats shades its hits from the clusters the ray tested (Tested, HotCluster::shade_tested).
+  std::vector<std::uint8_t> is_thin(n);
+  for (std::size_t j = 0; j < n; ++j) is_thin[j] = thin(j);
   std::vector<BuildBox> cluster_box(clusters);
   parallel_for(clusters, 1024, [&](std::size_t begin, std::size_t end) {
     for (std::size_t c = begin; c < end; ++c) {
       const HotCluster& h = clusters_[c];
       BuildBox& box = cluster_box[c];
+      bool all_thin = true;
+      for (std::uint32_t d : neighbours(c))
+        for (std::size_t j = d * kClusterSize; j < d * kClusterSize + cluster_size(d); ++j)
+          all_thin = all_thin && is_thin[j];
+      clusters_[c].shade_tested = all_thin;
       for (std::size_t k = 0; k < cluster_size(c); ++k) {
         const glm::dvec3 centre(h.cx[k], h.cy[k], h.cz[k]), nrm(h.nx[k], h.ny[k], h.nz[k]);
         const double r = double(h.radius[k]) * (1.0 + 1e-6), len = glm::length(nrm);
-        const glm::dvec3 half = r / len *
-                                    glm::dvec3(std::sqrt(nrm.y * nrm.y + nrm.z * nrm.z),
-                                               std::sqrt(nrm.x * nrm.x + nrm.z * nrm.z),
-                                               std::sqrt(nrm.x * nrm.x + nrm.y * nrm.y)) +
-                                1e-6 * r;
+        glm::dvec3 half = r / len *
+                              glm::dvec3(std::sqrt(nrm.y * nrm.y + nrm.z * nrm.z),
+                                         std::sqrt(nrm.x * nrm.x + nrm.z * nrm.z),
+                                         std::sqrt(nrm.x * nrm.x + nrm.y * nrm.y)) +
+                          1e-6 * r;
+        if (is_thin[c * kClusterSize + k]) {
+          const double h = sheets_[c * kClusterSize + k].thickness;
+          const double rounding =
+              0x1p-23 * std::max({std::abs(centre.x), std::abs(centre.y), std::abs(centre.z)});
+          half += h / len * glm::abs(nrm) + rounding;
+        }
         box.lo = glm::min(box.lo, centre - half);
         box.hi = glm::max(box.hi, centre + half);
       }
@@ -649,8 +667,10 @@ void SplatCloud::hit_cluster(std::size_t c, const Ray& ray, const FloatRay& fray
     const std::size_t j = first + k;
     if (const std::optional<double> t = hit_splat(j, ray, tfar)) {
       best = SplatHit{*t, std::uint32_t(j)};
-      __builtin_prefetch(neighbours_address(c));  // for its shading
+      // For its shading: the row, unless the clusters tested will do.
+      if (!clusters_[c].shade_tested) __builtin_prefetch(neighbours_address(c));
       __builtin_prefetch(&splats_[j]);
+      __builtin_prefetch(&source_[j]);
       tfar = *t;
       tfar_f = float_up(*t);
       if (mask) mask &= may_hit_cluster(c, fray, tfar_f);
@@ -658,15 +678,25 @@ void SplatCloud::hit_cluster(std::size_t c, const Ray& ray, const FloatRay& fray
   }
 }
 
-std::optional<SplatCloud::SplatHit> SplatCloud::closest_hit(const Ray& ray, double tfar) const {
+std::optional<SplatCloud::SplatHit> SplatCloud::closest_hit(const Ray& ray, double tfar,
+                                                            Tested* tested) const {
   std::optional<SplatHit> best;
+  if (tested) tested->clear();
   if (nodes_.empty() || !(tfar > ray.tnear)) return best;
   const FloatRay fray = float_ray(ray);
   float tfar_f = float_up(tfar);
-  traverse<true>(nodes_, clusters_.data(), fray, box_extent_, tfar_f, [&](std::size_t c) {
-    hit_cluster(c, ray, fray, tfar, tfar_f, best);
-    return false;
-  });
+  if (tested) {
+    traverse<true>(nodes_, clusters_.data(), fray, box_extent_, tfar_f, [&](std::size_t c) {
+      tested->add(c);
+      hit_cluster(c, ray, fray, tfar, tfar_f, best);
+      return false;
+    });
+  } else {
+    traverse<true>(nodes_, clusters_.data(), fray, box_extent_, tfar_f, [&](std::size_t c) {
+      hit_cluster(c, ray, fray, tfar, tfar_f, best);
+      return false;
+    });
+  }
   return best;
 }
 
@@ -721,7 +751,8 @@ unsigned SplatCloud::covers_cluster(std::size_t c, const glm::vec3& x, float mar
   return mask & ((1u << cluster_size(c)) - 1u);
 }
 
-void SplatCloud::blend(std::size_t i, const glm::dvec3& x, Blend& b, BlendCache* cache) const {
+void SplatCloud::blend(std::size_t i, const glm::dvec3& x, Blend& b, BlendCache* cache,
+                       const Tested* tested) const {
   b = Blend{};
   auto add = [&](const Splat& s) {
     const glm::dvec3 e = x - s.centre;
@@ -751,10 +782,6 @@ void SplatCloud::blend(std::size_t i, const glm::dvec3& x, Blend& b, BlendCache*
       return;
     }
   }
-  const NeighbourRow row = neighbours(i / kClusterSize);
-  // Independent cache misses first (the rows of random hits are rarely cached): each row
-  // cluster's first line, its centres and radii.
-  for (std::uint32_t c : row) __builtin_prefetch(&clusters_[c]);
   // Float pre-filter, four splats at a time: skips only splats whose ball certainly misses x
   // (those add nothing), so the blend equals testing every splat of the row in double. First
   // every cluster's mask, prefetching the records of the splats that pass (independent misses),
@@ -763,6 +790,28 @@ void SplatCloud::blend(std::size_t i, const glm::dvec3& x, Blend& b, BlendCache*
   const glm::vec3 xf(xo);
   float margin =
       float(4e-6 * (double(extent_) + std::max({std::abs(xo.x), std::abs(xo.y), std::abs(xo.z)})));
+  if (tested && tested->complete && !cache && clusters_[i / kClusterSize].shade_tested) {
+    // The clusters the ray's traversal tested (in cache): every splat that passes, in ascending
+    // order, as the row would give them.
+    std::uint32_t pass[Tested::kSize * kClusterSize];
+    std::size_t count = 0;
+    for (std::uint32_t k = 0; k < tested->count; ++k) {
+      const std::uint32_t c = tested->cluster[k];
+      for (unsigned m = covers_cluster(c, xf, margin); m; m &= m - 1) {
+        const std::uint32_t j = c * std::uint32_t(kClusterSize) + unsigned(__builtin_ctz(m));
+        __builtin_prefetch(&splats_[j]);
+        std::size_t at = count++;
+        for (; at > 0 && pass[at - 1] > j; --at) pass[at] = pass[at - 1];
+        pass[at] = j;
+      }
+    }
+    for (std::size_t k = 0; k < count; ++k) add(splats_[pass[k]]);
+    return;
+  }
+  const NeighbourRow row = neighbours(i / kClusterSize);
+  // Independent cache misses first (the rows of random hits are rarely cached): each row
+  // cluster's first line, its centres and radii.
+  for (std::uint32_t c : row) __builtin_prefetch(&clusters_[c]);
   if (cache) {
     cache->anchor = kNone;
     cache->x0 = x;
@@ -823,11 +872,12 @@ void SplatCloud::shade(std::size_t i, const glm::dvec3& x, HitRecord& hit) const
   shade_blend(i, x, b, nullptr, hit);
 }
 
-void SplatCloud::surface_hit(std::size_t i, const Ray& ray, double t, HitRecord& hit) const {
+void SplatCloud::surface_hit(std::size_t i, const Ray& ray, double t, HitRecord& hit,
+                             const Tested* tested) const {
   Blend b;
   const glm::dvec3 x_disk = ray.origin + t * ray.dir;
   if (surface_ == SplatOptions::Surface::kDisks) {
-    blend(i, x_disk, b);
+    blend(i, x_disk, b, nullptr, tested);
     hit.t = t;
     shade_blend(i, x_disk, b, nullptr, hit);
     return;
@@ -924,7 +974,7 @@ void SplatCloud::surface_hit(std::size_t i, const Ray& ray, double t, HitRecord&
   }
   const double glen = glm::length(grad);
   if (!ok || !(glen > 0.0) || !(tk > ray.tnear && tk < ray.tfar)) {
-    blend(i, x_disk, b);
+    blend(i, x_disk, b, nullptr, tested);
     hit.t = t;
     shade_blend(i, x_disk, b, nullptr, hit);
     return;

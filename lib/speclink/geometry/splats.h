@@ -160,8 +160,11 @@ class SplatCloud {
     // or kWide. In the line of the normals, which the pre-test has just read, so shading finds
     // its row without another miss.
     std::uint32_t row_begin = 0, row_units = 0, row_base = 0;
+    // Every splat of the row is thin (build_bvh): the shading of a hit on one of the cluster's
+    // splats may blend over the clusters its ray tested (Tested) instead of the row.
+    std::uint32_t shade_tested = 0;
   };
-  static_assert(sizeof(HotCluster) == 128 && offsetof(HotCluster, row_base) < 128,
+  static_assert(sizeof(HotCluster) == 128 && offsetof(HotCluster, shade_tested) < 128,
                 "a cluster is one 128-byte pair of cache lines");
   std::size_t cluster_count() const { return clusters_.size(); }
   std::size_t cluster_size(std::size_t c) const {
@@ -360,6 +363,12 @@ class SplatCloud {
     // arrays matters: the traversal picks each axis's near and far planes by offset.
     std::array<float, kBvhWidth> lo_x, hi_x, lo_y, hi_y, lo_z, hi_z;
     std::array<std::int32_t, kBvhWidth> child;  // >= 0: node; < 0: cluster ~child; or kNoChild
+    struct Box {
+      glm::vec3 lo, hi;
+    };
+    Box box(std::size_t k) const {
+      return {{lo_x[k], lo_y[k], lo_z[k]}, {hi_x[k], hi_y[k], hi_z[k]}};
+    }
   };
   std::span<const BvhNode> bvh() const { return {nodes_.data(), nodes_.size()}; }
   // The box of every splat's disk, in world coordinates (outward-rounded doubles).
@@ -372,7 +381,35 @@ class SplatCloud {
     double t = 0.0;
     std::uint32_t splat = 0;
   };
-  std::optional<SplatHit> closest_hit(const Ray& ray, double tfar) const;
+  // The leaves (clusters) a closest_hit query tested, in the order it tested them. Every cluster
+  // whose box holds a point of the ray in (tnear, t] is tested, and a cluster's box holds every
+  // point of its splats' sheets that lies in one of their balls (build_bvh), so these include
+  // every splat whose ball holds the hit point: the kDisks shading blends over them (lines the
+  // traversal has just read) instead of the hit cluster's neighbour row. complete: no overflow.
+  // Thin splats: sheet thickness <= kThinSheet radii. Their boxes hold their sheet within their
+  // ball, and a cluster whose row holds only thin splats has HotCluster::shade_tested.
+  static constexpr double kThinSheet = 0.125;
+  bool thin(std::size_t i) const {
+    return double(sheets_[i].thickness) <= kThinSheet * double(splats_[i].radius);
+  }
+  struct Tested {
+    static constexpr std::uint32_t kSize = 64;
+    std::uint32_t count = 0;
+    bool complete = true;
+    std::uint32_t cluster[kSize];
+    void clear() {
+      count = 0;
+      complete = true;
+    }
+    void add(std::size_t c) {
+      if (count < kSize)
+        cluster[count++] = std::uint32_t(c);
+      else
+        complete = false;
+    }
+  };
+  // tested (optional): cleared, then filled with the clusters tested.
+  std::optional<SplatHit> closest_hit(const Ray& ray, double tfar, Tested* tested = nullptr) const;
   // Whether any splat has a valid hit (hit_splat) on `ray`.
   bool occluded(const Ray& ray) const;
 
@@ -385,7 +422,10 @@ class SplatCloud {
   // splat's). Safeguarded: steps of at most r / 2 until a sign change brackets the root, then
   // bisection where Newton leaves the bracket; an iterate off the sheet (in no ball) goes back
   // half way. Falls back to the disk hit if the root is not found within kSmoothReach radii.
-  void surface_hit(std::size_t i, const Ray& ray, double t, HitRecord& hit) const;
+  // tested (optional): what closest_hit(ray, ...) filled when it found this hit; the kDisks
+  // shading then blends over its clusters (the same record, found faster).
+  void surface_hit(std::size_t i, const Ray& ray, double t, HitRecord& hit,
+                   const Tested* tested = nullptr) const;
   SplatOptions::Surface surface() const { return surface_; }
   void set_surface(SplatOptions::Surface s) { surface_ = s; }
   // Nearest valid hit over all splats, shaded (reference for tests; the Scene uses closest_hit).
@@ -435,7 +475,10 @@ class SplatCloud {
     std::uint32_t count = 0;
     std::uint32_t index[kSize];
   };
-  void blend(std::size_t i, const glm::dvec3& x, Blend& b, BlendCache* cache = nullptr) const;
+  // tested (complete, from closest_hit for the hit at x): candidates from its clusters rather than
+  // the row of i's cluster; the same sums in the same order (ascending splat index).
+  void blend(std::size_t i, const glm::dvec3& x, Blend& b, BlendCache* cache = nullptr,
+             const Tested* tested = nullptr) const;
   // Bit k set if the ball of splat kClusterSize c + k may hold x (float, relative to origin(),
   // widened by margin).
   unsigned covers_cluster(std::size_t c, const glm::vec3& x, float margin) const;
