@@ -448,25 +448,31 @@ BENCHMARK(BM_Watertight)
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond);
 
+// The first ray of batch k of the outside rays (whole batches only, cycling).
+std::size_t batch_start(const Bench& s, std::size_t k) {
+  return k % (s.outside.size() / kBatch) * kBatch;
+}
+
 // Where the time of a kDisks hit goes, per ray (wall, one thread), each part on its own batch of
 // the outside rays in turn: query_ns (SplatCloud::closest_hit alone), tested_ns (closest_hit
 // collecting the clusters it tested, then surface_hit shading from them where the hit cluster
 // allows it), rows_ns (closest_hit, then surface_hit from the neighbour rows), discs_ns (Embree's
-// discs through Scene::intersect, the baseline).
+// discs through Scene::intersect, the baseline), scene_ns (ours through Scene::intersect: the
+// tested path plus Embree's dispatch of the user primitive and the record's fields).
 void BM_Shading(benchmark::State& bm) {
   Bench& s = bench(int(bm.range(0)));
   SplatCloud cloud = *s.smooth_cloud;
   cloud.set_surface(SplatOptions::Surface::kDisks);
-  double seconds[4] = {0, 0, 0, 0};
+  double seconds[5] = {0, 0, 0, 0, 0};
   std::size_t base = 0, traced = 0;
   for (auto _ : bm) {
     DenormalsZeroScope denormals;
-    for (int part = 0; part < 4; ++part) {
-      const Ray* rays = s.outside.data() + (base + std::size_t(part) * kBatch) % s.outside.size();
+    for (int part = 0; part < 5; ++part) {
+      const Ray* rays = s.outside.data() + batch_start(s, base + std::size_t(part));
       const auto t0 = Clock::now();
       for (std::size_t i = 0; i < kBatch; ++i) {
-        if (part == 3) {
-          benchmark::DoNotOptimize(s.scene[1]->intersect(rays[i]));
+        if (part >= 3) {
+          benchmark::DoNotOptimize(s.scene[part == 3 ? 1 : 0]->intersect(rays[i]));
           continue;
         }
         SplatCloud::Tested tested;
@@ -483,10 +489,10 @@ void BM_Shading(benchmark::State& bm) {
       seconds[part] += seconds_since(t0);
     }
     traced += kBatch;
-    base = (base + kBatch) % (s.outside.size() - s.outside.size() % kBatch);
+    ++base;
   }
-  const char* names[4] = {"query_ns", "tested_ns", "rows_ns", "discs_ns"};
-  for (int part = 0; part < 4; ++part)
+  const char* names[5] = {"query_ns", "tested_ns", "rows_ns", "discs_ns", "scene_ns"};
+  for (int part = 0; part < 5; ++part)
     bm.counters[names[part]] = 1e9 * seconds[part] / double(traced);
   bm.SetLabel(int(bm.range(0)) == 0 ? "sphere" : "bunny");
 }

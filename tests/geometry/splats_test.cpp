@@ -655,7 +655,9 @@ TEST(SplatBvh, TestedClustersHoldEveryThinSplatCoveringTheHit) {
     }
     EXPECT_GT(hits, 500);
     EXPECT_GT(checked, hits * 9 / 10);
-    if (dense) EXPECT_GT(covering, 5 * hits);
+    if (dense) {
+      EXPECT_GT(covering, 5 * hits);
+    }
   }
 }
 

@@ -446,10 +446,10 @@ void SplatCloud::build_bvh() {
                                          std::sqrt(nrm.x * nrm.x + nrm.y * nrm.y)) +
                           1e-6 * r;
         if (is_thin[c * kClusterSize + k]) {
-          const double h = sheets_[c * kClusterSize + k].thickness;
+          const double sheet = sheets_[c * kClusterSize + k].thickness;
           const double rounding =
               0x1p-23 * std::max({std::abs(centre.x), std::abs(centre.y), std::abs(centre.z)});
-          half += h / len * glm::abs(nrm) + rounding;
+          half += sheet / len * glm::abs(nrm) + rounding;
         }
         box.lo = glm::min(box.lo, centre - half);
         box.hi = glm::max(box.hi, centre + half);
@@ -751,34 +751,100 @@ unsigned SplatCloud::covers_cluster(std::size_t c, const glm::vec3& x, float mar
   return mask & ((1u << cluster_size(c)) - 1u);
 }
 
+// Blend's sums, lane k of each vector over the splats added at positions k mod 4; finish()
+// adds the lanes as (0 + 1) + (2 + 3). A splat adds nothing where q <= 0 (x outside its ball)
+// or q is NaN, as if skipped.
+struct SplatCloud::BlendSum {
+  using D = double __attribute__((vector_size(32)));
+  glm::dvec3 x;
+  D w{}, wd{}, gw[3]{}, gwd[3]{}, bn[3]{}, jac[3][3]{};
+  alignas(32) double e[3][4], r2[4], n[3][4], sh[6][4];
+  int staged = 0;
+
+  explicit BlendSum(const glm::dvec3& at) : x(at) {}
+  void add(const Splat& s) {
+    const glm::dvec3 d = x - s.centre;
+    for (int a = 0; a < 3; ++a) {
+      e[a][staged] = d[a];
+      n[a][staged] = s.normal[a];
+    }
+    r2[staged] = double(s.radius) * double(s.radius);
+    for (int k = 0; k < 6; ++k) sh[k][staged] = s.shape[std::size_t(k)];
+    if (++staged == 4) step();
+  }
+  void step() {
+    // By reference (a vector returned by value changes the ABI with and without AVX).
+    auto load = [](D& v, const double* p) { __builtin_memcpy(&v, p, sizeof(v)); };
+    D ex, ey, ez, rr, sxx, sxy, sxz, syy, syz, szz, nx, ny, nz;
+    load(ex, e[0]);
+    load(ey, e[1]);
+    load(ez, e[2]);
+    load(rr, r2);
+    load(sxx, sh[0]);
+    load(sxy, sh[1]);
+    load(sxz, sh[2]);
+    load(syy, sh[3]);
+    load(syz, sh[4]);
+    load(szz, sh[5]);
+    load(nx, n[0]);
+    load(ny, n[1]);
+    load(nz, n[2]);
+    const D q = 1.0 - ((ex * ex + ey * ey) + ez * ez) / rr;
+    const auto valid = q > 0.0;
+    const D zero{};
+    const D ww = valid ? q * q : zero;
+    const D c = valid ? (-4.0 * q) / rr : zero;
+    const D g[3] = {c * ex, c * ey, c * ez};
+    const D se[3] = {(sxx * ex + sxy * ey) + sxz * ez, (sxy * ex + syy * ey) + syz * ez,
+                     (sxz * ex + syz * ey) + szz * ez};
+    const D f[3] = {nx + se[0], ny + se[1], nz + se[2]};
+    const D dist = ((nx * ex + ny * ey) + nz * ez) + 0.5 * ((ex * se[0] + ey * se[1]) + ez * se[2]);
+    const D S[3][3] = {{sxx, sxy, sxz}, {sxy, syy, syz}, {sxz, syz, szz}};
+    w += ww;
+    wd += valid ? ww * dist : zero;
+    for (int a = 0; a < 3; ++a) {
+      gw[a] += g[a];
+      gwd[a] += valid ? ww * f[a] + dist * g[a] : zero;
+      bn[a] += valid ? ww * f[a] : zero;
+      for (int r = 0; r < 3; ++r)  // column a, row r: f_r g_a + w S_ar (glm::outerProduct)
+        jac[a][r] += valid ? f[r] * g[a] + ww * S[a][r] : zero;
+    }
+    staged = 0;
+  }
+  void finish(Blend& b) {
+    if (staged > 0) {
+      for (int k = staged; k < 4; ++k) {  // inert lanes: outside their ball
+        e[0][k] = 2.0;
+        e[1][k] = e[2][k] = 0.0;
+        r2[k] = 1.0;
+        for (int a = 0; a < 3; ++a) n[a][k] = 0.0;
+        for (int m = 0; m < 6; ++m) sh[m][k] = 0.0;
+      }
+      step();
+    }
+    auto sum = [](const D& v) { return (v[0] + v[1]) + (v[2] + v[3]); };
+    b.w = sum(w);
+    b.wd = sum(wd);
+    for (int a = 0; a < 3; ++a) {
+      b.grad_w[a] = sum(gw[a]);
+      b.grad_wd[a] = sum(gwd[a]);
+      b.big_n[a] = sum(bn[a]);
+      for (int r = 0; r < 3; ++r) b.jac[a][r] = sum(jac[a][r]);
+    }
+  }
+};
+
 void SplatCloud::blend(std::size_t i, const glm::dvec3& x, Blend& b, BlendCache* cache,
                        const Tested* tested) const {
-  b = Blend{};
-  auto add = [&](const Splat& s) {
-    const glm::dvec3 e = x - s.centre;
-    const double r2 = double(s.radius) * double(s.radius);
-    const double q = 1.0 - glm::dot(e, e) / r2;
-    if (!(q > 0.0)) return;
-    const double w = q * q;
-    const glm::dvec3 grad_w = (-4.0 * q / r2) * e;
-    const glm::dmat3 shape = shape_matrix(s.shape);
-    const glm::dvec3 n(s.normal);
-    const glm::dvec3 se = shape * e;
-    const glm::dvec3 field = n + se;  // n_j(x), also grad d_j
-    const double d = glm::dot(n, e) + 0.5 * glm::dot(e, se);
-    b.w += w;
-    b.wd += w * d;
-    b.grad_w += grad_w;
-    b.grad_wd += w * field + d * grad_w;
-    b.big_n += w * field;
-    b.jac += glm::outerProduct(field, grad_w) + w * shape;
-  };
+  BlendSum sum(x);
+  auto add = [&](const Splat& s) { sum.add(s); };
   // The candidates of an earlier call near x (Newton iterates): every splat whose ball reaches
   // within `slack` of x0, so every one whose ball holds x.
   if (cache && cache->anchor == i) {
     const glm::dvec3 dx = x - cache->x0;
     if (glm::dot(dx, dx) <= cache->slack * cache->slack) {
       for (std::uint32_t k = 0; k < cache->count; ++k) add(splats_[cache->index[k]]);
+      sum.finish(b);
       return;
     }
   }
@@ -806,6 +872,7 @@ void SplatCloud::blend(std::size_t i, const glm::dvec3& x, Blend& b, BlendCache*
       }
     }
     for (std::size_t k = 0; k < count; ++k) add(splats_[pass[k]]);
+    sum.finish(b);
     return;
   }
   const NeighbourRow row = neighbours(i / kClusterSize);
@@ -844,6 +911,7 @@ void SplatCloud::blend(std::size_t i, const glm::dvec3& x, Blend& b, BlendCache*
     if (count > kBatch - kClusterSize) flush();
   }
   flush();
+  sum.finish(b);
   if (cache && fits) cache->anchor = i;
 }
 

@@ -466,6 +466,9 @@ class SplatCloud {
     glm::dvec3 big_n{0.0};     // sum w_j n_j(x)
     glm::dmat3 jac{0.0};       // d big_n / dx
   };
+  // Sums Blend over splats given one at a time, four at a time in SIMD (splats.cpp): the result
+  // depends only on the sequence of splats, not on how it is batched.
+  struct BlendSum;
   // The candidates found for a point x0, reusable within `slack` of it (blend()).
   struct BlendCache {
     static constexpr std::uint32_t kSize = 96;
