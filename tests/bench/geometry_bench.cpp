@@ -122,7 +122,11 @@ struct Bench {
     build_s[0] = splat_s + seconds_since(t1);
     bytes_per_splat[0] = (cloud_bytes + double(scene[0]->embree_memory_bytes())) / double(splats);
     auto t2 = Clock::now();
-    scene[1] = std::make_unique<Scene>();
+    // Embree's discs in Embree's default (fastest) traversal: ours needs RTC_SCENE_FLAG_ROBUST
+    // for its user-geometry bounds, Embree's own primitives do not.
+    SceneOptions embree_default;
+    embree_default.robust = false;
+    scene[1] = std::make_unique<Scene>(embree_default);
     scene[1]->add_embree_discs(std::move(copy));
     scene[1]->commit();
     build_s[1] = seconds_since(t2);

@@ -209,6 +209,39 @@ TEST(HitRecordShapeOperator, ObliqueProjectionKeepsPlaneVectors) {
   }
 }
 
+// A scene in Embree's default traversal (SceneOptions::robust = false, the benchmark's baseline
+// for Embree's discs) finds the same disc hits as a robust one on rays that do not graze.
+TEST(SceneBasics, DefaultEmbreeTraversalFindsTheSameDiscHits) {
+  std::vector<glm::dvec3> c, n;
+  for (int i = 0; i < 20; ++i)
+    for (int j = 0; j < 20; ++j) {
+      c.push_back({0.1 * i, 0.1 * j, 0.01 * std::sin(i * j)});
+      n.push_back({0.0, 0.02 * std::cos(i), 1.0});
+    }
+  const SplatCloud cloud = SplatCloud::build(c, n, {});
+  SceneOptions fast;
+  fast.robust = false;
+  Scene robust_scene, fast_scene(fast);
+  robust_scene.add_embree_discs(cloud);
+  fast_scene.add_embree_discs(cloud);
+  robust_scene.commit();
+  fast_scene.commit();
+  Rng rng(49);
+  int hits = 0;
+  for (int k = 0; k < 500; ++k) {
+    const glm::dvec3 o = glm::dvec3(1.0, 1.0, 3.0) + rng.box(1.0);
+    const Ray ray{o, glm::normalize(glm::dvec3(1.0, 1.0, 0.0) + rng.box(0.8) - o)};
+    const std::optional<HitRecord> want = robust_scene.intersect(ray);
+    const std::optional<HitRecord> got = fast_scene.intersect(ray);
+    ASSERT_EQ(got.has_value(), want.has_value()) << k;
+    if (!got) continue;
+    ++hits;
+    EXPECT_EQ(got->prim_id, want->prim_id) << k;
+    EXPECT_EQ(got->t, want->t) << k;
+  }
+  EXPECT_GT(hits, 300);
+}
+
 TEST(SceneMixed, PacketQueriesMatchSingleRays) {
   // Every backend (analytic user geometry, triangles with the double filter, splats, Embree
   // discs) through rtcIntersect4/8/16 and rtcOccluded4/8/16: lane for lane the single-ray

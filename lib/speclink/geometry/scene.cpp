@@ -255,13 +255,13 @@ struct Scene::Impl {
   std::vector<std::unique_ptr<TriangleMesh>> meshes;
   std::vector<std::unique_ptr<SplatCloud>> splats;  // kSplats and kDiscs
 
-  Impl() {
+  explicit Impl(const SceneOptions& options) {
     device = rtcNewDevice(nullptr);
     if (!device) throw Error("Embree: cannot create a device");
     rtcSetDeviceErrorFunction(device, error_callback, &last_error);
     rtcSetDeviceMemoryMonitorFunction(device, memory_callback, &embree_bytes);
     scene = rtcNewScene(device);
-    rtcSetSceneFlags(scene, RTC_SCENE_FLAG_ROBUST);
+    if (options.robust) rtcSetSceneFlags(scene, RTC_SCENE_FLAG_ROBUST);
   }
   ~Impl() {
     if (scene) rtcReleaseScene(scene);
@@ -397,7 +397,8 @@ struct Scene::Impl {
   }
 };
 
-Scene::Scene() : impl_(std::make_unique<Impl>()) {}
+Scene::Scene() : Scene(SceneOptions{}) {}
+Scene::Scene(const SceneOptions& options) : impl_(std::make_unique<Impl>(options)) {}
 Scene::~Scene() = default;
 Scene::Scene(Scene&&) noexcept = default;
 Scene& Scene::operator=(Scene&&) noexcept = default;

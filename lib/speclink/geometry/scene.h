@@ -6,9 +6,10 @@
 // honoured exactly for every backend. A geomID table (geomID == object id) dispatches hits to
 // the backend: a closed set, no virtual calls.
 //
-// Splats are Embree primitives in clusters of SplatCloud::kClusterSize neighbours, first tested
-// in float (SIMD) against compact copies (SplatCloud::may_hit_cluster, conservative), then
-// exactly in double; only the final hit is shaded.
+// A splat cloud is one Embree user primitive whose callbacks run the cloud's own BVH
+// (SplatCloud::closest_hit / occluded: clusters pre-tested in float SIMD, conservatively, then
+// exactly in double); only the final hit is shaded, from the clusters its query tested where
+// they suffice (SplatCloud::Tested).
 //
 // Build: add objects, then commit() (required before tracing; adding after commit needs another
 // commit). intersect / occluded are const and may be called from many threads at once.
@@ -27,9 +28,17 @@
 
 namespace speclink {
 
+struct SceneOptions {
+  // Embree's RTC_SCENE_FLAG_ROBUST, which its user-geometry bounds need (without it, rays from
+  // far away can miss a cloud's or shape's box by rounding and lose grazing hits). Off only for
+  // baselines of Embree's own geometry (benchmarks), where Embree's default is the fair one.
+  bool robust = true;
+};
+
 class Scene {
  public:
   Scene();
+  explicit Scene(const SceneOptions& options);
   ~Scene();
   Scene(Scene&&) noexcept;
   Scene& operator=(Scene&&) noexcept;
