@@ -685,18 +685,11 @@ std::optional<SplatCloud::SplatHit> SplatCloud::closest_hit(const Ray& ray, doub
   if (nodes_.empty() || !(tfar > ray.tnear)) return best;
   const FloatRay fray = float_ray(ray);
   float tfar_f = float_up(tfar);
-  if (tested) {
-    traverse<true>(nodes_, clusters_.data(), fray, box_extent_, tfar_f, [&](std::size_t c) {
-      tested->add(c);
-      hit_cluster(c, ray, fray, tfar, tfar_f, best);
-      return false;
-    });
-  } else {
-    traverse<true>(nodes_, clusters_.data(), fray, box_extent_, tfar_f, [&](std::size_t c) {
-      hit_cluster(c, ray, fray, tfar, tfar_f, best);
-      return false;
-    });
-  }
+  traverse<true>(nodes_, clusters_.data(), fray, box_extent_, tfar_f, [&](std::size_t c) {
+    if (tested) tested->add(c);
+    hit_cluster(c, ray, fray, tfar, tfar_f, best);
+    return false;
+  });
   return best;
 }
 
@@ -837,13 +830,12 @@ struct SplatCloud::BlendSum {
 void SplatCloud::blend(std::size_t i, const glm::dvec3& x, Blend& b, BlendCache* cache,
                        const Tested* tested) const {
   BlendSum sum(x);
-  auto add = [&](const Splat& s) { sum.add(s); };
   // The candidates of an earlier call near x (Newton iterates): every splat whose ball reaches
   // within `slack` of x0, so every one whose ball holds x.
   if (cache && cache->anchor == i) {
     const glm::dvec3 dx = x - cache->x0;
     if (glm::dot(dx, dx) <= cache->slack * cache->slack) {
-      for (std::uint32_t k = 0; k < cache->count; ++k) add(splats_[cache->index[k]]);
+      for (std::uint32_t k = 0; k < cache->count; ++k) sum.add(splats_[cache->index[k]]);
       sum.finish(b);
       return;
     }
@@ -871,7 +863,7 @@ void SplatCloud::blend(std::size_t i, const glm::dvec3& x, Blend& b, BlendCache*
         pass[at] = j;
       }
     }
-    for (std::size_t k = 0; k < count; ++k) add(splats_[pass[k]]);
+    for (std::size_t k = 0; k < count; ++k) sum.add(splats_[pass[k]]);
     sum.finish(b);
     return;
   }
@@ -892,7 +884,7 @@ void SplatCloud::blend(std::size_t i, const glm::dvec3& x, Blend& b, BlendCache*
   bool fits = true;
   auto flush = [&] {
     for (std::size_t k = 0; k < count; ++k) {
-      add(splats_[pass[k]]);
+      sum.add(splats_[pass[k]]);
       if (cache && fits) {
         if (cache->count < BlendCache::kSize)
           cache->index[cache->count++] = pass[k];

@@ -16,7 +16,9 @@
 // splat was hit, so it is continuous across splat boundaries up to the small jump of the hit
 // point between overlapping planes. The candidates are the splats of the hit splat's cluster's
 // precomputed neighbour clusters (those holding a splat j with |p_i - p_j| < r_i + r_j for
-// some i of the cluster), which contain every splat that can cover a point of disk i.
+// some i of the cluster), which contain every splat that can cover a point of disk i. Where
+// every splat of that row is thin, a Scene's kDisks shading takes the candidates from the
+// clusters the ray's query tested instead (Tested), with the same result.
 //
 // Self-intersection: the splats that overlap form a sheet of thickness h_i about plane i (the
 // largest distance of an overlapping disk from it). A hit on splat j is ignored when the ray
@@ -381,17 +383,18 @@ class SplatCloud {
     double t = 0.0;
     std::uint32_t splat = 0;
   };
-  // The leaves (clusters) a closest_hit query tested, in the order it tested them. Every cluster
-  // whose box holds a point of the ray in (tnear, t] is tested, and a cluster's box holds every
-  // point of its splats' sheets that lies in one of their balls (build_bvh), so these include
-  // every splat whose ball holds the hit point: the kDisks shading blends over them (lines the
-  // traversal has just read) instead of the hit cluster's neighbour row. complete: no overflow.
   // Thin splats: sheet thickness <= kThinSheet radii. Their boxes hold their sheet within their
   // ball, and a cluster whose row holds only thin splats has HotCluster::shade_tested.
   static constexpr double kThinSheet = 0.125;
   bool thin(std::size_t i) const {
     return double(sheets_[i].thickness) <= kThinSheet * double(splats_[i].radius);
   }
+  // The leaves (clusters) a closest_hit query tested, in the order it tested them. Every cluster
+  // whose box holds a point of the ray in (tnear, t] is tested, and a thin splat's box holds
+  // every point of its sheet that lies in its ball (build_bvh), so these include every thin
+  // splat whose ball holds the hit point: where the hit cluster has shade_tested, the kDisks
+  // shading blends over them (lines the traversal has just read) instead of the hit cluster's
+  // neighbour row. complete: no overflow.
   struct Tested {
     static constexpr std::uint32_t kSize = 64;
     std::uint32_t count = 0;
