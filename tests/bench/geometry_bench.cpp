@@ -27,6 +27,8 @@
 //                                     shading from the clusters tested, with shading from the
 //                                     neighbour rows, and Embree's discs (ns per ray)
 //   BM_Counts/<cloud>                 per hit: clusters tested, rows, splats covering the hit
+//   BM_Interleaved/<cloud>            the query alone, one ray after the other against
+//                                     SplatCloud::closest_hits (interleaved traversals)
 //   BM_SmoothSurface/<cloud>          counter on_surface_fraction: smooth hits on f = 0, not
 //                                     fallen back to their disk (first 20,000 hits)
 //   BM_Watertight/<cloud>/<backend>   10^6 rays from inside towards random directions; counter
@@ -548,6 +550,46 @@ void BM_Counts(benchmark::State& bm) {
   bm.SetLabel(int(bm.range(0)) == 0 ? "sphere" : "bunny");
 }
 BENCHMARK(BM_Counts)->Arg(0)->Arg(1)->Iterations(1);
+
+// SplatCloud::closest_hits (traversals interleaved, SplatCloud::kInFlight at a time) against
+// closest_hit one ray after the other, each part on its own batch in turn, the clusters tested
+// collected as a Scene does: single_ns, stream_ns (the whole batch in one call) and group8_ns
+// (calls of 8 rays, as a Scene's packets of 8), per ray (wall, one thread).
+void BM_Interleaved(benchmark::State& bm) {
+  Bench& s = bench(int(bm.range(0)));
+  SplatCloud cloud = *s.smooth_cloud;
+  cloud.set_surface(SplatOptions::Surface::kDisks);
+  double seconds[3] = {0, 0, 0};
+  std::size_t base = 0, traced = 0;
+  std::vector<SplatCloud::Query> q(kBatch);
+  std::vector<SplatCloud::Tested> tested(kBatch);
+  for (auto _ : bm) {
+    DenormalsZeroScope denormals;
+    for (int part = 0; part < 3; ++part) {
+      const Ray* rays = s.outside.data() + batch_start(s, base + std::size_t(part));
+      const auto t0 = Clock::now();
+      if (part == 0) {
+        for (std::size_t i = 0; i < kBatch; ++i) {
+          benchmark::DoNotOptimize(cloud.closest_hit(rays[i], rays[i].tfar, &tested[i]));
+        }
+      } else {
+        for (std::size_t i = 0; i < kBatch; ++i) q[i] = {&rays[i], rays[i].tfar, &tested[i], {}};
+        const std::size_t g = part == 1 ? kBatch : 8;
+        for (std::size_t i = 0; i < kBatch; i += g)
+          cloud.closest_hits(std::span<SplatCloud::Query>(q.data() + i, g));
+        benchmark::DoNotOptimize(q.data());
+      }
+      seconds[part] += seconds_since(t0);
+    }
+    traced += kBatch;
+    ++base;
+  }
+  const char* names[3] = {"single_ns", "stream_ns", "group8_ns"};
+  for (int part = 0; part < 3; ++part)
+    bm.counters[names[part]] = 1e9 * seconds[part] / double(traced);
+  bm.SetLabel(int(bm.range(0)) == 0 ? "sphere" : "bunny");
+}
+BENCHMARK(BM_Interleaved)->Arg(0)->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace speclink

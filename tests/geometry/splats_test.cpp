@@ -661,6 +661,75 @@ TEST(SplatBvh, TestedClustersHoldEveryThinSplatCoveringTheHit) {
   }
 }
 
+// closest_hits runs many queries with their traversals interleaved: each answer (hit, t, splat
+// and the clusters tested, in order) is the single query's, for groups smaller and larger than
+// the number in flight, with per-query tfar, on rays that hit, miss, start on a splat or are cut
+// short.
+TEST(SplatBvh, InterleavedQueriesEqualSingleQueries) {
+  Rng rng(57);
+  const SplatCloud sphere = sphere_splats(20000, 58);
+  const SplatCloud cap = cap_splats(rng);
+  for (const SplatCloud* s : {&sphere, &cap}) {
+    SCOPED_TRACE(s == &sphere ? "sphere" : "cap");
+    std::vector<Ray> rays(3001);
+    for (std::size_t k = 0; k < rays.size(); ++k) {
+      Ray& ray = rays[k];
+      if (k % 5 == 0) {  // leaving a splat
+        ray.origin = s->splat(rng.index(std::uint32_t(s->size()))).centre;
+        ray.dir = rng.unit();
+      } else {
+        ray.origin = (k % 2 ? 3.0 : 1.0) * rng.unit();
+        ray.dir = glm::normalize(rng.box(0.8) - ray.origin);
+      }
+      if (k % 7 == 3) ray.tfar = rng.uniform(0.0, 2.5);
+      if (k % 11 == 5) ray.tnear = rng.uniform(0.0, 1.0);
+    }
+    std::vector<std::optional<SplatCloud::SplatHit>> want(rays.size());
+    std::vector<SplatCloud::Tested> want_tested(rays.size());
+    int hits = 0;
+    for (std::size_t k = 0; k < rays.size(); ++k) {
+      want[k] = s->closest_hit(rays[k], rays[k].tfar, &want_tested[k]);
+      hits += want[k].has_value();
+    }
+    EXPECT_GT(hits, 600);  // the cap is a 1 x 1 patch: fewer rays meet it
+    EXPECT_LT(hits, 2900);
+    for (const std::size_t group : {1, 3, 16, 17, 100, 3001}) {
+      SCOPED_TRACE(group);
+      std::vector<SplatCloud::Tested> tested(rays.size());
+      for (std::size_t begin = 0; begin < rays.size(); begin += group) {
+        const std::size_t end = std::min(rays.size(), begin + group);
+        std::vector<SplatCloud::Query> queries(end - begin);
+        for (std::size_t k = begin; k < end; ++k) {
+          SplatCloud::Query& q = queries[k - begin];
+          q.ray = &rays[k];
+          // Some queries without Tested, some with a tfar below the ray's (an earlier hit).
+          q.tfar = k % 13 == 0 ? 0.5 * rays[k].tfar : rays[k].tfar;
+          q.tested = k % 3 == 1 ? nullptr : &tested[k];
+          q.hit = SplatCloud::SplatHit{-1.0, 7};  // overwritten
+        }
+        s->closest_hits(queries);
+        for (std::size_t k = begin; k < end; ++k) {
+          const SplatCloud::Query& q = queries[k - begin];
+          SplatCloud::Tested single;
+          const std::optional<SplatCloud::SplatHit> h =
+              k % 13 == 0 ? s->closest_hit(rays[k], q.tfar, &single) : want[k];
+          if (k % 13 != 0) single = want_tested[k];
+          ASSERT_EQ(q.hit.has_value(), h.has_value()) << k;
+          if (h) {
+            EXPECT_EQ(q.hit->t, h->t) << k;
+            EXPECT_EQ(q.hit->splat, h->splat) << k;
+          }
+          if (!q.tested) continue;
+          ASSERT_EQ(q.tested->count, single.count) << k;
+          EXPECT_EQ(q.tested->complete, single.complete) << k;
+          for (std::uint32_t m = 0; m < single.count; ++m)
+            EXPECT_EQ(q.tested->cluster[m], single.cluster[m]) << k << " " << m;
+        }
+      }
+    }
+  }
+}
+
 // A Scene shades a kDisks hit from the clusters its ray tested: the same record, bit for bit, as
 // the neighbour rows give (intersect_brute_force), including the derivative.
 TEST(SplatBvh, ShadingFromTestedClustersEqualsTheRows) {

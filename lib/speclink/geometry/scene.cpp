@@ -141,16 +141,36 @@ void splat_intersect(const RTCIntersectFunctionNArguments* args) {
   const auto* cloud = static_cast<const SplatCloud*>(args->geometryUserPtr);
   RTCRayN* ray = RTCRayHitN_RayN(args->rayhit, args->N);
   RTCHitN* hit = RTCRayHitN_HitN(args->rayhit, args->N);
+  if (args->N == 1) {
+    Lane& lane = ctx.lanes[0];
+    if (!args->valid[0]) return;
+    const double tfar = current_tfar(lane, RTCRayN_tfar(ray, 1, 0), RTCHitN_geomID(hit, 1, 0));
+    if (const std::optional<SplatCloud::SplatHit> h =
+            cloud->closest_hit(lane.ray, tfar, &lane.tested[1 - lane.kept])) {
+      accept(ctx, args->rayhit, 1, 0, h->t, args->geomID, h->splat);
+      lane.kept = 1 - lane.kept;
+    }
+    return;
+  }
+  // Packets: the lanes' traversals interleaved (SplatCloud::closest_hits).
+  SplatCloud::Query queries[16];
+  unsigned lane_of[16];
+  unsigned count = 0;
   for (unsigned i = 0; i < args->N; ++i) {
     if (!args->valid[i]) continue;
     Lane& lane = ctx.lanes[i];
-    const double tfar =
-        current_tfar(lane, RTCRayN_tfar(ray, args->N, i), RTCHitN_geomID(hit, args->N, i));
-    if (const std::optional<SplatCloud::SplatHit> h =
-            cloud->closest_hit(lane.ray, tfar, &lane.tested[1 - lane.kept])) {
-      accept(ctx, args->rayhit, args->N, i, h->t, args->geomID, h->splat);
-      lane.kept = 1 - lane.kept;
-    }
+    queries[count] = {
+        &lane.ray,
+        current_tfar(lane, RTCRayN_tfar(ray, args->N, i), RTCHitN_geomID(hit, args->N, i)),
+        &lane.tested[1 - lane.kept], std::nullopt};
+    lane_of[count++] = i;
+  }
+  cloud->closest_hits(std::span<SplatCloud::Query>(queries, count));
+  for (unsigned k = 0; k < count; ++k) {
+    if (!queries[k].hit) continue;
+    const unsigned i = lane_of[k];
+    accept(ctx, args->rayhit, args->N, i, queries[k].hit->t, args->geomID, queries[k].hit->splat);
+    ctx.lanes[i].kept = 1 - ctx.lanes[i].kept;
   }
 }
 

@@ -8,8 +8,8 @@
 //
 // A splat cloud is one Embree user primitive whose callbacks run the cloud's own BVH
 // (SplatCloud::closest_hit / occluded: clusters pre-tested in float SIMD, conservatively, then
-// exactly in double); only the final hit is shaded, from the clusters its query tested where
-// they suffice (SplatCloud::Tested).
+// exactly in double; in packets, closest_hits runs the lanes interleaved); only the final hit is
+// shaded, from the clusters its query tested where they suffice (SplatCloud::Tested).
 //
 // Build: add objects, then commit() (required before tracing; adding after commit needs another
 // commit). intersect / occluded are const and may be called from many threads at once.
@@ -68,8 +68,9 @@ class Scene {
   // Many rays at once: hits[i] == intersect(rays[i]) for every backend, traced as Embree packets
   // of packet_width (1 = rtcIntersect1 per ray; 4, 8, 16 = rtcIntersect4/8/16, whose
   // user-geometry callbacks and filters handle every valid lane). Coherent rays (camera tiles)
-  // gain from packets; incoherent ones usually do not. Throws std::invalid_argument on a size
-  // mismatch or another width.
+  // gain from packets; so do incoherent ones on large splat clouds, whose callback runs the
+  // lanes' traversals interleaved (SplatCloud::closest_hits). Throws std::invalid_argument on a
+  // size mismatch or another width.
   void intersect(std::span<const Ray> rays, std::span<std::optional<HitRecord>> hits,
                  int packet_width = 8) const;
   // occluded[i] = occluded(rays[i]) (1 or 0), the same way.

@@ -543,62 +543,61 @@ namespace {
 // Stack-based traversal of a SplatCloud's BVH for one ray (FloatRay, relative to the cloud's
 // origin). Each slab test is widened by eps in space: it bounds the float rounding of the ray's
 // origin (from double) and of the boxes' and the slab parameters' arithmetic, so that no box is
-// culled whose splats the exact double test would accept. Ordered: children nearest first (closest
-// hit). leaf(c) tests cluster c and may lower tfar; it returns true to stop.
+// culled whose splats the exact double test would accept.
 static_assert(offsetof(SplatCloud::BvhNode, lo_x) == 0 &&
                   offsetof(SplatCloud::BvhNode, hi_z) ==
                       5 * SplatCloud::kBvhWidth * sizeof(float) &&
                   offsetof(SplatCloud::BvhNode, child) == 6 * SplatCloud::kBvhWidth * sizeof(float),
               "traverse reads a node's boxes as 6 consecutive arrays of floats");
-template <bool kOrdered, class Leaf>
-void traverse(std::span<const SplatCloud::BvhNode> nodes, const SplatCloud::HotCluster* clusters,
-              const SplatCloud::FloatRay& r, float box_extent, const float& tfar, Leaf&& leaf) {
-  constexpr int kW = int(SplatCloud::kBvhWidth);
-  using V = float __attribute__((vector_size(4 * SplatCloud::kBvhWidth)));
-  using M = int __attribute__((vector_size(4 * SplatCloud::kBvhWidth)));
-  const float eps =
-      2e-6f *
-      (box_extent + std::max({std::abs(r.origin.x), std::abs(r.origin.y), std::abs(r.origin.z)}));
-  int near_plane[3], far_plane[3];
-  float inv[3], near_o[3], far_o[3];
-  for (int a = 0; a < 3; ++a) {
-    const float d = r.dir[a];
-    const bool neg = std::signbit(d);
-    // A (near) zero component: a large finite reciprocal, so that no 0 x inf appears.
-    const float dd = std::abs(d) < 1e-18f ? (neg ? -1e-18f : 1e-18f) : d;
-    inv[a] = 1.0f / dd;
-    near_plane[a] = 2 * kW * a + (neg ? kW : 0);  // float offset of lo_a (or hi_a) in a node
-    far_plane[a] = 2 * kW * a + (neg ? 0 : kW);
-    near_o[a] = r.origin[a] + (neg ? -eps : eps);
-    far_o[a] = r.origin[a] - (neg ? -eps : eps);
+// One ray's traversal as a resumable state: step() runs one node (pushing the children the ray
+// meets, going on to the nearest) or one leaf, so that several rays' traversals can be
+// interleaved (SplatCloud::closest_hits) as well as run one after the other (traverse).
+class Traversal {
+ public:
+  Traversal(const SplatCloud::FloatRay& r, float box_extent) : tnear_(r.tnear) {
+    const float eps =
+        2e-6f *
+        (box_extent + std::max({std::abs(r.origin.x), std::abs(r.origin.y), std::abs(r.origin.z)}));
+    for (int a = 0; a < 3; ++a) {
+      const float d = r.dir[a];
+      const bool neg = std::signbit(d);
+      // A (near) zero component: a large finite reciprocal, so that no 0 x inf appears.
+      const float dd = std::abs(d) < 1e-18f ? (neg ? -1e-18f : 1e-18f) : d;
+      inv_[a] = 1.0f / dd;
+      near_plane_[a] = 2 * kW * a + (neg ? kW : 0);  // float offset of lo_a (or hi_a) in a node
+      far_plane_[a] = 2 * kW * a + (neg ? 0 : kW);
+      near_o_[a] = r.origin[a] + (neg ? -eps : eps);
+      far_o_[a] = r.origin[a] - (neg ? -eps : eps);
+    }
   }
-  const float tnear = r.tnear;  // rounded down; may be negative (hits behind the origin)
-  struct Entry {
-    std::int32_t ref;
-    float t;
-  };
-  // Depth <= 32 (the binary k-d depth for 2^32 splats), at most kW - 1 pushes per level.
-  Entry stack[32 * (kW - 1) + 1];
-  int sp = 0;
-  std::int32_t ref = 0;
-  for (;;) {
-    if (ref >= 0) {
-      const SplatCloud::BvhNode& node = nodes[std::size_t(ref)];
+  // Ordered: children nearest first (closest hit). leaf(c) tests cluster c and may lower tfar;
+  // it returns true to stop. False once the traversal is over.
+  template <bool kOrdered, class Leaf>
+  bool step(std::span<const SplatCloud::BvhNode> nodes, const SplatCloud::HotCluster* clusters,
+            const float& tfar, Leaf&& leaf) {
+    using V = float __attribute__((vector_size(4 * SplatCloud::kBvhWidth)));
+    using M = int __attribute__((vector_size(4 * SplatCloud::kBvhWidth)));
+    if (ref_ >= 0) {
+      const SplatCloud::BvhNode& node = nodes[std::size_t(ref_)];
       const float* f = reinterpret_cast<const float*>(&node);
-      auto plane = [f](int offset) {
-        V v;
-        __builtin_memcpy(&v, f + offset, sizeof(v));
-        return v;
-      };
-      const V nx = (plane(near_plane[0]) - near_o[0]) * inv[0];
-      const V ny = (plane(near_plane[1]) - near_o[1]) * inv[1];
-      const V nz = (plane(near_plane[2]) - near_o[2]) * inv[2];
-      const V fx = (plane(far_plane[0]) - far_o[0]) * inv[0];
-      const V fy = (plane(far_plane[1]) - far_o[1]) * inv[1];
-      const V fz = (plane(far_plane[2]) - far_o[2]) * inv[2];
+      // By reference: vectors as values would change the ABI with and without AVX (-Wpsabi).
+      auto plane = [f](V& v, int offset) { __builtin_memcpy(&v, f + offset, sizeof(v)); };
+      V nx, ny, nz, fx, fy, fz;
+      plane(nx, near_plane_[0]);
+      plane(ny, near_plane_[1]);
+      plane(nz, near_plane_[2]);
+      plane(fx, far_plane_[0]);
+      plane(fy, far_plane_[1]);
+      plane(fz, far_plane_[2]);
+      nx = (nx - near_o_[0]) * inv_[0];
+      ny = (ny - near_o_[1]) * inv_[1];
+      nz = (nz - near_o_[2]) * inv_[2];
+      fx = (fx - far_o_[0]) * inv_[0];
+      fy = (fy - far_o_[1]) * inv_[1];
+      fz = (fz - far_o_[2]) * inv_[2];
       V t0 = nx > ny ? nx : ny;
       t0 = t0 > nz ? t0 : nz;
-      t0 = t0 > tnear ? t0 : tnear + V{};
+      t0 = t0 > tnear_ ? t0 : tnear_ + V{};
       V t1 = fx < fy ? fx : fy;
       t1 = t1 < fz ? t1 : fz;
       const float tf = tfar;
@@ -611,8 +610,10 @@ void traverse(std::span<const SplatCloud::BvhNode> nodes, const SplatCloud::HotC
         const std::int32_t c = node.child[std::size_t(k)];
         const void* p = c >= 0 ? static_cast<const void*>(&nodes[std::size_t(c)])
                                : static_cast<const void*>(&clusters[std::size_t(~c)]);
-        __builtin_prefetch(p);
-        __builtin_prefetch(static_cast<const char*>(p) + 64);
+        // Every line of the child: a cluster's two, a node's four.
+        const std::size_t lines = c >= 0 ? sizeof(SplatCloud::BvhNode) / 64 : 2;
+        for (std::size_t line = 0; line < lines; ++line)
+          __builtin_prefetch(static_cast<const char*>(p) + 64 * line);
         // Insertion, farthest first.
         int at = count++;
         if constexpr (kOrdered)
@@ -620,21 +621,43 @@ void traverse(std::span<const SplatCloud::BvhNode> nodes, const SplatCloud::HotC
         found[at] = {c, t0[k]};
       }
       if (count > 0) {
-        for (int k = 0; k < count - 1; ++k) stack[sp++] = found[k];
-        ref = found[count - 1].ref;
-        continue;
+        for (int k = 0; k < count - 1; ++k) stack_[sp_++] = found[k];
+        ref_ = found[count - 1].ref;
+        return true;
       }
-    } else if (leaf(std::size_t(~ref))) {
-      return;
+    } else if (leaf(std::size_t(~ref_))) {
+      return false;
     }
     for (;;) {  // pop the next entry still in front of tfar
-      if (sp == 0) return;
-      const Entry e = stack[--sp];
+      if (sp_ == 0) return false;
+      const Entry e = stack_[--sp_];
       if (e.t <= tfar) {
-        ref = e.ref;
-        break;
+        ref_ = e.ref;
+        return true;
       }
     }
+  }
+
+ private:
+  static constexpr int kW = int(SplatCloud::kBvhWidth);
+  struct Entry {
+    std::int32_t ref;
+    float t;
+  };
+  int near_plane_[3], far_plane_[3];
+  float inv_[3], near_o_[3], far_o_[3];
+  float tnear_;  // rounded down; may be negative (hits behind the origin)
+  int sp_ = 0;
+  std::int32_t ref_ = 0;  // the root
+  // Depth <= 32 (the binary k-d depth for 2^32 splats), at most kW - 1 pushes per level.
+  Entry stack_[32 * (kW - 1) + 1];
+};
+
+template <bool kOrdered, class Leaf>
+void traverse(std::span<const SplatCloud::BvhNode> nodes, const SplatCloud::HotCluster* clusters,
+              const SplatCloud::FloatRay& r, float box_extent, const float& tfar, Leaf&& leaf) {
+  Traversal t(r, box_extent);
+  while (t.step<kOrdered>(nodes, clusters, tfar, leaf)) {
   }
 }
 
@@ -691,6 +714,55 @@ std::optional<SplatCloud::SplatHit> SplatCloud::closest_hit(const Ray& ray, doub
     return false;
   });
   return best;
+}
+
+void SplatCloud::closest_hits(std::span<Query> queries) const {
+  // kInFlight traversals at once, a step (a node or a cluster) of each in turn: by the time a
+  // ray's turn comes again, the lines its last step prefetched have arrived. A finished slot
+  // takes the next query.
+  struct Slot {
+    Query* query;
+    FloatRay fray;
+    double tfar;
+    float tfar_f;
+    std::optional<Traversal> traversal;
+  };
+  Slot slots[kInFlight];
+  int order[kInFlight];  // the slots running, in turn
+  std::size_t next = 0;
+  auto start = [&](Slot& slot) {
+    while (next < queries.size()) {
+      Query& q = queries[next++];
+      q.hit.reset();
+      if (q.tested) q.tested->clear();
+      if (nodes_.empty() || !(q.tfar > q.ray->tnear)) continue;
+      slot.query = &q;
+      slot.fray = float_ray(*q.ray);
+      slot.tfar = q.tfar;
+      slot.tfar_f = float_up(q.tfar);
+      slot.traversal.emplace(slot.fray, box_extent_);
+      return true;
+    }
+    return false;
+  };
+  int running = 0;
+  for (int k = 0; k < kInFlight && start(slots[k]); ++k) order[running++] = k;
+  while (running > 0) {
+    for (int k = 0; k < running;) {
+      Slot& slot = slots[order[k]];
+      Query& q = *slot.query;
+      const bool more =
+          slot.traversal->step<true>(nodes_, clusters_.data(), slot.tfar_f, [&](std::size_t c) {
+            if (q.tested) q.tested->add(c);
+            hit_cluster(c, *q.ray, slot.fray, slot.tfar, slot.tfar_f, q.hit);
+            return false;
+          });
+      if (more || start(slot))
+        ++k;
+      else
+        order[k] = order[--running];
+    }
+  }
 }
 
 bool SplatCloud::occluded(const Ray& ray) const {

@@ -351,15 +351,17 @@ class SplatCloud {
     }
     return mask & ((1u << cluster_size(c)) - 1u);
   }
-  // The cloud's own BVH over its clusters, built with it: 4 children per node, each child's box
-  // in float relative to origin(), rounded outwards. A leaf child is a cluster, whose HotCluster
-  // is then the only line the leaf test reads, so a Scene makes the whole cloud one Embree user
-  // primitive whose callbacks run this traversal (rather than one primitive per cluster, where
-  // Embree's leaf record and the callback's dispatch come before that line). The hierarchy is the
-  // k-d tree that ordered the clusters (sort_spatially), collapsed to 4-wide nodes by expanding
-  // the child of largest surface area. Node 0 is the root.
+  // The cloud's own BVH over its clusters, built with it: 8 children per node (four cache lines,
+  // one AVX compare per slab), each child's box in float relative to origin(), rounded outwards.
+  // A leaf child is a cluster, whose HotCluster is then the only line pair the leaf test reads, so
+  // a Scene makes the whole cloud one Embree user primitive whose callbacks run this traversal
+  // (rather than one primitive per cluster, where Embree's leaf record and the callback's dispatch
+  // come before that line). The hierarchy is the k-d tree that ordered the clusters
+  // (sort_spatially), collapsed to 8-wide nodes by expanding the child of largest surface area.
+  // Node 0 is the root. 8-wide rather than 4: a ray waits on about one node miss per level, and
+  // the wider tree has a third fewer levels (docs/benchmarks.md, session 9).
   static constexpr std::int32_t kNoChild = std::numeric_limits<std::int32_t>::min();
-  static constexpr std::size_t kBvhWidth = 4;
+  static constexpr std::size_t kBvhWidth = 8;
   struct alignas(64) BvhNode {
     // Child k's box; an empty slot (child kNoChild) has lo = +inf, hi = -inf. The order of the
     // arrays matters: the traversal picks each axis's near and far planes by offset.
@@ -413,6 +415,18 @@ class SplatCloud {
   };
   // tested (optional): cleared, then filled with the clusters tested.
   std::optional<SplatHit> closest_hit(const Ray& ray, double tfar, Tested* tested = nullptr) const;
+  // closest_hit for many rays at once: queries[k].hit = closest_hit(*ray, tfar, tested) of each,
+  // exactly (tested, if not null, filled the same). kInFlight traversals run interleaved, a node
+  // or a cluster of each in turn, so that each ray's cache misses overlap the others' work (the
+  // single traversal waits on almost every node); a finished one takes the next query.
+  struct Query {
+    const Ray* ray = nullptr;
+    double tfar = 0.0;
+    Tested* tested = nullptr;
+    std::optional<SplatHit> hit;  // out
+  };
+  static constexpr int kInFlight = 8;
+  void closest_hits(std::span<Query> queries) const;
   // Whether any splat has a valid hit (hit_splat) on `ray`.
   bool occluded(const Ray& ray) const;
 
