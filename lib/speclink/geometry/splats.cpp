@@ -520,11 +520,12 @@ void SplatCloud::build_bvh() {
     node.child = child;
     return index;
   };
-  nodes_.reserve(binary.size() / 2 + 1);
+  nodes_.reserve(binary.size() / (kBvhWidth - 1) + 1);
   if (root < 0)
     emit(emit, Kids{root}, 1);
   else
     emit(emit, Kids{binary[std::size_t(root)].left, binary[std::size_t(root)].right}, 2);
+  nodes_.shrink_to_fit();  // nodes near the leaves are not full: fewer than reserved may do
   const BuildBox& all = box_of(root);
   box_extent_ = float_up(std::max({std::abs(all.lo.x), std::abs(all.lo.y), std::abs(all.lo.z),
                                    std::abs(all.hi.x), std::abs(all.hi.y), std::abs(all.hi.z)}));
