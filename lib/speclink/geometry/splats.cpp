@@ -611,8 +611,9 @@ class Traversal {
         const std::int32_t c = node.child[std::size_t(k)];
         const void* p = c >= 0 ? static_cast<const void*>(&nodes[std::size_t(c)])
                                : static_cast<const void*>(&clusters[std::size_t(~c)]);
-        // Every line of the child: a cluster's two, a node's four.
-        const std::size_t lines = c >= 0 ? sizeof(SplatCloud::BvhNode) / 64 : 2;
+        // Every line of the child (four, node or cluster).
+        const std::size_t lines =
+            (c >= 0 ? sizeof(SplatCloud::BvhNode) : sizeof(SplatCloud::HotCluster)) / 64;
         for (std::size_t line = 0; line < lines; ++line)
           __builtin_prefetch(static_cast<const char*>(p) + 64 * line);
         // Insertion, farthest first.

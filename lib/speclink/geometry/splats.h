@@ -153,9 +153,10 @@ class SplatCloud {
 
   // Clusters: splats kClusterSize c ... kClusterSize c + cluster_size(c) - 1 (the leaves of a
   // median-split k-d tree, so spatially tight) with their hot float data (SoA: what the
-  // pre-test reads, in two cache lines of one 128-byte pair) and the cluster's neighbour row;
-  // the leaves of bvh(), pre-tested in SIMD.
-  static constexpr std::size_t kClusterSize = 4;
+  // pre-test reads, in four cache lines, two aligned pairs) and the cluster's neighbour row;
+  // the leaves of bvh(), pre-tested in SIMD (one AVX vector per field). 8 splats rather than 4
+  // (session 9): half as many leaves to reach, and the tree a level shallower.
+  static constexpr std::size_t kClusterSize = 8;
   struct alignas(128) HotCluster {
     std::array<float, kClusterSize> cx, cy, cz, radius, nx, ny, nz;
     // The cluster's neighbour row (see neighbours()): first unit, number of units, first index
@@ -166,8 +167,9 @@ class SplatCloud {
     // splats may blend over the clusters its ray tested (Tested) instead of the row.
     std::uint32_t shade_tested = 0;
   };
-  static_assert(sizeof(HotCluster) == 128 && offsetof(HotCluster, shade_tested) < 128,
-                "a cluster is one 128-byte pair of cache lines");
+  static_assert(sizeof(HotCluster) == 32 * kClusterSize &&
+                    offsetof(HotCluster, shade_tested) < 32 * kClusterSize,
+                "a cluster is 7 float vectors and its row, 32 bytes per splat");
   std::size_t cluster_count() const { return clusters_.size(); }
   std::size_t cluster_size(std::size_t c) const {
     return std::min(kClusterSize, size() - c * kClusterSize);
@@ -353,7 +355,7 @@ class SplatCloud {
   }
   // The cloud's own BVH over its clusters, built with it: 8 children per node (four cache lines,
   // one AVX compare per slab), each child's box in float relative to origin(), rounded outwards.
-  // A leaf child is a cluster, whose HotCluster is then the only line pair the leaf test reads, so
+  // A leaf child is a cluster, whose HotCluster is then all the leaf test reads, so
   // a Scene makes the whole cloud one Embree user primitive whose callbacks run this traversal
   // (rather than one primitive per cluster, where Embree's leaf record and the callback's dispatch
   // come before that line). The hierarchy is the k-d tree that ordered the clusters
