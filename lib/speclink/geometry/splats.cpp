@@ -943,8 +943,11 @@ void SplatCloud::blend(std::size_t i, const glm::dvec3& x, Blend& b, BlendCache*
   }
   const NeighbourRow row = neighbours(i / kClusterSize);
   // Independent cache misses first (the rows of random hits are rarely cached): each row
-  // cluster's first line, its centres and radii.
-  for (std::uint32_t c : row) __builtin_prefetch(&clusters_[c]);
+  // cluster's first two lines, its centres and radii.
+  for (std::uint32_t c : row) {
+    __builtin_prefetch(&clusters_[c]);
+    __builtin_prefetch(reinterpret_cast<const char*>(&clusters_[c]) + 64);
+  }
   if (cache) {
     cache->anchor = kNone;
     cache->x0 = x;
