@@ -298,7 +298,8 @@ TEST(SplatSingle, PrimIdIsTheInputIndex) {
     n.push_back({0, 0, 1});
   }
   const SplatCloud s = SplatCloud::build(c, n, {});
-  // Small arrays too are aligned for their type (a cluster is one 128-byte pair of lines).
+  // Small arrays too are aligned for their type (a cluster is two aligned 128-byte pairs of
+  // lines).
   EXPECT_EQ(reinterpret_cast<std::uintptr_t>(&s.cluster(0)) % alignof(SplatCloud::HotCluster), 0u);
   std::vector<int> seen(c.size(), 0);
   for (std::size_t i = 0; i < s.size(); ++i) {
@@ -459,7 +460,8 @@ void check_bvh(const SplatCloud& s) {
 }
 
 TEST(SplatBvh, EveryClusterOnceInsideItsBoxes) {
-  for (const std::size_t n : {2, 3, 5, 17, 4001, 20000}) {
+  // One cluster, two, two full ones, a root with an inner child, and large trees.
+  for (const std::size_t n : {2, 3, 9, 16, 17, 65, 4001, 20000}) {
     SCOPED_TRACE(n);
     check_bvh(sphere_splats(n, 51 + n));
   }
@@ -669,12 +671,22 @@ TEST(SplatBvh, InterleavedQueriesEqualSingleQueries) {
   Rng rng(57);
   const SplatCloud sphere = sphere_splats(20000, 58);
   const SplatCloud cap = cap_splats(rng);
-  for (const SplatCloud* s : {&sphere, &cap}) {
-    SCOPED_TRACE(s == &sphere ? "sphere" : "cap");
+  std::vector<glm::dvec3> pc, pn;  // a flat grid, where rays in its plane test many clusters
+  for (int ix = 0; ix < 150; ++ix)
+    for (int iy = 0; iy < 150; ++iy) {
+      pc.push_back({(ix - 74.5) * 0.01, (iy - 74.5) * 0.01, 0.0});
+      pn.push_back({0, 0, 1});
+    }
+  const SplatCloud plane = SplatCloud::build(pc, pn, {});
+  for (const SplatCloud* s : {&sphere, &cap, &plane}) {
+    SCOPED_TRACE(s == &sphere ? "sphere" : s == &cap ? "cap" : "plane");
     std::vector<Ray> rays(3001);
     for (std::size_t k = 0; k < rays.size(); ++k) {
       Ray& ray = rays[k];
-      if (k % 5 == 0) {  // leaving a splat
+      if (s == &plane && k % 5 == 2) {  // in the plane, across the grid
+        ray.origin = {-1.0, rng.uniform(-0.7, 0.7), 0.0};
+        ray.dir = glm::normalize(glm::dvec3(1.0, rng.uniform(-0.2, 0.2), 0.0));
+      } else if (k % 5 == 0) {  // leaving a splat
         ray.origin = s->splat(rng.index(std::uint32_t(s->size()))).centre;
         ray.dir = rng.unit();
       } else {
@@ -686,13 +698,17 @@ TEST(SplatBvh, InterleavedQueriesEqualSingleQueries) {
     }
     std::vector<std::optional<SplatCloud::SplatHit>> want(rays.size());
     std::vector<SplatCloud::Tested> want_tested(rays.size());
-    int hits = 0;
+    int hits = 0, overflows = 0;
     for (std::size_t k = 0; k < rays.size(); ++k) {
       want[k] = s->closest_hit(rays[k], rays[k].tfar, &want_tested[k]);
       hits += want[k].has_value();
+      overflows += !want_tested[k].complete;
     }
     EXPECT_GT(hits, 600);  // the cap is a 1 x 1 patch: fewer rays meet it
     EXPECT_LT(hits, 2900);
+    if (s == &plane) {
+      EXPECT_GT(overflows, 100);  // more than Tested::kSize clusters
+    }
     for (const std::size_t group : {1, 3, 16, 17, 100, 3001}) {
       SCOPED_TRACE(group);
       std::vector<SplatCloud::Tested> tested(rays.size());
@@ -703,7 +719,7 @@ TEST(SplatBvh, InterleavedQueriesEqualSingleQueries) {
           SplatCloud::Query& q = queries[k - begin];
           q.ray = &rays[k];
           // Some queries without Tested, some with a tfar below the ray's (an earlier hit).
-          q.tfar = k % 13 == 0 ? 0.5 * rays[k].tfar : rays[k].tfar;
+          q.tfar = k % 13 == 0 ? std::min(0.5 * rays[k].tfar, 1.5) : rays[k].tfar;
           q.tested = k % 3 == 1 ? nullptr : &tested[k];
           q.hit = SplatCloud::SplatHit{-1.0, 7};  // overwritten
         }

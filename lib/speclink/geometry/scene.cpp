@@ -73,6 +73,13 @@ struct TraceContext {
 
 TraceContext* trace_context(RTCIntersectContext* c) { return reinterpret_cast<TraceContext*>(c); }
 
+// The lane of ray i of a callback's N: its ray id (set to the lane when the rays were filled),
+// not i, since Embree may hand a packet's rays to the callbacks in other groupings (a packet
+// size the CPU does not trace natively is split).
+Lane& lane_of(const TraceContext& ctx, RTCRayN* ray, unsigned n, unsigned i) {
+  return ctx.lanes[RTCRayN_id(ray, n, i)];
+}
+
 // The double ray's tfar lowered to the current closest hit of lane i.
 double current_tfar(const Lane& lane, float ray_tfar, std::uint32_t hit_geom) {
   double tfar = std::min(lane.ray.tfar, double(ray_tfar));
@@ -80,9 +87,8 @@ double current_tfar(const Lane& lane, float ray_tfar, std::uint32_t hit_geom) {
   return tfar;
 }
 
-void accept(TraceContext& ctx, RTCRayHitN* rayhit, unsigned n, unsigned i, double t,
+void accept(TraceContext& ctx, Lane& lane, RTCRayHitN* rayhit, unsigned n, unsigned i, double t,
             std::uint32_t geom, std::uint32_t prim) {
-  Lane& lane = ctx.lanes[i];
   lane.t = t;
   lane.geom = geom;
   lane.prim = prim;
@@ -112,11 +118,11 @@ void analytic_intersect(const RTCIntersectFunctionNArguments* args) {
   RTCHitN* hit = RTCRayHitN_HitN(args->rayhit, args->N);
   for (unsigned i = 0; i < args->N; ++i) {
     if (!args->valid[i]) continue;
-    Ray r = ctx.lanes[i].ray;
-    r.tfar =
-        current_tfar(ctx.lanes[i], RTCRayN_tfar(ray, args->N, i), RTCHitN_geomID(hit, args->N, i));
+    Lane& lane = lane_of(ctx, ray, args->N, i);
+    Ray r = lane.ray;
+    r.tfar = current_tfar(lane, RTCRayN_tfar(ray, args->N, i), RTCHitN_geomID(hit, args->N, i));
     const std::optional<HitRecord> h = shape->intersect(r);
-    if (h) accept(ctx, args->rayhit, args->N, i, h->t, args->geomID, args->primID);
+    if (h) accept(ctx, lane, args->rayhit, args->N, i, h->t, args->geomID, args->primID);
   }
 }
 
@@ -124,7 +130,7 @@ void analytic_occluded(const RTCOccludedFunctionNArguments* args) {
   TraceContext& ctx = *trace_context(args->context);
   const auto* shape = static_cast<const AnalyticShape*>(args->geometryUserPtr);
   for (unsigned i = 0; i < args->N; ++i)
-    if (args->valid[i] && shape->occluded(ctx.lanes[i].ray))
+    if (args->valid[i] && shape->occluded(lane_of(ctx, args->ray, args->N, i).ray))
       RTCRayN_tfar(args->ray, args->N, i) = -kInfF;
 }
 
@@ -142,35 +148,41 @@ void splat_intersect(const RTCIntersectFunctionNArguments* args) {
   RTCRayN* ray = RTCRayHitN_RayN(args->rayhit, args->N);
   RTCHitN* hit = RTCRayHitN_HitN(args->rayhit, args->N);
   if (args->N == 1) {
-    Lane& lane = ctx.lanes[0];
     if (!args->valid[0]) return;
+    Lane& lane = lane_of(ctx, ray, 1, 0);
     const double tfar = current_tfar(lane, RTCRayN_tfar(ray, 1, 0), RTCHitN_geomID(hit, 1, 0));
     if (const std::optional<SplatCloud::SplatHit> h =
             cloud->closest_hit(lane.ray, tfar, &lane.tested[1 - lane.kept])) {
-      accept(ctx, args->rayhit, 1, 0, h->t, args->geomID, h->splat);
+      accept(ctx, lane, args->rayhit, 1, 0, h->t, args->geomID, h->splat);
       lane.kept = 1 - lane.kept;
     }
     return;
   }
-  // Packets: the lanes' traversals interleaved (SplatCloud::closest_hits).
-  SplatCloud::Query queries[16];
-  unsigned lane_of[16];
-  unsigned count = 0;
-  for (unsigned i = 0; i < args->N; ++i) {
-    if (!args->valid[i]) continue;
-    Lane& lane = ctx.lanes[i];
-    queries[count] = {
-        &lane.ray,
-        current_tfar(lane, RTCRayN_tfar(ray, args->N, i), RTCHitN_geomID(hit, args->N, i)),
-        &lane.tested[1 - lane.kept], std::nullopt};
-    lane_of[count++] = i;
-  }
-  cloud->closest_hits(std::span<SplatCloud::Query>(queries, count));
-  for (unsigned k = 0; k < count; ++k) {
-    if (!queries[k].hit) continue;
-    const unsigned i = lane_of[k];
-    accept(ctx, args->rayhit, args->N, i, queries[k].hit->t, args->geomID, queries[k].hit->splat);
-    ctx.lanes[i].kept = 1 - ctx.lanes[i].kept;
+  // Packets: the lanes' traversals interleaved (SplatCloud::closest_hits), 16 lanes at a time
+  // (Embree's widest packet).
+  constexpr unsigned kLanes = 16;
+  SplatCloud::Query queries[kLanes];
+  Lane* lanes[kLanes];
+  unsigned index[kLanes];
+  for (unsigned first = 0; first < args->N; first += kLanes) {
+    unsigned count = 0;
+    for (unsigned i = first; i < std::min(args->N, first + kLanes); ++i) {
+      if (!args->valid[i]) continue;
+      Lane& lane = lane_of(ctx, ray, args->N, i);
+      lanes[count] = &lane;
+      queries[count] = {
+          &lane.ray,
+          current_tfar(lane, RTCRayN_tfar(ray, args->N, i), RTCHitN_geomID(hit, args->N, i)),
+          &lane.tested[1 - lane.kept], std::nullopt};
+      index[count++] = i;
+    }
+    cloud->closest_hits(std::span<SplatCloud::Query>(queries, count));
+    for (unsigned k = 0; k < count; ++k) {
+      if (!queries[k].hit) continue;
+      accept(ctx, *lanes[k], args->rayhit, args->N, index[k], queries[k].hit->t, args->geomID,
+             queries[k].hit->splat);
+      lanes[k]->kept = 1 - lanes[k]->kept;
+    }
   }
 }
 
@@ -181,7 +193,7 @@ void splat_occluded(const RTCOccludedFunctionNArguments* args) {
     if (!args->valid[i]) continue;
     float& tfar_f = RTCRayN_tfar(args->ray, args->N, i);
     if (!(tfar_f >= 0.0f)) continue;  // already occluded
-    if (cloud->occluded(ctx.lanes[i].ray)) tfar_f = -kInfF;
+    if (cloud->occluded(lane_of(ctx, args->ray, args->N, i).ray)) tfar_f = -kInfF;
   }
 }
 
@@ -192,7 +204,7 @@ void triangle_filter(const RTCFilterFunctionNArguments* args) {
   const auto* mesh = static_cast<const TriangleMesh*>(args->geometryUserPtr);
   for (unsigned i = 0; i < args->N; ++i) {
     if (!args->valid[i]) continue;
-    const Ray& ray = ctx.lanes[i].ray;
+    const Ray& ray = lane_of(ctx, args->ray, args->N, i).ray;
     const TriangleHit h = intersect_triangle(*mesh, RTCHitN_primID(args->hit, args->N, i), ray);
     if (!(h.t > ray.tnear && h.t < ray.tfar)) args->valid[i] = 0;
   }

@@ -520,12 +520,14 @@ void SplatCloud::build_bvh() {
     node.child = child;
     return index;
   };
-  nodes_.reserve(binary.size() / (kBvhWidth - 1) + 1);
+  // An estimate: full nodes would need binary.size() / 7, and those near the leaves are not
+  // full (about 5 children on average on the benchmark clouds).
+  nodes_.reserve(binary.size() / 4 + 1);
   if (root < 0)
     emit(emit, Kids{root}, 1);
   else
     emit(emit, Kids{binary[std::size_t(root)].left, binary[std::size_t(root)].right}, 2);
-  nodes_.shrink_to_fit();  // nodes near the leaves are not full: fewer than reserved may do
+  nodes_.shrink_to_fit();
   const BuildBox& all = box_of(root);
   box_extent_ = float_up(std::max({std::abs(all.lo.x), std::abs(all.lo.y), std::abs(all.lo.z),
                                    std::abs(all.hi.x), std::abs(all.hi.y), std::abs(all.hi.z)}));
@@ -914,7 +916,7 @@ void SplatCloud::blend(std::size_t i, const glm::dvec3& x, Blend& b, BlendCache*
       return;
     }
   }
-  // Float pre-filter, four splats at a time: skips only splats whose ball certainly misses x
+  // Float pre-filter, a cluster at a time: skips only splats whose ball certainly misses x
   // (those add nothing), so the blend equals testing every splat of the row in double. First
   // every cluster's mask, prefetching the records of the splats that pass (independent misses),
   // then the sums. With a cache, the filter is widened by its slack and what passes is kept.
