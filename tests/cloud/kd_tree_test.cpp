@@ -156,6 +156,12 @@ TEST(KdTree, RadiusAndHybridMatchBruteForce) {
     for (double r : {0.0, 0.3, 1.0, 2.5, 30.0}) {
       tree.radius(q, r, out);
       ASSERT_EQ(out, brute_force(tree, q, points.size(), r)) << "r=" << r;
+      std::vector<Neighbour> any;
+      tree.radius_unordered(q, r, any);  // the same points, in any order
+      std::sort(any.begin(), any.end(), [](const Neighbour& a, const Neighbour& b) {
+        return a.dist2 < b.dist2 || (a.dist2 == b.dist2 && a.index < b.index);
+      });
+      ASSERT_EQ(any, out) << "r=" << r;
       for (int k : {1, 10, 50}) {
         tree.hybrid(q, k, r, out);
         ASSERT_EQ(out, brute_force(tree, q, k, r)) << "k=" << k << " r=" << r;

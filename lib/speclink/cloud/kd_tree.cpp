@@ -169,11 +169,12 @@ struct KdTree::Impl {
     return set.count();
   }
 
-  void radius(const float* q, float r2, std::uint32_t exclude, std::vector<Neighbour>& out) const {
+  void radius(const float* q, float r2, std::uint32_t exclude, std::vector<Neighbour>& out,
+              bool sorted = true) const {
     out.clear();
     RadiusSet set(out, r2, exclude);
     index.FlannIndex::findNeighbors(set, q, params);
-    std::sort(out.begin(), out.end(), key_less);
+    if (sorted) std::sort(out.begin(), out.end(), key_less);
   }
 
   // The rows of a batch of queries (float offsets, 3 per row) in an order that walks through
@@ -351,6 +352,15 @@ void KdTree::radius(const glm::dvec3& q, double r, std::vector<Neighbour>& out) 
     return;
   }
   impl_->radius(ql, r2, kNoExclude, out);
+}
+
+void KdTree::radius_unordered(const glm::dvec3& q, double r, std::vector<Neighbour>& out) const {
+  float ql[3], r2;
+  if (!impl_ || !to_radius2(r, r2) || !to_local(q, centre_, ql)) {
+    out.clear();
+    return;
+  }
+  impl_->radius(ql, r2, kNoExclude, out, false);
 }
 
 // Float offsets of the queries, 3 per row; NaN for a query that is not valid.

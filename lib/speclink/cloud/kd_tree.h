@@ -103,6 +103,8 @@ class KdTree {
   void knn(const glm::dvec3& q, int k, std::vector<Neighbour>& out) const;
   // All points with dist2 <= float(r * r).
   void radius(const glm::dvec3& q, double r, std::vector<Neighbour>& out) const;
+  // The same points in no particular order (no sort: for callers that only collect or filter).
+  void radius_unordered(const glm::dvec3& q, double r, std::vector<Neighbour>& out) const;
   // The k nearest points among those with dist2 <= float(r * r).
   void hybrid(const glm::dvec3& q, int k, double r, std::vector<Neighbour>& out) const;
 

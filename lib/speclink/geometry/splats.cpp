@@ -254,7 +254,8 @@ void SplatCloud::finish(const KdTree* given_tree) {
     for (std::size_t i = begin; i < end; ++i) {
       const Splat& s = splats_[i];
       const double ri = s.radius;
-      tree.radius(s.centre, 2.0 * ri * (1.0 + 1e-5), found);
+      // Unordered: the pairs feed maxima and sorted rows, whatever their order.
+      tree.radius_unordered(s.centre, 2.0 * ri * (1.0 + 1e-5), found);
       for (const Neighbour& nb : found) {
         if (nb.index == i || !owns(i, nb.index)) continue;
         const Splat& o = splats_[nb.index];
