@@ -346,12 +346,8 @@ void KdTree::hybrid(const glm::dvec3& q, int k, double r, std::vector<Neighbour>
 }
 
 void KdTree::radius(const glm::dvec3& q, double r, std::vector<Neighbour>& out) const {
-  float ql[3], r2;
-  if (!impl_ || !to_radius2(r, r2) || !to_local(q, centre_, ql)) {
-    out.clear();
-    return;
-  }
-  impl_->radius(ql, r2, kNoExclude, out);
+  radius_unordered(q, r, out);
+  std::sort(out.begin(), out.end(), key_less);
 }
 
 void KdTree::radius_unordered(const glm::dvec3& q, double r, std::vector<Neighbour>& out) const {
