@@ -459,6 +459,77 @@ void check_bvh(const SplatCloud& s) {
   for (int seen : node_seen) EXPECT_EQ(seen, 1);
 }
 
+// Brute force over every pair of splats (|p_i - p_j| < r_i + r_j): the row of each cluster is
+// exactly the sorted clusters of the splats overlapping one of its own, and itself; each sheet
+// bounds every disk overlapping its splat (thickness >= |d . n_i| + r_j |n_i x n_j|, reach >= |d| +
+// r_j, and >= r_i) and exceeds the largest bound only by the rounding allowances of finish().
+void check_rows_and_sheets(const SplatCloud& s) {
+  const std::size_t n = s.size(), k = SplatCloud::kClusterSize;
+  std::vector<std::vector<std::uint32_t>> rows(s.cluster_count());
+  for (std::size_t c = 0; c < rows.size(); ++c) rows[c].push_back(std::uint32_t(c));
+  std::vector<double> h(n, 0.0), reach(n, 0.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    const SplatCloud::Splat& a = s.splat(i);
+    const glm::dvec3 ni(a.normal);
+    reach[i] = a.radius;
+    for (std::size_t j = 0; j < n; ++j) {
+      const SplatCloud::Splat& b = s.splat(j);
+      const glm::dvec3 d = b.centre - a.centre;
+      const double sum = double(a.radius) + double(b.radius);
+      if (j == i || !(glm::dot(d, d) < sum * sum)) continue;
+      rows[i / k].push_back(std::uint32_t(j / k));
+      h[i] =
+          std::max(h[i], std::abs(glm::dot(d, ni)) +
+                             double(b.radius) * glm::length(glm::cross(ni, glm::dvec3(b.normal))));
+      reach[i] = std::max(reach[i], glm::length(d) + double(b.radius));
+    }
+  }
+  for (std::size_t c = 0; c < rows.size(); ++c) {
+    std::sort(rows[c].begin(), rows[c].end());
+    rows[c].erase(std::unique(rows[c].begin(), rows[c].end()), rows[c].end());
+    const SplatCloud::NeighbourRow row = s.neighbours(c);
+    EXPECT_EQ(std::vector<std::uint32_t>(row.begin(), row.end()), rows[c]) << "cluster " << c;
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    // The floor (1e-6 r) and the float rounding of centres (~2e-7 of the coordinates).
+    const glm::dvec3 c = s.splat(i).centre;
+    const double slack = 1e-5 * s.splat(i).radius +
+                         1e-6 * (1.0 + std::max({std::abs(c.x), std::abs(c.y), std::abs(c.z)}));
+    EXPECT_GE(double(s.thickness(i)), h[i]) << i;
+    EXPECT_LE(double(s.thickness(i)), h[i] * (1 + 1e-5) + slack) << i;
+    EXPECT_GE(double(s.reach(i)), reach[i]) << i;
+    EXPECT_LE(double(s.reach(i)), reach[i] * (1 + 1e-5) + slack) << i;
+  }
+}
+
+TEST(SplatBuild, RowsAndSheetsMatchBruteForce) {
+  // Radii from the spacing on a torus of 10:1 density; random radii over 10:1; equal radii (the
+  // overlap search's ties); a small cloud of one partial cluster.
+  std::vector<glm::dvec3> normals;
+  const PointCloud torus =
+      sample_surface(Surface::torus(), 6000, 0.0, Density::kNonUniform, 61, &normals);
+  {
+    SCOPED_TRACE("torus");
+    check_rows_and_sheets(SplatCloud::build(torus.positions, normals, {}, {}));
+  }
+  Rng rng(62);
+  std::vector<double> radii(torus.size()), equal(torus.size(), 0.15);
+  for (double& r : radii) r = 0.03 * std::pow(10.0, rng.uniform(0.0, 1.0));
+  {
+    SCOPED_TRACE("random radii");
+    check_rows_and_sheets(SplatCloud::build_with_radii(torus.positions, normals, {}, radii));
+  }
+  {
+    SCOPED_TRACE("equal radii");
+    check_rows_and_sheets(SplatCloud::build_with_radii(torus.positions, normals, {}, equal));
+  }
+  {
+    SCOPED_TRACE("5 splats");
+    const std::span<const glm::dvec3> p(torus.positions.data(), 5), nr(normals.data(), 5);
+    check_rows_and_sheets(SplatCloud::build_with_radii(p, nr, {}, std::vector<double>(5, 3.0)));
+  }
+}
+
 TEST(SplatBvh, EveryClusterOnceInsideItsBoxes) {
   // One cluster, two, two full ones, a root with an inner child, and large trees.
   for (const std::size_t n : {2, 3, 9, 16, 17, 65, 4001, 20000}) {

@@ -4,6 +4,7 @@
 // header here, directly or through a speclink header.
 
 #include <algorithm>
+#include <atomic>
 #include <cstddef>
 #include <cstdlib>
 #include <limits>
@@ -14,6 +15,8 @@
 #ifdef __linux__
 #include <sys/mman.h>
 #endif
+
+#include <tbb/parallel_invoke.h>
 
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/mat3x3.hpp>
@@ -180,13 +183,15 @@ std::vector<std::uint32_t> kd_order(std::span<const glm::dvec3> centres, std::si
   };
   const std::vector<std::uint32_t> morton = morton_order(centres);
   std::vector<Item> items(centres.size());
-  for (std::size_t i = 0; i < items.size(); ++i) items[i] = {centres[morton[i]], morton[i]};
-  std::vector<std::pair<std::size_t, std::size_t>> stack{{0, items.size()}};
-  while (!stack.empty()) {
-    const auto [begin, end] = stack.back();
-    stack.pop_back();
+  parallel_for(items.size(), 1 << 16, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) items[i] = {centres[morton[i]], morton[i]};
+  });
+  // The two halves of a split are disjoint ranges, ordered in parallel above kSerial items: the
+  // same order as one thread's (each step depends only on its range).
+  constexpr std::size_t kSerial = 1 << 15;
+  auto split = [&](auto& self, std::size_t begin, std::size_t end) -> void {
     const std::size_t m = end - begin;
-    if (m <= leaf) continue;
+    if (m <= leaf) return;
     glm::dvec3 lo(std::numeric_limits<double>::infinity()), hi(-lo);
     for (std::size_t i = begin; i < end; ++i) {
       lo = glm::min(lo, items[i].p);
@@ -200,9 +205,14 @@ std::vector<std::uint32_t> kd_order(std::span<const glm::dvec3> centres, std::si
                        return a.p[axis] < b.p[axis] ||
                               (a.p[axis] == b.p[axis] && a.index < b.index);
                      });
-    stack.emplace_back(begin, mid);
-    stack.emplace_back(mid, end);
-  }
+    if (m > kSerial) {
+      tbb::parallel_invoke([&] { self(self, begin, mid); }, [&] { self(self, mid, end); });
+    } else {
+      self(self, begin, mid);
+      self(self, mid, end);
+    }
+  };
+  split(split, 0, items.size());
   std::vector<std::uint32_t> order(items.size());
   for (std::size_t i = 0; i < items.size(); ++i) order[i] = items[i].index;
   return order;
@@ -215,9 +225,24 @@ void SplatCloud::sort_spatially() {
   std::vector<glm::dvec3> centres(n);
   for (std::size_t i = 0; i < n; ++i) centres[i] = splats_[i].centre;
   source_ = kd_order(centres, kClusterSize);
-  detail::BigVector<Splat> sorted(n);
-  for (std::size_t i = 0; i < n; ++i) sorted[i] = splats_[source_[i]];
-  splats_ = std::move(sorted);
+  // splats_[i] = old splats_[source_[i]], in place along the permutation's cycles (a second
+  // array of huge pages costs more to fault in than the moves).
+  std::vector<bool> placed(n, false);
+  for (std::size_t start = 0; start < n; ++start) {
+    if (placed[start]) continue;
+    const Splat first = splats_[start];
+    std::size_t i = start;
+    for (;;) {
+      placed[i] = true;
+      const std::size_t j = source_[i];
+      if (j == start) {
+        splats_[i] = first;
+        break;
+      }
+      splats_[i] = splats_[j];
+      i = j;
+    }
+  }
   // The frame of the float copies: the bounding-box centre.
   glm::dvec3 lo(std::numeric_limits<double>::infinity()), hi(-lo);
   for (const Splat& s : splats_) {
@@ -239,54 +264,103 @@ void SplatCloud::finish(const KdTree* given_tree) {
   }
   const KdTree& tree = given_tree ? *given_tree : own_tree;
   // Each overlapping pair (|p_i - p_j| < r_i + r_j) is found once, from the splat with the
-  // larger radius (ties: the larger index), whose query radius 2 r_i then covers it.
-  auto owns = [&](std::size_t i, std::size_t j) {
-    const float ri = splats_[i].radius, rj = splats_[j].radius;
-    return rj < ri || (rj == ri && j < i);
+  // larger radius (ties: the larger index; r_j < r_i || (r_j == r_i && j < i): i owns the pair),
+  // whose query radius 2 r_i then covers it. The owner updates both splats' sheet bounds (each
+  // side's own expression, so the same values as if each splat had visited the other) and
+  // records the pair of their clusters: the rows need only those, a twentieth of the splat
+  // pairs. Maxima by compare-and-swap, in any order, so the result does not depend on threads.
+  auto raise = [](double& slot, double v) {
+    std::atomic_ref<double> a(slot);
+    double now = a.load(std::memory_order_relaxed);
+    while (v > now && !a.compare_exchange_weak(now, v, std::memory_order_relaxed)) {
+    }
   };
-  constexpr std::size_t kGrain = 4096;
+  std::vector<double> thickness(n, 0.0), reach(n);
+  for (std::size_t i = 0; i < n; ++i) reach[i] = splats_[i].radius;
+  constexpr std::size_t kGrain = 4096;  // a multiple of kClusterSize: blocks of whole clusters
+  static_assert(kGrain % kClusterSize == 0);
   const std::size_t blocks = n == 0 ? 0 : (n - 1) / kGrain + 1;
-  std::vector<std::vector<std::pair<std::uint32_t, std::uint32_t>>> pairs(blocks);
+  const std::size_t clusters = (n + kClusterSize - 1) / kClusterSize;
+  std::vector<std::vector<std::pair<std::uint32_t, std::uint32_t>>> cluster_pairs(blocks);
+  // met[d]: the last cluster that recorded a pair with cluster d, to skip most repeats (a block
+  // may overwrite another's mark: a repeated pair, which the rows' unique() removes).
+  std::vector<std::uint32_t> met(clusters, std::numeric_limits<std::uint32_t>::max());
   parallel_for(n, kGrain, [&](std::size_t begin, std::size_t end) {
     std::vector<Neighbour> found;
-    auto& out = pairs[begin / kGrain];
-    out.reserve((end - begin) * 32);
-    for (std::size_t i = begin; i < end; ++i) {
-      const Splat& s = splats_[i];
-      const double ri = s.radius;
-      // Unordered: the pairs feed maxima and sorted rows, whatever their order.
-      tree.radius_unordered(s.centre, 2.0 * ri * (1.0 + 1e-5), found);
-      for (const Neighbour& nb : found) {
-        if (nb.index == i || !owns(i, nb.index)) continue;
-        const Splat& o = splats_[nb.index];
-        const glm::dvec3 d = o.centre - s.centre;
-        const double sum = ri + double(o.radius);
-        if (glm::dot(d, d) < sum * sum) out.emplace_back(std::uint32_t(i), nb.index);
+    std::vector<float> fx, fy, fz, fr;  // the candidates, relative to the query's centre
+    std::vector<std::uint32_t> pick;
+    auto& out = cluster_pairs[begin / kGrain];
+    for (std::size_t c0 = begin; c0 < end; c0 += kClusterSize) {
+      const std::uint32_t current = std::uint32_t(c0 / kClusterSize);
+      const std::size_t c1 = std::min(end, c0 + kClusterSize);
+      // One query for the cluster: a ball holding each of its splats' balls of radius 2 r_i
+      // (unordered: the pairs feed maxima and sorted rows, whatever their order).
+      glm::dvec3 lo(std::numeric_limits<double>::infinity()), hi(-lo);
+      for (std::size_t i = c0; i < c1; ++i) {
+        lo = glm::min(lo, splats_[i].centre);
+        hi = glm::max(hi, splats_[i].centre);
+      }
+      const glm::dvec3 mid = 0.5 * (lo + hi);
+      double query = 0.0;
+      for (std::size_t i = c0; i < c1; ++i)
+        query =
+            std::max(query, glm::length(splats_[i].centre - mid) + 2.0 * double(splats_[i].radius));
+      tree.radius_unordered(mid, query * (1.0 + 1e-5), found);
+      const std::size_t m = found.size();
+      fx.resize(m);
+      fy.resize(m);
+      fz.resize(m);
+      fr.resize(m);
+      pick.resize(m);
+      for (std::size_t k = 0; k < m; ++k) {
+        const Splat& o = splats_[found[k].index];
+        const glm::vec3 off(o.centre - mid);
+        fx[k] = off.x;
+        fy[k] = off.y;
+        fz[k] = off.z;
+        fr[k] = o.radius;
+      }
+      for (std::size_t i = c0; i < c1; ++i) {
+        const Splat& s = splats_[i];
+        const glm::dvec3 ni(s.normal);
+        const double ri = s.radius;
+        double h_i = 0.0, reach_i = ri;
+        // Branch-free pre-filter: the splats i owns (exact: the same float radii; never i
+        // itself) that are near in float (widened far beyond its rounding); then the exact test.
+        const glm::vec3 xi(s.centre - mid);
+        const float rf = s.radius;
+        std::size_t count = 0;
+        for (std::size_t k = 0; k < m; ++k) {
+          const float dx = fx[k] - xi.x, dy = fy[k] - xi.y, dz = fz[k] - xi.z, sum = rf + fr[k];
+          const bool near = (dx * dx + dy * dy) + dz * dz <= sum * sum * 1.001f;
+          const bool owned = fr[k] < rf || (fr[k] == rf && found[k].index < i);
+          pick[count] = std::uint32_t(k);
+          count += std::size_t(near & owned);
+        }
+        for (std::size_t p = 0; p < count; ++p) {
+          const Neighbour& nb = found[pick[p]];
+          const Splat& o = splats_[nb.index];
+          const glm::dvec3 d = o.centre - s.centre;
+          const double rj = o.radius, sum = ri + rj;
+          if (!(glm::dot(d, d) < sum * sum)) continue;
+          const glm::dvec3 nj(o.normal), back = s.centre - o.centre;
+          h_i = std::max(h_i, std::abs(glm::dot(d, ni)) + rj * glm::length(glm::cross(ni, nj)));
+          reach_i = std::max(reach_i, glm::length(d) + rj);
+          raise(thickness[nb.index],
+                std::abs(glm::dot(back, nj)) + ri * glm::length(glm::cross(nj, ni)));
+          raise(reach[nb.index], glm::length(back) + ri);
+          const std::uint32_t dc = std::uint32_t(nb.index / kClusterSize);
+          std::atomic_ref<std::uint32_t> mark(met[dc]);
+          if (dc != current && mark.load(std::memory_order_relaxed) != current) {
+            mark.store(current, std::memory_order_relaxed);
+            out.emplace_back(current, dc);
+          }
+        }
+        raise(thickness[i], h_i);
+        raise(reach[i], reach_i);
       }
     }
   });
-  // Both directions into compressed rows, each row sorted.
-  std::vector<std::uint64_t> offset(n + 1, 0);
-  for (const auto& block : pairs)
-    for (const auto& [i, j] : block) {
-      ++offset[i + 1];
-      ++offset[j + 1];
-    }
-  for (std::size_t i = 0; i < n; ++i) offset[i + 1] += offset[i];
-  if (offset[n] > std::numeric_limits<std::uint32_t>::max())
-    throw std::invalid_argument("SplatCloud: too many overlapping pairs");
-  const std::vector<std::uint64_t> row_offset = offset;
-  detail::BigVector<std::uint32_t> index(offset[n]);
-  {
-    std::vector<std::uint64_t>& fill = offset;
-    for (const auto& block : pairs)
-      for (const auto& [i, j] : block) {
-        index[fill[i]++] = j;
-        index[fill[j]++] = i;
-      }
-  }
-  pairs.clear();
-  pairs.shrink_to_fit();
 
   glm::dvec3 lo(std::numeric_limits<double>::infinity()), hi(-lo);
   for (const Splat& s : splats_) {
@@ -295,24 +369,13 @@ void SplatCloud::finish(const KdTree* given_tree) {
   }
   const glm::dvec3 half = n ? glm::max(hi - origin_, origin_ - lo) : glm::dvec3(0.0);
   extent_ = float(std::max({half.x, half.y, half.z}) * (1.0 + 1e-6));
-  const std::size_t clusters = (n + kClusterSize - 1) / kClusterSize;
   clusters_.assign(clusters, HotCluster{});
   sheets_.assign(n, Sheet{});
   parallel_for(n, kGrain, [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
       const Splat& s = splats_[i];
-      const std::span<const std::uint32_t> row(index.data() + row_offset[i],
-                                               std::size_t(row_offset[i + 1] - row_offset[i]));
-      const glm::dvec3 ni(s.normal);
       const double ri = s.radius;
-      double h = 0.0, reach = ri;
-      for (std::uint32_t j : row) {
-        const Splat& o = splats_[j];
-        const glm::dvec3 d = o.centre - s.centre;
-        h = std::max(h, std::abs(glm::dot(d, ni)) +
-                            double(o.radius) * glm::length(glm::cross(ni, glm::dvec3(o.normal))));
-        reach = std::max(reach, glm::length(d) + double(o.radius));
-      }
+      double h = thickness[i], far = reach[i];
       // Floor: rounding of hit points (~64 ulp of the coordinates) and of the float normal.
       const double coord =
           std::max({std::abs(s.centre.x), std::abs(s.centre.y), std::abs(s.centre.z)});
@@ -323,7 +386,7 @@ void SplatCloud::finish(const KdTree* given_tree) {
       const double rounding = 2.0 * std::sqrt(3.0) * 0x1p-24 *
                               std::max({std::abs(off.x), std::abs(off.y), std::abs(off.z)});
       h += rounding;
-      reach += rounding;
+      far += rounding;
       HotCluster& hc = clusters_[i / kClusterSize];
       const std::size_t k = i % kClusterSize;
       const glm::vec3 c(s.centre - origin_);
@@ -334,27 +397,29 @@ void SplatCloud::finish(const KdTree* given_tree) {
       hc.nx[k] = s.normal.x;
       hc.ny[k] = s.normal.y;
       hc.nz[k] = s.normal.z;
-      sheets_[i] = {float(h * (1.0 + 1e-6)), float(reach * (1.0 + 1e-6))};
+      sheets_[i] = {float(h * (1.0 + 1e-6)), float(far * (1.0 + 1e-6))};
     }
   });
   max_reach_ = 0.0;
   for (const Sheet& sh : sheets_) max_reach_ = std::max(max_reach_, double(sh.reach));
   // Cluster rows: the clusters of every splat overlapping one of the cluster's, and itself.
   std::vector<std::vector<std::uint32_t>> rows(clusters);
+  for (const auto& block : cluster_pairs)
+    for (const auto& [c, d] : block) {
+      rows[c].push_back(d);
+      rows[d].push_back(c);
+    }
+  cluster_pairs.clear();
+  cluster_pairs.shrink_to_fit();
   parallel_for(clusters, 1024, [&](std::size_t begin, std::size_t end) {
     for (std::size_t c = begin; c < end; ++c) {
       std::vector<std::uint32_t>& row = rows[c];
       row.push_back(std::uint32_t(c));
-      for (std::size_t i = c * kClusterSize; i < std::min(n, (c + 1) * kClusterSize); ++i)
-        for (std::uint64_t k = row_offset[i]; k < row_offset[i + 1]; ++k)
-          row.push_back(std::uint32_t(index[k] / kClusterSize));
       std::sort(row.begin(), row.end());
       row.erase(std::unique(row.begin(), row.end()), row.end());
       row.shrink_to_fit();
     }
   });
-  index.clear();
-  index.shrink_to_fit();
   // Compressed rows: 16-bit offsets from the first index, or both halves of each index.
   std::uint64_t units = 0;
   for (std::size_t c = 0; c < clusters; ++c) {
