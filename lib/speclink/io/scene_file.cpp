@@ -726,16 +726,19 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
   } catch (const std::invalid_argument& e) {
     o.fail(std::string("cannot estimate normals: ") + e.what());
   }
+  normals_text += strf(" in %.3f s", seconds_since(start));
   const auto counts = estimates.status_counts();
   const std::size_t cloud_points = cloud.size();  // as read (and cropped), before any fill
   const std::size_t without = counts[1] + counts[2] + counts[3];
   std::string fill_text;
   if (fill_options) {
+    const Clock::time_point fill_start = Clock::now();
     try {
       const HoleFill fill = fill_holes(cloud, estimates, *fill_options);
       append(cloud, estimates, fill);
-      fill_text = strf(", %zu points filling holes (Poisson depth %d, gap %g spacings of %.3g)",
-                       fill.size(), fill.depth, fill_options->gap, fill.spacing);
+      fill_text =
+          strf(", %zu points filling holes (Poisson depth %d, gap %g spacings of %.3g) in %.3f s",
+               fill.size(), fill.depth, fill_options->gap, fill.spacing, seconds_since(fill_start));
     } catch (const std::invalid_argument& e) {
       o.fail(std::string("cannot fill holes: ") + e.what());
     }
@@ -744,6 +747,7 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
   if (orient != "none")
     orient_text += strf(" (%zu flipped, %zu unoriented)", report.flipped, report.unoriented);
   SplatCloud splats;
+  const Clock::time_point splat_start = Clock::now();
   try {
     splats = SplatCloud::from_estimates(cloud, estimates, splat_options);
   } catch (const std::invalid_argument& e) {
@@ -765,7 +769,7 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
   text += strf(", %zu splats (k %d, radius_scale %g, %s surface) in %.3f s", count, splat_options.k,
                splat_options.radius_scale,
                splat_options.surface == SplatOptions::Surface::kSmooth ? "smooth" : "disks",
-               seconds_since(start));
+               seconds_since(splat_start));
   return text;
 }
 
