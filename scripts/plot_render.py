@@ -17,7 +17,7 @@ def main(src, dst):
     for i, (light, method) in enumerate(curves):
         pts = [r for r in rows if r["light"] == light and r["method"] == method]
         ax.plot([float(r["seconds"]) for r in pts], [float(r["rel_mae"]) for r in pts],
-                marker="o" if method == "connect" else "s",
+                marker="o" if method.startswith("connect") else "s",
                 ls="-" if light.startswith("sphere") else "--", color=f"C{i}",
                 label=f"{method}, {light} light")
         for r in pts:

@@ -21,7 +21,7 @@ constexpr std::string_view kUsage =
     "                       [--caustics connect|path-trace|none] [--bounces K] [--seeds M]\n"
     "                       [--warm-seeds W] [--fresnel-seeds F] [--estimator biased|unbiased]\n"
     "                       [--max-trials T] [--depth D] [--diffuse-bounces B]\n"
-    "                       [--no-glass-reflection]\n"
+    "                       [--no-glass-reflection] [--sampler stratified|random]\n"
     "                       [--width W] [--height H] [--exposure E] [--seed S] [--threads T]\n"
     "                       [--force] [--quiet]\n"
     "  Renders the scene's camera view: camera paths through mirrors and glass to the first\n"
@@ -45,6 +45,8 @@ constexpr std::string_view kUsage =
     "  --no-glass-reflection  glass only refracts (weight 1 - Fresnel): camera paths do not\n"
     "              sample its reflection, and caustics are not searched through reflections\n"
     "              off glass (by default they are, which costs more searches)\n"
+    "  --sampler   stratified (default: a pixel's samples spread their jitter and light\n"
+    "              points evenly over the pixel and the lights) or random (independent)\n"
     "  --width, --height  override the scene camera's image size\n"
     "  --exposure  PNG only: multiply before the sRGB curve (default 1)\n"
     "  --threads   worker threads (default: all cores)\n"
@@ -83,6 +85,7 @@ int run_render(Args& args) {
   const std::string exposure = args.option("--exposure", "1");
   const std::string seed = args.option("--seed", "1");
   const std::string threads = args.option("--threads", "0");
+  const std::string sampler = args.option("--sampler", "stratified");
   if (!args.positionals("render").empty())
     throw UsageError("unexpected argument (see speclink render --help)");
   if (scene_path.empty()) throw UsageError("--scene S.json is required\n" + std::string(kUsage));
@@ -113,6 +116,10 @@ int run_render(Args& args) {
   options.max_depth = int(parse_int("--depth", depth, 0, 1000));
   options.diffuse_bounces = int(parse_int("--diffuse-bounces", diffuse, 0, 100));
   options.glass_reflection = !no_glass_reflection;
+  if (sampler == "stratified" || sampler == "random")
+    options.stratified = sampler == "stratified";
+  else
+    throw UsageError("--sampler: '" + sampler + "' is not stratified or random");
   options.seed = std::uint64_t(parse_int("--seed", seed, 0, 0x7fffffffffffffffL));
   const double exposure_value = parse_positive("--exposure", exposure);
   const int thread_count = int(parse_int("--threads", threads, 0, 4096));
@@ -146,8 +153,9 @@ int run_render(Args& args) {
     if (!caster_names.empty()) caster_names += ", ";
     caster_names += object_name(world, id);
   }
-  std::printf("render: %d x %d, %d samples per pixel, direct light from %zu light%s\n",
-              camera.width, camera.height, options.samples, world.lights().size(),
+  std::printf("render: %d x %d, %d %s samples per pixel, direct light from %zu light%s\n",
+              camera.width, camera.height, options.samples,
+              options.stratified ? "stratified" : "random", world.lights().size(),
               world.lights().size() == 1 ? "" : "s");
   if (options.caustics == CausticMethod::kNone) {
     std::printf("  caustics: off\n");

@@ -59,7 +59,7 @@ TEST(CliRender, WritesExrAndPngAndConnectionsAddTheCaustic) {
   const CliRun r = run("render --scene " + quoted(scene) + " --out " + quoted(dir / "c.exr") +
                        " --samples 2 --no-glass-reflection");
   ASSERT_EQ(r.exit_code, 0) << r.out;
-  EXPECT_TRUE(contains(r.out, "render: 40 x 30, 2 samples per pixel")) << r.out;
+  EXPECT_TRUE(contains(r.out, "render: 40 x 30, 2 stratified samples per pixel")) << r.out;
   EXPECT_TRUE(contains(r.out, "caustics: specular connections through ball")) << r.out;
   EXPECT_TRUE(contains(r.out, "caustic guide:")) << r.out;
   EXPECT_TRUE(contains(r.out, "wrote " + (dir / "c.exr").string())) << r.out;
@@ -88,6 +88,15 @@ TEST(CliRender, WritesExrAndPngAndConnectionsAddTheCaustic) {
   EXPECT_GT(total(c), 1.1 * total(nf));
   // Caustics only add light: no pixel darker than without them.
   for (std::size_t i = 0; i < c.pixels.size(); ++i) ASSERT_GE(c.pixels[i].x, nf.pixels[i].x) << i;
+
+  // Independent samples: another image of the same scene, about as bright.
+  const CliRun random = run("render --scene " + quoted(scene) + " --out " + quoted(dir / "r.exr") +
+                            " --samples 2 --no-glass-reflection --sampler random");
+  ASSERT_EQ(random.exit_code, 0) << random.out;
+  EXPECT_TRUE(contains(random.out, "2 random samples per pixel")) << random.out;
+  const Image rim = read_exr(dir / "r.exr");
+  EXPECT_NE(rim.pixels, c.pixels);
+  EXPECT_NEAR(total(rim), total(c), 0.1 * total(c));
 }
 
 TEST(CliRender, RefusesToOverwriteWithoutForce) {
@@ -125,7 +134,8 @@ TEST(CliRender, BadCommandLinesAndScenes) {
         Case{" --width -3", "--width"},
         Case{" --exposure nan", "--exposure: 'nan' is not a positive number"},
         Case{" --seeds", "--seeds"},
-        Case{" --estimator fair", "--estimator: 'fair' is not biased or unbiased"}}) {
+        Case{" --estimator fair", "--estimator: 'fair' is not biased or unbiased"},
+        Case{" --sampler sobol", "--sampler: 'sobol' is not stratified or random"}}) {
     SCOPED_TRACE(c.args);
     const CliRun r = run(base + c.args);
     EXPECT_EQ(r.exit_code, 2);

@@ -219,7 +219,9 @@ Bench make_bunny(bool filled) {
                  cloud.size(), sc.size(), normals_s, splat_only);
     return sc;
   });
-  b.splat_s -= normals_s;  // the build counters are the splat part only
+  // The build counters are the splat part only (build() timed make() whole: normals too).
+  b.splat_s -= normals_s;
+  b.build_s[0] -= normals_s;
   const Bounds box = compute_bounds(cloud);
   const glm::dvec3 centre = 0.5 * (box.min + box.max);
   b.outside_rays(centre, 0.5 * glm::length(box.max - box.min), 13);

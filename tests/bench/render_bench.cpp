@@ -4,7 +4,8 @@
 // in the ball's shadow fills much of the view. Each method renders at doubling samples per
 // pixel; the error is against a reference rendered by connections with many samples and
 // seeds, over the pixels that see the floor directly. Also a point light of the same power:
-// path tracing cannot render that caustic at any cost.
+// path tracing cannot render that caustic at any cost. Connections run twice, with stratified
+// pixel samples (the default, render/sampler.h) and with independent ones ("connect-random").
 //
 // Not a Google Benchmark program (each row is a whole render); it accepts and ignores
 // --benchmark_* flags so that scripts/run_benchmarks.sh can run it with the others.
@@ -129,16 +130,27 @@ int main_impl(int argc, char** argv) {
     const std::string stem = point ? "point" : "sphere";
     write_exr(out_dir / ("reference-" + stem + ".exr"), ref);
     write_png(out_dir / ("reference-" + stem + ".png"), ref);
-    for (const CausticMethod m : {CausticMethod::kConnect, CausticMethod::kPathTrace}) {
+    // Connections with stratified samples (the default) and with independent ones, and path
+    // tracing (stratified too: its first direction from the pixel's pattern).
+    struct Series {
+      CausticMethod method;
+      bool stratified;
+    };
+    for (const Series series :
+         {Series{CausticMethod::kConnect, true}, Series{CausticMethod::kConnect, false},
+          Series{CausticMethod::kPathTrace, true}}) {
+      const CausticMethod m = series.method;
       const int max_spp = m == CausticMethod::kConnect ? (quick ? 8 : 32) : (quick ? 64 : 1024);
       for (int spp = 1; spp <= max_spp; spp *= 2) {
         RenderOptions o;
         o.caustics = m;
         o.samples = spp;
+        o.stratified = series.stratified;
         o.seed = 1000 + std::uint64_t(spp);
         RenderStats st;
         const Image im = render(w, cam, o, &st);
-        Row row{light, std::string(to_string(m)), spp, st.seconds};
+        Row row{light, std::string(to_string(m)) + (series.stratified ? "" : "-random"), spp,
+                st.seconds};
         score(im, ref, mask, row);
         std::fprintf(stderr, "  %-10s %5d spp %8.2f s  rel. MAE %.3f  mean %+.3f\n",
                      row.method.c_str(), spp, row.seconds, row.rel_mae, row.rel_mean);

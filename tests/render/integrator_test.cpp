@@ -5,6 +5,7 @@
 #include "speclink/render/integrator.h"
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 
 #include <gtest/gtest.h>
@@ -246,6 +247,104 @@ TEST(Integrator, SphereAndQuadLightIrradianceMatchTheClosedForms) {
     EXPECT_NEAR(m.mean, kPi * 3.0 * f, 4.0 * m.sigma);
     // From above the light's back nothing arrives.
     EXPECT_EQ(integ.direct_irradiance({0.5, 0.5, 3}, {0, 0, -1}, rng), glm::dvec3(0.0));
+  }
+}
+
+// Pixel estimates (the mean of a pixel's N samples) with the light points from the pixel's
+// stratified patterns (PixelSample) against independent points: the same mean (unbiased) and a
+// smaller spread. `one(ps, rng)` is one sample's estimate; ps is null for independent points.
+struct PixelSpread {
+  double mean_strat, mean_random, sigma_mean, rms_strat, rms_random, mae_strat, mae_random;
+};
+template <typename F>
+PixelSpread pixel_spread(int pixels, std::uint32_t n, double truth, F&& one) {
+  double sum_s = 0.0, sum_r = 0.0, se_s = 0.0, se_r = 0.0, sq_r = 0.0, ae_s = 0.0, ae_r = 0.0;
+  Rng rng(17);
+  for (int k = 0; k < pixels; ++k) {
+    double strat = 0.0, random = 0.0;
+    for (std::uint32_t s = 0; s < n; ++s) {
+      const PixelSample ps{s, n, Rng::mix(41, std::uint64_t(k))};
+      strat += one(&ps, rng);
+      const double r = one(nullptr, rng);
+      random += r;
+      sq_r += r * r;
+    }
+    strat /= n;
+    random /= n;
+    sum_s += strat;
+    sum_r += random;
+    se_s += (strat - truth) * (strat - truth);
+    se_r += (random - truth) * (random - truth);
+    ae_s += std::abs(strat - truth);
+    ae_r += std::abs(random - truth);
+  }
+  const double samples = double(pixels) * n, mean_r = sum_r / pixels;
+  // The spread of single independent samples bounds both means' errors.
+  const double sigma = std::sqrt(std::max(0.0, sq_r / samples - mean_r * mean_r) / samples);
+  return {sum_s / pixels,           mean_r,        sigma,        std::sqrt(se_s / pixels),
+          std::sqrt(se_r / pixels), ae_s / pixels, ae_r / pixels};
+}
+
+TEST(Integrator, StratifiedLightSamplesKeepTheMeanAndCutTheNoise) {
+  // Direct light of a sphere light (E = pi L sin^2(theta_max) at a point facing it).
+  {
+    World w;
+    const auto d = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.5), 1.0, "d"});
+    w.add(AnalyticShape::quad({-5, -5, -1}, {10, 0, 0}, {0, 10, 0}), d);
+    Light l;
+    l.kind = Light::Kind::kSphere;
+    l.position = {1, 0, 3};
+    l.radius = 0.8;
+    l.emission = glm::dvec3(2.0);
+    w.add_light(l);
+    w.commit();
+    const Integrator integ(w, RenderOptions{});
+    const glm::dvec3 n = glm::normalize(glm::dvec3(1, 0, 3));
+    const double sin2 = 0.8 * 0.8 / 10.0, expected = kPi * 2.0 * sin2;
+    const PixelSpread p = pixel_spread(400, 16, expected, [&](const PixelSample* ps, Rng& rng) {
+      return integ.direct_irradiance({0, 0, 0}, n, rng, ps).x;
+    });
+    EXPECT_NEAR(p.mean_strat, expected, 4.0 * p.sigma_mean);
+    EXPECT_NEAR(p.mean_random, expected, 4.0 * p.sigma_mean);
+    EXPECT_LT(p.rms_strat, 0.25 * p.rms_random) << p.rms_strat << " vs " << p.rms_random;
+  }
+  // The caustic under a glass ball lit by a sphere light (connections, a light point per search),
+  // at the middle of the ball's shadow, away from the fold (where 1 / |det J| and so the variance
+  // are unbounded). The mean absolute error of the pixel means, as in render_bench.
+  {
+    World w;
+    const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"});
+    const auto glass = w.add_material({Material::Kind::kDielectric, glm::dvec3(1.0), 1.5, "glass"});
+    w.add(AnalyticShape::quad({-4, -4, 0}, {8, 0, 0}, {0, 8, 0}), floor, "floor");
+    w.add(AnalyticShape::sphere({0, 0, 1.2}, 1.0), glass, "ball");
+    Light l;
+    l.kind = Light::Kind::kSphere;
+    l.position = {0.3, 0.2, 5.0};
+    l.radius = 0.15;
+    l.emission = glm::dvec3(100.0);
+    w.add_light(l);
+    w.commit();
+    RenderOptions o;
+    o.glass_reflection = false;
+    o.connect_seeds = 16;
+    o.reuse_solutions = false;
+    const Integrator integ(w, o);
+    const glm::dvec3 x(-0.1, -0.06, 0), n(0, 0, 1);
+    RenderStats stats;
+    Integrator::Warm warm;
+    Rng rng_ref(23);
+    const Mean ref = estimate(
+        3000, [&] { return integ.caustic_irradiance_connect(x, n, rng_ref, warm, stats).x; });
+    ASSERT_GT(ref.mean, 20.0 * ref.sigma);  // a caustic is there
+    const PixelSpread p = pixel_spread(120, 16, ref.mean, [&](const PixelSample* ps, Rng& rng) {
+      return integ.caustic_irradiance_connect(x, n, rng, warm, stats, ps).x;
+    });
+    const double sigma = std::hypot(p.sigma_mean, ref.sigma);
+    EXPECT_NEAR(p.mean_strat, ref.mean, 4.0 * sigma);
+    EXPECT_NEAR(p.mean_random, ref.mean, 4.0 * sigma);
+    EXPECT_LT(p.mae_strat, 0.8 * p.mae_random) << p.mae_strat << " vs " << p.mae_random;
+    std::printf("caustic pixel MAE: stratified %.4g, independent %.4g (mean %.4g +- %.2g)\n",
+                p.mae_strat, p.mae_random, ref.mean, ref.sigma);
   }
 }
 

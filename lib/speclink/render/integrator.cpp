@@ -20,19 +20,37 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kPi = std::numbers::pi;
 
-// A direction about n with density cos(theta) / pi.
-glm::dvec3 cosine_direction(const glm::dvec3& n, Rng& rng) {
-  const double u1 = rng.uniform(), u2 = rng.uniform();
-  const double r = std::sqrt(u1), phi = 2.0 * kPi * u2;
+// A direction about n with density cos(theta) / pi, from u uniform in [0, 1)^2: the unit disk
+// by Shirley and Chiu's concentric map (area-preserving, and it keeps strata of the square
+// compact, unlike the polar map), lifted to the hemisphere.
+glm::dvec3 cosine_direction(const glm::dvec3& n, const glm::dvec2& u) {
+  const double a = 2.0 * u.x - 1.0, b = 2.0 * u.y - 1.0;
+  double r = 0.0, phi = 0.0;
+  if (a * a > b * b) {
+    r = a;
+    phi = 0.25 * kPi * (b / a);
+  } else if (b != 0.0) {
+    r = b;
+    phi = 0.5 * kPi - 0.25 * kPi * (a / b);
+  }
   glm::dvec3 b1, b2;
   orthonormal_basis(n, b1, b2);
   return glm::normalize(r * std::cos(phi) * b1 + r * std::sin(phi) * b2 +
-                        std::sqrt(std::max(0.0, 1.0 - u1)) * n);
+                        std::sqrt(std::max(0.0, 1.0 - r * r)) * n);
 }
 
-// A direction uniform on the unit sphere.
-glm::dvec3 uniform_sphere(Rng& rng) {
-  const double z = 1.0 - 2.0 * rng.uniform(), phi = 2.0 * kPi * rng.uniform();
+glm::dvec2 uniform2(Rng& rng) {
+  const double u1 = rng.uniform();
+  return {u1, rng.uniform()};
+}
+
+glm::dvec3 cosine_direction(const glm::dvec3& n, Rng& rng) {
+  return cosine_direction(n, uniform2(rng));
+}
+
+// A direction uniform on the unit sphere, from u uniform in [0, 1)^2.
+glm::dvec3 uniform_sphere(const glm::dvec2& u) {
+  const double z = 1.0 - 2.0 * u.x, phi = 2.0 * kPi * u.y;
   const double rxy = std::sqrt(std::max(0.0, 1.0 - z * z));
   return {rxy * std::cos(phi), rxy * std::sin(phi), z};
 }
@@ -166,7 +184,7 @@ void Integrator::build_guide() {
       for (std::size_t i = begin; i < end; ++i) {
         glm::dvec3 p = l.position, nl(0.0);
         if (l.kind == Light::Kind::kSphere) {
-          nl = uniform_sphere(rng);
+          nl = uniform_sphere(uniform2(rng));
           p += l.radius * nl;
         } else if (l.kind == Light::Kind::kQuad) {
           p += rng.uniform() * l.e1 + rng.uniform() * l.e2;
@@ -291,17 +309,23 @@ std::optional<Integrator::LightHit> Integrator::hit_light(const Ray& ray, double
   return best;
 }
 
-glm::dvec3 Integrator::direct_irradiance(const glm::dvec3& x, const glm::dvec3& n, Rng& rng) const {
+glm::dvec3 Integrator::direct_irradiance(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
+                                         const PixelSample* ps) const {
   glm::dvec3 e(0.0);
-  for (const Light& l : world_->lights()) {
+  const std::vector<Light>& lights = world_->lights();
+  for (std::size_t li = 0; li < lights.size(); ++li) {
+    const Light& l = lights[li];
+    if (l.kind == Light::Kind::kPoint) {
+      const glm::dvec3 d = l.position - x;
+      const double d2 = glm::dot(d, d);
+      const double cos_x = glm::dot(d, n) / std::sqrt(d2);
+      if (cos_x > 0.0 && visible(x, l.position)) e += l.emission * (cos_x / d2);
+      continue;
+    }
+    const glm::dvec2 u = ps ? ps->point(direct_dimension(li)) : uniform2(rng);
     switch (l.kind) {
-      case Light::Kind::kPoint: {
-        const glm::dvec3 d = l.position - x;
-        const double d2 = glm::dot(d, d);
-        const double cos_x = glm::dot(d, n) / std::sqrt(d2);
-        if (cos_x > 0.0 && visible(x, l.position)) e += l.emission * (cos_x / d2);
+      case Light::Kind::kPoint:  // above
         break;
-      }
       case Light::Kind::kSphere: {
         // Uniform in the cone the sphere subtends: pdf 1 / (2 pi (1 - cos_max)).
         const glm::dvec3 to_c = l.position - x;
@@ -309,9 +333,9 @@ glm::dvec3 Integrator::direct_irradiance(const glm::dvec3& x, const glm::dvec3& 
         if (!(dist > l.radius)) break;
         const double sin_max = l.radius / dist;
         const double cos_max = std::sqrt(std::max(0.0, 1.0 - sin_max * sin_max));
-        const double cos_t = 1.0 - rng.uniform() * (1.0 - cos_max);
+        const double cos_t = 1.0 - u.x * (1.0 - cos_max);
         const double sin_t = std::sqrt(std::max(0.0, 1.0 - cos_t * cos_t));
-        const double phi = 2.0 * kPi * rng.uniform();
+        const double phi = 2.0 * kPi * u.y;
         const glm::dvec3 w = to_c / dist;
         glm::dvec3 b1, b2;
         orthonormal_basis(w, b1, b2);
@@ -326,7 +350,7 @@ glm::dvec3 Integrator::direct_irradiance(const glm::dvec3& x, const glm::dvec3& 
         break;
       }
       case Light::Kind::kQuad: {
-        const glm::dvec3 y = l.position + rng.uniform() * l.e1 + rng.uniform() * l.e2;
+        const glm::dvec3 y = l.position + u.x * l.e1 + u.y * l.e2;
         const glm::dvec3 nl = glm::cross(l.e1, l.e2);
         const double area = glm::length(nl);
         const glm::dvec3 d = y - x;
@@ -373,8 +397,8 @@ glm::dvec3 Integrator::chain_throughput(const Connection& c, const glm::dvec3& x
 }
 
 glm::dvec3 Integrator::caustic_irradiance_connect(const glm::dvec3& x, const glm::dvec3& n,
-                                                  Rng& rng_in, Warm& warm,
-                                                  RenderStats& stats) const {
+                                                  Rng& rng_in, Warm& warm, RenderStats& stats,
+                                                  const PixelSample* ps) const {
   glm::dvec3 e(0.0);
   const std::vector<Light>& lights = world_->lights();
   if (casters_.empty() || lights.empty()) return e;
@@ -391,7 +415,8 @@ glm::dvec3 Integrator::caustic_irradiance_connect(const glm::dvec3& x, const glm
     for (const ChainKind& kind : kinds_[li]) {
       const Light& l = lights[li];
       const int events = kind.events;
-      std::vector<glm::dvec3>& warm_seeds = warm[slot++];
+      const std::size_t search = slot++;
+      std::vector<glm::dvec3>& warm_seeds = warm[search];
       // Seeded by what the search is, not by its place in the list (which the guide changes).
       Rng rng(Rng::mix(Rng::mix(stream, li), std::uint64_t(events) << 32 | kind.fresnel));
       if (!kind_allows(kind, x)) {
@@ -406,21 +431,26 @@ glm::dvec3 Integrator::caustic_irradiance_connect(const glm::dvec3& x, const glm
       // that half; most chains arrive from there) and, for a tenth of the samples, the whole
       // sphere (1 / (4 pi R^2): chains that arrive from behind).
       // Quad: uniform. The previous pixel's solutions, found for another point of the light,
-      // are still good seeds.
+      // are still good seeds. With a pixel sample the point is its pattern's (stratified over
+      // the pixel's samples; the mixture's choice is the first coordinate's).
       constexpr double kDiskShare = 0.9;
       glm::dvec3 target = l.position, nl(0.0);
       double area = 1.0;  // 1 / pdf
+      const glm::dvec2 u = l.kind == Light::Kind::kPoint ? glm::dvec2(0.0)
+                           : ps                          ? ps->point(caustic_dimension(search))
+                                                         : uniform2(rng);
       if (l.kind == Light::Kind::kSphere) {
         const double r2 = l.radius * l.radius;
         const glm::dvec3 to_x = glm::normalize(x - l.position);
         // Uniform on the projected disk = cosine-distributed normal about to_x.
-        nl = rng.uniform() < kDiskShare ? cosine_direction(to_x, rng) : uniform_sphere(rng);
+        nl = u.x < kDiskShare ? cosine_direction(to_x, {u.x / kDiskShare, u.y})
+                              : uniform_sphere({(u.x - kDiskShare) / (1.0 - kDiskShare), u.y});
         target = l.position + l.radius * nl;
         const double pdf = kDiskShare * std::max(0.0, glm::dot(nl, to_x)) / (kPi * r2) +
                            (1.0 - kDiskShare) / (4.0 * kPi * r2);
         area = 1.0 / pdf;
       } else if (l.kind == Light::Kind::kQuad) {
-        target = l.position + rng.uniform() * l.e1 + rng.uniform() * l.e2;
+        target = l.position + u.x * l.e1 + u.y * l.e2;
         const glm::dvec3 cr = glm::cross(l.e1, l.e2);
         area = glm::length(cr);
         nl = cr / area;
@@ -531,9 +561,10 @@ bool Integrator::scatter_specular(const HitRecord& hit, const Material& m, Ray& 
 }
 
 glm::dvec3 Integrator::caustic_irradiance_path_traced(const glm::dvec3& x, const glm::dvec3& n,
-                                                      Rng& rng) const {
+                                                      Rng& rng, const PixelSample* ps) const {
   if (casters_.empty()) return glm::dvec3(0.0);
-  Ray ray{x, cosine_direction(n, rng), tracer_.tnear(x), kInf};
+  const glm::dvec2 u = ps ? ps->point(kPathDimension) : uniform2(rng);
+  Ray ray{x, cosine_direction(n, u), tracer_.tnear(x), kInf};
   glm::dvec3 weight(1.0);
   for (int events = 0;; ++events) {
     const std::optional<HitRecord> hit = world_->scene().intersect(ray);
@@ -548,7 +579,8 @@ glm::dvec3 Integrator::caustic_irradiance_path_traced(const glm::dvec3& x, const
   }
 }
 
-glm::dvec3 Integrator::radiance(const Ray& camera, Rng& rng, Warm& warm, RenderStats& stats) const {
+glm::dvec3 Integrator::radiance(const Ray& camera, Rng& rng, Warm& warm, RenderStats& stats,
+                                const PixelSample* ps) const {
   glm::dvec3 l(0.0), weight(1.0);
   Ray ray = camera;
   bool after_diffuse = false;
@@ -571,11 +603,13 @@ glm::dvec3 Integrator::radiance(const Ray& camera, Rng& rng, Warm& warm, RenderS
     ++stats.diffuse_vertices;
     glm::dvec3 n = glm::dot(hit->ns, hit->ng) >= 0.0 ? hit->ns : -hit->ns;
     if (glm::dot(ray.dir, hit->ng) > 0.0) n = -n;
-    glm::dvec3 e = direct_irradiance(hit->p, n, rng);
+    // The pixel's patterns serve its first diffuse vertex; the later ones draw from rng.
+    const PixelSample* here = diffuse == 0 ? ps : nullptr;
+    glm::dvec3 e = direct_irradiance(hit->p, n, rng, here);
     if (options_.caustics == CausticMethod::kConnect)
-      e += caustic_irradiance_connect(hit->p, n, rng, warm, stats);
+      e += caustic_irradiance_connect(hit->p, n, rng, warm, stats, here);
     else if (options_.caustics == CausticMethod::kPathTrace)
-      e += caustic_irradiance_path_traced(hit->p, n, rng);
+      e += caustic_irradiance_path_traced(hit->p, n, rng, here);
     l += weight * m.albedo * e / kPi;
     if (++diffuse > options_.diffuse_bounces) break;
     // Cosine sampling: the weight albedo / pi * cos / pdf is the albedo.
@@ -620,9 +654,13 @@ Image render(const World& world, const Camera& camera, const RenderOptions& opti
         const std::uint64_t pixel = std::uint64_t(y) * std::uint64_t(camera.width) + x;
         for (int s = 0; s < options.samples; ++s) {
           Rng rng(Rng::mix(options.seed, pixel * std::uint64_t(options.samples) + s));
-          const double jx = rng.uniform(), jy = rng.uniform();
-          const Ray ray = Integrator::camera_ray(camera, x + jx, double(y) + jy);
-          const glm::dvec3 l = integrator.radiance(ray, rng, warm, local);
+          const PixelSample ps{std::uint32_t(s), std::uint32_t(options.samples),
+                               Rng::mix(options.seed ^ 0x5851f42d4c957f2dull, pixel)};
+          const glm::dvec2 jitter =
+              options.stratified ? ps.point(Integrator::kJitterDimension) : uniform2(rng);
+          const Ray ray = Integrator::camera_ray(camera, x + jitter.x, double(y) + jitter.y);
+          const glm::dvec3 l =
+              integrator.radiance(ray, rng, warm, local, options.stratified ? &ps : nullptr);
           if (finite(l)) sum += l;
           ++local.camera_samples;
         }

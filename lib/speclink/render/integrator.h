@@ -36,6 +36,7 @@
 #include "speclink/core/rng.h"
 #include "speclink/geometry/world.h"
 #include "speclink/render/image.h"
+#include "speclink/render/sampler.h"
 
 namespace speclink {
 
@@ -79,6 +80,11 @@ struct RenderOptions {
   // search that finds nothing costs every seed its whole budget. 0: search everywhere.
   int guide_photons = 200000;
   int guide_resolution = 256;
+  // Stratified samples (render/sampler.h): a pixel's samples take their jitter, each light's
+  // direct sample and each caustic search's light point from patterns that cover the square
+  // evenly across the pixel (one correlated multi-jittered pattern per pixel and use), at the
+  // first diffuse vertex. false: independent random points everywhere.
+  bool stratified = true;
   std::uint64_t seed = 1;
   SolveOptions solve;  // the connection solver; trace.max_events is set from max_events
 };
@@ -113,15 +119,25 @@ class Integrator {
   using Warm = std::vector<std::vector<glm::dvec3>>;
 
   // Irradiance at x (unit normal n, the side light is gathered from), each a one-sample
-  // estimate for the light sampling (exact for point lights).
-  glm::dvec3 direct_irradiance(const glm::dvec3& x, const glm::dvec3& n, Rng& rng) const;
+  // estimate for the light sampling (exact for point lights). ps (optional): take the light
+  // points from this pixel sample's patterns instead of rng.
+  glm::dvec3 direct_irradiance(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
+                               const PixelSample* ps = nullptr) const;
   glm::dvec3 caustic_irradiance_connect(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
-                                        Warm& warm, RenderStats& stats) const;
-  glm::dvec3 caustic_irradiance_path_traced(const glm::dvec3& x, const glm::dvec3& n,
-                                            Rng& rng) const;
+                                        Warm& warm, RenderStats& stats,
+                                        const PixelSample* ps = nullptr) const;
+  glm::dvec3 caustic_irradiance_path_traced(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
+                                            const PixelSample* ps = nullptr) const;
 
-  // Radiance along a camera ray (one sample).
-  glm::dvec3 radiance(const Ray& ray, Rng& rng, Warm& warm, RenderStats& stats) const;
+  // Radiance along a camera ray (one sample); ps (optional) at its first diffuse vertex.
+  glm::dvec3 radiance(const Ray& ray, Rng& rng, Warm& warm, RenderStats& stats,
+                      const PixelSample* ps = nullptr) const;
+  // The pattern dimensions of a pixel sample: the camera jitter, the path-traced caustic's
+  // first direction, light li's direct sample, and the light point of caustic search `slot`
+  // (light-major over the chain kinds).
+  static constexpr std::uint32_t kJitterDimension = 0, kPathDimension = 0xffffffffu;
+  static std::uint32_t direct_dimension(std::size_t li) { return 1 + 2 * std::uint32_t(li); }
+  static std::uint32_t caustic_dimension(std::size_t slot) { return 2 + 2 * std::uint32_t(slot); }
 
   // The primary ray through image position (px, py) in pixels (0..width, 0..height, y down).
   static Ray camera_ray(const Camera& camera, double px, double py);
