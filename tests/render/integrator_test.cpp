@@ -657,6 +657,64 @@ TEST(Render, DiffuseBouncesAddOnlyInterreflectedLight) {
   }
 }
 
+// A diffuse ball's soft shadow under a large sphere light and a quad light, seen from above:
+// images at 4 and 16 samples per pixel against a 1024-sample one. Stratified pixel samples
+// (the default) have a markedly smaller error than independent ones at the same count, and
+// the same mean.
+TEST(Render, StratifiedSamplesCutTheNoiseOfSoftShadows) {
+  World w;
+  const auto chalk = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.7), 1.0, "chalk"});
+  w.add(AnalyticShape::quad({-4, -4, 0}, {8, 0, 0}, {0, 8, 0}), chalk, "floor");
+  w.add(AnalyticShape::sphere({0, 0, 0.6}, 0.5), chalk, "ball");
+  Light sphere;
+  sphere.kind = Light::Kind::kSphere;
+  sphere.position = {1.0, 0.5, 2.5};
+  sphere.radius = 0.6;
+  sphere.emission = glm::dvec3(3.0);
+  w.add_light(sphere);
+  Light quad;
+  quad.kind = Light::Kind::kQuad;
+  quad.position = {-2.0, -1.0, 2.0};
+  quad.e1 = {0, 1.5, 0};
+  quad.e2 = {1.0, 0, 0};  // cross(e1, e2) = -z: faces the floor
+  quad.emission = glm::dvec3(2.0);
+  w.add_light(quad);
+  w.commit();
+  Camera cam;
+  cam.eye = {0, -0.5, 6};
+  cam.look_at = {0, 0, 0};
+  cam.up = {0, 1, 0};
+  cam.fov_deg = 50;
+  cam.width = 48;
+  cam.height = 36;
+  RenderOptions o;
+  o.caustics = CausticMethod::kNone;
+  o.samples = 1024;
+  o.seed = 5;
+  const Image ref = render(w, cam, o);
+  double ref_sum = 0.0;
+  for (const glm::vec3& p : ref.pixels) ref_sum += p.x;
+  for (const int spp : {4, 16}) {
+    SCOPED_TRACE(spp);
+    double mae[2] = {0, 0}, sum[2] = {0, 0};
+    for (const bool stratified : {true, false}) {
+      o.samples = spp;
+      o.stratified = stratified;
+      o.seed = 6;
+      const Image im = render(w, cam, o);
+      for (std::size_t i = 0; i < im.pixels.size(); ++i) {
+        mae[stratified] += std::abs(double(im.pixels[i].x) - double(ref.pixels[i].x));
+        sum[stratified] += im.pixels[i].x;
+      }
+    }
+    std::printf("soft shadows, %d spp: mean abs. error stratified %.4g, independent %.4g (%.2fx)\n",
+                spp, mae[1] / ref_sum, mae[0] / ref_sum, mae[0] / mae[1]);
+    EXPECT_LT(mae[1], 0.6 * mae[0]);
+    EXPECT_NEAR(sum[1], ref_sum, 0.01 * ref_sum);
+    EXPECT_NEAR(sum[0], ref_sum, 0.01 * ref_sum);
+  }
+}
+
 TEST(Render, CameraRayThroughTheImageCentreIsTheViewDirection) {
   Camera cam;
   cam.eye = {1, 2, 3};
