@@ -18,7 +18,7 @@ def main(src, dst):
     colors = {s: f"C{i}" for i, s in enumerate(scenes)}
     for r in rows:
         us = float(r["us_per_success"])
-        if us <= 0:
+        if us <= 0 or r["solver"] == "lm(coarse disks)":  # the renderer's variant: see connect.md
             continue
         face = colors[r["scene"]] if r["solver"] == "lm" else "none"
         ax.scatter(us, 100 * float(r["success_rate"]), marker=markers[r["representation"]],

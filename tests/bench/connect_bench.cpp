@@ -27,6 +27,7 @@
 #include "connect/connect_scenes.h"
 #include "speclink/connect/search.h"
 #include "speclink/core/rng.h"
+#include "speclink/render/integrator.h"
 
 namespace speclink {
 namespace {
@@ -233,16 +234,23 @@ int main_impl(int argc, char** argv) {
         SolverKind kind;
         double beta_max;
         int seeds;
+        double coarse_until = 0.0;
       };
+      // Clouds: lm also with the renderer's coarse iterations on the disks
+      // (RenderOptions::solve.coarse_until).
       for (const Config& cfg : {Config{"lm", SolverKind::kLm, 1.0, seeds},
+                                Config{"lm(coarse disks)", SolverKind::kLm, 1.0, seeds,
+                                       RenderOptions{}.solve.coarse_until},
                                 Config{"gd(beta_max=0.1)", SolverKind::kGd, 0.1, gd_seeds},
                                 Config{"gd(beta_max=1)", SolverKind::kGd, 1.0, gd_seeds},
                                 Config{"gd(beta_max=10)", SolverKind::kGd, 10.0, gd_seeds}}) {
+        if (cfg.coarse_until > 0.0 && rep != Representation::kCloud) continue;
         SolveOptions o;
         o.solver = cfg.kind;
         o.beta_max = cfg.beta_max;
         o.max_step = max_step;
         o.surface_step = surface_step;
+        o.coarse_until = cfg.coarse_until;
         Run r = run(s, o, cfg.name, cfg.seeds, cfg.kind == SolverKind::kLm ? 5 : 1);
         r.row.spacing = spacing;
         r.row.build_seconds = build;
@@ -310,7 +318,8 @@ int main_impl(int argc, char** argv) {
     if (lm.solver != "lm") continue;
     std::string gd_part;
     for (const Row& gd : rows) {
-      if (gd.scene != lm.scene || gd.rep != lm.rep || gd.solver == "lm" || gd.median_it <= 0)
+      if (gd.scene != lm.scene || gd.rep != lm.rep || !gd.solver.starts_with("gd") ||
+          gd.median_it <= 0)
         continue;
       char buf[160];
       std::snprintf(buf, sizeof buf, "%s%s %.1fx fewer iterations (%.1fx fewer traces) at %.1f%%",

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -13,6 +14,7 @@
 #include "connect/connect_scenes.h"
 #include "speclink/connect/search.h"
 #include "speclink/core/rng.h"
+#include "speclink/render/integrator.h"
 
 namespace speclink {
 namespace {
@@ -115,6 +117,87 @@ TEST(Solver, SurfaceStepConvergesFromSilhouetteSeedsInFewerTraces) {
   const int median_with = with[with.size() / 2], median_without = without[without.size() / 2];
   EXPECT_LE(median_with + 3, median_without) << median_with << " vs " << median_without;
   EXPECT_LE(median_with, 8);
+}
+
+// lm's coarse iterations on the splat disks (SolveOptions::coarse_until, the renderer's) against
+// every iteration on the smooth surface (coarse_until = 0), from the same random seeds on the
+// cloud versions of the glass ball and the mirror ring: about the same share converge, every
+// converged direction is a connection on the smooth surface (traced there, |r| <= tolerance),
+// and both find the same solutions. Scenes without a smooth cloud are not changed at all.
+TEST(Solver, CoarseIterationsOnSplatDisksConvergeOnTheSurface) {
+  test::SceneDetail detail;
+  detail.cloud_density = 5e3;
+  for (const bool ring : {false, true}) {
+    const test::ConnectScene s = ring ? test::mirror_ring(test::Representation::kCloud, detail)
+                                      : test::glass_sphere(test::Representation::kCloud, detail);
+    SCOPED_TRACE(s.name);
+    ASSERT_TRUE(s.world.scene().has_smooth_splats());
+    SpecularTracer tracer(s.world);
+    SolveWorkspace ws;
+    SolveOptions coarse = options_for(SolverKind::kLm, s.max_events), fine = coarse;
+    EXPECT_EQ(fine.coarse_until, 0.0);  // the default: always on the surface
+    coarse.coarse_until = RenderOptions{}.solve.coarse_until;
+    ASSERT_GT(coarse.coarse_until, 0.0);
+    Rng rng(71);
+    int valid = 0, converged_coarse = 0, converged_fine = 0;
+    std::vector<glm::dvec3> found_coarse, found_fine;
+    // One solution: directions within 1e-4 (a cloud's converged directions scatter by ~1e-6,
+    // the tolerance; distinct solutions here are radians apart).
+    auto add = [](std::vector<glm::dvec3>& found, const glm::dvec3& d) {
+      for (const glm::dvec3& f : found)
+        if (glm::length(f - d) < 1e-4) return;
+      found.push_back(d);
+    };
+    for (int k = 0; k < 400; ++k) {
+      const std::optional<glm::dvec3> seed = sample_seed(s.world, s.x0, s.casters, rng);
+      if (!seed) continue;
+      const Connection a = solve_connection(tracer, s.x0, s.target, *seed, coarse, ws);
+      const Connection b = solve_connection(tracer, s.x0, s.target, *seed, fine, ws);
+      if (!b.seed_on_caster) continue;
+      ++valid;
+      if (a.converged()) {
+        ++converged_coarse;
+        add(found_coarse, a.direction);
+        TraceResult on_surface;
+        tracer.trace(s.x0, centred_direction(a.direction), s.target, coarse.trace, on_surface);
+        ASSERT_TRUE(on_surface.has_residual);
+        EXPECT_LE(std::sqrt(on_surface.loss), coarse.tolerance * a.length_scale) << k;
+        EXPECT_LE(a.residual, coarse.tolerance * a.length_scale);
+      }
+      if (b.converged()) {
+        ++converged_fine;
+        add(found_fine, b.direction);
+      }
+    }
+    std::printf("%s: %d valid seeds, converged %d coarse / %d surface only, solutions %zu\n",
+                s.name.c_str(), valid, converged_coarse, converged_fine, found_fine.size());
+    ASSERT_GT(valid, 300);
+    EXPECT_GT(converged_fine, valid / 2);
+    EXPECT_NEAR(converged_coarse, converged_fine, 0.02 * valid);
+    EXPECT_EQ(found_coarse.size(), found_fine.size());
+    for (const glm::dvec3& d : found_coarse) {
+      double nearest = 1.0;
+      for (const glm::dvec3& f : found_fine) nearest = std::min(nearest, glm::length(d - f));
+      EXPECT_LT(nearest, 1e-4);
+    }
+  }
+  // Analytic: no cloud, no coarse phase; the same solve to the bit.
+  const test::ConnectScene s = test::glass_sphere(test::Representation::kAnalytic);
+  ASSERT_FALSE(s.world.scene().has_smooth_splats());
+  SpecularTracer tracer(s.world);
+  SolveWorkspace ws;
+  SolveOptions coarse = options_for(SolverKind::kLm, s.max_events), fine = coarse;
+  coarse.coarse_until = RenderOptions{}.solve.coarse_until;
+  Rng rng(72);
+  for (int k = 0; k < 50; ++k) {
+    const std::optional<glm::dvec3> seed = sample_seed(s.world, s.x0, s.casters, rng);
+    if (!seed) continue;
+    const Connection a = solve_connection(tracer, s.x0, s.target, *seed, coarse, ws);
+    const Connection b = solve_connection(tracer, s.x0, s.target, *seed, fine, ws);
+    EXPECT_EQ(a.status, b.status);
+    EXPECT_EQ(a.evaluations, b.evaluations);
+    EXPECT_EQ(a.direction, b.direction);
+  }
 }
 
 TEST(Solver, ConvexMirrorSphereObeysTheLawOfReflection) {

@@ -126,7 +126,15 @@ Connection solve_connection(const SpecularTracer& tracer, const glm::dvec3& x0,
   TraceResult& cur = ws.current;
   TraceResult& trial = ws.trial;
   glm::dvec3 v = seed_direction / len;
-  tracer.trace(x0, centred_direction(v), target, options.trace, cur);
+  // Coarse iterations on the clouds' disks while far from the target (SolveOptions::coarse_until).
+  TraceOptions trace = options.trace;
+  const double cu = options.coarse_until;
+  bool coarse_phase =
+      lm && cu > 0.0 && !trace.splat_disks && tracer.world().scene().has_smooth_splats();
+  if (coarse_phase) trace.splat_disks = true;
+  const double coarse2 = cu * c.length_scale * cu * c.length_scale;
+  int switch_traces = 0;
+  tracer.trace(x0, centred_direction(v), target, trace, cur);
   c.ray_casts += cur.ray_casts;
   c.seed_on_caster = !cur.vertices.empty();
   if (!cur.has_residual) {
@@ -140,7 +148,17 @@ Connection solve_connection(const SpecularTracer& tracer, const glm::dvec3& x0,
   SolveStatus status = SolveStatus::kMaxIterations;
   int it = 0, accepted = 0;
   for (; it <= max_iterations; ++it) {
-    if (cur.loss <= tol2) {
+    if (coarse_phase && cur.loss <= coarse2) {
+      coarse_phase = trace.splat_disks = false;  // near: the same iterate on the surface
+      tracer.trace(x0, centred_direction(v), target, trace, cur);
+      c.ray_casts += cur.ray_casts;
+      ++switch_traces;
+      if (!cur.has_residual) {
+        status = status_without_residual(cur);
+        break;
+      }
+    }
+    if (cur.loss <= tol2 && !coarse_phase) {
       status = SolveStatus::kConverged;
       break;
     }
@@ -206,7 +224,7 @@ Connection solve_connection(const SpecularTracer& tracer, const glm::dvec3& x0,
       if (through_surface) v_trial = aim / aim_len;
     }
     if (!through_surface) v_trial = step_direction(v, d0, d1);
-    tracer.trace(x0, centred_direction(v_trial), target, options.trace, trial);
+    tracer.trace(x0, centred_direction(v_trial), target, trace, trial);
     c.ray_casts += trial.ray_casts;
 
     if (lm) {
@@ -222,7 +240,8 @@ Connection solve_connection(const SpecularTracer& tracer, const glm::dvec3& x0,
         v = v_trial;
         std::swap(cur, trial);
         ++accepted;
-        if (stalled && cur.loss > tol2) {
+        // (On the disks, a stall below the switch is their hit points' jumps: go on.)
+        if (stalled && cur.loss > tol2 && !(coarse_phase && cur.loss <= coarse2)) {
           status = SolveStatus::kLocalMinimum;
           ++it;
           break;
@@ -255,7 +274,7 @@ Connection solve_connection(const SpecularTracer& tracer, const glm::dvec3& x0,
       ++accepted;
     }
   }
-  c.evaluations = std::min(it, max_iterations);
+  c.evaluations = std::min(it, max_iterations) + switch_traces;
   c.iterations = accepted;
   c.status = status;
   finish(cur, v, c);

@@ -57,6 +57,16 @@ struct SolveOptions {
   // loss has stalled above the tolerance (no solution in this basin). Converging solves reduce
   // it by orders of magnitude per step. 0 disables.
   double stall = 1e-3;
+  // lm: while |r| > coarse_until x length_scale, splat clouds with a smooth surface are traced on
+  // their disks (TraceOptions::splat_disks: the disk hit and the blended normal, without the
+  // smooth surface's Newton steps); below it, on their surface, re-evaluating the iterate once
+  // at the switch. Convergence is only ever declared on the surface. 0 (default): always on the
+  // surface. The renderer uses 0.1 (RenderOptions::solve): most of its solves start in a basin
+  // without a solution and never get near enough to switch, so they skip the Newton steps; a
+  // solve that converges pays one more trace (docs/benchmarks.md: the merged bunny's render
+  // 1.3x faster with the same caustic paths; a smaller switch, 0.03, lost 3 % of them to the
+  // disks' jumps, up to a sheet's thickness on misregistered scans).
+  double coarse_until = 0.0;
   // gd (thesis eq. 54-55 with the erratum: min, not max)
   double beta_max = 1.0;  // for L / length_scale^2; the thesis's 0.1 was in its scenes' units
   double beta_scale = 1.0 + 1e-5;

@@ -72,7 +72,8 @@ void SpecularTracer::trace(const glm::dvec3& x0, const DualVec3& v0, const glm::
   for (int events = 0;; ++events) {
     Ray ray{x.v, v.v, tnear(x.v), kInf};
     ++out.ray_casts;
-    const std::optional<HitRecord> hit = scene.intersect(ray);
+    const std::optional<HitRecord> hit = scene.intersect(
+        ray, options.splat_disks ? Scene::SplatShading::kDisks : Scene::SplatShading::kAsBuilt);
     if (!hit) {
       consider(events, x, v, nullptr, kInf);
       out.end = PathEnd::kEscaped;

@@ -77,6 +77,9 @@ struct TraceOptions {
   std::uint32_t fresnel = 0;
   // Empty: every specular object may carry a vertex. Else allowed_objects[object_id] != 0.
   std::span<const std::uint8_t> allowed_objects;
+  // Splat clouds on their disks rather than their smooth surface (Scene::SplatShading): the
+  // solver's coarse iterations far from a solution (SolveOptions::coarse_until).
+  bool splat_disks = false;
 };
 
 // One evaluation. Reused across calls (vectors keep their capacity).

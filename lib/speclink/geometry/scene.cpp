@@ -332,7 +332,8 @@ struct Scene::Impl {
   }
 
   // The record of a hit Embree reported (geom valid) for `lane`.
-  HitRecord record(const Lane& lane, std::uint32_t geom, std::uint32_t prim, float tfar) const {
+  HitRecord record(const Lane& lane, std::uint32_t geom, std::uint32_t prim, float tfar,
+                   SplatShading shading = SplatShading::kAsBuilt) const {
     const Impl& m = *this;
     const Ray& ray = lane.ray;
     const Object& object = m.objects[geom];
@@ -355,7 +356,8 @@ struct Scene::Impl {
         break;
       }
       case Backend::kSplats: {
-        m.splats[object.index]->surface_hit(prim, ray, lane.t, hit, &lane.tested[lane.kept]);
+        m.splats[object.index]->surface_hit(prim, ray, lane.t, hit, &lane.tested[lane.kept],
+                                            shading == SplatShading::kDisks);
         break;
       }
       case Backend::kDiscs: {
@@ -515,7 +517,16 @@ void Scene::commit() {
   impl_->committed = true;
 }
 
-std::optional<HitRecord> Scene::intersect(const Ray& ray) const {
+bool Scene::has_smooth_splats() const {
+  const Impl& m = *impl_;
+  for (const Object& object : m.objects)
+    if (object.backend == Backend::kSplats &&
+        m.splats[object.index]->surface() == SplatOptions::Surface::kSmooth)
+      return true;
+  return false;
+}
+
+std::optional<HitRecord> Scene::intersect(const Ray& ray, SplatShading shading) const {
   const Impl& m = *impl_;
   if (!m.committed) return std::nullopt;
   DenormalsZeroScope denormals;
@@ -541,7 +552,7 @@ std::optional<HitRecord> Scene::intersect(const Ray& ray) const {
   rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
   rtcIntersect1(m.scene, &ctx.rtc, &rh);
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return std::nullopt;
-  return m.record(lane, rh.hit.geomID, rh.hit.primID, rh.ray.tfar);
+  return m.record(lane, rh.hit.geomID, rh.hit.primID, rh.ray.tfar, shading);
 }
 
 bool Scene::occluded(const Ray& ray) const {

@@ -61,8 +61,16 @@ class Scene {
   // Bytes Embree currently holds for this scene (BVH and its own buffers).
   std::size_t embree_memory_bytes() const;
 
+  // How a splat cloud's hit is shaded: on the cloud's own surface (SplatOptions::surface), or
+  // on its disks (SplatOptions::Surface::kDisks: the disk hit with the blended normal and its
+  // derivative, a fraction of the smooth surface's Newton steps) for searches still far from
+  // a solution.
+  enum class SplatShading : std::uint8_t { kAsBuilt, kDisks };
   // Nearest hit with t in (ray.tnear, ray.tfar); nullopt on a miss or before commit().
-  std::optional<HitRecord> intersect(const Ray& ray) const;
+  std::optional<HitRecord> intersect(const Ray& ray,
+                                     SplatShading shading = SplatShading::kAsBuilt) const;
+  // Whether some splat cloud is shaded on its smooth surface (where kDisks changes anything).
+  bool has_smooth_splats() const;
   // Whether anything is hit with t in (ray.tnear, ray.tfar).
   bool occluded(const Ray& ray) const;
   // Many rays at once: hits[i] == intersect(rays[i]) for every backend, traced as Embree packets

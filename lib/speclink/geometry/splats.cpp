@@ -1078,10 +1078,10 @@ void SplatCloud::shade(std::size_t i, const glm::dvec3& x, HitRecord& hit) const
 }
 
 void SplatCloud::surface_hit(std::size_t i, const Ray& ray, double t, HitRecord& hit,
-                             const Tested* tested) const {
+                             const Tested* tested, bool disks) const {
   Blend b;
   const glm::dvec3 x_disk = ray.origin + t * ray.dir;
-  if (surface_ == SplatOptions::Surface::kDisks) {
+  if (disks || surface_ == SplatOptions::Surface::kDisks) {
     blend(i, x_disk, b, nullptr, tested);
     hit.t = t;
     shade_blend(i, x_disk, b, nullptr, hit);

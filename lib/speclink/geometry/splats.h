@@ -442,9 +442,10 @@ class SplatCloud {
   // bisection where Newton leaves the bracket; an iterate off the sheet (in no ball) goes back
   // half way. Falls back to the disk hit if the root is not found within kSmoothReach radii.
   // tested (optional): what closest_hit(ray, ...) filled when it found this hit; the kDisks
-  // shading then blends over its clusters (the same record, found faster).
+  // shading then blends over its clusters (the same record, found faster). disks: shade as
+  // kDisks whatever surface() is.
   void surface_hit(std::size_t i, const Ray& ray, double t, HitRecord& hit,
-                   const Tested* tested = nullptr) const;
+                   const Tested* tested = nullptr, bool disks = false) const;
   SplatOptions::Surface surface() const { return surface_; }
   void set_surface(SplatOptions::Surface s) { surface_ = s; }
   // Nearest valid hit over all splats, shaded (reference for tests; the Scene uses closest_hit).

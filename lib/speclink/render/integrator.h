@@ -86,7 +86,13 @@ struct RenderOptions {
   // first diffuse vertex. false: independent random points everywhere.
   bool stratified = true;
   std::uint64_t seed = 1;
-  SolveOptions solve;  // the connection solver; trace.max_events is set from max_events
+  // The connection solver; trace.max_events is set from max_events. Coarse iterations on the
+  // splat clouds' disks while |r| > 10 % of the scene (SolveOptions::coarse_until).
+  SolveOptions solve = [] {
+    SolveOptions o;
+    o.coarse_until = 0.1;
+    return o;
+  }();
 };
 
 struct RenderStats {
