@@ -76,6 +76,17 @@ double parse_positive(std::string_view option, const std::string& s) {
   return v;
 }
 
+double parse_number_in(std::string_view option, const std::string& s, double lo, double hi) {
+  char* end = nullptr;
+  const double v = std::strtod(s.c_str(), &end);
+  if (s.empty() || *end != '\0' || !std::isfinite(v) || !(v >= lo && v <= hi)) {
+    char range[64];
+    std::snprintf(range, sizeof range, "[%g, %g]", lo, hi);
+    throw UsageError(std::string(option) + ": '" + s + "' is not a number in " + range);
+  }
+  return v;
+}
+
 bool same_file(const std::filesystem::path& a, const std::filesystem::path& b) {
   std::error_code ea, eb;
   const std::filesystem::path ca = std::filesystem::weakly_canonical(a, ea);

@@ -44,6 +44,8 @@ glm::dvec3 parse_point(std::string_view option, const std::string& text);
 // Whole numbers in [lo, hi] and positive finite numbers; UsageError naming `option` otherwise.
 long parse_int(std::string_view option, const std::string& s, long lo, long hi);
 double parse_positive(std::string_view option, const std::string& s);
+// A finite number in [lo, hi]; UsageError naming `option` otherwise.
+double parse_number_in(std::string_view option, const std::string& s, double lo, double hi);
 
 // Whether two paths name the same file (after resolving what exists of them).
 bool same_file(const std::filesystem::path& a, const std::filesystem::path& b);

@@ -21,7 +21,7 @@ constexpr std::string_view kUsage =
     "                       [--caustics connect|path-trace|none] [--bounces K] [--seeds M]\n"
     "                       [--warm-seeds W] [--fresnel-seeds F] [--estimator biased|unbiased]\n"
     "                       [--max-trials T] [--depth D] [--diffuse-bounces B]\n"
-    "                       [--no-glass-reflection] [--sampler stratified|random]\n"
+    "                       [--no-glass-reflection] [--sampler stratified|random] [--coarse F]\n"
     "                       [--width W] [--height H] [--exposure E] [--seed S] [--threads T]\n"
     "                       [--force] [--quiet]\n"
     "  Renders the scene's camera view: camera paths through mirrors and glass to the first\n"
@@ -47,6 +47,9 @@ constexpr std::string_view kUsage =
     "              off glass (by default they are, which costs more searches)\n"
     "  --sampler   stratified (default: a pixel's samples spread their jitter and light\n"
     "              points evenly over the pixel and the lights) or random (independent)\n"
+    "  --coarse    point clouds: the solver steps on the splat disks while its residual is\n"
+    "              above this fraction of the scene (default 0.1), then on the smooth\n"
+    "              surface; 0: always on the smooth surface\n"
     "  --width, --height  override the scene camera's image size\n"
     "  --exposure  PNG only: multiply before the sRGB curve (default 1)\n"
     "  --threads   worker threads (default: all cores)\n"
@@ -86,6 +89,7 @@ int run_render(Args& args) {
   const std::string seed = args.option("--seed", "1");
   const std::string threads = args.option("--threads", "0");
   const std::string sampler = args.option("--sampler", "stratified");
+  const std::string coarse = args.option("--coarse", "");
   if (!args.positionals("render").empty())
     throw UsageError("unexpected argument (see speclink render --help)");
   if (scene_path.empty()) throw UsageError("--scene S.json is required\n" + std::string(kUsage));
@@ -116,6 +120,9 @@ int run_render(Args& args) {
   options.max_depth = int(parse_int("--depth", depth, 0, 1000));
   options.diffuse_bounces = int(parse_int("--diffuse-bounces", diffuse, 0, 100));
   options.glass_reflection = !no_glass_reflection;
+  if (!coarse.empty()) {
+    options.solve.coarse_until = parse_number_in("--coarse", coarse, 0.0, 1.0);
+  }
   if (sampler == "stratified" || sampler == "random")
     options.stratified = sampler == "stratified";
   else

@@ -128,14 +128,15 @@ TEST(CliRender, BadCommandLinesAndScenes) {
   struct Case {
     std::string args, message;
   };
-  for (const Case& c :
-       {Case{" --caustics photons", "--caustics: 'photons' is not connect"},
-        Case{" --samples 0", "--samples: '0' is not an integer in [1,"},
-        Case{" --width -3", "--width"},
-        Case{" --exposure nan", "--exposure: 'nan' is not a positive number"},
-        Case{" --seeds", "--seeds"},
-        Case{" --estimator fair", "--estimator: 'fair' is not biased or unbiased"},
-        Case{" --sampler sobol", "--sampler: 'sobol' is not stratified or random"}}) {
+  for (const Case& c : {Case{" --caustics photons", "--caustics: 'photons' is not connect"},
+                        Case{" --samples 0", "--samples: '0' is not an integer in [1,"},
+                        Case{" --width -3", "--width"},
+                        Case{" --exposure nan", "--exposure: 'nan' is not a positive number"},
+                        Case{" --seeds", "--seeds"},
+                        Case{" --estimator fair", "--estimator: 'fair' is not biased or unbiased"},
+                        Case{" --sampler sobol", "--sampler: 'sobol' is not stratified or random"},
+                        Case{" --coarse 2", "--coarse: '2' is not a number in [0, 1]"},
+                        Case{" --coarse -0.1", "--coarse: '-0.1' is not a number in [0, 1]"}}) {
     SCOPED_TRACE(c.args);
     const CliRun r = run(base + c.args);
     EXPECT_EQ(r.exit_code, 2);
