@@ -185,15 +185,16 @@ int run_render(Args& args) {
     if (options.glass_reflection && any_dielectric(world, casters))
       std::printf("  chains that reflect off glass: %d seeds per search (--fresnel-seeds)\n",
                   options.fresnel_seeds);
-    if (options.solve.coarse_until > 0.0 && world.scene().has_smooth_splats())
-      std::printf(
-          "  point clouds: solver steps on the splat disks until within %g %% of the scene, "
-          "then on the smooth surface\n",
-          100.0 * options.solve.coarse_until);
   } else {
     std::printf("  caustics: path traced through %s (up to %d events)\n", caster_names.c_str(),
                 options.max_events);
   }
+  if (options.caustics == CausticMethod::kConnect && options.solve.coarse_until > 0.0 &&
+      world.scene().has_smooth_splats())
+    std::printf(
+        "  point clouds: solver steps on the splat disks until within %g %% of the scene, "
+        "then on the smooth surface\n",
+        100.0 * options.solve.coarse_until);
 
   const ThreadLimit limit(thread_count);
   RenderStats stats;
