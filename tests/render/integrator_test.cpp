@@ -201,19 +201,43 @@ TEST(Integrator, AChainThatReachesOnlyPartOfAnAreaLightCounts) {
       << "connect " << c.mean << " +- " << c.sigma << ", reference " << reference;
 }
 
+// A glass ball (ior 1.5, radius 1, centre 1.2 above a diffuse floor, `tint`) under a small
+// spherical light (radius 0.15, radiance 100) at (0.3, 0.2, 5).
+World glass_ball_under_sphere_light(const glm::dvec3& tint) {
+  World w;
+  const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"});
+  const auto glass = w.add_material({Material::Kind::kDielectric, tint, 1.5, "glass"});
+  w.add(AnalyticShape::quad({-4, -4, 0}, {8, 0, 0}, {0, 8, 0}), floor, "floor");
+  w.add(AnalyticShape::sphere({0, 0, 1.2}, 1.0), glass, "ball");
+  Light l;
+  l.kind = Light::Kind::kSphere;
+  l.position = {0.3, 0.2, 5.0};
+  l.radius = 0.15;
+  l.emission = glm::dvec3(100.0);
+  w.add_light(l);
+  w.commit();
+  return w;
+}
+
+// A diffuse floor at z = -1 under a sphere light of radiance 2.
+World floor_under_sphere_light(const glm::dvec3& centre, double radius) {
+  World w;
+  const auto d = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.5), 1.0, "d"});
+  w.add(AnalyticShape::quad({-5, -5, -1}, {10, 0, 0}, {0, 10, 0}), d);
+  Light l;
+  l.kind = Light::Kind::kSphere;
+  l.position = centre;
+  l.radius = radius;
+  l.emission = glm::dvec3(2.0);
+  w.add_light(l);
+  w.commit();
+  return w;
+}
+
 TEST(Integrator, SphereAndQuadLightIrradianceMatchTheClosedForms) {
   // Sphere of radius 0.5 and radiance 2, 3 above the point: E = pi L sin^2(theta_max).
   {
-    World w;
-    const auto d = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.5), 1.0, "d"});
-    w.add(AnalyticShape::quad({-5, -5, -1}, {10, 0, 0}, {0, 10, 0}), d);
-    Light l;
-    l.kind = Light::Kind::kSphere;
-    l.position = {0, 0, 3};
-    l.radius = 0.5;
-    l.emission = glm::dvec3(2.0);
-    w.add_light(l);
-    w.commit();
+    const World w = floor_under_sphere_light({0, 0, 3}, 0.5);
     const Integrator integ(w, RenderOptions{});
     Rng rng(2);
     const Mean m = estimate(20000, [&] {
@@ -288,16 +312,7 @@ PixelSpread pixel_spread(int pixels, std::uint32_t n, double truth, F&& one) {
 TEST(Integrator, StratifiedLightSamplesKeepTheMeanAndCutTheNoise) {
   // Direct light of a sphere light (E = pi L sin^2(theta_max) at a point facing it).
   {
-    World w;
-    const auto d = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.5), 1.0, "d"});
-    w.add(AnalyticShape::quad({-5, -5, -1}, {10, 0, 0}, {0, 10, 0}), d);
-    Light l;
-    l.kind = Light::Kind::kSphere;
-    l.position = {1, 0, 3};
-    l.radius = 0.8;
-    l.emission = glm::dvec3(2.0);
-    w.add_light(l);
-    w.commit();
+    const World w = floor_under_sphere_light({1, 0, 3}, 0.8);
     const Integrator integ(w, RenderOptions{});
     const glm::dvec3 n = glm::normalize(glm::dvec3(1, 0, 3));
     const double sin2 = 0.8 * 0.8 / 10.0, expected = kPi * 2.0 * sin2;
@@ -309,21 +324,11 @@ TEST(Integrator, StratifiedLightSamplesKeepTheMeanAndCutTheNoise) {
     EXPECT_LT(p.rms_strat, 0.25 * p.rms_random) << p.rms_strat << " vs " << p.rms_random;
   }
   // The caustic under a glass ball lit by a sphere light (connections, a light point per search),
-  // at the middle of the ball's shadow, away from the fold (where 1 / |det J| and so the variance
-  // are unbounded). The mean absolute error of the pixel means, as in render_bench.
+  // in the middle of the ball's shadow, on its axis: a point light's irradiance is singular
+  // there, so each sample is heavy-tailed (the light's extent keeps the mean finite). The mean
+  // absolute error of the pixel means, as in render_bench.
   {
-    World w;
-    const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"});
-    const auto glass = w.add_material({Material::Kind::kDielectric, glm::dvec3(1.0), 1.5, "glass"});
-    w.add(AnalyticShape::quad({-4, -4, 0}, {8, 0, 0}, {0, 8, 0}), floor, "floor");
-    w.add(AnalyticShape::sphere({0, 0, 1.2}, 1.0), glass, "ball");
-    Light l;
-    l.kind = Light::Kind::kSphere;
-    l.position = {0.3, 0.2, 5.0};
-    l.radius = 0.15;
-    l.emission = glm::dvec3(100.0);
-    w.add_light(l);
-    w.commit();
+    const World w = glass_ball_under_sphere_light(glm::dvec3(1.0));
     RenderOptions o;
     o.glass_reflection = false;
     o.connect_seeds = 16;
@@ -353,19 +358,7 @@ TEST(Integrator, StratifiedLightSamplesKeepTheMeanAndCutTheNoise) {
 // tracing (cosine-sampled directions) must agree. Both use the same optical model
 // (glass_reflection off: refract with weight 1 - F).
 TEST(Integrator, ConnectionsAndPathTracingAgreeOnAGlassBallCaustic) {
-  World w;
-  const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"});
-  const auto glass =
-      w.add_material({Material::Kind::kDielectric, glm::dvec3(1.0, 0.9, 0.8), 1.5, "glass"});
-  w.add(AnalyticShape::quad({-4, -4, 0}, {8, 0, 0}, {0, 8, 0}), floor, "floor");
-  w.add(AnalyticShape::sphere({0, 0, 1.2}, 1.0), glass, "ball");
-  Light l;
-  l.kind = Light::Kind::kSphere;
-  l.position = {0.3, 0.2, 5.0};
-  l.radius = 0.15;
-  l.emission = glm::dvec3(100.0);
-  w.add_light(l);
-  w.commit();
+  const World w = glass_ball_under_sphere_light(glm::dvec3(1.0, 0.9, 0.8));
   RenderOptions o;
   o.glass_reflection = false;
   o.max_events = 2;
