@@ -128,11 +128,10 @@ Connection solve_connection(const SpecularTracer& tracer, const glm::dvec3& x0,
   glm::dvec3 v = seed_direction / len;
   // Coarse iterations on the clouds' disks while far from the target (SolveOptions::coarse_until).
   TraceOptions trace = options.trace;
-  const double cu = options.coarse_until;
-  bool coarse_phase =
-      lm && cu > 0.0 && !trace.splat_disks && tracer.world().scene().has_smooth_splats();
+  bool coarse_phase = lm && options.coarse_until > 0.0 && !trace.splat_disks &&
+                      tracer.world().scene().has_smooth_splats();
   if (coarse_phase) trace.splat_disks = true;
-  const double coarse2 = cu * c.length_scale * cu * c.length_scale;
+  const double coarse = options.coarse_until * c.length_scale, coarse2 = coarse * coarse;
   int switch_traces = 0;
   tracer.trace(x0, centred_direction(v), target, trace, cur);
   c.ray_casts += cur.ray_casts;

@@ -282,6 +282,7 @@ struct Scene::Impl {
   std::string last_error;
   std::atomic<std::int64_t> embree_bytes{0};
   bool committed = false;
+  bool smooth_splats = false;  // some cloud has SplatOptions::Surface::kSmooth (at commit)
   std::vector<Object> objects;
   std::vector<std::unique_ptr<AnalyticShape>> shapes;
   std::vector<std::unique_ptr<TriangleMesh>> meshes;
@@ -515,16 +516,14 @@ void Scene::commit() {
   rtcCommitScene(impl_->scene);
   impl_->check("building the scene");
   impl_->committed = true;
+  impl_->smooth_splats = false;
+  for (const Object& object : impl_->objects)
+    if (object.backend == Backend::kSplats &&
+        impl_->splats[object.index]->surface() == SplatOptions::Surface::kSmooth)
+      impl_->smooth_splats = true;
 }
 
-bool Scene::has_smooth_splats() const {
-  const Impl& m = *impl_;
-  for (const Object& object : m.objects)
-    if (object.backend == Backend::kSplats &&
-        m.splats[object.index]->surface() == SplatOptions::Surface::kSmooth)
-      return true;
-  return false;
-}
+bool Scene::has_smooth_splats() const { return impl_->smooth_splats; }
 
 std::optional<HitRecord> Scene::intersect(const Ray& ray, SplatShading shading) const {
   const Impl& m = *impl_;

@@ -69,7 +69,8 @@ class Scene {
   // Nearest hit with t in (ray.tnear, ray.tfar); nullopt on a miss or before commit().
   std::optional<HitRecord> intersect(const Ray& ray,
                                      SplatShading shading = SplatShading::kAsBuilt) const;
-  // Whether some splat cloud is shaded on its smooth surface (where kDisks changes anything).
+  // Whether some splat cloud is shaded on its smooth surface (where kDisks changes anything), as
+  // of the last commit(); read once per solve, so it is kept rather than searched.
   bool has_smooth_splats() const;
   // Whether anything is hit with t in (ray.tnear, ray.tfar).
   bool occluded(const Ray& ray) const;

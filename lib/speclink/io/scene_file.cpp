@@ -732,13 +732,12 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
   const std::size_t without = counts[1] + counts[2] + counts[3];
   std::string fill_text;
   if (fill_options) {
-    const Clock::time_point fill_start = Clock::now();
     try {
       const HoleFill fill = fill_holes(cloud, estimates, *fill_options);
       append(cloud, estimates, fill);
       fill_text =
           strf(", %zu points filling holes (Poisson depth %d, gap %g spacings of %.3g) in %.3f s",
-               fill.size(), fill.depth, fill_options->gap, fill.spacing, seconds_since(fill_start));
+               fill.size(), fill.depth, fill_options->gap, fill.spacing, fill.seconds);
     } catch (const std::invalid_argument& e) {
       o.fail(std::string("cannot fill holes: ") + e.what());
     }
