@@ -1,9 +1,12 @@
 #include "cli.h"
 
+#include <unistd.h>
+
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <system_error>
 
@@ -94,12 +97,24 @@ bool same_file(const std::filesystem::path& a, const std::filesystem::path& b) {
   return !ea && !eb && ca == cb;
 }
 
-void check_output(const std::filesystem::path& p, const std::filesystem::path& scene, bool force) {
-  if (same_file(p, scene))
-    throw UsageError(p.string() + " is the scene file; choose another output");
+void check_output(const std::filesystem::path& p, const std::filesystem::path& input, bool force,
+                  std::string_view input_name) {
+  if (same_file(p, input))
+    throw UsageError(p.string() + " is " + std::string(input_name) + "; choose another output");
+  namespace fs = std::filesystem;
   std::error_code ec;
-  if (std::filesystem::exists(p, ec) && !force)
-    throw Error(p.string() + " exists; pass --force to overwrite");
+  const fs::file_status status = fs::status(p, ec);
+  if (fs::is_directory(status)) throw Error(p.string() + " is a directory; give a file name");
+  if (fs::exists(status) && !force) throw Error(p.string() + " exists; pass --force to overwrite");
+  const fs::path dir = p.parent_path().empty() ? fs::path(".") : p.parent_path();
+  const fs::file_status dir_status = fs::status(dir, ec);
+  if (!fs::exists(dir_status))
+    throw Error(p.string() + ": cannot write (directory " + dir.string() + " does not exist)");
+  if (!fs::is_directory(dir_status))
+    throw Error(p.string() + ": cannot write (" + dir.string() + " is not a directory)");
+  if (::access(dir.c_str(), W_OK) != 0)
+    throw Error(p.string() + ": cannot write in " + dir.string() + " (" + std::strerror(errno) +
+                ")");
 }
 
 void write_atomically(const std::filesystem::path& p,
@@ -113,19 +128,21 @@ void write_atomically(const std::filesystem::path& p,
     std::filesystem::remove(tmp, ec);
     throw;
   }
-  std::filesystem::rename(tmp, p, ec);
-  if (ec) {
+  if (std::rename(tmp.c_str(), p.c_str()) != 0) {
+    const int err = errno;
     std::filesystem::remove(tmp, ec);
-    throw Error(p.string() + ": cannot write (" + ec.message() + ")");
+    throw Error(p.string() + ": cannot write (" + std::strerror(err) + ")");
   }
 }
 
 void write_text_atomically(const std::filesystem::path& p, const std::string& text) {
   write_atomically(p, [&](const std::filesystem::path& tmp) {
+    errno = 0;
     std::ofstream f(tmp, std::ios::binary);
+    if (!f) throw Error(p.string() + ": cannot write (" + std::strerror(errno) + ")");
     f << text;
     f.flush();
-    if (!f) throw Error(p.string() + ": cannot write");
+    if (!f) throw Error(p.string() + ": cannot write (" + std::strerror(errno ? errno : EIO) + ")");
   });
 }
 

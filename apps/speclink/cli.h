@@ -49,9 +49,11 @@ double parse_number_in(std::string_view option, const std::string& s, double lo,
 
 // Whether two paths name the same file (after resolving what exists of them).
 bool same_file(const std::filesystem::path& a, const std::filesystem::path& b);
-// An output path may not be the scene file, and may not exist unless force (nothing the user
-// gave is overwritten without being asked): UsageError / Error naming it.
-void check_output(const std::filesystem::path& p, const std::filesystem::path& scene, bool force);
+// An output path may not be the input (`input_name` says what it is), may not be a directory or
+// exist unless force (nothing the user gave is overwritten without being asked), and needs a
+// writable directory: UsageError / Error naming it. Checked before the work, not after.
+void check_output(const std::filesystem::path& p, const std::filesystem::path& input, bool force,
+                  std::string_view input_name = "the scene file");
 
 // Writes p through a temporary file beside it (write(tmp) creates it) and renames it into
 // place, so that a failed write leaves no partial file; Error naming p on failure.

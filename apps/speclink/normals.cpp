@@ -132,12 +132,7 @@ int run_normals(Args& args) {
   if (fill && orient == "none")
     throw UsageError("--fill-holes needs oriented normals; use --orient viewpoint or mst");
   const std::filesystem::path in_path = inputs[0], out = out_path;
-  std::error_code ec;
-  if (std::filesystem::exists(out, ec)) {
-    if (std::filesystem::equivalent(in_path, out, ec))
-      throw UsageError("-o names the input file; choose another output");
-    if (!force) throw Error(out.string() + " exists; pass --force to overwrite");
-  }
+  check_output(out, in_path, force, "the input file");
 
   const ThreadLimit limit(threads);
   auto t = Clock::now();

@@ -427,5 +427,29 @@ TEST(CliConnect, RefusesToOverwriteWithoutForce) {
   EXPECT_TRUE(contains(same.out, "--json and --obj")) << same.out;
 }
 
+TEST(CliConnect, OutputPathsAreCheckedBeforeTheSearch) {
+  const auto dir = test::scratch_dir();
+  const std::string base =
+      "connect --scene " + quoted(scene("glass-sphere.json")) + " --from 0.2,0.1,0 --quiet";
+  for (const char* option : {"--json", "--obj"}) {
+    SCOPED_TRACE(option);
+    const CliRun missing_dir = run(base + " " + option + " " + quoted(dir / "nope" / "o.json"));
+    EXPECT_EQ(missing_dir.exit_code, 1);
+    EXPECT_TRUE(contains(missing_dir.out, "o.json: cannot write (directory ")) << missing_dir.out;
+    EXPECT_TRUE(contains(missing_dir.out, "does not exist)")) << missing_dir.out;
+    EXPECT_FALSE(contains(missing_dir.out, "solution")) << missing_dir.out;  // no search ran
+    const CliRun is_dir = run(base + " " + option + " " + quoted(dir) + " --force");
+    EXPECT_EQ(is_dir.exit_code, 1);
+    EXPECT_TRUE(contains(is_dir.out, dir.string() + " is a directory")) << is_dir.out;
+    EXPECT_FALSE(contains(is_dir.out, "solution")) << is_dir.out;
+  }
+  // A write that fails after the checks says why: here the temporary file beside the output
+  // cannot be created, as a directory of that name is in the way.
+  std::filesystem::create_directories(dir / "o.json.tmp");
+  const CliRun blocked = run(base + " --json " + quoted(dir / "o.json"));
+  EXPECT_EQ(blocked.exit_code, 1);
+  EXPECT_TRUE(contains(blocked.out, "o.json: cannot write (Is a directory)")) << blocked.out;
+}
+
 }  // namespace
 }  // namespace speclink

@@ -143,5 +143,20 @@ TEST(CliNormals, ViewpointOptionOrientsTowardsThePoint) {
   }
 }
 
+TEST(CliNormals, OutputThatIsADirectoryIsRefusedBeforeTheWork) {
+  const auto dir = test::scratch_dir();
+  const auto out = dir / "existing_dir.ply";
+  std::filesystem::create_directories(out);
+  const CliRun r = run("normals " + quoted(test::data_dir() / "pcl" / "bun0.pcd") + " -o " +
+                       quoted(out) + " --force");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find(out.string() + " is a directory"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find(" points ("), std::string::npos) << r.out;  // nothing was computed
+  const CliRun no_dir = run("normals " + quoted(test::data_dir() / "pcl" / "bun0.pcd") + " -o " +
+                            quoted(dir / "nope" / "o.ply"));
+  EXPECT_EQ(no_dir.exit_code, 1);
+  EXPECT_NE(no_dir.out.find("does not exist"), std::string::npos) << no_dir.out;
+}
+
 }  // namespace
 }  // namespace speclink
