@@ -2,14 +2,19 @@
 // normals and curvatures, sweeps neighbourhood size and method (speclink pca, jet, and PCL's
 // NormalEstimationOMP as a baseline in the same run), and reports error against time. With
 // --scans, the same on the raw Stanford scans against the zipper reconstruction's normals.
+#include <unistd.h>
+
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <optional>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "cli.h"
@@ -274,33 +279,68 @@ bool write_plot(const std::filesystem::path& csv, const std::filesystem::path& p
   return rc == 0 && std::filesystem::exists(png);
 }
 
-// The raw scans of a .conf against the reconstruction's interpolated normals: each scan is
-// estimated on its own (as a user would), errors pooled over the points within 1 mm of the
-// reconstruction.
-void run_scans(const std::filesystem::path& conf, const std::filesystem::path& reference,
-               const std::vector<std::string>& methods, const std::vector<std::string>& ks,
-               int threads, std::vector<Row>& rows) {
+// The raw scans of a .conf, each with the reconstruction's interpolated normals as the truth
+// where it lies within 1 mm of the reconstruction. Loaded before the synthetic sweep, so that a
+// bad --scans or --reference fails at once.
+struct ScanSet {
+  std::vector<PointCloud> scans;
+  std::vector<Truth> truths;
+  std::vector<KdTree> trees;
+  std::vector<double> tree_seconds;
+};
+
+// Both files exist and can be read (naming every one that cannot), --reference is a PLY mesh
+// and --scans a .conf; UsageError / Error otherwise.
+void check_scan_inputs(const std::filesystem::path& conf, const std::filesystem::path& reference) {
+  if (conf.extension() != ".conf")
+    throw UsageError("--scans: '" + conf.string() + "' is not a Stanford .conf file");
+  if (reference.extension() != ".ply")
+    throw UsageError("--reference: '" + reference.string() + "' is not a PLY mesh (.ply)");
+  std::string problems;
+  for (const auto& [option, p] :
+       {std::pair{"--scans", conf}, std::pair{"--reference", reference}}) {
+    std::error_code ec;
+    std::string problem;
+    if (!std::filesystem::exists(p, ec))
+      problem = "no such file";
+    else if (std::filesystem::is_directory(p, ec))
+      problem = "is a directory, expected a file";
+    else if (::access(p.c_str(), R_OK) != 0)
+      problem = std::string("cannot read (") + std::strerror(errno) + ")";
+    if (problem.empty()) continue;
+    if (!problems.empty()) problems += "; ";
+    problems += std::string(option) + " " + p.string() + ": " + problem;
+  }
+  if (!problems.empty()) throw Error(problems);
+}
+
+ScanSet load_scans(const std::filesystem::path& conf, const std::filesystem::path& reference) {
   std::vector<glm::uvec3> triangles;
   PointCloud mesh = read_ply(reference, {}, nullptr, &triangles);
   if (triangles.empty()) throw Error(reference.string() + ": no faces, expected a triangle mesh");
   const ReferenceSurface surface(std::move(mesh.positions), std::move(triangles), 0.001);
   const PointCloud merged = read_conf(conf);
-  std::vector<PointCloud> scans(merged.scans.size());
-  std::vector<Truth> truths(merged.scans.size());
+  ScanSet set;
+  set.scans.resize(merged.scans.size());
+  set.truths.resize(merged.scans.size());
   for (std::size_t i = 0; i < merged.size(); ++i) {
     const std::size_t s = merged.scan_index(i);
     const auto c = surface.closest(merged.positions[i]);
-    scans[s].positions.push_back(merged.positions[i]);
-    truths[s].normal.push_back(c ? c->normal : glm::dvec3(0, 0, 1));
-    truths[s].scored.push_back(c.has_value());
+    set.scans[s].positions.push_back(merged.positions[i]);
+    set.truths[s].normal.push_back(c ? c->normal : glm::dvec3(0, 0, 1));
+    set.truths[s].scored.push_back(c.has_value());
   }
-  std::vector<KdTree> trees;
-  std::vector<double> tree_seconds;
-  for (const PointCloud& s : scans) {
+  for (const PointCloud& s : set.scans) {
     const auto t0 = Clock::now();
-    trees.emplace_back(s.positions);
-    tree_seconds.push_back(seconds_since(t0));
+    set.trees.emplace_back(s.positions);
+    set.tree_seconds.push_back(seconds_since(t0));
   }
+  return set;
+}
+
+// Each scan is estimated on its own (as a user would), errors pooled over the scored points.
+void run_scans(const ScanSet& set, const std::vector<std::string>& methods,
+               const std::vector<std::string>& ks, int threads, std::vector<Row>& rows) {
   Progress progress("accuracy scans", methods.size() * ks.size());
   for (const std::string& method : methods)
     for (const std::string& k : ks) {
@@ -309,13 +349,13 @@ void run_scans(const std::filesystem::path& conf, const std::filesystem::path& r
       Row row{"bunny-scans", "raw", method, k};
       ErrorPool pool;
       double seconds = 0, ksum = 0;
-      for (std::size_t s = 0; s < scans.size(); ++s) {
+      for (std::size_t s = 0; s < set.scans.size(); ++s) {
         const Estimate e =
-            estimate(scans[s], method, k_value(k), threads, tree_seconds[s], trees[s]);
-        pool.add(truths[s], e);
+            estimate(set.scans[s], method, k_value(k), threads, set.tree_seconds[s], set.trees[s]);
+        pool.add(set.truths[s], e);
         seconds += e.seconds;
-        ksum += e.mean_k * double(scans[s].size());
-        row.n += scans[s].size();
+        ksum += e.mean_k * double(set.scans[s].size());
+        row.n += set.scans[s].size();
       }
       pool.fill(row);
       row.us_per_point = 1e6 * seconds / double(row.n);
@@ -369,12 +409,19 @@ int run_accuracy(Args& args) {
     if (d != "uniform" && d != "nonuniform")
       throw UsageError("--density: unknown '" + d + "', expected uniform or nonuniform");
 
-  std::filesystem::create_directories(out_dir);
+  if (!scans.empty()) check_scan_inputs(scans, reference);
+
+  std::error_code ec;
+  if (std::filesystem::exists(out_dir, ec) && !std::filesystem::is_directory(out_dir, ec))
+    throw Error("-o " + out_dir.string() + ": exists and is not a directory (-o names a folder)");
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec)
+    throw Error("-o " + out_dir.string() + ": cannot create the folder (" + ec.message() + ")");
   const auto csv = out_dir / "accuracy.csv", md = out_dir / "accuracy.md",
              png = out_dir / "accuracy.png";
-  for (const auto& p : {csv, md, png})
-    if (std::filesystem::exists(p) && !force)
-      throw Error(p.string() + " exists; pass --force to overwrite");
+  for (const auto& p : {csv, md, png}) check_output(p, {}, force);
+  const std::optional<ScanSet> scan_set =
+      scans.empty() ? std::nullopt : std::optional<ScanSet>(load_scans(scans, reference));
 
   const ThreadLimit limit(threads);
   const int used_threads = max_threads();
@@ -408,7 +455,7 @@ int run_accuracy(Args& args) {
           }
       }
   progress.finish();
-  if (!scans.empty()) run_scans(scans, reference, methods, ks, used_threads, rows);
+  if (scan_set) run_scans(*scan_set, methods, ks, used_threads, rows);
 
   write_csv(csv, rows);
   write_markdown(md, rows, used_threads);

@@ -1,6 +1,7 @@
 // `speclink accuracy` on a small sweep: the files it writes and what they say.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -65,6 +66,54 @@ TEST(CliAccuracy, RejectsBadLists) {
   EXPECT_EQ(run("accuracy -o '" + dir.string() + "' --noise x").exit_code, 2);
   EXPECT_EQ(run("accuracy -o '" + dir.string() + "' --methods magic").exit_code, 2);
   EXPECT_FALSE(std::filesystem::exists(dir / "accuracy.csv"));
+}
+
+bool contains(const std::string& haystack, const std::string& needle) {
+  return haystack.find(needle) != std::string::npos;
+}
+
+std::string quoted(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
+
+TEST(CliAccuracy, ScanInputsAreCheckedBeforeTheSweep) {
+  const auto dir = test::scratch_dir();
+  const std::string base = "accuracy -o " + quoted(dir / "out") + " --surfaces plane --n 100 ";
+  const auto conf = test::data_dir() / "stanford-bunny" / "scans" / "bun.conf";
+  const auto scan = test::data_dir() / "stanford-bunny" / "scans" / "bun000.ply";
+  // Both missing files are named, and the sweep has not started.
+  const CliRun missing = run(base + "--scans " + quoted(dir / "nonexist.conf") + " --reference " +
+                             quoted(dir / "nonexist.ply"));
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_TRUE(contains(missing.out, "nonexist.conf: no such file")) << missing.out;
+  EXPECT_TRUE(contains(missing.out, "nonexist.ply: no such file")) << missing.out;
+  EXPECT_FALSE(contains(missing.out, "accuracy: 1/")) << missing.out;
+  // --reference must be a PLY mesh (a range scan has no faces), --scans a .conf.
+  const CliRun no_faces = run(base + "--scans " + quoted(conf) + " --reference " + quoted(scan));
+  EXPECT_EQ(no_faces.exit_code, 1);
+  EXPECT_TRUE(contains(no_faces.out, "bun000.ply: no faces, expected a triangle mesh"))
+      << no_faces.out;
+  EXPECT_FALSE(contains(no_faces.out, "accuracy: 1/")) << no_faces.out;
+  const CliRun not_conf = run(base + "--scans " + quoted(scan) + " --reference " + quoted(scan));
+  EXPECT_EQ(not_conf.exit_code, 2);
+  EXPECT_TRUE(contains(not_conf.out, "is not a Stanford .conf file")) << not_conf.out;
+  const CliRun not_ply = run(base + "--scans " + quoted(conf) + " --reference " + quoted(conf));
+  EXPECT_EQ(not_ply.exit_code, 2);
+  EXPECT_TRUE(contains(not_ply.out, "is not a PLY mesh")) << not_ply.out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "out" / "accuracy.csv"));
+}
+
+TEST(CliAccuracy, OutputFolderThatIsAFileIsAClearError) {
+  const auto dir = test::scratch_dir();
+  const auto file = dir / "a-file";
+  std::ofstream(file) << "keep me\n";
+  const CliRun r = run("accuracy -o " + quoted(file) + " --surfaces plane --n 100");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.out, "-o " + file.string() + ": exists and is not a directory")) << r.out;
+  EXPECT_FALSE(contains(r.out, "internal error")) << r.out;
+  EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;  // one line
+  const CliRun under = run("accuracy -o " + quoted(file / "sub") + " --surfaces plane --n 100");
+  EXPECT_EQ(under.exit_code, 1);
+  EXPECT_TRUE(contains(under.out, "cannot create the folder")) << under.out;
+  EXPECT_FALSE(contains(under.out, "internal error")) << under.out;
 }
 
 }  // namespace
