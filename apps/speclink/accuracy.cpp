@@ -408,6 +408,22 @@ int run_accuracy(Args& args) {
   for (const std::string& d : densities)
     if (d != "uniform" && d != "nonuniform")
       throw UsageError("--density: unknown '" + d + "', expected uniform or nonuniform");
+  // Every row is a method at a k (PCL has no 'auto'), on each sampled surface and on the scans.
+  const std::string nothing = "nothing to compute: ";
+  if (methods.empty()) throw UsageError(nothing + "--methods lists no method");
+  if (ks.empty()) throw UsageError(nothing + "--k lists no neighbourhood size");
+  bool any_pair = false;
+  for (const std::string& m : methods)
+    for (const std::string& k : ks) any_pair |= !(m == "pcl" && k == "auto");
+  if (!any_pair)
+    throw UsageError(nothing +
+                     "--methods pcl takes only a fixed k and --k lists only auto; add one, e.g. "
+                     "--k 16,auto");
+  if (scans.empty()) {
+    if (surfaces.empty()) throw UsageError(nothing + "--surfaces lists no surface");
+    if (noises.empty()) throw UsageError(nothing + "--noise lists no noise level");
+    if (densities.empty()) throw UsageError(nothing + "--density lists no density");
+  }
 
   if (!scans.empty()) check_scan_inputs(scans, reference);
 

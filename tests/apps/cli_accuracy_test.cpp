@@ -116,5 +116,21 @@ TEST(CliAccuracy, OutputFolderThatIsAFileIsAClearError) {
   EXPECT_FALSE(contains(under.out, "internal error")) << under.out;
 }
 
+TEST(CliAccuracy, NothingToComputeIsAUsageError) {
+  const auto dir = test::scratch_dir() / "none";
+  const std::string base = "accuracy -o " + quoted(dir) + " --n 100 ";
+  for (const char* args : {"--surfaces ''", "--k auto --methods pcl", "--methods ''", "--k ','",
+                           "--noise ''", "--density ''"}) {
+    SCOPED_TRACE(args);
+    const CliRun r = run(base + args);
+    EXPECT_EQ(r.exit_code, 2);
+    EXPECT_TRUE(contains(r.out, "nothing to compute: ")) << r.out;
+    EXPECT_FALSE(contains(r.out, "Traceback")) << r.out;
+  }
+  const CliRun pcl = run(base + "--k auto --methods pcl");
+  EXPECT_TRUE(contains(pcl.out, "--methods pcl takes only a fixed k")) << pcl.out;
+  EXPECT_FALSE(std::filesystem::exists(dir));
+}
+
 }  // namespace
 }  // namespace speclink
