@@ -59,14 +59,13 @@ std::vector<std::string> split_list(const std::string& s) {
   return out;
 }
 
-double parse_number(const std::string& s, const std::string& what) {
+// An entry of --k: a neighbourhood size in 3..65535, or "auto" (0).
+int k_value(const std::string& k) {
+  if (k == "auto") return 0;
   try {
-    std::size_t used = 0;
-    const double v = std::stod(s, &used);
-    if (used != s.size() || !std::isfinite(v)) throw std::invalid_argument(s);
-    return v;
-  } catch (const std::exception&) {
-    throw UsageError(what + ": '" + s + "' is not a number");
+    return int(parse_int("--k", k, 3, 65535));
+  } catch (const UsageError& e) {
+    throw UsageError(std::string(e.what()) + " or auto");
   }
 }
 
@@ -176,8 +175,6 @@ struct ErrorPool {
     }
   }
 };
-
-int k_value(const std::string& k) { return k == "auto" ? 0 : int(std::stod(k)); }
 
 std::string fmt(double v, const char* f = "%.4g") {
   char buf[64];
@@ -378,32 +375,26 @@ int run_accuracy(Args& args) {
   const auto densities = split_list(args.option("--density", "uniform,nonuniform"));
   const auto ks = split_list(args.option("--k", "8,16,32,64,128,256,auto"));
   const auto methods = split_list(args.option("--methods", "pca,jet,pcl"));
-  const double n_value = parse_number(args.option("--n", "10000"), "--n");
-  const int threads = int(parse_number(args.option("--threads", "0"), "--threads"));
-  const auto seed = std::uint64_t(parse_number(args.option("--seed", "1"), "--seed"));
+  const std::string n_text = args.option("--n", "10000");
+  const std::string threads_text = args.option("--threads", "0");
+  const std::string seed_text = args.option("--seed", "1");
   const std::string scans = args.option("--scans");
   const std::string reference = args.option("--reference");
   const bool force = args.flag("--force");
   if (!args.positionals("accuracy").empty()) throw UsageError("accuracy takes no file arguments");
-  if (!(n_value >= 16 && n_value <= 1e8)) throw UsageError("--n must be in 16..1e8");
-  if (threads < 0) throw UsageError("--threads must be >= 0");
+  const auto n = std::size_t(parse_int("--n", n_text, 16, 100'000'000));
+  const int threads = int(parse_int("--threads", threads_text, 0, 4096));
+  const auto seed = std::uint64_t(parse_int("--seed", seed_text, 0, 0x7fffffffffffffffL));
   if (scans.empty() != reference.empty()) throw UsageError("--scans and --reference go together");
   for (const std::string& m : methods)
     if (m != "pca" && m != "jet" && m != "pcl")
       throw UsageError("--methods: unknown method '" + m + "', expected pca, jet or pcl");
-  for (const std::string& k : ks)
-    if (k != "auto") {
-      const double v = parse_number(k, "--k");
-      if (!(v >= 3 && v <= 65535 && v == std::floor(v)))
-        throw UsageError("--k: '" + k + "' is not an integer in 3..65535 or auto");
-    }
+  for (const std::string& k : ks) k_value(k);
   std::vector<Surface> surface_list;
   for (const std::string& s : surfaces) surface_list.push_back(surface_by_name(s));
   std::vector<double> noise_list;
   for (const std::string& s : noises) {
-    const double v = parse_number(s, "--noise");
-    if (!(v >= 0 && v <= 50)) throw UsageError("--noise: percentages must be in 0..50");
-    noise_list.push_back(v);
+    noise_list.push_back(parse_number_in("--noise", s, 0.0, 50.0));
   }
   for (const std::string& d : densities)
     if (d != "uniform" && d != "nonuniform")
@@ -441,7 +432,6 @@ int run_accuracy(Args& args) {
 
   const ThreadLimit limit(threads);
   const int used_threads = max_threads();
-  const auto n = std::size_t(n_value);
   std::vector<Row> rows;
   Progress progress("accuracy", surface_list.size() * noise_list.size() * densities.size());
   for (std::size_t si = 0; si < surface_list.size(); ++si)

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -65,7 +66,9 @@ long parse_int(std::string_view option, const std::string& s, long lo, long hi) 
   char* end = nullptr;
   errno = 0;
   const long v = std::strtol(s.c_str(), &end, 10);
-  if (s.empty() || *end != '\0' || errno != 0 || v < lo || v > hi)
+  // Whole tokens only: no leading blanks or '+', no "2.5", "1e3" or overflow.
+  if (s.empty() || !(std::isdigit((unsigned char)s[0]) || s[0] == '-') || *end != '\0' ||
+      errno != 0 || v < lo || v > hi)
     throw UsageError(std::string(option) + ": '" + s + "' is not an integer in [" +
                      std::to_string(lo) + ", " + std::to_string(hi) + "]");
   return v;

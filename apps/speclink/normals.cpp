@@ -98,7 +98,7 @@ int run_normals(Args& args) {
   const bool has_viewpoint = args.has_option("--viewpoint");
   const std::string viewpoint_text = args.option("--viewpoint");
   std::string orient = args.option("--orient", has_viewpoint ? "viewpoint" : "");
-  const int threads = std::atoi(args.option("--threads", "0").c_str());
+  const std::string threads_text = args.option("--threads", "0");
   const bool fill = args.flag("--fill-holes");
   const bool ascii = args.flag("--ascii");
   const bool force = args.flag("--force");
@@ -114,12 +114,13 @@ int run_normals(Args& args) {
   else
     throw UsageError("--method: '" + method + "', expected pca or jet");
   if (k_text != "auto") {
-    char* end = nullptr;
-    const long k = std::strtol(k_text.c_str(), &end, 10);
-    if (*end != 0 || k < 3 || k > 65535)
-      throw UsageError("--k: '" + k_text + "', expected an integer in 3..65535 or auto");
-    options.k = int(k);
+    try {
+      options.k = int(parse_int("--k", k_text, 3, 65535));
+    } catch (const UsageError& e) {
+      throw UsageError(std::string(e.what()) + " or auto");
+    }
   }
+  const int threads = int(parse_int("--threads", threads_text, 0, 4096));
   {
     char* end = nullptr;
     options.radius = std::strtod(radius_text.c_str(), &end);
@@ -128,7 +129,6 @@ int run_normals(Args& args) {
   }
   if (!orient.empty() && orient != "viewpoint" && orient != "mst" && orient != "none")
     throw UsageError("--orient: '" + orient + "', expected viewpoint, mst or none");
-  if (threads < 0) throw UsageError("--threads must be >= 0");
   if (fill && orient == "none")
     throw UsageError("--fill-holes needs oriented normals; use --orient viewpoint or mst");
   const std::filesystem::path in_path = inputs[0], out = out_path;

@@ -132,5 +132,17 @@ TEST(CliAccuracy, NothingToComputeIsAUsageError) {
   EXPECT_FALSE(std::filesystem::exists(dir));
 }
 
+TEST(CliAccuracy, IntegerOptionsAreStrict) {
+  const auto dir = test::scratch_dir() / "ints";
+  for (const char* args : {"--threads 2.5", "--threads 1e10", "--threads -1", "--seed -1",
+                           "--seed 1e300", "--seed 1.5", "--n 1e3", "--n ' 100'", "--k 8.5"}) {
+    SCOPED_TRACE(args);
+    const CliRun r = run("accuracy -o " + quoted(dir) + " --surfaces plane " + args);
+    EXPECT_EQ(r.exit_code, 2);
+    EXPECT_TRUE(contains(r.out, "is not an integer in [")) << r.out;
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir));
+}
+
 }  // namespace
 }  // namespace speclink

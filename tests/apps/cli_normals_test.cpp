@@ -158,5 +158,18 @@ TEST(CliNormals, OutputThatIsADirectoryIsRefusedBeforeTheWork) {
   EXPECT_NE(no_dir.out.find("does not exist"), std::string::npos) << no_dir.out;
 }
 
+TEST(CliNormals, IntegerOptionsAreStrict) {
+  const auto in = test::data_dir() / "pcl" / "bun0.pcd";
+  const auto out = test::scratch_dir() / "o.ply";
+  for (const char* args : {"--threads abc", "--threads 99999999999", "--threads -1",
+                           "--threads 2.5", "--k 16x", "--k 1e2"}) {
+    SCOPED_TRACE(args);
+    const CliRun r = run("normals " + quoted(in) + " -o " + quoted(out) + " " + args);
+    EXPECT_EQ(r.exit_code, 2);
+    EXPECT_NE(r.out.find("is not an integer in ["), std::string::npos) << r.out;
+  }
+  EXPECT_FALSE(std::filesystem::exists(out));
+}
+
 }  // namespace
 }  // namespace speclink
