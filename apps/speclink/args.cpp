@@ -15,10 +15,26 @@ namespace speclink::cli {
 
 Args::Args(std::span<char* const> argv) : items_(argv.begin(), argv.end()) {}
 
+namespace {
+
+// `--name` or `--name=...`.
+bool names(const std::string& item, std::string_view name) {
+  return item == name ||
+         (item.starts_with(name) && item.size() > name.size() && item[name.size()] == '=');
+}
+
+}  // namespace
+
+void Args::reject_repeat(std::string_view name) const {
+  for (const std::string& s : items_)
+    if (names(s, name)) throw UsageError(std::string(name) + " given twice");
+}
+
 bool Args::flag(std::string_view name) {
   for (auto it = items_.begin(); it != items_.end(); ++it)
     if (*it == name) {
       items_.erase(it);
+      reject_repeat(name);
       return true;
     }
   return false;
@@ -26,8 +42,7 @@ bool Args::flag(std::string_view name) {
 
 bool Args::has_option(std::string_view name) const {
   for (const std::string& s : items_)
-    if (s == name || (s.starts_with(name) && s.size() > name.size() && s[name.size()] == '='))
-      return true;
+    if (names(s, name)) return true;
   return false;
 }
 
@@ -42,11 +57,13 @@ std::string Args::option(std::string_view name, std::string_view fallback) {
         throw UsageError("option " + std::string(name) + " needs a value, got the option '" +
                          value + "'");
       items_.erase(it, it + 2);
+      reject_repeat(name);
       return value;
     }
-    if (it->starts_with(name) && it->size() > name.size() && (*it)[name.size()] == '=') {
+    if (names(*it, name)) {
       std::string value = it->substr(name.size() + 1);
       items_.erase(it);
+      reject_repeat(name);
       return value;
     }
   }

@@ -22,7 +22,7 @@ class UsageError : public Error {
 };
 
 // Minimal argument list: flags `--name`, options `--name value` or `--name=value`, and
-// positional arguments, in order.
+// positional arguments, in order. A flag or option given twice is a UsageError.
 class Args {
  public:
   Args(std::span<char* const> argv);
@@ -35,6 +35,7 @@ class Args {
   std::vector<std::string> positionals(std::string_view command) const;
 
  private:
+  void reject_repeat(std::string_view name) const;  // UsageError if `name` is still there
   std::vector<std::string> items_;
 };
 

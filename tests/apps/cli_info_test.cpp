@@ -3,6 +3,7 @@
 
 #include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
 
 #include "cli_run.h"
 #include "test_paths.h"
@@ -56,6 +57,26 @@ TEST(CliInfo, UsageErrors) {
   EXPECT_EQ(run("info --bogus x.ply").exit_code, 2);
   EXPECT_EQ(run("frobnicate").exit_code, 2);
   EXPECT_EQ(run("--help").exit_code, 0);
+}
+
+// The shared argument parser: an option or flag given twice is named, in every command.
+TEST(CliArgs, OptionGivenTwiceIsNamedInEveryCommand) {
+  const std::string bunny = data("pcl/bun0.pcd");
+  const std::pair<std::string, std::string> cases[] = {
+      {"accuracy --n 100 --n 15", "--n given twice"},
+      {"accuracy --n=100 --n 15", "--n given twice"},
+      {"info --json --json " + bunny, "--json given twice"},
+      {"normals " + bunny + " -o a.ply -o b.ply", "-o given twice"},
+      {"connect --scene x.json --scene y.json --from 0,0,0", "--scene given twice"},
+      {"connect --force --force --scene x.json --from 0,0,0", "--force given twice"},
+      {"render --scene x.json --samples 1 --samples=2", "--samples given twice"},
+  };
+  for (const auto& [args, message] : cases) {
+    SCOPED_TRACE(args);
+    const CliRun r = run(args);
+    EXPECT_EQ(r.exit_code, 2);
+    EXPECT_NE(r.out.find(message), std::string::npos) << r.out;
+  }
 }
 
 }  // namespace
