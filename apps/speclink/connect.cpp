@@ -33,7 +33,8 @@ constexpr std::string_view kUsage =
     "  --to        the target point (default: the position of the scene's only light)\n"
     "  --light N   the target is light N's position / centre (0-based, file order)\n"
     "  --solver    lm (default: Gauss-Newton in a trust region) or gd (the thesis's descent)\n"
-    "  --tolerance converged when |residual| <= T x the scene's diagonal (default 1e-7)\n"
+    "  --tolerance converged when |residual| <= T x the scene's diagonal, 0 < T <= 0.1\n"
+    "              (default 1e-7)\n"
     "  --loss      last (default: the last segment's closest point) or min (the closest of\n"
     "              all segments, METHOD.md section 3)\n"
     "  --no-tir    total internal reflection ends a path instead of reflecting it\n"
@@ -45,6 +46,8 @@ constexpr std::string_view kUsage =
     "  --obj OUT   write each solution as a polyline (x0, vertices, target) to view beside\n"
     "              the scene\n"
     "  --force     overwrite existing output files\n";
+
+constexpr double kMaxTolerance = 0.1;
 
 const char* event_name(SpecularEvent e) {
   switch (e) {
@@ -111,7 +114,11 @@ int run_connect(Args& args) {
   }
   options.seeds = int(parse_int("--seeds", seeds, 1, 10'000'000));
   options.rng_seed = std::uint64_t(parse_int("--seed", seed, 0, 0x7fffffffffffffffL));
+  // Relative to the scene's diagonal: beyond a tenth of it every seed would "converge".
   options.solve.tolerance = parse_positive("--tolerance", tolerance);
+  if (options.solve.tolerance > kMaxTolerance)
+    throw UsageError("--tolerance: '" + tolerance +
+                     "' is not in (0, 0.1] (a fraction of the scene's diagonal)");
   if (loss == "last") {
     options.solve.trace.loss = LossKind::kLastSegment;
   } else if (loss == "min") {

@@ -451,5 +451,20 @@ TEST(CliConnect, OutputPathsAreCheckedBeforeTheSearch) {
   EXPECT_TRUE(contains(blocked.out, "o.json: cannot write (Is a directory)")) << blocked.out;
 }
 
+TEST(CliConnect, ToleranceIsAFractionOfTheSceneUpToATenth) {
+  const std::string ok = "connect --scene " + quoted(scene("glass-sphere.json")) +
+                         " --from 0.2,0.1,0 --quiet --tolerance ";
+  for (const char* t : {"1e300", "0.2", "1"}) {
+    SCOPED_TRACE(t);
+    const CliRun r = run(ok + t);
+    EXPECT_EQ(r.exit_code, 2) << r.out;
+    EXPECT_TRUE(contains(r.out, "--tolerance: '" + std::string(t) + "' is not in (0, 0.1]"))
+        << r.out;
+    EXPECT_FALSE(contains(r.out, " converged) in ")) << r.out;
+  }
+  const CliRun tenth = run(ok + "0.1");
+  EXPECT_EQ(tenth.exit_code, 0) << tenth.out;
+}
+
 }  // namespace
 }  // namespace speclink
