@@ -271,6 +271,7 @@ bool write_plot(const std::filesystem::path& csv, const std::filesystem::path& p
       std::filesystem::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
   const std::string cmd =
       python + " '" + script.string() + "' '" + csv.string() + "' '" + png.string() + "' >&2";
+  std::fflush(stdout);  // the script writes to stderr
   const int rc = std::system(cmd.c_str());
   std::filesystem::remove(script);
   return rc == 0 && std::filesystem::exists(png);

@@ -165,6 +165,7 @@ int run_info(Args& args) {
         print_text(files[i], cloud, info);
       }
     } catch (const Error& e) {
+      std::fflush(stdout);  // after the files before it, when both streams share a file
       std::fprintf(stderr, "speclink info: %s\n", e.what());
       ++failures;
     }

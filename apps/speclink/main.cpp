@@ -50,19 +50,25 @@ int main(int argc, char** argv) {
   }
   for (const Command& c : kCommands) {
     if (c.name != name) continue;
+    // Errors go to stderr after what the command printed: flush stdout first, so that the
+    // two stay in order when they share a file.
     try {
       speclink::cli::Args args({argv + 2, argv + argc});
       return c.run(args);
     } catch (const speclink::cli::UsageError& e) {
+      std::fflush(stdout);
       std::fprintf(stderr, "speclink %s: %s\n", argv[1], e.what());
       return 2;
     } catch (const speclink::Error& e) {
+      std::fflush(stdout);
       std::fprintf(stderr, "speclink %s: %s\n", argv[1], e.what());
       return 1;
     } catch (const std::bad_alloc&) {
+      std::fflush(stdout);
       std::fprintf(stderr, "speclink %s: out of memory\n", argv[1]);
       return 1;
     } catch (const std::exception& e) {
+      std::fflush(stdout);
       std::fprintf(stderr, "speclink %s: internal error: %s\n", argv[1], e.what());
       return 3;
     }

@@ -1,5 +1,6 @@
 // A progress bar on stderr for long jobs: redrawn in place on a terminal, a line per 10%
-// otherwise (logs, CI).
+// otherwise (logs, CI). Flushes stdout first, so that with both streams in one file the
+// progress follows what was printed before it.
 #pragma once
 
 #include <unistd.h>
@@ -17,6 +18,7 @@ class Progress {
 
   void advance(const std::string& what = "") {
     ++done_;
+    std::fflush(stdout);
     if (tty_) {
       const int width = 30, filled = total_ ? int(width * done_ / total_) : width;
       std::fprintf(stderr, "\r%s [%s%s] %zu/%zu %-40.40s", label_.c_str(),

@@ -79,5 +79,28 @@ TEST(CliArgs, OptionGivenTwiceIsNamedInEveryCommand) {
   }
 }
 
+// With stdout and stderr in one file (as cli_run.h captures them), progress and errors come
+// after the lines printed before them.
+TEST(CliOutput, StdoutIsFlushedBeforeProgressAndErrors) {
+  const std::string scene = data("scenes/glass-sphere.json");
+  const auto out = test::scratch_dir() / "r.exr";
+  const CliRun render = run("render --scene " + scene + " --out '" + out.string() +
+                            "' --width 8 --height 10 --samples 1");
+  ASSERT_EQ(render.exit_code, 0) << render.out;
+  const std::size_t header = render.out.find("render: 8 x 10");
+  ASSERT_NE(header, std::string::npos) << render.out;
+  EXPECT_LT(render.out.find("scene "), header) << render.out;
+  EXPECT_GT(render.out.find("rendering rows: 1/10"), header) << render.out;
+
+  const CliRun connect = run("connect --scene " + scene + " --from 2,0,0 --light 3");
+  EXPECT_EQ(connect.exit_code, 2);
+  EXPECT_LT(connect.out.find("scene: "), connect.out.find("speclink connect: --light 3"))
+      << connect.out;
+
+  const CliRun info = run("info " + data("pcl/bun0.pcd") + " " + data("nope.ply"));
+  EXPECT_EQ(info.exit_code, 1);
+  EXPECT_LT(info.out.find("bun0.pcd"), info.out.find("speclink info: ")) << info.out;
+}
+
 }  // namespace
 }  // namespace speclink
