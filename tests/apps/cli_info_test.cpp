@@ -102,5 +102,20 @@ TEST(CliOutput, StdoutIsFlushedBeforeProgressAndErrors) {
   EXPECT_LT(info.out.find("bun0.pcd"), info.out.find("speclink info: ")) << info.out;
 }
 
+TEST(CliInfo, ReaderLimitsAreSaidInUserTerms) {
+  const std::string bad = (test::test_data_dir() / "bad").string() + "/";
+  const CliRun huge = run("info " + bad + "ply_huge_vertex_count.ply");
+  EXPECT_EQ(huge.exit_code, 1);
+  EXPECT_NE(huge.out.find("more than the 2,147,483,648 points speclink reads"), std::string::npos)
+      << huge.out;
+  const CliRun strict = run("info --strict " + bad + "ply_nonfinite_strict.ply");
+  EXPECT_EQ(strict.exit_code, 1);
+  EXPECT_NE(strict.out.find("non-finite coordinates are rejected (strict reading)"),
+            std::string::npos)
+      << strict.out;
+  for (const CliRun* r : {&huge, &strict})
+    EXPECT_EQ(r->out.find("ReadOptions"), std::string::npos) << r->out;
+}
+
 }  // namespace
 }  // namespace speclink

@@ -48,7 +48,8 @@ const PlyBadFile kBadFiles[] = {
     {"ply_missing_z.ply", "line 4", "element vertex has no property z"},
     {"ply_x_is_a_list.ply", "line 3", "vertex property x is a list, expected a scalar"},
     {"ply_huge_vertex_count.ply", "line 3",
-     "element vertex announces 1000000000000 points, more than ReadOptions::max_points"},
+     "element vertex announces 1000000000000 points, more than the 2,147,483,648 points speclink "
+     "reads"},
     {"ply_huge_vertex_count_binary.ply", "byte 124",
      "unexpected end of file: element 'vertex' (header line 3) announces 1000000000 rows of 12 "
      "bytes, only 12 bytes follow"},
@@ -97,7 +98,9 @@ const PlyBadFile kBadFiles[] = {
     {"ply_duplicate_vertex_element.ply", "line 7", "second element named 'vertex'"},
     {"ply_bad_obj_info_num_cols.ply", "line 3",
      "expected a count after 'obj_info num_cols', found 'many'"},
-    {"ply_nonfinite_strict.ply", "line 9", "non-finite coordinate in vertex 1", false, true},
+    {"ply_nonfinite_strict.ply", "line 9",
+     "non-finite coordinate in vertex 1; non-finite coordinates are rejected (strict reading)",
+     false, true},
 };
 
 class PlyBadInputTest : public ::testing::TestWithParam<PlyBadFile> {};
@@ -231,7 +234,7 @@ TEST(PlyBadInputGeneratedTest, HugeCountsAreRejectedBeforeAllocating) {
                                 "property double z\nend_header\n" +
                                 rows;
       if (std::string(count) != "2147483648") {
-        EXPECT_NE(read_result(bytes).find("ReadOptions::max_points"), std::string::npos);
+        EXPECT_NE(read_result(bytes).find("points speclink reads"), std::string::npos);
       }
       EXPECT_NE(read_result(bytes, unlimited).find("unexpected end of file"), std::string::npos);
     }

@@ -39,6 +39,17 @@ std::string_view ply_encoding_name(PlyEncoding encoding) {
 
 namespace {
 
+// 2147483648 -> "2,147,483,648".
+std::string grouped_count(std::uint64_t n) {
+  const std::string digits = std::to_string(n);
+  std::string out;
+  for (std::size_t i = 0; i < digits.size(); ++i) {
+    if (i > 0 && (digits.size() - i) % 3 == 0) out += ',';
+    out += digits[i];
+  }
+  return out;
+}
+
 // ---------------------------------------------------------------------------------------
 // Header
 
@@ -795,7 +806,7 @@ class BodyReader {
         if (options_.reject_nonfinite) {
           throw FileError(file_, src_.row_where(),
                           "non-finite coordinate in vertex " + std::to_string(row) +
-                              " (ReadOptions::reject_nonfinite is set)");
+                              "; non-finite coordinates are rejected (strict reading)");
         }
         dropped_.push_back(row);
         continue;
@@ -936,8 +947,8 @@ void check_header(const PlyHeader& header, const ReadOptions& options, const std
   if (vertex->count > options.max_points) {
     throw FileError(file, at_line(vertex->line),
                     "element vertex announces " + std::to_string(vertex->count) +
-                        " points, more than ReadOptions::max_points (" +
-                        std::to_string(options.max_points) + ")");
+                        " points, more than the " + grouped_count(options.max_points) +
+                        " points speclink reads");
   }
 }
 
