@@ -365,7 +365,7 @@ void run_scans(const ScanSet& set, const std::vector<std::string>& methods,
 }  // namespace
 
 int run_accuracy(Args& args) {
-  if (args.flag("--help")) {
+  if (args.flag("--help") || args.flag("-h")) {
     std::printf("%.*s", int(kUsage.size()), kUsage.data());
     return 0;
   }

@@ -33,6 +33,7 @@ constexpr std::string_view kUsage =
     "  --to        the target point (default: the position of the scene's only light)\n"
     "  --light N   the target is light N's position / centre (0-based, file order)\n"
     "  --solver    lm (default: Gauss-Newton in a trust region) or gd (the thesis's descent)\n"
+    "  --seed S    random number seed for the seed directions (default 1)\n"
     "  --tolerance converged when |residual| <= T x the scene's diagonal, 0 < T <= 0.1\n"
     "              (default 1e-7)\n"
     "  --loss      last (default: the last segment's closest point) or min (the closest of\n"
@@ -45,7 +46,8 @@ constexpr std::string_view kUsage =
     "  --json OUT  write the solutions and statistics as JSON\n"
     "  --obj OUT   write each solution as a polyline (x0, vertices, target) to view beside\n"
     "              the scene\n"
-    "  --force     overwrite existing output files\n";
+    "  --force     overwrite existing output files\n"
+    "  --quiet     leave out the scene summary and the 'wrote' lines (solutions still print)\n";
 
 constexpr double kMaxTolerance = 0.1;
 

@@ -143,7 +143,7 @@ void print_text(const std::string& file, const PointCloud& c, const SourceInfo& 
 }  // namespace
 
 int run_info(Args& args) {
-  if (args.flag("--help")) {
+  if (args.flag("--help") || args.flag("-h")) {
     std::printf("%.*s", int(kUsage.size()), kUsage.data());
     return 0;
   }

@@ -87,7 +87,7 @@ PointCloud output_cloud(PointCloud in, const SurfaceEstimates& e,
 }  // namespace
 
 int run_normals(Args& args) {
-  if (args.flag("--help")) {
+  if (args.flag("--help") || args.flag("-h")) {
     std::printf("%.*s", int(kUsage.size()), kUsage.data());
     return 0;
   }

@@ -466,5 +466,21 @@ TEST(CliConnect, ToleranceIsAFractionOfTheSceneUpToATenth) {
   EXPECT_EQ(tenth.exit_code, 0) << tenth.out;
 }
 
+TEST(CliConnect, HelpDescribesEveryOptionOfTheUsageLine) {
+  const CliRun help = run("connect --help");
+  ASSERT_EQ(help.exit_code, 0);
+  const std::size_t options = help.out.find("\n  Finds");  // the usage lines end here
+  ASSERT_NE(options, std::string::npos) << help.out;
+  const std::string usage = help.out.substr(0, options), text = help.out.substr(options);
+  for (std::size_t at = usage.find("[--"); at != std::string::npos; at = usage.find("[--", at)) {
+    const std::size_t end = usage.find_first_of(" ]", at);
+    const std::string option = usage.substr(at + 1, end - at - 1);
+    at = end;
+    if (option == "--bounces" || option == "--seeds") continue;  // in the paragraph
+    EXPECT_TRUE(contains(text, "\n  " + option + " ")) << option << "\n" << help.out;
+  }
+  EXPECT_TRUE(contains(text, "\n  --quiet ")) << help.out;
+}
+
 }  // namespace
 }  // namespace speclink

@@ -117,5 +117,16 @@ TEST(CliInfo, ReaderLimitsAreSaidInUserTerms) {
     EXPECT_EQ(r->out.find("ReadOptions"), std::string::npos) << r->out;
 }
 
+TEST(CliArgs, DashHIsHelpInEveryCommand) {
+  for (const char* command : {"info", "normals", "accuracy", "connect", "render"}) {
+    SCOPED_TRACE(command);
+    const CliRun h = run(std::string(command) + " -h");
+    const CliRun help = run(std::string(command) + " --help");
+    EXPECT_EQ(h.exit_code, 0) << h.out;
+    EXPECT_NE(h.out.find("usage: speclink " + std::string(command)), std::string::npos) << h.out;
+    EXPECT_EQ(h.out, help.out);
+  }
+}
+
 }  // namespace
 }  // namespace speclink
