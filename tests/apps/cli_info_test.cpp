@@ -1,9 +1,12 @@
 // `speclink info` as a user runs it: the binary, its output and its exit codes.
 #include <gtest/gtest.h>
 
-#include <nlohmann/json.hpp>
+#include <filesystem>
+#include <fstream>
 #include <string>
 #include <utility>
+
+#include <nlohmann/json.hpp>
 
 #include "cli_run.h"
 #include "test_paths.h"
@@ -126,6 +129,43 @@ TEST(CliArgs, DashHIsHelpInEveryCommand) {
     EXPECT_NE(h.out.find("usage: speclink " + std::string(command)), std::string::npos) << h.out;
     EXPECT_EQ(h.out, help.out);
   }
+}
+
+// A file cut inside its header (as by `head -c`) says so, wherever the cut falls.
+TEST(CliInfo, FileCutInsideTheHeaderSaysSo) {
+  const auto dir = test::scratch_dir();
+  const auto cut = [&](const std::string& rel, std::size_t bytes) {
+    std::ifstream in(test::data_dir() / rel, std::ios::binary);
+    std::string head(bytes, '\0');
+    in.read(head.data(), std::streamsize(bytes));
+    const auto p = dir / (std::to_string(bytes) + std::filesystem::path(rel).extension().string());
+    std::ofstream(p, std::ios::binary) << head;
+    return p.string();
+  };
+  for (const std::size_t bytes : {300, 500, 545}) {
+    SCOPED_TRACE(bytes);
+    const CliRun r = run("info " + cut("stanford-bunny/scans/bun000.ply", bytes));
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.out.find("missing end_header (the file ends inside the header)"), std::string::npos)
+        << r.out;
+  }
+  for (const std::size_t bytes : {150, 200}) {
+    SCOPED_TRACE(bytes);
+    const CliRun r = run("info " + cut("pcl/bun0.pcd", bytes));
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.out.find("missing DATA line (the file ends inside the header)"), std::string::npos)
+        << r.out;
+    EXPECT_EQ(r.out.find("one per field"), std::string::npos) << r.out;
+  }
+  // A complete VIEWPOINT line of the wrong length: its values are a pose, not one per field.
+  const auto vp = dir / "viewpoint.pcd";
+  std::ofstream(vp) << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+                       "WIDTH 1\nHEIGHT 1\nVIEWPOINT 0 0 0 1\nPOINTS 1\nDATA ascii\n1 2 3\n";
+  const CliRun r = run("info " + vp.string());
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("line 8: VIEWPOINT has 4 values, expected 7 (tx ty tz qw qx qy qz)"),
+            std::string::npos)
+      << r.out;
 }
 
 }  // namespace

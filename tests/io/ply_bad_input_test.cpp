@@ -366,6 +366,7 @@ TEST(PlyBadInputGeneratedTest, PathologicalSizesStayLinear) {
   // A 10 MB "header line" of short words: one error, without storing every word.
   std::string words = "ply\nformat ascii 1.0\nelement vertex 1 ";
   for (int i = 0; i < 2'500'000; ++i) words += "a b ";
+  words += "\nend_header\n";
   EXPECT_NE(read_result(words).find("expected 'element <name> <count>'"), std::string::npos);
 }
 

@@ -83,6 +83,9 @@ PcdHeader parse_header(std::string_view bytes, const std::string& name,
     if (tok.empty() || tok[0][0] == '#') continue;
     const std::string_view key = tok[0];
     const std::size_t n = tok.size() - 1;
+    // A last line without its newline, before DATA: the file was cut inside the header.
+    if (key != "DATA" && bytes.find('\n', start) == std::string_view::npos)
+      throw FileError(name, where, "missing DATA line (the file ends inside the header)");
     // PCL acts on every keyword line as it reads it (a POINTS line resizes the cloud's buffer
     // to POINTS x the current point size), so a repeated keyword is never harmless: a first
     // "POINTS 10000000000007" allocates before a later "POINTS 4" is seen.
@@ -90,11 +93,13 @@ PcdHeader parse_header(std::string_view bytes, const std::string& name,
       throw FileError(
           name, where,
           "header keyword " + std::string(key) + " appears twice, expected each header line once");
-    auto need_values = [&](std::size_t expected) {
+    // `what`: what the values are, e.g. "one per field".
+    auto need_values = [&](std::size_t expected, std::string_view what = {}) {
       if (n != expected)
         throw FileError(name, where,
-                        std::string(key) + " has " + std::to_string(n) + " values, expected " +
-                            std::to_string(expected) + " (one per field)");
+                        std::string(key) + " has " + std::to_string(n) + " value" +
+                            (n == 1 ? "" : "s") + ", expected " + std::to_string(expected) +
+                            (what.empty() ? "" : " (" + std::string(what) + ")"));
     };
     auto need_fields = [&] {
       if (!have_fields)
@@ -110,7 +115,7 @@ PcdHeader parse_header(std::string_view bytes, const std::string& name,
       have_fields = true;
     } else if (key == "SIZE") {
       need_fields();
-      need_values(h.fields.size());
+      need_values(h.fields.size(), "one per field");
       for (std::size_t i = 0; i < n; ++i) {
         std::uint64_t s = 0;
         if (!parse_count(tok[i + 1], s) || (s != 1 && s != 2 && s != 4 && s != 8))
@@ -121,7 +126,7 @@ PcdHeader parse_header(std::string_view bytes, const std::string& name,
       have_size = true;
     } else if (key == "TYPE") {
       need_fields();
-      need_values(h.fields.size());
+      need_values(h.fields.size(), "one per field");
       for (std::size_t i = 0; i < n; ++i) {
         const std::string_view t = tok[i + 1];
         if (t.size() != 1 || (t[0] != 'F' && t[0] != 'I' && t[0] != 'U'))
@@ -131,7 +136,7 @@ PcdHeader parse_header(std::string_view bytes, const std::string& name,
       have_type = true;
     } else if (key == "COUNT") {
       need_fields();
-      need_values(h.fields.size());
+      need_values(h.fields.size(), "one per field");
       for (std::size_t i = 0; i < n; ++i) {
         std::uint64_t c = 0;
         if (!parse_count(tok[i + 1], c) || c == 0 || c > 65536)
@@ -149,7 +154,7 @@ PcdHeader parse_header(std::string_view bytes, const std::string& name,
       if (!parse_count(tok[1], h.height) || h.height == 0)
         throw FileError(name, where, "HEIGHT '" + std::string(tok[1]) + "' is not a count >= 1");
     } else if (key == "VIEWPOINT") {
-      need_values(7);
+      need_values(7, "tx ty tz qw qx qy qz");
       for (std::size_t i = 1; i <= 7; ++i) {
         double v = 0;
         if (!parse_double(tok[i], v) || !std::isfinite(v))

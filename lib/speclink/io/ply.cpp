@@ -165,6 +165,10 @@ PlyHeader parse_header(std::string_view bytes, const std::string& file) {
         fail("not a PLY file (expected 'ply' on the first line)");
       continue;
     }
+    // A last line without its newline: the file was cut inside the header (whatever the cut
+    // left of the line, no end_header follows it).
+    if (newline == std::string_view::npos && !(words.size() == 1 && words[0] == "end_header"))
+      fail("missing end_header (the file ends inside the header)");
     if (words.empty()) continue;
     const std::string_view keyword = words[0];
     if (keyword == "comment") continue;
