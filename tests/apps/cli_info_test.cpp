@@ -168,5 +168,19 @@ TEST(CliInfo, FileCutInsideTheHeaderSaysSo) {
       << r.out;
 }
 
+TEST(CliInfo, ConfListingAConfNamesTheOuterFileAndLine) {
+  const auto dir = test::scratch_dir();
+  std::ofstream(dir / "m.conf") << "bmesh "
+                                << (test::data_dir() / "stanford-bunny/scans/bun000.ply").string()
+                                << " 0 0 0 0 0 0 1\n";
+  std::ofstream(dir / "rec.conf") << "camera 0 0 0 0 0 0 1\nbmesh m.conf 0 0 0 0 0 0 1\n";
+  const CliRun r = run("info '" + (dir / "rec.conf").string() + "'");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("rec.conf: line 2: scan file '" + (dir / "m.conf").string() +
+                       "' is a .conf; a .conf file cannot list another .conf"),
+            std::string::npos)
+      << r.out;
+}
+
 }  // namespace
 }  // namespace speclink

@@ -79,7 +79,7 @@ INSTANTIATE_TEST_SUITE_P(
         BadFile{"conf_bad_quaternion.conf", "line 1", "length 2"},
         BadFile{"conf_short_line.conf", "line 1", "expected FILE tx ty tz qx qy qz qw"},
         BadFile{"conf_unknown_entry.conf", "line 1", "unknown entry 'mesh'"},
-        BadFile{"conf_self.conf", "", "cannot be a scan of another .conf"},
+        BadFile{"conf_self.conf", "line 1", "a .conf file cannot list another .conf"},
         BadFile{"unknown_format.bin", "byte 0", "unknown format"}),
     [](const auto& info) {
       std::string n = info.param.file;

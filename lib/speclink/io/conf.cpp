@@ -7,6 +7,15 @@
 #include "speclink/io/file_bytes.h"
 
 namespace speclink {
+namespace {
+
+// Thrown by a read_conf nested in another one; that one names itself and the line.
+class NestedConf : public Error {
+ public:
+  NestedConf() : Error("nested .conf") {}
+};
+
+}  // namespace
 
 std::vector<ConfScan> parse_conf(const std::filesystem::path& path) {
   const std::string name = path.string();
@@ -63,8 +72,7 @@ PointCloud read_conf(const std::filesystem::path& path, const ReadOptions& optio
                      SourceInfo* info) {
   // A .conf naming a .conf (or itself) would recurse without end.
   thread_local int depth = 0;
-  if (depth > 0)
-    throw FileError(path.string(), "", "a .conf file cannot be a scan of another .conf");
+  if (depth > 0) throw NestedConf();
   struct DepthGuard {
     DepthGuard() { ++depth; }
     ~DepthGuard() { --depth; }
@@ -78,7 +86,13 @@ PointCloud read_conf(const std::filesystem::path& path, const ReadOptions& optio
   std::uint64_t in_file = 0;
   for (const ConfScan& e : entries) {
     SourceInfo part_info;
-    parts.push_back(read_cloud(e.file, options, &part_info));
+    try {
+      parts.push_back(read_cloud(e.file, options, &part_info));
+    } catch (const NestedConf&) {
+      throw FileError(
+          path.string(), at_line(e.line),
+          "scan file '" + e.file.string() + "' is a .conf; a .conf file cannot list another .conf");
+    }
     in_file += part_info.points_in_file;
     all_normals &= parts.back().has_normals();
     if (info) info->scans_merged.push_back(e.file.string());
