@@ -51,6 +51,12 @@ constexpr std::string_view kUsage =
 
 constexpr double kMaxTolerance = 0.1;
 
+// "1 light", "2 lights", "no light" (when `none` is given).
+std::string count_of(std::size_t n, std::string_view one, std::string_view none = {}) {
+  if (n == 0 && !none.empty()) return std::string(none);
+  return std::to_string(n) + " " + std::string(one) + (n == 1 ? "" : "s");
+}
+
 const char* event_name(SpecularEvent e) {
   switch (e) {
     case SpecularEvent::kReflect:
@@ -146,11 +152,15 @@ int run_connect(Args& args) {
     const std::size_t index = light_index;
     if (!light.empty()) {
       if (index >= lights.size())
-        throw UsageError("--light " + light + ": the scene has " + std::to_string(lights.size()) +
-                         " light(s)");
+        throw UsageError("--light " + light + ": the scene has " +
+                         count_of(lights.size(), "light", "no light") +
+                         (lights.empty() ? "; give --to x,y,z"
+                                         : " (0 .. " + std::to_string(lights.size() - 1) + ")"));
+    } else if (lights.empty()) {
+      throw UsageError("--to x,y,z is required: the scene has no light");
     } else if (lights.size() != 1) {
-      throw UsageError("--to x,y,z is required: the scene has " + std::to_string(lights.size()) +
-                       " lights (or pick one with --light N)");
+      throw UsageError("--to x,y,z is required: the scene has " + count_of(lights.size(), "light") +
+                       " (or pick one with --light N)");
     }
     const Light& l = lights[index];
     target = l.centre();
@@ -177,12 +187,17 @@ int run_connect(Args& args) {
   SpecularTracer tracer(world);
   const SearchResult result = find_connections(tracer, x0, target, options);
   const SearchStats& st = result.stats;
+  const int k = options.solve.trace.max_events;
+  const std::string per_count =
+      k == 1 ? "all for 1 event"
+             : std::to_string(options.seeds) + " for each of 1 .. " + std::to_string(k) + " events";
   std::printf(
-      "%zu solution%s from %d seeds (%d for each of 1 .. %d events; %d reached a caster, %d "
-      "converged) in %.2f ms, %s, tolerance %.1e x %.3g\n",
-      result.solutions.size(), result.solutions.size() == 1 ? "" : "s", st.seeds, options.seeds,
-      options.solve.trace.max_events, st.seeds_on_caster, st.converged, 1e3 * st.seconds,
-      std::string(to_string(options.solve.solver)).c_str(), options.solve.tolerance, world.scale());
+      "%s from %s (%s; %d reached a caster, %d converged) in %.2f ms, %s, tolerance %.1e "
+      "x %.3g\n",
+      count_of(result.solutions.size(), "solution").c_str(),
+      count_of(std::size_t(st.seeds), "seed").c_str(), per_count.c_str(), st.seeds_on_caster,
+      st.converged, 1e3 * st.seconds, std::string(to_string(options.solve.solver)).c_str(),
+      options.solve.tolerance, world.scale());
   nlohmann::json j_solutions = nlohmann::json::array();
   std::string obj = "# speclink connect: one polyline per solution, x0 -> vertices -> target\n";
   std::size_t obj_vertices = 0;
@@ -196,15 +211,17 @@ int run_connect(Args& args) {
     }
     const double g = c.jacobian_det != 0.0 ? 1.0 / std::abs(c.jacobian_det) : 0.0;
     std::printf("solution %zu: %s\n", i + 1, signature.c_str());
-    std::printf("  direction (%.9f, %.9f, %.9f), found by %d of %d converged seeds\n",
-                c.direction.x, c.direction.y, c.direction.z, sol.found, st.converged);
+    std::printf("  direction (%.9f, %.9f, %.9f), found by %d of %d converged seed%s\n",
+                c.direction.x, c.direction.y, c.direction.z, sol.found, st.converged,
+                st.converged == 1 ? "" : "s");
     for (const PathVertex& v : c.vertices)
       std::printf("  vertex (%.9g, %.9g, %.9g) on %s, normal (%.6f, %.6f, %.6f)\n", v.p.x, v.p.y,
                   v.p.z, object_name(world, v.object_id).c_str(), v.n.x, v.n.y, v.n.z);
     std::printf(
-        "  residual %.3g (%.2g of the scene size), %d iterations (%d traces), geometry term "
+        "  residual %.3g (%.2g of the scene size), %s (%s), geometry term "
         "1/|det J_perp| = %.6g per steradian\n",
-        c.residual, c.residual / c.length_scale, c.iterations, c.evaluations, g);
+        c.residual, c.residual / c.length_scale, count_of(c.iterations, "iteration").c_str(),
+        count_of(c.evaluations, "trace").c_str(), g);
     nlohmann::json jv = nlohmann::json::array();
     for (const PathVertex& v : c.vertices)
       jv.push_back({{"position", json_vec(v.p)},

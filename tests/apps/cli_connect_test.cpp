@@ -279,7 +279,7 @@ TEST(CliConnect, LightSelectsTheTargetAndToOverridesIt) {
   EXPECT_EQ(vec(point.j.at("to")), glm::dvec3(0.0, 0.0, 5.0));
   const CliRun out_of_range = run("connect --scene " + quoted(two) + " --from 2,0,0 --light 2");
   EXPECT_EQ(out_of_range.exit_code, 2);
-  EXPECT_TRUE(contains(out_of_range.out, "--light 2: the scene has 2 light(s)"))
+  EXPECT_TRUE(contains(out_of_range.out, "--light 2: the scene has 2 lights (0 .. 1)"))
       << out_of_range.out;
 
   const Connected to = connect(scene("glass-sphere.json"), "--from 0.2,0.1,0 --to 0.1,-0.2,4");
@@ -480,6 +480,36 @@ TEST(CliConnect, HelpDescribesEveryOptionOfTheUsageLine) {
     EXPECT_TRUE(contains(text, "\n  " + option + " ")) << option << "\n" << help.out;
   }
   EXPECT_TRUE(contains(text, "\n  --quiet ")) << help.out;
+}
+
+TEST(CliConnect, CountsAreSingularOrPlural) {
+  const auto dir = test::scratch_dir();
+  const CliRun one = run("connect --scene " + quoted(scene("mirror-ring.json")) +
+                         " --from 0.2,0.1,0 --bounces 1 --seeds 1 --quiet");
+  ASSERT_EQ(one.exit_code, 0) << one.out;
+  EXPECT_TRUE(contains(one.out, " from 1 seed (all for 1 event; ")) << one.out;
+  EXPECT_FALSE(contains(one.out, "1 .. 1 events")) << one.out;
+  const CliRun two =
+      run("connect --scene " + quoted(scene("glass-sphere.json")) + " --from 0.2,0.1,0 --quiet");
+  ASSERT_EQ(two.exit_code, 0) << two.out;
+  EXPECT_TRUE(contains(two.out, "2 solutions from 128 seeds (64 for each of 1 .. 2 events; "))
+      << two.out;
+  // No light: --to is needed, and --light has nothing to pick.
+  const auto dark = dir / "dark.json";
+  write_text(dark, R"({
+  "materials": {"chrome": {"type": "mirror"}},
+  "objects": [{"name": "ball", "type": "sphere", "material": "chrome", "center": [0, 0, 1],
+               "radius": 1}]
+})");
+  const CliRun none = run("connect --scene " + quoted(dark) + " --from 2,0,0");
+  EXPECT_EQ(none.exit_code, 2);
+  EXPECT_TRUE(contains(none.out, "--to x,y,z is required: the scene has no light")) << none.out;
+  const std::string error = none.out.substr(none.out.find("speclink connect: "));
+  EXPECT_FALSE(contains(error, "0 lights")) << none.out;
+  EXPECT_FALSE(contains(error, "--light N")) << none.out;
+  const CliRun pick = run("connect --scene " + quoted(dark) + " --from 2,0,0 --light 0");
+  EXPECT_EQ(pick.exit_code, 2);
+  EXPECT_TRUE(contains(pick.out, "--light 0: the scene has no light; give --to x,y,z")) << pick.out;
 }
 
 }  // namespace
