@@ -17,7 +17,7 @@ def main(src, dst):
     for i, (light, method) in enumerate(curves):
         pts = [r for r in rows if r["light"] == light and r["method"] == method]
         ax.plot([float(r["seconds"]) for r in pts], [float(r["rel_mae"]) for r in pts],
-                marker="o" if method.startswith("connect") else "s",
+                marker={"mis": "D", "path-trace": "s"}.get(method, "o"),
                 ls="-" if light.startswith("sphere") else "--", color=f"C{i}",
                 label=f"{method}, {light} light")
         for r in pts:
@@ -27,7 +27,7 @@ def main(src, dst):
     ax.set_yscale("log")
     ax.set_xlabel("render time (s, 2 threads); labels: samples per pixel")
     ax.set_ylabel("mean absolute error / mean of the reference (floor pixels)")
-    ax.set_title("Glass-ball caustic: connections vs path tracing")
+    ax.set_title("Glass-ball caustic: connections, path tracing and both by MIS")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()

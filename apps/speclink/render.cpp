@@ -18,7 +18,7 @@ namespace {
 
 constexpr std::string_view kUsage =
     "usage: speclink render --scene S.json [--out IMAGE.exr] [--samples N]\n"
-    "                       [--caustics connect|path-trace|none] [--bounces K] [--seeds M]\n"
+    "                       [--caustics mis|connect|path-trace|none] [--bounces K] [--seeds M]\n"
     "                       [--warm-seeds W] [--fresnel-seeds F] [--estimator biased|unbiased]\n"
     "                       [--max-trials T] [--depth D] [--diffuse-bounces B]\n"
     "                       [--no-glass-reflection] [--sampler stratified|random] [--coarse F]\n"
@@ -29,9 +29,12 @@ constexpr std::string_view kUsage =
     "  and glass), and writes linear RGB as OpenEXR plus an sRGB PNG beside it.\n"
     "  --out       the OpenEXR image (default render.exr); the PNG gets the same name\n"
     "  --samples   camera samples per pixel (default 16)\n"
-    "  --caustics  connect (default: specular connections to each light, which also renders\n"
-    "              caustics of point lights), path-trace (sample directions and hope to hit a\n"
-    "              light: noisy, black for point lights) or none\n"
+    "  --caustics  mis (default: connect, and for sphere and quad lights also path-trace,\n"
+    "              each chain weighted by the balance heuristic: path tracing takes over at the\n"
+    "              caustics' bright folds, where connections alone are noisy), connect\n"
+    "              (specular connections to each light, which also renders caustics of point\n"
+    "              lights), path-trace (sample directions and hope to hit a light: noisy, black\n"
+    "              for point lights) or none\n"
     "  --bounces   specular events in a caustic chain (default 2: in and out of glass)\n"
     "  --seeds     random seeds per connection search (default 8); a search seeded with\n"
     "              the previous pixel's solutions runs --warm-seeds random ones (default 4)\n"
@@ -74,7 +77,7 @@ int run_render(Args& args) {
   const std::string scene_path = args.option("--scene");
   const std::string out = args.option("--out", "render.exr");
   const std::string samples = args.option("--samples", "16");
-  const std::string caustics = args.option("--caustics", "connect");
+  const std::string caustics = args.option("--caustics", "mis");
   const std::string bounces = args.option("--bounces", "2");
   const std::string seeds = args.option("--seeds", "8");
   const std::string warm_seeds = args.option("--warm-seeds", "4");
@@ -96,14 +99,16 @@ int run_render(Args& args) {
 
   RenderOptions options;
   options.samples = int(parse_int("--samples", samples, 1, 1'000'000));
-  if (caustics == "connect") {
+  if (caustics == "mis") {
+    options.caustics = CausticMethod::kMis;
+  } else if (caustics == "connect") {
     options.caustics = CausticMethod::kConnect;
   } else if (caustics == "path-trace") {
     options.caustics = CausticMethod::kPathTrace;
   } else if (caustics == "none") {
     options.caustics = CausticMethod::kNone;
   } else {
-    throw UsageError("--caustics: '" + caustics + "' is not connect, path-trace or none");
+    throw UsageError("--caustics: '" + caustics + "' is not mis, connect, path-trace or none");
   }
   options.max_events = int(parse_int("--bounces", bounces, 1, 64));
   options.connect_seeds = int(parse_int("--seeds", seeds, 0, 100'000));
@@ -164,19 +169,21 @@ int run_render(Args& args) {
               camera.width, camera.height, options.samples,
               options.stratified ? "stratified" : "random", world.lights().size(),
               world.lights().size() == 1 ? "" : "s");
+  bool connects =
+      options.caustics == CausticMethod::kConnect || options.caustics == CausticMethod::kMis;
   if (options.caustics == CausticMethod::kNone) {
     std::printf("  caustics: off\n");
   } else if (casters.empty() || world.lights().empty()) {
     std::printf("  caustics: none needed (%s)\n",
                 casters.empty() ? "no mirror or glass object" : "no light");
     options.caustics = CausticMethod::kNone;
-  } else if (options.caustics == CausticMethod::kConnect &&
-             options.estimator == ConnectEstimator::kUnbiased) {
+    connects = false;
+  } else if (connects && options.estimator == ConnectEstimator::kUnbiased) {
     std::printf(
         "  caustics: specular connections through %s (up to %d events), unbiased: %d trials "
         "per search, 1/p from at most %d Bernoulli trials\n",
         caster_names.c_str(), options.max_events, options.connect_seeds, options.max_trials);
-  } else if (options.caustics == CausticMethod::kConnect) {
+  } else if (connects) {
     std::printf(
         "  caustics: specular connections through %s (up to %d events, %d seeds per search; "
         "%d plus the previous pixel's solutions where it had some)\n",
@@ -189,8 +196,14 @@ int run_render(Args& args) {
     std::printf("  caustics: path traced through %s (up to %d events)\n", caster_names.c_str(),
                 options.max_events);
   }
-  if (options.caustics == CausticMethod::kConnect && options.solve.coarse_until > 0.0 &&
-      world.scene().has_smooth_splats())
+  std::size_t area_lights = 0;
+  for (const Light& l : world.lights()) area_lights += l.kind != Light::Kind::kPoint ? 1 : 0;
+  if (options.caustics == CausticMethod::kMis && area_lights > 0)
+    std::printf(
+        "  %zu area light%s: chains also path traced, each weighted by the balance heuristic "
+        "(MIS)\n",
+        area_lights, area_lights == 1 ? "" : "s");
+  if (connects && options.solve.coarse_until > 0.0 && world.scene().has_smooth_splats())
     std::printf(
         "  point clouds: solver steps on the splat disks until within %g %% of the scene, "
         "then on the smooth surface\n",
@@ -208,7 +221,7 @@ int run_render(Args& args) {
       progress.advance();
     });
   }
-  if (options.caustics == CausticMethod::kConnect && options.guide_photons > 0)
+  if (connects && options.guide_photons > 0)
     std::printf(
         "  caustic guide: %s photons per light traced in %.2f s, %s landed after a specular "
         "chain, %s cells marked for %s chain kind%s (event counts%s); %s searches skipped "
@@ -225,10 +238,12 @@ int run_render(Args& args) {
   for (const glm::vec3& p : image.pixels) sum += (double(p.x) + p.y + p.z) / 3.0;
   std::printf(
       "rendered in %.2f s on %d thread%s: %s camera samples, %s caustic searches (%s solves), "
-      "%s caustic paths; mean radiance %.4g\n",
+      "%s caustic paths%s; mean radiance %.4g\n",
       stats.seconds, max_threads(), max_threads() == 1 ? "" : "s",
       grouped(stats.camera_samples).c_str(), grouped(stats.caustic_searches).c_str(),
       grouped(stats.caustic_solves).c_str(), grouped(stats.caustic_paths).c_str(),
+      stats.caustic_traced > 0 ? (" + " + grouped(stats.caustic_traced) + " path traced").c_str()
+                               : "",
       image.pixels.empty() ? 0.0 : sum / double(image.pixels.size()));
   write_atomically(exr_path, [&](const std::filesystem::path& p) { write_exr(p, image); });
   write_atomically(png_path,

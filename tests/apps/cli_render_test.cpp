@@ -51,6 +51,32 @@ double total(const Image& im) {
   return s;
 }
 
+// The default caustics (mis) under a sphere light: connections plus path-traced chains weighed
+// by MIS, and the command says so; with --caustics connect neither.
+TEST(CliRender, MisAlsoPathTracesTheChainsOfAreaLights) {
+  const auto dir = test::scratch_dir();
+  const auto scene = dir / "ball-sphere-light.json";
+  std::string text = kBallScene;
+  const std::string point = R"({"type": "point", "position": [0.3, 0.2, 5], "intensity": 50})";
+  ASSERT_NE(text.find(point), std::string::npos);
+  text.replace(text.find(point), point.size(),
+               R"({"type": "sphere", "center": [0.3, 0.2, 5], "radius": 0.5, "radiance": 64})");
+  write_text(scene, text);
+  const std::string base = "render --scene " + quoted(scene) + " --samples 4 --out ";
+  const CliRun mis = run(base + quoted(dir / "m.exr"));
+  ASSERT_EQ(mis.exit_code, 0) << mis.out;
+  EXPECT_TRUE(contains(mis.out, "caustics: specular connections through ball")) << mis.out;
+  EXPECT_TRUE(contains(mis.out,
+                       "1 area light: chains also path traced, each weighted by the "
+                       "balance heuristic (MIS)"))
+      << mis.out;
+  EXPECT_TRUE(contains(mis.out, " path traced; mean radiance")) << mis.out;
+  const CliRun connect = run(base + quoted(dir / "c.exr") + " --caustics connect");
+  ASSERT_EQ(connect.exit_code, 0) << connect.out;
+  EXPECT_FALSE(contains(connect.out, "area light")) << connect.out;
+  EXPECT_FALSE(contains(connect.out, "path traced")) << connect.out;
+}
+
 TEST(CliRender, WritesExrAndPngAndConnectionsAddTheCaustic) {
   const auto dir = test::scratch_dir();
   const auto scene = dir / "ball.json";
@@ -128,7 +154,8 @@ TEST(CliRender, BadCommandLinesAndScenes) {
   struct Case {
     std::string args, message;
   };
-  for (const Case& c : {Case{" --caustics photons", "--caustics: 'photons' is not connect"},
+  for (const Case& c : {Case{" --caustics photons",
+                             "--caustics: 'photons' is not mis, connect, path-trace or none"},
                         Case{" --samples 0", "--samples: '0' is not an integer in [1,"},
                         Case{" --width -3", "--width"},
                         Case{" --exposure nan", "--exposure: 'nan' is not a positive number"},

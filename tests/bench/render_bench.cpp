@@ -1,11 +1,13 @@
-// Render time against error for the two caustic methods (METHOD.md section 6), side by side
-// in one run: a glass ball (ior 1.5) 1.2 above a diffuse floor under a small spherical light
-// (radius 0.1: path tracing can hit it at all), seen from low at the side so that the caustic
-// in the ball's shadow fills much of the view. Each method renders at doubling samples per
-// pixel; the error is against a reference rendered by connections with many samples and
-// seeds, over the pixels that see the floor directly. Also a point light of the same power:
-// path tracing cannot render that caustic at any cost. Connections run twice, with stratified
-// pixel samples (the default, render/sampler.h) and with independent ones ("connect-random").
+// Render time against error for the caustic methods (METHOD.md section 6), side by side in one
+// run: a glass ball (ior 1.5) 1.2 above a diffuse floor under a small spherical light (radius
+// 0.1: path tracing can hit it at all), seen from low at the side so that the caustic in the
+// ball's shadow fills much of the view. Each method renders at doubling samples per pixel; the
+// error is against a reference rendered by the default method (mis: connections and path
+// tracing weighted by the balance heuristic, whose mean is path tracing's) with many samples
+// and seeds, over the pixels that see the floor directly. Also a point light of the same power:
+// path tracing cannot render that caustic at any cost (there mis is connect). Connections run
+// twice, with stratified pixel samples (the default, render/sampler.h) and with independent ones
+// ("connect-random").
 //
 // Not a Google Benchmark program (each row is a whole render); it accepts and ignores
 // --benchmark_* flags so that scripts/run_benchmarks.sh can run it with the others.
@@ -25,7 +27,8 @@
 namespace speclink {
 namespace {
 
-World scene(bool point_light) {
+// radius 0: a point light.
+World scene(double radius) {
   World w;
   const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"});
   const auto glass = w.add_material({Material::Kind::kDielectric, glm::dvec3(1.0), 1.5, "glass"});
@@ -33,14 +36,14 @@ World scene(bool point_light) {
   w.add(AnalyticShape::sphere({0, 0, 2.2}, 1.0), glass, "ball");
   Light l;
   l.position = {0.3, 0.2, 5.0};
-  if (point_light) {
+  if (radius == 0.0) {
     l.kind = Light::Kind::kPoint;
     l.emission = glm::dvec3(50.0);
   } else {
     // The same power as the point light: I = L pi r^2.
     l.kind = Light::Kind::kSphere;
-    l.radius = 0.1;
-    l.emission = glm::dvec3(50.0 / (3.14159265358979 * 0.01));
+    l.radius = radius;
+    l.emission = glm::dvec3(50.0 / (3.14159265358979 * radius * radius));
   }
   w.add_light(l);
   w.commit();
@@ -110,12 +113,15 @@ int main_impl(int argc, char** argv) {
   std::filesystem::create_directories(out_dir);
   const int width = quick ? 80 : 160, height = quick ? 60 : 120;
   std::vector<Row> rows;
-  for (const bool point : {false, true}) {
-    const World w = scene(point);
+  for (const double radius : {0.1, 0.5, 0.0}) {
+    const bool point = radius == 0.0;
+    const World w = scene(radius);
     Camera cam = *w.camera();
     cam.width = width;
     cam.height = height;
-    const std::string light = point ? "point" : "sphere r=0.1";
+    char light_name[32];
+    std::snprintf(light_name, sizeof light_name, "sphere r=%g", radius);
+    const std::string light = point ? "point" : light_name;
     const std::vector<std::uint8_t> mask = floor_mask(w, cam);
     RenderOptions ref_options;
     ref_options.samples = quick ? 32 : 128;
@@ -125,9 +131,10 @@ int main_impl(int argc, char** argv) {
     ref_options.seed = 99;
     RenderStats ref_stats;
     const Image ref = render(w, cam, ref_options, &ref_stats);
-    std::fprintf(stderr, "%s: reference (connect, %d spp, 32 seeds) in %.1f s\n", light.c_str(),
-                 ref_options.samples, ref_stats.seconds);
-    const std::string stem = point ? "point" : "sphere";
+    std::fprintf(stderr, "%s: reference (%s, %d spp, 32 seeds) in %.1f s\n", light.c_str(),
+                 std::string(to_string(ref_options.caustics)).c_str(), ref_options.samples,
+                 ref_stats.seconds);
+    const std::string stem = point ? "point" : radius == 0.1 ? "sphere" : "sphere-large";
     write_exr(out_dir / ("reference-" + stem + ".exr"), ref);
     write_png(out_dir / ("reference-" + stem + ".png"), ref);
     // Connections with stratified samples (the default) and with independent ones, and path
@@ -137,10 +144,10 @@ int main_impl(int argc, char** argv) {
       bool stratified;
     };
     for (const Series series :
-         {Series{CausticMethod::kConnect, true}, Series{CausticMethod::kConnect, false},
-          Series{CausticMethod::kPathTrace, true}}) {
+         {Series{CausticMethod::kMis, true}, Series{CausticMethod::kConnect, true},
+          Series{CausticMethod::kConnect, false}, Series{CausticMethod::kPathTrace, true}}) {
       const CausticMethod m = series.method;
-      const int max_spp = m == CausticMethod::kConnect ? (quick ? 8 : 32) : (quick ? 64 : 1024);
+      const int max_spp = m != CausticMethod::kPathTrace ? (quick ? 8 : 32) : (quick ? 64 : 1024);
       for (int spp = 1; spp <= max_spp; spp *= 2) {
         RenderOptions o;
         o.caustics = m;

@@ -401,6 +401,61 @@ TEST(Integrator, ConnectionsAndPathTracingAgreeOnAGlassBallCaustic) {
   EXPECT_GE(lit, 2);  // the comparison is not between two zeros
 }
 
+// Connections and path tracing combined by multiple importance sampling (kMis, the balance
+// heuristic over the directions at x): on the glass ball's caustic under a sphere light, along
+// a radial line from the caustic's centre across its bright rim (r = 0.3, where 1 / |det J|
+// makes the connection estimate heavy-tailed and the M-seed one low: 1.11 against path
+// tracing's 1.43), with glass refracting only and with Fresnel reflection sampled (whose
+// path-traced chains are chosen with probability F or 1 - F per glass event).
+//   - The mean is path tracing's: the two weights of every chain sum to one.
+//   - No sample exceeds pi L (chains + 1): a chain found by connection weighs at most what path
+//     tracing would give it (pi L T / q), wherever |det J| goes to zero.
+TEST(Integrator, MisCausticKeepsTheMeanAndBoundsEverySample) {
+  const World w = glass_ball_under_sphere_light(glm::dvec3(1.0));
+  const double radiance = 100.0;
+  const glm::dvec3 n(0, 0, 1);
+  for (const bool fresnel : {false, true}) {
+    SCOPED_TRACE(fresnel ? "glass reflection" : "refraction only");
+    RenderOptions o;
+    o.glass_reflection = fresnel;
+    o.connect_seeds = 16;
+    o.fresnel_seeds = 4;
+    o.reuse_solutions = false;
+    o.caustics = CausticMethod::kMis;
+    const Integrator integ(w, o);
+    int lit = 0;
+    std::uint64_t traced = 0;
+    // The caustic's centre under the ball, seen from the light's centre: (-0.095, -0.063). The
+    // caustic's peak is about 7.4 there.
+    for (const double r : {0.0, 0.1, 0.3, 0.4}) {
+      const glm::dvec3 x(-0.095 + r, -0.063, 0.0);
+      SCOPED_TRACE(r);
+      Rng rng_m(11), rng_p(13);
+      RenderStats stats;
+      Integrator::Warm warm;
+      double largest = 0.0;
+      const Mean m = estimate(2000, [&] {
+        const double e = integ.caustic_irradiance_mis(x, n, rng_m, warm, stats).y;
+        largest = std::max(largest, e);
+        return e;
+      });
+      const Mean p =
+          estimate(200000, [&] { return integ.caustic_irradiance_path_traced(x, n, rng_p).y; });
+      const double sigma = std::hypot(m.sigma, p.sigma);
+      if (p.mean > 10.0 * p.sigma) ++lit;
+      EXPECT_NEAR(m.mean, p.mean, 4.0 * sigma + 0.01 * p.mean + 1e-3)
+          << "mis " << m.mean << " +- " << m.sigma << ", path traced " << p.mean << " +- "
+          << p.sigma;
+      // At most 3 chains of up to 2 events (two refractions, twice near the rim, and with
+      // Fresnel reflection the one off the outside) plus the path-traced one.
+      EXPECT_LE(largest, kPi * radiance * 4.0 * (1.0 + 1e-9));
+      traced += stats.caustic_traced;
+    }
+    EXPECT_GE(lit, 3);  // the comparison is not between zeros
+    EXPECT_GT(traced, 20u);
+  }
+}
+
 // With glass_reflection on (the default) connections also follow the light a glass ball
 // reflects onto the floor around it (a Fresnel reflection, weight F). Under a point light, at
 // floor points beside the ball where only reflected light arrives, that is exactly F(cos_i) times

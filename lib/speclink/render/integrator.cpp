@@ -18,6 +18,9 @@ namespace speclink {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+// The connections' sphere-light points: this share on the disk facing x, the rest on the whole
+// sphere (chains that arrive from behind).
+constexpr double kDiskShare = 0.9;
 constexpr double kPi = std::numbers::pi;
 
 // A direction about n with density cos(theta) / pi, from u uniform in [0, 1)^2: the unit disk
@@ -89,6 +92,8 @@ std::string_view to_string(CausticMethod method) {
       return "connect";
     case CausticMethod::kPathTrace:
       return "path-trace";
+    case CausticMethod::kMis:
+      return "mis";
     case CausticMethod::kNone:
       return "none";
   }
@@ -103,6 +108,7 @@ void RenderStats::add(const RenderStats& o) {
   caustic_paths += o.caustic_paths;
   caustic_skipped += o.caustic_skipped;
   caustic_capped += o.caustic_capped;
+  caustic_traced += o.caustic_traced;
 }
 
 double fresnel_dielectric(double cos_i, double eta) {
@@ -130,6 +136,8 @@ Integrator::Integrator(const World& world, const RenderOptions& options)
     throw std::invalid_argument("render: guide_photons must be >= 0, guide_resolution 1..1e6");
   options_.solve.trace.max_events = options.max_events;
   casters_ = default_casters(world, options_.solve.trace);
+  for (const Light& l : world.lights())
+    area_lights_ = area_lights_ || l.kind != Light::Kind::kPoint;
   build_kinds();
 }
 
@@ -147,7 +155,9 @@ void Integrator::build_kinds() {
   const std::vector<Light>& lights = world_->lights();
   fresnel_ = options_.glass_reflection && any_dielectric(*world_, casters_);
   kinds_.assign(lights.size(), {});
-  if (options_.caustics != CausticMethod::kConnect || casters_.empty()) return;
+  const bool connect =
+      options_.caustics == CausticMethod::kConnect || options_.caustics == CausticMethod::kMis;
+  if (!connect || casters_.empty()) return;
   if (options_.guide_photons > 0) {
     build_guide();
   } else {
@@ -285,11 +295,13 @@ bool Integrator::visible(const glm::dvec3& from, const glm::dvec3& to) const {
 
 std::optional<Integrator::LightHit> Integrator::hit_light(const Ray& ray, double tmax) const {
   std::optional<LightHit> best;
-  for (const Light& l : world_->lights()) {
+  const std::vector<Light>& lights = world_->lights();
+  for (std::size_t li = 0; li < lights.size(); ++li) {
+    const Light& l = lights[li];
     if (l.kind == Light::Kind::kSphere) {
       const std::optional<double> t =
           sphere_root(ray.origin, ray.dir, l.position, l.radius, ray.tnear);
-      if (t && *t < tmax && (!best || *t < best->t)) best = LightHit{*t, l.emission};
+      if (t && *t < tmax && (!best || *t < best->t)) best = LightHit{*t, l.emission, li};
     } else if (l.kind == Light::Kind::kQuad) {
       const glm::dvec3 n = glm::cross(l.e1, l.e2);
       const double dn = glm::dot(ray.dir, n);
@@ -303,7 +315,7 @@ std::optional<Integrator::LightHit> Integrator::hit_light(const Ray& ray, double
       const double b = glm::dot(glm::cross(l.e1, p), n) / n2;
       if (a < 0.0 || a > 1.0 || b < 0.0 || b > 1.0) continue;
       // Emits on the cross(e1, e2) side; its back is black (and still blocks the path).
-      best = LightHit{t, dn < 0.0 ? l.emission : glm::dvec3(0.0)};
+      best = LightHit{t, dn < 0.0 ? l.emission : glm::dvec3(0.0), li};
     }
   }
   return best;
@@ -367,8 +379,10 @@ glm::dvec3 Integrator::direct_irradiance(const glm::dvec3& x, const glm::dvec3& 
   return e;
 }
 
-glm::dvec3 Integrator::chain_throughput(const Connection& c, const glm::dvec3& x0) const {
+glm::dvec3 Integrator::chain_throughput(const Connection& c, const glm::dvec3& x0,
+                                        double* choice) const {
   glm::dvec3 t(1.0);
+  double q = 1.0;  // path tracing chooses F or 1 - F at glass with glass_reflection
   glm::dvec3 prev = x0;
   for (const PathVertex& v : c.vertices) {
     const Material& m = world_->material(v.material_id);
@@ -383,22 +397,81 @@ glm::dvec3 Integrator::chain_throughput(const Connection& c, const glm::dvec3& x
       case SpecularEvent::kRefractIn:
       case SpecularEvent::kRefractOut: {
         const double eta = v.event == SpecularEvent::kRefractIn ? 1.0 / m.ior : m.ior;
-        t *= m.albedo * (1.0 - fresnel_dielectric(std::abs(glm::dot(d, v.n)), eta));
+        const double f = fresnel_dielectric(std::abs(glm::dot(d, v.n)), eta);
+        t *= m.albedo * (1.0 - f);
+        q *= 1.0 - f;
         break;
       }
       case SpecularEvent::kFresnelReflection: {  // untinted; from outside when d.n < 0
         const double eta = glm::dot(d, v.n) < 0.0 ? 1.0 / m.ior : m.ior;
-        t *= fresnel_dielectric(std::abs(glm::dot(d, v.n)), eta);
+        const double f = fresnel_dielectric(std::abs(glm::dot(d, v.n)), eta);
+        t *= f;
+        q *= f;
         break;
       }
     }
   }
+  if (choice) *choice = options_.glass_reflection ? q : 1.0;
   return t;
 }
 
+double Integrator::light_point_pdf(const Light& l, const glm::dvec3& x, const glm::dvec3& nl) {
+  if (l.kind == Light::Kind::kSphere) {
+    const double r2 = l.radius * l.radius;
+    const glm::dvec3 to_x = glm::normalize(x - l.position);
+    return kDiskShare * std::max(0.0, glm::dot(nl, to_x)) / (kPi * r2) +
+           (1.0 - kDiskShare) / (4.0 * kPi * r2);
+  }
+  if (l.kind == Light::Kind::kQuad) return 1.0 / glm::length(glm::cross(l.e1, l.e2));
+  return 0.0;
+}
+
+double Integrator::connection_pdf(std::size_t li, const glm::dvec3& x, const glm::dvec3& v0,
+                                  const glm::dvec3& s, const glm::dvec3& nl, int events,
+                                  std::uint32_t mask, SolveWorkspace& ws) const {
+  const ChainKind* kind = nullptr;
+  for (const ChainKind& k : kinds_[li])
+    if (k.events == events && k.fresnel == mask) kind = &k;
+  if (!kind || !kind_allows(*kind, x)) return 0.0;
+  if ((mask ? options_.fresnel_seeds : options_.connect_seeds) == 0) return 0.0;
+  // The chain from v0 ends at s: the solver's first trace converges, and gives its Jacobian.
+  SolveOptions so = options_.solve;
+  so.trace.max_events = events;
+  so.trace.fresnel = mask;
+  so.coarse_until = 0.0;
+  so.max_iterations = 2;
+  const Connection c = solve_connection(tracer_, x, s, v0, so, ws);
+  if (!c.converged() || !has_kind(c, std::size_t(events), mask)) return 0.0;
+  for (const PathVertex& v : c.vertices)
+    if (!std::binary_search(casters_.begin(), casters_.end(), v.object_id)) return 0.0;
+  const double cos_l = -glm::dot(c.final_dir, nl);
+  const double det = std::abs(c.jacobian_det);
+  if (!(cos_l > 0.0) || !(det > 0.0) || !std::isfinite(det)) return 0.0;
+  return light_point_pdf(world_->lights()[li], x, nl) * det / cos_l;
+}
+
 glm::dvec3 Integrator::caustic_irradiance_connect(const glm::dvec3& x, const glm::dvec3& n,
-                                                  Rng& rng_in, Warm& warm, RenderStats& stats,
+                                                  Rng& rng, Warm& warm, RenderStats& stats,
                                                   const PixelSample* ps) const {
+  return connect_impl(x, n, rng, warm, stats, ps, false);
+}
+
+glm::dvec3 Integrator::caustic_irradiance_path_traced(const glm::dvec3& x, const glm::dvec3& n,
+                                                      Rng& rng, const PixelSample* ps) const {
+  return path_traced_impl(x, n, rng, ps, false, nullptr);
+}
+
+glm::dvec3 Integrator::caustic_irradiance_mis(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
+                                              Warm& warm, RenderStats& stats,
+                                              const PixelSample* ps) const {
+  glm::dvec3 e = connect_impl(x, n, rng, warm, stats, ps, true);
+  if (area_lights_) e += path_traced_impl(x, n, rng, ps, true, &stats);
+  return e;
+}
+
+glm::dvec3 Integrator::connect_impl(const glm::dvec3& x, const glm::dvec3& n, Rng& rng_in,
+                                    Warm& warm, RenderStats& stats, const PixelSample* ps,
+                                    bool mis) const {
   glm::dvec3 e(0.0);
   const std::vector<Light>& lights = world_->lights();
   if (casters_.empty() || lights.empty()) return e;
@@ -433,22 +506,18 @@ glm::dvec3 Integrator::caustic_irradiance_connect(const glm::dvec3& x, const glm
       // Quad: uniform. The previous pixel's solutions, found for another point of the light,
       // are still good seeds. With a pixel sample the point is its pattern's (stratified over
       // the pixel's samples; the mixture's choice is the first coordinate's).
-      constexpr double kDiskShare = 0.9;
       glm::dvec3 target = l.position, nl(0.0);
       double area = 1.0;  // 1 / pdf
       const glm::dvec2 u = l.kind == Light::Kind::kPoint ? glm::dvec2(0.0)
                            : ps                          ? ps->point(caustic_dimension(search))
                                                          : uniform2(rng);
       if (l.kind == Light::Kind::kSphere) {
-        const double r2 = l.radius * l.radius;
         const glm::dvec3 to_x = glm::normalize(x - l.position);
         // Uniform on the projected disk = cosine-distributed normal about to_x.
         nl = u.x < kDiskShare ? cosine_direction(to_x, {u.x / kDiskShare, u.y})
                               : uniform_sphere({(u.x - kDiskShare) / (1.0 - kDiskShare), u.y});
         target = l.position + l.radius * nl;
-        const double pdf = kDiskShare * std::max(0.0, glm::dot(nl, to_x)) / (kPi * r2) +
-                           (1.0 - kDiskShare) / (4.0 * kPi * r2);
-        area = 1.0 / pdf;
+        area = 1.0 / light_point_pdf(l, x, nl);
       } else if (l.kind == Light::Kind::kQuad) {
         target = l.position + u.x * l.e1 + u.y * l.e2;
         const glm::dvec3 cr = glm::cross(l.e1, l.e2);
@@ -501,16 +570,23 @@ glm::dvec3 Integrator::caustic_irradiance_connect(const glm::dvec3& x, const glm
       ++stats.caustic_searches;
       for (const Found& f : found) {
         const Connection* c = &f.connection;
-        double weight = f.weight * area;  // point light: intensity = emission
-        if (l.kind != Light::Kind::kPoint) {
-          const double cos_l = -glm::dot(c->final_dir, nl);
-          if (!(cos_l > 0.0)) continue;  // arrives at the light's back
-          weight *= cos_l;
-        }
         const double cos0 = glm::dot(c->direction, n);
         const double det = std::abs(c->jacobian_det);
         if (!(cos0 > 0.0) || !(det > 0.0) || !std::isfinite(det)) continue;
-        const glm::dvec3 add = chain_throughput(*c, x) * l.emission * (weight * cos0 / det);
+        double q = 1.0;
+        const glm::dvec3 t = chain_throughput(*c, x, &q);
+        double weight = f.weight * cos0;  // point light: intensity = emission, E = T I cos0 / det
+        if (l.kind == Light::Kind::kPoint) {
+          weight /= det;
+        } else {
+          const double cos_l = -glm::dot(c->final_dir, nl);
+          if (!(cos_l > 0.0)) continue;  // arrives at the light's back
+          // f / p_conn = T L cos0 cos_l / (pdf_A det); with MIS f / (p_conn + p_pt), finite
+          // where det goes to zero.
+          const double p_conn = det / (area * cos_l);
+          weight /= mis ? p_conn + q * cos0 / kPi : p_conn;
+        }
+        const glm::dvec3 add = t * l.emission * weight;
         if (!finite(add)) continue;
         e += add;
         ++stats.caustic_paths;
@@ -521,7 +597,8 @@ glm::dvec3 Integrator::caustic_irradiance_connect(const glm::dvec3& x, const glm
 
 bool Integrator::scatter_specular(const HitRecord& hit, const Material& m, Ray& ray,
                                   glm::dvec3& weight, Rng& rng, bool sample_reflection,
-                                  bool* fresnel_reflected, bool force_reflection) const {
+                                  bool* fresnel_reflected, bool force_reflection,
+                                  double* choice) const {
   const glm::dvec3 v = ray.dir;
   const bool front = glm::dot(v, hit.ng) < 0.0;
   const glm::dvec3 ng = front ? hit.ng : -hit.ng;  // facing the incoming ray
@@ -543,6 +620,7 @@ bool Integrator::scatter_specular(const HitRecord& hit, const Material& m, Ray& 
       if (sample_reflection) {
         reflected = rng.uniform() < f;
         if (!reflected) weight *= m.albedo;
+        if (choice) *choice *= reflected ? f : 1.0 - f;
       } else {
         weight *= m.albedo * (1.0 - f);
       }
@@ -560,22 +638,44 @@ bool Integrator::scatter_specular(const HitRecord& hit, const Material& m, Ray& 
   return true;
 }
 
-glm::dvec3 Integrator::caustic_irradiance_path_traced(const glm::dvec3& x, const glm::dvec3& n,
-                                                      Rng& rng, const PixelSample* ps) const {
+glm::dvec3 Integrator::path_traced_impl(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
+                                        const PixelSample* ps, bool mis, RenderStats* stats) const {
   if (casters_.empty()) return glm::dvec3(0.0);
   const glm::dvec2 u = ps ? ps->point(kPathDimension) : uniform2(rng);
-  Ray ray{x, cosine_direction(n, u), tracer_.tnear(x), kInf};
+  const glm::dvec3 v0 = cosine_direction(n, u);
+  Ray ray{x, v0, tracer_.tnear(x), kInf};
   glm::dvec3 weight(1.0);
+  double q = 1.0;          // the probability of the Fresnel choices made
+  std::uint32_t mask = 0;  // which events were Fresnel reflections (TraceOptions::fresnel)
   for (int events = 0;; ++events) {
     const std::optional<HitRecord> hit = world_->scene().intersect(ray);
     const std::optional<LightHit> lh = hit_light(ray, hit ? hit->t : kInf);
-    // E = integral of L cos = pi E[L] for cosine-sampled directions.
-    if (lh) return events >= 1 ? kPi * weight * lh->radiance : glm::dvec3(0.0);
+    if (lh) {
+      if (events < 1) return glm::dvec3(0.0);  // direct light
+      // E = integral of L cos = pi E[L] for cosine-sampled directions.
+      glm::dvec3 e = kPi * weight * lh->radiance;
+      if (mis && e != glm::dvec3(0.0)) {
+        const Light& l = world_->lights()[lh->light];
+        const glm::dvec3 s = ray.origin + lh->t * ray.dir;
+        const glm::dvec3 nl = l.kind == Light::Kind::kSphere
+                                  ? glm::normalize(s - l.position)
+                                  : glm::normalize(glm::cross(l.e1, l.e2));
+        SolveWorkspace ws;
+        const double p_conn = connection_pdf(lh->light, x, v0, s, nl, events, mask, ws);
+        const double p_pt = q * glm::dot(v0, n) / kPi;
+        e *= p_pt / (p_pt + p_conn);
+      }
+      if (stats && e != glm::dvec3(0.0)) ++stats->caustic_traced;
+      return e;
+    }
     if (!hit || events >= options_.max_events) return glm::dvec3(0.0);
     const Material& m = world_->material_of(*hit);
     if (!m.specular()) return glm::dvec3(0.0);
-    if (!scatter_specular(*hit, m, ray, weight, rng, options_.glass_reflection))
+    bool reflected = false;
+    if (!scatter_specular(*hit, m, ray, weight, rng, options_.glass_reflection, &reflected, false,
+                          &q))
       return glm::dvec3(0.0);
+    if (reflected && events < 32) mask |= 1u << events;
   }
 }
 
@@ -607,9 +707,11 @@ glm::dvec3 Integrator::radiance(const Ray& camera, Rng& rng, Warm& warm, RenderS
     const PixelSample* here = diffuse == 0 ? ps : nullptr;
     glm::dvec3 e = direct_irradiance(hit->p, n, rng, here);
     if (options_.caustics == CausticMethod::kConnect)
-      e += caustic_irradiance_connect(hit->p, n, rng, warm, stats, here);
+      e += connect_impl(hit->p, n, rng, warm, stats, here, false);
+    else if (options_.caustics == CausticMethod::kMis)
+      e += caustic_irradiance_mis(hit->p, n, rng, warm, stats, here);
     else if (options_.caustics == CausticMethod::kPathTrace)
-      e += caustic_irradiance_path_traced(hit->p, n, rng, here);
+      e += path_traced_impl(hit->p, n, rng, here, false, &stats);
     l += weight * m.albedo * e / kPi;
     if (++diffuse > options_.diffuse_bounces) break;
     // Cosine sampling: the weight albedo / pi * cos / pdf is the albedo.

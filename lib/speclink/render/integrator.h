@@ -10,6 +10,14 @@
 //       that many events landed;
 //     - kPathTrace: one cosine-sampled direction followed through the specular chain until it
 //       hits a light (point lights can never be hit: their caustics are black);
+//     - kMis (the default): both, for area lights weighted by the balance heuristic over the
+//       directions at x. A chain's densities there are p_conn = pdf_A(s) |det J_perp| / cos_l
+//       for a connection to the light point s and p_pt = q cos(theta_0) / pi for path tracing
+//       (q: the probability of its Fresnel choices at glass), and each technique's sample
+//       counts f / (p_conn + p_pt). Where |det J| goes to zero (the caustic's folds, whose
+//       connection estimates are heavy-tailed) path tracing takes over; where the light is small
+//       connections do. A chain the connections cannot find at x (the guide skips it there, or
+//       its kind is not searched) has p_conn = 0. Point lights: kConnect's estimate;
 //     - kNone.
 //   - optionally diffuse interreflection (diffuse_bounces).
 // Each light path is counted by exactly one technique: emission hit by a camera path counts
@@ -40,7 +48,7 @@
 
 namespace speclink {
 
-enum class CausticMethod : std::uint8_t { kConnect, kPathTrace, kNone };
+enum class CausticMethod : std::uint8_t { kConnect, kPathTrace, kMis, kNone };
 std::string_view to_string(CausticMethod method);
 
 // How kConnect weighs what it finds (METHOD.md section 6).
@@ -59,7 +67,7 @@ struct RenderOptions {
   int samples = 16;         // per pixel, jittered
   int max_depth = 8;        // specular bounces of a camera path before its diffuse vertex
   int diffuse_bounces = 0;  // indirect diffuse bounces (0: direct light and caustics only)
-  CausticMethod caustics = CausticMethod::kConnect;
+  CausticMethod caustics = CausticMethod::kMis;
   int max_events = 2;     // specular events of a caustic chain (both methods)
   int connect_seeds = 8;  // random seeds per caustic search and light
   // Seed each search also with the solutions of the previous pixel in the row (they converge in
@@ -103,6 +111,7 @@ struct RenderStats {
   std::uint64_t caustic_paths = 0;     // distinct solutions that contributed
   std::uint64_t caustic_skipped = 0;   // searches the guide skipped (no photon landed near)
   std::uint64_t caustic_capped = 0;    // kUnbiased: 1 / p estimates that hit max_trials
+  std::uint64_t caustic_traced = 0;    // path-traced caustic chains that reached a light
   std::uint64_t guide_landed = 0;      // render(): the guide's photons that landed
   std::uint64_t guide_cells = 0;       // render(): the cells they marked, after dilation
   std::uint64_t chain_kinds = 0;       // render(): kinds searched (events, Fresnel subsets)
@@ -134,6 +143,9 @@ class Integrator {
                                         const PixelSample* ps = nullptr) const;
   glm::dvec3 caustic_irradiance_path_traced(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
                                             const PixelSample* ps = nullptr) const;
+  // Both, weighted by the balance heuristic (kMis; the searches and guide of kConnect).
+  glm::dvec3 caustic_irradiance_mis(const glm::dvec3& x, const glm::dvec3& n, Rng& rng, Warm& warm,
+                                    RenderStats& stats, const PixelSample* ps = nullptr) const;
 
   // Radiance along a camera ray (one sample); ps (optional) at its first diffuse vertex.
   glm::dvec3 radiance(const Ray& ray, Rng& rng, Warm& warm, RenderStats& stats,
@@ -161,6 +173,7 @@ class Integrator {
   struct LightHit {
     double t;
     glm::dvec3 radiance;
+    std::size_t light;
   };
   std::optional<LightHit> hit_light(const Ray& ray, double tmax) const;
   bool visible(const glm::dvec3& from, const glm::dvec3& to) const;
@@ -169,9 +182,10 @@ class Integrator {
   // refract, weight 1 - F).
   // fresnel_reflected (optional): set to whether it chose a Fresnel reflection (not TIR).
   // force_reflection: reflect at glass (weight unchanged), for the guide's photons.
+  // choice (optional): *= the probability of the Fresnel choice made (F or 1 - F when sampled).
   bool scatter_specular(const HitRecord& hit, const Material& m, Ray& ray, glm::dvec3& weight,
                         Rng& rng, bool sample_reflection, bool* fresnel_reflected = nullptr,
-                        bool force_reflection = false) const;
+                        bool force_reflection = false, double* choice = nullptr) const;
   // A kind of caustic chain: its number of events, which of them reflect off glass
   // (TraceOptions::fresnel, in connection order from the diffuse point), and with a guide the
   // sorted cells where photons of that kind landed (dilated).
@@ -187,7 +201,22 @@ class Integrator {
   bool kind_allows(const ChainKind& kind, const glm::dvec3& x) const;
   std::uint64_t cell_key(const glm::dvec3& x) const;
   // T of a connection: the product of the tints and Fresnel transmittances of its vertices.
-  glm::dvec3 chain_throughput(const Connection& c, const glm::dvec3& x0) const;
+  // choice (optional): the probability q that path tracing makes the same Fresnel choices.
+  glm::dvec3 chain_throughput(const Connection& c, const glm::dvec3& x0,
+                              double* choice = nullptr) const;
+  glm::dvec3 connect_impl(const glm::dvec3& x, const glm::dvec3& n, Rng& rng, Warm& warm,
+                          RenderStats& stats, const PixelSample* ps, bool mis) const;
+  glm::dvec3 path_traced_impl(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
+                              const PixelSample* ps, bool mis, RenderStats* stats) const;
+  // The density over the light's area with which the connections pick the point s (normal nl)
+  // of area light l, seen from x.
+  static double light_point_pdf(const Light& l, const glm::dvec3& x, const glm::dvec3& nl);
+  // p_conn of kMis: the density over directions at x with which the connections produce the
+  // specular chain from x in direction v0 to the point s (normal nl) of light li; 0 where they
+  // cannot (kind not searched, guide, no seeds, a vertex off the casters).
+  double connection_pdf(std::size_t li, const glm::dvec3& x, const glm::dvec3& v0,
+                        const glm::dvec3& s, const glm::dvec3& nl, int events, std::uint32_t mask,
+                        SolveWorkspace& ws) const;
 
   const World* world_;
   RenderOptions options_;
@@ -198,6 +227,7 @@ class Integrator {
   std::vector<std::vector<ChainKind>> kinds_;
   std::size_t chain_kinds_ = 0;
   bool fresnel_ = false;
+  bool area_lights_ = false;  // a sphere or quad light: kMis also path-traces
   bool guided_ = false;
   double guide_cell_ = 0.0;
   glm::dvec3 guide_origin_{0.0};
