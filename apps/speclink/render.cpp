@@ -56,7 +56,8 @@ constexpr std::string_view kUsage =
     "  --width, --height  override the scene camera's image size\n"
     "  --exposure  PNG only: multiply before the sRGB curve (default 1)\n"
     "  --threads   worker threads (default: all cores)\n"
-    "  --force     overwrite existing images\n";
+    "  --force     overwrite existing images\n"
+    "  --quiet     no scene log, warning or progress bar (the summary lines stay)\n";
 
 std::filesystem::path png_beside(const std::filesystem::path& exr) {
   std::filesystem::path p = exr;
@@ -111,7 +112,7 @@ int run_render(Args& args) {
     throw UsageError("--caustics: '" + caustics + "' is not mis, connect, path-trace or none");
   }
   options.max_events = int(parse_int("--bounces", bounces, 1, 64));
-  options.connect_seeds = int(parse_int("--seeds", seeds, 0, 100'000));
+  options.connect_seeds = int(parse_int("--seeds", seeds, 1, 100'000));
   options.warm_random_seeds = int(parse_int("--warm-seeds", warm_seeds, 0, 100'000));
   options.fresnel_seeds = int(parse_int("--fresnel-seeds", fresnel_seeds, 0, 100'000));
   if (estimator == "biased") {
@@ -154,6 +155,14 @@ int run_render(Args& args) {
   Camera camera = *world.camera();
   if (width_value) camera.width = width_value;
   if (height_value) camera.height = height_value;
+  // The image alone takes 12 bytes per pixel (and the EXR and PNG as much again).
+  constexpr std::uint64_t kMaxPixels = 8192ull * 8192ull;
+  const std::uint64_t pixels = std::uint64_t(camera.width) * std::uint64_t(camera.height);
+  if (pixels > kMaxPixels)
+    throw UsageError("the image is " + std::to_string(camera.width) + " x " +
+                     std::to_string(camera.height) + " = " + grouped(pixels) +
+                     " pixels, more than speclink renders (" + grouped(kMaxPixels) +
+                     ", 8192 x 8192); lower --width / --height");
   if (world.lights().empty() && !quiet)
     std::printf("warning: %s has no lights; only emitters seen directly would show (none)\n",
                 scene_path.c_str());
@@ -180,21 +189,22 @@ int run_render(Args& args) {
     connects = false;
   } else if (connects && options.estimator == ConnectEstimator::kUnbiased) {
     std::printf(
-        "  caustics: specular connections through %s (up to %d events), unbiased: %d trials "
+        "  caustics: specular connections through %s (up to %d event%s), unbiased: %d trials "
         "per search, 1/p from at most %d Bernoulli trials\n",
-        caster_names.c_str(), options.max_events, options.connect_seeds, options.max_trials);
+        caster_names.c_str(), options.max_events, options.max_events == 1 ? "" : "s",
+        options.connect_seeds, options.max_trials);
   } else if (connects) {
     std::printf(
-        "  caustics: specular connections through %s (up to %d events, %d seeds per search; "
+        "  caustics: specular connections through %s (up to %d event%s, %d seeds per search; "
         "%d plus the previous pixel's solutions where it had some)\n",
-        caster_names.c_str(), options.max_events, options.connect_seeds,
-        std::min(options.connect_seeds, options.warm_random_seeds));
+        caster_names.c_str(), options.max_events, options.max_events == 1 ? "" : "s",
+        options.connect_seeds, std::min(options.connect_seeds, options.warm_random_seeds));
     if (options.glass_reflection && any_dielectric(world, casters))
       std::printf("  chains that reflect off glass: %d seeds per search (--fresnel-seeds)\n",
                   options.fresnel_seeds);
   } else {
-    std::printf("  caustics: path traced through %s (up to %d events)\n", caster_names.c_str(),
-                options.max_events);
+    std::printf("  caustics: path traced through %s (up to %d event%s)\n", caster_names.c_str(),
+                options.max_events, options.max_events == 1 ? "" : "s");
   }
   std::size_t area_lights = 0;
   for (const Light& l : world.lights()) area_lights += l.kind != Light::Kind::kPoint ? 1 : 0;
@@ -221,16 +231,19 @@ int run_render(Args& args) {
       progress.advance();
     });
   }
+  // Photons split at glass into the reflected and the refracted branch (the guide needs where
+  // each kind of chain lands), so there can be more landings than photons.
+  const bool fresnel_kinds = options.glass_reflection && any_dielectric(world, casters);
   if (connects && options.guide_photons > 0)
     std::printf(
-        "  caustic guide: %s photons per light traced in %.2f s, %s landed after a specular "
-        "chain, %s cells marked for %s chain kind%s (event counts%s); %s searches skipped "
+        "  caustic guide: %s photons per light traced in %.2f s, %s landing%s after a specular "
+        "chain%s, %s cells marked for %s chain kind%s (event counts%s); %s searches skipped "
         "outside them\n",
         grouped(std::uint64_t(options.guide_photons)).c_str(), stats.guide_seconds,
-        grouped(stats.guide_landed).c_str(), grouped(stats.guide_cells).c_str(),
+        grouped(stats.guide_landed).c_str(), stats.guide_landed == 1 ? "" : "s",
+        fresnel_kinds ? " (split at glass)" : "", grouped(stats.guide_cells).c_str(),
         grouped(stats.chain_kinds).c_str(), stats.chain_kinds == 1 ? "" : "s",
-        options.glass_reflection ? " x reflections off glass" : "",
-        grouped(stats.caustic_skipped).c_str());
+        fresnel_kinds ? " x reflections off glass" : "", grouped(stats.caustic_skipped).c_str());
   if (stats.caustic_capped > 0)
     std::printf("  %s estimates of 1/p reached --max-trials %d (lower bounds: raise it)\n",
                 grouped(stats.caustic_capped).c_str(), options.max_trials);

@@ -163,12 +163,22 @@ TEST(CliRender, BadCommandLinesAndScenes) {
                         Case{" --estimator fair", "--estimator: 'fair' is not biased or unbiased"},
                         Case{" --sampler sobol", "--sampler: 'sobol' is not stratified or random"},
                         Case{" --coarse 2", "--coarse: '2' is not a number in [0, 1]"},
-                        Case{" --coarse -0.1", "--coarse: '-0.1' is not a number in [0, 1]"}}) {
+                        Case{" --coarse -0.1", "--coarse: '-0.1' is not a number in [0, 1]"},
+                        Case{" --seeds 0", "--seeds: '0' is not an integer in [1,"},
+                        Case{" --width 16384 --height 16384",
+                             "the image is 16384 x 16384 = 268,435,456 pixels, more than "
+                             "speclink renders (67,108,864, 8192 x 8192)"}}) {
     SCOPED_TRACE(c.args);
     const CliRun r = run(base + c.args);
     EXPECT_EQ(r.exit_code, 2);
     EXPECT_TRUE(contains(r.out, c.message)) << r.out;
   }
+  // An output directory that does not exist is named before any work.
+  const CliRun no_dir =
+      run("render --scene " + quoted(scene) + " --out " + quoted(dir / "none" / "x.exr"));
+  EXPECT_EQ(no_dir.exit_code, 1);
+  EXPECT_TRUE(contains(no_dir.out, "does not exist")) << no_dir.out;
+  EXPECT_FALSE(contains(no_dir.out, "rendered in")) << no_dir.out;
   const CliRun png_out = run("render --scene " + quoted(scene) + " --out " + quoted(dir / "x.png"));
   EXPECT_EQ(png_out.exit_code, 2);
   EXPECT_TRUE(contains(png_out.out, "does not end in .exr")) << png_out.out;
