@@ -31,7 +31,8 @@ constexpr std::string_view kUsage =
     "  --orient   viewpoint (default when the input knows its sensor: PCD VIEWPOINT, Stanford\n"
     "             scans, .conf), mst (Hoppe et al. propagation; default otherwise) or none\n"
     "  --viewpoint x,y,z   orient towards this point (implies --orient viewpoint)\n"
-    "  --threads  threads (default: all cores); results do not depend on it\n"
+    "  --threads  threads (default: all cores); results do not depend on it (the Poisson\n"
+    "             step of --fill-holes always runs on one thread for that)\n"
     "  --fill-holes  for scans of closed objects: append points where the scans saw nothing\n"
     "             (Poisson surface of the oriented cloud, cloud/hole_fill.h), flagged filled=1\n"
     "             (input points: 0); needs an orientation (not --orient none)\n"
@@ -170,7 +171,9 @@ int run_normals(Args& args) {
   std::string fill_text;
   if (fill) {
     HoleFillOptions fo;
-    fo.threads = threads;
+    // PCL's Poisson splits its work by thread count, and its surface (so the filled points)
+    // changes with it; on one thread the output is the same whatever --threads says.
+    fo.threads = 1;
     try {
       const HoleFill holes = fill_holes(cloud, e, fo);
       append(cloud, e, holes);

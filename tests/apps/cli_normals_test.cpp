@@ -3,6 +3,8 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 
 #include <glm/geometric.hpp>
 
@@ -169,6 +171,28 @@ TEST(CliNormals, IntegerOptionsAreStrict) {
     EXPECT_NE(r.out.find("is not an integer in ["), std::string::npos) << r.out;
   }
   EXPECT_FALSE(std::filesystem::exists(out));
+}
+
+// The help's promise: results do not depend on --threads, hole filling included.
+TEST(CliNormals, FillHolesDoesNotDependOnThreads) {
+  const auto dir = test::scratch_dir();
+  const PointCloud sphere = sample_surface(Surface::sphere(1.0), 20000, 0.0, Density::kUniform, 5);
+  PointCloud cut;
+  for (const glm::dvec3& p : sphere.positions)
+    if (p.z < 0.5 && std::abs(p.x) < 0.8) cut.positions.push_back(p);
+  const auto in = dir / "cut.ply";
+  write_ply(in, cut);
+  std::string bytes[2];
+  for (int t = 1; t <= 2; ++t) {
+    const auto out = dir / ("filled-" + std::to_string(t) + ".ply");
+    const CliRun r = run("normals " + quoted(in) + " -o " + quoted(out) +
+                         " --k 16 --fill-holes --threads " + std::to_string(t));
+    ASSERT_EQ(r.exit_code, 0) << r.out;
+    std::ifstream f(out, std::ios::binary);
+    bytes[t - 1].assign(std::istreambuf_iterator<char>(f), {});
+  }
+  EXPECT_GT(read_cloud(dir / "filled-1.ply").size(), cut.size());
+  EXPECT_TRUE(bytes[0] == bytes[1]) << "outputs differ between --threads 1 and 2";
 }
 
 }  // namespace
