@@ -1,8 +1,11 @@
 // `speclink info` as a user runs it: the binary, its output and its exit codes.
 #include <gtest/gtest.h>
 
+#include <cctype>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <sstream>
 #include <string>
 #include <utility>
 
@@ -180,6 +183,49 @@ TEST(CliInfo, ConfListingAConfNamesTheOuterFileAndLine) {
                        "' is a .conf; a .conf file cannot list another .conf"),
             std::string::npos)
       << r.out;
+}
+
+// Collapses runs of whitespace to one space and trims.
+std::string squeezed(const std::string& text) {
+  std::string out;
+  for (const char c : text) {
+    if (std::isspace(static_cast<unsigned char>(c))) {
+      if (!out.empty() && out.back() != ' ') out += ' ';
+    } else {
+      out += c;
+    }
+  }
+  if (!out.empty() && out.back() == ' ') out.pop_back();
+  return out;
+}
+
+// README.md's usage block of each command is its --help usage line (render's is not checked
+// here).
+TEST(CliArgs, ReadmeUsageMatchesHelp) {
+  std::ifstream f(test::data_dir().parent_path() / "README.md");
+  const std::string readme{std::istreambuf_iterator<char>(f), {}};
+  ASSERT_FALSE(readme.empty());
+  for (const std::string command : {"info", "normals", "accuracy", "connect"}) {
+    SCOPED_TRACE(command);
+    const CliRun help = run(command + " --help");
+    ASSERT_EQ(help.exit_code, 0);
+    // The usage line and its continuations (indented, starting with '[').
+    std::string usage;
+    std::istringstream lines(help.out);
+    for (std::string line; std::getline(lines, line);) {
+      const std::size_t first = line.find_first_not_of(' ');
+      if (usage.empty() ? !line.starts_with("usage: ")
+                        : first == std::string::npos || line[first] != '[')
+        break;
+      usage += line + "\n";
+    }
+    ASSERT_FALSE(usage.empty()) << help.out;
+    const std::size_t start = readme.find("```\nspeclink " + command + " ");
+    ASSERT_NE(start, std::string::npos);
+    const std::size_t end = readme.find("\n```", start + 4);
+    EXPECT_EQ(squeezed(readme.substr(start + 4, end - start - 4)),
+              squeezed(usage.substr(std::string("usage: ").size())));
+  }
 }
 
 }  // namespace
