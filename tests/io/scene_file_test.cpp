@@ -355,7 +355,7 @@ TEST(SceneFile, LogDescribesWhatWasBuilt) {
   EXPECT_NE(s.log[1].find("object 1 'floor' (material 'floor', diffuse): plane (analytic)"),
             std::string::npos)
       << s.log[1];
-  EXPECT_NE(s.log[2].find("scene: 2 objects, 2 materials, 1 lights, camera"), std::string::npos)
+  EXPECT_NE(s.log[2].find("scene: 2 objects, 2 materials, 1 light, camera"), std::string::npos)
       << s.log[2];
 }
 

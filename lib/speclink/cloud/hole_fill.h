@@ -31,7 +31,11 @@ struct HoleFillOptions {
   int depth = 0;
   double gap = 2.0;  // kept samples are more than gap * spacing from every cloud point
   int k = 16;        // neighbourhood of the new points' shape-operator fit
-  int threads = 0;   // Poisson's threads; 0 = all cores
+  // Poisson's threads; 0 = all cores. PCL's Poisson splits its work by thread count and its
+  // surface changes with it (the merged bunny: 5,138 points filled on 1 thread, 5,142 on 2), so
+  // the default is one: the same points, and the same renders, on any machine (about 1 s more
+  // on the bunny).
+  int threads = 1;
 };
 
 struct HoleFill {

@@ -904,11 +904,14 @@ LoadedScene load(std::string_view text, const std::filesystem::path& base,
   if (root.has("camera")) parse_camera(root["camera"], out.world);
   out.world.commit();
   const World& w = out.world;
-  out.log.push_back(
-      strf("scene: %zu objects, %zu materials, %zu lights, %s, scale %.3g, "
-           "loaded in %.3f s",
-           w.object_count(), w.materials().size(), w.lights().size(),
-           w.camera() ? "camera" : "no camera", w.scale(), seconds_since(start)));
+  const auto count = [](std::size_t n, const char* noun) {
+    return strf("%zu %s%s", n, noun, n == 1 ? "" : "s");
+  };
+  out.log.push_back(strf("scene: %s, %s, %s, %s, scale %.3g, loaded in %.3f s",
+                         count(w.object_count(), "object").c_str(),
+                         count(w.materials().size(), "material").c_str(),
+                         count(w.lights().size(), "light").c_str(),
+                         w.camera() ? "camera" : "no camera", w.scale(), seconds_since(start)));
   return out;
 }
 
