@@ -142,10 +142,12 @@ int main_impl(int argc, char** argv) {
     struct Series {
       CausticMethod method;
       bool stratified;
+      bool unbiased = false;  // ConnectEstimator::kUnbiased with 4 trials per search
     };
     for (const Series series :
-         {Series{CausticMethod::kMis, true}, Series{CausticMethod::kConnect, true},
-          Series{CausticMethod::kConnect, false}, Series{CausticMethod::kPathTrace, true}}) {
+         {Series{CausticMethod::kMis, true}, Series{CausticMethod::kMis, true, true},
+          Series{CausticMethod::kConnect, true}, Series{CausticMethod::kConnect, false},
+          Series{CausticMethod::kPathTrace, true}}) {
       const CausticMethod m = series.method;
       const int max_spp = m != CausticMethod::kPathTrace ? (quick ? 8 : 32) : (quick ? 64 : 1024);
       for (int spp = 1; spp <= max_spp; spp *= 2) {
@@ -153,11 +155,17 @@ int main_impl(int argc, char** argv) {
         o.caustics = m;
         o.samples = spp;
         o.stratified = series.stratified;
+        if (series.unbiased) {
+          o.estimator = ConnectEstimator::kUnbiased;
+          o.connect_seeds = 4;
+        }
         o.seed = 1000 + std::uint64_t(spp);
         RenderStats st;
         const Image im = render(w, cam, o, &st);
-        Row row{light, std::string(to_string(m)) + (series.stratified ? "" : "-random"), spp,
-                st.seconds};
+        Row row{light,
+                std::string(to_string(m)) + (series.unbiased ? "-unbiased" : "") +
+                    (series.stratified ? "" : "-random"),
+                spp, st.seconds};
         score(im, ref, mask, row);
         std::fprintf(stderr, "  %-10s %5d spp %8.2f s  rel. MAE %.3f  mean %+.3f\n",
                      row.method.c_str(), spp, row.seconds, row.rel_mae, row.rel_mean);
