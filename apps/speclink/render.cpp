@@ -18,7 +18,8 @@ namespace {
 
 constexpr std::string_view kUsage =
     "usage: speclink render --scene S.json [--out IMAGE.exr] [--samples N]\n"
-    "                       [--caustics mis|connect|path-trace|none] [--bounces K] [--seeds M]\n"
+    "                       [--caustics mis|connect|path-trace|none] [--mis-paths P]\n"
+    "                       [--bounces K] [--seeds M]\n"
     "                       [--warm-seeds W] [--fresnel-seeds F] [--estimator biased|unbiased]\n"
     "                       [--max-trials T] [--depth D] [--diffuse-bounces B]\n"
     "                       [--no-glass-reflection] [--sampler stratified|random] [--coarse F]\n"
@@ -35,6 +36,8 @@ constexpr std::string_view kUsage =
     "              (specular connections to each light, which also renders caustics of point\n"
     "              lights), path-trace (sample directions and hope to hit a light: noisy, black\n"
     "              for point lights) or none\n"
+    "  --mis-paths mis: path-traced directions per diffuse vertex for the area lights' chains\n"
+    "              (default 16; a path costs a few rays, a connection search a few hundred)\n"
     "  --bounces   specular events in a caustic chain (default 2: in and out of glass)\n"
     "  --seeds     random seeds per connection search (default 8); a search seeded with\n"
     "              the previous pixel's solutions runs --warm-seeds random ones (default 4)\n"
@@ -80,6 +83,7 @@ int run_render(Args& args) {
   const std::string samples = args.option("--samples", "16");
   const std::string caustics = args.option("--caustics", "mis");
   const std::string bounces = args.option("--bounces", "2");
+  const std::string mis_paths = args.option("--mis-paths", "16");
   const std::string seeds = args.option("--seeds", "8");
   const std::string warm_seeds = args.option("--warm-seeds", "4");
   const std::string fresnel_seeds = args.option("--fresnel-seeds", "2");
@@ -112,6 +116,7 @@ int run_render(Args& args) {
     throw UsageError("--caustics: '" + caustics + "' is not mis, connect, path-trace or none");
   }
   options.max_events = int(parse_int("--bounces", bounces, 1, 64));
+  options.mis_paths = int(parse_int("--mis-paths", mis_paths, 1, 1024));
   options.connect_seeds = int(parse_int("--seeds", seeds, 1, 100'000));
   options.warm_random_seeds = int(parse_int("--warm-seeds", warm_seeds, 0, 100'000));
   options.fresnel_seeds = int(parse_int("--fresnel-seeds", fresnel_seeds, 0, 100'000));
@@ -210,9 +215,10 @@ int run_render(Args& args) {
   for (const Light& l : world.lights()) area_lights += l.kind != Light::Kind::kPoint ? 1 : 0;
   if (options.caustics == CausticMethod::kMis && area_lights > 0)
     std::printf(
-        "  %zu area light%s: chains also path traced, each weighted by the balance heuristic "
-        "(MIS)\n",
-        area_lights, area_lights == 1 ? "" : "s");
+        "  %zu area light%s: chains also path traced (%d direction%s per diffuse vertex), each "
+        "weighted by the balance heuristic (MIS)\n",
+        area_lights, area_lights == 1 ? "" : "s", options.mis_paths,
+        options.mis_paths == 1 ? "" : "s");
   if (connects && options.solve.coarse_until > 0.0 && world.scene().has_smooth_splats())
     std::printf(
         "  point clouds: solver steps on the splat disks until within %g %% of the scene, "

@@ -67,8 +67,8 @@ TEST(CliRender, MisAlsoPathTracesTheChainsOfAreaLights) {
   ASSERT_EQ(mis.exit_code, 0) << mis.out;
   EXPECT_TRUE(contains(mis.out, "caustics: specular connections through ball")) << mis.out;
   EXPECT_TRUE(contains(mis.out,
-                       "1 area light: chains also path traced, each weighted by the "
-                       "balance heuristic (MIS)"))
+                       "1 area light: chains also path traced (16 directions per diffuse "
+                       "vertex), each weighted by the balance heuristic (MIS)"))
       << mis.out;
   EXPECT_TRUE(contains(mis.out, " path traced; mean radiance")) << mis.out;
   const CliRun connect = run(base + quoted(dir / "c.exr") + " --caustics connect");
@@ -165,6 +165,7 @@ TEST(CliRender, BadCommandLinesAndScenes) {
                         Case{" --coarse 2", "--coarse: '2' is not a number in [0, 1]"},
                         Case{" --coarse -0.1", "--coarse: '-0.1' is not a number in [0, 1]"},
                         Case{" --seeds 0", "--seeds: '0' is not an integer in [1,"},
+                        Case{" --mis-paths 0", "--mis-paths: '0' is not an integer in [1, 1024]"},
                         Case{" --width 16384 --height 16384",
                              "the image is 16384 x 16384 = 268,435,456 pixels, more than "
                              "speclink renders (67,108,864, 8192 x 8192)"}}) {

@@ -143,11 +143,12 @@ int main_impl(int argc, char** argv) {
       CausticMethod method;
       bool stratified;
       bool unbiased = false;  // ConnectEstimator::kUnbiased with 4 trials per search
+      int mis_paths = RenderOptions{}.mis_paths;
     };
     for (const Series series :
-         {Series{CausticMethod::kMis, true}, Series{CausticMethod::kMis, true, true},
-          Series{CausticMethod::kConnect, true}, Series{CausticMethod::kConnect, false},
-          Series{CausticMethod::kPathTrace, true}}) {
+         {Series{CausticMethod::kMis, true}, Series{CausticMethod::kMis, true, false, 1},
+          Series{CausticMethod::kMis, true, true}, Series{CausticMethod::kConnect, true},
+          Series{CausticMethod::kConnect, false}, Series{CausticMethod::kPathTrace, true}}) {
       const CausticMethod m = series.method;
       const int max_spp = m != CausticMethod::kPathTrace ? (quick ? 8 : 32) : (quick ? 64 : 1024);
       for (int spp = 1; spp <= max_spp; spp *= 2) {
@@ -155,6 +156,7 @@ int main_impl(int argc, char** argv) {
         o.caustics = m;
         o.samples = spp;
         o.stratified = series.stratified;
+        o.mis_paths = series.mis_paths;
         if (series.unbiased) {
           o.estimator = ConnectEstimator::kUnbiased;
           o.connect_seeds = 4;
@@ -164,6 +166,7 @@ int main_impl(int argc, char** argv) {
         const Image im = render(w, cam, o, &st);
         Row row{light,
                 std::string(to_string(m)) + (series.unbiased ? "-unbiased" : "") +
+                    (series.mis_paths == 1 && m == CausticMethod::kMis ? "-1path" : "") +
                     (series.stratified ? "" : "-random"),
                 spp, st.seconds};
         score(im, ref, mask, row);

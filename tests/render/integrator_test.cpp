@@ -408,8 +408,9 @@ TEST(Integrator, ConnectionsAndPathTracingAgreeOnAGlassBallCaustic) {
 // tracing's 1.43), with glass refracting only and with Fresnel reflection sampled (whose
 // path-traced chains are chosen with probability F or 1 - F per glass event).
 //   - The mean is path tracing's: the two weights of every chain sum to one.
-//   - No sample exceeds pi L (chains + 1): a chain found by connection weighs at most what path
-//     tracing would give it (pi L T / q), wherever |det J| goes to zero.
+//   - No sample exceeds pi L (chains / n + 1) with n = mis_paths path-traced directions: a chain
+//     found by connection weighs at most what n path-traced ones would give it (pi L T / (q n)),
+//     wherever |det J| goes to zero, and each of those at most pi L T / (q n).
 TEST(Integrator, MisCausticKeepsTheMeanAndBoundsEverySample) {
   const World w = glass_ball_under_sphere_light(glm::dvec3(1.0));
   const double radiance = 100.0;
@@ -422,6 +423,7 @@ TEST(Integrator, MisCausticKeepsTheMeanAndBoundsEverySample) {
     o.fresnel_seeds = 4;
     o.reuse_solutions = false;
     o.caustics = CausticMethod::kMis;
+    o.mis_paths = fresnel ? 1 : 3;
     const Integrator integ(w, o);
     int lit = 0;
     std::uint64_t traced = 0;
@@ -448,7 +450,7 @@ TEST(Integrator, MisCausticKeepsTheMeanAndBoundsEverySample) {
           << p.sigma;
       // At most 3 chains of up to 2 events (two refractions, twice near the rim, and with
       // Fresnel reflection the one off the outside) plus the path-traced one.
-      EXPECT_LE(largest, kPi * radiance * 4.0 * (1.0 + 1e-9));
+      EXPECT_LE(largest, kPi * radiance * (3.0 / o.mis_paths + 1.0) * (1.0 + 1e-9));
       traced += stats.caustic_traced;
     }
     EXPECT_GE(lit, 3);  // the comparison is not between zeros

@@ -128,6 +128,8 @@ Integrator::Integrator(const World& world, const RenderOptions& options)
     throw std::invalid_argument("render: depths must be >= 0");
   if (options.max_events < 1) throw std::invalid_argument("render: max_events must be >= 1");
   if (options.max_trials < 1) throw std::invalid_argument("render: max_trials must be >= 1");
+  if (options.mis_paths < 1 || options.mis_paths > 1024)
+    throw std::invalid_argument("render: mis_paths must be in 1..1024");
   if (options.connect_seeds < 0 || options.warm_random_seeds < 0 || options.fresnel_seeds < 0)
     throw std::invalid_argument(
         "render: connect_seeds, warm_random_seeds and fresnel_seeds must be >= 0");
@@ -465,7 +467,25 @@ glm::dvec3 Integrator::caustic_irradiance_mis(const glm::dvec3& x, const glm::dv
                                               Warm& warm, RenderStats& stats,
                                               const PixelSample* ps) const {
   glm::dvec3 e = connect_impl(x, n, rng, warm, stats, ps, true);
-  if (area_lights_) e += path_traced_impl(x, n, rng, ps, true, &stats);
+  if (!area_lights_) return e;
+  // Where the guide skips every search of the area lights, no caustic of theirs was seen: the
+  // paths are skipped too (what kConnect alone loses there, MIS loses alike).
+  if (guided_) {
+    bool any = false;
+    const std::vector<Light>& lights = world_->lights();
+    for (std::size_t li = 0; li < lights.size() && !any; ++li)
+      if (lights[li].kind != Light::Kind::kPoint)
+        for (const ChainKind& kind : kinds_[li]) any = any || kind_allows(kind, x);
+    if (!any) return e;
+  }
+  // mis_paths directions, each weighted 1 / mis_paths; with a pixel sample they are points of
+  // one pattern of (samples x mis_paths) points.
+  const std::uint32_t paths = std::uint32_t(options_.mis_paths);
+  for (std::uint32_t i = 0; i < paths; ++i) {
+    const PixelSample sub{ps ? ps->index * paths + i : 0, ps ? ps->count * paths : 1,
+                          ps ? ps->pixel_seed : 0};
+    e += path_traced_impl(x, n, rng, ps ? &sub : nullptr, true, &stats);
+  }
   return e;
 }
 
@@ -584,7 +604,7 @@ glm::dvec3 Integrator::connect_impl(const glm::dvec3& x, const glm::dvec3& n, Rn
           // f / p_conn = T L cos0 cos_l / (pdf_A det); with MIS f / (p_conn + p_pt), finite
           // where det goes to zero.
           const double p_conn = det / (area * cos_l);
-          weight /= mis ? p_conn + q * cos0 / kPi : p_conn;
+          weight /= mis ? p_conn + options_.mis_paths * q * cos0 / kPi : p_conn;
         }
         const glm::dvec3 add = t * l.emission * weight;
         if (!finite(add)) continue;
@@ -663,7 +683,7 @@ glm::dvec3 Integrator::path_traced_impl(const glm::dvec3& x, const glm::dvec3& n
         SolveWorkspace ws;
         const double p_conn = connection_pdf(lh->light, x, v0, s, nl, events, mask, ws);
         const double p_pt = q * glm::dot(v0, n) / kPi;
-        e *= p_pt / (p_pt + p_conn);
+        e *= p_pt / (options_.mis_paths * p_pt + p_conn);
       }
       if (stats && e != glm::dvec3(0.0)) ++stats->caustic_traced;
       return e;

@@ -11,10 +11,11 @@
 //     - kPathTrace: one cosine-sampled direction followed through the specular chain until it
 //       hits a light (point lights can never be hit: their caustics are black);
 //     - kMis (the default): both, for area lights weighted by the balance heuristic over the
-//       directions at x. A chain's densities there are p_conn = pdf_A(s) |det J_perp| / cos_l
-//       for a connection to the light point s and p_pt = q cos(theta_0) / pi for path tracing
-//       (q: the probability of its Fresnel choices at glass), and each technique's sample
-//       counts f / (p_conn + p_pt). Where |det J| goes to zero (the caustic's folds, whose
+//       directions at x, with mis_paths path-traced directions per connection search. A
+//       chain's densities there are p_conn = pdf_A(s) |det J_perp| / cos_l for a connection to
+//       the light point s and p_pt = q cos(theta_0) / pi for path tracing (q: the probability
+//       of its Fresnel choices at glass), and each technique's sample counts
+//       f / (p_conn + mis_paths p_pt). Where |det J| goes to zero (the caustic's folds, whose
 //       connection estimates are heavy-tailed) path tracing takes over; where the light is small
 //       connections do. A chain the connections cannot find at x (the guide skips it there, or
 //       its kind is not searched) has p_conn = 0. Point lights: kConnect's estimate;
@@ -80,6 +81,9 @@ struct RenderOptions {
   // glass scene; warm searches run min(fresnel_seeds, warm_random_seeds).
   int fresnel_seeds = 2;
   ConnectEstimator estimator = ConnectEstimator::kBiased;
+  // kMis: path-traced directions per diffuse vertex, for the area lights' chains (a path costs
+  // a few ray casts, a connection search a few hundred).
+  int mis_paths = 16;
   int max_trials = 256;          // kUnbiased: cap of the Bernoulli trials per solution
   bool glass_reflection = true;  // Fresnel reflection at dielectrics (sampled and connected)
   // kConnect: before rendering, trace this many photons per light through the casters and
