@@ -458,6 +458,48 @@ TEST(Integrator, MisCausticKeepsTheMeanAndBoundsEverySample) {
   }
 }
 
+// The same under a large light close above the ball (radius 1, centre 3.3 above it), where path
+// tracing carries much of the estimate: the weights must sum to one there to within the run's
+// 2 %. Mutations it catches: no mis_paths factor on the connection side (+30 %), p_conn twice
+// on the path side (-14 %), q left out on the path side (+3.9 %).
+TEST(Integrator, MisCausticKeepsTheMeanUnderALargeLight) {
+  World w;
+  const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"});
+  const auto glass = w.add_material({Material::Kind::kDielectric, glm::dvec3(1.0), 1.5, "glass"});
+  w.add(AnalyticShape::quad({-4, -4, 0}, {8, 0, 0}, {0, 8, 0}), floor, "floor");
+  w.add(AnalyticShape::sphere({0, 0, 1.2}, 1.0), glass, "ball");
+  Light l;
+  l.kind = Light::Kind::kSphere;
+  l.position = {0.3, 0.2, 4.5};
+  l.radius = 1.0;
+  l.emission = glm::dvec3(10.0);
+  w.add_light(l);
+  w.commit();
+  const glm::dvec3 n(0, 0, 1);
+  RenderOptions o;
+  o.connect_seeds = 16;
+  o.fresnel_seeds = 4;
+  o.reuse_solutions = false;
+  o.caustics = CausticMethod::kMis;
+  o.mis_paths = 4;
+  const Integrator integ(w, o);
+  for (const glm::dvec3 x : {glm::dvec3(-0.1, -0.05, 0), glm::dvec3(0.3, -0.05, 0)}) {
+    SCOPED_TRACE(x.x + x.y);
+    Rng rng_m(21), rng_p(23);
+    RenderStats stats;
+    Integrator::Warm warm;
+    const Mean m =
+        estimate(8000, [&] { return integ.caustic_irradiance_mis(x, n, rng_m, warm, stats).y; });
+    const Mean p =
+        estimate(400000, [&] { return integ.caustic_irradiance_path_traced(x, n, rng_p).y; });
+    const double sigma = std::hypot(m.sigma, p.sigma);
+    EXPECT_LT(sigma, 0.015 * p.mean);  // the comparison has teeth
+    EXPECT_GT(stats.caustic_traced, 5000u);
+    EXPECT_NEAR(m.mean, p.mean, 4.0 * sigma)
+        << "mis " << m.mean << " +- " << m.sigma << ", path traced " << p.mean << " +- " << p.sigma;
+  }
+}
+
 // With glass_reflection on (the default) connections also follow the light a glass ball
 // reflects onto the floor around it (a Fresnel reflection, weight F). Under a point light, at
 // floor points beside the ball where only reflected light arrives, that is exactly F(cos_i) times

@@ -417,6 +417,23 @@ glm::dvec3 Integrator::chain_throughput(const Connection& c, const glm::dvec3& x
   return t;
 }
 
+bool Integrator::chain_meets_light(const Connection& c, const glm::dvec3& x0,
+                                   const glm::dvec3& s) const {
+  glm::dvec3 from = x0;
+  for (std::size_t i = 0; i <= c.vertices.size(); ++i) {
+    const glm::dvec3 to = i < c.vertices.size() ? c.vertices[i].p : s;
+    const glm::dvec3 d = to - from;
+    const double len = glm::length(d);
+    if (len > 0.0) {
+      const Ray ray{from, d / len, tracer_.tnear(from), kInf};
+      // Up to just before the segment's end: s itself is on the target light.
+      if (hit_light(ray, len * (1.0 - 1e-9))) return true;
+    }
+    from = to;
+  }
+  return false;
+}
+
 double Integrator::light_point_pdf(const Light& l, const glm::dvec3& x, const glm::dvec3& nl) {
   if (l.kind == Light::Kind::kSphere) {
     const double r2 = l.radius * l.radius;
@@ -460,7 +477,7 @@ glm::dvec3 Integrator::caustic_irradiance_connect(const glm::dvec3& x, const glm
 
 glm::dvec3 Integrator::caustic_irradiance_path_traced(const glm::dvec3& x, const glm::dvec3& n,
                                                       Rng& rng, const PixelSample* ps) const {
-  return path_traced_impl(x, n, rng, ps, false, nullptr);
+  return path_traced_impl(x, n, rng, ps, false, nullptr, nullptr);
 }
 
 glm::dvec3 Integrator::caustic_irradiance_mis(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
@@ -472,19 +489,22 @@ glm::dvec3 Integrator::caustic_irradiance_mis(const glm::dvec3& x, const glm::dv
   // paths are skipped too (what kConnect alone loses there, MIS loses alike).
   if (guided_) {
     bool any = false;
+    const std::uint64_t key = cell_key(x);
     const std::vector<Light>& lights = world_->lights();
     for (std::size_t li = 0; li < lights.size() && !any; ++li)
       if (lights[li].kind != Light::Kind::kPoint)
-        for (const ChainKind& kind : kinds_[li]) any = any || kind_allows(kind, x);
+        for (const ChainKind& kind : kinds_[li])
+          any = any || std::binary_search(kind.cells.begin(), kind.cells.end(), key);
     if (!any) return e;
   }
+  SolveWorkspace ws;
   // mis_paths directions, each weighted 1 / mis_paths; with a pixel sample they are points of
   // one pattern of (samples x mis_paths) points.
   const std::uint32_t paths = std::uint32_t(options_.mis_paths);
   for (std::uint32_t i = 0; i < paths; ++i) {
     const PixelSample sub{ps ? ps->index * paths + i : 0, ps ? ps->count * paths : 1,
                           ps ? ps->pixel_seed : 0};
-    e += path_traced_impl(x, n, rng, ps ? &sub : nullptr, true, &stats);
+    e += path_traced_impl(x, n, rng, ps ? &sub : nullptr, true, &stats, &ws);
   }
   return e;
 }
@@ -593,6 +613,7 @@ glm::dvec3 Integrator::connect_impl(const glm::dvec3& x, const glm::dvec3& n, Rn
         const double cos0 = glm::dot(c->direction, n);
         const double det = std::abs(c->jacobian_det);
         if (!(cos0 > 0.0) || !(det > 0.0) || !std::isfinite(det)) continue;
+        if (area_lights_ && chain_meets_light(*c, x, target)) continue;
         double q = 1.0;
         const glm::dvec3 t = chain_throughput(*c, x, &q);
         double weight = f.weight * cos0;  // point light: intensity = emission, E = T I cos0 / det
@@ -659,7 +680,8 @@ bool Integrator::scatter_specular(const HitRecord& hit, const Material& m, Ray& 
 }
 
 glm::dvec3 Integrator::path_traced_impl(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
-                                        const PixelSample* ps, bool mis, RenderStats* stats) const {
+                                        const PixelSample* ps, bool mis, RenderStats* stats,
+                                        SolveWorkspace* ws) const {
   if (casters_.empty()) return glm::dvec3(0.0);
   const glm::dvec2 u = ps ? ps->point(kPathDimension) : uniform2(rng);
   const glm::dvec3 v0 = cosine_direction(n, u);
@@ -680,9 +702,9 @@ glm::dvec3 Integrator::path_traced_impl(const glm::dvec3& x, const glm::dvec3& n
         const glm::dvec3 nl = l.kind == Light::Kind::kSphere
                                   ? glm::normalize(s - l.position)
                                   : glm::normalize(glm::cross(l.e1, l.e2));
-        SolveWorkspace ws;
-        const double p_conn = connection_pdf(lh->light, x, v0, s, nl, events, mask, ws);
         const double p_pt = q * glm::dot(v0, n) / kPi;
+        if (!(p_pt > 0.0)) return glm::dvec3(0.0);  // grazing: a set of measure zero
+        const double p_conn = connection_pdf(lh->light, x, v0, s, nl, events, mask, *ws);
         e *= p_pt / (options_.mis_paths * p_pt + p_conn);
       }
       if (stats && e != glm::dvec3(0.0)) ++stats->caustic_traced;
@@ -731,7 +753,7 @@ glm::dvec3 Integrator::radiance(const Ray& camera, Rng& rng, Warm& warm, RenderS
     else if (options_.caustics == CausticMethod::kMis)
       e += caustic_irradiance_mis(hit->p, n, rng, warm, stats, here);
     else if (options_.caustics == CausticMethod::kPathTrace)
-      e += path_traced_impl(hit->p, n, rng, here, false, &stats);
+      e += path_traced_impl(hit->p, n, rng, here, false, &stats, nullptr);
     l += weight * m.albedo * e / kPi;
     if (++diffuse > options_.diffuse_bounces) break;
     // Cosine sampling: the weight albedo / pi * cos / pdf is the albedo.

@@ -11,14 +11,20 @@
 //     - kPathTrace: one cosine-sampled direction followed through the specular chain until it
 //       hits a light (point lights can never be hit: their caustics are black);
 //     - kMis (the default): both, for area lights weighted by the balance heuristic over the
-//       directions at x, with mis_paths path-traced directions per connection search. A
+//       directions at x, with mis_paths path-traced directions per diffuse vertex. A
 //       chain's densities there are p_conn = pdf_A(s) |det J_perp| / cos_l for a connection to
 //       the light point s and p_pt = q cos(theta_0) / pi for path tracing (q: the probability
 //       of its Fresnel choices at glass), and each technique's sample counts
 //       f / (p_conn + mis_paths p_pt). Where |det J| goes to zero (the caustic's folds, whose
 //       connection estimates are heavy-tailed) path tracing takes over; where the light is small
 //       connections do. A chain the connections cannot find at x (the guide skips it there, or
-//       its kind is not searched) has p_conn = 0. Point lights: kConnect's estimate;
+//       its kind is not searched) has p_conn = 0; where the guide skips every search of the
+//       area lights, the paths are skipped too. Point lights: kConnect's estimate. Both
+//       techniques end a chain at the first light it meets (a connection through another
+//       light, or through its own before s, counts nothing). Path tracing also ends a chain
+//       whose scattered direction leaves on the wrong side of the geometric normal (grazing
+//       events, splat clouds' shading normals), which the connections' tracer does not check:
+//       such chains count only by connection;
 //     - kNone.
 //   - optionally diffuse interreflection (diffuse_bounces).
 // Each light path is counted by exactly one technique: emission hit by a camera path counts
@@ -86,7 +92,7 @@ struct RenderOptions {
   int mis_paths = 16;
   int max_trials = 256;          // kUnbiased: cap of the Bernoulli trials per solution
   bool glass_reflection = true;  // Fresnel reflection at dielectrics (sampled and connected)
-  // kConnect: before rendering, trace this many photons per light through the casters and
+  // kConnect and kMis: before rendering, trace this many photons per light through the casters and
   // search for connections only at diffuse points within one cell of where one landed (cells
   // of the scene diagonal / guide_resolution). Most diffuse points receive no caustic, and a
   // search that finds nothing costs every seed its whole budget. 0: search everywhere.
@@ -210,8 +216,12 @@ class Integrator {
                               double* choice = nullptr) const;
   glm::dvec3 connect_impl(const glm::dvec3& x, const glm::dvec3& n, Rng& rng, Warm& warm,
                           RenderStats& stats, const PixelSample* ps, bool mis) const;
+  // ws: for kMis's re-traces (nullptr unless mis).
   glm::dvec3 path_traced_impl(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
-                              const PixelSample* ps, bool mis, RenderStats* stats) const;
+                              const PixelSample* ps, bool mis, RenderStats* stats,
+                              SolveWorkspace* ws) const;
+  // Whether a light lies on a connection's chain from x0 before its end s (on the target light).
+  bool chain_meets_light(const Connection& c, const glm::dvec3& x0, const glm::dvec3& s) const;
   // The density over the light's area with which the connections pick the point s (normal nl)
   // of area light l, seen from x.
   static double light_point_pdf(const Light& l, const glm::dvec3& x, const glm::dvec3& nl);
