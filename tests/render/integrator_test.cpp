@@ -86,6 +86,40 @@ TEST(Integrator, PointLightAndItsMirrorImageMatchTheClosedForms) {
   EXPECT_EQ(below, glm::dvec3(0.0));
 }
 
+// A chain that passes through a light ends there, for connections as for path tracing (which
+// stops at the first light it meets): a dark sphere light on the mirrored segment of one floor
+// point's chain takes that point's mirror image away, and leaves another point's.
+TEST(Integrator, AConnectedChainThroughALightCountsNothing) {
+  const glm::dvec3 light(1, 0, 1), x_blocked(0.5, 0.3, 0), x_free(-1, -2, 0);
+  World w = mirror_wall_world(point_light(light, 10.0));
+  // The reflection point of x_blocked's chain: where the line to the image (3, 0, 1) meets the
+  // mirror x = 2; the blocker sits halfway between it and the light.
+  const glm::dvec3 image(3, 0, 1);
+  const glm::dvec3 m =
+      x_blocked + (image - x_blocked) * ((2.0 - x_blocked.x) / (3.0 - x_blocked.x));
+  Light dark;
+  dark.kind = Light::Kind::kSphere;
+  dark.position = 0.5 * (m + light);
+  dark.radius = 0.05;
+  dark.emission = glm::dvec3(0.0);
+  w.add_light(dark);
+  w.commit();
+  RenderOptions o;
+  o.max_events = 1;
+  o.solve.tolerance = 1e-12;
+  o.guide_photons = 0;
+  const Integrator integ(w, o);
+  Rng rng(1);
+  RenderStats stats;
+  Integrator::Warm warm;
+  const glm::dvec3 n(0, 0, 1);
+  EXPECT_EQ(integ.caustic_irradiance_connect(x_blocked, n, rng, warm, stats), glm::dvec3(0.0));
+  const glm::dvec3 di = image - x_free;
+  const double mirrored = 10.0 * di.z / std::pow(glm::length(di), 3.0);
+  EXPECT_NEAR(integ.caustic_irradiance_connect(x_free, n, rng, warm, stats).x, 0.9 * mirrored,
+              1e-6 * mirrored);
+}
+
 // A diffuse floor (z = 0, 10 x 10, albedo 0.5) and a grey mirror material (0.9), returned.
 std::uint32_t add_floor_and_mirror_material(World& w) {
   const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.5), 1.0, "floor"});
