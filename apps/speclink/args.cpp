@@ -166,16 +166,6 @@ void write_text_atomically(const std::filesystem::path& p, const std::string& te
   });
 }
 
-std::string grouped(std::uint64_t n) {
-  const std::string digits = std::to_string(n);
-  std::string out;
-  for (std::size_t i = 0; i < digits.size(); ++i) {
-    if (i > 0 && (digits.size() - i) % 3 == 0) out += ',';
-    out += digits[i];
-  }
-  return out;
-}
-
 std::vector<std::string> Args::positionals(std::string_view command) const {
   for (const std::string& s : items_)
     if (s.size() > 1 && s[0] == '-' && s != "-")

@@ -62,9 +62,6 @@ void write_atomically(const std::filesystem::path& p,
                       const std::function<void(const std::filesystem::path&)>& write);
 void write_text_atomically(const std::filesystem::path& p, const std::string& text);
 
-// 40256 -> "40,256".
-std::string grouped(std::uint64_t n);
-
 int run_info(Args& args);
 int run_accuracy(Args& args);
 int run_normals(Args& args);

@@ -235,9 +235,11 @@ TEST(Integrator, AChainThatReachesOnlyPartOfAnAreaLightCounts) {
       << "connect " << c.mean << " +- " << c.sigma << ", reference " << reference;
 }
 
-// A glass ball (ior 1.5, radius 1, centre 1.2 above a diffuse floor, `tint`) under a small
-// spherical light (radius 0.15, radiance 100) at (0.3, 0.2, 5).
-World glass_ball_under_sphere_light(const glm::dvec3& tint) {
+// A glass ball (ior 1.5, radius 1, centre 1.2 above a diffuse floor, `tint`) under a spherical
+// light, by default small (radius 0.15, radiance 100) at (0.3, 0.2, 5).
+World glass_ball_under_sphere_light(const glm::dvec3& tint,
+                                    const glm::dvec3& centre = {0.3, 0.2, 5.0},
+                                    double radius = 0.15, double radiance = 100.0) {
   World w;
   const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"});
   const auto glass = w.add_material({Material::Kind::kDielectric, tint, 1.5, "glass"});
@@ -245,9 +247,9 @@ World glass_ball_under_sphere_light(const glm::dvec3& tint) {
   w.add(AnalyticShape::sphere({0, 0, 1.2}, 1.0), glass, "ball");
   Light l;
   l.kind = Light::Kind::kSphere;
-  l.position = {0.3, 0.2, 5.0};
-  l.radius = 0.15;
-  l.emission = glm::dvec3(100.0);
+  l.position = centre;
+  l.radius = radius;
+  l.emission = glm::dvec3(radiance);
   w.add_light(l);
   w.commit();
   return w;
@@ -497,18 +499,7 @@ TEST(Integrator, MisCausticKeepsTheMeanAndBoundsEverySample) {
 // 2 %. Mutations it catches: no mis_paths factor on the connection side (+30 %), p_conn twice
 // on the path side (-14 %), q left out on the path side (+3.9 %).
 TEST(Integrator, MisCausticKeepsTheMeanUnderALargeLight) {
-  World w;
-  const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"});
-  const auto glass = w.add_material({Material::Kind::kDielectric, glm::dvec3(1.0), 1.5, "glass"});
-  w.add(AnalyticShape::quad({-4, -4, 0}, {8, 0, 0}, {0, 8, 0}), floor, "floor");
-  w.add(AnalyticShape::sphere({0, 0, 1.2}, 1.0), glass, "ball");
-  Light l;
-  l.kind = Light::Kind::kSphere;
-  l.position = {0.3, 0.2, 4.5};
-  l.radius = 1.0;
-  l.emission = glm::dvec3(10.0);
-  w.add_light(l);
-  w.commit();
+  const World w = glass_ball_under_sphere_light(glm::dvec3(1.0), {0.3, 0.2, 4.5}, 1.0, 10.0);
   const glm::dvec3 n(0, 0, 1);
   RenderOptions o;
   o.connect_seeds = 16;

@@ -20,4 +20,14 @@ FileError::FileError(std::string file, std::string where, std::string message)
 std::string at_line(std::uint64_t line) { return "line " + std::to_string(line); }
 std::string at_byte(std::uint64_t offset) { return "byte " + std::to_string(offset); }
 
+std::string grouped(std::uint64_t n) {
+  const std::string digits = std::to_string(n);
+  std::string out;
+  for (std::size_t i = 0; i < digits.size(); ++i) {
+    if (i > 0 && (digits.size() - i) % 3 == 0) out += ',';
+    out += digits[i];
+  }
+  return out;
+}
+
 }  // namespace speclink

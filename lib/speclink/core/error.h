@@ -32,4 +32,7 @@ class FileError : public Error {
 std::string at_line(std::uint64_t line);
 std::string at_byte(std::uint64_t offset);
 
+// For counts in messages: 40256 -> "40,256".
+std::string grouped(std::uint64_t n);
+
 }  // namespace speclink

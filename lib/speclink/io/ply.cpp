@@ -39,17 +39,6 @@ std::string_view ply_encoding_name(PlyEncoding encoding) {
 
 namespace {
 
-// 2147483648 -> "2,147,483,648".
-std::string grouped_count(std::uint64_t n) {
-  const std::string digits = std::to_string(n);
-  std::string out;
-  for (std::size_t i = 0; i < digits.size(); ++i) {
-    if (i > 0 && (digits.size() - i) % 3 == 0) out += ',';
-    out += digits[i];
-  }
-  return out;
-}
-
 // ---------------------------------------------------------------------------------------
 // Header
 
@@ -951,7 +940,7 @@ void check_header(const PlyHeader& header, const ReadOptions& options, const std
   if (vertex->count > options.max_points) {
     throw FileError(file, at_line(vertex->line),
                     "element vertex announces " + std::to_string(vertex->count) +
-                        " points, more than the " + grouped_count(options.max_points) +
+                        " points, more than the " + grouped(options.max_points) +
                         " points speclink reads");
   }
 }
