@@ -20,7 +20,8 @@ constexpr std::string_view kUsage =
     "usage: speclink render --scene S.json [--out IMAGE.exr] [--samples N]\n"
     "                       [--caustics mis|connect|path-trace|none] [--mis-paths P]\n"
     "                       [--bounces K] [--seeds M]\n"
-    "                       [--warm-seeds W] [--fresnel-seeds F] [--estimator biased|unbiased]\n"
+    "                       [--warm-seeds W] [--focus-seeds S] [--fresnel-seeds F]\n"
+    "                       [--estimator biased|unbiased]\n"
     "                       [--max-trials T] [--depth D] [--diffuse-bounces B]\n"
     "                       [--no-glass-reflection] [--sampler stratified|random] [--coarse F]\n"
     "                       [--width W] [--height H] [--exposure E] [--seed S] [--threads T]\n"
@@ -41,6 +42,9 @@ constexpr std::string_view kUsage =
     "  --bounces   specular events in a caustic chain (default 2: in and out of glass)\n"
     "  --seeds     random seeds per connection search (default 8); a search seeded with\n"
     "              the previous pixel's solutions runs --warm-seeds random ones (default 4)\n"
+    "  --focus-seeds  more random seeds for a search that found a chain focusing light by\n"
+    "              more than 10x (near a fold or focus, where a twin solution's basin is small;\n"
+    "              default 32, 0: off; biased estimator)\n"
     "  --fresnel-seeds  random seeds per search of a chain that reflects off glass (default\n"
     "              2: those carry the Fresnel factor, a few %)\n"
     "  --estimator biased (default: each distinct solution of the seeds once) or unbiased\n"
@@ -87,6 +91,7 @@ int run_render(Args& args) {
   const std::string seeds = args.option("--seeds", "8");
   const std::string warm_seeds = args.option("--warm-seeds", "4");
   const std::string fresnel_seeds = args.option("--fresnel-seeds", "2");
+  const std::string focus_seeds = args.option("--focus-seeds", "32");
   const std::string estimator = args.option("--estimator", "biased");
   const std::string max_trials = args.option("--max-trials", "256");
   const std::string depth = args.option("--depth", "8");
@@ -120,6 +125,7 @@ int run_render(Args& args) {
   options.connect_seeds = int(parse_int("--seeds", seeds, 1, 100'000));
   options.warm_random_seeds = int(parse_int("--warm-seeds", warm_seeds, 0, 100'000));
   options.fresnel_seeds = int(parse_int("--fresnel-seeds", fresnel_seeds, 0, 100'000));
+  options.focus_seeds = int(parse_int("--focus-seeds", focus_seeds, 0, 100'000));
   if (estimator == "biased") {
     options.estimator = ConnectEstimator::kBiased;
   } else if (estimator == "unbiased") {
@@ -204,6 +210,9 @@ int run_render(Args& args) {
         "%d plus the previous pixel's solutions where it had some)\n",
         caster_names.c_str(), options.max_events, options.max_events == 1 ? "" : "s",
         options.connect_seeds, std::min(options.connect_seeds, options.warm_random_seeds));
+    if (options.focus_seeds > 0)
+      std::printf("  where a chain focuses light by more than 10x: %d seeds more (--focus-seeds)\n",
+                  options.focus_seeds);
     if (options.glass_reflection && any_dielectric(world, casters))
       std::printf("  chains that reflect off glass: %d seeds per search (--fresnel-seeds)\n",
                   options.fresnel_seeds);
@@ -250,6 +259,9 @@ int run_render(Args& args) {
         fresnel_kinds ? " (split at glass)" : "", grouped(stats.guide_cells).c_str(),
         grouped(stats.chain_kinds).c_str(), stats.chain_kinds == 1 ? "" : "s",
         fresnel_kinds ? " x reflections off glass" : "", grouped(stats.caustic_skipped).c_str());
+  if (stats.caustic_focus > 0)
+    std::printf("  %s searches ran again with --focus-seeds at a focusing chain\n",
+                grouped(stats.caustic_focus).c_str());
   if (stats.caustic_capped > 0)
     std::printf("  %s estimates of 1/p reached --max-trials %d (lower bounds: raise it)\n",
                 grouped(stats.caustic_capped).c_str(), options.max_trials);

@@ -88,6 +88,11 @@ TEST(CliRender, WritesExrAndPngAndConnectionsAddTheCaustic) {
   EXPECT_TRUE(contains(r.out, "render: 40 x 30, 2 stratified samples per pixel")) << r.out;
   EXPECT_TRUE(contains(r.out, "caustics: specular connections through ball")) << r.out;
   EXPECT_TRUE(contains(r.out, "caustic guide:")) << r.out;
+  // The ball focuses the light under it: some searches look again there.
+  EXPECT_TRUE(contains(r.out, "where a chain focuses light by more than 10x: 32 seeds more"))
+      << r.out;
+  EXPECT_TRUE(contains(r.out, "searches ran again with --focus-seeds at a focusing chain"))
+      << r.out;
   EXPECT_TRUE(contains(r.out, "wrote " + (dir / "c.exr").string())) << r.out;
   const Image c = read_exr(dir / "c.exr");
   ASSERT_EQ(c.width, 40);

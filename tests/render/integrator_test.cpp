@@ -525,6 +525,57 @@ TEST(Integrator, MisCausticKeepsTheMeanUnderALargeLight) {
   }
 }
 
+// Near the axial focus of a glass ball under a point light a floor point has three solutions,
+// one of them with a small basin (about 11 % of random seeds), and each of them focuses the
+// light (|det J_perp| < 0.7 against a squared path length of about 25): the biased estimate with
+// the default 8 seeds (4 beside the previous point's solutions) misses that one often. A search
+// that found a focusing chain runs again with focus_seeds more, and the mean is then the
+// exhaustive search's (512 seeds).
+TEST(Integrator, FocusingChainsGetMoreSeedsAndKeepTheirTwins) {
+  World w;
+  const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"});
+  const auto glass = w.add_material({Material::Kind::kDielectric, glm::dvec3(1.0), 1.5, "glass"});
+  w.add(AnalyticShape::quad({-5, -5, 0}, {10, 0, 0}, {0, 10, 0}), floor, "floor");
+  w.add(AnalyticShape::sphere({0, 0, 2.2}, 1.0), glass, "ball");
+  w.add_light(point_light({0.3, 0.2, 5.0}, 50.0));
+  w.commit();
+  // The axis meets the floor at light + (centre - light) 5 / 2.8.
+  const glm::dvec3 light(0.3, 0.2, 5.0);
+  const glm::dvec3 axis = light + (glm::dvec3(0, 0, 2.2) - light) * (5.0 / 2.8);
+  const glm::dvec3 n(0, 0, 1);
+  RenderOptions o;
+  o.glass_reflection = false;
+  RenderOptions exhaustive = o;
+  exhaustive.connect_seeds = 512;
+  exhaustive.reuse_solutions = false;
+  exhaustive.focus_seeds = 0;
+  RenderOptions plain = o;
+  plain.focus_seeds = 0;
+  const Integrator with_focus(w, o), without(w, plain), truth(w, exhaustive);
+  // A row of points across the focus, as a row of pixels meets them (each search seeded by the
+  // previous point's solutions), summed.
+  RenderStats stats, focus_stats;
+  Integrator::Warm warm_f, warm_p;
+  Rng rng_t(1), rng_f(2), rng_p(3);
+  double sum_true = 0.0, sum_focus = 0.0, sum_plain = 0.0;
+  for (int i = 0; i < 200; ++i) {
+    const glm::dvec3 x = axis + glm::dvec3(-0.2 + 0.002 * i, 0.01, -axis.z);
+    Integrator::Warm warm_t;
+    sum_true += truth.caustic_irradiance_connect(x, n, rng_t, warm_t, stats).y;
+    sum_focus += with_focus.caustic_irradiance_connect(x, n, rng_f, warm_f, focus_stats).y;
+    sum_plain += without.caustic_irradiance_connect(x, n, rng_p, warm_p, stats).y;
+  }
+  EXPECT_NEAR(sum_focus, sum_true, 0.005 * sum_true);
+  EXPECT_LT(sum_plain, 0.98 * sum_true);  // 3 % low: what the focus seeds are for
+  EXPECT_GT(focus_stats.caustic_focus, 0u);
+  // Far from the focus (one solution, |det J| 83 against a squared length of about 25) no
+  // search runs again.
+  const std::uint64_t before = focus_stats.caustic_focus;
+  with_focus.caustic_irradiance_connect(axis + glm::dvec3(1.0, 0.0, -axis.z), n, rng_f, warm_f,
+                                        focus_stats);
+  EXPECT_EQ(focus_stats.caustic_focus, before);
+}
+
 // With glass_reflection on (the default) connections also follow the light a glass ball
 // reflects onto the floor around it (a Fresnel reflection, weight F). Under a point light, at
 // floor points beside the ball where only reflected light arrives, that is exactly F(cos_i) times

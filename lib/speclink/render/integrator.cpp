@@ -21,6 +21,8 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // The connections' sphere-light points: this share on the disk facing x, the rest on the whole
 // sphere (chains that arrive from behind).
 constexpr double kDiskShare = 0.9;
+// A chain focuses when |det J_perp| is below its length squared (free space) by this factor.
+constexpr double kFocusGain = 10.0;
 constexpr double kPi = std::numbers::pi;
 
 // A direction about n with density cos(theta) / pi, from u uniform in [0, 1)^2: the unit disk
@@ -109,6 +111,7 @@ void RenderStats::add(const RenderStats& o) {
   caustic_skipped += o.caustic_skipped;
   caustic_capped += o.caustic_capped;
   caustic_traced += o.caustic_traced;
+  caustic_focus += o.caustic_focus;
 }
 
 double fresnel_dielectric(double cos_i, double eta) {
@@ -417,6 +420,21 @@ glm::dvec3 Integrator::chain_throughput(const Connection& c, const glm::dvec3& x
   return t;
 }
 
+bool Integrator::focuses(const SearchResult& r, const glm::dvec3& x0, const glm::dvec3& s) const {
+  for (const Solution& sol : r.solutions) {
+    const Connection& c = sol.connection;
+    double length = 0.0;
+    glm::dvec3 from = x0;
+    for (const PathVertex& v : c.vertices) {
+      length += glm::length(v.p - from);
+      from = v.p;
+    }
+    length += glm::length(s - from);
+    if (std::abs(c.jacobian_det) * kFocusGain < length * length) return true;
+  }
+  return false;
+}
+
 bool Integrator::chain_meets_light(const Connection& c, const glm::dvec3& x0,
                                    const glm::dvec3& s) const {
   glm::dvec3 from = x0;
@@ -586,8 +604,20 @@ glm::dvec3 Integrator::connect_impl(const glm::dvec3& x, const glm::dvec3& n, Rn
       if (options_.estimator == ConnectEstimator::kBiased) {
         so.seeds = warm_seeds.empty() ? seeds : std::min(seeds, options_.warm_random_seeds);
         so.rng_seed = rng.next_u64();
-        const SearchResult r = find_connections(tracer_, x, target, so, warm_seeds);
+        SearchResult r = find_connections(tracer_, x, target, so, warm_seeds);
         stats.caustic_solves += std::uint64_t(r.stats.seeds);
+        // A chain that focuses strongly (|det J| far below its length squared: near a fold or
+        // a focus) has twins with small basins nearby, which the seeds often miss: look again
+        // with focus_seeds more, seeded also by what was found.
+        if (options_.focus_seeds > 0 && focuses(r, x, target)) {
+          std::vector<glm::dvec3> again(warm_seeds.begin(), warm_seeds.end());
+          for (const Solution& sol : r.solutions) again.push_back(sol.connection.direction);
+          so.seeds = options_.focus_seeds;
+          so.rng_seed = rng.next_u64();
+          r = find_connections(tracer_, x, target, so, again);
+          stats.caustic_solves += std::uint64_t(r.stats.seeds);
+          ++stats.caustic_focus;
+        }
         if (options_.reuse_solutions) warm_seeds.clear();
         for (const Solution& sol : r.solutions) {
           if (options_.reuse_solutions) warm_seeds.push_back(sol.connection.direction);

@@ -86,6 +86,10 @@ struct RenderOptions {
   // carry the Fresnel factor F (a few % at normal incidence) and doubled the searches of a
   // glass scene; warm searches run min(fresnel_seeds, warm_random_seeds).
   int fresnel_seeds = 2;
+  // kBiased: where a chain found focuses light by more than 10x (|det J_perp| below a tenth of
+  // its length squared: near a fold or a focus, where solutions come in pairs and the basin of
+  // one is often small), the search runs again with this many more random seeds. 0: off.
+  int focus_seeds = 32;
   ConnectEstimator estimator = ConnectEstimator::kBiased;
   // kMis: path-traced directions per diffuse vertex, for the area lights' chains (a path costs
   // a few ray casts, a connection search a few hundred).
@@ -122,6 +126,7 @@ struct RenderStats {
   std::uint64_t caustic_skipped = 0;   // searches the guide skipped (no photon landed near)
   std::uint64_t caustic_capped = 0;    // kUnbiased: 1 / p estimates that hit max_trials
   std::uint64_t caustic_traced = 0;    // path-traced caustic chains that reached a light
+  std::uint64_t caustic_focus = 0;     // searches run again for a focusing chain (focus_seeds)
   std::uint64_t guide_landed = 0;      // render(): the guide's photons that landed
   std::uint64_t guide_cells = 0;       // render(): the cells they marked, after dilation
   std::uint64_t chain_kinds = 0;       // render(): kinds searched (events, Fresnel subsets)
@@ -222,6 +227,8 @@ class Integrator {
                               SolveWorkspace* ws) const;
   // Whether a light lies on a connection's chain from x0 before its end s (on the target light).
   bool chain_meets_light(const Connection& c, const glm::dvec3& x0, const glm::dvec3& s) const;
+  // Whether a solution of r (a search from x0 to s) focuses by more than kFocusGain.
+  bool focuses(const SearchResult& r, const glm::dvec3& x0, const glm::dvec3& s) const;
   // The density over the light's area with which the connections pick the point s (normal nl)
   // of area light l, seen from x.
   static double light_point_pdf(const Light& l, const glm::dvec3& x, const glm::dvec3& nl);
