@@ -420,6 +420,14 @@ glm::dvec3 Integrator::chain_throughput(const Connection& c, const glm::dvec3& x
   return t;
 }
 
+const Integrator::ChainKind* Integrator::searched_kind(std::size_t li, int events,
+                                                       std::uint32_t mask,
+                                                       const glm::dvec3& x) const {
+  for (const ChainKind& k : kinds_[li])
+    if (k.events == events && k.fresnel == mask) return kind_allows(k, x) ? &k : nullptr;
+  return nullptr;
+}
+
 bool Integrator::focuses(const SearchResult& r, const glm::dvec3& x0, const glm::dvec3& s) const {
   for (const Solution& sol : r.solutions) {
     const Connection& c = sol.connection;
@@ -466,10 +474,8 @@ double Integrator::light_point_pdf(const Light& l, const glm::dvec3& x, const gl
 double Integrator::connection_pdf(std::size_t li, const glm::dvec3& x, const glm::dvec3& v0,
                                   const glm::dvec3& s, const glm::dvec3& nl, int events,
                                   std::uint32_t mask, SolveWorkspace& ws) const {
-  const ChainKind* kind = nullptr;
-  for (const ChainKind& k : kinds_[li])
-    if (k.events == events && k.fresnel == mask) kind = &k;
-  if (!kind || !kind_allows(*kind, x)) return 0.0;
+  const ChainKind* kind = searched_kind(li, events, mask, x);
+  if (!kind) return 0.0;
   if ((mask ? options_.fresnel_seeds : options_.connect_seeds) == 0) return 0.0;
   // The chain from v0 ends at s: the solver's first trace converges, and gives its Jacobian.
   SolveOptions so = options_.solve;
@@ -734,6 +740,9 @@ glm::dvec3 Integrator::path_traced_impl(const glm::dvec3& x, const glm::dvec3& n
                                   : glm::normalize(glm::cross(l.e1, l.e2));
         const double p_pt = q * glm::dot(v0, n) / kPi;
         if (!(p_pt > 0.0)) return glm::dvec3(0.0);  // grazing: a set of measure zero
+        // A kind of chain the guide expects nowhere near x is what kConnect loses there: MIS
+        // loses it alike (counted with full weight it is a rare, bright speck).
+        if (guided_ && !searched_kind(lh->light, events, mask, x)) return glm::dvec3(0.0);
         const double p_conn = connection_pdf(lh->light, x, v0, s, nl, events, mask, *ws);
         e *= p_pt / (options_.mis_paths * p_pt + p_conn);
       }

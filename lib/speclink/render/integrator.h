@@ -17,9 +17,10 @@
 //       of its Fresnel choices at glass), and each technique's sample counts
 //       f / (p_conn + mis_paths p_pt). Where |det J| goes to zero (the caustic's folds, whose
 //       connection estimates are heavy-tailed) path tracing takes over; where the light is small
-//       connections do. A chain the connections cannot find at x (the guide skips it there, or
-//       its kind is not searched) has p_conn = 0; where the guide skips every search of the
-//       area lights, the paths are skipped too. Point lights: kConnect's estimate. Both
+//       connections do. A chain the connections cannot find at x (no seeds for its kind, or
+//       the solver cannot re-trace it) has p_conn = 0; a path-traced chain of a kind the guide
+//       does not search at x counts nothing, as in kConnect (where the guide skips every
+//       search of the area lights, no path is traced). Point lights: kConnect's estimate. Both
 //       techniques end a chain at the first light it meets (a connection through another
 //       light, or through its own before s, counts nothing). Path tracing also ends a chain
 //       whose scattered direction leaves on the wrong side of the geometric normal (grazing
@@ -214,6 +215,9 @@ class Integrator {
   void build_kinds();
   void build_guide();
   bool kind_allows(const ChainKind& kind, const glm::dvec3& x) const;
+  // The kind (events, Fresnel mask) of light li if it is searched at x, else nullptr.
+  const ChainKind* searched_kind(std::size_t li, int events, std::uint32_t mask,
+                                 const glm::dvec3& x) const;
   std::uint64_t cell_key(const glm::dvec3& x) const;
   // T of a connection: the product of the tints and Fresnel transmittances of its vertices.
   // choice (optional): the probability q that path tracing makes the same Fresnel choices.
