@@ -60,6 +60,10 @@ INSTANTIATE_TEST_SUITE_P(
         BadFile{"pcd_compressed_garbage.pcd", "*", "PCL"},
         BadFile{"pcd_binary_garbage_header.pcd", "line 3", "binary data in the header"},
         BadFile{"pcd_points_after_data.pcd", "line 14", "header keyword POINTS after DATA"},
+        // Found by pcd_fuzz: '#' lines, carriage returns and vertical tabs in a binary body,
+        // then a second header; PCL asked for 10^14 bytes.
+        BadFile{"pcd_second_header_in_binary_body.pcd", "byte 428",
+                "header keyword VERSION after DATA"},
         BadFile{"pcd_spaces_line_in_header.pcd", "line 3", "blank line of whitespace"},
         BadFile{"pcd_size_not_integer.pcd", "line 4", "SIZE '4.'"},
         BadFile{"pcd_points_twice.pcd", "line 10", "header keyword POINTS appears twice"},

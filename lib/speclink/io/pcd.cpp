@@ -214,8 +214,10 @@ PcdHeader parse_header(std::string_view bytes, const std::string& name,
 }
 
 // PCL's header reader does not stop at DATA: it goes on reading lines as header lines (keywords
-// matched by prefix, '#' comments and empty lines skipped) until one matches nothing, so a
-// keyword line right after DATA would silently redefine the cloud (or its size) for PCL.
+// matched by prefix, '#' comments and empty lines skipped), so a keyword line after DATA would
+// silently redefine the cloud (or its size) for PCL. Its lines are split and trimmed otherwise
+// than here (a fuzzed body of '#' lines, carriage returns and vertical tabs followed by a second
+// header made PCL ask for 10^14 bytes), so every line of the body is checked, not only the first.
 void check_nothing_after_data(std::string_view bytes, const PcdHeader& h, const std::string& name) {
   static constexpr std::string_view kKeywords[] = {"VERSION",   "FIELDS", "COLUMNS", "SIZE",
                                                    "TYPE",      "COUNT",  "WIDTH",   "HEIGHT",
@@ -227,7 +229,9 @@ void check_nothing_after_data(std::string_view bytes, const PcdHeader& h, const 
     const std::string_view line = next_line(bytes, pos);
     ++line_no;
     std::size_t i = 0;
-    while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r')) ++i;
+    while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r' ||
+                               line[i] == '\v' || line[i] == '\f'))
+      ++i;
     const std::string_view rest = line.substr(i);
     if (rest.empty() || rest[0] == '#') continue;
     for (std::string_view k : kKeywords)
@@ -235,7 +239,6 @@ void check_nothing_after_data(std::string_view bytes, const PcdHeader& h, const 
         throw FileError(name, h.data == "ascii" ? at_line(line_no) : at_byte(start),
                         "header keyword " + std::string(k) +
                             " after DATA, expected the body (PCL would read it as header)");
-    return;
   }
 }
 
