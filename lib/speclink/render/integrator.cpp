@@ -471,10 +471,9 @@ double Integrator::light_point_pdf(const Light& l, const glm::dvec3& x, const gl
   return 0.0;
 }
 
-double Integrator::connection_pdf(std::size_t li, const glm::dvec3& x, const glm::dvec3& v0,
-                                  const glm::dvec3& s, const glm::dvec3& nl, int events,
-                                  std::uint32_t mask, SolveWorkspace& ws) const {
-  const ChainKind* kind = searched_kind(li, events, mask, x);
+double Integrator::connection_pdf(std::size_t li, const ChainKind* kind, const glm::dvec3& x,
+                                  const glm::dvec3& v0, const glm::dvec3& s, const glm::dvec3& nl,
+                                  int events, std::uint32_t mask, SolveWorkspace& ws) const {
   if (!kind) return 0.0;
   if ((mask ? options_.fresnel_seeds : options_.connect_seeds) == 0) return 0.0;
   // The chain from v0 ends at s: the solver's first trace converges, and gives its Jacobian.
@@ -742,8 +741,9 @@ glm::dvec3 Integrator::path_traced_impl(const glm::dvec3& x, const glm::dvec3& n
         if (!(p_pt > 0.0)) return glm::dvec3(0.0);  // grazing: a set of measure zero
         // A kind of chain the guide expects nowhere near x is what kConnect loses there: MIS
         // loses it alike (counted with full weight it is a rare, bright speck).
-        if (guided_ && !searched_kind(lh->light, events, mask, x)) return glm::dvec3(0.0);
-        const double p_conn = connection_pdf(lh->light, x, v0, s, nl, events, mask, *ws);
+        const ChainKind* kind = searched_kind(lh->light, events, mask, x);
+        if (guided_ && !kind) return glm::dvec3(0.0);
+        const double p_conn = connection_pdf(lh->light, kind, x, v0, s, nl, events, mask, *ws);
         e *= p_pt / (options_.mis_paths * p_pt + p_conn);
       }
       if (stats && e != glm::dvec3(0.0)) ++stats->caustic_traced;

@@ -238,10 +238,11 @@ class Integrator {
   static double light_point_pdf(const Light& l, const glm::dvec3& x, const glm::dvec3& nl);
   // p_conn of kMis: the density over directions at x with which the connections produce the
   // specular chain from x in direction v0 to the point s (normal nl) of light li; 0 where they
-  // cannot (kind not searched, guide, no seeds, a vertex off the casters).
-  double connection_pdf(std::size_t li, const glm::dvec3& x, const glm::dvec3& v0,
-                        const glm::dvec3& s, const glm::dvec3& nl, int events, std::uint32_t mask,
-                        SolveWorkspace& ws) const;
+  // cannot (kind: searched_kind's, nullptr if not searched at x; no seeds; a vertex off the
+  // casters).
+  double connection_pdf(std::size_t li, const ChainKind* kind, const glm::dvec3& x,
+                        const glm::dvec3& v0, const glm::dvec3& s, const glm::dvec3& nl, int events,
+                        std::uint32_t mask, SolveWorkspace& ws) const;
 
   const World* world_;
   RenderOptions options_;
