@@ -525,6 +525,82 @@ TEST(Integrator, MisCausticKeepsTheMeanUnderALargeLight) {
   }
 }
 
+// kMis loses what the guide makes kConnect lose, kind by kind: a path-traced chain of a kind the
+// guide does not search at x counts nothing there, and one of a kind it searches counts by the
+// balance heuristic. A red glass ball and a green mirror wall under a large light, with a guide
+// of few photons: the wall's reflections (the only green light) reach the ball's caustic (the
+// only red light), but too few of its photons land there for the guide to search them. The
+// channels tell the kinds apart, and connect's skipped searches tell which kind was skipped.
+// Without the rule, mis would add path tracing's green (about 0.3) under the ball.
+TEST(Integrator, MisCountsPathTracedChainsOnlyOfTheKindsTheGuideSearches) {
+  World w;
+  const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"});
+  const auto glass = w.add_material({Material::Kind::kDielectric, {1, 0, 0}, 1.5, "glass"});
+  const auto mirror = w.add_material({Material::Kind::kMirror, {0, 1, 0}, 1.0, "mirror"});
+  w.add(AnalyticShape::quad({-4, -4, 0}, {8, 0, 0}, {0, 8, 0}), floor, "floor");
+  w.add(AnalyticShape::sphere({0, 0, 1.2}, 1.0), glass, "ball");
+  w.add(AnalyticShape::quad({3.35, -2, 0}, {0, 4, 0}, {0, 0, 4}), mirror, "wall");
+  Light l;
+  l.kind = Light::Kind::kSphere;
+  l.position = {0.3, 0.2, 4.5};
+  l.radius = 1.0;
+  l.emission = glm::dvec3(10.0);
+  w.add_light(l);
+  w.commit();
+  RenderOptions o;
+  o.glass_reflection = false;  // two kinds: the wall's reflection, the ball's two refractions
+  o.connect_seeds = 16;
+  o.reuse_solutions = false;
+  o.guide_photons = 500;
+  o.caustics = CausticMethod::kConnect;
+  const Integrator conn(w, o);
+  o.caustics = CausticMethod::kMis;
+  o.mis_paths = 4;
+  const Integrator mis(w, o);
+  const glm::dvec3 n(0, 0, 1);
+  int skipped_wall = 0, searched_wall = 0;
+  double traced_green = 0.0, traced_var = 0.0;
+  auto check = [&](const glm::dvec3& x) {
+    // Which kind connect searches at x: one search a call, and the other skipped.
+    constexpr int kCalls = 20;
+    Rng rng_c(25);
+    RenderStats sc;
+    Integrator::Warm warm_c;
+    glm::dvec3 found(0.0);
+    for (int i = 0; i < kCalls; ++i)
+      found += conn.caustic_irradiance_connect(x, n, rng_c, warm_c, sc);
+    if (sc.caustic_skipped != kCalls || sc.caustic_searches != kCalls) return;
+    const bool wall = found.y > 0.0;
+    if (wall == (found.x > 0.0)) return;  // neither kind found anything
+    SCOPED_TRACE(testing::Message() << "x " << x.x << " " << x.y << (wall ? ": wall" : ": ball"));
+    Rng rng_m(21), rng_p(23);
+    RenderStats sm;
+    Integrator::Warm warm_m;
+    const Mean m =
+        estimate(400, [&] { return mis.caustic_irradiance_mis(x, n, rng_m, warm_m, sm).y; });
+    const Mean p =
+        estimate(20000, [&] { return mis.caustic_irradiance_path_traced(x, n, rng_p).y; });
+    if (wall) {
+      ++searched_wall;
+      EXPECT_NEAR(m.mean, p.mean, 4.0 * std::hypot(m.sigma, p.sigma));
+    } else {
+      ++skipped_wall;
+      EXPECT_EQ(m.mean, 0.0) << "path tracing's green here: " << p.mean << " +- " << p.sigma;
+      traced_green += p.mean;
+      traced_var += p.sigma * p.sigma;
+    }
+  };
+  for (double xx = -0.4; xx <= 0.41; xx += 0.2)
+    for (double yy = -0.4; yy <= 0.41; yy += 0.2) check({xx, yy, 0});
+  for (double xx = 1.5; xx <= 3.01; xx += 0.25)
+    for (double yy = -1.0; yy <= 1.01; yy += 0.25) check({xx, yy, 0});
+  // The comparison has teeth: the ball's caustic sees the wall's light there, and the wall is
+  // searched somewhere.
+  EXPECT_GE(skipped_wall, 10);
+  EXPECT_GE(searched_wall, 2);
+  EXPECT_GT(traced_green, 20.0 * std::sqrt(traced_var));
+}
+
 // Near the axial focus of a glass ball under a point light a floor point has three solutions,
 // one of them with a small basin (about 11 % of random seeds), and each of them focuses the
 // light (|det J_perp| < 0.7 against a squared path length of about 25): the biased estimate with
