@@ -250,8 +250,8 @@ int run_connect(Args& args) {
     for (const PathVertex& v : c.vertices) add_v(v.p);
     add_v(target);
     obj += "l";
-    for (std::size_t k = 0; k < c.vertices.size() + 2; ++k)
-      obj.append(" ").append(std::to_string(obj_vertices + k + 1));
+    for (std::size_t idx = 0; idx < c.vertices.size() + 2; ++idx)
+      obj.append(" ").append(std::to_string(obj_vertices + idx + 1));
     obj += "\n";
     obj_vertices += c.vertices.size() + 2;
   }

@@ -4,6 +4,7 @@
 #include "speclink/connect/tracer.h"
 
 #include <cmath>
+#include <numbers>
 #include <string>
 #include <vector>
 
@@ -240,6 +241,53 @@ TEST(Tracer, DiffuseSurfacesEndThePathAndClampTheSegment) {
   tracer.trace(x0, centred_direction(glm::normalize(glm::dvec3(1, 0, -1))), target, options, r);
   EXPECT_EQ(r.end, PathEnd::kExcluded);
   EXPECT_FALSE(r.has_residual);
+}
+
+// A quad (z = 0, winding normal +z) whose shading normals lean 30 degrees towards +x: a
+// direction scattered about the shading normal can leave on the wrong side of the surface. The
+// path tracer drops such a path, so the tracer ends it too (kDegenerate): for a mirror, a
+// Fresnel reflection and a refraction out of glass. Steeper rays on the same quad go on.
+TEST(Tracer, ScatteringToTheWrongSideOfTheSurfaceEndsThePath) {
+  TriangleMesh quad;
+  quad.positions = {{-1, -1, 0}, {1, -1, 0}, {1, 1, 0}, {-1, 1, 0}};
+  quad.triangles = {{0, 1, 2}, {0, 2, 3}};
+  quad.normals.assign(4, glm::dvec3(0.5, 0.0, std::sqrt(0.75)));
+  auto along_x = [](double elevation_degrees) {
+    const double e = elevation_degrees * std::numbers::pi / 180.0;
+    return glm::dvec3(std::cos(e), 0.0, std::sin(e));
+  };
+  // Down at 40 degrees: the cosine to the shading normal is 0.17 and the mirror direction
+  // (0.94, 0, -0.34) goes down; at 70 degrees it goes up. Up from below at 19 degrees: the
+  // refracted direction (0.94, 0, -0.34) goes back down; at 45 degrees it leaves upwards.
+  struct Case {
+    Material::Kind kind;
+    std::uint32_t fresnel;
+    double wrong, right;  // elevations
+    SpecularEvent event;
+  };
+  for (const Case& c :
+       {Case{Material::Kind::kMirror, 0u, -40, -70, SpecularEvent::kReflect},
+        Case{Material::Kind::kDielectric, 1u, -40, -70, SpecularEvent::kFresnelReflection},
+        Case{Material::Kind::kDielectric, 0u, 19, 45, SpecularEvent::kRefractOut}}) {
+    SCOPED_TRACE(int(c.event));
+    World w;
+    const auto m = w.add_material({c.kind, glm::dvec3(1.0), 1.5, "m"});
+    w.add(quad, m);
+    w.commit();
+    SpecularTracer tracer(w);
+    TraceOptions options;
+    options.fresnel = c.fresnel;
+    TraceResult r;
+    const glm::dvec3 wrong = along_x(c.wrong), right = along_x(c.right);
+    tracer.trace(-wrong, centred_direction(wrong), {0, 0, 5}, options, r);
+    EXPECT_EQ(r.end, PathEnd::kDegenerate);
+    EXPECT_TRUE(r.vertices.empty());
+    EXPECT_FALSE(r.has_residual);
+    tracer.trace(-right, centred_direction(right), {0, 0, 5}, options, r);
+    EXPECT_EQ(r.end, PathEnd::kEscaped);
+    ASSERT_EQ(r.vertices.size(), 1u);
+    EXPECT_EQ(r.vertices[0].event, c.event);
+  }
 }
 
 TEST(Tracer, NonFiniteInputIsDegenerateNotNan) {

@@ -33,7 +33,9 @@ TEST_P(BadInput, FailsWithPositionAndExpectation) {
     FAIL() << b.file << " was read without error";
   } catch (const FileError& e) {
     EXPECT_NE(e.file().find(b.file), std::string::npos) << e.what();
-    if (std::string(b.where) != "*") EXPECT_EQ(e.where(), b.where) << e.what();
+    if (std::string(b.where) != "*") {
+      EXPECT_EQ(e.where(), b.where) << e.what();
+    }
     EXPECT_NE(e.message().find(b.message), std::string::npos) << e.what();
     EXPECT_EQ(std::string(e.what()).find(b.file) != std::string::npos, true);
   }
@@ -85,8 +87,8 @@ INSTANTIATE_TEST_SUITE_P(
         BadFile{"conf_unknown_entry.conf", "line 1", "unknown entry 'mesh'"},
         BadFile{"conf_self.conf", "line 1", "a .conf file cannot list another .conf"},
         BadFile{"unknown_format.bin", "byte 0", "unknown format"}),
-    [](const auto& info) {
-      std::string n = info.param.file;
+    [](const auto& param_info) {
+      std::string n = param_info.param.file;
       for (char& c : n)
         if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
       return n;

@@ -107,17 +107,20 @@ void SpecularTracer::trace(const glm::dvec3& x0, const DualVec3& v0, const glm::
     PathVertex vertex{hit->p,       hit->ns,          hit->object_id,
                       hit->prim_id, hit->material_id, SpecularEvent::kReflect};
     DualVec3 v_next;
+    const bool entering = glm::dot(v.v, hit->ng) < 0.0;
+    // Facing the incoming ray: the geometric normal, and the shading normal turned to its side
+    // (as the path tracer does).
+    const glm::dvec3 ngf = entering ? hit->ng : -hit->ng;
+    const DualVec3 nf = entering == (glm::dot(hit->ns, hit->ng) >= 0.0) ? n : -n;
+    const Dual c = -dot(v, nf);
+    if (!(c.v > 0.0)) {  // the shading normal disagrees with the geometric side
+      out.end = PathEnd::kDegenerate;
+      break;
+    }
     if (material.kind == Material::Kind::kMirror) {
-      v_next = reflect(v, n);
+      v_next = reflect(v, nf);
     } else {
-      const bool entering = glm::dot(v.v, hit->ng) < 0.0;
-      const DualVec3 nf = entering ? n : -n;  // facing the incoming ray
       const double eta = entering ? 1.0 / material.ior : material.ior;
-      const Dual c = -dot(v, nf);
-      if (!(c.v > 0.0)) {  // the shading normal disagrees with the geometric side
-        out.end = PathEnd::kDegenerate;
-        break;
-      }
       const Dual k = Dual(1.0) - Dual(eta * eta) * (Dual(1.0) - c * c);
       if (k.v > 0.0 && events < 32 && ((options.fresnel >> events) & 1u) != 0) {
         v_next = reflect(v, nf);
@@ -135,6 +138,14 @@ void SpecularTracer::trace(const glm::dvec3& x0, const DualVec3& v0, const glm::
       }
     }
     if (!finite(v_next) || !finite(xh)) {
+      out.end = PathEnd::kDegenerate;
+      break;
+    }
+    // Scattered about the shading normal, the direction can leave on the wrong side of the
+    // surface (reflected into it, refracted back out): the path tracer drops such paths.
+    const bool through =
+        vertex.event == SpecularEvent::kRefractIn || vertex.event == SpecularEvent::kRefractOut;
+    if (through ? glm::dot(v_next.v, ngf) >= 0.0 : glm::dot(v_next.v, ngf) <= 0.0) {
       out.end = PathEnd::kDegenerate;
       break;
     }

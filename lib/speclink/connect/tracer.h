@@ -53,7 +53,9 @@ enum class PathEnd : std::uint8_t {
   kMaxEvents,      // hit a specular surface after max_events events
   kExcluded,       // hit a specular surface the caller did not allow
   kTirNotAllowed,  // total internal reflection with allow_tir == false
-  kDegenerate,     // shading normal on the wrong side of the ray, or a non-finite derivative
+  // The shading normal on the wrong side of the ray, the scattered direction on the wrong side
+  // of the surface (reflected into it, refracted back out), or a non-finite derivative.
+  kDegenerate,
 };
 
 // Which segment's closest point to s is the residual.

@@ -22,10 +22,9 @@
 //       does not search at x counts nothing, as in kConnect (where the guide skips every
 //       search of the area lights, no path is traced). Point lights: kConnect's estimate. Both
 //       techniques end a chain at the first light it meets (a connection through another
-//       light, or through its own before s, counts nothing). Path tracing also ends a chain
-//       whose scattered direction leaves on the wrong side of the geometric normal (grazing
-//       events, splat clouds' shading normals), which the connections' tracer does not check:
-//       such chains count only by connection;
+//       light, or through its own before s, counts nothing), and both drop a chain whose
+//       scattered direction leaves on the wrong side of the geometric normal (grazing events on
+//       smooth mesh normals and splat clouds' blended normals; PathEnd::kDegenerate);
 //     - kNone.
 //   - optionally diffuse interreflection (diffuse_bounces).
 // Each light path is counted by exactly one technique: emission hit by a camera path counts
