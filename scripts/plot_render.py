@@ -9,7 +9,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-STYLE = {"mis": ("C0", "D"), "mis-1path": ("C5", "d"), "mis-unbiased": ("C4", "v"), "connect": ("C1", "o"),
+STYLE = {"mis": ("C0", "D"), "mis-16paths": ("C5", "d"), "mis-unbiased": ("C4", "v"), "connect": ("C1", "o"),
          "connect-random": ("C2", "o"), "path-trace": ("C3", "s")}
 
 

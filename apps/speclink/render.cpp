@@ -38,7 +38,7 @@ constexpr std::string_view kUsage =
     "              lights), path-trace (sample directions and hope to hit a light: noisy, black\n"
     "              for point lights) or none\n"
     "  --mis-paths mis: path-traced directions per diffuse vertex for the area lights' chains\n"
-    "              (default 16; a path costs a few rays, a connection search a few hundred)\n"
+    "              (default 64; a path costs a few rays, a connection search a few hundred)\n"
     "  --bounces   specular events in a caustic chain (default 2: in and out of glass)\n"
     "  --seeds     random seeds per connection search (default 8); a search seeded with\n"
     "              the previous pixel's solutions runs --warm-seeds random ones (default 4)\n"
@@ -87,7 +87,7 @@ int run_render(Args& args) {
   const std::string samples = args.option("--samples", "16");
   const std::string caustics = args.option("--caustics", "mis");
   const std::string bounces = args.option("--bounces", "2");
-  const std::string mis_paths = args.option("--mis-paths", "16");
+  const std::string mis_paths = args.option("--mis-paths", "64");
   const std::string seeds = args.option("--seeds", "8");
   const std::string warm_seeds = args.option("--warm-seeds", "4");
   const std::string fresnel_seeds = args.option("--fresnel-seeds", "2");

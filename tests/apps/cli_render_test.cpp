@@ -67,7 +67,7 @@ TEST(CliRender, MisAlsoPathTracesTheChainsOfAreaLights) {
   ASSERT_EQ(mis.exit_code, 0) << mis.out;
   EXPECT_TRUE(contains(mis.out, "caustics: specular connections through ball")) << mis.out;
   EXPECT_TRUE(contains(mis.out,
-                       "1 area light: chains also path traced (16 directions per diffuse "
+                       "1 area light: chains also path traced (64 directions per diffuse "
                        "vertex), each weighted by the balance heuristic (MIS)"))
       << mis.out;
   EXPECT_TRUE(contains(mis.out, " path traced; mean radiance")) << mis.out;

@@ -146,7 +146,7 @@ int main_impl(int argc, char** argv) {
       int mis_paths = RenderOptions{}.mis_paths;
     };
     for (const Series series :
-         {Series{CausticMethod::kMis, true}, Series{CausticMethod::kMis, true, false, 1},
+         {Series{CausticMethod::kMis, true}, Series{CausticMethod::kMis, true, false, 16},
           Series{CausticMethod::kMis, true, true}, Series{CausticMethod::kConnect, true},
           Series{CausticMethod::kConnect, false}, Series{CausticMethod::kPathTrace, true}}) {
       const CausticMethod m = series.method;
@@ -166,7 +166,9 @@ int main_impl(int argc, char** argv) {
         const Image im = render(w, cam, o, &st);
         Row row{light,
                 std::string(to_string(m)) + (series.unbiased ? "-unbiased" : "") +
-                    (series.mis_paths == 1 && m == CausticMethod::kMis ? "-1path" : "") +
+                    (m == CausticMethod::kMis && series.mis_paths != RenderOptions{}.mis_paths
+                         ? "-" + std::to_string(series.mis_paths) + "paths"
+                         : std::string()) +
                     (series.stratified ? "" : "-random"),
                 spp, st.seconds};
         score(im, ref, mask, row);

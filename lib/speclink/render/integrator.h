@@ -92,8 +92,9 @@ struct RenderOptions {
   int focus_seeds = 32;
   ConnectEstimator estimator = ConnectEstimator::kBiased;
   // kMis: path-traced directions per diffuse vertex, for the area lights' chains (a path costs
-  // a few ray casts, a connection search a few hundred).
-  int mis_paths = 16;
+  // a few ray casts, a connection search a few hundred). render_bench: 64 reaches 16's error in
+  // 0.6-0.85x the time; where the guide skips the area lights' searches no path is traced.
+  int mis_paths = 64;
   int max_trials = 256;          // kUnbiased: cap of the Bernoulli trials per solution
   bool glass_reflection = true;  // Fresnel reflection at dielectrics (sampled and connected)
   // kConnect and kMis: before rendering, trace this many photons per light through the casters and
