@@ -247,6 +247,7 @@ TEST(Tracer, DiffuseSurfacesEndThePathAndClampTheSegment) {
 // direction scattered about the shading normal can leave on the wrong side of the surface. The
 // path tracer drops such a path, so the tracer ends it too (kDegenerate): for a mirror, a
 // Fresnel reflection and a refraction out of glass. Steeper rays on the same quad go on.
+// (The quad is hit off its diagonal: the rays aim at (0.1, 0.3, 0).)
 TEST(Tracer, ScatteringToTheWrongSideOfTheSurfaceEndsThePath) {
   TriangleMesh quad;
   quad.positions = {{-1, -1, 0}, {1, -1, 0}, {1, 1, 0}, {-1, 1, 0}};
@@ -278,15 +279,21 @@ TEST(Tracer, ScatteringToTheWrongSideOfTheSurfaceEndsThePath) {
     TraceOptions options;
     options.fresnel = c.fresnel;
     TraceResult r;
-    const glm::dvec3 wrong = along_x(c.wrong), right = along_x(c.right);
-    tracer.trace(-wrong, centred_direction(wrong), {0, 0, 5}, options, r);
+    const glm::dvec3 wrong = along_x(c.wrong), right = along_x(c.right), aim(0.1, 0.3, 0.0);
+    tracer.trace(aim - wrong, centred_direction(wrong), {0, 0, 5}, options, r);
     EXPECT_EQ(r.end, PathEnd::kDegenerate);
     EXPECT_TRUE(r.vertices.empty());
     EXPECT_FALSE(r.has_residual);
-    tracer.trace(-right, centred_direction(right), {0, 0, 5}, options, r);
+    tracer.trace(aim - right, centred_direction(right), {0, 0, 5}, options, r);
     EXPECT_EQ(r.end, PathEnd::kEscaped);
     ASSERT_EQ(r.vertices.size(), 1u);
     EXPECT_EQ(r.vertices[0].event, c.event);
+    // The solver's coarse iterations (on splat disks, which the path tracer never traces) do
+    // not check the scattered direction: they only lead towards a solution.
+    options.splat_disks = true;
+    tracer.trace(aim - wrong, centred_direction(wrong), {0, 0, 5}, options, r);
+    EXPECT_EQ(r.end, PathEnd::kEscaped);
+    EXPECT_EQ(r.vertices.size(), 1u);
   }
 }
 

@@ -35,8 +35,11 @@ enum class SolveStatus : std::uint8_t {
   kLocalMinimum,             // no step decreases the loss (lm: damping exhausted)
   kLeftCaster,               // the path no longer reaches a specular surface (no residual)
   kTotalInternalReflection,  // the path needs TIR and the caller did not allow it
-  kDegenerateJacobian,       // dr/dv0 has rank < 2 at the current direction
-  kInvalidInput,             // non-finite x0, target or seed, or a zero seed direction
+  // dr/dv0 has rank < 2 at the current direction, or the path scatters where the path tracer
+  // would drop it (PathEnd::kDegenerate: the shading normal or the scattered direction on the
+  // wrong side of the surface).
+  kDegenerateJacobian,
+  kInvalidInput,  // non-finite x0, target or seed, or a zero seed direction
 };
 std::string_view to_string(SolveStatus status);
 

@@ -104,17 +104,23 @@ void SpecularTracer::trace(const glm::dvec3& x0, const DualVec3& v0, const glm::
     }
 
     const DualVec3 n(hit->ns, hit->dn_dp * xh.d0, hit->dn_dp * xh.d1);
-    PathVertex vertex{hit->p,       hit->ns,          hit->object_id,
-                      hit->prim_id, hit->material_id, SpecularEvent::kReflect};
+    // The vertex keeps the shading normal on the geometric normal's side (d.n < 0: the ray came
+    // from the front), as the path tracer orients it.
+    const bool ns_front = glm::dot(hit->ns, hit->ng) >= 0.0;
+    PathVertex vertex{hit->p,           ns_front ? hit->ns : -hit->ns, hit->object_id, hit->prim_id,
+                      hit->material_id, SpecularEvent::kReflect};
     DualVec3 v_next;
     const bool entering = glm::dot(v.v, hit->ng) < 0.0;
-    // Facing the incoming ray: the geometric normal, and the shading normal turned to its side
-    // (as the path tracer does).
+    // Facing the incoming ray: the geometric normal, and the shading normal turned to its side.
     const glm::dvec3 ngf = entering ? hit->ng : -hit->ng;
-    const DualVec3 nf = entering == (glm::dot(hit->ns, hit->ng) >= 0.0) ? n : -n;
+    const DualVec3 nf = entering == ns_front ? n : -n;
     const Dual c = -dot(v, nf);
-    if (!(c.v > 0.0)) {  // the shading normal disagrees with the geometric side
-      out.end = PathEnd::kDegenerate;
+    // The path tracer's checks. It never traces the splats' disks: on them (the solver's coarse
+    // iterations far from a solution) a mirror reflects whatever the side, and the scattered
+    // direction is not checked below.
+    const bool side_checks = !options.splat_disks;
+    if (!(c.v > 0.0) && (side_checks || material.kind != Material::Kind::kMirror)) {
+      out.end = PathEnd::kDegenerate;  // the shading normal disagrees with the geometric side
       break;
     }
     if (material.kind == Material::Kind::kMirror) {
@@ -145,7 +151,8 @@ void SpecularTracer::trace(const glm::dvec3& x0, const DualVec3& v0, const glm::
     // surface (reflected into it, refracted back out): the path tracer drops such paths.
     const bool through =
         vertex.event == SpecularEvent::kRefractIn || vertex.event == SpecularEvent::kRefractOut;
-    if (through ? glm::dot(v_next.v, ngf) >= 0.0 : glm::dot(v_next.v, ngf) <= 0.0) {
+    if (side_checks &&
+        (through ? glm::dot(v_next.v, ngf) >= 0.0 : glm::dot(v_next.v, ngf) <= 0.0)) {
       out.end = PathEnd::kDegenerate;
       break;
     }

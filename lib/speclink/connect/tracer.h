@@ -41,7 +41,7 @@ enum class SpecularEvent : std::uint8_t {
 
 struct PathVertex {
   glm::dvec3 p{0.0};
-  glm::dvec3 n{0.0};  // shading normal as in the hit record (not flipped)
+  glm::dvec3 n{0.0};  // the hit record's shading normal, turned to its geometric normal's side
   std::uint32_t object_id = 0, prim_id = 0, material_id = 0;
   SpecularEvent event = SpecularEvent::kReflect;
 };
