@@ -236,11 +236,9 @@ TEST(Integrator, AChainThatReachesOnlyPartOfAnAreaLightCounts) {
 }
 
 // A glass ball (ior 1.5, radius 1, centre 1.2 above a diffuse floor, `tint`) under a spherical
-// light, by default small (radius 0.15, radiance 100) at (0.3, 0.2, 5).
-World glass_ball_under_sphere_light(const glm::dvec3& tint,
-                                    const glm::dvec3& centre = {0.3, 0.2, 5.0},
-                                    double radius = 0.15, double radiance = 100.0) {
-  World w;
+// light, added to w (not committed).
+void add_glass_ball_under_sphere_light(World& w, const glm::dvec3& tint, const glm::dvec3& centre,
+                                       double radius, double radiance) {
   const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"});
   const auto glass = w.add_material({Material::Kind::kDielectric, tint, 1.5, "glass"});
   w.add(AnalyticShape::quad({-4, -4, 0}, {8, 0, 0}, {0, 8, 0}), floor, "floor");
@@ -251,6 +249,14 @@ World glass_ball_under_sphere_light(const glm::dvec3& tint,
   l.radius = radius;
   l.emission = glm::dvec3(radiance);
   w.add_light(l);
+}
+
+// The same, committed; the light by default small (radius 0.15, radiance 100) at (0.3, 0.2, 5).
+World glass_ball_under_sphere_light(const glm::dvec3& tint,
+                                    const glm::dvec3& centre = {0.3, 0.2, 5.0},
+                                    double radius = 0.15, double radiance = 100.0) {
+  World w;
+  add_glass_ball_under_sphere_light(w, tint, centre, radius, radiance);
   w.commit();
   return w;
 }
@@ -534,18 +540,9 @@ TEST(Integrator, MisCausticKeepsTheMeanUnderALargeLight) {
 // Without the rule, mis would add path tracing's green (about 0.3) under the ball.
 TEST(Integrator, MisCountsPathTracedChainsOnlyOfTheKindsTheGuideSearches) {
   World w;
-  const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"});
-  const auto glass = w.add_material({Material::Kind::kDielectric, {1, 0, 0}, 1.5, "glass"});
+  add_glass_ball_under_sphere_light(w, {1, 0, 0}, {0.3, 0.2, 4.5}, 1.0, 10.0);
   const auto mirror = w.add_material({Material::Kind::kMirror, {0, 1, 0}, 1.0, "mirror"});
-  w.add(AnalyticShape::quad({-4, -4, 0}, {8, 0, 0}, {0, 8, 0}), floor, "floor");
-  w.add(AnalyticShape::sphere({0, 0, 1.2}, 1.0), glass, "ball");
   w.add(AnalyticShape::quad({3.35, -2, 0}, {0, 4, 0}, {0, 0, 4}), mirror, "wall");
-  Light l;
-  l.kind = Light::Kind::kSphere;
-  l.position = {0.3, 0.2, 4.5};
-  l.radius = 1.0;
-  l.emission = glm::dvec3(10.0);
-  w.add_light(l);
   w.commit();
   RenderOptions o;
   o.glass_reflection = false;  // two kinds: the wall's reflection, the ball's two refractions
