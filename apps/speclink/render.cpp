@@ -20,7 +20,8 @@ constexpr std::string_view kUsage =
     "usage: speclink render --scene S.json [--out IMAGE.exr] [--samples N]\n"
     "                       [--caustics mis|connect|path-trace|none] [--mis-paths P]\n"
     "                       [--bounces K] [--seeds M]\n"
-    "                       [--warm-seeds W] [--focus-seeds S] [--fresnel-seeds F]\n"
+    "                       [--warm-seeds W] [--focus-seeds S] [--photon-seeds P]\n"
+    "                       [--fresnel-seeds F]\n"
     "                       [--estimator biased|unbiased]\n"
     "                       [--max-trials T] [--depth D] [--diffuse-bounces B]\n"
     "                       [--no-glass-reflection] [--sampler stratified|random] [--coarse F]\n"
@@ -45,6 +46,10 @@ constexpr std::string_view kUsage =
     "  --focus-seeds  more random seeds for a search that found a chain focusing light by\n"
     "              more than 10x (near a fold or focus, where a twin solution's basin is small;\n"
     "              default 32, 0: off; biased estimator)\n"
+    "  --photon-seeds  seeds aimed where up to P of the caustic guide's photons left the\n"
+    "              last mirror or glass before landing near the point (default 8, 0: off;\n"
+    "              biased estimator): photons follow the chains that carry the light, which\n"
+    "              random seeds miss on detailed geometry such as raw scans\n"
     "  --fresnel-seeds  random seeds per search of a chain that reflects off glass (default\n"
     "              2: those carry the Fresnel factor, a few %)\n"
     "  --estimator biased (default: each distinct solution of the seeds once) or unbiased\n"
@@ -92,6 +97,7 @@ int run_render(Args& args) {
   const std::string warm_seeds = args.option("--warm-seeds", "4");
   const std::string fresnel_seeds = args.option("--fresnel-seeds", "2");
   const std::string focus_seeds = args.option("--focus-seeds", "32");
+  const std::string photon_seeds = args.option("--photon-seeds", "8");
   const std::string estimator = args.option("--estimator", "biased");
   const std::string max_trials = args.option("--max-trials", "256");
   const std::string depth = args.option("--depth", "8");
@@ -126,6 +132,7 @@ int run_render(Args& args) {
   options.warm_random_seeds = int(parse_int("--warm-seeds", warm_seeds, 0, 100'000));
   options.fresnel_seeds = int(parse_int("--fresnel-seeds", fresnel_seeds, 0, 100'000));
   options.focus_seeds = int(parse_int("--focus-seeds", focus_seeds, 0, 100'000));
+  options.photon_seeds = int(parse_int("--photon-seeds", photon_seeds, 0, 1024));
   if (estimator == "biased") {
     options.estimator = ConnectEstimator::kBiased;
   } else if (estimator == "unbiased") {
@@ -213,6 +220,11 @@ int run_render(Args& args) {
     if (options.focus_seeds > 0)
       std::printf("  where a chain focuses light by more than 10x: %d seeds more (--focus-seeds)\n",
                   options.focus_seeds);
+    if (options.photon_seeds > 0 && options.guide_photons > 0)
+      std::printf(
+          "  and seeds at up to %d of the guide's photons that landed in the point's cell "
+          "(--photon-seeds)\n",
+          options.photon_seeds);
     if (options.glass_reflection && any_dielectric(world, casters))
       std::printf("  chains that reflect off glass: %d seeds per search (--fresnel-seeds)\n",
                   options.fresnel_seeds);
@@ -262,6 +274,14 @@ int run_render(Args& args) {
   if (stats.caustic_focus > 0)
     std::printf("  %s searches ran again with --focus-seeds at a focusing chain\n",
                 grouped(stats.caustic_focus).c_str());
+  if (stats.caustic_missed > 0)
+    std::printf(
+        "  %s of the %s path-traced chains were missed by the connections' search, run again "
+        "(counted by path tracing alone)\n",
+        grouped(stats.caustic_missed).c_str(), grouped(stats.caustic_traced).c_str());
+  if (stats.caustic_photon_seeds > 0)
+    std::printf("  %s solves seeded by the guide's photons (--photon-seeds)\n",
+                grouped(stats.caustic_photon_seeds).c_str());
   if (stats.caustic_capped > 0)
     std::printf("  %s estimates of 1/p reached --max-trials %d (lower bounds: raise it)\n",
                 grouped(stats.caustic_capped).c_str(), options.max_trials);

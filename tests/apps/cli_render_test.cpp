@@ -71,6 +71,10 @@ TEST(CliRender, MisAlsoPathTracesTheChainsOfAreaLights) {
                        "vertex), each weighted by the balance heuristic (MIS)"))
       << mis.out;
   EXPECT_TRUE(contains(mis.out, " path traced; mean radiance")) << mis.out;
+  // Each path-traced chain's search runs again; some miss it (the count, not its size, is
+  // sampling-dependent).
+  EXPECT_TRUE(contains(mis.out, " path-traced chains were missed by the connections' search"))
+      << mis.out;
   const CliRun connect = run(base + quoted(dir / "c.exr") + " --caustics connect");
   ASSERT_EQ(connect.exit_code, 0) << connect.out;
   EXPECT_FALSE(contains(connect.out, "area light")) << connect.out;
@@ -93,6 +97,12 @@ TEST(CliRender, WritesExrAndPngAndConnectionsAddTheCaustic) {
       << r.out;
   EXPECT_TRUE(contains(r.out, "searches ran again with --focus-seeds at a focusing chain"))
       << r.out;
+  // Searches without the previous pixel's solutions also aim at the guide's photons.
+  EXPECT_TRUE(contains(r.out,
+                       "and seeds at up to 8 of the guide's photons that landed in the "
+                       "point's cell (--photon-seeds)"))
+      << r.out;
+  EXPECT_TRUE(contains(r.out, " solves seeded by the guide's photons (--photon-seeds)")) << r.out;
   EXPECT_TRUE(contains(r.out, "wrote " + (dir / "c.exr").string())) << r.out;
   const Image c = read_exr(dir / "c.exr");
   ASSERT_EQ(c.width, 40);
@@ -159,21 +169,23 @@ TEST(CliRender, BadCommandLinesAndScenes) {
   struct Case {
     std::string args, message;
   };
-  for (const Case& c : {Case{" --caustics photons",
-                             "--caustics: 'photons' is not mis, connect, path-trace or none"},
-                        Case{" --samples 0", "--samples: '0' is not an integer in [1,"},
-                        Case{" --width -3", "--width"},
-                        Case{" --exposure nan", "--exposure: 'nan' is not a positive number"},
-                        Case{" --seeds", "--seeds"},
-                        Case{" --estimator fair", "--estimator: 'fair' is not biased or unbiased"},
-                        Case{" --sampler sobol", "--sampler: 'sobol' is not stratified or random"},
-                        Case{" --coarse 2", "--coarse: '2' is not a number in [0, 1]"},
-                        Case{" --coarse -0.1", "--coarse: '-0.1' is not a number in [0, 1]"},
-                        Case{" --seeds 0", "--seeds: '0' is not an integer in [1,"},
-                        Case{" --mis-paths 0", "--mis-paths: '0' is not an integer in [1, 1024]"},
-                        Case{" --width 16384 --height 16384",
-                             "the image is 16384 x 16384 = 268,435,456 pixels, more than "
-                             "speclink renders (67,108,864, 8192 x 8192)"}}) {
+  for (const Case& c :
+       {Case{" --caustics photons",
+             "--caustics: 'photons' is not mis, connect, path-trace or none"},
+        Case{" --samples 0", "--samples: '0' is not an integer in [1,"},
+        Case{" --width -3", "--width"},
+        Case{" --exposure nan", "--exposure: 'nan' is not a positive number"},
+        Case{" --seeds", "--seeds"},
+        Case{" --estimator fair", "--estimator: 'fair' is not biased or unbiased"},
+        Case{" --sampler sobol", "--sampler: 'sobol' is not stratified or random"},
+        Case{" --coarse 2", "--coarse: '2' is not a number in [0, 1]"},
+        Case{" --coarse -0.1", "--coarse: '-0.1' is not a number in [0, 1]"},
+        Case{" --seeds 0", "--seeds: '0' is not an integer in [1,"},
+        Case{" --mis-paths 0", "--mis-paths: '0' is not an integer in [1, 1024]"},
+        Case{" --photon-seeds -1", "--photon-seeds: '-1' is not an integer in [0, 1024]"},
+        Case{" --width 16384 --height 16384",
+             "the image is 16384 x 16384 = 268,435,456 pixels, more than "
+             "speclink renders (67,108,864, 8192 x 8192)"}}) {
     SCOPED_TRACE(c.args);
     const CliRun r = run(base + c.args);
     EXPECT_EQ(r.exit_code, 2);

@@ -9,9 +9,15 @@
 // twice, with stratified pixel samples (the default, render/sampler.h) and with independent ones
 // ("connect-random").
 //
+// --bunny: the glass bunny of data/scenes/bunny-glass.json (the ten raw scans as a splat cloud,
+// two refractions: many solutions per light point, each with a tiny basin), where the
+// connections' seeds miss most chains. Scored by the caustic's mean over the floor pixels
+// (the render minus one without caustics) against path tracing's: how much of the caustic
+// each method finds (bunny.csv, bunny.md).
+//
 // Not a Google Benchmark program (each row is a whole render); it accepts and ignores
 // --benchmark_* flags so that scripts/run_benchmarks.sh can run it with the others.
-//   render_bench [--out DIR] [--quick]
+//   render_bench [--out DIR] [--quick] [--bunny]
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -21,6 +27,7 @@
 #include <string>
 #include <vector>
 
+#include "speclink/io/scene_file.h"
 #include "speclink/render/image.h"
 #include "speclink/render/integrator.h"
 
@@ -65,13 +72,13 @@ struct Row {
 // Pixels whose centre ray hits the floor directly: the error is measured on the caustic where
 // it lands (what the caustic estimators compute), not on its refracted image in the ball, where
 // the camera path's own Fresnel sampling adds noise to every method alike.
-std::vector<std::uint8_t> floor_mask(const World& w, const Camera& cam) {
+std::vector<std::uint8_t> floor_mask(const World& w, const Camera& cam, std::uint32_t floor = 0) {
   std::vector<std::uint8_t> mask(std::size_t(cam.width) * cam.height, 0);
   for (int y = 0; y < cam.height; ++y)
     for (int x = 0; x < cam.width; ++x) {
       const std::optional<HitRecord> h =
           w.scene().intersect(Integrator::camera_ray(cam, x + 0.5, y + 0.5));
-      mask[std::size_t(y) * cam.width + x] = h && h->object_id == 0 ? 1 : 0;
+      mask[std::size_t(y) * cam.width + x] = h && h->object_id == floor ? 1 : 0;
     }
   return mask;
 }
@@ -94,23 +101,118 @@ void score(const Image& im, const Image& ref, const std::vector<std::uint8_t>& m
   row.rel_mean = (sum - sum_ref) / sum_ref;
 }
 
+// The caustic's mean over the mask: the image minus the one without caustics (base).
+double caustic_mean(const Image& im, const Image& base, const std::vector<std::uint8_t>& mask) {
+  double sum = 0.0;
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < im.pixels.size(); ++i) {
+    if (!mask[i]) continue;
+    sum += double(im.pixels[i].y) - double(base.pixels[i].y);
+    ++n;
+  }
+  return n > 0 ? sum / double(n) : 0.0;
+}
+
+int bunny(const std::filesystem::path& out_dir, bool quick) {
+  const LoadedScene scene = load_scene(SPECLINK_DATA_DIR "/scenes/bunny-glass.json");
+  const World& w = scene.world;
+  Camera cam = *w.camera();
+  cam.width = quick ? 80 : 160;
+  cam.height = quick ? 60 : 120;
+  std::uint32_t floor = 0;
+  for (std::uint32_t i = 0; i < w.object_count(); ++i)
+    if (w.object(i).name == "floor") floor = i;
+  const std::vector<std::uint8_t> mask = floor_mask(w, cam, floor);
+  RenderOptions base_options;
+  base_options.caustics = CausticMethod::kNone;
+  base_options.samples = 64;
+  const Image base = render(w, cam, base_options);
+  // Path tracing is unbiased; its two halves (different seeds) bound the reference's noise.
+  RenderOptions pt;
+  pt.caustics = CausticMethod::kPathTrace;
+  pt.samples = quick ? 256 : 1024;
+  RenderStats st_a, st_b;
+  pt.seed = 7;
+  const Image ref_a = render(w, cam, pt, &st_a);
+  pt.seed = 8;
+  const Image ref_b = render(w, cam, pt, &st_b);
+  const double ca = caustic_mean(ref_a, base, mask), cb = caustic_mean(ref_b, base, mask);
+  const double ref = 0.5 * (ca + cb), ref_noise = 0.5 * std::abs(ca - cb);
+  std::fprintf(stderr,
+               "bunny: path-traced reference %d + %d spp in %.1f + %.1f s: floor caustic %.5f "
+               "+- %.5f (halves %.5f, %.5f)\n",
+               pt.samples, pt.samples, st_a.seconds, st_b.seconds, ref, ref_noise, ca, cb);
+  struct Case {
+    std::string name;
+    CausticMethod method;
+    int photon_seeds;
+    bool search_again;
+    int samples;
+  };
+  const int spp = quick ? 2 : 4;
+  const std::vector<Case> cases = {
+      {"mis", CausticMethod::kMis, RenderOptions{}.photon_seeds, true, spp},
+      {"mis", CausticMethod::kMis, RenderOptions{}.photon_seeds, true, 4 * spp},
+      {"mis-nophotons", CausticMethod::kMis, 0, true, spp},
+      {"mis-session12", CausticMethod::kMis, 0, false, spp},
+      {"connect", CausticMethod::kConnect, RenderOptions{}.photon_seeds, true, spp},
+      {"connect-nophotons", CausticMethod::kConnect, 0, true, spp},
+      {"path-trace", CausticMethod::kPathTrace, 0, true, quick ? 64 : 256},
+  };
+  std::ofstream csv(out_dir / "bunny.csv");
+  csv << "method,samples,seconds,caustic_mean,reference,reference_noise,fraction\n";
+  std::ofstream md(out_dir / "bunny.md");
+  char head[256];
+  std::snprintf(head, sizeof head,
+                "Floor caustic of bunny-glass.json (%d x %d), against path tracing at 2 x %d spp: "
+                "%.5f +- %.5f\n\n| method | spp | seconds | caustic mean | fraction of path "
+                "tracing's |\n|---|---|---|---|---|\n",
+                cam.width, cam.height, pt.samples, ref, ref_noise);
+  md << head;
+  for (const Case& c : cases) {
+    RenderOptions o;
+    o.caustics = c.method;
+    o.samples = c.samples;
+    o.photon_seeds = c.photon_seeds;
+    o.mis_search_again = c.search_again;
+    RenderStats st;
+    const Image im = render(w, cam, o, &st);
+    const double m = caustic_mean(im, base, mask);
+    std::fprintf(stderr, "  %-18s %4d spp %7.2f s  caustic %.5f = %.3f of path tracing's\n",
+                 c.name.c_str(), c.samples, st.seconds, m, m / ref);
+    char line[256];
+    std::snprintf(line, sizeof line, "%s,%d,%.3f,%.6f,%.6f,%.6f,%.4f\n", c.name.c_str(), c.samples,
+                  st.seconds, m, ref, ref_noise, m / ref);
+    csv << line;
+    std::snprintf(line, sizeof line, "| %s | %d | %.2f | %.5f | %.3f |\n", c.name.c_str(),
+                  c.samples, st.seconds, m, m / ref);
+    md << line;
+  }
+  std::printf("render_bench: %s, %s\n", (out_dir / "bunny.csv").c_str(),
+              (out_dir / "bunny.md").c_str());
+  return 0;
+}
+
 int main_impl(int argc, char** argv) {
   std::filesystem::path out_dir = "build/bench/render";
-  bool quick = false;
+  bool quick = false, bunny_only = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--out" && i + 1 < argc) {
       out_dir = argv[++i];
     } else if (a == "--quick") {
       quick = true;
+    } else if (a == "--bunny") {
+      bunny_only = true;
     } else if (a.starts_with("--benchmark_out=")) {
       out_dir = std::filesystem::path(a.substr(16)).parent_path() / "render";
     } else if (!a.starts_with("--benchmark")) {
-      std::fprintf(stderr, "usage: render_bench [--out DIR] [--quick]\n");
+      std::fprintf(stderr, "usage: render_bench [--out DIR] [--quick] [--bunny]\n");
       return 2;
     }
   }
   std::filesystem::create_directories(out_dir);
+  if (bunny_only) return bunny(out_dir, quick);
   const int width = quick ? 80 : 160, height = quick ? 60 : 120;
   std::vector<Row> rows;
   for (const double radius : {0.1, 0.5, 0.0}) {
@@ -137,18 +239,22 @@ int main_impl(int argc, char** argv) {
     const std::string stem = point ? "point" : radius == 0.1 ? "sphere" : "sphere-large";
     write_exr(out_dir / ("reference-" + stem + ".exr"), ref);
     write_png(out_dir / ("reference-" + stem + ".png"), ref);
-    // Connections with stratified samples (the default) and with independent ones, and path
-    // tracing (stratified too: its first direction from the pixel's pattern).
+    // The default mis, mis as session 12 rendered, mis with the unbiased estimator, connections
+    // alone (now and as in session 12), and path tracing (stratified: its first direction from
+    // the pixel's pattern).
+    // "-session12": without photon seeds and without kMis's second search of path-traced
+    // chains (RenderOptions::photon_seeds, mis_search_again), as session 12 rendered.
     struct Series {
       CausticMethod method;
       bool stratified;
       bool unbiased = false;  // ConnectEstimator::kUnbiased with 4 trials per search
-      int mis_paths = RenderOptions{}.mis_paths;
+      bool session12 = false;
     };
     for (const Series series :
-         {Series{CausticMethod::kMis, true}, Series{CausticMethod::kMis, true, false, 16},
+         {Series{CausticMethod::kMis, true}, Series{CausticMethod::kMis, true, false, true},
           Series{CausticMethod::kMis, true, true}, Series{CausticMethod::kConnect, true},
-          Series{CausticMethod::kConnect, false}, Series{CausticMethod::kPathTrace, true}}) {
+          Series{CausticMethod::kConnect, true, false, true},
+          Series{CausticMethod::kPathTrace, true}}) {
       const CausticMethod m = series.method;
       const int max_spp = m != CausticMethod::kPathTrace ? (quick ? 8 : 32) : (quick ? 64 : 1024);
       for (int spp = 1; spp <= max_spp; spp *= 2) {
@@ -156,7 +262,10 @@ int main_impl(int argc, char** argv) {
         o.caustics = m;
         o.samples = spp;
         o.stratified = series.stratified;
-        o.mis_paths = series.mis_paths;
+        if (series.session12) {
+          o.photon_seeds = 0;
+          o.mis_search_again = false;
+        }
         if (series.unbiased) {
           o.estimator = ConnectEstimator::kUnbiased;
           o.connect_seeds = 4;
@@ -166,10 +275,7 @@ int main_impl(int argc, char** argv) {
         const Image im = render(w, cam, o, &st);
         Row row{light,
                 std::string(to_string(m)) + (series.unbiased ? "-unbiased" : "") +
-                    (m == CausticMethod::kMis && series.mis_paths != RenderOptions{}.mis_paths
-                         ? "-" + std::to_string(series.mis_paths) + "paths"
-                         : std::string()) +
-                    (series.stratified ? "" : "-random"),
+                    (series.session12 ? "-session12" : "") + (series.stratified ? "" : "-random"),
                 spp, st.seconds};
         score(im, ref, mask, row);
         std::fprintf(stderr, "  %-10s %5d spp %8.2f s  rel. MAE %.3f  mean %+.3f\n",

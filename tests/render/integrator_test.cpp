@@ -531,6 +531,61 @@ TEST(Integrator, MisCausticKeepsTheMeanUnderALargeLight) {
   }
 }
 
+// Two glass balls and one random seed per search, aimed at either ball: about half the
+// searches miss the chain through the ball over x, so the connections alone see about half its
+// caustic. kMis searches again for each path-traced chain and lets the path count the chains
+// that search misses: it keeps path tracing's mean. Without that (mis_search_again = false)
+// the missed chains are lost to both techniques. With the guide's photons as seeds
+// (photon_seeds), which land under the near ball, the connections find the chain again.
+TEST(Integrator, MisCountsTheChainsTheConnectionsMiss) {
+  World w;
+  add_glass_ball_under_sphere_light(w, glm::dvec3(1.0), {0.3, 0.2, 4.5}, 0.3, 30.0);
+  const auto glass = w.add_material({Material::Kind::kDielectric, glm::dvec3(1.0), 1.5, "glass"});
+  w.add(AnalyticShape::sphere({3.0, 0, 1.2}, 1.0), glass, "far ball");
+  w.commit();
+  RenderOptions o;
+  o.glass_reflection = false;
+  o.connect_seeds = 1;
+  o.reuse_solutions = false;
+  o.focus_seeds = 0;
+  o.photon_seeds = 0;
+  o.caustics = CausticMethod::kMis;
+  o.mis_paths = 4;
+  const Integrator mis(w, o);
+  o.mis_search_again = false;
+  const Integrator mis_once(w, o);
+  o.caustics = CausticMethod::kConnect;
+  const Integrator conn(w, o);
+  o.photon_seeds = 8;
+  const Integrator conn_photons(w, o);
+  const glm::dvec3 x(-0.1, -0.05, 0), n(0, 0, 1);
+  RenderStats sm, so, sc, sp;
+  Integrator::Warm wm, wo, wc, wp;
+  Rng rm(31), ro(32), rc(33), rp(34), rt(35);
+  const Mean m = estimate(6000, [&] { return mis.caustic_irradiance_mis(x, n, rm, wm, sm).y; });
+  const Mean once =
+      estimate(6000, [&] { return mis_once.caustic_irradiance_mis(x, n, ro, wo, so).y; });
+  const Mean c =
+      estimate(6000, [&] { return conn.caustic_irradiance_connect(x, n, rc, wc, sc).y; });
+  const Mean cp =
+      estimate(6000, [&] { return conn_photons.caustic_irradiance_connect(x, n, rp, wp, sp).y; });
+  const Mean p = estimate(400000, [&] { return mis.caustic_irradiance_path_traced(x, n, rt).y; });
+  SCOPED_TRACE(testing::Message() << "mis " << m.mean << " +- " << m.sigma << ", mis without "
+                                  << "the second search " << once.mean << " +- " << once.sigma
+                                  << ", connect " << c.mean << " +- " << c.sigma
+                                  << ", with photon seeds " << cp.mean << " +- " << cp.sigma
+                                  << ", path traced " << p.mean << " +- " << p.sigma);
+  ASSERT_GT(p.mean, 20.0 * p.sigma);  // a caustic, measured
+  EXPECT_LT(c.mean, 0.75 * p.mean);   // the connections miss much of it
+  EXPECT_NEAR(m.mean, p.mean, 4.0 * std::hypot(m.sigma, p.sigma));
+  EXPECT_LT(once.mean, p.mean - 6.0 * std::hypot(once.sigma, p.sigma));
+  EXPECT_GT(sm.caustic_missed, 100u);
+  EXPECT_EQ(so.caustic_missed, 0u);
+  EXPECT_EQ(sc.caustic_photon_seeds, 0u);
+  EXPECT_GT(sp.caustic_photon_seeds, 0u);
+  EXPECT_GT(cp.mean, 0.9 * p.mean);
+}
+
 // kMis loses what the guide makes kConnect lose, kind by kind: a path-traced chain of a kind the
 // guide does not search at x counts nothing there, and one of a kind it searches counts by the
 // balance heuristic. A red glass ball and a green mirror wall under a large light, with a guide
@@ -674,7 +729,8 @@ TEST(Integrator, FresnelReflectionOffGlassIsTheMirrorChainTimesF) {
   o.solve.tolerance = 1e-12;
   const Integrator with_reflection(glass, o);
   {
-    // The reflecting kind runs fresnel_seeds seeds per search, the mirror connect_seeds.
+    // The reflecting kind runs fresnel_seeds random seeds per search, the mirror connect_seeds
+    // (and each the photons that landed in x's cell, counted apart).
     RenderOptions few = o;
     few.fresnel_seeds = 3;
     const Integrator glass_few(glass, few), mirror_few(mirror, few);
@@ -684,8 +740,9 @@ TEST(Integrator, FresnelReflectionOffGlassIsTheMirrorChainTimesF) {
     glass_few.caustic_irradiance_connect({1.3, 0.2, 0}, {0, 0, 1}, rng, warm, on_glass);
     mirror_few.caustic_irradiance_connect({1.3, 0.2, 0}, {0, 0, 1}, rng, warm, on_mirror);
     EXPECT_EQ(on_glass.caustic_searches, 1u);
-    EXPECT_EQ(on_glass.caustic_solves, 3u);
-    EXPECT_EQ(on_mirror.caustic_solves, 32u);
+    EXPECT_EQ(on_glass.caustic_solves, 3u + on_glass.caustic_photon_seeds);
+    EXPECT_EQ(on_mirror.caustic_solves, 32u + on_mirror.caustic_photon_seeds);
+    EXPECT_LE(on_glass.caustic_photon_seeds, std::uint64_t(few.photon_seeds));
   }
   const Integrator on_mirror(mirror, o);
   RenderOptions off = o;

@@ -112,6 +112,8 @@ void RenderStats::add(const RenderStats& o) {
   caustic_capped += o.caustic_capped;
   caustic_traced += o.caustic_traced;
   caustic_focus += o.caustic_focus;
+  caustic_photon_seeds += o.caustic_photon_seeds;
+  caustic_missed += o.caustic_missed;
 }
 
 double fresnel_dielectric(double cos_i, double eta) {
@@ -136,6 +138,8 @@ Integrator::Integrator(const World& world, const RenderOptions& options)
   if (options.connect_seeds < 0 || options.warm_random_seeds < 0 || options.fresnel_seeds < 0)
     throw std::invalid_argument(
         "render: connect_seeds, warm_random_seeds and fresnel_seeds must be >= 0");
+  if (options.focus_seeds < 0 || options.photon_seeds < 0 || options.photon_seeds > 1024)
+    throw std::invalid_argument("render: focus_seeds must be >= 0, photon_seeds in 0..1024");
   if (options.guide_photons < 0 || options.guide_resolution < 1 ||
       options.guide_resolution > 1'000'000)
     throw std::invalid_argument("render: guide_photons must be >= 0, guide_resolution 1..1e6");
@@ -171,7 +175,7 @@ void Integrator::build_kinds() {
     for (auto& kinds : kinds_)
       for (int k = 1; k <= options_.max_events; ++k) {
         const std::uint32_t masks = fresnel_ ? 1u << std::min(k, kMaxFresnel) : 1u;
-        for (std::uint32_t mask = 0; mask < masks; ++mask) kinds.push_back({k, mask, {}});
+        for (std::uint32_t mask = 0; mask < masks; ++mask) kinds.push_back({k, mask, {}, {}, {}});
       }
   }
   std::size_t total = 0;
@@ -187,8 +191,15 @@ void Integrator::build_guide() {
   guide_origin_ = world_->bounds().min - glm::dvec3(2.0 * guide_cell_);
   constexpr std::size_t kBlock = 4096;
   const std::size_t n = std::size_t(options_.guide_photons);
-  // A photon's chain: (events << 32) | Fresnel mask.
-  using Landing = std::pair<std::uint64_t, std::uint64_t>;  // chain, cell
+  // A photon's chain ((events << 32) | Fresnel mask), the cell where it landed and its last
+  // specular vertex.
+  struct Landing {
+    std::uint64_t chain, cell;
+    glm::dvec3 vertex;
+  };
+  const auto key_less = [](const Landing& a, const Landing& b) {
+    return a.chain != b.chain ? a.chain < b.chain : a.cell < b.cell;
+  };
   for (std::size_t li = 0; li < lights.size(); ++li) {
     const Light& l = lights[li];
     std::vector<std::vector<Landing>> blocks((n + kBlock - 1) / kBlock);
@@ -214,6 +225,7 @@ void Integrator::build_guide() {
           Ray ray;
           int events;
           std::uint32_t reflected;  // photon events that were Fresnel reflections
+          glm::dvec3 last{0.0};     // the last specular vertex
         };
         std::vector<Branch> stack{{Ray{p, *d, tracer_.tnear(p), kInf}, 0, 0u}};
         while (!stack.empty()) {
@@ -230,10 +242,11 @@ void Integrator::build_guide() {
               std::uint32_t mask = 0;
               for (int j = 0; j < br.events && j < 32; ++j)
                 if ((br.reflected >> j) & 1u) mask |= 1u << (br.events - 1 - j);
-              keys.emplace_back(std::uint64_t(br.events) << 32 | mask, cell_key(hit->p));
+              keys.push_back({std::uint64_t(br.events) << 32 | mask, cell_key(hit->p), br.last});
               break;
             }
             if (br.events >= options_.max_events) break;
+            br.last = hit->p;
             if (fresnel_ && m.kind == Material::Kind::kDielectric && br.events < kMaxFresnel) {
               Branch mirrored = br;
               glm::dvec3 w(1.0);
@@ -254,17 +267,27 @@ void Integrator::build_guide() {
     std::vector<Landing> landed;
     for (const auto& b : blocks) landed.insert(landed.end(), b.begin(), b.end());
     guide_landed_ += landed.size();
-    std::sort(landed.begin(), landed.end());
-    landed.erase(std::unique(landed.begin(), landed.end()), landed.end());
+    // Stable: a cell's photons stay in block order, so the seeds kept do not depend on threads.
+    std::stable_sort(landed.begin(), landed.end(), key_less);
     // Per chain, the landing cells dilated by one cell in every direction (27 neighbours).
     constexpr std::uint64_t kMask = (1u << 21) - 1;
     for (std::size_t a = 0; a < landed.size();) {
       std::size_t b = a;
-      while (b < landed.size() && landed[b].first == landed[a].first) ++b;
-      ChainKind kind{int(landed[a].first >> 32), std::uint32_t(landed[a].first), {}};
-      kind.cells.reserve((b - a) * 27);
+      while (b < landed.size() && landed[b].chain == landed[a].chain) ++b;
+      ChainKind kind{int(landed[a].chain >> 32), std::uint32_t(landed[a].chain), {}, {}, {}};
+      std::size_t distinct = 0;
+      for (std::size_t q = a; q < b; ++q)
+        distinct += q == a || landed[q - 1].cell != landed[q].cell;
+      kind.cells.reserve(distinct * 27);
+      std::size_t in_cell = 0;
       for (std::size_t q = a; q < b; ++q) {
-        const std::uint64_t k = landed[q].second;
+        const std::uint64_t k = landed[q].cell;
+        in_cell = q > a && landed[q - 1].cell == k ? in_cell + 1 : 0;
+        if (in_cell < std::size_t(options_.photon_seeds)) {
+          kind.photon_cells.push_back(k);
+          kind.photon_vertices.push_back(landed[q].vertex);
+        }
+        if (in_cell > 0) continue;  // the cell's neighbours are marked
         const std::uint64_t x = k >> 42, y = (k >> 21) & kMask, z = k & kMask;
         for (std::uint64_t dx = x - 1; dx <= x + 1; ++dx)
           for (std::uint64_t dy = y - 1; dy <= y + 1; ++dy)
@@ -473,7 +496,8 @@ double Integrator::light_point_pdf(const Light& l, const glm::dvec3& x, const gl
 
 double Integrator::connection_pdf(std::size_t li, const ChainKind* kind, const glm::dvec3& x,
                                   const glm::dvec3& v0, const glm::dvec3& s, const glm::dvec3& nl,
-                                  int events, std::uint32_t mask, SolveWorkspace& ws) const {
+                                  int events, std::uint32_t mask, SolveWorkspace& ws,
+                                  Connection* chain) const {
   if (!kind) return 0.0;
   if ((mask ? options_.fresnel_seeds : options_.connect_seeds) == 0) return 0.0;
   // The chain from v0 ends at s: the solver's first trace converges, and gives its Jacobian.
@@ -482,8 +506,9 @@ double Integrator::connection_pdf(std::size_t li, const ChainKind* kind, const g
   so.trace.fresnel = mask;
   so.coarse_until = 0.0;
   so.max_iterations = 2;
-  const Connection c = solve_connection(tracer_, x, s, v0, so, ws);
+  Connection c = solve_connection(tracer_, x, s, v0, so, ws);
   if (!c.converged() || !has_kind(c, std::size_t(events), mask)) return 0.0;
+  if (chain) *chain = c;
   for (const PathVertex& v : c.vertices)
     if (!std::binary_search(casters_.begin(), casters_.end(), v.object_id)) return 0.0;
   const double cos_l = -glm::dot(c.final_dir, nl);
@@ -506,7 +531,14 @@ glm::dvec3 Integrator::caustic_irradiance_path_traced(const glm::dvec3& x, const
 glm::dvec3 Integrator::caustic_irradiance_mis(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
                                               Warm& warm, RenderStats& stats,
                                               const PixelSample* ps) const {
+  // The warm seeds the connections start from at x: a path-traced chain's search runs again
+  // with them.
+  const bool biased = options_.estimator == ConnectEstimator::kBiased;
+  Warm before;
+  const bool again = area_lights_ && biased && options_.mis_search_again;
+  if (again) before = warm;
   glm::dvec3 e = connect_impl(x, n, rng, warm, stats, ps, true);
+  if (before.size() != warm.size()) before.assign(warm.size(), {});
   if (!area_lights_) return e;
   // Where the guide skips every search of the area lights, no caustic of theirs was seen: the
   // paths are skipped too (what kConnect alone loses there, MIS loses alike).
@@ -527,9 +559,82 @@ glm::dvec3 Integrator::caustic_irradiance_mis(const glm::dvec3& x, const glm::dv
   for (std::uint32_t i = 0; i < paths; ++i) {
     const PixelSample sub{ps ? ps->index * paths + i : 0, ps ? ps->count * paths : 1,
                           ps ? ps->pixel_seed : 0};
-    e += path_traced_impl(x, n, rng, ps ? &sub : nullptr, true, &stats, &ws);
+    e += path_traced_impl(x, n, rng, ps ? &sub : nullptr, true, &stats, &ws,
+                          again ? &before : nullptr);
   }
   return e;
+}
+
+SearchOptions Integrator::search_options(const ChainKind& kind) const {
+  SearchOptions so;
+  so.solve = options_.solve;
+  // Up to `events` events, keeping the chains of exactly that many: a chain of fewer is the
+  // business of its own search. (Fewer-event paths still have a residual, on their last
+  // segment, so seeds that start with too few events can gain one; with min_events = events
+  // they would fail at once.)
+  so.solve.trace.max_events = kind.events;
+  so.solve.trace.fresnel = kind.fresnel;
+  so.events = SearchOptions::Events::kExact;
+  so.casters = casters_;
+  so.seeds = kind.fresnel ? options_.fresnel_seeds : options_.connect_seeds;
+  return so;
+}
+
+SearchResult Integrator::biased_search(const ChainKind& kind, const glm::dvec3& x,
+                                       const glm::dvec3& target,
+                                       std::span<const glm::dvec3> warm_seeds, Rng& rng,
+                                       RenderStats* stats) const {
+  SearchOptions so = search_options(kind);
+  const int seeds = so.seeds;
+  so.seeds = warm_seeds.empty() ? seeds : std::min(seeds, options_.warm_random_seeds);
+  so.rng_seed = rng.next_u64();
+  // The previous pixel's solutions, then the photons that landed in x's cell.
+  std::span<const glm::dvec3> extra = warm_seeds;
+  std::vector<glm::dvec3> with_photons;
+  if (seeds > 0 && warm_seeds.empty() && !kind.photon_cells.empty()) {
+    const auto range =
+        std::equal_range(kind.photon_cells.begin(), kind.photon_cells.end(), cell_key(x));
+    if (range.first != range.second) {
+      with_photons.assign(warm_seeds.begin(), warm_seeds.end());
+      for (auto it = range.first; it != range.second; ++it)
+        with_photons.push_back(kind.photon_vertices[std::size_t(it - kind.photon_cells.begin())] -
+                               x);
+      if (stats) stats->caustic_photon_seeds += std::uint64_t(range.second - range.first);
+      extra = with_photons;
+    }
+  }
+  SearchResult r = find_connections(tracer_, x, target, so, extra);
+  if (stats) stats->caustic_solves += std::uint64_t(r.stats.seeds);
+  // A chain that focuses strongly (|det J| far below its length squared: near a fold or a
+  // focus) has twins with small basins nearby, which the seeds often miss: look again with
+  // focus_seeds more, seeded also by what was found (the photon seeds that converged among it).
+  if (options_.focus_seeds > 0 && focuses(r, x, target)) {
+    std::vector<glm::dvec3> again(warm_seeds.begin(), warm_seeds.end());
+    for (const Solution& sol : r.solutions) again.push_back(sol.connection.direction);
+    so.seeds = options_.focus_seeds;
+    so.rng_seed = rng.next_u64();
+    r = find_connections(tracer_, x, target, so, again);
+    if (stats) {
+      stats->caustic_solves += std::uint64_t(r.stats.seeds);
+      ++stats->caustic_focus;
+    }
+  }
+  return r;
+}
+
+bool Integrator::search_finds(std::size_t li, const ChainKind& kind, const glm::dvec3& x,
+                              const glm::dvec3& s, const Connection& chain, const Warm& warm,
+                              Rng& rng) const {
+  std::size_t slot = 0;
+  for (std::size_t l = 0; l < li; ++l) slot += kinds_[l].size();
+  slot += std::size_t(&kind - kinds_[li].data());
+  const std::span<const glm::dvec3> warm_seeds =
+      slot < warm.size() ? std::span<const glm::dvec3>(warm[slot]) : std::span<const glm::dvec3>();
+  const SearchResult r = biased_search(kind, x, s, warm_seeds, rng, nullptr);
+  const double angle = search_options(kind).distinct_angle;
+  for (const Solution& sol : r.solutions)
+    if (same_solution(sol.connection, chain, angle)) return true;
+  return false;
 }
 
 glm::dvec3 Integrator::connect_impl(const glm::dvec3& x, const glm::dvec3& n, Rng& rng_in,
@@ -587,16 +692,7 @@ glm::dvec3 Integrator::connect_impl(const glm::dvec3& x, const glm::dvec3& n, Rn
         area = glm::length(cr);
         nl = cr / area;
       }
-      SearchOptions so;
-      so.solve = options_.solve;
-      // Up to `events` events, keeping the chains of exactly that many: a chain of fewer is
-      // the business of its own search. (Fewer-event paths still have a residual, on their
-      // last segment, so seeds that start with too few events can gain one; with min_events =
-      // events they would fail at once.)
-      so.solve.trace.max_events = events;
-      so.solve.trace.fresnel = kind.fresnel;
-      so.events = SearchOptions::Events::kExact;
-      so.casters = casters_;
+      const SearchOptions so = search_options(kind);
       // The chains found, each with its weight: 1 for the biased M-seed estimate (each distinct
       // solution once); for the unbiased one, 1 / p(solution) by Bernoulli trials over the
       // number of random seeds.
@@ -607,22 +703,7 @@ glm::dvec3 Integrator::connect_impl(const glm::dvec3& x, const glm::dvec3& n, Rn
       std::vector<Found> found;
       const int seeds = kind.fresnel ? options_.fresnel_seeds : options_.connect_seeds;
       if (options_.estimator == ConnectEstimator::kBiased) {
-        so.seeds = warm_seeds.empty() ? seeds : std::min(seeds, options_.warm_random_seeds);
-        so.rng_seed = rng.next_u64();
-        SearchResult r = find_connections(tracer_, x, target, so, warm_seeds);
-        stats.caustic_solves += std::uint64_t(r.stats.seeds);
-        // A chain that focuses strongly (|det J| far below its length squared: near a fold or
-        // a focus) has twins with small basins nearby, which the seeds often miss: look again
-        // with focus_seeds more, seeded also by what was found.
-        if (options_.focus_seeds > 0 && focuses(r, x, target)) {
-          std::vector<glm::dvec3> again(warm_seeds.begin(), warm_seeds.end());
-          for (const Solution& sol : r.solutions) again.push_back(sol.connection.direction);
-          so.seeds = options_.focus_seeds;
-          so.rng_seed = rng.next_u64();
-          r = find_connections(tracer_, x, target, so, again);
-          stats.caustic_solves += std::uint64_t(r.stats.seeds);
-          ++stats.caustic_focus;
-        }
+        const SearchResult r = biased_search(kind, x, target, warm_seeds, rng, &stats);
         if (options_.reuse_solutions) warm_seeds.clear();
         for (const Solution& sol : r.solutions) {
           if (options_.reuse_solutions) warm_seeds.push_back(sol.connection.direction);
@@ -716,7 +797,7 @@ bool Integrator::scatter_specular(const HitRecord& hit, const Material& m, Ray& 
 
 glm::dvec3 Integrator::path_traced_impl(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
                                         const PixelSample* ps, bool mis, RenderStats* stats,
-                                        SolveWorkspace* ws) const {
+                                        SolveWorkspace* ws, const Warm* warm) const {
   if (casters_.empty()) return glm::dvec3(0.0);
   const glm::dvec2 u = ps ? ps->point(kPathDimension) : uniform2(rng);
   const glm::dvec3 v0 = cosine_direction(n, u);
@@ -743,8 +824,23 @@ glm::dvec3 Integrator::path_traced_impl(const glm::dvec3& x, const glm::dvec3& n
         // loses it alike (counted with full weight it is a rare, bright speck).
         const ChainKind* kind = searched_kind(lh->light, events, mask, x);
         if (guided_ && !kind) return glm::dvec3(0.0);
-        const double p_conn = connection_pdf(lh->light, kind, x, v0, s, nl, events, mask, *ws);
-        e *= p_pt / (options_.mis_paths * p_pt + p_conn);
+        Connection chain;
+        const double p_conn =
+            connection_pdf(lh->light, kind, x, v0, s, nl, events, mask, *ws, &chain);
+        // The balance heuristic assumes that the connections find every chain they can trace.
+        // kBiased's seeds can miss one (its basin small: detailed geometry such as raw scans
+        // has many solutions, each with a tiny basin), and then the chain's light would be lost
+        // to both techniques. So the connections' search at x runs again, to this chain's s
+        // with the warm seeds they had: if it misses the chain, the path counts it alone
+        // (1 / n), which keeps the sum's mean: P f p_conn / (p_conn + n p_pt) from the
+        // connections plus n p_pt (P f / (p_conn + n p_pt) + (1 - P) f / (n p_pt)) from the
+        // paths is f, whatever the chance P that the search finds the chain.
+        if (p_conn > 0.0 && warm && !search_finds(lh->light, *kind, x, s, chain, *warm, rng)) {
+          e /= double(options_.mis_paths);
+          if (stats) ++stats->caustic_missed;
+        } else {
+          e *= p_pt / (options_.mis_paths * p_pt + p_conn);
+        }
       }
       if (stats && e != glm::dvec3(0.0)) ++stats->caustic_traced;
       return e;

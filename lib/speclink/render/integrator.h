@@ -3,7 +3,8 @@
 //   - direct light: one sample per light with a shadow ray (point, sphere and quad lights);
 //   - caustics (light reaching the vertex through a chain of specular events), by one of
 //     - kConnect: specular connections to a point of each light (find_connections with M
-//       seeds plus the previous pixel's solutions; the biased M-seed estimate adds each
+//       seeds plus the previous pixel's solutions, or else seeds at the guide's photons that
+//       landed near x (photon_seeds); the biased M-seed estimate adds each
 //       distinct solution once), E += T I cos(theta_0) / |det J_perp|; one search per
 //       number of events 1 .. max_events, each for chains of exactly that many that end at
 //       the light (what lies beyond the light does not matter), where the guide's photons of
@@ -18,7 +19,12 @@
 //       f / (p_conn + mis_paths p_pt). Where |det J| goes to zero (the caustic's folds, whose
 //       connection estimates are heavy-tailed) path tracing takes over; where the light is small
 //       connections do. A chain the connections cannot find at x (no seeds for its kind, or
-//       the solver cannot re-trace it) has p_conn = 0; a path-traced chain of a kind the guide
+//       the solver cannot re-trace it) has p_conn = 0. The heuristic assumes they find every
+//       chain they can trace, but kBiased's seeds miss chains with small basins (most of the
+//       glass bunny's: render_bench --bunny), so for each path-traced chain their search at x
+//       runs again (biased_search, to the chain's light point, from the warm seeds they had):
+//       if it misses the chain, the path counts it alone (mis_search_again), which keeps the
+//       mean whatever the chance of finding it. A path-traced chain of a kind the guide
 //       does not search at x counts nothing, as in kConnect (where the guide skips every
 //       search of the area lights, no path is traced). Point lights: kConnect's estimate. Both
 //       techniques end a chain at the first light it meets (a connection through another
@@ -90,11 +96,26 @@ struct RenderOptions {
   // its length squared: near a fold or a focus, where solutions come in pairs and the basin of
   // one is often small), the search runs again with this many more random seeds. 0: off.
   int focus_seeds = 32;
+  // kBiased, with a guide: each search also aims seeds at the last specular vertex of up to
+  // this many guide photons that landed in x's cell after a chain of the search's kind.
+  // Photons arrive in proportion to the flux a chain carries, so they point at the solutions
+  // that make the caustic, where random points of the caster miss them: chains through detailed
+  // geometry (two refractions through the raw bunny scans) have many solutions with tiny basins:
+  // on the glass bunny's floor kConnect finds 3 % of the caustic path tracing sees with random
+  // seeds alone, 17 % with these (render_bench --bunny), for 1.25x the time. Only in searches
+  // without warm seeds: where the previous pixel found chains, its solutions do this job (the
+  // glass ball's render costs 3 % more solves, not 2x). 0: off.
+  int photon_seeds = 8;
   ConnectEstimator estimator = ConnectEstimator::kBiased;
   // kMis: path-traced directions per diffuse vertex, for the area lights' chains (a path costs
   // a few ray casts, a connection search a few hundred). render_bench: 64 reaches 16's error in
   // 0.6-0.85x the time; where the guide skips the area lights' searches no path is traced.
   int mis_paths = 64;
+  // kMis with kBiased: a path-traced chain that the connections could trace runs their search
+  // at x again (to its light point, from their warm seeds); if that misses the chain, the path
+  // counts it alone. Without it, chains whose basins the seeds miss are lost to both
+  // techniques (on the glass bunny's floor, 89 % of the caustic; docs/benchmarks.md).
+  bool mis_search_again = true;
   int max_trials = 256;          // kUnbiased: cap of the Bernoulli trials per solution
   bool glass_reflection = true;  // Fresnel reflection at dielectrics (sampled and connected)
   // kConnect and kMis: before rendering, trace this many photons per light through the casters and
@@ -128,10 +149,14 @@ struct RenderStats {
   std::uint64_t caustic_capped = 0;    // kUnbiased: 1 / p estimates that hit max_trials
   std::uint64_t caustic_traced = 0;    // path-traced caustic chains that reached a light
   std::uint64_t caustic_focus = 0;     // searches run again for a focusing chain (focus_seeds)
-  std::uint64_t guide_landed = 0;      // render(): the guide's photons that landed
-  std::uint64_t guide_cells = 0;       // render(): the cells they marked, after dilation
-  std::uint64_t chain_kinds = 0;       // render(): kinds searched (events, Fresnel subsets)
-  double guide_seconds = 0.0;          // render(): time to build the guide
+  std::uint64_t caustic_photon_seeds = 0;  // solves seeded by the guide's photons (photon_seeds)
+  // kMis with kBiased: path-traced chains the connections' search, run again, did not find
+  // (counted by path tracing alone)
+  std::uint64_t caustic_missed = 0;
+  std::uint64_t guide_landed = 0;  // render(): the guide's photons that landed
+  std::uint64_t guide_cells = 0;   // render(): the cells they marked, after dilation
+  std::uint64_t chain_kinds = 0;   // render(): kinds searched (events, Fresnel subsets)
+  double guide_seconds = 0.0;      // render(): time to build the guide
   double seconds = 0.0;
   void add(const RenderStats& o);
 };
@@ -209,6 +234,10 @@ class Integrator {
     int events;
     std::uint32_t fresnel;
     std::vector<std::uint64_t> cells;
+    // Up to photon_seeds photons per cell where they landed: the cell (sorted, repeated per
+    // photon) and the photon's last specular vertex, which a search from the cell aims at.
+    std::vector<std::uint64_t> photon_cells;
+    std::vector<glm::dvec3> photon_vertices;
   };
   // Fresnel reflections are searched in chains of at most this many events.
   static constexpr int kMaxFresnel = 4;
@@ -223,12 +252,27 @@ class Integrator {
   // choice (optional): the probability q that path tracing makes the same Fresnel choices.
   glm::dvec3 chain_throughput(const Connection& c, const glm::dvec3& x0,
                               double* choice = nullptr) const;
+  // The search of one kind of chain (its events, its Fresnel mask and casters, its seeds).
+  SearchOptions search_options(const ChainKind& kind) const;
+  // kBiased's search of one kind from x to the light point s: the previous pixel's solutions
+  // (warm_seeds), seeds at the photons that landed in x's cell (photon_seeds), the kind's
+  // random seeds (warm_random_seeds of them with warm seeds), and where a chain found focuses,
+  // focus_seeds more. kMis runs it again for a path-traced chain, with the warm seeds the
+  // connections had at x, to learn whether they could have found it.
+  SearchResult biased_search(const ChainKind& kind, const glm::dvec3& x, const glm::dvec3& s,
+                             std::span<const glm::dvec3> warm_seeds, Rng& rng,
+                             RenderStats* stats) const;
   glm::dvec3 connect_impl(const glm::dvec3& x, const glm::dvec3& n, Rng& rng, Warm& warm,
                           RenderStats& stats, const PixelSample* ps, bool mis) const;
-  // ws: for kMis's re-traces (nullptr unless mis).
+  // Whether biased_search from x to s, starting from the warm seeds (Warm's slots), finds
+  // `chain` (same_solution), with fresh random seeds from rng.
+  bool search_finds(std::size_t li, const ChainKind& kind, const glm::dvec3& x, const glm::dvec3& s,
+                    const Connection& chain, const Warm& warm, Rng& rng) const;
+  // ws: for kMis's re-traces (nullptr unless mis). warm (kMis with kBiased): the warm seeds
+  // the connections had at x, to search again for a path-traced chain.
   glm::dvec3 path_traced_impl(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
                               const PixelSample* ps, bool mis, RenderStats* stats,
-                              SolveWorkspace* ws) const;
+                              SolveWorkspace* ws, const Warm* warm = nullptr) const;
   // Whether a light lies on a connection's chain from x0 before its end s (on the target light).
   bool chain_meets_light(const Connection& c, const glm::dvec3& x0, const glm::dvec3& s) const;
   // Whether a solution of r (a search from x0 to s) focuses by more than kFocusGain.
@@ -242,7 +286,7 @@ class Integrator {
   // casters).
   double connection_pdf(std::size_t li, const ChainKind* kind, const glm::dvec3& x,
                         const glm::dvec3& v0, const glm::dvec3& s, const glm::dvec3& nl, int events,
-                        std::uint32_t mask, SolveWorkspace& ws) const;
+                        std::uint32_t mask, SolveWorkspace& ws, Connection* chain = nullptr) const;
 
   const World* world_;
   RenderOptions options_;
