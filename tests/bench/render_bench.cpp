@@ -17,7 +17,10 @@
 //
 // Not a Google Benchmark program (each row is a whole render); it accepts and ignores
 // --benchmark_* flags so that scripts/run_benchmarks.sh can run it with the others.
-//   render_bench [--out DIR] [--quick] [--bunny]
+// --light R: only the light of radius R (0: the point light); --reuse: read each reference from
+// DIR/reference-*.exr where an earlier run wrote it (with the same image size) instead of
+// rendering it again.
+//   render_bench [--out DIR] [--quick] [--bunny] [--light R] [--reuse]
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -195,7 +198,8 @@ int bunny(const std::filesystem::path& out_dir, bool quick) {
 
 int main_impl(int argc, char** argv) {
   std::filesystem::path out_dir = "build/bench/render";
-  bool quick = false, bunny_only = false;
+  bool quick = false, bunny_only = false, reuse = false;
+  double only_light = -1.0;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--out" && i + 1 < argc) {
@@ -204,10 +208,15 @@ int main_impl(int argc, char** argv) {
       quick = true;
     } else if (a == "--bunny") {
       bunny_only = true;
+    } else if (a == "--reuse") {
+      reuse = true;
+    } else if (a == "--light" && i + 1 < argc) {
+      only_light = std::atof(argv[++i]);
     } else if (a.starts_with("--benchmark_out=")) {
       out_dir = std::filesystem::path(a.substr(16)).parent_path() / "render";
     } else if (!a.starts_with("--benchmark")) {
-      std::fprintf(stderr, "usage: render_bench [--out DIR] [--quick] [--bunny]\n");
+      std::fprintf(stderr,
+                   "usage: render_bench [--out DIR] [--quick] [--bunny] [--light R] [--reuse]\n");
       return 2;
     }
   }
@@ -216,6 +225,7 @@ int main_impl(int argc, char** argv) {
   const int width = quick ? 80 : 160, height = quick ? 60 : 120;
   std::vector<Row> rows;
   for (const double radius : {0.1, 0.5, 0.0}) {
+    if (only_light >= 0.0 && std::abs(radius - only_light) > 1e-9) continue;
     const bool point = radius == 0.0;
     const World w = scene(radius);
     Camera cam = *w.camera();
@@ -232,13 +242,25 @@ int main_impl(int argc, char** argv) {
     ref_options.fresnel_seeds = 32;
     ref_options.seed = 99;
     RenderStats ref_stats;
-    const Image ref = render(w, cam, ref_options, &ref_stats);
-    std::fprintf(stderr, "%s: reference (%s, %d spp, 32 seeds) in %.1f s\n", light.c_str(),
-                 std::string(to_string(ref_options.caustics)).c_str(), ref_options.samples,
-                 ref_stats.seconds);
     const std::string stem = point ? "point" : radius == 0.1 ? "sphere" : "sphere-large";
-    write_exr(out_dir / ("reference-" + stem + ".exr"), ref);
-    write_png(out_dir / ("reference-" + stem + ".png"), ref);
+    const std::filesystem::path ref_path = out_dir / ("reference-" + stem + ".exr");
+    Image ref;
+    if (reuse && std::filesystem::exists(ref_path)) {
+      ref = read_exr(ref_path);
+      if (ref.width != cam.width || ref.height != cam.height) {
+        std::fprintf(stderr, "render_bench: %s is %d x %d, not %d x %d\n", ref_path.c_str(),
+                     ref.width, ref.height, cam.width, cam.height);
+        return 1;
+      }
+      std::fprintf(stderr, "%s: reference read from %s\n", light.c_str(), ref_path.c_str());
+    } else {
+      ref = render(w, cam, ref_options, &ref_stats);
+      std::fprintf(stderr, "%s: reference (%s, %d spp, 32 seeds) in %.1f s\n", light.c_str(),
+                   std::string(to_string(ref_options.caustics)).c_str(), ref_options.samples,
+                   ref_stats.seconds);
+      write_exr(ref_path, ref);
+      write_png(out_dir / ("reference-" + stem + ".png"), ref);
+    }
     // The default mis, mis as session 12 rendered, mis with the unbiased estimator, connections
     // alone (now and as in session 12), and path tracing (stratified: its first direction from
     // the pixel's pattern).

@@ -56,6 +56,33 @@ TEST(Search, MirrorRingHasSeveralDistinctSolutionsEachObeyingReflection) {
   EXPECT_EQ(found, r.stats.converged);
 }
 
+// SearchOptions::until stops the search at the first converged solution it accepts: the ring's
+// search for one given solution runs only until it is found, and finds it as the full search
+// does.
+TEST(Search, UntilStopsAtTheWantedSolution) {
+  const test::ConnectScene s = test::mirror_ring(test::Representation::kAnalytic);
+  SpecularTracer tracer(s.world);
+  SearchOptions o;
+  o.solve.trace.max_events = 1;
+  o.seeds = 400;
+  const SearchResult all = find_connections(tracer, s.x0, s.target, o);
+  ASSERT_GE(all.solutions.size(), 2u);
+  const Connection& wanted = all.solutions.back().connection;
+  int asked = 0;
+  o.until = [&](const Connection& c) {
+    ++asked;
+    return same_solution(c, wanted, o.distinct_angle);
+  };
+  const SearchResult some = find_connections(tracer, s.x0, s.target, o);
+  EXPECT_LT(some.stats.seeds, all.stats.seeds);
+  EXPECT_EQ(asked, some.stats.converged);  // asked of every converged solve, then stopped
+  ASSERT_FALSE(some.solutions.empty());
+  bool has = false;
+  for (const Solution& sol : some.solutions)
+    has = has || same_solution(sol.connection, wanted, o.distinct_angle);
+  EXPECT_TRUE(has);
+}
+
 TEST(Search, BernoulliTrialsEstimateTheInverseProbabilityOfASolution) {
   const test::ConnectScene s = test::mirror_ring(test::Representation::kAnalytic);
   SpecularTracer tracer(s.world);

@@ -79,7 +79,9 @@ SearchResult find_connections(const SpecularTracer& tracer, const glm::dvec3& x0
   // The event count a converged chain must have, with solve.trace.fresnel as its Fresnel
   // reflections (0: any count and any reflections, kUpTo).
   std::size_t exact = 0;
+  bool stop = false;  // options.until held
   const auto run = [&](const glm::dvec3& seed) {
+    if (stop) return;
     Connection c = solve_connection(tracer, x0, target, seed, solve, ws);
     ++result.stats.seeds;
     result.stats.seeds_on_caster += c.seed_on_caster ? 1 : 0;
@@ -88,6 +90,7 @@ SearchResult find_connections(const SpecularTracer& tracer, const glm::dvec3& x0
     result.stats.ray_casts += c.ray_casts;
     if (!c.converged() || (exact != 0 && !has_kind(c, exact, solve.trace.fresnel))) return;
     ++result.stats.converged;
+    stop = options.until && options.until(c);
     for (Solution& s : result.solutions) {
       if (same_solution(s.connection, c, options.distinct_angle)) {
         ++s.found;
@@ -99,7 +102,7 @@ SearchResult find_connections(const SpecularTracer& tracer, const glm::dvec3& x0
   };
   const auto pass = [&] {
     for (const glm::dvec3& seed : extra_seeds) run(seed);
-    for (int i = 0; i < options.seeds; ++i) {
+    for (int i = 0; i < options.seeds && !stop; ++i) {
       if (const auto seed = sample_seed(tracer.world(), x0, casters, rng)) {
         run(*seed);
       } else {

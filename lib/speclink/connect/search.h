@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <span>
 #include <vector>
@@ -41,6 +42,10 @@ struct SearchOptions {
   // exactly its subset (so none is counted twice). kExact and kUpTo take solve.trace.fresnel as
   // given, and keep exactly that subset.
   bool fresnel = false;
+  // Stop at the first converged solution for which this is true, the search's other seeds not
+  // run (for a caller that asks only whether the search finds a given chain: whether it does
+  // is the same as with every seed run). Empty: run them all.
+  std::function<bool(const Connection&)> until;
 };
 
 struct SearchStats {

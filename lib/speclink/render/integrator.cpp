@@ -583,8 +583,14 @@ SearchOptions Integrator::search_options(const ChainKind& kind) const {
 SearchResult Integrator::biased_search(const ChainKind& kind, const glm::dvec3& x,
                                        const glm::dvec3& target,
                                        std::span<const glm::dvec3> warm_seeds, Rng& rng,
-                                       RenderStats* stats) const {
+                                       RenderStats* stats, const Connection* wanted) const {
   SearchOptions so = search_options(kind);
+  // Asked only whether it finds `wanted`: stop when it does.
+  bool found = false;
+  if (wanted)
+    so.until = [&found, wanted, angle = so.distinct_angle](const Connection& c) {
+      return found = found || same_solution(c, *wanted, angle);
+    };
   const int seeds = so.seeds;
   so.seeds = warm_seeds.empty() ? seeds : std::min(seeds, options_.warm_random_seeds);
   so.rng_seed = rng.next_u64();
@@ -608,6 +614,7 @@ SearchResult Integrator::biased_search(const ChainKind& kind, const glm::dvec3& 
   // A chain that focuses strongly (|det J| far below its length squared: near a fold or a
   // focus) has twins with small basins nearby, which the seeds often miss: look again with
   // focus_seeds more, seeded also by what was found (the photon seeds that converged among it).
+  if (found) return r;
   if (options_.focus_seeds > 0 && focuses(r, x, target)) {
     std::vector<glm::dvec3> again(warm_seeds.begin(), warm_seeds.end());
     for (const Solution& sol : r.solutions) again.push_back(sol.connection.direction);
@@ -630,7 +637,7 @@ bool Integrator::search_finds(std::size_t li, const ChainKind& kind, const glm::
   slot += std::size_t(&kind - kinds_[li].data());
   const std::span<const glm::dvec3> warm_seeds =
       slot < warm.size() ? std::span<const glm::dvec3>(warm[slot]) : std::span<const glm::dvec3>();
-  const SearchResult r = biased_search(kind, x, s, warm_seeds, rng, nullptr);
+  const SearchResult r = biased_search(kind, x, s, warm_seeds, rng, nullptr, &chain);
   const double angle = search_options(kind).distinct_angle;
   for (const Solution& sol : r.solutions)
     if (same_solution(sol.connection, chain, angle)) return true;

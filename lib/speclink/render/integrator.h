@@ -257,11 +257,11 @@ class Integrator {
   // kBiased's search of one kind from x to the light point s: the previous pixel's solutions
   // (warm_seeds), seeds at the photons that landed in x's cell (photon_seeds), the kind's
   // random seeds (warm_random_seeds of them with warm seeds), and where a chain found focuses,
-  // focus_seeds more. kMis runs it again for a path-traced chain, with the warm seeds the
-  // connections had at x, to learn whether they could have found it.
+  // focus_seeds more. kMis runs it again for a path-traced chain (`wanted`), with the warm seeds
+  // the connections had at x, to learn whether they could have found it: it stops once found.
   SearchResult biased_search(const ChainKind& kind, const glm::dvec3& x, const glm::dvec3& s,
-                             std::span<const glm::dvec3> warm_seeds, Rng& rng,
-                             RenderStats* stats) const;
+                             std::span<const glm::dvec3> warm_seeds, Rng& rng, RenderStats* stats,
+                             const Connection* wanted = nullptr) const;
   glm::dvec3 connect_impl(const glm::dvec3& x, const glm::dvec3& n, Rng& rng, Warm& warm,
                           RenderStats& stats, const PixelSample* ps, bool mis) const;
   // Whether biased_search from x to s, starting from the warm seeds (Warm's slots), finds
