@@ -552,6 +552,13 @@ TEST(Integrator, MisCountsTheChainsTheConnectionsMiss) {
   o.caustics = CausticMethod::kMis;
   o.mis_paths = 4;
   const Integrator mis(w, o);
+  // The same with warm seeds (each call's solutions seed the next), focus seeds and photon
+  // seeds: the second search must start from the warm seeds the first had.
+  RenderOptions full = o;
+  full.reuse_solutions = true;
+  full.focus_seeds = RenderOptions{}.focus_seeds;
+  full.photon_seeds = RenderOptions{}.photon_seeds;
+  const Integrator mis_full(w, full);
   o.mis_search_again = false;
   const Integrator mis_once(w, o);
   o.caustics = CausticMethod::kConnect;
@@ -559,10 +566,12 @@ TEST(Integrator, MisCountsTheChainsTheConnectionsMiss) {
   o.photon_seeds = 8;
   const Integrator conn_photons(w, o);
   const glm::dvec3 x(-0.1, -0.05, 0), n(0, 0, 1);
-  RenderStats sm, so, sc, sp;
-  Integrator::Warm wm, wo, wc, wp;
-  Rng rm(31), ro(32), rc(33), rp(34), rt(35);
+  RenderStats sm, so, sc, sp, sf;
+  Integrator::Warm wm, wo, wc, wp, wf;
+  Rng rm(31), ro(32), rc(33), rp(34), rt(35), rf(36);
   const Mean m = estimate(6000, [&] { return mis.caustic_irradiance_mis(x, n, rm, wm, sm).y; });
+  const Mean mf =
+      estimate(6000, [&] { return mis_full.caustic_irradiance_mis(x, n, rf, wf, sf).y; });
   const Mean once =
       estimate(6000, [&] { return mis_once.caustic_irradiance_mis(x, n, ro, wo, so).y; });
   const Mean c =
@@ -578,12 +587,26 @@ TEST(Integrator, MisCountsTheChainsTheConnectionsMiss) {
   ASSERT_GT(p.mean, 20.0 * p.sigma);  // a caustic, measured
   EXPECT_LT(c.mean, 0.75 * p.mean);   // the connections miss much of it
   EXPECT_NEAR(m.mean, p.mean, 4.0 * std::hypot(m.sigma, p.sigma));
+  EXPECT_NEAR(mf.mean, p.mean, 4.0 * std::hypot(mf.sigma, p.sigma))
+      << mf.mean << " +- " << mf.sigma;
+  EXPECT_GT(sf.caustic_missed, 0u);
   EXPECT_LT(once.mean, p.mean - 6.0 * std::hypot(once.sigma, p.sigma));
   EXPECT_GT(sm.caustic_missed, 100u);
   EXPECT_EQ(so.caustic_missed, 0u);
   EXPECT_EQ(sc.caustic_photon_seeds, 0u);
   EXPECT_GT(sp.caustic_photon_seeds, 0u);
   EXPECT_GT(cp.mean, 0.9 * p.mean);
+  // Photon seeds only where the previous solutions are none: at x again, with the solutions of
+  // the first call as warm seeds, the search aims at no photon.
+  full.caustics = CausticMethod::kConnect;
+  const Integrator conn_warm(w, full);
+  Integrator::Warm ww;
+  RenderStats first, second;
+  Rng rw(37);
+  ASSERT_GT(conn_warm.caustic_irradiance_connect(x, n, rw, ww, first).y, 0.0);
+  EXPECT_GT(first.caustic_photon_seeds, 0u);
+  conn_warm.caustic_irradiance_connect(x, n, rw, ww, second);
+  EXPECT_EQ(second.caustic_photon_seeds, 0u);
 }
 
 // kMis loses what the guide makes kConnect lose, kind by kind: a path-traced chain of a kind the
@@ -729,10 +752,10 @@ TEST(Integrator, FresnelReflectionOffGlassIsTheMirrorChainTimesF) {
   o.solve.tolerance = 1e-12;
   const Integrator with_reflection(glass, o);
   {
-    // The reflecting kind runs fresnel_seeds random seeds per search, the mirror connect_seeds
-    // (and each the photons that landed in x's cell, counted apart).
+    // The reflecting kind runs fresnel_seeds random seeds per search, the mirror connect_seeds.
     RenderOptions few = o;
     few.fresnel_seeds = 3;
+    few.photon_seeds = 0;
     const Integrator glass_few(glass, few), mirror_few(mirror, few);
     Rng rng(4);
     Integrator::Warm warm;
@@ -740,9 +763,8 @@ TEST(Integrator, FresnelReflectionOffGlassIsTheMirrorChainTimesF) {
     glass_few.caustic_irradiance_connect({1.3, 0.2, 0}, {0, 0, 1}, rng, warm, on_glass);
     mirror_few.caustic_irradiance_connect({1.3, 0.2, 0}, {0, 0, 1}, rng, warm, on_mirror);
     EXPECT_EQ(on_glass.caustic_searches, 1u);
-    EXPECT_EQ(on_glass.caustic_solves, 3u + on_glass.caustic_photon_seeds);
-    EXPECT_EQ(on_mirror.caustic_solves, 32u + on_mirror.caustic_photon_seeds);
-    EXPECT_LE(on_glass.caustic_photon_seeds, std::uint64_t(few.photon_seeds));
+    EXPECT_EQ(on_glass.caustic_solves, 3u);
+    EXPECT_EQ(on_mirror.caustic_solves, 32u);
   }
   const Integrator on_mirror(mirror, o);
   RenderOptions off = o;

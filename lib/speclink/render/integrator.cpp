@@ -175,11 +175,13 @@ void Integrator::build_kinds() {
     for (auto& kinds : kinds_)
       for (int k = 1; k <= options_.max_events; ++k) {
         const std::uint32_t masks = fresnel_ ? 1u << std::min(k, kMaxFresnel) : 1u;
-        for (std::uint32_t mask = 0; mask < masks; ++mask) kinds.push_back({k, mask, {}, {}, {}});
+        for (std::uint32_t mask = 0; mask < masks; ++mask)
+          kinds.push_back({k, mask, {}, {}, {}, 0});
       }
   }
   std::size_t total = 0;
-  for (const auto& kinds : kinds_) total += kinds.size();
+  for (auto& kinds : kinds_)
+    for (ChainKind& k : kinds) k.slot = total++;
   chain_kinds_ = total;
 }
 
@@ -274,7 +276,7 @@ void Integrator::build_guide() {
     for (std::size_t a = 0; a < landed.size();) {
       std::size_t b = a;
       while (b < landed.size() && landed[b].chain == landed[a].chain) ++b;
-      ChainKind kind{int(landed[a].chain >> 32), std::uint32_t(landed[a].chain), {}, {}, {}};
+      ChainKind kind{int(landed[a].chain >> 32), std::uint32_t(landed[a].chain), {}, {}, {}, 0};
       std::size_t distinct = 0;
       for (std::size_t q = a; q < b; ++q)
         distinct += q == a || landed[q - 1].cell != landed[q].cell;
@@ -531,18 +533,10 @@ glm::dvec3 Integrator::caustic_irradiance_path_traced(const glm::dvec3& x, const
 glm::dvec3 Integrator::caustic_irradiance_mis(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
                                               Warm& warm, RenderStats& stats,
                                               const PixelSample* ps) const {
-  // The warm seeds the connections start from at x: a path-traced chain's search runs again
-  // with them.
-  const bool biased = options_.estimator == ConnectEstimator::kBiased;
-  Warm before;
-  const bool again = area_lights_ && biased && options_.mis_search_again;
-  if (again) before = warm;
-  glm::dvec3 e = connect_impl(x, n, rng, warm, stats, ps, true);
-  if (before.size() != warm.size()) before.assign(warm.size(), {});
-  if (!area_lights_) return e;
   // Where the guide skips every search of the area lights, no caustic of theirs was seen: the
   // paths are skipped too (what kConnect alone loses there, MIS loses alike).
-  if (guided_) {
+  bool paths_here = area_lights_;
+  if (paths_here && guided_) {
     bool any = false;
     const std::uint64_t key = cell_key(x);
     const std::vector<Light>& lights = world_->lights();
@@ -550,8 +544,17 @@ glm::dvec3 Integrator::caustic_irradiance_mis(const glm::dvec3& x, const glm::dv
       if (lights[li].kind != Light::Kind::kPoint)
         for (const ChainKind& kind : kinds_[li])
           any = any || std::binary_search(kind.cells.begin(), kind.cells.end(), key);
-    if (!any) return e;
+    paths_here = any;
   }
+  // The warm seeds the connections start from at x: a path-traced chain's search runs again
+  // with them (a copy only where paths are traced and warm seeds are kept).
+  const bool again =
+      paths_here && options_.estimator == ConnectEstimator::kBiased && options_.mis_search_again;
+  Warm before;
+  if (again && options_.reuse_solutions) before = warm;
+  glm::dvec3 e = connect_impl(x, n, rng, warm, stats, ps, true);
+  if (!paths_here) return e;
+  if (again && before.size() != warm.size()) before.assign(warm.size(), {});
   SolveWorkspace ws;
   // mis_paths directions, each weighted 1 / mis_paths; with a pixel sample they are points of
   // one pattern of (samples x mis_paths) points.
@@ -583,10 +586,13 @@ SearchOptions Integrator::search_options(const ChainKind& kind) const {
 SearchResult Integrator::biased_search(const ChainKind& kind, const glm::dvec3& x,
                                        const glm::dvec3& target,
                                        std::span<const glm::dvec3> warm_seeds, Rng& rng,
-                                       RenderStats* stats, const Connection* wanted) const {
+                                       RenderStats* stats, const Connection* wanted,
+                                       bool* found_wanted) const {
   SearchOptions so = search_options(kind);
-  // Asked only whether it finds `wanted`: stop when it does.
+  // Asked only whether it finds `wanted`: stop when it does (the answer is the same as with
+  // every seed run, since the focus pass below keeps what the first pass found).
   bool found = false;
+  if (found_wanted) *found_wanted = false;
   if (wanted)
     so.until = [&found, wanted, angle = so.distinct_angle](const Connection& c) {
       return found = found || same_solution(c, *wanted, angle);
@@ -614,34 +620,40 @@ SearchResult Integrator::biased_search(const ChainKind& kind, const glm::dvec3& 
   // A chain that focuses strongly (|det J| far below its length squared: near a fold or a
   // focus) has twins with small basins nearby, which the seeds often miss: look again with
   // focus_seeds more, seeded also by what was found (the photon seeds that converged among it).
-  if (found) return r;
-  if (options_.focus_seeds > 0 && focuses(r, x, target)) {
+  // The first pass's solutions are kept even where re-seeding at them would not find them again.
+  if (!found && options_.focus_seeds > 0 && focuses(r, x, target)) {
     std::vector<glm::dvec3> again(warm_seeds.begin(), warm_seeds.end());
     for (const Solution& sol : r.solutions) again.push_back(sol.connection.direction);
     so.seeds = options_.focus_seeds;
     so.rng_seed = rng.next_u64();
-    r = find_connections(tracer_, x, target, so, again);
+    SearchResult more = find_connections(tracer_, x, target, so, again);
     if (stats) {
-      stats->caustic_solves += std::uint64_t(r.stats.seeds);
+      stats->caustic_solves += std::uint64_t(more.stats.seeds);
       ++stats->caustic_focus;
     }
+    for (Solution& first : r.solutions) {
+      bool kept = false;
+      for (const Solution& sol : more.solutions)
+        kept = kept || same_solution(sol.connection, first.connection, so.distinct_angle);
+      if (!kept) more.solutions.push_back(std::move(first));
+    }
+    more.stats.seeds += r.stats.seeds;
+    r = std::move(more);
   }
+  if (found_wanted) *found_wanted = found;
   return r;
 }
 
-bool Integrator::search_finds(std::size_t li, const ChainKind& kind, const glm::dvec3& x,
-                              const glm::dvec3& s, const Connection& chain, const Warm& warm,
-                              Rng& rng) const {
-  std::size_t slot = 0;
-  for (std::size_t l = 0; l < li; ++l) slot += kinds_[l].size();
-  slot += std::size_t(&kind - kinds_[li].data());
-  const std::span<const glm::dvec3> warm_seeds =
-      slot < warm.size() ? std::span<const glm::dvec3>(warm[slot]) : std::span<const glm::dvec3>();
-  const SearchResult r = biased_search(kind, x, s, warm_seeds, rng, nullptr, &chain);
-  const double angle = search_options(kind).distinct_angle;
-  for (const Solution& sol : r.solutions)
-    if (same_solution(sol.connection, chain, angle)) return true;
-  return false;
+bool Integrator::search_finds(const ChainKind& kind, const glm::dvec3& x, const glm::dvec3& s,
+                              const Connection& chain, const Warm& warm, Rng& rng,
+                              RenderStats* stats) const {
+  const std::span<const glm::dvec3> warm_seeds = kind.slot < warm.size()
+                                                     ? std::span<const glm::dvec3>(warm[kind.slot])
+                                                     : std::span<const glm::dvec3>();
+  bool found = false;
+  const SearchResult r = biased_search(kind, x, s, warm_seeds, rng, nullptr, &chain, &found);
+  if (stats) stats->caustic_solves += std::uint64_t(r.stats.seeds);
+  return found;
 }
 
 glm::dvec3 Integrator::connect_impl(const glm::dvec3& x, const glm::dvec3& n, Rng& rng_in,
@@ -842,7 +854,7 @@ glm::dvec3 Integrator::path_traced_impl(const glm::dvec3& x, const glm::dvec3& n
         // (1 / n), which keeps the sum's mean: P f p_conn / (p_conn + n p_pt) from the
         // connections plus n p_pt (P f / (p_conn + n p_pt) + (1 - P) f / (n p_pt)) from the
         // paths is f, whatever the chance P that the search finds the chain.
-        if (p_conn > 0.0 && warm && !search_finds(lh->light, *kind, x, s, chain, *warm, rng)) {
+        if (p_conn > 0.0 && warm && !search_finds(*kind, x, s, chain, *warm, rng, stats)) {
           e /= double(options_.mis_paths);
           if (stats) ++stats->caustic_missed;
         } else {

@@ -98,8 +98,9 @@ struct RenderOptions {
   int focus_seeds = 32;
   // kBiased, with a guide: each search also aims seeds at the last specular vertex of up to
   // this many guide photons that landed in x's cell after a chain of the search's kind.
-  // Photons arrive in proportion to the flux a chain carries, so they point at the solutions
-  // that make the caustic, where random points of the caster miss them: chains through detailed
+  // A photon that landed there followed a chain that exists (the guide aims photons at random
+  // caster points, as the seeds do, but from the light), so it points at solutions where
+  // random seeds from x miss them: chains through detailed
   // geometry (two refractions through the raw bunny scans) have many solutions with tiny basins:
   // on the glass bunny's floor kConnect finds 3 % of the caustic path tracing sees with random
   // seeds alone, 17 % with these (render_bench --bunny), for 1.25x the time. Only in searches
@@ -238,6 +239,7 @@ class Integrator {
     // photon) and the photon's last specular vertex, which a search from the cell aims at.
     std::vector<std::uint64_t> photon_cells;
     std::vector<glm::dvec3> photon_vertices;
+    std::size_t slot;  // its place in Warm (light-major over the kinds)
   };
   // Fresnel reflections are searched in chains of at most this many events.
   static constexpr int kMaxFresnel = 4;
@@ -261,13 +263,15 @@ class Integrator {
   // the connections had at x, to learn whether they could have found it: it stops once found.
   SearchResult biased_search(const ChainKind& kind, const glm::dvec3& x, const glm::dvec3& s,
                              std::span<const glm::dvec3> warm_seeds, Rng& rng, RenderStats* stats,
-                             const Connection* wanted = nullptr) const;
+                             const Connection* wanted = nullptr,
+                             bool* found_wanted = nullptr) const;
   glm::dvec3 connect_impl(const glm::dvec3& x, const glm::dvec3& n, Rng& rng, Warm& warm,
                           RenderStats& stats, const PixelSample* ps, bool mis) const;
   // Whether biased_search from x to s, starting from the warm seeds (Warm's slots), finds
   // `chain` (same_solution), with fresh random seeds from rng.
-  bool search_finds(std::size_t li, const ChainKind& kind, const glm::dvec3& x, const glm::dvec3& s,
-                    const Connection& chain, const Warm& warm, Rng& rng) const;
+  // Its solves count in stats->caustic_solves.
+  bool search_finds(const ChainKind& kind, const glm::dvec3& x, const glm::dvec3& s,
+                    const Connection& chain, const Warm& warm, Rng& rng, RenderStats* stats) const;
   // ws: for kMis's re-traces (nullptr unless mis). warm (kMis with kBiased): the warm seeds
   // the connections had at x, to search again for a path-traced chain.
   glm::dvec3 path_traced_impl(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
