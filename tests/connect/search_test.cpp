@@ -31,12 +31,18 @@ TEST(Search, MirrorPlaneHasExactlyOneSolution) {
   EXPECT_GE(r.stats.ray_casts, 2 * r.stats.seeds);
 }
 
-TEST(Search, MirrorRingHasSeveralDistinctSolutionsEachObeyingReflection) {
-  const test::ConnectScene s = test::mirror_ring(test::Representation::kAnalytic);
-  SpecularTracer tracer(s.world);
+// One reflection off the ring, 400 seeds: every solution found.
+SearchOptions ring_search() {
   SearchOptions o;
   o.solve.trace.max_events = 1;
   o.seeds = 400;
+  return o;
+}
+
+TEST(Search, MirrorRingHasSeveralDistinctSolutionsEachObeyingReflection) {
+  const test::ConnectScene s = test::mirror_ring(test::Representation::kAnalytic);
+  SpecularTracer tracer(s.world);
+  SearchOptions o = ring_search();
   const SearchResult r = find_connections(tracer, s.x0, s.target, o);
   ASSERT_GE(r.solutions.size(), 2u);
   int found = 0;
@@ -62,9 +68,7 @@ TEST(Search, MirrorRingHasSeveralDistinctSolutionsEachObeyingReflection) {
 TEST(Search, UntilStopsAtTheWantedSolution) {
   const test::ConnectScene s = test::mirror_ring(test::Representation::kAnalytic);
   SpecularTracer tracer(s.world);
-  SearchOptions o;
-  o.solve.trace.max_events = 1;
-  o.seeds = 400;
+  SearchOptions o = ring_search();
   const SearchResult all = find_connections(tracer, s.x0, s.target, o);
   ASSERT_GE(all.solutions.size(), 2u);
   const Connection& wanted = all.solutions.back().connection;

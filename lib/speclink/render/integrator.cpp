@@ -607,7 +607,6 @@ SearchResult Integrator::biased_search(const ChainKind& kind, const glm::dvec3& 
     const auto range =
         std::equal_range(kind.photon_cells.begin(), kind.photon_cells.end(), cell_key(x));
     if (range.first != range.second) {
-      with_photons.assign(warm_seeds.begin(), warm_seeds.end());
       for (auto it = range.first; it != range.second; ++it)
         with_photons.push_back(kind.photon_vertices[std::size_t(it - kind.photon_cells.begin())] -
                                x);
@@ -720,7 +719,7 @@ glm::dvec3 Integrator::connect_impl(const glm::dvec3& x, const glm::dvec3& n, Rn
         double weight;
       };
       std::vector<Found> found;
-      const int seeds = kind.fresnel ? options_.fresnel_seeds : options_.connect_seeds;
+      const int seeds = so.seeds;
       if (options_.estimator == ConnectEstimator::kBiased) {
         const SearchResult r = biased_search(kind, x, target, warm_seeds, rng, &stats);
         if (options_.reuse_solutions) warm_seeds.clear();

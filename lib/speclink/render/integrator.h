@@ -115,7 +115,7 @@ struct RenderOptions {
   // kMis with kBiased: a path-traced chain that the connections could trace runs their search
   // at x again (to its light point, from their warm seeds); if that misses the chain, the path
   // counts it alone. Without it, chains whose basins the seeds miss are lost to both
-  // techniques (on the glass bunny's floor, 89 % of the caustic; docs/benchmarks.md).
+  // techniques (on the glass bunny's floor, 88 % of the caustic; docs/benchmarks.md).
   bool mis_search_again = true;
   int max_trials = 256;          // kUnbiased: cap of the Bernoulli trials per solution
   bool glass_reflection = true;  // Fresnel reflection at dielectrics (sampled and connected)
