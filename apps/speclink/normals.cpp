@@ -19,7 +19,8 @@ namespace {
 
 constexpr std::string_view kUsage =
     "usage: speclink normals IN -o OUT.ply [--k N|auto] [--radius R] [--method pca|jet]\n"
-    "                        [--orient viewpoint|mst|none] [--viewpoint x,y,z] [--threads N]\n"
+    "                        [--orient viewpoint|mst|outward|none] [--viewpoint x,y,z]\n"
+    "                        [--threads N]\n"
     "                        [--fill-holes] [--ascii] [--force]\n"
     "  Estimates a normal, surface variation and principal curvatures per point and writes\n"
     "  PLY: x y z nx ny nz curvature k1 k2 valid status (+ the input's other properties),\n"
@@ -28,8 +29,10 @@ constexpr std::string_view kUsage =
     "             point from local noise, curvature and density\n"
     "  --radius   leave out neighbours farther than R (default: no limit)\n"
     "  --method   jet (default: PCA refined by a quadric fit, with curvature) or pca\n"
-    "  --orient   viewpoint (default when the input knows its sensor: PCD VIEWPOINT, Stanford\n"
-    "             scans, .conf), mst (Hoppe et al. propagation; default otherwise) or none\n"
+    "  --orient   viewpoint (default when the input knows its sensor: Stanford scans, .conf,\n"
+    "             a PCD VIEWPOINT other than PCL's default, any organized PCD), mst (Hoppe et\n"
+    "             al. propagation; default otherwise), outward (for closed objects: mst, then\n"
+    "             each connected piece turned to face away from its centroid) or none\n"
     "  --viewpoint x,y,z   orient towards this point (implies --orient viewpoint)\n"
     "  --threads  threads (default: all cores); results do not depend on it (the Poisson\n"
     "             step of --fill-holes always runs on one thread for that)\n"
@@ -128,10 +131,11 @@ int run_normals(Args& args) {
     if (*end != 0 || !(options.radius >= 0) || !std::isfinite(options.radius))
       throw UsageError("--radius: '" + radius_text + "', expected a distance >= 0");
   }
-  if (!orient.empty() && orient != "viewpoint" && orient != "mst" && orient != "none")
-    throw UsageError("--orient: '" + orient + "', expected viewpoint, mst or none");
+  if (!orient.empty() && orient != "viewpoint" && orient != "mst" && orient != "outward" &&
+      orient != "none")
+    throw UsageError("--orient: '" + orient + "', expected viewpoint, mst, outward or none");
   if (fill && orient == "none")
-    throw UsageError("--fill-holes needs oriented normals; use --orient viewpoint or mst");
+    throw UsageError("--fill-holes needs oriented normals; use --orient viewpoint, mst or outward");
   const std::filesystem::path in_path = inputs[0], out = out_path;
   check_output(out, in_path, force, "the input file");
 
@@ -158,6 +162,8 @@ int run_normals(Args& args) {
     }
   } else if (orient == "mst") {
     orient_options.method = OrientOptions::Method::kMst;
+  } else if (orient == "outward") {
+    orient_options.method = OrientOptions::Method::kOutward;
   } else {
     orient_options.method = OrientOptions::Method::kNone;
   }
@@ -195,13 +201,14 @@ int run_normals(Args& args) {
   for (std::size_t s = 1; s < counts.size(); ++s) invalid += counts[s];
   std::printf(
       "normals: %s points (%s non-finite dropped), %s k=%s (mean %.1f), orient %s "
-      "(%zu flipped, %zu unoriented), %zu not ok [few %zu, coincident %zu, collinear %zu, "
-      "ill-conditioned %zu]%s | "
+      "(%s flipped, %s unoriented), %s not ok [few %s, coincident %s, collinear %s, "
+      "ill-conditioned %s]%s | "
       "read %.3f s, tree + estimate %.3f s, orient %.3f s, write %.3f s -> %s\n",
       grouped(points).c_str(), grouped(dropped).c_str(), method.c_str(), k_text.c_str(),
-      points ? k_sum / double(points) : 0.0, orient.c_str(), report.flipped, report.unoriented,
-      invalid, counts[1], counts[2], counts[3], counts[4], fill_text.c_str(), read_s, estimate_s,
-      orient_s, write_s, out.string().c_str());
+      points ? k_sum / double(points) : 0.0, orient.c_str(), grouped(report.flipped).c_str(),
+      grouped(report.unoriented).c_str(), grouped(invalid).c_str(), grouped(counts[1]).c_str(),
+      grouped(counts[2]).c_str(), grouped(counts[3]).c_str(), grouped(counts[4]).c_str(),
+      fill_text.c_str(), read_s, estimate_s, orient_s, write_s, out.string().c_str());
   return 0;
 }
 

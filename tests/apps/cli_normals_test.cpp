@@ -16,7 +16,13 @@
 namespace speclink {
 namespace {
 
-std::string quoted(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
+// Appended piecewise: g++ 12 warns (-Wrestrict, falsely) about "'" + p.string() + "'" inlined.
+std::string quoted(const std::filesystem::path& p) {
+  std::string s(1, '\'');
+  s += p.string();
+  s += '\'';
+  return s;
+}
 
 TEST(CliNormals, StanfordScanRoundTripOrientedTowardsScanner) {
   const auto in = test::data_dir() / "stanford-bunny" / "scans" / "bun000.ply";
@@ -63,6 +69,77 @@ TEST(CliNormals, OrganizedKinectFrameDropsNanAndOrientsToSensor) {
     facing += glm::dot(glm::dvec3(result.normals[i]), -result.positions[i]) >= 0;
   }
   EXPECT_EQ(facing, ok);
+}
+
+// Share of valid normals facing away from the cloud's centroid.
+double outward_share(const PointCloud& c) {
+  glm::dvec3 centre(0.0);
+  for (const glm::dvec3& p : c.positions) centre += p;
+  centre /= double(c.size());
+  const Channel& valid = *c.find_channel("valid");
+  std::size_t out = 0, ok = 0;
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    if (!valid.values[i]) continue;
+    ++ok;
+    out += glm::dot(glm::dvec3(c.normals[i]), c.positions[i] - centre) > 0;
+  }
+  return ok ? double(out) / double(ok) : 0.0;
+}
+
+// PCL's bun0.pcd (the whole bunny, merged and resampled) carries PCL's default VIEWPOINT
+// 0 0 0 1 0 0 0, below the bunny: taken for a sensor it turned 391 of the 397 normals inward.
+// It is no sensor, so the default orientation is MST propagation, which faces out here.
+TEST(CliNormals, DefaultViewpointOfAMergedCloudIsNotASensor) {
+  const auto in = test::data_dir() / "pcl" / "bun0.pcd";
+  const auto out = test::scratch_dir() / "bun0-normals.ply";
+  const CliRun r = run("normals " + quoted(in) + " -o " + quoted(out) + " --force");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("orient mst"), std::string::npos) << r.out;
+  EXPECT_GT(outward_share(read_cloud(out)), 0.99);
+  // Asking for the sensor of a cloud without one is an error naming the file.
+  const CliRun sensor =
+      run("normals " + quoted(in) + " -o " + quoted(out) + " --force --orient viewpoint");
+  EXPECT_EQ(sensor.exit_code, 2);
+  EXPECT_NE(sensor.out.find("bun0.pcd has no sensor pose"), std::string::npos) << sensor.out;
+}
+
+// --orient outward reaches the library's kOutward (tested there, cloud/orientation.h): on two
+// spheres, unoriented normals face out about half the time, outward ones all of them.
+TEST(CliNormals, OrientOutwardFacesEachPieceOut) {
+  const auto dir = test::scratch_dir();
+  PointCloud two = sample_surface(Surface::sphere(1.0), 4000, 0.0, Density::kUniform, 3);
+  const std::size_t n = two.size();
+  for (std::size_t i = 0; i < n; ++i)
+    two.positions.push_back(two.positions[i] + glm::dvec3(5, 0, 0));
+  const auto in = dir / "two-spheres.ply";
+  const auto out = dir / "two-spheres-normals.ply";
+  write_ply(in, two);
+  const CliRun none = run("normals " + quoted(in) + " -o " + quoted(out) +
+                          " --force --k 16 "
+                          "--orient none");
+  ASSERT_EQ(none.exit_code, 0) << none.out;
+  const double unoriented = outward_share(read_cloud(out));
+  EXPECT_GT(unoriented, 0.3);
+  EXPECT_LT(unoriented, 0.7);
+  const CliRun r = run("normals " + quoted(in) + " -o " + quoted(out) +
+                       " --force --k 16 "
+                       "--orient outward");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("orient outward"), std::string::npos) << r.out;
+  const PointCloud result = read_cloud(out);
+  const Channel& valid = *result.find_channel("valid");
+  std::size_t facing = 0, ok = 0;
+  for (std::size_t i = 0; i < result.size(); ++i) {
+    if (!valid.values[i]) continue;
+    ++ok;
+    const glm::dvec3 centre = i < n ? glm::dvec3(0.0) : glm::dvec3(5, 0, 0);
+    facing += glm::dot(glm::dvec3(result.normals[i]), result.positions[i] - centre) > 0;
+  }
+  EXPECT_GT(ok, result.size() * 99 / 100);
+  EXPECT_EQ(facing, ok);
+  const CliRun bad = run("normals " + quoted(in) + " -o " + quoted(out) + " --orient inward");
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.out.find("expected viewpoint, mst, outward or none"), std::string::npos) << bad.out;
 }
 
 TEST(CliNormals, RefusesToOverwriteAndRejectsBadOptions) {

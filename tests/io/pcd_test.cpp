@@ -55,6 +55,37 @@ TEST(Pcd, ViewpointBecomesSensorPose) {
   EXPECT_DOUBLE_EQ(s.orientation.x, 1.0);
 }
 
+// PCL writes VIEWPOINT 0 0 0 1 0 0 0 into every file without a pose; in an unorganized cloud
+// (bun0.pcd: the whole bunny, merged) it is no sensor, and PCD 0.5 files (bunny.pcd) have no
+// VIEWPOINT at all. Any other VIEWPOINT is one, default or not in an organized frame (above).
+TEST(Pcd, DefaultViewpointOfAnUnorganizedCloudIsNoSensor) {
+  for (const char* file : {"bun0.pcd", "bunny.pcd"}) {
+    SCOPED_TRACE(file);
+    const PointCloud c = read_pcd(test::data_dir() / "pcl" / file);
+    ASSERT_EQ(c.scans.size(), 1u);
+    EXPECT_EQ(c.scans[0].sensor.kind, Sensor::Kind::kNone);
+    EXPECT_EQ(c.scans[0].point_count, 397u);
+  }
+  const auto path = test::scratch_dir() / "vp.pcd";
+  for (const char* viewpoint : {"0 0 0 1 0 0 0", "0 0 0 0 1 0 0", "0 0 0.5 1 0 0 0"}) {
+    SCOPED_TRACE(viewpoint);
+    std::ofstream(path) << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+                           "WIDTH 2\nHEIGHT 1\nVIEWPOINT "
+                        << viewpoint << "\nPOINTS 2\nDATA ascii\n1 2 3\n4 5 6\n";
+    const PointCloud c = read_pcd(path);
+    ASSERT_EQ(c.scans.size(), 1u);
+    const bool is_default = std::string(viewpoint) == "0 0 0 1 0 0 0";
+    EXPECT_EQ(c.scans[0].sensor.kind, is_default ? Sensor::Kind::kNone : Sensor::Kind::kPoint);
+  }
+  // Organized, with the default VIEWPOINT: the camera at the origin.
+  std::ofstream(path) << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+                         "WIDTH 1\nHEIGHT 2\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\nDATA ascii\n"
+                         "1 2 3\n4 5 6\n";
+  const PointCloud frame = read_pcd(path);
+  EXPECT_EQ(frame.scans[0].sensor.kind, Sensor::Kind::kPoint);
+  EXPECT_EQ(frame.scans[0].sensor.origin, glm::dvec3(0.0));
+}
+
 TEST(Pcd, AsciiWithNormalsAndCurvature) {
   SourceInfo info;
   const PointCloud c = read_pcd(test::data_dir() / "pcl" / "bun0.pcd", {}, &info);
@@ -95,6 +126,7 @@ TEST(Pcd, BinaryDoublesAndMultiCountFields) {
   EXPECT_EQ(c.find_channel("label")->values[1], 8.0);
   ASSERT_NE(c.find_channel("h_1"), nullptr);
   EXPECT_EQ(c.find_channel("h_1")->values[1], 2.5);
+  EXPECT_EQ(c.scans[0].sensor.kind, Sensor::Kind::kPoint);
   EXPECT_EQ(c.scans[0].sensor.origin, glm::dvec3(1, 2, 3));
 }
 

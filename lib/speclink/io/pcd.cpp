@@ -6,6 +6,7 @@
 #include <pcl/io/pcd_io.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <mutex>
@@ -32,6 +33,8 @@ struct PcdHeader {
   std::string data;
   std::size_t data_offset = 0;  // byte offset of the body
   std::uint64_t data_line = 0;  // line number of the DATA line
+  // VIEWPOINT tx ty tz qw qx qy qz; absent in PCD 0.5 files, which PCL reads as the default.
+  std::array<double, 7> viewpoint{0, 0, 0, 1, 0, 0, 0};
   std::size_t point_size() const {
     std::size_t s = 0;
     for (const PcdField& f : fields) s += f.size * f.count;
@@ -160,6 +163,7 @@ PcdHeader parse_header(std::string_view bytes, const std::string& name,
         if (!parse_double(tok[i], v) || !std::isfinite(v))
           throw FileError(name, where,
                           "VIEWPOINT value '" + std::string(tok[i]) + "' is not a finite number");
+        h.viewpoint[i - 1] = v;
       }
     } else if (key == "POINTS") {
       need_values(1);
@@ -488,10 +492,18 @@ PointCloud read_pcd(const std::filesystem::path& path, const ReadOptions& option
   }
   Scan scan;
   scan.source = name;
-  scan.sensor.kind = Sensor::Kind::kPoint;
-  scan.sensor.origin = glm::dvec3(origin.x(), origin.y(), origin.z());
-  scan.sensor.orientation =
-      glm::dquat(orientation.w(), orientation.x(), orientation.y(), orientation.z());
+  // PCL writes VIEWPOINT 0 0 0 1 0 0 0 into every file whose cloud has no pose, so in an
+  // unorganized cloud (a merged or resampled model, such as PCL's bun0.pcd, seen from all
+  // sides) it says nothing: orienting towards the origin turned 391 of bun0.pcd's 397 normals
+  // inward. An organized cloud is a camera's frame, whose points are in the camera's
+  // coordinates, so there the default is the camera.
+  constexpr std::array<double, 7> kDefaultViewpoint{0, 0, 0, 1, 0, 0, 0};
+  if (organized || header.viewpoint != kDefaultViewpoint) {
+    scan.sensor.kind = Sensor::Kind::kPoint;
+    scan.sensor.origin = glm::dvec3(origin.x(), origin.y(), origin.z());
+    scan.sensor.orientation =
+        glm::dquat(orientation.w(), orientation.x(), orientation.y(), orientation.z());
+  }
   scan.point_count = cloud.positions.size();
   cloud.scans.push_back(std::move(scan));
   cloud.check_consistent();
