@@ -2,13 +2,16 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cctype>
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <stdexcept>
 #include <system_error>
 
 namespace speclink::cli {
@@ -108,6 +111,46 @@ double parse_number_in(std::string_view option, const std::string& s, double lo,
     throw UsageError(std::string(option) + ": '" + s + "' is not a number in " + range);
   }
   return v;
+}
+
+std::string format_number(double v) {
+  char buf[64];
+  const auto [end, ec] = std::to_chars(buf, buf + sizeof buf, v);
+  if (ec != std::errc()) throw std::logic_error("format_number: no room");
+  std::string s(buf, end);
+  // to_chars writes printf's exponent ("1e-07"): drop its '+' and leading zeros.
+  const std::size_t e = s.find('e');
+  if (e != std::string::npos) {
+    std::size_t digits = e + 1;
+    if (s[digits] == '+') s.erase(digits, 1);
+    if (s[digits] == '-') ++digits;
+    while (digits + 1 < s.size() && s[digits] == '0') s.erase(digits, 1);
+  }
+  return s;
+}
+
+std::string fill(std::string_view text,
+                 std::initializer_list<std::pair<std::string_view, std::string>> values) {
+  std::string out;
+  std::vector<bool> used(values.size(), false);
+  std::size_t at = 0, open = 0;
+  while ((open = text.find('{', at)) != std::string_view::npos) {
+    const std::size_t close = text.find('}', open);
+    if (close == std::string_view::npos) throw std::logic_error("fill: unmatched '{'");
+    const std::string_view name = text.substr(open + 1, close - open - 1);
+    const auto it =
+        std::find_if(values.begin(), values.end(), [&](const auto& v) { return v.first == name; });
+    if (it == values.end())
+      throw std::logic_error("fill: no value for {" + std::string(name) + "}");
+    used[std::size_t(it - values.begin())] = true;
+    out.append(text.substr(at, open - at)).append(it->second);
+    at = close + 1;
+  }
+  out.append(text.substr(at));
+  for (std::size_t i = 0; i < used.size(); ++i)
+    if (!used[i])
+      throw std::logic_error("fill: {" + std::string(values.begin()[i].first) + "} not in text");
+  return out;
 }
 
 bool same_file(const std::filesystem::path& a, const std::filesystem::path& b) {

@@ -4,9 +4,11 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <initializer_list>
 #include <span>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include <glm/vec3.hpp>
@@ -47,6 +49,14 @@ long parse_int(std::string_view option, const std::string& s, long lo, long hi);
 double parse_positive(std::string_view option, const std::string& s);
 // A finite number in [lo, hi]; UsageError naming `option` otherwise.
 double parse_number_in(std::string_view option, const std::string& s, double lo, double hi);
+
+// A number as a user would type it: the shortest text that reads back as v, exponent without
+// padding ("0.1", "1e-7").
+std::string format_number(double v);
+// `text` with each {name} replaced by its value (usage texts and their defaults); a name
+// without a value, or a value whose name is not in the text, is a std::logic_error.
+std::string fill(std::string_view text,
+                 std::initializer_list<std::pair<std::string_view, std::string>> values);
 
 // Whether two paths name the same file (after resolving what exists of them).
 bool same_file(const std::filesystem::path& a, const std::filesystem::path& b);

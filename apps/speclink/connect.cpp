@@ -19,24 +19,26 @@
 namespace speclink::cli {
 namespace {
 
-constexpr std::string_view kUsage =
+// {name}: the defaults, filled in by usage().
+constexpr std::string_view kUsageTemplate =
     "usage: speclink connect --scene S.json --from x,y,z [--to x,y,z | --light N]\n"
     "                        [--bounces K] [--solver lm|gd] [--seeds N] [--seed S]\n"
     "                        [--tolerance T] [--loss last|min] [--no-tir] [--fresnel]\n"
     "                        [--casters A,B]\n"
     "                        [--json OUT] [--obj OUT] [--force] [--quiet]\n"
     "  Finds initial directions at --from whose specular path (reflections, refractions,\n"
-    "  total internal reflection; at most --bounces events, default 2) passes through the\n"
-    "  target, from --seeds random seeds (default 64) aimed at the specular objects for each\n"
+    "  total internal reflection; at most --bounces events, default {bounces}) passes through the\n"
+    "  target, from --seeds random seeds (default {seeds}) aimed at the specular objects for each\n"
     "  number of events 1 .. K (a path ends at the target, whatever lies beyond it), and\n"
     "  prints the distinct solutions: objects and events, vertices, residual, iterations.\n"
     "  --to        the target point (default: the position of the scene's only light)\n"
     "  --light N   the target is light N's position / centre (0-based, file order)\n"
-    "  --solver    lm (default: Gauss-Newton in a trust region) or gd (the thesis's descent)\n"
-    "  --seed S    random number seed for the seed directions (default 1)\n"
+    "  --solver    {solver} (default: Gauss-Newton in a trust region) or gd (the thesis's "
+    "descent)\n"
+    "  --seed S    random number seed for the seed directions (default {seed})\n"
     "  --tolerance converged when |residual| <= T x the scene's diagonal, 0 < T <= 0.1\n"
-    "              (default 1e-7)\n"
-    "  --loss      last (default: the last segment's closest point) or min (the closest of\n"
+    "              (default {tolerance})\n"
+    "  --loss      {loss} (default: the last segment's closest point) or min (the closest of\n"
     "              all segments, METHOD.md section 3)\n"
     "  --no-tir    total internal reflection ends a path instead of reflecting it\n"
     "  --fresnel   also the paths that reflect off glass where it could refract (Fresnel\n"
@@ -50,6 +52,25 @@ constexpr std::string_view kUsage =
     "  --quiet     leave out the scene summary and the 'wrote' lines (solutions still print)\n";
 
 constexpr double kMaxTolerance = 0.1;
+
+// More than SearchOptions::seeds (16, per search of the renderer's many): the command runs one
+// search and lists every distinct solution, so it spends more seeds to miss fewer of them.
+constexpr int kSeeds = 64;
+
+std::string_view loss_name(LossKind loss) {
+  return loss == LossKind::kMinOverSegments ? "min" : "last";
+}
+
+// The usage text with the defaults of a default-constructed SearchOptions (and kSeeds).
+std::string usage() {
+  const SearchOptions d;
+  return fill(kUsageTemplate, {{"bounces", std::to_string(d.solve.trace.max_events)},
+                               {"seeds", std::to_string(kSeeds)},
+                               {"solver", std::string(to_string(d.solve.solver))},
+                               {"seed", std::to_string(d.rng_seed)},
+                               {"tolerance", format_number(d.solve.tolerance)},
+                               {"loss", std::string(loss_name(d.solve.trace.loss))}});
+}
 
 // "1 light", "2 lights", "no light" (when `none` is given).
 std::string count_of(std::size_t n, std::string_view one, std::string_view none = {}) {
@@ -79,9 +100,11 @@ nlohmann::json json_vec(const glm::dvec3& v) { return {v.x, v.y, v.z}; }
 
 int run_connect(Args& args) {
   if (args.flag("--help") || args.flag("-h")) {
-    std::fputs(kUsage.data(), stdout);
+    std::fputs(usage().c_str(), stdout);
     return 0;
   }
+  // Every option absent takes its value from `d` (or kSeeds).
+  const SearchOptions d;
   // Flags first, so that `--json --force` is a missing value, not an output named "--force".
   const bool no_tir = args.flag("--no-tir");
   const bool fresnel = args.flag("--fresnel");
@@ -91,19 +114,19 @@ int run_connect(Args& args) {
   const std::string from = args.option("--from");
   const std::string to = args.option("--to");
   const std::string light = args.option("--light");
-  const std::string bounces = args.option("--bounces", "2");
-  const std::string solver = args.option("--solver", "lm");
-  const std::string seeds = args.option("--seeds", "64");
-  const std::string seed = args.option("--seed", "1");
-  const std::string tolerance = args.option("--tolerance", "1e-7");
-  const std::string loss = args.option("--loss", "last");
+  const std::string bounces = args.option("--bounces", std::to_string(d.solve.trace.max_events));
+  const std::string solver = args.option("--solver", to_string(d.solve.solver));
+  const std::string seeds = args.option("--seeds", std::to_string(kSeeds));
+  const std::string seed = args.option("--seed", std::to_string(d.rng_seed));
+  const std::string tolerance = args.option("--tolerance", format_number(d.solve.tolerance));
+  const std::string loss = args.option("--loss", loss_name(d.solve.trace.loss));
   const std::string casters = args.option("--casters");
   const std::string json_out = args.option("--json");
   const std::string obj_out = args.option("--obj");
   if (!args.positionals("connect").empty())
     throw UsageError("unexpected argument (see speclink connect --help)");
-  if (scene_path.empty()) throw UsageError("--scene S.json is required\n" + std::string(kUsage));
-  if (from.empty()) throw UsageError("--from x,y,z is required\n" + std::string(kUsage));
+  if (scene_path.empty()) throw UsageError("--scene S.json is required\n" + usage());
+  if (from.empty()) throw UsageError("--from x,y,z is required\n" + usage());
   if (!to.empty() && !light.empty()) throw UsageError("give --to or --light, not both");
 
   SearchOptions options;
@@ -134,8 +157,8 @@ int run_connect(Args& args) {
   } else {
     throw UsageError("--loss: '" + loss + "' is not last or min");
   }
-  options.solve.trace.allow_tir = !no_tir;
-  options.fresnel = fresnel;
+  if (no_tir) options.solve.trace.allow_tir = false;
+  if (fresnel) options.fresnel = true;
   if (!json_out.empty()) check_output(json_out, scene_path, force);
   if (!obj_out.empty()) check_output(obj_out, scene_path, force);
   if (!json_out.empty() && !obj_out.empty() && same_file(json_out, obj_out))

@@ -16,7 +16,8 @@
 namespace speclink::cli {
 namespace {
 
-constexpr std::string_view kUsage =
+// {name}: the defaults, filled in by usage().
+constexpr std::string_view kUsageTemplate =
     "usage: speclink render --scene S.json [--out IMAGE.exr] [--samples N]\n"
     "                       [--caustics mis|connect|path-trace|none] [--mis-paths P]\n"
     "                       [--bounces K] [--seeds M]\n"
@@ -30,47 +31,79 @@ constexpr std::string_view kUsage =
     "  Renders the scene's camera view: camera paths through mirrors and glass to the first\n"
     "  diffuse surface, lit by direct light and by caustics (light focused through mirrors\n"
     "  and glass), and writes linear RGB as OpenEXR plus an sRGB PNG beside it.\n"
-    "  --out       the OpenEXR image (default render.exr); the PNG gets the same name\n"
-    "  --samples   camera samples per pixel (default 16)\n"
-    "  --caustics  mis (default: connect, and for sphere and quad lights also path-trace,\n"
+    "  --out       the OpenEXR image (default {out}); the PNG gets the same name\n"
+    "  --samples   camera samples per pixel (default {samples})\n"
+    "  --caustics  {caustics} (default: connect, and for sphere and quad lights also path-trace,\n"
     "              each chain weighted by the balance heuristic: path tracing takes over at the\n"
     "              caustics' bright folds, where connections alone are noisy), connect\n"
     "              (specular connections to each light, which also renders caustics of point\n"
     "              lights), path-trace (sample directions and hope to hit a light: noisy, black\n"
     "              for point lights) or none\n"
     "  --mis-paths mis: path-traced directions per diffuse vertex for the area lights' chains\n"
-    "              (default 64; a path costs a few rays, a connection search a few hundred)\n"
-    "  --bounces   specular events in a caustic chain (default 2: in and out of glass)\n"
-    "  --seeds     random seeds per connection search (default 8); a search seeded with\n"
-    "              the previous pixel's solutions runs --warm-seeds random ones (default 4)\n"
+    "              (default {mis_paths}; a path costs a few rays, a connection search a few "
+    "hundred)\n"
+    "  --bounces   specular events in a caustic chain (default {bounces}: in and out of glass)\n"
+    "  --seeds     random seeds per connection search (default {seeds}); a search seeded with\n"
+    "              the previous pixel's solutions runs --warm-seeds random ones "
+    "(default {warm_seeds})\n"
     "  --focus-seeds  more random seeds for a search that found a chain focusing light by\n"
     "              more than 10x (near a fold or focus, where a twin solution's basin is small;\n"
-    "              default 32, 0: off; biased estimator)\n"
+    "              default {focus_seeds}, 0: off; biased estimator)\n"
     "  --photon-seeds  seeds aimed where up to P of the caustic guide's photons left the\n"
     "              last mirror or glass before landing in the point's guide cell, in searches\n"
-    "              without the previous pixel's solutions (default 8, 0: off; biased\n"
+    "              without the previous pixel's solutions (default {photon_seeds}, 0: off; biased\n"
     "              estimator): photons followed chains that exist, which random seeds miss on\n"
     "              detailed geometry such as raw scans\n"
     "  --fresnel-seeds  random seeds per search of a chain that reflects off glass (default\n"
-    "              2: those carry the Fresnel factor, a few %)\n"
-    "  --estimator biased (default: each distinct solution of the seeds once) or unbiased\n"
+    "              {fresnel_seeds}: those carry the Fresnel factor, a few %)\n"
+    "  --estimator {estimator} (default: each distinct solution of the seeds once) or unbiased\n"
     "              (--seeds independent trials, each solution weighted by 1/p from Bernoulli\n"
-    "              trials, at most --max-trials, default 256)\n"
-    "  --depth     specular bounces of a camera path (default 8)\n"
-    "  --diffuse-bounces  indirect diffuse bounces (default 0)\n"
+    "              trials, at most --max-trials, default {max_trials})\n"
+    "  --depth     specular bounces of a camera path (default {depth})\n"
+    "  --diffuse-bounces  indirect diffuse bounces (default {diffuse_bounces})\n"
     "  --no-glass-reflection  glass only refracts (weight 1 - Fresnel): camera paths do not\n"
     "              sample its reflection, and caustics are not searched through reflections\n"
     "              off glass (by default they are, which costs more searches)\n"
-    "  --sampler   stratified (default: a pixel's samples spread their jitter and light\n"
+    "  --sampler   {sampler} (default: a pixel's samples spread their jitter and light\n"
     "              points evenly over the pixel and the lights) or random (independent)\n"
     "  --coarse    point clouds: the solver steps on the splat disks while its residual is\n"
-    "              above this fraction of the scene (default 0.1), then on the smooth\n"
+    "              above this fraction of the scene (default {coarse}), then on the smooth\n"
     "              surface; 0: always on the smooth surface\n"
     "  --width, --height  override the scene camera's image size\n"
-    "  --exposure  PNG only: multiply before the sRGB curve (default 1)\n"
+    "  --exposure  PNG only: multiply before the sRGB curve (default {exposure})\n"
     "  --threads   worker threads (default: all cores)\n"
     "  --force     overwrite existing images\n"
     "  --quiet     no scene log, warning or progress bar (the summary lines stay)\n";
+
+// The command's own defaults (the library has none for them).
+constexpr std::string_view kDefaultOut = "render.exr";
+constexpr double kDefaultExposure = 1.0;  // PNG only: no scaling, as write_png
+constexpr int kAllCores = 0;              // --threads: no limit
+
+std::string_view sampler_name(bool stratified) { return stratified ? "stratified" : "random"; }
+
+// The usage text with the defaults of a default-constructed RenderOptions: the library's
+// defaults are the command's, stated once.
+std::string usage() {
+  const RenderOptions d;
+  return fill(kUsageTemplate, {{"out", std::string(kDefaultOut)},
+                               {"samples", std::to_string(d.samples)},
+                               {"caustics", std::string(to_string(d.caustics))},
+                               {"mis_paths", std::to_string(d.mis_paths)},
+                               {"bounces", std::to_string(d.max_events)},
+                               {"seeds", std::to_string(d.connect_seeds)},
+                               {"warm_seeds", std::to_string(d.warm_random_seeds)},
+                               {"focus_seeds", std::to_string(d.focus_seeds)},
+                               {"photon_seeds", std::to_string(d.photon_seeds)},
+                               {"fresnel_seeds", std::to_string(d.fresnel_seeds)},
+                               {"estimator", std::string(to_string(d.estimator))},
+                               {"max_trials", std::to_string(d.max_trials)},
+                               {"depth", std::to_string(d.max_depth)},
+                               {"diffuse_bounces", std::to_string(d.diffuse_bounces)},
+                               {"sampler", std::string(sampler_name(d.stratified))},
+                               {"coarse", format_number(d.solve.coarse_until)},
+                               {"exposure", format_number(kDefaultExposure)}});
+}
 
 std::filesystem::path png_beside(const std::filesystem::path& exr) {
   std::filesystem::path p = exr;
@@ -82,37 +115,39 @@ std::filesystem::path png_beside(const std::filesystem::path& exr) {
 
 int run_render(Args& args) {
   if (args.flag("--help") || args.flag("-h")) {
-    std::fputs(kUsage.data(), stdout);
+    std::fputs(usage().c_str(), stdout);
     return 0;
   }
+  // Every option absent takes its value from `d` (or the command's own defaults above).
+  const RenderOptions d;
   const bool force = args.flag("--force");
   const bool quiet = args.flag("--quiet");
   const bool no_glass_reflection = args.flag("--no-glass-reflection");
   const std::string scene_path = args.option("--scene");
-  const std::string out = args.option("--out", "render.exr");
-  const std::string samples = args.option("--samples", "16");
-  const std::string caustics = args.option("--caustics", "mis");
-  const std::string bounces = args.option("--bounces", "2");
-  const std::string mis_paths = args.option("--mis-paths", "64");
-  const std::string seeds = args.option("--seeds", "8");
-  const std::string warm_seeds = args.option("--warm-seeds", "4");
-  const std::string fresnel_seeds = args.option("--fresnel-seeds", "2");
-  const std::string focus_seeds = args.option("--focus-seeds", "32");
-  const std::string photon_seeds = args.option("--photon-seeds", "8");
-  const std::string estimator = args.option("--estimator", "biased");
-  const std::string max_trials = args.option("--max-trials", "256");
-  const std::string depth = args.option("--depth", "8");
-  const std::string diffuse = args.option("--diffuse-bounces", "0");
+  const std::string out = args.option("--out", kDefaultOut);
+  const std::string samples = args.option("--samples", std::to_string(d.samples));
+  const std::string caustics = args.option("--caustics", to_string(d.caustics));
+  const std::string bounces = args.option("--bounces", std::to_string(d.max_events));
+  const std::string mis_paths = args.option("--mis-paths", std::to_string(d.mis_paths));
+  const std::string seeds = args.option("--seeds", std::to_string(d.connect_seeds));
+  const std::string warm_seeds = args.option("--warm-seeds", std::to_string(d.warm_random_seeds));
+  const std::string fresnel_seeds = args.option("--fresnel-seeds", std::to_string(d.fresnel_seeds));
+  const std::string focus_seeds = args.option("--focus-seeds", std::to_string(d.focus_seeds));
+  const std::string photon_seeds = args.option("--photon-seeds", std::to_string(d.photon_seeds));
+  const std::string estimator = args.option("--estimator", to_string(d.estimator));
+  const std::string max_trials = args.option("--max-trials", std::to_string(d.max_trials));
+  const std::string depth = args.option("--depth", std::to_string(d.max_depth));
+  const std::string diffuse = args.option("--diffuse-bounces", std::to_string(d.diffuse_bounces));
   const std::string width = args.option("--width");
   const std::string height = args.option("--height");
-  const std::string exposure = args.option("--exposure", "1");
-  const std::string seed = args.option("--seed", "1");
-  const std::string threads = args.option("--threads", "0");
-  const std::string sampler = args.option("--sampler", "stratified");
-  const std::string coarse = args.option("--coarse", "");
+  const std::string exposure = args.option("--exposure", format_number(kDefaultExposure));
+  const std::string seed = args.option("--seed", std::to_string(d.seed));
+  const std::string threads = args.option("--threads", std::to_string(kAllCores));
+  const std::string sampler = args.option("--sampler", sampler_name(d.stratified));
+  const std::string coarse = args.option("--coarse");  // absent: d.solve.coarse_until
   if (!args.positionals("render").empty())
     throw UsageError("unexpected argument (see speclink render --help)");
-  if (scene_path.empty()) throw UsageError("--scene S.json is required\n" + std::string(kUsage));
+  if (scene_path.empty()) throw UsageError("--scene S.json is required\n" + usage());
 
   RenderOptions options;
   options.samples = int(parse_int("--samples", samples, 1, 1'000'000));
@@ -144,10 +179,8 @@ int run_render(Args& args) {
   options.max_trials = int(parse_int("--max-trials", max_trials, 1, 10'000'000));
   options.max_depth = int(parse_int("--depth", depth, 0, 1000));
   options.diffuse_bounces = int(parse_int("--diffuse-bounces", diffuse, 0, 100));
-  options.glass_reflection = !no_glass_reflection;
-  if (!coarse.empty()) {
-    options.solve.coarse_until = parse_number_in("--coarse", coarse, 0.0, 1.0);
-  }
+  if (no_glass_reflection) options.glass_reflection = false;
+  if (!coarse.empty()) options.solve.coarse_until = parse_number_in("--coarse", coarse, 0.0, 1.0);
   if (sampler == "stratified" || sampler == "random")
     options.stratified = sampler == "stratified";
   else

@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_run.h"
+#include "speclink/connect/search.h"
 #include "test_paths.h"
 
 namespace speclink {
@@ -480,6 +481,58 @@ TEST(CliConnect, HelpDescribesEveryOptionOfTheUsageLine) {
     EXPECT_TRUE(contains(text, "\n  " + option + " ")) << option << "\n" << help.out;
   }
   EXPECT_TRUE(contains(text, "\n  --quiet ")) << help.out;
+}
+
+// The default `--help` states after `anchor`: the word after the next "default" ("default 2",
+// "(default\n   1e-7)"), or "" if there is none.
+std::string stated_default(const std::string& help, const std::string& anchor) {
+  const std::size_t at = help.find(anchor);
+  if (at == std::string::npos) return "";
+  std::size_t begin = help.find("default", at + anchor.size());
+  if (begin == std::string::npos) return "";
+  begin = help.find_first_not_of(" \n", begin + 7);
+  return help.substr(begin, help.find_first_of(" ,;:)\n", begin) - begin);
+}
+
+// The choice of `option` marked "(default: ..." in `--help` ("  --solver    lm (default:").
+std::string marked_choice(const std::string& help, const std::string& option) {
+  const std::size_t at = help.find("\n  " + option + " ");
+  if (at == std::string::npos) return "";
+  const std::size_t begin = help.find_first_not_of(' ', at + 3 + option.size());
+  const std::size_t end = help.find(" (default:", begin);
+  return end == std::string::npos ? "" : help.substr(begin, end - begin);
+}
+
+// The command's defaults are a default-constructed SearchOptions' (but for --seeds, its own):
+// `--help` states them, and a search without options uses them.
+TEST(CliConnect, DefaultsAreTheLibrarys) {
+  const SearchOptions d;
+  const CliRun help = run("connect --help");
+  ASSERT_EQ(help.exit_code, 0) << help.out;
+  EXPECT_EQ(stated_default(help.out, "at most --bounces events"),
+            std::to_string(d.solve.trace.max_events))
+      << help.out;
+  EXPECT_EQ(stated_default(help.out, "\n  --seed S "), std::to_string(d.rng_seed)) << help.out;
+  const std::string tolerance = stated_default(help.out, "\n  --tolerance ");
+  ASSERT_FALSE(tolerance.empty()) << help.out;
+  EXPECT_EQ(std::stod(tolerance), d.solve.tolerance) << help.out;
+  EXPECT_EQ(marked_choice(help.out, "--solver"), to_string(d.solve.solver)) << help.out;
+  EXPECT_EQ(marked_choice(help.out, "--loss"),
+            d.solve.trace.loss == LossKind::kLastSegment ? "last" : "min")
+      << help.out;
+  // More seeds than a search of the renderer's (SearchOptions::seeds): one search, all listed.
+  EXPECT_EQ(stated_default(help.out, "--seeds random seeds"), "64") << help.out;
+  // The command only has --no-tir and --fresnel.
+  EXPECT_TRUE(d.solve.trace.allow_tir);
+  EXPECT_FALSE(d.fresnel);
+
+  const Connected c = connect(scene("glass-sphere.json"), "--from 0.2,0.1,0");
+  ASSERT_EQ(c.run.exit_code, 0) << c.run.out;
+  EXPECT_EQ(c.j.at("bounces"), d.solve.trace.max_events);
+  EXPECT_EQ(c.j.at("solver"), to_string(d.solve.solver));
+  EXPECT_EQ(c.j.at("tolerance"), d.solve.tolerance);
+  EXPECT_EQ(c.j.at("fresnel"), d.fresnel);
+  EXPECT_EQ(c.j.at("stats").at("seeds"), 64 * d.solve.trace.max_events);
 }
 
 TEST(CliConnect, CountsAreSingularOrPlural) {

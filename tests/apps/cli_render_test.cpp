@@ -2,6 +2,7 @@
 // glass ball's shadow, what the command says it built, and bad command lines and scenes.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -9,6 +10,7 @@
 
 #include "cli_run.h"
 #include "speclink/render/image.h"
+#include "speclink/render/integrator.h"
 #include "test_paths.h"
 
 namespace speclink {
@@ -29,6 +31,26 @@ std::string read_text(const std::filesystem::path& p) {
 
 bool contains(const std::string& haystack, const std::string& needle) {
   return haystack.find(needle) != std::string::npos;
+}
+
+// The default `--help` states after `anchor`: the word after the next "default" ("default 8",
+// "(default\n   2: ..."), or "" if there is none.
+std::string stated_default(const std::string& help, const std::string& anchor) {
+  const std::size_t at = help.find(anchor);
+  if (at == std::string::npos) return "";
+  std::size_t begin = help.find("default", at + anchor.size());
+  if (begin == std::string::npos) return "";
+  begin = help.find_first_not_of(" \n", begin + 7);
+  return help.substr(begin, help.find_first_of(" ,;:)\n", begin) - begin);
+}
+
+// The choice of `option` marked "(default: ..." in `--help` ("  --sampler   stratified (default:").
+std::string marked_choice(const std::string& help, const std::string& option) {
+  const std::size_t at = help.find("\n  " + option + " ");
+  if (at == std::string::npos) return "";
+  const std::size_t begin = help.find_first_not_of(' ', at + 3 + option.size());
+  const std::size_t end = help.find(" (default:", begin);
+  return end == std::string::npos ? "" : help.substr(begin, end - begin);
 }
 
 // A glass ball 1.2 above a floor, seen from the side and below it so that the focused light
@@ -79,6 +101,63 @@ TEST(CliRender, MisAlsoPathTracesTheChainsOfAreaLights) {
   ASSERT_EQ(connect.exit_code, 0) << connect.out;
   EXPECT_FALSE(contains(connect.out, "area light")) << connect.out;
   EXPECT_FALSE(contains(connect.out, "path traced")) << connect.out;
+}
+
+// The command's defaults are a default-constructed RenderOptions': `--help` states them, and
+// a render without options uses them. A default changed in the library shows here.
+TEST(CliRender, DefaultsAreTheLibrarys) {
+  const RenderOptions d;
+  const CliRun help = run("render --help");
+  ASSERT_EQ(help.exit_code, 0) << help.out;
+  const auto number = [&](const std::string& anchor) {
+    const std::string text = stated_default(help.out, anchor);
+    return text.empty() ? std::nan("") : std::stod(text);
+  };
+  EXPECT_EQ(number("\n  --samples "), d.samples) << help.out;
+  EXPECT_EQ(number("\n  --mis-paths "), d.mis_paths) << help.out;
+  EXPECT_EQ(number("\n  --bounces "), d.max_events) << help.out;
+  EXPECT_EQ(number("\n  --seeds "), d.connect_seeds) << help.out;
+  EXPECT_EQ(number("--warm-seeds random ones"), d.warm_random_seeds) << help.out;
+  EXPECT_EQ(number("\n  --focus-seeds "), d.focus_seeds) << help.out;
+  EXPECT_EQ(number("\n  --photon-seeds "), d.photon_seeds) << help.out;
+  EXPECT_EQ(number("\n  --fresnel-seeds "), d.fresnel_seeds) << help.out;
+  EXPECT_EQ(number("at most --max-trials"), d.max_trials) << help.out;
+  EXPECT_EQ(number("\n  --depth "), d.max_depth) << help.out;
+  EXPECT_EQ(number("\n  --diffuse-bounces "), d.diffuse_bounces) << help.out;
+  EXPECT_EQ(number("\n  --coarse "), d.solve.coarse_until) << help.out;
+  EXPECT_EQ(marked_choice(help.out, "--caustics"), to_string(d.caustics)) << help.out;
+  EXPECT_EQ(marked_choice(help.out, "--estimator"), to_string(d.estimator)) << help.out;
+  EXPECT_EQ(marked_choice(help.out, "--sampler"), d.stratified ? "stratified" : "random")
+      << help.out;
+  // The command only has --no-glass-reflection, and says reflections are searched by default.
+  EXPECT_TRUE(d.glass_reflection);
+  EXPECT_TRUE(contains(help.out, "off glass (by default they are")) << help.out;
+
+  // Without options: what the render says it does is d's.
+  ASSERT_EQ(d.caustics, CausticMethod::kMis);
+  ASSERT_EQ(d.estimator, ConnectEstimator::kBiased);
+  const auto dir = test::scratch_dir();
+  const auto scene = dir / "ball.json";
+  write_text(scene, kBallScene);
+  const CliRun r = run("render --scene " + quoted(scene) + " --out " + quoted(dir / "d.exr") +
+                       " --width 8 --height 6");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const std::string s = d.stratified ? "stratified" : "random";
+  EXPECT_TRUE(contains(
+      r.out, "render: 8 x 6, " + std::to_string(d.samples) + " " + s + " samples per pixel"))
+      << r.out;
+  EXPECT_TRUE(contains(r.out, "(up to " + std::to_string(d.max_events) + " events, " +
+                                  std::to_string(d.connect_seeds) + " seeds per search; " +
+                                  std::to_string(std::min(d.connect_seeds, d.warm_random_seeds)) +
+                                  " plus the previous pixel's"))
+      << r.out;
+  EXPECT_TRUE(contains(r.out, "by more than 10x: " + std::to_string(d.focus_seeds) + " seeds more"))
+      << r.out;
+  EXPECT_TRUE(contains(r.out, "seeds at up to " + std::to_string(d.photon_seeds) + " of the guide"))
+      << r.out;
+  EXPECT_TRUE(contains(r.out, "chains that reflect off glass: " + std::to_string(d.fresnel_seeds) +
+                                  " seeds per search"))
+      << r.out;
 }
 
 TEST(CliRender, WritesExrAndPngAndConnectionsAddTheCaustic) {
