@@ -12,6 +12,7 @@
 #include <glm/geometric.hpp>
 #include <glm/vec3.hpp>
 
+#include "geometry/geometry_test_util.h"
 #include "speclink/cloud/normals.h"
 #include "speclink/cloud/point_cloud.h"
 #include "speclink/geometry/splats.h"

@@ -4,7 +4,10 @@
 #include "speclink/connect/tracer.h"
 
 #include <cmath>
+#include <cstdio>
+#include <limits>
 #include <numbers>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -38,8 +41,31 @@ struct FdReport {
   double worst = 0.0;  // max relative error
 };
 
+// dr/d(angles) of the trace `base` from x0 in direction w by Richardson-extrapolated central
+// differences (error O(h^4)) at h and h / 2; false where the path (objects, primitives, events,
+// minimizing segment) is not the same at every step.
+bool central_jacobian(const SpecularTracer& tracer, const glm::dvec3& x0, const glm::dvec3& w,
+                      const glm::dvec3& target, const TraceOptions& options,
+                      const TraceResult& base, double h, glm::dvec3 fd[2]) {
+  TraceResult plus, minus;
+  for (int k = 0; k < 2; ++k) {
+    glm::dvec3 central[2];
+    for (int level = 0; level < 2; ++level) {
+      const double hh = level == 0 ? h : 0.5 * h;
+      const glm::dvec3 wp = step_direction(w, k == 0 ? hh : 0.0, k == 1 ? hh : 0.0);
+      const glm::dvec3 wm = step_direction(w, k == 0 ? -hh : 0.0, k == 1 ? -hh : 0.0);
+      tracer.trace(x0, centred_direction(wp), target, options, plus);
+      tracer.trace(x0, centred_direction(wm), target, options, minus);
+      if (!same_path(base, plus) || !same_path(base, minus)) return false;
+      central[level] = (plus.residual - minus.residual) / (2.0 * hh);
+    }
+    fd[k] = (4.0 * central[1] - central[0]) / 3.0;
+  }
+  return true;
+}
+
 // Traces random seeds towards the casters and compares dr/d(angles) with central differences
-// wherever the path (objects, primitives, events, minimizing segment) is the same at +-h.
+// wherever the path is the same at +-h.
 FdReport check_jacobians(const ConnectScene& s, const glm::dvec3& x0, int seeds, double h,
                          std::uint32_t fresnel = 0) {
   SpecularTracer tracer(s.world);
@@ -48,30 +74,15 @@ FdReport check_jacobians(const ConnectScene& s, const glm::dvec3& x0, int seeds,
   options.fresnel = fresnel;
   Rng rng(7);
   FdReport report;
-  TraceResult base, plus, minus;
+  TraceResult base;
   for (int i = 0; i < seeds; ++i) {
     const std::uint32_t id = s.casters[rng.below(std::uint32_t(s.casters.size()))];
     const double u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform();
     const glm::dvec3 w = glm::normalize(s.world.sample_point(id, u1, u2, u3) - x0);
     tracer.trace(x0, centred_direction(w), s.target, options, base);
     if (!base.has_residual || base.vertices.empty()) continue;
-    // Richardson-extrapolated central differences (error O(h^4)) at h and h / 2.
-    bool ok = true;
     glm::dvec3 fd[2];
-    for (int k = 0; k < 2 && ok; ++k) {
-      glm::dvec3 central[2];
-      for (int level = 0; level < 2 && ok; ++level) {
-        const double hh = level == 0 ? h : 0.5 * h;
-        const glm::dvec3 wp = step_direction(w, k == 0 ? hh : 0.0, k == 1 ? hh : 0.0);
-        const glm::dvec3 wm = step_direction(w, k == 0 ? -hh : 0.0, k == 1 ? -hh : 0.0);
-        tracer.trace(x0, centred_direction(wp), s.target, options, plus);
-        tracer.trace(x0, centred_direction(wm), s.target, options, minus);
-        ok = same_path(base, plus) && same_path(base, minus);
-        central[level] = (plus.residual - minus.residual) / (2.0 * hh);
-      }
-      fd[k] = (4.0 * central[1] - central[0]) / 3.0;
-    }
-    if (!ok) continue;
+    if (!central_jacobian(tracer, x0, w, s.target, options, base, h, fd)) continue;
     ++report.checked;
     for (const PathVertex& v : base.vertices) ++report.events[int(v.event)];
     const double scale =
@@ -294,6 +305,99 @@ TEST(Tracer, ScatteringToTheWrongSideOfTheSurfaceEndsThePath) {
     tracer.trace(aim - wrong, centred_direction(wrong), {0, 0, 5}, options, r);
     EXPECT_EQ(r.end, PathEnd::kEscaped);
     EXPECT_EQ(r.vertices.size(), 1u);
+  }
+}
+
+// Hits on a splat knife edge whose blended shading normal points to the other side of the
+// geometric normal (ns . ng < 0; tests/geometry/geometry_test_util.h), on the smooth surface and on
+// the disks. As documented in tracer.h: the vertex keeps ns turned to ng's side, the side of a
+// dielectric (entering or leaving, hence eta) comes from ng alone, the event scatters about
+// the turned normal facing the ray, and a path on which that normal faces away from the ray,
+// or whose scattered direction leaves on the wrong side of ng, ends kDegenerate. The Jacobian
+// (whose dn flips with the normal) matches central differences, and nothing is NaN.
+TEST(Tracer, SplatHitsWithTheShadingNormalOpposingTheGeometricNormal) {
+  for (SplatOptions::Surface surface :
+       {SplatOptions::Surface::kSmooth, SplatOptions::Surface::kDisks}) {
+    for (Material::Kind kind : {Material::Kind::kMirror, Material::Kind::kDielectric}) {
+      SCOPED_TRACE(std::string(surface == SplatOptions::Surface::kSmooth ? "smooth" : "disks") +
+                   (kind == Material::Kind::kMirror ? " mirror" : " glass"));
+      World w;
+      const auto m = w.add_material({kind, glm::dvec3(1.0), 1.5, "m"});
+      w.add(test::knife_edge_splats(surface), m);
+      w.commit();
+      SpecularTracer tracer(w);
+      TraceOptions options;
+      options.max_events = 1;
+      const glm::dvec3 target(0.5, 0.2, 2.0);
+      Rng rng(31);
+      int opposed = 0, kept = 0, dropped = 0, checked = 0;
+      TraceResult r;
+      for (int k = 0; k < 6000; ++k) {
+        // Towards a point of the wedge's inside near the edge, from 3 away in any direction.
+        const double z = 2.0 * rng.uniform() - 1.0, phi = 2.0 * std::numbers::pi * rng.uniform();
+        const double rho = std::sqrt(1.0 - z * z);
+        const DualVec3 v0 = centred_direction({rho * std::cos(phi), rho * std::sin(phi), z});
+        const glm::dvec3 d = normalize(v0).v;  // the tracer's first ray, to the last bit
+        const glm::dvec3 aim(-0.15 * rng.uniform(), 1.6 * rng.uniform() - 0.8, 0.0);
+        const glm::dvec3 x0 = aim - 3.0 * d;
+        const std::optional<HitRecord> hit = w.scene().intersect(
+            Ray{x0, d, tracer.tnear(x0), std::numeric_limits<double>::infinity()});
+        if (!hit || !(glm::dot(hit->ns, hit->ng) < 0.0)) continue;
+        ++opposed;
+        const bool entering = glm::dot(d, hit->ng) < 0.0;
+        const glm::dvec3 ngf = entering ? hit->ng : -hit->ng;  // facing the ray
+        const glm::dvec3 nf = entering ? -hit->ns : hit->ns;   // ns turned to ngf's side
+        const double cos_i = -glm::dot(d, nf);
+        tracer.trace(x0, v0, target, options, r);
+        ASSERT_GE(r.ray_casts, 1);
+        if (r.vertices.empty()) {
+          ++dropped;
+          EXPECT_EQ(r.end, PathEnd::kDegenerate);
+          EXPECT_FALSE(r.has_residual);
+          continue;
+        }
+        ++kept;
+        const PathVertex& v = r.vertices[0];
+        EXPECT_EQ(v.p, hit->p);
+        EXPECT_EQ(v.n, -hit->ns);  // turned to the geometric normal's side
+        EXPECT_GT(cos_i, 0.0) << "kept a vertex whose turned shading normal faces away";
+        ASSERT_TRUE(r.has_residual);
+        EXPECT_TRUE(std::isfinite(r.loss));
+        for (const glm::dvec3& c : {r.residual, r.jacobian[0], r.jacobian[1], r.segment_dir})
+          EXPECT_TRUE(std::isfinite(c.x) && std::isfinite(c.y) && std::isfinite(c.z));
+        const glm::dvec3 out = r.segment_dir;
+        if (kind == Material::Kind::kMirror) {
+          EXPECT_EQ(v.event, SpecularEvent::kReflect);
+          EXPECT_LT(glm::length(out - (d + 2.0 * cos_i * nf)), 1e-12);
+          EXPECT_GT(glm::dot(out, ngf), 0.0);
+        } else {
+          // The side from ng, whatever ns says: into the glass (d . ng < 0) with eta = 1 / 1.5,
+          // else out of it with eta = 1.5.
+          const double eta = entering ? 1.0 / 1.5 : 1.5;
+          const bool tir = eta * eta * (1.0 - cos_i * cos_i) >= 1.0;
+          EXPECT_EQ(v.event, tir        ? SpecularEvent::kTotalInternalReflection
+                             : entering ? SpecularEvent::kRefractIn
+                                        : SpecularEvent::kRefractOut);
+          if (!tir) {  // Snell's law about the turned normal, through the surface
+            EXPECT_NEAR(glm::length(glm::cross(out, nf)), eta * glm::length(glm::cross(d, nf)),
+                        1e-12);
+            EXPECT_LT(glm::dot(out, ngf), 0.0);
+          }
+        }
+        glm::dvec3 fd[2];
+        if (!central_jacobian(tracer, x0, d, target, options, r, 1e-6, fd)) continue;
+        ++checked;
+        const double scale =
+            std::max({1.0, glm::length(r.jacobian[0]), glm::length(r.jacobian[1])});
+        for (int c = 0; c < 2; ++c)
+          EXPECT_LT(glm::length(fd[c] - r.jacobian[c]) / scale, 1e-5) << k << " column " << c;
+      }
+      std::printf("%d hits with ns.ng < 0: %d kept, %d dropped, %d Jacobians checked\n", opposed,
+                  kept, dropped, checked);
+      EXPECT_GE(kept, 10);
+      EXPECT_GE(dropped, 100);
+      EXPECT_GE(checked, 10);
+    }
   }
 }
 

@@ -1,13 +1,17 @@
-// Helpers shared by the geometry tests.
+// Helpers shared by the geometry tests (the knife edge also by the connect and render tests).
 #pragma once
 
 #include <cmath>
 #include <cstdint>
+#include <numbers>
 #include <random>
+#include <vector>
 
 #include <glm/geometric.hpp>
 #include <glm/mat3x3.hpp>
 #include <glm/vec3.hpp>
+
+#include "speclink/geometry/splats.h"
 
 namespace speclink::test {
 
@@ -46,6 +50,29 @@ inline glm::dvec3 tangent_of(const glm::dvec3& n, const glm::dvec3& hint) {
   if (glm::length(t) < 1e-6)
     t = glm::cross(n, std::abs(n.x) < 0.9 ? glm::dvec3(1, 0, 0) : glm::dvec3(0, 1, 0));
   return glm::normalize(t);
+}
+
+// A knife edge as splats: two faces 2 x 1 at +-15 degrees from the plane z = 0, meeting at the
+// edge x = z = 0 (along y) and opening towards -x, with exact outward normals (no curvature).
+// Near the edge each face's disks overlap the other face's, so the blended shading normal of a
+// hit there can point to the other side of the geometric normal (ns . ng < 0): thin features
+// of real scans (ears, leaves, blades) do the same.
+inline SplatCloud knife_edge_splats(SplatOptions::Surface surface) {
+  const double b = 15.0 * std::numbers::pi / 180.0;
+  const glm::dvec3 along_a(-std::cos(b), 0, std::sin(b)), along_b(-std::cos(b), 0, -std::sin(b));
+  const glm::dvec3 normal_a(std::sin(b), 0, std::cos(b)), normal_b(std::sin(b), 0, -std::cos(b));
+  std::vector<glm::dvec3> centres, normals;
+  for (int i = 0; i <= 10; ++i)
+    for (int j = -10; j <= 10; ++j) {
+      centres.push_back(0.1 * i * along_a + glm::dvec3(0, 0.1 * j, 0));
+      normals.push_back(normal_a);
+      if (i == 0) continue;  // the edge row belongs to face a
+      centres.push_back(0.1 * i * along_b + glm::dvec3(0, 0.1 * j + 0.05, 0));
+      normals.push_back(normal_b);
+    }
+  SplatOptions options;
+  options.surface = surface;
+  return SplatCloud::build(centres, normals, {}, options);
 }
 
 }  // namespace speclink::test

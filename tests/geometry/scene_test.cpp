@@ -209,6 +209,24 @@ TEST(HitRecordShapeOperator, ObliqueProjectionKeepsPlaneVectors) {
   }
 }
 
+// The same with the shading normal on the other side of the geometric normal (ng . n < 0, as
+// on splat clouds' thin features): the oblique projection still keeps the plane of ng.
+TEST(HitRecordShapeOperator, ObliqueProjectionKeepsPlaneVectorsWhenTheNormalsOppose) {
+  Rng rng(46);
+  for (int k = 0; k < 100; ++k) {
+    glm::dmat3 j;
+    for (int c = 0; c < 3; ++c) j[c] = rng.box(1.0);
+    const glm::dvec3 ng = rng.unit(), n = -glm::normalize(ng + 0.5 * rng.unit());
+    ASSERT_LT(glm::dot(ng, n), -1e-3);
+    const glm::dmat3 s = tangent_shape_operator(j, 2.0, n, ng);
+    EXPECT_LT(glm::length(s * n), 1e-13);
+    EXPECT_LT(glm::length(glm::transpose(s) * n), 1e-13);
+    const glm::dvec3 u = test::tangent_of(ng, rng.unit());
+    const glm::dvec3 want = (j * u - n * glm::dot(n, j * u)) / 2.0;
+    EXPECT_LT(glm::length(s * u - want), 1e-13);
+  }
+}
+
 // A scene in Embree's default traversal (SceneOptions::robust = false, the benchmark's baseline
 // for Embree's discs) finds the same disc hits as a robust one on rays that do not graze.
 TEST(SceneBasics, DefaultEmbreeTraversalFindsTheSameDiscHits) {

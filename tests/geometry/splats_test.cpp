@@ -364,6 +364,67 @@ TEST(SplatSmooth, ObliqueRaysFollowTheSurfaceAcrossSplats) {
   EXPECT_GE(near_mid, rays * 99 / 100);
 }
 
+// A knife edge (geometry_test_util.h) whose faces' disks overlap near the edge: the blended
+// shading normal there can point to the other side of the geometric normal (ns . ng < 0), on
+// the disks (ng = the hit disk's normal) as on the smooth surface (ng = grad f). The record
+// stays exact there: ns unit, dn_dp tangent to ns and, along the plane of ng, the derivative
+// of ns (the oblique projection of hit_record.h divides by ng . ns < 0).
+TEST(SplatKnifeEdge, ShadingNormalOpposingTheGeometricNormalKeepsItsDerivative) {
+  Rng rng(45);
+  auto check = [](const SplatCloud& cloud, std::size_t i, const glm::dvec3& x, const HitRecord& hit,
+                  const glm::dvec3& u) {
+    EXPECT_NEAR(glm::length(hit.ns), 1.0, 1e-14);
+    EXPECT_LT(glm::length(hit.dn_dp * hit.ns), 1e-12);
+    EXPECT_LT(glm::length(glm::transpose(hit.dn_dp) * hit.ns), 1e-12);
+    const double h = 1e-6 * cloud.splat(i).radius;
+    HitRecord a, b;
+    cloud.shade(i, x + h * u, a);
+    cloud.shade(i, x - h * u, b);
+    const glm::dvec3 fd = (a.ns - b.ns) / (2 * h), predicted = hit.dn_dp * u;
+    EXPECT_LT(glm::length(fd - predicted), 1e-5 * (1 + glm::length(predicted)));
+  };
+  // On the disks: points of every disk.
+  const SplatCloud disks = test::knife_edge_splats(SplatOptions::Surface::kDisks);
+  int opposed = 0;
+  for (std::size_t i = 0; i < disks.size(); ++i) {
+    const SplatCloud::Splat& s = disks.splat(i);
+    const glm::dvec3 n = glm::normalize(glm::dvec3(s.normal));
+    for (int k = 0; k < 20; ++k) {
+      const glm::dvec3 x =
+          s.centre + rng.uniform(0.0, 0.7) * s.radius * test::tangent_of(n, rng.unit());
+      HitRecord hit;
+      disks.shade(i, x, hit);
+      if (!(glm::dot(hit.ns, hit.ng) < 0.0)) continue;
+      ++opposed;
+      SCOPED_TRACE(i);
+      check(disks, i, x, hit, test::tangent_of(hit.ng, rng.unit()));
+    }
+  }
+  // On the smooth surface: ray hits near the edge, shaded by the splat they report.
+  const SplatCloud smooth = test::knife_edge_splats(SplatOptions::Surface::kSmooth);
+  std::vector<std::size_t> index(smooth.size());
+  for (std::size_t i = 0; i < smooth.size(); ++i) index[smooth.source(i)] = i;
+  Scene scene;
+  scene.add(smooth);
+  scene.commit();
+  int opposed_smooth = 0, on_surface = 0;
+  for (int k = 0; k < 4000; ++k) {
+    const glm::dvec3 d = rng.unit(), aim(rng.uniform(-0.15, 0.0), rng.uniform(-0.8, 0.8), 0.0);
+    const std::optional<HitRecord> hit = scene.intersect({aim - 3.0 * d, d});
+    if (!hit || !(glm::dot(hit->ns, hit->ng) < 0.0)) continue;
+    ++opposed_smooth;
+    const std::size_t i = index[hit->prim_id];
+    on_surface += std::abs(*smooth.implicit_brute_force(hit->p)) <= 1e-12 * smooth.splat(i).radius;
+    SCOPED_TRACE(k);
+    check(smooth, i, hit->p, *hit, test::tangent_of(hit->ng, rng.unit()));
+  }
+  std::printf("ns . ng < 0 at %d disk points, %d smooth hits (%d on f = 0)\n", opposed,
+              opposed_smooth, on_surface);
+  EXPECT_GE(opposed, 200);
+  EXPECT_GE(opposed_smooth, 300);
+  EXPECT_GE(on_surface, 30);  // the others are disk hits where Newton's method gave up
+}
+
 TEST(SplatSmooth, ImplicitFunctionIsTheWeightedDistance) {
   // Two parallel unit disks at z = +-0.1: f = (w1 (z - 0.1) + w2 (z + 0.1)) / (w1 + w2) with
   // w_j = (1 - rho^2 - (z - z_j)^2)^2, zero on the midplane; outside both balls no surface.

@@ -830,6 +830,84 @@ TEST(Integrator, CausticIrradianceAgreesAcrossRepresentations) {
   }
 }
 
+// Camera rays at a splat knife edge (tests/geometry/geometry_test_util.h) whose first hit has its
+// blended shading normal on the other side of the geometric normal (ns . ng < 0), on the
+// smooth surface and on the disks. Diffuse: the edge gathers on the side the ray came from,
+// about ns turned to that side (lit by point lights above and below). Mirror and glass inside
+// a sphere light: the camera path goes on where the connections' tracer does and is dropped
+// where the tracer ends the path kDegenerate (integrator.h: both techniques see the same
+// chains); a mirror chain of k reflections sees the light times 0.9^k. Nothing is NaN.
+TEST(Integrator, SplatHitsWithTheShadingNormalOpposingTheGeometricNormal) {
+  for (SplatOptions::Surface surface :
+       {SplatOptions::Surface::kSmooth, SplatOptions::Surface::kDisks}) {
+    for (Material::Kind kind :
+         {Material::Kind::kDiffuse, Material::Kind::kMirror, Material::Kind::kDielectric}) {
+      SCOPED_TRACE(std::string(surface == SplatOptions::Surface::kSmooth ? "smooth " : "disks ") +
+                   (kind == Material::Kind::kDiffuse  ? "diffuse"
+                    : kind == Material::Kind::kMirror ? "mirror"
+                                                      : "glass"));
+      World w;
+      const auto m = w.add_material({kind, glm::dvec3(0.9), 1.5, "m"});
+      w.add(test::knife_edge_splats(surface), m);
+      if (kind == Material::Kind::kDiffuse) {
+        w.add_light(point_light({-0.5, 0.3, 2.0}, 10.0));
+        w.add_light(point_light({-0.5, -0.3, -2.0}, 10.0));
+      } else {
+        Light sky;
+        sky.kind = Light::Kind::kSphere;
+        sky.radius = 20.0;
+        w.add_light(sky);
+      }
+      w.commit();
+      RenderOptions o;
+      o.caustics = CausticMethod::kNone;
+      o.guide_photons = 0;
+      o.glass_reflection = false;
+      const Integrator integ(w, o);
+      const SpecularTracer tracer(w);
+      TraceOptions trace;
+      trace.max_events = o.max_depth;
+      Rng rng(41);
+      int opposed = 0, lit = 0, dark = 0;
+      TraceResult r;
+      for (int k = 0; k < 6000; ++k) {
+        const double z = 2.0 * rng.uniform() - 1.0, phi = 2.0 * kPi * rng.uniform();
+        const double rho = std::sqrt(1.0 - z * z);
+        const DualVec3 v0 = centred_direction({rho * std::cos(phi), rho * std::sin(phi), z});
+        const glm::dvec3 d = normalize(v0).v;  // the tracer's first ray, to the last bit
+        const glm::dvec3 aim(-0.15 * rng.uniform(), 1.6 * rng.uniform() - 0.8, 0.0);
+        const Ray camera{aim - 3.0 * d, d, tracer.tnear(aim - 3.0 * d)};
+        const std::optional<HitRecord> hit = w.scene().intersect(camera);
+        if (!hit || !(glm::dot(hit->ns, hit->ng) < 0.0)) continue;
+        ++opposed;
+        Rng pixel(k);
+        RenderStats stats;
+        Integrator::Warm warm;
+        const glm::dvec3 l = integ.radiance(camera, pixel, warm, stats);
+        ASSERT_TRUE(std::isfinite(l.x) && std::isfinite(l.y) && std::isfinite(l.z)) << k;
+        if (kind == Material::Kind::kDiffuse) {
+          const glm::dvec3 n = glm::dot(d, hit->ng) < 0.0 ? -hit->ns : hit->ns;
+          EXPECT_EQ(l, 0.9 * integ.direct_irradiance(hit->p, n, pixel) / kPi) << k;
+        } else {
+          tracer.trace(camera.origin, v0, {0, 0, 0}, trace, r);
+          if (r.end == PathEnd::kEscaped) {
+            EXPECT_GT(l.x, 0.0) << k;
+            if (kind == Material::Kind::kMirror)
+              EXPECT_NEAR(l.x, std::pow(0.9, double(r.vertices.size())), 1e-12) << k;
+          } else {
+            EXPECT_EQ(l, glm::dvec3(0.0)) << k << " tracer end " << int(r.end);
+          }
+        }
+        ++(l.x > 0.0 ? lit : dark);
+      }
+      std::printf("%d camera rays hit with ns.ng < 0: %d lit, %d dark\n", opposed, lit, dark);
+      EXPECT_GE(opposed, 200);
+      EXPECT_GE(lit, 10);
+      if (kind != Material::Kind::kDiffuse) EXPECT_GE(dark, 100);  // dropped paths
+    }
+  }
+}
+
 World glass_ball_scene_with_camera(Camera& cam) {
   World w;
   const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"});
