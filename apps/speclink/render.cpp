@@ -50,10 +50,11 @@ constexpr std::string_view kUsageTemplate =
     "              more than 10x (near a fold or focus, where a twin solution's basin is small;\n"
     "              default {focus_seeds}, 0: off; biased estimator)\n"
     "  --photon-seeds  seeds aimed where up to P of the caustic guide's photons left the\n"
-    "              last mirror or glass before landing in the point's guide cell, in searches\n"
-    "              without the previous pixel's solutions (default {photon_seeds}, 0: off; biased\n"
-    "              estimator): photons followed chains that exist, which random seeds miss on\n"
-    "              detailed geometry such as raw scans\n"
+    "              last mirror or glass before landing in the point's guide cell (default\n"
+    "              {photon_seeds}, 0: off; biased estimator): photons followed chains that exist,\n"
+    "              which random seeds miss on detailed geometry such as raw scans. After the\n"
+    "              previous pixel's solutions, only the photons that left away from those\n"
+    "              solutions\n"
     "  --fresnel-seeds  random seeds per search of a chain that reflects off glass (default\n"
     "              {fresnel_seeds}: those carry the Fresnel factor, a few %)\n"
     "  --estimator {estimator} (default: each distinct solution of the seeds once) or unbiased\n"
@@ -256,7 +257,8 @@ int run_render(Args& args) {
                   options.focus_seeds);
     if (options.photon_seeds > 0 && options.guide_photons > 0)
       std::printf(
-          "  and seeds at up to %d of the guide's photons that landed in the point's cell "
+          "  and seeds at up to %d of the guide's photons that landed in the point's cell, "
+          "after the previous pixel's solutions only those that left away from them "
           "(--photon-seeds)\n",
           options.photon_seeds);
     if (options.glass_reflection && any_dielectric(world, casters))

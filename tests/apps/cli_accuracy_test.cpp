@@ -72,8 +72,6 @@ bool contains(const std::string& haystack, const std::string& needle) {
   return haystack.find(needle) != std::string::npos;
 }
 
-std::string quoted(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
-
 TEST(CliAccuracy, ScanInputsAreCheckedBeforeTheSweep) {
   const auto dir = test::scratch_dir();
   const std::string base = "accuracy -o " + quoted(dir / "out") + " --surfaces plane --n 100 ";

@@ -22,8 +22,6 @@ namespace {
 
 using nlohmann::json;
 
-std::string quoted(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
-
 std::filesystem::path scene(const char* name) { return test::data_dir() / "scenes" / name; }
 
 std::string read_text(const std::filesystem::path& p) {

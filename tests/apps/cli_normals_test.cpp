@@ -16,14 +16,6 @@
 namespace speclink {
 namespace {
 
-// Appended piecewise: g++ 12 warns (-Wrestrict, falsely) about "'" + p.string() + "'" inlined.
-std::string quoted(const std::filesystem::path& p) {
-  std::string s(1, '\'');
-  s += p.string();
-  s += '\'';
-  return s;
-}
-
 TEST(CliNormals, StanfordScanRoundTripOrientedTowardsScanner) {
   const auto in = test::data_dir() / "stanford-bunny" / "scans" / "bun000.ply";
   const auto out = test::scratch_dir() / "bun000-normals.ply";

@@ -16,8 +16,6 @@
 namespace speclink {
 namespace {
 
-std::string quoted(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
-
 void write_text(const std::filesystem::path& p, const std::string& text) {
   std::ofstream(p, std::ios::binary) << text;
 }
@@ -93,10 +91,13 @@ TEST(CliRender, MisAlsoPathTracesTheChainsOfAreaLights) {
                        "vertex), each weighted by the balance heuristic (MIS)"))
       << mis.out;
   EXPECT_TRUE(contains(mis.out, " path traced; mean radiance")) << mis.out;
-  // Each path-traced chain's search runs again; some miss it (the count, not its size, is
-  // sampling-dependent).
-  EXPECT_TRUE(contains(mis.out, " path-traced chains were missed by the connections' search"))
-      << mis.out;
+  // Each path-traced chain's search runs again; with one random seed and no photon or focus
+  // seeds some miss it, and the summary counts them.
+  const CliRun few = run(base + quoted(dir / "f.exr") +
+                         " --seeds 1 --warm-seeds 1 --photon-seeds 0 --focus-seeds 0");
+  ASSERT_EQ(few.exit_code, 0) << few.out;
+  EXPECT_TRUE(contains(few.out, " path-traced chains were missed by the connections' search"))
+      << few.out;
   const CliRun connect = run(base + quoted(dir / "c.exr") + " --caustics connect");
   ASSERT_EQ(connect.exit_code, 0) << connect.out;
   EXPECT_FALSE(contains(connect.out, "area light")) << connect.out;
@@ -176,10 +177,11 @@ TEST(CliRender, WritesExrAndPngAndConnectionsAddTheCaustic) {
       << r.out;
   EXPECT_TRUE(contains(r.out, "searches ran again with --focus-seeds at a focusing chain"))
       << r.out;
-  // Searches without the previous pixel's solutions also aim at the guide's photons.
-  EXPECT_TRUE(contains(r.out,
-                       "and seeds at up to 8 of the guide's photons that landed in the "
-                       "point's cell (--photon-seeds)"))
+  // Searches also aim at the guide's photons.
+  EXPECT_TRUE(contains(r.out, "and seeds at up to " + std::to_string(RenderOptions{}.photon_seeds) +
+                                  " of the guide's photons that landed in the point's cell, "
+                                  "after the previous pixel's solutions only those that left "
+                                  "away from them (--photon-seeds)"))
       << r.out;
   EXPECT_TRUE(contains(r.out, " solves seeded by the guide's photons (--photon-seeds)")) << r.out;
   EXPECT_TRUE(contains(r.out, "wrote " + (dir / "c.exr").string())) << r.out;

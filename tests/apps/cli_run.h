@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdio>
+#include <filesystem>
 #include <string>
 
 #include "test_paths.h"
@@ -27,6 +28,15 @@ inline CliRun run(const std::string& args) {
   const int status = ::pclose(p);
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return r;
+}
+
+// A path in single quotes, for the shell. Appended piecewise: g++ 12 warns (-Wrestrict,
+// falsely) about "'" + p.string() + "'" once inlined.
+inline std::string quoted(const std::filesystem::path& p) {
+  std::string s(1, '\'');
+  s += p.string();
+  s += '\'';
+  return s;
 }
 
 }  // namespace speclink

@@ -13,7 +13,8 @@
 // two refractions: many solutions per light point, each with a tiny basin), where the
 // connections' seeds miss most chains. Scored by the caustic's mean over the floor pixels
 // (the render minus one without caustics) against path tracing's: how much of the caustic
-// each method finds (bunny.csv, bunny.md).
+// each method finds (bunny.csv, bunny.md). The same for the mirror bunny of the raw scans
+// (bunny-mirror-sphere-light.json: one reflection, under a small sphere light).
 //
 // Not a Google Benchmark program (each row is a whole render); it accepts and ignores
 // --benchmark_* flags so that scripts/run_benchmarks.sh can run it with the others.
@@ -27,6 +28,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -36,6 +38,8 @@
 
 namespace speclink {
 namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
 
 // radius 0: a point light.
 World scene(double radius) {
@@ -116,8 +120,9 @@ double caustic_mean(const Image& im, const Image& base, const std::vector<std::u
   return n > 0 ? sum / double(n) : 0.0;
 }
 
-int bunny(const std::filesystem::path& out_dir, bool quick) {
-  const LoadedScene scene = load_scene(SPECLINK_DATA_DIR "/scenes/bunny-glass.json");
+// One bunny scene: rows appended to csv and md.
+void bunny_scene(const std::string& file, bool quick, std::ofstream& csv, std::ofstream& md) {
+  const LoadedScene scene = load_scene(SPECLINK_DATA_DIR "/scenes/" + file);
   const World& w = scene.world;
   Camera cam = *w.camera();
   cam.width = quick ? 80 : 160;
@@ -142,55 +147,66 @@ int bunny(const std::filesystem::path& out_dir, bool quick) {
   const double ca = caustic_mean(ref_a, base, mask), cb = caustic_mean(ref_b, base, mask);
   const double ref = 0.5 * (ca + cb), ref_noise = 0.5 * std::abs(ca - cb);
   std::fprintf(stderr,
-               "bunny: path-traced reference %d + %d spp in %.1f + %.1f s: floor caustic %.5f "
+               "%s: path-traced reference %d + %d spp in %.1f + %.1f s: floor caustic %.5f "
                "+- %.5f (halves %.5f, %.5f)\n",
-               pt.samples, pt.samples, st_a.seconds, st_b.seconds, ref, ref_noise, ca, cb);
+               file.c_str(), pt.samples, pt.samples, st_a.seconds, st_b.seconds, ref, ref_noise, ca,
+               cb);
+  // "-session13": 8 photon seeds, only in searches without warm seeds; "-nophotons": none.
   struct Case {
     std::string name;
     CausticMethod method;
     int photon_seeds;
-    bool search_again;
+    double photon_skip;
     int samples;
   };
   const int spp = quick ? 2 : 4;
+  const int photons = RenderOptions{}.photon_seeds;
+  const double skip = RenderOptions{}.photon_skip;
   const std::vector<Case> cases = {
-      {"mis", CausticMethod::kMis, RenderOptions{}.photon_seeds, true, spp},
-      {"mis", CausticMethod::kMis, RenderOptions{}.photon_seeds, true, 4 * spp},
-      {"mis-nophotons", CausticMethod::kMis, 0, true, spp},
-      {"mis-session12", CausticMethod::kMis, 0, false, spp},
-      {"connect", CausticMethod::kConnect, RenderOptions{}.photon_seeds, true, spp},
-      {"connect-nophotons", CausticMethod::kConnect, 0, true, spp},
-      {"path-trace", CausticMethod::kPathTrace, 0, true, quick ? 64 : 256},
+      {"mis", CausticMethod::kMis, photons, skip, spp},
+      {"mis", CausticMethod::kMis, photons, skip, 4 * spp},
+      {"mis-session13", CausticMethod::kMis, 8, kInf, spp},
+      {"connect", CausticMethod::kConnect, photons, skip, spp},
+      {"connect-session13", CausticMethod::kConnect, 8, kInf, spp},
+      {"connect-nophotons", CausticMethod::kConnect, 0, skip, spp},
+      {"path-trace", CausticMethod::kPathTrace, 0, skip, quick ? 64 : 256},
   };
-  std::ofstream csv(out_dir / "bunny.csv");
-  csv << "method,samples,seconds,caustic_mean,reference,reference_noise,fraction\n";
-  std::ofstream md(out_dir / "bunny.md");
   char head[256];
   std::snprintf(head, sizeof head,
-                "Floor caustic of bunny-glass.json (%d x %d), against path tracing at 2 x %d spp: "
+                "\nFloor caustic of %s (%d x %d), against path tracing at 2 x %d spp: "
                 "%.5f +- %.5f\n\n| method | spp | seconds | caustic mean | fraction of path "
                 "tracing's |\n|---|---|---|---|---|\n",
-                cam.width, cam.height, pt.samples, ref, ref_noise);
+                file.c_str(), cam.width, cam.height, pt.samples, ref, ref_noise);
   md << head;
   for (const Case& c : cases) {
     RenderOptions o;
     o.caustics = c.method;
     o.samples = c.samples;
     o.photon_seeds = c.photon_seeds;
-    o.mis_search_again = c.search_again;
+    o.photon_skip = c.photon_skip;
     RenderStats st;
     const Image im = render(w, cam, o, &st);
     const double m = caustic_mean(im, base, mask);
     std::fprintf(stderr, "  %-18s %4d spp %7.2f s  caustic %.5f = %.3f of path tracing's\n",
                  c.name.c_str(), c.samples, st.seconds, m, m / ref);
     char line[256];
-    std::snprintf(line, sizeof line, "%s,%d,%.3f,%.6f,%.6f,%.6f,%.4f\n", c.name.c_str(), c.samples,
-                  st.seconds, m, ref, ref_noise, m / ref);
+    std::snprintf(line, sizeof line, "%s,%s,%d,%.3f,%.6f,%.6f,%.6f,%.4f\n", file.c_str(),
+                  c.name.c_str(), c.samples, st.seconds, m, ref, ref_noise, m / ref);
     csv << line;
     std::snprintf(line, sizeof line, "| %s | %d | %.2f | %.5f | %.3f |\n", c.name.c_str(),
                   c.samples, st.seconds, m, m / ref);
     md << line;
   }
+}
+
+// The glass bunny, and the mirror bunny under a small sphere light (bunny-mirror.json's point
+// light would give path tracing nothing to see).
+int bunny(const std::filesystem::path& out_dir, bool quick) {
+  std::ofstream csv(out_dir / "bunny.csv");
+  csv << "scene,method,samples,seconds,caustic_mean,reference,reference_noise,fraction\n";
+  std::ofstream md(out_dir / "bunny.md");
+  for (const char* file : {"bunny-glass.json", "bunny-mirror-sphere-light.json"})
+    bunny_scene(file, quick, csv, md);
   std::printf("render_bench: %s, %s\n", (out_dir / "bunny.csv").c_str(),
               (out_dir / "bunny.md").c_str());
   return 0;
@@ -261,16 +277,15 @@ int main_impl(int argc, char** argv) {
       write_exr(ref_path, ref);
       write_png(out_dir / ("reference-" + stem + ".png"), ref);
     }
-    // The default mis, mis as session 12 rendered, mis with the unbiased estimator, connections
-    // alone (now and as in session 12), and path tracing (stratified: its first direction from
+    // The default mis, mis as session 13 rendered, mis with the unbiased estimator, connections
+    // alone (now and as in session 13), and path tracing (stratified: its first direction from
     // the pixel's pattern).
-    // "-session12": without photon seeds and without kMis's second search of path-traced
-    // chains (RenderOptions::photon_seeds, mis_search_again), as session 12 rendered.
+    // "-session13": 8 photon seeds, only in searches without warm seeds (photon_skip infinite).
     struct Series {
       CausticMethod method;
       bool stratified;
       bool unbiased = false;  // ConnectEstimator::kUnbiased with 4 trials per search
-      bool session12 = false;
+      bool session13 = false;
     };
     for (const Series series :
          {Series{CausticMethod::kMis, true}, Series{CausticMethod::kMis, true, false, true},
@@ -284,9 +299,9 @@ int main_impl(int argc, char** argv) {
         o.caustics = m;
         o.samples = spp;
         o.stratified = series.stratified;
-        if (series.session12) {
-          o.photon_seeds = 0;
-          o.mis_search_again = false;
+        if (series.session13) {
+          o.photon_seeds = 8;
+          o.photon_skip = kInf;
         }
         if (series.unbiased) {
           o.estimator = ConnectEstimator::kUnbiased;
@@ -297,7 +312,7 @@ int main_impl(int argc, char** argv) {
         const Image im = render(w, cam, o, &st);
         Row row{light,
                 std::string(to_string(m)) + (series.unbiased ? "-unbiased" : "") +
-                    (series.session12 ? "-session12" : "") + (series.stratified ? "" : "-random"),
+                    (series.session13 ? "-session13" : "") + (series.stratified ? "" : "-random"),
                 spp, st.seconds};
         score(im, ref, mask, row);
         std::fprintf(stderr, "  %-10s %5d spp %8.2f s  rel. MAE %.3f  mean %+.3f\n",

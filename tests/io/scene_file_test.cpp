@@ -59,6 +59,7 @@ TEST(SceneFile, EveryExampleSceneLoads) {
       {"glass-sphere-cloud.json", 2, 2, 1, B::kCloud, 19900},
       {"glass-sphere-cloud-normals.json", 2, 2, 1, B::kCloud, 20000},
       {"bunny-mirror.json", 2, 2, 1, B::kCloud, 300000},
+      {"bunny-mirror-sphere-light.json", 2, 2, 1, B::kCloud, 300000},
       {"bunny-glass.json", 2, 2, 1, B::kCloud, 300000},
       {"kinect-mirror.json", 2, 2, 1, B::kCloud, 30000},
   };

@@ -596,8 +596,8 @@ TEST(Integrator, MisCountsTheChainsTheConnectionsMiss) {
   EXPECT_EQ(sc.caustic_photon_seeds, 0u);
   EXPECT_GT(sp.caustic_photon_seeds, 0u);
   EXPECT_GT(cp.mean, 0.9 * p.mean);
-  // Photon seeds only where the previous solutions are none: at x again, with the solutions of
-  // the first call as warm seeds, the search aims at no photon.
+  // Where the previous solutions seed the search, the photons near them are skipped: at x
+  // again, with the solutions of the first call as warm seeds, the search aims at fewer.
   full.caustics = CausticMethod::kConnect;
   const Integrator conn_warm(w, full);
   Integrator::Warm ww;
@@ -606,7 +606,69 @@ TEST(Integrator, MisCountsTheChainsTheConnectionsMiss) {
   ASSERT_GT(conn_warm.caustic_irradiance_connect(x, n, rw, ww, first).y, 0.0);
   EXPECT_GT(first.caustic_photon_seeds, 0u);
   conn_warm.caustic_irradiance_connect(x, n, rw, ww, second);
-  EXPECT_EQ(second.caustic_photon_seeds, 0u);
+  EXPECT_LT(second.caustic_photon_seeds, first.caustic_photon_seeds);
+}
+
+// Two mirror walls x = +-1 reflect a point light onto the floor: two chains reach x, one per
+// wall. A search seeded with the previous pixel's solution through one wall and no random seed
+// finds the other only through the photons: those of the other wall are aimed at, those that
+// left the known wall near its solution are skipped (photon_skip), unless photon_skip is 0.
+TEST(Integrator, PhotonsFindTheSolutionsTheWarmSeedsLack) {
+  World w;
+  const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.5), 1.0, "floor"});
+  const auto mirror = w.add_material({Material::Kind::kMirror, glm::dvec3(0.9), 1.0, "mirror"});
+  w.add(AnalyticShape::quad({-5, -5, 0}, {10, 0, 0}, {0, 10, 0}), floor, "floor");
+  w.add(AnalyticShape::quad({1, -2, 0}, {0, 0, 3}, {0, 4, 0}), mirror, "east");
+  w.add(AnalyticShape::quad({-1, -2, 0}, {0, 4, 0}, {0, 0, 3}), mirror, "west");
+  const glm::dvec3 light(0, 0, 2.5);
+  w.add_light(point_light(light, 10.0));
+  w.commit();
+  const glm::dvec3 x(0.2, 0.1, 0), n(0, 0, 1);
+  // The closed forms: each wall's image of the light, 0.9 I cos / r^2.
+  auto image_irradiance = [&](const glm::dvec3& image) {
+    const glm::dvec3 d = image - x;
+    return 0.9 * 10.0 * glm::dot(n, glm::normalize(d)) / glm::dot(d, d);
+  };
+  const glm::dvec3 east_image(2, 0, 2.5), west_image(-2, 0, 2.5);
+  const double east = image_irradiance(east_image), west = image_irradiance(west_image);
+  RenderOptions o;
+  o.max_events = 1;
+  o.caustics = CausticMethod::kConnect;
+  o.connect_seeds = 1;
+  o.warm_random_seeds = 0;
+  o.focus_seeds = 0;
+  // The east wall's solution from x: towards its image, to where that line crosses x = 1.
+  const glm::dvec3 to_image = east_image - x;
+  const glm::dvec3 east_vertex = x + to_image * ((1.0 - x.x) / to_image.x);
+  for (const double skip : {RenderOptions{}.photon_skip, 0.0}) {
+    SCOPED_TRACE(skip);
+    o.photon_skip = skip;
+    const Integrator integ(w, o);
+    ASSERT_EQ(integ.chain_kinds(), 1u);
+    Integrator::Warm warm(1, {glm::normalize(east_vertex - x)});
+    RenderStats stats;
+    Rng rng(41);
+    const double e = integ.caustic_irradiance_connect(x, n, rng, warm, stats).y;
+    EXPECT_NEAR(e, east + west, 1e-6 * (east + west));
+    EXPECT_GT(stats.caustic_photon_seeds, 0u);
+    // No warm seeds: every photon in x's cell, with the random seed.
+    Integrator::Warm cold;
+    RenderStats cold_stats;
+    EXPECT_NEAR(integ.caustic_irradiance_connect(x, n, rng, cold, cold_stats).y, east + west,
+                1e-6 * (east + west));
+    if (skip > 0.0) {
+      EXPECT_LT(stats.caustic_photon_seeds, cold_stats.caustic_photon_seeds);
+    } else {
+      EXPECT_EQ(stats.caustic_photon_seeds, cold_stats.caustic_photon_seeds);
+    }
+  }
+  // Without photon seeds, the warm seed finds only its own wall's chain.
+  o.photon_seeds = 0;
+  const Integrator without(w, o);
+  Integrator::Warm warm(1, {glm::normalize(east_vertex - x)});
+  RenderStats stats;
+  Rng rng(41);
+  EXPECT_NEAR(without.caustic_irradiance_connect(x, n, rng, warm, stats).y, east, 1e-6 * east);
 }
 
 // kMis loses what the guide makes kConnect lose, kind by kind: a path-traced chain of a kind the
@@ -681,7 +743,7 @@ TEST(Integrator, MisCountsPathTracedChainsOnlyOfTheKindsTheGuideSearches) {
 // light (|det J_perp| < 0.7 against a squared path length of about 25): the biased estimate with
 // the default 8 seeds (4 beside the previous point's solutions) misses that one often. A search
 // that found a focusing chain runs again with focus_seeds more, and the mean is then the
-// exhaustive search's (512 seeds).
+// exhaustive search's (512 seeds). Without focus seeds, the photon seeds do the same here.
 TEST(Integrator, FocusingChainsGetMoreSeedsAndKeepTheirTwins) {
   World w;
   const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"});
@@ -700,24 +762,31 @@ TEST(Integrator, FocusingChainsGetMoreSeedsAndKeepTheirTwins) {
   exhaustive.connect_seeds = 512;
   exhaustive.reuse_solutions = false;
   exhaustive.focus_seeds = 0;
-  RenderOptions plain = o;
-  plain.focus_seeds = 0;
+  RenderOptions photons = o;
+  photons.focus_seeds = 0;
+  RenderOptions plain = photons;
+  plain.photon_seeds = 0;
   const Integrator with_focus(w, o), without(w, plain), truth(w, exhaustive);
+  const Integrator with_photons(w, photons);
   // A row of points across the focus, as a row of pixels meets them (each search seeded by the
   // previous point's solutions), summed.
   RenderStats stats, focus_stats;
-  Integrator::Warm warm_f, warm_p;
-  Rng rng_t(1), rng_f(2), rng_p(3);
-  double sum_true = 0.0, sum_focus = 0.0, sum_plain = 0.0;
+  Integrator::Warm warm_f, warm_p, warm_g;
+  Rng rng_t(1), rng_f(2), rng_p(3), rng_g(4);
+  double sum_true = 0.0, sum_focus = 0.0, sum_plain = 0.0, sum_photons = 0.0;
   for (int i = 0; i < 200; ++i) {
     const glm::dvec3 x = axis + glm::dvec3(-0.2 + 0.002 * i, 0.01, -axis.z);
     Integrator::Warm warm_t;
     sum_true += truth.caustic_irradiance_connect(x, n, rng_t, warm_t, stats).y;
     sum_focus += with_focus.caustic_irradiance_connect(x, n, rng_f, warm_f, focus_stats).y;
     sum_plain += without.caustic_irradiance_connect(x, n, rng_p, warm_p, stats).y;
+    sum_photons += with_photons.caustic_irradiance_connect(x, n, rng_g, warm_g, stats).y;
   }
   EXPECT_NEAR(sum_focus, sum_true, 0.005 * sum_true);
   EXPECT_LT(sum_plain, 0.98 * sum_true);  // 3 % low: what the focus seeds are for
+  // Without focus seeds, the guide's photons find the twins in the row's first search (which
+  // has no previous solutions), and each search hands them on to the next as warm seeds.
+  EXPECT_NEAR(sum_photons, sum_true, 0.005 * sum_true);
   EXPECT_GT(focus_stats.caustic_focus, 0u);
   // Far from the focus (one solution, |det J| 83 against a squared length of about 25) no
   // search runs again.
@@ -892,8 +961,9 @@ TEST(Integrator, SplatHitsWithTheShadingNormalOpposingTheGeometricNormal) {
           tracer.trace(camera.origin, v0, {0, 0, 0}, trace, r);
           if (r.end == PathEnd::kEscaped) {
             EXPECT_GT(l.x, 0.0) << k;
-            if (kind == Material::Kind::kMirror)
+            if (kind == Material::Kind::kMirror) {
               EXPECT_NEAR(l.x, std::pow(0.9, double(r.vertices.size())), 1e-12) << k;
+            }
           } else {
             EXPECT_EQ(l, glm::dvec3(0.0)) << k << " tracer end " << int(r.end);
           }
@@ -903,7 +973,9 @@ TEST(Integrator, SplatHitsWithTheShadingNormalOpposingTheGeometricNormal) {
       std::printf("%d camera rays hit with ns.ng < 0: %d lit, %d dark\n", opposed, lit, dark);
       EXPECT_GE(opposed, 200);
       EXPECT_GE(lit, 10);
-      if (kind != Material::Kind::kDiffuse) EXPECT_GE(dark, 100);  // dropped paths
+      if (kind != Material::Kind::kDiffuse) {
+        EXPECT_GE(dark, 100);  // dropped paths
+      }
     }
   }
 }
@@ -993,6 +1065,7 @@ TEST(Render, CausticGuideSkipsSearchesWithoutLosingCaustics) {
   RenderOptions o;
   o.samples = 2;
   o.glass_reflection = false;  // the same chain kinds (refraction only) in both renders
+  o.photon_seeds = 0;          // which the guide's photons would add to (finding more)
   RenderStats guided, everywhere;
   const Image a = render(w, cam, o, &guided);
   o.guide_photons = 0;

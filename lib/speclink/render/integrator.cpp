@@ -140,6 +140,8 @@ Integrator::Integrator(const World& world, const RenderOptions& options)
         "render: connect_seeds, warm_random_seeds and fresnel_seeds must be >= 0");
   if (options.focus_seeds < 0 || options.photon_seeds < 0 || options.photon_seeds > 1024)
     throw std::invalid_argument("render: focus_seeds must be >= 0, photon_seeds in 0..1024");
+  if (!(options.photon_skip >= 0.0))
+    throw std::invalid_argument("render: photon_skip must be >= 0 (infinity: off)");
   if (options.guide_photons < 0 || options.guide_resolution < 1 ||
       options.guide_resolution > 1'000'000)
     throw std::invalid_argument("render: guide_photons must be >= 0, guide_resolution 1..1e6");
@@ -583,6 +585,22 @@ SearchOptions Integrator::search_options(const ChainKind& kind) const {
   return so;
 }
 
+namespace {
+
+// Appends the solutions of a later pass that r lacks (r's are kept even where the later pass,
+// re-seeded at them, would not find them again), and counts its solves.
+void add_new_solutions(SearchResult& r, SearchResult&& more, double distinct_angle) {
+  for (Solution& sol : more.solutions) {
+    bool have = false;
+    for (const Solution& old : r.solutions)
+      have = have || same_solution(sol.connection, old.connection, distinct_angle);
+    if (!have) r.solutions.push_back(std::move(sol));
+  }
+  r.stats.seeds += more.stats.seeds;
+}
+
+}  // namespace
+
 SearchResult Integrator::biased_search(const ChainKind& kind, const glm::dvec3& x,
                                        const glm::dvec3& target,
                                        std::span<const glm::dvec3> warm_seeds, Rng& rng,
@@ -600,22 +618,45 @@ SearchResult Integrator::biased_search(const ChainKind& kind, const glm::dvec3& 
   const int seeds = so.seeds;
   so.seeds = warm_seeds.empty() ? seeds : std::min(seeds, options_.warm_random_seeds);
   so.rng_seed = rng.next_u64();
-  // The previous pixel's solutions, then the photons that landed in x's cell.
-  std::span<const glm::dvec3> extra = warm_seeds;
-  std::vector<glm::dvec3> with_photons;
-  if (seeds > 0 && warm_seeds.empty() && !kind.photon_cells.empty()) {
+  // The photons that landed in x's cell: their last specular vertices.
+  std::span<const glm::dvec3> photons;
+  if (seeds > 0) {
     const auto range =
         std::equal_range(kind.photon_cells.begin(), kind.photon_cells.end(), cell_key(x));
-    if (range.first != range.second) {
-      for (auto it = range.first; it != range.second; ++it)
-        with_photons.push_back(kind.photon_vertices[std::size_t(it - kind.photon_cells.begin())] -
-                               x);
-      if (stats) stats->caustic_photon_seeds += std::uint64_t(range.second - range.first);
-      extra = with_photons;
-    }
+    photons = std::span<const glm::dvec3>(kind.photon_vertices)
+                  .subspan(std::size_t(range.first - kind.photon_cells.begin()),
+                           std::size_t(range.second - range.first));
+  }
+  // The previous pixel's solutions, or else the photons, with the random seeds.
+  std::span<const glm::dvec3> extra = warm_seeds;
+  std::vector<glm::dvec3> with_photons;
+  if (warm_seeds.empty() && !photons.empty()) {
+    for (const glm::dvec3& v : photons) with_photons.push_back(v - x);
+    if (stats) stats->caustic_photon_seeds += photons.size();
+    extra = with_photons;
   }
   SearchResult r = find_connections(tracer_, x, target, so, extra);
   if (stats) stats->caustic_solves += std::uint64_t(r.stats.seeds);
+  // With warm seeds, then the photons that left the caster away from every solution found.
+  if (!found && !warm_seeds.empty() && !photons.empty()) {
+    const double skip = options_.photon_skip * guide_cell_;
+    for (const glm::dvec3& v : photons) {
+      double nearest = kInf;  // so that an infinite photon_skip skips every photon
+      for (const Solution& sol : r.solutions)
+        nearest = std::min(nearest, glm::length(sol.connection.vertices.front().p - v));
+      if (nearest > skip) with_photons.push_back(v - x);
+    }
+    if (!with_photons.empty()) {
+      SearchOptions po = so;
+      po.seeds = 0;
+      SearchResult more = find_connections(tracer_, x, target, po, with_photons);
+      if (stats) {
+        stats->caustic_solves += std::uint64_t(more.stats.seeds);
+        stats->caustic_photon_seeds += with_photons.size();
+      }
+      add_new_solutions(r, std::move(more), so.distinct_angle);
+    }
+  }
   // A chain that focuses strongly (|det J| far below its length squared: near a fold or a
   // focus) has twins with small basins nearby, which the seeds often miss: look again with
   // focus_seeds more, seeded also by what was found (the photon seeds that converged among it).
@@ -630,14 +671,7 @@ SearchResult Integrator::biased_search(const ChainKind& kind, const glm::dvec3& 
       stats->caustic_solves += std::uint64_t(more.stats.seeds);
       ++stats->caustic_focus;
     }
-    for (Solution& first : r.solutions) {
-      bool kept = false;
-      for (const Solution& sol : more.solutions)
-        kept = kept || same_solution(sol.connection, first.connection, so.distinct_angle);
-      if (!kept) more.solutions.push_back(std::move(first));
-    }
-    more.stats.seeds += r.stats.seeds;
-    r = std::move(more);
+    add_new_solutions(r, std::move(more), so.distinct_angle);
   }
   if (found_wanted) *found_wanted = found;
   return r;

@@ -103,10 +103,16 @@ struct RenderOptions {
   // random seeds from x miss them: chains through detailed
   // geometry (two refractions through the raw bunny scans) have many solutions with tiny basins:
   // on the glass bunny's floor kConnect finds 3 % of the caustic path tracing sees with random
-  // seeds alone, 17 % with these (render_bench --bunny), for 1.25x the time. Only in searches
-  // without warm seeds: where the previous pixel found chains, its solutions do this job (the
-  // glass ball's render costs 3 % more solves, not 2x). 0: off.
-  int photon_seeds = 8;
+  // seeds alone, 17 % with 8 of these (render_bench --bunny). A search with warm seeds (the
+  // previous pixel's solutions) runs them after those, and only the photons that left the
+  // caster farther than photon_skip guide cells from the first vertex of every solution found:
+  // on a smooth caster those would find the same solution again (aimed at in every search they
+  // doubled the glass ball's solves), but on a detailed one the solutions lie close together,
+  // and the previous pixel's are a few of many (the mirror bunny of raw scans under a small
+  // light: 15 % of path tracing's floor caustic before, 36 % now; docs/benchmarks.md). 0: off.
+  // photon_skip infinite: photons only in searches without warm seeds (as in session 13).
+  int photon_seeds = 32;
+  double photon_skip = 0.5;
   ConnectEstimator estimator = ConnectEstimator::kBiased;
   // kMis: path-traced directions per diffuse vertex, for the area lights' chains (a path costs
   // a few ray casts, a connection search a few hundred). render_bench: 64 reaches 16's error in
