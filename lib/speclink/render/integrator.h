@@ -100,19 +100,18 @@ struct RenderOptions {
   // this many guide photons that landed in x's cell after a chain of the search's kind.
   // A photon that landed there followed a chain that exists (the guide aims photons at random
   // caster points, as the seeds do, but from the light), so it points at solutions where
-  // random seeds from x miss them: chains through detailed
-  // geometry (two refractions through the raw bunny scans) have many solutions with tiny basins:
-  // on the glass bunny's floor kConnect finds 3 % of the caustic path tracing sees with random
-  // seeds alone, 17 % with 8 of these (render_bench --bunny). A search with warm seeds (the
-  // previous pixel's solutions) runs them after those, and only the photons that left the
-  // caster farther than photon_skip guide cells from the first vertex of every solution found:
-  // on a smooth caster those would find the same solution again (aimed at in every search they
-  // doubled the glass ball's solves), but on a detailed one the solutions lie close together,
-  // and the previous pixel's are a few of many (the mirror bunny of raw scans under a small
-  // light: 15 % of path tracing's floor caustic before, 36 % now; docs/benchmarks.md). 0: off.
+  // random seeds from x miss them: chains through detailed geometry (the raw bunny scans) have
+  // many solutions with tiny basins. A search with warm seeds (the previous pixel's solutions)
+  // runs them after those, and only the photons that left the caster farther than photon_skip
+  // guide cells from the first vertex of every solution found: on a smooth caster the others
+  // would find the same solution again (all of them cost the glass ball 1.5x the solves), on
+  // a detailed one the solutions lie close together and the previous pixel's are a few of
+  // many. On the floor of the raw-scan bunnies under a small light (render_bench --bunny)
+  // kConnect finds 3-15 % of path tracing's caustic with random seeds alone and about a third
+  // with these; a smaller photon_skip finds more at more cost (docs/benchmarks.md). 0: off.
   // photon_skip infinite: photons only in searches without warm seeds (as in session 13).
   int photon_seeds = 32;
-  double photon_skip = 0.5;
+  double photon_skip = 1.0;
   ConnectEstimator estimator = ConnectEstimator::kBiased;
   // kMis: path-traced directions per diffuse vertex, for the area lights' chains (a path costs
   // a few ray casts, a connection search a few hundred). render_bench: 64 reaches 16's error in
