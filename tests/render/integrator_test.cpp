@@ -611,8 +611,9 @@ TEST(Integrator, MisCountsTheChainsTheConnectionsMiss) {
 
 // Two mirror walls x = +-1 reflect a point light onto the floor: two chains reach x, one per
 // wall. A search seeded with the previous pixel's solution through one wall and no random seed
-// finds the other only through the photons: those of the other wall are aimed at, those that
-// left the known wall near its solution are skipped (photon_skip), unless photon_skip is 0.
+// finds the other only through the photons: those of the other wall are aimed at first
+// (farthest from the known solution), those that left the known wall near its solution are
+// skipped (photon_skip) or, after the first that finds it again, not run.
 TEST(Integrator, PhotonsFindTheSolutionsTheWarmSeedsLack) {
   World w;
   const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.5), 1.0, "floor"});
@@ -656,11 +657,9 @@ TEST(Integrator, PhotonsFindTheSolutionsTheWarmSeedsLack) {
     RenderStats cold_stats;
     EXPECT_NEAR(integ.caustic_irradiance_connect(x, n, rng, cold, cold_stats).y, east + west,
                 1e-6 * (east + west));
-    if (skip > 0.0) {
-      EXPECT_LT(stats.caustic_photon_seeds, cold_stats.caustic_photon_seeds);
-    } else {
-      EXPECT_EQ(stats.caustic_photon_seeds, cold_stats.caustic_photon_seeds);
-    }
+    // Fewer than all: skipped near the east solution, and the pass stops (farthest first) at
+    // the first photon that finds it again.
+    EXPECT_LT(stats.caustic_photon_seeds, cold_stats.caustic_photon_seeds);
   }
   // Without photon seeds, the warm seed finds only its own wall's chain.
   o.photon_seeds = 0;

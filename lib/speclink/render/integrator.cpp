@@ -640,19 +640,33 @@ SearchResult Integrator::biased_search(const ChainKind& kind, const glm::dvec3& 
   // With warm seeds, then the photons that left the caster away from every solution found.
   if (!found && !warm_seeds.empty() && !photons.empty()) {
     const double skip = options_.photon_skip * guide_cell_;
-    for (const glm::dvec3& v : photons) {
+    std::vector<std::pair<double, std::size_t>> far;  // distance to the nearest solution
+    for (std::size_t i = 0; i < photons.size(); ++i) {
       double nearest = kInf;  // so that an infinite photon_skip skips every photon
       for (const Solution& sol : r.solutions)
-        nearest = std::min(nearest, glm::length(sol.connection.vertices.front().p - v));
-      if (nearest > skip) with_photons.push_back(v - x);
+        nearest = std::min(nearest, glm::length(sol.connection.vertices.front().p - photons[i]));
+      if (nearest > skip) far.emplace_back(nearest, i);
     }
+    // Farthest first, until one finds a solution found before: the photons nearer the known
+    // solutions would find them too (on a smooth caster, all of them).
+    std::sort(far.begin(), far.end(), [](const auto& a, const auto& b) {
+      return a.first != b.first ? a.first > b.first : a.second < b.second;
+    });
+    for (const auto& [distance, i] : far) with_photons.push_back(photons[i] - x);
     if (!with_photons.empty()) {
       SearchOptions po = so;
       po.seeds = 0;
+      po.until = [&, angle = so.distinct_angle](const Connection& c) {
+        if (wanted && !found) found = same_solution(c, *wanted, angle);
+        bool known = found;
+        for (const Solution& old : r.solutions)
+          known = known || same_solution(c, old.connection, angle);
+        return known;
+      };
       SearchResult more = find_connections(tracer_, x, target, po, with_photons);
       if (stats) {
         stats->caustic_solves += std::uint64_t(more.stats.seeds);
-        stats->caustic_photon_seeds += with_photons.size();
+        stats->caustic_photon_seeds += std::uint64_t(more.stats.seeds);
       }
       add_new_solutions(r, std::move(more), so.distinct_angle);
     }
