@@ -9,8 +9,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-STYLE = {"mis": ("C0", "D"), "mis-session12": ("C5", "d"), "mis-unbiased": ("C4", "v"),
-         "connect": ("C1", "o"), "connect-session12": ("C2", "o"), "path-trace": ("C3", "s")}
+STYLE = {"mis": ("C0", "D"), "mis-session13": ("C5", "d"), "mis-unbiased": ("C4", "v"),
+         "connect": ("C1", "o"), "connect-session13": ("C2", "o"), "path-trace": ("C3", "s")}
 
 
 def main(src, dst):
