@@ -3,8 +3,8 @@
 //   - direct light: one sample per light with a shadow ray (point, sphere and quad lights);
 //   - caustics (light reaching the vertex through a chain of specular events), by one of
 //     - kConnect: specular connections to a point of each light (find_connections with M
-//       seeds plus the previous pixel's solutions, or else seeds at the guide's photons that
-//       landed near x (photon_seeds); the biased M-seed estimate adds each
+//       seeds plus the previous pixel's solutions, and seeds at the guide's photons that
+//       landed near x (photon_seeds, photon_skip); the biased M-seed estimate adds each
 //       distinct solution once), E += T I cos(theta_0) / |det J_perp|; one search per
 //       number of events 1 .. max_events, each for chains of exactly that many that end at
 //       the light (what lies beyond the light does not matter), where the guide's photons of
