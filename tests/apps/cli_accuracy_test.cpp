@@ -68,10 +68,6 @@ TEST(CliAccuracy, RejectsBadLists) {
   EXPECT_FALSE(std::filesystem::exists(dir / "accuracy.csv"));
 }
 
-bool contains(const std::string& haystack, const std::string& needle) {
-  return haystack.find(needle) != std::string::npos;
-}
-
 TEST(CliAccuracy, ScanInputsAreCheckedBeforeTheSweep) {
   const auto dir = test::scratch_dir();
   const std::string base = "accuracy -o " + quoted(dir / "out") + " --surfaces plane --n 100 ";

@@ -39,10 +39,6 @@ glm::dvec3 vec(const json& j) {
   return {j.at(0).get<double>(), j.at(1).get<double>(), j.at(2).get<double>()};
 }
 
-bool contains(const std::string& haystack, const std::string& needle) {
-  return haystack.find(needle) != std::string::npos;
-}
-
 constexpr double kIor = 1.5;  // every dielectric in the bundled scenes; air outside
 
 // Recomputes, from the JSON alone, each vertex's incoming and outgoing directions (x0 ->
@@ -479,26 +475,6 @@ TEST(CliConnect, HelpDescribesEveryOptionOfTheUsageLine) {
     EXPECT_TRUE(contains(text, "\n  " + option + " ")) << option << "\n" << help.out;
   }
   EXPECT_TRUE(contains(text, "\n  --quiet ")) << help.out;
-}
-
-// The default `--help` states after `anchor`: the word after the next "default" ("default 2",
-// "(default\n   1e-7)"), or "" if there is none.
-std::string stated_default(const std::string& help, const std::string& anchor) {
-  const std::size_t at = help.find(anchor);
-  if (at == std::string::npos) return "";
-  std::size_t begin = help.find("default", at + anchor.size());
-  if (begin == std::string::npos) return "";
-  begin = help.find_first_not_of(" \n", begin + 7);
-  return help.substr(begin, help.find_first_of(" ,;:)\n", begin) - begin);
-}
-
-// The choice of `option` marked "(default: ..." in `--help` ("  --solver    lm (default:").
-std::string marked_choice(const std::string& help, const std::string& option) {
-  const std::size_t at = help.find("\n  " + option + " ");
-  if (at == std::string::npos) return "";
-  const std::size_t begin = help.find_first_not_of(' ', at + 3 + option.size());
-  const std::size_t end = help.find(" (default:", begin);
-  return end == std::string::npos ? "" : help.substr(begin, end - begin);
 }
 
 // The command's defaults are a default-constructed SearchOptions' (but for --seeds, its own):

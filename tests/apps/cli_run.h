@@ -30,6 +30,30 @@ inline CliRun run(const std::string& args) {
   return r;
 }
 
+inline bool contains(const std::string& haystack, const std::string& needle) {
+  return haystack.find(needle) != std::string::npos;
+}
+
+// The default `--help` states after `anchor`: the word after the next "default" ("default 8",
+// "(default\n   1e-7)"), or "" if there is none.
+inline std::string stated_default(const std::string& help, const std::string& anchor) {
+  const std::size_t at = help.find(anchor);
+  if (at == std::string::npos) return "";
+  std::size_t begin = help.find("default", at + anchor.size());
+  if (begin == std::string::npos) return "";
+  begin = help.find_first_not_of(" \n", begin + 7);
+  return help.substr(begin, help.find_first_of(" ,;:)\n", begin) - begin);
+}
+
+// The choice of `option` marked "(default: ..." in `--help` ("  --solver    lm (default:").
+inline std::string marked_choice(const std::string& help, const std::string& option) {
+  const std::size_t at = help.find("\n  " + option + " ");
+  if (at == std::string::npos) return "";
+  const std::size_t begin = help.find_first_not_of(' ', at + 3 + option.size());
+  const std::size_t end = help.find(" (default:", begin);
+  return end == std::string::npos ? "" : help.substr(begin, end - begin);
+}
+
 // A path in single quotes, for the shell. Appended piecewise: g++ 12 warns (-Wrestrict,
 // falsely) about "'" + p.string() + "'" once inlined.
 inline std::string quoted(const std::filesystem::path& p) {

@@ -194,37 +194,33 @@ TEST(GeometryDenormals, ScopeSetsAndRestoresFlags) {
 #endif
 }
 
-TEST(HitRecordShapeOperator, ObliqueProjectionKeepsPlaneVectors) {
-  Rng rng(44);
+// The oblique projection along n onto the plane of ng, over 100 random Jacobians: S n = 0,
+// S^T n = 0, and a vector u of the plane maps to (J u)'s part off n over the scale 2. The
+// shading normal is side x (ng + spread x a random unit vector), normalized.
+void check_oblique_projection(std::uint64_t seed, double side, double spread, double tol) {
+  Rng rng(seed);
   for (int k = 0; k < 100; ++k) {
     glm::dmat3 j;
     for (int c = 0; c < 3; ++c) j[c] = rng.box(1.0);
-    const glm::dvec3 ng = rng.unit(), n = glm::normalize(ng + 0.2 * rng.unit());
+    const glm::dvec3 ng = rng.unit(), n = side * glm::normalize(ng + spread * rng.unit());
+    ASSERT_GT(side * glm::dot(ng, n), 1e-3);
     const glm::dmat3 s = tangent_shape_operator(j, 2.0, n, ng);
-    EXPECT_LT(glm::length(s * n), 1e-14);
-    EXPECT_LT(glm::length(glm::transpose(s) * n), 1e-14);
+    EXPECT_LT(glm::length(s * n), tol);
+    EXPECT_LT(glm::length(glm::transpose(s) * n), tol);
     const glm::dvec3 u = test::tangent_of(ng, rng.unit());
     const glm::dvec3 want = (j * u - n * glm::dot(n, j * u)) / 2.0;
-    EXPECT_LT(glm::length(s * u - want), 1e-14);
+    EXPECT_LT(glm::length(s * u - want), tol);
   }
+}
+
+TEST(HitRecordShapeOperator, ObliqueProjectionKeepsPlaneVectors) {
+  check_oblique_projection(44, 1.0, 0.2, 1e-14);
 }
 
 // The same with the shading normal on the other side of the geometric normal (ng . n < 0, as
 // on splat clouds' thin features): the oblique projection still keeps the plane of ng.
 TEST(HitRecordShapeOperator, ObliqueProjectionKeepsPlaneVectorsWhenTheNormalsOppose) {
-  Rng rng(46);
-  for (int k = 0; k < 100; ++k) {
-    glm::dmat3 j;
-    for (int c = 0; c < 3; ++c) j[c] = rng.box(1.0);
-    const glm::dvec3 ng = rng.unit(), n = -glm::normalize(ng + 0.5 * rng.unit());
-    ASSERT_LT(glm::dot(ng, n), -1e-3);
-    const glm::dmat3 s = tangent_shape_operator(j, 2.0, n, ng);
-    EXPECT_LT(glm::length(s * n), 1e-13);
-    EXPECT_LT(glm::length(glm::transpose(s) * n), 1e-13);
-    const glm::dvec3 u = test::tangent_of(ng, rng.unit());
-    const glm::dvec3 want = (j * u - n * glm::dot(n, j * u)) / 2.0;
-    EXPECT_LT(glm::length(s * u - want), 1e-13);
-  }
+  check_oblique_projection(46, -1.0, 0.5, 1e-13);
 }
 
 // A scene in Embree's default traversal (SceneOptions::robust = false, the benchmark's baseline

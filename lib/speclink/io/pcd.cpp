@@ -27,6 +27,9 @@ struct PcdField {
   std::size_t count = 1;
 };
 
+// VIEWPOINT tx ty tz qw qx qy qz as PCL writes it for a cloud without a pose.
+constexpr std::array<double, 7> kDefaultViewpoint{0, 0, 0, 1, 0, 0, 0};
+
 struct PcdHeader {
   std::vector<PcdField> fields;
   std::uint64_t width = 0, height = 1, points = 0;
@@ -34,7 +37,7 @@ struct PcdHeader {
   std::size_t data_offset = 0;  // byte offset of the body
   std::uint64_t data_line = 0;  // line number of the DATA line
   // VIEWPOINT tx ty tz qw qx qy qz; absent in PCD 0.5 files, which PCL reads as the default.
-  std::array<double, 7> viewpoint{0, 0, 0, 1, 0, 0, 0};
+  std::array<double, 7> viewpoint = kDefaultViewpoint;
   std::size_t point_size() const {
     std::size_t s = 0;
     for (const PcdField& f : fields) s += f.size * f.count;
@@ -497,7 +500,6 @@ PointCloud read_pcd(const std::filesystem::path& path, const ReadOptions& option
   // sides) it says nothing: orienting towards the origin turned 391 of bun0.pcd's 397 normals
   // inward. An organized cloud is a camera's frame, whose points are in the camera's
   // coordinates, so there the default is the camera.
-  constexpr std::array<double, 7> kDefaultViewpoint{0, 0, 0, 1, 0, 0, 0};
   if (organized || header.viewpoint != kDefaultViewpoint) {
     scan.sensor.kind = Sensor::Kind::kPoint;
     scan.sensor.origin = glm::dvec3(origin.x(), origin.y(), origin.z());

@@ -656,9 +656,9 @@ SearchResult Integrator::biased_search(const ChainKind& kind, const glm::dvec3& 
     if (!with_photons.empty()) {
       SearchOptions po = so;
       po.seeds = 0;
+      // The first pass's stop (the wanted chain), or a solution it found.
       po.until = [&, angle = so.distinct_angle](const Connection& c) {
-        if (wanted && !found) found = same_solution(c, *wanted, angle);
-        bool known = found;
+        bool known = so.until && so.until(c);
         for (const Solution& old : r.solutions)
           known = known || same_solution(c, old.connection, angle);
         return known;

@@ -104,7 +104,7 @@ struct RenderOptions {
   // many solutions with tiny basins. A search with warm seeds (the previous pixel's solutions)
   // runs them after those, and only the photons that left the caster farther than photon_skip
   // guide cells from the first vertex of every solution found: on a smooth caster the others
-  // would find the same solution again (all of them cost the glass ball 1.5x the solves), on
+  // would find the same solution again (all of them cost the glass ball 2x the solves), on
   // a detailed one the solutions lie close together and the previous pixel's are a few of
   // many. On the floor of the raw-scan bunnies under a small light (render_bench --bunny)
   // kConnect finds 3-15 % of path tracing's caustic with random seeds alone and about a third
