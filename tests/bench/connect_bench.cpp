@@ -235,15 +235,18 @@ int main_impl(int argc, char** argv) {
         double beta_max;
         int seeds;
         double coarse_until = 0.0;
+        bool model_step = true;
       };
       // Clouds: lm also with the renderer's coarse iterations on the disks
       // (RenderOptions::solve.coarse_until).
-      for (const Config& cfg : {Config{"lm", SolverKind::kLm, 1.0, seeds},
-                                Config{"lm(coarse disks)", SolverKind::kLm, 1.0, seeds,
-                                       RenderOptions{}.solve.coarse_until},
-                                Config{"gd(beta_max=0.1)", SolverKind::kGd, 0.1, gd_seeds},
-                                Config{"gd(beta_max=1)", SolverKind::kGd, 1.0, gd_seeds},
-                                Config{"gd(beta_max=10)", SolverKind::kGd, 10.0, gd_seeds}}) {
+      for (const Config& cfg :
+           {Config{"lm", SolverKind::kLm, 1.0, seeds},
+            Config{"lm(no model step)", SolverKind::kLm, 1.0, seeds, 0.0, false},
+            Config{"lm(coarse disks)", SolverKind::kLm, 1.0, seeds,
+                   RenderOptions{}.solve.coarse_until},
+            Config{"gd(beta_max=0.1)", SolverKind::kGd, 0.1, gd_seeds},
+            Config{"gd(beta_max=1)", SolverKind::kGd, 1.0, gd_seeds},
+            Config{"gd(beta_max=10)", SolverKind::kGd, 10.0, gd_seeds}}) {
         if (cfg.coarse_until > 0.0 && rep != Representation::kCloud) continue;
         SolveOptions o;
         o.solver = cfg.kind;
@@ -251,6 +254,7 @@ int main_impl(int argc, char** argv) {
         o.max_step = max_step;
         o.surface_step = surface_step;
         o.coarse_until = cfg.coarse_until;
+        o.model_step = cfg.model_step;
         Run r = run(s, o, cfg.name, cfg.seeds, cfg.kind == SolverKind::kLm ? 5 : 1);
         r.row.spacing = spacing;
         r.row.build_seconds = build;

@@ -7,6 +7,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
+#include <optional>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -80,7 +82,8 @@ TEST(Solver, LmNeedsFarFewerIterationsThanGd) {
 // Seeds that enter the glass ball near its silhouette: there the entry point moves like the
 // square root of the direction, and plain Gauss-Newton in direction space creeps inwards a
 // little further each step. Mapping the step through the surface (the default) converges to
-// the same solutions in far fewer traces.
+// the same solutions in far fewer traces. (Gauss-Newton steps only: the model step, whose
+// first vertex moves on its quadric, has no such singularity.)
 TEST(Solver, SurfaceStepConvergesFromSilhouetteSeedsInFewerTraces) {
   const test::ConnectScene s = test::glass_sphere(test::Representation::kAnalytic);
   SpecularTracer tracer(s.world);
@@ -101,6 +104,7 @@ TEST(Solver, SurfaceStepConvergesFromSilhouetteSeedsInFewerTraces) {
         std::sqrt(1.0 - sin_t * sin_t) * w + sin_t * (std::cos(phi) * b1 + std::sin(phi) * b2);
     for (const bool surface : {true, false}) {
       SolveOptions o = options_for(SolverKind::kLm, s.max_events);
+      o.model_step = false;
       o.surface_step = surface;
       const Connection r = solve_connection(tracer, s.x0, s.target, seed, o, ws);
       ASSERT_TRUE(r.seed_on_caster);
@@ -197,6 +201,100 @@ TEST(Solver, CoarseIterationsOnSplatDisksConvergeOnTheSurface) {
     EXPECT_EQ(a.status, b.status);
     EXPECT_EQ(a.evaluations, b.evaluations);
     EXPECT_EQ(a.direction, b.direction);
+  }
+}
+
+struct SeedRun {
+  int valid = 0, converged = 0, median_iterations = -1, median_traces = -1;
+  std::vector<Connection> solutions;  // the converged ones
+};
+
+// lm from `count` random seeds on the casters (the benchmark's sampler), with or without the
+// model step.
+SeedRun run_seeds(const test::ConnectScene& s, bool model_step, int count, std::uint64_t seed) {
+  SpecularTracer tracer(s.world);
+  SolveWorkspace ws;
+  SolveOptions o = options_for(SolverKind::kLm, s.max_events);
+  o.model_step = model_step;
+  Rng rng(seed);
+  SeedRun run;
+  std::vector<int> iterations, traces;
+  for (int i = 0; i < count; ++i) {
+    const std::optional<glm::dvec3> dir = sample_seed(s.world, s.x0, s.casters, rng);
+    if (!dir) continue;
+    Connection c = solve_connection(tracer, s.x0, s.target, *dir, o, ws);
+    if (!c.seed_on_caster) continue;
+    ++run.valid;
+    if (!c.converged()) continue;
+    EXPECT_LE(c.residual, o.tolerance * c.length_scale);
+    ++run.converged;
+    iterations.push_back(c.iterations);
+    traces.push_back(c.evaluations);
+    run.solutions.push_back(std::move(c));
+  }
+  std::sort(iterations.begin(), iterations.end());
+  std::sort(traces.begin(), traces.end());
+  if (!iterations.empty()) {
+    run.median_iterations = iterations[iterations.size() / 2];
+    run.median_traces = traces[traces.size() / 2];
+  }
+  return run;
+}
+
+// Every path of `a` is one of `b`'s: same vertex count, vertices within `distance` (the solves
+// stop at |r| <= 1e-7 of the scene, which leaves the vertices a few 1e-6 apart).
+void expect_same_paths(const SeedRun& a, const SeedRun& b, double distance) {
+  for (const Connection& c : a.solutions) {
+    double nearest = std::numeric_limits<double>::infinity();
+    for (const Connection& d : b.solutions) {
+      if (d.vertices.size() != c.vertices.size()) continue;
+      double worst = 0.0;
+      for (std::size_t k = 0; k < c.vertices.size(); ++k)
+        worst = std::max(worst, glm::length(c.vertices[k].p - d.vertices[k].p));
+      nearest = std::min(nearest, worst);
+    }
+    EXPECT_LE(nearest, distance) << "a path through " << c.vertices.front().p.x << ", "
+                                 << c.vertices.front().p.y << ", " << c.vertices.front().p.z;
+  }
+}
+
+// The model step (SolveOptions::model_step, the default) on casters whose surfaces are planes,
+// spheres and cylinders, where the local model is the surface itself: from random seeds most
+// solves converge in one step, at least as many converge as with Gauss-Newton steps alone, and
+// to the same paths.
+TEST(Solver, ModelStepConvergesInOneStepOnPlanesSpheresAndCylinders) {
+  for (const test::ConnectScene& s : {test::glass_sphere(test::Representation::kAnalytic),
+                                      test::mirror_ring(test::Representation::kAnalytic),
+                                      test::slab_mirror(test::Representation::kAnalytic)}) {
+    SCOPED_TRACE(s.name);
+    const SeedRun with = run_seeds(s, true, 300, 21), without = run_seeds(s, false, 300, 21);
+    ASSERT_EQ(with.valid, without.valid);  // the same seeds
+    ASSERT_GE(without.valid, 250);
+    EXPECT_GE(with.converged, without.converged);
+    EXPECT_GE(with.converged, with.valid * 99 / 100);
+    EXPECT_EQ(with.median_iterations, 1);
+    EXPECT_GE(without.median_iterations, 4);
+    expect_same_paths(with, without, 1e-5);
+    expect_same_paths(without, with, 1e-5);
+  }
+}
+
+// On triangle meshes (flat facets, interpolated normals) and splat clouds (estimated normals
+// and curvature) the model is the surface only approximately: solves still take fewer traces
+// than with Gauss-Newton steps alone, converge as often, and to the same paths.
+TEST(Solver, ModelStepNeedsFewerTracesOnMeshesAndClouds) {
+  test::SceneDetail detail;
+  detail.cloud_density = 5e3;
+  for (const test::ConnectScene& s : {test::glass_sphere(test::Representation::kMesh, detail),
+                                      test::glass_sphere(test::Representation::kCloud, detail),
+                                      test::mirror_ring(test::Representation::kCloud, detail)}) {
+    SCOPED_TRACE(s.name);
+    const SeedRun with = run_seeds(s, true, 200, 22), without = run_seeds(s, false, 200, 22);
+    ASSERT_GE(without.valid, 150);
+    EXPECT_GE(with.converged + 1, without.converged);
+    EXPECT_LE(with.median_traces + 2, without.median_traces)
+        << with.median_traces << " vs " << without.median_traces;
+    expect_same_paths(with, without, 1e-5);
   }
 }
 

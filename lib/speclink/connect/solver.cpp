@@ -11,6 +11,11 @@
 namespace speclink {
 namespace {
 
+// SolveOptions::model_step: Gauss-Newton steps on the local model per solver iteration; short
+// of its solution, its best point is still the step if the model predicts it quarters the loss.
+constexpr int kModelIterations = 12;
+constexpr double kModelPartial = 0.25;
+
 // The status a trace with no residual implies.
 SolveStatus status_without_residual(const TraceResult& r) {
   switch (r.end) {
@@ -143,6 +148,9 @@ Connection solve_connection(const SpecularTracer& tracer, const glm::dvec3& x0,
   }
 
   double radius = options.max_step;  // lm trust region (radians)
+  // After a model step that achieved less than half the decrease the model predicted (or none),
+  // the solve goes on with Gauss-Newton steps alone.
+  bool model_missed = false;
   double beta = options.beta_max;
   SolveStatus status = SolveStatus::kMaxIterations;
   int it = 0, accepted = 0;
@@ -210,10 +218,26 @@ Connection solve_connection(const SpecularTracer& tracer, const glm::dvec3& x0,
         d1 *= options.max_step / gd_len;
       }
     }
-    const double step = std::sqrt(d0 * d0 + d1 * d1);
+    double step = std::sqrt(d0 * d0 + d1 * d1);
     glm::dvec3 v_trial(0.0);
     bool through_surface = false;
-    if (lm && options.surface_step && !cur.vertices.empty()) {
+    // The local model's solution (or, short of one, a point where it predicts a quarter of the
+    // loss), SolveOptions::model_step. Not bound by the trust region: the model is not linear.
+    double model_loss = -1.0;
+    if (lm && options.model_step && !model_missed && ws.model.build(x0, target, cur)) {
+      LocalModel::Solution model;
+      const bool solved = ws.model.solve(0.1 * tol, kModelIterations, model);
+      const glm::dvec3 aim = model.first_vertex - x0;
+      const double aim_len = glm::length(aim);
+      if ((solved || model.loss <= kModelPartial * cur.loss) && aim_len > 0.0 &&
+          std::isfinite(aim_len)) {
+        v_trial = aim / aim_len;
+        step = 2.0 * std::asin(std::min(1.0, 0.5 * glm::length(v_trial - v)));
+        model_loss = model.loss;
+        through_surface = true;
+      }
+    }
+    if (model_loss < 0.0 && lm && options.surface_step && !cur.vertices.empty()) {
       const glm::dvec3 u = cur.first_dp[0] * d0 + cur.first_dp[1] * d1;
       const glm::dvec3 x1 =
           cur.vertices.front().p + u - (0.5 * glm::dot(u, cur.first_shape * u)) * cur.first_normal;
@@ -229,13 +253,23 @@ Connection solve_connection(const SpecularTracer& tracer, const glm::dvec3& x0,
     if (lm) {
       if (trial.has_residual && trial.loss < cur.loss) {
         // Reduction predicted by the linear model |r + J d|^2, and the ratio achieved.
-        const double predicted = -(2.0 * (ne.g0 * d0 + ne.g1 * d1) + ne.a00 * d0 * d0 +
-                                   2.0 * ne.a01 * d0 * d1 + ne.a11 * d1 * d1);
+        // (For the model's step, the model's.)
+        const double predicted = model_loss >= 0.0
+                                     ? cur.loss - model_loss
+                                     : -(2.0 * (ne.g0 * d0 + ne.g1 * d1) + ne.a00 * d0 * d0 +
+                                         2.0 * ne.a01 * d0 * d1 + ne.a11 * d1 * d1);
         const double rho = (cur.loss - trial.loss) / predicted;
         const bool stalled = cur.loss - trial.loss <= options.stall * cur.loss &&
                              predicted <= options.stall * cur.loss;
-        if (rho > 0.75 && step >= 0.99 * radius) radius = std::min(2.0 * radius, options.max_step);
-        if (rho < 0.25) radius = 0.5 * step;
+        if (model_loss >= 0.0) {
+          // The model predicted this trace poorly: the surfaces are not near quadrics here
+          // (raw scans), and Gauss-Newton's steps cost no model solves.
+          model_missed = rho < 0.5;
+        } else {
+          if (rho > 0.75 && step >= 0.99 * radius)
+            radius = std::min(2.0 * radius, options.max_step);
+          if (rho < 0.25) radius = 0.5 * step;
+        }
         v = v_trial;
         std::swap(cur, trial);
         ++accepted;
@@ -245,6 +279,8 @@ Connection solve_connection(const SpecularTracer& tracer, const glm::dvec3& x0,
           ++it;
           break;
         }
+      } else if (model_loss >= 0.0) {
+        model_missed = true;  // (the trust region is Gauss-Newton's, not the model's)
       } else {
         radius = 0.25 * step;
         // No step inside the trust region can move r by 1 % of the tolerance: stuck on a kink

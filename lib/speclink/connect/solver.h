@@ -22,6 +22,7 @@
 #include <glm/mat2x2.hpp>
 #include <glm/vec3.hpp>
 
+#include "speclink/connect/local_model.h"
 #include "speclink/connect/tracer.h"
 
 namespace speclink {
@@ -55,6 +56,12 @@ struct SolveOptions {
   // that point. The step is the same to first order; near a silhouette, where x1 moves like the
   // square root of the direction, it removes the singularity that makes Gauss-Newton creep.
   bool surface_step = true;
+  // lm: first solve the path's local model (connect/local_model.h: every vertex's surface
+  // replaced by its osculating quadric, the events kept) without tracing, and take the step to
+  // its solution when that lies inside the trust region; otherwise, or when the model has no
+  // solution, the Gauss-Newton step above. On planar casters the model is exact and one trace
+  // confirms its solution; on curved ones its error is third order in the step.
+  bool model_step = true;
   // lm: a step that lowers the loss by less than this fraction while the linear model also
   // predicts less than this fraction (MINPACK's ftol) ends the solve as kLocalMinimum: the
   // loss has stalled above the tolerance (no solution in this basin). Converging solves reduce
@@ -102,6 +109,7 @@ struct Connection {
 // Scratch space reused across solves on one thread.
 struct SolveWorkspace {
   TraceResult current, trial;
+  LocalModel model;
 };
 
 // An orthonormal frame (w, b1, b2) around unit w (Duff et al. 2017, branchless).

@@ -1,4 +1,5 @@
 #include "speclink/connect/tracer.h"
+#include "speclink/connect/optics.h"
 #include "speclink/core/finite.h"
 
 #include <algorithm>
@@ -26,8 +27,6 @@ DualVec3 closest_on_segment(const DualVec3& x, const DualVec3& v, const DualVec3
   return x + t * v;
 }
 
-DualVec3 reflect(const DualVec3& v, const DualVec3& n) { return v - (Dual(2.0) * dot(v, n)) * n; }
-
 }  // namespace
 
 SpecularTracer::SpecularTracer(const World& world)
@@ -36,6 +35,7 @@ SpecularTracer::SpecularTracer(const World& world)
 void SpecularTracer::trace(const glm::dvec3& x0, const DualVec3& v0, const glm::dvec3& target,
                            const TraceOptions& options, TraceResult& out) const {
   out.vertices.clear();
+  out.shapes.clear();
   out.end = PathEnd::kEscaped;
   out.end_hit = false;
   out.has_residual = false;
@@ -110,6 +110,7 @@ void SpecularTracer::trace(const glm::dvec3& x0, const DualVec3& v0, const glm::
     PathVertex vertex{hit->p,           ns_front ? hit->ns : -hit->ns, hit->object_id, hit->prim_id,
                       hit->material_id, SpecularEvent::kReflect};
     DualVec3 v_next;
+    VertexShape shape{hit->ng, ns_front ? hit->dn_dp : -hit->dn_dp, 0.0};
     const bool entering = glm::dot(v.v, hit->ng) < 0.0;
     // Facing the incoming ray: the geometric normal, and the shading normal turned to its side.
     const glm::dvec3 ngf = entering ? hit->ng : -hit->ng;
@@ -127,7 +128,7 @@ void SpecularTracer::trace(const glm::dvec3& x0, const DualVec3& v0, const glm::
       v_next = reflect(v, nf);
     } else {
       const double eta = entering ? 1.0 / material.ior : material.ior;
-      const Dual k = Dual(1.0) - Dual(eta * eta) * (Dual(1.0) - c * c);
+      const Dual k = refraction_k(c, eta);
       if (k.v > 0.0 && events < 32 && ((options.fresnel >> events) & 1u) != 0) {
         v_next = reflect(v, nf);
         vertex.event = SpecularEvent::kFresnelReflection;
@@ -139,7 +140,8 @@ void SpecularTracer::trace(const glm::dvec3& x0, const DualVec3& v0, const glm::
         v_next = reflect(v, nf);
         vertex.event = SpecularEvent::kTotalInternalReflection;
       } else {
-        v_next = Dual(eta) * v + (Dual(eta) * c - sqrt(k)) * nf;
+        v_next = refract(v, nf, c, k, eta);
+        shape.eta = eta;
         vertex.event = entering ? SpecularEvent::kRefractIn : SpecularEvent::kRefractOut;
       }
     }
@@ -163,6 +165,7 @@ void SpecularTracer::trace(const glm::dvec3& x0, const DualVec3& v0, const glm::
       out.first_shape = hit->dn_dp;
     }
     out.vertices.push_back(vertex);
+    out.shapes.push_back(shape);
     x = xh;
     v = v_next;
   }

@@ -24,6 +24,7 @@
 #include <span>
 #include <vector>
 
+#include <glm/mat3x3.hpp>
 #include <glm/vec3.hpp>
 
 #include "speclink/connect/dual.h"
@@ -44,6 +45,13 @@ struct PathVertex {
   glm::dvec3 n{0.0};  // the hit record's shading normal, turned to its geometric normal's side
   std::uint32_t object_id = 0, prim_id = 0, material_id = 0;
   SpecularEvent event = SpecularEvent::kReflect;
+};
+
+// What the solver's local model (connect/local_model.h) needs of a vertex beyond PathVertex.
+struct VertexShape {
+  glm::dvec3 ng{0.0};     // the hit primitive's geometric normal (PathVertex::n is on its side)
+  glm::dmat3 dn_dp{0.0};  // the shape operator of PathVertex::n (negated when ns was turned)
+  double eta = 0.0;       // n1 / n2 of a refraction; 0 for the reflections
 };
 
 // Why the traced path stopped.
@@ -87,6 +95,7 @@ struct TraceOptions {
 // One evaluation. Reused across calls (vectors keep their capacity).
 struct TraceResult {
   std::vector<PathVertex> vertices;  // the specular vertices x1 .. xk, in order
+  std::vector<VertexShape> shapes;   // parallel to vertices
   PathEnd end = PathEnd::kEscaped;
   bool end_hit = false;       // the path ended on a surface (not kEscaped)
   glm::dvec3 end_point{0.0};  // that hit point
