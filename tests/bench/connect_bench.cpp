@@ -1,7 +1,8 @@
 // The connection solvers side by side (issue 5): for each scene (glass sphere, mirror ring,
 // glass layer on a mirror, plus two hard variants) in each representation (analytic, mesh,
-// point cloud), random seeds aimed at the casters are solved by lm and by the thesis's gd
-// (at three step caps: 0.1 as in the thesis, 1 and 10), single-threaded. Reports success among
+// point cloud), random seeds aimed at the casters are solved by lm (with its model step, the
+// default, and without it) and by the thesis's gd (at three step caps: 0.1 as in the thesis, 1
+// and 10), single-threaded. Reports success among
 // seeds whose path reaches a caster, median / 95th-percentile iterations, microseconds per
 // successful solve, final residuals, and how far the point-cloud and mesh solutions lie from the
 // analytic ones. Writes connect.csv, connect.md and (with matplotlib) connect.png.
@@ -160,7 +161,7 @@ void compare(const std::vector<Solution>& analytic, const std::vector<Solution>&
 
 int main_impl(int argc, char** argv) {
   std::filesystem::path out_dir = "build/bench/connect";
-  int seeds = 2000, gd_seeds = 300;
+  int seeds = 2000, gd_seeds = 2000;  // the same seeds: success is compared seed for seed
   double max_step = SolveOptions{}.max_step;
   bool surface_step = SolveOptions{}.surface_step;
   std::string only;  // run only scenes whose name (e.g. "glass-sphere/analytic") contains this
@@ -326,17 +327,25 @@ int main_impl(int argc, char** argv) {
           gd.median_it <= 0)
         continue;
       char buf[160];
-      std::snprintf(buf, sizeof buf, "%s%s %.1fx fewer iterations (%.1fx fewer traces) at %.1f%%",
-                    gd_part.empty() ? "" : "; ", gd.solver.c_str(),
-                    double(gd.median_it) / std::max(1, lm.median_it),
-                    double(gd.median_eval) / std::max(1, lm.median_eval), 100.0 * gd.success);
+      std::snprintf(
+          buf, sizeof buf,
+          "%s%s %.1fx fewer iterations (%.1fx fewer traces) at %.1f%% (lm's success %s)",
+          gd_part.empty() ? "" : "; ", gd.solver.c_str(),
+          double(gd.median_it) / std::max(1, lm.median_it),
+          double(gd.median_eval) / std::max(1, lm.median_eval), 100.0 * gd.success,
+          lm.converged * gd.valid >= gd.converged * lm.valid ? "equal or better" : "LOWER");
       gd_part += buf;
     }
-    char line[768];
+    std::string plain;  // the same solver without its model step
+    for (const Row& r : rows)
+      if (r.scene == lm.scene && r.rep == lm.rep && r.solver == "lm(no model step)")
+        plain = " (without the model step: " + std::to_string(r.median_it) + " iterations, " +
+                std::to_string(r.median_eval) + " traces)";
+    char line[1024];
     std::snprintf(line, sizeof line,
-                  "- %s/%s: lm median %d iterations (%d traces), success %.1f%%, %.0f solves/s; "
-                  "vs %s\n",
-                  lm.scene.c_str(), lm.rep.c_str(), lm.median_it, lm.median_eval,
+                  "- %s/%s: lm median %d iterations (%d traces)%s, success %.1f%%, %.0f "
+                  "solves/s; vs %s\n",
+                  lm.scene.c_str(), lm.rep.c_str(), lm.median_it, lm.median_eval, plain.c_str(),
                   100.0 * lm.success, lm.us_per_success > 0 ? 1e6 / lm.us_per_success : 0.0,
                   gd_part.c_str());
     md << line;

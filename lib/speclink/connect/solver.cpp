@@ -13,7 +13,7 @@ namespace {
 
 // SolveOptions::model_step: Gauss-Newton steps on the local model per solver iteration; short
 // of its solution, its best point is still the step if the model predicts it quarters the loss.
-constexpr int kModelIterations = 12;
+constexpr int kModelIterations = 20;
 constexpr double kModelPartial = 0.25;
 
 // The status a trace with no residual implies.
