@@ -161,7 +161,9 @@ void compare(const std::vector<Solution>& analytic, const std::vector<Solution>&
 
 int main_impl(int argc, char** argv) {
   std::filesystem::path out_dir = "build/bench/connect";
-  int seeds = 2000, gd_seeds = 2000;  // the same seeds: success is compared seed for seed
+  // gd runs the first gd_seeds of lm's seeds (same sampler and generator): by default all of
+  // them, so that the Targets section compares success on the same seeds.
+  int seeds = 2000, gd_seeds = 2000;
   double max_step = SolveOptions{}.max_step;
   bool surface_step = SolveOptions{}.surface_step;
   std::string only;  // run only scenes whose name (e.g. "glass-sphere/analytic") contains this
@@ -317,7 +319,8 @@ int main_impl(int argc, char** argv) {
                   r.median_residual, r.solutions, dist);
     md << line;
   }
-  // The targets, checked on this run.
+  // The targets, checked on this run (success as rates: the same seeds when gd_seeds
+  // == seeds, the default).
   md << "\n## Targets\n\n";
   for (const Row& lm : rows) {
     if (lm.solver != "lm") continue;

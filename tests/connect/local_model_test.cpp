@@ -122,6 +122,57 @@ TEST(LocalModel, JacobianMatchesCentralDifferences) {
   }
 }
 
+// The charts solve() re-centres to, away from the traced vertex (there the height's terms in
+// u^T F m and m^T F m no longer vanish): their points lie on the first vertex's quadric, the
+// chart at a point gives the same path as the offset that reached it, and its Jacobian matches
+// central differences.
+TEST(LocalModel, RecentredChartsStayOnTheQuadricWithTheirJacobian) {
+  Rng rng(6);
+  for (const Case& c : cases()) {
+    SCOPED_TRACE(c.scene.name);
+    SpecularTracer tracer(c.scene.world);
+    TraceOptions options;
+    options.max_events = c.scene.max_events;
+    TraceResult path;
+    LocalModel model;
+    int checked = 0;
+    for (const glm::dvec3& dir : c.seeds) {
+      tracer.trace(c.scene.x0, centred_direction(dir), c.scene.target, options, path);
+      ASSERT_TRUE(model.build(c.scene.x0, c.scene.target, path));
+      // A third of the way to the rim of the unit ball and ring.
+      const double a = 0.6 * (rng.uniform() - 0.5), b = 0.6 * (rng.uniform() - 0.5);
+      const LocalModel::Evaluation there = model.evaluate(a, b);
+      if (!there.ok) continue;
+      EXPECT_LT(std::abs(model.implicit(there.first_vertex)), 1e-12);
+      const LocalModel::Chart chart = model.chart_at(there.first_vertex);
+      const LocalModel::Evaluation same = model.evaluate<DualVec3>(chart, 0.0, 0.0);
+      ASSERT_TRUE(same.ok);
+      EXPECT_LT(glm::length(same.residual - there.residual),
+                1e-12 * (1.0 + glm::length(there.residual)));
+      const double ca = 0.1 * (rng.uniform() - 0.5), cb = 0.1 * (rng.uniform() - 0.5);
+      const LocalModel::Evaluation e = model.evaluate<DualVec3>(chart, ca, cb);
+      if (!e.ok) continue;
+      EXPECT_LT(std::abs(model.implicit(e.first_vertex)), 1e-12);
+      const double h = 1e-6;
+      const auto at = [&](double da, double db) {
+        return model.evaluate<glm::dvec3>(chart, ca + da, cb + db);
+      };
+      const LocalModel::Evaluation pa = at(h, 0), ma = at(-h, 0), pb = at(0, h), mb = at(0, -h);
+      if (!pa.ok || !ma.ok || !pb.ok || !mb.ok) continue;
+      // The value-only evaluation is the same function.
+      EXPECT_LT(glm::length(at(0, 0).residual - e.residual),
+                1e-13 * (1.0 + glm::length(e.residual)));
+      const glm::dvec3 fd[2] = {(pa.residual - ma.residual) / (2.0 * h),
+                                (pb.residual - mb.residual) / (2.0 * h)};
+      for (int j = 0; j < 2; ++j)
+        EXPECT_LT(glm::length(e.jacobian[j] - fd[j]), 1e-6 * (glm::length(fd[j]) + 1e-3))
+            << "column " << j;
+      ++checked;
+    }
+    EXPECT_GE(checked, 10);
+  }
+}
+
 // On planes (the glass layer over a mirror), spheres (the glass ball) and cylinders (the mirror
 // ring) the model's quadrics are the surfaces: its solution is the connection, so tracing the
 // ray through its first vertex meets the target (the paraboloid alone, without the closing
@@ -155,7 +206,11 @@ TEST(LocalModel, IsExactOnPlanesSpheresAndCylinders) {
       const glm::dvec3 aim = glm::normalize(solution.first_vertex - c.scene.x0);
       tracer.trace(c.scene.x0, centred_direction(aim), c.scene.target, options, check);
       ASSERT_TRUE(check.has_residual);
-      EXPECT_EQ(check.vertices.size(), path.vertices.size());
+      ASSERT_EQ(check.vertices.size(), path.vertices.size());
+      for (std::size_t k = 0; k < path.vertices.size(); ++k) {
+        EXPECT_EQ(check.vertices[k].object_id, path.vertices[k].object_id);
+        EXPECT_EQ(check.vertices[k].event, path.vertices[k].event);
+      }
       // Within the solver's tolerance, 1e-7 of the scene: converged in one trace. (Not to
       // rounding: the traced sphere's own roots lose digits where the ray enters at 80 degrees
       // or more, 2e-7 at worst here.)

@@ -241,16 +241,21 @@ SeedRun run_seeds(const test::ConnectScene& s, bool model_step, int count, std::
   return run;
 }
 
-// Every path of `a` is one of `b`'s: same vertex count, vertices within `distance` (the solves
-// stop at |r| <= 1e-7 of the scene, which leaves the vertices a few 1e-6 apart).
-void expect_same_paths(const SeedRun& a, const SeedRun& b, double distance) {
+// Every path of `a` is one of `b`'s: the same objects and events, vertices within 1e-6 of the
+// scene (the solves stop at |r| <= 1e-7 of it, which leaves the vertices a few 1e-7 apart).
+void expect_same_paths(const SeedRun& a, const SeedRun& b, const World& world) {
+  const double distance = 1e-6 * world.scale();
   for (const Connection& c : a.solutions) {
     double nearest = std::numeric_limits<double>::infinity();
     for (const Connection& d : b.solutions) {
       if (d.vertices.size() != c.vertices.size()) continue;
       double worst = 0.0;
-      for (std::size_t k = 0; k < c.vertices.size(); ++k)
+      for (std::size_t k = 0; k < c.vertices.size(); ++k) {
+        if (c.vertices[k].object_id != d.vertices[k].object_id ||
+            c.vertices[k].event != d.vertices[k].event)
+          worst = std::numeric_limits<double>::infinity();
         worst = std::max(worst, glm::length(c.vertices[k].p - d.vertices[k].p));
+      }
       nearest = std::min(nearest, worst);
     }
     EXPECT_LE(nearest, distance) << "a path through " << c.vertices.front().p.x << ", "
@@ -273,9 +278,10 @@ TEST(Solver, ModelStepConvergesInOneStepOnPlanesSpheresAndCylinders) {
     EXPECT_GE(with.converged, without.converged);
     EXPECT_GE(with.converged, with.valid * 99 / 100);
     EXPECT_EQ(with.median_iterations, 1);
+    EXPECT_EQ(with.median_traces, 1);
     EXPECT_GE(without.median_iterations, 4);
-    expect_same_paths(with, without, 1e-5);
-    expect_same_paths(without, with, 1e-5);
+    expect_same_paths(with, without, s.world);
+    expect_same_paths(without, with, s.world);
   }
 }
 
@@ -291,10 +297,12 @@ TEST(Solver, ModelStepNeedsFewerTracesOnMeshesAndClouds) {
     SCOPED_TRACE(s.name);
     const SeedRun with = run_seeds(s, true, 200, 22), without = run_seeds(s, false, 200, 22);
     ASSERT_GE(without.valid, 150);
+    ASSERT_GE(without.converged, 140);
     EXPECT_GE(with.converged + 1, without.converged);
+    ASSERT_GT(with.median_traces, 0);
     EXPECT_LE(with.median_traces + 2, without.median_traces)
         << with.median_traces << " vs " << without.median_traces;
-    expect_same_paths(with, without, 1e-5);
+    expect_same_paths(with, without, s.world);
   }
 }
 

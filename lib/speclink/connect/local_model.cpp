@@ -1,10 +1,11 @@
 #include "speclink/connect/local_model.h"
 #include "speclink/connect/optics.h"
-#include "speclink/connect/solver.h"
 #include "speclink/core/finite.h"
+#include "speclink/core/frame.h"
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <type_traits>
 
 #include <glm/geometric.hpp>
@@ -56,19 +57,24 @@ bool LocalModel::build(const glm::dvec3& x0, const glm::dvec3& target, const Tra
     from = pv.p;
   }
   orthonormal_basis(vertices_.front().g, tangent_[0], tangent_[1]);
-  const glm::dmat3& f = vertices_.front().form;
-  curvature2_ = 0.0;
-  for (int r = 0; r < 3; ++r)
-    for (int k = 0; k < 3; ++k) curvature2_ += f[r][k] * f[r][k];
   return true;
 }
 
 LocalModel::Evaluation LocalModel::evaluate(double a, double b) const {
+  if (vertices_.empty()) return {};
   return evaluate<DualVec3>(
       Chart{vertices_.front().p, vertices_.front().g, 1.0, {tangent_[0], tangent_[1]}}, a, b);
 }
 
+double LocalModel::implicit(const glm::dvec3& x) const {
+  if (vertices_.empty()) return 0.0;
+  const Vertex& first = vertices_.front();
+  const glm::dvec3 q = x - first.p;
+  return glm::dot(first.g, q) + 0.5 * glm::dot(q, first.form * q);
+}
+
 LocalModel::Chart LocalModel::chart_at(const glm::dvec3& centre) const {
+  if (vertices_.empty()) return {};
   const Vertex& first = vertices_.front();
   Chart c;
   c.centre = centre;
@@ -106,7 +112,7 @@ LocalModel::Evaluation LocalModel::evaluate(const Chart& chart, double a, double
     const Vertex& m = vertices_[i];
     if (i > 0) {
       // The ray x + t v against g.q + q^T F q / 2 = 0, q = x + t v - p: a t^2 + b t + c = 0,
-      // the root that tends to the tangent plane's as the curvature vanishes.
+      // the root nearest to p (below).
       const V w = x - V(m.p);
       const S qa = S(0.5) * quadratic_form(v, m.form, v);
       const S qb = dot(V(m.g), v) + quadratic_form(w, m.form, v);
@@ -114,15 +120,16 @@ LocalModel::Evaluation LocalModel::evaluate(const Chart& chart, double a, double
       const S disc = qb * qb - S(4.0) * qa * qc;
       if (!(value(disc) >= 0.0)) return e;
       // Both roots (stably: q = -(b + sign(b) sqrt(disc)) / 2, t = q / a and c / q); the one
-      // ahead of the ray nearest to where it crosses the tangent plane (a sphere's exit, not
-      // the entry point the ray starts from).
+      // ahead of the ray nearest to the traced vertex p (a sphere's exit, not the entry point
+      // the ray starts from).
       const S half = S(-0.5) * (qb + (value(qb) >= 0.0 ? sqrt(disc) : -sqrt(disc)));
-      const double plane = -glm::dot(m.g, value(w)) / glm::dot(m.g, value(v));
       S t(-1.0);
-      for (const S& root : {qc / half, value(qa) != 0.0 ? half / qa : S(-1.0)})
-        if (value(root) > min_t_ && std::isfinite(value(root)) &&
-            (!(value(t) > 0.0) || std::abs(value(root) - plane) < std::abs(value(t) - plane)))
-          t = root;
+      double nearest = std::numeric_limits<double>::infinity();
+      for (const S& root : {qc / half, value(qa) != 0.0 ? half / qa : S(-1.0)}) {
+        if (!(value(root) > min_t_) || !std::isfinite(value(root))) continue;
+        const glm::dvec3 to_p = value(w) + value(root) * value(v);
+        if (glm::dot(to_p, to_p) < nearest) nearest = glm::dot(to_p, to_p), t = root;
+      }
       if (!(value(t) > 0.0)) return e;
       x = x + t * v;
     }
@@ -168,7 +175,9 @@ template LocalModel::Evaluation LocalModel::evaluate<glm::dvec3>(const Chart&, d
 
 bool LocalModel::solve(double tolerance, int max_iterations, Solution& out) const {
   out = Solution{};
+  if (vertices_.empty()) return false;
   double a = 0.0, b = 0.0;
+  const double kappa2 = vertices_.front().kappa * vertices_.front().kappa;
   Chart chart{vertices_.front().p, vertices_.front().g, 1.0, {tangent_[0], tangent_[1]}};
   Evaluation e = evaluate<DualVec3>(chart, a, b);
   if (!e.ok) return false;
@@ -202,7 +211,7 @@ bool LocalModel::solve(double tolerance, int max_iterations, Solution& out) cons
     out.iterations = it + 1;
     // Far from the chart's centre (a quarter of the radius of curvature), a new chart there:
     // the tangent offsets cover only the half of a sphere or cylinder around the centre.
-    if ((a * a + b * b) * curvature2_ > 1.0 / 16.0) {
+    if (e.loss > tol2 && (a * a + b * b) * kappa2 > 1.0 / 16.0) {
       const Chart next = chart_at(e.first_vertex);
       const Evaluation there = evaluate<DualVec3>(next, 0.0, 0.0);
       if (!there.ok) break;

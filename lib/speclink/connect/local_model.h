@@ -51,15 +51,31 @@ class LocalModel {
   // which must have a residual on a segment that leaves a vertex. False otherwise.
   bool build(const glm::dvec3& x0, const glm::dvec3& target, const TraceResult& path);
 
-  // The model's path for the first vertex at tangent offset a t1 + b t2 (t1, t2: an orthonormal
-  // basis of the first vertex's tangent plane).
+  // Tangent coordinates on the first vertex's quadric around a point of it: the point is
+  // centre + u - h normal, u = a tangent[0] + b tangent[1], h from the quadric.
+  struct Chart {
+    glm::dvec3 centre{0.0}, normal{0.0};  // normal: the unit gradient N / |N| there
+    double gradient_length = 1.0;         // |N|
+    glm::dvec3 tangent[2]{glm::dvec3(0.0), glm::dvec3(0.0)};
+  };
+
+  // The model's path for the first vertex at tangent offset (a, b) in the chart at the traced
+  // first vertex (tangent: an orthonormal basis of its tangent plane). Not ok before a build.
   Evaluation evaluate(double a, double b) const;
   const glm::dvec3& tangent(int i) const { return tangent_[i]; }
+  // The chart around a point of the first vertex's quadric (where solve re-centres), and the
+  // model's path in it. V: glm::dvec3 (the residual only) or DualVec3 (with its Jacobian).
+  Chart chart_at(const glm::dvec3& centre) const;
+  template <typename V>
+  Evaluation evaluate(const Chart& chart, double a, double b) const;
+  // The first vertex's quadric at x: 0 on it (for tests).
+  double implicit(const glm::dvec3& x) const;
 
-  // Gauss-Newton on the model from (0, 0), halving steps (up to three times) that do not
-  // decrease |r|, until |r| <= tolerance (true) or max_iterations steps or no decrease (false:
-  // a minimum above the tolerance, or far from one). `out` is the best point found either way
-  // (the start when no step decreased |r|).
+  // Gauss-Newton on the model from (0, 0), trying each step at full, half and quarter length
+  // until one decreases |r|, until |r| <= tolerance (true) or max_iterations steps or no
+  // decrease (false: a minimum above the tolerance, or far from one). Re-centres the chart a
+  // quarter of the radius of curvature out. `out` is the best point found either way (the
+  // start when no step decreased |r|). False before a build.
   bool solve(double tolerance, int max_iterations, Solution& out) const;
 
  private:
@@ -73,21 +89,9 @@ class LocalModel {
     double eta = 0.0;   // 0: reflection
     double side = 1.0;  // the traced ray arrived on n's side (+1) or the other (-1)
   };
-  // Tangent coordinates on the first vertex's quadric around a point of it.
-  struct Chart {
-    glm::dvec3 centre{0.0}, normal{0.0};  // normal: the unit gradient N / |N| there
-    double gradient_length = 1.0;
-    glm::dvec3 tangent[2]{glm::dvec3(0.0), glm::dvec3(0.0)};
-  };
-  Chart chart_at(const glm::dvec3& centre) const;
-  // V: glm::dvec3 (the residual only) or DualVec3 (with its Jacobian).
-  template <typename V>
-  Evaluation evaluate(const Chart& chart, double a, double b) const;
-
   std::vector<Vertex> vertices_;
   glm::dvec3 x0_{0.0}, target_{0.0};
   double min_t_ = 0.0;
-  double curvature2_ = 0.0;  // |F|^2 of the first vertex's quadric (sum of squared curvatures)
   glm::dvec3 tangent_[2]{glm::dvec3(0.0), glm::dvec3(0.0)};
 };
 

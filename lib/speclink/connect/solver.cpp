@@ -86,14 +86,6 @@ std::string_view to_string(SolveStatus status) {
   return "unknown";
 }
 
-void orthonormal_basis(const glm::dvec3& w, glm::dvec3& b1, glm::dvec3& b2) {
-  const double sign = std::copysign(1.0, w.z);
-  const double a = -1.0 / (sign + w.z);
-  const double b = w.x * w.y * a;
-  b1 = {1.0 + sign * w.x * w.x * a, sign * b, -sign * w.x};
-  b2 = {b, sign + w.y * w.y * a, -w.y};
-}
-
 DualVec3 centred_direction(const glm::dvec3& w) {
   glm::dvec3 b1, b2;
   orthonormal_basis(w, b1, b2);
@@ -232,10 +224,12 @@ Connection solve_connection(const SpecularTracer& tracer, const glm::dvec3& x0,
       if ((solved || model.loss <= kModelPartial * cur.loss) && aim_len > 0.0 &&
           std::isfinite(aim_len)) {
         v_trial = aim / aim_len;
-        step = 2.0 * std::asin(std::min(1.0, 0.5 * glm::length(v_trial - v)));
         model_loss = model.loss;
         through_surface = true;
       }
+      // (A model that declines is asked again at the next iterate, which the Gauss-Newton step
+      // brings nearer: ending the model steps there cost the ball's p95 3 -> 9 iterations and
+      // the focus variant 5 points of success.)
     }
     if (model_loss < 0.0 && lm && options.surface_step && !cur.vertices.empty()) {
       const glm::dvec3 u = cur.first_dp[0] * d0 + cur.first_dp[1] * d1;

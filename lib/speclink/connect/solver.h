@@ -10,7 +10,9 @@
 // - kLm: Gauss-Newton on the 3-vector residual, delta = -(J^T J)^-1 J^T r, in a trust region
 //   (Levenberg-Marquardt in Powell's dogleg form): steps accepted only when L decreases, the
 //   radius (radians) grown or shrunk by how well the linear model predicted the decrease; it
-//   also bounds jumps when the path changes surfaces.
+//   also bounds jumps when the path changes surfaces. Before that step, the model step
+//   (SolveOptions::model_step): the solution of the path's local quadric model
+//   (connect/local_model.h), which the trust region does not bound, until it first mispredicts.
 // Converged when |r| <= tolerance * length_scale (length_scale: the scene's size, or the
 // target's extent when the caller gives one), never an absolute threshold.
 #pragma once
@@ -24,6 +26,7 @@
 
 #include "speclink/connect/local_model.h"
 #include "speclink/connect/tracer.h"
+#include "speclink/core/frame.h"
 
 namespace speclink {
 
@@ -50,17 +53,21 @@ struct SolveOptions {
   double tolerance = 1e-7;    // relative to length_scale
   double length_scale = 0.0;  // <= 0: the world's scale()
   int max_iterations = 0;     // budget of evaluations (traces); 0: 40 for lm, 2000 for gd
-  double max_step = 0.5;      // radians, per iteration (both solvers; lm's trust radius)
+  // Radians per iteration: gd's step cap and lm's largest trust radius (its model steps aside).
+  double max_step = 0.5;
   // lm: take the step (d theta, d phi) as the motion u = (dx1/dp) d of the first vertex, carried
   // along the surface's osculating quadric x1 + u - (u^T S u / 2) n, and aim the trial ray at
   // that point. The step is the same to first order; near a silhouette, where x1 moves like the
   // square root of the direction, it removes the singularity that makes Gauss-Newton creep.
   bool surface_step = true;
   // lm: first solve the path's local model (connect/local_model.h: every vertex's surface
-  // replaced by its osculating quadric, the events kept) without tracing, and take the step to
-  // its solution when that lies inside the trust region; otherwise, or when the model has no
-  // solution, the Gauss-Newton step above. On planar casters the model is exact and one trace
-  // confirms its solution; on curved ones its error is third order in the step.
+  // replaced by its osculating quadric, the events kept) without tracing, and aim the trial at
+  // its solution, or at its best point if that predicts a quarter of the loss, wherever it lies
+  // (the model is not linear; the trust region is Gauss-Newton's). Otherwise the Gauss-Newton
+  // step above. Planes, spheres and cylinders are the model, so one trace confirms its solution;
+  // elsewhere its error is second order in the step. After a model step that achieves less
+  // than half its predicted decrease (or none), the solve goes on with Gauss-Newton steps only
+  // (facets, raw scans).
   bool model_step = true;
   // lm: a step that lowers the loss by less than this fraction while the linear model also
   // predicts less than this fraction (MINPACK's ftol) ends the solve as kLocalMinimum: the
@@ -91,8 +98,8 @@ struct Connection {
   double length_scale = 1.0;         // what the tolerance was relative to
   bool seed_on_caster = false;       // the seed's path had a specular vertex
   // Iterations as MINPACK counts them: steps taken (lm: accepted; a rejected trial shrinks the
-  // trust region inside the same iteration). evaluations: every trace after the seed's (each
-  // gives r and J), which is what a solve costs.
+  // trust region, or ends the model steps, inside the same iteration). evaluations: every trace
+  // after the seed's (each gives r and J), which is what a solve costs.
   int iterations = 0;
   int evaluations = 0;
   int ray_casts = 0;
@@ -111,9 +118,6 @@ struct SolveWorkspace {
   TraceResult current, trial;
   LocalModel model;
 };
-
-// An orthonormal frame (w, b1, b2) around unit w (Duff et al. 2017, branchless).
-void orthonormal_basis(const glm::dvec3& w, glm::dvec3& b1, glm::dvec3& b2);
 
 // The dual direction at the centre of the frame around unit w: value w, Jacobian columns
 // along -b2 (theta) and b1 (phi), orthonormal.

@@ -139,9 +139,8 @@ struct RenderOptions {
   // The connection solver; trace.max_events is set from max_events. Coarse iterations on the
   // splat clouds' disks while |r| > 10 % of the scene (SolveOptions::coarse_until). Without the
   // model step: the renderer's solves mostly start next to a solution (the previous pixel's) or
-  // in a basin without one, where it saves no trace and costs its model solves (measured at
-  // 120 x 90, 2 spp: the glass ball 1.14-1.22x the time for the same caustic paths, the Kinect
-  // frame and the mirror bunny of raw scans 1.08x for 2-4 % more; docs/benchmarks.md).
+  // in a basin without one, where it saves no trace and costs its model solves (measured in
+  // docs/benchmarks.md, "Session 15": 1.08-1.2x the render time).
   SolveOptions solve = [] {
     SolveOptions o;
     o.coarse_until = 0.1;
