@@ -27,8 +27,9 @@ bool LocalModel::build(const glm::dvec3& x0, const glm::dvec3& target, const Tra
     return false;
   x0_ = x0;
   target_ = target;
-  // Roots this close to a ray's origin are the vertex it leaves.
-  min_t_ = 1e-9 * std::max(1.0, glm::length(path.vertices.front().p - x0));
+  // Roots this close to a ray's origin are the vertex it leaves (relative to the first
+  // segment, so that any scene scale behaves alike).
+  min_t_ = 1e-9 * glm::length(path.vertices.front().p - x0);
   glm::dvec3 from = x0;
   for (int i = 0; i < path.segment; ++i) {
     const PathVertex& pv = path.vertices[std::size_t(i)];

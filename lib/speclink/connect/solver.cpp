@@ -257,7 +257,9 @@ Connection solve_connection(const SpecularTracer& tracer, const glm::dvec3& x0,
                              predicted <= options.stall * cur.loss;
         if (model_loss >= 0.0) {
           // The model predicted this trace poorly: the surfaces are not near quadrics here
-          // (raw scans), and Gauss-Newton's steps cost no model solves.
+          // (raw scans), and Gauss-Newton's steps cost no model solves. (A trace with other
+          // objects or events than the model's is accepted like any step that lowers the loss;
+          // the next model is that path's.)
           model_missed = rho < 0.5;
         } else {
           if (rho > 0.75 && step >= 0.99 * radius)
