@@ -62,18 +62,42 @@ const std::vector<Case>& cases() {
   return all;
 }
 
+// Traces each seed of `c` and calls visit(path, model) with that path's model built.
+template <typename Visit>
+void for_each_model(const Case& c, Visit visit) {
+  SpecularTracer tracer(c.scene.world);
+  TraceOptions options;
+  options.max_events = c.scene.max_events;
+  TraceResult path;
+  LocalModel model;
+  for (const glm::dvec3& dir : c.seeds) {
+    tracer.trace(c.scene.x0, centred_direction(dir), c.scene.target, options, path);
+    ASSERT_TRUE(model.build(c.scene.x0, c.scene.target, path));
+    visit(path, model);
+  }
+}
+
+// Checks the Jacobian of e = f(a, b) against central differences of f's residual. False (and
+// nothing checked) where an evaluation near (a, b) fails.
+template <typename F>
+bool expect_central_differences(const F& f, double a, double b, const LocalModel::Evaluation& e) {
+  const double h = 1e-6;
+  const LocalModel::Evaluation pa = f(a + h, b), ma = f(a - h, b);
+  const LocalModel::Evaluation pb = f(a, b + h), mb = f(a, b - h);
+  if (!pa.ok || !ma.ok || !pb.ok || !mb.ok) return false;
+  const glm::dvec3 fd[2] = {(pa.residual - ma.residual) / (2.0 * h),
+                            (pb.residual - mb.residual) / (2.0 * h)};
+  for (int j = 0; j < 2; ++j)
+    EXPECT_LT(glm::length(e.jacobian[j] - fd[j]), 1e-6 * (glm::length(fd[j]) + 1e-3))
+        << "column " << j << " at (" << a << ", " << b << ")";
+  return true;
+}
+
 TEST(LocalModel, HasTheTracersResidualAndJacobianAtThePath) {
   for (const Case& c : cases()) {
     SCOPED_TRACE(c.scene.name);
     ASSERT_GE(c.seeds.size(), 20u);
-    SpecularTracer tracer(c.scene.world);
-    TraceOptions options;
-    options.max_events = c.scene.max_events;
-    TraceResult path;
-    LocalModel model;
-    for (const glm::dvec3& dir : c.seeds) {
-      tracer.trace(c.scene.x0, centred_direction(dir), c.scene.target, options, path);
-      ASSERT_TRUE(model.build(c.scene.x0, c.scene.target, path));
+    for_each_model(c, [](const TraceResult& path, const LocalModel& model) {
       const LocalModel::Evaluation e = model.evaluate(0.0, 0.0);
       ASSERT_TRUE(e.ok);
       const double scale = glm::length(path.residual) + 1.0;
@@ -86,7 +110,7 @@ TEST(LocalModel, HasTheTracersResidualAndJacobianAtThePath) {
         const double size = glm::length(path.jacobian[j]);
         EXPECT_LT(glm::length(chained - path.jacobian[j]), 1e-8 * size) << "column " << j;
       }
-    }
+    });
   }
 }
 
@@ -94,30 +118,14 @@ TEST(LocalModel, JacobianMatchesCentralDifferences) {
   Rng rng(5);
   for (const Case& c : cases()) {
     SCOPED_TRACE(c.scene.name);
-    SpecularTracer tracer(c.scene.world);
-    TraceOptions options;
-    options.max_events = c.scene.max_events;
-    TraceResult path;
-    LocalModel model;
     int checked = 0;
-    for (const glm::dvec3& dir : c.seeds) {
-      tracer.trace(c.scene.x0, centred_direction(dir), c.scene.target, options, path);
-      ASSERT_TRUE(model.build(c.scene.x0, c.scene.target, path));
+    for_each_model(c, [&](const TraceResult&, const LocalModel& model) {
       // Away from the traced point, where the quadrics' second-order terms matter.
       const double a = 0.1 * (rng.uniform() - 0.5), b = 0.1 * (rng.uniform() - 0.5);
       const LocalModel::Evaluation e = model.evaluate(a, b);
-      if (!e.ok) continue;
-      const double h = 1e-6;
-      const LocalModel::Evaluation pa = model.evaluate(a + h, b), ma = model.evaluate(a - h, b);
-      const LocalModel::Evaluation pb = model.evaluate(a, b + h), mb = model.evaluate(a, b - h);
-      if (!pa.ok || !ma.ok || !pb.ok || !mb.ok) continue;
-      const glm::dvec3 fd[2] = {(pa.residual - ma.residual) / (2.0 * h),
-                                (pb.residual - mb.residual) / (2.0 * h)};
-      for (int j = 0; j < 2; ++j)
-        EXPECT_LT(glm::length(e.jacobian[j] - fd[j]), 1e-6 * (glm::length(fd[j]) + 1e-3))
-            << "column " << j << " at (" << a << ", " << b << ")";
-      ++checked;
-    }
+      const auto f = [&](double fa, double fb) { return model.evaluate(fa, fb); };
+      if (e.ok && expect_central_differences(f, a, b, e)) ++checked;
+    });
     EXPECT_GE(checked, 15);
   }
 }
@@ -130,19 +138,12 @@ TEST(LocalModel, RecentredChartsStayOnTheQuadricWithTheirJacobian) {
   Rng rng(6);
   for (const Case& c : cases()) {
     SCOPED_TRACE(c.scene.name);
-    SpecularTracer tracer(c.scene.world);
-    TraceOptions options;
-    options.max_events = c.scene.max_events;
-    TraceResult path;
-    LocalModel model;
     int checked = 0;
-    for (const glm::dvec3& dir : c.seeds) {
-      tracer.trace(c.scene.x0, centred_direction(dir), c.scene.target, options, path);
-      ASSERT_TRUE(model.build(c.scene.x0, c.scene.target, path));
+    for_each_model(c, [&](const TraceResult&, const LocalModel& model) {
       // A third of the way to the rim of the unit ball and ring.
       const double a = 0.6 * (rng.uniform() - 0.5), b = 0.6 * (rng.uniform() - 0.5);
       const LocalModel::Evaluation there = model.evaluate(a, b);
-      if (!there.ok) continue;
+      if (!there.ok) return;
       EXPECT_LT(std::abs(model.implicit(there.first_vertex)), 1e-12);
       const LocalModel::Chart chart = model.chart_at(there.first_vertex);
       const LocalModel::Evaluation same = model.evaluate<DualVec3>(chart, 0.0, 0.0);
@@ -151,24 +152,17 @@ TEST(LocalModel, RecentredChartsStayOnTheQuadricWithTheirJacobian) {
                 1e-12 * (1.0 + glm::length(there.residual)));
       const double ca = 0.1 * (rng.uniform() - 0.5), cb = 0.1 * (rng.uniform() - 0.5);
       const LocalModel::Evaluation e = model.evaluate<DualVec3>(chart, ca, cb);
-      if (!e.ok) continue;
+      if (!e.ok) return;
       EXPECT_LT(std::abs(model.implicit(e.first_vertex)), 1e-12);
-      const double h = 1e-6;
-      const auto at = [&](double da, double db) {
-        return model.evaluate<glm::dvec3>(chart, ca + da, cb + db);
+      // Differences of the value-only evaluation, which is the same function.
+      const auto f = [&](double fa, double fb) {
+        return model.evaluate<glm::dvec3>(chart, fa, fb);
       };
-      const LocalModel::Evaluation pa = at(h, 0), ma = at(-h, 0), pb = at(0, h), mb = at(0, -h);
-      if (!pa.ok || !ma.ok || !pb.ok || !mb.ok) continue;
-      // The value-only evaluation is the same function.
-      EXPECT_LT(glm::length(at(0, 0).residual - e.residual),
-                1e-13 * (1.0 + glm::length(e.residual)));
-      const glm::dvec3 fd[2] = {(pa.residual - ma.residual) / (2.0 * h),
-                                (pb.residual - mb.residual) / (2.0 * h)};
-      for (int j = 0; j < 2; ++j)
-        EXPECT_LT(glm::length(e.jacobian[j] - fd[j]), 1e-6 * (glm::length(fd[j]) + 1e-3))
-            << "column " << j;
-      ++checked;
-    }
+      const LocalModel::Evaluation value = f(ca, cb);
+      ASSERT_TRUE(value.ok);
+      EXPECT_LT(glm::length(value.residual - e.residual), 1e-13 * (1.0 + glm::length(e.residual)));
+      if (expect_central_differences(f, ca, cb, e)) ++checked;
+    });
     EXPECT_GE(checked, 10);
   }
 }
@@ -190,19 +184,16 @@ TEST(LocalModel, IsExactOnPlanesSpheresAndCylinders) {
     SpecularTracer tracer(c.scene.world);
     TraceOptions options;
     options.max_events = c.scene.max_events;
-    TraceResult path, check;
-    LocalModel model;
+    TraceResult check;
     const double scale = c.scene.world.scale();
     int solved = 0, full = 0;
-    for (const glm::dvec3& dir : c.seeds) {
-      tracer.trace(c.scene.x0, centred_direction(dir), c.scene.target, options, path);
-      ASSERT_TRUE(model.build(c.scene.x0, c.scene.target, path));
+    for_each_model(c, [&](const TraceResult& path, const LocalModel& model) {
       // A path that leaves the layer's edge before its third event models a two-event
       // connection, which the scene does not have.
-      if (path.vertices.size() != std::size_t(c.scene.max_events)) continue;
+      if (path.vertices.size() != std::size_t(c.scene.max_events)) return;
       ++full;
       LocalModel::Solution solution;
-      if (!model.solve(1e-13 * scale, 12, solution)) continue;
+      if (!model.solve(1e-13 * scale, 12, solution)) return;
       const glm::dvec3 aim = glm::normalize(solution.first_vertex - c.scene.x0);
       tracer.trace(c.scene.x0, centred_direction(aim), c.scene.target, options, check);
       ASSERT_TRUE(check.has_residual);
@@ -216,7 +207,7 @@ TEST(LocalModel, IsExactOnPlanesSpheresAndCylinders) {
       // or more, 2e-7 at worst here.)
       EXPECT_LT(std::sqrt(check.loss), 1e-7 * scale);
       ++solved;
-    }
+    });
     EXPECT_GE(full, 40);
     // Seeds on the ring's far side, or in a part of the ball that no refracted path to the
     // light crosses, have no model solution from there.

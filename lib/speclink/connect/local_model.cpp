@@ -57,14 +57,14 @@ bool LocalModel::build(const glm::dvec3& x0, const glm::dvec3& target, const Tra
     vertices_.push_back(v);
     from = pv.p;
   }
-  orthonormal_basis(vertices_.front().g, tangent_[0], tangent_[1]);
+  origin_ = Chart{vertices_.front().p, vertices_.front().g, 1.0, {}};
+  orthonormal_basis(origin_.normal, origin_.tangent[0], origin_.tangent[1]);
   return true;
 }
 
 LocalModel::Evaluation LocalModel::evaluate(double a, double b) const {
   if (vertices_.empty()) return {};
-  return evaluate<DualVec3>(
-      Chart{vertices_.front().p, vertices_.front().g, 1.0, {tangent_[0], tangent_[1]}}, a, b);
+  return evaluate<DualVec3>(origin_, a, b);
 }
 
 double LocalModel::implicit(const glm::dvec3& x) const {
@@ -179,7 +179,7 @@ bool LocalModel::solve(double tolerance, int max_iterations, Solution& out) cons
   if (vertices_.empty()) return false;
   double a = 0.0, b = 0.0;
   const double kappa2 = vertices_.front().kappa * vertices_.front().kappa;
-  Chart chart{vertices_.front().p, vertices_.front().g, 1.0, {tangent_[0], tangent_[1]}};
+  Chart chart = origin_;
   Evaluation e = evaluate<DualVec3>(chart, a, b);
   if (!e.ok) return false;
   out.first_vertex = e.first_vertex;

@@ -62,7 +62,7 @@ class LocalModel {
   // The model's path for the first vertex at tangent offset (a, b) in the chart at the traced
   // first vertex (tangent: an orthonormal basis of its tangent plane). Not ok before a build.
   Evaluation evaluate(double a, double b) const;
-  const glm::dvec3& tangent(int i) const { return tangent_[i]; }
+  const glm::dvec3& tangent(int i) const { return origin_.tangent[i]; }
   // The chart around a point of the first vertex's quadric (where solve re-centres), and the
   // model's path in it. V: glm::dvec3 (the residual only) or DualVec3 (with its Jacobian).
   Chart chart_at(const glm::dvec3& centre) const;
@@ -92,7 +92,7 @@ class LocalModel {
   std::vector<Vertex> vertices_;
   glm::dvec3 x0_{0.0}, target_{0.0};
   double min_t_ = 0.0;
-  glm::dvec3 tangent_[2]{glm::dvec3(0.0), glm::dvec3(0.0)};
+  Chart origin_;  // at the traced first vertex
 };
 
 }  // namespace speclink

@@ -210,7 +210,7 @@ Connection solve_connection(const SpecularTracer& tracer, const glm::dvec3& x0,
         d1 *= options.max_step / gd_len;
       }
     }
-    double step = std::sqrt(d0 * d0 + d1 * d1);
+    const double step = std::sqrt(d0 * d0 + d1 * d1);
     glm::dvec3 v_trial(0.0);
     bool through_surface = false;
     // The local model's solution (or, short of one, a point where it predicts a quarter of the
@@ -234,7 +234,8 @@ Connection solve_connection(const SpecularTracer& tracer, const glm::dvec3& x0,
     if (model_loss < 0.0 && lm && options.surface_step && !cur.vertices.empty()) {
       const glm::dvec3 u = cur.first_dp[0] * d0 + cur.first_dp[1] * d1;
       const glm::dvec3 x1 =
-          cur.vertices.front().p + u - (0.5 * glm::dot(u, cur.first_shape * u)) * cur.first_normal;
+          cur.vertices.front().p + u -
+          (0.5 * glm::dot(u, cur.shapes.front().dn_dp * u)) * cur.vertices.front().n;
       const glm::dvec3 aim = x1 - x0;
       const double aim_len = glm::length(aim);
       through_surface = aim_len > 0.0 && std::isfinite(aim_len);

@@ -161,8 +161,6 @@ void SpecularTracer::trace(const glm::dvec3& x0, const DualVec3& v0, const glm::
     if (out.vertices.empty()) {
       out.first_dp[0] = xh.d0;
       out.first_dp[1] = xh.d1;
-      out.first_normal = hit->ns;
-      out.first_shape = hit->dn_dp;
     }
     out.vertices.push_back(vertex);
     out.shapes.push_back(shape);

@@ -110,11 +110,9 @@ struct TraceResult {
   double loss = 0.0;                                         // |r|^2 (infinity without a residual)
   int ray_casts = 0;
   // The first specular vertex x1 (valid when vertices is not empty): dx1/dp0, dx1/dp1 (tangent
-  // to the surface), and the shading normal and shape operator there. The lm solver maps its
-  // step through the surface with them (SolveOptions::surface_step).
+  // to the surface). The lm solver maps its step through the surface with them and the first
+  // vertex's normal and shape operator (SolveOptions::surface_step).
   glm::dvec3 first_dp[2]{glm::dvec3(0.0), glm::dvec3(0.0)};
-  glm::dvec3 first_normal{0.0};
-  glm::dmat3 first_shape{0.0};
 };
 
 // The small per-thread state of the tracer (its tolerances come from the world's scale).
