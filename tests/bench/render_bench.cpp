@@ -83,8 +83,7 @@ std::vector<std::uint8_t> floor_mask(const World& w, const Camera& cam, std::uin
   std::vector<std::uint8_t> mask(std::size_t(cam.width) * cam.height, 0);
   for (int y = 0; y < cam.height; ++y)
     for (int x = 0; x < cam.width; ++x) {
-      const std::optional<HitRecord> h =
-          w.scene().intersect(Integrator::camera_ray(cam, x + 0.5, y + 0.5));
+      const std::optional<HitRecord> h = w.scene().intersect(camera_ray(cam, x + 0.5, y + 0.5));
       mask[std::size_t(y) * cam.width + x] = h && h->object_id == floor ? 1 : 0;
     }
   return mask;

@@ -1193,13 +1193,13 @@ TEST(Render, CameraRayThroughTheImageCentreIsTheViewDirection) {
   cam.width = 64;
   cam.height = 32;
   cam.fov_deg = 60;
-  const Ray centre = Integrator::camera_ray(cam, 32, 16);
+  const Ray centre = camera_ray(cam, 32, 16);
   EXPECT_LT(glm::length(centre.dir - glm::dvec3(0.6, 0.8, 0)), 1e-12);
   // The top edge is fov / 2 above it, and up is up.
-  const Ray top = Integrator::camera_ray(cam, 32, 0);
+  const Ray top = camera_ray(cam, 32, 0);
   EXPECT_NEAR(std::acos(glm::dot(top.dir, centre.dir)), kPi / 6, 1e-12);
   EXPECT_GT(top.dir.z, 0.0);
-  const Ray right = Integrator::camera_ray(cam, 64, 16);
+  const Ray right = camera_ray(cam, 64, 16);
   EXPECT_GT(glm::dot(right.dir, glm::dvec3(0.8, -0.6, 0)), 0.0);
 }
 

@@ -8,6 +8,7 @@
 // wherever the integrand is smooth (a sphere light's disk, a quad light, pixel jitter).
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 
 #include <glm/vec2.hpp>
@@ -28,5 +29,12 @@ struct PixelSample {
   // The 2D point of dimension `dim` for this sample.
   glm::dvec2 point(std::uint32_t dim) const;
 };
+
+// The pattern dimensions of a pixel sample: the camera jitter, the path-traced caustic's first
+// direction, light li's direct sample, and the light point of caustic search `slot` (light-major
+// over the chain kinds, ChainKind::slot).
+constexpr std::uint32_t kJitterDimension = 0, kPathDimension = 0xffffffffu;
+constexpr std::uint32_t direct_dimension(std::size_t li) { return 1 + 2 * std::uint32_t(li); }
+constexpr std::uint32_t caustic_dimension(std::size_t slot) { return 2 + 2 * std::uint32_t(slot); }
 
 }  // namespace speclink
