@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <system_error>
 
@@ -20,6 +21,7 @@ namespace {
 constexpr std::string_view kUsageTemplate =
     "usage: speclink render --scene S.json [--out IMAGE.exr] [--samples N]\n"
     "                       [--caustics mis|connect|path-trace|none] [--mis-paths P]\n"
+    "                       [--light-paths R]\n"
     "                       [--bounces K] [--seeds M]\n"
     "                       [--warm-seeds W] [--focus-seeds S] [--photon-seeds P]\n"
     "                       [--fresnel-seeds F]\n"
@@ -39,6 +41,10 @@ constexpr std::string_view kUsageTemplate =
     "              (specular connections to each light, which also renders caustics of point\n"
     "              lights), path-trace (sample directions and hope to hit a light: noisy, black\n"
     "              for point lights) or none\n"
+    "  --light-paths  light tracing of the caustics on the surfaces the camera sees directly:\n"
+    "              R x samples x pixels photons per light, from the light through mirrors and\n"
+    "              glass to the surface they land on, added to the pixel that sees it (default\n"
+    "              {light_paths}; 0: off, the --caustics technique renders them too)\n"
     "  --mis-paths mis: path-traced directions per diffuse vertex for the area lights' chains\n"
     "              (default {mis_paths}; a path costs a few rays, a connection search a few "
     "hundred)\n"
@@ -91,6 +97,7 @@ std::string usage() {
                                {"samples", std::to_string(d.samples)},
                                {"caustics", std::string(to_string(d.caustics))},
                                {"mis_paths", std::to_string(d.mis_paths)},
+                               {"light_paths", format_number(d.light_paths)},
                                {"bounces", std::to_string(d.max_events)},
                                {"seeds", std::to_string(d.connect_seeds)},
                                {"warm_seeds", std::to_string(d.warm_random_seeds)},
@@ -130,6 +137,7 @@ int run_render(Args& args) {
   const std::string caustics = args.option("--caustics", to_string(d.caustics));
   const std::string bounces = args.option("--bounces", std::to_string(d.max_events));
   const std::string mis_paths = args.option("--mis-paths", std::to_string(d.mis_paths));
+  const std::string light_paths = args.option("--light-paths", format_number(d.light_paths));
   const std::string seeds = args.option("--seeds", std::to_string(d.connect_seeds));
   const std::string warm_seeds = args.option("--warm-seeds", std::to_string(d.warm_random_seeds));
   const std::string fresnel_seeds = args.option("--fresnel-seeds", std::to_string(d.fresnel_seeds));
@@ -165,6 +173,7 @@ int run_render(Args& args) {
   }
   options.max_events = int(parse_int("--bounces", bounces, 1, 64));
   options.mis_paths = int(parse_int("--mis-paths", mis_paths, 1, 1024));
+  options.light_paths = parse_number_in("--light-paths", light_paths, 0.0, 1e6);
   options.connect_seeds = int(parse_int("--seeds", seeds, 1, 100'000));
   options.warm_random_seeds = int(parse_int("--warm-seeds", warm_seeds, 0, 100'000));
   options.fresnel_seeds = int(parse_int("--fresnel-seeds", fresnel_seeds, 0, 100'000));
@@ -276,6 +285,14 @@ int run_render(Args& args) {
         "weighted by the balance heuristic (MIS)\n",
         area_lights, area_lights == 1 ? "" : "s", options.mis_paths,
         options.mis_paths == 1 ? "" : "s");
+  if (options.caustics != CausticMethod::kNone && options.light_paths > 0.0)
+    std::printf(
+        "  on the surfaces the camera sees directly: light tracing, %s photons per light "
+        "(--light-paths %s x samples x pixels) from the light through mirrors and glass\n",
+        grouped(std::uint64_t(std::llround(options.light_paths * options.samples *
+                                           double(camera.width) * double(camera.height))))
+            .c_str(),
+        format_number(options.light_paths).c_str());
   if (connects && options.solve.coarse_until > 0.0 && world.scene().has_smooth_splats())
     std::printf(
         "  point clouds: solver steps on the splat disks until within %g %% of the scene, "
@@ -286,12 +303,19 @@ int run_render(Args& args) {
   RenderStats stats;
   Image image;
   {
-    Progress progress("rendering rows", std::size_t(camera.height));
+    std::optional<Progress> progress;
+    RenderPhase phase = RenderPhase::kLightPaths;
     std::mutex mutex;
-    image = render(world, camera, options, &stats, [&] {
+    image = render(world, camera, options, &stats, [&](RenderPhase p, std::size_t total) {
       if (quiet) return;
       const std::lock_guard<std::mutex> lock(mutex);
-      progress.advance();
+      if (!progress || p != phase) {
+        progress.reset();
+        progress.emplace(p == RenderPhase::kLightPaths ? "tracing light paths" : "rendering rows",
+                         total);
+        phase = p;
+      }
+      progress->advance();
     });
   }
   // Photons split at glass into the reflected and the refracted branch (the guide needs where
@@ -307,6 +331,10 @@ int run_render(Args& args) {
         fresnel_kinds ? " (split at glass)" : "", grouped(stats.guide_cells).c_str(),
         grouped(stats.chain_kinds).c_str(), stats.chain_kinds == 1 ? "" : "s",
         fresnel_kinds ? " x reflections off glass" : "", grouped(stats.caustic_skipped).c_str());
+  if (stats.light_photons > 0)
+    std::printf("  light tracing: %s photons in %.2f s, %s landed where the camera sees them\n",
+                grouped(stats.light_photons).c_str(), stats.light_seconds,
+                grouped(stats.light_splats).c_str());
   if (stats.caustic_focus > 0)
     std::printf("  %s searches ran again with --focus-seeds at a focusing chain\n",
                 grouped(stats.caustic_focus).c_str());

@@ -58,7 +58,9 @@ TEST(CliRender, MisAlsoPathTracesTheChainsOfAreaLights) {
   text.replace(text.find(point), point.size(),
                R"({"type": "sphere", "center": [0.3, 0.2, 5], "radius": 0.5, "radiance": 64})");
   write_text(scene, text);
-  const std::string base = "render --scene " + quoted(scene) + " --samples 4 --out ";
+  // The camera-side techniques on every diffuse point (no light tracing of the floor).
+  const std::string base =
+      "render --scene " + quoted(scene) + " --samples 4 --light-paths 0 --out ";
   const CliRun mis = run(base + quoted(dir / "m.exr"));
   ASSERT_EQ(mis.exit_code, 0) << mis.out;
   EXPECT_TRUE(contains(mis.out, "caustics: specular connections through ball")) << mis.out;
@@ -141,9 +143,10 @@ TEST(CliRender, WritesExrAndPngAndConnectionsAddTheCaustic) {
   const auto dir = test::scratch_dir();
   const auto scene = dir / "ball.json";
   write_text(scene, kBallScene);
-  // Without Fresnel sampling the camera paths are the same with and without caustics.
+  // Without Fresnel sampling the camera paths are the same with and without caustics; the
+  // connections on every diffuse point (no light tracing of the floor).
   const CliRun r = run("render --scene " + quoted(scene) + " --out " + quoted(dir / "c.exr") +
-                       " --samples 2 --no-glass-reflection");
+                       " --samples 2 --no-glass-reflection --light-paths 0");
   ASSERT_EQ(r.exit_code, 0) << r.out;
   EXPECT_TRUE(contains(r.out, "render: 40 x 30, 2 stratified samples per pixel")) << r.out;
   EXPECT_TRUE(contains(r.out, "caustics: specular connections through ball")) << r.out;

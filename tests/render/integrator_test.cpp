@@ -1002,6 +1002,7 @@ TEST(Render, SameImageForAnyThreadCountAndNoNaN) {
   RenderOptions o;
   o.samples = 2;
   o.connect_seeds = 4;
+  o.light_paths = 2.0;  // light tracing of the floor seen directly, connections elsewhere
   Image one, two;
   RenderStats s1, s2;
   {
@@ -1065,6 +1066,7 @@ TEST(Render, CausticGuideSkipsSearchesWithoutLosingCaustics) {
   o.samples = 2;
   o.glass_reflection = false;  // the same chain kinds (refraction only) in both renders
   o.photon_seeds = 0;          // which the guide's photons would add to (finding more)
+  o.light_paths = 0.0;         // the connections on every diffuse point
   RenderStats guided, everywhere;
   const Image a = render(w, cam, o, &guided);
   o.guide_photons = 0;

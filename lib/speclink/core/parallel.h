@@ -8,6 +8,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_pipeline.h>
 #include <tbb/partitioner.h>
 #include <tbb/task_arena.h>
 
@@ -54,6 +55,33 @@ void parallel_for(std::size_t n, std::size_t grain, F&& f) {
           f(b * grain, std::min(n, (b + 1) * grain));
       },
       tbb::simple_partitioner());
+}
+
+// Calls produce(i) for i in [0, n) in parallel and consume(i, result) one at a time in the order
+// i = 0, 1, ..., so that what consume accumulates does not depend on the thread count (floating
+// point sums included). At most a few results wait between the two at any time.
+template <class Produce, class Consume>
+void parallel_ordered(std::size_t n, Produce&& produce, Consume&& consume) {
+  if (n == 0) return;
+  using Result = decltype(produce(std::size_t{0}));
+  std::size_t next = 0;
+  const std::size_t tokens = std::size_t(std::max(1, 2 * max_threads()));
+  tbb::parallel_pipeline(
+      tokens,
+      tbb::make_filter<void, std::size_t>(tbb::filter_mode::serial_in_order,
+                                          [&](tbb::flow_control& fc) -> std::size_t {
+                                            if (next == n) {
+                                              fc.stop();
+                                              return 0;
+                                            }
+                                            return next++;
+                                          }) &
+          tbb::make_filter<std::size_t, std::pair<std::size_t, Result>>(
+              tbb::filter_mode::parallel,
+              [&](std::size_t i) { return std::pair<std::size_t, Result>(i, produce(i)); }) &
+          tbb::make_filter<std::pair<std::size_t, Result>, void>(
+              tbb::filter_mode::serial_in_order,
+              [&](std::pair<std::size_t, Result> r) { consume(r.first, std::move(r.second)); }));
 }
 
 }  // namespace speclink

@@ -189,15 +189,18 @@ const ChainKind* CausticGuide::searched_kind(std::size_t li, int events, std::ui
   return nullptr;
 }
 
-bool CausticGuide::area_light_cell(const glm::dvec3& x) const {
+bool CausticGuide::area_light_cell(const glm::dvec3& x, std::span<const std::uint8_t> skip) const {
+  const auto counted = [&](std::size_t li) {
+    return !is_delta((*lights_)[li]) && !(li < skip.size() && skip[li]);
+  };
   if (!guided_) {
-    for (const Light& l : *lights_)
-      if (!is_delta(l)) return true;
+    for (std::size_t li = 0; li < lights_->size(); ++li)
+      if (counted(li)) return true;
     return false;
   }
   const std::uint64_t key = cell_key(x);
   for (std::size_t li = 0; li < lights_->size(); ++li)
-    if (!is_delta((*lights_)[li]))
+    if (counted(li))
       for (const ChainKind& kind : kinds_[li])
         if (std::binary_search(kind.cells.begin(), kind.cells.end(), key)) return true;
   return false;

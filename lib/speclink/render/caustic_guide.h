@@ -58,8 +58,8 @@ class CausticGuide {
   // The kind (events, Fresnel mask) of light li if it is searched at x, else nullptr.
   const ChainKind* searched_kind(std::size_t li, int events, std::uint32_t mask,
                                  const glm::dvec3& x) const;
-  // Whether any kind of an area light is searched at x.
-  bool area_light_cell(const glm::dvec3& x) const;
+  // Whether any kind of an area light li with skip[li] == 0 is searched at x.
+  bool area_light_cell(const glm::dvec3& x, std::span<const std::uint8_t> skip = {}) const;
   // The last specular vertices of the photons of `kind` that landed in x's cell.
   std::span<const glm::dvec3> photons(const ChainKind& kind, const glm::dvec3& x) const;
 

@@ -127,7 +127,7 @@ double CausticSearch::pdf(std::size_t li, const ChainKind* kind, const glm::dvec
   const double cos_l = -glm::dot(c.final_dir, nl);
   const double det = std::abs(c.jacobian_det);
   if (!(cos_l > 0.0) || !(det > 0.0) || !std::isfinite(det)) return 0.0;
-  return connection_point_pdf(scene_->world().lights()[li], x, nl) * det / cos_l;
+  return point_toward_pdf(scene_->world().lights()[li], x, nl) * det / cos_l;
 }
 
 SearchOptions CausticSearch::search_options(const ChainKind& kind) const {
@@ -243,7 +243,7 @@ bool CausticSearch::finds(const ChainKind& kind, const glm::dvec3& x, const glm:
 
 glm::dvec3 CausticSearch::irradiance(const glm::dvec3& x, const glm::dvec3& n, Rng& rng_in,
                                      Warm& warm, RenderStats& stats, const PixelSample* ps,
-                                     int mis_paths) const {
+                                     int mis_paths, std::span<const std::uint8_t> skip) const {
   glm::dvec3 e(0.0);
   const World& world = scene_->world();
   const std::vector<Light>& lights = world.lights();
@@ -265,6 +265,10 @@ glm::dvec3 CausticSearch::irradiance(const glm::dvec3& x, const glm::dvec3& n, R
       std::vector<glm::dvec3>& warm_seeds = warm[search];
       // Seeded by what the search is, not by its place in the list (which the guide changes).
       Rng rng(Rng::mix(Rng::mix(stream, li), std::uint64_t(events) << 32 | kind.fresnel));
+      if (li < skip.size() && skip[li]) {
+        warm_seeds.clear();
+        continue;
+      }
       if (!guide_->allows(kind, x)) {
         ++stats.caustic_skipped;
         warm_seeds.clear();
@@ -279,7 +283,7 @@ glm::dvec3 CausticSearch::irradiance(const glm::dvec3& x, const glm::dvec3& n, R
       const glm::dvec2 u = is_delta(l) ? glm::dvec2(0.0)
                            : ps        ? ps->point(caustic_dimension(search))
                                        : uniform2(rng);
-      const LightPoint lp = sample_connection_point(l, x, u);
+      const LightPoint lp = sample_point_toward(l, x, u);
       const glm::dvec3& target = lp.p;
       const SearchOptions so = search_options(kind);
       // The chains found, each with its weight: 1 for the biased M-seed estimate (each distinct

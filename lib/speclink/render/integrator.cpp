@@ -66,9 +66,9 @@ glm::dvec3 Integrator::caustic_irradiance_path_traced(const glm::dvec3& x, const
 
 glm::dvec3 Integrator::mis_path(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
                                 const PixelSample* ps, RenderStats& stats, SolveWorkspace& ws,
-                                const Warm* warm) const {
+                                const Warm* warm, std::span<const std::uint8_t> skip) const {
   const std::optional<TracedChain> c = path_tracer_.trace(x, n, rng, ps);
-  if (!c) return glm::dvec3(0.0);
+  if (!c || (c->light < skip.size() && skip[c->light])) return glm::dvec3(0.0);
   glm::dvec3 e = c->irradiance;
   const Light& l = scene_.world().lights()[c->light];
   const glm::dvec3 nl = light_normal(l, c->s);
@@ -100,18 +100,18 @@ glm::dvec3 Integrator::mis_path(const glm::dvec3& x, const glm::dvec3& n, Rng& r
 }
 
 glm::dvec3 Integrator::caustic_irradiance_mis(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
-                                              Warm& warm, RenderStats& stats,
-                                              const PixelSample* ps) const {
+                                              Warm& warm, RenderStats& stats, const PixelSample* ps,
+                                              std::span<const std::uint8_t> skip) const {
   // Where the guide skips every search of the area lights, no caustic of theirs was seen: the
   // paths are skipped too (what kConnect alone loses there, MIS loses alike).
-  const bool paths_here = scene_.area_lights() && guide_.area_light_cell(x);
+  const bool paths_here = scene_.area_lights() && guide_.area_light_cell(x, skip);
   // The warm seeds the connections start from at x: a path-traced chain's search runs again
   // with them (a copy only where paths are traced and warm seeds are kept).
   const bool again =
       paths_here && options_.estimator == ConnectEstimator::kBiased && options_.mis_search_again;
   Warm before;
   if (again && options_.reuse_solutions) before = warm;
-  glm::dvec3 e = search_.irradiance(x, n, rng, warm, stats, ps, options_.mis_paths);
+  glm::dvec3 e = search_.irradiance(x, n, rng, warm, stats, ps, options_.mis_paths, skip);
   if (!paths_here) return e;
   if (again && before.size() != warm.size()) before.assign(warm.size(), {});
   SolveWorkspace ws;
@@ -121,13 +121,14 @@ glm::dvec3 Integrator::caustic_irradiance_mis(const glm::dvec3& x, const glm::dv
   for (std::uint32_t i = 0; i < paths; ++i) {
     const PixelSample sub{ps ? ps->index * paths + i : 0, ps ? ps->count * paths : 1,
                           ps ? ps->pixel_seed : 0};
-    e += mis_path(x, n, rng, ps ? &sub : nullptr, stats, ws, again ? &before : nullptr);
+    e += mis_path(x, n, rng, ps ? &sub : nullptr, stats, ws, again ? &before : nullptr, skip);
   }
   return e;
 }
 
 glm::dvec3 Integrator::radiance(const Ray& camera, Rng& rng, Warm& warm, RenderStats& stats,
-                                const PixelSample* ps) const {
+                                const PixelSample* ps,
+                                std::span<const std::uint8_t> light_traced) const {
   const World& world = scene_.world();
   glm::dvec3 l(0.0), weight(1.0);
   Ray ray = camera;
@@ -159,14 +160,17 @@ glm::dvec3 Integrator::radiance(const Ray& camera, Rng& rng, Warm& warm, RenderS
     if (glm::dot(ray.dir, hit->ng) > 0.0) n = -n;
     // The pixel's patterns serve its first diffuse vertex; the later ones draw from rng.
     const PixelSample* here = diffuse == 0 ? ps : nullptr;
+    // Seen directly by the camera: the light-traced lights' caustics are light tracing's.
+    const std::span<const std::uint8_t> skip =
+        diffuse == 0 && specular == 0 ? light_traced : std::span<const std::uint8_t>();
     glm::dvec3 e = direct_irradiance(hit->p, n, rng, here);
     if (options_.caustics == CausticMethod::kConnect) {
-      e += search_.irradiance(hit->p, n, rng, warm, stats, here, 0);
+      e += search_.irradiance(hit->p, n, rng, warm, stats, here, 0, skip);
     } else if (options_.caustics == CausticMethod::kMis) {
-      e += caustic_irradiance_mis(hit->p, n, rng, warm, stats, here);
+      e += caustic_irradiance_mis(hit->p, n, rng, warm, stats, here, skip);
     } else if (options_.caustics == CausticMethod::kPathTrace) {
       const std::optional<TracedChain> c = path_tracer_.trace(hit->p, n, rng, here);
-      if (c) {
+      if (c && !(c->light < skip.size() && skip[c->light])) {
         e += c->irradiance;
         ++stats.caustic_traced;
       }
@@ -183,7 +187,10 @@ glm::dvec3 Integrator::radiance(const Ray& camera, Rng& rng, Warm& warm, RenderS
 }
 
 Image render(const World& world, const Camera& camera, const RenderOptions& options,
-             RenderStats* stats, const std::function<void()>& row_done) {
+             RenderStats* stats, const RenderProgress& progress) {
+  const auto seconds_since = [](std::chrono::steady_clock::time_point t) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+  };
   const auto start = std::chrono::steady_clock::now();
   const Integrator integrator(world, options);
   Image image(camera.width, camera.height);
@@ -191,8 +198,28 @@ Image render(const World& world, const Camera& camera, const RenderOptions& opti
   total.guide_landed = integrator.guide_landed();
   total.guide_cells = integrator.guide_cells();
   total.chain_kinds = integrator.chain_kinds();
-  total.guide_seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  total.guide_seconds = seconds_since(start);
+  // Light tracing first: which lights it carries decides what the camera paths count.
+  const CameraModel camera_model(camera);
+  const bool tracing = options.light_paths > 0.0 && options.caustics != CausticMethod::kNone;
+  std::vector<std::uint64_t> photons(world.lights().size(), 0);
+  if (tracing)
+    for (std::uint64_t& p : photons)
+      p = std::uint64_t(std::llround(options.light_paths * options.samples * double(camera.width) *
+                                     double(camera.height)));
+  const LightTracer light_tracer(integrator.scene(), camera_model, integrator.options(), photons);
+  std::vector<std::uint8_t> light_traced(world.lights().size(), 0);
+  for (std::size_t li = 0; li < light_traced.size(); ++li)
+    light_traced[li] = light_tracer.covers(li) ? 1 : 0;
+  LightFilm film;
+  const auto light_start = std::chrono::steady_clock::now();
+  {
+    const std::size_t blocks = light_tracer.blocks();
+    light_tracer.trace(film, total, [&](std::size_t) {
+      if (progress) progress(RenderPhase::kLightPaths, blocks);
+    });
+  }
+  total.light_seconds = seconds_since(light_start);
   std::mutex mutex;
   parallel_for(std::size_t(camera.height), 1, [&](std::size_t begin, std::size_t end) {
     DenormalsZeroScope denormals;
@@ -208,19 +235,21 @@ Image render(const World& world, const Camera& camera, const RenderOptions& opti
                                Rng::mix(options.seed ^ 0x5851f42d4c957f2dull, pixel)};
           const glm::dvec2 jitter = options.stratified ? ps.point(kJitterDimension) : uniform2(rng);
           const Ray ray = camera_ray(camera, x + jitter.x, double(y) + jitter.y);
-          const glm::dvec3 l =
-              integrator.radiance(ray, rng, warm, local, options.stratified ? &ps : nullptr);
+          const glm::dvec3 l = integrator.radiance(
+              ray, rng, warm, local, options.stratified ? &ps : nullptr, light_traced);
           if (finite(l)) sum += l;
           ++local.camera_samples;
         }
-        image.at(x, int(y)) = glm::vec3(sum / double(options.samples));
+        glm::dvec3 value = sum / double(options.samples);
+        if (!film.pixels.empty()) value += film.pixels[pixel];
+        image.at(x, int(y)) = glm::vec3(value);
       }
-      if (row_done) row_done();
+      if (progress) progress(RenderPhase::kRows, std::size_t(camera.height));
     }
     const std::lock_guard<std::mutex> lock(mutex);
     total.add(local);
   });
-  total.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  total.seconds = seconds_since(start);
   if (stats) *stats = total;
   return image;
 }

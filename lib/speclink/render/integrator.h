@@ -29,6 +29,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <span>
 
 #include <glm/vec3.hpp>
 
@@ -38,6 +39,7 @@
 #include "speclink/render/caustic_guide.h"
 #include "speclink/render/caustic_search.h"
 #include "speclink/render/image.h"
+#include "speclink/render/light_tracer.h"
 #include "speclink/render/path_tracer.h"
 #include "speclink/render/render_options.h"
 #include "speclink/render/render_scene.h"
@@ -67,13 +69,19 @@ class Integrator {
                                         const PixelSample* ps = nullptr) const;
   glm::dvec3 caustic_irradiance_path_traced(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
                                             const PixelSample* ps = nullptr) const;
-  // Both, weighted by the balance heuristic (kMis).
+  // Both, weighted by the balance heuristic (kMis), for the lights li with skip[li] == 0.
   glm::dvec3 caustic_irradiance_mis(const glm::dvec3& x, const glm::dvec3& n, Rng& rng, Warm& warm,
-                                    RenderStats& stats, const PixelSample* ps = nullptr) const;
+                                    RenderStats& stats, const PixelSample* ps = nullptr,
+                                    std::span<const std::uint8_t> skip = {}) const;
 
   // Radiance along a camera ray (one sample); ps (optional) at its first diffuse vertex.
+  // light_traced[li] != 0: light li's caustics at a diffuse point the ray sees directly are
+  // light tracing's (render/light_tracer.h), and this counts none of them.
   glm::dvec3 radiance(const Ray& ray, Rng& rng, Warm& warm, RenderStats& stats,
-                      const PixelSample* ps = nullptr) const;
+                      const PixelSample* ps = nullptr,
+                      std::span<const std::uint8_t> light_traced = {}) const;
+
+  const RenderScene& scene() const { return scene_; }
 
   const RenderOptions& options() const { return options_; }
   // The caustic guide: photons that landed on a diffuse surface after a specular chain, and
@@ -88,7 +96,8 @@ class Integrator {
   // One of kMis's path-traced directions at x, weighted against the connections. warm (with
   // mis_search_again): the warm seeds the connections had at x, to search again for its chain.
   glm::dvec3 mis_path(const glm::dvec3& x, const glm::dvec3& n, Rng& rng, const PixelSample* ps,
-                      RenderStats& stats, SolveWorkspace& ws, const Warm* warm) const;
+                      RenderStats& stats, SolveWorkspace& ws, const Warm* warm,
+                      std::span<const std::uint8_t> skip) const;
 
   RenderOptions options_;
   RenderScene scene_;
@@ -97,9 +106,14 @@ class Integrator {
   CausticPathTracer path_tracer_;
 };
 
-// Renders the world through `camera` with TBB over rows (deterministic for a seed, any thread
-// count). row_done is called once per finished row, from the worker threads.
+// Progress of render(), called from the worker threads once per finished unit of a phase:
+// blocks of photons (light tracing), then image rows; total: the phase's number of units.
+enum class RenderPhase : std::uint8_t { kLightPaths, kRows };
+using RenderProgress = std::function<void(RenderPhase phase, std::size_t total)>;
+
+// Renders the world through `camera`: the light paths first (light_paths > 0), then TBB over
+// rows (deterministic for a seed, any thread count).
 Image render(const World& world, const Camera& camera, const RenderOptions& options,
-             RenderStats* stats = nullptr, const std::function<void()>& row_done = {});
+             RenderStats* stats = nullptr, const RenderProgress& progress = {});
 
 }  // namespace speclink

@@ -36,10 +36,11 @@ std::optional<double> sphere_root(const glm::dvec3& o, const glm::dvec3& d, cons
 
 }  // namespace
 
-std::optional<LightHit> intersect_lights(std::span<const Light> lights, const Ray& ray,
-                                         double tmax) {
+std::optional<LightHit> intersect_lights(std::span<const Light> lights, const Ray& ray, double tmax,
+                                         std::size_t skip) {
   std::optional<LightHit> best;
   for (std::size_t li = 0; li < lights.size(); ++li) {
+    if (li == skip) continue;
     const Light& l = lights[li];
     if (l.kind == Light::Kind::kSphere) {
       const std::optional<double> t =
@@ -108,7 +109,7 @@ std::optional<DirectSample> sample_direct(const Light& l, const glm::dvec3& x, c
   return std::nullopt;
 }
 
-LightPoint sample_connection_point(const Light& l, const glm::dvec3& x, const glm::dvec2& u) {
+LightPoint sample_point_toward(const Light& l, const glm::dvec3& x, const glm::dvec2& u) {
   LightPoint s{l.position};
   if (l.kind == Light::Kind::kSphere) {
     const glm::dvec3 to_x = glm::normalize(x - l.position);
@@ -116,7 +117,7 @@ LightPoint sample_connection_point(const Light& l, const glm::dvec3& x, const gl
     s.n = u.x < kDiskShare ? cosine_direction(to_x, {u.x / kDiskShare, u.y})
                            : uniform_sphere({(u.x - kDiskShare) / (1.0 - kDiskShare), u.y});
     s.p = l.position + l.radius * s.n;
-    s.inverse_pdf = 1.0 / connection_point_pdf(l, x, s.n);
+    s.inverse_pdf = 1.0 / point_toward_pdf(l, x, s.n);
   } else if (l.kind == Light::Kind::kQuad) {
     s.p = l.position + u.x * l.e1 + u.y * l.e2;
     const glm::dvec3 cr = glm::cross(l.e1, l.e2);
@@ -126,7 +127,7 @@ LightPoint sample_connection_point(const Light& l, const glm::dvec3& x, const gl
   return s;
 }
 
-double connection_point_pdf(const Light& l, const glm::dvec3& x, const glm::dvec3& n) {
+double point_toward_pdf(const Light& l, const glm::dvec3& x, const glm::dvec3& n) {
   if (l.kind == Light::Kind::kSphere) {
     const double r2 = l.radius * l.radius;
     const glm::dvec3 to_x = glm::normalize(x - l.position);

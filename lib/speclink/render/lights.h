@@ -4,7 +4,8 @@
 //   - intersect_lights: where a ray meets an emitter (path tracing, and the check that a chain
 //     ends at the first light it meets);
 //   - sample_direct: a point for a shadow ray from x and the irradiance it carries;
-//   - sample_connection_point / connection_point_pdf: the light point a connection aims at.
+//   - sample_point_toward / point_toward_pdf: a point of the light seen from x, per area (the
+//     point a connection from x aims at; a photon's origin, x the casters' centre).
 #pragma once
 
 #include <cstddef>
@@ -27,10 +28,12 @@ struct LightHit {
   glm::dvec3 radiance;  // what the ray sees: the emission, or 0 at a quad's back
   std::size_t light;
 };
-// The nearest emitter along ray in (ray.tnear, tmax): spheres and quads (a quad emits on its
-// cross(e1, e2) side, its back is black and still blocks the path); point lights are never hit.
-std::optional<LightHit> intersect_lights(std::span<const Light> lights, const Ray& ray,
-                                         double tmax);
+// The nearest emitter along ray in (ray.tnear, tmax) other than lights[skip]: spheres and quads
+// (a quad emits on its cross(e1, e2) side, its back is black and still blocks the path); point
+// lights are never hit.
+constexpr std::size_t kNoLight = ~std::size_t(0);
+std::optional<LightHit> intersect_lights(std::span<const Light> lights, const Ray& ray, double tmax,
+                                         std::size_t skip = kNoLight);
 
 // The unit normal of the light's surface at a point s on it (sphere, quad).
 glm::dvec3 light_normal(const Light& l, const glm::dvec3& s);
@@ -46,18 +49,19 @@ struct DirectSample {
 std::optional<DirectSample> sample_direct(const Light& l, const glm::dvec3& x, const glm::dvec3& n,
                                           const glm::dvec2& u);
 
-// The point s (normal n) of light l that a connection from x aims at, sampled per area from u,
-// and 1 / its density over the light's area (1 for a point light, which has none). Sphere: a
-// one-sample mixture of the projected disk facing x (most chains arrive from there) and, for a
-// tenth of the samples, the whole sphere (chains that arrive from behind); quad: uniform.
+// A point s (normal n) of light l seen from x, sampled per area from u, and 1 / its density over
+// the light's area (1 for a point light, which has none): the point a connection from x aims at,
+// or where a photon aimed at the casters (x their centre) leaves. Sphere: a one-sample mixture
+// of the projected disk facing x (most chains arrive from there) and, for a tenth of the
+// samples, the whole sphere (chains that arrive from behind); quad: uniform.
 struct LightPoint {
   glm::dvec3 p;
   glm::dvec3 n{0.0};
   double inverse_pdf = 1.0;
 };
-LightPoint sample_connection_point(const Light& l, const glm::dvec3& x, const glm::dvec2& u);
-// The density over the light's area of sample_connection_point's point with normal n, seen from
-// x (0 for a point light).
-double connection_point_pdf(const Light& l, const glm::dvec3& x, const glm::dvec3& n);
+LightPoint sample_point_toward(const Light& l, const glm::dvec3& x, const glm::dvec2& u);
+// The density over the light's area of sample_point_toward's point with normal n, seen from x
+// (0 for a point light).
+double point_toward_pdf(const Light& l, const glm::dvec3& x, const glm::dvec3& n);
 
 }  // namespace speclink

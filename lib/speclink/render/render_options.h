@@ -76,6 +76,11 @@ struct RenderOptions {
   // search that finds nothing costs every seed its whole budget. 0: search everywhere.
   int guide_photons = 200000;
   int guide_resolution = 256;
+  // Light tracing (render/light_tracer.h) of the caustics at the diffuse points the camera sees
+  // directly: light_paths x samples x pixels photons per light, whose splats replace the
+  // camera-side technique's caustics there (CausticMethod still serves the points seen through
+  // mirrors and glass, and those after diffuse bounces). 0: off.
+  double light_paths = 0.0;
   // Stratified samples (render/sampler.h): a pixel's samples take their jitter, each light's
   // direct sample and each caustic search's light point from patterns that cover the square
   // evenly across the pixel (one correlated multi-jittered pattern per pixel and use), at the
@@ -112,10 +117,13 @@ struct RenderStats {
   // kMis with kBiased: path-traced chains the connections' search, run again, did not find
   // (counted by path tracing alone)
   std::uint64_t caustic_missed = 0;
-  std::uint64_t guide_landed = 0;  // render(): the guide's photons that landed
-  std::uint64_t guide_cells = 0;   // render(): the cells they marked, after dilation
-  std::uint64_t chain_kinds = 0;   // render(): kinds searched (events, Fresnel subsets)
-  double guide_seconds = 0.0;      // render(): time to build the guide
+  std::uint64_t light_photons = 0;  // light tracing: photons traced
+  std::uint64_t light_splats = 0;   // light tracing: photons that landed where the camera sees
+  std::uint64_t guide_landed = 0;   // render(): the guide's photons that landed
+  std::uint64_t guide_cells = 0;    // render(): the cells they marked, after dilation
+  std::uint64_t chain_kinds = 0;    // render(): kinds searched (events, Fresnel subsets)
+  double guide_seconds = 0.0;       // render(): time to build the guide
+  double light_seconds = 0.0;       // render(): time to trace the light paths
   double seconds = 0.0;
   void add(const RenderStats& o);
 };

@@ -29,8 +29,9 @@ bool RenderScene::visible(const glm::dvec3& from, const glm::dvec3& to) const {
   return !world_->scene().occluded(ray);
 }
 
-std::optional<LightHit> RenderScene::hit_light(const Ray& ray, double tmax) const {
-  return intersect_lights(world_->lights(), ray, tmax);
+std::optional<LightHit> RenderScene::hit_light(const Ray& ray, double tmax,
+                                               std::size_t skip) const {
+  return intersect_lights(world_->lights(), ray, tmax, skip);
 }
 
 }  // namespace speclink

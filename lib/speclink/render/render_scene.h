@@ -34,8 +34,9 @@ class RenderScene {
   double tnear(const glm::dvec3& x) const { return tracer_.tnear(x); }
   // Whether nothing blocks the segment from `from` to just before `to`.
   bool visible(const glm::dvec3& from, const glm::dvec3& to) const;
-  // The nearest emitter along the ray before tmax (intersect_lights over the world's lights).
-  std::optional<LightHit> hit_light(const Ray& ray, double tmax) const;
+  // The nearest emitter along the ray before tmax other than light `skip` (intersect_lights
+  // over the world's lights).
+  std::optional<LightHit> hit_light(const Ray& ray, double tmax, std::size_t skip = kNoLight) const;
 
  private:
   const World* world_;
