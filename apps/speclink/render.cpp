@@ -13,6 +13,7 @@
 #include "progress.h"
 #include "speclink/core/parallel.h"
 #include "speclink/render/integrator.h"
+#include "speclink/render/planner.h"
 
 namespace speclink::cli {
 namespace {
@@ -21,7 +22,7 @@ namespace {
 constexpr std::string_view kUsageTemplate =
     "usage: speclink render --scene S.json [--out IMAGE.exr] [--samples N]\n"
     "                       [--caustics mis|connect|path-trace|none] [--mis-paths P]\n"
-    "                       [--light-paths R]\n"
+    "                       [--light-paths auto|R] [--plan PLAN.png]\n"
     "                       [--bounces K] [--seeds M]\n"
     "                       [--warm-seeds W] [--focus-seeds S] [--photon-seeds P]\n"
     "                       [--fresnel-seeds F]\n"
@@ -42,9 +43,15 @@ constexpr std::string_view kUsageTemplate =
     "              lights), path-trace (sample directions and hope to hit a light: noisy, black\n"
     "              for point lights) or none\n"
     "  --light-paths  light tracing of the caustics on the surfaces the camera sees directly:\n"
-    "              R x samples x pixels photons per light, from the light through mirrors and\n"
-    "              glass to the surface they land on, added to the pixel that sees it (default\n"
-    "              {light_paths}; 0: off, the --caustics technique renders them too)\n"
+    "              photons from each light through mirrors and glass to the surface they land\n"
+    "              on, added to the pixel that sees it. auto (default): a short pilot measures\n"
+    "              the variance per unit of cost of light tracing and of --caustics per light\n"
+    "              and 8 x 8-pixel tile, keeps the better there, and sets the photon count;\n"
+    "              R: R x samples x pixels photons per light, everywhere; 0: off (--caustics\n"
+    "              renders them too)\n"
+    "  --plan      also write the plan as a PNG: the render, dimmed, with each tile tinted by\n"
+    "              who carries the caustics on the surfaces seen directly there (green: light\n"
+    "              tracing, orange: --caustics; mixed for several lights)\n"
     "  --mis-paths mis: path-traced directions per diffuse vertex for the area lights' chains\n"
     "              (default {mis_paths}; a path costs a few rays, a connection search a few "
     "hundred)\n"
@@ -97,7 +104,6 @@ std::string usage() {
                                {"samples", std::to_string(d.samples)},
                                {"caustics", std::string(to_string(d.caustics))},
                                {"mis_paths", std::to_string(d.mis_paths)},
-                               {"light_paths", format_number(d.light_paths)},
                                {"bounces", std::to_string(d.max_events)},
                                {"seeds", std::to_string(d.connect_seeds)},
                                {"warm_seeds", std::to_string(d.warm_random_seeds)},
@@ -137,7 +143,11 @@ int run_render(Args& args) {
   const std::string caustics = args.option("--caustics", to_string(d.caustics));
   const std::string bounces = args.option("--bounces", std::to_string(d.max_events));
   const std::string mis_paths = args.option("--mis-paths", std::to_string(d.mis_paths));
-  const std::string light_paths = args.option("--light-paths", format_number(d.light_paths));
+  const std::string plan_png = args.option("--plan");
+  const std::string light_paths =
+      args.option("--light-paths", d.light_paths == RenderOptions::kAutoLightPaths
+                                       ? std::string("auto")
+                                       : format_number(d.light_paths));
   const std::string seeds = args.option("--seeds", std::to_string(d.connect_seeds));
   const std::string warm_seeds = args.option("--warm-seeds", std::to_string(d.warm_random_seeds));
   const std::string fresnel_seeds = args.option("--fresnel-seeds", std::to_string(d.fresnel_seeds));
@@ -173,7 +183,9 @@ int run_render(Args& args) {
   }
   options.max_events = int(parse_int("--bounces", bounces, 1, 64));
   options.mis_paths = int(parse_int("--mis-paths", mis_paths, 1, 1024));
-  options.light_paths = parse_number_in("--light-paths", light_paths, 0.0, 1e6);
+  options.light_paths = light_paths == "auto"
+                            ? RenderOptions::kAutoLightPaths
+                            : parse_number_in("--light-paths", light_paths, 0.0, 1e6);
   options.connect_seeds = int(parse_int("--seeds", seeds, 1, 100'000));
   options.warm_random_seeds = int(parse_int("--warm-seeds", warm_seeds, 0, 100'000));
   options.fresnel_seeds = int(parse_int("--fresnel-seeds", fresnel_seeds, 0, 100'000));
@@ -207,6 +219,7 @@ int run_render(Args& args) {
   const std::filesystem::path png_path = png_beside(exr_path);
   check_output(exr_path, scene_path, force);
   check_output(png_path, scene_path, force);
+  if (!plan_png.empty()) check_output(plan_png, scene_path, force);
 
   const LoadedScene loaded = load_scene_reporting(scene_path, quiet);
   const World& world = loaded.world;
@@ -285,14 +298,6 @@ int run_render(Args& args) {
         "weighted by the balance heuristic (MIS)\n",
         area_lights, area_lights == 1 ? "" : "s", options.mis_paths,
         options.mis_paths == 1 ? "" : "s");
-  if (options.caustics != CausticMethod::kNone && options.light_paths > 0.0)
-    std::printf(
-        "  on the surfaces the camera sees directly: light tracing, %s photons per light "
-        "(--light-paths %s x samples x pixels) from the light through mirrors and glass\n",
-        grouped(std::uint64_t(std::llround(options.light_paths * options.samples *
-                                           double(camera.width) * double(camera.height))))
-            .c_str(),
-        format_number(options.light_paths).c_str());
   if (connects && options.solve.coarse_until > 0.0 && world.scene().has_smooth_splats())
     std::printf(
         "  point clouds: solver steps on the splat disks until within %g %% of the scene, "
@@ -301,22 +306,26 @@ int run_render(Args& args) {
 
   const ThreadLimit limit(thread_count);
   RenderStats stats;
+  RenderPlan plan;
   Image image;
   {
     std::optional<Progress> progress;
     RenderPhase phase = RenderPhase::kLightPaths;
     std::mutex mutex;
-    image = render(world, camera, options, &stats, [&](RenderPhase p, std::size_t total) {
-      if (quiet) return;
-      const std::lock_guard<std::mutex> lock(mutex);
-      if (!progress || p != phase) {
-        progress.reset();
-        progress.emplace(p == RenderPhase::kLightPaths ? "tracing light paths" : "rendering rows",
-                         total);
-        phase = p;
-      }
-      progress->advance();
-    });
+    image = render(
+        world, camera, options, &stats,
+        [&](RenderPhase p, std::size_t total) {
+          if (quiet) return;
+          const std::lock_guard<std::mutex> lock(mutex);
+          if (!progress || p != phase) {
+            progress.reset();
+            progress.emplace(
+                p == RenderPhase::kLightPaths ? "tracing light paths" : "rendering rows", total);
+            phase = p;
+          }
+          progress->advance();
+        },
+        &plan);
   }
   // Photons split at glass into the reflected and the refracted branch (the guide needs where
   // each kind of chain lands), so there can be more landings than photons.
@@ -331,6 +340,29 @@ int run_render(Args& args) {
         fresnel_kinds ? " (split at glass)" : "", grouped(stats.guide_cells).c_str(),
         grouped(stats.chain_kinds).c_str(), stats.chain_kinds == 1 ? "" : "s",
         fresnel_kinds ? " x reflections off glass" : "", grouped(stats.caustic_skipped).c_str());
+  if (plan.piloted)
+    std::printf("  pilot: %s photons and %s camera samples in %.2f s\n",
+                grouped(plan.pilot_stats.light_photons).c_str(),
+                grouped(plan.pilot_camera_samples).c_str(), stats.pilot_seconds);
+  for (std::size_t li = 0; li < plan.lights.size(); ++li) {
+    const LightPlan& lp = plan.lights[li];
+    const std::string name = world.lights()[li].name.empty() ? "light " + std::to_string(li)
+                                                             : "'" + world.lights()[li].name + "'";
+    if (lp.photons > 0)
+      std::printf(
+          "  %s on the surfaces the camera sees directly: light tracing, %s photons (%s per "
+          "pixel and sample)%s\n",
+          name.c_str(), grouped(lp.photons).c_str(), format_number(lp.photons_per_sample).c_str(),
+          plan.piloted
+              ? (", in " + grouped(lp.tiles_traced) + " tiles; " +
+                 std::string(to_string(options.caustics)) + " in " + grouped(lp.tiles_camera))
+                    .c_str()
+              : "");
+    else if (plan.piloted)
+      std::printf(
+          "  %s on the surfaces the camera sees directly: %s (light tracing reached none)\n",
+          name.c_str(), std::string(to_string(options.caustics)).c_str());
+  }
   if (stats.light_photons > 0)
     std::printf("  light tracing: %s photons in %.2f s, %s landed where the camera sees them\n",
                 grouped(stats.light_photons).c_str(), stats.light_seconds,
@@ -364,6 +396,24 @@ int run_render(Args& args) {
   write_atomically(png_path,
                    [&](const std::filesystem::path& p) { write_png(p, image, exposure_value); });
   std::printf("wrote %s and %s\n", exr_path.c_str(), png_path.c_str());
+  if (!plan_png.empty()) {
+    // The render at a third of its brightness, tinted per tile by the share of lights traced.
+    Image tinted = image;
+    const glm::vec3 traced(0.1f, 0.8f, 0.2f), camera_side(0.9f, 0.5f, 0.1f);
+    for (int y = 0; y < tinted.height; ++y)
+      for (int x = 0; x < tinted.width; ++x) {
+        const std::span<const std::uint8_t> f = plan.coverage.at(x, y);
+        float share = 0.0f;
+        for (const std::uint8_t v : f) share += v ? 1.0f : 0.0f;
+        share = f.empty() ? 0.0f : share / float(f.size());
+        const glm::vec3 tint = share * traced + (1.0f - share) * camera_side;
+        glm::vec3& p = tinted.at(x, y);
+        p = 0.33f * p + 0.25f * tint;
+      }
+    write_atomically(plan_png,
+                     [&](const std::filesystem::path& p) { write_png(p, tinted, exposure_value); });
+    std::printf("wrote %s (the plan)\n", plan_png.c_str());
+  }
   return 0;
 }
 

@@ -192,7 +192,7 @@ TEST(CliRender, WritesExrAndPngAndConnectionsAddTheCaustic) {
 
   // Independent samples: another image of the same scene, about as bright.
   const CliRun random = run("render --scene " + quoted(scene) + " --out " + quoted(dir / "r.exr") +
-                            " --samples 2 --no-glass-reflection --sampler random");
+                            " --samples 2 --no-glass-reflection --light-paths 0 --sampler random");
   ASSERT_EQ(random.exit_code, 0) << random.out;
   EXPECT_TRUE(contains(random.out, "2 random samples per pixel")) << random.out;
   const Image rim = read_exr(dir / "r.exr");

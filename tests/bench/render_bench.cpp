@@ -1,54 +1,70 @@
-// Render time against error for the caustic methods (METHOD.md section 6), side by side in one
-// run: a glass ball (ior 1.5) 1.2 above a diffuse floor under a small spherical light (radius
-// 0.1: path tracing can hit it at all), seen from low at the side so that the caustic in the
-// ball's shadow fills much of the view. Each method renders at doubling samples per pixel; the
-// error is against a reference rendered by the default method (mis: connections and path
-// tracing weighted by the balance heuristic, whose mean is path tracing's) with many samples
-// and seeds, over the pixels that see the floor directly. Also a point light of the same power:
-// path tracing cannot render that caustic at any cost (there mis is connect). Connections run
-// twice, with stratified pixel samples (the default, render/sampler.h) and with independent ones
-// ("connect-random").
+// Render time against error for the caustic techniques, side by side in one run, on five scenes
+// at 160 x 120 (80 x 60 with --quick):
+//   ball-sphere  a glass ball 1.2 above a diffuse floor under a sphere light of radius 0.1
+//   ball-point   the same under a point light of the same power
+//   ring         data/scenes/mirror-ring.json (one reflection, point light)
+//   bunny-glass  data/scenes/bunny-glass.json (the ten raw range scans as glass, sphere light)
+//   bunny-mirror data/scenes/bunny-mirror-sphere-light.json (the same scans as a mirror)
+// Methods: the default (mis on the camera side, light tracing where the planner picks it),
+// mis alone, connections alone, path tracing alone (the baseline; not under point lights, whose
+// caustics it cannot see) and light tracing alone (16 photons per pixel and sample), each at
+// doubling samples per pixel until a render takes longer than --max-seconds.
+// Scored over the pixels whose whole area sees the floor directly, against a reference that no
+// method under test shares: under sphere lights path tracing (two halves of --reference-spp
+// each, different seeds), under point lights a photon-binning truth (tests/bench/render_truth.h,
+// analytic, its own two halves). The error is the relative RMSE with the reference's own noise
+// taken out: mean (a - r)^2 - mean (r_a - r_b)^2 / 4 is an unbiased estimate of a's mean squared
+// error when r = (r_a + r_b) / 2 is unbiased and independent of a.
+// Writes render.csv, render.md (tables, and the default's error against path tracing's at equal
+// time), render.png (error against time, one panel per scene) and the last image of each method.
 //
-// --bunny: the glass bunny of data/scenes/bunny-glass.json (the ten raw scans as a splat cloud,
-// two refractions: many solutions per light point, each with a tiny basin), where the
-// connections' seeds miss most chains. Scored by the caustic's mean over the floor pixels
-// (the render minus one without caustics) against path tracing's: how much of the caustic
-// each method finds (bunny.csv, bunny.md). The same for the mirror bunny of the raw scans
-// (bunny-mirror-sphere-light.json: one reflection, under a small sphere light).
+// --cycles: ball-sphere against Blender Cycles (scripts/cycles_ball.py: path tracing, and its
+// manifold next-event estimation) over the whole image, cycles.md; skipped without blender.
+// --convergence: the default on ball-point at 16, 64 and 256 spp over three seeds (how its error
+// falls with samples; 1 / sqrt(N) gives 2x per 4x), convergence.md.
 //
 // Not a Google Benchmark program (each row is a whole render); it accepts and ignores
 // --benchmark_* flags so that scripts/run_benchmarks.sh can run it with the others.
-// --light R: only the light of radius R (0: the point light); --reuse: read each reference from
-// DIR/reference-*.exr where an earlier run wrote it (with the same image size) instead of
-// rendering it again.
-//   render_bench [--out DIR] [--quick] [--bunny] [--light R] [--reuse]
+//   render_bench [--out DIR] [--quick] [--only SCENE] [--max-seconds S] [--reference-spp N]
+//                [--convergence] [--cycles] [--reuse]
+// --reuse: read each reference from DIR where an earlier run wrote it (same size).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <limits>
+#include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "bench/render_truth.h"
 #include "speclink/io/scene_file.h"
 #include "speclink/render/image.h"
 #include "speclink/render/integrator.h"
+#include "speclink/render/planner.h"
 
 namespace speclink {
 namespace {
 
-constexpr double kInf = std::numeric_limits<double>::infinity();
+struct BenchScene {
+  std::string name;
+  World world;
+  Camera camera;
+  bool point = false;
+  std::uint32_t floor = 0;
+  std::optional<truth::PointLightScene> truth;  // point lights: the photon-binning truth
+};
 
-// radius 0: a point light.
-World scene(double radius) {
+World ball_world(double radius) {
   World w;
   const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"});
   const auto glass = w.add_material({Material::Kind::kDielectric, glm::dvec3(1.0), 1.5, "glass"});
   w.add(AnalyticShape::quad({-5, -5, 0}, {10, 0, 0}, {0, 10, 0}), floor, "floor");
   w.add(AnalyticShape::sphere({0, 0, 2.2}, 1.0), glass, "ball");
   Light l;
+  l.name = "key";
   l.position = {0.3, 0.2, 5.0};
   if (radius == 0.0) {
     l.kind = Light::Kind::kPoint;
@@ -57,292 +73,434 @@ World scene(double radius) {
     // The same power as the point light: I = L pi r^2.
     l.kind = Light::Kind::kSphere;
     l.radius = radius;
-    l.emission = glm::dvec3(50.0 / (3.14159265358979 * radius * radius));
+    l.emission = glm::dvec3(50.0 / (std::numbers::pi * radius * radius));
   }
   w.add_light(l);
   w.commit();
+  return w;
+}
+
+Camera ball_camera(int width, int height) {
   Camera cam;
   cam.eye = {0, -5, 1.5};
   cam.look_at = {0, 0, 0.4};
   cam.up = {0, 0, 1};
   cam.fov_deg = 45;
-  w.set_camera(cam);
-  return w;
+  cam.width = width;
+  cam.height = height;
+  return cam;
 }
 
-struct Row {
-  std::string light, method;
-  int samples = 0;
-  double seconds = 0.0, rel_mae = 0.0, rel_mean = 0.0;
+std::uint32_t object_named(const World& w, const std::string& name) {
+  for (std::uint32_t i = 0; i < w.object_count(); ++i)
+    if (w.object(i).name == name) return i;
+  return 0;
+}
+
+std::vector<BenchScene> scenes(int width, int height, const std::string& only) {
+  std::vector<BenchScene> out;
+  const auto want = [&](const std::string& n) { return only.empty() || only == n; };
+  for (const double radius : {0.1, 0.0}) {
+    const std::string name = radius > 0.0 ? "ball-sphere" : "ball-point";
+    if (!want(name)) continue;
+    BenchScene s{name, ball_world(radius), ball_camera(width, height), radius == 0.0};
+    if (s.point) {
+      truth::PointLightScene t;
+      t.caster = truth::PointLightScene::Caster::kGlassBall;
+      t.centre = {0, 0, 2.2};
+      t.radius = 1.0;
+      t.light = {0.3, 0.2, 5.0};
+      t.intensity = 50.0;
+      t.camera = s.camera;
+      s.truth = t;
+    }
+    out.push_back(std::move(s));
+  }
+  for (const auto& [name, file] : std::vector<std::pair<std::string, std::string>>{
+           {"ring", "mirror-ring.json"},
+           {"bunny-glass", "bunny-glass.json"},
+           {"bunny-mirror", "bunny-mirror-sphere-light.json"}}) {
+    if (!want(name)) continue;
+    LoadedScene loaded = load_scene(SPECLINK_DATA_DIR "/scenes/" + file);
+    BenchScene s{name, std::move(loaded.world)};
+    s.camera = *s.world.camera();
+    s.camera.width = width;
+    s.camera.height = height;
+    s.floor = object_named(s.world, "floor");
+    s.point = s.world.lights().front().kind == Light::Kind::kPoint;
+    if (name == "ring") {
+      truth::PointLightScene t;
+      t.caster = truth::PointLightScene::Caster::kMirrorRing;
+      t.centre = {0, 0, 0};
+      t.radius = 1.0;
+      t.height = 0.5;
+      t.tint = 0.95;
+      t.floor_half = 4.0;
+      t.light = {-3, 0, 1.5};
+      t.intensity = 30.0;
+      t.max_events = 1;
+      t.camera = s.camera;
+      s.truth = t;
+    }
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+// The options every method of a scene shares (the ring: one reflection, as it is rendered).
+RenderOptions scene_options(const BenchScene& s) {
+  RenderOptions o;
+  if (s.name == "ring") o.max_events = 1;
+  return o;
+}
+
+struct Reference {
+  Image a, b;  // two independent halves
+  std::string how;
+  double seconds = 0.0;
 };
 
-// Pixels whose centre ray hits the floor directly: the error is measured on the caustic where
-// it lands (what the caustic estimators compute), not on its refracted image in the ball, where
-// the camera path's own Fresnel sampling adds noise to every method alike.
-std::vector<std::uint8_t> floor_mask(const World& w, const Camera& cam, std::uint32_t floor = 0) {
-  std::vector<std::uint8_t> mask(std::size_t(cam.width) * cam.height, 0);
-  for (int y = 0; y < cam.height; ++y)
-    for (int x = 0; x < cam.width; ++x) {
-      const std::optional<HitRecord> h = w.scene().intersect(camera_ray(cam, x + 0.5, y + 0.5));
-      mask[std::size_t(y) * cam.width + x] = h && h->object_id == floor ? 1 : 0;
+Reference make_reference(const BenchScene& s, const std::vector<std::uint8_t>& mask,
+                         const std::filesystem::path& dir, bool reuse, int spp, bool quick) {
+  Reference ref;
+  const std::filesystem::path pa = dir / ("reference-" + s.name + "-a.exr");
+  const std::filesystem::path pb = dir / ("reference-" + s.name + "-b.exr");
+  const auto start = std::chrono::steady_clock::now();
+  if (reuse && std::filesystem::exists(pa) && std::filesystem::exists(pb)) {
+    ref.a = read_exr(pa);
+    ref.b = read_exr(pb);
+    if (ref.a.width == s.camera.width && ref.a.height == s.camera.height) {
+      ref.how = "read from " + pa.parent_path().string();
+      return ref;
     }
-  return mask;
-}
-
-// The mean absolute error over the floor pixels, relative to the reference's mean there, and
-// the relative error of the mean (the bias, once the noise has averaged out). Not the RMSE:
-// at a point light's caustic the irradiance has an integrable singularity (1 / |det J| is
-// unbounded at the fold), so a pixel's estimate has a finite mean but no finite variance, and
-// squared errors are ruled by the few pixels on the fold.
-void score(const Image& im, const Image& ref, const std::vector<std::uint8_t>& mask, Row& row) {
-  double ae = 0.0, sum = 0.0, sum_ref = 0.0;
-  for (std::size_t i = 0; i < im.pixels.size(); ++i) {
-    if (!mask[i]) continue;
-    const double a = im.pixels[i].y, b = ref.pixels[i].y;
-    ae += std::abs(a - b);
-    sum += a;
-    sum_ref += b;
   }
-  row.rel_mae = ae / sum_ref;
-  row.rel_mean = (sum - sum_ref) / sum_ref;
+  if (s.truth) {
+    // Photon binning: 2 x 1e8 photons (2 x 1e7 quick), direct light by 16 x 16 points a pixel.
+    const std::uint64_t photons = quick ? 10'000'000 : 100'000'000;
+    const Image direct = truth::direct_by_supersampling(*s.truth, mask, 16);
+    ref.a = truth::caustic_by_photons(*s.truth, mask, photons, 11);
+    ref.b = truth::caustic_by_photons(*s.truth, mask, photons, 12);
+    for (std::size_t i = 0; i < direct.pixels.size(); ++i) {
+      ref.a.pixels[i] += direct.pixels[i];
+      ref.b.pixels[i] += direct.pixels[i];
+    }
+    ref.how = "photon binning, 2 x " + std::to_string(photons) + " photons";
+  } else {
+    RenderOptions o = scene_options(s);
+    o.caustics = CausticMethod::kPathTrace;
+    o.light_paths = 0.0;
+    o.samples = spp;
+    o.seed = 7;
+    ref.a = render(s.world, s.camera, o);
+    o.seed = 8;
+    ref.b = render(s.world, s.camera, o);
+    ref.how = "path tracing, 2 x " + std::to_string(spp) + " spp";
+  }
+  ref.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  write_exr(pa, ref.a);
+  write_exr(pb, ref.b);
+  return ref;
 }
 
-// The caustic's mean over the mask: the image minus the one without caustics (base).
-double caustic_mean(const Image& im, const Image& base, const std::vector<std::uint8_t>& mask) {
-  double sum = 0.0;
+struct Score {
+  double rel_rmse = 0.0, rel_mean = 0.0, ref_noise = 0.0;
+};
+
+double mean3(const glm::vec3& c) { return (double(c.x) + c.y + c.z) / 3.0; }
+
+Score score(const Image& im, const Reference& ref, const std::vector<std::uint8_t>& mask) {
+  double se = 0.0, ref_var = 0.0, sum = 0.0, sum_ref = 0.0;
   std::size_t n = 0;
   for (std::size_t i = 0; i < im.pixels.size(); ++i) {
     if (!mask[i]) continue;
-    sum += double(im.pixels[i].y) - double(base.pixels[i].y);
+    const double ra = mean3(ref.a.pixels[i]), rb = mean3(ref.b.pixels[i]);
+    const double r = 0.5 * (ra + rb), a = mean3(im.pixels[i]);
+    se += (a - r) * (a - r);
+    ref_var += 0.25 * (ra - rb) * (ra - rb);
+    sum += a;
+    sum_ref += r;
     ++n;
   }
-  return n > 0 ? sum / double(n) : 0.0;
+  Score s;
+  const double mean_ref = sum_ref / double(n);
+  s.rel_rmse = std::sqrt(std::max(0.0, (se - ref_var) / double(n))) / mean_ref;
+  s.ref_noise = std::sqrt(ref_var / double(n)) / mean_ref;
+  s.rel_mean = (sum - sum_ref) / sum_ref;
+  return s;
 }
 
-// One bunny scene: rows appended to csv and md.
-void bunny_scene(const std::string& file, bool quick, std::ofstream& csv, std::ofstream& md) {
-  const LoadedScene scene = load_scene(SPECLINK_DATA_DIR "/scenes/" + file);
-  const World& w = scene.world;
-  Camera cam = *w.camera();
-  cam.width = quick ? 80 : 160;
-  cam.height = quick ? 60 : 120;
-  std::uint32_t floor = 0;
-  for (std::uint32_t i = 0; i < w.object_count(); ++i)
-    if (w.object(i).name == "floor") floor = i;
-  const std::vector<std::uint8_t> mask = floor_mask(w, cam, floor);
-  RenderOptions base_options;
-  base_options.caustics = CausticMethod::kNone;
-  base_options.samples = 64;
-  const Image base = render(w, cam, base_options);
-  // Path tracing is unbiased; its two halves (different seeds) bound the reference's noise.
-  RenderOptions pt;
-  pt.caustics = CausticMethod::kPathTrace;
-  pt.samples = quick ? 256 : 1024;
-  RenderStats st_a, st_b;
-  pt.seed = 7;
-  const Image ref_a = render(w, cam, pt, &st_a);
-  pt.seed = 8;
-  const Image ref_b = render(w, cam, pt, &st_b);
-  const double ca = caustic_mean(ref_a, base, mask), cb = caustic_mean(ref_b, base, mask);
-  const double ref = 0.5 * (ca + cb), ref_noise = 0.5 * std::abs(ca - cb);
-  std::fprintf(stderr,
-               "%s: path-traced reference %d + %d spp in %.1f + %.1f s: floor caustic %.5f "
-               "+- %.5f (halves %.5f, %.5f)\n",
-               file.c_str(), pt.samples, pt.samples, st_a.seconds, st_b.seconds, ref, ref_noise, ca,
-               cb);
-  // "-session13": 8 photon seeds, only in searches without warm seeds; "-nophotons": none.
-  struct Case {
-    std::string name;
-    CausticMethod method;
-    int photon_seeds;
-    double photon_skip;
-    int samples;
-  };
-  const int spp = quick ? 2 : 4;
-  const int photons = RenderOptions{}.photon_seeds;
-  const double skip = RenderOptions{}.photon_skip;
-  const std::vector<Case> cases = {
-      {"mis", CausticMethod::kMis, photons, skip, spp},
-      {"mis", CausticMethod::kMis, photons, skip, 4 * spp},
-      {"mis-session13", CausticMethod::kMis, 8, kInf, spp},
-      {"connect", CausticMethod::kConnect, photons, skip, spp},
-      {"connect-session13", CausticMethod::kConnect, 8, kInf, spp},
-      {"connect-nophotons", CausticMethod::kConnect, 0, skip, spp},
-      {"path-trace", CausticMethod::kPathTrace, 0, skip, quick ? 64 : 256},
-  };
-  char head[256];
-  std::snprintf(head, sizeof head,
-                "\nFloor caustic of %s (%d x %d), against path tracing at 2 x %d spp: "
-                "%.5f +- %.5f\n\n| method | spp | seconds | caustic mean | fraction of path "
-                "tracing's |\n|---|---|---|---|---|\n",
-                file.c_str(), cam.width, cam.height, pt.samples, ref, ref_noise);
-  md << head;
-  for (const Case& c : cases) {
-    RenderOptions o;
-    o.caustics = c.method;
-    o.samples = c.samples;
-    o.photon_seeds = c.photon_seeds;
-    o.photon_skip = c.photon_skip;
-    RenderStats st;
-    const Image im = render(w, cam, o, &st);
-    const double m = caustic_mean(im, base, mask);
-    std::fprintf(stderr, "  %-18s %4d spp %7.2f s  caustic %.5f = %.3f of path tracing's\n",
-                 c.name.c_str(), c.samples, st.seconds, m, m / ref);
-    char line[256];
-    std::snprintf(line, sizeof line, "%s,%s,%d,%.3f,%.6f,%.6f,%.6f,%.4f\n", file.c_str(),
-                  c.name.c_str(), c.samples, st.seconds, m, ref, ref_noise, m / ref);
-    csv << line;
-    std::snprintf(line, sizeof line, "| %s | %d | %.2f | %.5f | %.3f |\n", c.name.c_str(),
-                  c.samples, st.seconds, m, m / ref);
-    md << line;
+struct Method {
+  std::string name;
+  CausticMethod caustics;
+  double light_paths;
+  int first_spp;
+};
+
+struct Row {
+  std::string scene, method;
+  int samples = 0;
+  double seconds = 0.0;
+  Score s;
+  std::uint64_t photons = 0;
+};
+
+// The error of a method's series at time t, interpolated in log-log between its rows (nullopt
+// outside them).
+std::optional<double> error_at(const std::vector<Row>& rows, const std::string& scene,
+                               const std::string& method, double t) {
+  std::vector<const Row*> pts;
+  for (const Row& r : rows)
+    if (r.scene == scene && r.method == method && r.s.rel_rmse > 0.0) pts.push_back(&r);
+  std::sort(pts.begin(), pts.end(),
+            [](const Row* a, const Row* b) { return a->seconds < b->seconds; });
+  for (std::size_t i = 1; i < pts.size(); ++i)
+    if (pts[i - 1]->seconds <= t && t <= pts[i]->seconds) {
+      const double f =
+          std::log(t / pts[i - 1]->seconds) / std::log(pts[i]->seconds / pts[i - 1]->seconds);
+      return std::exp((1.0 - f) * std::log(pts[i - 1]->s.rel_rmse) +
+                      f * std::log(pts[i]->s.rel_rmse));
+    }
+  return std::nullopt;
+}
+
+int convergence(const std::filesystem::path& dir, bool quick, bool reuse, int ref_spp) {
+  const int width = quick ? 80 : 160, height = quick ? 60 : 120;
+  std::vector<BenchScene> all = scenes(width, height, "ball-point");
+  BenchScene& s = all.front();
+  const std::vector<std::uint8_t> mask = truth::interior_floor_mask(s.world, s.camera, s.floor);
+  const Reference ref = make_reference(s, mask, dir, reuse, ref_spp, quick);
+  std::ofstream md(dir / "convergence.md");
+  md << "Default method on ball-point (" << width << " x " << height
+     << "), relative RMSE over the floor against " << ref.how << "\n\n"
+     << "| seed | spp | seconds | rel. RMSE | rel. mean error | RMSE ratio to 4x fewer spp |\n"
+     << "|---|---|---|---|---|---|\n";
+  for (std::uint64_t seed : {1, 2, 3}) {
+    double previous = 0.0;
+    for (const int spp : {16, 64, 256}) {
+      RenderOptions o = scene_options(s);
+      o.samples = spp;
+      o.seed = seed;
+      RenderStats st;
+      const Image im = render(s.world, s.camera, o, &st);
+      const Score sc = score(im, ref, mask);
+      char line[256];
+      std::snprintf(
+          line, sizeof line, "| %llu | %d | %.2f | %.4f | %+.4f | %s |\n", (unsigned long long)seed,
+          spp, st.seconds, sc.rel_rmse, sc.rel_mean,
+          previous > 0.0 ? std::to_string(previous / sc.rel_rmse).substr(0, 4).c_str() : "");
+      md << line;
+      std::fprintf(stderr, "convergence seed %llu %4d spp %7.2f s  rel RMSE %.4f mean %+.4f\n",
+                   (unsigned long long)seed, spp, st.seconds, sc.rel_rmse, sc.rel_mean);
+      previous = sc.rel_rmse;
+    }
   }
+  std::printf("render_bench: %s\n", (dir / "convergence.md").c_str());
+  return 0;
 }
 
-// The glass bunny, and the mirror bunny under a small sphere light (bunny-mirror.json's point
-// light would give path tracing nothing to see).
-int bunny(const std::filesystem::path& out_dir, bool quick) {
-  std::ofstream csv(out_dir / "bunny.csv");
-  csv << "scene,method,samples,seconds,caustic_mean,reference,reference_noise,fraction\n";
-  std::ofstream md(out_dir / "bunny.md");
-  for (const char* file : {"bunny-glass.json", "bunny-mirror-sphere-light.json"})
-    bunny_scene(file, quick, csv, md);
-  std::printf("render_bench: %s, %s\n", (out_dir / "bunny.csv").c_str(),
-              (out_dir / "bunny.md").c_str());
+// Runs scripts/cycles_ball.py in Blender; the render's seconds, or a negative number if it failed.
+double run_cycles(const std::filesystem::path& out, int spp, int seed, bool mnee, double radius,
+                  int width, int height) {
+  const std::filesystem::path log = out.string() + ".log";
+  char cmd[1024];
+  std::snprintf(cmd, sizeof cmd,
+                "blender -b --factory-startup --python " SPECLINK_SOURCE_DIR
+                "/scripts/cycles_ball.py -- --out '%s' --samples %d --seed %d --light-radius %g "
+                "--width %d --height %d %s > '%s' 2>&1",
+                out.c_str(), spp, seed, radius, width, height, mnee ? "--mnee" : "", log.c_str());
+  if (std::system(cmd) != 0) return -1.0;
+  std::ifstream in(log);
+  std::string line;
+  double seconds = -1.0;
+  while (std::getline(in, line))
+    if (line.starts_with("seconds: ")) seconds = std::atof(line.c_str() + 9);
+  return seconds;
+}
+
+// --cycles: the glass ball under the sphere light of radius 0.1 against Blender Cycles, over the
+// whole image, against Cycles' path tracing at 2 x 8192 spp (noise-corrected as above).
+int cycles(const std::filesystem::path& dir, bool quick, bool reuse) {
+  if (std::system("command -v blender > /dev/null 2>&1") != 0) {
+    std::printf("render_bench --cycles: blender not found, nothing compared\n");
+    return 0;
+  }
+  const int width = quick ? 80 : 160, height = quick ? 60 : 120;
+  const int ref_spp = quick ? 1024 : 8192;
+  Reference ref;
+  const std::filesystem::path ra = dir / "cycles-reference-a.exr",
+                              rb = dir / "cycles-reference-b.exr";
+  if (!(reuse && std::filesystem::exists(ra) && std::filesystem::exists(rb))) {
+    const double ta = run_cycles(ra, ref_spp, 1, false, 0.1, width, height);
+    const double tb = run_cycles(rb, ref_spp, 2, false, 0.1, width, height);
+    std::fprintf(stderr, "cycles reference: 2 x %d spp in %.1f + %.1f s\n", ref_spp, ta, tb);
+    if (ta < 0.0 || tb < 0.0) return 1;
+  }
+  ref.a = read_exr(ra);
+  ref.b = read_exr(rb);
+  ref.how = "Cycles path tracing, 2 x " + std::to_string(ref_spp) + " spp";
+  const std::vector<std::uint8_t> all(std::size_t(width) * height, 1);
+  std::vector<Row> rows;
+  std::ofstream md(dir / "cycles.md");
+  md << "Glass ball under the sphere light of radius 0.1 (" << width << " x " << height
+     << "), whole image, against " << ref.how << "; its own rel. noise "
+     << score(ref.a, ref, all).ref_noise << "\n\n"
+     << "| renderer | spp | seconds | rel. RMSE | rel. mean error |\n|---|---|---|---|---|\n";
+  const auto add = [&](const std::string& name, int spp, double seconds, const Image& im) {
+    Row row{"ball-sphere", name, spp, seconds, score(im, ref, all), 0};
+    rows.push_back(row);
+    char line[256];
+    std::snprintf(line, sizeof line, "| %s | %d | %.2f | %.4f | %+.4f |\n", name.c_str(), spp,
+                  seconds, row.s.rel_rmse, row.s.rel_mean);
+    md << line;
+    std::fprintf(stderr, "  %-22s %5d spp %8.2f s  rel. RMSE %.4f  mean %+.4f\n", name.c_str(), spp,
+                 seconds, row.s.rel_rmse, row.s.rel_mean);
+  };
+  for (const int spp : {16, 64, 256, 1024, 4096}) {
+    if (quick && spp > 1024) break;
+    const std::filesystem::path p = dir / ("cycles-pt-" + std::to_string(spp) + ".exr");
+    const double t = run_cycles(p, spp, 3, false, 0.1, width, height);
+    if (t >= 0.0) add("cycles path tracing", spp, t, read_exr(p));
+  }
+  for (const int spp : {16, 64, 256}) {
+    const std::filesystem::path p = dir / ("cycles-mnee-" + std::to_string(spp) + ".exr");
+    const double t = run_cycles(p, spp, 3, true, 0.1, width, height);
+    if (t >= 0.0) add("cycles mnee", spp, t, read_exr(p));
+  }
+  std::vector<BenchScene> sc = scenes(width, height, "ball-sphere");
+  for (const int spp : {1, 2, 4, 8, 16, 32, 64}) {
+    RenderOptions o = scene_options(sc.front());
+    o.samples = spp;
+    o.seed = 500 + std::uint64_t(spp);
+    RenderStats st;
+    const Image im = render(sc.front().world, sc.front().camera, o, &st);
+    add("speclink default", spp, st.seconds, im);
+    if (spp == 16) write_png(dir / "cycles-speclink-16.png", im);
+  }
+  md << "\nAt equal time, rel. RMSE of speclink / of Cycles path tracing:";
+  for (const double t : {1.0, 2.0, 5.0, 10.0, 30.0, 60.0}) {
+    const std::optional<double> a = error_at(rows, "ball-sphere", "speclink default", t),
+                                b = error_at(rows, "ball-sphere", "cycles path tracing", t);
+    if (a && b) {
+      char buf[64];
+      std::snprintf(buf, sizeof buf, " %.0f s: %.3f;", t, *a / *b);
+      md << buf;
+    }
+  }
+  md << "\n";
+  std::printf("render_bench: %s\n", (dir / "cycles.md").c_str());
   return 0;
 }
 
 int main_impl(int argc, char** argv) {
   std::filesystem::path out_dir = "build/bench/render";
-  bool quick = false, bunny_only = false, reuse = false;
-  double only_light = -1.0;
+  bool quick = false, reuse = false, conv = false, cyc = false;
+  double max_seconds = 120.0;
+  int ref_spp = 8192;
+  std::string only;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--out" && i + 1 < argc) {
       out_dir = argv[++i];
     } else if (a == "--quick") {
       quick = true;
-    } else if (a == "--bunny") {
-      bunny_only = true;
     } else if (a == "--reuse") {
       reuse = true;
-    } else if (a == "--light" && i + 1 < argc) {
-      only_light = std::atof(argv[++i]);
+    } else if (a == "--convergence") {
+      conv = true;
+    } else if (a == "--cycles") {
+      cyc = true;
+    } else if (a == "--only" && i + 1 < argc) {
+      only = argv[++i];
+    } else if (a == "--max-seconds" && i + 1 < argc) {
+      max_seconds = std::atof(argv[++i]);
+    } else if (a == "--reference-spp" && i + 1 < argc) {
+      ref_spp = std::atoi(argv[++i]);
     } else if (a.starts_with("--benchmark_out=")) {
       out_dir = std::filesystem::path(a.substr(16)).parent_path() / "render";
     } else if (!a.starts_with("--benchmark")) {
-      std::fprintf(stderr,
-                   "usage: render_bench [--out DIR] [--quick] [--bunny] [--light R] [--reuse]\n");
+      std::fprintf(
+          stderr,
+          "usage: render_bench [--out DIR] [--quick] [--only SCENE] [--max-seconds S]\n"
+          "                    [--reference-spp N] [--convergence] [--cycles] [--reuse]\n");
       return 2;
     }
   }
+  if (quick) {
+    max_seconds = std::min(max_seconds, 10.0);
+    ref_spp = std::min(ref_spp, 1024);
+  }
   std::filesystem::create_directories(out_dir);
-  if (bunny_only) return bunny(out_dir, quick);
+  if (conv) return convergence(out_dir, quick, reuse, ref_spp);
+  if (cyc) return cycles(out_dir, quick, reuse);
   const int width = quick ? 80 : 160, height = quick ? 60 : 120;
+  const std::vector<Method> methods = {
+      {"default", CausticMethod::kMis, RenderOptions::kAutoLightPaths, 1},
+      {"mis", CausticMethod::kMis, 0.0, 1},
+      {"connect", CausticMethod::kConnect, 0.0, 1},
+      {"path-trace", CausticMethod::kPathTrace, 0.0, 16},
+      {"light-trace", CausticMethod::kPathTrace, 16.0, 1},
+  };
   std::vector<Row> rows;
-  for (const double radius : {0.1, 0.5, 0.0}) {
-    if (only_light >= 0.0 && std::abs(radius - only_light) > 1e-9) continue;
-    const bool point = radius == 0.0;
-    const World w = scene(radius);
-    Camera cam = *w.camera();
-    cam.width = width;
-    cam.height = height;
-    char light_name[32];
-    std::snprintf(light_name, sizeof light_name, "sphere r=%g", radius);
-    const std::string light = point ? "point" : light_name;
-    const std::vector<std::uint8_t> mask = floor_mask(w, cam);
-    RenderOptions ref_options;
-    ref_options.samples = quick ? 32 : 128;
-    ref_options.connect_seeds = 32;
-    ref_options.warm_random_seeds = 32;
-    ref_options.fresnel_seeds = 32;
-    ref_options.seed = 99;
-    RenderStats ref_stats;
-    const std::string stem = point ? "point" : radius == 0.1 ? "sphere" : "sphere-large";
-    const std::filesystem::path ref_path = out_dir / ("reference-" + stem + ".exr");
-    Image ref;
-    if (reuse && std::filesystem::exists(ref_path)) {
-      ref = read_exr(ref_path);
-      if (ref.width != cam.width || ref.height != cam.height) {
-        std::fprintf(stderr, "render_bench: %s is %d x %d, not %d x %d\n", ref_path.c_str(),
-                     ref.width, ref.height, cam.width, cam.height);
-        return 1;
-      }
-      std::fprintf(stderr, "%s: reference read from %s\n", light.c_str(), ref_path.c_str());
-    } else {
-      ref = render(w, cam, ref_options, &ref_stats);
-      std::fprintf(stderr, "%s: reference (%s, %d spp, 32 seeds) in %.1f s\n", light.c_str(),
-                   std::string(to_string(ref_options.caustics)).c_str(), ref_options.samples,
-                   ref_stats.seconds);
-      write_exr(ref_path, ref);
-      write_png(out_dir / ("reference-" + stem + ".png"), ref);
-    }
-    // The default mis, mis as session 13 rendered, mis with the unbiased estimator, connections
-    // alone (now and as in session 13), and path tracing (stratified: its first direction from
-    // the pixel's pattern).
-    // "-session13": 8 photon seeds, only in searches without warm seeds (photon_skip infinite).
-    struct Series {
-      CausticMethod method;
-      bool stratified;
-      bool unbiased = false;  // ConnectEstimator::kUnbiased with 4 trials per search
-      bool session13 = false;
-    };
-    for (const Series series :
-         {Series{CausticMethod::kMis, true}, Series{CausticMethod::kMis, true, false, true},
-          Series{CausticMethod::kMis, true, true}, Series{CausticMethod::kConnect, true},
-          Series{CausticMethod::kConnect, true, false, true},
-          Series{CausticMethod::kPathTrace, true}}) {
-      const CausticMethod m = series.method;
-      const int max_spp = m != CausticMethod::kPathTrace ? (quick ? 8 : 32) : (quick ? 64 : 1024);
-      for (int spp = 1; spp <= max_spp; spp *= 2) {
-        RenderOptions o;
-        o.caustics = m;
+  std::ofstream md(out_dir / "render.md");
+  for (BenchScene& s : scenes(width, height, only)) {
+    const std::vector<std::uint8_t> mask = truth::interior_floor_mask(s.world, s.camera, s.floor);
+    const Reference ref = make_reference(s, mask, out_dir, reuse, ref_spp, quick);
+    std::fprintf(stderr, "%s: reference %s (%.1f s)\n", s.name.c_str(), ref.how.c_str(),
+                 ref.seconds);
+    const Score noise = score(ref.a, ref, mask);
+    md << "\n### " << s.name << " (" << width << " x " << height << ", reference: " << ref.how
+       << "; its own rel. noise " << noise.ref_noise << ")\n\n"
+       << "| method | spp | seconds | photons | rel. RMSE | rel. mean error |\n"
+       << "|---|---|---|---|---|---|\n";
+    for (const Method& m : methods) {
+      if (s.point && m.caustics == CausticMethod::kPathTrace && m.light_paths == 0.0) continue;
+      Image last;
+      for (int spp = m.first_spp;; spp *= 2) {
+        RenderOptions o = scene_options(s);
+        o.caustics = m.caustics;
+        o.light_paths = m.light_paths;
         o.samples = spp;
-        o.stratified = series.stratified;
-        if (series.session13) {
-          o.photon_seeds = 8;
-          o.photon_skip = kInf;
-        }
-        if (series.unbiased) {
-          o.estimator = ConnectEstimator::kUnbiased;
-          o.connect_seeds = 4;
-        }
         o.seed = 1000 + std::uint64_t(spp);
         RenderStats st;
-        const Image im = render(w, cam, o, &st);
-        Row row{light,
-                std::string(to_string(m)) + (series.unbiased ? "-unbiased" : "") +
-                    (series.session13 ? "-session13" : "") + (series.stratified ? "" : "-random"),
-                spp, st.seconds};
-        score(im, ref, mask, row);
-        std::fprintf(stderr, "  %-10s %5d spp %8.2f s  rel. MAE %.3f  mean %+.3f\n",
-                     row.method.c_str(), spp, row.seconds, row.rel_mae, row.rel_mean);
+        last = render(s.world, s.camera, o, &st);
+        Row row{s.name, m.name, spp, st.seconds, score(last, ref, mask), st.light_photons};
+        std::fprintf(stderr, "  %-12s %5d spp %8.2f s  rel. RMSE %.4f  mean %+.4f\n",
+                     m.name.c_str(), spp, row.seconds, row.s.rel_rmse, row.s.rel_mean);
+        char line[256];
+        std::snprintf(line, sizeof line, "| %s | %d | %.2f | %llu | %.4f | %+.4f |\n",
+                      m.name.c_str(), spp, row.seconds, (unsigned long long)row.photons,
+                      row.s.rel_rmse, row.s.rel_mean);
+        md << line;
         rows.push_back(row);
-        if (spp == max_spp) {
-          const std::string name = stem + "-" + row.method;
-          write_png(out_dir / (name + ".png"), im);
-        }
+        if (st.seconds > max_seconds || spp >= 1 << 16) break;
+      }
+      write_png(out_dir / (s.name + "-" + m.name + ".png"), last);
+    }
+    // At equal time: the default against path tracing (area lights) or connections (point).
+    const std::string base = s.point ? "connect" : "path-trace";
+    md << "\nAt equal time, rel. RMSE of the default / of " << base << ":";
+    for (const double t : {2.0, 5.0, 10.0, 30.0, 60.0, 120.0}) {
+      const std::optional<double> a = error_at(rows, s.name, "default", t),
+                                  b = error_at(rows, s.name, base, t);
+      if (a && b) {
+        char buf[64];
+        std::snprintf(buf, sizeof buf, " %.0f s: %.3f;", t, *a / *b);
+        md << buf;
       }
     }
+    md << "\n";
+    md.flush();
   }
   std::ofstream csv(out_dir / "render.csv");
-  csv << "light,method,samples,seconds,rel_mae,rel_mean_error\n";
+  csv << "scene,method,samples,seconds,photons,rel_rmse,rel_mean_error\n";
   for (const Row& r : rows) {
     char line[256];
-    std::snprintf(line, sizeof line, "%s,%s,%d,%.4f,%.5f,%.5f\n", r.light.c_str(), r.method.c_str(),
-                  r.samples, r.seconds, r.rel_mae, r.rel_mean);
+    std::snprintf(line, sizeof line, "%s,%s,%d,%.4f,%llu,%.6f,%.6f\n", r.scene.c_str(),
+                  r.method.c_str(), r.samples, r.seconds, (unsigned long long)r.photons,
+                  r.s.rel_rmse, r.s.rel_mean);
     csv << line;
   }
   csv.close();
-  std::ofstream md(out_dir / "render.md");
-  md << "| light | method | spp | seconds | rel. MAE | rel. mean error "
-        "|\n|---|---|---|---|---|---|\n";
-  for (const Row& r : rows) {
-    char line[256];
-    std::snprintf(line, sizeof line, "| %s | %s | %d | %.2f | %.3f | %+.3f |\n", r.light.c_str(),
-                  r.method.c_str(), r.samples, r.seconds, r.rel_mae, r.rel_mean);
-    md << line;
-  }
-  md.close();
   std::printf("render_bench: %s, %s\n", (out_dir / "render.csv").c_str(),
               (out_dir / "render.md").c_str());
   const std::string plot = "/usr/bin/python3 " SPECLINK_SOURCE_DIR "/scripts/plot_render.py " +

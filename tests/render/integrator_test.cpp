@@ -1002,7 +1002,7 @@ TEST(Render, SameImageForAnyThreadCountAndNoNaN) {
   RenderOptions o;
   o.samples = 2;
   o.connect_seeds = 4;
-  o.light_paths = 2.0;  // light tracing of the floor seen directly, connections elsewhere
+  // The default plan: light tracing or mis per tile of the floor seen directly, mis elsewhere.
   Image one, two;
   RenderStats s1, s2;
   {

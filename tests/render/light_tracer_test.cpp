@@ -18,6 +18,13 @@ namespace {
 
 constexpr double kPi = std::numbers::pi;
 
+// Light tracing over the whole image for every light.
+LightCoverage everywhere(const Camera& cam, std::size_t lights) {
+  LightCoverage c(cam.width, cam.height, lights);
+  for (std::size_t li = 0; li < lights; ++li) c.set_all(li, true);
+  return c;
+}
+
 Camera camera_looking_down(const glm::dvec3& at, double height, int w, int h) {
   Camera cam;
   cam.eye = at + glm::dvec3(0.0, -0.3, height);
@@ -106,7 +113,7 @@ TEST(LightTracer, PointLightsMirrorImageOnTheFloorMatchesTheClosedForm) {
   const RenderScene scene(w, o.solve.trace);
   const CameraModel model(cam);
   const std::uint64_t photons = 4'000'000;
-  const LightTracer lt(scene, model, o, {photons});
+  const LightTracer lt(scene, model, o, {photons}, everywhere(cam, 1));
   LightFilm film;
   RenderStats stats;
   lt.trace(film, stats);
@@ -184,25 +191,31 @@ TEST(LightTracer, AgreesWithPathTracingWhereTheCameraSeesTheFloor) {
         if (mask[i]) s += im.pixels[i].x + im.pixels[i].y + im.pixels[i].z, ++n;
       return s / n;
     };
-    RenderOptions o;
-    o.caustics = CausticMethod::kPathTrace;
-    // Four seeds per technique: their scatter estimates each mean's standard error.
+    // Path tracing alone; light tracing on the floor (path tracing elsewhere); the default (the
+    // planner's choice per tile between light tracing and mis). Four seeds per technique: their
+    // scatter estimates each mean's standard error.
     constexpr int kSeeds = 4;
-    double mean[2] = {0.0, 0.0}, var[2] = {0.0, 0.0};
-    for (int lt = 0; lt < 2; ++lt) {
+    double mean[3] = {0.0, 0.0, 0.0}, var[3] = {0.0, 0.0, 0.0};
+    for (int t = 0; t < 3; ++t) {
       double m[kSeeds];
       for (int seed = 0; seed < kSeeds; ++seed) {
-        o.light_paths = lt ? 64.0 : 0.0;
-        o.samples = lt ? 4 : 1024;
-        o.seed = 100 + 10 * std::uint64_t(lt) + std::uint64_t(seed);
+        RenderOptions o;
+        o.caustics = t < 2 ? CausticMethod::kPathTrace : CausticMethod::kMis;
+        o.light_paths = t == 0 ? 0.0 : t == 1 ? 64.0 : RenderOptions::kAutoLightPaths;
+        o.samples = t == 0 ? 1024 : 4;
+        o.seed = 100 + 10 * std::uint64_t(t) + std::uint64_t(seed);
         m[seed] = floor_mean(render(w, cam, o));
-        mean[lt] += m[seed] / kSeeds;
+        mean[t] += m[seed] / kSeeds;
       }
-      for (const double v : m) var[lt] += (v - mean[lt]) * (v - mean[lt]) / (kSeeds - 1);
+      for (const double v : m) var[t] += (v - mean[t]) * (v - mean[t]) / (kSeeds - 1);
     }
-    const double pt = mean[0], lt = mean[1];
+    const double pt = mean[0];
+    for (int t = 1; t < 3; ++t) {
+      const double sigma = std::sqrt(var[0] / kSeeds + var[t] / kSeeds);
+      EXPECT_NEAR(mean[t], pt, 4.0 * sigma + 0.003 * pt) << t << ": " << pt << " " << mean[t];
+    }
     const double sigma = std::sqrt(var[0] / kSeeds + var[1] / kSeeds);
-    EXPECT_NEAR(lt, pt, 4.0 * sigma + 0.003 * pt) << pt << " " << lt;
+    RenderOptions o;
     // Without the caustic the floor is darker by far more than that noise.
     o.caustics = CausticMethod::kNone;
     o.samples = 64;
@@ -217,7 +230,7 @@ TEST(LightTracer, TheFilmDoesNotDependOnTheThreadCount) {
   RenderOptions o;
   const RenderScene scene(w, o.solve.trace);
   const CameraModel model(cam);
-  const LightTracer lt(scene, model, o, {300'000, 100'000});
+  const LightTracer lt(scene, model, o, {300'000, 100'000}, everywhere(cam, 2));
   LightFilm one, two;
   RenderStats s1, s2;
   {

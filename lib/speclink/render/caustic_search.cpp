@@ -109,7 +109,7 @@ bool CausticSearch::chain_meets_light(const Connection& c, const glm::dvec3& x0,
 
 double CausticSearch::pdf(std::size_t li, const ChainKind* kind, const glm::dvec3& x,
                           const glm::dvec3& v0, const glm::dvec3& s, const glm::dvec3& nl,
-                          int events, std::uint32_t mask, SolveWorkspace& ws,
+                          int events, std::uint32_t mask, SolveWorkspace& ws, RenderStats& stats,
                           Connection* chain) const {
   if (!kind) return 0.0;
   if ((mask ? options_->fresnel_seeds : options_->connect_seeds) == 0) return 0.0;
@@ -120,6 +120,7 @@ double CausticSearch::pdf(std::size_t li, const ChainKind* kind, const glm::dvec
   so.coarse_until = 0.0;
   so.max_iterations = 2;
   Connection c = solve_connection(scene_->tracer(), x, s, v0, so, ws);
+  stats.solver_rays += std::uint64_t(c.ray_casts);
   if (!c.converged() || !has_kind(c, std::size_t(events), mask)) return 0.0;
   if (chain) *chain = c;
   for (const PathVertex& v : c.vertices)
@@ -174,7 +175,10 @@ SearchResult CausticSearch::biased_search(const ChainKind& kind, const glm::dvec
     extra = with_photons;
   }
   SearchResult r = find_connections(scene_->tracer(), x, target, so, extra);
-  if (stats) stats->caustic_solves += std::uint64_t(r.stats.seeds);
+  if (stats) {
+    stats->caustic_solves += std::uint64_t(r.stats.seeds);
+    stats->solver_rays += std::uint64_t(r.stats.ray_casts);
+  }
   // With warm seeds, then the photons that left the caster away from every solution found.
   if (!found && !warm_seeds.empty() && !photons.empty()) {
     const double skip = options_->photon_skip * guide_->cell_size();
@@ -205,6 +209,7 @@ SearchResult CausticSearch::biased_search(const ChainKind& kind, const glm::dvec
       if (stats) {
         stats->caustic_solves += std::uint64_t(more.stats.seeds);
         stats->caustic_photon_seeds += std::uint64_t(more.stats.seeds);
+        stats->solver_rays += std::uint64_t(more.stats.ray_casts);
       }
       add_new_solutions(r, std::move(more), so.distinct_angle);
     }
@@ -221,6 +226,7 @@ SearchResult CausticSearch::biased_search(const ChainKind& kind, const glm::dvec
     SearchResult more = find_connections(scene_->tracer(), x, target, so, again);
     if (stats) {
       stats->caustic_solves += std::uint64_t(more.stats.seeds);
+      stats->solver_rays += std::uint64_t(more.stats.ray_casts);
       ++stats->caustic_focus;
     }
     add_new_solutions(r, std::move(more), so.distinct_angle);
@@ -236,8 +242,12 @@ bool CausticSearch::finds(const ChainKind& kind, const glm::dvec3& x, const glm:
                                                      ? std::span<const glm::dvec3>(warm[kind.slot])
                                                      : std::span<const glm::dvec3>();
   bool found = false;
-  const SearchResult r = biased_search(kind, x, s, warm_seeds, rng, nullptr, &chain, &found);
-  if (stats) stats->caustic_solves += std::uint64_t(r.stats.seeds);
+  RenderStats own;
+  biased_search(kind, x, s, warm_seeds, rng, &own, &chain, &found);
+  if (stats) {
+    stats->caustic_solves += own.caustic_solves;
+    stats->solver_rays += own.solver_rays;
+  }
   return found;
 }
 
@@ -308,10 +318,12 @@ glm::dvec3 CausticSearch::irradiance(const glm::dvec3& x, const glm::dvec3& n, R
           if (!seed) continue;
           Connection c = solve_connection(scene_->tracer(), x, target, *seed, so.solve, ws);
           ++stats.caustic_solves;
+          stats.solver_rays += std::uint64_t(c.ray_casts);
           if (!c.converged() || !has_kind(c, std::size_t(events), kind.fresnel)) continue;
           const InverseProbability ip = estimate_inverse_probability(scene_->tracer(), x, target, c,
                                                                      so, rng, options_->max_trials);
           stats.caustic_solves += std::uint64_t(ip.trials);
+          stats.solver_rays += std::uint64_t(ip.trials) * std::uint64_t(c.ray_casts);
           stats.caustic_capped += ip.capped ? 1 : 0;
           found.push_back({std::move(c), double(ip.trials) / seeds});
         }

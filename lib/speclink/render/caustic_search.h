@@ -41,10 +41,10 @@ class CausticSearch {
   // p_conn: the density over directions at x with which the connections produce the specular
   // chain from x in direction v0 to the point s (normal nl) of light li; 0 where they cannot
   // (kind: the guide's searched_kind, nullptr if not searched at x; no seeds; a vertex off the
-  // casters). chain (optional): the re-traced chain.
+  // casters). chain (optional): the re-traced chain. Its ray casts count in stats.solver_rays.
   double pdf(std::size_t li, const ChainKind* kind, const glm::dvec3& x, const glm::dvec3& v0,
              const glm::dvec3& s, const glm::dvec3& nl, int events, std::uint32_t mask,
-             SolveWorkspace& ws, Connection* chain = nullptr) const;
+             SolveWorkspace& ws, RenderStats& stats, Connection* chain = nullptr) const;
 
   // Whether the kBiased search from x to s, starting from the warm seeds (Warm's slots), finds
   // `chain`, with fresh random seeds from rng; its solves count in stats->caustic_solves.

@@ -12,6 +12,7 @@
 #include "speclink/core/parallel.h"
 #include "speclink/geometry/denormals.h"
 #include "speclink/render/lights.h"
+#include "speclink/render/planner.h"
 #include "speclink/render/sampling.h"
 
 namespace speclink {
@@ -38,7 +39,7 @@ Integrator::Integrator(const World& world, const RenderOptions& options)
       path_tracer_(scene_, options_) {}
 
 glm::dvec3 Integrator::direct_irradiance(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
-                                         const PixelSample* ps) const {
+                                         const PixelSample* ps, RenderStats* stats) const {
   glm::dvec3 e(0.0);
   const std::vector<Light>& lights = scene_.world().lights();
   for (std::size_t li = 0; li < lights.size(); ++li) {
@@ -47,7 +48,9 @@ glm::dvec3 Integrator::direct_irradiance(const glm::dvec3& x, const glm::dvec3& 
                          : ps        ? ps->point(direct_dimension(li))
                                      : uniform2(rng);
     const std::optional<DirectSample> s = sample_direct(l, x, n, u);
-    if (s && scene_.visible(x, s->point)) e += s->irradiance;
+    if (!s) continue;
+    if (stats) ++stats->rays;
+    if (scene_.visible(x, s->point)) e += s->irradiance;
   }
   return e;
 }
@@ -67,7 +70,7 @@ glm::dvec3 Integrator::caustic_irradiance_path_traced(const glm::dvec3& x, const
 glm::dvec3 Integrator::mis_path(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
                                 const PixelSample* ps, RenderStats& stats, SolveWorkspace& ws,
                                 const Warm* warm, std::span<const std::uint8_t> skip) const {
-  const std::optional<TracedChain> c = path_tracer_.trace(x, n, rng, ps);
+  const std::optional<TracedChain> c = path_tracer_.trace(x, n, rng, ps, &stats.rays);
   if (!c || (c->light < skip.size() && skip[c->light])) return glm::dvec3(0.0);
   glm::dvec3 e = c->irradiance;
   const Light& l = scene_.world().lights()[c->light];
@@ -80,7 +83,7 @@ glm::dvec3 Integrator::mis_path(const glm::dvec3& x, const glm::dvec3& n, Rng& r
   if (guide_.guided() && !kind) return glm::dvec3(0.0);
   Connection chain;
   const double p_conn =
-      search_.pdf(c->light, kind, x, c->v0, c->s, nl, c->events, c->fresnel, ws, &chain);
+      search_.pdf(c->light, kind, x, c->v0, c->s, nl, c->events, c->fresnel, ws, stats, &chain);
   // The balance heuristic assumes that the connections find every chain they can trace.
   // kBiased's seeds can miss one (its basin small: detailed geometry such as raw scans has many
   // solutions, each with a tiny basin), and then the chain's light would be lost to both
@@ -126,6 +129,37 @@ glm::dvec3 Integrator::caustic_irradiance_mis(const glm::dvec3& x, const glm::dv
   return e;
 }
 
+glm::dvec3 Integrator::caustic_irradiance(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
+                                          Warm& warm, RenderStats& stats, const PixelSample* ps,
+                                          std::span<const std::uint8_t> skip) const {
+  switch (options_.caustics) {
+    case CausticMethod::kConnect:
+      return search_.irradiance(x, n, rng, warm, stats, ps, 0, skip);
+    case CausticMethod::kMis:
+      return caustic_irradiance_mis(x, n, rng, warm, stats, ps, skip);
+    case CausticMethod::kPathTrace: {
+      const std::optional<TracedChain> c = path_tracer_.trace(x, n, rng, ps, &stats.rays);
+      if (!c || (c->light < skip.size() && skip[c->light])) return glm::dvec3(0.0);
+      ++stats.caustic_traced;
+      return c->irradiance;
+    }
+    case CausticMethod::kNone:
+      break;
+  }
+  return glm::dvec3(0.0);
+}
+
+std::optional<Integrator::DirectView> Integrator::direct_view(const Ray& ray) const {
+  const World& world = scene_.world();
+  const std::optional<HitRecord> hit = world.scene().intersect(ray);
+  if (!hit || scene_.hit_light(ray, hit->t)) return std::nullopt;
+  const Material& m = world.material_of(*hit);
+  if (m.specular()) return std::nullopt;
+  glm::dvec3 n = glm::dot(hit->ns, hit->ng) >= 0.0 ? hit->ns : -hit->ns;
+  if (glm::dot(ray.dir, hit->ng) > 0.0) n = -n;
+  return DirectView{hit->p, n, m.albedo};
+}
+
 glm::dvec3 Integrator::radiance(const Ray& camera, Rng& rng, Warm& warm, RenderStats& stats,
                                 const PixelSample* ps,
                                 std::span<const std::uint8_t> light_traced) const {
@@ -138,6 +172,7 @@ glm::dvec3 Integrator::radiance(const Ray& camera, Rng& rng, Warm& warm, RenderS
       options_.glass_reflection ? GlassChoice::kSample : GlassChoice::kRefract;
   for (;;) {
     const std::optional<HitRecord> hit = world.scene().intersect(ray);
+    ++stats.rays;
     const std::optional<LightHit> lh = scene_.hit_light(ray, hit ? hit->t : kInf);
     if (lh) {
       if (!after_diffuse) l += weight * lh->radiance;
@@ -163,18 +198,8 @@ glm::dvec3 Integrator::radiance(const Ray& camera, Rng& rng, Warm& warm, RenderS
     // Seen directly by the camera: the light-traced lights' caustics are light tracing's.
     const std::span<const std::uint8_t> skip =
         diffuse == 0 && specular == 0 ? light_traced : std::span<const std::uint8_t>();
-    glm::dvec3 e = direct_irradiance(hit->p, n, rng, here);
-    if (options_.caustics == CausticMethod::kConnect) {
-      e += search_.irradiance(hit->p, n, rng, warm, stats, here, 0, skip);
-    } else if (options_.caustics == CausticMethod::kMis) {
-      e += caustic_irradiance_mis(hit->p, n, rng, warm, stats, here, skip);
-    } else if (options_.caustics == CausticMethod::kPathTrace) {
-      const std::optional<TracedChain> c = path_tracer_.trace(hit->p, n, rng, here);
-      if (c && !(c->light < skip.size() && skip[c->light])) {
-        e += c->irradiance;
-        ++stats.caustic_traced;
-      }
-    }
+    glm::dvec3 e = direct_irradiance(hit->p, n, rng, here, &stats);
+    e += caustic_irradiance(hit->p, n, rng, warm, stats, here, skip);
     l += weight * m.albedo * e / kPi;
     if (++diffuse > options_.diffuse_bounces) break;
     // Cosine sampling: the weight albedo / pi * cos / pdf is the albedo.
@@ -187,7 +212,7 @@ glm::dvec3 Integrator::radiance(const Ray& camera, Rng& rng, Warm& warm, RenderS
 }
 
 Image render(const World& world, const Camera& camera, const RenderOptions& options,
-             RenderStats* stats, const RenderProgress& progress) {
+             RenderStats* stats, const RenderProgress& progress, RenderPlan* plan_out) {
   const auto seconds_since = [](std::chrono::steady_clock::time_point t) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
   };
@@ -199,18 +224,14 @@ Image render(const World& world, const Camera& camera, const RenderOptions& opti
   total.guide_cells = integrator.guide_cells();
   total.chain_kinds = integrator.chain_kinds();
   total.guide_seconds = seconds_since(start);
-  // Light tracing first: which lights it carries decides what the camera paths count.
+  // The plan (a pilot with light_paths auto), then light tracing: where it carries a light's
+  // caustics decides what the camera paths count.
   const CameraModel camera_model(camera);
-  const bool tracing = options.light_paths > 0.0 && options.caustics != CausticMethod::kNone;
-  std::vector<std::uint64_t> photons(world.lights().size(), 0);
-  if (tracing)
-    for (std::uint64_t& p : photons)
-      p = std::uint64_t(std::llround(options.light_paths * options.samples * double(camera.width) *
-                                     double(camera.height)));
-  const LightTracer light_tracer(integrator.scene(), camera_model, integrator.options(), photons);
-  std::vector<std::uint8_t> light_traced(world.lights().size(), 0);
-  for (std::size_t li = 0; li < light_traced.size(); ++li)
-    light_traced[li] = light_tracer.covers(li) ? 1 : 0;
+  RenderPlan plan = plan_render(integrator, camera_model, integrator.options());
+  total.pilot_seconds = plan.pilot_seconds;
+  const LightTracer light_tracer(integrator.scene(), camera_model, integrator.options(),
+                                 plan.photons, plan.coverage);
+  const LightCoverage& coverage = light_tracer.coverage();
   LightFilm film;
   const auto light_start = std::chrono::steady_clock::now();
   {
@@ -236,7 +257,7 @@ Image render(const World& world, const Camera& camera, const RenderOptions& opti
           const glm::dvec2 jitter = options.stratified ? ps.point(kJitterDimension) : uniform2(rng);
           const Ray ray = camera_ray(camera, x + jitter.x, double(y) + jitter.y);
           const glm::dvec3 l = integrator.radiance(
-              ray, rng, warm, local, options.stratified ? &ps : nullptr, light_traced);
+              ray, rng, warm, local, options.stratified ? &ps : nullptr, coverage.at(x, int(y)));
           if (finite(l)) sum += l;
           ++local.camera_samples;
         }
@@ -251,6 +272,7 @@ Image render(const World& world, const Camera& camera, const RenderOptions& opti
   });
   total.seconds = seconds_since(start);
   if (stats) *stats = total;
+  if (plan_out) *plan_out = std::move(plan);
   return image;
 }
 

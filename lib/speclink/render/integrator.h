@@ -63,7 +63,7 @@ class Integrator {
   // estimate for the light sampling (exact for point lights). ps (optional): take the light
   // points from this pixel sample's patterns instead of rng.
   glm::dvec3 direct_irradiance(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
-                               const PixelSample* ps = nullptr) const;
+                               const PixelSample* ps = nullptr, RenderStats* stats = nullptr) const;
   glm::dvec3 caustic_irradiance_connect(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
                                         Warm& warm, RenderStats& stats,
                                         const PixelSample* ps = nullptr) const;
@@ -73,6 +73,20 @@ class Integrator {
   glm::dvec3 caustic_irradiance_mis(const glm::dvec3& x, const glm::dvec3& n, Rng& rng, Warm& warm,
                                     RenderStats& stats, const PixelSample* ps = nullptr,
                                     std::span<const std::uint8_t> skip = {}) const;
+
+  // The camera-side technique's caustic irradiance at x (CausticMethod: connections, path tracing,
+  // both, or none), for the lights li with skip[li] == 0.
+  glm::dvec3 caustic_irradiance(const glm::dvec3& x, const glm::dvec3& n, Rng& rng, Warm& warm,
+                                RenderStats& stats, const PixelSample* ps = nullptr,
+                                std::span<const std::uint8_t> skip = {}) const;
+
+  // The diffuse point a camera ray meets first, seen directly (no mirror or glass before it),
+  // with the normal radiance() gathers on there and its albedo; nullopt where the ray meets a
+  // light, nothing, or a mirror or glass first.
+  struct DirectView {
+    glm::dvec3 x, n, albedo;
+  };
+  std::optional<DirectView> direct_view(const Ray& ray) const;
 
   // Radiance along a camera ray (one sample); ps (optional) at its first diffuse vertex.
   // light_traced[li] != 0: light li's caustics at a diffuse point the ray sees directly are
@@ -111,9 +125,13 @@ class Integrator {
 enum class RenderPhase : std::uint8_t { kLightPaths, kRows };
 using RenderProgress = std::function<void(RenderPhase phase, std::size_t total)>;
 
-// Renders the world through `camera`: the light paths first (light_paths > 0), then TBB over
-// rows (deterministic for a seed, any thread count).
+struct RenderPlan;
+
+// Renders the world through `camera`: the plan (render/planner.h: a pilot when light_paths is
+// auto), the light paths, then TBB over rows (deterministic for a seed, any thread count).
+// plan (optional): what the planner decided.
 Image render(const World& world, const Camera& camera, const RenderOptions& options,
-             RenderStats* stats = nullptr, const RenderProgress& progress = {});
+             RenderStats* stats = nullptr, const RenderProgress& progress = {},
+             RenderPlan* plan = nullptr);
 
 }  // namespace speclink

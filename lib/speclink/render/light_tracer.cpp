@@ -82,15 +82,50 @@ double CasterDirections::pdf(const glm::dvec3& y, const glm::dvec3& dir) const {
   return total > 0.0 ? holding / total : 0.0;
 }
 
+LightCoverage::LightCoverage(int width, int height, std::size_t lights)
+    : tiles_x_((width + kTile - 1) / kTile),
+      tiles_y_((height + kTile - 1) / kTile),
+      lights_(lights),
+      flags_(std::size_t(tiles_x_) * std::size_t(tiles_y_) * lights, 0) {}
+
+void LightCoverage::set(int tile_x, int tile_y, std::size_t li, bool traced) {
+  flags_[(std::size_t(tile_y) * tiles_x_ + tile_x) * lights_ + li] = traced ? 1 : 0;
+}
+
+void LightCoverage::set_all(std::size_t li, bool traced) {
+  for (std::size_t t = 0; t < std::size_t(tiles_x_) * tiles_y_; ++t)
+    flags_[t * lights_ + li] = traced ? 1 : 0;
+}
+
+std::span<const std::uint8_t> LightCoverage::at(int px, int py) const {
+  if (flags_.empty()) return {};
+  const std::size_t t = std::size_t(py / kTile) * tiles_x_ + std::size_t(px / kTile);
+  return std::span<const std::uint8_t>(flags_).subspan(t * lights_, lights_);
+}
+
+bool LightCoverage::covers(std::size_t li, int px, int py) const {
+  const std::span<const std::uint8_t> f = at(px, py);
+  return li < f.size() && f[li];
+}
+
+bool LightCoverage::any(std::size_t li) const {
+  for (std::size_t t = 0; t < std::size_t(tiles_x_) * tiles_y_; ++t)
+    if (flags_[t * lights_ + li]) return true;
+  return false;
+}
+
 LightTracer::LightTracer(const RenderScene& scene, const CameraModel& camera,
-                         const RenderOptions& options, std::vector<std::uint64_t> photons)
+                         const RenderOptions& options, std::vector<std::uint64_t> photons,
+                         LightCoverage coverage)
     : scene_(&scene),
       camera_(&camera),
       options_(&options),
       directions_(scene),
-      photons_(std::move(photons)) {
+      photons_(std::move(photons)),
+      coverage_(std::move(coverage)) {
   photons_.resize(scene.world().lights().size(), 0);
-  if (directions_.empty()) std::fill(photons_.begin(), photons_.end(), 0);
+  for (std::size_t li = 0; li < photons_.size(); ++li)
+    if (directions_.empty() || li >= coverage_.lights() || !coverage_.any(li)) photons_[li] = 0;
 }
 
 std::size_t LightTracer::blocks() const {
@@ -128,6 +163,7 @@ void LightTracer::trace_block(std::size_t li, std::size_t block, std::vector<Spl
     Ray ray{y.p, d.dir, scene_->tnear(y.p), kInf};
     for (int events = 0;; ++events) {
       const std::optional<HitRecord> hit = world.scene().intersect(ray);
+      ++stats.rays;
       // A chain ends at the first light it meets (the photon leaves its own light's surface
       // outward, which a sphere or quad cannot meet again on that segment).
       if (scene_->hit_light(ray, hit ? hit->t : kInf, events == 0 ? li : kNoLight)) break;
@@ -159,6 +195,7 @@ void LightTracer::trace_block(std::size_t li, std::size_t block, std::vector<Spl
       if (!px) break;
       // Seen directly: nothing, and no light, between x and the eye.
       const Ray back{x, e, scene_->tnear(x), dist * (1.0 - 1e-9)};
+      ++stats.rays;
       if (world.scene().occluded(back) || scene_->hit_light(back, back.tfar)) break;
       // The camera-side estimators gather cos against the shading normal; photons land per
       // geometric area: cos_in_s / cos_in_g carries one into the other.
@@ -168,6 +205,7 @@ void LightTracer::trace_block(std::size_t li, std::size_t block, std::vector<Spl
       if (!finite(value)) break;
       const int ix = std::min(int(px->x), camera_->camera().width - 1);
       const int iy = std::min(int(px->y), camera_->camera().height - 1);
+      if (!coverage_.covers(li, ix, iy)) break;  // the camera-side techniques' tile
       out.push_back(
           {std::uint32_t(iy) * std::uint32_t(camera_->camera().width) + std::uint32_t(ix), value});
       ++stats.light_splats;
@@ -179,10 +217,15 @@ void LightTracer::trace_block(std::size_t li, std::size_t block, std::vector<Spl
 void LightTracer::trace(LightFilm& film, RenderStats& stats,
                         const std::function<void(std::size_t)>& blocks_done) const {
   const Camera& cam = camera_->camera();
+  const std::size_t pixels = std::size_t(cam.width) * std::size_t(cam.height);
   if (film.pixels.empty()) {
     film.width = cam.width;
     film.height = cam.height;
-    film.pixels.assign(std::size_t(cam.width) * std::size_t(cam.height), glm::dvec3(0.0));
+    film.pixels.assign(pixels, glm::dvec3(0.0));
+  }
+  if (film.moments && film.squares.empty()) {
+    film.squares.assign(pixels, 0.0);
+    film.splats.assign(pixels, 0);
   }
   // Blocks numbered over the lights in order.
   std::vector<std::pair<std::size_t, std::size_t>> order;
@@ -202,9 +245,17 @@ void LightTracer::trace(LightFilm& film, RenderStats& stats,
         return d;
       },
       [&](std::size_t, Done&& d) {
-        for (const Splat& s : d.splats) film.pixels[s.pixel] += s.value;
+        for (const Splat& s : d.splats) {
+          film.pixels[s.pixel] += s.value;
+          if (film.moments) {
+            const double y = channel_mean(s.value);
+            film.squares[s.pixel] += y * y;
+            ++film.splats[s.pixel];
+          }
+        }
         stats.light_photons += d.stats.light_photons;
         stats.light_splats += d.stats.light_splats;
+        stats.rays += d.stats.rays;
         if (blocks_done) blocks_done(1);
       });
 }

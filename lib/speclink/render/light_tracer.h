@@ -14,6 +14,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <span>
 #include <vector>
 
 #include <glm/vec2.hpp>
@@ -53,21 +54,55 @@ class CasterDirections {
   glm::dvec3 centre_{0.0};
 };
 
+// The mean of a colour's channels: what the planner's variances are of.
+inline double channel_mean(const glm::dvec3& c) { return (c.x + c.y + c.z) / 3.0; }
+
 // The film light tracing adds to: per pixel the sum of the splats (row-major, top row first).
+// With moments (the planner's pilot) also the sum of their squares and their number.
 struct LightFilm {
   int width = 0, height = 0;
   std::vector<glm::dvec3> pixels;
+  bool moments = false;
+  std::vector<double> squares;        // sum of channel_mean(splat)^2
+  std::vector<std::uint32_t> splats;  // splats per pixel
+};
+
+// Which lights light tracing carries at the points the camera sees directly, per tile of
+// kTile x kTile pixels; the camera-side techniques take the rest (render/planner.h decides).
+class LightCoverage {
+ public:
+  static constexpr int kTile = 8;
+  LightCoverage() = default;
+  // Nothing covered.
+  LightCoverage(int width, int height, std::size_t lights);
+
+  int tiles_x() const { return tiles_x_; }
+  int tiles_y() const { return tiles_y_; }
+  std::size_t lights() const { return lights_; }
+  void set(int tile_x, int tile_y, std::size_t li, bool traced);
+  void set_all(std::size_t li, bool traced);
+  // The flags of every light at pixel (px, py), as Integrator::radiance takes them.
+  std::span<const std::uint8_t> at(int px, int py) const;
+  bool covers(std::size_t li, int px, int py) const;
+  // Whether light li is traced in any tile.
+  bool any(std::size_t li) const;
+
+ private:
+  int tiles_x_ = 0, tiles_y_ = 0;
+  std::size_t lights_ = 0;
+  std::vector<std::uint8_t> flags_;  // [(ty tiles_x + tx) lights + li]
 };
 
 class LightTracer {
  public:
-  // photons[li]: the photons of light li (0: none, the camera-side techniques keep its caustics).
+  // photons[li]: the photons of light li; coverage: where their splats count (elsewhere a photon
+  // landing is dropped: the camera-side techniques count those paths). A light without photons
+  // covers nothing.
   LightTracer(const RenderScene& scene, const CameraModel& camera, const RenderOptions& options,
-              std::vector<std::uint64_t> photons);
+              std::vector<std::uint64_t> photons, LightCoverage coverage);
 
   std::uint64_t photons(std::size_t li) const { return li < photons_.size() ? photons_[li] : 0; }
-  // Whether light tracing carries light li's caustics at the points the camera sees directly.
-  bool covers(std::size_t li) const { return photons(li) > 0; }
+  const LightCoverage& coverage() const { return coverage_; }
 
   // Traces every light's photons and adds their splats to the film. blocks_done(n), if given, is
   // called from the worker threads after every n finished blocks of kBlock photons.
@@ -94,6 +129,7 @@ class LightTracer {
   const RenderOptions* options_;
   CasterDirections directions_;
   std::vector<std::uint64_t> photons_;
+  LightCoverage coverage_;
 };
 
 }  // namespace speclink

@@ -12,7 +12,8 @@ CausticPathTracer::CausticPathTracer(const RenderScene& scene, const RenderOptio
     : scene_(&scene), options_(&options) {}
 
 std::optional<TracedChain> CausticPathTracer::trace(const glm::dvec3& x, const glm::dvec3& n,
-                                                    Rng& rng, const PixelSample* ps) const {
+                                                    Rng& rng, const PixelSample* ps,
+                                                    std::uint64_t* rays) const {
   constexpr double kInf = std::numeric_limits<double>::infinity();
   if (scene_->casters().empty()) return std::nullopt;
   const World& world = scene_->world();
@@ -26,6 +27,7 @@ std::optional<TracedChain> CausticPathTracer::trace(const glm::dvec3& x, const g
       options_->glass_reflection ? GlassChoice::kSample : GlassChoice::kRefract;
   for (int events = 0;; ++events) {
     const std::optional<HitRecord> hit = world.scene().intersect(ray);
+    if (rays) ++*rays;
     const std::optional<LightHit> lh = scene_->hit_light(ray, hit ? hit->t : kInf);
     if (lh) {
       if (events < 1) return std::nullopt;  // direct light

@@ -33,8 +33,9 @@ class CausticPathTracer {
 
   // One chain from x (unit normal n); the first direction from the pixel sample's pattern
   // (kPathDimension) or from rng. nullopt: it met no light, met one directly, or carries nothing.
+  // rays (optional): += the rays it cast.
   std::optional<TracedChain> trace(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
-                                   const PixelSample* ps) const;
+                                   const PixelSample* ps, std::uint64_t* rays = nullptr) const;
 
  private:
   const RenderScene* scene_;

@@ -37,8 +37,8 @@ void RenderOptions::validate() const {
     throw std::invalid_argument("render: focus_seeds must be >= 0, photon_seeds in 0..1024");
   if (!(photon_skip >= 0.0))
     throw std::invalid_argument("render: photon_skip must be >= 0 (infinity: off)");
-  if (!(light_paths >= 0.0 && light_paths <= 1e6))
-    throw std::invalid_argument("render: light_paths must be in 0..1e6");
+  if (!(light_paths == kAutoLightPaths || (light_paths >= 0.0 && light_paths <= 1e6)))
+    throw std::invalid_argument("render: light_paths must be auto (-1) or in 0..1e6");
   if (guide_photons < 0 || guide_resolution < 1 || guide_resolution > 1'000'000)
     throw std::invalid_argument("render: guide_photons must be >= 0, guide_resolution 1..1e6");
 }
@@ -55,6 +55,8 @@ void RenderStats::add(const RenderStats& o) {
   caustic_focus += o.caustic_focus;
   caustic_photon_seeds += o.caustic_photon_seeds;
   caustic_missed += o.caustic_missed;
+  rays += o.rays;
+  solver_rays += o.solver_rays;
   light_photons += o.light_photons;
   light_splats += o.light_splats;
 }

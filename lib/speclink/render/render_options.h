@@ -77,10 +77,14 @@ struct RenderOptions {
   int guide_photons = 200000;
   int guide_resolution = 256;
   // Light tracing (render/light_tracer.h) of the caustics at the diffuse points the camera sees
-  // directly: light_paths x samples x pixels photons per light, whose splats replace the
-  // camera-side technique's caustics there (CausticMethod still serves the points seen through
-  // mirrors and glass, and those after diffuse bounces). 0: off.
-  double light_paths = 0.0;
+  // directly, in photons per light per pixel and camera sample. kAutoLightPaths (default): the
+  // planner (render/planner.h) picks, per light and tile, light tracing or the camera-side
+  // technique by measured variance per unit of cost, and the photon count; R > 0: R x samples
+  // x pixels photons per light, light tracing everywhere the camera sees directly; 0: off.
+  // CausticMethod serves the rest: points seen through mirrors and glass, and those after
+  // diffuse bounces.
+  static constexpr double kAutoLightPaths = -1.0;
+  double light_paths = kAutoLightPaths;
   // Stratified samples (render/sampler.h): a pixel's samples take their jitter, each light's
   // direct sample and each caustic search's light point from patterns that cover the square
   // evenly across the pixel (one correlated multi-jittered pattern per pixel and use), at the
@@ -117,6 +121,10 @@ struct RenderStats {
   // kMis with kBiased: path-traced chains the connections' search, run again, did not find
   // (counted by path tracing alone)
   std::uint64_t caustic_missed = 0;
+  // Scene queries (intersect, occluded) and the solver's ray casts: the deterministic cost the
+  // planner weighs techniques by (render/planner.h).
+  std::uint64_t rays = 0;
+  std::uint64_t solver_rays = 0;
   std::uint64_t light_photons = 0;  // light tracing: photons traced
   std::uint64_t light_splats = 0;   // light tracing: photons that landed where the camera sees
   std::uint64_t guide_landed = 0;   // render(): the guide's photons that landed
@@ -124,6 +132,7 @@ struct RenderStats {
   std::uint64_t chain_kinds = 0;    // render(): kinds searched (events, Fresnel subsets)
   double guide_seconds = 0.0;       // render(): time to build the guide
   double light_seconds = 0.0;       // render(): time to trace the light paths
+  double pilot_seconds = 0.0;       // render(): time of the planner's pilot
   double seconds = 0.0;
   void add(const RenderStats& o);
 };

@@ -1,0 +1,51 @@
+// How much of each caustic technique a render runs, decided from a short pilot by measured
+// variance per unit of cost (docs/method.md, "Planning the techniques"). For the diffuse points
+// the camera sees directly two techniques can carry each light's caustics: light tracing
+// (render/light_tracer.h) or the camera-side technique (CausticMethod). Per light and tile of
+// pixels the planner keeps the one with the smaller product of per-sample variance and cost
+// there, and sets each light's photon count so that light tracing and the camera pass split the
+// time in proportion to sigma sqrt(cost) each (which minimizes their summed variance at a given
+// time). Costs are counted rays (the solver's weighted by kSolverRayCost), not seconds, so the
+// plan, and the image, are the same on every run and for any thread count.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "speclink/render/camera.h"
+#include "speclink/render/integrator.h"
+#include "speclink/render/light_tracer.h"
+#include "speclink/render/render_options.h"
+
+namespace speclink {
+
+// A ray cast by the connection solver costs about this many plain ray casts (its dual-number
+// trace and re-intersections; measured on the raw-scan bunny, docs/benchmarks.md).
+constexpr double kSolverRayCost = 4.0;
+
+struct LightPlan {
+  std::uint64_t photons = 0;
+  double photons_per_sample = 0.0;  // per pixel and camera sample
+  // Tiles the camera sees a diffuse point in directly, by which technique carries the light's
+  // caustics there.
+  std::size_t tiles_traced = 0, tiles_camera = 0;
+};
+
+struct RenderPlan {
+  std::vector<std::uint64_t> photons;  // per light
+  LightCoverage coverage;
+  std::vector<LightPlan> lights;
+  bool piloted = false;  // decided from a pilot (RenderOptions::light_paths < 0)
+  double pilot_seconds = 0.0;
+  std::uint64_t pilot_camera_samples = 0;
+  RenderStats pilot_stats;  // the pilot's light tracing
+};
+
+// The plan for rendering through `camera` at options.samples: light_paths < 0 (auto) runs the
+// pilot; light_paths > 0 traces that many photons per pixel and sample for every light, over
+// every tile; 0 (or no caustics, no casters) none.
+RenderPlan plan_render(const Integrator& integrator, const CameraModel& camera,
+                       const RenderOptions& options);
+
+}  // namespace speclink

@@ -1,0 +1,165 @@
+// The planner (render/planner.h): which technique carries each light's caustics per tile, and
+// how many photons, from a pilot; fixed and off settings; a plan is the same for any thread
+// count.
+#include "speclink/render/planner.h"
+
+#include <gtest/gtest.h>
+
+#include "speclink/core/parallel.h"
+
+namespace speclink {
+namespace {
+
+// A glass ball 1.2 above a diffuse floor under a point light, seen from low at the side (the
+// bundled glass-ball-caustic.json at 64 x 48): its focused caustic fills the shadow, and the
+// faint light it reflects off its top spreads thinly over the rest of the floor.
+World ball_world(Camera& cam) {
+  World w;
+  const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"});
+  const auto glass = w.add_material({Material::Kind::kDielectric, glm::dvec3(1.0), 1.5, "glass"});
+  w.add(AnalyticShape::quad({-5, -5, 0}, {10, 0, 0}, {0, 10, 0}), floor, "floor");
+  w.add(AnalyticShape::sphere({0, 0, 2.2}, 1.0), glass, "ball");
+  Light l;
+  l.kind = Light::Kind::kPoint;
+  l.position = {0.3, 0.2, 5.0};
+  l.emission = glm::dvec3(50.0);
+  w.add_light(l);
+  w.commit();
+  cam.eye = {0, -5, 1.5};
+  cam.look_at = {0, 0, 0.4};
+  cam.up = {0, 0, 1};
+  cam.fov_deg = 45;
+  cam.width = 64;
+  cam.height = 48;
+  return w;
+}
+
+// The pixel where the camera sees point p, if it is in the image.
+std::optional<glm::ivec2> pixel_of(const Camera& cam, const glm::dvec3& p) {
+  const std::optional<glm::dvec2> r = CameraModel(cam).raster(p);
+  if (!r) return std::nullopt;
+  return glm::ivec2(int(r->x), int(r->y));
+}
+
+TEST(Planner, LightTracingTakesTheFocusedCausticAndConnectionsTheFaintReflection) {
+  Camera cam;
+  const World w = ball_world(cam);
+  RenderOptions o;
+  o.samples = 4;
+  const Integrator integ(w, o);
+  const CameraModel model(cam);
+  const RenderPlan plan = plan_render(integ, model, integ.options());
+  ASSERT_TRUE(plan.piloted);
+  ASSERT_EQ(plan.lights.size(), 1u);
+  const LightPlan& lp = plan.lights[0];
+  EXPECT_GT(lp.photons, 0u);
+  EXPECT_EQ(lp.photons, plan.photons[0]);
+  EXPECT_NEAR(double(lp.photons), lp.photons_per_sample * 4 * 64 * 48, 1.0);
+  // Under the ball (its shadow, where the light it focuses lands): light tracing. Far out on the
+  // floor, where only the few per cent it reflects off its top land: the connections, which
+  // find that one smooth chain at every pixel, where photons land sparsely.
+  // The shadow's centre is where the line from the light through the ball's centre meets the
+  // floor.
+  const glm::dvec3 light(0.3, 0.2, 5.0), centre(0.0, 0.0, 2.2);
+  const glm::dvec3 shadow = light + (light.z / (light.z - centre.z)) * (centre - light);
+  const std::optional<glm::ivec2> focus = pixel_of(cam, shadow);
+  ASSERT_TRUE(focus);
+  EXPECT_TRUE(plan.coverage.covers(0, focus->x, focus->y));
+  EXPECT_GT(lp.tiles_traced, 0u);
+  EXPECT_GT(lp.tiles_camera, 0u);
+  std::size_t camera_far = 0, far = 0;
+  for (double x = -3.0; x <= 3.0; x += 0.5)
+    for (double y = -3.0; y <= 3.0; y += 0.5) {
+      const glm::dvec3 p(x, y, 0.0);
+      if (glm::length(p - shadow) < 2.2) continue;
+      const std::optional<glm::ivec2> px = pixel_of(cam, p);
+      if (!px) continue;
+      const auto hit = w.scene().intersect(camera_ray(cam, px->x + 0.5, px->y + 0.5));
+      if (!hit || hit->object_id != 0) continue;  // the floor, seen directly
+      ++far;
+      camera_far += plan.coverage.covers(0, px->x, px->y) ? 0 : 1;
+    }
+  EXPECT_GT(far, 20u);
+  EXPECT_GE(camera_far, far / 4) << camera_far << " of " << far;
+}
+
+TEST(Planner, FixedAndOffSettingsNeedNoPilot) {
+  Camera cam;
+  const World w = ball_world(cam);
+  RenderOptions o;
+  o.samples = 2;
+  o.light_paths = 3.0;
+  {
+    const Integrator integ(w, o);
+    const RenderPlan plan = plan_render(integ, CameraModel(cam), integ.options());
+    EXPECT_FALSE(plan.piloted);
+    EXPECT_EQ(plan.photons[0], std::uint64_t(3 * 2 * 64 * 48));
+    for (int y = 0; y < cam.height; ++y)
+      for (int x = 0; x < cam.width; ++x) EXPECT_TRUE(plan.coverage.covers(0, x, y));
+  }
+  o.light_paths = 0.0;
+  {
+    const Integrator integ(w, o);
+    const RenderPlan plan = plan_render(integ, CameraModel(cam), integ.options());
+    EXPECT_EQ(plan.photons[0], 0u);
+    EXPECT_FALSE(plan.coverage.any(0));
+  }
+}
+
+// Nothing of the caustic is seen directly: the floor is seen only through a mirror (the camera
+// looks at a mirror wall, its view of the floor blocked by a diffuse screen). Light tracing has
+// no pixel to splat into, and the plan gives it no photon.
+TEST(Planner, ACausticSeenOnlyThroughAMirrorGetsNoPhotons) {
+  World w;
+  const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"});
+  const auto mirror = w.add_material({Material::Kind::kMirror, glm::dvec3(0.9), 1.0, "mirror"});
+  const auto glass = w.add_material({Material::Kind::kDielectric, glm::dvec3(1.0), 1.5, "glass"});
+  w.add(AnalyticShape::quad({-5, -5, 0}, {10, 0, 0}, {0, 10, 0}), floor, "floor");
+  w.add(AnalyticShape::sphere({0, 0, 1.2}, 0.8), glass, "ball");
+  w.add(AnalyticShape::quad({-3, 3, 0}, {0, 0, 4}, {6, 0, 0}), mirror, "mirror");
+  Light l;
+  l.kind = Light::Kind::kPoint;
+  l.position = {0.3, 0.2, 4.0};
+  l.emission = glm::dvec3(20.0);
+  w.add_light(l);
+  w.commit();
+  Camera cam;
+  cam.eye = {0, -1, 3.0};  // just above the ball, looking at the mirror only
+  cam.look_at = {0, 3, 2.2};
+  cam.up = {0, 0, 1};
+  cam.fov_deg = 20;
+  cam.width = 32;
+  cam.height = 24;
+  RenderOptions o;
+  o.samples = 2;
+  const Integrator integ(w, o);
+  const RenderPlan plan = plan_render(integ, CameraModel(cam), integ.options());
+  EXPECT_TRUE(plan.piloted);
+  EXPECT_EQ(plan.photons[0], 0u);
+  EXPECT_FALSE(plan.coverage.any(0));
+}
+
+TEST(Planner, ThePlanDoesNotDependOnTheThreadCount) {
+  Camera cam;
+  const World w = ball_world(cam);
+  RenderOptions o;
+  o.samples = 2;
+  const Integrator integ(w, o);
+  const CameraModel model(cam);
+  RenderPlan one, two;
+  {
+    ThreadLimit limit(1);
+    one = plan_render(integ, model, integ.options());
+  }
+  {
+    ThreadLimit limit(2);
+    two = plan_render(integ, model, integ.options());
+  }
+  EXPECT_EQ(one.photons, two.photons);
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = 0; x < cam.width; ++x)
+      EXPECT_EQ(one.coverage.covers(0, x, y), two.coverage.covers(0, x, y));
+}
+
+}  // namespace
+}  // namespace speclink
