@@ -26,7 +26,7 @@
 #include "speclink/cloud/reference_surface.h"
 #include "speclink/cloud/surface_samples.h"
 #include "speclink/core/parallel.h"
-#include "speclink/io/conf.h"
+#include "speclink/io/cloud_io.h"
 #include "speclink/io/ply.h"
 
 namespace speclink::cli {
@@ -317,7 +317,7 @@ ScanSet load_scans(const std::filesystem::path& conf, const std::filesystem::pat
   PointCloud mesh = read_ply(reference, {}, nullptr, &triangles);
   if (triangles.empty()) throw Error(reference.string() + ": no faces, expected a triangle mesh");
   const ReferenceSurface surface(std::move(mesh.positions), std::move(triangles), 0.001);
-  const PointCloud merged = read_conf(conf);
+  const PointCloud merged = read_cloud(conf);
   ScanSet set;
   set.scans.resize(merged.scans.size());
   set.truths.resize(merged.scans.size());

@@ -1,5 +1,6 @@
-// speclink info FILE... [--json] [--strict]: what is in a point cloud file.
+// speclink info FILE... [--json] [--strict] [--columns NAMES]: what is in a point cloud file.
 #include <cstdio>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -7,16 +8,23 @@
 
 #include "cli.h"
 #include "speclink/io/cloud_io.h"
+#include "speclink/io/xyz.h"
 
 namespace speclink::cli {
 namespace {
 
 constexpr std::string_view kUsage =
-    "usage: speclink info FILE... [--json] [--strict]\n"
-    "  Summarizes each file (PLY, PCD, XYZ/CSV, or a Stanford .conf, whose scans are merged):\n"
-    "  format, points, properties and their types, bounds, organized grid, sensor(s).\n"
-    "  --json    print JSON instead (an object for one file, an array for several)\n"
-    "  --strict  fail on non-finite coordinates instead of dropping and counting them\n";
+    "usage: speclink info FILE... [--json] [--strict] [--columns NAMES]\n"
+    "  Summarizes each file (PLY, PCD, LAS, XYZ/CSV/PTS text, or a Stanford .conf, whose scans\n"
+    "  are merged): format, points, properties and their types, what each text column was\n"
+    "  taken as, bounds, organized grid, sensor(s), and warnings about what was read anyway.\n"
+    "  --json     print JSON instead (an object for one file, an array for several; a file\n"
+    "             that cannot be read is an object {\"file\", \"error\"})\n"
+    "  --strict   fail on non-finite coordinates instead of dropping and counting them;\n"
+    "             organized PCD frames are exempt: there a non-finite point is an empty pixel\n"
+    "  --columns  name the columns of text files, e.g. x,y,z,red,green,blue or\n"
+    "             x,y,z,nx,ny,nz,_ (x y z; nx ny nz are normals; _ skips a column; any other\n"
+    "             name is a channel); default: a header line, else the values decide\n";
 
 std::string vec(const glm::dvec3& v) {
   char buf[96];
@@ -107,6 +115,9 @@ nlohmann::json to_json(const std::string& file, const PointCloud& c, const Sourc
         {{"source", s.source}, {"points", s.point_count}, {"sensor", sensor_json(s.sensor)}});
   j["scans"] = scans;
   j["other_elements"] = info.other_elements;
+  j["columns"] = info.columns;
+  j["warnings"] = info.warnings;
+  if (info.warnings_dropped) j["warnings_not_shown"] = info.warnings_dropped;
   return j;
 }
 
@@ -138,6 +149,13 @@ void print_text(const std::string& file, const PointCloud& c, const SourceInfo& 
                   grouped(s.point_count).c_str(), sensor_text(s.sensor).c_str());
   }
   for (const std::string& e : info.other_elements) std::printf("  element     %s\n", e.c_str());
+  for (const std::string& col : info.columns) std::printf("  columns     %s\n", col.c_str());
+}
+
+// Warnings after the summary (stdout), so that they stay with the file they are about.
+void print_warnings(const SourceInfo& info) {
+  for (const std::string& w : info.warnings) std::printf("  warning     %s\n", w.c_str());
+  if (info.warnings_dropped) std::printf("  warning     ... and %zu more\n", info.warnings_dropped);
 }
 
 }  // namespace
@@ -150,6 +168,13 @@ int run_info(Args& args) {
   const bool json = args.flag("--json");
   ReadOptions options;
   options.reject_nonfinite = args.flag("--strict");
+  if (args.has_option("--columns")) {
+    try {
+      options.columns = parse_column_names(args.option("--columns"));
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(std::string("--columns: ") + e.what());
+    }
+  }
   const std::vector<std::string> files = args.positionals("info");
   if (files.empty()) throw UsageError(std::string("no files given\n") + std::string(kUsage));
   nlohmann::json all = nlohmann::json::array();
@@ -163,15 +188,28 @@ int run_info(Args& args) {
       } else {
         if (i > 0) std::printf("\n");
         print_text(files[i], cloud, info);
+        if (options.reject_nonfinite && !cloud.grid.empty() && cloud.nonfinite_dropped > 0)
+          std::printf(
+              "  strict      the %s non-finite points are empty cells of the grid, not "
+              "rejected\n",
+              grouped(cloud.nonfinite_dropped).c_str());
+        print_warnings(info);
       }
     } catch (const Error& e) {
       std::fflush(stdout);  // after the files before it, when both streams share a file
       std::fprintf(stderr, "speclink info: %s\n", e.what());
+      if (json) {
+        nlohmann::json j{{"file", files[i]}, {"error", e.what()}};
+        if (const auto* fe = dynamic_cast<const FileError*>(&e)) {
+          j["where"] = fe->where();
+          j["message"] = fe->message();
+        }
+        all.push_back(std::move(j));
+      }
       ++failures;
     }
   }
-  if (json)
-    std::printf("%s\n", (all.size() == 1 && files.size() == 1 ? all[0] : all).dump(2).c_str());
+  if (json) std::printf("%s\n", (files.size() == 1 ? all[0] : all).dump(2).c_str());
   return failures > 0 ? 1 : 0;
 }
 

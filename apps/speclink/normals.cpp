@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -13,6 +14,7 @@
 #include "speclink/cloud/orientation.h"
 #include "speclink/core/parallel.h"
 #include "speclink/io/cloud_io.h"
+#include "speclink/io/xyz.h"
 
 namespace speclink::cli {
 namespace {
@@ -20,7 +22,7 @@ namespace {
 constexpr std::string_view kUsage =
     "usage: speclink normals IN -o OUT.ply [--k N|auto] [--radius R] [--method pca|jet]\n"
     "                        [--orient viewpoint|mst|outward|none] [--viewpoint x,y,z]\n"
-    "                        [--threads N]\n"
+    "                        [--threads N] [--columns NAMES]\n"
     "                        [--fill-holes] [--ascii] [--force]\n"
     "  Estimates a normal, surface variation and principal curvatures per point and writes\n"
     "  PLY: x y z nx ny nz curvature k1 k2 valid status (+ the input's other properties),\n"
@@ -39,6 +41,7 @@ constexpr std::string_view kUsage =
     "  --fill-holes  for scans of closed objects: append points where the scans saw nothing\n"
     "             (Poisson surface of the oriented cloud, cloud/hole_fill.h), flagged filled=1\n"
     "             (input points: 0); needs an orientation (not --orient none)\n"
+    "  --columns  name the columns of a text input (as `speclink info --columns`)\n"
     "  --ascii    write ascii PLY instead of binary\n"
     "  --force    overwrite OUT if it exists\n"
     "  status codes: 0 ok, 1 too few neighbours, 2 coincident points, 3 collinear,\n"
@@ -106,6 +109,14 @@ int run_normals(Args& args) {
   const bool fill = args.flag("--fill-holes");
   const bool ascii = args.flag("--ascii");
   const bool force = args.flag("--force");
+  ReadOptions read_options;
+  if (args.has_option("--columns")) {
+    try {
+      read_options.columns = parse_column_names(args.option("--columns"));
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(std::string("--columns: ") + e.what());
+    }
+  }
   const auto inputs = args.positionals("normals");
   if (inputs.size() != 1)
     throw UsageError(std::string("expected one input file\n") + std::string(kUsage));
@@ -141,8 +152,17 @@ int run_normals(Args& args) {
 
   const ThreadLimit limit(threads);
   auto t = Clock::now();
-  PointCloud cloud = read_cloud(in_path);
+  SourceInfo source;
+  PointCloud cloud = read_cloud(in_path, read_options, &source);
   const double read_s = seconds_since(t);
+  for (const std::string& w : source.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
+  if (source.warnings_dropped)
+    std::fprintf(stderr, "warning: ... and %zu more\n", source.warnings_dropped);
+  // What of the input the estimates replace in the output (output_cloud).
+  std::string replaced = cloud.has_normals() ? "normals" : "";
+  for (const char* name : {"curvature", "k1", "k2", "valid", "status", "filled"})
+    if (cloud.find_channel(name) && (fill || std::string_view(name) != "filled"))
+      replaced += (replaced.empty() ? "" : ", ") + std::string(name);
   if (cloud.empty()) throw Error(in_path.string() + ": no finite points to estimate normals for");
   // estimate_normals builds its own (Morton-sorted, faster) tree.
   SurfaceEstimates e = estimate_normals(cloud, options);
@@ -191,6 +211,9 @@ int run_normals(Args& args) {
       throw Error(in_path.string() + ": cannot fill holes: " + x.what());
     }
   }
+  if (!replaced.empty())
+    std::printf("normals: %s's own %s replaced by the estimates (not in %s)\n",
+                in_path.string().c_str(), replaced.c_str(), out.string().c_str());
   write_ply(
       out,
       output_cloud(std::move(cloud), e, fill ? std::optional<std::size_t>(points) : std::nullopt),

@@ -84,7 +84,8 @@ INSTANTIATE_TEST_SUITE_P(
         BadFile{"conf_missing_scan.conf", "line 2", "not found"},
         BadFile{"conf_bad_quaternion.conf", "line 1", "length 2"},
         BadFile{"conf_short_line.conf", "line 1", "expected FILE tx ty tz qx qy qz qw"},
-        BadFile{"conf_unknown_entry.conf", "line 1", "unknown entry 'mesh'"},
+        BadFile{"conf_unknown_entry.conf", "line 1", "unknown entry 'scan'"},
+        BadFile{"conf_only_mesh.conf", "line 2", "no bmesh entries"},
         BadFile{"conf_self.conf", "line 1", "a .conf file cannot list another .conf"},
         BadFile{"unknown_format.bin", "byte 0", "unknown format"}),
     [](const auto& param_info) {

@@ -6,6 +6,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
+
+#include "speclink/core/error.h"
 
 #include "speclink/cloud/reference_surface.h"
 #include "speclink/io/ply.h"
@@ -26,7 +29,7 @@ class BunnyConf : public ::testing::Test {
     std::vector<glm::uvec3> triangles;
     PointCloud mesh = read_ply(dir / "reconstruction" / "bun_zipper.ply", {}, nullptr, &triangles);
     surface_ = new ReferenceSurface(std::move(mesh.positions), std::move(triangles), 0.005);
-    merged_ = new PointCloud(read_conf(dir / "scans" / "bun.conf", {}, &info_));
+    merged_ = new PointCloud(read_cloud(dir / "scans" / "bun.conf", {}, &info_));
   }
   static void TearDownTestSuite() {
     delete surface_;
@@ -70,14 +73,14 @@ TEST_F(BunnyConf, EveryScanLiesOnTheReconstruction) {
 // The check can fail: the file's quaternion taken as is (not conjugated) puts the scans far
 // off the surface.
 TEST_F(BunnyConf, InverseConventionIsDetectablyWrong) {
-  const auto entries = parse_conf(test::data_dir() / "stanford-bunny" / "scans" / "bun.conf");
-  const PointCloud raw = read_ply(entries[1].file);  // bun045: a 35 degree rotation
-  const glm::dmat3 r = glm::mat3_cast(entries[1].rotation);
+  const auto conf = parse_conf(test::data_dir() / "stanford-bunny" / "scans" / "bun.conf");
+  const PointCloud raw = read_ply(conf.scans[1].file);  // bun045: a 35 degree rotation
+  const glm::dmat3 r = glm::mat3_cast(conf.scans[1].pose.rotation);
   std::vector<double> right, wrong;
   for (std::size_t i = 0; i < raw.size(); i += 11) {
-    right.push_back(surface_->distance(r * raw.positions[i] + entries[1].translation));
+    right.push_back(surface_->distance(r * raw.positions[i] + conf.scans[1].pose.translation));
     wrong.push_back(
-        surface_->distance(glm::transpose(r) * raw.positions[i] + entries[1].translation));
+        surface_->distance(glm::transpose(r) * raw.positions[i] + conf.scans[1].pose.translation));
   }
   EXPECT_LT(median(right), 0.0012);
   EXPECT_GT(median(wrong), 0.004);
@@ -90,6 +93,68 @@ TEST_F(BunnyConf, SensorDirectionsAreTransformed) {
   const glm::dvec3 d90 = merged_->scans[2].sensor.direction;
   EXPECT_NEAR(std::abs(d90.x), 1.0, 2e-3);
   EXPECT_NEAR(d90.z, 0.0, 5e-3);
+}
+
+// The Stanford dragon's and Happy Buddha's .conf files: a camera line, then a mesh line naming
+// a Cyberware cylindrical scan that is not distributed, then the bmesh scans. The mesh entry is
+// a warning, the camera is read and listed, and the scans are merged as usual.
+TEST(Conf, DragonShapedConfWithCameraAndMeshLines) {
+  const auto dir = test::scratch_dir();
+  const char* scan =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nend_header\n0 0 0\n1 0 0\n0 1 0\n";
+  std::ofstream(dir / "dragonStandRight_0.ply") << scan;
+  std::ofstream(dir / "dragonStandRight_24.ply") << scan;
+  std::ofstream(dir / "dragonStandRight.conf")
+      << "camera 0.00890652 0.105103 0.787384  -0.00158218 0.0148519 -0.00342245 0.999883\n"
+         "mesh dragonStandRight_cybcyl 0 0 0 0 0 0 1\n"
+         "bmesh dragonStandRight_0.ply 0 0 0 0 0 0 1\n"
+         "bmesh dragonStandRight_24.ply 0.5 0 0 0 0.70710678 0 0.70710678\n";
+  SourceInfo info;
+  const PointCloud c = read_cloud(dir / "dragonStandRight.conf", {}, &info);
+  ASSERT_EQ(c.scans.size(), 2u);
+  ASSERT_EQ(c.size(), 6u);
+  // The second scan is turned by -90 degrees about y (the conjugate of the file's quaternion)
+  // and moved by 0.5 in x: (1, 0, 0) -> (0.5, 0, 1).
+  EXPECT_NEAR(c.positions[4].x, 0.5, 1e-7);
+  EXPECT_NEAR(c.positions[4].z, 1.0, 1e-7);
+  ASSERT_EQ(info.warnings.size(), 1u);
+  EXPECT_NE(info.warnings[0].find("dragonStandRight.conf: line 2: mesh 'dragonStandRight_cybcyl' "
+                                  "not merged"),
+            std::string::npos)
+      << info.warnings[0];
+  EXPECT_NE(info.warnings[0].find("no file of that name is here"), std::string::npos);
+  ASSERT_EQ(info.other_elements.size(), 2u);
+  EXPECT_NE(info.other_elements[0].find("camera"), std::string::npos);
+  EXPECT_NE(info.other_elements[1].find("mesh dragonStandRight_cybcyl (line 2, not merged)"),
+            std::string::npos);
+
+  const ConfFile conf = parse_conf(dir / "dragonStandRight.conf");
+  ASSERT_TRUE(conf.camera.has_value());
+  EXPECT_NEAR(conf.camera->translation.z, 0.787384, 1e-12);
+  ASSERT_EQ(conf.meshes.size(), 1u);
+  EXPECT_EQ(conf.meshes[0].line, 2u);
+  std::filesystem::remove_all(dir);
+}
+
+// What the format does not allow still fails, at its line.
+TEST(Conf, MalformedCameraAndMeshLinesFail) {
+  const std::filesystem::path folder = "/nonexistent";
+  auto fails = [&](const std::string& text, const std::string& where, const std::string& what) {
+    try {
+      parse_conf_text(text, "t.conf", folder);
+      ADD_FAILURE() << text << " was accepted";
+    } catch (const FileError& e) {
+      EXPECT_EQ(e.where(), where) << e.what();
+      EXPECT_NE(e.message().find(what), std::string::npos) << e.what();
+    }
+  };
+  fails("camera 0 0 0 0 0 1\nbmesh a.ply 0 0 0 0 0 0 1\n", "line 1", "camera has 6 values");
+  fails("camera 0 0 0 0 0 0 1\ncamera 0 0 0 0 0 0 1\nbmesh a.ply 0 0 0 0 0 0 1\n", "line 2",
+        "second camera line");
+  fails("mesh a 0 0 0 0 0 0\n", "line 1", "expected NAME tx ty tz qx qy qz qw");
+  fails("mesh a 0 0 0 0 0 0 3\nbmesh a.ply 0 0 0 0 0 0 1\n", "line 1", "quaternion has length");
+  fails("camera 0 0 0 0 0 0 1\nmesh a 0 0 0 0 0 0 1\n", "line 2", "no bmesh entries");
 }
 
 }  // namespace

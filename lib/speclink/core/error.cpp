@@ -2,17 +2,16 @@
 
 namespace speclink {
 
-namespace {
-std::string compose(const std::string& file, const std::string& where, const std::string& msg) {
+std::string file_message(const std::string& file, const std::string& where,
+                         const std::string& what) {
   std::string s = file;
   if (!where.empty()) s += ": " + where;
-  s += ": " + msg;
+  s += ": " + what;
   return s;
 }
-}  // namespace
 
 FileError::FileError(std::string file, std::string where, std::string message)
-    : Error(compose(file, where, message)),
+    : Error(file_message(file, where, message)),
       file_(std::move(file)),
       where_(std::move(where)),
       message_(std::move(message)) {}

@@ -28,6 +28,11 @@ class FileError : public Error {
   std::string file_, where_, message_;
 };
 
+// "FILE: WHERE: WHAT" (WHERE left out when empty), as FileError::what() reads; also for
+// warnings about a file that was read nonetheless.
+std::string file_message(const std::string& file, const std::string& where,
+                         const std::string& what);
+
 // Position strings for FileError.
 std::string at_line(std::uint64_t line);
 std::string at_byte(std::uint64_t offset);

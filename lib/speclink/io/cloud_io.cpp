@@ -2,25 +2,41 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <cstdio>
 #include <memory>
 
 #include "speclink/core/error.h"
 #include "speclink/io/conf.h"
+#include "speclink/io/las.h"
 #include "speclink/io/pcd.h"
 #include "speclink/io/ply.h"
 #include "speclink/io/xyz.h"
 
 namespace speclink {
+
+void SourceInfo::warn(const std::string& file, const std::string& where, const std::string& what) {
+  if (warnings.size() < kMaxWarnings)
+    warnings.push_back(file_message(file, where, what));
+  else
+    ++warnings_dropped;
+}
+
 namespace {
 
-enum class Format { kPly, kPcd, kXyz, kConf };
+enum class Format { kPly, kPcd, kLas, kXyz, kConf };
 
 std::string lower_extension(const std::filesystem::path& path) {
   std::string ext = path.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(),
                  [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   return ext;
+}
+
+[[noreturn]] void refuse_laz(const std::string& name) {
+  throw FileError(name, "",
+                  "LAZ (compressed LAS) is not read; convert it to LAS first, e.g. "
+                  "`pdal translate in.laz out.las` or `laszip -i in.laz -o out.las`");
 }
 
 // Content first (the first bytes), then the extension.
@@ -39,35 +55,139 @@ Format detect_format(const std::filesystem::path& path) {
   }
   if (got == 0) throw FileError(name, "", "file is empty, expected a point cloud");
   const std::string_view h(head, got);
+  const std::string ext = lower_extension(path);
   if (h.starts_with("ply\n") || h.starts_with("ply\r")) return Format::kPly;
   if (h.starts_with("# .PCD") || h.starts_with("VERSION")) return Format::kPcd;
-  if (h.starts_with("bmesh") || h.starts_with("camera")) return Format::kConf;
-  const std::string ext = lower_extension(path);
+  if (h.starts_with("LASF")) {
+    if (ext == ".laz") refuse_laz(name);
+    return Format::kLas;  // read_las refuses a compressed body too
+  }
+  if (h.starts_with("ASTM-E57") || ext == ".e57")
+    throw FileError(name, "",
+                    "E57 is not read; convert it to LAS or PLY first, e.g. "
+                    "`pdal translate in.e57 out.las` (PDAL's E57 reader) or with CloudCompare");
+  if (ext == ".laz") refuse_laz(name);
+  if (h.starts_with("bmesh") || h.starts_with("camera") || h.starts_with("mesh "))
+    return Format::kConf;
   if (ext == ".ply") return Format::kPly;
   if (ext == ".pcd") return Format::kPcd;
+  if (ext == ".las") return Format::kLas;
   if (ext == ".conf") return Format::kConf;
   if (ext == ".xyz" || ext == ".csv" || ext == ".txt" || ext == ".pts" || ext == ".asc")
     return Format::kXyz;
   throw FileError(name, at_byte(0),
-                  "unknown format, expected PLY ('ply' magic), PCD, Stanford .conf or "
-                  "XYZ/CSV text (.xyz .csv .txt .pts)");
+                  "unknown format, expected PLY ('ply' magic), PCD, LAS ('LASF'), Stanford "
+                  ".conf or XYZ/CSV/PTS text (.xyz .csv .txt .pts .asc)");
+}
+
+// Float coordinates far from the origin, relative to the cloud's size, lost resolution when
+// they were stored: say how much (once per file).
+void warn_float_resolution(const PointCloud& cloud, const std::string& name, SourceInfo& info) {
+  if (cloud.position_type != ScalarType::kFloat32 || cloud.empty()) return;
+  const Bounds b = compute_bounds(cloud);
+  const double reach = std::max({std::abs(b.min.x), std::abs(b.min.y), std::abs(b.min.z),
+                                 std::abs(b.max.x), std::abs(b.max.y), std::abs(b.max.z)});
+  const float far = static_cast<float>(reach);
+  const double step = double(std::nextafter(far, INFINITY)) - double(far);
+  // A float holds 24 bits; a step of 1e-5 of the diagonal (a cloud about 100 times its size
+  // from the origin) leaves 17 of them for the cloud itself.
+  const double diagonal = b.diagonal();
+  if (!(diagonal > 0.0) || step <= 1e-5 * diagonal) return;
+  char buf[256];
+  std::snprintf(buf, sizeof buf,
+                "coordinates are 32-bit floats up to %.6g from the origin, so they are "
+                "quantized to steps of %.3g there (%.2g of the cloud's diagonal %.6g); store "
+                "them as double or relative to a nearby origin",
+                reach, step, step / diagonal, diagonal);
+  info.warn(name, "", buf);
+}
+
+// One file of a format other than .conf.
+PointCloud read_single(Format format, const std::filesystem::path& path, const ReadOptions& options,
+                       SourceInfo& info) {
+  const std::string name = path.string();
+  if (!options.columns.empty() && format != Format::kXyz)
+    throw FileError(name, "",
+                    "column names are given, but this is not a text cloud (they apply to "
+                    "XYZ, CSV and PTS files)");
+  PointCloud cloud;
+  switch (format) {
+    case Format::kPly:
+      cloud = read_ply(path, options, &info);
+      break;
+    case Format::kPcd:
+      cloud = read_pcd(path, options, &info);
+      break;
+    case Format::kLas:
+      cloud = read_las(path, options, &info);
+      break;
+    case Format::kXyz:
+      cloud = read_xyz(path, options, &info);
+      break;
+    case Format::kConf:
+      throw Error("read_single: a .conf");
+  }
+  warn_float_resolution(cloud, name, info);
+  return cloud;
+}
+
+PointCloud read_conf_scans(const std::filesystem::path& path, const ReadOptions& options,
+                           SourceInfo& info) {
+  const std::string name = path.string();
+  const ConfFile conf = parse_conf(path);
+  for (const ConfEntry& m : conf.meshes) {
+    std::error_code ec;
+    const bool here = std::filesystem::exists(m.file, ec);
+    info.warn(name, at_line(m.line),
+              "mesh '" + m.name +
+                  "' not merged: a mesh entry is not a range scan, only bmesh "
+                  "scans are merged" +
+                  (here ? "" : " (and no file of that name is here)"));
+  }
+  std::vector<PointCloud> parts;
+  parts.reserve(conf.scans.size());
+  std::uint64_t in_file = 0;
+  for (const ConfEntry& e : conf.scans) {
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(e.file, ec))
+      throw FileError(name, at_line(e.line), "scan file '" + e.file.string() + "' not found");
+    const Format format = detect_format(e.file);
+    if (format == Format::kConf)
+      throw FileError(
+          name, at_line(e.line),
+          "scan file '" + e.file.string() + "' is a .conf; a .conf file cannot list another .conf");
+    SourceInfo part;
+    parts.push_back(read_single(format, e.file, options, part));
+    in_file += part.points_in_file;
+    for (std::string& w : part.warnings)
+      if (info.warnings.size() < SourceInfo::kMaxWarnings)
+        info.warnings.push_back(std::move(w));
+      else
+        ++info.warnings_dropped;
+    info.warnings_dropped += part.warnings_dropped;
+    info.scans_merged.push_back(e.file.string());
+  }
+  PointCloud merged = merge_conf_scans(conf, std::move(parts));
+  info.format = "conf";
+  info.encoding = "text";
+  info.points_in_file = in_file;
+  if (conf.camera)
+    info.other_elements.push_back("camera (scanalyze's viewing camera, not a scanner pose)");
+  for (const ConfEntry& m : conf.meshes)
+    info.other_elements.push_back("mesh " + m.name + " (line " + std::to_string(m.line) +
+                                  ", not merged)");
+  return merged;
 }
 
 }  // namespace
 
 PointCloud read_cloud(const std::filesystem::path& path, const ReadOptions& options,
                       SourceInfo* info) {
-  switch (detect_format(path)) {
-    case Format::kPly:
-      return read_ply(path, options, info);
-    case Format::kPcd:
-      return read_pcd(path, options, info);
-    case Format::kConf:
-      return read_conf(path, options, info);
-    case Format::kXyz:
-      return read_xyz(path, options, info);
-  }
-  throw FileError(path.string(), "", "unknown format");
+  SourceInfo local;
+  SourceInfo& out = info ? *info : local;
+  const Format format = detect_format(path);
+  if (format == Format::kConf) return read_conf_scans(path, options, out);
+  return read_single(format, path, options, out);
 }
 
 }  // namespace speclink

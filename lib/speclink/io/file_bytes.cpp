@@ -1,10 +1,16 @@
 #include "speclink/io/file_bytes.h"
 
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <cerrno>
 #include <charconv>
 #include <cstdio>
 #include <cstring>
 #include <memory>
+#include <system_error>
 
 #include "speclink/core/error.h"
 
@@ -29,6 +35,50 @@ std::string read_file_bytes(const std::filesystem::path& path) {
   }
   if (std::ferror(f.get())) throw FileError(name, "", "read error");
   return bytes;
+}
+
+namespace {
+std::string errno_text(int error) { return std::generic_category().message(error); }
+}  // namespace
+
+FileBytes::FileBytes(const std::string& file) {
+  const int fd = ::open(file.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw FileError(file, "", "cannot open: " + errno_text(errno));
+  struct stat st {};
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    const int error = S_ISDIR(st.st_mode) ? EISDIR : errno != 0 ? errno : EINVAL;
+    ::close(fd);
+    throw FileError(file, "", "cannot read: " + errno_text(error));
+  }
+  const std::size_t size = static_cast<std::size_t>(st.st_size);
+  if (size >= kMapBytes) {
+    void* map = ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
+    if (map != MAP_FAILED) {
+      ::close(fd);
+      map_ = map;
+      view_ = std::string_view(static_cast<const char*>(map), size);
+      return;
+    }
+  }
+  buffer_ = std::make_unique_for_overwrite<char[]>(size);
+  std::size_t done = 0;
+  while (done < size) {
+    const ssize_t n = ::read(fd, buffer_.get() + done, size - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) {
+      const int error = errno;
+      ::close(fd);
+      throw FileError(file, at_byte(done), "read failed: " + errno_text(error));
+    }
+    if (n == 0) break;  // the file shrank meanwhile
+    done += static_cast<std::size_t>(n);
+  }
+  ::close(fd);
+  view_ = std::string_view(buffer_.get(), done);
+}
+
+FileBytes::~FileBytes() {
+  if (map_) ::munmap(map_, view_.size());
 }
 
 std::string_view next_line(std::string_view text, std::size_t& pos) {

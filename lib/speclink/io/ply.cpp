@@ -3,12 +3,12 @@
 #include "speclink/io/ply.h"
 
 #include <fcntl.h>
-#include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <bit>
+#include <cctype>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -22,6 +22,7 @@
 #include <type_traits>
 
 #include "speclink/core/error.h"
+#include "speclink/io/file_bytes.h"
 
 namespace speclink {
 
@@ -71,6 +72,9 @@ struct PlyHeader {
   std::optional<std::uint64_t> num_cols, num_rows;
   std::size_t body_offset = 0;        // first byte after end_header's line end
   std::uint64_t end_header_line = 0;  // the body's first line is the next one
+  // Header lines with an unknown keyword, skipped: the first few (line, keyword), and how many.
+  std::vector<std::pair<std::uint64_t, std::string>> unknown_lines;
+  std::uint64_t unknown_count = 0;
 };
 
 // Spaces within a line ('\n' ends rows and header lines).
@@ -120,6 +124,32 @@ std::optional<std::uint64_t> parse_count(std::string_view word) {
   const auto [ptr, ec] = std::from_chars(word.data(), word.data() + word.size(), value);
   if (ec != std::errc() || ptr != word.data() + word.size()) return std::nullopt;
   return value;
+}
+
+// A keyword as a PLY writer could mean one: printable ASCII, starting with a letter.
+bool is_word(std::string_view word) {
+  if (word.empty() || !std::isalpha(static_cast<unsigned char>(word[0]))) return false;
+  for (char c : word)
+    if (static_cast<unsigned char>(c) <= 0x20 || static_cast<unsigned char>(c) >= 0x7f)
+      return false;
+  return true;
+}
+
+// Levenshtein distance, for words of a header line (short: bounded by the caller's use).
+std::size_t edit_distance(std::string_view a, std::string_view b) {
+  if (a.size() > 64 || b.size() > 64) return 64;
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diagonal = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = up;
+    }
+  }
+  return row[b.size()];
 }
 
 bool is_integer(ScalarType type) {
@@ -243,8 +273,19 @@ PlyHeader parse_header(std::string_view bytes, const std::string& file) {
     }
     const bool looks_like_data =
         std::string_view("0123456789+-.").find(keyword[0]) != std::string_view::npos;
-    fail("unknown header keyword " + quote_token(keyword) +
-         (looks_like_data ? " (is end_header missing?)" : ""));
+    if (looks_like_data || !is_word(keyword))
+      fail("unknown header keyword " + quote_token(keyword) +
+           (looks_like_data ? " (is end_header missing?)" : ""));
+    // A misspelt element or property line would silently change the layout of the body.
+    for (const std::string_view known : {"element", "property"})
+      if (edit_distance(keyword, known) <= 2)
+        fail("unknown header keyword " + quote_token(keyword) + " (a misspelt '" +
+             std::string(known) + "'?)");
+    // Another writer's line (a Happy Buddha scan's 'bye'), which PCL skips too: skipped, with
+    // a warning.
+    if (header.unknown_lines.size() < SourceInfo::kMaxWarnings)
+      header.unknown_lines.emplace_back(line_number, std::string(keyword));
+    ++header.unknown_count;
   }
   fail("missing end_header (the file ends inside the header)");
   return header;  // not reached
@@ -989,6 +1030,10 @@ PointCloud read_ply_bytes(std::string_view bytes, const std::string& file,
   if (info) {
     info->format = "ply";
     info->encoding = std::string(ply_encoding_name(header.encoding));
+    for (const auto& [line, keyword] : header.unknown_lines)
+      info->warn(file, at_line(line),
+                 "unknown header keyword " + quote_token(keyword) + ", line skipped");
+    info->warnings_dropped += header.unknown_count - header.unknown_lines.size();
     info->other_elements.clear();
     for (const PlyElement& e : header.elements) {
       if (e.name == "vertex") {
@@ -1089,61 +1134,6 @@ bool write_all(int fd, std::string_view data) {
 }
 
 std::string errno_text(int error) { return std::generic_category().message(error); }
-
-// The whole file in memory: large files are mapped (no copy, and page-cache pages need no
-// fresh memory: 10x faster for 24 MB), small ones read with one read(). Throws FileError.
-// (As with any mapping, truncating the file while it is being parsed would raise SIGBUS.)
-class FileBytes {
- public:
-  explicit FileBytes(const std::string& file) {
-    const int fd = ::open(file.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd < 0) throw FileError(file, "", "cannot open: " + errno_text(errno));
-    struct stat st {};
-    if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
-      const int error = S_ISDIR(st.st_mode) ? EISDIR : errno != 0 ? errno : EINVAL;
-      ::close(fd);
-      throw FileError(file, "", "cannot read: " + errno_text(error));
-    }
-    const std::size_t size = static_cast<std::size_t>(st.st_size);
-    if (size >= kMapBytes) {
-      void* map = ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
-      if (map != MAP_FAILED) {
-        ::close(fd);
-        map_ = map;
-        view_ = std::string_view(static_cast<const char*>(map), size);
-        return;
-      }
-    }
-    buffer_ = std::make_unique_for_overwrite<char[]>(size);
-    std::size_t done = 0;
-    while (done < size) {
-      const ssize_t n = ::read(fd, buffer_.get() + done, size - done);
-      if (n < 0 && errno == EINTR) continue;
-      if (n < 0) {
-        const int error = errno;
-        ::close(fd);
-        throw FileError(file, at_byte(done), "read failed: " + errno_text(error));
-      }
-      if (n == 0) break;  // the file shrank meanwhile
-      done += static_cast<std::size_t>(n);
-    }
-    ::close(fd);
-    view_ = std::string_view(buffer_.get(), done);
-  }
-  ~FileBytes() {
-    if (map_) ::munmap(map_, view_.size());
-  }
-  FileBytes(const FileBytes&) = delete;
-  FileBytes& operator=(const FileBytes&) = delete;
-
-  std::string_view view() const { return view_; }
-
- private:
-  static constexpr std::size_t kMapBytes = std::size_t{1} << 20;
-  void* map_ = nullptr;
-  std::unique_ptr<char[]> buffer_;
-  std::string_view view_;
-};
 
 }  // namespace
 
