@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Runs every libFuzzer target in BUILD/bin (ply, pcd, obj, scene), seeded with the broken-file
+# Runs every libFuzzer target in BUILD/bin (ply, pcd, las, xyz, conf, obj, scene), seeded with
+# the broken-file
 # corpus, small real samples and the example scenes: for SECONDS each (random exploration), or,
 # when FUZZ_RUNS is set, for that many inputs with the fixed seed FUZZ_SEED (default 1), which
 # repeats exactly: CI uses that, so that it is not failed at random by an input a longer
@@ -25,6 +26,21 @@ for fuzzer in "${fuzzers[@]}"; do
   case "$kind" in
     ply) cp -n "$root"/data/stanford-bunny/reconstruction/bun_zipper_res4.ply "$corpus"/ ;;
     pcd) cp -n "$root"/data/pcl/bun0.pcd "$root"/data/pcl/bunny.pcd "$corpus"/ ;;
+    las) cp -n "$root"/tests/data/bad/las_laz_extension.laz "$corpus"/valid.las ;;  # valid LAS
+    xyz)  # the first byte of an input picks the reader's options (tests/fuzz/xyz_fuzz.cpp)
+      for f in "$root"/tests/data/bad/*.xyz "$root"/tests/data/bad/*.pts; do
+        { printf '\0'; cat "$f"; } >"$corpus/$(basename "$f")"
+      done
+      printf '\0%s\n' '2' '1.5 2.5 3.5 -1024 10 20 30' '4 5 6 2047 255 0 1' '1' \
+        '7 8 9 0 1 2 3' >"$corpus"/blocks.pts
+      printf '\0%s\n' 'x,y,z,nx,ny,nz,r,g,b' '0,0,0,0,0,1,255,0,0' '1,0,0,0.6,0.8,0,0,9,1' \
+        >"$corpus"/header.csv
+      printf '\0%s\n' '0.1 0.2 0.3 255 128 0' '0.4 0.5 0.6 12 0 7' >"$corpus"/rgb.xyz ;;
+    conf)
+      cp -n "$root"/data/stanford-bunny/scans/bun.conf "$corpus"/
+      printf '%s\n' 'camera 0.0089 0.1051 0.7874 -0.00158218 0.0148519 -0.00342245 0.999883' \
+        'mesh dragonStandRight_cybcyl 0 0 0 0 0 0 1' 'bmesh dragonStandRight_0.ply 0 0 0 0 0 0 1' \
+        >"$corpus"/dragon.conf ;;
     obj)  # a valid cube using every corner form, negative indices and a quad
       printf '%s\n' 'o cube' 'v 0 0 0' 'v 1 0 0' 'v 1 1 0' 'v 0 1 0' 'v 0 0 1' 'v 1 0 1' \
         'v 1 1 1' 'v 0 1 1' 'vn 0 0 -1' 'vn 0 0 1' 'vn 1 0 0' 'vt 0 0' 'vt 1 0' 'vt 1 1' \

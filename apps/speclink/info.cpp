@@ -18,8 +18,8 @@ constexpr std::string_view kUsage =
     "  Summarizes each file (PLY, PCD, LAS, XYZ/CSV/PTS text, or a Stanford .conf, whose scans\n"
     "  are merged): format, points, properties and their types, what each text column was\n"
     "  taken as, bounds, organized grid, sensor(s), and warnings about what was read anyway.\n"
-    "  --json     print JSON instead (an object for one file, an array for several; a file\n"
-    "             that cannot be read is an object {\"file\", \"error\"})\n"
+    "  --json     print JSON instead (an object for one file, an array for several); a file\n"
+    "             that cannot be read is an object {\"file\", \"error\"} there, exit code 1\n"
     "  --strict   fail on non-finite coordinates instead of dropping and counting them;\n"
     "             organized PCD frames are exempt: there a non-finite point is an empty pixel\n"
     "  --columns  name the columns of text files, e.g. x,y,z,red,green,blue or\n"
@@ -196,17 +196,18 @@ int run_info(Args& args) {
         print_warnings(info);
       }
     } catch (const Error& e) {
-      std::fflush(stdout);  // after the files before it, when both streams share a file
-      std::fprintf(stderr, "speclink info: %s\n", e.what());
-      if (json) {
+      ++failures;
+      if (json) {  // the error is part of the JSON, which stays the whole output
         nlohmann::json j{{"file", files[i]}, {"error", e.what()}};
         if (const auto* fe = dynamic_cast<const FileError*>(&e)) {
           j["where"] = fe->where();
           j["message"] = fe->message();
         }
         all.push_back(std::move(j));
+        continue;
       }
-      ++failures;
+      std::fflush(stdout);  // after the files before it, when both streams share a file
+      std::fprintf(stderr, "speclink info: %s\n", e.what());
     }
   }
   if (json) std::printf("%s\n", (files.size() == 1 ? all[0] : all).dump(2).c_str());

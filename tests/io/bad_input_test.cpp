@@ -1,4 +1,5 @@
-// The broken-file corpus in tests/data/bad/ (PCD, XYZ, .conf, unknown formats), by name:
+// The broken-file corpus in tests/data/bad/ (PCD, LAS, XYZ/PTS, .conf, LAZ, E57, unknown
+// formats), by name:
 // each must fail with a FileError naming the file, the position and what was expected.
 #include <gtest/gtest.h>
 
@@ -87,6 +88,34 @@ INSTANTIATE_TEST_SUITE_P(
         BadFile{"conf_unknown_entry.conf", "line 1", "unknown entry 'scan'"},
         BadFile{"conf_only_mesh.conf", "line 2", "no bmesh entries"},
         BadFile{"conf_self.conf", "line 1", "a .conf file cannot list another .conf"},
+        BadFile{"pts_block_short.pts", "line 3",
+                "the file ends 2 points into the 3 the PTS block at line 1 announces"},
+        BadFile{"pts_count_too_early.pts", "line 3",
+                "1 values, expected 7 like the first line (point 2 of the 3 the PTS block at "
+                "line 1 announces)"},
+        BadFile{"pts_block_long.pts", "line 3",
+                "expected a PTS point count (a line holding one whole number) after the 1 "
+                "points of the block at line 1, found 7 values"},
+        BadFile{"las_truncated_header.las", "byte 104", "the file ends inside the LAS header"},
+        BadFile{"las_version_2.las", "byte 24", "LAS version 2.2, expected 1.0 to 1.4"},
+        BadFile{"las_points_past_end.las", "byte 227",
+                "point data ends early: 1,000 points of 20 bytes need 20,000 bytes, only 40 "
+                "follow"},
+        BadFile{"las_record_too_short.las", "byte 105",
+                "point record length 20, but point format 1 takes 28 bytes"},
+        BadFile{"las_zero_scale.las", "byte 131", "x scale factor 0, expected a finite non-zero"},
+        BadFile{"las_vlr_past_points.las", "byte 247",
+                "VLR 1 ('LASF_Projection' 34735) has 40 bytes, past the point data"},
+        BadFile{"las_too_many_vlrs.las", "byte 100", "1000000000 VLRs announced"},
+        BadFile{"las_format_11.las", "byte 104", "point data format 11, expected 0 to 10"},
+        BadFile{"las_laz_format_bit.las", "byte 104", "LAZ (compressed LAS) is not read"},
+        BadFile{"las_laszip_vlr.las", "byte 227", "LAZ (compressed LAS: a LASzip VLR)"},
+        BadFile{"las_count_mismatch.las", "byte 107",
+                "legacy point count 5 disagrees with the 64-bit count 2"},
+        BadFile{"las_offset_inside_header.las", "byte 96",
+                "offset to point data 100 lies inside the header"},
+        BadFile{"las_laz_extension.laz", "", "pdal translate in.laz out.las"},
+        BadFile{"e57_signature.e57", "", "E57 is not read; convert it"},
         BadFile{"unknown_format.bin", "byte 0", "unknown format"}),
     [](const auto& param_info) {
       std::string n = param_info.param.file;
