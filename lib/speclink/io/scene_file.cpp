@@ -33,6 +33,7 @@
 #include "speclink/io/file_bytes.h"
 #include "speclink/io/obj.h"
 #include "speclink/io/ply.h"
+#include "speclink/io/xyz.h"
 
 namespace speclink {
 namespace {
@@ -585,6 +586,17 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
   const std::filesystem::path path = resolve(file, base);
 
   // Options first, so that a typo fails before a long read.
+  ReadOptions read_options;
+  if (const auto cols = o.get("columns")) {  // a text file's columns (io/xyz.h)
+    cols->array();
+    std::string list;
+    for (std::size_t i = 0; i < cols->size(); ++i) list += (*cols)[i].string() + ",";
+    try {
+      read_options.columns = parse_column_names(list);
+    } catch (const std::invalid_argument& e) {
+      cols->fail(std::string("expected column names: ") + e.what());
+    }
+  }
   std::string source = "auto", method = "jet", orient;
   int k = 0;
   std::optional<glm::dvec3> viewpoint;
@@ -663,8 +675,9 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
   }
 
   PointCloud cloud;
+  SourceInfo read_info;
   try {
-    cloud = read_cloud(path);
+    cloud = read_cloud(path, read_options, &read_info);
   } catch (const std::exception& e) {
     reader_failed(file, path, e);
   }
@@ -769,6 +782,8 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
                splat_options.radius_scale,
                splat_options.surface == SplatOptions::Surface::kSmooth ? "smooth" : "disks",
                seconds_since(splat_start));
+  for (const std::string& w : read_info.warnings) text += "; warning: " + w;
+  if (read_info.warnings_dropped) text += strf("; %zu more warnings", read_info.warnings_dropped);
   return text;
 }
 
@@ -793,7 +808,7 @@ void parse_objects(const Node& node, const std::filesystem::path& base, const Ma
          {"name", "type", "material", "transform", "center", "axis", "radius", "half_height"}},
         {"mesh", {"name", "type", "material", "transform", "file", "smooth"}},
         {"cloud",
-         {"name", "type", "material", "transform", "file", "normals", "splats", "crop",
+         {"name", "type", "material", "transform", "file", "columns", "normals", "splats", "crop",
           "fill_holes"}},
     };
     o.object(kKeys.at(type));
