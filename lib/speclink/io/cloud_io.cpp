@@ -139,9 +139,7 @@ PointCloud read_conf_scans(const std::filesystem::path& path, const ReadOptions&
     std::error_code ec;
     const bool here = std::filesystem::exists(m.file, ec);
     info.warn(name, at_line(m.line),
-              "mesh '" + m.name +
-                  "' not merged: a mesh entry is not a range scan, only bmesh "
-                  "scans are merged" +
+              "mesh '" + m.name + "' not merged: only bmesh entries are scans to merge" +
                   (here ? "" : " (and no file of that name is here)"));
   }
   std::vector<PointCloud> parts;
