@@ -119,6 +119,13 @@ std::string usage() {
                                {"exposure", format_number(kDefaultExposure)}});
 }
 
+// A photon ratio as the planner rounds it (three significant digits).
+std::string ratio_text(double r) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", r);
+  return buf;
+}
+
 std::filesystem::path png_beside(const std::filesystem::path& exr) {
   std::filesystem::path p = exr;
   p.replace_extension(".png");
@@ -352,7 +359,7 @@ int run_render(Args& args) {
       std::printf(
           "  %s on the surfaces the camera sees directly: light tracing, %s photons (%s per "
           "pixel and sample)%s\n",
-          name.c_str(), grouped(lp.photons).c_str(), format_number(lp.photons_per_sample).c_str(),
+          name.c_str(), grouped(lp.photons).c_str(), ratio_text(lp.photons_per_sample).c_str(),
           plan.piloted
               ? (", in " + grouped(lp.tiles_traced) + " tiles; " +
                  std::string(to_string(options.caustics)) + " in " + grouped(lp.tiles_camera))
@@ -362,6 +369,11 @@ int run_render(Args& args) {
       std::printf(
           "  %s on the surfaces the camera sees directly: %s (light tracing reached none)\n",
           name.c_str(), std::string(to_string(options.caustics)).c_str());
+    if (lp.tiles_paths_only > 0)
+      std::printf(
+          "  %s: path tracing alone, no connections, in %s tiles (cheaper there for the "
+          "same noise)\n",
+          name.c_str(), grouped(lp.tiles_paths_only).c_str());
   }
   if (stats.light_photons > 0)
     std::printf("  light tracing: %s photons in %.2f s, %s landed where the camera sees them\n",

@@ -20,13 +20,14 @@
 //
 // --cycles: ball-sphere against Blender Cycles (scripts/cycles_ball.py: path tracing, and its
 // manifold next-event estimation) over the whole image, cycles.md; skipped without blender.
+// --ratios: the planner's photon count against fixed ones (ratios.md).
 // --convergence: the default on ball-point at 16, 64 and 256 spp over three seeds (how its error
 // falls with samples; 1 / sqrt(N) gives 2x per 4x), convergence.md.
 //
 // Not a Google Benchmark program (each row is a whole render); it accepts and ignores
 // --benchmark_* flags so that scripts/run_benchmarks.sh can run it with the others.
 //   render_bench [--out DIR] [--quick] [--only SCENE] [--max-seconds S] [--reference-spp N]
-//                [--convergence] [--cycles] [--reuse]
+//                [--convergence] [--cycles] [--ratios] [--reuse]
 // --reuse: read each reference from DIR where an earlier run wrote it (same size).
 #include <algorithm>
 #include <chrono>
@@ -391,9 +392,55 @@ int cycles(const std::filesystem::path& dir, bool quick, bool reuse) {
   return 0;
 }
 
+// --ratios: the planner's photon count against a sweep of fixed ones (photons per pixel and
+// sample, the camera side as the default's), at 4 spp: the efficiency 1 / (rel. RMSE^2 x time)
+// of each over the floor, ratios.md.
+int ratios(const std::filesystem::path& dir, bool quick, bool reuse, int ref_spp,
+           const std::string& only) {
+  const int width = quick ? 80 : 160, height = quick ? 60 : 120;
+  std::ofstream md(dir / "ratios.md");
+  md << "| scene | photons per pixel and sample | seconds | rel. RMSE | efficiency / best |\n"
+     << "|---|---|---|---|---|\n";
+  for (BenchScene& s : scenes(width, height, only)) {
+    const std::vector<std::uint8_t> mask = truth::interior_floor_mask(s.world, s.camera, s.floor);
+    const Reference ref = make_reference(s, mask, dir, reuse, ref_spp, quick);
+    struct Point {
+      std::string label;
+      double seconds, rmse;
+    };
+    std::vector<Point> pts;
+    for (const double r : {RenderOptions::kAutoLightPaths, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0}) {
+      RenderOptions o = scene_options(s);
+      o.samples = 4;
+      o.light_paths = r;
+      o.seed = 77;
+      RenderStats st;
+      RenderPlan plan;
+      const Image im = render(s.world, s.camera, o, &st, {}, &plan);
+      char label[64];
+      std::snprintf(label, sizeof label, r < 0.0 ? "auto (%.3g)" : "%.3g",
+                    plan.lights.empty() ? 0.0 : plan.lights[0].photons_per_sample);
+      pts.push_back({label, st.seconds, score(im, ref, mask).rel_rmse});
+      std::fprintf(stderr, "  %s %-12s %7.2f s  rel. RMSE %.4f\n", s.name.c_str(), label,
+                   st.seconds, pts.back().rmse);
+    }
+    double best = 0.0;
+    for (const Point& p : pts) best = std::max(best, 1.0 / (p.rmse * p.rmse * p.seconds));
+    for (const Point& p : pts) {
+      char line[256];
+      std::snprintf(line, sizeof line, "| %s | %s | %.2f | %.4f | %.2f |\n", s.name.c_str(),
+                    p.label.c_str(), p.seconds, p.rmse, 1.0 / (p.rmse * p.rmse * p.seconds) / best);
+      md << line;
+    }
+    md.flush();
+  }
+  std::printf("render_bench: %s\n", (dir / "ratios.md").c_str());
+  return 0;
+}
+
 int main_impl(int argc, char** argv) {
   std::filesystem::path out_dir = "build/bench/render";
-  bool quick = false, reuse = false, conv = false, cyc = false;
+  bool quick = false, reuse = false, conv = false, cyc = false, ratio_sweep = false;
   double max_seconds = 120.0;
   int ref_spp = 8192;
   std::string only;
@@ -409,6 +456,8 @@ int main_impl(int argc, char** argv) {
       conv = true;
     } else if (a == "--cycles") {
       cyc = true;
+    } else if (a == "--ratios") {
+      ratio_sweep = true;
     } else if (a == "--only" && i + 1 < argc) {
       only = argv[++i];
     } else if (a == "--max-seconds" && i + 1 < argc) {
@@ -432,6 +481,7 @@ int main_impl(int argc, char** argv) {
   std::filesystem::create_directories(out_dir);
   if (conv) return convergence(out_dir, quick, reuse, ref_spp);
   if (cyc) return cycles(out_dir, quick, reuse);
+  if (ratio_sweep) return ratios(out_dir, quick, reuse, ref_spp, only);
   const int width = quick ? 80 : 160, height = quick ? 60 : 120;
   const std::vector<Method> methods = {
       {"default", CausticMethod::kMis, RenderOptions::kAutoLightPaths, 1},

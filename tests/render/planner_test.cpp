@@ -41,7 +41,7 @@ std::optional<glm::ivec2> pixel_of(const Camera& cam, const glm::dvec3& p) {
   return glm::ivec2(int(r->x), int(r->y));
 }
 
-TEST(Planner, LightTracingTakesTheFocusedCausticAndConnectionsTheFaintReflection) {
+TEST(Planner, LightTracingTakesTheFocusedCausticOfAGlassBall) {
   Camera cam;
   const World w = ball_world(cam);
   RenderOptions o;
@@ -55,32 +55,49 @@ TEST(Planner, LightTracingTakesTheFocusedCausticAndConnectionsTheFaintReflection
   EXPECT_GT(lp.photons, 0u);
   EXPECT_EQ(lp.photons, plan.photons[0]);
   EXPECT_NEAR(double(lp.photons), lp.photons_per_sample * 4 * 64 * 48, 1.0);
-  // Under the ball (its shadow, where the light it focuses lands): light tracing. Far out on the
-  // floor, where only the few per cent it reflects off its top land: the connections, which
-  // find that one smooth chain at every pixel, where photons land sparsely.
-  // The shadow's centre is where the line from the light through the ball's centre meets the
-  // floor.
+  EXPECT_GE(lp.photons_per_sample, 1.0);
+  EXPECT_LE(lp.photons_per_sample, 64.0);
+  // The shadow's centre, where the light the ball focuses lands (the line from the light through
+  // the ball's centre meets the floor there): light tracing.
   const glm::dvec3 light(0.3, 0.2, 5.0), centre(0.0, 0.0, 2.2);
   const glm::dvec3 shadow = light + (light.z / (light.z - centre.z)) * (centre - light);
   const std::optional<glm::ivec2> focus = pixel_of(cam, shadow);
   ASSERT_TRUE(focus);
   EXPECT_TRUE(plan.coverage.covers(0, focus->x, focus->y));
-  EXPECT_GT(lp.tiles_traced, 0u);
-  EXPECT_GT(lp.tiles_camera, 0u);
-  std::size_t camera_far = 0, far = 0;
-  for (double x = -3.0; x <= 3.0; x += 0.5)
-    for (double y = -3.0; y <= 3.0; y += 0.5) {
-      const glm::dvec3 p(x, y, 0.0);
-      if (glm::length(p - shadow) < 2.2) continue;
-      const std::optional<glm::ivec2> px = pixel_of(cam, p);
-      if (!px) continue;
-      const auto hit = w.scene().intersect(camera_ray(cam, px->x + 0.5, px->y + 0.5));
-      if (!hit || hit->object_id != 0) continue;  // the floor, seen directly
-      ++far;
-      camera_far += plan.coverage.covers(0, px->x, px->y) ? 0 : 1;
-    }
-  EXPECT_GT(far, 20u);
-  EXPECT_GE(camera_far, far / 4) << camera_far << " of " << far;
+  EXPECT_GT(lp.tiles_traced, lp.tiles_camera);
+}
+
+// A point light's mirror image on a floor, seen through a narrow camera: the photons that land
+// on the floor spread over metres, a handful in view, while a connection finds the one
+// reflection at every pixel exactly. The camera side takes the tiles.
+TEST(Planner, TheConnectionsTakeACausticWhosePhotonsLandMostlyOutOfView) {
+  World w;
+  const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.5), 1.0, "floor"});
+  const auto mirror = w.add_material({Material::Kind::kMirror, glm::dvec3(0.9), 1.0, "mirror"});
+  w.add(AnalyticShape::quad({-20, -20, 0}, {40, 0, 0}, {0, 40, 0}), floor, "floor");
+  w.add(AnalyticShape::quad({2, -10, 0}, {0, 0, 10}, {0, 20, 0}), mirror, "mirror");
+  Light l;
+  l.kind = Light::Kind::kPoint;
+  l.position = {1, 0, 1};
+  l.emission = glm::dvec3(10.0);
+  w.add_light(l);
+  w.commit();
+  Camera cam;
+  cam.eye = {0.5, -0.2, 3.0};
+  cam.look_at = {0.5, 0.0, 0.0};
+  cam.up = {0, 1, 0};
+  cam.fov_deg = 4;
+  cam.width = 32;
+  cam.height = 24;
+  RenderOptions o;
+  o.samples = 4;
+  o.max_events = 1;
+  const Integrator integ(w, o);
+  const RenderPlan plan = plan_render(integ, CameraModel(cam), integ.options());
+  ASSERT_TRUE(plan.piloted);
+  const LightPlan& lp = plan.lights[0];
+  EXPECT_GT(lp.tiles_camera, lp.tiles_traced);
+  EXPECT_FALSE(plan.coverage.covers(0, 16, 12));
 }
 
 TEST(Planner, FixedAndOffSettingsNeedNoPilot) {

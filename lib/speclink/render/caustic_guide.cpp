@@ -69,10 +69,12 @@ void CausticGuide::trace_photons(const RenderScene& scene, const RenderOptions& 
   for (std::size_t li = 0; li < lights.size(); ++li) {
     const Light& l = lights[li];
     std::vector<std::vector<Landing>> blocks((n + kBlock - 1) / kBlock);
+    std::vector<std::uint64_t> block_rays(blocks.size(), 0);
     parallel_for(n, kBlock, [&](std::size_t begin, std::size_t end) {
       DenormalsZeroScope denormals;
       Rng rng(Rng::mix(options.seed ^ 0x9e3779b97f4a7c15ULL, li * 1'000'003 + begin / kBlock));
       std::vector<Landing>& keys = blocks[begin / kBlock];
+      std::uint64_t& rays = block_rays[begin / kBlock];
       for (std::size_t i = begin; i < end; ++i) {
         glm::dvec3 p = l.position, nl(0.0);
         if (l.kind == Light::Kind::kSphere) {
@@ -99,6 +101,7 @@ void CausticGuide::trace_photons(const RenderScene& scene, const RenderOptions& 
           stack.pop_back();
           for (;; ++br.events) {
             const std::optional<HitRecord> hit = world.scene().intersect(br.ray);
+            ++rays;
             if (!hit) break;
             const Material& m = world.material_of(*hit);
             if (!m.specular()) {
@@ -136,6 +139,7 @@ void CausticGuide::trace_photons(const RenderScene& scene, const RenderOptions& 
     std::vector<Landing> landed;
     for (const auto& b : blocks) landed.insert(landed.end(), b.begin(), b.end());
     landed_ += landed.size();
+    for (const std::uint64_t r : block_rays) rays_ += r;
     // Stable: a cell's photons stay in block order, so the seeds kept do not depend on threads.
     std::stable_sort(landed.begin(), landed.end(), key_less);
     // Per chain, the landing cells dilated by one cell in every direction (27 neighbours).
@@ -189,9 +193,9 @@ const ChainKind* CausticGuide::searched_kind(std::size_t li, int events, std::ui
   return nullptr;
 }
 
-bool CausticGuide::area_light_cell(const glm::dvec3& x, std::span<const std::uint8_t> skip) const {
+bool CausticGuide::area_light_cell(const glm::dvec3& x, const LightModes& modes) const {
   const auto counted = [&](std::size_t li) {
-    return !is_delta((*lights_)[li]) && !(li < skip.size() && skip[li]);
+    return !is_delta((*lights_)[li]) && modes.counted(li);
   };
   if (!guided_) {
     for (std::size_t li = 0; li < lights_->size(); ++li)

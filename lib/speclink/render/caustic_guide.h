@@ -51,6 +51,8 @@ class CausticGuide {
   // The number of kinds over all lights (the slots of the per-row warm seeds).
   std::size_t chain_kinds() const { return chain_kinds_; }
   std::uint64_t landed() const { return landed_; }
+  // The rays its photons cast.
+  std::uint64_t rays() const { return rays_; }
   std::size_t cells() const;
 
   // Whether `kind` is searched at x (always without a guide).
@@ -58,8 +60,8 @@ class CausticGuide {
   // The kind (events, Fresnel mask) of light li if it is searched at x, else nullptr.
   const ChainKind* searched_kind(std::size_t li, int events, std::uint32_t mask,
                                  const glm::dvec3& x) const;
-  // Whether any kind of an area light li with skip[li] == 0 is searched at x.
-  bool area_light_cell(const glm::dvec3& x, std::span<const std::uint8_t> skip = {}) const;
+  // Whether any kind of an area light the modes count is searched at x.
+  bool area_light_cell(const glm::dvec3& x, const LightModes& modes = {}) const;
   // The last specular vertices of the photons of `kind` that landed in x's cell.
   std::span<const glm::dvec3> photons(const ChainKind& kind, const glm::dvec3& x) const;
 
@@ -75,6 +77,7 @@ class CausticGuide {
   double cell_ = 0.0;
   glm::dvec3 origin_{0.0};
   std::uint64_t landed_ = 0;
+  std::uint64_t rays_ = 0;
 };
 
 }  // namespace speclink

@@ -253,7 +253,7 @@ bool CausticSearch::finds(const ChainKind& kind, const glm::dvec3& x, const glm:
 
 glm::dvec3 CausticSearch::irradiance(const glm::dvec3& x, const glm::dvec3& n, Rng& rng_in,
                                      Warm& warm, RenderStats& stats, const PixelSample* ps,
-                                     int mis_paths, std::span<const std::uint8_t> skip) const {
+                                     int mis_paths, const LightModes& modes) const {
   glm::dvec3 e(0.0);
   const World& world = scene_->world();
   const std::vector<Light>& lights = world.lights();
@@ -275,7 +275,7 @@ glm::dvec3 CausticSearch::irradiance(const glm::dvec3& x, const glm::dvec3& n, R
       std::vector<glm::dvec3>& warm_seeds = warm[search];
       // Seeded by what the search is, not by its place in the list (which the guide changes).
       Rng rng(Rng::mix(Rng::mix(stream, li), std::uint64_t(events) << 32 | kind.fresnel));
-      if (li < skip.size() && skip[li]) {
+      if (!modes.connected(li)) {
         warm_seeds.clear();
         continue;
       }

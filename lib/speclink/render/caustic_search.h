@@ -29,14 +29,13 @@ class CausticSearch {
   // The scene and guide must outlive this object.
   CausticSearch(const RenderScene& scene, const CausticGuide& guide, const RenderOptions& options);
 
-  // The caustic irradiance at x (unit normal n) from the connections to every light li with
-  // skip[li] == 0 (skip empty: every light). mis_paths > 0: each area light's chain counts
-  // f / (p_conn + mis_paths p_pt), the balance heuristic against that many path-traced
-  // directions at x; 0: f / p_conn. ps (optional): the light points from this pixel sample's
-  // patterns instead of rng.
+  // The caustic irradiance at x (unit normal n) from the connections to every light the modes
+  // connect. mis_paths > 0: each area light's chain counts f / (p_conn + mis_paths p_pt), the
+  // balance heuristic against that many path-traced directions at x; 0: f / p_conn. ps
+  // (optional): the light points from this pixel sample's patterns instead of rng.
   glm::dvec3 irradiance(const glm::dvec3& x, const glm::dvec3& n, Rng& rng, Warm& warm,
                         RenderStats& stats, const PixelSample* ps, int mis_paths,
-                        std::span<const std::uint8_t> skip = {}) const;
+                        const LightModes& modes = {}) const;
 
   // p_conn: the density over directions at x with which the connections produce the specular
   // chain from x in direction v0 to the point s (normal nl) of light li; 0 where they cannot

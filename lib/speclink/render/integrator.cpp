@@ -69,9 +69,9 @@ glm::dvec3 Integrator::caustic_irradiance_path_traced(const glm::dvec3& x, const
 
 glm::dvec3 Integrator::mis_path(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
                                 const PixelSample* ps, RenderStats& stats, SolveWorkspace& ws,
-                                const Warm* warm, std::span<const std::uint8_t> skip) const {
+                                const Warm* warm, const LightModes& modes) const {
   const std::optional<TracedChain> c = path_tracer_.trace(x, n, rng, ps, &stats.rays);
-  if (!c || (c->light < skip.size() && skip[c->light])) return glm::dvec3(0.0);
+  if (!c || !modes.counted(c->light)) return glm::dvec3(0.0);
   glm::dvec3 e = c->irradiance;
   const Light& l = scene_.world().lights()[c->light];
   const glm::dvec3 nl = light_normal(l, c->s);
@@ -82,8 +82,10 @@ glm::dvec3 Integrator::mis_path(const glm::dvec3& x, const glm::dvec3& n, Rng& r
   const ChainKind* kind = guide_.searched_kind(c->light, c->events, c->fresnel, x);
   if (guide_.guided() && !kind) return glm::dvec3(0.0);
   Connection chain;
-  const double p_conn =
-      search_.pdf(c->light, kind, x, c->v0, c->s, nl, c->events, c->fresnel, ws, stats, &chain);
+  const double p_conn = modes.connected(c->light)
+                            ? search_.pdf(c->light, kind, x, c->v0, c->s, nl, c->events, c->fresnel,
+                                          ws, stats, &chain)
+                            : 0.0;
   // The balance heuristic assumes that the connections find every chain they can trace.
   // kBiased's seeds can miss one (its basin small: detailed geometry such as raw scans has many
   // solutions, each with a tiny basin), and then the chain's light would be lost to both
@@ -104,17 +106,17 @@ glm::dvec3 Integrator::mis_path(const glm::dvec3& x, const glm::dvec3& n, Rng& r
 
 glm::dvec3 Integrator::caustic_irradiance_mis(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
                                               Warm& warm, RenderStats& stats, const PixelSample* ps,
-                                              std::span<const std::uint8_t> skip) const {
+                                              const LightModes& modes) const {
   // Where the guide skips every search of the area lights, no caustic of theirs was seen: the
   // paths are skipped too (what kConnect alone loses there, MIS loses alike).
-  const bool paths_here = scene_.area_lights() && guide_.area_light_cell(x, skip);
+  const bool paths_here = scene_.area_lights() && guide_.area_light_cell(x, modes);
   // The warm seeds the connections start from at x: a path-traced chain's search runs again
   // with them (a copy only where paths are traced and warm seeds are kept).
   const bool again =
       paths_here && options_.estimator == ConnectEstimator::kBiased && options_.mis_search_again;
   Warm before;
   if (again && options_.reuse_solutions) before = warm;
-  glm::dvec3 e = search_.irradiance(x, n, rng, warm, stats, ps, options_.mis_paths, skip);
+  glm::dvec3 e = search_.irradiance(x, n, rng, warm, stats, ps, options_.mis_paths, modes);
   if (!paths_here) return e;
   if (again && before.size() != warm.size()) before.assign(warm.size(), {});
   SolveWorkspace ws;
@@ -124,22 +126,22 @@ glm::dvec3 Integrator::caustic_irradiance_mis(const glm::dvec3& x, const glm::dv
   for (std::uint32_t i = 0; i < paths; ++i) {
     const PixelSample sub{ps ? ps->index * paths + i : 0, ps ? ps->count * paths : 1,
                           ps ? ps->pixel_seed : 0};
-    e += mis_path(x, n, rng, ps ? &sub : nullptr, stats, ws, again ? &before : nullptr, skip);
+    e += mis_path(x, n, rng, ps ? &sub : nullptr, stats, ws, again ? &before : nullptr, modes);
   }
   return e;
 }
 
 glm::dvec3 Integrator::caustic_irradiance(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
                                           Warm& warm, RenderStats& stats, const PixelSample* ps,
-                                          std::span<const std::uint8_t> skip) const {
+                                          const LightModes& modes) const {
   switch (options_.caustics) {
     case CausticMethod::kConnect:
-      return search_.irradiance(x, n, rng, warm, stats, ps, 0, skip);
+      return search_.irradiance(x, n, rng, warm, stats, ps, 0, modes);
     case CausticMethod::kMis:
-      return caustic_irradiance_mis(x, n, rng, warm, stats, ps, skip);
+      return caustic_irradiance_mis(x, n, rng, warm, stats, ps, modes);
     case CausticMethod::kPathTrace: {
       const std::optional<TracedChain> c = path_tracer_.trace(x, n, rng, ps, &stats.rays);
-      if (!c || (c->light < skip.size() && skip[c->light])) return glm::dvec3(0.0);
+      if (!c || !modes.counted(c->light)) return glm::dvec3(0.0);
       ++stats.caustic_traced;
       return c->irradiance;
     }
@@ -147,6 +149,30 @@ glm::dvec3 Integrator::caustic_irradiance(const glm::dvec3& x, const glm::dvec3&
       break;
   }
   return glm::dvec3(0.0);
+}
+
+std::optional<Integrator::FirstVertex> Integrator::first_vertex(const Ray& camera, Rng& rng) const {
+  const World& world = scene_.world();
+  const GlassChoice glass =
+      options_.glass_reflection ? GlassChoice::kSample : GlassChoice::kRefract;
+  Ray ray = camera;
+  glm::dvec3 weight(1.0);
+  for (int specular = 0;; ++specular) {
+    const std::optional<HitRecord> hit = world.scene().intersect(ray);
+    if (!hit || scene_.hit_light(ray, hit->t)) return std::nullopt;
+    const Material& m = world.material_of(*hit);
+    if (!m.specular()) {
+      glm::dvec3 n = glm::dot(hit->ns, hit->ng) >= 0.0 ? hit->ns : -hit->ns;
+      if (glm::dot(ray.dir, hit->ng) > 0.0) n = -n;
+      return FirstVertex{hit->p, n, m.albedo, weight, specular == 0};
+    }
+    if (specular >= options_.max_depth) return std::nullopt;
+    const std::optional<Scattered> s =
+        scatter_specular(*hit, m, ray.dir, glass, rng, scene_.tnear(hit->p));
+    if (!s) return std::nullopt;
+    ray = s->ray;
+    weight *= s->weight;
+  }
 }
 
 std::optional<Integrator::DirectView> Integrator::direct_view(const Ray& ray) const {
@@ -161,8 +187,8 @@ std::optional<Integrator::DirectView> Integrator::direct_view(const Ray& ray) co
 }
 
 glm::dvec3 Integrator::radiance(const Ray& camera, Rng& rng, Warm& warm, RenderStats& stats,
-                                const PixelSample* ps,
-                                std::span<const std::uint8_t> light_traced) const {
+                                const PixelSample* ps, std::span<const std::uint8_t> modes,
+                                bool first_caustics) const {
   const World& world = scene_.world();
   glm::dvec3 l(0.0), weight(1.0);
   Ray ray = camera;
@@ -195,11 +221,12 @@ glm::dvec3 Integrator::radiance(const Ray& camera, Rng& rng, Warm& warm, RenderS
     if (glm::dot(ray.dir, hit->ng) > 0.0) n = -n;
     // The pixel's patterns serve its first diffuse vertex; the later ones draw from rng.
     const PixelSample* here = diffuse == 0 ? ps : nullptr;
-    // Seen directly by the camera: the light-traced lights' caustics are light tracing's.
-    const std::span<const std::uint8_t> skip =
-        diffuse == 0 && specular == 0 ? light_traced : std::span<const std::uint8_t>();
+    // The plan's modes at the first diffuse vertex (seen directly by the camera: the light-traced
+    // lights' caustics are light tracing's).
+    const LightModes here_modes = diffuse == 0 ? LightModes{modes, specular == 0} : LightModes{};
     glm::dvec3 e = direct_irradiance(hit->p, n, rng, here, &stats);
-    e += caustic_irradiance(hit->p, n, rng, warm, stats, here, skip);
+    if (diffuse > 0 || first_caustics)
+      e += caustic_irradiance(hit->p, n, rng, warm, stats, here, here_modes);
     l += weight * m.albedo * e / kPi;
     if (++diffuse > options_.diffuse_bounces) break;
     // Cosine sampling: the weight albedo / pi * cos / pdf is the albedo.

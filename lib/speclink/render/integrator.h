@@ -69,16 +69,17 @@ class Integrator {
                                         const PixelSample* ps = nullptr) const;
   glm::dvec3 caustic_irradiance_path_traced(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
                                             const PixelSample* ps = nullptr) const;
-  // Both, weighted by the balance heuristic (kMis), for the lights li with skip[li] == 0.
+  // Both, weighted by the balance heuristic (kMis), for the lights the modes count (path tracing
+  // alone for those they do not connect).
   glm::dvec3 caustic_irradiance_mis(const glm::dvec3& x, const glm::dvec3& n, Rng& rng, Warm& warm,
                                     RenderStats& stats, const PixelSample* ps = nullptr,
-                                    std::span<const std::uint8_t> skip = {}) const;
+                                    const LightModes& modes = {}) const;
 
   // The camera-side technique's caustic irradiance at x (CausticMethod: connections, path tracing,
-  // both, or none), for the lights li with skip[li] == 0.
+  // both, or none), for the lights the modes count.
   glm::dvec3 caustic_irradiance(const glm::dvec3& x, const glm::dvec3& n, Rng& rng, Warm& warm,
                                 RenderStats& stats, const PixelSample* ps = nullptr,
-                                std::span<const std::uint8_t> skip = {}) const;
+                                const LightModes& modes = {}) const;
 
   // The diffuse point a camera ray meets first, seen directly (no mirror or glass before it),
   // with the normal radiance() gathers on there and its albedo; nullopt where the ray meets a
@@ -89,11 +90,23 @@ class Integrator {
   std::optional<DirectView> direct_view(const Ray& ray) const;
 
   // Radiance along a camera ray (one sample); ps (optional) at its first diffuse vertex.
-  // light_traced[li] != 0: light li's caustics at a diffuse point the ray sees directly are
-  // light tracing's (render/light_tracer.h), and this counts none of them.
+  // modes: the plan's flags per light for the ray's pixel (LightModes), at its first diffuse
+  // vertex: where the ray sees it directly, the kLightTraced lights' caustics are light
+  // tracing's (render/light_tracer.h) and this counts none of them; kPathsOnly lights get no
+  // connections. first_caustics false: no caustics at the first diffuse vertex at all (the
+  // planner's pilot measures them apart).
   glm::dvec3 radiance(const Ray& ray, Rng& rng, Warm& warm, RenderStats& stats,
-                      const PixelSample* ps = nullptr,
-                      std::span<const std::uint8_t> light_traced = {}) const;
+                      const PixelSample* ps = nullptr, std::span<const std::uint8_t> modes = {},
+                      bool first_caustics = true) const;
+
+  // The first diffuse vertex of a camera path (Fresnel choices at glass sampled from rng), the
+  // normal radiance() gathers on there, its albedo, the path's throughput to it and whether the
+  // camera sees it directly; nullopt where the path ends first.
+  struct FirstVertex {
+    glm::dvec3 x, n, albedo, weight;
+    bool direct_view;
+  };
+  std::optional<FirstVertex> first_vertex(const Ray& ray, Rng& rng) const;
 
   const RenderScene& scene() const { return scene_; }
 
@@ -105,13 +118,15 @@ class Integrator {
   // The chain kinds searched per light: (events, Fresnel mask) pairs whose photons landed
   // somewhere (with a guide), else every one.
   std::size_t chain_kinds() const { return guide_.chain_kinds(); }
+  // The rays the caustic guide cast.
+  std::uint64_t guide_rays() const { return guide_.rays(); }
 
  private:
   // One of kMis's path-traced directions at x, weighted against the connections. warm (with
   // mis_search_again): the warm seeds the connections had at x, to search again for its chain.
   glm::dvec3 mis_path(const glm::dvec3& x, const glm::dvec3& n, Rng& rng, const PixelSample* ps,
                       RenderStats& stats, SolveWorkspace& ws, const Warm* warm,
-                      std::span<const std::uint8_t> skip) const;
+                      const LightModes& modes) const;
 
   RenderOptions options_;
   RenderScene scene_;

@@ -88,13 +88,25 @@ LightCoverage::LightCoverage(int width, int height, std::size_t lights)
       lights_(lights),
       flags_(std::size_t(tiles_x_) * std::size_t(tiles_y_) * lights, 0) {}
 
+namespace {
+void set_flag(std::uint8_t& f, std::uint8_t bit, bool on) {
+  f = on ? std::uint8_t(f | bit) : std::uint8_t(f & ~bit);
+}
+}  // namespace
+
 void LightCoverage::set(int tile_x, int tile_y, std::size_t li, bool traced) {
-  flags_[(std::size_t(tile_y) * tiles_x_ + tile_x) * lights_ + li] = traced ? 1 : 0;
+  set_flag(flags_[(std::size_t(tile_y) * tiles_x_ + tile_x) * lights_ + li],
+           LightModes::kLightTraced, traced);
 }
 
 void LightCoverage::set_all(std::size_t li, bool traced) {
   for (std::size_t t = 0; t < std::size_t(tiles_x_) * tiles_y_; ++t)
-    flags_[t * lights_ + li] = traced ? 1 : 0;
+    set_flag(flags_[t * lights_ + li], LightModes::kLightTraced, traced);
+}
+
+void LightCoverage::set_paths_only(int tile_x, int tile_y, std::size_t li, bool paths_only) {
+  set_flag(flags_[(std::size_t(tile_y) * tiles_x_ + tile_x) * lights_ + li], LightModes::kPathsOnly,
+           paths_only);
 }
 
 std::span<const std::uint8_t> LightCoverage::at(int px, int py) const {
@@ -105,12 +117,17 @@ std::span<const std::uint8_t> LightCoverage::at(int px, int py) const {
 
 bool LightCoverage::covers(std::size_t li, int px, int py) const {
   const std::span<const std::uint8_t> f = at(px, py);
-  return li < f.size() && f[li];
+  return li < f.size() && (f[li] & LightModes::kLightTraced);
+}
+
+bool LightCoverage::paths_only(std::size_t li, int px, int py) const {
+  const std::span<const std::uint8_t> f = at(px, py);
+  return li < f.size() && (f[li] & LightModes::kPathsOnly);
 }
 
 bool LightCoverage::any(std::size_t li) const {
   for (std::size_t t = 0; t < std::size_t(tiles_x_) * tiles_y_; ++t)
-    if (flags_[t * lights_ + li]) return true;
+    if (flags_[t * lights_ + li] & LightModes::kLightTraced) return true;
   return false;
 }
 

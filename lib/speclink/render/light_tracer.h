@@ -67,8 +67,10 @@ struct LightFilm {
   std::vector<std::uint32_t> splats;  // splats per pixel
 };
 
-// Which lights light tracing carries at the points the camera sees directly, per tile of
-// kTile x kTile pixels; the camera-side techniques take the rest (render/planner.h decides).
+// The plan's LightModes flags per light and tile of kTile x kTile pixels: which lights light
+// tracing carries at the points the camera sees directly (kLightTraced; the camera-side
+// techniques take the rest), and which get no connections (kPathsOnly). render/planner.h
+// decides.
 class LightCoverage {
  public:
   static constexpr int kTile = 8;
@@ -79,11 +81,16 @@ class LightCoverage {
   int tiles_x() const { return tiles_x_; }
   int tiles_y() const { return tiles_y_; }
   std::size_t lights() const { return lights_; }
+  // Sets or clears LightModes::kLightTraced.
   void set(int tile_x, int tile_y, std::size_t li, bool traced);
   void set_all(std::size_t li, bool traced);
+  // Sets or clears LightModes::kPathsOnly.
+  void set_paths_only(int tile_x, int tile_y, std::size_t li, bool paths_only);
   // The flags of every light at pixel (px, py), as Integrator::radiance takes them.
   std::span<const std::uint8_t> at(int px, int py) const;
+  // Whether light tracing carries light li at pixel (px, py).
   bool covers(std::size_t li, int px, int py) const;
+  bool paths_only(std::size_t li, int px, int py) const;
   // Whether light li is traced in any tile.
   bool any(std::size_t li) const;
 

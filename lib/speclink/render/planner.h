@@ -1,9 +1,10 @@
 // How much of each caustic technique a render runs, decided from a short pilot by measured
-// variance per unit of cost (docs/method.md, "Planning the techniques"). For the diffuse points
-// the camera sees directly two techniques can carry each light's caustics: light tracing
-// (render/light_tracer.h) or the camera-side technique (CausticMethod). Per light and tile of
-// pixels the planner keeps the one with the smaller product of per-sample variance and cost
-// there, and sets each light's photon count so that light tracing and the camera pass split the
+// variance per unit of cost (docs/method.md, "Planning the techniques"). Per light and tile of
+// pixels: whether light tracing (render/light_tracer.h) or the camera-side technique
+// (CausticMethod) carries the caustics at the diffuse points the camera sees directly, and
+// whether kMis's camera side there and behind mirrors and glass runs its connections or its
+// path-traced chains alone; each time the choice with the smaller product of per-sample variance
+// and cost. Then each light's photon count, so that light tracing and the camera pass split the
 // time in proportion to sigma sqrt(cost) each (which minimizes their summed variance at a given
 // time). Costs are counted rays (the solver's weighted by kSolverRayCost), not seconds, so the
 // plan, and the image, are the same on every run and for any thread count.
@@ -30,6 +31,8 @@ struct LightPlan {
   // Tiles the camera sees a diffuse point in directly, by which technique carries the light's
   // caustics there.
   std::size_t tiles_traced = 0, tiles_camera = 0;
+  // Tiles where the camera side runs without connections to the light (kMis's paths alone).
+  std::size_t tiles_paths_only = 0;
 };
 
 struct RenderPlan {

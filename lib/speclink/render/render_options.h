@@ -3,7 +3,9 @@
 // composes them.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
+#include <span>
 #include <string_view>
 
 #include "speclink/connect/solver.h"
@@ -105,6 +107,25 @@ struct RenderOptions {
   // Throws std::invalid_argument for options out of range (samples < 1, negative depths,
   // max_events < 1, connect_seeds < 0, ...).
   void validate() const;
+};
+
+// What the camera-side techniques do per light at a camera path's first diffuse vertex, as the
+// plan (render/planner.h) sets it per image tile: flags per light, and whether the camera sees
+// the point directly (no mirror or glass before it).
+struct LightModes {
+  // At a point the camera sees directly, light tracing carries the light's caustics: the
+  // camera-side techniques count none of them.
+  static constexpr std::uint8_t kLightTraced = 1;
+  // kMis without connections to the light: its path-traced chains alone (p_conn = 0).
+  static constexpr std::uint8_t kPathsOnly = 2;
+  std::span<const std::uint8_t> flags;  // per light; empty: none set
+  bool direct_view = false;
+
+  std::uint8_t at(std::size_t li) const { return li < flags.size() ? flags[li] : 0; }
+  // Whether the camera-side techniques count the light's caustics here.
+  bool counted(std::size_t li) const { return !(direct_view && (at(li) & kLightTraced)); }
+  // Whether the connections search chains to the light here.
+  bool connected(std::size_t li) const { return counted(li) && !(at(li) & kPathsOnly); }
 };
 
 struct RenderStats {
