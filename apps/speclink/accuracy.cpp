@@ -5,7 +5,6 @@
 #include <unistd.h>
 
 #include <cerrno>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -26,6 +25,7 @@
 #include "speclink/cloud/reference_surface.h"
 #include "speclink/cloud/surface_samples.h"
 #include "speclink/core/parallel.h"
+#include "speclink/core/stopwatch.h"
 #include "speclink/io/cloud_io.h"
 #include "speclink/io/ply.h"
 
@@ -97,11 +97,6 @@ struct Truth {
   double flat_scale = 1.0;           // curvature scale where the truth is flat (1 / diagonal)
 };
 
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t) {
-  return std::chrono::duration<double>(Clock::now() - t).count();
-}
-
 // One method's output over a cloud.
 struct Estimate {
   std::vector<glm::vec3> normal;
@@ -127,9 +122,9 @@ Estimate estimate(const PointCloud& cloud, const std::string& method, int k, int
   NormalOptions options;
   options.method = method == "pca" ? NormalOptions::Method::kPca : NormalOptions::Method::kJet;
   options.k = k;
-  const auto t0 = Clock::now();
+  const Stopwatch clock;
   SurfaceEstimates s = estimate_normals(cloud, options, &tree);
-  e.seconds = tree_seconds + seconds_since(t0);
+  e.seconds = tree_seconds + clock.seconds();
   e.valid.resize(s.size());
   double ksum = 0;
   for (std::size_t i = 0; i < s.size(); ++i) {
@@ -329,9 +324,9 @@ ScanSet load_scans(const std::filesystem::path& conf, const std::filesystem::pat
     set.truths[s].scored.push_back(c.has_value());
   }
   for (const PointCloud& s : set.scans) {
-    const auto t0 = Clock::now();
+    const Stopwatch clock;
     set.trees.emplace_back(s.positions);
-    set.tree_seconds.push_back(seconds_since(t0));
+    set.tree_seconds.push_back(clock.seconds());
   }
   return set;
 }
@@ -445,9 +440,9 @@ int run_accuracy(Args& args) {
                            density == "uniform" ? Density::kUniform : Density::kNonUniform, seed,
                            &truth.normal, &truth.k1, &truth.k2);
         truth.flat_scale = 1.0 / surface_bounds(surface_list[si]).diagonal();
-        const auto t0 = Clock::now();
+        const Stopwatch clock;
         const KdTree tree(cloud.positions);
-        const double tree_seconds = seconds_since(t0);
+        const double tree_seconds = clock.seconds();
         for (const std::string& method : methods)
           for (const std::string& k : ks) {
             if (method == "pcl" && k == "auto") continue;

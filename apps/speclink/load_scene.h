@@ -1,12 +1,12 @@
 // Loading a scene file for a command (with its build log unless quiet), and naming its objects.
 #pragma once
 
-#include <chrono>
 #include <cstdint>
 #include <cstdio>
 #include <string>
 
-#include "speclink/io/scene_file.h"
+#include "speclink/core/stopwatch.h"
+#include "speclink/scene/scene_file.h"
 
 namespace speclink::cli {
 
@@ -17,11 +17,10 @@ inline std::string object_name(const World& w, std::uint32_t id) {
 }
 
 inline LoadedScene load_scene_reporting(const std::string& path, bool quiet) {
-  const auto start = std::chrono::steady_clock::now();
+  const Stopwatch clock;
   LoadedScene loaded = load_scene(path);
   if (!quiet) {
-    std::printf("scene %s: built in %.2f s\n", path.c_str(),
-                std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    std::printf("scene %s: built in %.2f s\n", path.c_str(), clock.seconds());
     for (const std::string& line : loaded.log) std::printf("  %s\n", line.c_str());
   }
   return loaded;

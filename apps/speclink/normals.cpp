@@ -1,5 +1,4 @@
 // speclink normals IN -o OUT.ply: normals and curvature for a cloud, written as binary PLY.
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -9,12 +8,12 @@
 #include <vector>
 
 #include "cli.h"
-#include "speclink/cloud/hole_fill.h"
-#include "speclink/cloud/normals.h"
-#include "speclink/cloud/orientation.h"
+#include "speclink/core/format.h"
 #include "speclink/core/parallel.h"
+#include "speclink/core/stopwatch.h"
 #include "speclink/io/cloud_io.h"
 #include "speclink/io/xyz.h"
+#include "speclink/scene/cloud_object.h"
 
 namespace speclink::cli {
 namespace {
@@ -46,21 +45,6 @@ constexpr std::string_view kUsage =
     "  --force    overwrite OUT if it exists\n"
     "  status codes: 0 ok, 1 too few neighbours, 2 coincident points, 3 collinear,\n"
     "  4 ill-conditioned fit (PCA normal kept, no curvature)\n";
-
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point& t) {
-  const auto now = Clock::now();
-  const double s = std::chrono::duration<double>(now - t).count();
-  t = now;
-  return s;
-}
-
-bool knows_sensor(const PointCloud& c) {
-  if (c.scans.empty()) return false;
-  for (const Scan& s : c.scans)
-    if (s.sensor.kind == Sensor::Kind::kNone) return false;
-  return true;
-}
 
 // The output: input positions and properties, the estimates replacing any same-named ones;
 // with hole filling, a `filled` flag for the points from index `first_filled` on.
@@ -151,10 +135,10 @@ int run_normals(Args& args) {
   check_output(out, in_path, force, "the input file");
 
   const ThreadLimit limit(threads);
-  auto t = Clock::now();
+  Stopwatch clock;
   SourceInfo source;
   PointCloud cloud = read_cloud(in_path, read_options, &source);
-  const double read_s = seconds_since(t);
+  const double read_s = clock.lap();
   for (const std::string& w : source.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   if (source.warnings_dropped)
     std::fprintf(stderr, "warning: ... and %zu more\n", source.warnings_dropped);
@@ -164,18 +148,18 @@ int run_normals(Args& args) {
     if (cloud.find_channel(name) && (fill || std::string_view(name) != "filled"))
       replaced += (replaced.empty() ? "" : ", ") + std::string(name);
   if (cloud.empty()) throw Error(in_path.string() + ": no finite points to estimate normals for");
-  // estimate_normals builds its own (Morton-sorted, faster) tree.
-  SurfaceEstimates e = estimate_normals(cloud, options);
-  const double estimate_s = seconds_since(t);
 
+  CloudObjectOptions object_options;
+  object_options.normals = CloudObjectOptions::Normals::kEstimate;
+  object_options.estimate = options;
   OrientOptions orient_options;
-  if (orient.empty()) orient = knows_sensor(cloud) ? "viewpoint" : "mst";
+  if (orient.empty()) orient = knows_sensors(cloud) ? "viewpoint" : "mst";
   if (orient == "viewpoint") {
     if (has_viewpoint) {
       orient_options.method = OrientOptions::Method::kViewpoint;
       orient_options.viewpoint = parse_point("--viewpoint", viewpoint_text);
     } else {
-      if (!knows_sensor(cloud))
+      if (!knows_sensors(cloud))
         throw UsageError(in_path.string() +
                          " has no sensor pose; give --viewpoint x,y,z or use --orient mst");
       orient_options.method = OrientOptions::Method::kSensor;
@@ -187,39 +171,38 @@ int run_normals(Args& args) {
   } else {
     orient_options.method = OrientOptions::Method::kNone;
   }
-  const OrientReport report = orient_normals(cloud, e, orient_options);
-  const double orient_s = seconds_since(t);
-
-  const std::size_t points = cloud.size(), dropped = cloud.nonfinite_dropped;
-  const auto counts = e.status_counts();
-  double k_sum = 0;
-  for (std::uint16_t k : e.k_used) k_sum += k;
-  std::string fill_text;
+  object_options.orient = orient_options;
   if (fill) {
     HoleFillOptions fo;
     // PCL's Poisson splits its work by thread count, and its surface (so the filled points)
     // changes with it; on one thread the output is the same whatever --threads says.
     fo.threads = 1;
-    try {
-      const HoleFill holes = fill_holes(cloud, e, fo);
-      append(cloud, e, holes);
-      char buf[128];
-      std::snprintf(buf, sizeof buf, ", %s points filling holes (Poisson depth %d, %.3f s)",
-                    grouped(holes.size()).c_str(), holes.depth, seconds_since(t));
-      fill_text = buf;
-    } catch (const std::invalid_argument& x) {
-      throw Error(in_path.string() + ": cannot fill holes: " + x.what());
-    }
+    object_options.fill_holes = fo;
   }
+  const std::size_t dropped = cloud.nonfinite_dropped;
+  CloudObject object;
+  try {
+    object = build_cloud_object(std::move(cloud), object_options);
+  } catch (const std::invalid_argument& x) {
+    throw Error(in_path.string() + ": " + x.what());
+  }
+  clock.lap();
+  const CloudReport& report = object.report;
+  std::string fill_text;
+  if (report.fill)
+    fill_text =
+        strf(", %s points filling holes (Poisson depth %d, %.3f s)",
+             grouped(report.fill->points).c_str(), report.fill->depth, report.fill->seconds);
   if (!replaced.empty())
     std::printf("normals: %s's own %s replaced by the estimates (not in %s)\n",
                 in_path.string().c_str(), replaced.c_str(), out.string().c_str());
-  write_ply(
-      out,
-      output_cloud(std::move(cloud), e, fill ? std::optional<std::size_t>(points) : std::nullopt),
-      ascii ? PlyEncoding::kAscii : PlyEncoding::kBinaryLittleEndian);
-  const double write_s = seconds_since(t);
+  write_ply(out,
+            output_cloud(std::move(object.cloud), object.estimates,
+                         fill ? std::optional<std::size_t>(object.first_filled) : std::nullopt),
+            ascii ? PlyEncoding::kAscii : PlyEncoding::kBinaryLittleEndian);
+  const double write_s = clock.lap();
 
+  const auto& counts = report.status;
   std::size_t invalid = 0;
   for (std::size_t s = 1; s < counts.size(); ++s) invalid += counts[s];
   std::printf(
@@ -227,11 +210,12 @@ int run_normals(Args& args) {
       "(%s flipped, %s unoriented), %s not ok [few %s, coincident %s, collinear %s, "
       "ill-conditioned %s]%s | "
       "read %.3f s, tree + estimate %.3f s, orient %.3f s, write %.3f s -> %s\n",
-      grouped(points).c_str(), grouped(dropped).c_str(), method.c_str(), k_text.c_str(),
-      points ? k_sum / double(points) : 0.0, orient.c_str(), grouped(report.flipped).c_str(),
-      grouped(report.unoriented).c_str(), grouped(invalid).c_str(), grouped(counts[1]).c_str(),
-      grouped(counts[2]).c_str(), grouped(counts[3]).c_str(), grouped(counts[4]).c_str(),
-      fill_text.c_str(), read_s, estimate_s, orient_s, write_s, out.string().c_str());
+      grouped(report.points).c_str(), grouped(dropped).c_str(), method.c_str(), k_text.c_str(),
+      report.mean_k, orient.c_str(), grouped(report.orientation.flipped).c_str(),
+      grouped(report.orientation.unoriented).c_str(), grouped(invalid).c_str(),
+      grouped(counts[1]).c_str(), grouped(counts[2]).c_str(), grouped(counts[3]).c_str(),
+      grouped(counts[4]).c_str(), fill_text.c_str(), read_s, report.estimate_seconds,
+      report.orient_seconds, write_s, out.string().c_str());
   return 0;
 }
 

@@ -41,7 +41,6 @@
 // SPECLINK_GEO_RADIUS_SCALE overrides radius_scale, SPECLINK_GEO_FILL_DEPTH the Poisson depth.
 #include <algorithm>
 #include <array>
-#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -61,12 +60,14 @@
 #include "speclink/cloud/orientation.h"
 #include "speclink/cloud/surface_samples.h"
 #include "speclink/core/parallel.h"
+#include "speclink/core/stopwatch.h"
 #include "speclink/geometry/denormals.h"
 #include "speclink/geometry/mesh.h"
 #include "speclink/geometry/scene.h"
 #include "speclink/geometry/splats.h"
 #include "speclink/io/cloud_io.h"
 #include "speclink/io/ply.h"
+#include "speclink/scene/cloud_object.h"
 
 namespace speclink {
 namespace {
@@ -81,11 +82,6 @@ glm::dvec3 random_unit(std::mt19937_64& rng) {
   do v = {g(rng), g(rng), g(rng)};
   while (glm::length(v) < 1e-6);
   return glm::normalize(v);
-}
-
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
 SplatOptions splat_options() {
@@ -109,21 +105,21 @@ struct Bench {
   // Builds both scenes from `cloud_of` (a callable returning the SplatCloud, timed).
   template <class Make>
   void build(Make&& make) {
-    auto t0 = Clock::now();
+    const Stopwatch t0;
     SplatCloud sc = make();
-    splat_s = seconds_since(t0);
+    splat_s = t0.seconds();
     splats = sc.size();
     const double cloud_bytes = double(sc.memory_bytes());
     SplatCloud copy = sc, smooth = sc;
     sc.set_surface(SplatOptions::Surface::kDisks);
     smooth.set_surface(SplatOptions::Surface::kSmooth);
-    auto t1 = Clock::now();  // the copy for the disc baseline is not part of the build
+    const Stopwatch t1;  // the copy for the disc baseline is not part of the build
     scene[0] = std::make_unique<Scene>();
     scene[0]->add(std::move(sc));
     scene[0]->commit();
-    build_s[0] = splat_s + seconds_since(t1);
+    build_s[0] = splat_s + t1.seconds();
     bytes_per_splat[0] = (cloud_bytes + double(scene[0]->embree_memory_bytes())) / double(splats);
-    auto t2 = Clock::now();
+    const Stopwatch t2;
     // Embree's discs in Embree's default (fastest) traversal: ours needs RTC_SCENE_FLAG_ROBUST
     // for its user-geometry bounds, Embree's own primitives do not.
     SceneOptions embree_default;
@@ -131,7 +127,7 @@ struct Bench {
     scene[1] = std::make_unique<Scene>(embree_default);
     scene[1]->add_embree_discs(std::move(copy));
     scene[1]->commit();
-    build_s[1] = seconds_since(t2);
+    build_s[1] = t2.seconds();
     bytes_per_splat[1] = double(scene[1]->embree_memory_bytes()) / double(splats);
     smooth_cloud = std::make_unique<SplatCloud>(smooth);
     scene[2] = std::make_unique<Scene>();
@@ -192,32 +188,29 @@ Bench make_bunny(bool filled) {
       SPECLINK_DATA_DIR "/stanford-bunny/reconstruction/bun_zipper.ply", {}, nullptr, &tris);
   double normals_s = 0;
   b.build([&] {
-    auto t0 = Clock::now();
-    NormalOptions no;
-    no.k = 20;
-    SurfaceEstimates est = estimate_normals(cloud, no);
-    OrientOptions oo;
-    oo.method = OrientOptions::Method::kSensor;
-    orient_normals(cloud, est, oo);
+    CloudObjectOptions options;
+    options.estimate.k = 20;
+    options.orient = OrientOptions{OrientOptions::Method::kSensor};
     if (filled) {
       HoleFillOptions fo;
       if (const char* d = std::getenv("SPECLINK_GEO_FILL_DEPTH")) fo.depth = std::atoi(d);
-      const HoleFill fill = fill_holes(cloud, est, fo);
-      std::fprintf(stderr,
-                   "bunny hole fill: %zu points (spacing %.2f mm, Poisson depth %d, %zu "
-                   "triangles) in %.2f s\n",
-                   fill.size(), 1e3 * fill.spacing, fill.depth, fill.mesh_triangles, fill.seconds);
-      b.fill_points = fill.size();
-      b.fill_s = fill.seconds;
-      append(cloud, est, fill);
+      options.fill_holes = fo;
     }
-    normals_s = seconds_since(t0);
-    auto t1 = Clock::now();
-    SplatCloud sc = SplatCloud::from_estimates(cloud, est, splat_options());
-    const double splat_only = seconds_since(t1);
+    options.splats = splat_options();
+    CloudObject object = build_cloud_object(cloud, options);
+    const CloudReport& r = object.report;
+    if (r.fill) {
+      std::fprintf(stderr,
+                   "bunny hole fill: %zu points (spacing %.2f mm, Poisson depth %d) in %.2f s\n",
+                   r.fill->points, 1e3 * r.fill->spacing, r.fill->depth, r.fill->seconds);
+      b.fill_points = r.fill->points;
+      b.fill_s = r.fill->seconds;
+    }
+    normals_s = r.estimate_seconds + r.orient_seconds + (r.fill ? r.fill->seconds : 0.0);
     std::fprintf(stderr, "bunny: %zu points, %zu splats, normals %.2f s, splats %.2f s\n",
-                 cloud.size(), sc.size(), normals_s, splat_only);
-    return sc;
+                 object.cloud.size(), object.splats.size(), normals_s, r.splat_seconds);
+    cloud = std::move(object.cloud);
+    return std::move(object.splats);
   });
   // The build counters are the splat part only (build() timed make() whole: normals too).
   b.splat_s -= normals_s;
@@ -347,12 +340,12 @@ void BM_Ratio(benchmark::State& bm) {
           benchmark::DoNotOptimize(h);
         }
       };
-      const auto t0 = Clock::now();
+      const Stopwatch t0;
       if (threads == 1)
         trace(0, kBatch);
       else
         parallel_for(kBatch, 256, trace);
-      seconds[b] += seconds_since(t0);
+      seconds[b] += t0.seconds();
     }
     traced += kBatch;
     base += kBatch;
@@ -477,7 +470,7 @@ void BM_Shading(benchmark::State& bm) {
     DenormalsZeroScope denormals;
     for (int part = 0; part < 5; ++part) {
       const Ray* rays = s.outside.data() + batch_start(s, base + std::size_t(part));
-      const auto t0 = Clock::now();
+      const Stopwatch t0;
       for (std::size_t i = 0; i < kBatch; ++i) {
         if (part >= 3) {
           benchmark::DoNotOptimize(s.scene[part == 3 ? 1 : 0]->intersect(rays[i]));
@@ -494,7 +487,7 @@ void BM_Shading(benchmark::State& bm) {
         cloud.surface_hit(h->splat, rays[i], h->t, rec, t);
         benchmark::DoNotOptimize(rec);
       }
-      seconds[part] += seconds_since(t0);
+      seconds[part] += t0.seconds();
     }
     traced += kBatch;
     ++base;
@@ -569,7 +562,7 @@ void BM_Interleaved(benchmark::State& bm) {
     DenormalsZeroScope denormals;
     for (int part = 0; part < 3; ++part) {
       const Ray* rays = s.outside.data() + batch_start(s, base + std::size_t(part));
-      const auto t0 = Clock::now();
+      const Stopwatch t0;
       if (part == 0) {
         for (std::size_t i = 0; i < kBatch; ++i) {
           benchmark::DoNotOptimize(cloud.closest_hit(rays[i], rays[i].tfar, &tested[i]));
@@ -581,7 +574,7 @@ void BM_Interleaved(benchmark::State& bm) {
           cloud.closest_hits(std::span<SplatCloud::Query>(q.data() + i, g));
         benchmark::DoNotOptimize(q.data());
       }
-      seconds[part] += seconds_since(t0);
+      seconds[part] += t0.seconds();
     }
     traced += kBatch;
     ++base;

@@ -40,10 +40,10 @@
 #include <vector>
 
 #include "bench/render_truth.h"
-#include "speclink/io/scene_file.h"
 #include "speclink/render/image.h"
 #include "speclink/render/integrator.h"
 #include "speclink/render/planner.h"
+#include "speclink/scene/scene_file.h"
 
 namespace speclink {
 namespace {

@@ -15,8 +15,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::string_view bytes(reinterpret_cast<const char*>(data), size);
   try {
     speclink::ObjInfo info;
-    const speclink::TriangleMesh mesh = speclink::read_obj_buffer(bytes, "fuzz.obj", &info);
-    mesh.check();  // std::invalid_argument here is a reader bug: uncaught, libFuzzer reports it
+    const speclink::ObjMesh mesh = speclink::read_obj_buffer(bytes, "fuzz.obj", &info);
+    for (const glm::uvec3& t : mesh.triangles)
+      if (t.x >= mesh.positions.size() || t.y >= mesh.positions.size() ||
+          t.z >= mesh.positions.size())
+        std::abort();
     if (mesh.triangles.empty() || mesh.triangles.size() != info.triangles) std::abort();
     if (info.faces == 0 || info.faces > info.triangles) std::abort();
     if (mesh.positions.size() + info.unused_positions != info.positions + info.split_vertices)

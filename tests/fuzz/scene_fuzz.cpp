@@ -20,7 +20,7 @@
 #include <nlohmann/json.hpp>
 
 #include "speclink/core/error.h"
-#include "speclink/io/scene_file.h"
+#include "speclink/scene/scene_file.h"
 
 namespace {
 

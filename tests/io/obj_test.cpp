@@ -26,14 +26,14 @@ const char* kCubePositions =
 const char* kCubeFaces = "f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n";
 
 // Signed volume of a closed mesh (positive when the winding is outward).
-double signed_volume(const TriangleMesh& m) {
+double signed_volume(const ObjMesh& m) {
   double v = 0.0;
   for (const glm::uvec3& t : m.triangles)
     v += glm::dot(m.positions[t.x], glm::cross(m.positions[t.y], m.positions[t.z])) / 6.0;
   return v;
 }
 
-double area(const TriangleMesh& m) {
+double area(const ObjMesh& m) {
   double a = 0.0;
   for (const glm::uvec3& t : m.triangles)
     a += 0.5 * glm::length(glm::cross(m.positions[t.y] - m.positions[t.x],
@@ -41,10 +41,19 @@ double area(const TriangleMesh& m) {
   return a;
 }
 
+// Every index in range, finite positions, no normals or one per vertex.
+bool consistent(const ObjMesh& m) {
+  for (const glm::uvec3& t : m.triangles)
+    if (t.x >= m.positions.size() || t.y >= m.positions.size() || t.z >= m.positions.size())
+      return false;
+  for (const glm::dvec3& p : m.positions)
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) return false;
+  return m.normals.empty() || m.normals.size() == m.positions.size();
+}
+
 TEST(ObjReader, CubeOfQuads) {
   ObjInfo info;
-  const TriangleMesh m =
-      read_obj_buffer(std::string(kCubePositions) + kCubeFaces, "cube.obj", &info);
+  const ObjMesh m = read_obj_buffer(std::string(kCubePositions) + kCubeFaces, "cube.obj", &info);
   EXPECT_EQ(m.positions.size(), 8u);
   EXPECT_EQ(m.triangles.size(), 12u);
   EXPECT_TRUE(m.normals.empty());
@@ -56,7 +65,7 @@ TEST(ObjReader, CubeOfQuads) {
   EXPECT_DOUBLE_EQ(signed_volume(m), 1.0);
   // Vertex order is the file's when every position is used and nothing is split.
   EXPECT_EQ(m.positions[6], glm::dvec3(1, 1, 1));
-  EXPECT_NO_THROW(m.check());
+  EXPECT_TRUE(consistent(m));
 }
 
 TEST(ObjReader, NegativeIndicesCountBackFromTheLastDefined) {
@@ -67,19 +76,18 @@ TEST(ObjReader, NegativeIndicesCountBackFromTheLastDefined) {
   const std::string abs =
       "v 0 0 0\nv 0 1 0\nv 1 1 0\nv 1 0 0\nf 1 2 3 4\n"
       "v 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\nf 5 6 7 8\n";
-  const TriangleMesh a = read_obj_buffer(rel, "rel.obj"), b = read_obj_buffer(abs, "abs.obj");
+  const ObjMesh a = read_obj_buffer(rel, "rel.obj"), b = read_obj_buffer(abs, "abs.obj");
   EXPECT_EQ(a.positions, b.positions);
   EXPECT_EQ(a.triangles, b.triangles);
   ASSERT_EQ(a.triangles.size(), 4u);
   EXPECT_EQ(a.triangles[2], glm::uvec3(4, 5, 6));
   // Mixed with the cube: -8 is the first of eight.
-  const TriangleMesh c =
-      read_obj_buffer(std::string(kCubePositions) + "f -8 -5 -6 -7\n", "mixed.obj");
+  const ObjMesh c = read_obj_buffer(std::string(kCubePositions) + "f -8 -5 -6 -7\n", "mixed.obj");
   EXPECT_EQ(c.triangles[0], glm::uvec3(0, 3, 2));
 }
 
 TEST(ObjReader, PolygonsAreFanTriangulated) {
-  const TriangleMesh m = read_obj_buffer(
+  const ObjMesh m = read_obj_buffer(
       "v 1 0 0\nv 0.3 0.95 0\nv -0.8 0.6 0\nv -0.8 -0.6 0\nv 0.3 -0.95 0\nf 1 2 3 4 5\n",
       "pentagon.obj");
   ASSERT_EQ(m.triangles.size(), 3u);
@@ -96,7 +104,7 @@ TEST(ObjReader, EveryCornerFormAndIgnoredStatements) {
       "f 1 2 3   # inline comment\r\nf 2/2 4/1 3/3\r\nf 1//1 2//1 3//1\r\nf 2/2/1 4/1/1 3/3/1\r\n"
       "l 1 2\r\np 3\r\n";
   ObjInfo info;
-  const TriangleMesh m = read_obj_buffer(text, "forms.obj", &info);
+  const ObjMesh m = read_obj_buffer(text, "forms.obj", &info);
   EXPECT_EQ(m.triangles.size(), 4u);
   EXPECT_EQ(info.texcoords, 3u);
   EXPECT_EQ(info.normals, 1u);
@@ -115,7 +123,7 @@ TEST(ObjReader, SharedNormalsStayOneVertexPerPosition) {
   }
   text += "f 1//1 4//4 3//3 2//2\nf 5//5 6//6 7//7 8//8\n";
   ObjInfo info;
-  const TriangleMesh m = read_obj_buffer(text, "smooth.obj", &info);
+  const ObjMesh m = read_obj_buffer(text, "smooth.obj", &info);
   EXPECT_EQ(info.split_vertices, 0u);
   ASSERT_EQ(m.normals.size(), 8u);
   EXPECT_NEAR(glm::length(m.normals[0]), 1.0, 1e-15);  // normalized
@@ -130,7 +138,7 @@ TEST(ObjReader, PositionsWithSeveralNormalsAreSplit) {
       "f 1//1 4//1 3//1 2//1\nf 5//2 6//2 7//2 8//2\nf 1//3 2//3 6//3 5//3\n"
       "f 2//4 3//4 7//4 6//4\nf 3//5 4//5 8//5 7//5\nf 4//6 1//6 5//6 8//6\n";
   ObjInfo info;
-  const TriangleMesh m = read_obj_buffer(text, "flat.obj", &info);
+  const ObjMesh m = read_obj_buffer(text, "flat.obj", &info);
   EXPECT_EQ(m.positions.size(), 24u);
   EXPECT_EQ(m.normals.size(), 24u);
   EXPECT_EQ(info.split_vertices, 16u);
@@ -141,12 +149,12 @@ TEST(ObjReader, PositionsWithSeveralNormalsAreSplit) {
         glm::cross(m.positions[t.y] - m.positions[t.x], m.positions[t.z] - m.positions[t.x]));
     for (unsigned v : {t.x, t.y, t.z}) EXPECT_EQ(m.normals[v], w);
   }
-  EXPECT_NO_THROW(m.check());
+  EXPECT_TRUE(consistent(m));
 }
 
 TEST(ObjReader, UnusedPositionsAreDropped) {
   ObjInfo info;
-  const TriangleMesh m =
+  const ObjMesh m =
       read_obj_buffer("v 9 9 9\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 2 3 4\n", "unused.obj", &info);
   EXPECT_EQ(info.unused_positions, 1u);
   ASSERT_EQ(m.positions.size(), 3u);
@@ -156,7 +164,7 @@ TEST(ObjReader, UnusedPositionsAreDropped) {
 
 TEST(ObjReader, ExampleSphereIsClosedOutwardAndSmooth) {
   ObjInfo info;
-  const TriangleMesh m = read_obj(test::data_dir() / "scenes" / "sphere.obj", &info);
+  const ObjMesh m = read_obj(test::data_dir() / "scenes" / "sphere.obj", &info);
   EXPECT_EQ(m.positions.size(), 2562u);
   EXPECT_EQ(m.triangles.size(), 5120u);
   ASSERT_EQ(m.normals.size(), m.positions.size());
@@ -252,7 +260,7 @@ namespace {
 TEST(ObjReader, HugeAndTinyNormalsNormalizeWithoutOverflow) {
   // |(1e308, 1e308, 1e308)| overflows to inf and (1e-320, 0, 0) squares to 0: both must still
   // give unit normals along their direction.
-  const TriangleMesh m = read_obj_buffer(
+  const ObjMesh m = read_obj_buffer(
       "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 1e308 1e308 1e308\nvn 1e-320 0 0\nvn 0 0 1\n"
       "f 1//1 2//2 3//3\n",
       "extreme.obj");

@@ -233,6 +233,29 @@ OrientReport orient(const PointCloud& cloud, Access a, const OrientOptions& opti
 
 }  // namespace
 
+std::string_view to_string(OrientOptions::Method method) {
+  switch (method) {
+    case Method::kNone:
+      return "none";
+    case Method::kSensor:
+      return "sensor";
+    case Method::kViewpoint:
+      return "viewpoint";
+    case Method::kMst:
+      return "mst";
+    case Method::kOutward:
+      return "outward";
+  }
+  return "unknown";
+}
+
+bool knows_sensors(const PointCloud& cloud) {
+  if (cloud.scans.empty()) return false;
+  for (const Scan& s : cloud.scans)
+    if (s.sensor.kind == Sensor::Kind::kNone) return false;
+  return true;
+}
+
 OrientReport orient_normals(const PointCloud& cloud, SurfaceEstimates& estimates,
                             const OrientOptions& options, const KdTree* tree) {
   return orient(cloud, EstimateAccess{estimates}, options, tree);

@@ -10,6 +10,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <span>
+#include <string_view>
 
 #include <glm/vec3.hpp>
 
@@ -44,6 +45,13 @@ struct OrientReport {
                                // sensor's or viewpoint's plane, n . (v - p) == 0)
   std::size_t components = 0;  // kMst, kOutward: connected components (points with a normal)
 };
+
+// The method's name as the scene format and the CLI spell it: "none", "sensor", "viewpoint",
+// "mst", "outward".
+std::string_view to_string(OrientOptions::Method method);
+
+// Whether the cloud lists scans and every one has a sensor (kSensor can orient every point).
+bool knows_sensors(const PointCloud& cloud);
 
 // Orients `estimates` (made over `cloud`) in place. `tree` must be built over cloud.positions
 // (kMst and kOutward only; built when null). Deterministic: sequential where order matters, ties

@@ -1,7 +1,7 @@
 // A scene as the connection solver and the renderer see it: the Embree scene (geometry/scene.h)
 // plus what the hit record's ids point to: per-object descriptions (name, backend, material,
 // bounds, enough geometry to draw seed points), materials, lights and an optional camera.
-// io/scene_file.h builds one from JSON; tests and benchmarks build them in code.
+// scene/scene_file.h builds one from JSON; tests and benchmarks build them in code.
 //
 // Object ids are the Scene's (HitRecord::object_id); material ids index `materials`.
 #pragma once

@@ -30,7 +30,7 @@ class ObjParser {
  public:
   ObjParser(std::string_view bytes, std::string_view name) : bytes_(bytes), name_(name) {}
 
-  TriangleMesh parse(ObjInfo* info);
+  ObjMesh parse(ObjInfo* info);
 
  private:
   [[noreturn]] void fail(const std::string& what) const {
@@ -41,7 +41,7 @@ class ObjParser {
   std::int64_t index(std::string_view token, std::size_t defined, std::string_view what,
                      std::string_view corner) const;
   Corner corner(std::string_view token) const;
-  TriangleMesh build(ObjInfo& info);
+  ObjMesh build(ObjInfo& info);
 
   std::string_view bytes_;
   std::string name_;
@@ -109,7 +109,7 @@ Corner ObjParser::corner(std::string_view token) const {
   return c;
 }
 
-TriangleMesh ObjParser::parse(ObjInfo* info_out) {
+ObjMesh ObjParser::parse(ObjInfo* info_out) {
   std::size_t pos = 0;
   std::vector<std::string_view> tokens;
   std::vector<Corner> face;
@@ -168,12 +168,12 @@ TriangleMesh ObjParser::parse(ObjInfo* info_out) {
     }
   }
   ObjInfo info;
-  TriangleMesh mesh = build(info);
+  ObjMesh mesh = build(info);
   if (info_out) *info_out = info;
   return mesh;
 }
 
-TriangleMesh ObjParser::build(ObjInfo& info) {
+ObjMesh ObjParser::build(ObjInfo& info) {
   info.positions = positions_.size();
   info.normals = normals_.size();
   info.texcoords = texcoords_;
@@ -202,7 +202,7 @@ TriangleMesh ObjParser::build(ObjInfo& info) {
   }
   constexpr auto kMaxVertices = std::size_t(std::numeric_limits<std::uint32_t>::max());
   std::vector<std::uint32_t> id(np, 0);
-  TriangleMesh mesh;
+  ObjMesh mesh;
   for (std::size_t p = 0; p < np; ++p) {
     if (!used[p]) {
       ++info.unused_positions;
@@ -238,13 +238,13 @@ TriangleMesh ObjParser::build(ObjInfo& info) {
 
 }  // namespace
 
-TriangleMesh read_obj_buffer(std::string_view bytes, std::string_view name, ObjInfo* info) {
+ObjMesh read_obj_buffer(std::string_view bytes, std::string_view name, ObjInfo* info) {
   // Every array grows with the statements read, so memory stays proportional to the bytes:
   // no count in the file is trusted before allocating.
   return ObjParser(bytes, name).parse(info);
 }
 
-TriangleMesh read_obj(const std::filesystem::path& path, ObjInfo* info) {
+ObjMesh read_obj(const std::filesystem::path& path, ObjInfo* info) {
   const std::string bytes = read_file_bytes(path);
   return read_obj_buffer(bytes, path.string(), info);
 }

@@ -4,7 +4,7 @@
 // fan-triangulated from their first corner. `vt`, `vp`, `o`, `g`, `s`, `usemtl`, `mtllib`, `l`,
 // `p` and comments are accepted and ignored; any other statement is an error.
 //
-// OBJ attaches normals to face corners; TriangleMesh has one normal per vertex. A position
+// OBJ attaches normals to face corners; ObjMesh has one normal per vertex. A position
 // used with one normal index becomes one vertex; a position used with several different normal
 // indices is split into one vertex per (position, normal) pair. Unreferenced positions are
 // dropped. Normals are kept only if every corner names one (otherwise the mesh is flat and
@@ -15,10 +15,19 @@
 #include <filesystem>
 #include <string>
 #include <string_view>
+#include <vector>
 
-#include "speclink/geometry/mesh.h"
+#include <glm/vec3.hpp>
 
 namespace speclink {
+
+// What an OBJ file holds, as read: no checks beyond the reader's (geometry/mesh.h's
+// TriangleMesh is what a scene traces).
+struct ObjMesh {
+  std::vector<glm::dvec3> positions;
+  std::vector<glm::uvec3> triangles;  // vertex indices, as the faces wind
+  std::vector<glm::dvec3> normals;    // empty or one per vertex, unit
+};
 
 // What the reader found, for logs and `speclink info`.
 struct ObjInfo {
@@ -36,10 +45,9 @@ struct ObjInfo {
 // malformed or non-finite numbers, an index of 0 or out of range, a face with fewer than 3
 // corners, an unknown statement, binary data, or a file without faces. Zero normals (`vn 0 0 0`)
 // are an error too. Allocations are bounded by the file's size.
-TriangleMesh read_obj(const std::filesystem::path& path, ObjInfo* info = nullptr);
+ObjMesh read_obj(const std::filesystem::path& path, ObjInfo* info = nullptr);
 
 // The same from a buffer in memory (`name` is used in error messages).
-TriangleMesh read_obj_buffer(std::string_view bytes, std::string_view name,
-                             ObjInfo* info = nullptr);
+ObjMesh read_obj_buffer(std::string_view bytes, std::string_view name, ObjInfo* info = nullptr);
 
 }  // namespace speclink

@@ -1,13 +1,8 @@
-#include "speclink/io/scene_file.h"
+#include "speclink/scene/scene_file.h"
 
 #include <algorithm>
-#include <array>
 #include <cctype>
-#include <chrono>
 #include <cmath>
-#include <cstdarg>
-#include <cstdio>
-#include <initializer_list>
 #include <map>
 #include <optional>
 #include <set>
@@ -21,275 +16,26 @@
 #include <glm/gtc/quaternion.hpp>
 #include <glm/mat3x3.hpp>
 #include <glm/matrix.hpp>
-#include <nlohmann/json.hpp>
 
-#include "speclink/cloud/hole_fill.h"
-#include "speclink/cloud/normals.h"
-#include "speclink/cloud/orientation.h"
-#include "speclink/cloud/shape_from_normals.h"
 #include "speclink/core/error.h"
-#include "speclink/geometry/splats.h"
+#include "speclink/core/format.h"
+#include "speclink/core/stopwatch.h"
+#include "speclink/geometry/mesh.h"
 #include "speclink/io/cloud_io.h"
 #include "speclink/io/file_bytes.h"
 #include "speclink/io/obj.h"
 #include "speclink/io/ply.h"
 #include "speclink/io/xyz.h"
+#include "speclink/scene/cloud_object.h"
+#include "speclink/scene/json_node.h"
 
 namespace speclink {
 namespace {
 
-using Json = nlohmann::ordered_json;
-using Clock = std::chrono::steady_clock;
-
-std::string strf(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
-std::string strf(const char* fmt, ...) {
-  char buf[512];
-  va_list args;
-  va_start(args, fmt);
-  std::vsnprintf(buf, sizeof buf, fmt, args);
-  va_end(args);
-  return buf;
-}
-
-double seconds_since(Clock::time_point t) {
-  return std::chrono::duration<double>(Clock::now() - t).count();
-}
-
-// A JSON Pointer token (RFC 6901): '~' -> "~0", '/' -> "~1".
-std::string pointer_token(std::string_view key) {
-  std::string out;
-  for (char c : key) {
-    if (c == '~')
-      out += "~0";
-    else if (c == '/')
-      out += "~1";
-    else
-      out += c;
-  }
-  return out;
-}
-
-// A value for error messages, shortened.
-std::string show(const Json& j) {
-  std::string s = j.dump();
-  if (s.size() > 48) s = s.substr(0, 45) + "...";
-  return s;
-}
-
-std::string type_name(const Json& j) {
-  if (j.is_number()) return "a number";
-  if (j.is_string()) return "a string";
-  if (j.is_boolean()) return "a boolean";
-  if (j.is_array()) return "an array";
-  if (j.is_object()) return "an object";
-  return "null";
-}
-
-// Where we are in the document: the scene file's name and the JSON pointer of a value.
-class Node {
- public:
-  Node(const Json& j, std::string path, const std::string& file)
-      : j_(&j), path_(std::move(path)), file_(&file) {}
-
-  const Json& json() const { return *j_; }
-  const std::string& path() const { return path_; }
-
-  [[noreturn]] void fail(const std::string& message) const {
-    throw FileError(*file_, path_.empty() ? "/" : path_, message);
-  }
-
-  bool has(std::string_view key) const { return j_->is_object() && j_->contains(key); }
-  Node operator[](std::string_view key) const {
-    if (!has(key)) fail("missing key '" + std::string(key) + "'");
-    return child(key);
-  }
-  std::optional<Node> get(std::string_view key) const {
-    if (!has(key)) return std::nullopt;
-    return child(key);
-  }
-  std::size_t size() const { return j_->size(); }
-  Node operator[](std::size_t i) const {
-    return Node((*j_)[i], path_ + "/" + std::to_string(i), *file_);
-  }
-
-  // Requires an object whose keys are all in `allowed`.
-  void object(std::initializer_list<std::string_view> allowed) const {
-    object(std::span<const std::string_view>(allowed.begin(), allowed.size()));
-  }
-  void object(std::span<const std::string_view> allowed) const {
-    if (!j_->is_object()) fail("expected an object, got " + type_name(*j_));
-    for (const auto& [key, value] : j_->items()) {
-      if (std::find(allowed.begin(), allowed.end(), key) != allowed.end()) continue;
-      std::string list;
-      for (std::string_view a : allowed) list += (list.empty() ? "" : ", ") + std::string(a);
-      child(key).fail("unknown key '" + key + "', expected one of: " + list);
-    }
-  }
-  void array() const {
-    if (!j_->is_array()) fail("expected an array, got " + type_name(*j_));
-  }
-
-  double number() const {
-    if (!j_->is_number()) fail("expected a number, got " + show(*j_));
-    const double v = j_->get<double>();
-    if (!std::isfinite(v)) fail("expected a finite number, got " + show(*j_));
-    return v;
-  }
-  double positive() const {
-    const double v = number();
-    if (!(v > 0.0)) fail("expected a positive number, got " + show(*j_));
-    return v;
-  }
-  double in_range(double lo, double hi, const char* what) const {
-    const double v = number();
-    if (!(v >= lo && v <= hi)) fail(std::string("expected ") + what + ", got " + show(*j_));
-    return v;
-  }
-  long long integer(long long lo, long long hi) const {
-    if (!j_->is_number_integer())
-      fail(strf("expected an integer in %lld..%lld, got %s", lo, hi, show(*j_).c_str()));
-    const long long v = j_->get<long long>();
-    if (v < lo || v > hi)
-      fail(strf("expected an integer in %lld..%lld, got %s", lo, hi, show(*j_).c_str()));
-    return v;
-  }
-  bool boolean() const {
-    if (!j_->is_boolean()) fail("expected true or false, got " + show(*j_));
-    return j_->get<bool>();
-  }
-  std::string string() const {
-    if (!j_->is_string()) fail("expected a string, got " + show(*j_));
-    return j_->get<std::string>();
-  }
-  // One of `choices`.
-  std::string choice(std::initializer_list<std::string_view> choices) const {
-    const std::string s = string();
-    if (std::find(choices.begin(), choices.end(), s) != choices.end()) return s;
-    std::string list;
-    for (std::string_view c : choices) list += (list.empty() ? "'" : ", '") + std::string(c) + "'";
-    fail("expected one of " + list + ", got '" + s + "'");
-  }
-  std::vector<double> numbers(std::size_t n) const {
-    if (!j_->is_array() || j_->size() != n)
-      fail(strf("expected an array of %zu numbers, got %s", n, show(*j_).c_str()));
-    std::vector<double> v(n);
-    for (std::size_t i = 0; i < n; ++i) v[i] = (*this)[i].number();
-    return v;
-  }
-  glm::dvec3 vec3() const {
-    const std::vector<double> v = numbers(3);
-    return {v[0], v[1], v[2]};
-  }
-  // A non-zero vector.
-  glm::dvec3 direction() const {
-    const glm::dvec3 v = vec3();
-    if (!(glm::length(v) > 0.0) || !std::isfinite(glm::length(v)))
-      fail("expected a non-zero direction, got " + show(*j_));
-    return v;
-  }
-  // [r, g, b] or one number for all three; each in [lo, hi].
-  glm::dvec3 colour(double lo, double hi) const {
-    glm::dvec3 c;
-    if (j_->is_number()) {
-      c = glm::dvec3(number());
-    } else if (j_->is_array()) {
-      c = vec3();
-    } else {
-      fail("expected a number or [r, g, b], got " + show(*j_));
-    }
-    for (int i = 0; i < 3; ++i)
-      if (!(c[i] >= lo && c[i] <= hi))
-        fail(strf("expected values in [%g, %g], got %s", lo, hi, show(*j_).c_str()));
-    return c;
-  }
-
- private:
-  Node child(std::string_view key) const {
-    return Node(j_->at(std::string(key)), path_ + "/" + pointer_token(key), *file_);
-  }
-
-  const Json* j_;
-  std::string path_;
-  const std::string* file_;
-};
-
-// Parses JSON, rejecting duplicate keys (with their JSON pointer) and reporting syntax errors by
-// line.
-Json parse_json(std::string_view text, const std::string& file) {
-  struct Frame {
-    bool is_object;
-    std::set<std::string> keys;
-    std::string key;  // object: the current key
-    long index = -1;  // array: the current element
-  };
-  std::vector<Frame> stack;
-  auto pointer = [&stack]() {
-    std::string p;
-    for (const Frame& f : stack) {
-      if (f.is_object && !f.key.empty())
-        p += "/" + pointer_token(f.key);
-      else if (!f.is_object && f.index >= 0)
-        p += "/" + std::to_string(f.index);
-    }
-    return p;
-  };
-  auto element_starts = [&stack]() {
-    if (!stack.empty() && !stack.back().is_object) ++stack.back().index;
-  };
-  const Json::parser_callback_t callback = [&](int, Json::parse_event_t event, Json& parsed) {
-    using E = Json::parse_event_t;
-    switch (event) {
-      case E::object_start:
-        element_starts();
-        stack.push_back({true, {}, {}, -1});
-        break;
-      case E::array_start:
-        element_starts();
-        stack.push_back({false, {}, {}, -1});
-        break;
-      case E::object_end:
-      case E::array_end:
-        if (!stack.empty()) stack.pop_back();
-        break;
-      case E::key: {
-        Frame& f = stack.back();
-        const std::string key = parsed.get<std::string>();
-        f.key = key;
-        if (!f.keys.insert(key).second)
-          throw FileError(file, pointer(), "duplicate key '" + key + "'");
-        break;
-      }
-      case E::value:
-        element_starts();
-        break;
-    }
-    return true;
-  };
-  try {
-    return Json::parse(text.begin(), text.end(), callback);
-  } catch (const Json::out_of_range& e) {
-    // Number overflow ("1e999"): nlohmann gives no position; find the literal it quotes.
-    std::string what = e.what();
-    if (const std::size_t bracket = what.find("] "); bracket != std::string::npos)
-      what = what.substr(bracket + 2);
-    std::string where;
-    const std::size_t q0 = what.find('\''), q1 = what.rfind('\'');
-    if (q0 != std::string::npos && q1 > q0) {
-      const std::size_t at = text.find(what.substr(q0 + 1, q1 - q0 - 1));
-      if (at != std::string_view::npos)
-        where = at_line(1 + std::count(text.begin(), text.begin() + at, '\n'));
-    }
-    throw FileError(file, where, "invalid JSON: " + what);
-  } catch (const Json::parse_error& e) {
-    const std::size_t byte = std::min<std::size_t>(e.byte ? e.byte - 1 : 0, text.size());
-    const std::size_t line = 1 + std::count(text.begin(), text.begin() + byte, '\n');
-    std::string what = e.what();
-    // "[json.exception.parse_error.101] parse error at line 3, column 5: syntax error ..."
-    if (const std::size_t colon = what.find(": "); colon != std::string::npos)
-      what = what.substr(colon + 2);
-    throw FileError(file, at_line(line), "invalid JSON: " + what);
-  }
-}
+using scene_json::Json;
+using scene_json::Node;
+using scene_json::show;
+using scene_json::type_name;
 
 // --- transforms
 
@@ -501,7 +247,10 @@ std::string build_mesh(const Node& o, const Affine& t, const std::filesystem::pa
   try {
     if (ext == ".obj") {
       ObjInfo info;
-      mesh = read_obj(path, &info);
+      ObjMesh obj = read_obj(path, &info);
+      mesh.positions = std::move(obj.positions);
+      mesh.triangles = std::move(obj.triangles);
+      mesh.normals = std::move(obj.normals);
       source = strf("OBJ, %zu faces", info.faces);
       if (info.split_vertices) source += strf(", %zu vertices split", info.split_vertices);
       if (info.normals_ignored) source += ", normals on some corners only: ignored";
@@ -549,13 +298,6 @@ std::string build_mesh(const Node& o, const Affine& t, const std::filesystem::pa
               path.filename().string().c_str(), source.c_str(), normals.c_str());
 }
 
-bool knows_sensors(const PointCloud& cloud) {
-  if (cloud.scans.empty()) return false;
-  for (const Scan& s : cloud.scans)
-    if (s.sensor.kind == Sensor::Kind::kNone) return false;
-  return true;
-}
-
 void transform_cloud(PointCloud& cloud, const Affine& t) {
   if (t.identity()) return;
   for (glm::dvec3& p : cloud.positions) p = t.point(p);
@@ -597,10 +339,11 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
       cols->fail(std::string("expected column names: ") + e.what());
     }
   }
+  CloudObjectOptions options;
   std::string source = "auto", method = "jet", orient;
-  int k = 0;
   std::optional<glm::dvec3> viewpoint;
   std::optional<Node> normals_node = o.get("normals");
+  int k = 0;
   if (normals_node) {
     const Node& nn = *normals_node;
     nn.object({"source", "method", "k", "orient", "viewpoint"});
@@ -622,6 +365,23 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
     if (orient == "viewpoint" && !viewpoint)
       nn.fail("missing key 'viewpoint' for orient viewpoint");
   }
+  options.normals = source == "file"       ? CloudObjectOptions::Normals::kFromFile
+                    : source == "estimate" ? CloudObjectOptions::Normals::kEstimate
+                                           : CloudObjectOptions::Normals::kAuto;
+  options.estimate.method =
+      method == "pca" ? NormalOptions::Method::kPca : NormalOptions::Method::kJet;
+  options.estimate.k = k;
+  options.shape_k = k;
+  if (!orient.empty()) {
+    OrientOptions oo;
+    oo.method = orient == "outward"     ? OrientOptions::Method::kOutward
+                : orient == "mst"       ? OrientOptions::Method::kMst
+                : orient == "sensor"    ? OrientOptions::Method::kSensor
+                : orient == "viewpoint" ? OrientOptions::Method::kViewpoint
+                                        : OrientOptions::Method::kNone;
+    if (viewpoint) oo.viewpoint = *viewpoint;
+    options.orient = oo;
+  }
   SplatOptions splat_options;
   if (const auto sp = o.get("splats")) {
     sp->object({"k", "radius_scale", "surface"});
@@ -642,9 +402,9 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
         rs->fail("expected a radius_scale in (0, 100], got " + show(rs->json()));
     }
   }
+  options.splats = splat_options;
 
   // fill_holes: true, false, or {"depth": D, "gap": G} (cloud/hole_fill.h).
-  std::optional<HoleFillOptions> fill_options;
   if (const auto fh = o.get("fill_holes")) {
     if (fh->json().is_object()) {
       fh->object({"depth", "gap"});
@@ -655,9 +415,9 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
           d->fail(strf("expected 0 (automatic) or a depth in 5..10, got %d", fo.depth));
       }
       if (const auto g = fh->get("gap")) fo.gap = g->in_range(0.5, 100.0, "a gap in [0.5, 100]");
-      fill_options = fo;
+      options.fill_holes = fo;
     } else if (fh->boolean()) {
-      fill_options = HoleFillOptions{};
+      options.fill_holes = HoleFillOptions{};
     }
   }
 
@@ -694,94 +454,28 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
                "transform), expected at least 3",
                cloud.size(), read_points, path.filename().string().c_str()));
   }
-
-  const bool from_file = source == "file" || (source == "auto" && cloud.has_normals());
   if (source == "file" && !cloud.has_normals())
     (*normals_node)["source"].fail("'" + path.filename().string() + "' has no normals");
-  if (orient.empty()) orient = from_file ? "none" : knows_sensors(cloud) ? "sensor" : "outward";
   if (orient == "sensor" && !knows_sensors(cloud))
     (*normals_node)["orient"].fail("'" + path.filename().string() +
                                    "' has no sensor poses for every scan; use outward, mst or "
                                    "viewpoint");
-  OrientOptions orient_options;
-  orient_options.method = orient == "outward"     ? OrientOptions::Method::kOutward
-                          : orient == "mst"       ? OrientOptions::Method::kMst
-                          : orient == "sensor"    ? OrientOptions::Method::kSensor
-                          : orient == "viewpoint" ? OrientOptions::Method::kViewpoint
-                                                  : OrientOptions::Method::kNone;
-  if (viewpoint) orient_options.viewpoint = *viewpoint;
 
-  std::string normals_text;
-  SurfaceEstimates estimates;
-  OrientReport report;
-  const Clock::time_point start = Clock::now();
+  std::string text = strf("cloud, %zu points (%s", cloud.size(), path.filename().string().c_str());
+  if (cloud.nonfinite_dropped) text += strf(", %zu non-finite dropped", cloud.nonfinite_dropped);
+  if (crop_node) text += strf(", cropped from %zu", read_points);
+  CloudObject object;
   try {
-    if (from_file) {
-      std::vector<glm::vec3> normals = std::move(cloud.normals);
-      cloud.normals.clear();
-      report = orient_normals(cloud, normals, orient_options);
-      ShapeFromNormalsOptions so;
-      if (k > 0) so.k = k;
-      estimates = shape_from_normals(cloud, normals, so);
-      normals_text = strf("normals from file, shape operators fitted to them (k %d)", so.k);
-    } else {
-      NormalOptions no;
-      no.method = method == "pca" ? NormalOptions::Method::kPca : NormalOptions::Method::kJet;
-      no.k = k;
-      estimates = estimate_normals(cloud, no);
-      double k_sum = 0.0;
-      for (std::uint16_t ku : estimates.k_used) k_sum += ku;
-      normals_text = strf("normals estimated (%s, k %s, mean %.1f%s)", method.c_str(),
-                          k ? std::to_string(k).c_str() : "auto", k_sum / double(estimates.size()),
-                          method == "pca" ? ", no curvature" : "");
-      report = orient_normals(cloud, estimates, orient_options);
-    }
+    object = build_cloud_object(std::move(cloud), options);
   } catch (const std::invalid_argument& e) {
-    o.fail(std::string("cannot estimate normals: ") + e.what());
+    o.fail(e.what());
   }
-  normals_text += strf(" in %.3f s", seconds_since(start));
-  const auto counts = estimates.status_counts();
-  const std::size_t cloud_points = cloud.size();  // as read (and cropped), before any fill
-  const std::size_t without = counts[1] + counts[2] + counts[3];
-  std::string fill_text;
-  if (fill_options) {
-    try {
-      const HoleFill fill = fill_holes(cloud, estimates, *fill_options);
-      append(cloud, estimates, fill);
-      fill_text =
-          strf(", %zu points filling holes (Poisson depth %d, gap %g spacings of %.3g) in %.3f s",
-               fill.size(), fill.depth, fill_options->gap, fill.spacing, fill.seconds);
-    } catch (const std::invalid_argument& e) {
-      o.fail(std::string("cannot fill holes: ") + e.what());
-    }
-  }
-  std::string orient_text = "orient " + orient;
-  if (orient != "none")
-    orient_text += strf(" (%zu flipped, %zu unoriented)", report.flipped, report.unoriented);
-  SplatCloud splats;
-  const Clock::time_point splat_start = Clock::now();
   try {
-    splats = SplatCloud::from_estimates(cloud, estimates, splat_options);
-  } catch (const std::invalid_argument& e) {
-    o.fail(std::string("cannot build splats: ") + e.what());
-  }
-  const std::size_t count = splats.size();
-  try {
-    world.add(std::move(splats), material, name);
+    world.add(std::move(object.splats), material, name);
   } catch (const std::invalid_argument& e) {
     o.fail(std::string("cannot add the cloud: ") + e.what());
   }
-  std::string text = strf("cloud, %zu points (%s", cloud_points, path.filename().string().c_str());
-  if (cloud.nonfinite_dropped) text += strf(", %zu non-finite dropped", cloud.nonfinite_dropped);
-  if (crop_node) text += strf(", cropped from %zu", read_points);
-  text += "), " + normals_text + ", " + orient_text;
-  if (without) text += strf(", %zu without a normal", without);
-  if (counts[4]) text += strf(", %zu without curvature", counts[4]);
-  text += fill_text;
-  text += strf(", %zu splats (k %d, radius_scale %g, %s surface) in %.3f s", count, splat_options.k,
-               splat_options.radius_scale,
-               splat_options.surface == SplatOptions::Surface::kSmooth ? "smooth" : "disks",
-               seconds_since(splat_start));
+  text += "), " + describe(object.report);
   for (const std::string& w : read_info.warnings) text += "; warning: " + w;
   if (read_info.warnings_dropped) text += strf("; %zu more warnings", read_info.warnings_dropped);
   return text;
@@ -793,7 +487,7 @@ void parse_objects(const Node& node, const std::filesystem::path& base, const Ma
   if (node.size() == 0) node.fail("expected at least one object");
   std::set<std::string> names;
   for (std::size_t i = 0; i < node.size(); ++i) {
-    const Clock::time_point start = Clock::now();
+    const Stopwatch clock;
     const Node o = node[i];
     if (!o.json().is_object()) o.fail("expected an object, got " + type_name(o.json()));
     const std::string type =
@@ -843,7 +537,7 @@ void parse_objects(const Node& node, const std::filesystem::path& base, const Ma
     const Material& m = world.material(material);
     log.push_back(strf("object %zu '%s' (material '%s', %s): %s; %.3f s", i, name.c_str(),
                        m.name.c_str(), std::string(to_string(m.kind)).c_str(), summary.c_str(),
-                       seconds_since(start)));
+                       clock.seconds()));
   }
 }
 
@@ -906,8 +600,8 @@ void parse_camera(const Node& c, World& world) {
 
 LoadedScene load(std::string_view text, const std::filesystem::path& base,
                  const std::string& file) {
-  const Clock::time_point start = Clock::now();
-  const Json doc = parse_json(text, file);
+  const Stopwatch clock;
+  const Json doc = scene_json::parse_json(text, file);
   const Node root(doc, "", file);
   root.object({"description", "materials", "objects", "lights", "camera"});
   if (root.has("description")) root["description"].string();
@@ -926,7 +620,7 @@ LoadedScene load(std::string_view text, const std::filesystem::path& base,
                          count(w.object_count(), "object").c_str(),
                          count(w.materials().size(), "material").c_str(),
                          count(w.lights().size(), "light").c_str(),
-                         w.camera() ? "camera" : "no camera", w.scale(), seconds_since(start)));
+                         w.camera() ? "camera" : "no camera", w.scale(), clock.seconds()));
   return out;
 }
 

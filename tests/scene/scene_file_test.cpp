@@ -1,7 +1,7 @@
 // Scene files: every example scene in data/scenes loads, transforms reach analytic shapes
 // exactly, clouds get outward normals (estimated or from the file), and every bad scene names
 // its JSON path.
-#include "speclink/io/scene_file.h"
+#include "speclink/scene/scene_file.h"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>

@@ -8,7 +8,7 @@
 #include <string>
 
 #include "speclink/core/error.h"
-#include "speclink/io/scene_file.h"
+#include "speclink/scene/scene_file.h"
 #include "test_paths.h"
 
 namespace speclink {

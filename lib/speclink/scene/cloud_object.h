@@ -1,0 +1,89 @@
+// A point cloud made into a scene object: normals (estimated, or the file's with shape operators
+// fitted to them), orientation, optional hole filling and splats, in one place shared by the
+// scene loader (scene/scene_file.h), `speclink normals` and the tests.
+//
+//   cloud -> normals (cloud/normals.h or cloud/shape_from_normals.h)
+//         -> orientation (cloud/orientation.h)
+//         -> hole filling (cloud/hole_fill.h, opt in)
+//         -> splats (geometry/splats.h, opt in)
+//
+// What was done, with counts and times, comes back as a CloudReport; describe() formats it for
+// logs. Nothing here reads files or parses options.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "speclink/cloud/hole_fill.h"
+#include "speclink/cloud/normals.h"
+#include "speclink/cloud/orientation.h"
+#include "speclink/cloud/point_cloud.h"
+#include "speclink/geometry/splats.h"
+
+namespace speclink {
+
+struct CloudObjectOptions {
+  enum class Normals : std::uint8_t {
+    kAuto,      // the file's normals when the cloud has them, else estimated
+    kFromFile,  // the cloud's own normals (an error if it has none)
+    kEstimate,  // estimated, whatever the cloud carries
+  };
+  Normals normals = Normals::kAuto;
+  NormalOptions estimate;  // when estimated
+  int shape_k = 0;         // normals from the file: neighbours of the shape-operator fit, 0 = 16
+  // The orientation. The default (nullopt): towards the sensors when every scan has one, else
+  // outward; normals from the file are kept as they are.
+  std::optional<OrientOptions> orient;
+  std::optional<HoleFillOptions> fill_holes;  // opt in; needs an orientation
+  std::optional<SplatOptions> splats;         // nullopt: stop after the estimates
+};
+
+struct FillReport {
+  std::size_t points = 0;  // points added
+  int depth = 0;           // Poisson depth used
+  double gap = 0.0;        // HoleFillOptions::gap
+  double spacing = 0.0;    // the cloud's sample spacing
+  double seconds = 0.0;
+};
+
+struct CloudReport {
+  std::size_t points = 0;  // the cloud's points (before hole filling)
+  bool normals_from_file = false;
+  NormalOptions::Method method = NormalOptions::Method::kJet;
+  int k = 0;            // requested: the estimate's k (0 = automatic) or the shape fit's
+  double mean_k = 0.0;  // neighbourhood size used, averaged over the points
+  OrientOptions::Method orient = OrientOptions::Method::kNone;
+  OrientReport orientation;
+  std::array<std::size_t, 5> status{};  // per EstimateStatus, over the cloud's points
+  std::optional<FillReport> fill;
+  std::optional<SplatOptions> splat_options;  // set when splats were built
+  std::size_t splats = 0;
+  double estimate_seconds = 0.0, orient_seconds = 0.0, splat_seconds = 0.0;
+
+  // Points without a normal, and with a normal but no curvature.
+  std::size_t without_normal() const { return status[1] + status[2] + status[3]; }
+  std::size_t without_curvature() const { return status[4]; }
+};
+
+struct CloudObject {
+  PointCloud cloud;              // the input, with the hole-filling points appended
+  SurfaceEstimates estimates;    // one per point of `cloud`, oriented
+  std::size_t first_filled = 0;  // index of the first hole-filling point (cloud.size() if none)
+  SplatCloud splats;             // empty unless CloudObjectOptions::splats
+  CloudReport report;
+};
+
+// Runs the pipeline above on `cloud`. Throws std::invalid_argument with a message that names
+// the step ("cannot estimate normals: ...", "cannot fill holes: ...", "cannot build splats:
+// ...") for bad options or a cloud a step cannot work on, and for kFromFile without normals.
+CloudObject build_cloud_object(PointCloud cloud, const CloudObjectOptions& options);
+
+// One line for logs, e.g. "normals estimated (jet, k auto, mean 14.2) in 0.812 s, orient outward
+// (180000 flipped, 0 unoriented), 362272 splats (k 8, radius_scale 1.25, smooth surface) in
+// 1.204 s".
+std::string describe(const CloudReport& report);
+
+}  // namespace speclink
