@@ -2,6 +2,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -25,7 +26,10 @@ constexpr std::string_view kUsage =
     "                        [--fill-holes] [--ascii] [--force]\n"
     "  Estimates a normal, surface variation and principal curvatures per point and writes\n"
     "  PLY: x y z nx ny nz curvature k1 k2 valid status (+ the input's other properties),\n"
-    "  points in input order (non-finite input points are dropped and counted).\n"
+    "  points in input order (non-finite input points are dropped and counted). Values an\n"
+    "  estimate lacks are NaN: nx ny nz and curvature where valid = 0, k1 k2 where status\n"
+    "  is not 0 (and with --method pca). Points at one position count as one neighbour and\n"
+    "  share one estimate.\n"
     "  --k        neighbourhood size including the point, or auto (default): chosen per\n"
     "             point from local noise, curvature and density\n"
     "  --radius   leave out neighbours farther than R (default: no limit)\n"
@@ -47,25 +51,31 @@ constexpr std::string_view kUsage =
     "  4 ill-conditioned fit (PCA normal kept, no curvature)\n";
 
 // The output: input positions and properties, the estimates replacing any same-named ones;
-// with hole filling, a `filled` flag for the points from index `first_filled` on.
+// with hole filling, a `filled` flag for the points from index `first_filled` on. What an
+// estimate lacks is NaN, never a zero that reads as a value (curvature 0 reads as flat).
 PointCloud output_cloud(PointCloud in, const SurfaceEstimates& e,
                         std::optional<std::size_t> first_filled) {
+  constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
   PointCloud out;
   out.positions = std::move(in.positions);
   out.position_type = in.position_type;
   out.normals = e.normal;
   out.normal_type = ScalarType::kFloat32;
+  for (std::size_t i = 0; i < out.normals.size(); ++i)
+    if (!has_normal(e.status[i])) out.normals[i] = glm::vec3(kNaN);
   const std::size_t n = e.size();
   auto add = [&](const char* name, ScalarType type, auto value) {
     Channel c{name, type, std::vector<double>(n)};
     for (std::size_t i = 0; i < n; ++i) c.values[i] = double(value(i));
     out.channels.push_back(std::move(c));
   };
-  add("curvature", ScalarType::kFloat32, [&](std::size_t i) { return e.variation[i]; });
-  add("k1", ScalarType::kFloat32,
-      [&](std::size_t i) { return e.has_curvature() ? e.k1[i] : 0.0f; });
-  add("k2", ScalarType::kFloat32,
-      [&](std::size_t i) { return e.has_curvature() ? e.k2[i] : 0.0f; });
+  auto curved = [&](std::size_t i) {
+    return e.has_curvature() && e.status[i] == EstimateStatus::kOk;
+  };
+  add("curvature", ScalarType::kFloat32,
+      [&](std::size_t i) { return has_normal(e.status[i]) ? e.variation[i] : kNaN; });
+  add("k1", ScalarType::kFloat32, [&](std::size_t i) { return curved(i) ? e.k1[i] : kNaN; });
+  add("k2", ScalarType::kFloat32, [&](std::size_t i) { return curved(i) ? e.k2[i] : kNaN; });
   add("valid", ScalarType::kUInt8, [&](std::size_t i) { return has_normal(e.status[i]) ? 1 : 0; });
   add("status", ScalarType::kUInt8, [&](std::size_t i) { return int(e.status[i]); });
   if (first_filled)
@@ -188,11 +198,16 @@ int run_normals(Args& args) {
   }
   clock.lap();
   const CloudReport& report = object.report;
-  std::string fill_text;
+  std::string notes;
+  if (report.repeats)
+    notes += strf(
+        ", %s points repeat a position (%s at (%g, %g, %g)): each position counted "
+        "once",
+        grouped(report.repeats).c_str(), grouped(report.most_copies).c_str(), report.most_copied.x,
+        report.most_copied.y, report.most_copied.z);
   if (report.fill)
-    fill_text =
-        strf(", %s points filling holes (Poisson depth %d, %.3f s)",
-             grouped(report.fill->points).c_str(), report.fill->depth, report.fill->seconds);
+    notes += strf(", %s points filling holes (Poisson depth %d, %.3f s)",
+                  grouped(report.fill->points).c_str(), report.fill->depth, report.fill->seconds);
   if (!replaced.empty())
     std::printf("normals: %s's own %s replaced by the estimates (not in %s)\n",
                 in_path.string().c_str(), replaced.c_str(), out.string().c_str());
@@ -214,7 +229,7 @@ int run_normals(Args& args) {
       report.mean_k, orient.c_str(), grouped(report.orientation.flipped).c_str(),
       grouped(report.orientation.unoriented).c_str(), grouped(invalid).c_str(),
       grouped(counts[1]).c_str(), grouped(counts[2]).c_str(), grouped(counts[3]).c_str(),
-      grouped(counts[4]).c_str(), fill_text.c_str(), read_s, report.estimate_seconds,
+      grouped(counts[4]).c_str(), notes.c_str(), read_s, report.estimate_seconds,
       report.orient_seconds, write_s, out.string().c_str());
   return 0;
 }

@@ -30,14 +30,17 @@ TEST(CliNormals, StanfordScanRoundTripOrientedTowardsScanner) {
   for (const char* name : {"curvature", "k1", "k2", "valid", "status"})
     ASSERT_NE(result.find_channel(name), nullptr) << name;
   const Channel& valid = *result.find_channel("valid");
+  const Channel& status = *result.find_channel("status");
   std::size_t towards = 0, ok = 0;
   for (std::size_t i = 0; i < result.size(); ++i) {
     ASSERT_EQ(result.positions[i], input.positions[i]) << i;  // input order, exact
+    // What an estimate lacks is NaN: the normal without one, curvatures unless status 0.
+    ASSERT_EQ(std::isfinite(result.find_channel("k1")->values[i]), status.values[i] == 0) << i;
+    ASSERT_EQ(std::isfinite(result.normals[i].x), valid.values[i] == 1) << i;
     if (!valid.values[i]) continue;
     ++ok;
     const glm::vec3 n = result.normals[i];
     ASSERT_NEAR(std::sqrt(n.x * n.x + n.y * n.y + n.z * n.z), 1.0f, 1e-5f);
-    ASSERT_TRUE(std::isfinite(result.find_channel("k1")->values[i]));
     towards += n.z >= 0;  // the Cyberware scanner looks along -z from +z
   }
   EXPECT_GT(ok, input.size() * 99 / 100);
@@ -132,6 +135,46 @@ TEST(CliNormals, OrientOutwardFacesEachPieceOut) {
   const CliRun bad = run("normals " + quoted(in) + " -o " + quoted(out) + " --orient inward");
   EXPECT_EQ(bad.exit_code, 2);
   EXPECT_NE(bad.out.find("expected viewpoint, mst, outward or none"), std::string::npos) << bad.out;
+}
+
+// Every point written 5 times: with k 16 the copies count as one neighbour, so the output is the
+// output of the cloud without repeats, and rows without an estimate would be NaN, not zeros.
+TEST(CliNormals, RepeatedPointsCountAsOneNeighbour) {
+  const auto dir = test::scratch_dir();
+  const PointCloud once = sample_surface(Surface::torus(), 3000, 0.001, Density::kUniform, 4);
+  PointCloud five;
+  for (int r = 0; r < 5; ++r)
+    five.positions.insert(five.positions.end(), once.positions.begin(), once.positions.end());
+  five.position_type = once.position_type;
+  // Plus a point written twice far away: nothing else within the radius.
+  five.positions.push_back({50, 50, 50});
+  five.positions.push_back({50, 50, 50});
+  write_ply(dir / "once.ply", once);
+  write_ply(dir / "five.ply", five);
+  for (const char* name : {"once", "five"}) {
+    const CliRun r = run("normals " + quoted(dir / (std::string(name) + ".ply")) + " -o " +
+                         quoted(dir / (std::string(name) + "-n.ply")) +
+                         " --force --k 16 --radius 1 --orient none");
+    ASSERT_EQ(r.exit_code, 0) << r.out;
+    if (std::string(name) == "five") {
+      EXPECT_NE(r.out.find("12,001 points repeat a position (5 at "), std::string::npos) << r.out;
+    }
+  }
+  const PointCloud a = read_cloud(dir / "once-n.ply"), b = read_cloud(dir / "five-n.ply");
+  ASSERT_EQ(b.size(), five.size());
+  const Channel& status = *b.find_channel("status");
+  for (std::size_t i = 0; i + 2 < b.size(); ++i) {
+    const std::size_t j = i % once.size();
+    ASSERT_EQ(b.normals[i], a.normals[j]) << i;
+    ASSERT_EQ(b.find_channel("k1")->values[i], a.find_channel("k1")->values[j]) << i;
+    ASSERT_EQ(status.values[i], 0) << i;
+  }
+  for (std::size_t i = b.size() - 2; i < b.size(); ++i) {
+    EXPECT_EQ(status.values[i], 2);  // coincident: two copies, nothing else within the radius
+    EXPECT_TRUE(std::isnan(b.normals[i].x));
+    EXPECT_TRUE(std::isnan(b.find_channel("curvature")->values[i]));
+    EXPECT_TRUE(std::isnan(b.find_channel("k2")->values[i]));
+  }
 }
 
 TEST(CliNormals, RefusesToOverwriteAndRejectsBadOptions) {

@@ -34,9 +34,11 @@
 #include <glm/geometric.hpp>
 #include <nanoflann.hpp>
 
+#include "cloud/wild_clouds.h"
 #include "speclink/cloud/kd_tree.h"
 #include "speclink/core/morton.h"
 #include "speclink/core/parallel.h"
+#include "speclink/io/cloud_io.h"
 
 namespace speclink {
 namespace {
@@ -314,6 +316,37 @@ void BM_Build_Nanoflann(benchmark::State& state) {
 }
 
 // nanoflann first: the speclink benchmarks take their ratio from it.
+// Coincident points: every point's 16 nearest (itself included, 2 threads) in a Kinect frame as
+// PCL's tools write it (milk_cartoon_all_small_clorox.pcd unorganized), the same frame with its
+// 65,793 empty pixels stored as 0,0,0, and 50k copies of one point beside a 20k-point plane.
+void BM_Knn_Coincident(benchmark::State& state) {
+  static const PointCloud frame =
+      read_cloud(SPECLINK_DATA_DIR "/pcl/milk_cartoon_all_small_clorox.pcd");
+  const int c = int(state.range(0));
+  const PointCloud cloud = c == 0   ? test::unorganized(frame)
+                           : c == 1 ? test::with_zero_pixels(frame)
+                                    : test::copies_and_plane(50000, 20000);
+  static const char* const kNames[] = {"clean frame", "frame + zero pixels",
+                                       "50k copies + 20k plane"};
+  ThreadLimit limit(2);
+  const KdTree tree(cloud.positions);
+  NeighbourTable table;
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    tree.knn_self(16, SelfMatch::kInclude, table);
+    state.SetIterationTime(
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    benchmark::DoNotOptimize(table.index.data());
+  }
+  state.SetLabel(kNames[c]);
+  state.counters["points"] = double(cloud.size());
+}
+
+BENCHMARK(BM_Knn_Coincident)
+    ->DenseRange(0, 2)
+    ->UseManualTime()
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
 BENCHMARK(BM_Knn_Nanoflann)
     ->ArgsProduct({{0, 1, 2, 3}, {1, 2}})
     ->UseManualTime()

@@ -20,11 +20,14 @@
 #include <sys/resource.h>
 #include <glm/geometric.hpp>
 
+#include "cloud/wild_clouds.h"
 #include "speclink/cloud/kd_tree.h"
 #include "speclink/cloud/local_fit.h"
 #include "speclink/cloud/normals.h"
 #include "speclink/cloud/surface_samples.h"
 #include "speclink/core/parallel.h"
+#include "speclink/io/cloud_io.h"
+#include "speclink/scene/cloud_object.h"
 
 namespace speclink {
 namespace {
@@ -98,7 +101,10 @@ std::map<std::string, double>& seconds() {
 // "name/arg0/arg1/..." of a run, the key of seconds().
 std::string key(const char* name, const benchmark::State& state, int args) {
   std::string k = name;
-  for (int i = 0; i < args; ++i) k += "/" + std::to_string(state.range(i));
+  for (int i = 0; i < args; ++i) {
+    k += '/';
+    k += std::to_string(state.range(i));
+  }
   return k;
 }
 
@@ -190,6 +196,48 @@ void BM_Pcl(benchmark::State& state) {
     return glm::dvec3(p.normal_x, p.normal_y, p.normal_z);
   });
   state.SetItemsProcessed(state.iterations() * std::int64_t(n));
+}
+
+// --- coincident points: `speclink normals --k 16` (estimate and orient) on a Kinect frame whose
+// empty pixels are stored as 0,0,0, against the same frame without them, and on runs of copies
+
+const PointCloud& coincident_case(int c) {
+  static std::map<int, PointCloud> cache;
+  auto [it, fresh] = cache.try_emplace(c);
+  if (fresh) {
+    if (c <= 1) {
+      const PointCloud frame =
+          read_cloud(SPECLINK_DATA_DIR "/pcl/milk_cartoon_all_small_clorox.pcd");
+      it->second = c == 0 ? test::unorganized(frame) : test::with_zero_pixels(frame);
+    } else {
+      it->second = test::copies_and_plane(50000, c == 2 ? 20000 : 0);
+    }
+  }
+  return it->second;
+}
+
+const char* kCoincidentNames[] = {"clean frame", "frame + zero pixels", "50k copies + 20k plane",
+                                  "50k copies"};
+
+void BM_Coincident(benchmark::State& state) {
+  const int c = int(state.range(0));
+  const PointCloud& cloud = coincident_case(c);
+  ThreadLimit limit(kThreads);
+  CloudObjectOptions options;
+  options.normals = CloudObjectOptions::Normals::kEstimate;
+  options.estimate.k = 16;
+  options.orient = OrientOptions{OrientOptions::Method::kMst};
+  CloudReport report;
+  timed(state, key("coincident", state, 1), [&] {
+    CloudObject o = build_cloud_object(cloud, options);
+    report = o.report;
+    benchmark::DoNotOptimize(o.estimates.normal.data());
+  });
+  state.SetLabel(kCoincidentNames[c]);
+  state.counters["points"] = double(cloud.size());
+  state.counters["estimate_s"] = report.estimate_seconds;
+  state.counters["orient_s"] = report.orient_seconds;
+  state.counters["ok"] = double(report.status[0]);
 }
 
 // --- 3x3 symmetric eigen solvers: accuracy (printed once) and speed
@@ -330,6 +378,11 @@ BENCHMARK(BM_Pcl)
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1);
 BENCHMARK(BM_Eigen3)->DenseRange(0, 4);
+BENCHMARK(BM_Coincident)
+    ->DenseRange(0, 3)
+    ->UseManualTime()
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
 
 void print_summary() {
   const auto& s = seconds();
@@ -346,6 +399,10 @@ void print_summary() {
   std::printf("Auto scales against PCL at the best fixed k (target <= 1):\n");
   ratio("jet/50000/0/600", "pcl/50000/256/600");
   ratio("jet/50000/0/125", "pcl/50000/256/600");
+  std::printf("Coincident points (target: <= 2x the clean frame; 50k copies + plane <= 3 s):\n");
+  ratio("coincident/1", "coincident/0");
+  for (const char* c : {"coincident/2", "coincident/3"})
+    if (s.count(c)) std::printf("  %-50s %.3f s\n", c, s.at(c));
   const auto m = s.find("jet/1000000/16/0");
   if (m != s.end())
     std::printf("1M points, jet k=16, 2 threads: %.3f s (target < 2 s)\n", m->second);

@@ -250,6 +250,61 @@ TEST(KdTree, DuplicatePoints) {
   EXPECT_EQ(out, brute_force(flat, glm::dvec3(0.0), 200));
 }
 
+// Copies of grid points in shuffled order: groups of coincident points whose indices interleave,
+// tied with other groups at equal distances, against brute force for every query type.
+TEST(KdTree, CopiesTiedAcrossGroupsMatchBruteForce) {
+  std::mt19937 rng(21);
+  std::vector<glm::dvec3> points;
+  for (const glm::dvec3& p : grid_points(6))
+    for (int c = 0, copies = 1 + int(rng() % 4); c < copies; ++c) points.push_back(p);
+  for (int c = 0; c < 200; ++c) points.push_back({2, 3, 1});  // one heavy group
+  std::shuffle(points.begin(), points.end(), rng);
+  std::vector<glm::dvec3> queries = {
+      {2, 3, 1}, {2.5, 2.5, 2.5}, {0, 0, 0}, {2.5, 3, 1}, {-1, 2, 2}};
+  for (std::size_t i = 0; i < points.size(); i += 37) queries.push_back(points[i]);
+  for (int leaf : {1, 4, 32}) {
+    const KdTree tree(points, leaf);
+    std::vector<Neighbour> out;
+    for (const glm::dvec3& q : queries) {
+      for (int k : {1, 2, 5, 13, 40, 250, 2000}) {
+        tree.knn(q, k, out);
+        ASSERT_EQ(out, brute_force(tree, q, std::size_t(k))) << "leaf " << leaf << " k " << k;
+        tree.hybrid(q, k, 1.5, out);
+        ASSERT_EQ(out, brute_force(tree, q, std::size_t(k), 1.5)) << "leaf " << leaf;
+      }
+      for (double r : {0.0, 1.0, std::sqrt(2.0)}) {
+        tree.radius(q, r, out);
+        ASSERT_EQ(out, brute_force(tree, q, points.size(), r));
+      }
+    }
+    NeighbourTable table;
+    NeighbourLists lists;
+    for (int k : {1, 3, 9}) {
+      tree.knn_self(k, SelfMatch::kExclude, table);
+      for (std::uint32_t i = 0; i < points.size(); ++i)
+        ASSERT_EQ(row_of(table, i), brute_force(tree, points[i], std::size_t(k), kInfD, i)) << i;
+      tree.knn_self(k, SelfMatch::kInclude, table);
+      for (std::uint32_t i = 0; i < points.size(); i += 7)
+        ASSERT_EQ(row_of(table, i), brute_force(tree, points[i], std::size_t(k))) << i;
+    }
+    tree.radius_self(1.0, SelfMatch::kExclude, lists);
+    for (std::uint32_t i = 0; i < points.size(); i += 5)
+      ASSERT_EQ(row_of(lists, i), brute_force(tree, points[i], points.size(), 1.0, i)) << i;
+  }
+  // A point alone at its position, excluded: its own group gives nothing.
+  std::vector<glm::dvec3> pair = {{0, 0, 0}, {0, 0, 0}, {1, 0, 0}};
+  const KdTree small(pair);
+  NeighbourTable table;
+  small.knn_self(2, SelfMatch::kExclude, table);
+  EXPECT_EQ(row_of(table, 2), (std::vector<Neighbour>{{0, 1.0f}, {1, 1.0f}}));
+  EXPECT_EQ(row_of(table, 1), (std::vector<Neighbour>{{0, 0.0f}, {2, 1.0f}}));
+  // -0 and +0 are one position.
+  const KdTree zeros(std::vector<glm::dvec3>{{0, 0, 0}, {-0.0, 0, -0.0}, {0, 1, 0}});
+  std::vector<Neighbour> out;
+  zeros.knn({0, 0, 0}, 3, out);
+  EXPECT_EQ(out, (std::vector<Neighbour>{{0, 0.0f}, {1, 0.0f}, {2, 1.0f}}));
+}
+
 TEST(KdTree, KLargerThanSize) {
   const auto points = random_points(7, 0.0, 1.0, 8);
   const KdTree tree(points);

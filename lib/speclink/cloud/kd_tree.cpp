@@ -5,6 +5,7 @@
 #include <climits>
 #include <cmath>
 #include <cstddef>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -88,6 +89,171 @@ class KnnSet final : public flann::ResultSet<float> {
   std::size_t exclude_;
 };
 
+// Points that share their float coordinates. The FLANN index holds one entry per group, so that
+// a query among many copies of one point (Kinect drivers store empty pixels as 0,0,0) neither
+// visits every copy nor finds them all at distance 0, which the search cannot prune.
+struct Groups {
+  std::vector<float> coords;         // 3 per group: the shared offsets
+  std::vector<std::uint32_t> start;  // groups + 1; group g's points: members[start[g], start[g+1])
+  std::vector<std::uint32_t> members;   // point indices, ascending within each group
+  std::vector<std::uint32_t> group_of;  // point -> group
+
+  std::size_t size() const { return start.size() - 1; }
+  std::uint32_t count(std::size_t g) const { return start[g + 1] - start[g]; }
+  const std::uint32_t* first(std::size_t g) const { return members.data() + start[g]; }
+};
+
+inline std::uint32_t coordinate_bits(float x) {
+  return std::bit_cast<std::uint32_t>(x == 0.0f ? 0.0f : x);  // -0 and +0 are one position
+}
+
+// The groups of `coords` (3 per point), or null if every point has its own coordinates. Groups
+// are numbered in the order of their first point, so group order is the order of their lowest
+// indices. One pass over an open-addressing table; O(n).
+std::unique_ptr<Groups> find_groups(const std::vector<float>& coords) {
+  const std::size_t n = coords.size() / 3;
+  std::size_t slots = 16;
+  while (slots < 2 * n) slots *= 2;
+  const std::size_t mask = slots - 1;
+  std::vector<std::uint32_t> table(slots, kNoNeighbour);  // slot -> group
+  std::vector<std::uint32_t> group_of(n);
+  std::vector<std::uint32_t> first_of;  // group -> its first point
+  first_of.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const float* c = coords.data() + 3 * i;
+    std::uint64_t h = coordinate_bits(c[0]);
+    h = h * 0x9E3779B97F4A7C15ull ^ coordinate_bits(c[1]);
+    h = h * 0x9E3779B97F4A7C15ull ^ coordinate_bits(c[2]);
+    h *= 0xD6E8FEB86659FD93ull;
+    for (std::size_t slot = (h >> 32) & mask;; slot = (slot + 1) & mask) {
+      const std::uint32_t g = table[slot];
+      if (g == kNoNeighbour) {
+        table[slot] = static_cast<std::uint32_t>(first_of.size());
+        group_of[i] = static_cast<std::uint32_t>(first_of.size());
+        first_of.push_back(static_cast<std::uint32_t>(i));
+        break;
+      }
+      const float* o = coords.data() + 3 * first_of[g];
+      if (o[0] == c[0] && o[1] == c[1] && o[2] == c[2]) {
+        group_of[i] = g;
+        break;
+      }
+    }
+  }
+  if (first_of.size() == n) return nullptr;
+  auto groups = std::make_unique<Groups>();
+  const std::size_t m = first_of.size();
+  groups->coords.resize(3 * m);
+  groups->start.assign(m + 1, 0);
+  for (std::size_t g = 0; g < m; ++g)
+    std::copy_n(coords.data() + 3 * first_of[g], 3, groups->coords.data() + 3 * g);
+  for (std::uint32_t g : group_of) ++groups->start[g + 1];
+  for (std::size_t g = 0; g < m; ++g) groups->start[g + 1] += groups->start[g];
+  groups->members.resize(n);
+  std::vector<std::uint32_t> fill(groups->start.begin(), groups->start.end() - 1);
+  for (std::size_t i = 0; i < n; ++i)
+    groups->members[fill[group_of[i]]++] = static_cast<std::uint32_t>(i);
+  groups->group_of = std::move(group_of);
+  return groups;
+}
+
+// KnnSet's job over groups: the fewest nearest groups (by (dist2, group)) whose points number at
+// least cap, and every group tied at the last one's distance (one of its points may have a lower
+// index than the last group's). `exclude`'s group counts one point less.
+class GroupKnnSet final : public flann::ResultSet<float> {
+ public:
+  GroupKnnSet(const Groups& groups, std::vector<Key>& entries, std::size_t cap, float max_dist2,
+              std::uint32_t exclude)
+      : groups_(groups),
+        entries_((entries.clear(), entries)),
+        cap_(cap),
+        limit_(max_dist2),
+        bound_(prune_bound(max_dist2)),
+        exclude_group_(exclude == kNoExclude ? kNoNeighbour : groups.group_of[exclude]) {}
+
+  bool full() const override { return full_; }
+  float worstDist() const override { return bound_; }
+  void addPoint(float dist, std::size_t group) override {
+    if (!(dist <= limit_)) return;
+    const std::uint32_t m = points(static_cast<std::uint32_t>(group));
+    if (m == 0) return;
+    const Key key = make_key(dist, static_cast<std::uint32_t>(group));
+    entries_.push_back(key);
+    for (std::size_t i = entries_.size() - 1; i > 0 && entries_[i - 1] > key; --i)
+      std::swap(entries_[i - 1], entries_[i]);
+    total_ += m;
+    if (total_ >= cap_) shrink();
+  }
+
+  // The cap nearest points (fewer if the groups found hold fewer), sorted by (dist2, index).
+  std::size_t extract(std::uint32_t exclude, Neighbour* out, std::vector<Neighbour>& tied) const {
+    std::size_t n = 0;
+    for (std::size_t e = 0; e < entries_.size() && n < cap_;) {
+      // The run of groups at one distance.
+      const float d = key_dist2(entries_[e]);
+      std::size_t end = e + 1;
+      while (end < entries_.size() && key_dist2(entries_[end]) == d) ++end;
+      const std::size_t need = cap_ - n;
+      if (end == e + 1) {
+        n += take(std::uint32_t(entries_[e]), d, exclude, need, out + n);
+      } else {
+        tied.clear();
+        for (std::size_t t = e; t < end; ++t) {
+          const std::size_t before = tied.size();
+          tied.resize(before + need);
+          tied.resize(before + take(std::uint32_t(entries_[t]), d, exclude, need, &tied[before]));
+        }
+        std::sort(tied.begin(), tied.end(), key_less);
+        const std::size_t k = std::min(need, tied.size());
+        std::copy_n(tied.begin(), k, out + n);
+        n += k;
+      }
+      e = end;
+    }
+    return n;
+  }
+
+ private:
+  std::uint32_t points(std::uint32_t g) const {
+    return groups_.count(g) - (g == exclude_group_ ? 1u : 0u);
+  }
+  // Up to `need` points of group g in index order, leaving out `exclude`.
+  std::size_t take(std::uint32_t g, float d, std::uint32_t exclude, std::size_t need,
+                   Neighbour* out) const {
+    std::size_t n = 0;
+    const std::uint32_t* p = groups_.first(g);
+    for (std::uint32_t j = 0, c = groups_.count(g); j < c && n < need; ++j)
+      if (p[j] != exclude) out[n++] = Neighbour{p[j], d};
+    return n;
+  }
+  // Keeps the groups up to the one where the count reaches cap, and those tied with it.
+  void shrink() {
+    std::size_t run = 0, i = 0;
+    for (; i < entries_.size(); ++i) {
+      run += points(std::uint32_t(entries_[i]));
+      if (run >= cap_) break;
+    }
+    const float d = key_dist2(entries_[i]);
+    std::size_t keep = i + 1;
+    while (keep < entries_.size() && key_dist2(entries_[keep]) == d) ++keep;
+    for (std::size_t t = keep; t < entries_.size(); ++t)
+      total_ -= points(std::uint32_t(entries_[t]));
+    entries_.resize(keep);
+    limit_ = d;
+    bound_ = prune_bound(d);
+    full_ = true;
+  }
+
+  const Groups& groups_;
+  std::vector<Key>& entries_;  // (dist2, group), sorted
+  std::size_t cap_;
+  std::size_t total_ = 0;  // points in the entries' groups
+  float limit_;            // largest dist2 accepted
+  float bound_;            // prune_bound(limit_)
+  std::uint32_t exclude_group_;
+  bool full_ = false;
+};
+
 // Every point with dist2 <= r2, unsorted.
 class RadiusSet final : public flann::ResultSet<float> {
  public:
@@ -143,14 +309,17 @@ inline float local_dist2(const float* a, const float* b) { return flann::L2_3D<f
 }  // namespace
 
 struct KdTree::Impl {
-  std::vector<float> coords;  // 3 per point: offsets from the centre
-  FlannIndex index;
+  std::vector<float> coords;       // 3 per point: offsets from the centre
+  std::unique_ptr<Groups> groups;  // null when no two points share their coordinates
+  FlannIndex index;                // over the points, or over the groups
   flann::SearchParams params{flann::FLANN_CHECKS_UNLIMITED, 0.0f, true};  // exact
   float lo[3], inv_extent[3];  // the points' box in offsets: low corner, 1 / size (0 if flat)
 
   Impl(std::vector<float> c, const glm::dvec3& extent, int leaf_size)
       : coords(std::move(c)),
-        index(flann::Matrix<float>(coords.data(), coords.size() / 3, 3),
+        groups(find_groups(coords)),
+        index(groups ? flann::Matrix<float>(groups->coords.data(), groups->size(), 3)
+                     : flann::Matrix<float>(coords.data(), coords.size() / 3, 3),
               flann::KDTreeSingleIndexParams(leaf_size, /*reorder=*/true)) {
     index.buildIndex();
     for (int a = 0; a < 3; ++a) {
@@ -164,6 +333,13 @@ struct KdTree::Impl {
   // Qualified calls: no virtual dispatch to the index. buf: see KnnSet.
   std::size_t knn(const float* q, std::size_t cap, float max_dist2, std::uint32_t exclude,
                   Neighbour* buf) const {
+    if (groups) {
+      thread_local std::vector<Key> entries;
+      thread_local std::vector<Neighbour> tied;
+      GroupKnnSet set(*groups, entries, cap, max_dist2, exclude);
+      index.FlannIndex::findNeighbors(set, q, params);
+      return set.extract(exclude, buf, tied);
+    }
     KnnSet set(buf, cap, max_dist2, exclude);
     index.FlannIndex::findNeighbors(set, q, params);
     return set.count();
@@ -172,8 +348,28 @@ struct KdTree::Impl {
   void radius(const float* q, float r2, std::uint32_t exclude, std::vector<Neighbour>& out,
               bool sorted = true) const {
     out.clear();
-    RadiusSet set(out, r2, exclude);
+    RadiusSet set(out, r2, groups ? kNoExclude : exclude);
     index.FlannIndex::findNeighbors(set, q, params);
+    if (groups) {  // out holds groups: replace each by its points
+      const std::size_t found = out.size();
+      for (std::size_t j = 0; j < found; ++j) {
+        const Neighbour g = out[j];
+        const std::uint32_t* p = groups->first(g.index);
+        bool first = true;
+        for (std::uint32_t m = 0, c = groups->count(g.index); m < c; ++m) {
+          if (p[m] == exclude) continue;
+          if (first)
+            out[j].index = p[m], first = false;
+          else
+            out.push_back(Neighbour{p[m], g.dist2});
+        }
+        if (first) out[j].index = kNoNeighbour;  // the group was the excluded point alone
+      }
+      if (exclude != kNoExclude)
+        out.erase(std::remove_if(out.begin(), out.end(),
+                                 [](const Neighbour& nb) { return nb.index == kNoNeighbour; }),
+                  out.end());
+    }
     if (sorted) std::sort(out.begin(), out.end(), key_less);
   }
 

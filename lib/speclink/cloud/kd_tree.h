@@ -8,8 +8,10 @@
 // those offsets (see KdTree::dist2); estimators needing more should recompute from the doubles.
 //
 // Results are exact for that float distance: sorted by (dist2, index), so ties go to the lower
-// index and results do not depend on the tree's shape or the thread count. Queries never throw:
-// an empty tree, k <= 0, a negative or NaN radius, or a non-finite query give no neighbours.
+// index and results do not depend on the tree's shape or the thread count. Points with the same
+// float offsets are held as one entry with its list of indices, so a query among many copies of
+// one point costs what it costs among distinct points (plus the copies it returns). Queries never
+// throw: an empty tree, k <= 0, a negative or NaN radius, or a non-finite query give no neighbours.
 // All const members may be called concurrently.
 #pragma once
 

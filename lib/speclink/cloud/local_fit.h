@@ -32,7 +32,8 @@ namespace speclink {
 enum class EstimateStatus : std::uint8_t {
   kOk,                 // normal valid (and, for the jet, curvature and shape operator)
   kTooFewNeighbours,   // fewer than 3 points: no normal
-  kCoincidentPoints,   // all points at one position: no normal
+  kCoincidentPoints,   // the neighbourhood is copies of one point (see cloud/normals.h), or
+                       // its spread is below rounding: no normal
   kCollinear,          // the points lie on a line: no normal
   kIllConditionedFit,  // jet only: fewer than 6 points or an ill-conditioned quadric fit; the
                        // normal is the PCA normal, curvature and shape operator are zero

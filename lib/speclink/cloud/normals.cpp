@@ -13,6 +13,7 @@
 #include <tbb/parallel_sort.h>
 #include <glm/geometric.hpp>
 
+#include "speclink/cloud/coincident.h"
 #include "speclink/core/morton.h"
 #include "speclink/core/parallel.h"
 
@@ -309,6 +310,49 @@ void estimate_all(const Space& space, const NormalOptions& options, KOf k_of,
   });
 }
 
+// The cloud's distinct positions, one point each (the first at each position).
+PointCloud distinct_points(const PointCloud& cloud, const Coincident& co) {
+  PointCloud out;
+  out.positions.resize(co.positions());
+  for (std::size_t e = 0; e < co.positions(); ++e) out.positions[e] = cloud.positions[co.first[e]];
+  return out;
+}
+
+// Estimates made over the distinct positions, given to every point at each position. A position
+// whose copies alone fill its neighbourhood (at least as many as the distinct positions it used,
+// or three points where it found too few) has coincident points: no normal.
+SurfaceEstimates scatter(const SurfaceEstimates& d, const Coincident& co) {
+  const std::size_t n = co.position_of.size();
+  std::vector<std::uint32_t> copies(co.positions(), 0);
+  for (std::uint32_t e : co.position_of) ++copies[e];
+  SurfaceEstimates out;
+  allocate(out, n, d.method);
+  parallel_for(n, 4096, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      const std::size_t e = co.position_of[i];
+      const std::size_t used = d.k_used[e];  // the position itself included
+      if (copies[e] > 1 &&
+          (copies[e] >= used ||
+           (d.status[e] == EstimateStatus::kTooFewNeighbours && copies[e] + used >= 4))) {
+        out.status[i] = EstimateStatus::kCoincidentPoints;
+        out.k_used[i] = static_cast<std::uint16_t>(std::min<std::size_t>(copies[e], 65535));
+        continue;
+      }
+      out.normal[i] = d.normal[e];
+      out.variation[i] = d.variation[e];
+      out.status[i] = d.status[e];
+      out.k_used[i] = d.k_used[e];
+      if (d.has_curvature()) {
+        out.k1[i] = d.k1[e];
+        out.k2[i] = d.k2[e];
+        out.dir1[i] = d.dir1[e];
+        out.shape[i] = d.shape[e];
+      }
+    }
+  });
+  return out;
+}
+
 }  // namespace
 
 namespace {
@@ -354,6 +398,9 @@ static void estimate_space(const Space& space, const NormalOptions& options,
 SurfaceEstimates estimate_normals(const PointCloud& cloud, const NormalOptions& options,
                                   const KdTree* tree) {
   check_options(options);
+  if (tree) check_tree(cloud, *tree);
+  if (const Coincident co = find_coincident(cloud.positions); !co.all_distinct())
+    return scatter(estimate_normals(distinct_points(cloud, co), options), co);
   const std::size_t n = cloud.size();
   SurfaceEstimates out;
   if (tree) {
@@ -389,6 +436,12 @@ SurfaceEstimates estimate_normals(const PointCloud& cloud, std::span<const std::
   NormalOptions o = options;
   o.k = 1;
   check_options(o);
+  if (const Coincident co = find_coincident(cloud.positions); !co.all_distinct()) {
+    const PointCloud d = distinct_points(cloud, co);
+    std::vector<std::uint16_t> dk(co.positions());
+    for (std::size_t e = 0; e < dk.size(); ++e) dk[e] = k[co.first[e]];
+    return scatter(estimate_normals(d, dk, options, KdTree(d.positions)), co);
+  }
   SurfaceEstimates out;
   allocate(out, cloud.size(), options.method);
   const Space space{cloud.positions, tree, morton_order(cloud.positions), nullptr};
@@ -403,6 +456,13 @@ std::vector<std::uint16_t> select_scales(const PointCloud& cloud, const NormalOp
   NormalOptions o = options;
   o.k = 0;
   check_options(o);
+  if (const Coincident co = find_coincident(cloud.positions); !co.all_distinct()) {
+    const PointCloud d = distinct_points(cloud, co);
+    const std::vector<std::uint16_t> dk = select_scales(d, options, KdTree(d.positions));
+    std::vector<std::uint16_t> k(cloud.size());
+    for (std::size_t i = 0; i < k.size(); ++i) k[i] = dk[co.position_of[i]];
+    return k;
+  }
   return scales(Space{cloud.positions, tree, morton_order(cloud.positions), nullptr}, options);
 }
 

@@ -11,6 +11,13 @@
 // results are bitwise identical for any thread count. Neighbourhoods are exact kNN (ties by
 // index, KdTree's float distance), found in space-filling-curve order; for k > 128 groups of
 // nearby points share one radius query (same neighbours, fewer tree searches).
+//
+// Neighbourhoods count distinct positions (cloud/coincident.h): points at one position are
+// estimated once, as one point, and every copy gets that estimate, so a cloud whose points are
+// each repeated gives the estimates of the cloud without repeats. A position with at least as
+// many copies as its neighbourhood has positions is kCoincidentPoints instead (its k nearest
+// points are all copies of it: Kinect's 0,0,0 pixels). With copies, a `tree` passed in is not
+// used (the estimate builds its own over the distinct positions).
 #pragma once
 
 #include <array>
@@ -62,7 +69,7 @@ struct SurfaceEstimates {
   std::vector<glm::vec3> dir1;              // kJet only: unit direction of k1, 0 unless kOk
   std::vector<std::array<float, 6>> shape;  // kJet only: S = dn/dx as xx xy xz yy yz zz
   std::vector<EstimateStatus> status;
-  std::vector<std::uint16_t> k_used;  // neighbours used, including the point itself
+  std::vector<std::uint16_t> k_used;  // neighbours (distinct positions) used, the point's included
 
   std::size_t size() const { return status.size(); }
   bool has_curvature() const { return !k1.empty(); }

@@ -10,6 +10,7 @@
 
 #include <glm/geometric.hpp>
 
+#include "speclink/cloud/coincident.h"
 #include "speclink/core/parallel.h"
 
 namespace speclink {
@@ -36,6 +37,17 @@ struct NormalAccess {
   }
   glm::dvec3 normal(std::size_t i) const { return glm::dvec3(n[i]); }
   void flip(std::size_t i) { n[i] = -n[i]; }
+};
+
+// The points idx[0..) of another access.
+template <class Access>
+struct SubsetAccess {
+  Access& a;
+  const std::vector<std::uint32_t>& idx;
+  std::size_t size() const { return idx.size(); }
+  bool valid(std::size_t i) const { return a.valid(idx[i]); }
+  glm::dvec3 normal(std::size_t i) const { return a.normal(idx[i]); }
+  void flip(std::size_t i) { a.flip(idx[i]); }
 };
 
 // Turns normal i towards `towards` (a direction): flips when n . towards < 0.
@@ -205,6 +217,50 @@ void orient_outward(const PointCloud& cloud, Access& a, const OrientOptions& opt
 }
 
 template <class Access>
+void orient_distinct(const PointCloud& cloud, Access& a, const OrientOptions& options,
+                     const KdTree* tree, OrientReport& report) {
+  if (options.method == Method::kMst)
+    orient_mst(cloud, a, options, tree, report);
+  else
+    orient_outward(cloud, a, options, tree, report);
+}
+
+// kMst and kOutward over the cloud's distinct positions (cloud/coincident.h): copies of a point
+// would fill each other's neighbourhoods, cutting them off from the surface. Each position is
+// represented by its first point with a normal; the other points there are then turned to it.
+template <class Access>
+void orient_graph(const PointCloud& cloud, Access& a, const OrientOptions& options,
+                  const KdTree* tree, OrientReport& report) {
+  if (options.k < 1) throw std::invalid_argument("orient_normals: k must be at least 1");
+  if (tree && tree->size() != cloud.size())
+    throw std::invalid_argument("orient_normals: tree size mismatch");
+  const Coincident co = find_coincident(cloud.positions);
+  if (co.all_distinct()) {
+    orient_distinct(cloud, a, options, tree, report);
+    return;
+  }
+  std::vector<std::uint32_t> rep(co.first);
+  std::vector<char> has_valid(co.positions(), 0);
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const std::uint32_t e = co.position_of[i];
+    if (!has_valid[e] && a.valid(i)) has_valid[e] = 1, rep[e] = static_cast<std::uint32_t>(i);
+  }
+  PointCloud distinct;
+  distinct.positions.resize(rep.size());
+  for (std::size_t e = 0; e < rep.size(); ++e) distinct.positions[e] = cloud.positions[rep[e]];
+  SubsetAccess<Access> sub{a, rep};
+  orient_distinct(distinct, sub, options, nullptr, report);
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const std::uint32_t r = rep[co.position_of[i]];
+    if (r == i || !a.valid(i) || !a.valid(r)) continue;
+    if (glm::dot(a.normal(i), a.normal(r)) < 0.0) {
+      a.flip(i);
+      ++report.flipped;
+    }
+  }
+}
+
+template <class Access>
 OrientReport orient(const PointCloud& cloud, Access a, const OrientOptions& options,
                     const KdTree* tree) {
   if (a.size() != cloud.size())
@@ -222,10 +278,8 @@ OrientReport orient(const PointCloud& cloud, Access a, const OrientOptions& opti
         if (a.valid(i)) face(a, i, options.viewpoint - cloud.positions[i], report);
       break;
     case Method::kMst:
-      orient_mst(cloud, a, options, tree, report);
-      break;
     case Method::kOutward:
-      orient_outward(cloud, a, options, tree, report);
+      orient_graph(cloud, a, options, tree, report);
       break;
   }
   return report;

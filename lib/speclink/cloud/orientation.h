@@ -54,7 +54,10 @@ std::string_view to_string(OrientOptions::Method method);
 bool knows_sensors(const PointCloud& cloud);
 
 // Orients `estimates` (made over `cloud`) in place. `tree` must be built over cloud.positions
-// (kMst and kOutward only; built when null). Deterministic: sequential where order matters, ties
+// (kMst and kOutward only; built when null). kMst and kOutward work on the distinct positions
+// (cloud/coincident.h; copies of a point would fill each other's neighbourhoods): each is
+// represented by its first point with a normal, and the other points there are turned to it
+// (with copies, `tree` is not used). Deterministic: sequential where order matters, ties
 // broken by index. Throws std::invalid_argument on size mismatches or k < 1 for kMst or kOutward.
 OrientReport orient_normals(const PointCloud& cloud, SurfaceEstimates& estimates,
                             const OrientOptions& options, const KdTree* tree = nullptr);

@@ -5,6 +5,7 @@
 #include <utility>
 #include <vector>
 
+#include "speclink/cloud/coincident.h"
 #include "speclink/cloud/shape_from_normals.h"
 #include "speclink/core/format.h"
 #include "speclink/core/stopwatch.h"
@@ -33,6 +34,11 @@ CloudObject build_cloud_object(PointCloud cloud, const CloudObjectOptions& optio
   CloudObject out;
   CloudReport& r = out.report;
   r.points = cloud.size();
+  if (const Coincident co = find_coincident(cloud.positions); !co.all_distinct()) {
+    r.repeats = co.repeats(cloud.size());
+    r.most_copies = co.largest;
+    r.most_copied = cloud.positions[co.first[co.largest_position]];
+  }
   if (options.normals == Normals::kFromFile && !cloud.has_normals())
     throw std::invalid_argument("cannot use the file's normals: the cloud has none");
   const bool from_file = options.normals == Normals::kFromFile ||
@@ -112,6 +118,10 @@ std::string describe(const CloudReport& r) {
   if (r.orient != OrientOptions::Method::kNone)
     appendf(text, " (%zu flipped, %zu unoriented) in %.3f s", r.orientation.flipped,
             r.orientation.unoriented, r.orient_seconds);
+  if (r.repeats)
+    appendf(text,
+            ", %zu points repeat a position (%zu at (%g, %g, %g)), each position counted once",
+            r.repeats, r.most_copies, r.most_copied.x, r.most_copied.y, r.most_copied.z);
   if (r.without_normal()) appendf(text, ", %zu without a normal", r.without_normal());
   if (r.without_curvature()) appendf(text, ", %zu without curvature", r.without_curvature());
   if (r.fill)

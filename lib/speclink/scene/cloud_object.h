@@ -17,6 +17,8 @@
 #include <optional>
 #include <string>
 
+#include <glm/vec3.hpp>
+
 #include "speclink/cloud/hole_fill.h"
 #include "speclink/cloud/normals.h"
 #include "speclink/cloud/orientation.h"
@@ -58,6 +60,11 @@ struct CloudReport {
   OrientOptions::Method orient = OrientOptions::Method::kNone;
   OrientReport orientation;
   std::array<std::size_t, 5> status{};  // per EstimateStatus, over the cloud's points
+  // Points at a position an earlier point has (cloud/coincident.h: estimated as one), and the
+  // position with the most points.
+  std::size_t repeats = 0;
+  std::size_t most_copies = 0;
+  glm::dvec3 most_copied{0.0};
   std::optional<FillReport> fill;
   std::optional<SplatOptions> splat_options;  // set when splats were built
   std::size_t splats = 0;
