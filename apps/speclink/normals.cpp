@@ -21,7 +21,7 @@ namespace {
 
 constexpr std::string_view kUsage =
     "usage: speclink normals IN -o OUT.ply [--k N|auto] [--radius R] [--method pca|jet]\n"
-    "                        [--orient viewpoint|mst|outward|none] [--viewpoint x,y,z]\n"
+    "                        [--orient auto|viewpoint|mst|outward|none] [--viewpoint x,y,z]\n"
     "                        [--threads N] [--columns NAMES]\n"
     "                        [--fill-holes] [--ascii] [--force]\n"
     "  Estimates a normal, surface variation and principal curvatures per point and writes\n"
@@ -34,10 +34,14 @@ constexpr std::string_view kUsage =
     "             point from local noise, curvature and density\n"
     "  --radius   leave out neighbours farther than R (default: no limit)\n"
     "  --method   jet (default: PCA refined by a quadric fit, with curvature) or pca\n"
-    "  --orient   viewpoint (default when the input knows its sensor: Stanford scans, .conf,\n"
-    "             a PCD VIEWPOINT other than PCL's default, any organized PCD), mst (Hoppe et\n"
-    "             al. propagation; default otherwise), outward (for closed objects: mst, then\n"
-    "             each connected piece turned to face away from its centroid) or none\n"
+    "  --orient   auto (default): towards the sensors when the input knows them (Stanford\n"
+    "             scans, .conf, a PCD VIEWPOINT other than PCL's default, any organized PCD);\n"
+    "             else towards the origin when the cloud is a camera's view from there (every\n"
+    "             point in front of PCL's default pose, z > 0, and one surface per line of\n"
+    "             sight); else outward. The output says which it used.\n"
+    "             viewpoint: towards the sensors (an error if there are none); mst: Hoppe et\n"
+    "             al.'s propagation over a spanning tree; outward (for closed objects: mst,\n"
+    "             then each connected piece turned to face away from its centroid); none\n"
     "  --viewpoint x,y,z   orient towards this point (implies --orient viewpoint)\n"
     "  --threads  threads (default: all cores); results do not depend on it (the Poisson\n"
     "             step of --fill-holes always runs on one thread for that)\n"
@@ -136,11 +140,13 @@ int run_normals(Args& args) {
     if (*end != 0 || !(options.radius >= 0) || !std::isfinite(options.radius))
       throw UsageError("--radius: '" + radius_text + "', expected a distance >= 0");
   }
-  if (!orient.empty() && orient != "viewpoint" && orient != "mst" && orient != "outward" &&
+  if (orient.empty()) orient = "auto";
+  if (orient != "auto" && orient != "viewpoint" && orient != "mst" && orient != "outward" &&
       orient != "none")
-    throw UsageError("--orient: '" + orient + "', expected viewpoint, mst, outward or none");
+    throw UsageError("--orient: '" + orient + "', expected auto, viewpoint, mst, outward or none");
   if (fill && orient == "none")
-    throw UsageError("--fill-holes needs oriented normals; use --orient viewpoint, mst or outward");
+    throw UsageError(
+        "--fill-holes needs oriented normals; use --orient auto, viewpoint, mst or outward");
   const std::filesystem::path in_path = inputs[0], out = out_path;
   check_output(out, in_path, force, "the input file");
 
@@ -163,8 +169,9 @@ int run_normals(Args& args) {
   object_options.normals = CloudObjectOptions::Normals::kEstimate;
   object_options.estimate = options;
   OrientOptions orient_options;
-  if (orient.empty()) orient = knows_sensors(cloud) ? "viewpoint" : "mst";
-  if (orient == "viewpoint") {
+  if (orient == "auto") {
+    orient_options.method = OrientOptions::Method::kAuto;
+  } else if (orient == "viewpoint") {
     if (has_viewpoint) {
       orient_options.method = OrientOptions::Method::kViewpoint;
       orient_options.viewpoint = parse_point("--viewpoint", viewpoint_text);
@@ -221,16 +228,15 @@ int run_normals(Args& args) {
   std::size_t invalid = 0;
   for (std::size_t s = 1; s < counts.size(); ++s) invalid += counts[s];
   std::printf(
-      "normals: %s points (%s non-finite dropped), %s k=%s (mean %.1f), orient %s "
-      "(%s flipped, %s unoriented), %s not ok [few %s, coincident %s, collinear %s, "
+      "normals: %s points (%s non-finite dropped), %s k=%s (mean %.1f), %s, "
+      "%s not ok [few %s, coincident %s, collinear %s, "
       "ill-conditioned %s]%s | "
       "read %.3f s, tree + estimate %.3f s, orient %.3f s, write %.3f s -> %s\n",
       grouped(report.points).c_str(), grouped(dropped).c_str(), method.c_str(), k_text.c_str(),
-      report.mean_k, orient.c_str(), grouped(report.orientation.flipped).c_str(),
-      grouped(report.orientation.unoriented).c_str(), grouped(invalid).c_str(),
-      grouped(counts[1]).c_str(), grouped(counts[2]).c_str(), grouped(counts[3]).c_str(),
-      grouped(counts[4]).c_str(), notes.c_str(), read_s, report.estimate_seconds,
-      report.orient_seconds, write_s, out.string().c_str());
+      report.mean_k, describe_orientation(orient_options.method, report.orientation).c_str(),
+      grouped(invalid).c_str(), grouped(counts[1]).c_str(), grouped(counts[2]).c_str(),
+      grouped(counts[3]).c_str(), grouped(counts[4]).c_str(), notes.c_str(), read_s,
+      report.estimate_seconds, report.orient_seconds, write_s, out.string().c_str());
   return 0;
 }
 

@@ -9,6 +9,7 @@
 #include <glm/geometric.hpp>
 
 #include "cli_run.h"
+#include "cloud/wild_clouds.h"
 #include "speclink/cloud/surface_samples.h"
 #include "speclink/io/cloud_io.h"
 #include "test_paths.h"
@@ -22,7 +23,7 @@ TEST(CliNormals, StanfordScanRoundTripOrientedTowardsScanner) {
   const CliRun r = run("normals " + quoted(in) + " -o " + quoted(out) + " --k 16");
   ASSERT_EQ(r.exit_code, 0) << r.out;
   EXPECT_NE(r.out.find("40,256 points"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("orient viewpoint"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("orient auto: sensor (every scan has one; "), std::string::npos) << r.out;
 
   const PointCloud input = read_cloud(in), result = read_cloud(out);
   ASSERT_EQ(result.size(), input.size());
@@ -83,19 +84,46 @@ double outward_share(const PointCloud& c) {
 
 // PCL's bun0.pcd (the whole bunny, merged and resampled) carries PCL's default VIEWPOINT
 // 0 0 0 1 0 0 0, below the bunny: taken for a sensor it turned 391 of the 397 normals inward.
-// It is no sensor, so the default orientation is MST propagation, which faces out here.
+// It is no sensor, and bun0.pcd is no camera's view from the origin (points on both sides of it:
+// the bunny is in its own coordinates), so the default orientation is outward.
 TEST(CliNormals, DefaultViewpointOfAMergedCloudIsNotASensor) {
   const auto in = test::data_dir() / "pcl" / "bun0.pcd";
   const auto out = test::scratch_dir() / "bun0-normals.ply";
   const CliRun r = run("normals " + quoted(in) + " -o " + quoted(out) + " --force");
   ASSERT_EQ(r.exit_code, 0) << r.out;
-  EXPECT_NE(r.out.find("orient mst"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("orient auto: outward (not a camera's view from the origin: 50 points "
+                       "behind it; "),
+            std::string::npos)
+      << r.out;
   EXPECT_GT(outward_share(read_cloud(out)), 0.99);
   // Asking for the sensor of a cloud without one is an error naming the file.
   const CliRun sensor =
       run("normals " + quoted(in) + " -o " + quoted(out) + " --force --orient viewpoint");
   EXPECT_EQ(sensor.exit_code, 2);
   EXPECT_NE(sensor.out.find("bun0.pcd has no sensor pose"), std::string::npos) << sensor.out;
+}
+
+// A camera-frame cloud without a sensor (a depth frame as a driver writes it): the default
+// orientation says it took it for a view from the origin and faces the camera.
+TEST(CliNormals, CameraFrameCloudFacesTheCamera) {
+  const auto dir = test::scratch_dir();
+  write_ply(dir / "frame.ply", test::depth_frame(160, 120, 2));
+  const CliRun r = run("normals " + quoted(dir / "frame.ply") + " -o " +
+                       quoted(dir / "frame-n.ply") + " --force");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("orient auto: viewpoint (a camera's view from the origin, "),
+            std::string::npos)
+      << r.out;
+  const PointCloud out = read_cloud(dir / "frame-n.ply");
+  const Channel& valid = *out.find_channel("valid");
+  std::size_t facing = 0, ok = 0;
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    if (!valid.values[i]) continue;
+    ++ok;
+    facing += glm::dot(glm::dvec3(out.normals[i]), -out.positions[i]) > 0.0;
+  }
+  EXPECT_GT(ok, out.size() * 99 / 100);
+  EXPECT_EQ(facing, ok);
 }
 
 // --orient outward reaches the library's kOutward (tested there, cloud/orientation.h): on two
@@ -134,7 +162,8 @@ TEST(CliNormals, OrientOutwardFacesEachPieceOut) {
   EXPECT_EQ(facing, ok);
   const CliRun bad = run("normals " + quoted(in) + " -o " + quoted(out) + " --orient inward");
   EXPECT_EQ(bad.exit_code, 2);
-  EXPECT_NE(bad.out.find("expected viewpoint, mst, outward or none"), std::string::npos) << bad.out;
+  EXPECT_NE(bad.out.find("expected auto, viewpoint, mst, outward or none"), std::string::npos)
+      << bad.out;
 }
 
 // Every point written 5 times: with k 16 the copies count as one neighbour, so the output is the

@@ -3,7 +3,6 @@
 // Every run reports its accuracy against the analytic truth as counters; the summary at the
 // end prints the time ratios the targets are stated in.
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -24,8 +23,10 @@
 #include "speclink/cloud/kd_tree.h"
 #include "speclink/cloud/local_fit.h"
 #include "speclink/cloud/normals.h"
+#include "speclink/cloud/orientation.h"
 #include "speclink/cloud/surface_samples.h"
 #include "speclink/core/parallel.h"
+#include "speclink/core/stopwatch.h"
 #include "speclink/io/cloud_io.h"
 #include "speclink/scene/cloud_object.h"
 
@@ -92,10 +93,23 @@ double rms_mean_curvature_error(const Truth& t, const SurfaceEstimates& e) {
   return 100.0 * std::sqrt(sum / double(e.size()));
 }
 
-// Wall-clock seconds per iteration of each benchmark, for the summary.
+// Wall-clock and process CPU seconds (all threads) per iteration of each benchmark, for the
+// summary. On a loaded machine the wall time of the parallel parts stretches more than that of
+// sequential ones; CPU time does not.
 std::map<std::string, double>& seconds() {
   static std::map<std::string, double> s;
   return s;
+}
+std::map<std::string, double>& cpu_seconds() {
+  static std::map<std::string, double> s;
+  return s;
+}
+
+double process_cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
 // "name/arg0/arg1/..." of a run, the key of seconds().
@@ -108,20 +122,29 @@ std::string key(const char* name, const benchmark::State& state, int args) {
   return k;
 }
 
-template <class F>
-void timed(benchmark::State& state, const std::string& name, F&& f) {
-  double total = 0.0;
+// Times f per iteration; `setup` (untimed) runs before each.
+template <class F, class Setup>
+void timed(benchmark::State& state, const std::string& name, F&& f, Setup&& setup) {
+  double total = 0.0, cpu = 0.0;
   int runs = 0;
   for (auto _ : state) {
-    const auto t0 = std::chrono::steady_clock::now();
+    setup();
+    const double c0 = process_cpu_seconds();
+    const Stopwatch clock;
     f();
-    const auto t1 = std::chrono::steady_clock::now();
-    const double s = std::chrono::duration<double>(t1 - t0).count();
+    const double s = clock.seconds();
+    cpu += process_cpu_seconds() - c0;
     state.SetIterationTime(s);
     total += s;
     ++runs;
   }
   seconds()[name] = total / std::max(runs, 1);
+  cpu_seconds()[name] = cpu / std::max(runs, 1);
+  state.counters["cpu_s"] = cpu / std::max(runs, 1);
+}
+template <class F>
+void timed(benchmark::State& state, const std::string& name, F&& f) {
+  timed(state, name, std::forward<F>(f), [] {});
 }
 
 // --- speclink: tree + estimation
@@ -196,6 +219,28 @@ void BM_Pcl(benchmark::State& state) {
     return glm::dvec3(p.normal_x, p.normal_y, p.normal_z);
   });
   state.SetItemsProcessed(state.iterations() * std::int64_t(n));
+}
+
+// --- orientation: the spanning-tree propagation (kMst) and kOutward over the estimate of a
+// noise-free torus, against that estimate's own time (BM_SpeclinkJet, same points, k 0 = auto)
+
+void BM_Orient(benchmark::State& state) {
+  const std::size_t n = std::size_t(state.range(0));
+  const auto method = static_cast<OrientOptions::Method>(state.range(1));
+  const Truth& t = torus(n);
+  ThreadLimit limit(kThreads);
+  const SurfaceEstimates estimated = estimate_normals(t.cloud);
+  OrientOptions options;
+  options.method = method;
+  SurfaceEstimates e;
+  std::size_t wrong = 0;
+  timed(
+      state, key("orient", state, 2), [&] { orient_normals(t.cloud, e, options); },
+      [&] { e = estimated; });
+  for (std::size_t i = 0; i < e.size(); ++i)
+    wrong += glm::dot(glm::dvec3(e.normal[i]), t.normal[i]) < 0.0;
+  state.SetLabel(std::string(to_string(method)));
+  state.counters["facing_out"] = 1.0 - double(wrong) / double(e.size());
 }
 
 // --- coincident points: `speclink normals --k 16` (estimate and orient) on a Kinect frame whose
@@ -378,6 +423,17 @@ BENCHMARK(BM_Pcl)
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1);
 BENCHMARK(BM_Eigen3)->DenseRange(0, 4);
+BENCHMARK(BM_SpeclinkJet)
+    ->Args({200000, 0, 0})
+    ->UseManualTime()
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(3);
+BENCHMARK(BM_Orient)
+    ->Args({200000, int(OrientOptions::Method::kMst)})
+    ->Args({200000, int(OrientOptions::Method::kOutward)})
+    ->UseManualTime()
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(3);
 BENCHMARK(BM_Coincident)
     ->DenseRange(0, 3)
     ->UseManualTime()
@@ -386,10 +442,12 @@ BENCHMARK(BM_Coincident)
 
 void print_summary() {
   const auto& s = seconds();
+  const auto& c = cpu_seconds();
   auto ratio = [&](const std::string& a, const std::string& b) {
     const auto ia = s.find(a), ib = s.find(b);
     if (ia == s.end() || ib == s.end() || ib->second <= 0) return;
-    std::printf("  %-50s / %-36s = %.3f\n", a.c_str(), b.c_str(), ia->second / ib->second);
+    std::printf("  %-40s / %-26s = %.3f wall, %.3f CPU\n", a.c_str(), b.c_str(),
+                ia->second / ib->second, c.at(a) / c.at(b));
   };
   std::printf("\nTime ratios (target: jet k=16 <= 0.5 x PCL):\n");
   ratio("jet/50000/16/0", "pcl/50000/16/0");
@@ -399,10 +457,13 @@ void print_summary() {
   std::printf("Auto scales against PCL at the best fixed k (target <= 1):\n");
   ratio("jet/50000/0/600", "pcl/50000/256/600");
   ratio("jet/50000/0/125", "pcl/50000/256/600");
+  std::printf("Orientation against the estimate (target < 1):\n");
+  ratio("orient/200000/" + std::to_string(int(OrientOptions::Method::kMst)), "jet/200000/0/0");
+  ratio("orient/200000/" + std::to_string(int(OrientOptions::Method::kOutward)), "jet/200000/0/0");
   std::printf("Coincident points (target: <= 2x the clean frame; 50k copies + plane <= 3 s):\n");
   ratio("coincident/1", "coincident/0");
-  for (const char* c : {"coincident/2", "coincident/3"})
-    if (s.count(c)) std::printf("  %-50s %.3f s\n", c, s.at(c));
+  for (const char* name : {"coincident/2", "coincident/3"})
+    if (s.count(name)) std::printf("  %-50s %.3f s\n", name, s.at(name));
   const auto m = s.find("jet/1000000/16/0");
   if (m != s.end())
     std::printf("1M points, jet k=16, 2 threads: %.3f s (target < 2 s)\n", m->second);

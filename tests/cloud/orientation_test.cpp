@@ -169,7 +169,7 @@ TEST(Orientation, RawBunnyScanFacesTheScanner) {
   EXPECT_EQ(fraction_facing(sensor, [](std::size_t) { return glm::dvec3(0, 0, 1); }), 1.0);
   // Propagation alone (no sensor used) agrees with the scanner nearly everywhere.
   SurfaceEstimates mst = estimate_normals(c, no, &tree);
-  orient_normals(c, mst, orient(Method::kMst), &tree);
+  orient_normals(c, mst, orient(Method::kMst));
   const double agree =
       fraction_facing(mst, [&](std::size_t i) { return glm::dvec3(sensor.normal[i]); });
   EXPECT_GT(agree, 0.99);

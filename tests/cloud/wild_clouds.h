@@ -4,10 +4,12 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
 
+#include <glm/geometric.hpp>
 #include <glm/vec3.hpp>
 
 #include "speclink/cloud/point_cloud.h"
@@ -53,6 +55,64 @@ inline PointCloud copies_and_plane(std::size_t copies, std::size_t plane) {
     if (i < plane) out.positions.push_back(grid[i]);
   }
   out.scans.push_back(Scan{"copies", Sensor{}, out.positions.size()});
+  return out;
+}
+
+// A depth camera's frame of a small scene, as an unorganized cloud in the camera's frame (PCL's
+// convention: x right, y down, z forward, the camera at the origin), no sensor: what a
+// RealSense or Kinect driver writes after dropping its empty pixels. width x height pixels over
+// a 58 x 45 degree field of view; the scene is a floor (y = 0.8), a back wall (z = 4), a ball
+// (radius 0.3 at (0.3, 0.5, 2)) and a box ((-0.9, 0.2, 1.6) .. (-0.3, 0.8, 2.2)). Depth noise
+// grows with z^2 as a structured-light sensor's (sigma = 0.0012 + 0.0019 (z - 0.4)^2, along the
+// ray). true_normals, if given, get each point's surface normal facing the camera.
+inline PointCloud depth_frame(int width, int height, std::uint64_t seed,
+                              std::vector<glm::dvec3>* true_normals = nullptr) {
+  PointCloud out;
+  out.position_type = ScalarType::kFloat32;
+  std::uint64_t state = seed * 0x9E3779B97F4A7C15ull + 1;
+  auto uniform = [&state] {  // (0, 1)
+    state ^= state << 13, state ^= state >> 7, state ^= state << 17;
+    return (double(state >> 11) + 0.5) / 9007199254740992.0;
+  };
+  auto gauss = [&] {
+    return std::sqrt(-2.0 * std::log(uniform())) * std::cos(6.283185307179586 * uniform());
+  };
+  const double tx = std::tan(0.5 * 58.0 * 3.141592653589793 / 180.0);
+  const double ty = std::tan(0.5 * 45.0 * 3.141592653589793 / 180.0);
+  const glm::dvec3 centre(0.3, 0.5, 2.0), lo(-0.9, 0.2, 1.6), hi(-0.3, 0.8, 2.2);
+  for (int row = 0; row < height; ++row) {
+    for (int col = 0; col < width; ++col) {
+      const glm::dvec3 d = glm::normalize(glm::dvec3((2.0 * (col + 0.5) / width - 1.0) * tx,
+                                                     (2.0 * (row + 0.5) / height - 1.0) * ty, 1.0));
+      double t = 1e30;
+      glm::dvec3 n(0.0);
+      if (d.y > 0.0 && 0.8 / d.y < t) t = 0.8 / d.y, n = {0, -1, 0};  // floor
+      if (4.0 / d.z < t) t = 4.0 / d.z, n = {0, 0, -1};               // wall
+      const double b = glm::dot(d, centre), c = glm::dot(centre, centre) - 0.09;
+      if (b * b - c > 0.0) {
+        const double ts = b - std::sqrt(b * b - c);
+        if (ts > 0.0 && ts < t) t = ts, n = glm::normalize(ts * d - centre);
+      }
+      double t0 = 0.0, t1 = 1e30;
+      int axis = -1;
+      for (int a = 0; a < 3; ++a) {
+        const double ta = lo[a] / d[a], tb = hi[a] / d[a];
+        const double near = std::min(ta, tb), far = std::max(ta, tb);
+        if (near > t0) t0 = near, axis = a;
+        t1 = std::min(t1, far);
+      }
+      if (axis >= 0 && t0 < t1 && t0 < t) {
+        t = t0;
+        n = glm::dvec3(0.0);
+        n[axis] = d[axis] > 0.0 ? -1.0 : 1.0;
+      }
+      const glm::dvec3 p = t * d;
+      const double sigma = 0.0012 + 0.0019 * (p.z - 0.4) * (p.z - 0.4);
+      out.positions.push_back((t + sigma * gauss()) * d);
+      if (true_normals) true_normals->push_back(n);
+    }
+  }
+  out.scans.push_back(Scan{"depth frame", Sensor{}, out.positions.size()});
   return out;
 }
 

@@ -34,7 +34,8 @@ TEST(CloudObject, EstimatesOrientsOutwardAndSplatsByDefault) {
   const CloudReport& r = o.report;
   EXPECT_EQ(r.points, 4000u);
   EXPECT_FALSE(r.normals_from_file);
-  EXPECT_EQ(r.orient, OrientOptions::Method::kOutward);  // no sensor: outward
+  EXPECT_EQ(r.orient, OrientOptions::Method::kAuto);
+  EXPECT_EQ(r.orientation.used, OrientOptions::Method::kOutward);  // no sensor, no camera view
   EXPECT_EQ(r.status[0], 4000u);
   EXPECT_DOUBLE_EQ(r.mean_k, 16.0);
   EXPECT_EQ(facing_out(o), 4000u);
@@ -43,7 +44,9 @@ TEST(CloudObject, EstimatesOrientsOutwardAndSplatsByDefault) {
   EXPECT_EQ(o.first_filled, 4000u);
   const std::string text = describe(r);
   EXPECT_NE(text.find("normals estimated (jet, k 16, mean 16.0)"), std::string::npos) << text;
-  EXPECT_NE(text.find("orient outward ("), std::string::npos) << text;
+  EXPECT_NE(text.find("orient auto: outward (not a camera's view from the origin: "),
+            std::string::npos)
+      << text;
   EXPECT_NE(text.find("4000 splats (k 8"), std::string::npos) << text;
 }
 
@@ -93,7 +96,7 @@ TEST(CloudObject, DefaultOrientationFacesTheSensors) {
   CloudObjectOptions options;
   options.estimate.k = 16;
   const CloudObject o = build_cloud_object(cloud, options);
-  EXPECT_EQ(o.report.orient, OrientOptions::Method::kSensor);
+  EXPECT_EQ(o.report.orientation.used, OrientOptions::Method::kSensor);
   EXPECT_EQ(facing_out(o), 0u);
 }
 

@@ -19,8 +19,10 @@
 
 #include <glm/geometric.hpp>
 
+#include "cloud/wild_clouds.h"
 #include "speclink/core/error.h"
 #include "speclink/io/cloud_io.h"
+#include "speclink/io/ply.h"
 #include "test_paths.h"
 
 namespace speclink {
@@ -246,6 +248,36 @@ BallHits shoot_at_ball(const World& w) {
   }
   if (out.hits) out.mean_angle /= double(out.hits);
   return out;
+}
+
+// A camera-frame cloud without a sensor (a depth frame in the camera's coordinates), turned and
+// moved by the scene: the automatic orientation tests it in the file's frame and turns the
+// normals to the moved camera.
+TEST(SceneFile, CameraFrameCloudFacesTheMovedCamera) {
+  const auto file = test::scratch_dir() / "depth-frame.ply";
+  write_ply(file, test::depth_frame(160, 120, 9));
+  const std::string json = R"({
+    "materials": {"m": {"type": "mirror"}},
+    "objects": [{"type": "cloud", "material": "m", "file": ")" +
+                           file.string() + R"(",
+                 "transform": {"rotate": {"axis": [1, 0, 0], "degrees": 90},
+                               "translate": [0, 5, 1]}}]})";
+  const LoadedScene s = load_scene_string(json, scenes_dir());
+  EXPECT_TRUE(log_mentions(s, "orient auto: viewpoint (a camera's view from the origin, "))
+      << s.log[0];
+  // The camera is now at (0, 5, 1) looking along -y (the file's +z turned about x).
+  const glm::dvec3 camera(0, 5, 1);
+  int hits = 0;
+  for (double a = -0.3; a <= 0.3; a += 0.1) {
+    for (double b = -0.2; b <= 0.2; b += 0.1) {
+      const auto hit =
+          s.world.scene().intersect(Ray{camera, glm::normalize(glm::dvec3(a, -1.0, b)), 0.0, 1e30});
+      if (!hit) continue;
+      ++hits;
+      EXPECT_GT(glm::dot(hit->ns, camera - hit->p), 0.0) << a << " " << b;
+    }
+  }
+  EXPECT_GE(hits, 25);
 }
 
 TEST(SceneFile, EstimatedCloudNormalsAreOutward) {

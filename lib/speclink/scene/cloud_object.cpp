@@ -13,13 +13,10 @@
 namespace speclink {
 namespace {
 
-// The orientation when none is given: the file's normals as they are; estimates towards the
-// sensors when every scan has one, else outward.
-OrientOptions default_orientation(const PointCloud& cloud, bool from_file) {
+// The orientation when none is given: the file's normals as they are, estimates kAuto.
+OrientOptions default_orientation(bool from_file) {
   OrientOptions o;
-  o.method = from_file              ? OrientOptions::Method::kNone
-             : knows_sensors(cloud) ? OrientOptions::Method::kSensor
-                                    : OrientOptions::Method::kOutward;
+  o.method = from_file ? OrientOptions::Method::kNone : OrientOptions::Method::kAuto;
   return o;
 }
 
@@ -43,8 +40,8 @@ CloudObject build_cloud_object(PointCloud cloud, const CloudObjectOptions& optio
     throw std::invalid_argument("cannot use the file's normals: the cloud has none");
   const bool from_file = options.normals == Normals::kFromFile ||
                          (options.normals == Normals::kAuto && cloud.has_normals());
-  const OrientOptions orient =
-      options.orient ? *options.orient : default_orientation(cloud, from_file);
+  OrientOptions orient = options.orient ? *options.orient : default_orientation(from_file);
+  orient.file_from_cloud = options.file_from_cloud;
   r.normals_from_file = from_file;
   r.orient = orient.method;
 
@@ -103,6 +100,32 @@ CloudObject build_cloud_object(PointCloud cloud, const CloudObjectOptions& optio
   return out;
 }
 
+std::string describe_orientation(OrientOptions::Method requested, const OrientReport& r) {
+  using Method = OrientOptions::Method;
+  std::string text = "orient " + std::string(to_string(requested));
+  if (requested == Method::kNone) return text;
+  std::string why;
+  if (requested == Method::kAuto) {
+    text += ": " + std::string(to_string(r.used));
+    if (r.used == Method::kSensor) {
+      why = "every scan has one; ";
+    } else if (r.view && r.view->is_camera()) {
+      why = strf("a camera's view from the origin, %.1f %% of the points hidden; ",
+                 100.0 * r.view->hidden);
+    } else if (r.view) {
+      why = "not a camera's view from the origin: ";
+      if (r.view->behind)
+        appendf(why, "%zu points behind it; ", r.view->behind);
+      else if (r.view->half_angle > 80.0)
+        appendf(why, "points %.0f degrees off its axis; ", r.view->half_angle);
+      else
+        appendf(why, "%.0f %% of the points hidden; ", 100.0 * r.view->hidden);
+    }
+  }
+  appendf(text, " (%s%zu flipped, %zu unoriented)", why.c_str(), r.flipped, r.unoriented);
+  return text;
+}
+
 std::string describe(const CloudReport& r) {
   std::string text;
   if (r.normals_from_file) {
@@ -114,10 +137,8 @@ std::string describe(const CloudReport& r) {
             r.k ? std::to_string(r.k).c_str() : "auto", r.mean_k, pca ? ", no curvature" : "",
             r.estimate_seconds);
   }
-  text += ", orient " + std::string(to_string(r.orient));
-  if (r.orient != OrientOptions::Method::kNone)
-    appendf(text, " (%zu flipped, %zu unoriented) in %.3f s", r.orientation.flipped,
-            r.orientation.unoriented, r.orient_seconds);
+  text += ", " + describe_orientation(r.orient, r.orientation);
+  if (r.orient != OrientOptions::Method::kNone) appendf(text, " in %.3f s", r.orient_seconds);
   if (r.repeats)
     appendf(text,
             ", %zu points repeat a position (%zu at (%g, %g, %g)), each position counted once",

@@ -17,6 +17,7 @@
 #include <optional>
 #include <string>
 
+#include <glm/mat4x4.hpp>
 #include <glm/vec3.hpp>
 
 #include "speclink/cloud/hole_fill.h"
@@ -36,9 +37,12 @@ struct CloudObjectOptions {
   Normals normals = Normals::kAuto;
   NormalOptions estimate;  // when estimated
   int shape_k = 0;         // normals from the file: neighbours of the shape-operator fit, 0 = 16
-  // The orientation. The default (nullopt): towards the sensors when every scan has one, else
-  // outward; normals from the file are kept as they are.
+  // The orientation. The default (nullopt): OrientOptions::Method::kAuto (the sensors, a camera
+  // at the origin, or outward); normals from the file are kept as they are.
   std::optional<OrientOptions> orient;
+  // Where the cloud came from, for kAuto (OrientOptions::file_from_cloud): the affine map from
+  // the cloud's coordinates to its file's.
+  glm::dmat4 file_from_cloud{1.0};
   std::optional<HoleFillOptions> fill_holes;  // opt in; needs an orientation
   std::optional<SplatOptions> splats;         // nullopt: stop after the estimates
 };
@@ -57,7 +61,8 @@ struct CloudReport {
   NormalOptions::Method method = NormalOptions::Method::kJet;
   int k = 0;            // requested: the estimate's k (0 = automatic) or the shape fit's
   double mean_k = 0.0;  // neighbourhood size used, averaged over the points
-  OrientOptions::Method orient = OrientOptions::Method::kNone;
+  OrientOptions::Method orient = OrientOptions::Method::kNone;  // requested (orientation.used:
+                                                                // what kAuto chose)
   OrientReport orientation;
   std::array<std::size_t, 5> status{};  // per EstimateStatus, over the cloud's points
   // Points at a position an earlier point has (cloud/coincident.h: estimated as one), and the
@@ -88,9 +93,13 @@ struct CloudObject {
 // ...") for bad options or a cloud a step cannot work on, and for kFromFile without normals.
 CloudObject build_cloud_object(PointCloud cloud, const CloudObjectOptions& options);
 
+// The orientation for logs, e.g. "orient auto: viewpoint (a camera's view from the origin, 0.2 %
+// of the points hidden; 241020 flipped, 0 unoriented)".
+std::string describe_orientation(OrientOptions::Method requested, const OrientReport& report);
+
 // One line for logs, e.g. "normals estimated (jet, k auto, mean 14.2) in 0.812 s, orient outward
-// (180000 flipped, 0 unoriented), 362272 splats (k 8, radius_scale 1.25, smooth surface) in
-// 1.204 s".
+// (180000 flipped, 0 unoriented) in 0.210 s, 362272 splats (k 8, radius_scale 1.25, smooth
+// surface) in 1.204 s".
 std::string describe(const CloudReport& report);
 
 }  // namespace speclink

@@ -15,6 +15,7 @@
 #include <glm/geometric.hpp>
 #include <glm/gtc/quaternion.hpp>
 #include <glm/mat3x3.hpp>
+#include <glm/mat4x4.hpp>
 #include <glm/matrix.hpp>
 
 #include "speclink/core/error.h"
@@ -357,7 +358,7 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
       if (k > 0 && k < 3) kk->fail(strf("expected 0 (automatic) or at least 3, got %d", k));
     }
     if (const auto ori = nn.get("orient"))
-      orient = ori->choice({"outward", "mst", "sensor", "viewpoint", "none"});
+      orient = ori->choice({"auto", "outward", "mst", "sensor", "viewpoint", "none"});
     if (const auto vp = nn.get("viewpoint")) {
       if (orient != "viewpoint") vp->fail("'viewpoint' needs \"orient\": \"viewpoint\"");
       viewpoint = vp->vec3();
@@ -374,7 +375,8 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
   options.shape_k = k;
   if (!orient.empty()) {
     OrientOptions oo;
-    oo.method = orient == "outward"     ? OrientOptions::Method::kOutward
+    oo.method = orient == "auto"        ? OrientOptions::Method::kAuto
+                : orient == "outward"   ? OrientOptions::Method::kOutward
                 : orient == "mst"       ? OrientOptions::Method::kMst
                 : orient == "sensor"    ? OrientOptions::Method::kSensor
                 : orient == "viewpoint" ? OrientOptions::Method::kViewpoint
@@ -461,6 +463,10 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
                                    "' has no sensor poses for every scan; use outward, mst or "
                                    "viewpoint");
 
+  // kAuto tests PCL's default pose in the file's frame.
+  const glm::dmat3 inv = glm::inverse(t.linear);
+  options.file_from_cloud = glm::dmat4(inv);
+  options.file_from_cloud[3] = glm::dvec4(-(inv * t.offset), 1.0);
   std::string text = strf("cloud, %zu points (%s", cloud.size(), path.filename().string().c_str());
   if (cloud.nonfinite_dropped) text += strf(", %zu non-finite dropped", cloud.nonfinite_dropped);
   if (crop_node) text += strf(", cropped from %zu", read_points);
