@@ -13,6 +13,8 @@ packages=(
   # tests, benchmarks, comparisons, fuzzing, plots
   libgtest-dev libgmock-dev libbenchmark-dev libnanoflann-dev
   clang libclang-rt-14-dev python3 python3-matplotlib
+  # scripts/bench_default_normals.py: Open3D as the baseline of the default normals
+  python3-open3d
 )
 
 missing=()

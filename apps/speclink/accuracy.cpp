@@ -179,14 +179,16 @@ std::string fmt(double v, const char* f = "%.4g") {
 
 void write_csv(const std::filesystem::path& path, const std::vector<Row>& rows) {
   std::ofstream f(path);
-  f << "surface,density,noise_pct,method,k,mean_k,n,normal_rms_deg,normal_p95_deg,"
-       "normal_max_deg,invalid,mean_curv_rel_rms,mean_curv_rel_p95,gauss_curv_rel_rms,"
+  f << "surface,density,noise_pct,method,k,mean_k,n,normal_rms_deg,normal_mean_deg,"
+       "normal_p95_deg,normal_max_deg,invalid,mean_curv_rel_rms,mean_curv_rel_p95,gauss_curv_rel_"
+       "rms,"
        "us_per_point\n";
   for (const Row& r : rows) {
     f << r.surface << ',' << r.density << ',' << r.noise_pct << ',' << r.method << ',' << r.k << ','
       << fmt(r.mean_k) << ',' << r.n << ',' << fmt(r.normal.rms, "%.6g") << ','
-      << fmt(r.normal.p95, "%.6g") << ',' << fmt(r.normal.max, "%.6g") << ',' << r.normal.invalid
-      << ',' << (r.mean_curv ? fmt(r.mean_curv->rms, "%.6g") : "") << ','
+      << fmt(r.normal.mean, "%.6g") << ',' << fmt(r.normal.p95, "%.6g") << ','
+      << fmt(r.normal.max, "%.6g") << ',' << r.normal.invalid << ','
+      << (r.mean_curv ? fmt(r.mean_curv->rms, "%.6g") : "") << ','
       << (r.mean_curv ? fmt(r.mean_curv->p95, "%.6g") : "") << ','
       << (r.gauss_curv ? fmt(r.gauss_curv->rms, "%.6g") : "") << ',' << fmt(r.us_per_point, "%.4g")
       << '\n';
@@ -200,13 +202,13 @@ void write_markdown(const std::filesystem::path& path, const std::vector<Row>& r
     << threads << " threads. Normal errors are unoriented angles in "
     << "degrees; curvature errors are relative to the largest true principal curvature "
     << "(1/diagonal where the surface is flat); time is tree + estimation per point.\n\n";
-  f << "| surface | density | noise % | method | k | mean k | normal RMS deg | normal p95 deg "
-       "| invalid | H rel RMS | K rel RMS | us/point |\n";
-  f << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  f << "| surface | density | noise % | method | k | mean k | normal RMS deg | normal mean deg "
+       "| normal p95 deg | invalid | H rel RMS | K rel RMS | us/point |\n";
+  f << "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const Row& r : rows)
     f << "| " << r.surface << " | " << r.density << " | " << r.noise_pct << " | " << r.method
       << " | " << r.k << " | " << fmt(r.mean_k, "%.1f") << " | " << fmt(r.normal.rms) << " | "
-      << fmt(r.normal.p95) << " | " << r.normal.invalid << " | "
+      << fmt(r.normal.mean) << " | " << fmt(r.normal.p95) << " | " << r.normal.invalid << " | "
       << (r.mean_curv ? fmt(r.mean_curv->rms) : "-") << " | "
       << (r.gauss_curv ? fmt(r.gauss_curv->rms) : "-") << " | " << fmt(r.us_per_point, "%.3g")
       << " |\n";

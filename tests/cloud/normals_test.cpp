@@ -551,5 +551,34 @@ TEST(NormalsAutoScale, LargeForNoiseSmallForCleanCurvature) {
   EXPECT_LT(mean_k(small.cloud), 0.8 * mean_k(large.cloud));
 }
 
+// Two scans of one clean surface, the second misregistered by a small offset along the normal:
+// as one unlabelled cloud the offset reads as noise; with scans, the noise is measured within
+// each scan and the neighbourhoods stay those of the clean surface.
+TEST(NormalsAutoScale, NoiseOfMergedScansIsMeasuredWithinEachScan) {
+  PointCloud merged = sample(Surface::torus(), 20000).cloud;
+  const PointCloud second = sample_surface(Surface::torus(), 20000, 0.0, Density::kUniform, 99);
+  const std::size_t n = merged.size();
+  for (const glm::dvec3& p : second.positions) {
+    const glm::dvec3 ring(p.x, p.y, 0.0);
+    const glm::dvec3 out = glm::normalize(p - 2.0 * glm::normalize(ring));  // the tube's normal
+    merged.positions.push_back(p + 0.01 * out);
+  }
+  auto mean_k = [](const PointCloud& c) {
+    const std::vector<std::uint16_t> k =
+        select_scales(c, options(Method::kJet, 0), KdTree(c.positions));
+    double m = 0;
+    for (std::uint16_t x : k) m += x;
+    return m / double(k.size());
+  };
+  PointCloud unlabelled = merged;
+  unlabelled.scans.assign(1, Scan{});
+  merged.scans = {Scan{"a", Sensor{}, n}, Scan{"b", Sensor{}, n}};
+  merged.scan_of_point.assign(2 * n, 0);
+  std::fill(merged.scan_of_point.begin() + std::ptrdiff_t(n), merged.scan_of_point.end(), 1);
+  const double as_noise = mean_k(unlabelled), per_scan = mean_k(merged);
+  EXPECT_GT(as_noise, 3.0 * per_scan) << as_noise << " " << per_scan;
+  EXPECT_LE(per_scan, 40.0);
+}
+
 }  // namespace
 }  // namespace speclink

@@ -39,8 +39,8 @@ using Method = NormalOptions::Method;
 
 // Per-block scratch, reused for every point of the block.
 struct Workspace {
-  std::vector<Neighbour> neighbours;
-  std::vector<glm::dvec3> offsets;
+  std::vector<Neighbour> neighbours, own;
+  std::vector<glm::dvec3> offsets, own_offsets;
 };
 
 void check_options(const NormalOptions& o) {
@@ -291,7 +291,9 @@ struct Space {
   const KdTree& tree;
   std::vector<std::uint32_t> visit;             // indices into pos, space-filling-curve order
   const std::vector<std::uint32_t>* out_index;  // pos index -> estimate index; null: the same
+  const PointCloud& cloud;                      // the points' scans, by estimate index
   std::size_t out(std::size_t i) const { return out_index ? (*out_index)[i] : i; }
+  std::size_t scan(std::size_t i) const { return cloud.scan_index(out(i)); }
 };
 
 // Fills `out` (allocated) for every point; k_of(i) is the neighbourhood size of pos index i.
@@ -315,6 +317,12 @@ PointCloud distinct_points(const PointCloud& cloud, const Coincident& co) {
   PointCloud out;
   out.positions.resize(co.positions());
   for (std::size_t e = 0; e < co.positions(); ++e) out.positions[e] = cloud.positions[co.first[e]];
+  out.scans = cloud.scans;
+  if (!cloud.scan_of_point.empty()) {
+    out.scan_of_point.resize(co.positions());
+    for (std::size_t e = 0; e < co.positions(); ++e)
+      out.scan_of_point[e] = cloud.scan_of_point[co.first[e]];
+  }
   return out;
 }
 
@@ -406,7 +414,7 @@ SurfaceEstimates estimate_normals(const PointCloud& cloud, const NormalOptions& 
   if (tree) {
     check_tree(cloud, *tree);
     allocate(out, n, options.method);
-    const Space space{cloud.positions, *tree, morton_order(cloud.positions), nullptr};
+    const Space space{cloud.positions, *tree, morton_order(cloud.positions), nullptr, cloud};
     estimate_space(space, options, out);
     return out;
   }
@@ -423,7 +431,7 @@ SurfaceEstimates estimate_normals(const PointCloud& cloud, const NormalOptions& 
   });
   KdTree own;
   tbb::parallel_invoke([&] { own = KdTree(sorted); }, [&] { allocate(out, n, options.method); });
-  const Space space{sorted, own, std::move(identity), &order};
+  const Space space{sorted, own, std::move(identity), &order, cloud};
   estimate_space(space, options, out);
   return out;
 }
@@ -444,7 +452,7 @@ SurfaceEstimates estimate_normals(const PointCloud& cloud, std::span<const std::
   }
   SurfaceEstimates out;
   allocate(out, cloud.size(), options.method);
-  const Space space{cloud.positions, tree, morton_order(cloud.positions), nullptr};
+  const Space space{cloud.positions, tree, morton_order(cloud.positions), nullptr, cloud};
   estimate_all(
       space, options, [&](std::size_t i) { return int(k[i]); }, out);
   return out;
@@ -463,7 +471,8 @@ std::vector<std::uint16_t> select_scales(const PointCloud& cloud, const NormalOp
     for (std::size_t i = 0; i < k.size(); ++i) k[i] = dk[co.position_of[i]];
     return k;
   }
-  return scales(Space{cloud.positions, tree, morton_order(cloud.positions), nullptr}, options);
+  return scales(Space{cloud.positions, tree, morton_order(cloud.positions), nullptr, cloud},
+                options);
 }
 
 namespace {
@@ -489,16 +498,33 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
   const int k_noise = std::clamp(kNoiseScale, so.k_min, so.k_max);
   const int k_model = std::max(k_noise, std::clamp(kModelScale, so.k_min, so.k_max));
   std::vector<double> noise(seeds, -1.0), curv2(seeds, -1.0), density(seeds, -1.0);
+  const bool merged = space.cloud.scans.size() > 1 && !space.cloud.scan_of_point.empty();
   parallel_for(seeds, kGrain, [&](std::size_t begin, std::size_t end) {
     Workspace ws;
     for (std::size_t s = begin; s < end; ++s) {
       const std::size_t i = order[s * stride];
+      const double res = resolution_of(pos[i]);
       query(tree, pos[i], k_model, options, ws.neighbours);
       fill_offsets(pos, i, ws.neighbours, ws.offsets);
-      const double res = resolution_of(pos[i]);
       const std::span<const glm::dvec3> all(ws.offsets);
-      const std::span<const glm::dvec3> inner =
-          all.first(std::min<std::size_t>(all.size(), k_noise));
+      std::span<const glm::dvec3> inner = all.first(std::min<std::size_t>(all.size(), k_noise));
+      if (merged) {
+        // The sensor's noise: the nearest k_noise points of the seed's own scan (misregistered
+        // scans add their offsets, which do not average out over a neighbourhood as noise does).
+        const std::size_t scan = space.scan(i);
+        auto own_scan = [&](const std::vector<Neighbour>& from) {
+          ws.own_offsets.clear();
+          for (const Neighbour& nb : from)
+            if (ws.own_offsets.size() < std::size_t(k_noise) && space.scan(nb.index) == scan)
+              ws.own_offsets.push_back(pos[nb.index] - pos[i]);
+          return ws.own_offsets.size() >= std::size_t(k_noise);
+        };
+        if (!own_scan(ws.neighbours)) {
+          query(tree, pos[i], 4 * k_noise, options, ws.own);
+          own_scan(ws.own);
+        }
+        if (ws.own_offsets.size() >= 12) inner = ws.own_offsets;
+      }
       JetStats stats;
       const JetFit jn = fit_jet(inner, fit_pca(inner, res, options.solver), JetOptions{}, &stats);
       if (jn.status == EstimateStatus::kOk && stats.dof >= 4.0) noise[s] = stats.residual_variance;

@@ -104,10 +104,12 @@ SurfaceEstimates estimate_normals(const PointCloud& cloud, std::span<const std::
 // Minimising their sum gives
 //     PCA: h* = C (sigma^2 / (rho kappa^2))^(1/6),   jet: h* = C (sigma^2 / (rho kappa^4))^(1/8),
 // and k* = pi rho h*^2, clamped to [k_min, k_max]. At every seed_stride-th point (seeds) sigma^2
-// is the residual variance of a jet over 32 neighbours, kappa^2 = k1^2 + k2^2 and rho come from
-// a jet over 64; each is replaced by its median over the 16 nearest seeds, and every point takes
-// the geometric median of the k* of its 8 nearest seeds. Noisy clouds get large neighbourhoods,
-// clean curved regions small ones (8 to 20 on noise-free tori and spheres).
+// is the residual variance of a jet over 32 neighbours (in a cloud merged from several scans,
+// 32 of the seed's own scan: misregistered scans add their offsets to the residual, which do
+// not average out over a neighbourhood as sensor noise does), kappa^2 = k1^2 + k2^2 and rho come
+// from a jet over 64; each is replaced by its median over the 16 nearest seeds, and every point
+// takes the geometric median of the k* of its 8 nearest seeds. Noisy clouds get large
+// neighbourhoods, clean curved regions small ones (8 to 20 on noise-free tori and spheres).
 std::vector<std::uint16_t> select_scales(const PointCloud& cloud, const NormalOptions& options,
                                          const KdTree& tree);
 
