@@ -1,40 +1,47 @@
 // speclink normals IN -o OUT.ply: normals and curvature for a cloud, written as binary PLY.
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "cli.h"
-#include "speclink/cloud/hole_fill.h"
-#include "speclink/cloud/normals.h"
-#include "speclink/cloud/orientation.h"
+#include "speclink/core/format.h"
 #include "speclink/core/parallel.h"
+#include "speclink/core/stopwatch.h"
 #include "speclink/io/cloud_io.h"
 #include "speclink/io/xyz.h"
+#include "speclink/scene/cloud_object.h"
 
 namespace speclink::cli {
 namespace {
 
 constexpr std::string_view kUsage =
     "usage: speclink normals IN -o OUT.ply [--k N|auto] [--radius R] [--method pca|jet]\n"
-    "                        [--orient viewpoint|mst|outward|none] [--viewpoint x,y,z]\n"
+    "                        [--orient auto|viewpoint|mst|outward|none] [--viewpoint x,y,z]\n"
     "                        [--threads N] [--columns NAMES]\n"
     "                        [--fill-holes] [--ascii] [--force]\n"
     "  Estimates a normal, surface variation and principal curvatures per point and writes\n"
     "  PLY: x y z nx ny nz curvature k1 k2 valid status (+ the input's other properties),\n"
-    "  points in input order (non-finite input points are dropped and counted).\n"
+    "  points in input order (non-finite input points are dropped and counted). Values an\n"
+    "  estimate lacks are NaN: nx ny nz and curvature where valid = 0, k1 k2 where status\n"
+    "  is not 0 (and with --method pca). Points at one position count as one neighbour and\n"
+    "  share one estimate.\n"
     "  --k        neighbourhood size including the point, or auto (default): chosen per\n"
     "             point from local noise, curvature and density\n"
     "  --radius   leave out neighbours farther than R (default: no limit)\n"
     "  --method   jet (default: PCA refined by a quadric fit, with curvature) or pca\n"
-    "  --orient   viewpoint (default when the input knows its sensor: Stanford scans, .conf,\n"
-    "             a PCD VIEWPOINT other than PCL's default, any organized PCD), mst (Hoppe et\n"
-    "             al. propagation; default otherwise), outward (for closed objects: mst, then\n"
-    "             each connected piece turned to face away from its centroid) or none\n"
+    "  --orient   auto (default): towards the sensors when the input knows them (Stanford\n"
+    "             scans, .conf, a PCD VIEWPOINT other than PCL's default, any organized PCD);\n"
+    "             else towards the origin when the cloud is a camera's view from there (every\n"
+    "             point in front of PCL's default pose, z > 0, and one surface per line of\n"
+    "             sight); else outward. The output says which it used.\n"
+    "             viewpoint: towards the sensors (an error if there are none); mst: Hoppe et\n"
+    "             al.'s propagation over a spanning tree; outward (for closed objects: mst,\n"
+    "             then each connected piece turned to face away from its centroid); none\n"
     "  --viewpoint x,y,z   orient towards this point (implies --orient viewpoint)\n"
     "  --threads  threads (default: all cores); results do not depend on it (the Poisson\n"
     "             step of --fill-holes always runs on one thread for that)\n"
@@ -47,41 +54,32 @@ constexpr std::string_view kUsage =
     "  status codes: 0 ok, 1 too few neighbours, 2 coincident points, 3 collinear,\n"
     "  4 ill-conditioned fit (PCA normal kept, no curvature)\n";
 
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point& t) {
-  const auto now = Clock::now();
-  const double s = std::chrono::duration<double>(now - t).count();
-  t = now;
-  return s;
-}
-
-bool knows_sensor(const PointCloud& c) {
-  if (c.scans.empty()) return false;
-  for (const Scan& s : c.scans)
-    if (s.sensor.kind == Sensor::Kind::kNone) return false;
-  return true;
-}
-
 // The output: input positions and properties, the estimates replacing any same-named ones;
-// with hole filling, a `filled` flag for the points from index `first_filled` on.
+// with hole filling, a `filled` flag for the points from index `first_filled` on. What an
+// estimate lacks is NaN, never a zero that reads as a value (curvature 0 reads as flat).
 PointCloud output_cloud(PointCloud in, const SurfaceEstimates& e,
                         std::optional<std::size_t> first_filled) {
+  constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
   PointCloud out;
   out.positions = std::move(in.positions);
   out.position_type = in.position_type;
   out.normals = e.normal;
   out.normal_type = ScalarType::kFloat32;
+  for (std::size_t i = 0; i < out.normals.size(); ++i)
+    if (!has_normal(e.status[i])) out.normals[i] = glm::vec3(kNaN);
   const std::size_t n = e.size();
   auto add = [&](const char* name, ScalarType type, auto value) {
     Channel c{name, type, std::vector<double>(n)};
     for (std::size_t i = 0; i < n; ++i) c.values[i] = double(value(i));
     out.channels.push_back(std::move(c));
   };
-  add("curvature", ScalarType::kFloat32, [&](std::size_t i) { return e.variation[i]; });
-  add("k1", ScalarType::kFloat32,
-      [&](std::size_t i) { return e.has_curvature() ? e.k1[i] : 0.0f; });
-  add("k2", ScalarType::kFloat32,
-      [&](std::size_t i) { return e.has_curvature() ? e.k2[i] : 0.0f; });
+  auto curved = [&](std::size_t i) {
+    return e.has_curvature() && e.status[i] == EstimateStatus::kOk;
+  };
+  add("curvature", ScalarType::kFloat32,
+      [&](std::size_t i) { return has_normal(e.status[i]) ? e.variation[i] : kNaN; });
+  add("k1", ScalarType::kFloat32, [&](std::size_t i) { return curved(i) ? e.k1[i] : kNaN; });
+  add("k2", ScalarType::kFloat32, [&](std::size_t i) { return curved(i) ? e.k2[i] : kNaN; });
   add("valid", ScalarType::kUInt8, [&](std::size_t i) { return has_normal(e.status[i]) ? 1 : 0; });
   add("status", ScalarType::kUInt8, [&](std::size_t i) { return int(e.status[i]); });
   if (first_filled)
@@ -142,19 +140,21 @@ int run_normals(Args& args) {
     if (*end != 0 || !(options.radius >= 0) || !std::isfinite(options.radius))
       throw UsageError("--radius: '" + radius_text + "', expected a distance >= 0");
   }
-  if (!orient.empty() && orient != "viewpoint" && orient != "mst" && orient != "outward" &&
+  if (orient.empty()) orient = "auto";
+  if (orient != "auto" && orient != "viewpoint" && orient != "mst" && orient != "outward" &&
       orient != "none")
-    throw UsageError("--orient: '" + orient + "', expected viewpoint, mst, outward or none");
+    throw UsageError("--orient: '" + orient + "', expected auto, viewpoint, mst, outward or none");
   if (fill && orient == "none")
-    throw UsageError("--fill-holes needs oriented normals; use --orient viewpoint, mst or outward");
+    throw UsageError(
+        "--fill-holes needs oriented normals; use --orient auto, viewpoint, mst or outward");
   const std::filesystem::path in_path = inputs[0], out = out_path;
   check_output(out, in_path, force, "the input file");
 
   const ThreadLimit limit(threads);
-  auto t = Clock::now();
+  Stopwatch clock;
   SourceInfo source;
   PointCloud cloud = read_cloud(in_path, read_options, &source);
-  const double read_s = seconds_since(t);
+  const double read_s = clock.lap();
   for (const std::string& w : source.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   if (source.warnings_dropped)
     std::fprintf(stderr, "warning: ... and %zu more\n", source.warnings_dropped);
@@ -164,18 +164,19 @@ int run_normals(Args& args) {
     if (cloud.find_channel(name) && (fill || std::string_view(name) != "filled"))
       replaced += (replaced.empty() ? "" : ", ") + std::string(name);
   if (cloud.empty()) throw Error(in_path.string() + ": no finite points to estimate normals for");
-  // estimate_normals builds its own (Morton-sorted, faster) tree.
-  SurfaceEstimates e = estimate_normals(cloud, options);
-  const double estimate_s = seconds_since(t);
 
+  CloudObjectOptions object_options;
+  object_options.normals = CloudObjectOptions::Normals::kEstimate;
+  object_options.estimate = options;
   OrientOptions orient_options;
-  if (orient.empty()) orient = knows_sensor(cloud) ? "viewpoint" : "mst";
-  if (orient == "viewpoint") {
+  if (orient == "auto") {
+    orient_options.method = OrientOptions::Method::kAuto;
+  } else if (orient == "viewpoint") {
     if (has_viewpoint) {
       orient_options.method = OrientOptions::Method::kViewpoint;
       orient_options.viewpoint = parse_point("--viewpoint", viewpoint_text);
     } else {
-      if (!knows_sensor(cloud))
+      if (!knows_sensors(cloud))
         throw UsageError(in_path.string() +
                          " has no sensor pose; give --viewpoint x,y,z or use --orient mst");
       orient_options.method = OrientOptions::Method::kSensor;
@@ -187,51 +188,55 @@ int run_normals(Args& args) {
   } else {
     orient_options.method = OrientOptions::Method::kNone;
   }
-  const OrientReport report = orient_normals(cloud, e, orient_options);
-  const double orient_s = seconds_since(t);
-
-  const std::size_t points = cloud.size(), dropped = cloud.nonfinite_dropped;
-  const auto counts = e.status_counts();
-  double k_sum = 0;
-  for (std::uint16_t k : e.k_used) k_sum += k;
-  std::string fill_text;
+  object_options.orient = orient_options;
   if (fill) {
     HoleFillOptions fo;
     // PCL's Poisson splits its work by thread count, and its surface (so the filled points)
     // changes with it; on one thread the output is the same whatever --threads says.
     fo.threads = 1;
-    try {
-      const HoleFill holes = fill_holes(cloud, e, fo);
-      append(cloud, e, holes);
-      char buf[128];
-      std::snprintf(buf, sizeof buf, ", %s points filling holes (Poisson depth %d, %.3f s)",
-                    grouped(holes.size()).c_str(), holes.depth, seconds_since(t));
-      fill_text = buf;
-    } catch (const std::invalid_argument& x) {
-      throw Error(in_path.string() + ": cannot fill holes: " + x.what());
-    }
+    object_options.fill_holes = fo;
   }
+  const std::size_t dropped = cloud.nonfinite_dropped;
+  CloudObject object;
+  try {
+    object = build_cloud_object(std::move(cloud), object_options);
+  } catch (const std::invalid_argument& x) {
+    throw Error(in_path.string() + ": " + x.what());
+  }
+  clock.lap();
+  const CloudReport& report = object.report;
+  std::string notes;
+  if (report.repeats)
+    notes += strf(
+        ", %s points repeat a position (%s at (%g, %g, %g)): each position counted "
+        "once",
+        grouped(report.repeats).c_str(), grouped(report.most_copies).c_str(), report.most_copied.x,
+        report.most_copied.y, report.most_copied.z);
+  if (report.fill)
+    notes += strf(", %s points filling holes (Poisson depth %d, %.3f s)",
+                  grouped(report.fill->points).c_str(), report.fill->depth, report.fill->seconds);
   if (!replaced.empty())
     std::printf("normals: %s's own %s replaced by the estimates (not in %s)\n",
                 in_path.string().c_str(), replaced.c_str(), out.string().c_str());
-  write_ply(
-      out,
-      output_cloud(std::move(cloud), e, fill ? std::optional<std::size_t>(points) : std::nullopt),
-      ascii ? PlyEncoding::kAscii : PlyEncoding::kBinaryLittleEndian);
-  const double write_s = seconds_since(t);
+  write_ply(out,
+            output_cloud(std::move(object.cloud), object.estimates,
+                         fill ? std::optional<std::size_t>(object.first_filled) : std::nullopt),
+            ascii ? PlyEncoding::kAscii : PlyEncoding::kBinaryLittleEndian);
+  const double write_s = clock.lap();
 
+  const auto& counts = report.status;
   std::size_t invalid = 0;
   for (std::size_t s = 1; s < counts.size(); ++s) invalid += counts[s];
   std::printf(
-      "normals: %s points (%s non-finite dropped), %s k=%s (mean %.1f), orient %s "
-      "(%s flipped, %s unoriented), %s not ok [few %s, coincident %s, collinear %s, "
+      "normals: %s points (%s non-finite dropped), %s k=%s (mean %.1f), %s, "
+      "%s not ok [few %s, coincident %s, collinear %s, "
       "ill-conditioned %s]%s | "
       "read %.3f s, tree + estimate %.3f s, orient %.3f s, write %.3f s -> %s\n",
-      grouped(points).c_str(), grouped(dropped).c_str(), method.c_str(), k_text.c_str(),
-      points ? k_sum / double(points) : 0.0, orient.c_str(), grouped(report.flipped).c_str(),
-      grouped(report.unoriented).c_str(), grouped(invalid).c_str(), grouped(counts[1]).c_str(),
-      grouped(counts[2]).c_str(), grouped(counts[3]).c_str(), grouped(counts[4]).c_str(),
-      fill_text.c_str(), read_s, estimate_s, orient_s, write_s, out.string().c_str());
+      grouped(report.points).c_str(), grouped(dropped).c_str(), method.c_str(), k_text.c_str(),
+      report.mean_k, describe_orientation(orient_options.method, report.orientation).c_str(),
+      grouped(invalid).c_str(), grouped(counts[1]).c_str(), grouped(counts[2]).c_str(),
+      grouped(counts[3]).c_str(), grouped(counts[4]).c_str(), notes.c_str(), read_s,
+      report.estimate_seconds, report.orient_seconds, write_s, out.string().c_str());
   return 0;
 }
 

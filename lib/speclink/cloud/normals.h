@@ -11,6 +11,13 @@
 // results are bitwise identical for any thread count. Neighbourhoods are exact kNN (ties by
 // index, KdTree's float distance), found in space-filling-curve order; for k > 128 groups of
 // nearby points share one radius query (same neighbours, fewer tree searches).
+//
+// Neighbourhoods count distinct positions (cloud/coincident.h): points at one position are
+// estimated once, as one point, and every copy gets that estimate, so a cloud whose points are
+// each repeated gives the estimates of the cloud without repeats. A position with at least as
+// many copies as its neighbourhood has positions is kCoincidentPoints instead (its k nearest
+// points are all copies of it: Kinect's 0,0,0 pixels). With copies, a `tree` passed in is not
+// used (the estimate builds its own over the distinct positions).
 #pragma once
 
 #include <array>
@@ -62,7 +69,7 @@ struct SurfaceEstimates {
   std::vector<glm::vec3> dir1;              // kJet only: unit direction of k1, 0 unless kOk
   std::vector<std::array<float, 6>> shape;  // kJet only: S = dn/dx as xx xy xz yy yz zz
   std::vector<EstimateStatus> status;
-  std::vector<std::uint16_t> k_used;  // neighbours used, including the point itself
+  std::vector<std::uint16_t> k_used;  // neighbours (distinct positions) used, the point's included
 
   std::size_t size() const { return status.size(); }
   bool has_curvature() const { return !k1.empty(); }
@@ -97,10 +104,12 @@ SurfaceEstimates estimate_normals(const PointCloud& cloud, std::span<const std::
 // Minimising their sum gives
 //     PCA: h* = C (sigma^2 / (rho kappa^2))^(1/6),   jet: h* = C (sigma^2 / (rho kappa^4))^(1/8),
 // and k* = pi rho h*^2, clamped to [k_min, k_max]. At every seed_stride-th point (seeds) sigma^2
-// is the residual variance of a jet over 32 neighbours, kappa^2 = k1^2 + k2^2 and rho come from
-// a jet over 64; each is replaced by its median over the 16 nearest seeds, and every point takes
-// the geometric median of the k* of its 8 nearest seeds. Noisy clouds get large neighbourhoods,
-// clean curved regions small ones (8 to 20 on noise-free tori and spheres).
+// is the residual variance of a jet over 32 neighbours (in a cloud merged from several scans,
+// 32 of the seed's own scan: misregistered scans add their offsets to the residual, which do
+// not average out over a neighbourhood as sensor noise does), kappa^2 = k1^2 + k2^2 and rho come
+// from a jet over 64; each is replaced by its median over the 16 nearest seeds, and every point
+// takes the geometric median of the k* of its 8 nearest seeds. Noisy clouds get large
+// neighbourhoods, clean curved regions small ones (8 to 20 on noise-free tori and spheres).
 std::vector<std::uint16_t> select_scales(const PointCloud& cloud, const NormalOptions& options,
                                          const KdTree& tree);
 
