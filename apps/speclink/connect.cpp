@@ -1,5 +1,5 @@
 // speclink connect --scene S.json --from x,y,z [--to x,y,z]: specular connections from a point
-// to a target through the scene's mirrors and glass (METHOD.md sections 2 to 6).
+// to a target through the scene's mirrors and glass (docs/method.md sections 1 and 2).
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
@@ -40,7 +40,7 @@ constexpr std::string_view kUsageTemplate =
     "  --tolerance converged when |residual| <= T x the scene's diagonal, 0 < T <= 0.1\n"
     "              (default {tolerance})\n"
     "  --loss      {loss} (default: the last segment's closest point) or min (the closest of\n"
-    "              all segments, METHOD.md section 3)\n"
+    "              all segments, docs/method.md section 1.2)\n"
     "  --no-tir    total internal reflection ends a path instead of reflecting it\n"
     "  --fresnel   also the paths that reflect off glass where it could refract (Fresnel\n"
     "              reflection; event 'fresnel-reflect'): a search for every subset of the\n"

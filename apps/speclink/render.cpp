@@ -1,5 +1,5 @@
 // speclink render --scene S.json: an OpenEXR image (and a PNG beside it) of the scene's camera
-// view, with caustics from specular connections (METHOD.md section 6).
+// view, with caustics from specular connections (docs/method.md section 2).
 #include <cmath>
 #include <cstdio>
 #include <filesystem>

@@ -1,4 +1,4 @@
-// Seeding, multi-start, distinct solutions and the two probability estimates of METHOD.md
+// Seeding, multi-start, distinct solutions and the two probability estimates of docs/method.md
 // section 6.
 #include "speclink/connect/search.h"
 

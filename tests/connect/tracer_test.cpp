@@ -1,6 +1,6 @@
 // The differentiable tracer's Jacobian against central finite differences, for every backend
 // (analytic, mesh, splats) and every event type (reflection, refraction in and out, total
-// internal reflection); METHOD.md section 4.
+// internal reflection); docs/method.md section 1.3.
 #include "speclink/connect/tracer.h"
 
 #include <cmath>

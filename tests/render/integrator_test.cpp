@@ -1,7 +1,7 @@
 // The renderer's estimators against closed forms (Fresnel, point, sphere and quad light
 // irradiance, the mirror image of a point light), the two caustic methods against each other
-// (METHOD.md section 6: with a small spherical light, path tracing and connections must agree),
-// and whole renders (determinism over thread counts, no NaN).
+// (docs/method.md section 2: with a small spherical light, path tracing and connections must
+// agree), and whole renders (determinism over thread counts, no NaN).
 #include "speclink/render/integrator.h"
 
 #include <cmath>

@@ -1,5 +1,5 @@
-// Fits over one neighbourhood of a point cloud (METHOD.md section 7): the PCA frame (normal and
-// surface variation), a robust 3x3 symmetric eigen-decomposition, and the quadric ("jet")
+// Fits over one neighbourhood of a point cloud (docs/method.md section 3): the PCA frame (normal
+// and surface variation), a robust 3x3 symmetric eigen-decomposition, and the quadric ("jet")
 // height field z = a u^2 + b uv + c v^2 + d u + e v + f whose tilt refines the normal and whose
 // second fundamental form gives the principal curvatures and the shape operator.
 //

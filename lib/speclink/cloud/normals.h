@@ -1,6 +1,6 @@
-// Normals, curvature and shape operators of a whole point cloud (METHOD.md section 7), from the
-// k nearest neighbours of each point: local PCA, optionally refined by a quadric (jet) fit, with
-// a per-point status, and automatic per-point neighbourhood sizes (k = 0).
+// Normals, curvature and shape operators of a whole point cloud (docs/method.md section 3), from
+// the k nearest neighbours of each point: local PCA, optionally refined by a quadric (jet) fit,
+// with a per-point status, and automatic per-point neighbourhood sizes (k = 0).
 //
 // Signs follow cloud/local_fit.h (S = dn/dx of the normal as oriented; outward sphere: k = +1/r).
 // The normals returned here are unoriented: each is put in the canonical hemisphere n.z > 0
@@ -96,7 +96,7 @@ SurfaceEstimates estimate_normals(const PointCloud& cloud, std::span<const std::
                                   const NormalOptions& options, const KdTree& tree);
 
 // Per-point neighbourhood sizes for options.method, as estimate_normals uses them when
-// options.k == 0 (METHOD.md section 7). A plug-in rule in the spirit of Mitra & Nguyen (2003):
+// options.k == 0 (docs/method.md section 3). A plug-in rule in the spirit of Mitra & Nguyen (2003):
 // the normal's error is noise variance, 8 sigma^2 / (pi rho h^4) for a fit over radius h at
 // density rho, plus a curvature bias, growing like kappa h for PCA and like kappa^2 h^2 for the
 // jet (whose quadric absorbs the first-order term; its bias really comes from third derivatives,

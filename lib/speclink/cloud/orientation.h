@@ -1,4 +1,4 @@
-// Consistent orientation of estimated normals (METHOD.md section 7): towards the sensor that
+// Consistent orientation of estimated normals (docs/method.md section 3): towards the sensor that
 // captured each point, towards one viewpoint, or by propagation over a minimum spanning tree of
 // the kNN graph (Hoppe et al. 1992, "Surface reconstruction from unorganized points").
 //

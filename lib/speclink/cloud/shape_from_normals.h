@@ -1,4 +1,4 @@
-// Shape operators from given normals (METHOD.md section 7): when a file already carries
+// Shape operators from given normals (docs/method.md section 3): when a file already carries
 // oriented normals, each point's S = dn/dx is the least-squares fit over its k nearest
 // neighbours of
 //     P (n_j - n_i) = S (p_j - p_i),   S symmetric and tangent (S n_i = 0),

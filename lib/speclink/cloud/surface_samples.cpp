@@ -56,7 +56,7 @@ void principal(const glm::dmat3& s, const glm::dvec3& n, const glm::dvec3& t1, S
 
 // Height field z = f(x, y) with gradient g and Hessian h at (x, y), normal on the +z side.
 // S = dn/dx = -J I^-1 H I^-1 J^T / W with J = [e_x + g_x e_z, e_y + g_y e_z], I = J^T J,
-// W = sqrt(1 + |g|^2) (METHOD.md section 7; the same Monge-patch formula as local_fit.cpp).
+// W = sqrt(1 + |g|^2) (docs/method.md section 3; the same Monge-patch formula as local_fit.cpp).
 SurfacePoint height_field(double x, double y, double z, double gx, double gy, double hxx,
                           double hxy, double hyy) {
   SurfacePoint p;

@@ -1,6 +1,6 @@
 // Forward-mode derivatives with respect to two parameters (the polar angles of the initial
-// direction, METHOD.md section 4): a value and its 1x2 gradient, and 3-vectors of them (a value
-// and its 3x2 Jacobian). The specular tracer is written once over these types; every backend
+// direction, docs/method.md section 1.3): a value and its 1x2 gradient, and 3-vectors of them (a
+// value and its 3x2 Jacobian). The specular tracer is written once over these types; every backend
 // only supplies t, the hit point, the normal and dn/dx (geometry/hit_record.h).
 #pragma once
 

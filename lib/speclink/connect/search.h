@@ -1,6 +1,6 @@
-// Seeding, multi-start and the probability estimates of a connection (METHOD.md sections 5
-// and 6). A seed aims at a random point of a random specular caster (for a point cloud a random
-// point of the cloud), the solver runs from it, and converged connections are merged into
+// Seeding, multi-start and the probability estimates of a connection (docs/method.md sections
+// 1.5 and 1.6). A seed aims at a random point of a random specular caster (for a point cloud a
+// random point of the cloud), the solver runs from it, and converged connections are merged into
 // distinct solutions: same path signature (the sequence of objects and events) and directions
 // within `distinct_angle`.
 #pragma once

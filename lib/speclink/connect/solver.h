@@ -1,4 +1,4 @@
-// Direction-space connection solvers (METHOD.md section 5): given x0, a target s and a seed
+// Direction-space connection solvers (docs/method.md section 1.4): given x0, a target s and a seed
 // direction, find v0 whose specular path passes through s.
 //
 // The unknowns are two angles of v0 in a frame re-centred on the current direction at every

@@ -1,7 +1,7 @@
-// The differentiable specular tracer (METHOD.md sections 2 to 4): traces an initial direction
-// v0 from x0 through up to `max_events` reflections / refractions / total internal reflections
-// with ordinary ray casts, carrying the derivative of every quantity with respect to two
-// parameters of v0 (connect/dual.h), and evaluates the loss of section 3 against a target s:
+// The differentiable specular tracer (docs/method.md sections 1.1 to 1.3): traces an initial
+// direction v0 from x0 through up to `max_events` reflections / refractions / total internal
+// reflections with ordinary ray casts, carrying the derivative of every quantity with respect to
+// two parameters of v0 (connect/dual.h), and evaluates the loss of section 3 against a target s:
 // the closest point s*_i to s on segment i and the residual r = s*_i - s with its 3x2 Jacobian,
 // for the last segment (default) or the segment minimizing L = |s*_i - s|^2 (section 3).
 //
@@ -72,7 +72,7 @@ enum class LossKind : std::uint8_t {
   // events, and without the spurious minima of kMinOverSegments at vertices where an earlier
   // segment's clamped end is closest to s (27 % of lm solves on slab-mirror stop there).
   kLastSegment,
-  kMinOverSegments,  // METHOD.md section 3 (the thesis): min over segments i >= min_events
+  kMinOverSegments,  // docs/method.md section 1.2 (the thesis): min over segments i >= min_events
 };
 
 struct TraceOptions {

@@ -1,4 +1,4 @@
-// Analytic shapes with exact intersection, normal and shape operator in double (METHOD.md
+// Analytic shapes with exact intersection, normal and shape operator in double (docs/method.md
 // sections 2 and 4): sphere, parallelogram (quad), disk and open finite cylinder, each the image
 // of a canonical local shape under an affine world_from_local transform (non-uniform scales and
 // shears are exact too: a scaled sphere is an ellipsoid).

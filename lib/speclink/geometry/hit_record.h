@@ -1,5 +1,6 @@
 // The one record every geometry backend returns and the only thing the solver and renderer see
-// (docs/architecture.md; METHOD.md sections 2 and 4: intersection, normal, normal derivative).
+// (docs/architecture.md; docs/method.md sections 1.1 and 1.3: intersection, normal, normal
+// derivative).
 //
 // SIGN CONVENTION (project-wide, as cloud/local_fit.h): dn_dp is the derivative of the shading
 // normal *as oriented in the record*, so a sphere of radius r with outward normals has

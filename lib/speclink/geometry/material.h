@@ -1,5 +1,5 @@
 // What a surface does to light, as far as the connection solver and the renderer need it
-// (METHOD.md sections 4 and 6). Every object in a World has one material.
+// (docs/method.md sections 1.3 and 2). Every object in a World has one material.
 #pragma once
 
 #include <cstdint>

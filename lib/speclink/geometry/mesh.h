@@ -1,5 +1,5 @@
-// Triangle meshes with optional per-vertex normals (METHOD.md section 4: "interpolated vertex
-// normals: differentiate the barycentric blend and the normalization"). In a Scene they are
+// Triangle meshes with optional per-vertex normals (docs/method.md section 1.3: "interpolated
+// vertex normals: differentiate the barycentric blend and the normalization"). In a Scene they are
 // Embree built-in triangles; every candidate hit is re-intersected in double here.
 #pragma once
 

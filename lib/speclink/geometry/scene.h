@@ -1,5 +1,5 @@
 // One Embree scene holding any mix of analytic shapes, triangle meshes and splat clouds
-// (docs/architecture.md; METHOD.md sections 2 and 7). Embree stays inside scene.cpp: callers
+// (docs/architecture.md; docs/method.md sections 1.1 and 3). Embree stays inside scene.cpp: callers
 // see Ray and HitRecord only. Analytic shapes and splats are Embree user geometry whose
 // callbacks intersect in double against the caller's double ray; triangles are Embree's
 // built-in ones with a filter that re-intersects every candidate in double, so tnear / tfar are

@@ -84,12 +84,12 @@ class World {
   // Union of the object bounds (lights and camera excluded).
   const Aabb& bounds() const { return bounds_; }
   // The scene's length scale: the diagonal of bounds() (1 for an empty world). Tolerances of
-  // the solver are relative to it (METHOD.md section 5).
+  // the solver are relative to it (docs/method.md section 1.4).
   double scale() const;
 
   // A point on object `id` from three uniform numbers in [0, 1): uniform over the local
   // parameter domain for analytic shapes, area-weighted over triangles for meshes, a random
-  // splat centre for clouds. Used to seed connections (METHOD.md section 5).
+  // splat centre for clouds. Used to seed connections (docs/method.md section 1.4).
   glm::dvec3 sample_point(std::uint32_t id, double u1, double u2, double u3) const;
 
  private:
