@@ -15,6 +15,14 @@ if(SPECLINK_BUILD_TESTS)
     SPECLINK_CLI="$<TARGET_FILE:speclink>")
   add_dependencies(speclink_tests speclink)
   gtest_discover_tests(speclink_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  # No inline function compiled both with the native flags and without them (lib/CMakeLists.txt).
+  if(SPECLINK_NATIVE_OBJECTS)
+    add_test(NAME NativeCode.NoInlineFunctionCompiledBothWays
+             COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/native_code_test.sh
+                     $<TARGET_FILE:speclink_lib> ${SPECLINK_NATIVE_OBJECTS} --
+                     $<TARGET_OBJECTS:speclink_tests> $<TARGET_OBJECTS:speclink>
+             COMMAND_EXPAND_LISTS)
+  endif()
 endif()
 
 if(SPECLINK_BUILD_BENCH AND NOT SPECLINK_SANITIZE AND NOT SPECLINK_FUZZ)

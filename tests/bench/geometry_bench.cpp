@@ -1,6 +1,7 @@
-// Splat clouds in Embree (geometry/splats.h, METHOD.md section 7): our user-geometry splats with
-// blended smooth shading and dn/dx against Embree's built-in RTC_GEOMETRY_TYPE_ORIENTED_DISC_POINT
-// on the same disks (flat, no self-hit handling), in one run. Two clouds (arg "cloud"):
+// Splat clouds in Embree (geometry/splat_cloud.h, METHOD.md section 7): our user-geometry splats
+// with blended smooth shading and dn/dx against Embree's built-in
+// RTC_GEOMETRY_TYPE_ORIENTED_DISC_POINT on the same disks (flat, no self-hit handling), in one run.
+// Two clouds (arg "cloud"):
 //   0  1M-point uniformly sampled unit sphere, exact normals, S = I - n n^T
 //   1  the merged Stanford bunny scans (data/stanford-bunny/scans/bun.conf, ~362k points), jet
 //      normals (k = 20) oriented towards the scanners, SplatCloud::from_estimates
@@ -64,7 +65,8 @@
 #include "speclink/geometry/denormals.h"
 #include "speclink/geometry/mesh.h"
 #include "speclink/geometry/scene.h"
-#include "speclink/geometry/splats.h"
+#include "speclink/geometry/splat_cloud.h"
+#include "speclink/geometry/splat_inspect.h"
 #include "speclink/io/cloud_io.h"
 #include "speclink/io/ply.h"
 #include "speclink/scene/cloud_object.h"
@@ -515,17 +517,16 @@ void BM_Counts(benchmark::State& bm) {
       if (!h) continue;
       ++hits;
       tested_n += tested.count;
-      const std::size_t c = h->splat / SplatCloud::kClusterSize;
-      shade_tested += cloud.cluster(c).shade_tested;
+      const std::size_t c = h->splat / splat_inspect::kClusterSize;
+      shade_tested += splat_inspect::shade_tested(cloud, c);
       const glm::dvec3 x = r.origin + h->t * r.dir;
-      const SplatCloud::NeighbourRow nr = cloud.neighbours(c);
+      const std::vector<std::uint32_t> nr = splat_inspect::neighbours(cloud, c);
       row += double(nr.size());
-      const auto a = reinterpret_cast<std::uintptr_t>(cloud.neighbours_address(c));
-      row_lines += double((a + 2 * nr.size() - 1) / 64 - a / 64 + 1);
+      row_lines += double(splat_inspect::row_lines(cloud, c));
       for (std::uint32_t d : nr) {
         bool any = false;
-        for (std::size_t j = d * SplatCloud::kClusterSize;
-             j < d * SplatCloud::kClusterSize + cloud.cluster_size(d); ++j) {
+        for (std::size_t j = d * splat_inspect::kClusterSize;
+             j < d * splat_inspect::kClusterSize + splat_inspect::cluster_size(cloud, d); ++j) {
           const SplatCloud::Splat& sp = cloud.splat(j);
           if (glm::length(x - sp.centre) < double(sp.radius)) {
             ++covering;

@@ -26,7 +26,7 @@
 #include "speclink/cloud/surface_samples.h"
 #include "speclink/geometry/denormals.h"
 #include "speclink/geometry/scene.h"
-#include "speclink/geometry/splats.h"
+#include "speclink/geometry/splat_cloud.h"
 
 namespace speclink {
 namespace {

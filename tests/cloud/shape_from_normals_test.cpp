@@ -12,7 +12,7 @@
 #include <glm/geometric.hpp>
 
 #include "speclink/cloud/surface_samples.h"
-#include "speclink/geometry/splats.h"
+#include "speclink/geometry/splat_cloud.h"
 
 namespace speclink {
 namespace {

@@ -15,7 +15,7 @@
 #include "geometry/geometry_test_util.h"
 #include "speclink/cloud/normals.h"
 #include "speclink/cloud/point_cloud.h"
-#include "speclink/geometry/splats.h"
+#include "speclink/geometry/splat_cloud.h"
 #include "speclink/geometry/tessellate.h"
 #include "speclink/geometry/world.h"
 

@@ -11,7 +11,7 @@
 #include <glm/mat3x3.hpp>
 #include <glm/vec3.hpp>
 
-#include "speclink/geometry/splats.h"
+#include "speclink/geometry/splat_cloud.h"
 
 namespace speclink::test {
 

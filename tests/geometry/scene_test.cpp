@@ -12,10 +12,12 @@
 #include "geometry/geometry_test_util.h"
 #include "speclink/core/parallel.h"
 #include "speclink/geometry/denormals.h"
+#include "speclink/geometry/splat_inspect.h"
 
 namespace speclink {
 namespace {
 
+namespace inspect = splat_inspect;
 using test::max_abs;
 using test::Rng;
 
@@ -312,9 +314,9 @@ TEST(SceneMixed, PacketQueriesMatchSingleRays) {
 }
 
 TEST(SplatPretest, FloatTestNeverRejectsADoubleHit) {
-  // SplatCloud::may_hit must be conservative: every (splat, ray) pair hit_splat accepts passes,
-  // including grazing rays, rays from far away, disks behind the origin with tnear < 0 just
-  // below their t, and a cloud far from the origin.
+  // The traversal's float pre-test (splat_inspect::may_hit) must be conservative: every (splat,
+  // ray) pair hit_splat accepts passes, including grazing rays, rays from far away, disks behind
+  // the origin with tnear < 0 just below their t, and a cloud far from the origin.
   Rng rng(48);
   for (const glm::dvec3 offset : {glm::dvec3(0.0), glm::dvec3(4e5, -3e5, 120.0)}) {
     std::vector<glm::dvec3> c, n;
@@ -327,7 +329,7 @@ TEST(SplatPretest, FloatTestNeverRejectsADoubleHit) {
     for (int k = 0; k < 20000; ++k) {
       const std::uint32_t i = rng.index(std::uint32_t(s.size()));
       const SplatCloud::Splat& sp = s.splat(i);
-      const glm::dvec3 ni(s.hot(i).normal);
+      const glm::dvec3 ni = inspect::disk(s, i).normal;
       // Aim at (or just beside) the disk, from near or far, down to grazing.
       const glm::dvec3 target = sp.centre + test::tangent_of(ni, rng.unit()) *
                                                 (double(sp.radius) * rng.uniform(0.9, 1.1));
@@ -347,7 +349,7 @@ TEST(SplatPretest, FloatTestNeverRejectsADoubleHit) {
       const double tfar = t ? *t : rng.uniform(0.0, 2.0) * dist;
       float tfar_f = float(tfar);
       if (double(tfar_f) < tfar) tfar_f = std::nextafter(tfar_f, 1e30f);
-      const bool pass = s.may_hit(i, s.float_ray(ray), tfar_f);
+      const bool pass = inspect::may_hit(s, i, ray, tfar_f);
       if (t) {
         ++accepted;
         ASSERT_TRUE(pass) << k << " t " << *t << " graze " << graze << " dist " << dist;
@@ -369,20 +371,19 @@ TEST(SplatPretest, ClusterTestEqualsPerSplatTest) {
     n.push_back(glm::normalize(glm::dvec3(0, 0, 1) + 0.3 * rng.unit()));
   }
   const SplatCloud s = SplatCloud::build(c, n, {});
-  ASSERT_EQ(s.cluster_count(),
-            (s.size() + SplatCloud::kClusterSize - 1) / SplatCloud::kClusterSize);
+  ASSERT_EQ(inspect::cluster_count(s),
+            (s.size() + inspect::kClusterSize - 1) / inspect::kClusterSize);
   int passes = 0;
   for (int k = 0; k < 5000; ++k) {
-    const std::size_t cl = rng.index(std::uint32_t(s.cluster_count()));
-    const glm::dvec3 target = s.splat(cl * SplatCloud::kClusterSize).centre;
+    const std::size_t cl = rng.index(std::uint32_t(inspect::cluster_count(s)));
+    const glm::dvec3 target = s.splat(cl * inspect::kClusterSize).centre;
     const glm::dvec3 dir = rng.unit();
     const Ray ray{target - 2.0 * dir + 0.02 * rng.unit(), dir};
     const float tfar = rng.uniform() < 0.5 ? 1e30f : float(rng.uniform(0.0, 4.0));
-    const SplatCloud::FloatRay fr = s.float_ray(ray);
-    const unsigned mask = s.may_hit_cluster(cl, fr, tfar);
-    for (std::size_t j = 0; j < SplatCloud::kClusterSize; ++j) {
-      const bool want =
-          j < s.cluster_size(cl) && s.may_hit(cl * SplatCloud::kClusterSize + j, fr, tfar);
+    const unsigned mask = inspect::may_hit_cluster(s, cl, ray, tfar);
+    for (std::size_t j = 0; j < inspect::kClusterSize; ++j) {
+      const bool want = j < inspect::cluster_size(s, cl) &&
+                        inspect::may_hit(s, cl * inspect::kClusterSize + j, ray, tfar);
       ASSERT_EQ(bool(mask >> j & 1u), want) << k << " " << j;
       passes += want;
     }

@@ -1,4 +1,4 @@
-#include "speclink/geometry/splats.h"
+#include "speclink/geometry/splat_cloud.h"
 
 #include <algorithm>
 #include <cmath>
@@ -18,10 +18,12 @@
 #include "speclink/cloud/normals.h"
 #include "speclink/cloud/surface_samples.h"
 #include "speclink/geometry/scene.h"
+#include "speclink/geometry/splat_inspect.h"
 
 namespace speclink {
 namespace {
 
+namespace inspect = splat_inspect;
 using test::max_abs;
 using test::Rng;
 
@@ -70,8 +72,8 @@ TEST_F(SplatSphere, RadiiOverlapsAndThickness) {
   // Every overlapping pair is in the rows: the cluster of j in the row of i's cluster (brute
   // force over a sample of splats i), and the rows list each cluster once, sorted.
   std::size_t row_entries = 0;
-  for (std::size_t c = 0; c < splats_->cluster_count(); ++c) {
-    const SplatCloud::NeighbourRow row = splats_->neighbours(c);
+  for (std::size_t c = 0; c < inspect::cluster_count(*splats_); ++c) {
+    const std::vector<std::uint32_t> row = inspect::neighbours(*splats_, c);
     row_entries += row.size();
     EXPECT_TRUE(std::is_sorted(row.begin(), row.end()));
     EXPECT_EQ(std::adjacent_find(row.begin(), row.end()), row.end());
@@ -80,12 +82,12 @@ TEST_F(SplatSphere, RadiiOverlapsAndThickness) {
   std::size_t pairs = 0;
   for (std::size_t i = 0; i < splats_->size(); i += 97) {
     const SplatCloud::Splat& s = splats_->splat(i);
-    const SplatCloud::NeighbourRow row = splats_->neighbours(i / SplatCloud::kClusterSize);
+    const std::vector<std::uint32_t> row = inspect::neighbours(*splats_, i / inspect::kClusterSize);
     for (std::size_t j = 0; j < splats_->size(); ++j) {
       const SplatCloud::Splat& o = splats_->splat(j);
       if (!(glm::length(o.centre - s.centre) < double(s.radius) + double(o.radius))) continue;
       ++pairs;
-      EXPECT_NE(std::find(row.begin(), row.end(), std::uint32_t(j / SplatCloud::kClusterSize)),
+      EXPECT_NE(std::find(row.begin(), row.end(), std::uint32_t(j / inspect::kClusterSize)),
                 row.end())
           << i << " " << j;
     }
@@ -97,7 +99,7 @@ TEST_F(SplatSphere, RadiiOverlapsAndThickness) {
       "mean radius %.4f, mean thickness %.4f, overlapping splats per sampled splat %.1f, "
       "neighbour clusters per cluster %.1f, %.1f bytes/splat\n",
       r_mean, h_mean, double(pairs) / double((splats_->size() + 96) / 97),
-      double(row_entries) / double(splats_->cluster_count()),
+      double(row_entries) / double(inspect::cluster_count(*splats_)),
       double(splats_->memory_bytes()) / double(splats_->size()));
   // Spacing of 20000 points on the unit sphere ~ sqrt(4 pi / 20000) = 0.025.
   EXPECT_GT(r_mean, 0.03);
@@ -300,14 +302,14 @@ TEST(SplatSingle, PrimIdIsTheInputIndex) {
   const SplatCloud s = SplatCloud::build(c, n, {});
   // Small arrays too are aligned for their type (a cluster is two aligned 128-byte pairs of
   // lines).
-  EXPECT_EQ(reinterpret_cast<std::uintptr_t>(&s.cluster(0)) % alignof(SplatCloud::HotCluster), 0u);
+  EXPECT_TRUE(inspect::aligned(s));
   std::vector<int> seen(c.size(), 0);
   for (std::size_t i = 0; i < s.size(); ++i) {
     ASSERT_LT(s.source(i), c.size());
     ++seen[s.source(i)];
     EXPECT_EQ(s.splat(i).centre, c[s.source(i)]);
     // The exact test's disk: the centre as a float offset, within an ulp of the extent (1).
-    EXPECT_LT(glm::length(s.disk_centre(i) - c[s.source(i)]), 2e-7);
+    EXPECT_LT(glm::length(inspect::disk(s, i).centre - c[s.source(i)]), 2e-7);
   }
   for (int v : seen) EXPECT_EQ(v, 1);
   Scene scene;
@@ -469,9 +471,9 @@ std::optional<SplatCloud::SplatHit> brute_closest(const SplatCloud& s, const Ray
 // (intersected) hold its disks (the rim, sampled, and the centre), empty slots have empty boxes,
 // and nodes are reached once (a tree).
 void check_bvh(const SplatCloud& s) {
-  const std::span<const SplatCloud::BvhNode> nodes = s.bvh();
+  const std::vector<inspect::Node> nodes = inspect::bvh(s);
   ASSERT_FALSE(nodes.empty());
-  std::vector<int> cluster_seen(s.cluster_count(), 0), node_seen(nodes.size(), 0);
+  std::vector<int> cluster_seen(inspect::cluster_count(s), 0), node_seen(nodes.size(), 0);
   struct Box {
     glm::dvec3 lo, hi;
   };
@@ -487,26 +489,27 @@ void check_bvh(const SplatCloud& s) {
     stack.pop_back();
     ASSERT_LT(index, nodes.size());
     ++node_seen[index];
-    const SplatCloud::BvhNode& node = nodes[index];
-    for (std::size_t k = 0; k < SplatCloud::kBvhWidth; ++k) {
-      const SplatCloud::BvhNode::Box b = node.box(k);
+    const inspect::Node& node = nodes[index];
+    for (std::size_t k = 0; k < inspect::kBvhWidth; ++k) {
+      const glm::vec3 lo = node.lo[k], hi = node.hi[k];
       const std::int32_t child = node.child[k];
-      if (child == SplatCloud::kNoChild) {
-        EXPECT_GT(b.lo.x, b.hi.x);
+      if (child == inspect::kNoChild) {
+        EXPECT_GT(lo.x, hi.x);
         continue;
       }
-      const Box box{glm::max(parent.lo, glm::dvec3(b.lo)), glm::min(parent.hi, glm::dvec3(b.hi))};
+      const Box box{glm::max(parent.lo, glm::dvec3(lo)), glm::min(parent.hi, glm::dvec3(hi))};
       if (child >= 0) {
         stack.push_back({std::size_t(child), box});
         continue;
       }
       const std::size_t c = std::size_t(~child);
-      ASSERT_LT(c, s.cluster_count());
+      ASSERT_LT(c, inspect::cluster_count(s));
       ++cluster_seen[c];
-      for (std::size_t i = c * SplatCloud::kClusterSize;
-           i < c * SplatCloud::kClusterSize + s.cluster_size(c); ++i) {
-        const glm::dvec3 centre = s.disk_centre(i) - s.origin(), n = s.normal_of(i);
-        const double r = s.cluster(c).radius[i % SplatCloud::kClusterSize];
+      for (std::size_t i = c * inspect::kClusterSize;
+           i < c * inspect::kClusterSize + inspect::cluster_size(s, c); ++i) {
+        const inspect::Disk disk = inspect::disk(s, i);
+        const glm::dvec3 centre = disk.centre - inspect::origin(s), n = disk.normal;
+        const double r = disk.radius;
         const glm::dvec3 u = test::tangent_of(n, {1, 0, 0}), v = glm::cross(n, u);
         EXPECT_TRUE(contains(box, centre)) << i;
         for (int a = 0; a < 32; ++a) {
@@ -525,8 +528,8 @@ void check_bvh(const SplatCloud& s) {
 // bounds every disk overlapping its splat (thickness >= |d . n_i| + r_j |n_i x n_j|, reach >= |d| +
 // r_j, and >= r_i) and exceeds the largest bound only by the rounding allowances of finish().
 void check_rows_and_sheets(const SplatCloud& s) {
-  const std::size_t n = s.size(), k = SplatCloud::kClusterSize;
-  std::vector<std::vector<std::uint32_t>> rows(s.cluster_count());
+  const std::size_t n = s.size(), k = inspect::kClusterSize;
+  std::vector<std::vector<std::uint32_t>> rows(inspect::cluster_count(s));
   for (std::size_t c = 0; c < rows.size(); ++c) rows[c].push_back(std::uint32_t(c));
   std::vector<double> h(n, 0.0), reach(n, 0.0);
   for (std::size_t i = 0; i < n; ++i) {
@@ -548,8 +551,7 @@ void check_rows_and_sheets(const SplatCloud& s) {
   for (std::size_t c = 0; c < rows.size(); ++c) {
     std::sort(rows[c].begin(), rows[c].end());
     rows[c].erase(std::unique(rows[c].begin(), rows[c].end()), rows[c].end());
-    const SplatCloud::NeighbourRow row = s.neighbours(c);
-    EXPECT_EQ(std::vector<std::uint32_t>(row.begin(), row.end()), rows[c]) << "cluster " << c;
+    EXPECT_EQ(inspect::neighbours(s, c), rows[c]) << "cluster " << c;
   }
   for (std::size_t i = 0; i < n; ++i) {
     // The floor (1e-6 r) and the float rounding of centres (~2e-7 of the coordinates).
@@ -683,9 +685,9 @@ TEST(SplatBvh, RaysAtDiskRimsAreNotCulled) {
   int hits = 0;
   for (int k = 0; k < 4000; ++k) {
     const std::size_t i = rng.index(std::uint32_t(s.size()));
-    const glm::dvec3 centre = s.disk_centre(i), nrm = glm::normalize(s.normal_of(i));
-    const double radius =
-        s.cluster(i / SplatCloud::kClusterSize).radius[i % SplatCloud::kClusterSize];
+    const inspect::Disk disk = inspect::disk(s, i);
+    const glm::dvec3 centre = disk.centre, nrm = glm::normalize(disk.normal);
+    const double radius = disk.radius;
     // The rim's extreme point along a random axis: on a face of the disk's box.
     glm::dvec3 axis(0.0);
     axis[int(rng.index(3))] = rng.uniform() < 0.5 ? -1.0 : 1.0;
@@ -752,11 +754,12 @@ TEST(SplatBvh, TestedClustersHoldEveryThinSplatCoveringTheHit) {
     const bool dense = s == &cap || s == &plane;
     SCOPED_TRACE(s == &cap ? "cap" : s == &plane ? "plane" : s == &sphere ? "sphere" : "layers");
     std::size_t thin = 0, flagged = 0;
-    for (std::size_t i = 0; i < s->size(); ++i) thin += s->thin(i);
-    for (std::size_t c = 0; c < s->cluster_count(); ++c) flagged += s->cluster(c).shade_tested;
+    for (std::size_t i = 0; i < s->size(); ++i) thin += inspect::thin(*s, i);
+    for (std::size_t c = 0; c < inspect::cluster_count(*s); ++c)
+      flagged += inspect::shade_tested(*s, c);
     if (dense) {
       EXPECT_EQ(thin, s->size());
-      EXPECT_EQ(flagged, s->cluster_count());
+      EXPECT_EQ(flagged, inspect::cluster_count(*s));
     } else {
       EXPECT_LT(thin, s->size() / 4);
       EXPECT_EQ(flagged, 0u);
@@ -778,12 +781,12 @@ TEST(SplatBvh, TestedClustersHoldEveryThinSplatCoveringTheHit) {
       const glm::dvec3 x = ray.origin + h->t * ray.dir;
       const std::uint32_t* begin = tested.cluster;
       const std::uint32_t* end = begin + tested.count;
-      EXPECT_NE(std::find(begin, end, std::uint32_t(h->splat / SplatCloud::kClusterSize)), end);
+      EXPECT_NE(std::find(begin, end, std::uint32_t(h->splat / inspect::kClusterSize)), end);
       for (std::size_t j = 0; j < s->size(); ++j) {
         const SplatCloud::Splat& sj = s->splat(j);
-        if (!s->thin(j) || !(glm::length(x - sj.centre) < double(sj.radius))) continue;
+        if (!inspect::thin(*s, j) || !(glm::length(x - sj.centre) < double(sj.radius))) continue;
         ++covering;
-        EXPECT_NE(std::find(begin, end, std::uint32_t(j / SplatCloud::kClusterSize)), end)
+        EXPECT_NE(std::find(begin, end, std::uint32_t(j / inspect::kClusterSize)), end)
             << k << " " << j;
       }
     }
@@ -885,7 +888,8 @@ TEST(SplatBvh, ShadingFromTestedClustersEqualsTheRows) {
   SplatOptions options;
   options.surface = SplatOptions::Surface::kDisks;
   const SplatCloud s = cap_splats(rng, options);
-  for (std::size_t c = 0; c < s.cluster_count(); ++c) ASSERT_TRUE(s.cluster(c).shade_tested) << c;
+  for (std::size_t c = 0; c < inspect::cluster_count(s); ++c)
+    ASSERT_TRUE(inspect::shade_tested(s, c)) << c;
   Scene scene;
   scene.add(s, 0);
   scene.commit();

@@ -19,7 +19,8 @@ namespace speclink {
 // A ray o + t d, t in (tnear, tfar), 0 <= tnear. dir need not be unit: t is in multiples of
 // dir.
 // Rays that leave a surface should start with tnear ~ 1e-9 x the scene scale (analytic shapes,
-// meshes); splat clouds also reject re-hits of the sheet the origin lies on (geometry/splats.h).
+// meshes); splat clouds also reject re-hits of the sheet the origin lies on
+// (geometry/splat_cloud.h).
 struct Ray {
   glm::dvec3 origin{0.0};
   glm::dvec3 dir{0.0, 0.0, 1.0};

@@ -1,8 +1,5 @@
 #include "speclink/geometry/scene.h"
 
-// Compiled with -march=native (lib/CMakeLists.txt, SPECLINK_NATIVE): include no Eigen or PCL
-// header here, directly or through a speclink header.
-
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -18,10 +15,6 @@
 #include "speclink/core/error.h"
 #include "speclink/core/rounding.h"
 #include "speclink/geometry/denormals.h"
-
-#ifdef EIGEN_WORLD_VERSION
-#error "compiled with -march=native: Eigen's layouts would not match the precompiled libraries"
-#endif
 
 namespace speclink {
 namespace {

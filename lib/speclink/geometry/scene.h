@@ -24,7 +24,7 @@
 #include "speclink/geometry/analytic.h"
 #include "speclink/geometry/hit_record.h"
 #include "speclink/geometry/mesh.h"
-#include "speclink/geometry/splats.h"
+#include "speclink/geometry/splat_cloud.h"
 
 namespace speclink {
 

@@ -24,7 +24,7 @@
 #include "speclink/cloud/normals.h"
 #include "speclink/cloud/orientation.h"
 #include "speclink/cloud/point_cloud.h"
-#include "speclink/geometry/splats.h"
+#include "speclink/geometry/splat_cloud.h"
 
 namespace speclink {
 
