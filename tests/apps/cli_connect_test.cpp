@@ -93,15 +93,11 @@ struct Connected {
   std::string obj;
 };
 
-// Runs connect with --json and --obj into fresh files (under the system temp dir, apart from the
-// test's scratch dir, which a test may hold its own scene in) and reads them back.
+// Runs connect with --json and --obj into fresh files (in a folder of their own in the test's
+// scratch folder, which a test may hold its own scene in) and reads them back.
 Connected connect(const std::filesystem::path& scene_file, const std::string& args) {
   static int count = 0;
-  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  const auto dir =
-      std::filesystem::temp_directory_path() /
-      ("speclink-test-connect-" + std::string(info->name()) + "-" + std::to_string(++count));
-  std::filesystem::remove_all(dir);
+  const auto dir = test::scratch_dir() / ("connect-" + std::to_string(++count));
   std::filesystem::create_directories(dir);
   Connected c;
   c.run = run("connect --scene " + quoted(scene_file) + " " + args + " --json " +
