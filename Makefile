@@ -45,14 +45,16 @@ demo: build
 test: build
 	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS)
 
-# The same suite under AddressSanitizer + UndefinedBehaviorSanitizer.
+# The same suite under AddressSanitizer + UndefinedBehaviorSanitizer (no benchmarks), less the
+# tests labelled statistical and all_scenes (tests/CMakeLists.txt: minutes of sampling under the
+# sanitizers, for no code the other tests do not run); make test runs them.
 sanitize: setup
 	@[ -f $(ASAN_DIR)/build.ninja ] || cmake -S . -B $(ASAN_DIR) -G Ninja \
 	  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSPECLINK_SANITIZE=ON -DSPECLINK_BUILD_BENCH=OFF
 	@cmake --build $(ASAN_DIR) -j $(JOBS)
 	cd $(ASAN_DIR) && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
 	  LSAN_OPTIONS=suppressions=$(CURDIR)/tests/lsan.supp \
-	  ctest --output-on-failure -j $(JOBS)
+	  ctest --output-on-failure -j $(JOBS) -LE 'statistical|all_scenes'
 
 # libFuzzer targets for the PLY, PCD and OBJ readers and the scene loader, run briefly over
 # the broken-file corpus.
@@ -60,7 +62,7 @@ fuzz: setup
 	@[ -f $(FUZZ_DIR)/build.ninja ] || CC=clang CXX=clang++ cmake -S . -B $(FUZZ_DIR) -G Ninja \
 	  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSPECLINK_FUZZ=ON -DSPECLINK_BUILD_TESTS=OFF \
 	  -DSPECLINK_BUILD_BENCH=OFF
-	@cmake --build $(FUZZ_DIR) -j $(JOBS)
+	@cmake --build $(FUZZ_DIR) -j $(JOBS) --target speclink_fuzzers
 	FUZZ_RUNS=$(FUZZ_RUNS) bash scripts/run_fuzzers.sh $(FUZZ_DIR) $(FUZZ_SECONDS)
 
 bench: build

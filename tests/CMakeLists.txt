@@ -14,7 +14,18 @@ if(SPECLINK_BUILD_TESTS)
     SPECLINK_DATA_DIR="${SPECLINK_DATA_DIR}" SPECLINK_TEST_DATA_DIR="${SPECLINK_TEST_DATA_DIR}"
     SPECLINK_CLI="$<TARGET_FILE:speclink>")
   add_dependencies(speclink_tests speclink)
-  gtest_discover_tests(speclink_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  # Labels, for `ctest -L` / `-LE`: `statistical`, the render tests that estimate images by
+  # sampling (minutes under the sanitizers), and `all_scenes`, the test that builds every example
+  # scene (the raw-scan bunnies' normals and splats). make sanitize leaves both out; make test
+  # runs every test. Each list is a --gtest_filter pattern.
+  set(SPECLINK_STATISTICAL_TESTS "Integrator.*:Render.*")
+  set(SPECLINK_ALL_SCENES_TESTS "SceneFile.EveryExampleSceneLoads")
+  gtest_discover_tests(speclink_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
+    TEST_FILTER "-${SPECLINK_STATISTICAL_TESTS}:${SPECLINK_ALL_SCENES_TESTS}")
+  gtest_discover_tests(speclink_tests DISCOVERY_TIMEOUT 60
+    PROPERTIES TIMEOUT 600 LABELS statistical TEST_FILTER "${SPECLINK_STATISTICAL_TESTS}")
+  gtest_discover_tests(speclink_tests DISCOVERY_TIMEOUT 60
+    PROPERTIES TIMEOUT 600 LABELS all_scenes TEST_FILTER "${SPECLINK_ALL_SCENES_TESTS}")
   # No inline function compiled both with the native flags and without them (lib/CMakeLists.txt).
   if(SPECLINK_NATIVE_OBJECTS)
     add_test(NAME NativeCode.NoInlineFunctionCompiledBothWays
@@ -42,11 +53,14 @@ if(SPECLINK_BUILD_BENCH AND NOT SPECLINK_SANITIZE AND NOT SPECLINK_FUZZ)
 endif()
 
 if(SPECLINK_FUZZ)
+  # speclink_fuzzers: every fuzz target (and the library), without the CLI (make fuzz).
+  add_custom_target(speclink_fuzzers)
   file(GLOB fuzz_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/*_fuzz.cpp)
   foreach(src ${fuzz_sources})
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src})
     target_link_libraries(${name} PRIVATE speclink::speclink speclink_options)
     target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+    add_dependencies(speclink_fuzzers ${name})
   endforeach()
 endif()
