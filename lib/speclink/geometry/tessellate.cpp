@@ -67,7 +67,11 @@ TriangleMesh tessellate(const AnalyticShape& shape, int segments) {
       grid(rings, segments, true, [&](int i, int j) {
         const double th = std::numbers::pi * (1.0 - double(i) / rings);  // south to north
         const double ph = kTwoPi * double(j) / segments;
-        return glm::dvec3(std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th));
+        // The poles exactly (sin(pi) is 1.2e-16), so that the triangles collapsed there are
+        // dropped rather than kept as needles.
+        const double s = i == 0 || i == rings ? 0.0 : std::sin(th);
+        const double z = i == 0 ? -1.0 : i == rings ? 1.0 : std::cos(th);
+        return glm::dvec3(s * std::cos(ph), s * std::sin(ph), z);
       });
       break;
     }
