@@ -2,6 +2,8 @@
 // normals and curvatures, sweeps neighbourhood size and method (speclink pca, jet, and PCL's
 // NormalEstimationOMP as a baseline in the same run), and reports error against time. With
 // --scans, the same on the raw Stanford scans against the zipper reconstruction's normals.
+#include <spawn.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -215,63 +217,37 @@ void write_markdown(const std::filesystem::path& path, const std::vector<Row>& r
   if (!f) throw Error("cannot write " + path.string());
 }
 
-// The plot: one panel per surface (columns) and noise level (rows); x = microseconds per point,
-// y = normal RMS error; one curve per method and density, points along k, 'auto' starred.
-constexpr const char* kPlotScript = R"PY(
-import csv, sys, math
-import matplotlib
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
-rows = list(csv.DictReader(open(sys.argv[1])))
-surfaces = list(dict.fromkeys(r["surface"] for r in rows))
-noises = list(dict.fromkeys(r["noise_pct"] for r in rows))
-fig, axes = plt.subplots(len(noises), len(surfaces), squeeze=False,
-                         figsize=(3.2 * len(surfaces), 2.8 * len(noises)))
-colors = {"pca": "tab:blue", "jet": "tab:orange", "pcl": "tab:green"}
-for i, noise in enumerate(noises):
-    for j, surf in enumerate(surfaces):
-        ax = axes[i][j]
-        sel = [r for r in rows if r["surface"] == surf and r["noise_pct"] == noise]
-        for method in colors:
-            for dens, style in (("uniform", "-"), ("nonuniform", "--"), ("raw", "-")):
-                pts = [r for r in sel if r["method"] == method and r["density"] == dens]
-                fixed = [r for r in pts if r["k"] != "auto"]
-                fixed.sort(key=lambda r: float(r["k"]))
-                if fixed:
-                    ax.plot([float(r["us_per_point"]) for r in fixed],
-                            [max(float(r["normal_rms_deg"]), 1e-6) for r in fixed], style,
-                            marker="o", ms=3, color=colors[method],
-                            label=f"{method} {dens}" if (i, j) == (0, 0) else None)
-                    for r in fixed:
-                        ax.annotate(r["k"], (float(r["us_per_point"]),
-                                    max(float(r["normal_rms_deg"]), 1e-6)), fontsize=5)
-                for r in pts:
-                    if r["k"] == "auto":
-                        ax.plot(float(r["us_per_point"]), max(float(r["normal_rms_deg"]), 1e-6),
-                                "*", ms=9, color=colors[method])
-        ax.set_xscale("log"); ax.set_yscale("log")
-        ax.set_title(f"{surf}, noise {noise}%", fontsize=8)
-        ax.tick_params(which="both", labelsize=6)
-        if i == len(noises) - 1: ax.set_xlabel("us / point", fontsize=7)
-        if j == 0: ax.set_ylabel("normal RMS error (deg)", fontsize=7)
-fig.legend(loc="upper right", fontsize=7)
-fig.suptitle("speclink accuracy: error against time (points along k, * = auto)", fontsize=10)
-fig.tight_layout(rect=(0, 0, 0.93, 0.97))
-fig.savefig(sys.argv[2], dpi=110)
-)PY";
-
-bool write_plot(const std::filesystem::path& csv, const std::filesystem::path& png) {
-  const std::filesystem::path script = png.parent_path() / ".plot_accuracy.py";
-  std::ofstream(script) << kPlotScript;
+// The plot (scripts/plot_accuracy.py): error against time per point, a panel per surface and
+// noise level. Run with its output on stderr; false (with the reason in `why`) if there is no
+// plot.
+bool write_plot(const std::filesystem::path& csv, const std::filesystem::path& png,
+                std::string& why) {
+  const std::filesystem::path script =
+      std::filesystem::path(SPECLINK_SCRIPTS_DIR) / "plot_accuracy.py";
+  if (!std::filesystem::exists(script)) {
+    why = script.string() + " not found";
+    return false;
+  }
   // Debian's python3 carries python3-matplotlib; a python3 earlier on PATH may not.
   const std::string python =
       std::filesystem::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
-  const std::string cmd =
-      python + " '" + script.string() + "' '" + csv.string() + "' '" + png.string() + "' >&2";
-  std::fflush(stdout);  // the script writes to stderr
-  const int rc = std::system(cmd.c_str());
-  std::filesystem::remove(script);
-  return rc == 0 && std::filesystem::exists(png);
+  const std::string script_arg = script.string(), csv_arg = csv.string(), png_arg = png.string();
+  char* argv[] = {const_cast<char*>(python.c_str()), const_cast<char*>(script_arg.c_str()),
+                  const_cast<char*>(csv_arg.c_str()), const_cast<char*>(png_arg.c_str()), nullptr};
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_adddup2(&actions, STDERR_FILENO, STDOUT_FILENO);
+  std::fflush(stdout);
+  pid_t pid = 0;
+  const int spawned = ::posix_spawnp(&pid, argv[0], &actions, nullptr, argv, environ);
+  posix_spawn_file_actions_destroy(&actions);
+  int status = 0;
+  if (spawned != 0 || ::waitpid(pid, &status, 0) != pid || !WIFEXITED(status) ||
+      WEXITSTATUS(status) != 0 || !std::filesystem::exists(png)) {
+    why = "python3 with matplotlib not found";
+    return false;
+  }
+  return true;
 }
 
 // The raw scans of a .conf, each with the reconstruction's interpolated normals as the truth
@@ -463,10 +439,11 @@ int run_accuracy(Args& args) {
 
   write_csv(csv, rows);
   write_markdown(md, rows, used_threads);
-  const bool plotted = write_plot(csv, png);
-  std::printf("accuracy: %zu rows, %d threads\n  %s\n  %s\n  %s\n", rows.size(), used_threads,
-              csv.string().c_str(), md.string().c_str(),
-              plotted ? png.string().c_str() : "(no plot: python3 with matplotlib not found)");
+  std::string why;
+  const bool plotted = write_plot(csv, png, why);
+  std::printf("accuracy: %zu rows, %d threads\n  %s\n  %s\n  %s%s%s\n", rows.size(), used_threads,
+              csv.string().c_str(), md.string().c_str(), plotted ? png.string().c_str() : "",
+              plotted ? "" : "(no plot: ", plotted ? "" : (why + ")").c_str());
   return 0;
 }
 

@@ -180,35 +180,6 @@ void check_output(const std::filesystem::path& p, const std::filesystem::path& i
                 ")");
 }
 
-void write_atomically(const std::filesystem::path& p,
-                      const std::function<void(const std::filesystem::path&)>& write) {
-  std::filesystem::path tmp = p;
-  tmp += ".tmp";
-  std::error_code ec;
-  try {
-    write(tmp);
-  } catch (...) {
-    std::filesystem::remove(tmp, ec);
-    throw;
-  }
-  if (std::rename(tmp.c_str(), p.c_str()) != 0) {
-    const int err = errno;
-    std::filesystem::remove(tmp, ec);
-    throw Error(p.string() + ": cannot write (" + std::strerror(err) + ")");
-  }
-}
-
-void write_text_atomically(const std::filesystem::path& p, const std::string& text) {
-  write_atomically(p, [&](const std::filesystem::path& tmp) {
-    errno = 0;
-    std::ofstream f(tmp, std::ios::binary);
-    if (!f) throw Error(p.string() + ": cannot write (" + std::strerror(errno) + ")");
-    f << text;
-    f.flush();
-    if (!f) throw Error(p.string() + ": cannot write (" + std::strerror(errno ? errno : EIO) + ")");
-  });
-}
-
 std::vector<std::string> Args::positionals(std::string_view command) const {
   for (const std::string& s : items_)
     if (s.size() > 1 && s[0] == '-' && s != "-")

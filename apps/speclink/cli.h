@@ -3,7 +3,6 @@
 
 #include <cstdint>
 #include <filesystem>
-#include <functional>
 #include <initializer_list>
 #include <span>
 #include <string>
@@ -14,6 +13,7 @@
 #include <glm/vec3.hpp>
 
 #include "speclink/core/error.h"
+#include "speclink/io/file_bytes.h"  // write_atomically, write_text_atomically for the outputs
 
 namespace speclink::cli {
 
@@ -65,12 +65,6 @@ bool same_file(const std::filesystem::path& a, const std::filesystem::path& b);
 // writable directory: UsageError / Error naming it. Checked before the work, not after.
 void check_output(const std::filesystem::path& p, const std::filesystem::path& input, bool force,
                   std::string_view input_name = "the scene file");
-
-// Writes p through a temporary file beside it (write(tmp) creates it) and renames it into
-// place, so that a failed write leaves no partial file; Error naming p on failure.
-void write_atomically(const std::filesystem::path& p,
-                      const std::function<void(const std::filesystem::path&)>& write);
-void write_text_atomically(const std::filesystem::path& p, const std::string& text);
 
 int run_info(Args& args);
 int run_accuracy(Args& args);

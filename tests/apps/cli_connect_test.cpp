@@ -402,7 +402,7 @@ TEST(CliConnect, RefusesToOverwriteWithoutForce) {
     } else {
       EXPECT_TRUE(text.starts_with("# speclink connect")) << text;
     }
-    EXPECT_FALSE(std::filesystem::exists(out.string() + ".tmp"));
+    EXPECT_EQ(temp_files(dir), std::vector<std::string>{});
   }
   // Never over the scene itself, nor both outputs into one file, even with --force.
   const auto copy = dir / "scene.json";
@@ -434,12 +434,6 @@ TEST(CliConnect, OutputPathsAreCheckedBeforeTheSearch) {
     EXPECT_TRUE(contains(is_dir.out, dir.string() + " is a directory")) << is_dir.out;
     EXPECT_FALSE(contains(is_dir.out, "solution")) << is_dir.out;
   }
-  // A write that fails after the checks says why: here the temporary file beside the output
-  // cannot be created, as a directory of that name is in the way.
-  std::filesystem::create_directories(dir / "o.json.tmp");
-  const CliRun blocked = run(base + " --json " + quoted(dir / "o.json"));
-  EXPECT_EQ(blocked.exit_code, 1);
-  EXPECT_TRUE(contains(blocked.out, "o.json: cannot write (Is a directory)")) << blocked.out;
 }
 
 TEST(CliConnect, ToleranceIsAFractionOfTheSceneUpToATenth) {

@@ -172,7 +172,7 @@ TEST(CliRender, WritesExrAndPngAndConnectionsAddTheCaustic) {
     ASSERT_GE(std::min({p.x, p.y, p.z}), 0.0f);
   }
   EXPECT_TRUE(read_text(dir / "c.png").starts_with("\x89PNG"));
-  EXPECT_FALSE(std::filesystem::exists(dir / "c.exr.tmp"));
+  EXPECT_EQ(temp_files(dir), std::vector<std::string>{});
 
   const CliRun none = run("render --scene " + quoted(scene) + " --out " + quoted(dir / "n.exr") +
                           " --samples 2 --caustics none --width 20");

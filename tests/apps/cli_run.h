@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "test_paths.h"
 
@@ -32,6 +33,15 @@ inline CliRun run(const std::string& args) {
 
 inline bool contains(const std::string& haystack, const std::string& needle) {
   return haystack.find(needle) != std::string::npos;
+}
+
+// The atomic writers' temporary files (io/file_bytes.h, NAME.tmp-XXXXXX) left in `dir`.
+inline std::vector<std::string> temp_files(const std::filesystem::path& dir) {
+  std::vector<std::string> found;
+  for (const auto& entry : std::filesystem::directory_iterator(dir))
+    if (contains(entry.path().filename().string(), ".tmp-"))
+      found.push_back(entry.path().filename().string());
+  return found;
 }
 
 // The default `--help` states after `anchor`: the word after the next "default" ("default 8",

@@ -55,6 +55,7 @@
 #include <benchmark/benchmark.h>
 #include <glm/geometric.hpp>
 
+#include "bench/bench_util.h"
 #include "speclink/cloud/hole_fill.h"
 #include "speclink/cloud/kd_tree.h"
 #include "speclink/cloud/normals.h"
@@ -78,13 +79,7 @@ constexpr std::size_t kSphereSplats = 1'000'000;
 constexpr std::size_t kRays = 1'000'000;
 constexpr std::size_t kBatch = 16384;
 
-glm::dvec3 random_unit(std::mt19937_64& rng) {
-  std::normal_distribution<double> g;
-  glm::dvec3 v;
-  do v = {g(rng), g(rng), g(rng)};
-  while (glm::length(v) < 1e-6);
-  return glm::normalize(v);
-}
+using bench::random_unit;
 
 SplatOptions splat_options() {
   SplatOptions options;

@@ -22,6 +22,7 @@
 
 #include <glm/geometric.hpp>
 
+#include "bench/bench_util.h"
 #include "speclink/cloud/normals.h"
 #include "speclink/cloud/surface_samples.h"
 #include "speclink/geometry/denormals.h"
@@ -31,15 +32,9 @@
 namespace speclink {
 namespace {
 
-using Clock = std::chrono::steady_clock;
+using bench::random_unit;
 
-glm::dvec3 random_unit(std::mt19937_64& rng) {
-  std::normal_distribution<double> g;
-  glm::dvec3 v;
-  do v = {g(rng), g(rng), g(rng)};
-  while (glm::length(v) < 1e-6);
-  return glm::normalize(v);
-}
+using Clock = std::chrono::steady_clock;
 
 struct Stat {
   double sum = 0, sum2 = 0, max = 0;

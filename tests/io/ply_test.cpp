@@ -794,7 +794,7 @@ TEST(PlyReadTest, MissingFileIsAFileError) {
     FAIL() << "expected a FileError";
   } catch (const FileError& e) {
     EXPECT_EQ(e.file(), path.string());
-    EXPECT_NE(e.message().find("cannot open"), std::string::npos);
+    EXPECT_EQ(e.message(), "no such file");
   }
   EXPECT_THROW(read_ply(test::scratch_dir()), FileError);  // a directory
 }

@@ -79,7 +79,8 @@ ConfFile parse_conf_text(std::string_view text, const std::string& name,
 }
 
 ConfFile parse_conf(const std::filesystem::path& path) {
-  return parse_conf_text(read_file_bytes(path), path.string(), path.parent_path());
+  const FileBytes bytes(path);
+  return parse_conf_text(bytes.view(), path.string(), path.parent_path());
 }
 
 PointCloud merge_conf_scans(const ConfFile& conf, std::vector<PointCloud> parts) {

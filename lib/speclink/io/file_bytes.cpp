@@ -7,48 +7,40 @@
 
 #include <cerrno>
 #include <charconv>
-#include <cstdio>
-#include <cstring>
+#include <cstdlib>
+#include <fstream>
 #include <memory>
+#include <string>
 #include <system_error>
+#include <utility>
 
 #include "speclink/core/error.h"
 
 namespace speclink {
 
-std::string read_file_bytes(const std::filesystem::path& path) {
-  const std::string name = path.string();
-  std::error_code ec;
-  if (!std::filesystem::exists(path, ec)) throw FileError(name, "", "no such file");
-  if (std::filesystem::is_directory(path, ec))
-    throw FileError(name, "", "is a directory, expected a file");
-  std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(name.c_str(), "rb"), &std::fclose);
-  if (!f) throw FileError(name, "", std::string("cannot open: ") + std::strerror(errno));
-  std::string bytes;
-  const auto size = std::filesystem::file_size(path, ec);
-  if (!ec) bytes.reserve(size);
-  char chunk[1 << 16];
-  for (;;) {
-    const std::size_t got = std::fread(chunk, 1, sizeof chunk, f.get());
-    bytes.append(chunk, got);
-    if (got < sizeof chunk) break;
-  }
-  if (std::ferror(f.get())) throw FileError(name, "", "read error");
-  return bytes;
-}
-
 namespace {
+
 std::string errno_text(int error) { return std::generic_category().message(error); }
+
+constexpr std::size_t kMapBytes = std::size_t{1} << 20;
+
 }  // namespace
 
-FileBytes::FileBytes(const std::string& file) {
+FileBytes::FileBytes(const std::filesystem::path& path) {
+  const std::string file = path.string();
   const int fd = ::open(file.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) throw FileError(file, "", "cannot open: " + errno_text(errno));
+  if (fd < 0) {
+    const int error = errno;
+    if (error == ENOENT) throw FileError(file, "", "no such file");
+    throw FileError(file, "", "cannot open: " + errno_text(error));
+  }
   struct stat st {};
   if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
-    const int error = S_ISDIR(st.st_mode) ? EISDIR : errno != 0 ? errno : EINVAL;
+    const int error = errno;
+    const bool dir = S_ISDIR(st.st_mode);
     ::close(fd);
-    throw FileError(file, "", "cannot read: " + errno_text(error));
+    if (dir) throw FileError(file, "", "is a directory, expected a file");
+    throw FileError(file, "", "cannot read: " + errno_text(error != 0 ? error : EINVAL));
   }
   const std::size_t size = static_cast<std::size_t>(st.st_size);
   if (size >= kMapBytes) {
@@ -79,6 +71,52 @@ FileBytes::FileBytes(const std::string& file) {
 
 FileBytes::~FileBytes() {
   if (map_) ::munmap(map_, view_.size());
+}
+
+AtomicFile::AtomicFile(const std::filesystem::path& path) : file_(path.string()) {
+  const std::filesystem::path dir = path.parent_path();
+  std::error_code ec;
+  if (!dir.empty() && !std::filesystem::is_directory(dir, ec))
+    throw FileError(file_, "", "directory " + dir.string() + " does not exist");
+  temp_ = file_ + ".tmp-XXXXXX";
+  fd_ = ::mkstemp(temp_.data());
+  if (fd_ < 0) throw FileError(file_, "", "cannot write (" + errno_text(errno) + ")");
+  ::fchmod(fd_, 0644);
+}
+
+AtomicFile::~AtomicFile() {
+  if (committed_) return;
+  if (fd_ >= 0) ::close(fd_);
+  ::unlink(temp_.c_str());
+}
+
+void AtomicFile::commit() {
+  const int fd = std::exchange(fd_, -1);
+  if (fd >= 0 && ::close(fd) != 0)
+    throw FileError(file_, "", "cannot write (" + errno_text(errno) + ")");
+  if (::rename(temp_.c_str(), file_.c_str()) != 0)
+    throw FileError(file_, "", "cannot write (" + errno_text(errno) + ")");
+  committed_ = true;
+}
+
+void write_atomically(const std::filesystem::path& path,
+                      const std::function<void(const std::filesystem::path& temp)>& write) {
+  AtomicFile file(path);
+  write(file.temp());
+  file.commit();
+}
+
+void write_text_atomically(const std::filesystem::path& path, std::string_view text) {
+  write_atomically(path, [&](const std::filesystem::path& temp) {
+    errno = 0;
+    std::ofstream f(temp, std::ios::binary | std::ios::trunc);
+    if (f) f.write(text.data(), std::streamsize(text.size()));
+    if (f) f.flush();
+    if (!f) {
+      const int error = errno ? errno : EIO;
+      throw FileError(path.string(), "", "cannot write (" + errno_text(error) + ")");
+    }
+  });
 }
 
 std::string_view next_line(std::string_view text, std::size_t& pos) {

@@ -1,7 +1,9 @@
-// Whole-file reads for the parsers (one read, then parse in memory).
+// Whole files: read in one go for the parsers (then parsed in memory), and written atomically
+// (through a temporary file renamed into place), so that a failed write leaves no partial file.
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -9,16 +11,13 @@
 
 namespace speclink {
 
-// Reads the whole file. Throws FileError if it is missing, a directory, or unreadable.
-std::string read_file_bytes(const std::filesystem::path& path);
-
-// The whole file in memory, for the binary readers: large files are mapped (no copy, and
-// page-cache pages need no fresh memory: 10x faster for 24 MB), small ones read with one
-// read(). Throws FileError. (As with any mapping, truncating the file while it is being
-// parsed would raise SIGBUS.)
+// The whole file in memory: large files are mapped (no copy, and page-cache pages need no fresh
+// memory: 10x faster for 24 MB), small ones read with one read(). Throws FileError if it is
+// missing ("no such file"), a directory, or unreadable. (As with any mapping, truncating the
+// file while it is being parsed would raise SIGBUS.)
 class FileBytes {
  public:
-  explicit FileBytes(const std::string& file);
+  explicit FileBytes(const std::filesystem::path& path);
   ~FileBytes();
   FileBytes(const FileBytes&) = delete;
   FileBytes& operator=(const FileBytes&) = delete;
@@ -26,11 +25,39 @@ class FileBytes {
   std::string_view view() const { return view_; }
 
  private:
-  static constexpr std::size_t kMapBytes = std::size_t{1} << 20;
   void* map_ = nullptr;
   std::unique_ptr<char[]> buffer_;
   std::string_view view_;
 };
+
+// A file that replaces `path` atomically: written as a new temporary file beside it
+// (`path`.tmp-XXXXXX, mode 0644) and renamed over `path` by commit(), so that a failed write
+// leaves no partial file and touches no other file; destroyed uncommitted, it removes the
+// temporary file. Throws FileError naming `path` if its directory does not exist or the
+// temporary file cannot be made, written or renamed.
+class AtomicFile {
+ public:
+  explicit AtomicFile(const std::filesystem::path& path);
+  ~AtomicFile();
+  AtomicFile(const AtomicFile&) = delete;
+  AtomicFile& operator=(const AtomicFile&) = delete;
+
+  int fd() const { return fd_; }  // open for writing until commit()
+  const std::string& temp() const { return temp_; }
+  void commit();
+
+ private:
+  std::string file_, temp_;
+  int fd_ = -1;
+  bool committed_ = false;
+};
+
+// `path` written by write(temp), which fills the temporary file by its name, through an
+// AtomicFile; rethrows what write throws.
+void write_atomically(const std::filesystem::path& path,
+                      const std::function<void(const std::filesystem::path& temp)>& write);
+// The same with the bytes of `text`.
+void write_text_atomically(const std::filesystem::path& path, std::string_view text);
 
 // Parsing helpers shared by the text formats.
 // Splits off the next line (without its '\n' and a trailing '\r'); advances `pos`.

@@ -245,8 +245,8 @@ ObjMesh read_obj_buffer(std::string_view bytes, std::string_view name, ObjInfo* 
 }
 
 ObjMesh read_obj(const std::filesystem::path& path, ObjInfo* info) {
-  const std::string bytes = read_file_bytes(path);
-  return read_obj_buffer(bytes, path.string(), info);
+  const FileBytes bytes(path);
+  return read_obj_buffer(bytes.view(), path.string(), info);
 }
 
 }  // namespace speclink

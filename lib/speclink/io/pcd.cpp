@@ -378,7 +378,8 @@ void check_pcd(std::string_view bytes, std::string_view name, const ReadOptions&
 PointCloud read_pcd(const std::filesystem::path& path, const ReadOptions& options,
                     SourceInfo* info) {
   const std::string name = path.string();
-  const std::string bytes = read_file_bytes(path);
+  const FileBytes file(path);
+  const std::string_view bytes = file.view();
   const PcdHeader header = parse_header(bytes, name, options);
   check_body(bytes, header, name);
 

@@ -2,8 +2,6 @@
 // (AsciiSource or BinarySource<byte order>), and one writer.
 #include "speclink/io/ply.h"
 
-#include <fcntl.h>
-#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -1145,9 +1143,8 @@ PointCloud read_ply_buffer(std::string_view bytes, std::string_view name,
 
 PointCloud read_ply(const std::filesystem::path& path, const ReadOptions& options, SourceInfo* info,
                     std::vector<glm::uvec3>* triangles) {
-  const std::string file = path.string();
-  const FileBytes bytes(file);
-  return read_ply_bytes(bytes.view(), file, options, info, triangles);
+  const FileBytes bytes(path);
+  return read_ply_bytes(bytes.view(), path.string(), options, info, triangles);
 }
 
 void write_ply(const std::filesystem::path& path, const PointCloud& cloud, PlyEncoding encoding) {
@@ -1169,19 +1166,9 @@ void write_ply(const std::filesystem::path& path, const PointCloud& cloud, PlyEn
     names.push_back(c.name);
   }
 
-  const std::filesystem::path dir = path.parent_path();
-  std::error_code ec;
-  if (!dir.empty() && !std::filesystem::is_directory(dir, ec))
-    throw FileError(file, "", "directory " + dir.string() + " does not exist");
-  std::string temp = file + ".tmp-XXXXXX";
-  const int fd = ::mkstemp(temp.data());
-  if (fd < 0) throw FileError(file, "", "cannot create " + temp + ": " + errno_text(errno));
-  auto fail = [&](int error) {
-    ::close(fd);
-    ::unlink(temp.c_str());
-    throw FileError(file, "", "write failed: " + errno_text(error));
-  };
-  ::fchmod(fd, 0644);
+  AtomicFile atomic(path);
+  const int fd = atomic.fd();
+  auto fail = [&](int error) { throw FileError(file, "", "write failed: " + errno_text(error)); };
 
   RowWriter rows(encoding);
   std::string& out = rows.buffer();
@@ -1217,16 +1204,7 @@ void write_ply(const std::filesystem::path& path, const PointCloud& cloud, PlyEn
     }
   }
   if (!write_all(fd, out)) fail(errno);
-  if (::close(fd) != 0) {
-    const int error = errno;
-    ::unlink(temp.c_str());
-    throw FileError(file, "", "write failed: " + errno_text(error));
-  }
-  if (::rename(temp.c_str(), file.c_str()) != 0) {
-    const int error = errno;
-    ::unlink(temp.c_str());
-    throw FileError(file, "", "cannot rename " + temp + ": " + errno_text(error));
-  }
+  atomic.commit();
 }
 
 }  // namespace speclink

@@ -365,7 +365,8 @@ PointCloud read_xyz_buffer(std::string_view text, std::string_view name, const R
 
 PointCloud read_xyz(const std::filesystem::path& path, const ReadOptions& options,
                     SourceInfo* info) {
-  return read_xyz_buffer(read_file_bytes(path), path.string(), options, info);
+  const FileBytes bytes(path);
+  return read_xyz_buffer(bytes.view(), path.string(), options, info);
 }
 
 }  // namespace speclink

@@ -633,8 +633,8 @@ LoadedScene load(std::string_view text, const std::filesystem::path& base,
 }  // namespace
 
 LoadedScene load_scene(const std::filesystem::path& path) {
-  const std::string bytes = read_file_bytes(path);
-  return load(bytes, path.parent_path(), path.string());
+  const FileBytes bytes(path);
+  return load(bytes.view(), path.parent_path(), path.string());
 }
 
 LoadedScene load_scene_string(std::string_view json, const std::filesystem::path& base_dir,
