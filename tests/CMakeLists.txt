@@ -11,8 +11,8 @@ if(SPECLINK_BUILD_TESTS)
                                                nlohmann_json::nlohmann_json PNG::PNG)
   target_include_directories(speclink_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(speclink_tests PRIVATE
-    SPECLINK_DATA_DIR="${SPECLINK_DATA_DIR}" SPECLINK_TEST_DATA_DIR="${SPECLINK_TEST_DATA_DIR}"
-    SPECLINK_CLI="$<TARGET_FILE:speclink>")
+    SPECLINK_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SPECLINK_DATA_DIR="${SPECLINK_DATA_DIR}"
+    SPECLINK_TEST_DATA_DIR="${SPECLINK_TEST_DATA_DIR}" SPECLINK_CLI="$<TARGET_FILE:speclink>")
   add_dependencies(speclink_tests speclink)
   # Labels, for `ctest -L` / `-LE`: `statistical`, the render tests that estimate images by
   # sampling (minutes under the sanitizers), and `all_scenes`, the test that builds every example

@@ -12,6 +12,7 @@
 
 namespace speclink::test {
 
+std::filesystem::path source_dir() { return SPECLINK_SOURCE_DIR; }
 std::filesystem::path data_dir() { return SPECLINK_DATA_DIR; }
 std::filesystem::path test_data_dir() { return SPECLINK_TEST_DATA_DIR; }
 std::filesystem::path cli_path() { return SPECLINK_CLI; }

@@ -6,6 +6,7 @@
 
 namespace speclink::test {
 
+std::filesystem::path source_dir();     // <repo>
 std::filesystem::path data_dir();       // <repo>/data
 std::filesystem::path test_data_dir();  // <repo>/tests/data
 std::filesystem::path cli_path();       // build/bin/speclink
