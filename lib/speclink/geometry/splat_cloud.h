@@ -27,7 +27,6 @@
 
 namespace speclink {
 
-class KdTree;
 struct PointCloud;
 struct SurfaceEstimates;
 
@@ -77,7 +76,7 @@ class SplatCloud {
   ~SplatCloud();
   SplatCloud(const SplatCloud& other);
   SplatCloud& operator=(const SplatCloud& other);
-  SplatCloud(SplatCloud&&) noexcept;
+  SplatCloud(SplatCloud&&) noexcept;  // a moved-from cloud may only be assigned or destroyed
   SplatCloud& operator=(SplatCloud&&) noexcept;
 
   // Radii from the spacing. normals: one per centre, oriented (normalized here); shapes: empty
@@ -140,8 +139,8 @@ class SplatCloud {
                                  std::span<const std::uint32_t> candidates) const;
   std::optional<double> implicit_brute_force(const glm::dvec3& x) const;
 
-  struct Layout;  // splat_layout.h
-  const Layout& layout() const;
+  struct Layout;                 // splat_layout.h
+  const Layout& layout() const;  // for the splat sources (splat_inspect.h)
 
  private:
   std::unique_ptr<Layout> layout_;
