@@ -62,16 +62,28 @@ std::vector<Include> includes() {
 std::string stem(const std::string& path) { return path.substr(0, path.rfind('.')); }
 std::string area_dir(const std::string& path) { return path.substr(0, path.find('/')); }
 
-// The page's rule: the list of areas in order, and the exceptions (files -> header).
+// The page's rule: the areas in order, each level one area or several side by side ("a | b"),
+// and the exceptions (files -> header).
 struct Rule {
-  std::vector<std::string> order;
+  std::vector<std::vector<std::string>> levels;
   std::vector<std::pair<std::string, std::string>> exceptions;
 
-  // The area of a file: the file itself if it is named in the list, else its directory.
-  std::size_t level(const std::string& path) const {
-    const auto named = std::find(order.begin(), order.end(), stem(path));
-    if (named != order.end()) return std::size_t(named - order.begin());
-    return std::size_t(std::find(order.begin(), order.end(), area_dir(path)) - order.begin());
+  // The area of a file: the file itself if it is named in the list, else its directory; and
+  // an area's level, or levels.size() if it is in none.
+  std::string area(const std::string& path) const {
+    for (const auto& level : levels)
+      if (std::find(level.begin(), level.end(), stem(path)) != level.end()) return stem(path);
+    return area_dir(path);
+  }
+  std::size_t level(const std::string& area_name) const {
+    for (std::size_t k = 0; k < levels.size(); ++k)
+      if (std::find(levels[k].begin(), levels[k].end(), area_name) != levels[k].end()) return k;
+    return levels.size();
+  }
+  // Whether the rule lets `file` include `target`: its own area, or a level before its own.
+  bool allows(const std::string& file, const std::string& target) const {
+    const std::string from = area(file), to = area(target);
+    return from == to || level(to) < level(from);
   }
   // The exception allowing `file` to include `target`, or -1.
   int exception(const std::string& file, const std::string& target) const {
@@ -92,12 +104,18 @@ Rule read_rule() {
   std::smatch m;
   while (std::getline(text, line)) {
     if (std::regex_search(line, m, order)) {
+      auto trim = [](std::string t) {
+        t.erase(0, t.find_first_not_of(' '));
+        t.erase(t.find_last_not_of(' ') + 1);
+        return t;
+      };
       std::istringstream list(m[1].str());
-      std::string area;
-      while (std::getline(list, area, '<')) {
-        area.erase(0, area.find_first_not_of(' '));
-        area.erase(area.find_last_not_of(' ') + 1);
-        rule.order.push_back(area);
+      std::string level;
+      while (std::getline(list, level, '<')) {
+        std::istringstream side_by_side(level);
+        std::string area;
+        rule.levels.emplace_back();
+        while (std::getline(side_by_side, area, '|')) rule.levels.back().push_back(trim(area));
       }
     } else if (std::regex_search(line, m, exception)) {
       rule.exceptions.emplace_back(m[1], m[2]);
@@ -108,13 +126,13 @@ Rule read_rule() {
 
 TEST(Architecture, IncludesFollowTheLayerRule) {
   const Rule rule = read_rule();
-  ASSERT_GE(rule.order.size(), 2u)
+  ASSERT_GE(rule.levels.size(), 2u)
       << doc_path() << " has no line \"Layer rule: `core < io < ...`\"";
   // Every area of lib/speclink is in the list.
   for (const auto& entry : fs::directory_iterator(lib_dir())) {
     if (!entry.is_directory()) continue;
     const std::string area = entry.path().filename().string();
-    EXPECT_NE(std::find(rule.order.begin(), rule.order.end(), area), rule.order.end())
+    EXPECT_LT(rule.level(area), rule.levels.size())
         << "lib/speclink/" << area << " is not in the layer rule of " << doc_path();
   }
   std::vector<int> used(rule.exceptions.size(), 0);
@@ -122,14 +140,14 @@ TEST(Architecture, IncludesFollowTheLayerRule) {
   for (const Include& inc : includes()) {
     if (inc.target.starts_with("<")) continue;
     ++checked;
-    if (rule.level(inc.target) <= rule.level(inc.file)) continue;
+    if (rule.allows(inc.file, inc.target)) continue;
     const int k = rule.exception(inc.file, inc.target);
     if (k >= 0) {
       ++used[std::size_t(k)];
       continue;
     }
     ADD_FAILURE() << "lib/speclink/" << inc.file << ":" << inc.line << " includes " << inc.target
-                  << ", a layer above its own (" << doc_path() << ", \"Layer rule\")";
+                  << ", not of a layer before its own (" << doc_path() << ", \"Layer rule\")";
   }
   EXPECT_GT(checked, 100u);  // the includes were found
   for (std::size_t k = 0; k < used.size(); ++k)
@@ -150,7 +168,7 @@ TEST(Architecture, HeavyAndPrivateHeadersStayInTheirFiles) {
       {"<pcl/", {"io/pcd.cpp", "cloud/hole_fill.cpp", "cloud/pcl_baseline.cpp"}},
       {"<flann/", {"cloud/kd_tree.cpp"}},
       {"<embree3/", {"geometry/"}},
-      {"<nlohmann/", {"io/scene_file.cpp"}},
+      {"<nlohmann/", {"scene/"}},
       {"<png.h>", {"render/image.cpp"}},
       {"<Imf", {"render/image.cpp"}},
       {"<Imath", {"render/image.cpp"}},
