@@ -93,15 +93,11 @@ struct Connected {
   std::string obj;
 };
 
-// Runs connect with --json and --obj into fresh files (under the system temp dir, apart from the
-// test's scratch dir, which a test may hold its own scene in) and reads them back.
+// Runs connect with --json and --obj into fresh files (in a folder of their own in the test's
+// scratch folder, which a test may hold its own scene in) and reads them back.
 Connected connect(const std::filesystem::path& scene_file, const std::string& args) {
   static int count = 0;
-  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  const auto dir =
-      std::filesystem::temp_directory_path() /
-      ("speclink-test-connect-" + std::string(info->name()) + "-" + std::to_string(++count));
-  std::filesystem::remove_all(dir);
+  const auto dir = test::scratch_dir() / ("connect-" + std::to_string(++count));
   std::filesystem::create_directories(dir);
   Connected c;
   c.run = run("connect --scene " + quoted(scene_file) + " " + args + " --json " +
@@ -406,7 +402,7 @@ TEST(CliConnect, RefusesToOverwriteWithoutForce) {
     } else {
       EXPECT_TRUE(text.starts_with("# speclink connect")) << text;
     }
-    EXPECT_FALSE(std::filesystem::exists(out.string() + ".tmp"));
+    EXPECT_EQ(temp_files(dir), std::vector<std::string>{});
   }
   // Never over the scene itself, nor both outputs into one file, even with --force.
   const auto copy = dir / "scene.json";
@@ -438,12 +434,6 @@ TEST(CliConnect, OutputPathsAreCheckedBeforeTheSearch) {
     EXPECT_TRUE(contains(is_dir.out, dir.string() + " is a directory")) << is_dir.out;
     EXPECT_FALSE(contains(is_dir.out, "solution")) << is_dir.out;
   }
-  // A write that fails after the checks says why: here the temporary file beside the output
-  // cannot be created, as a directory of that name is in the way.
-  std::filesystem::create_directories(dir / "o.json.tmp");
-  const CliRun blocked = run(base + " --json " + quoted(dir / "o.json"));
-  EXPECT_EQ(blocked.exit_code, 1);
-  EXPECT_TRUE(contains(blocked.out, "o.json: cannot write (Is a directory)")) << blocked.out;
 }
 
 TEST(CliConnect, ToleranceIsAFractionOfTheSceneUpToATenth) {

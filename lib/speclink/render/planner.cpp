@@ -345,8 +345,8 @@ RenderPlan plan_render(const Integrator& integrator, const CameraModel& camera,
     });
     const double camera_all = base_cost + through_cost;
     // The score of the plan with the first m candidates on the camera side, and its ratio.
-    const auto score = [&](double k, double b, double camera, double* ratio_out) {
-      const double t0 = fixed_cost + samples * camera;
+    const auto score = [&](double k, double b, double camera_cost, double* ratio_out) {
+      const double t0 = fixed_cost + samples * camera_cost;
       if (!(k > 0.0) || !(pm.cost > 0.0)) {
         *ratio_out = 0.0;
         return (b / samples) * t0;
@@ -358,16 +358,16 @@ RenderPlan plan_render(const Integrator& integrator, const CameraModel& camera,
       const double n = r * samples * pixels;
       return (k / n + b / samples) * (t0 + n * pm.cost);
     };
-    double k = k_all, b = b_all, camera = camera_all, ratio = 0.0;
-    double best = score(k, b, camera, &ratio);
+    double k = k_all, b = b_all, camera_sum = camera_all, ratio = 0.0;
+    double best = score(k, b, camera_sum, &ratio);
     std::size_t best_m = 0;
     for (std::size_t m = 0; m < order.size(); ++m) {
       k -= std::min(k, order[m].k);
       b += order[m].var;
-      camera += order[m].cost;
+      camera_sum += order[m].cost;
       double r = 0.0;
       // The camera side must win by kMargin (its pilot variances come from a few samples).
-      const double sc = kMargin * score(k, b, camera, &r);
+      const double sc = kMargin * score(k, b, camera_sum, &r);
       if (sc < best) {
         best = sc / kMargin;
         best_m = m + 1;
@@ -377,13 +377,13 @@ RenderPlan plan_render(const Integrator& integrator, const CameraModel& camera,
     for (std::size_t m = 0; m < best_m; ++m) traced[order[m].tile] = 0;
     k = k_all;
     b = b_all;
-    camera = camera_all;
+    camera_sum = camera_all;
     for (std::size_t m = 0; m < best_m; ++m) {
       k -= std::min(k, order[m].k);
       b += order[m].var;
-      camera += order[m].cost;
+      camera_sum += order[m].cost;
     }
-    score(k, b, camera, &ratio);
+    score(k, b, camera_sum, &ratio);
     for (std::size_t t = 0; t < tiles.count(); ++t) {
       const int tx = tiles.x0(t) / LightCoverage::kTile, ty = tiles.y0(t) / LightCoverage::kTile;
       const bool seen_directly = moments[t].seen[0] > 0;
