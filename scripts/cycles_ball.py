@@ -1,4 +1,4 @@
-"""Renders render_bench's glass ball in Blender Cycles, for the comparison in docs/benchmarks.md.
+"""Renders render_bench's glass ball in Blender Cycles, for the comparison in docs/rendering.md.
 
     blender -b --factory-startup --python scripts/cycles_ball.py -- \
         --out OUT.exr --samples N [--light-radius R] [--mnee] [--seed S] [--width W --height H]
@@ -10,7 +10,8 @@ light) or 0 (a point light), and the same camera (eye (0, -5, 1.5), looking at (
 vertical field of view 45 degrees). As in speclink (diffuse_bounces 0), light counts only at the
 first diffuse vertex of a camera path: Cycles needs one diffuse bounce to path-trace a caustic,
 and a floor hit after it is black (Light Path: Diffuse Depth), so floor -> ball -> floor light is
-left out of both. Box pixel filter of one pixel, no clamping, no denoising, no adaptive sampling.
+left out of both. Box pixel filter of one pixel, no clamping, no glossy filter, no denoising, no
+adaptive sampling.
 --mnee: Cycles' manifold next-event estimation ("shadow caustics") on the light, the ball (caster)
 and the floor (receiver). Prints the render time in seconds on its last line ("seconds: T").
 """
@@ -56,6 +57,7 @@ def main():
     cy.transparent_max_bounces = 8
     cy.caustics_reflective = True
     cy.caustics_refractive = True
+    cy.blur_glossy = 0.0  # "Filter Glossy" (default 1) blurs the caustic paths after a diffuse bounce
     cy.pixel_filter_type = "BOX"
     cy.filter_width = 1.0
     scene.render.threads_mode = "FIXED"

@@ -21,13 +21,15 @@
 // --cycles: ball-sphere against Blender Cycles (scripts/cycles_ball.py: path tracing, and its
 // manifold next-event estimation) over the whole image, cycles.md; skipped without blender.
 // --ratios: the planner's photon count against fixed ones (ratios.md).
+// --point-limit: the mirror bunny's point-light caustic against path tracing under sphere lights
+// of the same intensity shrinking toward the point (point-limit.md).
 // --convergence: the default on ball-point at 16, 64 and 256 spp over three seeds (how its error
 // falls with samples; 1 / sqrt(N) gives 2x per 4x), convergence.md.
 //
 // Not a Google Benchmark program (each row is a whole render); it accepts and ignores
 // --benchmark_* flags so that scripts/run_benchmarks.sh can run it with the others.
 //   render_bench [--out DIR] [--quick] [--only SCENE] [--max-seconds S] [--reference-spp N]
-//                [--convergence] [--cycles] [--ratios] [--reuse]
+//                [--convergence] [--cycles] [--ratios] [--point-limit] [--reuse]
 // --reuse: read each reference from DIR where an earlier run wrote it (same size).
 #include <algorithm>
 #include <chrono>
@@ -35,7 +37,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <map>
+#include <numbers>
 #include <optional>
 #include <string>
 #include <vector>
@@ -319,14 +323,13 @@ double run_cycles(const std::filesystem::path& out, int spp, int seed, bool mnee
 }
 
 // --cycles: the glass ball under the sphere light of radius 0.1 against Blender Cycles, over the
-// whole image, against Cycles' path tracing at 2 x 8192 spp (noise-corrected as above).
-int cycles(const std::filesystem::path& dir, bool quick, bool reuse) {
+// whole image, against Cycles' path tracing at 2 x --reference-spp (8192) (noise-corrected as above).
+int cycles(const std::filesystem::path& dir, bool quick, bool reuse, int ref_spp) {
   if (std::system("command -v blender > /dev/null 2>&1") != 0) {
     std::printf("render_bench --cycles: blender not found, nothing compared\n");
     return 0;
   }
   const int width = quick ? 80 : 160, height = quick ? 60 : 120;
-  const int ref_spp = quick ? 1024 : 8192;
   Reference ref;
   const std::filesystem::path ra = dir / "cycles-reference-a.exr",
                               rb = dir / "cycles-reference-b.exr";
@@ -356,8 +359,8 @@ int cycles(const std::filesystem::path& dir, bool quick, bool reuse) {
     std::fprintf(stderr, "  %-22s %5d spp %8.2f s  rel. RMSE %.4f  mean %+.4f\n", name.c_str(), spp,
                  seconds, row.s.rel_rmse, row.s.rel_mean);
   };
-  for (const int spp : {16, 64, 256, 1024, 4096}) {
-    if (quick && spp > 1024) break;
+  for (const int spp : {16, 64, 256, 1024}) {
+    if (quick && spp > 256) break;
     const std::filesystem::path p = dir / ("cycles-pt-" + std::to_string(spp) + ".exr");
     const double t = run_cycles(p, spp, 3, false, 0.1, width, height);
     if (t >= 0.0) add("cycles path tracing", spp, t, read_exr(p));
@@ -438,9 +441,106 @@ int ratios(const std::filesystem::path& dir, bool quick, bool reuse, int ref_spp
   return 0;
 }
 
+// --point-limit: the mirror bunny under its point light (data/scenes/bunny-mirror.json), whose
+// caustic no path can reach, against the limit of path tracing under sphere lights of the same
+// intensity (radiance I / (pi r^2)) as r shrinks. The caustic over the floor mask is the render
+// minus the same light's direct light alone (--caustics none, no light paths); for the sphere
+// lights path tracing at --reference-spp in two halves gives its noise. point-limit.md.
+int point_limit(const std::filesystem::path& dir, bool quick, int ref_spp) {
+  const int width = quick ? 80 : 160, height = quick ? 60 : 120;
+  const std::filesystem::path file = SPECLINK_DATA_DIR "/scenes/bunny-mirror.json";
+  std::string text;
+  {
+    std::ifstream in(file);
+    text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  const std::string point_light =
+      R"({"name": "key", "type": "point", "position": [-1.5, -2, 3], "intensity": 40})";
+  const std::size_t at = text.find(point_light);
+  if (at == std::string::npos) {
+    std::fprintf(stderr, "render_bench --point-limit: %s: its point light changed\n", file.c_str());
+    return 1;
+  }
+  std::ofstream md(dir / "point-limit.md");
+  md << "Mirror bunny (" << width << " x " << height
+     << "), floor caustic (render minus direct light) under a point light of intensity 40 and "
+        "under sphere lights of the same intensity\n\n"
+     << "| light | method | spp | seconds | floor caustic | +- (halves) | / point default |\n"
+     << "|---|---|---|---|---|---|---|\n";
+  double point_caustic = 0.0;
+  for (const double radius : {0.0, 0.15, 0.075}) {
+    std::fprintf(stderr, "point-limit: light radius %g\n", radius);
+    std::string variant = text;
+    if (radius > 0.0) {
+      char light[256];
+      std::snprintf(light, sizeof light,
+                    R"({"name": "key", "type": "sphere", "center": [-1.5, -2, 3], "radius": %g, )"
+                    R"("radiance": %.9g})",
+                    radius, 40.0 / (std::numbers::pi * radius * radius));
+      variant.replace(at, point_light.size(), light);
+    }
+    LoadedScene loaded = load_scene_string(variant, file.parent_path(), file.filename().string());
+    Camera cam = *loaded.world.camera();
+    cam.width = width;
+    cam.height = height;
+    const std::vector<std::uint8_t> mask =
+        truth::interior_floor_mask(loaded.world, cam, object_named(loaded.world, "floor"));
+    const auto floor_mean = [&](const Image& im) {
+      double sum = 0.0;
+      std::size_t n = 0;
+      for (std::size_t i = 0; i < im.pixels.size(); ++i)
+        if (mask[i]) sum += mean3(im.pixels[i]), ++n;
+      return sum / double(std::max<std::size_t>(n, 1));
+    };
+    RenderOptions direct;
+    direct.caustics = CausticMethod::kNone;
+    direct.light_paths = 0.0;
+    direct.samples = 16;
+    const double d = floor_mean(render(loaded.world, cam, direct));
+    const auto add = [&](const char* light, const char* method, int spp, double seconds,
+                         double caustic, double err) {
+      if (radius == 0.0 && std::string(method) == "default" && spp == 16) point_caustic = caustic;
+      char line[256];
+      std::snprintf(
+          line, sizeof line, "| %s | %s | %d | %.1f | %.5f | %s | %s |\n", light, method, spp,
+          seconds, caustic, err > 0.0 ? std::to_string(err).substr(0, 7).c_str() : "",
+          point_caustic > 0.0 ? std::to_string(caustic / point_caustic).substr(0, 5).c_str() : "");
+      md << line;
+      md.flush();
+      std::fprintf(stderr, "point-limit %s %s %d spp: %.1f s, floor caustic %.5f +- %.5f\n", light,
+                   method, spp, seconds, caustic, err);
+    };
+    char light[32];
+    std::snprintf(light, sizeof light, radius > 0.0 ? "sphere r %g" : "point", radius);
+    if (radius == 0.0) {
+      for (const int spp : {16, 4}) {
+        RenderOptions o;
+        o.samples = spp;
+        RenderStats st;
+        const double c = floor_mean(render(loaded.world, cam, o, &st)) - d;
+        add(light, "default", spp, st.seconds, c, 0.0);
+      }
+    } else {
+      RenderOptions o;
+      o.caustics = CausticMethod::kPathTrace;
+      o.light_paths = 0.0;
+      o.samples = std::max(1, ref_spp / 2);
+      RenderStats sa, sb;
+      o.seed = 21;
+      const double a = floor_mean(render(loaded.world, cam, o, &sa)) - d;
+      o.seed = 22;
+      const double b = floor_mean(render(loaded.world, cam, o, &sb)) - d;
+      add(light, "path-trace", 2 * o.samples, sa.seconds + sb.seconds, 0.5 * (a + b),
+          0.5 * std::abs(a - b));
+    }
+  }
+  std::printf("render_bench: %s\n", (dir / "point-limit.md").c_str());
+  return 0;
+}
+
 int main_impl(int argc, char** argv) {
   std::filesystem::path out_dir = "build/bench/render";
-  bool quick = false, reuse = false, conv = false, cyc = false, ratio_sweep = false;
+  bool quick = false, reuse = false, conv = false, cyc = false, ratio_sweep = false, limit = false;
   double max_seconds = 120.0;
   int ref_spp = 8192;
   std::string only;
@@ -458,6 +558,8 @@ int main_impl(int argc, char** argv) {
       cyc = true;
     } else if (a == "--ratios") {
       ratio_sweep = true;
+    } else if (a == "--point-limit") {
+      limit = true;
     } else if (a == "--only" && i + 1 < argc) {
       only = argv[++i];
     } else if (a == "--max-seconds" && i + 1 < argc) {
@@ -467,10 +569,10 @@ int main_impl(int argc, char** argv) {
     } else if (a.starts_with("--benchmark_out=")) {
       out_dir = std::filesystem::path(a.substr(16)).parent_path() / "render";
     } else if (!a.starts_with("--benchmark")) {
-      std::fprintf(
-          stderr,
-          "usage: render_bench [--out DIR] [--quick] [--only SCENE] [--max-seconds S]\n"
-          "                    [--reference-spp N] [--convergence] [--cycles] [--reuse]\n");
+      std::fprintf(stderr,
+                   "usage: render_bench [--out DIR] [--quick] [--only SCENE] [--max-seconds S]\n"
+                   "                    [--reference-spp N] [--convergence] [--cycles] [--ratios]\n"
+                   "                    [--point-limit] [--reuse]\n");
       return 2;
     }
   }
@@ -480,8 +582,9 @@ int main_impl(int argc, char** argv) {
   }
   std::filesystem::create_directories(out_dir);
   if (conv) return convergence(out_dir, quick, reuse, ref_spp);
-  if (cyc) return cycles(out_dir, quick, reuse);
+  if (cyc) return cycles(out_dir, quick, reuse, ref_spp);
   if (ratio_sweep) return ratios(out_dir, quick, reuse, ref_spp, only);
+  if (limit) return point_limit(out_dir, quick, ref_spp);
   const int width = quick ? 80 : 160, height = quick ? 60 : 120;
   const std::vector<Method> methods = {
       {"default", CausticMethod::kMis, RenderOptions::kAutoLightPaths, 1},

@@ -22,7 +22,7 @@
 namespace speclink {
 
 // A ray cast by the connection solver costs about this many plain ray casts (its dual-number
-// trace and re-intersections; measured on the raw-scan bunny, docs/benchmarks.md).
+// trace and the re-intersection of each hit's plane); the planner counts costs in plain rays.
 constexpr double kSolverRayCost = 4.0;
 
 struct LightPlan {
