@@ -323,7 +323,7 @@ double run_cycles(const std::filesystem::path& out, int spp, int seed, bool mnee
 }
 
 // --cycles: the glass ball under the sphere light of radius 0.1 against Blender Cycles, over the
-// whole image, against Cycles' path tracing at 2 x --reference-spp (8192) (noise-corrected as above).
+// whole image, against Cycles' path tracing at 2 x --reference-spp (default 8192), noise-corrected.
 int cycles(const std::filesystem::path& dir, bool quick, bool reuse, int ref_spp) {
   if (std::system("command -v blender > /dev/null 2>&1") != 0) {
     std::printf("render_bench --cycles: blender not found, nothing compared\n");
