@@ -22,6 +22,7 @@ namespace {
 constexpr std::string_view kUsageTemplate =
     "usage: speclink render --scene S.json [--out IMAGE.exr] [--samples N]\n"
     "                       [--caustics mis|connect|path-trace|none] [--mis-paths P]\n"
+    "                       [--environment-paths P]\n"
     "                       [--light-paths auto|R] [--plan PLAN.png]\n"
     "                       [--bounces K] [--seeds M]\n"
     "                       [--warm-seeds W] [--focus-seeds S] [--photon-seeds P]\n"
@@ -55,6 +56,9 @@ constexpr std::string_view kUsageTemplate =
     "  --mis-paths mis: path-traced directions per diffuse vertex for the area lights' chains\n"
     "              (default {mis_paths}; a path costs a few rays, a connection search a few "
     "hundred)\n"
+    "  --environment-paths  the scene's environment (sky): cosine-sampled paths per diffuse\n"
+    "              vertex beside one sky sample, followed through mirrors and glass for the\n"
+    "              sky's caustics (default {environment_paths}; 1 without mirror or glass)\n"
     "  --bounces   specular events in a caustic chain (default {bounces}: in and out of glass)\n"
     "  --seeds     random seeds per connection search (default {seeds}); a search seeded with\n"
     "              the previous pixel's solutions runs --warm-seeds random ones "
@@ -104,6 +108,7 @@ std::string usage() {
                                {"samples", std::to_string(d.samples)},
                                {"caustics", std::string(to_string(d.caustics))},
                                {"mis_paths", std::to_string(d.mis_paths)},
+                               {"environment_paths", std::to_string(d.environment_paths)},
                                {"bounces", std::to_string(d.max_events)},
                                {"seeds", std::to_string(d.connect_seeds)},
                                {"warm_seeds", std::to_string(d.warm_random_seeds)},
@@ -150,6 +155,8 @@ int run_render(Args& args) {
   const std::string caustics = args.option("--caustics", to_string(d.caustics));
   const std::string bounces = args.option("--bounces", std::to_string(d.max_events));
   const std::string mis_paths = args.option("--mis-paths", std::to_string(d.mis_paths));
+  const std::string env_paths =
+      args.option("--environment-paths", std::to_string(d.environment_paths));
   const std::string plan_png = args.option("--plan");
   const std::string light_paths =
       args.option("--light-paths", d.light_paths == RenderOptions::kAutoLightPaths
@@ -190,6 +197,7 @@ int run_render(Args& args) {
   }
   options.max_events = int(parse_int("--bounces", bounces, 1, 64));
   options.mis_paths = int(parse_int("--mis-paths", mis_paths, 1, 1024));
+  options.environment_paths = int(parse_int("--environment-paths", env_paths, 1, 1024));
   options.light_paths = light_paths == "auto"
                             ? RenderOptions::kAutoLightPaths
                             : parse_number_in("--light-paths", light_paths, 0.0, 1e6);
@@ -245,7 +253,8 @@ int run_render(Args& args) {
                      std::to_string(camera.height) + " = " + grouped(pixels) +
                      " pixels, more than speclink renders (" + grouped(kMaxPixels) +
                      ", 8192 x 8192); lower --width / --height");
-  if (world.lights().empty() && !quiet)
+  if (loaded.environment) options.environment = make_environment(*loaded.environment);
+  if (world.lights().empty() && !options.environment && !quiet)
     std::printf("warning: %s has no lights; only emitters seen directly would show (none)\n",
                 scene_path.c_str());
 
@@ -262,8 +271,25 @@ int run_render(Args& args) {
               world.lights().size() == 1 ? "" : "s");
   bool connects =
       options.caustics == CausticMethod::kConnect || options.caustics == CausticMethod::kMis;
+  if (options.environment) {
+    const char* kinds[] = {"constant", "gradient", "map"};
+    std::printf(
+        "  environment: %s sky, one sample (%s) and %d cosine path%s per diffuse vertex "
+        "(MIS)%s\n",
+        kinds[int(options.environment->kind())],
+        options.environment->sampling() == Environment::Sampling::kUniform ? "uniform"
+                                                                           : "importance",
+        casters.empty() ? 1 : options.environment_paths,
+        casters.empty() || options.environment_paths == 1 ? "" : "s",
+        casters.empty() || options.caustics == CausticMethod::kNone
+            ? ""
+            : ", its caustics path traced through the casters");
+  }
   if (options.caustics == CausticMethod::kNone) {
     std::printf("  caustics: off\n");
+  } else if (!casters.empty() && world.lights().empty() && options.environment) {
+    std::printf("  caustics: the environment's only (no light)\n");
+    connects = false;
   } else if (casters.empty() || world.lights().empty()) {
     std::printf("  caustics: none needed (%s)\n",
                 casters.empty() ? "no mirror or glass object" : "no light");

@@ -94,6 +94,7 @@ TEST(CliRender, DefaultsAreTheLibrarys) {
   };
   EXPECT_EQ(number("\n  --samples "), d.samples) << help.out;
   EXPECT_EQ(number("\n  --mis-paths "), d.mis_paths) << help.out;
+  EXPECT_EQ(number("\n  --environment-paths "), d.environment_paths) << help.out;
   EXPECT_EQ(number("\n  --bounces "), d.max_events) << help.out;
   EXPECT_EQ(number("\n  --seeds "), d.connect_seeds) << help.out;
   EXPECT_EQ(number("--warm-seeds random ones"), d.warm_random_seeds) << help.out;
@@ -200,6 +201,39 @@ TEST(CliRender, WritesExrAndPngAndConnectionsAddTheCaustic) {
   EXPECT_NEAR(total(rim), total(c), 0.1 * total(c));
 }
 
+// A scene with a sky map: the glass ball shows it, the command says what it does with it, and
+// a map that cannot be read is named at its key.
+TEST(CliRender, EnvironmentMapLightsTheScene) {
+  const auto dir = test::scratch_dir();
+  Image sky(32, 16);
+  for (int y = 0; y < 16; ++y)
+    for (int x = 0; x < 32; ++x) sky.at(x, y) = glm::vec3(y < 8 ? 0.4f : 0.1f);
+  sky.at(5, 3) = glm::vec3(500.0f);
+  write_exr(dir / "sky.exr", sky);
+  std::string text = kBallScene;
+  const std::string camera = R"("camera":)";
+  text.insert(text.find(camera), R"("environment": {"type": "map", "file": "sky.exr"}, )");
+  write_text(dir / "sky.json", text);
+  const CliRun r = run("render --scene " + quoted(dir / "sky.json") + " --samples 2 --out " +
+                       quoted(dir / "sky.exr.out.exr"));
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_TRUE(contains(r.out, "1 light + sky map")) << r.out;
+  EXPECT_TRUE(contains(r.out,
+                       "environment: map sky, one sample (importance) and 8 cosine "
+                       "paths per diffuse vertex (MIS), its caustics path traced"))
+      << r.out;
+  const Image im = read_exr(dir / "sky.exr.out.exr");
+  // The top row looks over the ball at the sky (0.4 above the horizon).
+  EXPECT_NEAR(im.at(0, 0).x, 0.4f, 1e-6f);
+  write_text(dir / "missing.json", std::string(text).replace(text.find("sky.exr"), 7, "no.exr"));
+  const CliRun missing =
+      run("render --scene " + quoted(dir / "missing.json") + " --out " + quoted(dir / "m.exr"));
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_TRUE(contains(missing.out, "missing.json: /environment/file: cannot read '" +
+                                        (dir / "no.exr").string() + "'"))
+      << missing.out;
+}
+
 TEST(CliRender, RefusesToOverwriteWithoutForce) {
   const auto dir = test::scratch_dir();
   const auto scene = dir / "ball.json";
@@ -242,6 +276,8 @@ TEST(CliRender, BadCommandLinesAndScenes) {
         Case{" --coarse -0.1", "--coarse: '-0.1' is not a number in [0, 1]"},
         Case{" --seeds 0", "--seeds: '0' is not an integer in [1,"},
         Case{" --mis-paths 0", "--mis-paths: '0' is not an integer in [1, 1024]"},
+        Case{" --environment-paths 2000",
+             "--environment-paths: '2000' is not an integer in [1, 1024]"},
         Case{" --photon-seeds -1", "--photon-seeds: '-1' is not an integer in [0, 1024]"},
         Case{" --width 16384 --height 16384",
              "the image is 16384 x 16384 = 268,435,456 pixels, more than "

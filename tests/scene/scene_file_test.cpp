@@ -688,8 +688,63 @@ const std::vector<BadScene>& bad_scenes() {
                    R"(, "camera": {"eye": [0, 0, 5], "look_at": [0, 0, 0],
                                                         "up": [0, 0, 1]})"),
        "/camera/up", "up is parallel to the view direction"},
+      {"environment_type",
+       with_object(R"({"type": "sphere", "material": "glass", "center": [0, 0, 1], "radius": 1})",
+                   R"(, "environment": {"type": "sky"})"),
+       "/environment/type", "expected one of 'constant', 'gradient', 'map', got 'sky'"},
+      {"environment_negative",
+       with_object(R"({"type": "sphere", "material": "glass", "center": [0, 0, 1], "radius": 1})",
+                   R"(, "environment": {"type": "constant", "radiance": [1, -1, 1]})"),
+       "/environment/radiance", "expected values in [0, 1e+12]"},
+      {"environment_typo",
+       with_object(R"({"type": "sphere", "material": "glass", "center": [0, 0, 1], "radius": 1})",
+                   R"(, "environment": {"type": "gradient", "zenith": 1, "horizon": 1,
+                                        "groud": 0})"),
+       "/environment/groud", "unknown key 'groud'"},
+      {"environment_map_scale",
+       with_object(R"({"type": "sphere", "material": "glass", "center": [0, 0, 1], "radius": 1})",
+                   R"(, "environment": {"type": "map", "file": "sky.exr", "scale": 0})"),
+       "/environment/scale", "expected a scale in (0, 1e12]"},
+      {"environment_not_object",
+       with_object(R"({"type": "sphere", "material": "glass", "center": [0, 0, 1], "radius": 1})",
+                   R"(, "environment": 1)"),
+       "/environment", "expected an object, got a number"},
   };
   return scenes;
+}
+
+TEST(SceneFile, EnvironmentKinds) {
+  const auto load_env = [](const std::string& env) {
+    return load_scene_string(
+        with_object(R"({"type": "sphere", "material": "white", "center": [0, 0, 1],
+                        "radius": 1})",
+                    R"(, "environment": )" + env),
+        "/tmp/base", "s.json");
+  };
+  const LoadedScene c = load_env(R"({"type": "constant", "radiance": [1, 2, 3]})");
+  ASSERT_TRUE(c.environment);
+  EXPECT_EQ(c.environment->radiance, glm::dvec3(1, 2, 3));
+  EXPECT_TRUE(log_mentions(c, "constant sky"));
+  const LoadedScene g = load_env(R"({"type": "gradient", "zenith": [0.2, 0.3, 0.9],
+                                      "horizon": 1})");
+  ASSERT_TRUE(g.environment);
+  EXPECT_EQ(g.environment->kind, EnvironmentSpec::Kind::kGradient);
+  EXPECT_EQ(g.environment->zenith, glm::dvec3(0.2, 0.3, 0.9));
+  EXPECT_EQ(g.environment->ground, glm::dvec3(1.0));  // the horizon's by default
+  const LoadedScene m = load_env(R"({"type": "map", "file": "maps/sky.exr", "scale": 2,
+                                      "rotate": 90, "sampling": "uniform"})");
+  ASSERT_TRUE(m.environment);
+  EXPECT_EQ(m.environment->kind, EnvironmentSpec::Kind::kMap);
+  EXPECT_EQ(m.environment->file, std::filesystem::path("/tmp/base/maps/sky.exr"));
+  EXPECT_EQ(m.environment->scale, 2.0);
+  EXPECT_EQ(m.environment->rotate_deg, 90.0);
+  EXPECT_EQ(m.environment->sampling, EnvironmentSpec::Sampling::kUniform);
+  EXPECT_EQ(m.environment->scene_file, "s.json");
+  EXPECT_EQ(m.environment->file_key, "/environment/file");
+  EXPECT_FALSE(load_scene_string(with_object(R"({"type": "sphere", "material": "white",
+                                                 "center": [0, 0, 1], "radius": 1})"),
+                                 "/tmp/base")
+                   .environment);
 }
 
 class SceneFileBad : public ::testing::TestWithParam<BadScene> {};

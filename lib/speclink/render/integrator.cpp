@@ -33,6 +33,7 @@ RenderOptions prepared(const RenderOptions& options) {
 
 Integrator::Integrator(const World& world, const RenderOptions& options)
     : options_(prepared(options)),
+      environment_(options_.environment.get()),
       scene_(world, options_.solve.trace),
       guide_(scene_, options_),
       search_(scene_, guide_, options_),
@@ -51,6 +52,67 @@ glm::dvec3 Integrator::direct_irradiance(const glm::dvec3& x, const glm::dvec3& 
     if (!s) continue;
     if (stats) ++stats->rays;
     if (scene_.visible(x, s->point)) e += s->irradiance;
+  }
+  return e;
+}
+
+glm::dvec3 Integrator::environment_irradiance(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
+                                              bool caustics, const PixelSample* ps,
+                                              RenderStats* stats) const {
+  if (!environment_) return glm::dvec3(0.0);
+  const Environment& env = *environment_;
+  const World& world = scene_.world();
+  caustics = caustics && !scene_.casters().empty();
+  const int paths = caustics ? options_.environment_paths : 1;
+  // A ray from x that leaves the scene: no geometry and no light (a sphere or quad light blocks
+  // the sky behind it) in its way.
+  const auto escapes = [&](const glm::dvec3& d) {
+    const Ray ray{x, d, scene_.tnear(x), kInf};
+    if (stats) ++stats->rays;
+    return !world.scene().occluded(ray) && !scene_.hit_light(ray, kInf);
+  };
+  // The balance heuristic over one environment sample and `paths` cosine samples: each
+  // technique's sample of L cos counts f / (p_env + paths p_cos).
+  glm::dvec3 e(0.0);
+  const glm::dvec2 u = ps ? ps->point(direct_dimension(world.lights().size())) : uniform2(rng);
+  if (const std::optional<Environment::Sample> s = env.sample(u)) {
+    const double cos_x = glm::dot(s->dir, n);
+    if (cos_x > 0.0 && s->radiance != glm::dvec3(0.0) && escapes(s->dir))
+      e += s->radiance * (cos_x / (s->pdf + paths * cos_x / kPi));
+  }
+  const GlassChoice glass =
+      options_.glass_reflection ? GlassChoice::kSample : GlassChoice::kRefract;
+  const std::uint32_t count = std::uint32_t(paths);
+  for (std::uint32_t i = 0; i < count; ++i) {
+    const PixelSample sub{ps ? ps->index * count + i : 0, ps ? ps->count * count : 1,
+                          ps ? ps->pixel_seed : 0};
+    const glm::dvec3 v0 =
+        cosine_direction(n, ps ? sub.point(kEnvironmentPathDimension) : uniform2(rng));
+    const double cos_x = glm::dot(v0, n);
+    if (!(cos_x > 0.0)) continue;
+    Ray ray{x, v0, scene_.tnear(x), kInf};
+    glm::dvec3 weight(1.0);
+    for (int events = 0;; ++events) {
+      const std::optional<HitRecord> hit = world.scene().intersect(ray);
+      if (stats) ++stats->rays;
+      if (scene_.hit_light(ray, hit ? hit->t : kInf)) break;
+      if (!hit) {
+        const glm::dvec3 l = env.radiance(ray.dir);
+        // Directly: weighted against the environment sample. After a specular event: no other
+        // technique carries it, and the cosine density's estimate pi L / paths counts alone.
+        e += events == 0 ? l * (cos_x / (env.pdf(v0) + paths * cos_x / kPi))
+                         : weight * l * (kPi / paths);
+        break;
+      }
+      if (!caustics || events >= options_.max_events) break;
+      const Material& m = world.material_of(*hit);
+      if (!m.specular()) break;
+      const std::optional<Scattered> sc =
+          scatter_specular(*hit, m, ray.dir, glass, rng, scene_.tnear(hit->p));
+      if (!sc) break;
+      ray = sc->ray;
+      weight *= sc->weight;
+    }
   }
   return e;
 }
@@ -204,7 +266,10 @@ glm::dvec3 Integrator::radiance(const Ray& camera, Rng& rng, Warm& warm, RenderS
       if (!after_diffuse) l += weight * lh->radiance;
       break;
     }
-    if (!hit) break;
+    if (!hit) {
+      if (environment_ && !after_diffuse) l += weight * environment_->radiance(ray.dir);
+      break;
+    }
     const Material& m = world.material_of(*hit);
     if (m.specular()) {
       if (++specular > options_.max_depth) break;
@@ -225,8 +290,11 @@ glm::dvec3 Integrator::radiance(const Ray& camera, Rng& rng, Warm& warm, RenderS
     // lights' caustics are light tracing's).
     const LightModes here_modes = diffuse == 0 ? LightModes{modes, specular == 0} : LightModes{};
     glm::dvec3 e = direct_irradiance(hit->p, n, rng, here, &stats);
-    if (diffuse > 0 || first_caustics)
-      e += caustic_irradiance(hit->p, n, rng, warm, stats, here, here_modes);
+    const bool caustics_here = diffuse > 0 || first_caustics;
+    if (environment_)
+      e += environment_irradiance(
+          hit->p, n, rng, caustics_here && options_.caustics != CausticMethod::kNone, here, &stats);
+    if (caustics_here) e += caustic_irradiance(hit->p, n, rng, warm, stats, here, here_modes);
     l += weight * m.albedo * e / kPi;
     if (++diffuse > options_.diffuse_bounces) break;
     // Cosine sampling: the weight albedo / pi * cos / pdf is the albedo.

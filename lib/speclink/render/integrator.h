@@ -15,10 +15,12 @@
 //       path-traced chain of a kind the guide does not search at x counts nothing, as in
 //       kConnect. Point lights: kConnect's estimate;
 //     - kNone;
+//   - the environment light (RenderOptions::environment, render/environment.h), if any: its
+//     direct light and its caustics (path-traced alone) from environment_irradiance;
 //   - optionally diffuse interreflection (diffuse_bounces).
 // Each light path is counted by exactly one technique: emission hit by a camera path counts
-// only before its first diffuse vertex; after it, direct light and caustics come from the
-// estimators at the diffuse vertices.
+// only before its first diffuse vertex, and so does the environment a camera path escapes to;
+// after it, direct light and caustics come from the estimators at the diffuse vertices.
 //
 // Materials: diffuse (albedo / pi, two-sided), mirror (albedo tint), dielectric (Fresnel; the
 // albedo tints each refraction, reflection is untinted). With `glass_reflection` (default)
@@ -38,6 +40,7 @@
 #include "speclink/render/camera.h"
 #include "speclink/render/caustic_guide.h"
 #include "speclink/render/caustic_search.h"
+#include "speclink/render/environment.h"
 #include "speclink/render/image.h"
 #include "speclink/render/light_tracer.h"
 #include "speclink/render/path_tracer.h"
@@ -64,6 +67,13 @@ class Integrator {
   // points from this pixel sample's patterns instead of rng.
   glm::dvec3 direct_irradiance(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
                                const PixelSample* ps = nullptr, RenderStats* stats = nullptr) const;
+  // The environment's irradiance at x (0 without one): one environment sample and
+  // environment_paths cosine-sampled paths (1 where the scene has no casters or without
+  // caustics), weighted by the balance heuristic; with caustics the paths go on through mirrors
+  // and glass and count, alone, the light that leaves after at least one specular event.
+  glm::dvec3 environment_irradiance(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
+                                    bool caustics, const PixelSample* ps = nullptr,
+                                    RenderStats* stats = nullptr) const;
   glm::dvec3 caustic_irradiance_connect(const glm::dvec3& x, const glm::dvec3& n, Rng& rng,
                                         Warm& warm, RenderStats& stats,
                                         const PixelSample* ps = nullptr) const;
@@ -129,6 +139,7 @@ class Integrator {
                       const LightModes& modes) const;
 
   RenderOptions options_;
+  const Environment* environment_;  // options_.environment, or null
   RenderScene scene_;
   CausticGuide guide_;
   CausticSearch search_;

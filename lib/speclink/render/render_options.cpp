@@ -30,6 +30,8 @@ void RenderOptions::validate() const {
   if (max_trials < 1) throw std::invalid_argument("render: max_trials must be >= 1");
   if (mis_paths < 1 || mis_paths > 1024)
     throw std::invalid_argument("render: mis_paths must be in 1..1024");
+  if (environment_paths < 1 || environment_paths > 1024)
+    throw std::invalid_argument("render: environment_paths must be in 1..1024");
   if (connect_seeds < 0 || warm_random_seeds < 0 || fresnel_seeds < 0)
     throw std::invalid_argument(
         "render: connect_seeds, warm_random_seeds and fresnel_seeds must be >= 0");

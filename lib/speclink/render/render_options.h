@@ -5,12 +5,15 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <string_view>
 
 #include "speclink/connect/solver.h"
 
 namespace speclink {
+
+class Environment;
 
 enum class CausticMethod : std::uint8_t { kConnect, kPathTrace, kMis, kNone };
 std::string_view to_string(CausticMethod method);
@@ -93,6 +96,15 @@ struct RenderOptions {
   // first diffuse vertex. false: independent random points everywhere.
   bool stratified = true;
   std::uint64_t seed = 1;
+  // The environment light (render/environment.h): what rays that leave the scene see. null: a
+  // black world. Rays of a camera path before its first diffuse vertex see it; at a diffuse
+  // vertex its light is one environment sample and environment_paths cosine-sampled paths,
+  // weighted by the balance heuristic, the paths followed through mirrors and glass (up to
+  // max_events events) for the environment's caustics. No connection, guide or light path
+  // carries the environment.
+  std::shared_ptr<const Environment> environment;
+  // Paths per diffuse vertex for the environment where the scene has casters (1 elsewhere).
+  int environment_paths = 8;
   // The connection solver; trace.max_events is set from max_events. Coarse iterations on the
   // splat clouds' disks while |r| > 10 % of the scene (SolveOptions::coarse_until). Without the
   // model step: the renderer's solves mostly start next to a solution (the previous pixel's) or
@@ -105,7 +117,7 @@ struct RenderOptions {
   }();
 
   // Throws std::invalid_argument for options out of range (samples < 1, negative depths,
-  // max_events < 1, connect_seeds < 0, ...).
+  // max_events < 1, connect_seeds < 0, environment_paths outside 1..1024, ...).
   void validate() const;
 };
 

@@ -31,9 +31,11 @@ struct PixelSample {
 };
 
 // The pattern dimensions of a pixel sample: the camera jitter, the path-traced caustic's first
-// direction, light li's direct sample, and the light point of caustic search `slot` (light-major
-// over the chain kinds, ChainKind::slot).
+// direction, light li's direct sample (li = the number of lights: the environment's), and the light
+// point of caustic search `slot` (light-major over the chain kinds, ChainKind::slot).
 constexpr std::uint32_t kJitterDimension = 0, kPathDimension = 0xffffffffu;
+// The environment's paths' first directions (its own sample is direct_dimension(lights)).
+constexpr std::uint32_t kEnvironmentPathDimension = 0xfffffffeu;
 constexpr std::uint32_t direct_dimension(std::size_t li) { return 1 + 2 * std::uint32_t(li); }
 constexpr std::uint32_t caustic_dimension(std::size_t slot) { return 2 + 2 * std::uint32_t(slot); }
 

@@ -582,6 +582,41 @@ void parse_lights(const Node& node, World& world) {
   }
 }
 
+EnvironmentSpec parse_environment(const Node& e, const std::filesystem::path& base,
+                                  const std::string& file) {
+  if (!e.json().is_object()) e.fail("expected an object, got " + type_name(e.json()));
+  const std::string type = e["type"].choice({"constant", "gradient", "map"});
+  constexpr double kMaxRadiance = 1e12;
+  EnvironmentSpec spec;
+  if (type == "constant") {
+    e.object({"type", "radiance"});
+    spec.kind = EnvironmentSpec::Kind::kConstant;
+    spec.radiance = e["radiance"].colour(0.0, kMaxRadiance);
+  } else if (type == "gradient") {
+    e.object({"type", "zenith", "horizon", "ground"});
+    spec.kind = EnvironmentSpec::Kind::kGradient;
+    spec.zenith = e["zenith"].colour(0.0, kMaxRadiance);
+    spec.horizon = e["horizon"].colour(0.0, kMaxRadiance);
+    spec.ground = e.has("ground") ? e["ground"].colour(0.0, kMaxRadiance) : spec.horizon;
+  } else {
+    e.object({"type", "file", "scale", "rotate", "sampling"});
+    spec.kind = EnvironmentSpec::Kind::kMap;
+    const Node f = e["file"];
+    spec.file = resolve(f, base);
+    spec.file_key = f.path();
+    spec.scene_file = file;
+    if (e.has("scale"))
+      spec.scale = e["scale"].in_range(1e-12, kMaxRadiance, "a scale in (0, 1e12]");
+    if (e.has("rotate"))
+      spec.rotate_deg = e["rotate"].in_range(-360.0, 360.0, "degrees in [-360, 360]");
+    if (e.has("sampling"))
+      spec.sampling = e["sampling"].choice({"importance", "uniform"}) == "uniform"
+                          ? EnvironmentSpec::Sampling::kUniform
+                          : EnvironmentSpec::Sampling::kImportance;
+  }
+  return spec;
+}
+
 void parse_camera(const Node& c, World& world) {
   c.object({"eye", "look_at", "up", "fov", "width", "height"});
   Camera cam;
@@ -609,23 +644,28 @@ LoadedScene load(std::string_view text, const std::filesystem::path& base,
   const Stopwatch clock;
   const Json doc = scene_json::parse_json(text, file);
   const Node root(doc, "", file);
-  root.object({"description", "materials", "objects", "lights", "camera"});
+  root.object({"description", "materials", "objects", "lights", "environment", "camera"});
   if (root.has("description")) root["description"].string();
   LoadedScene out;
   Materials materials;
   if (root.has("materials")) parse_materials(root["materials"], out.world, materials);
   parse_objects(root["objects"], base, materials, out.world, out.log);
   if (root.has("lights")) parse_lights(root["lights"], out.world);
+  if (root.has("environment")) out.environment = parse_environment(root["environment"], base, file);
   if (root.has("camera")) parse_camera(root["camera"], out.world);
   out.world.commit();
   const World& w = out.world;
   const auto count = [](std::size_t n, const char* noun) {
     return strf("%zu %s%s", n, noun, n == 1 ? "" : "s");
   };
-  out.log.push_back(strf("scene: %s, %s, %s, %s, scale %.3g, loaded in %.3f s",
+  const char* env = !out.environment                                            ? ""
+                    : out.environment->kind == EnvironmentSpec::Kind::kConstant ? " + constant sky"
+                    : out.environment->kind == EnvironmentSpec::Kind::kGradient ? " + gradient sky"
+                                                                                : " + sky map";
+  out.log.push_back(strf("scene: %s, %s, %s%s, %s, scale %.3g, loaded in %.3f s",
                          count(w.object_count(), "object").c_str(),
                          count(w.materials().size(), "material").c_str(),
-                         count(w.lights().size(), "light").c_str(),
+                         count(w.lights().size(), "light").c_str(), env,
                          w.camera() ? "camera" : "no camera", w.scale(), clock.seconds()));
   return out;
 }

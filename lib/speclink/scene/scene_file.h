@@ -1,5 +1,6 @@
 // Scene files (JSON, docs/scene-format.md): materials, objects (analytic shapes, OBJ/PLY meshes,
-// point clouds turned into splats), lights and a camera, loaded into a committed World.
+// point clouds turned into splats), lights and a camera, loaded into a committed World, and an
+// environment light's description.
 //
 // Every object may carry a "transform" of translate / rotate / scale / matrix keys, applied as
 // x' = T R S M x (matrix first, then scale, then rotate, then translate). Analytic shapes take it
@@ -15,11 +16,13 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include "speclink/geometry/world.h"
+#include "speclink/scene/environment_spec.h"
 
 namespace speclink {
 
@@ -29,6 +32,9 @@ struct LoadedScene {
   //   "object 2 'bunny': cloud, 362272 points (bun.conf), normals estimated (jet, k auto,
   //    mean 14.2), oriented sensor (180000 flipped, 0 unoriented), 362272 splats, 4.1 s"
   std::vector<std::string> log;
+  // The "environment" key, if any (its map's file is read by render/environment.h's
+  // make_environment).
+  std::optional<EnvironmentSpec> environment;
 };
 
 // Loads a scene file; relative paths inside it are resolved against its directory.
