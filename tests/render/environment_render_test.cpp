@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <memory>
 #include <numbers>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -187,6 +188,47 @@ TEST(EnvironmentRender, SunMapImportanceSamplingAgreesWithUniformSampling) {
       reference, m[0].mean(), m[0].error(), m[0].sd(), m[1].mean(), m[1].error(), m[1].sd(),
       (m[1].sd() * m[1].sd()) / (m[0].sd() * m[0].sd()));
   EXPECT_LT(m[0].sd(), 0.1 * m[1].sd());
+}
+
+// The same sky over a floor with the ball, rendered: the image's mean by importance sampling +
+// MIS and by uniform sampling agree (over seeds), the first with far less noise per sample.
+TEST(EnvironmentRender, SunMapRendersAgreeAcrossSamplingMethods) {
+  SunScene s;
+  World w;
+  w.add(AnalyticShape::quad({-4, -4, 0}, {8, 0, 0}, {0, 8, 0}),
+        w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"}), "floor");
+  w.add(AnalyticShape::sphere({0.4, 0.9, 0.8}, 0.4),
+        w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.5), 1.0, "ball"}), "ball");
+  w.commit();
+  Camera cam;
+  cam.eye = {0, -3, 3};
+  cam.look_at = {0, 0, 0};
+  cam.up = {0, 0, 1};
+  cam.width = cam.height = 8;
+  Moments m[2];
+  double variance[2] = {0.0, 0.0};  // one sample's, per pixel, averaged over the pixels
+  for (int k = 0; k < 2; ++k) {
+    auto env = std::make_shared<Environment>(Environment::map(s.map));
+    if (k == 1) env->set_sampling(Environment::Sampling::kUniform);
+    RenderOptions o;
+    o.environment = env;
+    o.samples = k == 0 ? 16 : 256;
+    std::vector<Moments> pixels(64);
+    for (std::uint64_t seed = 1; seed <= 8; ++seed) {
+      o.seed = seed;
+      const Image im = render(w, cam, o);
+      m[k].add(channel_moments(im, 0).mean());
+      for (std::size_t i = 0; i < 64; ++i) pixels[i].add(im.pixels[i].x);
+    }
+    for (const Moments& p : pixels) variance[k] += p.sd() * p.sd() * 8.0 / 7.0 * o.samples / 64;
+  }
+  const double se = std::hypot(m[0].error(), m[1].error());
+  EXPECT_NEAR(m[0].mean(), m[1].mean(), 4.5 * se + 1e-3 * m[1].mean());
+  std::printf(
+      "sun render: importance %.4f +- %.4f, uniform %.4f +- %.4f; variance per sample "
+      "%.3g vs %.3g\n",
+      m[0].mean(), m[0].error(), m[1].mean(), m[1].error(), variance[0], variance[1]);
+  EXPECT_LT(10.0 * variance[0], variance[1]);
 }
 
 // A glass ball on a floor with a point light: the guide and the light paths do the same work
