@@ -164,6 +164,8 @@ TEST(Environment, BadInputIsRejected) {
   im.at(3, 1) = glm::vec3(3e38f);
   EXPECT_THROW(Environment::map(im, 10.0), std::invalid_argument);  // overflows float
   EXPECT_THROW(Environment::map(Image()), std::invalid_argument);
+  EXPECT_THROW(Environment::map(Image(8193, 1)), std::invalid_argument);
+  EXPECT_THROW(Environment::map(Image(16, 4097)), std::invalid_argument);
   EXPECT_THROW(Environment::map(Image(2, 1), 0.0), std::invalid_argument);
   EXPECT_THROW(Environment::constant({1, NAN, 1}), std::invalid_argument);
   EXPECT_THROW(Environment::gradient({1, 1, 1}, {-1, 1, 1}, {1, 1, 1}), std::invalid_argument);

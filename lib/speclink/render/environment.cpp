@@ -15,6 +15,7 @@ namespace {
 
 constexpr double kPi = std::numbers::pi;
 constexpr int kGradientRings = 64;
+constexpr int kMaxMapWidth = 8192;
 
 double luminance(const glm::dvec3& c) { return 0.2126 * c.r + 0.7152 * c.g + 0.0722 * c.b; }
 
@@ -63,6 +64,10 @@ Environment Environment::map(const Image& image, double scale, double rotate_deg
   if (image.width <= 0 || image.height <= 0 ||
       image.pixels.size() != std::size_t(image.width) * std::size_t(image.height))
     throw std::invalid_argument("environment map: empty image");
+  // About 28 bytes per texel: the texel and its distribution's weight and cumulative sum.
+  if (image.width > kMaxMapWidth || image.height > kMaxMapWidth / 2)
+    throw std::invalid_argument(strf("environment map: %d x %d is larger than %d x %d", image.width,
+                                     image.height, kMaxMapWidth, kMaxMapWidth / 2));
   if (!(scale > 0.0 && std::isfinite(scale)))
     throw std::invalid_argument("environment map: scale must be positive and finite");
   if (!std::isfinite(rotate_deg))

@@ -28,8 +28,9 @@ class Environment {
   static Environment constant(const glm::dvec3& radiance);
   static Environment gradient(const glm::dvec3& zenith, const glm::dvec3& horizon,
                               const glm::dvec3& ground);
-  // Throws std::invalid_argument for an empty image, a texel that is negative or not finite
-  // (named by its column and row), or a scale that is not positive and finite.
+  // Throws std::invalid_argument for an empty image or one above 8192 x 4096, a texel that is
+  // negative or not finite (named by its column and row), or a scale that is not positive and
+  // finite.
   static Environment map(const Image& image, double scale = 1.0, double rotate_deg = 0.0);
 
   Kind kind() const { return kind_; }
