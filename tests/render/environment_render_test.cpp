@@ -1,9 +1,10 @@
 // The environment light in the renderer: the white furnace (a diffuse sphere of albedo a in a
 // constant sky renders as a times the sky, at every bounce budget; a mirror sphere as its tint,
-// a clear glass sphere as the sky itself), the sky through a mirror as a path-traced caustic
-// against its closed form, a map with a small bright sun by importance sampling + MIS and by
-// uniform sampling against quadrature (statistical tests), and the techniques that do not carry
-// the environment (guide, light tracing) doing the same work with it as without.
+// a clear glass sphere as the sky itself), the sky through a mirror and through a glass slab as
+// path-traced caustics against their closed forms, a map with a small bright sun by importance
+// sampling + MIS and by uniform sampling against quadrature and against each other in renders
+// (statistical tests), and the techniques that do not carry the environment (guide, light
+// tracing) doing the same work with it as without.
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -118,6 +119,46 @@ TEST(EnvironmentRender, SkyThroughAMirrorIsAPathTracedCaustic) {
       m.add(integ.environment_irradiance({0, 0, 0}, {0, 0, 1}, rng, caustics).x);
     const double expected = kPi * (caustics ? (1.0 + tint) / 2.0 : 0.5);
     EXPECT_NEAR(m.mean(), expected, 4.5 * m.error() + 2e-3 * expected);
+  }
+}
+
+// x at the origin under a clear glass slab 1 < z < 2 (ior 1.5) that covers the sky: all of
+// the sky's light arrives through the glass, a path-traced caustic of two refractions,
+// E = 2 pi L integral of (1 - F(theta))^2 cos sin dtheta (F the same at both faces). With
+// Fresnel reflection sampled, the sky below (no floor here) adds F of what the bottom face
+// reflects; max_events = 2 cuts the paths that reflect inside.
+TEST(EnvironmentRender, SkyThroughAGlassSlabIsAPathTracedCaustic) {
+  World w;
+  const auto glass = w.add_material({Material::Kind::kDielectric, glm::dvec3(1.0), 1.5, "glass"});
+  w.add(AnalyticShape::quad({-1e4, -1e4, 2}, {2e4, 0, 0}, {0, 2e4, 0}), glass, "top");
+  w.add(AnalyticShape::quad({-1e4, -1e4, 1}, {0, 2e4, 0}, {2e4, 0, 0}), glass, "bottom");
+  w.commit();
+  double through = 0.0, reflected = 0.0;
+  constexpr int kSteps = 20000;
+  for (int i = 0; i < kSteps; ++i) {
+    const double theta = 0.5 * kPi * (i + 0.5) / kSteps;
+    const double f = fresnel_dielectric(std::cos(theta), 1.0 / 1.5);
+    const double dw = 2.0 * kPi * std::cos(theta) * std::sin(theta) * 0.5 * kPi / kSteps;
+    through += (1.0 - f) * (1.0 - f) * dw;
+    reflected += f * dw;
+  }
+  for (const bool reflection : {false, true}) {
+    const double expected = through + (reflection ? reflected : 0.0);
+    SCOPED_TRACE(reflection);
+    RenderOptions o;
+    o.max_events = 2;
+    o.glass_reflection = reflection;
+    o.environment = constant_sky(glm::dvec3(1.0));
+    const Integrator integ(w, o);
+    Rng rng(13);
+    Moments m;
+    for (int i = 0; i < 20000; ++i)
+      m.add(integ.environment_irradiance({0, 0, 0}, {0, 0, 1}, rng, true).x);
+    EXPECT_NEAR(m.mean(), expected, 4.5 * m.error() + 2e-3 * expected);
+    Moments none;
+    for (int i = 0; i < 100; ++i)
+      none.add(integ.environment_irradiance({0, 0, 0}, {0, 0, 1}, rng, false).x);
+    EXPECT_EQ(none.mean(), 0.0);  // the glass blocks the sky's direct light
   }
 }
 
