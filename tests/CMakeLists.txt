@@ -15,11 +15,12 @@ if(SPECLINK_BUILD_TESTS)
     SPECLINK_TEST_DATA_DIR="${SPECLINK_TEST_DATA_DIR}" SPECLINK_CLI="$<TARGET_FILE:speclink>")
   add_dependencies(speclink_tests speclink)
   # Labels, for `ctest -L` / `-LE`: `statistical`, the render tests that estimate images by
-  # sampling (the integrator's, the render loop's and the light tracer's: minutes under the
-  # sanitizers), and `all_scenes`, the test that builds every example scene (the raw-scan
-  # bunnies' normals and splats). make sanitize leaves both out; make test runs every test.
+  # sampling (the integrator's, the render loop's, the light tracer's and the environment's in
+  # renders: minutes under the sanitizers), and `all_scenes`, the test that builds every example
+  # scene (the raw-scan bunnies' normals and splats). make sanitize leaves both out; make test
+  # runs every test.
   # Each list is a --gtest_filter pattern.
-  set(SPECLINK_STATISTICAL_TESTS "Integrator.*:Render.*:LightTracer.*")
+  set(SPECLINK_STATISTICAL_TESTS "Integrator.*:Render.*:LightTracer.*:EnvironmentRender.*")
   set(SPECLINK_ALL_SCENES_TESTS "SceneFile.EveryExampleSceneLoads")
   gtest_discover_tests(speclink_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
     TEST_FILTER "-${SPECLINK_STATISTICAL_TESTS}:${SPECLINK_ALL_SCENES_TESTS}")
