@@ -343,21 +343,30 @@ int cycles(const std::filesystem::path& dir, bool quick, bool reuse, int ref_spp
   ref.b = read_exr(rb);
   ref.how = "Cycles path tracing, 2 x " + std::to_string(ref_spp) + " spp";
   const std::vector<std::uint8_t> all(std::size_t(width) * height, 1);
-  std::vector<Row> rows;
+  std::vector<BenchScene> sc = scenes(width, height, "ball-sphere");
+  const std::vector<std::uint8_t> floor =
+      truth::interior_floor_mask(sc.front().world, sc.front().camera, sc.front().floor);
+  std::vector<Row> rows, floor_rows;
   std::ofstream md(dir / "cycles.md");
   md << "Glass ball under the sphere light of radius 0.1 (" << width << " x " << height
-     << "), whole image, against " << ref.how << "; its own rel. noise "
-     << score(ref.a, ref, all).ref_noise << "\n\n"
-     << "| renderer | spp | seconds | rel. RMSE | rel. mean error |\n|---|---|---|---|---|\n";
+     << "), against " << ref.how << " (its own rel. noise " << score(ref.a, ref, all).ref_noise
+     << " over the whole image, " << score(ref.a, ref, floor).ref_noise
+     << " over the floor seen directly)\n\n"
+     << "| renderer | spp | seconds | rel. RMSE, whole image | rel. mean error | rel. RMSE, floor "
+        "| rel. mean error, floor |\n|---|---|---|---|---|---|---|\n";
   const auto add = [&](const std::string& name, int spp, double seconds, const Image& im) {
     Row row{"ball-sphere", name, spp, seconds, score(im, ref, all), 0};
+    Row floor_row{"ball-sphere", name, spp, seconds, score(im, ref, floor), 0};
     rows.push_back(row);
+    floor_rows.push_back(floor_row);
     char line[256];
-    std::snprintf(line, sizeof line, "| %s | %d | %.2f | %.4f | %+.4f |\n", name.c_str(), spp,
-                  seconds, row.s.rel_rmse, row.s.rel_mean);
+    std::snprintf(line, sizeof line, "| %s | %d | %.2f | %.4f | %+.4f | %.4f | %+.4f |\n",
+                  name.c_str(), spp, seconds, row.s.rel_rmse, row.s.rel_mean, floor_row.s.rel_rmse,
+                  floor_row.s.rel_mean);
     md << line;
-    std::fprintf(stderr, "  %-22s %5d spp %8.2f s  rel. RMSE %.4f  mean %+.4f\n", name.c_str(), spp,
-                 seconds, row.s.rel_rmse, row.s.rel_mean);
+    std::fprintf(stderr, "  %-22s %5d spp %8.2f s  rel. RMSE %.4f  mean %+.4f  floor %.4f %+.4f\n",
+                 name.c_str(), spp, seconds, row.s.rel_rmse, row.s.rel_mean, floor_row.s.rel_rmse,
+                 floor_row.s.rel_mean);
   };
   for (const int spp : {16, 64, 256, 1024}) {
     if (quick && spp > 256) break;
@@ -370,7 +379,6 @@ int cycles(const std::filesystem::path& dir, bool quick, bool reuse, int ref_spp
     const double t = run_cycles(p, spp, 3, true, 0.1, width, height);
     if (t >= 0.0) add("cycles mnee", spp, t, read_exr(p));
   }
-  std::vector<BenchScene> sc = scenes(width, height, "ball-sphere");
   for (const int spp : {1, 2, 4, 8, 16, 32, 64}) {
     RenderOptions o = scene_options(sc.front());
     o.samples = spp;
@@ -380,17 +388,20 @@ int cycles(const std::filesystem::path& dir, bool quick, bool reuse, int ref_spp
     add("speclink default", spp, st.seconds, im);
     if (spp == 16) write_png(dir / "cycles-speclink-16.png", im);
   }
-  md << "\nAt equal time, rel. RMSE of speclink / of Cycles path tracing:";
-  for (const double t : {1.0, 2.0, 5.0, 10.0, 30.0, 60.0}) {
-    const std::optional<double> a = error_at(rows, "ball-sphere", "speclink default", t),
-                                b = error_at(rows, "ball-sphere", "cycles path tracing", t);
-    if (a && b) {
-      char buf[64];
-      std::snprintf(buf, sizeof buf, " %.0f s: %.3f;", t, *a / *b);
-      md << buf;
+  for (const auto* set : {&rows, &floor_rows}) {
+    md << "\nAt equal time, rel. RMSE of speclink / of Cycles path tracing, "
+       << (set == &rows ? "whole image" : "floor") << ":";
+    for (const double t : {1.0, 2.0, 5.0, 10.0, 30.0, 60.0}) {
+      const std::optional<double> a = error_at(*set, "ball-sphere", "speclink default", t),
+                                  b = error_at(*set, "ball-sphere", "cycles path tracing", t);
+      if (a && b) {
+        char buf[64];
+        std::snprintf(buf, sizeof buf, " %.0f s: %.3f;", t, *a / *b);
+        md << buf;
+      }
     }
+    md << "\n";
   }
-  md << "\n";
   std::printf("render_bench: %s\n", (dir / "cycles.md").c_str());
   return 0;
 }

@@ -57,6 +57,14 @@ struct Moments {
   double work() const { return pixels > 0 ? var * cost / (double(pixels) * pixels) : 0.0; }
 };
 
+// Whether kMis's paths alone beat it with connections over the same pixels. Path tracing of a
+// small light's caustic is heavy-tailed: a pilot's few paths mostly miss the light and show
+// little variance, so they must also have seen kSeenShare of what the connections saw.
+bool paths_pay(const Moments& paths, const Moments& connected) {
+  return paths.pixels > 0 && paths.work() < connected.work() &&
+         paths.sum >= kSeenShare * connected.sum;
+}
+
 // Per light, the camera side with connections (the CausticMethod) and without (kMis's paths
 // alone), at first diffuse vertices seen directly ([0]) and through mirrors and glass ([1]).
 struct CameraMoments {
@@ -285,8 +293,7 @@ RenderPlan plan_render(const Integrator& integrator, const CameraModel& camera,
         image_connected.add(m.lights[li].connected[std::size_t(k)]);
         image_paths.add(m.lights[li].paths[std::size_t(k)]);
       }
-    const bool image_paths_only =
-        paths_choice[li] && image_paths.pixels > 0 && image_paths.work() < image_connected.work();
+    const bool image_paths_only = paths_choice[li] && paths_pay(image_paths, image_connected);
     // Per tile, the camera side at the points seen directly (per sample over the tile's pixels).
     std::vector<double> direct_var(tiles.count(), 0.0), direct_cost(tiles.count(), 0.0);
     std::vector<double> direct_mean(tiles.count(), 0.0), base_direct_var(tiles.count(), 0.0);
@@ -295,8 +302,7 @@ RenderPlan plan_render(const Integrator& integrator, const CameraModel& camera,
       const TileMoments& m = moments[t];
       const CameraMoments& cm = m.lights[li];
       const double scale = m.pixels > 0 ? tiles.pixels(t) / m.pixels : 0.0;
-      const bool paths_direct =
-          paths_choice[li] && cm.paths[0].pixels > 0 && cm.paths[0].work() < cm.connected[0].work();
+      const bool paths_direct = paths_choice[li] && paths_pay(cm.paths[0], cm.connected[0]);
       const Moments& direct = paths_direct ? cm.paths[0] : cm.connected[0];
       direct_var[t] = scale * direct.var;
       direct_cost[t] = scale * direct.cost;
@@ -304,7 +310,7 @@ RenderPlan plan_render(const Integrator& integrator, const CameraModel& camera,
       base_direct_var[t] = scale * m.direct_var;
       bool paths_only = image_paths_only;
       if (paths_choice[li] && cm.paths[1].pixels >= kFewPixels)
-        paths_only = cm.paths[1].work() < cm.connected[1].work();
+        paths_only = paths_pay(cm.paths[1], cm.connected[1]);
       plan.coverage.set_paths_only(tiles.x0(t) / LightCoverage::kTile,
                                    tiles.y0(t) / LightCoverage::kTile, li, paths_only);
       through_cost += scale * (paths_only ? cm.paths[1] : cm.connected[1]).cost;
