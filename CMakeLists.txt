@@ -15,6 +15,9 @@ option(SPECLINK_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(SPECLINK_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(SPECLINK_FUZZ "Build libFuzzer targets (needs clang)" OFF)
 option(SPECLINK_NATIVE "Compile the ray-traversal hot paths for this machine's CPU" ON)
+set(SPECLINK_PYTHON AUTO CACHE STRING
+    "The Python module: AUTO (when pybind11 is found), ON (required) or OFF")
+set_property(CACHE SPECLINK_PYTHON PROPERTY STRINGS AUTO ON OFF)
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
@@ -49,9 +52,16 @@ add_library(speclink_flann INTERFACE)
 target_include_directories(speclink_flann SYSTEM INTERFACE ${FLANN_INCLUDE_DIR})
 target_link_libraries(speclink_flann INTERFACE ${LZ4_LIBRARY})
 
+include(GNUInstallDirs)
 add_subdirectory(lib)
 add_subdirectory(apps)
 if(SPECLINK_BUILD_TESTS OR SPECLINK_BUILD_BENCH OR SPECLINK_FUZZ)
   enable_testing()
   add_subdirectory(tests)
 endif()
+# An instrumented module cannot be loaded into an uninstrumented interpreter.
+if(SPECLINK_PYTHON STREQUAL "ON" OR
+   (SPECLINK_PYTHON STREQUAL "AUTO" AND NOT SPECLINK_SANITIZE AND NOT SPECLINK_FUZZ))
+  add_subdirectory(python)
+endif()
+include(cmake/install.cmake)

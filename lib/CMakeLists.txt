@@ -3,14 +3,20 @@
 file(GLOB_RECURSE speclink_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/speclink/*.cpp)
 add_library(speclink_lib STATIC ${speclink_sources})
 add_library(speclink::speclink ALIAS speclink_lib)
-target_include_directories(speclink_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(speclink_lib PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+                                              $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+# The private dependencies a consumer links too (a static library's) are found by the installed
+# package config (cmake/speclinkConfig.cmake.in); the build-only ones (warnings, header-only
+# libraries) are not exported.
 target_link_libraries(speclink_lib
   PUBLIC glm::glm Eigen3::Eigen TBB::tbb
-  PRIVATE embree OpenEXR::OpenEXR PNG::PNG
-  PRIVATE speclink_options speclink_flann nlohmann_json::nlohmann_json ${PCL_LIBRARIES})
+  PRIVATE embree OpenEXR::OpenEXR PNG::PNG ${PCL_LIBRARIES}
+  PRIVATE $<BUILD_INTERFACE:speclink_options> $<BUILD_INTERFACE:speclink_flann>
+          $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> $<INSTALL_INTERFACE:speclink::lz4>)
 target_include_directories(speclink_lib SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(speclink_lib PRIVATE ${PCL_DEFINITIONS})
-set_target_properties(speclink_lib PROPERTIES OUTPUT_NAME speclink POSITION_INDEPENDENT_CODE ON)
+set_target_properties(speclink_lib PROPERTIES OUTPUT_NAME speclink POSITION_INDEPENDENT_CODE ON
+                                              EXPORT_NAME speclink)
 
 # The splat traversal and shading are compiled for the build machine's instruction set (Embree
 # dispatches to it at run time; plain x86-64 is SSE2): 5-10 % more splat throughput

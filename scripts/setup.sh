@@ -15,6 +15,8 @@ packages=(
   clang libclang-rt-14-dev python3 python3-matplotlib
   # scripts/bench_default_normals.py: Open3D as the baseline of the default normals
   python3-open3d
+  # the Python module (python/): pybind11, Python's headers, numpy, pytest for its tests
+  pybind11-dev python3-pybind11 python3-dev python3-numpy python3-pytest
 )
 
 missing=()

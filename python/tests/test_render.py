@@ -1,0 +1,96 @@
+"""speclink.render: the CLI's image bit for bit, determinism, progress, interruption, errors."""
+
+import numpy as np
+import pytest
+
+import speclink
+from conftest import DATA_DIR, run_cli
+
+W, H, SAMPLES = 40, 30, 2
+
+
+@pytest.fixture(scope="module")
+def caustic_scene():
+    return speclink.load_scene(DATA_DIR / "scenes/glass-ball-caustic.json")
+
+
+def test_render_is_the_clis_image(data_dir, scratch, caustic_scene):
+    exr = scratch / "cli.exr"
+    run_cli("render", "--scene", data_dir / "scenes/glass-ball-caustic.json", "--samples", SAMPLES,
+            "--width", W, "--height", H, "--out", exr, "--quiet")
+    image = speclink.render(caustic_scene, samples=SAMPLES, width=W, height=H)
+    assert image.dtype == np.float32 and image.shape == (H, W, 3)
+    assert image.flags.c_contiguous and not image.flags.owndata  # the library's pixels
+    np.testing.assert_array_equal(image, speclink.read_exr(exr))
+    assert np.isfinite(image).all() and (image >= 0).all() and image.max() > 0
+
+
+def test_render_is_deterministic_for_a_seed(caustic_scene):
+    a = speclink.render(caustic_scene, samples=1, width=24, height=18, seed=5, threads=1)
+    b = speclink.render(caustic_scene, samples=1, width=24, height=18, seed=5, threads=2)
+    c = speclink.render(caustic_scene, samples=1, width=24, height=18, seed=6)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+
+
+def test_caustics_none_darkens_the_caustic(caustic_scene):
+    kwargs = dict(samples=2, width=W, height=H, light_paths=0)
+    with_caustic = speclink.render(caustic_scene, caustics="connect", **kwargs)
+    without = speclink.render(caustic_scene, caustics="none", **kwargs)
+    assert (with_caustic >= without - 1e-6).all()
+    assert with_caustic.sum() > without.sum()
+
+
+def test_progress_counts_every_row(caustic_scene):
+    calls = []
+    speclink.render(caustic_scene, samples=1, width=16, height=12, light_paths=0,
+                    progress=lambda phase, done, total: calls.append((phase, done, total)))
+    rows = [c for c in calls if c[0] == "rows"]
+    assert len(rows) == 12 and all(total == 12 for _, _, total in rows)
+    assert sorted(done for _, done, _ in rows) == list(range(1, 13))
+
+
+def test_an_exception_in_progress_stops_the_render(caustic_scene):
+    calls = []
+
+    def stop(phase, done, total):
+        calls.append(done)
+        if phase == "rows" and done == 3:
+            raise KeyboardInterrupt("stop here")
+
+    with pytest.raises(KeyboardInterrupt, match="stop here"):
+        speclink.render(caustic_scene, samples=1, width=16, height=64, light_paths=0,
+                        progress=stop, threads=1)
+    assert len(calls) == 3  # one thread: nothing ran after the row that raised
+
+
+def test_exr_round_trip(scratch):
+    rng = np.random.default_rng(2)
+    image = rng.uniform(0, 4, size=(5, 7, 3)).astype(np.float32)
+    speclink.write_exr(scratch / "x.exr", image)
+    np.testing.assert_array_equal(speclink.read_exr(scratch / "x.exr"), image)
+    with pytest.raises(ValueError, match=r"image: expected shape \(H, W, 3\)"):
+        speclink.write_exr(scratch / "y.exr", image[..., :2])
+    with pytest.raises(speclink.FileError, match="missing.exr"):
+        speclink.read_exr(scratch / "missing.exr")
+
+
+def test_render_errors(caustic_scene):
+    no_camera = speclink.load_scene({
+        "materials": {"white": {"type": "diffuse"}},
+        "objects": [{"type": "sphere", "material": "white", "center": [0, 0, 0], "radius": 1}],
+    })
+    with pytest.raises(speclink.Error, match=r"^<scene dict>: no camera to render from"):
+        speclink.render(no_camera)
+    for kwargs, error, message in [
+        (dict(samples=0), ValueError, "samples: 0, expected 1 .. 1000000"),
+        (dict(width=0), ValueError, "width: 0, expected 1 .. 16384"),
+        (dict(width=8192, height=8193), ValueError, "more than speclink renders"),
+        (dict(caustics="photons"), ValueError, "caustics: 'photons', expected 'mis'"),
+        (dict(light_paths=-1), ValueError, "light_paths: -1"),
+        (dict(light_paths="many"), ValueError, "light_paths: 'many'"),
+        (dict(progress=3), TypeError, "progress: expected a callable"),
+        (dict(seed=-1), ValueError, "seed: -1"),
+    ]:
+        with pytest.raises(error, match=message):
+            speclink.render(caustic_scene, **kwargs)
