@@ -2,9 +2,32 @@
 # Python layer copied from python/speclink/ and the compiled _speclink module), so that
 # PYTHONPATH=build/python imports it. Tested by pytest through CTest (python/tests/).
 #
-# SPECLINK_PYTHON: AUTO (default) builds it when pybind11 and a Python with numpy are found,
-# ON requires them, OFF skips it. Sanitizer and fuzzing builds skip it under AUTO (an
-# instrumented module cannot be loaded into an uninstrumented interpreter).
+# SPECLINK_PYTHON: AUTO (default) builds it when pybind11's headers are found and skips it (with
+# a CTest test that says so) when they are not; once pybind11 is there, a missing Python header,
+# numpy or pytest is an error naming the Debian package (scripts/setup.sh installs them all).
+# ON requires pybind11 too, OFF skips the module. Sanitizer and fuzzing builds skip it under AUTO
+# (an instrumented module cannot be loaded into an uninstrumented interpreter).
+
+find_path(SPECLINK_PYBIND11_INCLUDE_DIR pybind11/pybind11.h
+          DOC "pybind11's headers (the Python module is skipped without them)")
+if(NOT SPECLINK_PYBIND11_INCLUDE_DIR OR
+   NOT EXISTS "${SPECLINK_PYBIND11_INCLUDE_DIR}/pybind11/pybind11.h")
+  if(SPECLINK_PYTHON STREQUAL "ON")
+    message(FATAL_ERROR "SPECLINK_PYTHON=ON needs pybind11 (Debian: pybind11-dev)")
+  endif()
+  string(CONCAT skip_message "the speclink Python module is not built: pybind11 is not "
+                "installed (Debian: pybind11-dev python3-pybind11; scripts/setup.sh installs "
+                "them); its tests are skipped")
+  message(STATUS "speclink Python module: off (no pybind11: Debian pybind11-dev)")
+  if(SPECLINK_BUILD_TESTS)
+    add_test(NAME python.skipped_no_pybind11
+             COMMAND ${CMAKE_COMMAND} -E echo "${skip_message}")
+    # CTest lists it as skipped, with the message in its output.
+    set_tests_properties(python.skipped_no_pybind11 PROPERTIES
+      SKIP_REGULAR_EXPRESSION "is not built")
+  endif()
+  return()
+endif()
 
 # The interpreter: the first of python3 on PATH and /usr/bin/python3 that imports numpy (Debian's
 # python3-numpy, python3-pytest and python3-open3d are installed for /usr/bin/python3; a pyenv or
@@ -22,28 +45,19 @@ if(NOT DEFINED Python3_EXECUTABLE)
     endif()
   endforeach()
 endif()
-
-set(speclink_python_missing "")
-if(DEFINED Python3_EXECUTABLE)
-  find_package(Python3 COMPONENTS Interpreter Development.Module)
-  if(Python3_FOUND)
-    find_package(pybind11 2.6 CONFIG)
-    if(NOT pybind11_FOUND)
-      set(speclink_python_missing "pybind11 (Debian: pybind11-dev)")
-    endif()
-  else()
-    set(speclink_python_missing "Python's headers (Debian: python3-dev)")
-  endif()
-else()
-  set(speclink_python_missing "a python3 with numpy (Debian: python3-numpy)")
+if(NOT DEFINED Python3_EXECUTABLE)
+  message(FATAL_ERROR "the speclink Python module needs a python3 with numpy (Debian: "
+                      "python3-numpy; or -DSPECLINK_PYTHON=OFF)")
 endif()
-
-if(speclink_python_missing)
-  if(SPECLINK_PYTHON STREQUAL "ON")
-    message(FATAL_ERROR "SPECLINK_PYTHON=ON needs ${speclink_python_missing}")
-  endif()
-  message(STATUS "speclink Python module: off (needs ${speclink_python_missing})")
-  return()
+find_package(Python3 COMPONENTS Interpreter Development.Module)
+if(NOT Python3_FOUND)
+  message(FATAL_ERROR "the speclink Python module needs Python's headers for "
+                      "${Python3_EXECUTABLE} (Debian: python3-dev; or -DSPECLINK_PYTHON=OFF)")
+endif()
+find_package(pybind11 2.6 CONFIG)
+if(NOT pybind11_FOUND)
+  message(FATAL_ERROR "pybind11's headers are in ${SPECLINK_PYBIND11_INCLUDE_DIR} but not its "
+                      "CMake package (Debian: pybind11-dev; or -DSPECLINK_PYTHON=OFF)")
 endif()
 message(STATUS "speclink Python module: on (${Python3_EXECUTABLE}, pybind11 ${pybind11_VERSION})")
 

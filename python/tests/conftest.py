@@ -3,6 +3,7 @@ PYTHONPATH to the built package, SPECLINK_DATA_DIR, SPECLINK_SOURCE_DIR and SPEC
 
 import os
 import pathlib
+import re
 import shutil
 import subprocess
 import tempfile
@@ -15,13 +16,23 @@ DATA_DIR = pathlib.Path(os.environ.get("SPECLINK_DATA_DIR", SOURCE_DIR / "data")
 CLI = os.environ.get("SPECLINK_CLI", str(SOURCE_DIR / "build" / "bin" / "speclink"))
 
 
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    """Records each phase's outcome on the test, for the scratch fixture."""
+    report = (yield).get_result()
+    setattr(item, "failed_" + report.when, report.failed)
+
+
 @pytest.fixture
-def scratch():
-    """A folder of the test's own, removed afterwards (pass or fail)."""
-    path = pathlib.Path(tempfile.mkdtemp(prefix="speclink-py-"))
-    try:
-        yield path
-    finally:
+def scratch(request):
+    """A folder of the test's own (unique per test and run), as tests/test_paths.h makes them:
+    removed when the test passes, kept and named when it fails."""
+    name = re.sub(r"[^A-Za-z0-9_.-]", "_", request.node.name)[:60]
+    path = pathlib.Path(tempfile.mkdtemp(prefix=f"speclink-py-{name}-"))
+    yield path
+    if getattr(request.node, "failed_call", False):
+        print(f"scratch folder kept: {path}")
+    else:
         shutil.rmtree(path, ignore_errors=True)
 
 
