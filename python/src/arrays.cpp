@@ -40,8 +40,9 @@ py::array real_array(py::handle object, const char* name) {
   }
   const char kind = a.dtype().kind();
   if (kind != 'f' && kind != 'i' && kind != 'u')
-    throw py::type_error(std::string(name) + ": expected real numbers (a float or integer dtype), " +
-                         "got dtype " + dtype_text(a));
+    throw py::type_error(std::string(name) +
+                         ": expected real numbers (a float or integer dtype), " + "got dtype " +
+                         dtype_text(a));
   if (kind == 'f' && a.dtype().itemsize() == 8) return a;
   return py::array_t<double>::ensure(a);  // converts (a copy) to float64
 }

@@ -186,8 +186,8 @@ py::tuple knn(const KdTree& tree, py::handle queries, int k) {
   }
   // Finite queries fill every row: k <= size() neighbours always exist.
   const auto rows = py::ssize_t(q.size()), cols = py::ssize_t(table.k);
-  std::vector<py::ssize_t> shape = single ? std::vector<py::ssize_t>{cols}
-                                          : std::vector<py::ssize_t>{rows, cols};
+  std::vector<py::ssize_t> shape =
+      single ? std::vector<py::ssize_t>{cols} : std::vector<py::ssize_t>{rows, cols};
   return py::make_tuple(give<std::uint32_t>(std::move(table.index), shape),
                         give<float>(std::move(table.dist2), shape));
 }
@@ -195,7 +195,8 @@ py::tuple knn(const KdTree& tree, py::handle queries, int k) {
 }  // namespace
 
 void bind_cloud(py::module_& m) {
-  py::class_<Sensor>(m, "Sensor", "Where the sensor that captured a scan was, in the cloud's frame.")
+  py::class_<Sensor>(m, "Sensor",
+                     "Where the sensor that captured a scan was, in the cloud's frame.")
       .def_property_readonly(
           "kind", [](const Sensor& s) { return std::string(sensor_kind(s.kind)); },
           "'point' (a camera at origin), 'direction' (looking along -direction) or 'none'")
@@ -227,19 +228,19 @@ void bind_cloud(py::module_& m) {
            }),
            py::arg("positions"), py::arg("normals") = py::none())
       .def("__len__", [](const Cloud& c) { return c.cloud.size(); })
-      .def_property_readonly("positions",
-                             [](py::object self) {
-                               const PointCloud& c = self.cast<const Cloud&>().cloud;
-                               return view<double>(c.positions.data(),
-                                                   {py::ssize_t(c.size()), 3}, self);
-                             })
-      .def_property_readonly("normals",
-                             [](py::object self) -> py::object {
-                               const PointCloud& c = self.cast<const Cloud&>().cloud;
-                               if (!c.has_normals()) return py::none();
-                               return view<float>(c.normals.data(), {py::ssize_t(c.size()), 3},
-                                                  self);
-                             })
+      .def_property_readonly(
+          "positions",
+          [](py::object self) {
+            const PointCloud& c = self.cast<const Cloud&>().cloud;
+            return view<double>(c.positions.data(), {py::ssize_t(c.size()), 3}, self);
+          })
+      .def_property_readonly(
+          "normals",
+          [](py::object self) -> py::object {
+            const PointCloud& c = self.cast<const Cloud&>().cloud;
+            if (!c.has_normals()) return py::none();
+            return view<float>(c.normals.data(), {py::ssize_t(c.size()), 3}, self);
+          })
       .def_property_readonly("channels",
                              [](py::object self) {
                                const PointCloud& c = self.cast<const Cloud&>().cloud;

@@ -20,8 +20,7 @@ PYBIND11_MODULE(_speclink, m) {
   // Held for the life of the process (never released: a static py::object would be released
   // after the interpreter has gone).
   static auto* error = new py::exception<speclink::Error>(m, "Error", PyExc_RuntimeError);
-  static auto* file_error =
-      new py::exception<speclink::FileError>(m, "FileError", error->ptr());
+  static auto* file_error = new py::exception<speclink::FileError>(m, "FileError", error->ptr());
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);

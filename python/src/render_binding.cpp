@@ -142,8 +142,8 @@ Image image_from(py::handle object) {
   if (kind != 'f' && kind != 'i' && kind != 'u')
     throw py::type_error("image: expected real numbers, got dtype " +
                          py::str(a.dtype()).cast<std::string>());
-  if (a.ndim() != 3 || a.shape(2) != 3 || a.shape(0) < 1 || a.shape(1) < 1 ||
-      a.shape(0) > 16384 || a.shape(1) > 16384)
+  if (a.ndim() != 3 || a.shape(2) != 3 || a.shape(0) < 1 || a.shape(1) < 1 || a.shape(0) > 16384 ||
+      a.shape(1) > 16384)
     throw py::value_error("image: expected shape (H, W, 3) with 1 <= H, W <= 16384");
   const auto f = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(a);
   Image image(int(f.shape(1)), int(f.shape(0)));

@@ -175,19 +175,18 @@ py::list connect(const SceneHandle& scene, py::handle x0_in, py::handle target_i
     target = point_from(target_in, "target");
   } else if (light) {
     if (*light < 0 || std::size_t(*light) >= lights.size())
-      throw py::value_error(
-          "light " + std::to_string(*light) + ": the scene has " +
-          (lights.empty() ? "no light; give target=(x, y, z)"
-                          : count_of(lights.size(), "light") + " (0 .. " +
-                                std::to_string(lights.size() - 1) + ")"));
+      throw py::value_error("light " + std::to_string(*light) + ": the scene has " +
+                            (lights.empty() ? "no light; give target=(x, y, z)"
+                                            : count_of(lights.size(), "light") + " (0 .. " +
+                                                  std::to_string(lights.size() - 1) + ")"));
     target = lights[std::size_t(*light)].centre();
   } else if (lights.size() == 1) {
     target = lights[0].centre();
   } else {
     throw py::value_error("target=(x, y, z) is required: the scene has " +
-                          (lights.empty() ? std::string("no light")
-                                          : count_of(lights.size(), "light") +
-                                                " (or pick one with light=N)"));
+                          (lights.empty()
+                               ? std::string("no light")
+                               : count_of(lights.size(), "light") + " (or pick one with light=N)"));
   }
 
   std::vector<std::uint8_t> allowed;
@@ -304,10 +303,10 @@ void bind_scene(py::module_& m) {
       },
       py::arg("json"), py::arg("base_dir"), py::arg("name"));
 
-  m.def("connect", &connect, py::arg("scene"), py::arg("x0"), py::arg("target"),
-        py::arg("light"), py::arg("bounces"), py::arg("seeds"), py::arg("seed"),
-        py::arg("solver"), py::arg("tolerance"), py::arg("loss"), py::arg("tir"),
-        py::arg("fresnel"), py::arg("casters"));
+  m.def("connect", &connect, py::arg("scene"), py::arg("x0"), py::arg("target"), py::arg("light"),
+        py::arg("bounces"), py::arg("seeds"), py::arg("seed"), py::arg("solver"),
+        py::arg("tolerance"), py::arg("loss"), py::arg("tir"), py::arg("fresnel"),
+        py::arg("casters"));
   // The defaults of speclink.connect: the library's (and kConnectSeeds), as the CLI's.
   const SearchOptions d;
   py::dict defaults;
