@@ -6,8 +6,8 @@
 
 The cloud: --points points on a sphere of radius 1 with Gaussian noise of 0.2 % of the radius
 (seed 1), written once as a binary PLY into a scratch folder (removed afterwards). Each round runs
-the CLI on the PLY, then the Python call on the same points (a float64 (N, 3) array in memory),
-alternating so that both see the same load on a shared machine.
+the CLI on the PLY and the Python call on the same points (a float64 (N, 3) array in memory), in
+alternating order, so that both see the same load on a shared machine.
 
 What is compared: the CLI's own "tree + estimate" plus "orient" times (it prints them; its read
 and write are left out) against the wall time of the whole Python call, which also converts the
@@ -80,12 +80,17 @@ def main():
         speclink.estimate_normals(points[:10000], k=k)  # loads the library's code once
         cli_total, py_total, py_library = [], [], []
         for r in range(args.rounds):
-            est, orient = cli_seconds(args.cli, ply, out, args.k)
-            cli_total.append(est + orient)
-            t0 = time.perf_counter()
-            e = speclink.estimate_normals(points, k=k)
-            py_total.append(time.perf_counter() - t0)
-            py_library.append(e.estimate_seconds + e.orient_seconds)
+            # Odd rounds run the CLI first, even ones Python first: a load that rises or falls
+            # through the run weighs on both alike.
+            for which in ("cli", "python") if r % 2 == 0 else ("python", "cli"):
+                if which == "cli":
+                    est, orient = cli_seconds(args.cli, ply, out, args.k)
+                    cli_total.append(est + orient)
+                else:
+                    t0 = time.perf_counter()
+                    e = speclink.estimate_normals(points, k=k)
+                    py_total.append(time.perf_counter() - t0)
+                    py_library.append(e.estimate_seconds + e.orient_seconds)
             print(f"round {r + 1}: CLI tree + estimate + orient {cli_total[-1]:.3f} s | Python "
                   f"call {py_total[-1]:.3f} s (library inside it {py_library[-1]:.3f} s) | "
                   f"ratio {py_total[-1] / cli_total[-1]:.3f}", flush=True)
