@@ -43,8 +43,10 @@ py::array real_array(py::handle object, const char* name) {
     throw py::type_error(std::string(name) +
                          ": expected real numbers (a float or integer dtype), " + "got dtype " +
                          dtype_text(a));
-  if (kind == 'f' && a.dtype().itemsize() == 8) return a;
-  return py::array_t<double>::ensure(a);  // converts (a copy) to float64
+  // Native-order float64 is read in place; anything else (float32, integers, a byte-swapped
+  // '>f8') is converted to it first (a copy).
+  if (py::array_t<double>::check_(a)) return a;
+  return py::array_t<double>::ensure(a);
 }
 
 }  // namespace

@@ -55,6 +55,14 @@ def test_single_query_and_k_beyond_the_points():
     assert idx.shape == (0, 2)
 
 
+def test_byte_swapped_and_integer_points_are_converted():
+    points = np.array([[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]])
+    for variant in (points.astype(">f8"), points.astype(">i4"), points.astype(np.float32)):
+        np.testing.assert_array_equal(speclink.KdTree(variant).centre, [2.5, 3.5, 4.5])
+    idx, _ = speclink.KdTree(points).knn(points.astype(">f8"), 1)
+    np.testing.assert_array_equal(idx[:, 0], [0, 1])
+
+
 def test_duplicates_are_all_returned():
     points = np.repeat([[1.0, 2.0, 3.0]], 5, axis=0)
     idx, dist = speclink.KdTree(points).knn([1.0, 2.0, 3.0], 5)

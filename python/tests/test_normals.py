@@ -81,6 +81,9 @@ def test_any_layout_and_real_dtype_gives_the_same_estimate():
     for name, points in variants.items():
         e = speclink.estimate_normals(points, k=12)
         np.testing.assert_array_equal(e.normal, expected.normal, err_msg=name)
+    # Byte-swapped doubles are converted, not read as native ones.
+    swapped = speclink.estimate_normals(base.astype(">f8"), k=12)
+    np.testing.assert_array_equal(swapped.normal, expected.normal)
     as32 = base.astype(np.float32)
     e32 = speclink.estimate_normals(as32, k=12)
     e64 = speclink.estimate_normals(as32.astype(np.float64), k=12)
