@@ -12,13 +12,16 @@ alternating order, so that both see the same load on a shared machine.
 What is compared: the CLI's own "tree + estimate" plus "orient" times (it prints them; its read
 and write are left out) against the wall time of the whole Python call, which also converts the
 array, marks what an estimate lacks as NaN and hands the arrays to numpy. The ratio is
-Python / CLI per round, and of the medians; the target is <= 1.05.
+Python / CLI per round, and of the medians; the target is <= 1.05. On a loaded machine the wall
+times swing by 2x from run to run, so the CPU times (user + system, all threads) are printed too:
+the Python call's against the CLI process's, whose read and write are bracketed (see below).
 """
 
 import argparse
 import os
 import pathlib
 import re
+import resource
 import shutil
 import statistics
 import subprocess
@@ -49,16 +52,27 @@ def write_ply(path, points):
         f.write(np.ascontiguousarray(points, dtype="<f8").tobytes())
 
 
-def cli_seconds(cli, ply, out, k):
+def cpu_seconds(who):
+    r = resource.getrusage(who)
+    return r.ru_utime + r.ru_stime
+
+
+def run_cli(cli, ply, out, k):
+    """The CLI's wall time of tree + estimate + orient, its whole process's CPU time, and its
+    read + write wall time."""
+    c0 = cpu_seconds(resource.RUSAGE_CHILDREN)
     result = subprocess.run(
         [cli, "normals", ply, "-o", out, "--force", "--k", k], capture_output=True, text=True
     )
+    cpu = cpu_seconds(resource.RUSAGE_CHILDREN) - c0
     if result.returncode != 0:
         sys.exit(f"speclink normals failed:\n{result.stderr}")
-    m = re.search(r"tree \+ estimate ([0-9.]+) s, orient ([0-9.]+) s", result.stdout)
+    m = re.search(r"read ([0-9.]+) s, tree \+ estimate ([0-9.]+) s, orient ([0-9.]+) s, "
+                  r"write ([0-9.]+) s", result.stdout)
     if not m:
         sys.exit(f"speclink normals printed no times:\n{result.stdout}")
-    return float(m.group(1)), float(m.group(2))
+    read, est, orient, write = map(float, m.groups())
+    return est + orient, cpu, read + write
 
 
 def main():
@@ -78,27 +92,40 @@ def main():
         ply, out = scratch / "cloud.ply", scratch / "normals.ply"
         write_ply(ply, points)
         speclink.estimate_normals(points[:10000], k=k)  # loads the library's code once
-        cli_total, py_total, py_library = [], [], []
+        cli_wall, cli_cpu, cli_io, py_wall, py_cpu, py_library = [], [], [], [], [], []
         for r in range(args.rounds):
             # Odd rounds run the CLI first, even ones Python first: a load that rises or falls
             # through the run weighs on both alike.
             for which in ("cli", "python") if r % 2 == 0 else ("python", "cli"):
                 if which == "cli":
-                    est, orient = cli_seconds(args.cli, ply, out, args.k)
-                    cli_total.append(est + orient)
+                    wall, cpu, io = run_cli(args.cli, ply, out, args.k)
+                    cli_wall.append(wall)
+                    cli_cpu.append(cpu)
+                    cli_io.append(io)
                 else:
-                    t0 = time.perf_counter()
+                    c0, t0 = cpu_seconds(resource.RUSAGE_SELF), time.perf_counter()
                     e = speclink.estimate_normals(points, k=k)
-                    py_total.append(time.perf_counter() - t0)
+                    py_wall.append(time.perf_counter() - t0)
+                    py_cpu.append(cpu_seconds(resource.RUSAGE_SELF) - c0)
                     py_library.append(e.estimate_seconds + e.orient_seconds)
-            print(f"round {r + 1}: CLI tree + estimate + orient {cli_total[-1]:.3f} s | Python "
-                  f"call {py_total[-1]:.3f} s (library inside it {py_library[-1]:.3f} s) | "
-                  f"ratio {py_total[-1] / cli_total[-1]:.3f}", flush=True)
-        cli_m, py_m = statistics.median(cli_total), statistics.median(py_total)
-        print(f"{args.points} points, k={args.k}, {os.cpu_count()} cores: median CLI {cli_m:.3f} s, "
-              f"median Python {py_m:.3f} s, ratio Python / CLI {py_m / cli_m:.3f} "
-              f"(target <= 1.05); Python's overhead around the library "
-              f"{statistics.median(t - l for t, l in zip(py_total, py_library)):.3f} s")
+            print(f"round {r + 1}: wall: CLI tree + estimate + orient {cli_wall[-1]:.3f} s, "
+                  f"Python call {py_wall[-1]:.3f} s (library inside it {py_library[-1]:.3f} s), "
+                  f"ratio {py_wall[-1] / cli_wall[-1]:.3f} | CPU: CLI process {cli_cpu[-1]:.2f} s "
+                  f"(read + write {cli_io[-1]:.2f} s wall), Python call {py_cpu[-1]:.2f} s",
+                  flush=True)
+        med = statistics.median
+        print(f"{args.points} points, k={args.k}, {os.cpu_count()} cores, {args.rounds} rounds:")
+        print(f"  wall: median CLI {med(cli_wall):.3f} s, median Python {med(py_wall):.3f} s, "
+              f"ratio {med(py_wall) / med(cli_wall):.3f}; median of the rounds' ratios "
+              f"{med(p / c for p, c in zip(py_wall, cli_wall)):.3f} (target <= 1.05)")
+        # The CLI's CPU time includes its read and write: over the whole process the ratio leans
+        # towards Python; less their wall time (>= their CPU time, one thread), against it.
+        low = med(py_cpu) / med(cli_cpu)
+        high = med(py_cpu) / med(c - io for c, io in zip(cli_cpu, cli_io))
+        print(f"  CPU: median CLI process {med(cli_cpu):.2f} s, median Python call "
+              f"{med(py_cpu):.2f} s: ratio between {low:.3f} and {high:.3f}")
+        print(f"  Python's wall time around the library's: median "
+              f"{med(t - l for t, l in zip(py_wall, py_library)):.3f} s")
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
 
