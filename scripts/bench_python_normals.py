@@ -2,7 +2,7 @@
 """speclink.estimate_normals from Python against `speclink normals`, side by side on one cloud.
 
     PYTHONPATH=build/python /usr/bin/python3 scripts/bench_python_normals.py \
-        [--cli build/bin/speclink] [--points 1000000] [--rounds 3] [--k auto]
+        [--cli build/bin/speclink] [--points 1000000] [--rounds 3] [--k auto] [--threads N]
 
 The cloud: --points points on a sphere of radius 1 with Gaussian noise of 0.2 % of the radius
 (seed 1), written once as a binary PLY into a scratch folder (removed afterwards). Each round runs
@@ -57,12 +57,13 @@ def cpu_seconds(who):
     return r.ru_utime + r.ru_stime
 
 
-def run_cli(cli, ply, out, k):
+def run_cli(cli, ply, out, k, threads):
     """The CLI's wall time of tree + estimate + orient, its whole process's CPU time, and its
     read + write wall time."""
     c0 = cpu_seconds(resource.RUSAGE_CHILDREN)
     result = subprocess.run(
-        [cli, "normals", ply, "-o", out, "--force", "--k", k], capture_output=True, text=True
+        [cli, "normals", ply, "-o", out, "--force", "--k", k, "--threads", str(threads)],
+        capture_output=True, text=True,
     )
     cpu = cpu_seconds(resource.RUSAGE_CHILDREN) - c0
     if result.returncode != 0:
@@ -81,6 +82,7 @@ def main():
     parser.add_argument("--points", type=int, default=1_000_000)
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--k", default="auto", help="auto or a whole number (default auto)")
+    parser.add_argument("--threads", type=int, default=0, help="threads of each (0: all cores)")
     args = parser.parse_args()
 
     import speclink
@@ -98,13 +100,13 @@ def main():
             # through the run weighs on both alike.
             for which in ("cli", "python") if r % 2 == 0 else ("python", "cli"):
                 if which == "cli":
-                    wall, cpu, io = run_cli(args.cli, ply, out, args.k)
+                    wall, cpu, io = run_cli(args.cli, ply, out, args.k, args.threads)
                     cli_wall.append(wall)
                     cli_cpu.append(cpu)
                     cli_io.append(io)
                 else:
                     c0, t0 = cpu_seconds(resource.RUSAGE_SELF), time.perf_counter()
-                    e = speclink.estimate_normals(points, k=k)
+                    e = speclink.estimate_normals(points, k=k, threads=args.threads)
                     py_wall.append(time.perf_counter() - t0)
                     py_cpu.append(cpu_seconds(resource.RUSAGE_SELF) - c0)
                     py_library.append(e.estimate_seconds + e.orient_seconds)
@@ -114,7 +116,8 @@ def main():
                   f"(read + write {cli_io[-1]:.2f} s wall), Python call {py_cpu[-1]:.2f} s",
                   flush=True)
         med = statistics.median
-        print(f"{args.points} points, k={args.k}, {os.cpu_count()} cores, {args.rounds} rounds:")
+        print(f"{args.points} points, k={args.k}, {args.threads or os.cpu_count()} threads, "
+              f"{args.rounds} rounds:")
         print(f"  wall: median CLI {med(cli_wall):.3f} s, median Python {med(py_wall):.3f} s, "
               f"ratio {med(py_wall) / med(cli_wall):.3f}; median of the rounds' ratios "
               f"{med(p / c for p, c in zip(py_wall, cli_wall)):.3f} (target <= 1.05)")
