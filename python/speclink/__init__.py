@@ -288,8 +288,9 @@ _RENDER = _speclink.render_defaults
 
 
 def render(scene, samples=_RENDER["samples"], *, seed=_RENDER["seed"],
-           caustics=_RENDER["caustics"], light_paths="auto", width=None, height=None,
-           threads=0, progress=None):
+           caustics=_RENDER["caustics"], light_paths="auto",
+           environment_paths=_RENDER["environment_paths"], width=None, height=None, threads=0,
+           progress=None):
     """Renders the scene's camera view with caustics, as ``speclink render``.
 
     Returns float32 (H, W, 3) linear RGB radiance, the top row first (what the CLI writes as
@@ -298,6 +299,8 @@ def render(scene, samples=_RENDER["samples"], *, seed=_RENDER["seed"],
     the balance heuristic), "connect", "path-trace" or "none". ``light_paths``: "auto" (a pilot
     picks light tracing or the camera-side technique per light and tile), or R: R x samples x
     pixels photons per light, light tracing everywhere the camera sees directly (0: off).
+    ``environment_paths``: with an "environment" in the scene, cosine-sampled paths per diffuse
+    vertex beside one sky sample, followed through mirrors and glass for the sky's caustics.
     ``width``, ``height``: override the camera's image size. ``progress``: called as
     ``progress(phase, done, total)`` with phase "light_paths" (photon blocks) then "rows";
     an exception it raises stops the render and is raised here, as is Ctrl-C.
@@ -315,6 +318,7 @@ def render(scene, samples=_RENDER["samples"], *, seed=_RENDER["seed"],
         seed=_whole(seed, "seed", 0, 2**63 - 1),
         caustics=_text(caustics, "caustics", ("mis", "connect", "path-trace", "none")),
         light_paths=light_paths,
+        environment_paths=_whole(environment_paths, "environment_paths", 1, 1024),
         width=0 if width is None else _whole(width, "width", 1, 16384),
         height=0 if height is None else _whole(height, "height", 1, 16384),
         threads=_whole(threads, "threads", 0, 4096), progress=progress,

@@ -1,7 +1,7 @@
 // speclink.render: the scene's camera view as a float32 (H, W, 3) linear-RGB array. A thin layer
-// over render() (render/integrator.h) that sets only samples, seed, caustics, light_paths and
-// the image size, with the checks of `speclink render`; and speclink.write_exr / read_exr, the
-// CLI's OpenEXR files (render/image.h).
+// over render() (render/integrator.h) that sets only samples, seed, caustics, light_paths,
+// environment_paths, the scene's environment and the image size, with the checks of `speclink
+// render`; and speclink.write_exr / read_exr, the CLI's OpenEXR files (render/image.h).
 //
 // Progress: render() reports each finished unit of a phase (photon blocks, then rows) from its
 // worker threads; the Python callback gets (phase, done, total) under the GIL. An exception in
@@ -26,6 +26,7 @@
 #include "speclink/connect/search.h"
 #include "speclink/core/error.h"
 #include "speclink/core/parallel.h"
+#include "speclink/render/environment.h"
 #include "speclink/render/integrator.h"
 
 namespace speclink::python {
@@ -78,8 +79,8 @@ CausticMethod caustic_method(const std::string& name) {
 }
 
 py::array render_scene(const SceneHandle& scene, int samples, std::uint64_t seed,
-                       const std::string& caustics, double light_paths, int width, int height,
-                       int threads, py::object progress) {
+                       const std::string& caustics, double light_paths, int environment_paths,
+                       int width, int height, int threads, py::object progress) {
   const World& world = scene.loaded.world;
   RenderOptions options;
   if (samples < 1 || samples > 1'000'000)
@@ -111,8 +112,19 @@ py::array render_scene(const SceneHandle& scene, int samples, std::uint64_t seed
                           std::to_string(camera.height) + " = " + grouped(pixels) +
                           " pixels, more than speclink renders (" + grouped(kMaxPixels) +
                           ", 8192 x 8192); lower width / height");
-  // As `speclink render`: no caustic work where no chain can exist.
-  if (default_casters(world, TraceOptions{}).empty() || world.lights().empty())
+  // The scene's environment (sky or map; a map's file is read here), as `speclink render`.
+  if (scene.loaded.environment) {
+    py::gil_scoped_release release;
+    options.environment = make_environment(*scene.loaded.environment);
+  }
+  if (environment_paths < 1 || environment_paths > 1024)
+    throw py::value_error("environment_paths: " + std::to_string(environment_paths) +
+                          ", expected 1 .. 1024");
+  options.environment_paths = environment_paths;
+  // As `speclink render`: no caustic work where no chain can exist (an environment's caustics
+  // need casters only).
+  if (default_casters(world, TraceOptions{}).empty() ||
+      (world.lights().empty() && !options.environment))
     options.caustics = CausticMethod::kNone;
 
   ProgressHook hook(progress);
@@ -175,14 +187,15 @@ void bind_render(py::module_& m) {
       },
       py::arg("path"));
   m.def("render", &render_scene, py::arg("scene"), py::arg("samples"), py::arg("seed"),
-        py::arg("caustics"), py::arg("light_paths"), py::arg("width"), py::arg("height"),
-        py::arg("threads"), py::arg("progress"));
+        py::arg("caustics"), py::arg("light_paths"), py::arg("environment_paths"), py::arg("width"),
+        py::arg("height"), py::arg("threads"), py::arg("progress"));
   const RenderOptions d;
   py::dict defaults;
   defaults["samples"] = d.samples;
   defaults["seed"] = d.seed;
   defaults["caustics"] = std::string(to_string(d.caustics));
   defaults["light_paths"] = d.light_paths;
+  defaults["environment_paths"] = d.environment_paths;
   m.attr("render_defaults") = defaults;
   m.attr("auto_light_paths") = RenderOptions::kAutoLightPaths;
 }

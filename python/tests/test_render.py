@@ -1,5 +1,7 @@
 """speclink.render: the CLI's image bit for bit, determinism, progress, interruption, errors."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -94,3 +96,34 @@ def test_render_errors(caustic_scene):
     ]:
         with pytest.raises(error, match=message):
             speclink.render(caustic_scene, **kwargs)
+
+
+def test_an_environment_renders_as_the_cli_renders_it(scratch):
+    """A mirror ball on a floor under a gradient sky and no light: the sky lights the floor and
+    shows in the ball, as in `speclink render`."""
+    scene = {
+        "materials": {"chrome": {"type": "mirror"}, "white": {"type": "diffuse", "albedo": 0.8}},
+        "objects": [
+            {"name": "ball", "type": "sphere", "material": "chrome", "center": [0, 0, 1],
+             "radius": 1},
+            {"name": "floor", "type": "quad", "material": "white", "corner": [-4, -4, 0],
+             "e1": [8, 0, 0], "e2": [0, 8, 0]},
+        ],
+        "environment": {"type": "gradient", "zenith": [0.2, 0.3, 0.8], "horizon": 0.9,
+                        "ground": 0.1},
+        "camera": {"eye": [0, -5, 2], "look_at": [0, 0, 0.8], "up": [0, 0, 1], "fov": 40,
+                   "width": 24, "height": 18},
+    }
+    path = scratch / "sky.json"
+    path.write_text(json.dumps(scene))
+    exr = scratch / "cli.exr"
+    run_cli("render", "--scene", path, "--samples", 2, "--environment-paths", 2, "--out", exr,
+            "--quiet")
+    image = speclink.render(speclink.load_scene(path), samples=2, environment_paths=2)
+    np.testing.assert_array_equal(image, speclink.read_exr(exr))
+    assert image.min() > 0  # every pixel sees the sky, directly or through the ball or floor
+    no_sky = {k: v for k, v in scene.items() if k != "environment"}
+    dark = speclink.render(speclink.load_scene(no_sky), samples=1)
+    assert dark.max() == 0  # no light and no sky: black
+    with pytest.raises(ValueError, match="environment_paths: 0"):
+        speclink.render(speclink.load_scene(path), environment_paths=0)
