@@ -6,10 +6,12 @@
 #include <gtest/gtest.h>
 
 #include <cctype>
+#include <cstdint>
 #include <cmath>
 #include <filesystem>
 #include <set>
 #include <string>
+#include <vector>
 
 #include <glm/geometric.hpp>
 
@@ -152,6 +154,47 @@ TEST(ObjReader, PositionsWithSeveralNormalsAreSplit) {
   EXPECT_TRUE(consistent(m));
 }
 
+TEST(ObjReader, TextureCoordinatesSplitVerticesWhereTheyDiffer) {
+  // Two triangles over the unit square sharing the diagonal 1-3; position 1 has two texture
+  // coordinates (a seam), position 3 one.
+  const std::string text =
+      "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
+      "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvt 0.5 0.5 7\nvt 0.25\n"
+      "f 1/1 2/2 3/3\nf 1/6 3/3 4/4\n";
+  ObjInfo info;
+  const ObjMesh m = read_obj_buffer(text, "uv.obj", &info);
+  EXPECT_EQ(info.texcoords, 6u);
+  EXPECT_FALSE(info.texcoords_ignored);
+  EXPECT_EQ(info.split_vertices, 1u);
+  ASSERT_EQ(m.positions.size(), 5u);
+  ASSERT_EQ(m.texcoords.size(), 5u);
+  EXPECT_TRUE(m.normals.empty());
+  EXPECT_EQ(m.source_position, (std::vector<std::uint32_t>{0, 1, 2, 3, 0}));
+  EXPECT_EQ(m.texcoords[0], glm::dvec2(0, 0));
+  EXPECT_EQ(m.texcoords[4], glm::dvec2(0.25, 0));  // a lone u: v = 0
+  EXPECT_EQ(m.triangles[1], glm::uvec3(4, 2, 3));
+  EXPECT_EQ(m.positions[4], m.positions[0]);
+  // Texture coordinates on some corners only are dropped, and no vertex is split for them.
+  const ObjMesh partial = read_obj_buffer(
+      "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nvt 0 0\nf 1/1 2/1 3/1\nf 2 4 3\n", "p.obj", &info);
+  EXPECT_TRUE(info.texcoords_ignored);
+  EXPECT_TRUE(partial.texcoords.empty());
+  EXPECT_EQ(partial.positions.size(), 4u);
+}
+
+TEST(ObjReader, ExampleTorusHasTextureCoordinatesAndSmoothNormals) {
+  ObjInfo info;
+  const ObjMesh m = read_obj(test::data_dir() / "scenes/torus.obj", &info);
+  EXPECT_EQ(m.triangles.size(), 64u * 32u * 2u);
+  ASSERT_EQ(m.texcoords.size(), m.positions.size());
+  ASSERT_EQ(m.normals.size(), m.positions.size());
+  EXPECT_EQ(info.split_vertices, 0u);
+  for (const glm::dvec2& t : m.texcoords) {
+    EXPECT_GE(std::min(t.x, t.y), 0.0);
+    EXPECT_LE(std::max(t.x, t.y), 1.0);
+  }
+}
+
 TEST(ObjReader, UnusedPositionsAreDropped) {
   ObjInfo info;
   const ObjMesh m =
@@ -217,6 +260,8 @@ constexpr BadObj kBadObjs[] = {
     {"obj_zero_normal.obj", "line 4", "zero-length normal"},
     {"obj_short_normal.obj", "line 4", "'vn' with 2 values, expected 3"},
     {"obj_binary.obj", "line 2", "binary data"},
+    {"obj_texcoord_not_a_number.obj", "line 4", "'zero' is not a number (texture coordinate)"},
+    {"obj_texcoord_too_many.obj", "line 4", "'vt' with 4 values, expected u (optionally v, w)"},
 };
 
 class ObjBadInput : public ::testing::TestWithParam<BadObj> {};

@@ -24,6 +24,21 @@ constexpr std::int64_t kNone = -1;
 struct Corner {
   std::int64_t position = kNone;
   std::int64_t normal = kNone;
+  std::int64_t texcoord = kNone;
+};
+
+// What makes a vertex: its position and the attributes kept (kNone where not kept).
+struct VertexKey {
+  std::int64_t position, normal, texcoord;
+  bool operator==(const VertexKey&) const = default;
+};
+struct VertexKeyHash {
+  std::size_t operator()(const VertexKey& k) const {
+    std::uint64_t h = std::uint64_t(k.position) * 0x9e3779b97f4a7c15ULL;
+    h ^= std::uint64_t(k.normal) + 0x632be59bd9b4e019ULL + (h << 6) + (h >> 2);
+    h ^= std::uint64_t(k.texcoord) + 0x85ebca77c2b2ae63ULL + (h << 6) + (h >> 2);
+    return std::size_t(h);
+  }
 };
 
 class ObjParser {
@@ -47,7 +62,7 @@ class ObjParser {
   std::string name_;
   std::uint64_t line_ = 0;
   std::vector<glm::dvec3> positions_, normals_;
-  std::size_t texcoords_ = 0;
+  std::vector<glm::dvec2> texcoords_;
   std::vector<Corner> corners_;  // three per triangle
   std::size_t faces_ = 0;
 };
@@ -104,7 +119,8 @@ Corner ObjParser::corner(std::string_view token) const {
          "' is malformed, expected v, v/vt, v//vn or v/vt/vn");
   Corner c;
   c.position = index(parts[0], positions_.size(), "position", token);
-  if (count >= 2 && !parts[1].empty()) index(parts[1], texcoords_, "texture", token);
+  if (count >= 2 && !parts[1].empty())
+    c.texcoord = index(parts[1], texcoords_.size(), "texture", token);
   if (count == 3) c.normal = index(parts[2], normals_.size(), "normal", token);
   return c;
 }
@@ -157,7 +173,13 @@ ObjMesh ObjParser::parse(ObjInfo* info_out) {
       }
       ++faces_;
     } else if (key == "vt") {
-      ++texcoords_;
+      if (tokens.size() < 2 || tokens.size() > 4)
+        fail("'vt' with " + std::to_string(tokens.size() - 1) +
+             " values, expected u (optionally v, w)");
+      const double u = number(tokens[1], "texture coordinate");
+      const double v = tokens.size() > 2 ? number(tokens[2], "texture coordinate") : 0.0;
+      if (tokens.size() > 3) number(tokens[3], "texture coordinate");
+      texcoords_.emplace_back(u, v);
     } else if (key == "vp" || key == "o" || key == "g" || key == "s" || key == "usemtl" ||
                key == "mtllib" || key == "l" || key == "p") {
       // Accepted and ignored: texture/parameter data, grouping, smoothing groups, materials,
@@ -176,29 +198,36 @@ ObjMesh ObjParser::parse(ObjInfo* info_out) {
 ObjMesh ObjParser::build(ObjInfo& info) {
   info.positions = positions_.size();
   info.normals = normals_.size();
-  info.texcoords = texcoords_;
+  info.texcoords = texcoords_.size();
   info.faces = faces_;
   info.triangles = corners_.size() / 3;
   if (corners_.empty())
     throw FileError(name_, "",
                     positions_.empty() ? "empty, expected v and f statements"
                                        : "no faces, expected f statements");
-  bool all_normals = true, any_normal = false;
+  bool all_normals = true, any_normal = false, all_texcoords = true, any_texcoord = false;
   for (const Corner& c : corners_) {
     all_normals = all_normals && c.normal != kNone;
     any_normal = any_normal || c.normal != kNone;
+    all_texcoords = all_texcoords && c.texcoord != kNone;
+    any_texcoord = any_texcoord || c.texcoord != kNone;
   }
   info.normals_ignored = any_normal && !all_normals;
-  const bool use_normals = all_normals;
+  info.texcoords_ignored = any_texcoord && !all_texcoords;
+  const bool use_normals = all_normals, use_texcoords = all_texcoords;
+  const auto key = [&](const Corner& c) {
+    return VertexKey{c.position, use_normals ? c.normal : kNone,
+                     use_texcoords ? c.texcoord : kNone};
+  };
 
-  // Vertex ids: referenced positions in file order (with the first normal each was used
-  // with), then one extra vertex per further (position, normal) pair.
+  // Vertex ids: referenced positions in file order (with the first attributes each was used
+  // with), then one extra vertex per further (position, normal, texcoord) combination.
   const std::size_t np = positions_.size();
-  std::vector<std::int64_t> first_normal(np, kNone);
+  std::vector<VertexKey> first(np, VertexKey{kNone, kNone, kNone});
   std::vector<char> used(np, 0);
   for (const Corner& c : corners_) {
+    if (!used[c.position]) first[c.position] = key(c);
     used[c.position] = 1;
-    if (use_normals && first_normal[c.position] == kNone) first_normal[c.position] = c.normal;
   }
   constexpr auto kMaxVertices = std::size_t(std::numeric_limits<std::uint32_t>::max());
   std::vector<std::uint32_t> id(np, 0);
@@ -210,19 +239,23 @@ ObjMesh ObjParser::build(ObjInfo& info) {
     }
     id[p] = static_cast<std::uint32_t>(mesh.positions.size());
     mesh.positions.push_back(positions_[p]);
-    if (use_normals) mesh.normals.push_back(glm::normalize(normals_[first_normal[p]]));
+    mesh.source_position.push_back(std::uint32_t(p));
+    if (use_normals) mesh.normals.push_back(glm::normalize(normals_[first[p].normal]));
+    if (use_texcoords) mesh.texcoords.push_back(texcoords_[first[p].texcoord]);
   }
-  std::unordered_map<std::uint64_t, std::uint32_t> split;
+  std::unordered_map<VertexKey, std::uint32_t, VertexKeyHash> split;
   auto vertex = [&](const Corner& c) -> std::uint32_t {
-    if (!use_normals || c.normal == first_normal[c.position]) return id[c.position];
-    const std::uint64_t key = (std::uint64_t(c.position) << 32) | std::uint64_t(c.normal);
+    const VertexKey k = key(c);
+    if (k == first[c.position]) return id[c.position];
     const auto [it, inserted] =
-        split.try_emplace(key, static_cast<std::uint32_t>(mesh.positions.size()));
+        split.try_emplace(k, static_cast<std::uint32_t>(mesh.positions.size()));
     if (inserted) {
       if (mesh.positions.size() >= kMaxVertices)
         throw FileError(name_, "", "too many vertices for 32-bit indices");
       mesh.positions.push_back(positions_[c.position]);
-      mesh.normals.push_back(glm::normalize(normals_[c.normal]));
+      mesh.source_position.push_back(std::uint32_t(c.position));
+      if (use_normals) mesh.normals.push_back(glm::normalize(normals_[c.normal]));
+      if (use_texcoords) mesh.texcoords.push_back(texcoords_[c.texcoord]);
     }
     return it->second;
   };
