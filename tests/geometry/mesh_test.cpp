@@ -165,6 +165,25 @@ TEST(MeshScene, RaysLeavingTheSurfaceDoNotSelfHit) {
   EXPECT_GT(tested, 500);
 }
 
+TEST(MeshShading, VertexNormalGroupsJoinSplitCopies) {
+  // A tent of two faces meeting along the edge 1-2; the edge's vertices are duplicated for the
+  // second face (as an OBJ texture seam does). Without groups the copies keep their own face's
+  // normal; grouped by position they share the tent's smooth edge normal.
+  TriangleMesh m;
+  m.positions = {{0, 0, 0}, {1, -1, 0}, {1, 1, 0}, {2, 0, 1}, {1, -1, 0}, {1, 1, 0}};
+  m.triangles = {{0, 1, 2}, {4, 3, 5}};
+  compute_vertex_normals(m);
+  EXPECT_NE(m.normals[1], m.normals[4]);
+  const std::vector<std::uint32_t> groups = {0, 1, 2, 3, 1, 2};
+  compute_vertex_normals(m, groups);
+  EXPECT_EQ(m.normals[1], m.normals[4]);
+  EXPECT_EQ(m.normals[2], m.normals[5]);
+  const glm::dvec3 a = glm::normalize(glm::cross(m.positions[1] - m.positions[0], m.positions[2] - m.positions[0]));
+  const glm::dvec3 b = glm::normalize(glm::cross(m.positions[3] - m.positions[4], m.positions[5] - m.positions[4]));
+  EXPECT_LT(glm::length(m.normals[1] - glm::normalize(a * 2.0 + b * std::sqrt(8.0))), 1e-12);
+  EXPECT_THROW(compute_vertex_normals(m, std::vector<std::uint32_t>{0, 1}), std::invalid_argument);
+}
+
 TEST(MeshScene, StanfordBunnyFromPlySmoothShaded) {
   std::vector<glm::uvec3> tris;
   const PointCloud cloud = read_ply(

@@ -4,9 +4,13 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <utility>
 
 #include <glm/geometric.hpp>
+#include <glm/gtc/matrix_transform.hpp>
 #include <glm/matrix.hpp>
+
+#include "speclink/geometry/normal_map.h"
 
 namespace speclink {
 namespace {
@@ -99,7 +103,7 @@ int AnalyticShape::local_roots(const Ray& ray, std::array<double, 2>& t) const {
   return 0;
 }
 
-std::optional<HitRecord> AnalyticShape::intersect(const Ray& ray) const {
+std::optional<double> AnalyticShape::hit_distance(const Ray& ray) const {
   std::array<double, 2> roots{};
   const int count = local_roots(ray, roots);
   const glm::dvec3 y0 = inv_linear_ * (ray.origin - offset_);
@@ -122,18 +126,22 @@ std::optional<HitRecord> AnalyticShape::intersect(const Ray& ray) const {
         inside = y.x * y.x + y.y * y.y <= 1.0;
         break;
     }
-    if (!inside) continue;
-    HitRecord hit;
-    hit.t = t;
-    hit.p = ray.origin + t * ray.dir;
-    normal_and_shape(hit.p, hit.ng, hit.dn_dp);
-    hit.ns = hit.ng;
-    return hit;
+    if (inside) return t;
   }
   return std::nullopt;
 }
 
-bool AnalyticShape::occluded(const Ray& ray) const { return intersect(ray).has_value(); }
+std::optional<HitRecord> AnalyticShape::intersect(const Ray& ray) const {
+  const std::optional<double> t = hit_distance(ray);
+  if (!t) return std::nullopt;
+  HitRecord hit;
+  hit.t = *t;
+  hit.p = ray.origin + *t * ray.dir;
+  shade(hit.p, hit);
+  return hit;
+}
+
+bool AnalyticShape::occluded(const Ray& ray) const { return hit_distance(ray).has_value(); }
 
 void AnalyticShape::normal_and_shape(const glm::dvec3& p, glm::dvec3& n, glm::dmat3& dn_dp) const {
   const glm::dvec3 y = inv_linear_ * (p - offset_);
@@ -169,6 +177,39 @@ void AnalyticShape::normal_and_shape(const glm::dvec3& p, glm::dvec3& n, glm::dm
   for (int c = 0; c < 3; ++c)
     for (int r = 0; r < 3; ++r)
       dn_dp[c][r] = (h[c][r] - n[r] * hn[c] - hn[r] * n[c] + nhn * n[r] * n[c]) * inv;
+}
+
+AnalyticShape AnalyticShape::with_normal_map(std::shared_ptr<const NormalMap> map) const {
+  if (map && kind_ != Kind::kQuad)
+    throw std::invalid_argument("AnalyticShape: normal maps apply to quads only");
+  AnalyticShape out = *this;
+  out.normal_map_ = std::move(map);
+  return out;
+}
+
+void AnalyticShape::shade(const glm::dvec3& p, HitRecord& hit) const {
+  normal_and_shape(p, hit.ng, hit.dn_dp);
+  hit.ns = hit.ng;
+  if (!normal_map_ || hit.ng == glm::dvec3(0.0)) return;
+  // Surface parameters (a, b) = the local (y.x, y.y), in [-1, 1]; (s, t) = ((a + 1) / 2,
+  // (b + 1) / 2). The frame is constant over the plane.
+  const glm::dvec3 y = inv_linear_ * (p - offset_);
+  TangentFrame frame;
+  frame.normal[0] = hit.ng;
+  frame.normal[1] = frame.normal[2] = glm::dvec3(0.0);
+  frame.tangent[0] = linear_[0];
+  frame.tangent[1] = frame.tangent[2] = glm::dvec3(0.0);
+  frame.handedness = glm::dot(glm::cross(hit.ng, linear_[0]), linear_[1]) < 0.0 ? -1.0 : 1.0;
+  frame.st[0] = {0.5 * (y.x + 1.0), 0.5 * (y.y + 1.0)};
+  frame.st[1] = {0.5, 0.0};
+  frame.st[2] = {0.0, 0.5};
+  glm::dvec3 n[3];
+  if (!map_normal(*normal_map_, frame, n)) return;
+  // da/dx and db/dx are the first two rows of A^-1 (columns of A^-T); exact on the plane.
+  const glm::dmat3 jacobian =
+      glm::outerProduct(n[1], normal_matrix_[0]) + glm::outerProduct(n[2], normal_matrix_[1]);
+  hit.ns = n[0];
+  hit.dn_dp = tangent_shape_operator(jacobian, 1.0, hit.ns, hit.ng);
 }
 
 Aabb AnalyticShape::bounds() const {

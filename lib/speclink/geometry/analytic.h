@@ -10,10 +10,15 @@
 //   kCylinder  y.x^2 + y.y^2 = 1, |y.z| <= 1, no caps     outward normal
 // With world x = A y + b, the world normal is along A^-T grad f and the shape operator is
 // dn/dx = P A^-T H_f A^-1 P / |A^-T grad f|, P = I - n n^T (H_f the Hessian of f).
+//
+// A quad may carry a tangent-space normal map (geometry/normal_map.h): its texture coordinates
+// are (s, t) = (a, b) of corner + a e1 + b e2, +s along e1; ns and dn_dp then follow the map
+// while ng stays the plane's.
 #pragma once
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <optional>
 
 #include <glm/mat3x3.hpp>
@@ -22,6 +27,8 @@
 #include "speclink/geometry/hit_record.h"
 
 namespace speclink {
+
+class NormalMap;
 
 struct Aabb {
   glm::dvec3 min{0.0}, max{0.0};
@@ -47,8 +54,14 @@ class AnalyticShape {
   const glm::dmat3& linear() const { return linear_; }
   const glm::dvec3& offset() const { return offset_; }
 
+  // This quad with a normal map (nullptr: none). Throws std::invalid_argument for other kinds.
+  AnalyticShape with_normal_map(std::shared_ptr<const NormalMap> map) const;
+  const std::shared_ptr<const NormalMap>& normal_map() const { return normal_map_; }
+
   // Nearest hit with t in (ray.tnear, ray.tfar). object/material ids are left 0.
   std::optional<HitRecord> intersect(const Ray& ray) const;
+  // The nearest hit's t alone (intersect without shading).
+  std::optional<double> hit_distance(const Ray& ray) const;
   // Whether any hit has t in (ray.tnear, ray.tfar).
   bool occluded(const Ray& ray) const;
   // Conservative world bounds.
@@ -57,6 +70,9 @@ class AnalyticShape {
   // The exact unit normal and shape operator at a point on (or near) the surface: the level-set
   // normal of f through that point. Used by intersect and by tests.
   void normal_and_shape(const glm::dvec3& p, glm::dvec3& n, glm::dmat3& dn_dp) const;
+  // A hit's ng (normal_and_shape's n), ns and dn_dp at p: those of the normal map where there
+  // is one, else ns = ng.
+  void shade(const glm::dvec3& p, HitRecord& hit) const;
 
  private:
   // Roots (ascending, up to 2) of the local intersection, in ray parameter t; count returned.
@@ -68,6 +84,7 @@ class AnalyticShape {
   glm::dmat3 normal_matrix_;  // A^-T
   glm::dmat3 world_hessian_;  // A^-T H_f A^-1
   glm::dvec3 offset_;         // b
+  std::shared_ptr<const NormalMap> normal_map_;
 };
 
 }  // namespace speclink

@@ -1,11 +1,15 @@
 #include "speclink/geometry/mesh.h"
 
+#include <array>
 #include <cmath>
 #include <stdexcept>
+#include <unordered_map>
 #include <utility>
 
 #include <glm/geometric.hpp>
 #include <glm/gtc/matrix_transform.hpp>
+
+#include "speclink/geometry/normal_map.h"
 
 namespace speclink {
 
@@ -18,6 +22,38 @@ void TriangleMesh::check() const {
       throw std::invalid_argument("TriangleMesh: vertex index out of range");
   if (!normals.empty() && normals.size() != positions.size())
     throw std::invalid_argument("TriangleMesh: normals must be empty or one per vertex");
+  if (!texcoords.empty() && texcoords.size() != positions.size())
+    throw std::invalid_argument("TriangleMesh: texcoords must be empty or one per vertex");
+  for (const glm::dvec2& t : texcoords)
+    if (!std::isfinite(t.x) || !std::isfinite(t.y))
+      throw std::invalid_argument("TriangleMesh: non-finite texture coordinate");
+  if (normal_map && (texcoords.empty() || tangents.size() != positions.size()))
+    throw std::invalid_argument(
+        "TriangleMesh: a normal map needs texture coordinates and tangents (set_normal_map)");
+}
+
+void set_normal_map(TriangleMesh& mesh, std::shared_ptr<const NormalMap> map) {
+  mesh.tangents.clear();
+  mesh.normal_map = nullptr;
+  if (!map) return;
+  if (mesh.texcoords.size() != mesh.positions.size())
+    throw std::invalid_argument("TriangleMesh: a normal map needs texture coordinates");
+  mesh.tangents.assign(mesh.positions.size(), glm::dvec3(0.0));
+  for (const glm::uvec3& t : mesh.triangles) {
+    if (t.x >= mesh.positions.size() || t.y >= mesh.positions.size() ||
+        t.z >= mesh.positions.size())
+      throw std::invalid_argument("TriangleMesh: vertex index out of range");
+    const glm::dvec3 e1 = mesh.positions[t.y] - mesh.positions[t.x];
+    const glm::dvec3 e2 = mesh.positions[t.z] - mesh.positions[t.x];
+    const glm::dvec2 d1 = mesh.texcoords[t.y] - mesh.texcoords[t.x];
+    const glm::dvec2 d2 = mesh.texcoords[t.z] - mesh.texcoords[t.x];
+    // dp/ds = (e1 dt2 - e2 dt1) / det, weighted by the texture area |det|.
+    const double det = d1.x * d2.y - d2.x * d1.y;
+    const glm::dvec3 weighted = (e1 * d2.y - e2 * d1.y) * (det < 0.0 ? -1.0 : 1.0);
+    if (det == 0.0) continue;
+    for (unsigned v : {t.x, t.y, t.z}) mesh.tangents[v] += weighted;
+  }
+  mesh.normal_map = std::move(map);
 }
 
 TriangleMesh make_mesh(const PointCloud& cloud, std::vector<glm::uvec3> triangles) {
@@ -28,16 +64,32 @@ TriangleMesh make_mesh(const PointCloud& cloud, std::vector<glm::uvec3> triangle
   return mesh;
 }
 
-void compute_vertex_normals(TriangleMesh& mesh) {
-  mesh.normals.assign(mesh.positions.size(), glm::dvec3(0.0));
+void compute_vertex_normals(TriangleMesh& mesh, std::span<const std::uint32_t> groups) {
+  if (!groups.empty() && groups.size() != mesh.positions.size())
+    throw std::invalid_argument("compute_vertex_normals: groups must be empty or one per vertex");
+  // Sums per group (the vertex itself without groups), then each vertex takes its group's.
+  std::vector<std::uint32_t> group(mesh.positions.size());
+  std::size_t count = 0;
+  if (groups.empty()) {
+    for (std::size_t v = 0; v < group.size(); ++v) group[v] = std::uint32_t(v);
+    count = group.size();
+  } else {
+    std::unordered_map<std::uint32_t, std::uint32_t> dense;
+    for (std::size_t v = 0; v < group.size(); ++v)
+      group[v] = dense.try_emplace(groups[v], std::uint32_t(dense.size())).first->second;
+    count = dense.size();
+  }
+  std::vector<glm::dvec3> sum(count, glm::dvec3(0.0));
   for (const glm::uvec3& t : mesh.triangles) {
     const glm::dvec3 p0 = mesh.positions[t.x];
     const glm::dvec3 m = glm::cross(mesh.positions[t.y] - p0, mesh.positions[t.z] - p0);
-    for (unsigned v : {t.x, t.y, t.z}) mesh.normals[v] += m;
+    for (unsigned v : {t.x, t.y, t.z}) sum[group[v]] += m;
   }
-  for (glm::dvec3& n : mesh.normals) {
+  mesh.normals.resize(mesh.positions.size());
+  for (std::size_t v = 0; v < group.size(); ++v) {
+    const glm::dvec3 n = sum[group[v]];
     const double len = glm::length(n);
-    n = len > 0.0 ? n / len : glm::dvec3(0.0);
+    mesh.normals[v] = len > 0.0 ? n / len : glm::dvec3(0.0);
   }
 }
 
@@ -74,6 +126,39 @@ std::optional<HitRecord> intersect_brute_force(const TriangleMesh& mesh, const R
   return best;
 }
 
+namespace {
+
+// The normal map on triangle `tri` at (u, v), over the base normal (value, d/du, d/dv) whose
+// side ng already faces; gu, gv: the barycentric gradients.
+void map_triangle(const TriangleMesh& mesh, const glm::uvec3& tri, double u, double v,
+                  const glm::dvec3& gu, const glm::dvec3& gv, std::array<glm::dvec3, 3> base,
+                  HitRecord& hit) {
+  const double w = 1.0 - u - v;
+  const glm::dvec3 t0 = mesh.tangents[tri.x], t1 = mesh.tangents[tri.y], t2 = mesh.tangents[tri.z];
+  const glm::dvec2 s0 = mesh.texcoords[tri.x], s1 = mesh.texcoords[tri.y],
+                   s2 = mesh.texcoords[tri.z];
+  TangentFrame frame;
+  for (int k = 0; k < 3; ++k) frame.normal[k] = base[std::size_t(k)];
+  frame.tangent[0] = w * t0 + u * t1 + v * t2;
+  frame.tangent[1] = t1 - t0;
+  frame.tangent[2] = t2 - t0;
+  frame.st[0] = w * s0 + u * s1 + v * s2;
+  frame.st[1] = s1 - s0;
+  frame.st[2] = s2 - s0;
+  // +t's side: cross(dp/ds, dp/dt) = m / det (m the winding normal), against the base normal.
+  const glm::dvec3 m = glm::cross(mesh.positions[tri.y] - mesh.positions[tri.x],
+                                  mesh.positions[tri.z] - mesh.positions[tri.x]);
+  const double det = frame.st[1].x * frame.st[2].y - frame.st[2].x * frame.st[1].y;
+  frame.handedness = det * glm::dot(m, base[0]) < 0.0 ? -1.0 : 1.0;
+  glm::dvec3 n[3];
+  if (!map_normal(*mesh.normal_map, frame, n)) return;
+  hit.ns = n[0];
+  hit.dn_dp = tangent_shape_operator(glm::outerProduct(n[1], gu) + glm::outerProduct(n[2], gv),
+                                     1.0, hit.ns, hit.ng);
+}
+
+}  // namespace
+
 void shade_triangle(const TriangleMesh& mesh, std::uint32_t prim, double u, double v,
                     HitRecord& hit) {
   const glm::uvec3 tri = mesh.triangles[prim];
@@ -89,15 +174,21 @@ void shade_triangle(const TriangleMesh& mesh, std::uint32_t prim, double u, doub
     return;
   }
   hit.ng = m / std::sqrt(m2);
-  if (mesh.normals.empty()) {
+  const auto flat = [&] {
     hit.ns = hit.ng;
+    if (mesh.normal_map)
+      map_triangle(mesh, tri, u, v, glm::cross(e2, m) / m2, glm::cross(m, e1) / m2,
+                   {hit.ng, glm::dvec3(0.0), glm::dvec3(0.0)}, hit);
+  };
+  if (mesh.normals.empty()) {
+    flat();
     return;
   }
   const glm::dvec3 n0 = mesh.normals[tri.x], n1 = mesh.normals[tri.y], n2 = mesh.normals[tri.z];
   const glm::dvec3 big_n = (1.0 - u - v) * n0 + u * n1 + v * n2;
   const double len = glm::length(big_n);
   if (!(len > 0.0)) {  // opposite vertex normals cancel: fall back to flat
-    hit.ns = hit.ng;
+    flat();
     return;
   }
   hit.ns = big_n / len;
@@ -107,6 +198,7 @@ void shade_triangle(const TriangleMesh& mesh, std::uint32_t prim, double u, doub
   const glm::dvec3 gu = glm::cross(e2, m) / m2, gv = glm::cross(m, e1) / m2;
   const glm::dmat3 jac = glm::outerProduct(n1 - n0, gu) + glm::outerProduct(n2 - n0, gv);
   hit.dn_dp = tangent_shape_operator(jac, len, hit.ns, hit.ng);
+  if (mesh.normal_map) map_triangle(mesh, tri, u, v, gu, gv, {big_n, n1 - n0, n2 - n0}, hit);
 }
 
 }  // namespace speclink

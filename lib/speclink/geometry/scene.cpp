@@ -114,8 +114,8 @@ void analytic_intersect(const RTCIntersectFunctionNArguments* args) {
     Lane& lane = lane_of(ctx, ray, args->N, i);
     Ray r = lane.ray;
     r.tfar = current_tfar(lane, RTCRayN_tfar(ray, args->N, i), RTCHitN_geomID(hit, args->N, i));
-    const std::optional<HitRecord> h = shape->intersect(r);
-    if (h) accept(ctx, lane, args->rayhit, args->N, i, h->t, args->geomID, args->primID);
+    if (const std::optional<double> t = shape->hit_distance(r))
+      accept(ctx, lane, args->rayhit, args->N, i, *t, args->geomID, args->primID);
   }
 }
 
@@ -336,8 +336,7 @@ struct Scene::Impl {
       case Backend::kAnalytic: {
         hit.t = lane.t;
         hit.p = ray.origin + lane.t * ray.dir;
-        m.shapes[object.index]->normal_and_shape(hit.p, hit.ng, hit.dn_dp);
-        hit.ns = hit.ng;
+        m.shapes[object.index]->shade(hit.p, hit);
         hit.prim_id = 0;
         break;
       }

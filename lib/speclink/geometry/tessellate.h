@@ -21,7 +21,9 @@ glm::dvec3 point_on(const AnalyticShape& shape, double u1, double u2);
 // A mesh of the shape with `segments` divisions around (sphere: latitude-longitude grid with
 // segments / 2 rings; cylinder: segments around, max(1, segments / 8) along the axis; quad:
 // segments x segments; disk: a fan of rings), every vertex on the surface with its exact
-// normal, wound counter-clockwise about it. segments >= 3 (else std::invalid_argument).
+// normal, wound counter-clockwise about it (a quad's with its texture coordinates (a, b) of
+// corner + a e1 + b e2, so that a normal map reads the same on both). segments >= 3 (else
+// std::invalid_argument). A quad's normal map is not carried over (set_normal_map does it).
 TriangleMesh tessellate(const AnalyticShape& shape, int segments);
 
 // n points of the shape, area-uniform on the canonical shape (deterministic for a seed).
