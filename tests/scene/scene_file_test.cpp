@@ -48,6 +48,7 @@ struct ExampleScene {
   std::size_t objects, materials, lights;
   WorldObject::Backend first_backend;
   std::size_t min_first_primitives;
+  std::size_t casters = 0;  // the first objects, specular; 0: all but the floor
 };
 
 TEST(SceneFile, EveryExampleSceneLoads) {
@@ -64,6 +65,12 @@ TEST(SceneFile, EveryExampleSceneLoads) {
       {"bunny-mirror-sphere-light.json", 2, 2, 1, B::kCloud, 300000},
       {"bunny-glass.json", 2, 2, 1, B::kCloud, 300000},
       {"kinect-mirror.json", 2, 2, 1, B::kCloud, 30000},
+      {"gaussian-mirror-plane.json", 2, 2, 1, B::kAnalytic, 1},
+      {"fractal-mirror-plane.json", 2, 2, 1, B::kAnalytic, 1},
+      {"gaussian-glass-plane.json", 2, 2, 1, B::kAnalytic, 1},
+      {"fractal-glass-plane.json", 2, 2, 1, B::kAnalytic, 1},
+      {"cornell-box.json", 6, 5, 1, B::kMesh, 12, 2},
+      {"torus-mirror.json", 2, 2, 1, B::kMesh, 4096},
   };
   std::set<std::string> listed, present;
   for (const auto& e : expected) listed.insert(e.file);
@@ -83,14 +90,15 @@ TEST(SceneFile, EveryExampleSceneLoads) {
     EXPECT_EQ(s.log.size(), e.objects + 1);
     EXPECT_EQ(w.object(0).backend, e.first_backend);
     EXPECT_GE(w.object(0).primitive_count, e.min_first_primitives);
-    // Every caster is specular and the floor (last object) is diffuse, at z = 0.
-    for (std::uint32_t i = 0; i + 1 < w.object_count(); ++i)
-      EXPECT_TRUE(w.material(w.object(i).material_id).specular()) << w.object(i).name;
+    // The casters come first and are specular, the rest is diffuse, the floor (last) at z = 0.
+    const std::size_t casters = e.casters ? e.casters : e.objects - 1;
+    for (std::uint32_t i = 0; i < w.object_count(); ++i)
+      EXPECT_EQ(w.material(w.object(i).material_id).specular(), i < casters) << w.object(i).name;
     const WorldObject& floor = w.object(std::uint32_t(w.object_count() - 1));
     EXPECT_EQ(floor.name, "floor");
     EXPECT_EQ(w.material(floor.material_id).kind, Material::Kind::kDiffuse);
     // The casters stand on or above the floor (clouds: their points; splats reach below).
-    for (std::uint32_t i = 0; i + 1 < w.object_count(); ++i) {
+    for (std::uint32_t i = 0; i < casters; ++i) {
       if (w.object(i).backend != B::kCloud) {
         EXPECT_GT(w.object(i).bounds.min.z, -1e-6) << w.object(i).name;  // padded bounds
         continue;
@@ -643,6 +651,69 @@ const std::vector<BadScene>& bad_scenes() {
       {"cloud_missing_file",
        with_object(R"({"type": "cloud", "material": "glass", "file": "none.pcd"})"),
        "/objects/0/file", "no such file"},
+      {"normal_map_on_sphere", sphere(R"(, "normal_map": {"type": "gaussian"})"),
+       "/objects/0/normal_map", "unknown key 'normal_map'"},
+      {"normal_map_type_typo",
+       with_object(R"({"type": "quad", "material": "steel", "center": [0, 0, 0], "size": [1, 1],
+                       "normal_map": {"type": "gauss"}})"),
+       "/objects/0/normal_map/type", "expected one of 'gaussian', 'fractal', 'image'"},
+      {"normal_map_not_object",
+       with_object(R"({"type": "plane", "material": "steel", "center": [0, 0, 0], "size": [1, 1],
+                       "normal_map": "bumps.png"})"),
+       "/objects/0/normal_map", "expected an object, got a string"},
+      {"normal_map_zero_amplitude",
+       with_object(R"({"type": "quad", "material": "steel", "center": [0, 0, 0], "size": [1, 1],
+                       "normal_map": {"type": "gaussian", "amplitude": 0}})"),
+       "/objects/0/normal_map/amplitude", "expected an amplitude in (0, 1], got 0"},
+      {"normal_map_wide_bumps",
+       with_object(R"({"type": "quad", "material": "steel", "center": [0, 0, 0], "size": [1, 1],
+                       "normal_map": {"type": "gaussian", "scale": 0.5}})"),
+       "/objects/0/normal_map/scale", "expected a scale in (0, 0.25], got 0.5"},
+      {"normal_map_count_fraction",
+       with_object(R"({"type": "quad", "material": "steel", "center": [0, 0, 0], "size": [1, 1],
+                       "normal_map": {"type": "gaussian", "count": 2.5}})"),
+       "/objects/0/normal_map/count", "expected an integer in 1..4096, got 2.5"},
+      {"normal_map_negative_seed",
+       with_object(R"({"type": "quad", "material": "steel", "center": [0, 0, 0], "size": [1, 1],
+                       "normal_map": {"type": "fractal", "seed": -1}})"),
+       "/objects/0/normal_map/seed", "expected an integer in 0..9007199254740991, got -1"},
+      {"normal_map_octaves",
+       with_object(R"({"type": "quad", "material": "steel", "center": [0, 0, 0], "size": [1, 1],
+                       "normal_map": {"type": "fractal", "octaves": 13}})"),
+       "/objects/0/normal_map/octaves", "expected an integer in 1..12, got 13"},
+      {"normal_map_fine_lattice",
+       with_object(R"({"type": "quad", "material": "steel", "center": [0, 0, 0], "size": [1, 1],
+                       "normal_map": {"type": "fractal", "scale": 0.001}})"),
+       "/objects/0/normal_map/scale", "expected a scale in [1/256, 1], got 0.001"},
+      {"normal_map_count_on_fractal",
+       with_object(R"({"type": "quad", "material": "steel", "center": [0, 0, 0], "size": [1, 1],
+                       "normal_map": {"type": "fractal", "count": 3}})"),
+       "/objects/0/normal_map/count", "unknown key 'count', expected one of: type, seed, octaves"},
+      {"normal_map_bad_repeat",
+       with_object(R"({"type": "quad", "material": "steel", "center": [0, 0, 0], "size": [1, 1],
+                       "normal_map": {"type": "gaussian", "repeat": [2, -1]}})"),
+       "/objects/0/normal_map/repeat", "expected a number or [rs, rt], each in (0, 1e6]"},
+      {"normal_map_image_without_file",
+       with_object(R"({"type": "quad", "material": "steel", "center": [0, 0, 0], "size": [1, 1],
+                       "normal_map": {"type": "image"}})"),
+       "/objects/0/normal_map", "missing key 'file'"},
+      {"normal_map_image_missing",
+       with_object(R"({"type": "quad", "material": "steel", "center": [0, 0, 0], "size": [1, 1],
+                       "normal_map": {"type": "image", "file": "nope.png"}})"),
+       "/objects/0/normal_map/file", "nope.png: no such file"},
+      {"normal_map_image_not_an_image",
+       with_object(R"({"type": "quad", "material": "steel", "center": [0, 0, 0], "size": [1, 1],
+                       "normal_map": {"type": "image", "file": "glass-sphere.json"}})"),
+       "/objects/0/normal_map/file", "not a PNG or OpenEXR image"},
+      {"normal_map_image_strength",
+       with_object(R"({"type": "quad", "material": "steel", "center": [0, 0, 0], "size": [1, 1],
+                       "normal_map": {"type": "image", "file": "x.png", "strength": 0}})"),
+       "/objects/0/normal_map/strength", "expected a strength in (0, 100], got 0"},
+      {"normal_map_mesh_without_texcoords",
+       with_object(R"({"type": "mesh", "material": "steel", "file": "sphere.obj",
+                       "normal_map": {"type": "gaussian"}})"),
+       "/objects/0/normal_map",
+       "'sphere.obj' has no texture coordinates (vt on every face corner)"},
       {"light_negative",
        with_object(R"({"type": "sphere", "material": "glass",
                                          "center": [0, 0, 1], "radius": 1})",

@@ -4,6 +4,14 @@
 
 namespace speclink::scene_json {
 
+std::filesystem::path resolve(const Node& file_node, const std::filesystem::path& base) {
+  const std::string name = file_node.string();
+  if (name.empty()) file_node.fail("expected a file name, got an empty string");
+  std::filesystem::path p(name);
+  if (p.is_relative()) p = base / p;
+  return p.lexically_normal();
+}
+
 std::string pointer_token(std::string_view key) {
   std::string out;
   for (char c : key) {

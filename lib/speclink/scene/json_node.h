@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <filesystem>
 #include <initializer_list>
 #include <optional>
 #include <span>
@@ -159,6 +160,9 @@ class Node {
   std::string path_;
   const std::string* file_;
 };
+
+// A file named by a string node, relative paths against `base` (the scene file's folder).
+std::filesystem::path resolve(const Node& file_node, const std::filesystem::path& base);
 
 // Parses JSON, rejecting duplicate keys (with their JSON pointer) and reporting syntax errors by
 // line, as FileErrors of `file`.

@@ -29,12 +29,14 @@
 #include "speclink/io/xyz.h"
 #include "speclink/scene/cloud_object.h"
 #include "speclink/scene/json_node.h"
+#include "speclink/scene/normal_map_json.h"
 
 namespace speclink {
 namespace {
 
 using scene_json::Json;
 using scene_json::Node;
+using scene_json::resolve;
 using scene_json::show;
 using scene_json::type_name;
 
@@ -211,14 +213,6 @@ AnalyticShape parse_analytic(const Node& o, const std::string& type) {
   return attempt([&] { return AnalyticShape::cylinder(c, axis, r, hh); });
 }
 
-std::filesystem::path resolve(const Node& file_node, const std::filesystem::path& base) {
-  const std::string name = file_node.string();
-  if (name.empty()) file_node.fail("expected a file name, got an empty string");
-  std::filesystem::path p(name);
-  if (p.is_relative()) p = base / p;
-  return p.lexically_normal();
-}
-
 // Rethrows a reader's error at the object's "file" key, keeping the reader's message.
 [[noreturn]] void reader_failed(const Node& file_node, const std::filesystem::path& path,
                                 const std::exception& e) {
@@ -238,12 +232,15 @@ std::string build_mesh(const Node& o, const Affine& t, const std::filesystem::pa
   const Node file = o["file"];
   const std::filesystem::path path = resolve(file, base);
   const bool smooth = o.has("smooth") ? o["smooth"].boolean() : true;
+  std::optional<scene_json::ParsedNormalMap> normal_map;
+  if (const auto nm = o.get("normal_map")) normal_map = scene_json::parse_normal_map(*nm, base);
   std::string ext = path.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(),
                  [](unsigned char c) { return std::tolower(c); });
   if (ext != ".obj" && ext != ".ply")
     file.fail("unknown mesh format '" + ext + "', expected .obj or .ply");
   TriangleMesh mesh;
+  std::vector<std::uint32_t> source_position;  // OBJ: vertices split from one position
   std::string source;
   try {
     if (ext == ".obj") {
@@ -252,9 +249,12 @@ std::string build_mesh(const Node& o, const Affine& t, const std::filesystem::pa
       mesh.positions = std::move(obj.positions);
       mesh.triangles = std::move(obj.triangles);
       mesh.normals = std::move(obj.normals);
+      mesh.texcoords = std::move(obj.texcoords);
+      source_position = std::move(obj.source_position);
       source = strf("OBJ, %zu faces", info.faces);
       if (info.split_vertices) source += strf(", %zu vertices split", info.split_vertices);
       if (info.normals_ignored) source += ", normals on some corners only: ignored";
+      if (info.texcoords_ignored) source += ", texture coordinates on some corners only: ignored";
     } else if (ext == ".ply") {
       std::vector<glm::uvec3> triangles;
       const PointCloud cloud = read_ply(path, {}, nullptr, &triangles);
@@ -286,8 +286,20 @@ std::string build_mesh(const Node& o, const Affine& t, const std::filesystem::pa
   } else if (had_normals) {
     normals = "normals from file";
   } else {
-    compute_vertex_normals(mesh);
+    compute_vertex_normals(mesh, source_position);
     normals = "normals computed (smooth)";
+  }
+  if (normal_map) {
+    if (mesh.texcoords.empty())
+      o["normal_map"].fail("'" + path.filename().string() +
+                           "' has no texture coordinates (vt on every face corner), which a "
+                           "normal map needs");
+    try {
+      set_normal_map(mesh, normal_map->map);
+    } catch (const std::invalid_argument& e) {
+      o["normal_map"].fail(e.what());
+    }
+    normals += ", " + normal_map->text;
   }
   const std::size_t tris = mesh.triangles.size(), verts = mesh.positions.size();
   try {
@@ -500,13 +512,16 @@ void parse_objects(const Node& node, const std::filesystem::path& base, const Ma
         o["type"].choice({"sphere", "quad", "plane", "disk", "cylinder", "mesh", "cloud"});
     static const std::map<std::string, std::vector<std::string_view>> kKeys = {
         {"sphere", {"name", "type", "material", "transform", "center", "radius"}},
-        {"quad", {"name", "type", "material", "transform", "corner", "e1", "e2", "center", "size"}},
+        {"quad",
+         {"name", "type", "material", "transform", "corner", "e1", "e2", "center", "size",
+          "normal_map"}},
         {"plane",
-         {"name", "type", "material", "transform", "corner", "e1", "e2", "center", "size"}},
+         {"name", "type", "material", "transform", "corner", "e1", "e2", "center", "size",
+          "normal_map"}},
         {"disk", {"name", "type", "material", "transform", "center", "normal", "radius"}},
         {"cylinder",
          {"name", "type", "material", "transform", "center", "axis", "radius", "half_height"}},
-        {"mesh", {"name", "type", "material", "transform", "file", "smooth"}},
+        {"mesh", {"name", "type", "material", "transform", "file", "smooth", "normal_map"}},
         {"cloud",
          {"name", "type", "material", "transform", "file", "columns", "normals", "splats", "crop",
           "fill_holes"}},
@@ -532,13 +547,18 @@ void parse_objects(const Node& node, const std::filesystem::path& base, const Ma
     } else if (type == "cloud") {
       summary = build_cloud(o, t, base, world, material, name);
     } else {
-      const AnalyticShape shape = transformed(parse_analytic(o, type), t, o);
+      AnalyticShape shape = transformed(parse_analytic(o, type), t, o);
+      summary = type + " (analytic)";
+      if (const auto nm = o.get("normal_map")) {
+        const scene_json::ParsedNormalMap parsed = scene_json::parse_normal_map(*nm, base);
+        shape = shape.with_normal_map(parsed.map);
+        summary += ", " + parsed.text;
+      }
       try {
         world.add(shape, material, name);
       } catch (const std::invalid_argument& e) {
         o.fail(std::string("cannot add the shape: ") + e.what());
       }
-      summary = type + " (analytic)";
     }
     const Material& m = world.material(material);
     log.push_back(strf("object %zu '%s' (material '%s', %s): %s; %.3f s", i, name.c_str(),
