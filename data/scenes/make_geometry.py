@@ -5,6 +5,13 @@
                              with exact vertex normals, faces as v//vn
   sphere-cloud.ply           20000 uniform random points on the unit sphere, no normals
   sphere-cloud-normals.ply   20000 other points with their exact outward normals
+  torus.obj                  torus (major radius 0.7, minor 0.25, axis z, centre at the
+                             origin; 64 x 32 quads) with exact vertex normals and texture
+                             coordinates (u around the axis, v around the tube)
+  cornell-*.obj              a Cornell box 2 x 2 x 2 standing on z = 0 (x, y in [-1, 1], open
+                             towards -y), its walls wound to face the inside: floor, ceiling
+                             and back (white), left (red), right (green); and a mirror block
+                             0.5 x 0.5 x 1.1 turned 20 degrees about z (outward faces)
 """
 import os
 import numpy as np
@@ -70,8 +77,76 @@ def write_ply(path, points, normals=None):
         out.write(data.astype("<f4").tobytes())
 
 
+def write_torus(path, major, minor, nu, nv):
+    with open(path, "w") as out:
+        out.write("# torus R %g r %g, %d x %d quads (data/scenes/make_geometry.py)\n"
+                  % (major, minor, nu, nv))
+        out.write("o torus\n")
+        # (nu + 1) x (nv + 1) vertices: the seams are duplicated so that each face's texture
+        # coordinates are continuous; the copies have the same position and normal.
+        for i in range(nv + 1):
+            b = 2 * np.pi * i / nv
+            for j in range(nu + 1):
+                a = 2 * np.pi * j / nu
+                n = np.array([np.cos(b) * np.cos(a), np.cos(b) * np.sin(a), np.sin(b)])
+                c = np.array([major * np.cos(a), major * np.sin(a), 0.0])
+                out.write("v %.9f %.9f %.9f\n" % tuple(c + minor * n))
+                out.write("vn %.9f %.9f %.9f\n" % tuple(n))
+                out.write("vt %.9f %.9f\n" % (j / nu, i / nv))
+        for i in range(nv):
+            for j in range(nu):
+                k = [i * (nu + 1) + j, i * (nu + 1) + j + 1, (i + 1) * (nu + 1) + j + 1,
+                     (i + 1) * (nu + 1) + j]
+                out.write("f " + " ".join("%d/%d/%d" % (q + 1, q + 1, q + 1) for q in k) + "\n")
+
+
+def write_quads(path, comment, quads):
+    """quads: lists of 4 corners, counter-clockwise about the side the face looks at."""
+    with open(path, "w") as out:
+        out.write("# %s (data/scenes/make_geometry.py)\n" % comment)
+        for q in quads:
+            for p in q:
+                out.write("v %.9f %.9f %.9f\n" % tuple(p))
+        for i in range(len(quads)):
+            out.write("f %d %d %d %d\n" % (4 * i + 1, 4 * i + 2, 4 * i + 3, 4 * i + 4))
+
+
+def box_faces(lo, hi, inward):
+    """The six faces of the box [lo, hi], outward (or inward) by their winding."""
+    x0, y0, z0 = lo
+    x1, y1, z1 = hi
+    faces = {
+        "-x": [(x0, y0, z0), (x0, y0, z1), (x0, y1, z1), (x0, y1, z0)],
+        "+x": [(x1, y0, z0), (x1, y1, z0), (x1, y1, z1), (x1, y0, z1)],
+        "-y": [(x0, y0, z0), (x1, y0, z0), (x1, y0, z1), (x0, y0, z1)],
+        "+y": [(x0, y1, z0), (x0, y1, z1), (x1, y1, z1), (x1, y1, z0)],
+        "-z": [(x0, y0, z0), (x0, y1, z0), (x1, y1, z0), (x1, y0, z0)],
+        "+z": [(x0, y0, z1), (x1, y0, z1), (x1, y1, z1), (x0, y1, z1)],
+    }
+    if inward:
+        faces = {k: v[::-1] for k, v in faces.items()}
+    return faces
+
+
+def write_cornell(here):
+    walls = box_faces((-1, -1, 0), (1, 1, 2), inward=True)
+    write_quads(os.path.join(here, "cornell-floor.obj"), "Cornell box floor", [walls["-z"]])
+    write_quads(os.path.join(here, "cornell-white.obj"), "Cornell box ceiling and back wall",
+                [walls["+z"], walls["+y"]])
+    write_quads(os.path.join(here, "cornell-red.obj"), "Cornell box left wall", [walls["-x"]])
+    write_quads(os.path.join(here, "cornell-green.obj"), "Cornell box right wall", [walls["+x"]])
+    block = box_faces((-0.25, -0.25, 0.0), (0.25, 0.25, 1.1), inward=False)
+    turn = np.radians(20.0)
+    rot = np.array([[np.cos(turn), -np.sin(turn), 0], [np.sin(turn), np.cos(turn), 0], [0, 0, 1]])
+    centre = np.array([-0.4, 0.3, 0.0])
+    quads = [[rot @ np.array(p, float) + centre for p in q] for q in block.values()]
+    write_quads(os.path.join(here, "cornell-mirror-block.obj"), "Cornell box mirror block", quads)
+
+
 if __name__ == "__main__":
     write_obj(os.path.join(HERE, "sphere.obj"))
     write_ply(os.path.join(HERE, "sphere-cloud.ply"), sphere_points(20000, 1))
     p = sphere_points(20000, 2)
     write_ply(os.path.join(HERE, "sphere-cloud-normals.ply"), p, p)
+    write_torus(os.path.join(HERE, "torus.obj"), 0.7, 0.25, 64, 32)
+    write_cornell(HERE)
