@@ -157,7 +157,7 @@ TEST(Architecture, IncludesFollowTheLayerRule) {
 }
 
 // Third-party headers where docs/architecture.md puts them (PCL's cost ~10 s per translation
-// unit; Embree, FLANN, nlohmann, OpenEXR and libpng stay behind their one file or area), and the
+// unit; Embree, FLANN, nlohmann, OpenEXR and libpng stay behind their files or area), and the
 // splat layout private to the splat sources (geometry/splat_layout.h).
 TEST(Architecture, HeavyAndPrivateHeadersStayInTheirFiles) {
   struct Confined {
@@ -169,10 +169,10 @@ TEST(Architecture, HeavyAndPrivateHeadersStayInTheirFiles) {
       {"<flann/", {"cloud/kd_tree.cpp"}},
       {"<embree3/", {"geometry/"}},
       {"<nlohmann/", {"scene/"}},
-      {"<png.h>", {"render/image.cpp"}},
-      {"<Imf", {"render/image.cpp"}},
-      {"<Imath", {"render/image.cpp"}},
-      {"<OpenEXR/", {"render/image.cpp"}},
+      {"<png.h>", {"render/image.cpp", "io/texture.cpp"}},
+      {"<Imf", {"render/image.cpp", "io/texture.cpp"}},
+      {"<Imath", {"render/image.cpp", "io/texture.cpp"}},
+      {"<OpenEXR/", {"render/image.cpp", "io/texture.cpp"}},
       {"geometry/splat_layout.h",
        {"geometry/splat_build.cpp", "geometry/splat_inspect.cpp", "geometry/splat_shading.cpp",
         "geometry/splat_traversal.cpp"}},

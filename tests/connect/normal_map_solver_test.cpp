@@ -1,6 +1,6 @@
-// The connection solvers on normal-mapped planes (the thesis's glint scenes, METHOD.md section
-// 8): from seeds near a known solution, lm converges to it on mirror and glass planes, analytic
-// and tessellated, and the tracer's Jacobian (which uses the map's dn/dx) matches central
+// The connection solvers on normal-mapped planes (the thesis's glint scenes, docs/method.md
+// section 1.5): from seeds near a known solution, lm converges to it on mirror and glass planes,
+// analytic and tessellated, and the tracer's Jacobian (which uses the map's dn/dx) matches central
 // differences of the residual.
 #include <cmath>
 #include <memory>
@@ -67,8 +67,8 @@ TEST(NormalMapSolver, LmConvergesFromSeedsNearASolution) {
   for (const bool mesh : {false, true})
     for (const Material::Kind kind : {Material::Kind::kMirror, Material::Kind::kDielectric})
       for (const auto& map : maps()) {
-        SCOPED_TRACE(testing::Message() << (mesh ? "mesh " : "quad ") << int(kind) << " "
-                                        << map->describe());
+        SCOPED_TRACE(testing::Message()
+                     << (mesh ? "mesh " : "quad ") << int(kind) << " " << map->describe());
         const MappedPlane s = mapped_plane(kind, map, mesh);
         SpecularTracer tracer(s.world);
         SolveWorkspace ws;
@@ -81,10 +81,9 @@ TEST(NormalMapSolver, LmConvergesFromSeedsNearASolution) {
           const glm::dvec3 x1(rng.uniform() - 0.5, rng.uniform() - 0.5, 0.0);
           const glm::dvec3 target = target_through(s.world, s.x0, x1, kind);
           // Seeds within 0.002 of the solution's vertex (a fraction of a bump's width, 0.1).
-          const glm::dvec3 seed =
-              glm::normalize(x1 + glm::dvec3(0.004 * (rng.uniform() - 0.5),
-                                             0.004 * (rng.uniform() - 0.5), 0.0) -
-                             s.x0);
+          const glm::dvec3 seed = glm::normalize(
+              x1 + glm::dvec3(0.004 * (rng.uniform() - 0.5), 0.004 * (rng.uniform() - 0.5), 0.0) -
+              s.x0);
           const Connection c = solve_connection(tracer, s.x0, target, seed, o, ws);
           if (!c.converged()) continue;
           ++converged;

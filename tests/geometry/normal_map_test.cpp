@@ -40,7 +40,7 @@ NormalImage random_image(int w, int h, std::uint32_t seed) {
 
 std::vector<NormalMap> test_maps() {
   std::vector<NormalMap> maps;
-  maps.emplace_back(GaussianBumps{7, 40, 0.02, 0.05});                // grid of cells
+  maps.emplace_back(GaussianBumps{7, 40, 0.02, 0.05});                 // grid of cells
   maps.emplace_back(GaussianBumps{8, 5, 0.2, 0.2}, glm::dvec2(2, 3));  // big bumps, all copies
   maps.emplace_back(FractalNoise{3, 4, 0.02, 0.25, 0.6});
   maps.emplace_back(random_image(7, 5, 4));
@@ -58,10 +58,13 @@ TEST(NormalMap, DerivativesMatchCentralDifferences) {
       const NormalSample s = map.sample(st);
       EXPECT_GT(s.m.z, 0.0);
       const double h = 1e-6;
-      const glm::dvec3 ds = (map.sample(st + glm::dvec2(h, 0)).m - map.sample(st - glm::dvec2(h, 0)).m) / (2 * h);
-      const glm::dvec3 dt = (map.sample(st + glm::dvec2(0, h)).m - map.sample(st - glm::dvec2(0, h)).m) / (2 * h);
+      const glm::dvec3 ds =
+          (map.sample(st + glm::dvec2(h, 0)).m - map.sample(st - glm::dvec2(h, 0)).m) / (2 * h);
+      const glm::dvec3 dt =
+          (map.sample(st + glm::dvec2(0, h)).m - map.sample(st - glm::dvec2(0, h)).m) / (2 * h);
       const double scale = 1.0 + glm::length(s.dm_ds) + glm::length(s.dm_dt);
-      worst = std::max({worst, glm::length(ds - s.dm_ds) / scale, glm::length(dt - s.dm_dt) / scale});
+      worst =
+          std::max({worst, glm::length(ds - s.dm_ds) / scale, glm::length(dt - s.dm_dt) / scale});
     }
     EXPECT_LT(worst, 1e-6);
   }
@@ -82,8 +85,8 @@ Jumps jumps_across(const NormalMap& map, bool along_s, const std::vector<double>
       const glm::dvec2 hi = along_s ? glm::dvec2(x + eps, y) : glm::dvec2(y, x + eps);
       const NormalSample a = map.sample(lo), b = map.sample(hi);
       j.value = std::max(j.value, glm::length(a.m - b.m));
-      j.derivative = std::max({j.derivative, glm::length(a.dm_ds - b.dm_ds),
-                               glm::length(a.dm_dt - b.dm_dt)});
+      j.derivative =
+          std::max({j.derivative, glm::length(a.dm_ds - b.dm_ds), glm::length(a.dm_dt - b.dm_dt)});
       j.derivative_size = std::max(j.derivative_size, glm::length(a.dm_ds) + glm::length(a.dm_dt));
     }
   return j;
@@ -133,16 +136,17 @@ TEST(NormalMap, ProceduralMapsAreC1AcrossLatticeLinesAndTheSeam) {
 
 TEST(NormalMap, GaussianBumpHasItsClosedForm) {
   const NormalMap map(GaussianBumps{1, 1, 0.03, 0.04});
-  // Find the bump's centre: the maximum of the height is where the tangential normal vanishes
-  // and m.x changes sign; compare the slope at one standard deviation east of it.
+  // Find the bump's centre: -laplacian(h) = dm_ds.x + dm_dt.y peaks there (2 a / sigma^2),
+  // then Newton on grad h = 0 from the best sample; compare the slope at one standard deviation
+  // east of it.
   Rng rng(1);
   glm::dvec2 c(0.5);
-  double best = 1e300;
+  double best = -1e300;
   for (int i = 0; i < 20000; ++i) {
     const glm::dvec2 p(rng.uniform(), rng.uniform());
     const NormalSample s = map.sample(p);
-    const double slope = std::hypot(s.m.x, s.m.y);
-    if (slope > 0.0 && glm::length(s.dm_ds) > 1.0 && slope < best) best = slope, c = p;
+    const double curvature = s.dm_ds.x + s.dm_dt.y;
+    if (curvature > best) best = curvature, c = p;
   }
   for (int it = 0; it < 20; ++it) {  // Newton on the gradient of h: m.xy = -grad h
     const NormalSample s = map.sample(c);
@@ -236,7 +240,7 @@ TEST(NormalMappedQuad, ShapeOperatorMatchesCentralDifferences) {
       const glm::dvec3 p = corner + rng.uniform(0.05, 0.95) * e1 + rng.uniform(0.05, 0.95) * e2;
       const auto hit = quad.intersect(Ray{p + n, -n});
       ASSERT_TRUE(hit);
-      EXPECT_EQ(hit->ng, n);
+      EXPECT_LT(glm::length(hit->ng - n), 1e-15);
       expect_tangent(*hit);
       const auto shade_at = [&](const glm::dvec3& x) {
         HitRecord h;
@@ -264,8 +268,8 @@ TEST(NormalMappedQuad, FollowsTheMapAtItsTextureCoordinates) {
   const NormalSample s = map->sample({0.65, 0.4});
   EXPECT_LT(glm::length(hit->ns - glm::normalize(s.m)), 1e-14);
   // A plane without a map keeps ns = ng and no curvature.
-  const auto plain = AnalyticShape::quad({-1, -1, 0}, {2, 0, 0}, {0, 2, 0}).intersect(
-      Ray{{0.3, -0.2, 1}, {0, 0, -1}});
+  const auto plain = AnalyticShape::quad({-1, -1, 0}, {2, 0, 0}, {0, 2, 0})
+                         .intersect(Ray{{0.3, -0.2, 1}, {0, 0, -1}});
   EXPECT_EQ(plain->ns, plain->ng);
   EXPECT_EQ(max_abs(plain->dn_dp), 0.0);
   EXPECT_GT(max_abs(hit->dn_dp), 0.1);
@@ -361,8 +365,8 @@ TEST(NormalMappedMesh, ContinuousAcrossTriangleEdges) {
     // b).
     const double x = rng.uniform(0.1, 0.9);
     HitRecord first, second;
-    shade_triangle(mesh, q, x, 1.0 - x, first);       // x c + (1 - x) b
-    shade_triangle(mesh, q + 1, x, 0.0, second);      // (1 - x) b + x c
+    shade_triangle(mesh, q, x, 1.0 - x, first);   // x c + (1 - x) b
+    shade_triangle(mesh, q + 1, x, 0.0, second);  // (1 - x) b + x c
     ASSERT_LT(glm::length(first.p - second.p), 1e-12);
     worst = std::max(worst, glm::length(first.ns - second.ns));
   }

@@ -54,9 +54,9 @@ TEST(SceneNormalMap, BundledPlanesBendTheirNormals) {
     int n = 0;
     for (int i = 0; i < 40; ++i)
       for (int j = 0; j < 40; ++j) {
-        const glm::dvec3 p = plane.bounds.min + (plane.bounds.max - plane.bounds.min) *
-                                                    glm::dvec3((i + 0.5) / 40, (j + 0.5) / 40,
-                                                               (j + 0.5) / 40);
+        const glm::dvec3 p =
+            plane.bounds.min + (plane.bounds.max - plane.bounds.min) *
+                                   glm::dvec3((i + 0.5) / 40, (j + 0.5) / 40, (j + 0.5) / 40);
         const glm::dvec3 eye = s.world.camera()->eye;
         const auto hit = s.world.scene().intersect(Ray{eye, glm::normalize(p - eye)});
         if (!hit || hit->object_id != 0) continue;
@@ -91,8 +91,9 @@ TEST(SceneNormalMap, ImageMapsGiveTheirTexelsNormals) {
     EXPECT_TRUE(log_mentions(s, std::string("image normal map (4 x 3) from ") + file));
     // flip_green turns +t's component over; strength scales the tangential part.
     const LoadedScene f = load_scene_string(
-        mapped_quad(std::string(R"({"type": "image", "flip_green": true, "strength": 2, "file": ")") +
-                    file + R"("})"),
+        mapped_quad(
+            std::string(R"({"type": "image", "flip_green": true, "strength": 2, "file": ")") +
+            file + R"("})"),
         dir);
     const glm::dvec3 expected = glm::normalize(glm::dvec3(2 * n.x, -2 * n.y, n.z));
     EXPECT_LT(glm::length(normal_at(f, -0.5, 0.1) - expected), 2 * tolerance);
@@ -116,7 +117,8 @@ TEST(SceneNormalMap, MeshesTakeTheMapAtTheirTextureCoordinates) {
     const double a = 0.13 * k;
     const glm::dvec3 o(0.7 * std::cos(a), 0.7 * std::sin(a), 5.0);
     const auto mapped = s.world.scene().intersect(Ray{o, {0, 0, -1}});
-    const auto plain = s.world.scene().intersect(Ray{o + glm::dvec3(0, 0, -3.0), {0, 0, -1}});
+    // From z = -2, below the mapped torus (|z| <= 0.25) and above the plain one (z <= -2.75).
+    const auto plain = s.world.scene().intersect(Ray{o + glm::dvec3(0, 0, -7.0), {0, 0, -1}});
     ASSERT_TRUE(mapped && plain);
     ASSERT_EQ(mapped->object_id, 0u);
     ASSERT_EQ(plain->object_id, 1u);

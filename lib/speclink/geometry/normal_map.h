@@ -1,6 +1,6 @@
 // Tangent-space normal maps on quads and triangle meshes (docs/scene-format.md, "Normal maps";
-// METHOD.md section 8: the thesis's Gaussian- and fractal-mapped planes). A map turns texture
-// coordinates (s, t) into a tangent-space normal m (x along +s, y along +t, z out of the
+// docs/method.md section 1.5: the thesis's Gaussian- and fractal-mapped planes). A map turns
+// texture coordinates (s, t) into a tangent-space normal m (x along +s, y along +t, z out of the
 // surface) with its derivatives dm/ds, dm/dt; `map_normal` carries it into world space with
 // the derivatives along the surface, from which each backend forms the hit's shape operator.
 //
@@ -61,8 +61,8 @@ struct NormalImage {
   std::vector<glm::vec3> normals;
 };
 
-// How an image's texels become normals: n = normalize(strength (2r - 1), +-(2g - 1), 2b - 1)
-// (the green sign flipped by flip_green, for maps with +y down).
+// How an image's texels become normals: n = normalize(strength (2r - 1), +-strength (2g - 1), 2b -
+// 1) (the green sign flipped by flip_green, for maps with +y down).
 struct NormalImageOptions {
   double strength = 1.0;  // scales the tangential part, in (0, 100]
   bool flip_green = false;
@@ -110,9 +110,9 @@ class NormalMap {
 // A surface point's base frame and texture coordinates, each with its derivatives along two
 // surface parameters (a, b): [0] the value, [1] d/da, [2] d/db.
 struct TangentFrame {
-  glm::dvec3 normal[3];   // the base shading normal N (any length)
-  glm::dvec3 tangent[3];  // the direction of +s on the surface (any length; need not be
-                          // orthogonal to N: its part along N is removed)
+  glm::dvec3 normal[3];     // the base shading normal N (any length)
+  glm::dvec3 tangent[3];    // the direction of +s on the surface (any length; need not be
+                            // orthogonal to N: its part along N is removed)
   double handedness = 1.0;  // +1 when +t lies on the cross(N, tangent) side, else -1
   glm::dvec2 st[3];         // texture coordinates
 };

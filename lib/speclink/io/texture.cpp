@@ -64,8 +64,7 @@ void png_fail(png_structp png, png_const_charp message) {
 void png_ignore_warning(png_structp, png_const_charp) {}
 
 bool decode_png(PngDecode& d) {
-  png_structp png =
-      png_create_read_struct(PNG_LIBPNG_VER_STRING, &d, png_fail, png_ignore_warning);
+  png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &d, png_fail, png_ignore_warning);
   if (!png) {
     d.error = "cannot create a PNG reader";
     return false;
@@ -119,8 +118,8 @@ TextureImage read_png(std::string_view bytes, const std::string& name) {
   d.bytes = bytes;
   if (!decode_png(d)) throw FileError(name, "", "not a readable PNG image: " + d.error);
   if ((d.channels != 1 && d.channels != 3) || (d.bits != 8 && d.bits != 16))
-    throw FileError(name, "", strf("unexpected PNG layout (%d channels of %d bits)", d.channels,
-                                   d.bits));
+    throw FileError(name, "",
+                    strf("unexpected PNG layout (%d channels of %d bits)", d.channels, d.bits));
   TextureImage image;
   image.width = int(d.width);
   image.height = int(d.height);
@@ -128,7 +127,7 @@ TextureImage read_png(std::string_view bytes, const std::string& name) {
   image.bits = d.bits;
   image.format = "PNG";
   image.texels.resize(std::size_t(d.width) * d.height);
-  const float scale = d.bits == 16 ? 1.0f / 65535.0f : 1.0f / 255.0f;
+  const float top = d.bits == 16 ? 65535.0f : 255.0f;  // value / top, correctly rounded
   const std::size_t samples = image.texels.size() * std::size_t(d.channels);
   for (std::size_t s = 0; s < samples; ++s) {
     std::uint32_t v = 0;
@@ -139,7 +138,7 @@ TextureImage read_png(std::string_view bytes, const std::string& name) {
     } else {
       v = d.pixels[s];
     }
-    const float value = float(v) * scale;
+    const float value = float(v) / top;
     glm::vec3& t = image.texels[s / std::size_t(d.channels)];
     if (d.channels == 1)
       t = glm::vec3(value);
@@ -233,10 +232,10 @@ TextureImage read_exr_texture(std::string_view bytes, const std::string& name) {
     glm::vec3& t = image.texels[i];
     if (image.channels == 1) t = glm::vec3(t.x);
     if (!std::isfinite(t.x) || !std::isfinite(t.y) || !std::isfinite(t.z))
-      throw FileError(name,
-                      strf("pixel (%zu, %zu)", i % std::size_t(image.width),
-                           i / std::size_t(image.width)),
-                      strf("non-finite value (%g, %g, %g)", t.x, t.y, t.z));
+      throw FileError(
+          name,
+          strf("pixel (%zu, %zu)", i % std::size_t(image.width), i / std::size_t(image.width)),
+          strf("non-finite value (%g, %g, %g)", t.x, t.y, t.z));
   }
   return image;
 }
@@ -251,8 +250,8 @@ TextureImage read_texture_buffer(std::string_view bytes, std::string_view name_v
 }
 
 TextureImage read_texture(const std::filesystem::path& path) {
-  const std::string bytes = read_file_bytes(path);
-  return read_texture_buffer(bytes, path.string());
+  const FileBytes bytes(path);
+  return read_texture_buffer(bytes.view(), path.string());
 }
 
 }  // namespace speclink
