@@ -15,7 +15,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 def main(src, dst):
     rows = list(csv.DictReader(open(src)))
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(15, 5))
-    markers = {"analytic": "o", "mesh": "s", "cloud": "^"}
+    markers = {"analytic": "o", "mesh": "s", "cloud": "^", "quad+map": "D"}
     scenes = sorted({r["scene"] for r in rows})
     colors = {s: f"C{i}" for i, s in enumerate(scenes)}
     for r in rows:
@@ -25,10 +25,10 @@ def main(src, dst):
         face = {"lm": colors[r["scene"]],
                 "lm(no model step)": matplotlib.colors.to_rgba(colors[r["scene"]], 0.3)}.get(
                     r["solver"], "none")
-        ax.scatter(us, 100 * float(r["success_rate"]), marker=markers[r["representation"]],
+        ax.scatter(us, 100 * float(r["success_rate"]), marker=markers.get(r["representation"], "x"),
                    facecolors=face, edgecolors=colors[r["scene"]], s=60)
         bx.scatter(int(r["median_iterations"]), 100 * float(r["success_rate"]),
-                   marker=markers[r["representation"]], facecolors=face,
+                   marker=markers.get(r["representation"], "x"), facecolors=face,
                    edgecolors=colors[r["scene"]], s=60)
     for a, label in ((ax, "microseconds per successful solve (1 thread)"),
                      (bx, "median iterations (steps taken) per successful solve")):

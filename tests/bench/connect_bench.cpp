@@ -1,8 +1,9 @@
 // The connection solvers side by side (issue 5): for each scene (glass sphere, mirror ring,
 // glass layer on a mirror, plus two hard variants) in each representation (analytic, mesh,
-// point cloud), random seeds aimed at the casters are solved by lm (with its model step, the
-// default, and without it) and by the thesis's gd (at three step caps: 0.1 as in the thesis, 1
-// and 10), single-threaded. Reports success among
+// point cloud), and for the thesis's bundled scenes (data/scenes: normal-mapped mirror and glass
+// planes, the Cornell box, the mirror torus) as their files build them, random seeds aimed at the
+// casters are solved by lm (with its model step, the default, and without it) and by the thesis's
+// gd (at three step caps: 0.1 as in the thesis, 1 and 10), single-threaded. Reports success among
 // seeds whose path reaches a caster, median / 95th-percentile iterations, microseconds per
 // successful solve, final residuals, and how far the point-cloud and mesh solutions lie from the
 // analytic ones. Writes connect.csv, connect.md and (with matplotlib) connect.png.
@@ -29,6 +30,7 @@
 #include "speclink/connect/search.h"
 #include "speclink/core/rng.h"
 #include "speclink/render/integrator.h"
+#include "speclink/scene/scene_file.h"
 
 namespace speclink {
 namespace {
@@ -159,6 +161,40 @@ void compare(const std::vector<Solution>& analytic, const std::vector<Solution>&
   row.vertex_dist_max = *std::max_element(d.begin(), d.end());
 }
 
+// The bundled scenes of the thesis (data/scenes): from a floor point to the light's centre,
+// seeds aimed at the scene's specular objects. The examples of docs/scene-format.md.
+struct FileScene {
+  const char* name;  // the row's scene
+  const char* file;  // in data/scenes, without ".json"
+  const char* rep;   // what the casters are
+  glm::dvec3 x0;
+  int max_events;
+};
+constexpr FileScene kFileScenes[] = {
+    {"gaussian-mirror-plane", "gaussian-mirror-plane", "quad+map", {0.1, -0.3, 0.0}, 1},
+    {"fractal-mirror-plane", "fractal-mirror-plane", "quad+map", {0.1, -0.3, 0.0}, 1},
+    {"gaussian-glass-plane", "gaussian-glass-plane", "quad+map", {0.15, -0.1, 0.0}, 1},
+    {"fractal-glass-plane", "fractal-glass-plane", "quad+map", {0.15, -0.1, 0.0}, 1},
+    {"cornell-box-glass", "cornell-box", "mesh", {0.75, -0.55, 0.0}, 2},
+    {"cornell-box-mirror", "cornell-box", "mesh", {-0.1, 0.0, 0.0}, 1},
+    {"torus-mirror", "torus-mirror", "mesh", {0.2, 0.1, 0.0}, 1},
+};
+
+ConnectScene load_file_scene(const FileScene& f) {
+  ConnectScene s;
+  s.name = std::string(f.name) + "/" + f.rep;
+  LoadedScene loaded = load_scene(std::filesystem::path(SPECLINK_SOURCE_DIR) / "data" / "scenes" /
+                                  (std::string(f.file) + ".json"));
+  s.world = std::move(loaded.world);
+  s.x0 = f.x0;
+  s.target = s.world.lights().at(0).centre();
+  s.max_events = f.max_events;
+  TraceOptions trace;
+  trace.max_events = f.max_events;
+  s.casters = default_casters(s.world, trace);
+  return s;
+}
+
 int main_impl(int argc, char** argv) {
   std::filesystem::path out_dir = "build/bench/connect";
   // gd runs the first gd_seeds of lm's seeds (same sampler and generator): by default all of
@@ -215,6 +251,57 @@ int main_impl(int argc, char** argv) {
        false},
   };
   std::vector<Row> rows;
+  // One scene's rows: lm (with and without its model step; clouds also with coarse disks) on
+  // `seeds` seeds and gd at three step caps on the first gd_seeds of the same seeds. The
+  // analytic lm row's solutions are kept for the other representations' vertex distances.
+  const auto solve_rows = [&](const ConnectScene& s, Representation rep, double build,
+                              std::vector<Solution>& analytic_solutions) {
+    double spacing = 0.0;
+    if (rep == Representation::kCloud) spacing = 1.0 / std::sqrt(detail.cloud_density);
+    std::fprintf(stderr, "%s: built in %.2f s\n", s.name.c_str(), build);
+    struct Config {
+      const char* name;
+      SolverKind kind;
+      double beta_max;
+      int seeds;
+      double coarse_until = 0.0;
+      bool model_step = true;
+    };
+    // Clouds: lm also with the renderer's coarse iterations on the disks
+    // (RenderOptions::solve.coarse_until).
+    for (const Config& cfg : {Config{"lm", SolverKind::kLm, 1.0, seeds},
+                              Config{"lm(no model step)", SolverKind::kLm, 1.0, seeds, 0.0, false},
+                              Config{"lm(coarse disks)", SolverKind::kLm, 1.0, seeds,
+                                     RenderOptions{}.solve.coarse_until},
+                              Config{"gd(beta_max=0.1)", SolverKind::kGd, 0.1, gd_seeds},
+                              Config{"gd(beta_max=1)", SolverKind::kGd, 1.0, gd_seeds},
+                              Config{"gd(beta_max=10)", SolverKind::kGd, 10.0, gd_seeds}}) {
+      if (cfg.coarse_until > 0.0 && rep != Representation::kCloud) continue;
+      SolveOptions o;
+      o.solver = cfg.kind;
+      o.beta_max = cfg.beta_max;
+      o.max_step = max_step;
+      o.surface_step = surface_step;
+      o.coarse_until = cfg.coarse_until;
+      o.model_step = cfg.model_step;
+      Run r = run(s, o, cfg.name, cfg.seeds, cfg.kind == SolverKind::kLm ? 5 : 1);
+      r.row.spacing = spacing;
+      r.row.build_seconds = build;
+      if (cfg.kind == SolverKind::kLm) {
+        if (rep == Representation::kAnalytic)
+          analytic_solutions = r.solutions;
+        else
+          compare(analytic_solutions, r.solutions, r.row);
+      }
+      const Row& w = r.row;
+      std::fprintf(stderr,
+                   "  %-16s success %5.1f%% (%d/%d)  it median %4d p95 %4d (%3.0f%% <= 6)"
+                   "  %8.2f us/success  residual %.1e  solutions %d\n",
+                   w.solver.c_str(), 100.0 * w.success, w.converged, w.valid, w.median_it, w.p95_it,
+                   100.0 * w.within6, w.us_per_success, w.median_residual, w.solutions);
+      rows.push_back(r.row);
+    }
+  };
   for (const SceneKind& kind : kinds) {
     std::vector<Solution> analytic_solutions;
     for (Representation rep :
@@ -227,55 +314,21 @@ int main_impl(int argc, char** argv) {
           continue;
       }
       const ConnectScene s = kind.build(rep, detail);
-      const double build =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - b0).count();
-      double spacing = 0.0;
-      if (rep == Representation::kCloud) spacing = 1.0 / std::sqrt(detail.cloud_density);
-      std::fprintf(stderr, "%s: built in %.2f s\n", s.name.c_str(), build);
-      struct Config {
-        const char* name;
-        SolverKind kind;
-        double beta_max;
-        int seeds;
-        double coarse_until = 0.0;
-        bool model_step = true;
-      };
-      // Clouds: lm also with the renderer's coarse iterations on the disks
-      // (RenderOptions::solve.coarse_until).
-      for (const Config& cfg :
-           {Config{"lm", SolverKind::kLm, 1.0, seeds},
-            Config{"lm(no model step)", SolverKind::kLm, 1.0, seeds, 0.0, false},
-            Config{"lm(coarse disks)", SolverKind::kLm, 1.0, seeds,
-                   RenderOptions{}.solve.coarse_until},
-            Config{"gd(beta_max=0.1)", SolverKind::kGd, 0.1, gd_seeds},
-            Config{"gd(beta_max=1)", SolverKind::kGd, 1.0, gd_seeds},
-            Config{"gd(beta_max=10)", SolverKind::kGd, 10.0, gd_seeds}}) {
-        if (cfg.coarse_until > 0.0 && rep != Representation::kCloud) continue;
-        SolveOptions o;
-        o.solver = cfg.kind;
-        o.beta_max = cfg.beta_max;
-        o.max_step = max_step;
-        o.surface_step = surface_step;
-        o.coarse_until = cfg.coarse_until;
-        o.model_step = cfg.model_step;
-        Run r = run(s, o, cfg.name, cfg.seeds, cfg.kind == SolverKind::kLm ? 5 : 1);
-        r.row.spacing = spacing;
-        r.row.build_seconds = build;
-        if (cfg.kind == SolverKind::kLm) {
-          if (rep == Representation::kAnalytic)
-            analytic_solutions = r.solutions;
-          else
-            compare(analytic_solutions, r.solutions, r.row);
-        }
-        const Row& w = r.row;
-        std::fprintf(stderr,
-                     "  %-16s success %5.1f%% (%d/%d)  it median %4d p95 %4d (%3.0f%% <= 6)"
-                     "  %8.2f us/success  residual %.1e  solutions %d\n",
-                     w.solver.c_str(), 100.0 * w.success, w.converged, w.valid, w.median_it,
-                     w.p95_it, 100.0 * w.within6, w.us_per_success, w.median_residual, w.solutions);
-        rows.push_back(r.row);
-      }
+      solve_rows(s, rep,
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - b0).count(),
+                 analytic_solutions);
     }
+  }
+  // The bundled scenes, as their files describe them (no other representation to compare).
+  for (const FileScene& f : kFileScenes) {
+    if (!only.empty() && (std::string(f.name) + "/" + f.rep).find(only) == std::string::npos)
+      continue;
+    const auto b0 = std::chrono::steady_clock::now();
+    const ConnectScene s = load_file_scene(f);
+    std::vector<Solution> unused;
+    solve_rows(s, Representation::kAnalytic,
+               std::chrono::duration<double>(std::chrono::steady_clock::now() - b0).count(),
+               unused);
   }
 
   std::ofstream csv(out_dir / "connect.csv");
@@ -351,6 +404,21 @@ int main_impl(int argc, char** argv) {
                   lm.scene.c_str(), lm.rep.c_str(), lm.median_it, lm.median_eval, plain.c_str(),
                   100.0 * lm.success, lm.us_per_success > 0 ? 1e6 / lm.us_per_success : 0.0,
                   gd_part.c_str());
+    md << line;
+  }
+  // The thesis (section 8, "Normal-mapped reflective plane"): about 20 steps on the gaussian
+  // plane; on the fractal one most of 100 tries per ray fail.
+  md << "\n## Against the thesis (normal-mapped reflective planes)\n\n";
+  for (const Row& r : rows) {
+    if (r.scene != "gaussian-mirror-plane" && r.scene != "fractal-mirror-plane") continue;
+    if (r.solver != "lm" && r.solver != "gd(beta_max=0.1)") continue;
+    char line[512];
+    std::snprintf(line, sizeof line,
+                  "- %s, %s: success %.1f%% of %d seeds on the plane, median %d iterations "
+                  "(thesis: %s)\n",
+                  r.scene.c_str(), r.solver.c_str(), 100.0 * r.success, r.valid, r.median_it,
+                  r.scene == "gaussian-mirror-plane" ? "about 20 steps on average"
+                                                     : "most of 100 tries per ray fail");
     md << line;
   }
   md.close();
