@@ -3,6 +3,7 @@
 // caster selection, and every kind of bad command line and bad scene.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -180,6 +181,68 @@ TEST(CliConnect, SlabMirrorNeedsThreeEvents) {
   ASSERT_GE(two.j.at("solutions").size(), 1u);
   for (const json& sol : two.j.at("solutions")) EXPECT_LE(sol.at("vertices").size(), 2u);
   expect_physical(two.j, 1e-6);
+}
+
+// The thesis's scenes, as docs/scene-format.md runs them: the normal-mapped mirror planes
+// break one reflection into many glints (each solution obeys the mirror law about the mapped
+// normal), the Cornell box's glass ball refracts twice and its block reflects once, the torus
+// reflects into its hole.
+TEST(CliConnect, ThesisScenesAsDocumented) {
+  struct Example {
+    const char* file;
+    const char* args;
+    std::size_t min_solutions;
+    std::vector<std::string> events;
+    const char* object;
+  };
+  const Example examples[] = {
+      {"gaussian-mirror-plane.json",
+       "--from 0.1,-0.3,0 --bounces 1 --seeds 200",
+       8,
+       {"reflect"},
+       "mirror"},
+      {"fractal-mirror-plane.json",
+       "--from 0.1,-0.3,0 --bounces 1 --seeds 200",
+       5,
+       {"reflect"},
+       "mirror"},
+      {"gaussian-glass-plane.json",
+       "--from 0.15,-0.1,0 --bounces 1 --seeds 200",
+       1,
+       {"refract-out"},
+       "sheet"},
+      {"cornell-box.json",
+       "--from 0.75,-0.55,0 --bounces 2 --seeds 200",
+       1,
+       {"refract-in", "refract-out"},
+       "glass ball"},
+      {"cornell-box.json",
+       "--from -0.1,0,0 --bounces 1 --seeds 200",
+       1,
+       {"reflect"},
+       "mirror block"},
+      {"torus-mirror.json", "--from 0.2,0.1,0 --bounces 1 --seeds 200", 1, {"reflect"}, "torus"},
+  };
+  for (const Example& e : examples) {
+    SCOPED_TRACE(std::string(e.file) + " " + e.args);
+    const Connected c = connect(scene(e.file), e.args);
+    ASSERT_EQ(c.run.exit_code, 0) << c.run.out;
+    EXPECT_GE(c.j.at("solutions").size(), e.min_solutions) << c.run.out;
+    for (const json& sol : c.j.at("solutions")) {
+      EXPECT_EQ(events(sol), e.events);
+      for (const json& v : sol.at("vertices")) EXPECT_EQ(v.at("object"), e.object);
+    }
+    expect_physical(c.j, 1e-6);
+  }
+  // The mapped mirror's solutions: its normals differ from the plane's (0, -1, 0).
+  const Connected g =
+      connect(scene("gaussian-mirror-plane.json"), "--from 0.1,-0.3,0 --bounces 1 --seeds 200");
+  ASSERT_EQ(g.run.exit_code, 0) << g.run.out;
+  double tilt = 0.0;
+  for (const json& sol : g.j.at("solutions"))
+    tilt = std::max(tilt,
+                    glm::length(vec(sol.at("vertices").at(0).at("normal")) - glm::dvec3(0, -1, 0)));
+  EXPECT_GT(tilt, 0.05);
 }
 
 TEST(CliConnect, GradientDescentSolverAlsoConverges) {
