@@ -1,10 +1,12 @@
-// Render time against error for the caustic techniques, side by side in one run, on five scenes
+// Render time against error for the caustic techniques, side by side in one run, on six scenes
 // at 160 x 120 (80 x 60 with --quick):
 //   ball-sphere  a glass ball 1.2 above a diffuse floor under a sphere light of radius 0.1
 //   ball-point   the same under a point light of the same power
 //   ring         data/scenes/mirror-ring.json (one reflection, point light)
 //   bunny-glass  data/scenes/bunny-glass.json (the ten raw range scans as glass, sphere light)
 //   bunny-mirror data/scenes/bunny-mirror-sphere-light.json (the same scans as a mirror)
+//   glints       data/scenes/gaussian-mirror-plane.json (a normal-mapped mirror: many solutions,
+//                each with a small basin; one reflection, sphere light)
 // Methods: the default (mis on the camera side, light tracing where the planner picks it),
 // mis alone, connections alone, path tracing alone (the baseline; not under point lights, whose
 // caustics it cannot see) and light tracing alone (16 photons per pixel and sample), each at
@@ -124,7 +126,8 @@ std::vector<BenchScene> scenes(int width, int height, const std::string& only) {
   for (const auto& [name, file] : std::vector<std::pair<std::string, std::string>>{
            {"ring", "mirror-ring.json"},
            {"bunny-glass", "bunny-glass.json"},
-           {"bunny-mirror", "bunny-mirror-sphere-light.json"}}) {
+           {"bunny-mirror", "bunny-mirror-sphere-light.json"},
+           {"glints", "gaussian-mirror-plane.json"}}) {
     if (!want(name)) continue;
     LoadedScene loaded = load_scene(SPECLINK_DATA_DIR "/scenes/" + file);
     BenchScene s{name, std::move(loaded.world)};
@@ -152,10 +155,11 @@ std::vector<BenchScene> scenes(int width, int height, const std::string& only) {
   return out;
 }
 
-// The options every method of a scene shares (the ring: one reflection, as it is rendered).
+// The options every method of a scene shares (the ring and the glints: one reflection, as they
+// are rendered).
 RenderOptions scene_options(const BenchScene& s) {
   RenderOptions o;
-  if (s.name == "ring") o.max_events = 1;
+  if (s.name == "ring" || s.name == "glints") o.max_events = 1;
   return o;
 }
 
