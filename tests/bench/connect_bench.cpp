@@ -10,7 +10,8 @@
 //
 // Not a Google Benchmark program (each row is a sweep, not a kernel); it accepts and ignores
 // --benchmark_* flags so that scripts/run_benchmarks.sh can run it with the others.
-//   connect_bench [--out DIR] [--seeds N] [--gd-seeds N] [--quick] [--only NAME] [--max-step RAD]
+//   connect_bench [--out DIR] [--seeds N] [--gd-seeds N] [--quick] [--only NAME,...] [--max-step
+//   RAD]
 //                 [--no-surface-step]
 #include <algorithm>
 #include <chrono>
@@ -195,6 +196,18 @@ ConnectScene load_file_scene(const FileScene& f) {
   return s;
 }
 
+// Whether `name` contains one of the comma-separated parts of `only`.
+bool selected(const std::string& name, const std::string& only) {
+  std::size_t start = 0;
+  while (start <= only.size()) {
+    const std::size_t comma = std::min(only.find(',', start), only.size());
+    const std::string part = only.substr(start, comma - start);
+    if (!part.empty() && name.find(part) != std::string::npos) return true;
+    start = comma + 1;
+  }
+  return false;
+}
+
 int main_impl(int argc, char** argv) {
   std::filesystem::path out_dir = "build/bench/connect";
   // gd runs the first gd_seeds of lm's seeds (same sampler and generator): by default all of
@@ -202,7 +215,9 @@ int main_impl(int argc, char** argv) {
   int seeds = 2000, gd_seeds = 2000;
   double max_step = SolveOptions{}.max_step;
   bool surface_step = SolveOptions{}.surface_step;
-  std::string only;  // run only scenes whose name (e.g. "glass-sphere/analytic") contains this
+  // Run only scenes whose name (e.g. "glass-sphere/analytic") contains one of these
+  // comma-separated parts.
+  std::string only;
   test::SceneDetail detail;
   detail.cloud_density = 1e4;
   for (int i = 1; i < argc; ++i) {
@@ -310,8 +325,7 @@ int main_impl(int argc, char** argv) {
       const auto b0 = std::chrono::steady_clock::now();
       if (!only.empty()) {  // the scene's name without building its cloud or mesh
         const std::string name = kind.build(Representation::kAnalytic, detail).name;
-        if ((name.substr(0, name.find('/') + 1) + to_string(rep)).find(only) == std::string::npos)
-          continue;
+        if (!selected(name.substr(0, name.find('/') + 1) + to_string(rep), only)) continue;
       }
       const ConnectScene s = kind.build(rep, detail);
       solve_rows(s, rep,
@@ -321,8 +335,7 @@ int main_impl(int argc, char** argv) {
   }
   // The bundled scenes, as their files describe them (no other representation to compare).
   for (const FileScene& f : kFileScenes) {
-    if (!only.empty() && (std::string(f.name) + "/" + f.rep).find(only) == std::string::npos)
-      continue;
+    if (!only.empty() && !selected(std::string(f.name) + "/" + f.rep, only)) continue;
     const auto b0 = std::chrono::steady_clock::now();
     const ConnectScene s = load_file_scene(f);
     std::vector<Solution> unused;
@@ -414,9 +427,10 @@ int main_impl(int argc, char** argv) {
     if (r.solver != "lm" && r.solver != "gd(beta_max=0.1)") continue;
     char line[512];
     std::snprintf(line, sizeof line,
-                  "- %s, %s: success %.1f%% of %d seeds on the plane, median %d iterations "
-                  "(thesis: %s)\n",
-                  r.scene.c_str(), r.solver.c_str(), 100.0 * r.success, r.valid, r.median_it,
+                  "- %s, %s: success %.1f%% of %d seeds on the plane (100 tries find a "
+                  "solution with probability %.1f%%), median %d iterations (thesis: %s)\n",
+                  r.scene.c_str(), r.solver.c_str(), 100.0 * r.success, r.valid,
+                  100.0 * (1.0 - std::pow(1.0 - r.success, 100.0)), r.median_it,
                   r.scene == "gaussian-mirror-plane" ? "about 20 steps on average"
                                                      : "most of 100 tries per ray fail");
     md << line;
