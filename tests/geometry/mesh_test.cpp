@@ -178,8 +178,10 @@ TEST(MeshShading, VertexNormalGroupsJoinSplitCopies) {
   compute_vertex_normals(m, groups);
   EXPECT_EQ(m.normals[1], m.normals[4]);
   EXPECT_EQ(m.normals[2], m.normals[5]);
-  const glm::dvec3 a = glm::normalize(glm::cross(m.positions[1] - m.positions[0], m.positions[2] - m.positions[0]));
-  const glm::dvec3 b = glm::normalize(glm::cross(m.positions[3] - m.positions[4], m.positions[5] - m.positions[4]));
+  const glm::dvec3 a =
+      glm::normalize(glm::cross(m.positions[1] - m.positions[0], m.positions[2] - m.positions[0]));
+  const glm::dvec3 b =
+      glm::normalize(glm::cross(m.positions[3] - m.positions[4], m.positions[5] - m.positions[4]));
   EXPECT_LT(glm::length(m.normals[1] - glm::normalize(a * 2.0 + b * std::sqrt(8.0))), 1e-12);
   EXPECT_THROW(compute_vertex_normals(m, std::vector<std::uint32_t>{0, 1}), std::invalid_argument);
 }

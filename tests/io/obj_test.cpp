@@ -6,8 +6,8 @@
 #include <gtest/gtest.h>
 
 #include <cctype>
-#include <cstdint>
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <set>
 #include <string>

@@ -109,8 +109,8 @@ std::string png_with_header(std::uint32_t w, std::uint32_t h) {
   };
   const auto chunk = [&](const std::string& type, const std::string& data) {
     const std::string body = type + data;
-    const auto crc = std::uint32_t(crc32(0, reinterpret_cast<const Bytef*>(body.data()),
-                                         uInt(body.size())));
+    const auto crc =
+        std::uint32_t(crc32(0, reinterpret_cast<const Bytef*>(body.data()), uInt(body.size())));
     return be32(std::uint32_t(data.size())) + body + be32(crc);
   };
   std::string ihdr = be32(w) + be32(h) + std::string{8, 2, 0, 0, 0};  // 8-bit RGB
@@ -128,8 +128,8 @@ TEST(Texture, BadFilesAreRefusedWithTheirNames) {
   spit(dir / "corrupt.png", flipped);
   spit(dir / "text.png", "P3\n2 2\n255\n0 0 0 0 0 0 0 0 0 0 0 0\n");
   spit(dir / "empty.png", "");
-  spit(dir / "wide.png", png_with_header(20000, 4));       // above 16384 per side
-  spit(dir / "huge.png", png_with_header(8000, 8000));     // 64 M pixels, above 16.7 M
+  spit(dir / "wide.png", png_with_header(20000, 4));    // above 16384 per side
+  spit(dir / "huge.png", png_with_header(8000, 8000));  // 64 M pixels, above 16.7 M
   EXPECT_NE(read_error(dir / "truncated.png").find("not a readable PNG image"), std::string::npos);
   EXPECT_NE(read_error(dir / "corrupt.png").find("not a readable PNG image"), std::string::npos);
   EXPECT_NE(read_error(dir / "text.png").find("not a PNG or OpenEXR image"), std::string::npos);

@@ -153,8 +153,8 @@ void map_triangle(const TriangleMesh& mesh, const glm::uvec3& tri, double u, dou
   glm::dvec3 n[3];
   if (!map_normal(*mesh.normal_map, frame, n)) return;
   hit.ns = n[0];
-  hit.dn_dp = tangent_shape_operator(glm::outerProduct(n[1], gu) + glm::outerProduct(n[2], gv),
-                                     1.0, hit.ns, hit.ng);
+  hit.dn_dp = tangent_shape_operator(glm::outerProduct(n[1], gu) + glm::outerProduct(n[2], gv), 1.0,
+                                     hit.ns, hit.ng);
 }
 
 }  // namespace

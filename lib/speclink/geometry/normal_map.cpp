@@ -106,8 +106,8 @@ NormalImage decode_normal_image(const TextureImage& texture, const NormalImageOp
   for (std::size_t i = 0; i < texture.texels.size(); ++i) {
     const glm::vec3 c = texture.texels[i];
     const glm::dvec3 raw(2.0 * c.x - 1.0, 2.0 * c.y - 1.0, 2.0 * c.z - 1.0);
-    const glm::dvec3 n(options.strength * raw.x, (options.flip_green ? -1.0 : 1.0) * options.strength * raw.y,
-                       raw.z);
+    const glm::dvec3 n(options.strength * raw.x,
+                       (options.flip_green ? -1.0 : 1.0) * options.strength * raw.y, raw.z);
     const std::size_t x = i % std::size_t(texture.width), y = i / std::size_t(texture.width);
     if (!(n.z > 0.0))
       throw std::invalid_argument(
@@ -137,8 +137,8 @@ NormalMap::NormalMap(Source source, glm::dvec2 repeat)
     std::vector<std::pair<int, glm::dvec2>> cells;
     for (int i = 0; i < g->count; ++i) {
       const glm::dvec2 c(rng.uniform(), rng.uniform());
-      const int cell = std::min(grid_ - 1, int(c.y * grid_)) * grid_ +
-                       std::min(grid_ - 1, int(c.x * grid_));
+      const int cell =
+          std::min(grid_ - 1, int(c.y * grid_)) * grid_ + std::min(grid_ - 1, int(c.x * grid_));
       cells.push_back({cell, c});
     }
     std::stable_sort(cells.begin(), cells.end(),
@@ -293,9 +293,10 @@ std::string NormalMap::describe() const {
     text = strf("gaussian normal map (%d bumps, amplitude %g, scale %g, seed %llu", g->count,
                 g->amplitude, g->scale, (unsigned long long)g->seed);
   } else if (const auto* f = std::get_if<FractalNoise>(&source_)) {
-    text = strf("fractal normal map (%d octaves, amplitude %g, %d cells per tile, gain %g, seed "
-                "%llu",
-                f->octaves, f->amplitude, period_, f->gain, (unsigned long long)f->seed);
+    text = strf(
+        "fractal normal map (%d octaves, amplitude %g, %d cells per tile, gain %g, seed "
+        "%llu",
+        f->octaves, f->amplitude, period_, f->gain, (unsigned long long)f->seed);
   } else {
     const NormalImage& image = std::get<NormalImage>(source_);
     text = strf("image normal map (%d x %d", image.width, image.height);
@@ -320,8 +321,8 @@ bool map_normal(const NormalMap& map, const TangentFrame& frame, glm::dvec3 n[3]
   // dm/da = dm/ds ds/da + dm/dt dt/da (and b).
   const glm::dvec3 ma = m.dm_ds * frame.st[1].x + m.dm_dt * frame.st[1].y;
   const glm::dvec3 mb = m.dm_ds * frame.st[2].x + m.dm_dt * frame.st[2].y;
-  const D3 big = scaled(m.m.x, ma.x, mb.x, tt) + scaled(m.m.y, ma.y, mb.y, bb) +
-                 scaled(m.m.z, ma.z, mb.z, nn);
+  const D3 big =
+      scaled(m.m.x, ma.x, mb.x, tt) + scaled(m.m.y, ma.y, mb.y, bb) + scaled(m.m.z, ma.z, mb.z, nn);
   D3 out;
   if (!normalized(big, out)) return false;
   n[0] = out.v;

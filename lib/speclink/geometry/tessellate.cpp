@@ -111,7 +111,8 @@ TriangleMesh tessellate(const AnalyticShape& shape, int segments) {
   }
   // A quad's texture coordinates are its (a, b), as AnalyticShape's normal map samples them.
   if (shape.kind() == AnalyticShape::Kind::kQuad)
-    for (const glm::dvec3& y : local) mesh.texcoords.emplace_back(0.5 * (y.x + 1.0), 0.5 * (y.y + 1.0));
+    for (const glm::dvec3& y : local)
+      mesh.texcoords.emplace_back(0.5 * (y.x + 1.0), 0.5 * (y.y + 1.0));
   // Wind every triangle counter-clockwise about its vertex normals.
   for (glm::uvec3& t : mesh.triangles) {
     const glm::dvec3 w = glm::cross(mesh.positions[t.y] - mesh.positions[t.x],

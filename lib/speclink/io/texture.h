@@ -18,9 +18,9 @@ struct TextureImage {
   int width = 0, height = 0;
   // Colour channels in the file: 1 (grey, copied to R, G and B) or 3 (RGB). Alpha is dropped.
   int channels = 0;
-  int bits = 0;         // bits per channel: 8 or 16 (PNG; palettes and 1-4 bit grey read as 8),
-                        // 16 (EXR half) or 32 (EXR float)
-  std::string format;   // "PNG" or "OpenEXR"
+  int bits = 0;        // bits per channel: 8 or 16 (PNG; palettes and 1-4 bit grey read as 8),
+                       // 16 (EXR half) or 32 (EXR float)
+  std::string format;  // "PNG" or "OpenEXR"
   std::vector<glm::vec3> texels;  // row-major, the top row first
 
   const glm::vec3& at(int x, int y) const {

@@ -28,7 +28,8 @@ glm::dvec2 parse_repeat(const Node& node) {
 
 double open_range(const Node& n, double hi, const char* what) {
   const double v = n.number();
-  if (!(v > 0.0 && v <= hi)) n.fail(strf("expected %s in (0, %g], got %s", what, hi, show(n.json()).c_str()));
+  if (!(v > 0.0 && v <= hi))
+    n.fail(strf("expected %s in (0, %g], got %s", what, hi, show(n.json()).c_str()));
   return v;
 }
 
