@@ -392,10 +392,14 @@ int main_impl(int argc, char** argv) {
     if (lm.solver != "lm") continue;
     std::string gd_part;
     for (const Row& gd : rows) {
-      if (gd.scene != lm.scene || gd.rep != lm.rep || !gd.solver.starts_with("gd") ||
-          gd.median_it <= 0)
-        continue;
+      if (gd.scene != lm.scene || gd.rep != lm.rep || !gd.solver.starts_with("gd")) continue;
       char buf[160];
+      if (gd.converged == 0) {
+        std::snprintf(buf, sizeof buf, "%s%s converged from none of its %d seeds",
+                      gd_part.empty() ? "" : "; ", gd.solver.c_str(), gd.valid);
+        gd_part += buf;
+        continue;
+      }
       std::snprintf(
           buf, sizeof buf,
           "%s%s %.1fx fewer iterations (%.1fx fewer traces) at %.1f%% (lm's success %s)",
