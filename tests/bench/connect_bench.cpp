@@ -184,8 +184,7 @@ constexpr FileScene kFileScenes[] = {
 ConnectScene load_file_scene(const FileScene& f) {
   ConnectScene s;
   s.name = std::string(f.name) + "/" + f.rep;
-  LoadedScene loaded = load_scene(std::filesystem::path(SPECLINK_SOURCE_DIR) / "data" / "scenes" /
-                                  (std::string(f.file) + ".json"));
+  LoadedScene loaded = load_scene(SPECLINK_DATA_DIR "/scenes/" + std::string(f.file) + ".json");
   s.world = std::move(loaded.world);
   s.x0 = f.x0;
   s.target = s.world.lights().at(0).centre();
