@@ -79,22 +79,6 @@ std::string count_of(std::size_t n, std::string_view one, std::string_view none 
   return std::to_string(n) + " " + std::string(one) + (n == 1 ? "" : "s");
 }
 
-const char* event_name(SpecularEvent e) {
-  switch (e) {
-    case SpecularEvent::kReflect:
-      return "reflect";
-    case SpecularEvent::kRefractIn:
-      return "refract-in";
-    case SpecularEvent::kRefractOut:
-      return "refract-out";
-    case SpecularEvent::kTotalInternalReflection:
-      return "tir";
-    case SpecularEvent::kFresnelReflection:
-      return "fresnel-reflect";
-  }
-  return "?";
-}
-
 nlohmann::json json_vec(const glm::dvec3& v) { return {v.x, v.y, v.z}; }
 
 }  // namespace
@@ -231,7 +215,7 @@ int run_connect(Args& args) {
     std::string signature;
     for (const PathVertex& v : c.vertices) {
       if (!signature.empty()) signature += " -> ";
-      signature += object_name(world, v.object_id) + ":" + event_name(v.event);
+      signature += object_name(world, v.object_id) + ":" + std::string(to_string(v.event));
     }
     const double g = c.jacobian_det != 0.0 ? 1.0 / std::abs(c.jacobian_det) : 0.0;
     std::printf("solution %zu: %s\n", i + 1, signature.c_str());
@@ -253,7 +237,7 @@ int run_connect(Args& args) {
                     {"object", object_name(world, v.object_id)},
                     {"object_id", v.object_id},
                     {"primitive", v.prim_id},
-                    {"event", event_name(v.event)}});
+                    {"event", to_string(v.event)}});
     j_solutions.push_back({{"signature", signature},
                            {"direction", json_vec(c.direction)},
                            {"vertices", jv},

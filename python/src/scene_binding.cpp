@@ -33,34 +33,6 @@ py::array vec3(const glm::dvec3& v) {
 
 py::tuple bounds(const Aabb& b) { return py::make_tuple(vec3(b.min), vec3(b.max)); }
 
-const char* event_name(SpecularEvent e) {
-  switch (e) {
-    case SpecularEvent::kReflect:
-      return "reflect";
-    case SpecularEvent::kRefractIn:
-      return "refract-in";
-    case SpecularEvent::kRefractOut:
-      return "refract-out";
-    case SpecularEvent::kTotalInternalReflection:
-      return "tir";
-    case SpecularEvent::kFresnelReflection:
-      return "fresnel-reflect";
-  }
-  return "?";
-}
-
-const char* material_kind(Material::Kind k) {
-  switch (k) {
-    case Material::Kind::kMirror:
-      return "mirror";
-    case Material::Kind::kDielectric:
-      return "dielectric";
-    case Material::Kind::kDiffuse:
-      break;
-  }
-  return "diffuse";
-}
-
 const char* light_kind(Light::Kind k) {
   switch (k) {
     case Light::Kind::kSphere:
@@ -107,10 +79,10 @@ py::dict solution_dict(const World& world, const Solution& sol, const glm::dvec3
     const PathVertex& v = c.vertices[std::size_t(i)];
     for (int a = 0; a < 3; ++a) pv(i, a) = v.p[a], pn(i, a) = v.n[a];
     objects.append(object_name(world, v.object_id));
-    events.append(event_name(v.event));
+    events.append(std::string(to_string(v.event)));
     primitives.append(v.prim_id);
     if (!signature.empty()) signature += " -> ";
-    signature += object_name(world, v.object_id) + ":" + event_name(v.event);
+    signature += object_name(world, v.object_id) + ":" + std::string(to_string(v.event));
   }
   py::dict d;
   d["signature"] = signature;
@@ -259,7 +231,7 @@ void bind_scene(py::module_& m) {
                                for (const Material& mat : s.loaded.world.materials()) {
                                  py::dict d;
                                  d["name"] = mat.name;
-                                 d["type"] = material_kind(mat.kind);
+                                 d["type"] = std::string(to_string(mat.kind));
                                  d["albedo"] = vec3(mat.albedo);
                                  d["ior"] = mat.ior;
                                  out.append(d);

@@ -418,3 +418,18 @@ TEST(Tracer, NonFiniteInputIsDegenerateNotNan) {
 
 }  // namespace
 }  // namespace speclink
+
+namespace speclink {
+namespace {
+
+// The CLI's JSON and the Python module name events by to_string: distinct names, none unknown.
+TEST(SpecularEventNames, EachEventHasItsOwnName) {
+  const SpecularEvent all[] = {SpecularEvent::kReflect, SpecularEvent::kRefractIn,
+                               SpecularEvent::kRefractOut, SpecularEvent::kTotalInternalReflection,
+                               SpecularEvent::kFresnelReflection};
+  const char* expected[] = {"reflect", "refract-in", "refract-out", "tir", "fresnel-reflect"};
+  for (std::size_t i = 0; i < std::size(all); ++i) EXPECT_EQ(to_string(all[i]), expected[i]);
+}
+
+}  // namespace
+}  // namespace speclink

@@ -22,6 +22,7 @@
 
 #include <cstdint>
 #include <span>
+#include <string_view>
 #include <vector>
 
 #include <glm/mat3x3.hpp>
@@ -39,6 +40,10 @@ enum class SpecularEvent : std::uint8_t {
   kTotalInternalReflection,  // inside a dielectric, k < 0
   kFresnelReflection,        // off a dielectric where it could refract (TraceOptions::fresnel)
 };
+
+// "reflect", "refract-in", "refract-out", "tir", "fresnel-reflect": the names the CLI's and the
+// Python module's outputs use.
+std::string_view to_string(SpecularEvent event);
 
 struct PathVertex {
   glm::dvec3 p{0.0};
