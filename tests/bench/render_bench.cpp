@@ -39,7 +39,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 #include <map>
 #include <numbers>
 #include <optional>
@@ -47,6 +46,7 @@
 #include <vector>
 
 #include "bench/render_truth.h"
+#include "speclink/io/file_bytes.h"
 #include "speclink/render/image.h"
 #include "speclink/render/integrator.h"
 #include "speclink/render/planner.h"
@@ -464,11 +464,7 @@ int ratios(const std::filesystem::path& dir, bool quick, bool reuse, int ref_spp
 int point_limit(const std::filesystem::path& dir, bool quick, int ref_spp) {
   const int width = quick ? 80 : 160, height = quick ? 60 : 120;
   const std::filesystem::path file = SPECLINK_DATA_DIR "/scenes/bunny-mirror.json";
-  std::string text;
-  {
-    std::ifstream in(file);
-    text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  }
+  const std::string text(FileBytes(file).view());  // throws FileError naming the file
   const std::string point_light =
       R"({"name": "key", "type": "point", "position": [-1.5, -2, 3], "intensity": 40})";
   const std::size_t at = text.find(point_light);
