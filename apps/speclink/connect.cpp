@@ -14,6 +14,7 @@
 
 #include "cli.h"
 #include "load_scene.h"
+#include "option_table.h"
 #include "speclink/connect/search.h"
 
 namespace speclink::cli {
@@ -58,10 +59,6 @@ constexpr double kMaxTolerance = 0.1;
 // search and lists every distinct solution, so it spends more seeds to miss fewer of them.
 constexpr int kSeeds = 64;
 
-std::string_view loss_name(LossKind loss) {
-  return loss == LossKind::kMinOverSegments ? "min" : "last";
-}
-
 // The usage text with the defaults of a default-constructed SearchOptions (and kSeeds).
 std::string usage() {
   const SearchOptions d;
@@ -70,7 +67,7 @@ std::string usage() {
                                {"solver", std::string(to_string(d.solve.solver))},
                                {"seed", std::to_string(d.rng_seed)},
                                {"tolerance", format_number(d.solve.tolerance)},
-                               {"loss", std::string(loss_name(d.solve.trace.loss))}});
+                               {"loss", std::string(to_string(d.solve.trace.loss))}});
 }
 
 // "1 light", "2 lights", "no light" (when `none` is given).
@@ -104,7 +101,7 @@ int run_connect(Args& args) {
   const std::string seeds = args.option("--seeds", std::to_string(kSeeds));
   const std::string seed = args.option("--seed", std::to_string(d.rng_seed));
   const std::string tolerance = args.option("--tolerance", format_number(d.solve.tolerance));
-  const std::string loss = args.option("--loss", loss_name(d.solve.trace.loss));
+  const std::string loss = args.option("--loss", to_string(d.solve.trace.loss));
   const std::string casters = args.option("--casters");
   const std::string json_out = args.option("--json");
   const std::string obj_out = args.option("--obj");
@@ -121,13 +118,7 @@ int run_connect(Args& args) {
   const std::size_t light_index =
       light.empty() ? 0 : std::size_t(parse_int("--light", light, 0, 1'000'000));
   options.solve.trace.max_events = int(parse_int("--bounces", bounces, 1, 64));
-  if (solver == "lm") {
-    options.solve.solver = SolverKind::kLm;
-  } else if (solver == "gd") {
-    options.solve.solver = SolverKind::kGd;
-  } else {
-    throw UsageError("--solver: '" + solver + "' is not lm or gd");
-  }
+  options.solve.solver = OptionTable::parse_choice<SolverKind>("--solver", solver);
   options.seeds = int(parse_int("--seeds", seeds, 1, 10'000'000));
   options.rng_seed = std::uint64_t(parse_int("--seed", seed, 0, 0x7fffffffffffffffL));
   // Relative to the scene's diagonal: beyond a tenth of it every seed would "converge".
@@ -135,13 +126,7 @@ int run_connect(Args& args) {
   if (options.solve.tolerance > kMaxTolerance)
     throw UsageError("--tolerance: '" + tolerance +
                      "' is not in (0, 0.1] (a fraction of the scene's diagonal)");
-  if (loss == "last") {
-    options.solve.trace.loss = LossKind::kLastSegment;
-  } else if (loss == "min") {
-    options.solve.trace.loss = LossKind::kMinOverSegments;
-  } else {
-    throw UsageError("--loss: '" + loss + "' is not last or min");
-  }
+  options.solve.trace.loss = OptionTable::parse_choice<LossKind>("--loss", loss);
   if (no_tir) options.solve.trace.allow_tir = false;
   if (fresnel) options.fresnel = true;
   if (!json_out.empty()) check_output(json_out, scene_path, force);

@@ -72,13 +72,13 @@ struct Property {
 
 std::vector<Property> properties(const PointCloud& c) {
   std::vector<Property> out;
-  const std::string pt(ply_name(c.position_type));
+  const std::string pt(to_string(c.position_type));
   for (const char* n : {"x", "y", "z"}) out.push_back({n, pt});
   if (c.has_normals()) {
-    const std::string nt(ply_name(c.normal_type));
+    const std::string nt(to_string(c.normal_type));
     for (const char* n : {"nx", "ny", "nz"}) out.push_back({n, nt});
   }
-  for (const Channel& ch : c.channels) out.push_back({ch.name, std::string(ply_name(ch.type))});
+  for (const Channel& ch : c.channels) out.push_back({ch.name, std::string(to_string(ch.type))});
   return out;
 }
 

@@ -10,6 +10,7 @@
 
 #include "cli.h"
 #include "load_scene.h"
+#include "option_table.h"
 #include "progress.h"
 #include "speclink/core/parallel.h"
 #include "speclink/render/integrator.h"
@@ -18,110 +19,129 @@
 namespace speclink::cli {
 namespace {
 
-// {name}: the defaults, filled in by usage().
-constexpr std::string_view kUsageTemplate =
-    "usage: speclink render --scene S.json [--out IMAGE.exr] [--samples N]\n"
-    "                       [--caustics mis|connect|path-trace|none] [--mis-paths P]\n"
-    "                       [--environment-paths P]\n"
-    "                       [--light-paths auto|R] [--plan PLAN.png]\n"
-    "                       [--bounces K] [--seeds M]\n"
-    "                       [--warm-seeds W] [--focus-seeds S] [--photon-seeds P]\n"
-    "                       [--fresnel-seeds F]\n"
-    "                       [--estimator biased|unbiased]\n"
-    "                       [--max-trials T] [--depth D] [--diffuse-bounces B]\n"
-    "                       [--no-glass-reflection] [--sampler stratified|random] [--coarse F]\n"
-    "                       [--width W] [--height H] [--exposure E] [--seed S] [--threads T]\n"
-    "                       [--force] [--quiet]\n"
-    "  Renders the scene's camera view: camera paths through mirrors and glass to the first\n"
-    "  diffuse surface, lit by direct light and by caustics (light focused through mirrors\n"
-    "  and glass), and writes linear RGB as OpenEXR plus an sRGB PNG beside it.\n"
-    "  --out       the OpenEXR image (default {out}); the PNG gets the same name\n"
-    "  --samples   camera samples per pixel (default {samples})\n"
-    "  --caustics  {caustics} (default: connect, and for sphere and quad lights also path-trace,\n"
-    "              each chain weighted by the balance heuristic: path tracing takes over at the\n"
-    "              caustics' bright folds, where connections alone are noisy), connect\n"
-    "              (specular connections to each light, which also renders caustics of point\n"
-    "              lights), path-trace (sample directions and hope to hit a light: noisy, black\n"
-    "              for point lights) or none\n"
-    "  --light-paths  light tracing of the caustics on the surfaces the camera sees directly:\n"
-    "              photons from each light through mirrors and glass to the surface they land\n"
-    "              on, added to the pixel that sees it. auto (default): a short pilot measures\n"
-    "              the variance per unit of cost of light tracing and of --caustics per light\n"
-    "              and 8 x 8-pixel tile, keeps the better there, and sets the photon count;\n"
-    "              R: R x samples x pixels photons per light, everywhere; 0: off (--caustics\n"
-    "              renders them too)\n"
-    "  --plan      also write the plan as a PNG: the render, dimmed, with each tile tinted by\n"
-    "              who carries the caustics on the surfaces seen directly there (green: light\n"
-    "              tracing, orange: --caustics; mixed for several lights)\n"
-    "  --mis-paths mis: path-traced directions per diffuse vertex for the area lights' chains\n"
-    "              (default {mis_paths}; a path costs a few rays, a connection search a few "
-    "hundred)\n"
-    "  --environment-paths  the scene's environment (sky): cosine-sampled paths per diffuse\n"
-    "              vertex beside one sky sample, followed through mirrors and glass for the\n"
-    "              sky's caustics (default {environment_paths}; 1 without mirror or glass)\n"
-    "  --bounces   specular events in a caustic chain (default {bounces}: in and out of glass)\n"
-    "  --seeds     random seeds per connection search (default {seeds}); a search seeded with\n"
-    "              the previous pixel's solutions runs --warm-seeds random ones "
-    "(default {warm_seeds})\n"
-    "  --focus-seeds  more random seeds for a search that found a chain focusing light by\n"
-    "              more than 10x (near a fold or focus, where a twin solution's basin is small;\n"
-    "              default {focus_seeds}, 0: off; biased estimator)\n"
-    "  --photon-seeds  seeds aimed where up to P of the caustic guide's photons left the\n"
-    "              last mirror or glass before landing in the point's guide cell (default\n"
-    "              {photon_seeds}, 0: off; biased estimator): photons followed chains that exist,\n"
-    "              which random seeds miss on detailed geometry such as raw scans. After the\n"
-    "              previous pixel's solutions, only the photons that left away from those\n"
-    "              solutions\n"
-    "  --fresnel-seeds  random seeds per search of a chain that reflects off glass (default\n"
-    "              {fresnel_seeds}: those carry the Fresnel factor, a few %)\n"
-    "  --estimator {estimator} (default: each distinct solution of the seeds once) or unbiased\n"
-    "              (--seeds independent trials, each solution weighted by 1/p from Bernoulli\n"
-    "              trials, at most --max-trials, default {max_trials})\n"
-    "  --depth     specular bounces of a camera path (default {depth})\n"
-    "  --diffuse-bounces  indirect diffuse bounces (default {diffuse_bounces})\n"
-    "  --no-glass-reflection  glass only refracts (weight 1 - Fresnel): camera paths do not\n"
-    "              sample its reflection, and caustics are not searched through reflections\n"
-    "              off glass (by default they are, which costs more searches)\n"
-    "  --sampler   {sampler} (default: a pixel's samples spread their jitter and light\n"
-    "              points evenly over the pixel and the lights) or random (independent)\n"
-    "  --coarse    point clouds: the solver steps on the splat disks while its residual is\n"
-    "              above this fraction of the scene (default {coarse}), then on the smooth\n"
-    "              surface; 0: always on the smooth surface\n"
-    "  --width, --height  override the scene camera's image size\n"
-    "  --exposure  PNG only: multiply before the sRGB curve (default {exposure})\n"
-    "  --threads   worker threads (default: all cores)\n"
-    "  --force     overwrite existing images\n"
-    "  --quiet     no scene log, warning or progress bar (the summary lines stay)\n";
+// What the command sets besides RenderOptions.
+struct CommandOptions {
+  std::string scene, out = "render.exr", plan;
+  int width = 0, height = 0;  // 0: the scene camera's
+  double exposure = 1.0;      // PNG only: no scaling, as write_png
+  int threads = 0;            // 0: all cores
+  bool force = false, quiet = false;
+};
 
-// The command's own defaults (the library has none for them).
-constexpr std::string_view kDefaultOut = "render.exr";
-constexpr double kDefaultExposure = 1.0;  // PNG only: no scaling, as write_png
-constexpr int kAllCores = 0;              // --threads: no limit
+// Every option, once: its name, help and parser, and the field it sets in `o` or `c`, whose
+// value there is the default the help states (a default-constructed RenderOptions: the
+// library's defaults are the command's).
+OptionTable option_table(RenderOptions& o, CommandOptions& c) {
+  OptionTable t;
+  t.text("--scene", "S.json", &c.scene, "the scene file (docs/scene-format.md)", true);
+  t.text("--out", "IMAGE.exr", &c.out,
+         "the OpenEXR image (default {default}); the PNG gets the same name");
+  t.integer("--samples", "N", &o.samples, 1, 1'000'000,
+            "camera samples per pixel (default {default})");
+  t.choice("--caustics", &o.caustics,
+           "{default} (default: connect, and for sphere and quad lights also path-trace, each "
+           "chain weighted by the balance heuristic: path tracing takes over at the caustics' "
+           "bright folds, where connections alone are noisy), connect (specular connections to "
+           "each light, which also renders caustics of point lights), path-trace (sample "
+           "directions and hope to hit a light: noisy, black for point lights) or none");
+  t.integer("--mis-paths", "P", &o.mis_paths, 1, 1024,
+            "mis: path-traced directions per diffuse vertex for the area lights' chains (default "
+            "{default}; a path costs a few rays, a connection search a few hundred)");
+  t.integer("--environment-paths", "P", &o.environment_paths, 1, 1024,
+            "the scene's environment (sky): cosine-sampled paths per diffuse vertex beside one "
+            "sky sample, followed through mirrors and glass for the sky's caustics (default "
+            "{default}; 1 without mirror or glass)");
+  t.add(
+      "--light-paths", "auto|R",
+      "light tracing of the caustics on the surfaces the camera sees directly: photons from "
+      "each light through mirrors and glass to the surface they land on, added to the pixel "
+      "that sees it. auto (default): a short pilot measures the variance per unit of cost of "
+      "light tracing and of --caustics per light and 8 x 8-pixel tile, keeps the better there, "
+      "and sets the photon count; R: R x samples x pixels photons per light, everywhere; 0: off "
+      "(--caustics renders them too)",
+      [&o](const std::string& s) {
+        o.light_paths = s == "auto" ? RenderOptions::kAutoLightPaths
+                                    : parse_number_in("--light-paths", s, 0.0, 1e6);
+      },
+      [&o] {
+        return o.light_paths == RenderOptions::kAutoLightPaths ? std::string("auto")
+                                                               : format_number(o.light_paths);
+      });
+  t.text("--plan", "PLAN.png", &c.plan,
+         "also write the plan as a PNG: the render, dimmed, with each tile tinted by who carries "
+         "the caustics on the surfaces seen directly there (green: light tracing, orange: "
+         "--caustics; mixed for several lights)");
+  t.integer("--bounces", "K", &o.max_events, 1, 64,
+            "specular events in a caustic chain (default {default}: in and out of glass)");
+  t.integer("--seeds", "M", &o.connect_seeds, 1, 100'000,
+            "random seeds per connection search (default {default})");
+  t.integer("--warm-seeds", "W", &o.warm_random_seeds, 0, 100'000,
+            "a search seeded with the previous pixel's solutions runs --warm-seeds random ones "
+            "(default {default})");
+  t.integer("--focus-seeds", "S", &o.focus_seeds, 0, 100'000,
+            "more random seeds for a search that found a chain focusing light by more than 10x "
+            "(near a fold or focus, where a twin solution's basin is small; default {default}, "
+            "0: off; biased estimator)");
+  t.integer("--photon-seeds", "P", &o.photon_seeds, 0, 1024,
+            "seeds aimed where up to P of the caustic guide's photons left the last mirror or "
+            "glass before landing in the point's guide cell (default {default}, 0: off; biased "
+            "estimator): photons followed chains that exist, which random seeds miss on "
+            "detailed geometry such as raw scans. After the previous pixel's solutions, only "
+            "the photons that left away from those solutions");
+  t.integer("--fresnel-seeds", "F", &o.fresnel_seeds, 0, 100'000,
+            "random seeds per search of a chain that reflects off glass (default {default}: "
+            "those carry the Fresnel factor, a few %)");
+  t.choice("--estimator", &o.estimator,
+           "{default} (default: each distinct solution of the seeds once) or unbiased (--seeds "
+           "independent trials, each solution weighted by 1/p from Bernoulli trials, at most "
+           "--max-trials)");
+  t.integer("--max-trials", "T", &o.max_trials, 1, 10'000'000,
+            "unbiased: Bernoulli trials per solution at most (default {default})");
+  t.integer("--depth", "D", &o.max_depth, 0, 1000,
+            "specular bounces of a camera path (default {default})");
+  t.integer("--diffuse-bounces", "B", &o.diffuse_bounces, 0, 100,
+            "indirect diffuse bounces (default {default})");
+  t.flag("--no-glass-reflection", &o.glass_reflection,
+         "glass only refracts (weight 1 - Fresnel): camera paths do not sample its reflection, "
+         "and caustics are not searched through reflections off glass (by default they are, "
+         "which costs more searches)",
+         false);
+  t.add(
+      "--sampler", "stratified|random",
+      "{default} (default: a pixel's samples spread their jitter and light points evenly over "
+      "the pixel and the lights) or random (independent)",
+      [&o](const std::string& s) {
+        if (s != "stratified" && s != "random")
+          throw UsageError("--sampler: '" + s + "' is not stratified or random");
+        o.stratified = s == "stratified";
+      },
+      [&o] { return std::string(o.stratified ? "stratified" : "random"); });
+  t.number("--coarse", "F", &o.solve.coarse_until, 0.0, 1.0,
+           "point clouds: the solver steps on the splat disks while its residual is above this "
+           "fraction of the scene (default {default}), then on the smooth surface; 0: always on "
+           "the smooth surface");
+  t.integer("--width", "W", &c.width, 1, 16384, "override the scene camera's image width");
+  t.integer("--height", "H", &c.height, 1, 16384, "override the scene camera's image height");
+  t.positive("--exposure", "E", &c.exposure,
+             "PNG only: multiply before the sRGB curve (default {default})");
+  t.integer("--seed", "S", &o.seed, 0, 0x7fffffffffffffffL,
+            "the random sequence (default {default}); the image is the same for a seed on any "
+            "number of threads");
+  t.integer("--threads", "T", &c.threads, 0, 4096, "worker threads (default: all cores)");
+  t.flag("--force", &c.force, "overwrite existing images");
+  t.flag("--quiet", &c.quiet, "no scene log, warning or progress bar (the summary lines stay)");
+  return t;
+}
 
-std::string_view sampler_name(bool stratified) { return stratified ? "stratified" : "random"; }
+constexpr std::string_view kDescription =
+    "Renders the scene's camera view: camera paths through mirrors and glass to the first "
+    "diffuse surface, lit by direct light and by caustics (light focused through mirrors and "
+    "glass), and writes linear RGB as OpenEXR plus an sRGB PNG beside it.";
 
-// The usage text with the defaults of a default-constructed RenderOptions: the library's
-// defaults are the command's, stated once.
 std::string usage() {
-  const RenderOptions d;
-  return fill(kUsageTemplate, {{"out", std::string(kDefaultOut)},
-                               {"samples", std::to_string(d.samples)},
-                               {"caustics", std::string(to_string(d.caustics))},
-                               {"mis_paths", std::to_string(d.mis_paths)},
-                               {"environment_paths", std::to_string(d.environment_paths)},
-                               {"bounces", std::to_string(d.max_events)},
-                               {"seeds", std::to_string(d.connect_seeds)},
-                               {"warm_seeds", std::to_string(d.warm_random_seeds)},
-                               {"focus_seeds", std::to_string(d.focus_seeds)},
-                               {"photon_seeds", std::to_string(d.photon_seeds)},
-                               {"fresnel_seeds", std::to_string(d.fresnel_seeds)},
-                               {"estimator", std::string(to_string(d.estimator))},
-                               {"max_trials", std::to_string(d.max_trials)},
-                               {"depth", std::to_string(d.max_depth)},
-                               {"diffuse_bounces", std::to_string(d.diffuse_bounces)},
-                               {"sampler", std::string(sampler_name(d.stratified))},
-                               {"coarse", format_number(d.solve.coarse_until)},
-                               {"exposure", format_number(kDefaultExposure)}});
+  RenderOptions o;
+  CommandOptions c;
+  return option_table(o, c).usage("render", "", kDescription);
 }
 
 // A photon ratio as the planner rounds it (three significant digits).
@@ -144,89 +164,19 @@ int run_render(Args& args) {
     std::fputs(usage().c_str(), stdout);
     return 0;
   }
-  // Every option absent takes its value from `d` (or the command's own defaults above).
-  const RenderOptions d;
-  const bool force = args.flag("--force");
-  const bool quiet = args.flag("--quiet");
-  const bool no_glass_reflection = args.flag("--no-glass-reflection");
-  const std::string scene_path = args.option("--scene");
-  const std::string out = args.option("--out", kDefaultOut);
-  const std::string samples = args.option("--samples", std::to_string(d.samples));
-  const std::string caustics = args.option("--caustics", to_string(d.caustics));
-  const std::string bounces = args.option("--bounces", std::to_string(d.max_events));
-  const std::string mis_paths = args.option("--mis-paths", std::to_string(d.mis_paths));
-  const std::string env_paths =
-      args.option("--environment-paths", std::to_string(d.environment_paths));
-  const std::string plan_png = args.option("--plan");
-  const std::string light_paths =
-      args.option("--light-paths", d.light_paths == RenderOptions::kAutoLightPaths
-                                       ? std::string("auto")
-                                       : format_number(d.light_paths));
-  const std::string seeds = args.option("--seeds", std::to_string(d.connect_seeds));
-  const std::string warm_seeds = args.option("--warm-seeds", std::to_string(d.warm_random_seeds));
-  const std::string fresnel_seeds = args.option("--fresnel-seeds", std::to_string(d.fresnel_seeds));
-  const std::string focus_seeds = args.option("--focus-seeds", std::to_string(d.focus_seeds));
-  const std::string photon_seeds = args.option("--photon-seeds", std::to_string(d.photon_seeds));
-  const std::string estimator = args.option("--estimator", to_string(d.estimator));
-  const std::string max_trials = args.option("--max-trials", std::to_string(d.max_trials));
-  const std::string depth = args.option("--depth", std::to_string(d.max_depth));
-  const std::string diffuse = args.option("--diffuse-bounces", std::to_string(d.diffuse_bounces));
-  const std::string width = args.option("--width");
-  const std::string height = args.option("--height");
-  const std::string exposure = args.option("--exposure", format_number(kDefaultExposure));
-  const std::string seed = args.option("--seed", std::to_string(d.seed));
-  const std::string threads = args.option("--threads", std::to_string(kAllCores));
-  const std::string sampler = args.option("--sampler", sampler_name(d.stratified));
-  const std::string coarse = args.option("--coarse");  // absent: d.solve.coarse_until
+  RenderOptions options;
+  CommandOptions command;
+  option_table(options, command).parse(args);
   if (!args.positionals("render").empty())
     throw UsageError("unexpected argument (see speclink render --help)");
-  if (scene_path.empty()) throw UsageError("--scene S.json is required\n" + usage());
-
-  RenderOptions options;
-  options.samples = int(parse_int("--samples", samples, 1, 1'000'000));
-  if (caustics == "mis") {
-    options.caustics = CausticMethod::kMis;
-  } else if (caustics == "connect") {
-    options.caustics = CausticMethod::kConnect;
-  } else if (caustics == "path-trace") {
-    options.caustics = CausticMethod::kPathTrace;
-  } else if (caustics == "none") {
-    options.caustics = CausticMethod::kNone;
-  } else {
-    throw UsageError("--caustics: '" + caustics + "' is not mis, connect, path-trace or none");
-  }
-  options.max_events = int(parse_int("--bounces", bounces, 1, 64));
-  options.mis_paths = int(parse_int("--mis-paths", mis_paths, 1, 1024));
-  options.environment_paths = int(parse_int("--environment-paths", env_paths, 1, 1024));
-  options.light_paths = light_paths == "auto"
-                            ? RenderOptions::kAutoLightPaths
-                            : parse_number_in("--light-paths", light_paths, 0.0, 1e6);
-  options.connect_seeds = int(parse_int("--seeds", seeds, 1, 100'000));
-  options.warm_random_seeds = int(parse_int("--warm-seeds", warm_seeds, 0, 100'000));
-  options.fresnel_seeds = int(parse_int("--fresnel-seeds", fresnel_seeds, 0, 100'000));
-  options.focus_seeds = int(parse_int("--focus-seeds", focus_seeds, 0, 100'000));
-  options.photon_seeds = int(parse_int("--photon-seeds", photon_seeds, 0, 1024));
-  if (estimator == "biased") {
-    options.estimator = ConnectEstimator::kBiased;
-  } else if (estimator == "unbiased") {
-    options.estimator = ConnectEstimator::kUnbiased;
-  } else {
-    throw UsageError("--estimator: '" + estimator + "' is not biased or unbiased");
-  }
-  options.max_trials = int(parse_int("--max-trials", max_trials, 1, 10'000'000));
-  options.max_depth = int(parse_int("--depth", depth, 0, 1000));
-  options.diffuse_bounces = int(parse_int("--diffuse-bounces", diffuse, 0, 100));
-  if (no_glass_reflection) options.glass_reflection = false;
-  if (!coarse.empty()) options.solve.coarse_until = parse_number_in("--coarse", coarse, 0.0, 1.0);
-  if (sampler == "stratified" || sampler == "random")
-    options.stratified = sampler == "stratified";
-  else
-    throw UsageError("--sampler: '" + sampler + "' is not stratified or random");
-  options.seed = std::uint64_t(parse_int("--seed", seed, 0, 0x7fffffffffffffffL));
-  const double exposure_value = parse_positive("--exposure", exposure);
-  const int thread_count = int(parse_int("--threads", threads, 0, 4096));
-  const int width_value = width.empty() ? 0 : int(parse_int("--width", width, 1, 16384));
-  const int height_value = height.empty() ? 0 : int(parse_int("--height", height, 1, 16384));
+  if (command.scene.empty()) throw UsageError("--scene S.json is required\n" + usage());
+  const std::string& scene_path = command.scene;
+  const std::string& out = command.out;
+  const std::string& plan_png = command.plan;
+  const bool force = command.force, quiet = command.quiet;
+  const double exposure_value = command.exposure;
+  const int thread_count = command.threads;
+  const int width_value = command.width, height_value = command.height;
 
   const std::filesystem::path exr_path = out;
   if (exr_path.extension() != ".exr")

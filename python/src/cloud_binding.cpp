@@ -37,18 +37,6 @@ py::array vec3(const glm::dvec3& v) {
   return py::array_t<double>(std::vector<py::ssize_t>{3}, &v.x);
 }
 
-std::string_view sensor_kind(Sensor::Kind kind) {
-  switch (kind) {
-    case Sensor::Kind::kPoint:
-      return "point";
-    case Sensor::Kind::kDirection:
-      return "direction";
-    case Sensor::Kind::kNone:
-      break;
-  }
-  return "none";
-}
-
 py::dict source_dict(const SourceInfo& s) {
   py::dict d;
   d["format"] = s.format;
@@ -198,7 +186,7 @@ void bind_cloud(py::module_& m) {
   py::class_<Sensor>(m, "Sensor",
                      "Where the sensor that captured a scan was, in the cloud's frame.")
       .def_property_readonly(
-          "kind", [](const Sensor& s) { return std::string(sensor_kind(s.kind)); },
+          "kind", [](const Sensor& s) { return std::string(to_string(s.kind)); },
           "'point' (a camera at origin), 'direction' (looking along -direction) or 'none'")
       .def_property_readonly("origin", [](const Sensor& s) { return vec3(s.origin); })
       .def_property_readonly(
@@ -210,9 +198,8 @@ void bind_cloud(py::module_& m) {
           },
           "sensor frame -> cloud frame as a quaternion (w, x, y, z)")
       .def_property_readonly("direction", [](const Sensor& s) { return vec3(s.direction); })
-      .def("__repr__", [](const Sensor& s) {
-        return "Sensor(kind='" + std::string(sensor_kind(s.kind)) + "')";
-      });
+      .def("__repr__",
+           [](const Sensor& s) { return "Sensor(kind='" + std::string(to_string(s.kind)) + "')"; });
 
   py::class_<Scan>(m, "Scan", "One input scan of a (possibly merged) cloud.")
       .def_readonly("source", &Scan::source)
@@ -254,7 +241,7 @@ void bind_cloud(py::module_& m) {
                              [](const Cloud& c) {
                                py::dict d;
                                for (const Channel& ch : c.cloud.channels)
-                                 d[py::str(ch.name)] = std::string(ply_name(ch.type));
+                                 d[py::str(ch.name)] = std::string(to_string(ch.type));
                                return d;
                              })
       .def_property_readonly("grid",
@@ -283,7 +270,7 @@ void bind_cloud(py::module_& m) {
                              [](const Cloud& c) { return c.cloud.nonfinite_dropped; })
       .def_property_readonly(
           "position_type",
-          [](const Cloud& c) { return std::string(ply_name(c.cloud.position_type)); })
+          [](const Cloud& c) { return std::string(to_string(c.cloud.position_type)); })
       .def_property_readonly("source", [](const Cloud& c) { return source_dict(c.source); })
       .def("bounds", [](const Cloud& c) -> py::object {
         const Bounds b = compute_bounds(c.cloud);

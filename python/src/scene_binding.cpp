@@ -62,6 +62,20 @@ std::string object_name(const World& w, std::uint32_t id) {
   return n.empty() ? "#" + std::to_string(id) : n;
 }
 
+// One of E's names (core/enum_names.h): "loss: 'x', expected 'last' or 'min'" otherwise.
+template <NamedEnum E>
+E enum_argument(const std::string& what, const std::string& text) {
+  if (const std::optional<E> v = parse_enum<E>(text)) return *v;
+  std::string list;
+  const auto& values = EnumNames<E>::kValues;
+  for (std::size_t i = 0; i < values.size(); ++i)
+    list += std::string(i == 0                   ? "'"
+                        : i + 1 == values.size() ? " or '"
+                                                 : ", '") +
+            std::string(values[i].name) + "'";
+  throw py::value_error(what + ": '" + text + "', expected " + list);
+}
+
 std::string count_of(std::size_t n, const std::string& one) {
   return std::to_string(n) + " " + one + (n == 1 ? "" : "s");
 }
@@ -120,23 +134,13 @@ py::list connect(const SceneHandle& scene, py::handle x0_in, py::handle target_i
     throw py::value_error("seeds: " + std::to_string(seeds) + ", expected 1 .. 10000000");
   options.seeds = seeds;
   options.rng_seed = seed;
-  if (solver == "lm")
-    options.solve.solver = SolverKind::kLm;
-  else if (solver == "gd")
-    options.solve.solver = SolverKind::kGd;
-  else
-    throw py::value_error("solver: '" + solver + "', expected 'lm' or 'gd'");
+  options.solve.solver = enum_argument<SolverKind>("solver", solver);
   // Relative to the scene's diagonal: beyond a tenth of it every seed would "converge".
   if (!(tolerance > 0.0 && tolerance <= kMaxTolerance))
     throw py::value_error("tolerance: " + py::repr(py::float_(tolerance)).cast<std::string>() +
                           ", expected 0 < tolerance <= 0.1 (a fraction of the scene's diagonal)");
   options.solve.tolerance = tolerance;
-  if (loss == "last")
-    options.solve.trace.loss = LossKind::kLastSegment;
-  else if (loss == "min")
-    options.solve.trace.loss = LossKind::kMinOverSegments;
-  else
-    throw py::value_error("loss: '" + loss + "', expected 'last' or 'min'");
+  options.solve.trace.loss = enum_argument<LossKind>("loss", loss);
   options.solve.trace.allow_tir = tir;
   options.fresnel = fresnel;
 

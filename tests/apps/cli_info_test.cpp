@@ -185,20 +185,6 @@ TEST(CliInfo, ConfListingAConfNamesTheOuterFileAndLine) {
       << r.out;
 }
 
-// Collapses runs of whitespace to one space and trims.
-std::string squeezed(const std::string& text) {
-  std::string out;
-  for (const char c : text) {
-    if (std::isspace(static_cast<unsigned char>(c))) {
-      if (!out.empty() && out.back() != ' ') out += ' ';
-    } else {
-      out += c;
-    }
-  }
-  if (!out.empty() && out.back() == ' ') out.pop_back();
-  return out;
-}
-
 // README.md's usage block of each command is its --help usage line (render's is not checked
 // here).
 TEST(CliArgs, ReadmeUsageMatchesHelp) {

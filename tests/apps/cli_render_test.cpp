@@ -7,6 +7,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "cli_run.h"
 #include "speclink/render/image.h"
@@ -82,6 +83,31 @@ TEST(CliRender, MisAlsoPathTracesTheChainsOfAreaLights) {
   EXPECT_FALSE(contains(connect.out, "path traced")) << connect.out;
 }
 
+// The usage text comes from the command's one table of options: every option in the synopsis
+// has its paragraph, in the same order, and every line fits 96 columns.
+TEST(CliRender, HelpListsEveryOptionOnce) {
+  const CliRun help = run("render --help");
+  ASSERT_EQ(help.exit_code, 0) << help.out;
+  std::vector<std::string> synopsis, paragraphs;
+  std::istringstream lines(help.out);
+  bool in_synopsis = true;
+  for (std::string line; std::getline(lines, line);) {
+    EXPECT_LE(line.size(), 96u) << line;
+    if (in_synopsis && !line.starts_with("usage: ") && !line.starts_with("      "))
+      in_synopsis = false;
+    if (in_synopsis) {
+      for (std::size_t at = line.find("--"); at != std::string::npos; at = line.find("--", at + 2))
+        synopsis.push_back(line.substr(at, line.find_first_of(" ]", at) - at));
+    } else if (line.starts_with("  --")) {
+      paragraphs.push_back(line.substr(2, line.find(' ', 2) - 2));
+    }
+  }
+  EXPECT_EQ(synopsis, paragraphs) << help.out;
+  EXPECT_GE(synopsis.size(), 25u);
+  for (const std::string& o : {"--caustics", "--light-paths", "--estimator", "--threads"})
+    EXPECT_NE(std::find(synopsis.begin(), synopsis.end(), o), synopsis.end()) << o;
+}
+
 // The command's defaults are a default-constructed RenderOptions': `--help` states them, and
 // a render without options uses them. A default changed in the library shows here.
 TEST(CliRender, DefaultsAreTheLibrarys) {
@@ -97,11 +123,11 @@ TEST(CliRender, DefaultsAreTheLibrarys) {
   EXPECT_EQ(number("\n  --environment-paths "), d.environment_paths) << help.out;
   EXPECT_EQ(number("\n  --bounces "), d.max_events) << help.out;
   EXPECT_EQ(number("\n  --seeds "), d.connect_seeds) << help.out;
-  EXPECT_EQ(number("--warm-seeds random ones"), d.warm_random_seeds) << help.out;
+  EXPECT_EQ(number("\n  --warm-seeds "), d.warm_random_seeds) << help.out;
   EXPECT_EQ(number("\n  --focus-seeds "), d.focus_seeds) << help.out;
   EXPECT_EQ(number("\n  --photon-seeds "), d.photon_seeds) << help.out;
   EXPECT_EQ(number("\n  --fresnel-seeds "), d.fresnel_seeds) << help.out;
-  EXPECT_EQ(number("at most --max-trials"), d.max_trials) << help.out;
+  EXPECT_EQ(number("\n  --max-trials "), d.max_trials) << help.out;
   EXPECT_EQ(number("\n  --depth "), d.max_depth) << help.out;
   EXPECT_EQ(number("\n  --diffuse-bounces "), d.diffuse_bounces) << help.out;
   EXPECT_EQ(number("\n  --coarse "), d.solve.coarse_until) << help.out;
@@ -111,7 +137,7 @@ TEST(CliRender, DefaultsAreTheLibrarys) {
       << help.out;
   // The command only has --no-glass-reflection, and says reflections are searched by default.
   EXPECT_TRUE(d.glass_reflection);
-  EXPECT_TRUE(contains(help.out, "off glass (by default they are")) << help.out;
+  EXPECT_TRUE(contains(squeezed(help.out), "off glass (by default they are")) << help.out;
 
   // Without options: what the render says it does is d's.
   ASSERT_EQ(d.caustics, CausticMethod::kMis);

@@ -4,6 +4,7 @@
 #include <sys/wait.h>
 
 #include <array>
+#include <cctype>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -42,6 +43,20 @@ inline std::vector<std::string> temp_files(const std::filesystem::path& dir) {
     if (contains(entry.path().filename().string(), ".tmp-"))
       found.push_back(entry.path().filename().string());
   return found;
+}
+
+// Collapses runs of whitespace to one space and trims.
+inline std::string squeezed(const std::string& text) {
+  std::string out;
+  for (const char c : text) {
+    if (std::isspace(static_cast<unsigned char>(c))) {
+      if (!out.empty() && out.back() != ' ') out += ' ';
+    } else {
+      out += c;
+    }
+  }
+  if (!out.empty() && out.back() == ' ') out.pop_back();
+  return out;
 }
 
 // The default `--help` states after `anchor`: the word after the next "default" ("default 8",

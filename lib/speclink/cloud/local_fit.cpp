@@ -189,22 +189,6 @@ void eigen_lib(const Sym& s, SymEigen3& e, bool use_direct) {
 
 }  // namespace
 
-std::string_view to_string(EstimateStatus status) {
-  switch (status) {
-    case EstimateStatus::kOk:
-      return "ok";
-    case EstimateStatus::kTooFewNeighbours:
-      return "too few neighbours";
-    case EstimateStatus::kCoincidentPoints:
-      return "coincident points";
-    case EstimateStatus::kCollinear:
-      return "collinear points";
-    case EstimateStatus::kIllConditionedFit:
-      return "ill-conditioned fit";
-  }
-  return "unknown";
-}
-
 glm::dmat3 SymMat3::matrix() const { return glm::dmat3(xx, xy, xz, xy, yy, yz, xz, yz, zz); }
 
 SymMat3 SymMat3::from_principal(double k1, const glm::dvec3& d1, double k2, const glm::dvec3& d2) {

@@ -26,6 +26,8 @@
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
 
+#include "speclink/core/enum_names.h"
+
 namespace speclink {
 
 // Why an estimate is missing or partial. Invalid values are zero, never NaN.
@@ -39,7 +41,16 @@ enum class EstimateStatus : std::uint8_t {
                        // normal is the PCA normal, curvature and shape operator are zero
 };
 
-std::string_view to_string(EstimateStatus status);
+template <>
+struct EnumNames<EstimateStatus> {
+  static constexpr std::array<EnumName<EstimateStatus>, 5> kValues{{
+      {EstimateStatus::kOk, "ok"},
+      {EstimateStatus::kTooFewNeighbours, "too few neighbours"},
+      {EstimateStatus::kCoincidentPoints, "coincident points"},
+      {EstimateStatus::kCollinear, "collinear points"},
+      {EstimateStatus::kIllConditionedFit, "ill-conditioned fit"},
+  }};
+};
 // Whether an estimate with this status carries a normal.
 constexpr bool has_normal(EstimateStatus s) {
   return s == EstimateStatus::kOk || s == EstimateStatus::kIllConditionedFit;

@@ -384,24 +384,6 @@ OrientReport orient(const PointCloud& cloud, Access a, OrientOptions options) {
 
 }  // namespace
 
-std::string_view to_string(OrientOptions::Method method) {
-  switch (method) {
-    case Method::kNone:
-      return "none";
-    case Method::kSensor:
-      return "sensor";
-    case Method::kViewpoint:
-      return "viewpoint";
-    case Method::kMst:
-      return "mst";
-    case Method::kOutward:
-      return "outward";
-    case Method::kAuto:
-      return "auto";
-  }
-  return "unknown";
-}
-
 bool knows_sensors(const PointCloud& cloud) {
   if (cloud.scans.empty()) return false;
   for (const Scan& s : cloud.scans)

@@ -19,6 +19,7 @@
 #include "speclink/cloud/camera_view.h"
 #include "speclink/cloud/normals.h"
 #include "speclink/cloud/point_cloud.h"
+#include "speclink/core/enum_names.h"
 
 namespace speclink {
 
@@ -58,9 +59,18 @@ struct OrientReport {
   std::optional<CameraView> view;  // kAuto without sensors: the test of the origin's view
 };
 
-// The method's name as the scene format and the CLI spell it: "none", "sensor", "viewpoint",
-// "mst", "outward", "auto".
-std::string_view to_string(OrientOptions::Method method);
+// The methods' names as the scene format and the CLI spell them.
+template <>
+struct EnumNames<OrientOptions::Method> {
+  static constexpr std::array<EnumName<OrientOptions::Method>, 6> kValues{{
+      {OrientOptions::Method::kNone, "none"},
+      {OrientOptions::Method::kSensor, "sensor"},
+      {OrientOptions::Method::kViewpoint, "viewpoint"},
+      {OrientOptions::Method::kMst, "mst"},
+      {OrientOptions::Method::kOutward, "outward"},
+      {OrientOptions::Method::kAuto, "auto"},
+  }};
+};
 
 // Whether the cloud lists scans and every one has a sensor (kSensor can orient every point).
 bool knows_sensors(const PointCloud& cloud);

@@ -8,42 +8,26 @@
 
 namespace speclink {
 
-std::string_view ply_name(ScalarType type) {
-  static constexpr std::array<std::string_view, 8> kNames = {"char", "uchar", "short", "ushort",
-                                                             "int",  "uint",  "float", "double"};
-  return kNames[static_cast<std::size_t>(type)];
-}
-
 std::size_t byte_size(ScalarType type) {
   static constexpr std::array<std::size_t, 8> kSizes = {1, 1, 2, 2, 4, 4, 4, 8};
   return kSizes[static_cast<std::size_t>(type)];
 }
 
 std::optional<ScalarType> parse_ply_type(std::string_view name) {
-  struct Entry {
-    std::string_view name;
-    ScalarType type;
-  };
-  static constexpr std::array<Entry, 16> kTable = {{
-      {"char", ScalarType::kInt8},
-      {"int8", ScalarType::kInt8},
-      {"uchar", ScalarType::kUInt8},
-      {"uint8", ScalarType::kUInt8},
-      {"short", ScalarType::kInt16},
-      {"int16", ScalarType::kInt16},
-      {"ushort", ScalarType::kUInt16},
-      {"uint16", ScalarType::kUInt16},
-      {"int", ScalarType::kInt32},
-      {"int32", ScalarType::kInt32},
-      {"uint", ScalarType::kUInt32},
-      {"uint32", ScalarType::kUInt32},
-      {"float", ScalarType::kFloat32},
-      {"float32", ScalarType::kFloat32},
-      {"double", ScalarType::kFloat64},
-      {"float64", ScalarType::kFloat64},
+  if (const std::optional<ScalarType> t = parse_enum<ScalarType>(name)) return t;
+  // The sized aliases.
+  static constexpr std::array<EnumName<ScalarType>, 8> kSized = {{
+      {ScalarType::kInt8, "int8"},
+      {ScalarType::kUInt8, "uint8"},
+      {ScalarType::kInt16, "int16"},
+      {ScalarType::kUInt16, "uint16"},
+      {ScalarType::kInt32, "int32"},
+      {ScalarType::kUInt32, "uint32"},
+      {ScalarType::kFloat32, "float32"},
+      {ScalarType::kFloat64, "float64"},
   }};
-  for (const Entry& e : kTable)
-    if (e.name == name) return e.type;
+  for (const EnumName<ScalarType>& e : kSized)
+    if (e.name == name) return e.value;
   return std::nullopt;
 }
 

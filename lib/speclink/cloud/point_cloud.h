@@ -12,6 +12,8 @@
 #include <glm/gtc/quaternion.hpp>
 #include <glm/vec3.hpp>
 
+#include "speclink/core/enum_names.h"
+
 namespace speclink {
 
 // Scalar types of file properties (PLY names: char uchar short ushort int uint float double).
@@ -26,7 +28,20 @@ enum class ScalarType : std::uint8_t {
   kFloat64
 };
 
-std::string_view ply_name(ScalarType type);
+// Named as in PLY headers.
+template <>
+struct EnumNames<ScalarType> {
+  static constexpr std::array<EnumName<ScalarType>, 8> kValues{{
+      {ScalarType::kInt8, "char"},
+      {ScalarType::kUInt8, "uchar"},
+      {ScalarType::kInt16, "short"},
+      {ScalarType::kUInt16, "ushort"},
+      {ScalarType::kInt32, "int"},
+      {ScalarType::kUInt32, "uint"},
+      {ScalarType::kFloat32, "float"},
+      {ScalarType::kFloat64, "double"},
+  }};
+};
 std::size_t byte_size(ScalarType type);
 // Parses a PLY type name, including the sized aliases int8..float64.
 std::optional<ScalarType> parse_ply_type(std::string_view name);
@@ -50,6 +65,14 @@ struct Sensor {
   glm::dvec3 origin{0.0};
   glm::dquat orientation{1.0, 0.0, 0.0, 0.0};  // sensor frame -> cloud frame (w, x, y, z)
   glm::dvec3 direction{0.0, 0.0, 1.0};         // unit, from the surface towards the sensor
+};
+template <>
+struct EnumNames<Sensor::Kind> {
+  static constexpr std::array<EnumName<Sensor::Kind>, 3> kValues{{
+      {Sensor::Kind::kNone, "none"},
+      {Sensor::Kind::kPoint, "point"},
+      {Sensor::Kind::kDirection, "direction"},
+  }};
 };
 
 // One input scan of a (possibly merged) cloud.

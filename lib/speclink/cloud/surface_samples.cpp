@@ -134,24 +134,6 @@ Surface Surface::saddle(double curvature, double disk_radius) {
   return s;
 }
 
-std::string_view to_string(Surface::Kind kind) {
-  switch (kind) {
-    case Surface::Kind::kPlane:
-      return "plane";
-    case Surface::Kind::kSphere:
-      return "sphere";
-    case Surface::Kind::kCylinder:
-      return "cylinder";
-    case Surface::Kind::kTorus:
-      return "torus";
-    case Surface::Kind::kParaboloid:
-      return "paraboloid";
-    case Surface::Kind::kSaddle:
-      return "saddle";
-  }
-  return "unknown";
-}
-
 Bounds surface_bounds(const Surface& s) {
   Bounds b;
   b.valid = true;

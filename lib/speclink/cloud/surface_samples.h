@@ -19,6 +19,7 @@
 #include <glm/vec3.hpp>
 
 #include "speclink/cloud/point_cloud.h"
+#include "speclink/core/enum_names.h"
 
 namespace speclink {
 
@@ -45,7 +46,17 @@ struct Surface {
   static Surface saddle(double curvature = 1.0, double disk_radius = 1.0);
 };
 
-std::string_view to_string(Surface::Kind kind);
+template <>
+struct EnumNames<Surface::Kind> {
+  static constexpr std::array<EnumName<Surface::Kind>, 6> kValues{{
+      {Surface::Kind::kPlane, "plane"},
+      {Surface::Kind::kSphere, "sphere"},
+      {Surface::Kind::kCylinder, "cylinder"},
+      {Surface::Kind::kTorus, "torus"},
+      {Surface::Kind::kParaboloid, "paraboloid"},
+      {Surface::Kind::kSaddle, "saddle"},
+  }};
+};
 
 // How samples are spread over the surface.
 enum class Density : std::uint8_t {

@@ -64,28 +64,6 @@ void finish(const TraceResult& r, const glm::dvec3& direction, Connection& c) {
 
 }  // namespace
 
-std::string_view to_string(SolverKind kind) { return kind == SolverKind::kGd ? "gd" : "lm"; }
-
-std::string_view to_string(SolveStatus status) {
-  switch (status) {
-    case SolveStatus::kConverged:
-      return "converged";
-    case SolveStatus::kMaxIterations:
-      return "max_iterations";
-    case SolveStatus::kLocalMinimum:
-      return "local_minimum";
-    case SolveStatus::kLeftCaster:
-      return "left_caster";
-    case SolveStatus::kTotalInternalReflection:
-      return "total_internal_reflection";
-    case SolveStatus::kDegenerateJacobian:
-      return "degenerate_jacobian";
-    case SolveStatus::kInvalidInput:
-      return "invalid_input";
-  }
-  return "unknown";
-}
-
 DualVec3 centred_direction(const glm::dvec3& w) {
   glm::dvec3 b1, b2;
   orthonormal_basis(w, b1, b2);

@@ -26,12 +26,19 @@
 
 #include "speclink/connect/local_model.h"
 #include "speclink/connect/tracer.h"
+#include "speclink/core/enum_names.h"
 #include "speclink/core/frame.h"
 
 namespace speclink {
 
 enum class SolverKind : std::uint8_t { kGd, kLm };
-std::string_view to_string(SolverKind kind);
+template <>
+struct EnumNames<SolverKind> {
+  static constexpr std::array<EnumName<SolverKind>, 2> kValues{{
+      {SolverKind::kLm, "lm"},
+      {SolverKind::kGd, "gd"},
+  }};
+};
 
 enum class SolveStatus : std::uint8_t {
   kConverged,
@@ -45,7 +52,18 @@ enum class SolveStatus : std::uint8_t {
   kDegenerateJacobian,
   kInvalidInput,  // non-finite x0, target or seed, or a zero seed direction
 };
-std::string_view to_string(SolveStatus status);
+template <>
+struct EnumNames<SolveStatus> {
+  static constexpr std::array<EnumName<SolveStatus>, 7> kValues{{
+      {SolveStatus::kConverged, "converged"},
+      {SolveStatus::kMaxIterations, "max_iterations"},
+      {SolveStatus::kLocalMinimum, "local_minimum"},
+      {SolveStatus::kLeftCaster, "left_caster"},
+      {SolveStatus::kTotalInternalReflection, "total_internal_reflection"},
+      {SolveStatus::kDegenerateJacobian, "degenerate_jacobian"},
+      {SolveStatus::kInvalidInput, "invalid_input"},
+  }};
+};
 
 struct SolveOptions {
   SolverKind solver = SolverKind::kLm;

@@ -10,21 +10,6 @@
 
 namespace speclink {
 
-std::string_view to_string(SpecularEvent event) {
-  switch (event) {
-    case SpecularEvent::kReflect:
-      return "reflect";
-    case SpecularEvent::kRefractIn:
-      return "refract-in";
-    case SpecularEvent::kRefractOut:
-      return "refract-out";
-    case SpecularEvent::kTotalInternalReflection:
-      return "tir";
-    case SpecularEvent::kFresnelReflection:
-      return "fresnel-reflect";
-  }
-  return "?";
-}
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();

@@ -29,6 +29,7 @@
 #include <glm/vec3.hpp>
 
 #include "speclink/connect/dual.h"
+#include "speclink/core/enum_names.h"
 #include "speclink/geometry/world.h"
 
 namespace speclink {
@@ -41,9 +42,17 @@ enum class SpecularEvent : std::uint8_t {
   kFresnelReflection,        // off a dielectric where it could refract (TraceOptions::fresnel)
 };
 
-// "reflect", "refract-in", "refract-out", "tir", "fresnel-reflect": the names the CLI's and the
-// Python module's outputs use.
-std::string_view to_string(SpecularEvent event);
+// The names the CLI's and the Python module's outputs use.
+template <>
+struct EnumNames<SpecularEvent> {
+  static constexpr std::array<EnumName<SpecularEvent>, 5> kValues{{
+      {SpecularEvent::kReflect, "reflect"},
+      {SpecularEvent::kRefractIn, "refract-in"},
+      {SpecularEvent::kRefractOut, "refract-out"},
+      {SpecularEvent::kTotalInternalReflection, "tir"},
+      {SpecularEvent::kFresnelReflection, "fresnel-reflect"},
+  }};
+};
 
 struct PathVertex {
   glm::dvec3 p{0.0};
@@ -78,6 +87,13 @@ enum class LossKind : std::uint8_t {
   // segment's clamped end is closest to s (27 % of lm solves on slab-mirror stop there).
   kLastSegment,
   kMinOverSegments,  // docs/method.md section 1.2 (the thesis): min over segments i >= min_events
+};
+template <>
+struct EnumNames<LossKind> {
+  static constexpr std::array<EnumName<LossKind>, 2> kValues{{
+      {LossKind::kLastSegment, "last"},
+      {LossKind::kMinOverSegments, "min"},
+  }};
 };
 
 struct TraceOptions {

@@ -8,6 +8,8 @@
 
 #include <glm/vec3.hpp>
 
+#include "speclink/core/enum_names.h"
+
 namespace speclink {
 
 struct Material {
@@ -26,6 +28,13 @@ struct Material {
   bool specular() const { return kind != Kind::kDiffuse; }
 };
 
-std::string_view to_string(Material::Kind kind);
+template <>
+struct EnumNames<Material::Kind> {
+  static constexpr std::array<EnumName<Material::Kind>, 3> kValues{{
+      {Material::Kind::kDiffuse, "diffuse"},
+      {Material::Kind::kMirror, "mirror"},
+      {Material::Kind::kDielectric, "dielectric"},
+  }};
+};
 
 }  // namespace speclink

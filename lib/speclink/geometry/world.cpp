@@ -20,18 +20,6 @@ Aabb merge(const Aabb& a, const Aabb& b) {
 
 }  // namespace
 
-std::string_view to_string(Material::Kind kind) {
-  switch (kind) {
-    case Material::Kind::kDiffuse:
-      return "diffuse";
-    case Material::Kind::kMirror:
-      return "mirror";
-    case Material::Kind::kDielectric:
-      return "dielectric";
-  }
-  return "unknown";
-}
-
 double Light::extent() const {
   switch (kind) {
     case Kind::kPoint:

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "speclink/cloud/point_cloud.h"
+#include "speclink/core/enum_names.h"
 
 namespace speclink {
 
@@ -49,6 +50,15 @@ struct SourceInfo {
 };
 
 enum class PlyEncoding : std::uint8_t { kAscii, kBinaryLittleEndian, kBinaryBigEndian };
+// Named as in PLY headers.
+template <>
+struct EnumNames<PlyEncoding> {
+  static constexpr std::array<EnumName<PlyEncoding>, 3> kValues{{
+      {PlyEncoding::kAscii, "ascii"},
+      {PlyEncoding::kBinaryLittleEndian, "binary_little_endian"},
+      {PlyEncoding::kBinaryBigEndian, "binary_big_endian"},
+  }};
+};
 
 // Reads any supported cloud file. Throws FileError (file, position, what was expected).
 // Warnings go to info->warnings (pass `info` to show them).

@@ -24,18 +24,6 @@
 
 namespace speclink {
 
-std::string_view ply_encoding_name(PlyEncoding encoding) {
-  switch (encoding) {
-    case PlyEncoding::kAscii:
-      return "ascii";
-    case PlyEncoding::kBinaryLittleEndian:
-      return "binary_little_endian";
-    case PlyEncoding::kBinaryBigEndian:
-      return "binary_big_endian";
-  }
-  return "?";
-}
-
 namespace {
 
 // ---------------------------------------------------------------------------------------
@@ -639,7 +627,7 @@ class AsciiSource {
     const std::string_view token(token_, static_cast<std::size_t>(token_end - token_));
     fail("property " + quote_token(p.name) + ": expected " +
          (is_integer(type) ? "an integer of type " : "a number of type ") +
-         std::string(ply_name(type)) + ", found " + quote_token(token));
+         std::string(to_string(type)) + ", found " + quote_token(token));
   }
   [[noreturn]] void fail(const std::string& message) const {
     throw FileError(file_, at_line(line_), message);
@@ -1027,7 +1015,7 @@ PointCloud read_ply_bytes(std::string_view bytes, const std::string& file,
 
   if (info) {
     info->format = "ply";
-    info->encoding = std::string(ply_encoding_name(header.encoding));
+    info->encoding = std::string(to_string(header.encoding));
     for (const auto& [line, keyword] : header.unknown_lines)
       info->warn(file, at_line(line),
                  "unknown header keyword " + quote_token(keyword) + ", line skipped");
@@ -1172,16 +1160,16 @@ void write_ply(const std::filesystem::path& path, const PointCloud& cloud, PlyEn
 
   RowWriter rows(encoding);
   std::string& out = rows.buffer();
-  out = "ply\nformat " + std::string(ply_encoding_name(encoding)) +
+  out = "ply\nformat " + std::string(to_string(encoding)) +
         " 1.0\ncomment written by speclink\nelement vertex " + std::to_string(cloud.size()) + "\n";
   for (const char* axis : {"x", "y", "z"})
-    out += "property " + std::string(ply_name(position_type)) + " " + axis + "\n";
+    out += "property " + std::string(to_string(position_type)) + " " + axis + "\n";
   if (cloud.has_normals()) {
     for (const char* axis : {"nx", "ny", "nz"})
-      out += "property " + std::string(ply_name(normal_type)) + " " + axis + "\n";
+      out += "property " + std::string(to_string(normal_type)) + " " + axis + "\n";
   }
   for (const Channel& c : cloud.channels)
-    out += "property " + std::string(ply_name(c.type)) + " " + c.name + "\n";
+    out += "property " + std::string(to_string(c.type)) + " " + c.name + "\n";
   out += "end_header\n";
 
   constexpr std::size_t kFlushBytes = std::size_t{1} << 20;

@@ -8,6 +8,7 @@
 
 #include <glm/vec3.hpp>
 
+#include "speclink/core/enum_names.h"
 #include "speclink/io/cloud_io.h"
 
 namespace speclink {
@@ -25,8 +26,5 @@ PointCloud read_ply(const std::filesystem::path& path, const ReadOptions& option
 PointCloud read_ply_buffer(std::string_view bytes, std::string_view name,
                            const ReadOptions& options = {}, SourceInfo* info = nullptr,
                            std::vector<glm::uvec3>* triangles = nullptr);
-
-// The encoding's name in a PLY header: "ascii", "binary_little_endian", "binary_big_endian".
-std::string_view ply_encoding_name(PlyEncoding encoding);
 
 }  // namespace speclink

@@ -4,24 +4,6 @@
 
 namespace speclink {
 
-std::string_view to_string(ConnectEstimator estimator) {
-  return estimator == ConnectEstimator::kBiased ? "biased" : "unbiased";
-}
-
-std::string_view to_string(CausticMethod method) {
-  switch (method) {
-    case CausticMethod::kConnect:
-      return "connect";
-    case CausticMethod::kPathTrace:
-      return "path-trace";
-    case CausticMethod::kMis:
-      return "mis";
-    case CausticMethod::kNone:
-      return "none";
-  }
-  return "unknown";
-}
-
 void RenderOptions::validate() const {
   if (samples < 1) throw std::invalid_argument("render: samples must be >= 1");
   if (max_depth < 0 || diffuse_bounces < 0)

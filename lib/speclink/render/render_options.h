@@ -10,13 +10,22 @@
 #include <string_view>
 
 #include "speclink/connect/solver.h"
+#include "speclink/core/enum_names.h"
 
 namespace speclink {
 
 class Environment;
 
 enum class CausticMethod : std::uint8_t { kConnect, kPathTrace, kMis, kNone };
-std::string_view to_string(CausticMethod method);
+template <>
+struct EnumNames<CausticMethod> {
+  static constexpr std::array<EnumName<CausticMethod>, 4> kValues{{
+      {CausticMethod::kMis, "mis"},
+      {CausticMethod::kConnect, "connect"},
+      {CausticMethod::kPathTrace, "path-trace"},
+      {CausticMethod::kNone, "none"},
+  }};
+};
 
 // How kConnect weighs what it finds (docs/method.md, "Connections in the renderer").
 enum class ConnectEstimator : std::uint8_t {
@@ -28,7 +37,13 @@ enum class ConnectEstimator : std::uint8_t {
   // is counted in RenderStats::caustic_capped and is a lower bound). No warm seeds.
   kUnbiased,
 };
-std::string_view to_string(ConnectEstimator estimator);
+template <>
+struct EnumNames<ConnectEstimator> {
+  static constexpr std::array<EnumName<ConnectEstimator>, 2> kValues{{
+      {ConnectEstimator::kBiased, "biased"},
+      {ConnectEstimator::kUnbiased, "unbiased"},
+  }};
+};
 
 struct RenderOptions {
   int samples = 16;         // per pixel, jittered

@@ -19,6 +19,7 @@
 #include <glm/vec3.hpp>
 #include <nlohmann/json.hpp>
 
+#include "speclink/core/enum_names.h"
 #include "speclink/core/error.h"
 #include "speclink/core/format.h"
 
@@ -115,6 +116,16 @@ class Node {
     if (std::find(choices.begin(), choices.end(), s) != choices.end()) return s;
     std::string list;
     for (std::string_view c : choices) list += (list.empty() ? "'" : ", '") + std::string(c) + "'";
+    fail("expected one of " + list + ", got '" + s + "'");
+  }
+  // One of an enum's names (core/enum_names.h), as its value; the same message otherwise.
+  template <NamedEnum E>
+  E choice() const {
+    const std::string s = string();
+    if (const std::optional<E> v = parse_enum<E>(s)) return *v;
+    std::string list;
+    for (const EnumName<E>& e : EnumNames<E>::kValues)
+      list += (list.empty() ? "'" : ", '") + std::string(e.name) + "'";
     fail("expected one of " + list + ", got '" + s + "'");
   }
   std::vector<double> numbers(std::size_t n) const {

@@ -135,10 +135,7 @@ void parse_materials(const Node& node, World& world, Materials& out) {
     m.object({"type", "albedo", "ior"});
     Material mat;
     mat.name = name;
-    const std::string type = m["type"].choice({"diffuse", "mirror", "dielectric"});
-    mat.kind = type == "diffuse"  ? Material::Kind::kDiffuse
-               : type == "mirror" ? Material::Kind::kMirror
-                                  : Material::Kind::kDielectric;
+    mat.kind = m["type"].choice<Material::Kind>();
     mat.albedo = glm::dvec3(mat.kind == Material::Kind::kDiffuse ? 0.8 : 1.0);
     if (const auto a = m.get("albedo")) mat.albedo = a->colour(0.0, 1.0);
     if (const auto ior = m.get("ior")) {
@@ -353,7 +350,8 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
     }
   }
   CloudObjectOptions options;
-  std::string source = "auto", method = "jet", orient;
+  std::string source = "auto", method = "jet";
+  std::optional<OrientOptions::Method> orient;
   std::optional<glm::dvec3> viewpoint;
   std::optional<Node> normals_node = o.get("normals");
   int k = 0;
@@ -369,13 +367,13 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
       k = int(kk->integer(0, 65535));
       if (k > 0 && k < 3) kk->fail(strf("expected 0 (automatic) or at least 3, got %d", k));
     }
-    if (const auto ori = nn.get("orient"))
-      orient = ori->choice({"auto", "outward", "mst", "sensor", "viewpoint", "none"});
+    if (const auto ori = nn.get("orient")) orient = ori->choice<OrientOptions::Method>();
     if (const auto vp = nn.get("viewpoint")) {
-      if (orient != "viewpoint") vp->fail("'viewpoint' needs \"orient\": \"viewpoint\"");
+      if (orient != OrientOptions::Method::kViewpoint)
+        vp->fail("'viewpoint' needs \"orient\": \"viewpoint\"");
       viewpoint = vp->vec3();
     }
-    if (orient == "viewpoint" && !viewpoint)
+    if (orient == OrientOptions::Method::kViewpoint && !viewpoint)
       nn.fail("missing key 'viewpoint' for orient viewpoint");
   }
   options.normals = source == "file"       ? CloudObjectOptions::Normals::kFromFile
@@ -385,14 +383,9 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
       method == "pca" ? NormalOptions::Method::kPca : NormalOptions::Method::kJet;
   options.estimate.k = k;
   options.shape_k = k;
-  if (!orient.empty()) {
+  if (orient) {
     OrientOptions oo;
-    oo.method = orient == "auto"        ? OrientOptions::Method::kAuto
-                : orient == "outward"   ? OrientOptions::Method::kOutward
-                : orient == "mst"       ? OrientOptions::Method::kMst
-                : orient == "sensor"    ? OrientOptions::Method::kSensor
-                : orient == "viewpoint" ? OrientOptions::Method::kViewpoint
-                                        : OrientOptions::Method::kNone;
+    oo.method = *orient;
     if (viewpoint) oo.viewpoint = *viewpoint;
     options.orient = oo;
   }
@@ -470,7 +463,7 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
   }
   if (source == "file" && !cloud.has_normals())
     (*normals_node)["source"].fail("'" + path.filename().string() + "' has no normals");
-  if (orient == "sensor" && !knows_sensors(cloud))
+  if (orient == OrientOptions::Method::kSensor && !knows_sensors(cloud))
     (*normals_node)["orient"].fail("'" + path.filename().string() +
                                    "' has no sensor poses for every scan; use outward, mst or "
                                    "viewpoint");
