@@ -21,6 +21,13 @@ set_property(CACHE SPECLINK_PYTHON PROPERTY STRINGS AUTO ON OFF)
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
+# The checked builds (sanitizers, fuzzing) compile at -O1 with line tables only (-g1): about
+# half the compile time of -O2 -g, and every report still names file and line.
+if(SPECLINK_SANITIZE OR SPECLINK_FUZZ)
+  set(CMAKE_C_FLAGS_RELWITHDEBINFO "-O1 -g1 -DNDEBUG")
+  set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O1 -g1 -DNDEBUG")
+endif()
+
 # Warnings and sanitizer flags, applied to our own targets only.
 add_library(speclink_options INTERFACE)
 target_compile_options(speclink_options INTERFACE -Wall -Wextra -Wpedantic -Wshadow

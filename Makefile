@@ -66,6 +66,7 @@ fuzz: setup
 	FUZZ_RUNS=$(FUZZ_RUNS) bash scripts/run_fuzzers.sh $(FUZZ_DIR) $(FUZZ_SECONDS)
 
 bench: build
+	@cmake --build $(BUILD_DIR) -j $(JOBS) --target benchmarks
 	bash scripts/run_benchmarks.sh $(BUILD_DIR)
 
 format:

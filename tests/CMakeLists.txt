@@ -14,6 +14,11 @@ if(SPECLINK_BUILD_TESTS)
     SPECLINK_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SPECLINK_DATA_DIR="${SPECLINK_DATA_DIR}"
     SPECLINK_TEST_DATA_DIR="${SPECLINK_TEST_DATA_DIR}" SPECLINK_CLI="$<TARGET_FILE:speclink>")
   add_dependencies(speclink_tests speclink)
+  # Under the sanitizers the tests' own code is compiled without optimization (the library keeps
+  # -O1): it is half of that build's compile time, and little of the tests' run time.
+  if(SPECLINK_SANITIZE)
+    target_compile_options(speclink_tests PRIVATE -O0)
+  endif()
   # Labels, for `ctest -L` / `-LE`: `statistical`, the render tests that estimate images by
   # sampling (the integrator's, the render loop's, the light tracer's and the environment's in
   # renders: minutes under the sanitizers), and `all_scenes`, the test that builds every example
@@ -38,12 +43,16 @@ if(SPECLINK_BUILD_TESTS)
   endif()
 endif()
 
+# The benchmark programs are not part of `all` (make test does not build them): the target
+# `benchmarks` builds them (make bench).
 if(SPECLINK_BUILD_BENCH AND NOT SPECLINK_SANITIZE AND NOT SPECLINK_FUZZ)
   find_package(benchmark REQUIRED)
+  add_custom_target(benchmarks)
   file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*_bench.cpp)
   foreach(src ${bench_sources})
     get_filename_component(name ${src} NAME_WE)
-    add_executable(${name} ${src})
+    add_executable(${name} EXCLUDE_FROM_ALL ${src})
+    add_dependencies(benchmarks ${name})
     target_link_libraries(${name} PRIVATE speclink::speclink speclink_options benchmark::benchmark
                                           speclink_flann ${PCL_LIBRARIES})
     target_include_directories(${name} SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
