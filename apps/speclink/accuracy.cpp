@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "cli.h"
+#include "option_table.h"
 #include "progress.h"
 #include "speclink/cloud/error_metrics.h"
 #include "speclink/cloud/kd_tree.h"
@@ -34,23 +35,50 @@
 namespace speclink::cli {
 namespace {
 
-constexpr std::string_view kUsage =
-    "usage: speclink accuracy [-o DIR] [--surfaces LIST] [--noise LIST] [--density LIST]\n"
-    "                         [--k LIST] [--methods LIST] [--n N] [--threads N] [--seed S]\n"
-    "                         [--scans CONF --reference MESH.ply] [--force]\n"
-    "  Normal and curvature accuracy on analytic surfaces, error against time.\n"
-    "  --surfaces  plane,sphere,cylinder,torus,paraboloid,saddle (default: all)\n"
-    "  --noise     Gaussian noise in percent of the bounding-box diagonal (default "
-    "0,0.125,0.6,1.2)\n"
-    "  --density   uniform,nonuniform (default: both)\n"
-    "  --k         neighbourhood sizes, 'auto' for speclink's scale selection\n"
-    "              (default 8,16,32,64,128,256,auto)\n"
-    "  --methods   pca,jet,pcl (default: all; pcl = PCL NormalEstimationOMP)\n"
-    "  --n         points per surface (default 10000)\n"
-    "  --threads   threads for every method (default: all cores)\n"
-    "  --scans     a Stanford .conf: also score each raw scan against --reference\n"
-    "  -o DIR      output folder (default accuracy): accuracy.csv, accuracy.md, accuracy.png\n"
-    "  --force     overwrite existing outputs\n";
+// What the command reads from its options.
+struct CommandOptions {
+  std::string out = "accuracy";
+  std::string surfaces = "plane,sphere,cylinder,torus,paraboloid,saddle";
+  std::string noise = "0,0.125,0.6,1.2", density = "uniform,nonuniform";
+  std::string k = "8,16,32,64,128,256,auto", methods = "pca,jet,pcl";
+  int n = 10000, threads = 0;  // threads 0: all cores
+  std::uint64_t seed = 1;
+  std::string scans, reference;
+  bool force = false;
+};
+
+// Every option, once: name, help, parser and the field it sets (whose value there is the
+// default the help states).
+OptionTable option_table(CommandOptions& c) {
+  OptionTable t;
+  t.text("-o", "DIR", &c.out,
+         "output folder (default {default}): accuracy.csv, accuracy.md, accuracy.png");
+  t.text("--surfaces", "LIST", &c.surfaces, "{default} (default: all)");
+  t.text("--noise", "LIST", &c.noise,
+         "Gaussian noise in percent of the bounding-box diagonal (default {default})");
+  t.text("--density", "LIST", &c.density, "{default} (default: both)");
+  t.text("--k", "LIST", &c.k,
+         "neighbourhood sizes, 'auto' for speclink's scale selection (default {default})");
+  t.text("--methods", "LIST", &c.methods,
+         "{default} (default: all; pcl = PCL NormalEstimationOMP)");
+  t.integer("--n", "N", &c.n, 16, 100'000'000, "points per surface (default {default})");
+  t.integer("--threads", "N", &c.threads, 0, 4096, "threads for every method (default: all cores)");
+  t.integer("--seed", "S", &c.seed, 0, 0x7fffffffffffffffL,
+            "the samples' random seed (default {default})");
+  t.text("--scans", "CONF", &c.scans,
+         "a Stanford .conf: also score each raw scan against --reference");
+  t.text("--reference", "MESH.ply", &c.reference,
+         "the reconstruction whose vertex normals the scans are scored against");
+  t.join_previous();
+  t.flag("--force", &c.force, "overwrite existing outputs");
+  return t;
+}
+
+std::string usage() {
+  CommandOptions c;
+  return option_table(c).usage(
+      "accuracy", "", "Normal and curvature accuracy on analytic surfaces, error against time.");
+}
 
 std::vector<std::string> split_list(const std::string& s) {
   std::vector<std::string> out;
@@ -339,26 +367,24 @@ void run_scans(const ScanSet& set, const std::vector<std::string>& methods,
 
 int run_accuracy(Args& args) {
   if (args.flag("--help") || args.flag("-h")) {
-    std::printf("%.*s", int(kUsage.size()), kUsage.data());
+    std::fputs(usage().c_str(), stdout);
     return 0;
   }
-  const std::filesystem::path out_dir = args.option("-o", "accuracy");
-  const auto surfaces =
-      split_list(args.option("--surfaces", "plane,sphere,cylinder,torus,paraboloid,saddle"));
-  const auto noises = split_list(args.option("--noise", "0,0.125,0.6,1.2"));
-  const auto densities = split_list(args.option("--density", "uniform,nonuniform"));
-  const auto ks = split_list(args.option("--k", "8,16,32,64,128,256,auto"));
-  const auto methods = split_list(args.option("--methods", "pca,jet,pcl"));
-  const std::string n_text = args.option("--n", "10000");
-  const std::string threads_text = args.option("--threads", "0");
-  const std::string seed_text = args.option("--seed", "1");
-  const std::string scans = args.option("--scans");
-  const std::string reference = args.option("--reference");
-  const bool force = args.flag("--force");
+  CommandOptions c;
+  option_table(c).parse(args);
   if (!args.positionals("accuracy").empty()) throw UsageError("accuracy takes no file arguments");
-  const auto n = std::size_t(parse_int("--n", n_text, 16, 100'000'000));
-  const int threads = int(parse_int("--threads", threads_text, 0, 4096));
-  const auto seed = std::uint64_t(parse_int("--seed", seed_text, 0, 0x7fffffffffffffffL));
+  const std::filesystem::path out_dir = c.out;
+  const auto surfaces = split_list(c.surfaces);
+  const auto noises = split_list(c.noise);
+  const auto densities = split_list(c.density);
+  const auto ks = split_list(c.k);
+  const auto methods = split_list(c.methods);
+  const auto n = std::size_t(c.n);
+  const int threads = c.threads;
+  const std::uint64_t seed = c.seed;
+  const std::string& scans = c.scans;
+  const std::string& reference = c.reference;
+  const bool force = c.force;
   if (scans.empty() != reference.empty()) throw UsageError("--scans and --reference go together");
   for (const std::string& m : methods)
     if (m != "pca" && m != "jet" && m != "pcl")

@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -20,54 +21,101 @@
 namespace speclink::cli {
 namespace {
 
-// {name}: the defaults, filled in by usage().
-constexpr std::string_view kUsageTemplate =
-    "usage: speclink connect --scene S.json --from x,y,z [--to x,y,z | --light N]\n"
-    "                        [--bounces K] [--solver lm|gd] [--seeds N] [--seed S]\n"
-    "                        [--tolerance T] [--loss last|min] [--no-tir] [--fresnel]\n"
-    "                        [--casters A,B]\n"
-    "                        [--json OUT] [--obj OUT] [--force] [--quiet]\n"
-    "  Finds initial directions at --from whose specular path (reflections, refractions,\n"
-    "  total internal reflection; at most --bounces events, default {bounces}) passes through the\n"
-    "  target, from --seeds random seeds (default {seeds}) aimed at the specular objects for each\n"
-    "  number of events 1 .. K (a path ends at the target, whatever lies beyond it), and\n"
-    "  prints the distinct solutions: objects and events, vertices, residual, iterations.\n"
-    "  --to        the target point (default: the position of the scene's only light)\n"
-    "  --light N   the target is light N's position / centre (0-based, file order)\n"
-    "  --solver    {solver} (default: Gauss-Newton in a trust region, each step first aimed at\n"
-    "              the solution with every surface replaced by its osculating quadric) or gd\n"
-    "              (the thesis's descent)\n"
-    "  --seed S    random number seed for the seed directions (default {seed})\n"
-    "  --tolerance converged when |residual| <= T x the scene's diagonal, 0 < T <= 0.1\n"
-    "              (default {tolerance})\n"
-    "  --loss      {loss} (default: the last segment's closest point) or min (the closest of\n"
-    "              all segments, docs/method.md section 1.2)\n"
-    "  --no-tir    total internal reflection ends a path instead of reflecting it\n"
-    "  --fresnel   also the paths that reflect off glass where it could refract (Fresnel\n"
-    "              reflection; event 'fresnel-reflect'): a search for every subset of the\n"
-    "              events that reflect\n"
-    "  --casters   only these objects (names, comma-separated) may carry specular vertices\n"
-    "  --json OUT  write the solutions and statistics as JSON\n"
-    "  --obj OUT   write each solution as a polyline (x0, vertices, target) to view beside\n"
-    "              the scene\n"
-    "  --force     overwrite existing output files\n"
-    "  --quiet     leave out the scene summary and the 'wrote' lines (solutions still print)\n";
-
 constexpr double kMaxTolerance = 0.1;
 
 // More than SearchOptions::seeds (16, per search of the renderer's many): the command runs one
 // search and lists every distinct solution, so it spends more seeds to miss fewer of them.
 constexpr int kSeeds = 64;
 
+// The command's own settings beside SearchOptions.
+struct CommandOptions {
+  std::string scene, casters, json, obj;
+  std::optional<glm::dvec3> from, to;
+  std::optional<std::size_t> light;
+  std::string light_text;  // as given, for messages
+  bool force = false, quiet = false;
+};
+
+// Every option, once: name, help, parser and the field it sets in `o` or `c`, whose value there
+// is the default the help states.
+OptionTable option_table(SearchOptions& o, CommandOptions& c) {
+  OptionTable t;
+  t.text("--scene", "S.json", &c.scene, "the scene file (docs/scene-format.md)", true);
+  t.add(
+      "--from", "x,y,z", "the start point of the paths",
+      [&c](const std::string& s) { c.from = parse_point("--from", s); },
+      [] { return std::string(); });
+  t.require_previous();
+  t.add(
+      "--to", "x,y,z", "the target point (default: the position of the scene's only light)",
+      [&c](const std::string& s) { c.to = parse_point("--to", s); }, [] { return std::string(); });
+  t.add(
+      "--light", "N", "the target is light N's position / centre (0-based, file order)",
+      [&c](const std::string& s) {
+        c.light = std::size_t(parse_int("--light", s, 0, 1'000'000));
+        c.light_text = s;
+      },
+      [] { return std::string(); });
+  t.join_previous(" | ");
+  t.integer("--bounces", "K", &o.solve.trace.max_events, 1, 64,
+            "specular events at most (default {default})");
+  t.choice("--solver", &o.solve.solver,
+           "{default} (default: Gauss-Newton in a trust region, each step first aimed at the "
+           "solution with every surface replaced by its osculating quadric) or gd (the thesis's "
+           "descent)");
+  t.integer("--seeds", "N", &o.seeds, 1, 10'000'000,
+            "random seed directions per number of events (default {default})");
+  t.integer("--seed", "S", &o.rng_seed, 0, 0x7fffffffffffffffL,
+            "random number seed for the seed directions (default {default})");
+  t.add(
+      "--tolerance", "T",
+      "converged when |residual| <= T x the scene's diagonal, 0 < T <= 0.1 (default {default})",
+      [&o](const std::string& s) {
+        // Relative to the scene's diagonal: beyond a tenth of it every seed would "converge".
+        o.solve.tolerance = parse_positive("--tolerance", s);
+        if (o.solve.tolerance > kMaxTolerance)
+          throw UsageError("--tolerance: '" + s +
+                           "' is not in (0, 0.1] (a fraction of the scene's diagonal)");
+      },
+      [&o] { return format_number(o.solve.tolerance); });
+  t.choice("--loss", &o.solve.trace.loss,
+           "{default} (default: the last segment's closest point) or min (the closest of all "
+           "segments, docs/method.md section 1.2)");
+  t.flag("--no-tir", &o.solve.trace.allow_tir,
+         "total internal reflection ends a path instead of reflecting it", false);
+  t.flag("--fresnel", &o.fresnel,
+         "also the paths that reflect off glass where it could refract (Fresnel reflection; "
+         "event 'fresnel-reflect'): a search for every subset of the events that reflect");
+  t.text("--casters", "A,B", &c.casters,
+         "only these objects (names, comma-separated) may carry specular vertices");
+  t.text("--json", "OUT", &c.json, "write the solutions and statistics as JSON");
+  t.text("--obj", "OUT", &c.obj,
+         "write each solution as a polyline (x0, vertices, target) to view beside the scene");
+  t.flag("--force", &c.force, "overwrite existing output files");
+  t.flag("--quiet", &c.quiet,
+         "leave out the scene summary and the 'wrote' lines (solutions still print)");
+  return t;
+}
+
+SearchOptions command_defaults() {
+  SearchOptions o;
+  o.seeds = kSeeds;
+  return o;
+}
+
 // The usage text with the defaults of a default-constructed SearchOptions (and kSeeds).
 std::string usage() {
-  const SearchOptions d;
-  return fill(kUsageTemplate, {{"bounces", std::to_string(d.solve.trace.max_events)},
-                               {"seeds", std::to_string(kSeeds)},
-                               {"solver", std::string(to_string(d.solve.solver))},
-                               {"seed", std::to_string(d.rng_seed)},
-                               {"tolerance", format_number(d.solve.tolerance)},
-                               {"loss", std::string(to_string(d.solve.trace.loss))}});
+  SearchOptions o = command_defaults();
+  CommandOptions c;
+  const std::string description =
+      "Finds initial directions at --from whose specular path (reflections, refractions, total "
+      "internal reflection; at most --bounces events, default " +
+      std::to_string(o.solve.trace.max_events) + ") passes through the target, from --seeds " +
+      "random seeds (default " + std::to_string(o.seeds) +
+      ") aimed at the specular objects for each number of events 1 .. K (a path ends at the "
+      "target, whatever lies beyond it), and prints the distinct solutions: objects and events, "
+      "vertices, residual, iterations.";
+  return option_table(o, c).usage("connect", "", description);
 }
 
 // "1 light", "2 lights", "no light" (when `none` is given).
@@ -85,50 +133,21 @@ int run_connect(Args& args) {
     std::fputs(usage().c_str(), stdout);
     return 0;
   }
-  // Every option absent takes its value from `d` (or kSeeds).
-  const SearchOptions d;
-  // Flags first, so that `--json --force` is a missing value, not an output named "--force".
-  const bool no_tir = args.flag("--no-tir");
-  const bool fresnel = args.flag("--fresnel");
-  const bool force = args.flag("--force");
-  const bool quiet = args.flag("--quiet");
-  const std::string scene_path = args.option("--scene");
-  const std::string from = args.option("--from");
-  const std::string to = args.option("--to");
-  const std::string light = args.option("--light");
-  const std::string bounces = args.option("--bounces", std::to_string(d.solve.trace.max_events));
-  const std::string solver = args.option("--solver", to_string(d.solve.solver));
-  const std::string seeds = args.option("--seeds", std::to_string(kSeeds));
-  const std::string seed = args.option("--seed", std::to_string(d.rng_seed));
-  const std::string tolerance = args.option("--tolerance", format_number(d.solve.tolerance));
-  const std::string loss = args.option("--loss", to_string(d.solve.trace.loss));
-  const std::string casters = args.option("--casters");
-  const std::string json_out = args.option("--json");
-  const std::string obj_out = args.option("--obj");
+  SearchOptions options = command_defaults();
+  CommandOptions command;
+  option_table(options, command).parse(args);
   if (!args.positionals("connect").empty())
     throw UsageError("unexpected argument (see speclink connect --help)");
-  if (scene_path.empty()) throw UsageError("--scene S.json is required\n" + usage());
-  if (from.empty()) throw UsageError("--from x,y,z is required\n" + usage());
-  if (!to.empty() && !light.empty()) throw UsageError("give --to or --light, not both");
-
-  SearchOptions options;
-  const glm::dvec3 x0 = parse_point("--from", from);
-  // Checked before the (possibly long) scene load; the light's index against the scene after.
-  const glm::dvec3 to_point = to.empty() ? glm::dvec3(0.0) : parse_point("--to", to);
-  const std::size_t light_index =
-      light.empty() ? 0 : std::size_t(parse_int("--light", light, 0, 1'000'000));
-  options.solve.trace.max_events = int(parse_int("--bounces", bounces, 1, 64));
-  options.solve.solver = OptionTable::parse_choice<SolverKind>("--solver", solver);
-  options.seeds = int(parse_int("--seeds", seeds, 1, 10'000'000));
-  options.rng_seed = std::uint64_t(parse_int("--seed", seed, 0, 0x7fffffffffffffffL));
-  // Relative to the scene's diagonal: beyond a tenth of it every seed would "converge".
-  options.solve.tolerance = parse_positive("--tolerance", tolerance);
-  if (options.solve.tolerance > kMaxTolerance)
-    throw UsageError("--tolerance: '" + tolerance +
-                     "' is not in (0, 0.1] (a fraction of the scene's diagonal)");
-  options.solve.trace.loss = OptionTable::parse_choice<LossKind>("--loss", loss);
-  if (no_tir) options.solve.trace.allow_tir = false;
-  if (fresnel) options.fresnel = true;
+  if (command.scene.empty()) throw UsageError("--scene S.json is required\n" + usage());
+  if (!command.from) throw UsageError("--from x,y,z is required\n" + usage());
+  if (command.to && command.light) throw UsageError("give --to or --light, not both");
+  const std::string& scene_path = command.scene;
+  const std::string& json_out = command.json;
+  const std::string& obj_out = command.obj;
+  const std::string& casters = command.casters;
+  const std::string& light = command.light_text;
+  const bool force = command.force, quiet = command.quiet;
+  const glm::dvec3 x0 = *command.from;
   if (!json_out.empty()) check_output(json_out, scene_path, force);
   if (!obj_out.empty()) check_output(obj_out, scene_path, force);
   if (!json_out.empty() && !obj_out.empty() && same_file(json_out, obj_out))
@@ -138,11 +157,11 @@ int run_connect(Args& args) {
   const World& world = loaded.world;
 
   glm::dvec3 target;
-  if (!to.empty()) {
-    target = to_point;
+  if (command.to) {
+    target = *command.to;
   } else {
     const auto& lights = world.lights();
-    const std::size_t index = light_index;
+    const std::size_t index = command.light.value_or(0);
     if (!light.empty()) {
       if (index >= lights.size())
         throw UsageError("--light " + light + ": the scene has " +

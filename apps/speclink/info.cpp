@@ -7,24 +7,39 @@
 #include <nlohmann/json.hpp>
 
 #include "cli.h"
+#include "option_table.h"
 #include "speclink/io/cloud_io.h"
 #include "speclink/io/xyz.h"
 
 namespace speclink::cli {
 namespace {
 
-constexpr std::string_view kUsage =
-    "usage: speclink info FILE... [--json] [--strict] [--columns NAMES]\n"
-    "  Summarizes each file (PLY, PCD, LAS, XYZ/CSV/PTS text, or a Stanford .conf, whose scans\n"
-    "  are merged): format, points, properties and their types, what each text column was\n"
-    "  taken as, bounds, organized grid, sensor(s), and warnings about what was read anyway.\n"
-    "  --json     print JSON instead (an object for one file, an array for several); a file\n"
-    "             that cannot be read is an object {\"file\", \"error\"} there, exit code 1\n"
-    "  --strict   fail on non-finite coordinates instead of dropping and counting them;\n"
-    "             organized PCD frames are exempt: there a non-finite point is an empty pixel\n"
-    "  --columns  name the columns of text files, e.g. x,y,z,red,green,blue or\n"
-    "             x,y,z,nx,ny,nz,_ (x y z; nx ny nz are normals; _ skips a column; any other\n"
-    "             name is a channel); default: a header line, else the values decide\n";
+// Every option, once: name, help, parser and the field it sets.
+OptionTable option_table(bool& json, ReadOptions& read) {
+  OptionTable t;
+  t.flag("--json", &json,
+         "print JSON instead (an object for one file, an array for several); a file that cannot "
+         "be read is an object {\"file\", \"error\"} there, exit code 1");
+  t.flag("--strict", &read.reject_nonfinite,
+         "fail on non-finite coordinates instead of dropping and counting them; organized PCD "
+         "frames are exempt: there a non-finite point is an empty pixel");
+  add_columns_option(t, read,
+                     "name the columns of text files, e.g. x,y,z,red,green,blue or "
+                     "x,y,z,nx,ny,nz,_ (x y z; nx ny nz are normals; _ skips a column; any other "
+                     "name is a channel); default: a header line, else the values decide");
+  return t;
+}
+
+std::string usage() {
+  bool json = false;
+  ReadOptions read;
+  return option_table(json, read)
+      .usage(
+          "info", "FILE...",
+          "Summarizes each file (PLY, PCD, LAS, XYZ/CSV/PTS text, or a Stanford .conf, whose scans "
+          "are merged): format, points, properties and their types, what each text column was "
+          "taken as, bounds, organized grid, sensor(s), and warnings about what was read anyway.");
+}
 
 std::string vec(const glm::dvec3& v) {
   char buf[96];
@@ -162,21 +177,14 @@ void print_warnings(const SourceInfo& info) {
 
 int run_info(Args& args) {
   if (args.flag("--help") || args.flag("-h")) {
-    std::printf("%.*s", int(kUsage.size()), kUsage.data());
+    std::fputs(usage().c_str(), stdout);
     return 0;
   }
-  const bool json = args.flag("--json");
+  bool json = false;
   ReadOptions options;
-  options.reject_nonfinite = args.flag("--strict");
-  if (args.has_option("--columns")) {
-    try {
-      options.columns = parse_column_names(args.option("--columns"));
-    } catch (const std::invalid_argument& e) {
-      throw UsageError(std::string("--columns: ") + e.what());
-    }
-  }
+  option_table(json, options).parse(args);
   const std::vector<std::string> files = args.positionals("info");
-  if (files.empty()) throw UsageError(std::string("no files given\n") + std::string(kUsage));
+  if (files.empty()) throw UsageError("no files given\n" + usage());
   nlohmann::json all = nlohmann::json::array();
   int failures = 0;
   for (std::size_t i = 0; i < files.size(); ++i) {

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "cli.h"
+#include "option_table.h"
 #include "speclink/core/format.h"
 #include "speclink/core/parallel.h"
 #include "speclink/core/stopwatch.h"
@@ -19,40 +20,100 @@
 namespace speclink::cli {
 namespace {
 
-constexpr std::string_view kUsage =
-    "usage: speclink normals IN -o OUT.ply [--k N|auto] [--radius R] [--method pca|jet]\n"
-    "                        [--orient auto|viewpoint|mst|outward|none] [--viewpoint x,y,z]\n"
-    "                        [--threads N] [--columns NAMES]\n"
-    "                        [--fill-holes] [--ascii] [--force]\n"
-    "  Estimates a normal, surface variation and principal curvatures per point and writes\n"
-    "  PLY: x y z nx ny nz curvature k1 k2 valid status (+ the input's other properties),\n"
-    "  points in input order (non-finite input points are dropped and counted). Values an\n"
-    "  estimate lacks are NaN: nx ny nz and curvature where valid = 0, k1 k2 where status\n"
-    "  is not 0 (and with --method pca). Points at one position count as one neighbour and\n"
-    "  share one estimate.\n"
-    "  --k        neighbourhood size including the point, or auto (default): chosen per\n"
-    "             point from local noise, curvature and density\n"
-    "  --radius   leave out neighbours farther than R (default: no limit)\n"
-    "  --method   jet (default: PCA refined by a quadric fit, with curvature) or pca\n"
-    "  --orient   auto (default): towards the sensors when the input knows them (Stanford\n"
-    "             scans, .conf, a PCD VIEWPOINT other than PCL's default, any organized PCD);\n"
-    "             else towards the origin when the cloud is a camera's view from there (every\n"
-    "             point in front of PCL's default pose, z > 0, and one surface per line of\n"
-    "             sight); else outward. The output says which it used.\n"
-    "             viewpoint: towards the sensors (an error if there are none); mst: Hoppe et\n"
-    "             al.'s propagation over a spanning tree; outward (for closed objects: mst,\n"
-    "             then each connected piece turned to face away from its centroid); none\n"
-    "  --viewpoint x,y,z   orient towards this point (implies --orient viewpoint)\n"
-    "  --threads  threads (default: all cores); results do not depend on it (the Poisson\n"
-    "             step of --fill-holes always runs on one thread for that)\n"
-    "  --fill-holes  for scans of closed objects: append points where the scans saw nothing\n"
-    "             (Poisson surface of the oriented cloud, cloud/hole_fill.h), flagged filled=1\n"
-    "             (input points: 0); needs an orientation (not --orient none)\n"
-    "  --columns  name the columns of a text input (as `speclink info --columns`)\n"
-    "  --ascii    write ascii PLY instead of binary\n"
-    "  --force    overwrite OUT if it exists\n"
+// The command's own settings beside NormalOptions.
+struct CommandOptions {
+  std::string out, orient;  // orient "": auto, or viewpoint when --viewpoint is given
+  std::string k = "auto";   // as given, for the summary line
+  std::optional<glm::dvec3> viewpoint;
+  int threads = 0;  // all cores
+  bool fill = false, ascii = false, force = false;
+  ReadOptions read;
+};
+
+// Every option, once: name, help, parser and the field it sets.
+OptionTable option_table(NormalOptions& o, CommandOptions& c) {
+  OptionTable t;
+  t.text("-o", "OUT.ply", &c.out, "the output PLY", true);
+  t.add(
+      "--k", "N|auto",
+      "neighbourhood size including the point, or auto (default): chosen per point from local "
+      "noise, curvature and density",
+      [&o, &c](const std::string& s) {
+        c.k = s;
+        if (s == "auto") return;
+        try {
+          o.k = int(parse_int("--k", s, 3, 65535));
+        } catch (const UsageError& e) {
+          throw UsageError(std::string(e.what()) + " or auto");
+        }
+      },
+      [] { return std::string("auto"); });
+  t.add(
+      "--radius", "R", "leave out neighbours farther than R (default: no limit)",
+      [&o](const std::string& s) {
+        char* end = nullptr;
+        o.radius = std::strtod(s.c_str(), &end);
+        if (*end != 0 || !(o.radius >= 0) || !std::isfinite(o.radius))
+          throw UsageError("--radius: '" + s + "', expected a distance >= 0");
+      },
+      [] { return std::string(); });
+  t.add(
+      "--method", enum_choices<NormalOptions::Method>(),
+      "{default} (default: PCA refined by a quadric fit, with curvature) or pca",
+      [&o](const std::string& s) {
+        const auto m = parse_enum<NormalOptions::Method>(s);
+        if (!m) throw UsageError("--method: '" + s + "', expected pca or jet");
+        o.method = *m;
+      },
+      [&o] { return std::string(to_string(o.method)); });
+  t.add(
+      "--orient", "auto|viewpoint|mst|outward|none",
+      "auto (default): towards the sensors when the input knows them (Stanford scans, .conf, a "
+      "PCD VIEWPOINT other than PCL's default, any organized PCD); else towards the origin when "
+      "the cloud is a camera's view from there (every point in front of PCL's default pose, "
+      "z > 0, and one surface per line of sight); else outward. The output says which it used. "
+      "viewpoint: towards the sensors (an error if there are none); mst: Hoppe et al.'s "
+      "propagation over a spanning tree; outward (for closed objects: mst, then each connected "
+      "piece turned to face away from its centroid); none",
+      [&c](const std::string& s) {
+        if (s != "auto" && s != "viewpoint" && s != "mst" && s != "outward" && s != "none")
+          throw UsageError("--orient: '" + s + "', expected auto, viewpoint, mst, outward or none");
+        c.orient = s;
+      },
+      [] { return std::string("auto"); });
+  t.add(
+      "--viewpoint", "x,y,z", "orient towards this point (implies --orient viewpoint)",
+      [&c](const std::string& s) { c.viewpoint = parse_point("--viewpoint", s); },
+      [] { return std::string(); });
+  t.integer("--threads", "N", &c.threads, 0, 4096,
+            "threads (default: all cores); results do not depend on it (the Poisson step of "
+            "--fill-holes always runs on one thread for that)");
+  add_columns_option(t, c.read, "name the columns of a text input (as `speclink info --columns`)");
+  t.flag("--fill-holes", &c.fill,
+         "for scans of closed objects: append points where the scans saw nothing (Poisson "
+         "surface of the oriented cloud, cloud/hole_fill.h), flagged filled=1 (input points: 0); "
+         "needs an orientation (not --orient none)");
+  t.flag("--ascii", &c.ascii, "write ascii PLY instead of binary");
+  t.flag("--force", &c.force, "overwrite OUT if it exists");
+  return t;
+}
+
+constexpr std::string_view kDescription =
+    "Estimates a normal, surface variation and principal curvatures per point and writes PLY: "
+    "x y z nx ny nz curvature k1 k2 valid status (+ the input's other properties), points in "
+    "input order (non-finite input points are dropped and counted). Values an estimate lacks "
+    "are NaN: nx ny nz and curvature where valid = 0, k1 k2 where status is not 0 (and with "
+    "--method pca). Points at one position count as one neighbour and share one estimate.";
+
+constexpr std::string_view kStatusCodes =
     "  status codes: 0 ok, 1 too few neighbours, 2 coincident points, 3 collinear,\n"
     "  4 ill-conditioned fit (PCA normal kept, no curvature)\n";
+
+std::string usage() {
+  NormalOptions o;
+  CommandOptions c;
+  return option_table(o, c).usage("normals", "IN", kDescription) + std::string(kStatusCodes);
+}
 
 // The output: input positions and properties, the estimates replacing any same-named ones;
 // with hole filling, a `filled` flag for the points from index `first_filled` on. What an
@@ -93,57 +154,24 @@ PointCloud output_cloud(PointCloud in, const SurfaceEstimates& e,
 
 int run_normals(Args& args) {
   if (args.flag("--help") || args.flag("-h")) {
-    std::printf("%.*s", int(kUsage.size()), kUsage.data());
+    std::fputs(usage().c_str(), stdout);
     return 0;
   }
-  const std::string out_path = args.option("-o");
-  const std::string k_text = args.option("--k", "auto");
-  const std::string radius_text = args.option("--radius", "0");
-  const std::string method = args.option("--method", "jet");
-  const bool has_viewpoint = args.has_option("--viewpoint");
-  const std::string viewpoint_text = args.option("--viewpoint");
-  std::string orient = args.option("--orient", has_viewpoint ? "viewpoint" : "");
-  const std::string threads_text = args.option("--threads", "0");
-  const bool fill = args.flag("--fill-holes");
-  const bool ascii = args.flag("--ascii");
-  const bool force = args.flag("--force");
-  ReadOptions read_options;
-  if (args.has_option("--columns")) {
-    try {
-      read_options.columns = parse_column_names(args.option("--columns"));
-    } catch (const std::invalid_argument& e) {
-      throw UsageError(std::string("--columns: ") + e.what());
-    }
-  }
-  const auto inputs = args.positionals("normals");
-  if (inputs.size() != 1)
-    throw UsageError(std::string("expected one input file\n") + std::string(kUsage));
-  if (out_path.empty()) throw UsageError("-o OUT.ply is required");
   NormalOptions options;
-  if (method == "jet")
-    options.method = NormalOptions::Method::kJet;
-  else if (method == "pca")
-    options.method = NormalOptions::Method::kPca;
-  else
-    throw UsageError("--method: '" + method + "', expected pca or jet");
-  if (k_text != "auto") {
-    try {
-      options.k = int(parse_int("--k", k_text, 3, 65535));
-    } catch (const UsageError& e) {
-      throw UsageError(std::string(e.what()) + " or auto");
-    }
-  }
-  const int threads = int(parse_int("--threads", threads_text, 0, 4096));
-  {
-    char* end = nullptr;
-    options.radius = std::strtod(radius_text.c_str(), &end);
-    if (*end != 0 || !(options.radius >= 0) || !std::isfinite(options.radius))
-      throw UsageError("--radius: '" + radius_text + "', expected a distance >= 0");
-  }
-  if (orient.empty()) orient = "auto";
-  if (orient != "auto" && orient != "viewpoint" && orient != "mst" && orient != "outward" &&
-      orient != "none")
-    throw UsageError("--orient: '" + orient + "', expected auto, viewpoint, mst, outward or none");
+  CommandOptions command;
+  option_table(options, command).parse(args);
+  const auto inputs = args.positionals("normals");
+  if (inputs.size() != 1) throw UsageError("expected one input file\n" + usage());
+  if (command.out.empty()) throw UsageError("-o OUT.ply is required");
+  const std::string& out_path = command.out;
+  const std::string& k_text = command.k;
+  const std::string method(to_string(options.method));
+  const bool has_viewpoint = command.viewpoint.has_value();
+  std::string orient = command.orient;
+  if (orient.empty()) orient = has_viewpoint ? "viewpoint" : "auto";
+  const int threads = command.threads;
+  const bool fill = command.fill, ascii = command.ascii, force = command.force;
+  const ReadOptions& read_options = command.read;
   if (fill && orient == "none")
     throw UsageError(
         "--fill-holes needs oriented normals; use --orient auto, viewpoint, mst or outward");
@@ -174,7 +202,7 @@ int run_normals(Args& args) {
   } else if (orient == "viewpoint") {
     if (has_viewpoint) {
       orient_options.method = OrientOptions::Method::kViewpoint;
-      orient_options.viewpoint = parse_point("--viewpoint", viewpoint_text);
+      orient_options.viewpoint = *command.viewpoint;
     } else {
       if (!knows_sensors(cloud))
         throw UsageError(in_path.string() +

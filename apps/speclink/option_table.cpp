@@ -2,7 +2,10 @@
 
 #include <cstdio>
 #include <sstream>
+#include <stdexcept>
 #include <utility>
+
+#include "speclink/io/xyz.h"
 
 namespace speclink::cli {
 namespace {
@@ -122,6 +125,14 @@ std::string OptionTable::usage(std::string_view command, std::string_view head,
   for (const Option& o : options_) {
     // One item per option, its spaces kept together while wrapping.
     std::string item = o.name + (o.value.empty() ? "" : "\x1f" + o.value);
+    if (!o.joined.empty() && items.ends_with(']')) {
+      std::string separator = o.joined;
+      for (char& ch : separator)
+        if (ch == ' ') ch = '\x1f';
+      items.pop_back();
+      items += separator + item + "]";
+      continue;
+    }
     if (!o.required) item = "[" + item + "]";
     items += (items.empty() ? "" : " ") + item;
   }
@@ -138,6 +149,19 @@ std::string OptionTable::usage(std::string_view command, std::string_view head,
     wrap(out, first, help, kHelpColumn);
   }
   return out;
+}
+
+void add_columns_option(OptionTable& table, ReadOptions& read, std::string_view help) {
+  table.add(
+      "--columns", "NAMES", help,
+      [&read](const std::string& s) {
+        try {
+          read.columns = parse_column_names(s);
+        } catch (const std::invalid_argument& e) {
+          throw UsageError(std::string("--columns: ") + e.what());
+        }
+      },
+      [] { return std::string(); });
 }
 
 }  // namespace speclink::cli

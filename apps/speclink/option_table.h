@@ -10,6 +10,7 @@
 
 #include "cli.h"
 #include "speclink/core/enum_names.h"
+#include "speclink/io/cloud_io.h"
 
 namespace speclink::cli {
 
@@ -49,6 +50,15 @@ class OptionTable {
            std::function<void(const std::string&)> parse,
            std::function<std::string()> show_default);
 
+  // The option added last is shown without brackets in the synopsis (the command checks that
+  // it was given).
+  void require_previous() { options_.back().required = true; }
+  // The option added last shares the previous one's brackets in the synopsis, after
+  // `separator`: "[--a A --b B]" for options that go together, "[--a A | --b B]" for either.
+  void join_previous(std::string_view separator = " ") {
+    options_.back().joined = std::string(separator);
+  }
+
   // Reads every option of the table that args holds and removes it (UsageError for a bad
   // value, naming the option).
   void parse(Args& args) const;
@@ -74,8 +84,12 @@ class OptionTable {
     bool* flag = nullptr;
     bool flag_set = true;
     bool required = false;
+    std::string joined;  // non-empty: in the previous option's brackets, after this
   };
   std::vector<Option> options_;
 };
+
+// --columns NAMES into read.columns (io/xyz.h's column names), for the commands that read clouds.
+void add_columns_option(OptionTable& table, ReadOptions& read, std::string_view help);
 
 }  // namespace speclink::cli

@@ -539,7 +539,7 @@ TEST(CliConnect, DefaultsAreTheLibrarys) {
   EXPECT_EQ(stated_default(help.out, "at most --bounces events"),
             std::to_string(d.solve.trace.max_events))
       << help.out;
-  EXPECT_EQ(stated_default(help.out, "\n  --seed S "), std::to_string(d.rng_seed)) << help.out;
+  EXPECT_EQ(stated_default(help.out, "\n  --seed "), std::to_string(d.rng_seed)) << help.out;
   const std::string tolerance = stated_default(help.out, "\n  --tolerance ");
   ASSERT_FALSE(tolerance.empty()) << help.out;
   EXPECT_EQ(std::stod(tolerance), d.solve.tolerance) << help.out;

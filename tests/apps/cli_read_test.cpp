@@ -182,7 +182,7 @@ TEST_F(CliRead, NormalsSaysWhatOfTheInputItReplaces) {
 
 TEST_F(CliRead, StrictSaysItExemptsOrganizedFrames) {
   const CliRun help = run("info --help");
-  EXPECT_TRUE(contains(help.out, "organized PCD frames are exempt")) << help.out;
+  EXPECT_TRUE(contains(squeezed(help.out), "organized PCD frames are exempt")) << help.out;
   const CliRun r = run("info --strict " + data("pcl/table_scene_mug_stereo_textured.pcd"));
   ASSERT_EQ(r.exit_code, 0) << r.out;
   EXPECT_TRUE(contains(r.out,

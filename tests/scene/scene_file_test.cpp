@@ -619,7 +619,7 @@ const std::vector<BadScene>& bad_scenes() {
       {"cloud_bad_method", with_object(R"({"type": "cloud", "material": "glass",
                                            "file": "sphere-cloud.ply",
                                            "normals": {"method": "svd"}})"),
-       "/objects/0/normals/method", "expected one of 'jet', 'pca', got 'svd'"},
+       "/objects/0/normals/method", "expected one of 'pca', 'jet', got 'svd'"},
       {"cloud_radius_scale_zero",
        with_object(R"({"type": "cloud", "material": "glass", "file": "sphere-cloud.ply",
                        "splats": {"radius_scale": 0}})"),

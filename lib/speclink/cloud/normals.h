@@ -32,6 +32,7 @@
 #include "speclink/cloud/kd_tree.h"
 #include "speclink/cloud/local_fit.h"
 #include "speclink/cloud/point_cloud.h"
+#include "speclink/core/enum_names.h"
 
 namespace speclink {
 
@@ -58,6 +59,13 @@ struct NormalOptions {
   ScaleOptions scale;   // used when k == 0
   JetOptions jet;       // used by kJet
   EigenSolver solver = EigenSolver::kAuto;
+};
+template <>
+struct EnumNames<NormalOptions::Method> {
+  static constexpr std::array<EnumName<NormalOptions::Method>, 2> kValues{{
+      {NormalOptions::Method::kPca, "pca"},
+      {NormalOptions::Method::kJet, "jet"},
+  }};
 };
 
 struct SurfaceEstimates {

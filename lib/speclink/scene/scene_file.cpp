@@ -350,7 +350,8 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
     }
   }
   CloudObjectOptions options;
-  std::string source = "auto", method = "jet";
+  std::string source = "auto";
+  NormalOptions::Method method = NormalOptions::Method::kJet;
   std::optional<OrientOptions::Method> orient;
   std::optional<glm::dvec3> viewpoint;
   std::optional<Node> normals_node = o.get("normals");
@@ -361,7 +362,7 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
     if (const auto s = nn.get("source")) source = s->choice({"auto", "file", "estimate"});
     if (const auto m = nn.get("method")) {
       if (source == "file") m->fail("'method' applies only when normals are estimated");
-      method = m->choice({"jet", "pca"});
+      method = m->choice<NormalOptions::Method>();
     }
     if (const auto kk = nn.get("k")) {
       k = int(kk->integer(0, 65535));
@@ -379,8 +380,7 @@ std::string build_cloud(const Node& o, const Affine& t, const std::filesystem::p
   options.normals = source == "file"       ? CloudObjectOptions::Normals::kFromFile
                     : source == "estimate" ? CloudObjectOptions::Normals::kEstimate
                                            : CloudObjectOptions::Normals::kAuto;
-  options.estimate.method =
-      method == "pca" ? NormalOptions::Method::kPca : NormalOptions::Method::kJet;
+  options.estimate.method = method;
   options.estimate.k = k;
   options.shape_k = k;
   if (orient) {
