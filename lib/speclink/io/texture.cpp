@@ -63,16 +63,21 @@ void png_fail(png_structp png, png_const_charp message) {
 
 void png_ignore_warning(png_structp, png_const_charp) {}
 
+// The error of a decode, set outside decode_png's frame: no std::string lives in the function
+// that calls setjmp (its locals would be indeterminate after the longjmp).
+[[gnu::noinline]] void fail_decode(PngDecode& d, const char* error) { d.error = error; }
+[[gnu::noinline]] void fail_too_large(PngDecode& d) { d.error = too_large(d.width, d.height); }
+
 bool decode_png(PngDecode& d) {
   png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &d, png_fail, png_ignore_warning);
   if (!png) {
-    d.error = "cannot create a PNG reader";
+    fail_decode(d, "cannot create a PNG reader");
     return false;
   }
   png_infop info = png_create_info_struct(png);
   if (!info) {
     png_destroy_read_struct(&png, nullptr, nullptr);
-    d.error = "cannot create a PNG reader";
+    fail_decode(d, "cannot create a PNG reader");
     return false;
   }
   if (setjmp(png_jmpbuf(png))) {
@@ -86,7 +91,7 @@ bool decode_png(PngDecode& d) {
   int bit_depth = 0, colour = 0;
   png_get_IHDR(png, info, &d.width, &d.height, &bit_depth, &colour, nullptr, nullptr, nullptr);
   if (std::size_t(d.width) * std::size_t(d.height) > kMaxTexturePixels) {
-    d.error = too_large(d.width, d.height);
+    fail_too_large(d);
     png_destroy_read_struct(&png, &info, nullptr);
     return false;
   }
@@ -102,7 +107,7 @@ bool decode_png(PngDecode& d) {
     d.pixels.resize(row_bytes * d.height);
     d.rows.resize(d.height);
   } catch (const std::bad_alloc&) {
-    d.error = "out of memory";
+    fail_decode(d, "out of memory");
     png_destroy_read_struct(&png, &info, nullptr);
     return false;
   }
