@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Runs every libFuzzer target in BUILD/bin (ply, pcd, las, xyz, conf, obj, scene), seeded with
+# Runs every libFuzzer target in BUILD/bin (ply, pcd, las, xyz, conf, obj, scene), FUZZ_JOBS at
+# once (default: the cores), seeded with
 # the broken-file
 # corpus, small real samples and the example scenes: for SECONDS each (random exploration), or,
 # when FUZZ_RUNS is set, for that many inputs with the fixed seed FUZZ_SEED (default 1), which
@@ -16,6 +17,24 @@ if [ ${#fuzzers[@]} -eq 0 ]; then
   echo "run_fuzzers: no fuzz targets in $build/bin" >&2
   exit 1
 fi
+# Two (FUZZ_JOBS, default: the cores) run at once; each is deterministic on its own.
+jobs_max=${FUZZ_JOBS:-$(nproc)}
+failed=0
+# Runs one target over its corpus; its log is BUILD/NAME.log.
+run_one() {
+  local fuzzer=$1 name=$2 corpus=$3 artifacts=$4
+  shift 4
+  # PCL's Poisson (fill_holes in scenes) leaks tables of its own: tests/lsan.supp.
+  if ! LSAN_OPTIONS=suppressions="$root/tests/lsan.supp" \
+    "$fuzzer" "$@" -max_len=65536 -rss_limit_mb=2048 -timeout=10 \
+    -artifact_prefix="$artifacts" -print_final_stats=1 "$corpus" 2>"$build/$name.log"; then
+    tail -n 60 "$build/$name.log" >&2
+    echo "run_fuzzers: $name FAILED (artifacts in $artifacts)" >&2
+    return 1
+  fi
+  echo "run_fuzzers: $name done: $(grep -hE "stat::number_of_executed_units|stat::peak_rss_mb" \
+    "$build/$name.log" | tr -s ' ' | tr '\n' ' ')"
+}
 for fuzzer in "${fuzzers[@]}"; do
   name=$(basename "$fuzzer")
   kind=${name%_fuzz}
@@ -64,14 +83,12 @@ for fuzzer in "${fuzzers[@]}"; do
     budget=(-max_total_time="$seconds")
     echo "run_fuzzers: $name for ${seconds}s"
   fi
-  # PCL's Poisson (fill_holes in scenes) leaks tables of its own: tests/lsan.supp.
-  LSAN_OPTIONS=suppressions="$root/tests/lsan.supp" \
-    "$fuzzer" "${budget[@]}" -max_len=65536 -rss_limit_mb=2048 -timeout=10 \
-    -artifact_prefix="$artifacts" -print_final_stats=1 "$corpus" 2>"$build/$name.log" || {
-    tail -n 60 "$build/$name.log" >&2
-    echo "run_fuzzers: $name FAILED (artifacts in $artifacts)" >&2
-    exit 1
-  }
-  grep -E "stat::number_of_executed_units|stat::peak_rss_mb" "$build/$name.log" || true
+  run_one "$fuzzer" "$name" "$corpus" "$artifacts" "${budget[@]}" &
+  while [ "$(jobs -rp | wc -l)" -ge "$jobs_max" ]; do wait -n || failed=1; done
 done
+while [ "$(jobs -rp | wc -l)" -gt 0 ]; do wait -n || failed=1; done
+if [ "$failed" -ne 0 ]; then
+  echo "run_fuzzers: a target failed (above)" >&2
+  exit 1
+fi
 echo "run_fuzzers: all targets ran clean"
