@@ -1,11 +1,9 @@
 #!/usr/bin/env bash
 # Runs every libFuzzer target in BUILD/bin (ply, pcd, las, xyz, conf, obj, scene), FUZZ_JOBS at
-# once (default: the cores), seeded with
-# the broken-file
-# corpus, small real samples and the example scenes: for SECONDS each (random exploration), or,
-# when FUZZ_RUNS is set, for that many inputs with the fixed seed FUZZ_SEED (default 1), which
-# repeats exactly: CI uses that, so that it is not failed at random by an input a longer
-# exploration should find first.
+# once (default: the cores), seeded with the broken-file corpus, small real samples and the
+# example scenes: for SECONDS each (random exploration), or, when FUZZ_RUNS is set, for that many
+# inputs with the fixed seed FUZZ_SEED (default 1), which repeats exactly: CI uses that, so that
+# it is not failed at random by an input a longer exploration should find first.
 # Corpora and crash artifacts stay under BUILD/.
 set -euo pipefail
 build=${1:-build-fuzz}
