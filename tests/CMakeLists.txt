@@ -14,6 +14,11 @@ if(SPECLINK_BUILD_TESTS)
     SPECLINK_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SPECLINK_DATA_DIR="${SPECLINK_DATA_DIR}"
     SPECLINK_TEST_DATA_DIR="${SPECLINK_TEST_DATA_DIR}" SPECLINK_CLI="$<TARGET_FILE:speclink>")
   add_dependencies(speclink_tests speclink)
+  # The headers nearly every test file includes, parsed once (about a fifth of the tests'
+  # compile time at -O0).
+  target_precompile_headers(speclink_tests PRIVATE <gtest/gtest.h> <algorithm> <cmath>
+                            <cstdint> <filesystem> <fstream> <random> <string> <vector>
+                            <glm/geometric.hpp>)
   # Under the sanitizers the tests' own code is compiled without optimization (the library keeps
   # -O1): it is half of that build's compile time, and little of the tests' run time.
   if(SPECLINK_SANITIZE)
