@@ -32,8 +32,13 @@ for member in "${natives[@]}"; do
   awk -v m="$member" '$1 == m { print $2 }' "$tmp/lib" >>"$tmp/native"
 done
 awk -v list=" ${natives[*]} " 'index(list, " " $1 " ") == 0 { print $2 }' "$tmp/lib" >"$tmp/plain"
-if [ $# -gt 0 ]; then
-  nm --defined-only "$@" | awk 'NF >= 2 && $(NF-1) == "W" { print $NF }' >>"$tmp/plain"
+# The other objects, less precompiled headers (.gch: not object files).
+others=()
+for o in "$@"; do
+  [[ $o == *.gch ]] || others+=("$o")
+done
+if [ ${#others[@]} -gt 0 ]; then
+  nm --defined-only "${others[@]}" | awk 'NF >= 2 && $(NF-1) == "W" { print $NF }' >>"$tmp/plain"
 fi
 sort -u -o "$tmp/native" "$tmp/native"
 sort -u -o "$tmp/plain" "$tmp/plain"

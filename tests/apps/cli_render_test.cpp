@@ -104,7 +104,7 @@ TEST(CliRender, HelpListsEveryOptionOnce) {
   }
   EXPECT_EQ(synopsis, paragraphs) << help.out;
   EXPECT_GE(synopsis.size(), 25u);
-  for (const std::string& o : {"--caustics", "--light-paths", "--estimator", "--threads"})
+  for (const char* o : {"--caustics", "--light-paths", "--estimator", "--threads"})
     EXPECT_NE(std::find(synopsis.begin(), synopsis.end(), o), synopsis.end()) << o;
 }
 
