@@ -201,6 +201,41 @@ TEST(Search, FresnelFindsTheReflectionOffGlass) {
   EXPECT_EQ(refracted, int(plain.solutions.size()));
 }
 
+// SearchOptions::record_iterates keeps each solution's iterates, ending at its path, and finds
+// the same solutions; SearchOptions::time_limit stops starting seeds once it has passed.
+TEST(Search, RecordsIteratesAndStopsAtTheTimeLimit) {
+  const test::ConnectScene s = test::mirror_ring(test::Representation::kAnalytic);
+  SpecularTracer tracer(s.world);
+  SearchOptions o = ring_search();
+  o.seeds = 64;
+  const SearchResult plain = find_connections(tracer, s.x0, s.target, o);
+  EXPECT_FALSE(plain.stats.timed_out);
+  o.record_iterates = true;
+  const SearchResult r = find_connections(tracer, s.x0, s.target, o);
+  ASSERT_GE(r.solutions.size(), 2u);
+  ASSERT_EQ(r.solutions.size(), plain.solutions.size());
+  EXPECT_EQ(r.stats.seeds, plain.stats.seeds);
+  for (std::size_t i = 0; i < r.solutions.size(); ++i) {
+    const Connection& c = r.solutions[i].connection;
+    EXPECT_TRUE(plain.solutions[i].record.iterates.empty());
+    EXPECT_EQ(c.direction, plain.solutions[i].connection.direction);
+    const auto& iterates = r.solutions[i].record.iterates;
+    ASSERT_EQ(iterates.size(), std::size_t(c.iterations) + 1);
+    ASSERT_EQ(iterates.back().size(), 3u);  // x0, the ring's vertex, the closest point
+    EXPECT_EQ(iterates.back()[1], c.vertices[0].p);
+  }
+
+  o.record_iterates = false;
+  o.seeds = 1'000'000;
+  o.time_limit = 0.05;
+  const SearchResult limited = find_connections(tracer, s.x0, s.target, o);
+  EXPECT_TRUE(limited.stats.timed_out);
+  EXPECT_LT(limited.stats.seeds, o.seeds);
+  EXPECT_GT(limited.stats.seeds, 0);
+  // Stops within a solve of the limit (generous: the machine is shared).
+  EXPECT_LT(limited.stats.seconds, 5.0);
+}
+
 TEST(Search, NoCasterMeansNoSeeds) {
   World w;
   const auto d = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.5), 1.0, "d"});

@@ -79,6 +79,42 @@ TEST(Solver, LmNeedsFarFewerIterationsThanGd) {
   EXPECT_GE(gd.iterations, 10 * lm.iterations);
 }
 
+// SolveOptions::record: the seed's polyline and one per accepted step, the last the solution's
+// path, without changing the solve; nothing recorded without it.
+TEST(Solver, RecordHoldsEachIterateWithoutChangingTheSolve) {
+  const test::ConnectScene s = test::glass_sphere(test::Representation::kAnalytic);
+  SpecularTracer tracer(s.world);
+  SolveWorkspace ws;
+  const glm::dvec3 seed = glm::normalize(glm::dvec3(0.5, 0.3, 1.0));
+  for (SolverKind kind : {SolverKind::kLm, SolverKind::kGd}) {
+    SCOPED_TRACE(std::string(to_string(kind)));
+    SolveOptions o = options_for(kind, 2);
+    o.model_step = false;  // several Gauss-Newton steps rather than one model step
+    const Connection plain = solve_connection(tracer, s.x0, s.target, seed, o, ws);
+    SolveRecord record;
+    record.iterates.assign(3, {glm::dvec3(9.0)});  // cleared by the solve
+    o.record = &record;
+    const Connection c = solve_connection(tracer, s.x0, s.target, seed, o, ws);
+    ASSERT_TRUE(c.converged());
+    EXPECT_EQ(c.direction, plain.direction);
+    EXPECT_EQ(c.iterations, plain.iterations);
+    EXPECT_EQ(c.residual, plain.residual);
+    ASSERT_GE(c.iterations, 2);
+    ASSERT_EQ(record.iterates.size(), std::size_t(c.iterations) + 1);
+    for (const std::vector<glm::dvec3>& line : record.iterates) {
+      ASSERT_GE(line.size(), 2u);
+      EXPECT_EQ(line.front(), s.x0);
+    }
+    const std::vector<glm::dvec3>& last = record.iterates.back();
+    ASSERT_EQ(last.size(), c.vertices.size() + 2);
+    for (std::size_t i = 0; i < c.vertices.size(); ++i) EXPECT_EQ(last[i + 1], c.vertices[i].p);
+    EXPECT_EQ(last.back(), c.closest);
+    EXPECT_LE(glm::length(last.back() - s.target), c.residual * (1.0 + 1e-12));
+    // The seed's polyline is another path than the solution's.
+    EXPECT_GT(glm::length(record.iterates.front()[1] - last[1]), 1e-3);
+  }
+}
+
 // Seeds that enter the glass ball near its silhouette: there the entry point moves like the
 // square root of the direction, and plain Gauss-Newton in direction space creeps inwards a
 // little further each step. Mapping the step through the surface (the default) converges to

@@ -161,6 +161,34 @@ TEST(World, SeedPointsLieOnTheObjectsSpreadByArea) {
   EXPECT_THROW(w.sample_point(3, 0.5, 0.5, 0.5), std::out_of_range);
 }
 
+// geometry(id): what the object was built from (for drawing it).
+TEST(World, GeometryIsTheShapeTheTrianglesOrTheSplatCentres) {
+  World w;
+  w.add_material(diffuse());
+  w.add(AnalyticShape::sphere({1, 2, 3}, 0.5), 0, "ball");
+  const TriangleMesh mesh = two_triangles();
+  w.add(mesh, 0, "tris");
+  const SplatCloud cloud = small_cloud();
+  w.add(cloud, 0, "cloud");
+  const ObjectGeometry ball = w.geometry(0);
+  ASSERT_NE(ball.shape, nullptr);
+  EXPECT_EQ(ball.shape->kind(), AnalyticShape::Kind::kSphere);
+  EXPECT_EQ(ball.shape->offset(), glm::dvec3(1, 2, 3));
+  EXPECT_TRUE(ball.points.empty());
+  const ObjectGeometry tris = w.geometry(1);
+  EXPECT_EQ(tris.shape, nullptr);
+  ASSERT_EQ(tris.points.size(), mesh.positions.size());
+  ASSERT_EQ(tris.triangles.size(), mesh.triangles.size());
+  EXPECT_EQ(tris.points[4], mesh.positions[4]);
+  EXPECT_EQ(tris.triangles[1], mesh.triangles[1]);
+  const ObjectGeometry points = w.geometry(2);
+  EXPECT_EQ(points.shape, nullptr);
+  EXPECT_TRUE(points.triangles.empty());
+  ASSERT_EQ(points.points.size(), cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i) EXPECT_EQ(points.points[i], cloud.splat(i).centre);
+  EXPECT_THROW(w.geometry(3), std::out_of_range);
+}
+
 TEST(World, LightExtentAndCentre) {
   Light point;
   point.position = {1, 2, 3};

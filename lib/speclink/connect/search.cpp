@@ -79,9 +79,17 @@ SearchResult find_connections(const SpecularTracer& tracer, const glm::dvec3& x0
   // The event count a converged chain must have, with solve.trace.fresnel as its Fresnel
   // reflections (0: any count and any reflections, kUpTo).
   std::size_t exact = 0;
-  bool stop = false;  // options.until held
+  bool stop = false;  // options.until held, or the time limit passed
+  SolveRecord record;
+  if (options.record_iterates) solve.record = &record;
   const auto run = [&](const glm::dvec3& seed) {
     if (stop) return;
+    if (options.time_limit > 0.0 &&
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() >
+            options.time_limit) {
+      stop = result.stats.timed_out = true;
+      return;
+    }
     Connection c = solve_connection(tracer, x0, target, seed, solve, ws);
     ++result.stats.seeds;
     result.stats.seeds_on_caster += c.seed_on_caster ? 1 : 0;
@@ -94,11 +102,15 @@ SearchResult find_connections(const SpecularTracer& tracer, const glm::dvec3& x0
     for (Solution& s : result.solutions) {
       if (same_solution(s.connection, c, options.distinct_angle)) {
         ++s.found;
-        if (c.residual < s.connection.residual) s.connection = std::move(c);
+        if (c.residual < s.connection.residual) {
+          s.connection = std::move(c);
+          std::swap(s.record, record);
+        }
         return;
       }
     }
-    result.solutions.push_back({std::move(c), 1});
+    result.solutions.push_back({std::move(c), 1, {}});
+    std::swap(result.solutions.back().record, record);
   };
   const auto pass = [&] {
     for (const glm::dvec3& seed : extra_seeds) run(seed);

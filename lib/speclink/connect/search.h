@@ -46,6 +46,11 @@ struct SearchOptions {
   // run (for a caller that asks only whether the search finds a given chain: whether it does
   // is the same as with every seed run). Empty: run them all.
   std::function<bool(const Connection&)> until;
+  // Seconds the search may take (> 0): past it no further seed starts (SearchStats::timed_out).
+  // 0: no limit.
+  double time_limit = 0.0;
+  // Keep each solution's iterates (Solution::iterates, SolveOptions::record).
+  bool record_iterates = false;
 };
 
 struct SearchStats {
@@ -56,11 +61,14 @@ struct SearchStats {
   long evaluations = 0;     // summed over all solves (Connection::evaluations)
   long ray_casts = 0;
   double seconds = 0.0;
+  bool timed_out = false;  // SearchOptions::time_limit passed with seeds not run
 };
 
 struct Solution {
   Connection connection;
   int found = 1;  // converged solves that landed on this solution
+  // With SearchOptions::record_iterates: the iterates of the solve kept as `connection`.
+  SolveRecord record;
 };
 
 struct SearchResult {

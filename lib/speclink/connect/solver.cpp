@@ -62,6 +62,17 @@ void finish(const TraceResult& r, const glm::dvec3& direction, Connection& c) {
   }
 }
 
+// Appends r's polyline (x0, the vertices up to the minimizing segment, its closest point).
+void record_iterate(const glm::dvec3& x0, const TraceResult& r, SolveRecord& record) {
+  std::vector<glm::dvec3>& line = record.iterates.emplace_back();
+  const std::size_t n =
+      std::size_t(std::clamp<std::ptrdiff_t>(r.segment, 0, std::ptrdiff_t(r.vertices.size())));
+  line.reserve(n + 2);
+  line.push_back(x0);
+  for (std::size_t i = 0; i < n; ++i) line.push_back(r.vertices[i].p);
+  if (r.has_residual) line.push_back(r.closest);
+}
+
 }  // namespace
 
 DualVec3 centred_direction(const glm::dvec3& w) {
@@ -84,6 +95,7 @@ Connection solve_connection(const SpecularTracer& tracer, const glm::dvec3& x0,
                             const glm::dvec3& target, const glm::dvec3& seed_direction,
                             const SolveOptions& options, SolveWorkspace& ws) {
   Connection c;
+  if (options.record) options.record->iterates.clear();
   c.length_scale = options.length_scale > 0.0 ? options.length_scale : tracer.world().scale();
   const double len = glm::length(seed_direction);
   if (!finite(x0) || !finite(target) || !finite(seed_direction) || !(len > 0.0) ||
@@ -111,6 +123,7 @@ Connection solve_connection(const SpecularTracer& tracer, const glm::dvec3& x0,
   tracer.trace(x0, centred_direction(v), target, trace, cur);
   c.ray_casts += cur.ray_casts;
   c.seed_on_caster = !cur.vertices.empty();
+  if (options.record) record_iterate(x0, cur, *options.record);
   if (!cur.has_residual) {
     c.status = status_without_residual(cur);
     finish(cur, v, c);
@@ -130,6 +143,10 @@ Connection solve_connection(const SpecularTracer& tracer, const glm::dvec3& x0,
       tracer.trace(x0, centred_direction(v), target, trace, cur);
       c.ray_casts += cur.ray_casts;
       ++switch_traces;
+      if (options.record) {  // the same iterate, now on the surface
+        options.record->iterates.pop_back();
+        record_iterate(x0, cur, *options.record);
+      }
       if (!cur.has_residual) {
         status = status_without_residual(cur);
         break;
@@ -248,6 +265,7 @@ Connection solve_connection(const SpecularTracer& tracer, const glm::dvec3& x0,
         v = v_trial;
         std::swap(cur, trial);
         ++accepted;
+        if (options.record) record_iterate(x0, cur, *options.record);
         // (On the disks, a stall below the switch is their hit points' jumps: go on.)
         if (stalled && cur.loss > tol2 && !(coarse_phase && cur.loss <= coarse2)) {
           status = SolveStatus::kLocalMinimum;
@@ -282,6 +300,7 @@ Connection solve_connection(const SpecularTracer& tracer, const glm::dvec3& x0,
       v = v_trial;
       std::swap(cur, trial);
       ++accepted;
+      if (options.record) record_iterate(x0, cur, *options.record);
     }
   }
   c.evaluations = std::min(it, max_iterations) + switch_traces;

@@ -31,6 +31,14 @@
 
 namespace speclink {
 
+// The iterates of one solve, for showing how it converged (speclink view): per iterate (the
+// seed's trace, then each accepted step's; SolveOptions::coarse_until's re-trace of an iterate on
+// the surface replaces it) the traced polyline x0, the specular vertices up to
+// the minimizing segment, and that segment's closest point to the target.
+struct SolveRecord {
+  std::vector<std::vector<glm::dvec3>> iterates;
+};
+
 enum class SolverKind : std::uint8_t { kGd, kLm };
 template <>
 struct EnumNames<SolverKind> {
@@ -105,6 +113,8 @@ struct SolveOptions {
   // gd (thesis eq. 54-55 with the erratum: min, not max)
   double beta_max = 1.0;  // for L / length_scale^2; the thesis's 0.1 was in its scenes' units
   double beta_scale = 1.0 + 1e-5;
+  // When set, cleared and filled with the solve's iterates (nullptr: nothing is recorded).
+  SolveRecord* record = nullptr;
 };
 
 struct Connection {

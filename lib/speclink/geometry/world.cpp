@@ -114,6 +114,11 @@ double World::scale() const {
   return d > 0.0 && std::isfinite(d) ? d : 1.0;
 }
 
+ObjectGeometry World::geometry(std::uint32_t id) const {
+  const Sampler& s = samplers_.at(id);
+  return {s.shape ? &*s.shape : nullptr, s.points, s.triangles};
+}
+
 glm::dvec3 World::sample_point(std::uint32_t id, double u1, double u2, double u3) const {
   const Sampler& s = samplers_.at(id);
   if (s.shape) return point_on(*s.shape, u1, u2);

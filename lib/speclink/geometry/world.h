@@ -9,6 +9,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -43,6 +44,15 @@ struct Camera {
   glm::dvec3 up{0.0, 1.0, 0.0};
   double fov_deg = 40.0;  // vertical
   int width = 512, height = 512;
+};
+
+// What an object's seed points are drawn from, borrowed from the World (valid while it lives),
+// for drawing the scene (speclink view): the analytic shape, or a mesh's vertices and triangles,
+// or a cloud's splat centres (points without triangles).
+struct ObjectGeometry {
+  const AnalyticShape* shape = nullptr;
+  std::span<const glm::dvec3> points;
+  std::span<const glm::uvec3> triangles;
 };
 
 struct WorldObject {
@@ -91,6 +101,8 @@ class World {
   // parameter domain for analytic shapes, area-weighted over triangles for meshes, a random
   // splat centre for clouds. Used to seed connections (docs/method.md section 1.4).
   glm::dvec3 sample_point(std::uint32_t id, double u1, double u2, double u3) const;
+  // Object `id`'s geometry (ObjectGeometry); throws std::out_of_range for an unknown id.
+  ObjectGeometry geometry(std::uint32_t id) const;
 
  private:
   struct Sampler {
