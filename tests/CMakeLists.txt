@@ -6,7 +6,7 @@ if(SPECLINK_BUILD_TESTS)
   include(GoogleTest)
   file(GLOB_RECURSE test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
   add_executable(speclink_tests ${test_sources} ${CMAKE_CURRENT_SOURCE_DIR}/test_paths.cpp)
-  target_link_libraries(speclink_tests PRIVATE speclink::speclink speclink_options
+  target_link_libraries(speclink_tests PRIVATE speclink::speclink speclink_view speclink_options
                                                GTest::gtest GTest::gtest_main speclink_flann
                                                nlohmann_json::nlohmann_json PNG::PNG)
   target_include_directories(speclink_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

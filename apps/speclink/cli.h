@@ -66,10 +66,16 @@ bool same_file(const std::filesystem::path& a, const std::filesystem::path& b);
 void check_output(const std::filesystem::path& p, const std::filesystem::path& input, bool force,
                   std::string_view input_name = "the scene file");
 
+// `speclink connect`'s seeds per event count, which `speclink view` starts from too: more than
+// SearchOptions::seeds (16, per search of the renderer's many), since the command runs one search
+// and lists every distinct solution.
+inline constexpr int kConnectSeeds = 64;
+
 int run_info(Args& args);
 int run_accuracy(Args& args);
 int run_normals(Args& args);
 int run_connect(Args& args);
 int run_render(Args& args);
+int run_view(Args& args);
 
 }  // namespace speclink::cli

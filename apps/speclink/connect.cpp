@@ -23,9 +23,7 @@ namespace {
 
 constexpr double kMaxTolerance = 0.1;
 
-// More than SearchOptions::seeds (16, per search of the renderer's many): the command runs one
-// search and lists every distinct solution, so it spends more seeds to miss fewer of them.
-constexpr int kSeeds = 64;
+constexpr int kSeeds = kConnectSeeds;
 
 // The command's own settings beside SearchOptions.
 struct CommandOptions {

@@ -23,6 +23,8 @@ constexpr Command kCommands[] = {
      "specular connections from a point to a target through mirrors and glass"},
     {"render", speclink::cli::run_render,
      "render the scene's camera view with caustics (OpenEXR + PNG)"},
+    {"view", speclink::cli::run_view,
+     "the connection solver live in a browser (127.0.0.1, three.js)"},
 };
 
 void print_usage(std::FILE* out) {
