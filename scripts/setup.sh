@@ -17,6 +17,9 @@ packages=(
   python3-open3d
   # the Python module (python/): pybind11, Python's headers, numpy, pytest for its tests
   pybind11-dev python3-pybind11 python3-dev python3-numpy python3-pytest
+  # speclink view: its HTTP server (cpp-httplib), three.js served to the page, and its test in a
+  # headless browser (Chromium driven by selenium)
+  libcpp-httplib-dev libjs-three chromium chromium-driver python3-selenium
 )
 
 missing=()

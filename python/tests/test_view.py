@@ -5,7 +5,7 @@ answers hostile requests with 4xx and a message, keeps answering while slow solv
 on 127.0.0.1 only and stops cleanly on SIGINT and SIGTERM.
 
 Skips (saying why) only where Chromium cannot start. SPECLINK_VIEW_SCREENSHOT=FILE saves the
-page after the drag (docs/renders/view.png is made so)."""
+page after the drag (as the test does into its scratch folder) (docs/renders/view.png is made so)."""
 
 import http.client
 import json
@@ -73,17 +73,17 @@ def call(view, method, path, body=None):
         return r.status, text
 
 
-def connect(point_from, point_to, bounces, seeds, scratch):
+def connect(point_from, point_to, bounces, seeds, scratch, solver="lm"):
     """`speclink connect`'s solutions for the same points, as its JSON has them."""
     out = scratch / f"connect-{time.monotonic_ns()}.json"
     run_cli("connect", "--scene", SCENE, "--from", ",".join(map(repr, point_from)),
             "--to", ",".join(map(repr, point_to)), "--bounces", bounces, "--seeds", seeds,
-            "--json", out, "--quiet")
+            "--solver", solver, "--json", out, "--quiet")
     return json.loads(out.read_text())["solutions"]
 
 
 def assert_same_solutions(shown, expected, scale):
-    assert len(shown) == len(expected) > 0
+    assert len(shown) == len(expected) > 0, (len(shown), len(expected))
     for s, e in zip(shown, expected):
         assert s["signature"] == e["signature"]
         assert len(s["vertices"]) == len(e["vertices"])
@@ -152,7 +152,8 @@ def test_page_draws_the_scene_and_follows_a_drag(view, browser, scratch):
     assert any(s["signature"] == "ball:refract-in -> ball:refract-out" for s in before)
     check_drawn(state)
 
-    # Drag the start point 60 pixels to the right, in steps, as a user would.
+    # Drag the start point 24 pixels to the left, in steps, as a user would (about 0.2 along -x,
+    # within the ball's caustic on the floor).
     canvas = browser.find_element(By.ID, "view")
     at = browser.execute_script("return speclinkView.screenOf('from');")
     size = canvas.size
@@ -161,15 +162,16 @@ def test_page_draws_the_scene_and_follows_a_drag(view, browser, scratch):
     chain.move_to_element_with_offset(canvas, int(at["x"] - size["width"] / 2),
                                       int(at["y"] - size["height"] / 2))
     chain.click_and_hold()
-    for _ in range(6):
-        chain.move_by_offset(10, 0)
+    for _ in range(4):
+        chain.move_by_offset(-6, 0)
     chain.release()
     chain.perform()
     wait_for(browser, SETTLED % count)
     after = browser.execute_script("return window.speclinkView;")
     assert after["error"] is None
     moved = after["from"]
-    assert moved[0] > FROM[0] + 0.05 * 60 / size["width"]  # it went right, by about 60 pixels' worth
+    assert moved[0] < FROM[0] - 0.05  # it went left, level (on the floor)
+    assert abs(moved[2] - FROM[2]) < 1e-9
     assert after["solveCount"] > count + 1  # solved while dragging, and at the end
     assert after["solved"]["from"] == moved
     expected = connect(moved, after["to"], bounces, seeds, scratch)
@@ -182,6 +184,20 @@ def test_page_draws_the_scene_and_follows_a_drag(view, browser, scratch):
     assert f"{after['stats']['failed']} failed" in browser.find_element(By.ID, "status").text
     shot = os.environ.get("SPECLINK_VIEW_SCREENSHOT")
     browser.save_screenshot(shot or str(scratch / "view.png"))
+
+    # The thesis's descent from the form: many iterations each, drawn dimmed beside the paths.
+    from selenium.webdriver.support.ui import Select
+    Select(browser.find_element(By.ID, "solver")).select_by_visible_text("gd")
+    count = after["solveCount"]
+    browser.find_element(By.CSS_SELECTOR, "#controls button").click()
+    wait_for(browser, SETTLED % count)
+    gd = browser.execute_script("return window.speclinkView;")
+    assert gd["error"] is None
+    expected = connect(gd["solved"]["from"], gd["solved"]["to"], bounces, seeds, scratch, "gd")
+    assert_same_solutions(gd["solutions"], expected, scale)
+    assert all(s["iterations"] > 10 for s in gd["solutions"])
+    check_drawn(gd)
+    assert gd["iterateLines"] > 10 * len(gd["solutions"])
 
 
 def check_drawn(state):
@@ -207,7 +223,7 @@ def test_bad_requests_are_answered_4xx_with_a_message(view):
         ("POST", "/api/solve", '{"seeds": 100000000}', 400, "seeds: 100000000 is not in"),
         ("POST", "/api/solve", '{"solver": ["lm"]}', 400, "solver: expected"),
         ("POST", "/api/solve", '{"path": "../../etc/passwd"}', 400, "unknown key 'path'"),
-        ("POST", "/api/solve", "[" * 50000 + "]" * 50000, 400, "nested deeper"),
+        ("POST", "/api/solve", "[" * 20000 + "]" * 20000, 400, "nested deeper"),
         ("POST", "/api/solve", b"{" + b" " * (100 << 10) + b"}", 413, "too large"),
         ("GET", "/no/such/page", None, 404, "no such page"),
         ("GET", "/view.js/../../../etc/passwd", None, 404, "no such page"),

@@ -191,7 +191,7 @@ TEST(CliArgs, ReadmeUsageMatchesHelp) {
   std::ifstream f(test::data_dir().parent_path() / "README.md");
   const std::string readme{std::istreambuf_iterator<char>(f), {}};
   ASSERT_FALSE(readme.empty());
-  for (const std::string command : {"info", "normals", "accuracy", "connect"}) {
+  for (const std::string command : {"info", "normals", "accuracy", "connect", "view"}) {
     SCOPED_TRACE(command);
     const CliRun help = run(command + " --help");
     ASSERT_EQ(help.exit_code, 0);

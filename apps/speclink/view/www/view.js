@@ -41,7 +41,7 @@ function setStatus(text, isError) {
 
 function vec(a) { return new THREE.Vector3(a[0], a[1], a[2]); }
 function arr(v) { return [v.x, v.y, v.z]; }
-function fmt(x) { return Number(x).toPrecision(3); }
+function fmt(x) { return Number(x).toExponential(2); }
 function pointText(v) { return v.map((x) => +x.toPrecision(12)).join(', '); }
 
 function resize() {
@@ -237,6 +237,7 @@ async function solve() {
 const raycaster = new THREE.Raycaster();
 let dragging = null;
 const dragPlane = new THREE.Plane();
+const grabOffset = new THREE.Vector3();
 function pointerRay(event) {
   const r = canvas.getBoundingClientRect();
   const ndc = new THREE.Vector2((event.clientX - r.left) / r.width * 2 - 1,
@@ -250,8 +251,18 @@ canvas.addEventListener('pointerdown', (event) => {
   if (!hit) return;
   dragging = hit.object === fromHandle ? 'from' : 'to';
   controls.enabled = false;
-  const normal = camera.getWorldDirection(new THREE.Vector3());
+  // On the horizontal plane through the handle (it keeps its height: a start point stays on the
+  // floor), or with Shift, or when the camera looks along the horizon, on the plane facing the
+  // camera.
+  const facing = camera.getWorldDirection(new THREE.Vector3());
+  const up = camera.up.clone().normalize();
+  const normal = event.shiftKey || Math.abs(facing.dot(up)) < 0.15 ? facing : up;
   dragPlane.setFromNormalAndCoplanarPoint(normal, hit.object.position);
+  // Where on the handle it was taken, so that it does not jump to the pointer.
+  const grabbed = raycaster.ray.intersectPlane(dragPlane, new THREE.Vector3());
+  grabOffset.copy(hit.object.position);
+  if (grabbed) grabOffset.sub(grabbed);
+  else grabOffset.set(0, 0, 0);
   try { canvas.setPointerCapture(event.pointerId); } catch (e) { /* moves still reach it */ }
   event.stopImmediatePropagation();
 }, { capture: true });
@@ -260,7 +271,7 @@ canvas.addEventListener('pointermove', (event) => {
   pointerRay(event);
   const p = raycaster.ray.intersectPlane(dragPlane, new THREE.Vector3());
   if (!p) return;
-  setHandle(dragging, arr(p));
+  setHandle(dragging, arr(p.add(grabOffset)));
   draw();
   solve();
 });
@@ -299,8 +310,8 @@ async function start() {
   const scale = s.scale;
   for (const o of s.objects) addObject(o, scale);
   for (const l of s.lights) addLight(l, scale);
-  fromHandle = handle(0x40ff60, 0.012 * scale);
-  toHandle = handle(0xffdd30, 0.012 * scale);
+  fromHandle = handle(0x40ff60, 0.007 * scale);
+  toHandle = handle(0xffdd30, 0.007 * scale);
   const bmin = vec(s.bounds.min), bmax = vec(s.bounds.max);
   const centre = bmin.clone().add(bmax).multiplyScalar(0.5);
   if (s.camera) {
