@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# Runs every libFuzzer target in BUILD/bin (ply, pcd, las, xyz, conf, obj, scene), FUZZ_JOBS at
-# once (default: the cores), seeded with the broken-file corpus, small real samples and the
-# example scenes: for SECONDS each (random exploration), or, when FUZZ_RUNS is set, for that many
-# inputs with the fixed seed FUZZ_SEED (default 1), which repeats exactly: CI uses that, so that
-# it is not failed at random by an input a longer exploration should find first.
+# Runs every libFuzzer target in BUILD/bin (ply, pcd, las, xyz, conf, obj, scene, and speclink
+# view's solve requests), FUZZ_JOBS at once (default: the cores), seeded with the broken-file
+# corpus, small real samples and the example scenes: for SECONDS each (random exploration), or,
+# when FUZZ_RUNS is set, for that many inputs with the fixed seed FUZZ_SEED (default 1), which
+# repeats exactly: CI uses that, so that it is not failed at random by an input a longer
+# exploration should find first.
 # Corpora and crash artifacts stay under BUILD/.
 set -euo pipefail
 build=${1:-build-fuzz}
@@ -73,6 +74,11 @@ for fuzzer in "${fuzzers[@]}"; do
       sed 's|"sensor"|"outward"|' "$corpus"/bunny-mirror-local.json \
         >"$corpus"/bunny-mirror-outward.json
       ;;
+    solve_request)  # speclink view's POST /api/solve bodies (docs/view.md)
+      printf '%s' '{}' >"$corpus"/empty.json
+      printf '%s' '{"from": [0.2, 0.1, 0], "to": [0.3, 0.2, 5], "bounces": 2, "seeds": 64,' \
+        ' "seed": 1, "solver": "gd", "tolerance": 1e-7, "fresnel": true, "iterates": false}' \
+        >"$corpus"/full.json ;;
   esac
   if [ -n "${FUZZ_RUNS:-}" ]; then
     budget=(-runs="$FUZZ_RUNS" -seed="${FUZZ_SEED:-1}")

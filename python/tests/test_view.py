@@ -31,9 +31,9 @@ TIME_LIMIT = 4.0  # seconds per solve (--time-limit)
 class View:
     """A `speclink view` process on a free port, its address read from its first line."""
 
-    def __init__(self, *extra):
+    def __init__(self, *extra, scene=SCENE):
         self.proc = subprocess.Popen(
-            [CLI, "view", "--scene", str(SCENE), "--port", "0", "--quiet", *map(str, extra)],
+            [CLI, "view", "--scene", str(scene), "--port", "0", "--quiet", *map(str, extra)],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         line = self.proc.stdout.readline()
         match = re.search(r"on http://127\.0\.0\.1:(\d+)/", line)
@@ -73,10 +73,10 @@ def call(view, method, path, body=None):
         return r.status, text
 
 
-def connect(point_from, point_to, bounces, seeds, scratch, solver="lm"):
+def connect(point_from, point_to, bounces, seeds, scratch, solver="lm", scene=SCENE):
     """`speclink connect`'s solutions for the same points, as its JSON has them."""
     out = scratch / f"connect-{time.monotonic_ns()}.json"
-    run_cli("connect", "--scene", SCENE, "--from", ",".join(map(repr, point_from)),
+    run_cli("connect", "--scene", scene, "--from", ",".join(map(repr, point_from)),
             "--to", ",".join(map(repr, point_to)), "--bounces", bounces, "--seeds", seeds,
             "--solver", solver, "--json", out, "--quiet")
     return json.loads(out.read_text())["solutions"]
@@ -198,6 +198,37 @@ def test_page_draws_the_scene_and_follows_a_drag(view, browser, scratch):
     assert all(s["iterations"] > 10 for s in gd["solutions"])
     check_drawn(gd)
     assert gd["iterateLines"] > 10 * len(gd["solutions"])
+
+
+@pytest.mark.parametrize("name", ["glass-sphere-mesh.json", "glass-sphere-cloud.json"])
+def test_meshes_and_clouds_are_drawn_with_their_solutions(name, browser, scratch):
+    """The ball as a triangle mesh and as a raw point cloud (splats): drawn as triangles and as
+    points, and the same solutions as `speclink connect` on them."""
+    scene_file = DATA_DIR / "scenes" / name
+    v = View("--from", ",".join(map(str, FROM)), scene=scene_file)
+    try:
+        status, scene = call(v, "GET", "/api/scene")
+        assert status == 200
+        browser.get(v.url)
+        wait_for(browser, SETTLED % 0)
+        state = browser.execute_script("return window.speclinkView;")
+        assert state["error"] is None
+        ball = scene["objects"][0]
+        assert ball["backend"] == ("mesh" if "mesh" in name else "cloud")
+        drawn = state["objects"][0]
+        if ball["backend"] == "cloud":
+            assert drawn["kind"] == "points"
+            assert drawn["count"] == ball["points_drawn"] == ball["point_count"] > 1000
+        else:
+            assert drawn["kind"] == "mesh"
+            assert drawn["count"] == ball["triangles_drawn"] == ball["triangle_count"] > 100
+        expected = connect(FROM, state["to"], scene["defaults"]["bounces"],
+                           scene["defaults"]["seeds"], scratch, scene=scene_file)
+        assert_same_solutions(state["solutions"], expected, scene["scale"])
+        check_drawn(state)
+    finally:
+        code, _, err = v.stop()
+    assert code == 0, err
 
 
 def check_drawn(state):
