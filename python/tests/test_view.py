@@ -59,11 +59,12 @@ def view():
     assert "speclink view: stopped" in out
 
 
-def call(view, method, path, body=None):
+def call(view, method, path, body=None, headers=None):
     """(status, parsed JSON answer) of one request."""
     conn = http.client.HTTPConnection("127.0.0.1", view.port, timeout=60)
     data = body if isinstance(body, (bytes, type(None))) else body.encode()
-    conn.request(method, path, body=data, headers={"Content-Type": "application/json"})
+    conn.request(method, path, body=data,
+                 headers=headers if headers is not None else {"Content-Type": "application/json"})
     r = conn.getresponse()
     text = r.read()
     conn.close()
@@ -270,13 +271,20 @@ def test_bad_requests_are_answered_4xx_with_a_message(view):
     for target in ("/../../../../etc/passwd", "/%2e%2e/%2e%2e/etc/passwd", "//etc/passwd"):
         conn = http.client.HTTPConnection("127.0.0.1", view.port, timeout=30)
         conn.putrequest("GET", target, skip_host=True, skip_accept_encoding=True)
-        conn.putheader("Host", "127.0.0.1")
+        conn.putheader("Host", f"127.0.0.1:{view.port}")
         conn.endheaders()
         r = conn.getresponse()
         text = r.read()
         conn.close()
         assert 400 <= r.status < 500, (target, r.status)
         assert b"root:" not in text
+    # A form's or another site's post (no JSON content type), and another host name (a page
+    # that rebinds its own name to 127.0.0.1).
+    status, answer = call(view, "POST", "/api/solve", "{}", {"Content-Type": "text/plain"})
+    assert status == 415 and "application/json" in answer["error"]
+    status, answer = call(view, "GET", "/api/scene", None, {"Host": f"evil.example:{view.port}"})
+    assert status == 403 and "unexpected Host 'evil.example" in answer["error"]
+    assert call(view, "GET", "/api/scene", None, {"Host": f"localhost:{view.port}"})[0] == 200
     # Still answering.
     assert call(view, "GET", "/api/scene")[0] == 200
     assert call(view, "GET", "/")[0] == 200

@@ -24,6 +24,16 @@ constexpr std::pair<const char*, const char*> kThreeFiles[] = {
     {"/three/examples/jsm/controls/OrbitControls.js", "examples/jsm/controls/OrbitControls.js"},
 };
 
+// httplib's route patterns are regular expressions: a path matched as itself.
+std::string exact(std::string_view path) {
+  std::string pattern;
+  for (const char c : path) {
+    if (c == '.') pattern += '\\';
+    pattern += c;
+  }
+  return pattern;
+}
+
 std::string read_whole(const std::filesystem::path& p) {
   std::ifstream f(p, std::ios::binary);
   if (!f)
@@ -76,12 +86,12 @@ struct Server::Impl {
       const auto serve = [&a](const httplib::Request&, httplib::Response& res) {
         res.set_content(a.data.data(), a.data.size(), a.content_type.data());
       };
-      http.Get(path, serve);
-      if (path == "/") http.Get("/index.html", serve);
+      http.Get(exact(path), serve);
+      if (path == "/") http.Get(exact("/index.html"), serve);
     }
     for (const auto& [url, content] : three) {
       const std::string* body = &content;
-      http.Get(url, [body](const httplib::Request&, httplib::Response& res) {
+      http.Get(exact(url), [body](const httplib::Request&, httplib::Response& res) {
         res.set_content(*body, "text/javascript");
       });
     }
@@ -89,6 +99,10 @@ struct Server::Impl {
       res.set_content(scene, kJson);
     });
     http.Post("/api/solve", [this](const httplib::Request& req, httplib::Response& res) {
+      // Other sites' pages cannot post JSON here without a CORS preflight, which is not
+      // answered; a form or text/plain post is refused.
+      if (!req.get_header_value("Content-Type").starts_with("application/json"))
+        return error(res, 415, "POST /api/solve takes Content-Type: application/json");
       SolveRequest request;
       try {
         request = parse_solve_request(req.body, options.defaults, options.limits);
@@ -101,6 +115,23 @@ struct Server::Impl {
                      "busy: " + std::to_string(options.max_solves) +
                          " solves are running; try again when one has finished");
       res.set_content(solve_json(world, request, options.limits), kJson);
+    });
+    // Requests for another host name are refused (a DNS-rebinding page that points its own
+    // name at 127.0.0.1 cannot read the answers).
+    http.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
+      const std::string host = req.get_header_value("Host");
+      // (append, not operator+: g++ 12's -Wrestrict misfires on "literal" + std::string)
+      const std::string port_suffix = std::string(":").append(std::to_string(port));
+      if (host == std::string("127.0.0.1").append(port_suffix) ||
+          host == std::string("localhost").append(port_suffix))
+        return httplib::Server::HandlerResponse::Unhandled;
+      error(res, 403,
+            std::string("unexpected Host '")
+                .append(host)
+                .append("': speclink view answers 127.0.0.1")
+                .append(port_suffix)
+                .append(" only"));
+      return httplib::Server::HandlerResponse::Handled;
     });
     // Anything else (unknown paths, other methods, what httplib refuses itself: bodies over the
     // limit, malformed request lines) is answered with its status and a message.
