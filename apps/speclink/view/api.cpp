@@ -250,13 +250,9 @@ SolveRequest parse_solve_request(std::string_view body, const Defaults& defaults
     o.rng_seed = std::uint64_t(integer_value(j["seed"], "seed", 0, 0x7fffffffffffffffL));
   if (j.contains("solver")) {
     const json& s = j["solver"];
-    if (s == "lm") {
-      o.solve.solver = SolverKind::kLm;
-    } else if (s == "gd") {
-      o.solve.solver = SolverKind::kGd;
-    } else {
-      bad("solver: expected \"lm\" or \"gd\"");
-    }
+    const auto kind = s.is_string() ? parse_enum<SolverKind>(s.get<std::string>()) : std::nullopt;
+    if (!kind) bad("solver: expected one of " + enum_choices<SolverKind>(", ") + " (a string)");
+    o.solve.solver = *kind;
   }
   if (j.contains("tolerance")) {
     const json& t = j["tolerance"];
