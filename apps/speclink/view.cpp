@@ -8,35 +8,62 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <optional>
 #include <string>
 #include <thread>
 
 #include "cli.h"
 #include "load_scene.h"
+#include "option_table.h"
 #include "view/server.h"
 
 namespace speclink::cli {
 namespace {
 
-// {name}: the defaults, filled in by usage().
-constexpr std::string_view kUsageTemplate =
-    "usage: speclink view --scene S.json [--port P] [--from x,y,z] [--to x,y,z]\n"
-    "                     [--time-limit S] [--quiet]\n"
-    "  Serves a page on http://127.0.0.1:P/ (never another address) that draws the scene and\n"
-    "  a start point and target; dragging either (or moving them by numbers) runs the search of\n"
-    "  `speclink connect` and draws its solutions: vertices, normals, events, each iteration's\n"
-    "  path (dimmed), residual and iterations per solution, the seeds that failed, the time.\n"
-    "  Prints the page's address; Ctrl-C (or SIGTERM) stops it.\n"
-    "  --port P        the port (default {port}: a free one)\n"
-    "  --from x,y,z    the start point at first (default: the middle of the scene's floor)\n"
-    "  --to x,y,z      the target at first (default: the first light's centre)\n"
-    "  --time-limit S  seconds a solve may take, 0 < S <= 600 (default {time_limit}); past it\n"
-    "                  no further seed starts and the answer says so\n"
-    "  --quiet         leave out the scene summary\n";
+// The command's settings beside the server's.
+struct CommandOptions {
+  std::string scene;
+  std::optional<glm::dvec3> from, to;
+  bool quiet = false;
+};
+
+// Every option, once: name, help, parser and the field it sets, whose value there is the
+// default the help states.
+OptionTable option_table(view::ServerOptions& o, CommandOptions& c) {
+  OptionTable t;
+  t.text("--scene", "S.json", &c.scene, "the scene file (docs/scene-format.md)", true);
+  t.integer("--port", "P", &o.port, 0, 65535, "the port (default {default}: a free one)");
+  t.add(
+      "--from", "x,y,z", "the start point at first (default: the middle of the scene's floor)",
+      [&c](const std::string& s) { c.from = parse_point("--from", s); },
+      [] { return std::string(); });
+  t.add(
+      "--to", "x,y,z", "the target at first (default: the first light's centre)",
+      [&c](const std::string& s) { c.to = parse_point("--to", s); }, [] { return std::string(); });
+  t.add(
+      "--time-limit", "S",
+      "seconds a solve may take, 0 < S <= 600 (default {default}); past it no further seed "
+      "starts and the answer says so",
+      [&o](const std::string& s) {
+        o.limits.time_limit = parse_number_in("--time-limit", s, 0.0, 600.0);
+        if (!(o.limits.time_limit > 0.0))
+          throw UsageError("--time-limit: '" + s + "' is not in (0, 600]");
+      },
+      [&o] { return format_number(o.limits.time_limit); });
+  t.flag("--quiet", &c.quiet, "leave out the scene summary");
+  return t;
+}
 
 std::string usage() {
-  const view::Limits d;
-  return fill(kUsageTemplate, {{"port", "0"}, {"time_limit", format_number(d.time_limit)}});
+  view::ServerOptions o;
+  CommandOptions c;
+  return option_table(o, c).usage(
+      "view", "",
+      "Serves a page on http://127.0.0.1:P/ (never another address) that draws the scene and a "
+      "start point and target; dragging either (or moving them by numbers) runs the search of "
+      "`speclink connect` and draws its solutions: vertices, normals, events, each iteration's "
+      "path (dimmed), residual and iterations per solution, the seeds that failed, the time. "
+      "Prints the page's address; Ctrl-C (or SIGTERM) stops it.");
 }
 
 }  // namespace
@@ -46,23 +73,12 @@ int run_view(Args& args) {
     std::fputs(usage().c_str(), stdout);
     return 0;
   }
-  const bool quiet = args.flag("--quiet");
-  const std::string scene_path = args.option("--scene");
-  const std::string port = args.option("--port", "0");
-  const std::string from = args.option("--from");
-  const std::string to = args.option("--to");
-  const std::string time_limit =
-      args.option("--time-limit", format_number(view::Limits{}.time_limit));
+  view::ServerOptions options;
+  CommandOptions command;
+  option_table(options, command).parse(args);
   if (!args.positionals("view").empty())
     throw UsageError("unexpected argument (see speclink view --help)");
-  if (scene_path.empty()) throw UsageError("--scene S.json is required\n" + usage());
-  view::ServerOptions options;
-  options.port = int(parse_int("--port", port, 0, 65535));
-  options.limits.time_limit = parse_number_in("--time-limit", time_limit, 0.0, 600.0);
-  if (!(options.limits.time_limit > 0.0))
-    throw UsageError("--time-limit: '" + time_limit + "' is not in (0, 600]");
-  const glm::dvec3 from_point = from.empty() ? glm::dvec3(0.0) : parse_point("--from", from);
-  const glm::dvec3 to_point = to.empty() ? glm::dvec3(0.0) : parse_point("--to", to);
+  if (command.scene.empty()) throw UsageError("--scene S.json is required\n" + usage());
 
   // SIGINT and SIGTERM are taken by a thread of their own (blocked here, before the scene's and
   // the server's threads start, so that they inherit the mask): before the server exists it
@@ -101,14 +117,14 @@ int run_view(Args& args) {
     ~Join() { finish(); }
   } join{waiter, done};
 
-  const LoadedScene loaded = load_scene_reporting(scene_path, quiet);
+  const LoadedScene loaded = load_scene_reporting(command.scene, command.quiet);
   const World& world = loaded.world;
   if (default_casters(world, TraceOptions{}).empty())
-    throw Error(scene_path + ": no specular object (mirror or dielectric) to connect through");
+    throw Error(command.scene + ": no specular object (mirror or dielectric) to connect through");
   options.defaults = view::scene_defaults(world, kConnectSeeds);
-  if (!from.empty()) options.defaults.from = from_point;
-  if (!to.empty()) options.defaults.to = to_point;
-  options.scene_name = std::filesystem::path(scene_path).filename().string();
+  if (command.from) options.defaults.from = *command.from;
+  if (command.to) options.defaults.to = *command.to;
+  options.scene_name = std::filesystem::path(command.scene).filename().string();
   options.three_dir = SPECLINK_THREE_DIR;
 
   view::Server server(world, options);
