@@ -6,7 +6,7 @@ if(SPECLINK_BUILD_TESTS)
   include(GoogleTest)
   file(GLOB_RECURSE test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
   add_executable(speclink_tests ${test_sources} ${CMAKE_CURRENT_SOURCE_DIR}/test_paths.cpp)
-  target_link_libraries(speclink_tests PRIVATE speclink::speclink speclink_options
+  target_link_libraries(speclink_tests PRIVATE speclink::speclink speclink_view speclink_options
                                                GTest::gtest GTest::gtest_main speclink_flann
                                                nlohmann_json::nlohmann_json PNG::PNG)
   target_include_directories(speclink_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -76,6 +76,9 @@ if(SPECLINK_FUZZ)
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src})
     target_link_libraries(${name} PRIVATE speclink::speclink speclink_options)
+    if(name STREQUAL "solve_request_fuzz")  # speclink view's request parser (apps/)
+      target_link_libraries(${name} PRIVATE speclink_view)
+    endif()
     target_link_options(${name} PRIVATE -fsanitize=fuzzer)
     add_dependencies(speclink_fuzzers ${name})
   endforeach()
