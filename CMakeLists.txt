@@ -18,6 +18,9 @@ option(SPECLINK_NATIVE "Compile the ray-traversal hot paths for this machine's C
 set(SPECLINK_PYTHON AUTO CACHE STRING
     "The Python module: AUTO (when pybind11 is found), ON (required) or OFF")
 set_property(CACHE SPECLINK_PYTHON PROPERTY STRINGS AUTO ON OFF)
+set(SPECLINK_MPI AUTO CACHE STRING
+    "mpirun -n N speclink render: AUTO (when MPI's C API and mpiexec are found), ON (required) or OFF")
+set_property(CACHE SPECLINK_MPI PROPERTY STRINGS AUTO ON OFF)
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
@@ -44,6 +47,17 @@ endif()
 
 # --- dependencies (Debian 12 packages; see scripts/setup.sh) ---
 find_package(MPI REQUIRED COMPONENTS C)  # must precede PCL: VTK's config needs MPI::MPI_C
+# speclink's own use of MPI (apps/speclink/render_mpi.cpp): the C API, and mpiexec for the tests.
+set(SPECLINK_HAVE_MPI OFF)
+if(NOT SPECLINK_MPI STREQUAL "OFF")
+  if(MPI_C_FOUND AND MPIEXEC_EXECUTABLE)
+    set(SPECLINK_HAVE_MPI ON)
+  elseif(SPECLINK_MPI STREQUAL "ON")
+    message(FATAL_ERROR "SPECLINK_MPI=ON, but MPI's C API or mpiexec was not found "
+                        "(package mpi-default-dev, mpi-default-bin)")
+  endif()
+endif()
+message(STATUS "speclink: mpirun -n N speclink render: ${SPECLINK_HAVE_MPI}")
 find_package(PCL 1.13 REQUIRED COMPONENTS common io search kdtree features surface)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(glm REQUIRED)

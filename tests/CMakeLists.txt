@@ -13,6 +13,12 @@ if(SPECLINK_BUILD_TESTS)
   target_compile_definitions(speclink_tests PRIVATE
     SPECLINK_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SPECLINK_DATA_DIR="${SPECLINK_DATA_DIR}"
     SPECLINK_TEST_DATA_DIR="${SPECLINK_TEST_DATA_DIR}" SPECLINK_CLI="$<TARGET_FILE:speclink>")
+  # The mpirun tests (apps/cli_render_mpi_test.cpp) skip, saying so, in a build without MPI.
+  if(SPECLINK_HAVE_MPI)
+    target_compile_definitions(speclink_tests PRIVATE SPECLINK_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+  else()
+    target_compile_definitions(speclink_tests PRIVATE SPECLINK_MPIEXEC="")
+  endif()
   add_dependencies(speclink_tests speclink)
   # The headers nearly every test file includes, parsed once (about a fifth of the tests'
   # compile time at -O0).

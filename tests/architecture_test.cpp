@@ -157,7 +157,8 @@ TEST(Architecture, IncludesFollowTheLayerRule) {
 }
 
 // Third-party headers where docs/architecture.md puts them (PCL's cost ~10 s per translation
-// unit; Embree, FLANN, nlohmann, OpenEXR and libpng stay behind their files or area), and the
+// unit; Embree, FLANN, nlohmann, OpenEXR and libpng stay behind their files or area; MPI stays
+// out of the library), and the
 // splat layout private to the splat sources (geometry/splat_layout.h).
 TEST(Architecture, HeavyAndPrivateHeadersStayInTheirFiles) {
   struct Confined {
@@ -173,6 +174,7 @@ TEST(Architecture, HeavyAndPrivateHeadersStayInTheirFiles) {
       {"<Imf", {"render/image.cpp", "io/texture.cpp"}},
       {"<Imath", {"render/image.cpp", "io/texture.cpp"}},
       {"<OpenEXR/", {"render/image.cpp", "io/texture.cpp"}},
+      {"<mpi.h>", {}},  // the library is MPI-free: apps/speclink/render_mpi.cpp holds MPI
       {"geometry/splat_layout.h",
        {"geometry/splat_build.cpp", "geometry/splat_inspect.cpp", "geometry/splat_shading.cpp",
         "geometry/splat_traversal.cpp"}},

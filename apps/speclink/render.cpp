@@ -12,6 +12,7 @@
 #include "load_scene.h"
 #include "option_table.h"
 #include "progress.h"
+#include "render_mpi.h"
 #include "speclink/core/parallel.h"
 #include "speclink/render/integrator.h"
 #include "speclink/render/planner.h"
@@ -141,7 +142,12 @@ constexpr std::string_view kDescription =
 std::string usage() {
   RenderOptions o;
   CommandOptions c;
-  return option_table(o, c).usage("render", "", kDescription);
+  // The description ends with whether this build runs under mpirun.
+  const std::string description = std::string(kDescription) +
+                                  " Under mpirun -n N it renders over N processes (one machine "
+                                  "or a cluster) the image one process renders, bit for bit (" +
+                                  std::string(MpiRun::build_support()) + "; docs/rendering.md).";
+  return option_table(o, c).usage("render", "", description);
 }
 
 // A photon ratio as the planner rounds it (three significant digits).
@@ -164,6 +170,7 @@ int run_render(Args& args) {
     std::fputs(usage().c_str(), stdout);
     return 0;
   }
+  const MpiRun mpi;  // one process, or one of mpirun's (rank 0 speaks and writes)
   RenderOptions options;
   CommandOptions command;
   option_table(options, command).parse(args);
@@ -173,7 +180,7 @@ int run_render(Args& args) {
   const std::string& scene_path = command.scene;
   const std::string& out = command.out;
   const std::string& plan_png = command.plan;
-  const bool force = command.force, quiet = command.quiet;
+  const bool force = command.force, quiet = command.quiet || !mpi.root();
   const double exposure_value = command.exposure;
   const int thread_count = command.threads;
   const int width_value = command.width, height_value = command.height;
@@ -182,9 +189,11 @@ int run_render(Args& args) {
   if (exr_path.extension() != ".exr")
     throw UsageError("--out: '" + out + "' does not end in .exr (the PNG is written beside it)");
   const std::filesystem::path png_path = png_beside(exr_path);
-  check_output(exr_path, scene_path, force);
-  check_output(png_path, scene_path, force);
-  if (!plan_png.empty()) check_output(plan_png, scene_path, force);
+  if (mpi.root()) {
+    check_output(exr_path, scene_path, force);
+    check_output(png_path, scene_path, force);
+    if (!plan_png.empty()) check_output(plan_png, scene_path, force);
+  }
 
   const LoadedScene loaded = load_scene_reporting(scene_path, quiet);
   const World& world = loaded.world;
@@ -295,7 +304,7 @@ int run_render(Args& args) {
     std::optional<Progress> progress;
     RenderPhase phase = RenderPhase::kLightPaths;
     std::mutex mutex;
-    image = render(
+    image = mpi.render(
         world, camera, options, &stats,
         [&](RenderPhase p, std::size_t total) {
           if (quiet) return;
@@ -310,6 +319,7 @@ int run_render(Args& args) {
         },
         &plan);
   }
+  if (!mpi.root()) return 0;
   // Photons split at glass into the reflected and the refracted branch (the guide needs where
   // each kind of chain lands), so there can be more landings than photons.
   const bool fresnel_kinds = options.glass_reflection && any_dielectric(world, casters);

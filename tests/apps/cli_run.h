@@ -19,8 +19,9 @@ struct CliRun {
   std::string out;  // stdout and stderr together
 };
 
-inline CliRun run(const std::string& args) {
-  const std::string cmd = test::cli_path().string() + " " + args + " 2>&1";
+// Runs a shell command line (stdout and stderr together).
+inline CliRun run_command(const std::string& command) {
+  const std::string cmd = command + " 2>&1";
   CliRun r;
   std::FILE* p = ::popen(cmd.c_str(), "r");
   if (!p) return r;
@@ -30,6 +31,10 @@ inline CliRun run(const std::string& args) {
   const int status = ::pclose(p);
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return r;
+}
+
+inline CliRun run(const std::string& args) {
+  return run_command(test::cli_path().string() + " " + args);
 }
 
 inline bool contains(const std::string& haystack, const std::string& needle) {

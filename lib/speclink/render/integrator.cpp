@@ -13,6 +13,7 @@
 #include "speclink/geometry/denormals.h"
 #include "speclink/render/lights.h"
 #include "speclink/render/planner.h"
+#include "speclink/render/render_job.h"
 #include "speclink/render/sampling.h"
 
 namespace speclink {
@@ -312,62 +313,27 @@ Image render(const World& world, const Camera& camera, const RenderOptions& opti
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
   };
   const auto start = std::chrono::steady_clock::now();
-  const Integrator integrator(world, options);
+  const RenderJob job(world, camera, options);
   Image image(camera.width, camera.height);
-  RenderStats total;
-  total.guide_landed = integrator.guide_landed();
-  total.guide_cells = integrator.guide_cells();
-  total.chain_kinds = integrator.chain_kinds();
-  total.guide_seconds = seconds_since(start);
-  // The plan (a pilot with light_paths auto), then light tracing: where it carries a light's
-  // caustics decides what the camera paths count.
-  const CameraModel camera_model(camera);
-  RenderPlan plan = plan_render(integrator, camera_model, integrator.options());
-  total.pilot_seconds = plan.pilot_seconds;
-  const LightTracer light_tracer(integrator.scene(), camera_model, integrator.options(),
-                                 plan.photons, plan.coverage);
-  const LightCoverage& coverage = light_tracer.coverage();
+  RenderStats total = job.setup_stats();
   LightFilm film;
   const auto light_start = std::chrono::steady_clock::now();
   {
-    const std::size_t blocks = light_tracer.blocks();
-    light_tracer.trace(film, total, [&](std::size_t) {
+    const std::size_t blocks = job.light_blocks();
+    job.light_tracer().trace(film, total, [&](std::size_t) {
       if (progress) progress(RenderPhase::kLightPaths, blocks);
     });
   }
   total.light_seconds = seconds_since(light_start);
-  std::mutex mutex;
-  parallel_for(std::size_t(camera.height), 1, [&](std::size_t begin, std::size_t end) {
-    DenormalsZeroScope denormals;
-    RenderStats local;
-    for (std::size_t y = begin; y < end; ++y) {
-      Integrator::Warm warm;  // per row: the result does not depend on the thread count
-      for (int x = 0; x < camera.width; ++x) {
-        glm::dvec3 sum(0.0);
-        const std::uint64_t pixel = std::uint64_t(y) * std::uint64_t(camera.width) + x;
-        for (int s = 0; s < options.samples; ++s) {
-          Rng rng(Rng::mix(options.seed, pixel * std::uint64_t(options.samples) + s));
-          const PixelSample ps{std::uint32_t(s), std::uint32_t(options.samples),
-                               Rng::mix(options.seed ^ 0x5851f42d4c957f2dull, pixel)};
-          const glm::dvec2 jitter = options.stratified ? ps.point(kJitterDimension) : uniform2(rng);
-          const Ray ray = camera_ray(camera, x + jitter.x, double(y) + jitter.y);
-          const glm::dvec3 l = integrator.radiance(
-              ray, rng, warm, local, options.stratified ? &ps : nullptr, coverage.at(x, int(y)));
-          if (finite(l)) sum += l;
-          ++local.camera_samples;
-        }
-        glm::dvec3 value = sum / double(options.samples);
-        if (!film.pixels.empty()) value += film.pixels[pixel];
-        image.at(x, int(y)) = glm::vec3(value);
-      }
-      if (progress) progress(RenderPhase::kRows, std::size_t(camera.height));
-    }
-    const std::lock_guard<std::mutex> lock(mutex);
-    total.add(local);
+  const std::size_t width = std::size_t(camera.width);
+  job.render_rows(0, camera.height, total, [&](int y, std::span<const glm::dvec3> means) {
+    for (std::size_t x = 0; x < width; ++x)
+      image.at(int(x), y) = pixel_value(means[x], film.pixels[std::size_t(y) * width + x]);
+    if (progress) progress(RenderPhase::kRows, std::size_t(camera.height));
   });
   total.seconds = seconds_since(start);
   if (stats) *stats = total;
-  if (plan_out) *plan_out = std::move(plan);
+  if (plan_out) *plan_out = job.plan();
   return image;
 }
 

@@ -158,7 +158,7 @@ double LightTracer::emission_pdf(std::size_t li, const glm::dvec3& y, const glm:
   return area * directions_.pdf(y, w_y);
 }
 
-void LightTracer::trace_block(std::size_t li, std::size_t block, std::vector<Splat>& out,
+void LightTracer::trace_block(std::size_t li, std::size_t block, std::vector<LightSplat>& out,
                               RenderStats& stats) const {
   const World& world = scene_->world();
   const Light& l = world.lights()[li];
@@ -231,6 +231,17 @@ void LightTracer::trace_block(std::size_t li, std::size_t block, std::vector<Spl
   }
 }
 
+void add_splats(LightFilm& film, std::span<const LightSplat> splats) {
+  for (const LightSplat& s : splats) {
+    film.pixels[s.pixel] += s.value;
+    if (film.moments) {
+      const double y = channel_mean(s.value);
+      film.squares[s.pixel] += y * y;
+      ++film.splats[s.pixel];
+    }
+  }
+}
+
 void LightTracer::trace(LightFilm& film, RenderStats& stats,
                         const std::function<void(std::size_t)>& blocks_done) const {
   const Camera& cam = camera_->camera();
@@ -244,37 +255,37 @@ void LightTracer::trace(LightFilm& film, RenderStats& stats,
     film.squares.assign(pixels, 0.0);
     film.splats.assign(pixels, 0);
   }
-  // Blocks numbered over the lights in order.
+  trace_blocks(0, blocks(),
+               [&](std::size_t, std::vector<LightSplat>&& splats, const RenderStats& s) {
+                 add_splats(film, splats);
+                 stats.light_photons += s.light_photons;
+                 stats.light_splats += s.light_splats;
+                 stats.rays += s.rays;
+                 if (blocks_done) blocks_done(1);
+               });
+}
+
+void LightTracer::trace_blocks(std::size_t begin, std::size_t end, const BlockDone& done) const {
+  // Block i of the numbering over the lights: (light, block of that light).
   std::vector<std::pair<std::size_t, std::size_t>> order;
-  for (std::size_t li = 0; li < photons_.size(); ++li)
-    for (std::size_t b = 0; b < std::size_t((photons_[li] + kBlock - 1) / kBlock); ++b)
-      order.emplace_back(li, b);
+  std::size_t i = 0;
+  for (std::size_t li = 0; li < photons_.size() && i < end; ++li)
+    for (std::size_t b = 0; b < std::size_t((photons_[li] + kBlock - 1) / kBlock) && i < end;
+         ++b, ++i)
+      if (i >= begin) order.emplace_back(li, b);
   struct Done {
-    std::vector<Splat> splats;
+    std::vector<LightSplat> splats;
     RenderStats stats;
   };
   parallel_ordered(
       order.size(),
-      [&](std::size_t i) {
+      [&](std::size_t k) {
         DenormalsZeroScope denormals;
         Done d;
-        trace_block(order[i].first, order[i].second, d.splats, d.stats);
+        trace_block(order[k].first, order[k].second, d.splats, d.stats);
         return d;
       },
-      [&](std::size_t, Done&& d) {
-        for (const Splat& s : d.splats) {
-          film.pixels[s.pixel] += s.value;
-          if (film.moments) {
-            const double y = channel_mean(s.value);
-            film.squares[s.pixel] += y * y;
-            ++film.splats[s.pixel];
-          }
-        }
-        stats.light_photons += d.stats.light_photons;
-        stats.light_splats += d.stats.light_splats;
-        stats.rays += d.stats.rays;
-        if (blocks_done) blocks_done(1);
-      });
+      [&](std::size_t k, Done&& d) { done(begin + k, std::move(d.splats), d.stats); });
 }
 
 }  // namespace speclink

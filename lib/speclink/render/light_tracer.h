@@ -67,6 +67,15 @@ struct LightFilm {
   std::vector<std::uint32_t> splats;  // splats per pixel
 };
 
+// One photon's contribution to a pixel of the film (row-major index).
+struct LightSplat {
+  std::uint32_t pixel;
+  glm::dvec3 value;
+};
+
+// Adds splats to the film in their order (the order fixes the floating-point sums).
+void add_splats(LightFilm& film, std::span<const LightSplat> splats);
+
 // The plan's LightModes flags per light and tile of kTile x kTile pixels: which lights light
 // tracing carries at the points the camera sees directly (kLightTraced; the camera-side
 // techniques take the rest), and which get no connections (kPathsOnly). render/planner.h
@@ -114,9 +123,16 @@ class LightTracer {
   // Traces every light's photons and adds their splats to the film. blocks_done(n), if given, is
   // called from the worker threads after every n finished blocks of kBlock photons.
   static constexpr std::size_t kBlock = 4096;
+  // The blocks of kBlock photons, numbered over the lights in order.
   std::size_t blocks() const;
   void trace(LightFilm& film, RenderStats& stats,
              const std::function<void(std::size_t)>& blocks_done = {}) const;
+  // Traces blocks [begin, end) (in parallel) and hands each block's splats and stats to done in
+  // block order, from one thread at a time. trace() is this over every block, adding to the
+  // film; a film summed from the blocks in the same order is the same bit for bit.
+  using BlockDone = std::function<void(std::size_t block, std::vector<LightSplat>&& splats,
+                                       const RenderStats& stats)>;
+  void trace_blocks(std::size_t begin, std::size_t end, const BlockDone& done) const;
 
   // The density of light tracing's photon at the light point y (normal n_y; any for a point
   // light) leaving in direction w_y: pdf_A(y) pdf(w_y) (pdf(w_y) alone for a point light).
@@ -124,11 +140,7 @@ class LightTracer {
                       const glm::dvec3& w_y) const;
 
  private:
-  struct Splat {
-    std::uint32_t pixel;
-    glm::dvec3 value;
-  };
-  void trace_block(std::size_t li, std::size_t block, std::vector<Splat>& out,
+  void trace_block(std::size_t li, std::size_t block, std::vector<LightSplat>& out,
                    RenderStats& stats) const;
 
   const RenderScene* scene_;

@@ -1,0 +1,79 @@
+#include "speclink/render/render_job.h"
+
+#include <mutex>
+#include <vector>
+
+#include "speclink/core/finite.h"
+#include "speclink/core/parallel.h"
+#include "speclink/geometry/denormals.h"
+#include "speclink/render/sampling.h"
+
+namespace speclink {
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+RenderStats guide_stats(const Integrator& integrator, std::chrono::steady_clock::time_point start) {
+  RenderStats s;
+  s.guide_landed = integrator.guide_landed();
+  s.guide_cells = integrator.guide_cells();
+  s.chain_kinds = integrator.chain_kinds();
+  s.guide_seconds = seconds_since(start);
+  return s;
+}
+
+}  // namespace
+
+RenderJob::RenderJob(const World& world, const Camera& camera, const RenderOptions& options)
+    : start_(std::chrono::steady_clock::now()),
+      camera_(camera),
+      integrator_(world, options),
+      setup_(guide_stats(integrator_, start_)),
+      camera_model_(camera_),
+      // The plan (a pilot with light_paths auto), then light tracing: where it carries a light's
+      // caustics decides what the camera paths count.
+      plan_(plan_render(integrator_, camera_model_, integrator_.options())),
+      light_tracer_(integrator_.scene(), camera_model_, integrator_.options(), plan_.photons,
+                    plan_.coverage) {
+  setup_.pilot_seconds = plan_.pilot_seconds;
+}
+
+void RenderJob::render_rows(int y0, int y1, RenderStats& stats, const RowDone& done) const {
+  const RenderOptions& options = integrator_.options();
+  const LightCoverage& coverage = light_tracer_.coverage();
+  const int width = camera_.width;
+  if (y1 <= y0) return;
+  std::mutex mutex;
+  parallel_for(std::size_t(y1 - y0), 1, [&](std::size_t begin, std::size_t end) {
+    DenormalsZeroScope denormals;
+    RenderStats local;
+    std::vector<glm::dvec3> means(static_cast<std::size_t>(width));
+    for (std::size_t row = begin; row < end; ++row) {
+      const std::size_t y = std::size_t(y0) + row;
+      Integrator::Warm warm;  // per row: the result does not depend on the rows around it
+      for (int x = 0; x < width; ++x) {
+        glm::dvec3 sum(0.0);
+        const std::uint64_t pixel = std::uint64_t(y) * std::uint64_t(width) + std::uint64_t(x);
+        for (int s = 0; s < options.samples; ++s) {
+          Rng rng(Rng::mix(options.seed, pixel * std::uint64_t(options.samples) + s));
+          const PixelSample ps{std::uint32_t(s), std::uint32_t(options.samples),
+                               Rng::mix(options.seed ^ 0x5851f42d4c957f2dull, pixel)};
+          const glm::dvec2 jitter = options.stratified ? ps.point(kJitterDimension) : uniform2(rng);
+          const Ray ray = camera_ray(camera_, x + jitter.x, double(y) + jitter.y);
+          const glm::dvec3 l = integrator_.radiance(
+              ray, rng, warm, local, options.stratified ? &ps : nullptr, coverage.at(x, int(y)));
+          if (finite(l)) sum += l;
+          ++local.camera_samples;
+        }
+        means[std::size_t(x)] = sum / double(options.samples);
+      }
+      done(int(y), means);
+    }
+    const std::lock_guard<std::mutex> lock(mutex);
+    stats.add(local);
+  });
+}
+
+}  // namespace speclink
