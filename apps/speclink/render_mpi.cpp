@@ -44,7 +44,7 @@ std::string_view MpiRun::build_support() {
 #if SPECLINK_HAVE_MPI
   return "this build has MPI";
 #else
-  return "this build has no MPI (configured with SPECLINK_MPI=OFF)";
+  return "this build has no MPI: see SPECLINK_MPI";
 #endif
 }
 
