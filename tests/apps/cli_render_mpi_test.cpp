@@ -47,10 +47,21 @@ CliRun mpirun(int processes, const std::string& args, const std::string& env = "
   return run_command(cmd);
 }
 
+// `text` with every run of spaces and line breaks as one space (the help is wrapped).
+std::string unwrapped(const std::string& text) {
+  std::string s;
+  for (const char ch : text)
+    if (ch != ' ' && ch != '\n')
+      s += ch;
+    else if (!s.empty() && s.back() != ' ')
+      s += ' ';
+  return s;
+}
+
 bool has_mpi() {
   const CliRun help = run("render --help");
   EXPECT_EQ(help.exit_code, 0);
-  const bool says = contains(help.out, "this build has MPI");
+  const bool says = contains(unwrapped(help.out), "(this build has MPI;");
   EXPECT_EQ(says, std::string(kMpiexec) != "") << help.out;
   return says && std::string(kMpiexec) != "";
 }
