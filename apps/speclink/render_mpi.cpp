@@ -1,5 +1,6 @@
 #include "render_mpi.h"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -165,9 +166,14 @@ bool root_renders() {
   throw Error(std::string("SPECLINK_MPI_ROOT: '") + v + "' is not render or coordinate");
 }
 
+// Rank 0's MPI thread polls for messages, sleeping between polls from kMinIdle after a message,
+// twice as long each time, up to kMaxIdle: a unit's answer waits at most that (units take tens
+// of milliseconds or more), and waiting costs next to no CPU (200 us sleeps throughout cost
+// about 3 % of a core in wake-ups).
+constexpr std::chrono::microseconds kMinIdle{50}, kMaxIdle{2000};
+
 // Rank 0: hands out the units, renders some itself on a thread of its own, and puts the results
-// together. Only this (the main) thread calls MPI; it polls for messages with short sleeps, so
-// that waiting takes no core from the rendering threads.
+// together. Only this (the main) thread calls MPI.
 Image coordinate(const RenderJob& job, int size, RenderStats& total,
                  const RenderProgress& progress) {
   const auto start = std::chrono::steady_clock::now();
@@ -224,6 +230,7 @@ Image coordinate(const RenderJob& job, int size, RenderStats& total,
       }
     });
   int remaining = size - 1;  // workers whose stats have not arrived
+  std::chrono::microseconds idle = kMinIdle;
   std::vector<char> bytes;
   try {
     while (remaining > 0) {
@@ -232,9 +239,11 @@ Image coordinate(const RenderJob& job, int size, RenderStats& total,
       check(MPI_Iprobe(MPI_ANY_SOURCE, MPI_ANY_TAG, MPI_COMM_WORLD, &flag, &st), "MPI_Iprobe");
       if (!flag) {
         if (local_failed) break;
-        std::this_thread::sleep_for(std::chrono::microseconds(200));
+        std::this_thread::sleep_for(idle);
+        idle = std::min(2 * idle, kMaxIdle);
         continue;
       }
+      idle = kMinIdle;
       int count = 0;
       check(MPI_Get_count(&st, MPI_BYTE, &count), "MPI_Get_count");
       bytes.resize(std::size_t(count));
