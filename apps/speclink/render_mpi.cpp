@@ -168,8 +168,7 @@ bool root_renders() {
 
 // Rank 0's MPI thread polls for messages, sleeping between polls from kMinIdle after a message,
 // twice as long each time, up to kMaxIdle: a unit's answer waits at most that (units take tens
-// of milliseconds or more), and waiting costs next to no CPU (200 us sleeps throughout cost
-// about 3 % of a core in wake-ups).
+// of milliseconds or more), and waiting costs next to no CPU in wake-ups.
 constexpr std::chrono::microseconds kMinIdle{50}, kMaxIdle{2000};
 
 // Rank 0: hands out the units, renders some itself on a thread of its own, and puts the results
