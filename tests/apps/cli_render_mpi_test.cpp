@@ -30,11 +30,13 @@ std::size_t occurrences(const std::string& text, const std::string& what) {
 }
 
 // N processes of the CLI under mpirun (as root here, which Open MPI refuses unless told; the
-// waiting processes yield their cores, as they are more than the cores), bounded in time.
+// waiting processes yield their cores, as they may be more than the cores), bounded in time.
 CliRun mpirun(int processes, const std::string& args, const std::string& env = "") {
   // Appended piecewise: g++ 12 warns (-Wrestrict, falsely) about the sum once inlined.
   std::string cmd = "env OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 ";
   cmd += "OMPI_MCA_mpi_yield_when_idle=1 ";
+  // Under make sanitize: full stacks, so that tests/lsan.supp can name Open MPI's leaks.
+  cmd += "ASAN_OPTIONS=${ASAN_OPTIONS:+$ASAN_OPTIONS:}fast_unwind_on_malloc=0 ";
   cmd += env;
   cmd += " timeout 300 ";
   cmd += kMpiexec;
