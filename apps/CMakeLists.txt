@@ -36,3 +36,11 @@ target_link_libraries(speclink PRIVATE speclink::speclink speclink_view speclink
 # `speclink accuracy` runs scripts/plot_accuracy.py for its plot.
 target_compile_definitions(speclink PRIVATE SPECLINK_SCRIPTS_DIR="${PROJECT_SOURCE_DIR}/scripts"
                                             SPECLINK_THREE_DIR="${SPECLINK_THREE_DIR}")
+# mpirun -n N speclink render (render_mpi.cpp): MPI's C API, without its C++ bindings.
+if(SPECLINK_HAVE_MPI)
+  target_link_libraries(speclink PRIVATE MPI::MPI_C)
+  target_compile_definitions(speclink PRIVATE SPECLINK_HAVE_MPI=1 OMPI_SKIP_MPICXX=1
+                                              MPICH_SKIP_MPICXX=1)
+else()
+  target_compile_definitions(speclink PRIVATE SPECLINK_HAVE_MPI=0)
+endif()
