@@ -27,12 +27,18 @@
 // of the same intensity shrinking toward the point (point-limit.md).
 // --convergence: the default on ball-point at 16, 64 and 256 spp over three seeds (how its error
 // falls with samples; 1 / sqrt(N) gives 2x per 4x), convergence.md.
+// --fixed-cost: where the default's time goes before its first sample (the caustic guide, light
+// tracing's pilot, the camera pass's pilot) against its light tracing and camera pass, and the
+// plan (the first light's), at 1, 2, 4 and 16 spp (until a render takes longer than
+// --max-seconds), fixed-cost.md.
 //
 // Not a Google Benchmark program (each row is a whole render); it accepts and ignores
 // --benchmark_* flags so that scripts/run_benchmarks.sh can run it with the others.
-//   render_bench [--out DIR] [--quick] [--only SCENE] [--max-seconds S] [--reference-spp N]
-//                [--convergence] [--cycles] [--ratios] [--point-limit] [--reuse]
+//   render_bench [--out DIR] [--quick] [--only SCENE] [--methods A,B] [--max-seconds S]
+//                [--reference-spp N]
+//                [--convergence] [--cycles] [--ratios] [--point-limit] [--fixed-cost] [--reuse]
 // --reuse: read each reference from DIR where an earlier run wrote it (same size).
+// --methods: only these (comma-separated: default, mis, connect, path-trace, light-trace).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -549,12 +555,58 @@ int point_limit(const std::filesystem::path& dir, bool quick, int ref_spp) {
   return 0;
 }
 
+// --fixed-cost: the default's phases, in seconds and in counted rays (RenderPlan), per scene.
+int fixed_cost(const std::filesystem::path& dir, bool quick, const std::string& only,
+               double max_seconds) {
+  const int width = quick ? 80 : 160, height = quick ? 60 : 120;
+  std::ofstream md(dir / "fixed-cost.md");
+  md << "The default's phases at " << width << " x " << height
+     << ": seconds (and counted rays, millions)\n\n"
+     << "| scene | spp | guide | photon pilot | camera pilot | pilot layout | light tracing | "
+        "camera pass | total | camera pilot / render estimate | photons per pixel and sample | "
+        "tiles light-traced / camera side / paths alone |\n"
+     << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (BenchScene& s : scenes(width, height, only)) {
+    for (const int spp : {1, 2, 4, 16}) {
+      RenderOptions o = scene_options(s);
+      o.samples = spp;
+      o.seed = 1000 + std::uint64_t(spp);
+      RenderStats st;
+      RenderPlan plan;
+      render(s.world, s.camera, o, &st, {}, &plan);
+      const LightPlan lp = plan.lights.empty() ? LightPlan{} : plan.lights.front();
+      const double camera_pass =
+          st.seconds - st.guide_seconds - st.pilot_seconds - st.light_seconds;
+      const double render_cost = double(st.rays) + kSolverRayCost * double(st.solver_rays);
+      char line[512];
+      std::snprintf(
+          line, sizeof line,
+          "| %s | %d | %.2f (%.1f) | %.2f (%.1f) | %.2f (%.1f) | %d px, %d each | %.2f | "
+          "%.2f | %.2f (render %.1f) | %.3f | %.3g | %zu / %zu / %zu |\n",
+          s.name.c_str(), spp, st.guide_seconds, plan.guide_cost * 1e-6, plan.pilot_photon_seconds,
+          plan.pilot_photon_cost * 1e-6, plan.pilot_camera_seconds, plan.pilot_camera_cost * 1e-6,
+          plan.pilot_tile, plan.pilot_pixels, st.light_seconds, camera_pass, st.seconds,
+          render_cost * 1e-6,
+          plan.render_cost_estimate > 0.0 ? plan.pilot_camera_cost / plan.render_cost_estimate
+                                          : 0.0,
+          lp.photons_per_sample, lp.tiles_traced, lp.tiles_camera, lp.tiles_paths_only);
+      md << line;
+      md.flush();
+      std::fprintf(stderr, "%s", line);
+      if (st.seconds > max_seconds) break;
+    }
+  }
+  std::printf("render_bench: %s\n", (dir / "fixed-cost.md").c_str());
+  return 0;
+}
+
 int main_impl(int argc, char** argv) {
   std::filesystem::path out_dir = "build/bench/render";
-  bool quick = false, reuse = false, conv = false, cyc = false, ratio_sweep = false, limit = false;
+  bool quick = false, reuse = false, conv = false, cyc = false, ratio_sweep = false, limit = false,
+       fixed = false;
   double max_seconds = 120.0;
   int ref_spp = 8192;
-  std::string only;
+  std::string only, method_list;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--out" && i + 1 < argc) {
@@ -571,8 +623,12 @@ int main_impl(int argc, char** argv) {
       ratio_sweep = true;
     } else if (a == "--point-limit") {
       limit = true;
+    } else if (a == "--fixed-cost") {
+      fixed = true;
     } else if (a == "--only" && i + 1 < argc) {
       only = argv[++i];
+    } else if (a == "--methods" && i + 1 < argc) {
+      method_list = "," + std::string(argv[++i]) + ",";
     } else if (a == "--max-seconds" && i + 1 < argc) {
       max_seconds = std::atof(argv[++i]);
     } else if (a == "--reference-spp" && i + 1 < argc) {
@@ -581,9 +637,10 @@ int main_impl(int argc, char** argv) {
       out_dir = std::filesystem::path(a.substr(16)).parent_path() / "render";
     } else if (!a.starts_with("--benchmark")) {
       std::fprintf(stderr,
-                   "usage: render_bench [--out DIR] [--quick] [--only SCENE] [--max-seconds S]\n"
+                   "usage: render_bench [--out DIR] [--quick] [--only SCENE] [--methods A,B]\n"
+                   "                    [--max-seconds S]\n"
                    "                    [--reference-spp N] [--convergence] [--cycles] [--ratios]\n"
-                   "                    [--point-limit] [--reuse]\n");
+                   "                    [--point-limit] [--fixed-cost] [--reuse]\n");
       return 2;
     }
   }
@@ -596,6 +653,7 @@ int main_impl(int argc, char** argv) {
   if (cyc) return cycles(out_dir, quick, reuse, ref_spp);
   if (ratio_sweep) return ratios(out_dir, quick, reuse, ref_spp, only);
   if (limit) return point_limit(out_dir, quick, ref_spp);
+  if (fixed) return fixed_cost(out_dir, quick, only, max_seconds);
   const int width = quick ? 80 : 160, height = quick ? 60 : 120;
   const std::vector<Method> methods = {
       {"default", CausticMethod::kMis, RenderOptions::kAutoLightPaths, 1},
@@ -618,6 +676,8 @@ int main_impl(int argc, char** argv) {
        << "|---|---|---|---|---|---|\n";
     for (const Method& m : methods) {
       if (s.point && m.caustics == CausticMethod::kPathTrace && m.light_paths == 0.0) continue;
+      if (!method_list.empty() && method_list.find("," + m.name + ",") == std::string::npos)
+        continue;
       Image last;
       for (int spp = m.first_spp;; spp *= 2) {
         RenderOptions o = scene_options(s);

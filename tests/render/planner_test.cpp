@@ -156,26 +156,65 @@ TEST(Planner, ACausticSeenOnlyThroughAMirrorGetsNoPhotons) {
   EXPECT_FALSE(plan.coverage.any(0));
 }
 
+// The camera pass's pilot is sized to the render it plans: a short render gets a coarse pilot
+// (planning tiles of several tiles, one pixel each) that costs a small share of the render, a
+// long one a finer pilot with more pixels per tile.
+TEST(Planner, ThePilotGrowsWithTheRenderAndStaysASmallShareOfIt) {
+  Camera cam;
+  const World w = ball_world(cam);
+  const auto run = [&](int samples, RenderStats& stats) {
+    RenderOptions o;
+    o.samples = samples;
+    RenderPlan plan;
+    render(w, cam, o, &stats, {}, &plan);
+    EXPECT_TRUE(plan.piloted);
+    EXPECT_GT(plan.pilot_camera_cost, 0.0);
+    EXPECT_GT(plan.render_cost_estimate, 0.0);
+    EXPECT_EQ(plan.pilot_tile % LightCoverage::kTile, 0);
+    return plan;
+  };
+  RenderStats short_stats, long_stats;
+  const RenderPlan short_plan = run(1, short_stats);
+  const RenderPlan long_plan = run(64, long_stats);
+  // Pilot pixels per pixel of the image.
+  const auto density = [](const RenderPlan& p) {
+    return double(p.pilot_pixels) / (double(p.pilot_tile) * p.pilot_tile);
+  };
+  EXPECT_GT(density(long_plan), density(short_plan));
+  EXPECT_GT(short_plan.pilot_tile, LightCoverage::kTile);
+  // The render's own cost (its camera pass and photons, counted alike) against the pilot's.
+  for (const auto& [plan, stats] :
+       {std::pair{&short_plan, &short_stats}, {&long_plan, &long_stats}}) {
+    const double render_cost = double(stats->rays) + kSolverRayCost * double(stats->solver_rays);
+    EXPECT_LT(plan->pilot_camera_cost, 0.25 * render_cost) << plan->pilot_tile;
+  }
+}
+
+// At a few samples (a coarse pilot) and at many (a finer one).
 TEST(Planner, ThePlanDoesNotDependOnTheThreadCount) {
   Camera cam;
   const World w = ball_world(cam);
-  RenderOptions o;
-  o.samples = 2;
-  const Integrator integ(w, o);
-  const CameraModel model(cam);
-  RenderPlan one, two;
-  {
-    ThreadLimit limit(1);
-    one = plan_render(integ, model, integ.options());
+  for (const int samples : {2, 64}) {
+    RenderOptions o;
+    o.samples = samples;
+    const Integrator integ(w, o);
+    const CameraModel model(cam);
+    RenderPlan one, two;
+    {
+      ThreadLimit limit(1);
+      one = plan_render(integ, model, integ.options());
+    }
+    {
+      ThreadLimit limit(2);
+      two = plan_render(integ, model, integ.options());
+    }
+    EXPECT_EQ(one.photons, two.photons);
+    EXPECT_EQ(one.pilot_tile, two.pilot_tile);
+    EXPECT_EQ(one.pilot_pixels, two.pilot_pixels);
+    for (int y = 0; y < cam.height; ++y)
+      for (int x = 0; x < cam.width; ++x)
+        EXPECT_EQ(one.coverage.at(x, y)[0], two.coverage.at(x, y)[0]);
   }
-  {
-    ThreadLimit limit(2);
-    two = plan_render(integ, model, integ.options());
-  }
-  EXPECT_EQ(one.photons, two.photons);
-  for (int y = 0; y < cam.height; ++y)
-    for (int x = 0; x < cam.width; ++x)
-      EXPECT_EQ(one.coverage.covers(0, x, y), two.coverage.covers(0, x, y));
 }
 
 }  // namespace

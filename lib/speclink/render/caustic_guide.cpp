@@ -100,7 +100,8 @@ void CausticGuide::trace_photons(const RenderScene& scene, const RenderOptions& 
           Branch br = stack.back();
           stack.pop_back();
           for (;; ++br.events) {
-            const std::optional<HitRecord> hit = world.scene().intersect(br.ray);
+            const std::optional<HitRecord> hit =
+                world.scene().intersect(br.ray, Scene::SplatShading::kDisks);
             ++rays;
             if (!hit) break;
             const Material& m = world.material_of(*hit);

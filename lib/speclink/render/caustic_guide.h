@@ -2,7 +2,9 @@
 // rendering, photons from each light aimed at the casters follow their specular chains (split at
 // glass into the reflected and the refracted branch) to the first diffuse surface; the grid
 // cells where they land (dilated by one cell) are where connections of that kind of chain are
-// searched, and the last specular vertices of the photons in a cell seed those searches.
+// searched, and the last specular vertices of the photons in a cell seed those searches. They
+// meet point clouds on their splat disks (Scene::SplatShading::kDisks): a landing cell needs no
+// smooth-surface hit.
 #pragma once
 
 #include <cstddef>

@@ -6,8 +6,11 @@
 // path-traced chains alone; each time the choice with the smaller product of per-sample variance
 // and cost. Then each light's photon count, so that light tracing and the camera pass split the
 // time in proportion to sigma sqrt(cost) each (which minimizes their summed variance at a given
-// time). Costs are counted rays (the solver's weighted by kSolverRayCost), not seconds, so the
-// plan, and the image, are the same on every run and for any thread count.
+// time). The camera pass's pilot is sized to cost a small share of the render it plans (a probe
+// measures its cost first): planning tiles of several tiles and a pixel each for a short
+// render, runs of pixels in every tile for a long one. Costs are counted rays (the solver's
+// weighted by kSolverRayCost), not seconds, so the plan, and the image, are the same on every run
+// and for any thread count.
 #pragma once
 
 #include <cstddef>
@@ -40,8 +43,18 @@ struct RenderPlan {
   LightCoverage coverage;
   std::vector<LightPlan> lights;
   bool piloted = false;  // decided from a pilot (RenderOptions::light_paths < 0)
-  double pilot_seconds = 0.0;
+  // What the plan cost, in seconds and in counted rays (the solver's weighted by
+  // kSolverRayCost): the caustic guide (built before the plan), light tracing's pilot, and the
+  // camera pass's (its probe of the cost per pilot pixel included).
+  double pilot_seconds = 0.0, pilot_photon_seconds = 0.0, pilot_camera_seconds = 0.0;
+  double guide_cost = 0.0, pilot_photon_cost = 0.0, pilot_camera_cost = 0.0;
+  // The render's cost (counted rays) that the pilot's budget was set from: that of the plan the
+  // probe's moments give with light tracing on every tile seen directly.
+  double render_cost_estimate = 0.0;
   std::uint64_t pilot_camera_samples = 0;
+  // The camera pilot's layout: planning tiles of pilot_tile x pilot_tile pixels (a multiple of
+  // LightCoverage::kTile), pilot_pixels pilot pixels in each.
+  int pilot_tile = 0, pilot_pixels = 0;
   RenderStats pilot_stats;  // the pilot's light tracing
 };
 
