@@ -42,6 +42,8 @@ constexpr std::array<Layout, 8> kLayouts{
     {{1, 8, 4}, {1, 8, 2}, {1, 8, 1}, {1, 4, 1}, {1, 2, 1}, {1, 1, 1}, {2, 1, 1}, {4, 1, 1}}};
 // Fewer pilot pixels of a kind than this in a tile: its kPathsOnly choice is the image's.
 constexpr int kFewPixels = 2;
+// Fewer of light tracing's pilot photons than this landed in a tile: its K is bounded below.
+constexpr double kFewLandings = 16.0;
 
 double cost_of(const RenderStats& s) {
   return double(s.rays) + kSolverRayCost * double(s.solver_rays);
@@ -83,14 +85,20 @@ struct CameraMoments {
 };
 
 struct TileMoments {
-  int pixels = 0;                 // pilot pixels of the caustics
-  std::array<int, 2> seen{0, 0};  // of those, with a first diffuse vertex seen directly / not
+  int pixels = 0;                    // pilot pixels of the caustics
+  std::array<int, 2> seen{0, 0};     // of those, with a first diffuse vertex seen directly / not
+  std::array<int, 2> samples{0, 0};  // their samples with a first diffuse vertex of each kind
   std::vector<CameraMoments> lights;
   // The camera pass without its first vertex's caustics, per sample, from its own (denser)
-  // pilot pixels: its cost over them, and its variance over those whose every sample sees a
-  // diffuse point directly.
+  // pilot pixels: its cost over them, its variance over those whose every sample sees a
+  // diffuse point directly, and the share of their samples whose first diffuse vertex lies
+  // behind mirrors and glass (summed over the pixels).
   int base_pixels = 0;
-  double base_cost = 0.0, direct_var = 0.0;
+  double base_cost = 0.0, direct_var = 0.0, base_through = 0.0;
+  // The base pilot's samples of the camera side's caustics behind mirrors and glass, and their
+  // cost per light.
+  int through_samples = 0;
+  std::vector<double> through_cost;
 };
 
 // Light tracing's pilot of one light: per pixel the variance one photon adds (K = M sum v^2 -
@@ -210,6 +218,7 @@ std::vector<TileMoments> pilot_camera(const Integrator& integrator, const Camera
             if (!v) continue;
             const int kind = v->direct_view ? 0 : 1;
             seen[s][kind] = true;
+            ++m.samples[std::size_t(kind)];
             for (std::size_t li = 0; li < lights; ++li) {
               std::fill(flags.begin(), flags.end(), LightModes::kLightTraced);  // li alone counts
               for (const int paths : {0, 1}) {
@@ -256,7 +265,11 @@ std::vector<TileMoments> pilot_camera(const Integrator& integrator, const Camera
 struct BasePilot {
   struct Tile {
     int pixels = 0;
-    double cost = 0.0, direct_var = 0.0;
+    double cost = 0.0, direct_var = 0.0, through = 0.0;
+    // The camera side's caustic at a first diffuse vertex behind mirrors and glass (one per
+    // tile, the first the pattern meets), its cost per light, with connections.
+    int through_samples = 0;
+    std::vector<double> through_cost;
   };
   int nx = 0;
   std::vector<Tile> tiles;
@@ -267,6 +280,7 @@ struct BasePilot {
 // stratified ones, as the render's are), added to `pilot`.
 void pilot_base(const Integrator& integrator, const Camera& cam, int grid,
                 const RenderOptions& options, BasePilot& pilot) {
+  const std::size_t lights = integrator.scene().world().lights().size();
   constexpr int kTile = LightCoverage::kTile;
   const int nx = (cam.width + kTile - 1) / kTile, ny = (cam.height + kTile - 1) / kTile;
   pilot.nx = nx;
@@ -274,8 +288,10 @@ void pilot_base(const Integrator& integrator, const Camera& cam, int grid,
   std::vector<BasePilot::Tile> added(pilot.tiles.size());
   parallel_for(added.size(), 1, [&](std::size_t begin, std::size_t end) {
     DenormalsZeroScope denormals;
+    std::vector<std::uint8_t> flags(lights, LightModes::kLightTraced);
     for (std::size_t t = begin; t < end; ++t) {
       BasePilot::Tile& b = added[t];
+      b.through_cost.assign(lights, 0.0);
       const int tx = int(t % std::size_t(nx)) * kTile, ty = int(t / std::size_t(nx)) * kTile;
       Integrator::Warm warm;
       for (int gy = 0; gy < grid; ++gy)
@@ -286,7 +302,9 @@ void pilot_base(const Integrator& integrator, const Camera& cam, int grid,
           const std::uint64_t pixel =
               std::uint64_t(y) * std::uint64_t(cam.width) + std::uint64_t(x);
           Rng rng(Rng::mix(options.seed ^ 0x3c6ef372fe94f82bULL, pixel));
+          Rng view_rng(Rng::mix(options.seed ^ 0x510e527fade682d1ULL, pixel));
           double base[2] = {0.0, 0.0}, cost = 0.0;
+          int through = 0;
           bool direct = true;
           for (int s = 0; s < 2; ++s) {
             const std::uint64_t pattern =
@@ -298,12 +316,29 @@ void pilot_base(const Integrator& integrator, const Camera& cam, int grid,
               RenderStats st;
               base[s] +=
                   channel_mean(integrator.radiance(ray, rng, warm, st, &ps, {}, false)) / kStrata;
-              direct = direct && integrator.direct_view(ray).has_value();
               cost += 0.5 * (cost_of(st) + 1.0) / kStrata;  // per sample, its view ray included
+              const bool seen_directly = integrator.direct_view(ray).has_value();
+              direct = direct && seen_directly;
+              if (seen_directly) continue;
+              const std::optional<Integrator::FirstVertex> v =
+                  integrator.first_vertex(ray, view_rng);
+              if (!v) continue;
+              ++through;
+              if (b.through_samples > 0) continue;
+              ++b.through_samples;
+              for (std::size_t li = 0; li < lights; ++li) {
+                std::fill(flags.begin(), flags.end(), LightModes::kLightTraced);
+                flags[li] = 0;  // li alone, with connections
+                RenderStats sc;
+                integrator.caustic_irradiance(v->x, v->n, view_rng, warm, sc, nullptr,
+                                              LightModes{flags, false});
+                b.through_cost[li] += cost_of(sc);
+              }
             }
           }
           ++b.pixels;
           b.cost += cost;
+          b.through += through / (2.0 * kStrata);
           // One stratified mean's variance, as one sample's.
           if (direct) b.direct_var += 0.5 * (base[0] - base[1]) * (base[0] - base[1]) * kStrata;
         }
@@ -313,6 +348,13 @@ void pilot_base(const Integrator& integrator, const Camera& cam, int grid,
     pilot.tiles[t].pixels += added[t].pixels;
     pilot.tiles[t].cost += added[t].cost;
     pilot.tiles[t].direct_var += added[t].direct_var;
+    pilot.tiles[t].through += added[t].through;
+    pilot.tiles[t].through_samples += added[t].through_samples;
+    pilot.tiles[t].through_cost.resize(lights, 0.0);
+    for (std::size_t li = 0; li < lights; ++li) {
+      pilot.tiles[t].through_cost[li] += added[t].through_cost[li];
+      pilot.cost += added[t].through_cost[li];
+    }
     pilot.cost += 2.0 * kStrata * added[t].cost;
   }
 }
@@ -327,6 +369,11 @@ void add_base(const BasePilot& pilot, const Tiles& tiles, std::vector<TileMoment
     m.base_pixels += pilot.tiles[t].pixels;
     m.base_cost += pilot.tiles[t].cost;
     m.direct_var += pilot.tiles[t].direct_var;
+    m.base_through += pilot.tiles[t].through;
+    m.through_samples += pilot.tiles[t].through_samples;
+    m.through_cost.resize(pilot.tiles[t].through_cost.size(), 0.0);
+    for (std::size_t li = 0; li < m.through_cost.size(); ++li)
+      m.through_cost[li] += pilot.tiles[t].through_cost[li];
   }
 }
 
@@ -361,6 +408,27 @@ LightDecision decide_light(std::size_t li, const Tiles& tiles,
       image_paths.add(m.lights[li].paths[std::size_t(k)]);
     }
   const bool image_paths_only = paths_choice && paths_pay(image_paths, image_connected);
+  // The camera side behind mirrors and glass costs, per sample there, what the caustic pilot's
+  // samples there cost (its tile's, else the image's); how many pixels see through them comes
+  // from the base pilot, whose pixels are many more (a coarse pilot's few may see none).
+  int through_samples = 0;
+  for (const TileMoments& m : moments) through_samples += m.samples[1];
+  const auto per_through_sample = [](const Moments& chosen, int n) {
+    return n > 0 ? 2.0 * chosen.cost / n : 0.0;  // Moments::cost sums a pair's mean
+  };
+  Moments image_through;
+  for (const TileMoments& m : moments)
+    image_through.add((image_paths_only ? m.lights[li].paths : m.lights[li].connected)[1]);
+  double image_through_cost = per_through_sample(image_through, through_samples);
+  if (through_samples == 0) {  // the caustic pilot saw none: the base pilot's (connected) ones
+    double cost = 0.0;
+    int n = 0;
+    for (const TileMoments& m : moments) {
+      n += m.through_samples;
+      if (li < m.through_cost.size()) cost += m.through_cost[li];
+    }
+    image_through_cost = n > 0 ? cost / n : 0.0;
+  }
   // Per tile, the camera side at the points seen directly (per sample over the tile's pixels).
   std::vector<double> direct_var(tiles.count(), 0.0), direct_cost(tiles.count(), 0.0);
   std::vector<double> direct_mean(tiles.count(), 0.0), base_direct_var(tiles.count(), 0.0);
@@ -379,7 +447,12 @@ LightDecision decide_light(std::size_t li, const Tiles& tiles,
     if (paths_choice && cm.paths[1].pixels >= kFewPixels)
       paths_only = paths_pay(cm.paths[1], cm.connected[1]);
     d.paths_only[t] = paths_only;
-    through_cost += scale * (paths_only ? cm.paths[1] : cm.connected[1]).cost;
+    const double per_sample =
+        m.samples[1] > 0
+            ? per_through_sample(paths_only ? cm.paths[1] : cm.connected[1], m.samples[1])
+            : image_through_cost;
+    if (m.base_pixels > 0)
+      through_cost += tiles.pixels(t) * (m.base_through / m.base_pixels) * per_sample;
   }
   // Which tiles seen directly light tracing keeps, and N = r S P photons: the plan with the
   // smallest error x time over those tiles. With the camera side on a set C of them, the error
@@ -398,13 +471,16 @@ LightDecision decide_light(std::size_t li, const Tiles& tiles,
   std::vector<Candidate> order;
   for (std::size_t t = 0; t < tiles.count(); ++t) {
     if (moments[t].seen[0] == 0) continue;
-    // Where few pilot photons landed their K says little: photons that reach a pixel with
-    // probability q and carry its value I add I^2 / q, with q at most (landed + 1) / M per
-    // tile and I the camera side's mean there.
+    // Where fewer than kFewLandings pilot photons landed their K says little: photons that
+    // reach a pixel with probability q and carry its value I add I^2 / q, with q at most
+    // (landed + 1) / M per tile and I the camera side's mean there (from a few pilot pixels,
+    // and heavy-tailed: where more photons landed, their own K is the better estimate).
     const double tile_pixels = tiles.pixels(t);
     const double k_t =
-        std::max(pm.k[t], tile_pixels * tile_pixels * direct_mean[t] * direct_mean[t] *
-                              double(photons) / (pm.landed[t] + 1.0));
+        pm.landed[t] >= kFewLandings
+            ? pm.k[t]
+            : std::max(pm.k[t], tile_pixels * tile_pixels * direct_mean[t] * direct_mean[t] *
+                                    double(photons) / (pm.landed[t] + 1.0));
     k_all += k_t;
     b_all += base_direct_var[t];
     // The camera side can take the tile only where it measured a variance and sees at least
@@ -546,7 +622,7 @@ RenderPlan plan_render(const Integrator& integrator, const CameraModel& camera,
       estimate += samples * d.traced_camera_cost + d.traced_ratio * samples * pixels * pm.cost;
     }
     plan.render_cost_estimate = estimate;
-    // The base pilot: 4 x 4 more pixels per tile if they cost at most half the budget.
+    // The base pilot: a 4 x 4 pattern more per tile (four times its cost) within half the budget.
     if (4.0 * base_pilot.cost <= 0.5 * kPilotShare * estimate) base_grid = 4;
     const double per_pixel = probe_pixels > 0 ? (probe_cost - base_pilot.cost) / probe_pixels : 0.0;
     for (const Layout& l : kLayouts) {
@@ -566,7 +642,11 @@ RenderPlan plan_render(const Integrator& integrator, const CameraModel& camera,
                            options, paths_choice, cost);
     plan.pilot_camera_cost += cost;
   } else {
-    for (TileMoments& m : moments) m.base_pixels = 0, m.base_cost = m.direct_var = 0.0;
+    for (TileMoments& m : moments) {
+      m.base_pixels = m.through_samples = 0;
+      m.base_cost = m.direct_var = m.base_through = 0.0;
+      m.through_cost.clear();
+    }
   }
   if (base_grid > 2) {
     const double before = base_pilot.cost;
