@@ -273,7 +273,8 @@ struct BasePilot {
   };
   int nx = 0;
   std::vector<Tile> tiles;
-  double cost = 0.0;  // the pilot's, in counted rays
+  // The pilot's, in counted rays: all of it, and its connected samples' share.
+  double cost = 0.0, through_cost = 0.0;
 };
 
 // Per 8 x 8 tile a grid x grid pattern of pixels, two samples each (each the mean of kStrata
@@ -354,6 +355,7 @@ void pilot_base(const Integrator& integrator, const Camera& cam, int grid,
     for (std::size_t li = 0; li < lights; ++li) {
       pilot.tiles[t].through_cost[li] += added[t].through_cost[li];
       pilot.cost += added[t].through_cost[li];
+      pilot.through_cost += added[t].through_cost[li];
     }
     pilot.cost += 2.0 * kStrata * added[t].cost;
   }
@@ -622,8 +624,11 @@ RenderPlan plan_render(const Integrator& integrator, const CameraModel& camera,
       estimate += samples * d.traced_camera_cost + d.traced_ratio * samples * pixels * pm.cost;
     }
     plan.render_cost_estimate = estimate;
-    // The base pilot: a 4 x 4 pattern more per tile (four times its cost) within half the budget.
-    if (4.0 * base_pilot.cost <= 0.5 * kPilotShare * estimate) base_grid = 4;
+    // The base pilot: a 4 x 4 pattern more per tile (four times its radiance samples' cost, and
+    // as many connected samples) within the budget.
+    if (4.0 * (base_pilot.cost - base_pilot.through_cost) + base_pilot.through_cost <=
+        kPilotShare * estimate)
+      base_grid = 4;
     const double per_pixel = probe_pixels > 0 ? (probe_cost - base_pilot.cost) / probe_pixels : 0.0;
     for (const Layout& l : kLayouts) {
       const double pilot_pixels =
