@@ -30,13 +30,14 @@ if(SPECLINK_BUILD_TESTS)
   if(SPECLINK_SANITIZE)
     target_compile_options(speclink_tests PRIVATE -O0)
   endif()
-  # Labels, for `ctest -L` / `-LE`: `statistical`, the render tests that estimate images by
-  # sampling (the integrator's, the render loop's, the light tracer's and the environment's in
-  # renders: minutes under the sanitizers), and `all_scenes`, the test that builds every example
+  # Labels, for `ctest -L` / `-LE`: `statistical`, the tests that estimate by sampling (the
+  # integrator's, the render loop's, the light tracer's and the environment's in renders, and
+  # the normals' accuracy sweep over noisy surfaces: minutes under the sanitizers), and `all_scenes`, the test that builds every example
   # scene (the raw-scan bunnies' normals and splats). make sanitize leaves both out; make test
   # runs every test.
   # Each list is a --gtest_filter pattern.
-  set(SPECLINK_STATISTICAL_TESTS "Integrator.*:Render.*:LightTracer.*:EnvironmentRender.*")
+  set(SPECLINK_STATISTICAL_TESTS
+      "Integrator.*:Render.*:LightTracer.*:EnvironmentRender.*:NormalsAutoScale.AtLeastAsGoodAsTheBestFixedK")
   set(SPECLINK_ALL_SCENES_TESTS "SceneFile.EveryExampleSceneLoads")
   gtest_discover_tests(speclink_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
     TEST_FILTER "-${SPECLINK_STATISTICAL_TESTS}:${SPECLINK_ALL_SCENES_TESTS}")
