@@ -580,11 +580,8 @@ RenderPlan plan_render(const Integrator& integrator, const CameraModel& camera,
       std::uint64_t(kPhotonShare * samples * pixels), kMinPilotPhotons, kMaxPilotPhotons);
   const auto photon_start = std::chrono::steady_clock::now();
   std::vector<PhotonPilot> photon_pilots;
-  double photon_cost = 0.0;  // per photon of each light, summed
-  for (std::size_t li = 0; li < lights; ++li) {
+  for (std::size_t li = 0; li < lights; ++li)
     photon_pilots.push_back(pilot_photons(integrator, camera, li, photons, plan.pilot_stats));
-    photon_cost += photon_pilots.back().cost / double(photons);
-  }
   plan.pilot_photon_seconds = seconds_since(photon_start);
   plan.pilot_photon_cost = cost_of(plan.pilot_stats);
 
