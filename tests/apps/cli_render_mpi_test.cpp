@@ -93,29 +93,33 @@ void expect_same_files(const std::string& scene, const std::string& size,
 
 // A point light through a glass ball: the pilot gives light tracing the focused caustic, the
 // connections the rest.
-TEST(CliRenderMpi, GlassBallCausticIsTheSingleProcessImageOnTwoAndThreeProcesses) {
-  if (!has_mpi()) GTEST_SKIP() << "this build has no MPI (SPECLINK_MPI=OFF): mpirun not tested";
+// Every test here runs mpirun; a build without MPI (SPECLINK_MPI=OFF) skips them, saying so.
+class CliRenderMpi : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!has_mpi()) GTEST_SKIP() << "this build has no MPI (SPECLINK_MPI=OFF): mpirun not tested";
+  }
+};
+
+TEST_F(CliRenderMpi, GlassBallCausticIsTheSingleProcessImageOnTwoAndThreeProcesses) {
   expect_same_files("glass-ball-caustic.json", "--width 48 --height 36", {2, 3});
 }
 
 // A sphere light through a bumpy glass plane: the pilot splits tiles between light tracing and
 // MIS (connections and path-traced chains).
-TEST(CliRenderMpi, SphereLightThroughBumpyGlassIsTheSingleProcessImageOnTwoProcesses) {
-  if (!has_mpi()) GTEST_SKIP() << "this build has no MPI (SPECLINK_MPI=OFF): mpirun not tested";
+TEST_F(CliRenderMpi, SphereLightThroughBumpyGlassIsTheSingleProcessImageOnTwoProcesses) {
   expect_same_files("gaussian-glass-plane.json", "--width 40 --height 30", {2});
 }
 
 // Rank 0 only handing out the units (SPECLINK_MPI_ROOT=coordinate): the same image.
-TEST(CliRenderMpi, ACoordinatingRankZeroGivesTheSameImage) {
-  if (!has_mpi()) GTEST_SKIP() << "this build has no MPI (SPECLINK_MPI=OFF): mpirun not tested";
+TEST_F(CliRenderMpi, ACoordinatingRankZeroGivesTheSameImage) {
   expect_same_files("glass-ball-caustic.json", "--width 32 --height 24", {2},
                     "SPECLINK_MPI_ROOT=coordinate");
 }
 
 // An image that exists (no --force): rank 0 refuses before rendering, and the job ends with its
 // error instead of waiting for it; the image is left as it was.
-TEST(CliRenderMpi, AnErrorOnRankZeroEndsTheJob) {
-  if (!has_mpi()) GTEST_SKIP() << "this build has no MPI (SPECLINK_MPI=OFF): mpirun not tested";
+TEST_F(CliRenderMpi, AnErrorOnRankZeroEndsTheJob) {
   const auto dir = test::scratch_dir();
   const auto out = dir / "exists.exr";
   std::ofstream(out) << "keep";
@@ -128,8 +132,7 @@ TEST(CliRenderMpi, AnErrorOnRankZeroEndsTheJob) {
   EXPECT_EQ(read_bytes(out), "keep");
 }
 
-TEST(CliRenderMpi, AnUnknownRootModeIsAnError) {
-  if (!has_mpi()) GTEST_SKIP() << "this build has no MPI (SPECLINK_MPI=OFF): mpirun not tested";
+TEST_F(CliRenderMpi, AnUnknownRootModeIsAnError) {
   const auto dir = test::scratch_dir();
   const CliRun r =
       mpirun(2,
