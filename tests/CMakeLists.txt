@@ -39,8 +39,20 @@ if(SPECLINK_BUILD_TESTS)
   set(SPECLINK_STATISTICAL_TESTS
       "Integrator.*:Render.*:LightTracer.*:EnvironmentRender.*:NormalsAutoScale.AtLeastAsGoodAsTheBestFixedK")
   set(SPECLINK_ALL_SCENES_TESTS "SceneFile.EveryExampleSceneLoads")
-  gtest_discover_tests(speclink_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
-    TEST_FILTER "-${SPECLINK_STATISTICAL_TESTS}:${SPECLINK_ALL_SCENES_TESTS}")
+  # The unlabelled tests: one ctest test per GoogleTest test, or, under the sanitizers, one per
+  # suite (tests/suite_tests.cmake: the same tests, a third fewer seconds spent starting them).
+  if(SPECLINK_SANITIZE)
+    set(suites_file ${CMAKE_CURRENT_BINARY_DIR}/speclink_suites.cmake)
+    file(GENERATE OUTPUT ${suites_file} CONTENT
+"set(SUITE_EXE [==[$<TARGET_FILE:speclink_tests>]==])
+set(SUITE_EXCLUDE [==[${SPECLINK_STATISTICAL_TESTS}:${SPECLINK_ALL_SCENES_TESTS}]==])
+include([==[${CMAKE_CURRENT_SOURCE_DIR}/suite_tests.cmake]==])
+")
+    set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${suites_file})
+  else()
+    gtest_discover_tests(speclink_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
+      TEST_FILTER "-${SPECLINK_STATISTICAL_TESTS}:${SPECLINK_ALL_SCENES_TESTS}")
+  endif()
   gtest_discover_tests(speclink_tests DISCOVERY_TIMEOUT 60
     PROPERTIES TIMEOUT 600 LABELS statistical TEST_FILTER "${SPECLINK_STATISTICAL_TESTS}")
   gtest_discover_tests(speclink_tests DISCOVERY_TIMEOUT 60
