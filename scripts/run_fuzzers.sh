@@ -2,9 +2,9 @@
 # Runs every libFuzzer target in BUILD/bin (ply, pcd, las, xyz, conf, obj, scene, and speclink
 # view's solve requests), FUZZ_JOBS at once (default: the cores), seeded with the broken-file
 # corpus, small real samples and the example scenes: for SECONDS each (random exploration), or,
-# when FUZZ_RUNS is set, for that many inputs with the fixed seed FUZZ_SEED (default 1), which
-# repeats exactly: CI uses that, so that it is not failed at random by an input a longer
-# exploration should find first.
+# when FUZZ_RUNS is set, for that many inputs (the scene target a quarter of them) with the
+# fixed seed FUZZ_SEED (default 1), which repeats exactly: CI uses that, so that it is not failed
+# at random by an input a longer exploration should find first.
 # Corpora and crash artifacts stay under BUILD/.
 set -euo pipefail
 build=${1:-build-fuzz}
@@ -81,8 +81,13 @@ for fuzzer in "${fuzzers[@]}"; do
         >"$corpus"/full.json ;;
   esac
   if [ -n "${FUZZ_RUNS:-}" ]; then
-    budget=(-runs="$FUZZ_RUNS" -seed="${FUZZ_SEED:-1}")
-    echo "run_fuzzers: $name for $FUZZ_RUNS inputs, seed ${FUZZ_SEED:-1}"
+    runs=$FUZZ_RUNS
+    # A scene input builds what it describes (normals, splats, a world): from a fresh corpus
+    # its first 65k inputs take about 30 s, the next 135k about 220 s (its corpus grows costlier
+    # inputs) for 2 % more coverage. It gets a quarter of the inputs.
+    [ "$kind" = scene ] && runs=$((FUZZ_RUNS / 4))
+    budget=(-runs="$runs" -seed="${FUZZ_SEED:-1}")
+    echo "run_fuzzers: $name for $runs inputs, seed ${FUZZ_SEED:-1}"
   else
     budget=(-max_total_time="$seconds")
     echo "run_fuzzers: $name for ${seconds}s"
