@@ -34,18 +34,10 @@ inline float prune_bound(float d) {
   return d + d * 0x1p-16f + std::numeric_limits<float>::denorm_min();
 }
 
-// (dist2, index) packed so that one integer comparison orders them lexicographically: the bits
-// of a float >= 0 (or +inf) order like its value. The packing is Neighbour's own layout on a
-// little-endian machine, so keys and Neighbours convert with a bit_cast.
-static_assert(std::endian::native == std::endian::little);
-static_assert(sizeof(Neighbour) == 8 && offsetof(Neighbour, index) == 0 &&
-              offsetof(Neighbour, dist2) == 4);
 using Key = std::uint64_t;
-inline Key make_key(float dist2, std::uint32_t index) {
-  return Key(std::bit_cast<std::uint32_t>(dist2)) << 32 | index;
-}
+inline Key make_key(float dist2, std::uint32_t index) { return neighbour_key(dist2, index); }
 inline float key_dist2(Key key) { return std::bit_cast<float>(std::uint32_t(key >> 32)); }
-inline Key key_of(const Neighbour& n) { return std::bit_cast<Key>(n); }
+inline Key key_of(const Neighbour& n) { return neighbour_key(n); }
 
 inline bool key_less(const Neighbour& a, const Neighbour& b) { return key_of(a) < key_of(b); }
 

@@ -15,6 +15,7 @@
 // All const members may be called concurrently.
 #pragma once
 
+#include <bit>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
@@ -32,6 +33,18 @@ struct Neighbour {
 
   friend bool operator==(const Neighbour&, const Neighbour&) = default;
 };
+
+// (dist2, index) packed so that one integer comparison orders Neighbours lexicographically: the
+// bits of a float >= 0 (or +inf) order like its value. The packing is Neighbour's own layout on a
+// little-endian machine, so keys and Neighbours convert with a bit_cast.
+static_assert(std::endian::native == std::endian::little);
+static_assert(sizeof(Neighbour) == 8 && offsetof(Neighbour, index) == 0 &&
+              offsetof(Neighbour, dist2) == 4);
+inline std::uint64_t neighbour_key(float dist2, std::uint32_t index) {
+  return std::uint64_t(std::bit_cast<std::uint32_t>(dist2)) << 32 | index;
+}
+inline std::uint64_t neighbour_key(const Neighbour& n) { return std::bit_cast<std::uint64_t>(n); }
+inline Neighbour neighbour_of_key(std::uint64_t key) { return std::bit_cast<Neighbour>(key); }
 
 // Marks unused slots of a NeighbourTable row.
 inline constexpr std::uint32_t kNoNeighbour = std::numeric_limits<std::uint32_t>::max();

@@ -1,7 +1,6 @@
 #include "speclink/cloud/normals.h"
 
 #include <algorithm>
-#include <atomic>
 #include <cfloat>
 #include <cmath>
 #include <limits>
@@ -131,6 +130,19 @@ void estimate_point(const std::vector<glm::dvec3>& positions, std::size_t i, std
   out.shape[o] = {float(s.xx), float(s.xy), float(s.xz), float(s.yy), float(s.yz), float(s.zz)};
 }
 
+// Cuts `list` to its k smallest by (dist2, index), sorted so, comparing packed keys (one
+// integer comparison each).
+void keep_nearest(std::vector<Neighbour>& list, std::size_t k) {
+  const auto less = [](const Neighbour& a, const Neighbour& b) {
+    return neighbour_key(a) < neighbour_key(b);
+  };
+  if (list.size() > k) {
+    std::nth_element(list.begin(), list.begin() + std::ptrdiff_t(k), list.end(), less);
+    list.resize(k);
+  }
+  std::sort(list.begin(), list.end(), less);
+}
+
 // The k nearest neighbours of q (within options.radius if > 0), sorted by (dist2, index), from a
 // single tree query. Large neighbourhoods come from a radius query sized by the 16th
 // neighbour's distance, cut to k: the same points in the same order (both sort by
@@ -139,8 +151,9 @@ void query(const KdTree& tree, const glm::dvec3& q, int k, const NormalOptions& 
            std::vector<Neighbour>& out) {
   const double cap =
       options.radius > 0.0 ? options.radius : std::numeric_limits<double>::infinity();
-  tree.hybrid(q, std::min(k, kLargeK), cap, out);
-  if (k <= kLargeK || out.size() < std::size_t(kLargeK)) return;
+  // Large k: the 16 nearest only give the scale (fewer than 16 within the cap are all of them).
+  tree.hybrid(q, k <= kLargeK ? k : 16, cap, out);
+  if (k <= kLargeK || out.size() < 16) return;
   const double r16 = std::sqrt(double(out[15].dist2));
   double r = std::min(cap, 1.25 * r16 * std::sqrt(double(k) / 16.0));
   if (!(r > 0.0)) {  // duplicates: no usable scale
@@ -148,107 +161,116 @@ void query(const KdTree& tree, const glm::dvec3& q, int k, const NormalOptions& 
     return;
   }
   for (;;) {
-    tree.radius(q, r, out);
-    if (out.size() >= std::size_t(k)) {
-      out.resize(std::size_t(k));
+    tree.radius_unordered(q, r, out);
+    if (out.size() >= std::size_t(k) || r >= cap || out.size() == tree.size()) {
+      keep_nearest(out, std::size_t(k));
       return;
     }
-    if (r >= cap || out.size() == tree.size()) return;
     r = std::min(cap, 1.5 * r);
   }
 }
 
-bool before(const Neighbour& a, const Neighbour& b) {
-  return a.dist2 < b.dist2 || (a.dist2 == b.dist2 && a.index < b.index);
-}
-
-// Exact neighbourhoods of groups of nearby queries from one shared candidate list. A group
-// starts at an unclaimed point p0 with a tree query, which gives its k-th neighbour distance d;
-// its unclaimed neighbours within kGroupReach d (up to kGroupSize - 1) join it, and one radius
-// query around p0 with R = max over members of (kGroupMargin d' + |p - p0|), d' scaled to the
-// member's k, lists candidates. Each member takes its k nearest candidates by the tree's own
-// float distance (KdTree::dist2: ((dx*dx + dy*dy) + dz*dz) on float offsets from the tree's
-// centre); that is its exact answer when the triangle inequality shows that nothing outside the
-// list can be nearer (e + |p - p0| < R, e its k-th distance), and otherwise it gets its own tree
-// query. So every point's neighbourhood equals KdTree::hybrid's exactly, whichever thread and
-// group computes it, and results stay bitwise independent of the schedule. Points are claimed
-// through `claimed` (pre-set entries are skipped).
+// Exact neighbourhoods of groups of nearby queries from one shared candidate list. A group is
+// kGroupSize consecutive points of the space-filling-curve order (a fixed partition, so each
+// point's path below does not depend on the schedule). Its middle point p0 gets a tree query,
+// which gives its k-th neighbour distance d; the members within kGroupReach d of it share one
+// radius query around p0 with R = max over members of (kGroupMargin d' + |p - p0|), d' scaled
+// to the member's k. Each member takes its k nearest candidates by the tree's own float distance
+// (KdTree::dist2: ((dx*dx + dy*dy) + dz*dz) on float offsets from the tree's centre); that is its
+// exact answer when the triangle inequality shows that nothing outside the list can be nearer
+// (e + |p - p0| < R, e its k-th distance), and otherwise it gets its own tree query. So every
+// point's neighbourhood is KdTree::hybrid's. A member's neighbours come in the candidates' order,
+// not sorted by distance (the fits do not need an order, and the sort was a fifth of the time);
+// that order depends only on the group, so results are bitwise the same for any thread count.
+// Small neighbourhoods (k <= kLargeK) get plain queries, which are faster there.
 class GroupSearch {
  public:
   GroupSearch(const KdTree& tree, const std::vector<glm::dvec3>& positions,
-              const NormalOptions& options, std::vector<std::atomic<std::uint8_t>>& claimed)
+              const NormalOptions& options)
       : tree_(tree),
         pos_(positions),
         options_(options),
-        claimed_(claimed),
         centre_(tree.centre()),
         cap_(options.radius > 0.0 ? options.radius : std::numeric_limits<double>::infinity()),
         cap2_(options.radius > 0.0 ? float(options.radius * options.radius)
                                    : std::numeric_limits<float>::infinity()) {}
 
-  // For every unclaimed i in `points` (and the neighbours it takes into its group), calls
-  // f(i, the k_of(i) nearest neighbours of point i).
+  // For every i in `group` (at most kGroupSize points), calls f(i, the k_of(i) nearest
+  // neighbours of point i).
   template <class KOf, class F>
-  void run(std::span<const std::uint32_t> points, KOf k_of, F&& f) {
-    for (const std::uint32_t i0 : points) {
-      if (!claim(i0)) continue;
-      const int k0 = k_of(i0);
-      query(tree_, pos_[i0], k0, options_, first_);
-      f(i0, std::span<const Neighbour>(first_));
-      if (first_.size() < std::size_t(k0) || k0 <= 0) continue;  // small cloud or capped
-      const double d0 = std::sqrt(double(first_.back().dist2));
-      if (!(d0 > 0.0) || k0 <= kLargeK) continue;  // small k: plain queries are faster
-      // Members (nearest first) and the candidate radius.
-      members_.clear();
-      double radius = 0.0;
-      for (const Neighbour& nb : first_) {
-        if (members_.size() + 1 >= kGroupSize) break;
-        const double delta = std::sqrt(double(nb.dist2));  // float dist2 is symmetric
-        if (!(delta <= kGroupReach * d0)) break;
-        if (nb.index == i0 || !claim(nb.index)) continue;
-        members_.push_back(nb.index);
-        const double dk =
-            std::min(cap_, kGroupMargin * d0 * std::sqrt(double(k_of(nb.index)) / double(k0)));
-        radius = std::max(radius, dk + delta);
+  void run(std::span<const std::uint32_t> group, KOf k_of, F&& f) {
+    if (group.empty()) return;
+    const std::uint32_t i0 = group[group.size() / 2];
+    const int k0 = k_of(i0);
+    query(tree_, pos_[i0], k0, options_, first_);
+    f(i0, std::span<const Neighbour>(first_));
+    const double d0 =
+        first_.size() < std::size_t(k0) || k0 <= 0 ? 0.0 : std::sqrt(double(first_.back().dist2));
+    // Members (the rest get their own query: small k, a small cloud, a capped or degenerate
+    // first neighbourhood, or too far from p0) and the candidate radius.
+    members_.clear();
+    double radius = 0.0;
+    const glm::vec3 l0 = local(pos_[i0]);
+    for (const std::uint32_t i : group) {
+      if (i == i0) continue;
+      const int k = k_of(i);
+      const double delta = std::sqrt(double(dist2(local(pos_[i]), l0)));
+      if (k0 <= kLargeK || k <= kLargeK || !(d0 > 0.0) || !(delta <= kGroupReach * d0)) {
+        query(tree_, pos_[i], k, options_, own_);
+        f(i, std::span<const Neighbour>(own_));
+        continue;
       }
-      if (members_.empty()) continue;
-      tree_.radius(pos_[i0], radius, candidates_);
-      const std::size_t m = candidates_.size();
-      cx_.resize(m), cy_.resize(m), cz_.resize(m), cd2_.resize(m);
-      for (std::size_t j = 0; j < m; ++j) {
-        const glm::vec3 c = local(pos_[candidates_[j].index]);
-        cx_[j] = c.x, cy_[j] = c.y, cz_[j] = c.z;
+      members_.push_back(i);
+      const double dk = std::min(cap_, kGroupMargin * d0 * std::sqrt(double(k) / double(k0)));
+      radius = std::max(radius, dk + delta);
+    }
+    if (members_.empty()) return;
+    tree_.radius_unordered(pos_[i0], radius, candidates_);
+    const std::size_t m = candidates_.size();
+    cx_.resize(m), cy_.resize(m), cz_.resize(m), cd2_.resize(m);
+    for (std::size_t j = 0; j < m; ++j) {
+      const glm::vec3 c = local(pos_[candidates_[j].index]);
+      cx_[j] = c.x, cy_[j] = c.y, cz_[j] = c.z;
+    }
+    for (const std::uint32_t i : members_) {
+      const std::size_t k = std::size_t(k_of(i));
+      const glm::vec3 q = local(pos_[i]);
+      for (std::size_t j = 0; j < m; ++j) {  // FLANN's L2_3D: diff = query - point
+        const float dx = q.x - cx_[j], dy = q.y - cy_[j], dz = q.z - cz_[j];
+        float d2 = 0.0f;
+        d2 += dx * dx;
+        d2 += dy * dy;
+        d2 += dz * dz;
+        cd2_[j] = d2;
       }
-      const glm::vec3 l0 = local(pos_[i0]);
-      for (const std::uint32_t i : members_) {
-        const std::size_t k = std::size_t(k_of(i));
-        const glm::vec3 q = local(pos_[i]);
-        for (std::size_t j = 0; j < m; ++j) {  // FLANN's L2_3D: diff = query - point
-          const float dx = q.x - cx_[j], dy = q.y - cy_[j], dz = q.z - cz_[j];
-          float d2 = 0.0f;
-          d2 += dx * dx;
-          d2 += dy * dy;
-          d2 += dz * dz;
-          cd2_[j] = d2;
-        }
-        result_.clear();
+      // The k-th smallest key: first among the candidates within about the expected k-th
+      // distance (kGroupMargin d'), which usually hold k; else among all within the cap.
+      const double expected = kGroupMargin * d0 * std::sqrt(double(k) / double(k0));
+      const float guess = std::min(cap2_, float(expected * expected));
+      std::uint64_t kth = ~std::uint64_t{0};  // every candidate within the cap, if fewer than k
+      for (const float bound : {guess, cap2_}) {
+        keys_.clear();
         for (std::size_t j = 0; j < m; ++j)
-          if (cd2_[j] <= cap2_) result_.push_back(Neighbour{candidates_[j].index, cd2_[j]});
-        if (result_.size() > k) {
-          std::nth_element(result_.begin(), result_.begin() + std::ptrdiff_t(k), result_.end(),
-                           before);
-          result_.resize(k);
+          if (cd2_[j] <= bound) keys_.push_back(neighbour_key(cd2_[j], candidates_[j].index));
+        if (keys_.size() >= k) {
+          std::nth_element(keys_.begin(), keys_.begin() + std::ptrdiff_t(k - 1), keys_.end());
+          kth = keys_[k - 1];
+          break;
         }
-        std::sort(result_.begin(), result_.end(), before);
-        // The k-th distance, or the cap when fewer are within it.
-        const double e = result_.size() == k ? std::sqrt(double(result_.back().dist2)) : cap_;
-        const double delta = std::sqrt(double(dist2(q, l0)));
-        if (e + delta < radius * (1.0 - 1e-5)) {
-          f(i, std::span<const Neighbour>(result_));
-        } else {
-          query(tree_, pos_[i], int(k), options_, first_);
-          f(i, std::span<const Neighbour>(first_));
-        }
+        if (bound == cap2_) break;
+      }
+      result_.clear();
+      for (std::size_t j = 0; j < m; ++j)
+        if (cd2_[j] <= cap2_ && neighbour_key(cd2_[j], candidates_[j].index) <= kth)
+          result_.push_back(Neighbour{candidates_[j].index, cd2_[j]});
+      // The k-th distance, or the cap when fewer are within it.
+      const double e = result_.size() == k ? std::sqrt(double(neighbour_of_key(kth).dist2)) : cap_;
+      const double delta = std::sqrt(double(dist2(q, l0)));
+      if (e + delta < radius * (1.0 - 1e-5)) {
+        f(i, std::span<const Neighbour>(result_));
+      } else {
+        query(tree_, pos_[i], int(k), options_, own_);
+        f(i, std::span<const Neighbour>(own_));
       }
     }
   }
@@ -267,20 +289,15 @@ class GroupSearch {
     return d2;
   }
 
-  bool claim(std::uint32_t i) {
-    return claimed_[i].load(std::memory_order_relaxed) == 0 &&
-           claimed_[i].exchange(1, std::memory_order_relaxed) == 0;
-  }
-
   const KdTree& tree_;
   const std::vector<glm::dvec3>& pos_;
   const NormalOptions& options_;
-  std::vector<std::atomic<std::uint8_t>>& claimed_;
   glm::dvec3 centre_;
   double cap_;
   float cap2_;
-  std::vector<Neighbour> first_, candidates_, result_;
+  std::vector<Neighbour> first_, own_, candidates_, result_;
   std::vector<std::uint32_t> members_;
+  std::vector<std::uint64_t> keys_;
   std::vector<float> cx_, cy_, cz_, cd2_;
 };
 
@@ -301,14 +318,16 @@ template <class KOf>
 void estimate_all(const Space& space, const NormalOptions& options, KOf k_of,
                   SurfaceEstimates& out) {
   const std::size_t n = space.pos.size();
-  std::vector<std::atomic<std::uint8_t>> claimed(n);
+  static_assert(kGrain % kGroupSize == 0);  // groups do not depend on the blocks
   parallel_for(n, kGrain, [&](std::size_t begin, std::size_t end) {
     std::vector<glm::dvec3> offsets;
-    GroupSearch search(space.tree, space.pos, options, claimed);
-    search.run(std::span<const std::uint32_t>(space.visit).subspan(begin, end - begin), k_of,
-               [&](std::size_t i, std::span<const Neighbour> neighbours) {
-                 estimate_point(space.pos, i, space.out(i), neighbours, options, offsets, out);
-               });
+    GroupSearch search(space.tree, space.pos, options);
+    for (std::size_t g = begin; g < end; g += kGroupSize)
+      search.run(std::span<const std::uint32_t>(space.visit)
+                     .subspan(g, std::min(kGroupSize, end - g)),
+                 k_of, [&](std::size_t i, std::span<const Neighbour> neighbours) {
+                   estimate_point(space.pos, i, space.out(i), neighbours, options, offsets, out);
+                 });
   });
 }
 
