@@ -33,6 +33,7 @@ constexpr int kNoiseScale = 32;
 constexpr int kModelScale = 64;
 constexpr int kSmoothSeeds = 16;
 constexpr int kSpreadSeeds = 8;
+constexpr std::size_t kMinSeeds = 16384;  // a cloud keeps this many seeds, or stride 4
 
 using Method = NormalOptions::Method;
 
@@ -130,25 +131,28 @@ void estimate_point(const std::vector<glm::dvec3>& positions, std::size_t i, std
   out.shape[o] = {float(s.xx), float(s.xy), float(s.xz), float(s.yy), float(s.yz), float(s.zz)};
 }
 
-// Cuts `list` to its k smallest by (dist2, index), sorted so, comparing packed keys (one
-// integer comparison each).
-void keep_nearest(std::vector<Neighbour>& list, std::size_t k) {
+// Cuts `list` to its k smallest by (dist2, index) (comparing packed keys: one integer comparison
+// each), sorted so, or with only the farthest of them last.
+void keep_nearest(std::vector<Neighbour>& list, std::size_t k, bool sorted) {
   const auto less = [](const Neighbour& a, const Neighbour& b) {
     return neighbour_key(a) < neighbour_key(b);
   };
   if (list.size() > k) {
-    std::nth_element(list.begin(), list.begin() + std::ptrdiff_t(k), list.end(), less);
+    std::nth_element(list.begin(), list.begin() + std::ptrdiff_t(k - 1), list.end(), less);
     list.resize(k);
+  } else if (!sorted && !list.empty()) {
+    std::iter_swap(std::max_element(list.begin(), list.end(), less), list.end() - 1);
   }
-  std::sort(list.begin(), list.end(), less);
+  if (sorted) std::sort(list.begin(), list.end(), less);
 }
 
-// The k nearest neighbours of q (within options.radius if > 0), sorted by (dist2, index), from a
-// single tree query. Large neighbourhoods come from a radius query sized by the 16th
-// neighbour's distance, cut to k: the same points in the same order (both sort by
-// (dist2, index)), found faster because the kNN result set's insertion costs O(k) per candidate.
+// The k nearest neighbours of q (within options.radius if > 0) from a single tree query, sorted
+// by (dist2, index), or, for `sorted` false and k > kLargeK, in no particular order but the
+// farthest last. Large neighbourhoods come from a radius query sized by the 16th neighbour's
+// distance, cut to k: the same points (both order by (dist2, index)), found faster because the
+// kNN result set's insertion costs O(k) per candidate.
 void query(const KdTree& tree, const glm::dvec3& q, int k, const NormalOptions& options,
-           std::vector<Neighbour>& out) {
+           std::vector<Neighbour>& out, bool sorted = true) {
   const double cap =
       options.radius > 0.0 ? options.radius : std::numeric_limits<double>::infinity();
   // Large k: the 16 nearest only give the scale (fewer than 16 within the cap are all of them).
@@ -163,7 +167,7 @@ void query(const KdTree& tree, const glm::dvec3& q, int k, const NormalOptions& 
   for (;;) {
     tree.radius_unordered(q, r, out);
     if (out.size() >= std::size_t(k) || r >= cap || out.size() == tree.size()) {
-      keep_nearest(out, std::size_t(k));
+      keep_nearest(out, std::size_t(k), sorted);
       return;
     }
     r = std::min(cap, 1.5 * r);
@@ -202,7 +206,7 @@ class GroupSearch {
     if (group.empty()) return;
     const std::uint32_t i0 = group[group.size() / 2];
     const int k0 = k_of(i0);
-    query(tree_, pos_[i0], k0, options_, first_);
+    query(tree_, pos_[i0], k0, options_, first_, false);
     f(i0, std::span<const Neighbour>(first_));
     const double d0 =
         first_.size() < std::size_t(k0) || k0 <= 0 ? 0.0 : std::sqrt(double(first_.back().dist2));
@@ -216,7 +220,7 @@ class GroupSearch {
       const int k = k_of(i);
       const double delta = std::sqrt(double(dist2(local(pos_[i]), l0)));
       if (k0 <= kLargeK || k <= kLargeK || !(d0 > 0.0) || !(delta <= kGroupReach * d0)) {
-        query(tree_, pos_[i], k, options_, own_);
+        query(tree_, pos_[i], k, options_, own_, false);
         f(i, std::span<const Neighbour>(own_));
         continue;
       }
@@ -269,7 +273,7 @@ class GroupSearch {
       if (e + delta < radius * (1.0 - 1e-5)) {
         f(i, std::span<const Neighbour>(result_));
       } else {
-        query(tree_, pos_[i], int(k), options_, own_);
+        query(tree_, pos_[i], int(k), options_, own_, false);
         f(i, std::span<const Neighbour>(own_));
       }
     }
@@ -323,11 +327,11 @@ void estimate_all(const Space& space, const NormalOptions& options, KOf k_of,
     std::vector<glm::dvec3> offsets;
     GroupSearch search(space.tree, space.pos, options);
     for (std::size_t g = begin; g < end; g += kGroupSize)
-      search.run(std::span<const std::uint32_t>(space.visit)
-                     .subspan(g, std::min(kGroupSize, end - g)),
-                 k_of, [&](std::size_t i, std::span<const Neighbour> neighbours) {
-                   estimate_point(space.pos, i, space.out(i), neighbours, options, offsets, out);
-                 });
+      search.run(
+          std::span<const std::uint32_t>(space.visit).subspan(g, std::min(kGroupSize, end - g)),
+          k_of, [&](std::size_t i, std::span<const Neighbour> neighbours) {
+            estimate_point(space.pos, i, space.out(i), neighbours, options, offsets, out);
+          });
   });
 }
 
@@ -505,8 +509,10 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
   const std::size_t n = pos.size();
   if (n == 0) return {};
 
-  // Seeds: every seed_stride-th point along the space-filling curve.
-  const std::size_t stride = std::size_t(so.seed_stride);
+  // Seeds: every stride-th point along the space-filling curve (see ScaleOptions::seed_stride).
+  const std::size_t max_stride = std::size_t(so.seed_stride);
+  const std::size_t stride =
+      std::clamp<std::size_t>(n / kMinSeeds, std::min<std::size_t>(4, max_stride), max_stride);
   const std::size_t seeds = (n - 1) / stride + 1;
   std::vector<glm::dvec3> seed_pos(seeds);
   for (std::size_t s = 0; s < seeds; ++s) seed_pos[s] = pos[order[s * stride]];
@@ -547,7 +553,9 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
       JetStats stats;
       const JetFit jn = fit_jet(inner, fit_pca(inner, res, options.solver), JetOptions{}, &stats);
       if (jn.status == EstimateStatus::kOk && stats.dof >= 4.0) noise[s] = stats.residual_variance;
-      const JetFit jm = fit_jet(all, fit_pca(all, res, options.solver));
+      const JetFit jm = inner.data() == all.data() && inner.size() == all.size()
+                            ? jn
+                            : fit_jet(all, fit_pca(all, res, options.solver));
       if (jm.status == EstimateStatus::kOk) curv2[s] = jm.k1 * jm.k1 + jm.k2 * jm.k2;
       const double r2 = ws.neighbours.empty() ? 0.0 : double(ws.neighbours.back().dist2);
       if (r2 > 0.0 && all.size() >= 3) density[s] = double(all.size()) / (std::numbers::pi * r2);

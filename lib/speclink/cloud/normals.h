@@ -44,8 +44,11 @@ struct ScaleOptions {
   // with 0.125% and 0.6% noise, uniform and non-uniform density, 20k and 50k points.
   double jet_constant = 3.3;
   double pca_constant = 5.5;
-  int seed_stride = 4;  // the local estimates are made at every seed_stride-th point (in
-                        // space-filling-curve order) and carried to the others; 1 = all points
+  // The local estimates are made at every seed_stride-th point at most (in space-filling-curve
+  // order) and carried to the others; 1 = all points. A cloud of n points keeps n / 16384 as
+  // its stride where that is smaller, but not below min(4, seed_stride): clouds under 64k
+  // points use every 4th, the merged bunny (362k) every 16th.
+  int seed_stride = 16;
 };
 
 struct NormalOptions {
