@@ -1,12 +1,13 @@
 // Splat clouds in Embree (geometry/splat_cloud.h, METHOD.md section 7): our user-geometry splats
 // with blended smooth shading and dn/dx against Embree's built-in
 // RTC_GEOMETRY_TYPE_ORIENTED_DISC_POINT on the same disks (flat, no self-hit handling), in one run.
-// Two clouds (arg "cloud"):
+// Clouds (arg "cloud"):
 //   0  1M-point uniformly sampled unit sphere, exact normals, S = I - n n^T
 //   1  the merged Stanford bunny scans (data/stanford-bunny/scans/bun.conf, ~362k points), jet
 //      normals (k = 20) oriented towards the scanners, SplatCloud::from_estimates
 //   2  the same with its holes filled (cloud/hole_fill.h, default options), BM_Watertight only;
 //      counters fill_points, fill_s
+//   3  the sphere of cloud 0 with 100k points, BM_Ratio only
 // default SplatOptions. backend 0 = ours on the disks (SplatOptions::Surface::kDisks, the same
 // surface as the baseline), 1 = Embree discs, 2 = ours on the smooth surface (the default).
 //
@@ -76,6 +77,7 @@ namespace speclink {
 namespace {
 
 constexpr std::size_t kSphereSplats = 1'000'000;
+constexpr std::size_t kSmallSphereSplats = 100'000;
 constexpr std::size_t kRays = 1'000'000;
 constexpr std::size_t kBatch = 16384;
 
@@ -144,13 +146,13 @@ struct Bench {
   }
 };
 
-Bench make_sphere() {
+Bench make_sphere(std::size_t points) {
   Bench b;
   std::vector<glm::dvec3> normals;
   const PointCloud cloud =
-      sample_surface(Surface::sphere(1.0), kSphereSplats, 0.0, Density::kUniform, 7, &normals);
-  std::vector<std::array<float, 6>> shapes(kSphereSplats);
-  for (std::size_t i = 0; i < kSphereSplats; ++i) {
+      sample_surface(Surface::sphere(1.0), points, 0.0, Density::kUniform, 7, &normals);
+  std::vector<std::array<float, 6>> shapes(points);
+  for (std::size_t i = 0; i < points; ++i) {
     const glm::dvec3 v = normals[i];
     shapes[i] = {float(1 - v.x * v.x), float(-v.x * v.y), float(-v.x * v.z),
                  float(1 - v.y * v.y), float(-v.y * v.z), float(1 - v.z * v.z)};
@@ -246,17 +248,20 @@ Bench make_bunny(bool filled) {
 }
 
 Bench& bench(int cloud) {
-  static std::unique_ptr<Bench> b[3];
+  static std::unique_ptr<Bench> b[4];
   if (!b[cloud])
-    b[cloud] = std::make_unique<Bench>(cloud == 0 ? make_sphere() : make_bunny(cloud == 2));
+    b[cloud] = std::make_unique<Bench>(cloud == 0   ? make_sphere(kSphereSplats)
+                                       : cloud == 3 ? make_sphere(kSmallSphereSplats)
+                                                    : make_bunny(cloud == 2));
   return *b[cloud];
 }
 
 const char* label(int cloud, int backend) {
-  static const char* names[3][3] = {
+  static const char* names[4][3] = {
       {"sphere ours_disks", "sphere embree_discs", "sphere ours_smooth"},
       {"bunny ours_disks", "bunny embree_discs", "bunny ours_smooth"},
-      {"bunny_filled ours_disks", "bunny_filled embree_discs", "bunny_filled ours_smooth"}};
+      {"bunny_filled ours_disks", "bunny_filled embree_discs", "bunny_filled ours_smooth"},
+      {"sphere100k ours_disks", "sphere100k embree_discs", "sphere100k ours_smooth"}};
   return names[cloud][backend];
 }
 
@@ -352,9 +357,10 @@ void BM_Ratio(benchmark::State& bm) {
   bm.counters["smooth_vs_discs"] = seconds[1] / seconds[2];
   for (int b : {0, 1, 2})
     bm.counters[std::string(label(0, b) + 7) + "_ns"] = 1e9 * seconds[b] / double(traced);
-  bm.SetLabel(int(bm.range(0)) == 0 ? "sphere" : "bunny");
+  static const char* clouds[4] = {"sphere", "bunny", "bunny_filled", "sphere100k"};
+  bm.SetLabel(clouds[bm.range(0)]);
 }
-BENCHMARK(BM_Ratio)->ArgsProduct({{0, 1}, {1, 2}})->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Ratio)->ArgsProduct({{0, 1, 3}, {1, 2}})->UseRealTime()->Unit(benchmark::kMillisecond);
 
 // The share of smooth-surface hits that lie on the surface (|f| <= 1e-9 x the median radius,
 // f evaluated over every splat within the largest radius) rather than on the disk they fell

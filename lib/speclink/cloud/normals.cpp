@@ -22,7 +22,7 @@ namespace {
 constexpr std::size_t kGrain = 256;  // points per parallel block
 // Above this k, neighbourhoods come from radius queries and shared candidate lists (query(),
 // GroupSearch): fewer tree searches for the same neighbours.
-constexpr int kLargeK = 128;
+constexpr int kLargeK = 32;
 constexpr std::size_t kGroupSize = 16;  // GroupSearch: members per group, at most
 constexpr double kGroupReach = 0.75;    // members within this times p0's k-th distance
 constexpr double kGroupMargin = 1.15;   // members' k-th distance assumed below this times p0's
@@ -524,12 +524,20 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
   const int k_model = std::max(k_noise, std::clamp(kModelScale, so.k_min, so.k_max));
   std::vector<double> noise(seeds, -1.0), curv2(seeds, -1.0), density(seeds, -1.0);
   const bool merged = space.cloud.scans.size() > 1 && !space.cloud.scan_of_point.empty();
+  const double cap =
+      options.radius > 0.0 ? options.radius : std::numeric_limits<double>::infinity();
   parallel_for(seeds, kGrain, [&](std::size_t begin, std::size_t end) {
     Workspace ws;
     for (std::size_t s = begin; s < end; ++s) {
       const std::size_t i = order[s * stride];
       const double res = resolution_of(pos[i]);
-      query(tree, pos[i], k_model, options, ws.neighbours);
+      // A merged cloud's seed looks among its 4 k_noise nearest for k_noise of its own scan
+      // (below); the first k_model of them are the k_model nearest (sorted).
+      // (KdTree's kNN set: faster than query()'s radius search for these sorted lists.)
+      tree.hybrid(pos[i], merged ? std::max(k_model, 4 * k_noise) : k_model, cap, ws.own);
+      ws.neighbours.assign(ws.own.begin(),
+                           ws.own.begin() + std::ptrdiff_t(std::min<std::size_t>(
+                                                ws.own.size(), std::size_t(k_model))));
       fill_offsets(pos, i, ws.neighbours, ws.offsets);
       const std::span<const glm::dvec3> all(ws.offsets);
       std::span<const glm::dvec3> inner = all.first(std::min<std::size_t>(all.size(), k_noise));
@@ -537,17 +545,10 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
         // The sensor's noise: the nearest k_noise points of the seed's own scan (misregistered
         // scans add their offsets, which do not average out over a neighbourhood as noise does).
         const std::size_t scan = space.scan(i);
-        auto own_scan = [&](const std::vector<Neighbour>& from) {
-          ws.own_offsets.clear();
-          for (const Neighbour& nb : from)
-            if (ws.own_offsets.size() < std::size_t(k_noise) && space.scan(nb.index) == scan)
-              ws.own_offsets.push_back(pos[nb.index] - pos[i]);
-          return ws.own_offsets.size() >= std::size_t(k_noise);
-        };
-        if (!own_scan(ws.neighbours)) {
-          query(tree, pos[i], 4 * k_noise, options, ws.own);
-          own_scan(ws.own);
-        }
+        ws.own_offsets.clear();
+        for (const Neighbour& nb : ws.own)
+          if (ws.own_offsets.size() < std::size_t(k_noise) && space.scan(nb.index) == scan)
+            ws.own_offsets.push_back(pos[nb.index] - pos[i]);
         if (ws.own_offsets.size() >= 12) inner = ws.own_offsets;
       }
       JetStats stats;

@@ -9,7 +9,7 @@
 //
 // Parallel over points with TBB; every point's estimate depends only on its neighbourhood, so
 // results are bitwise identical for any thread count. Neighbourhoods are exact kNN (ties by
-// index, KdTree's float distance), found in space-filling-curve order; for k > 128 groups of
+// index, KdTree's float distance), found in space-filling-curve order; for k > 32 groups of
 // nearby points share one radius query (same neighbours, fewer tree searches).
 //
 // Neighbourhoods count distinct positions (cloud/coincident.h): points at one position are
