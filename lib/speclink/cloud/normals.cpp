@@ -25,7 +25,7 @@ constexpr std::size_t kGrain = 256;  // points per parallel block
 constexpr int kLargeK = 32;
 constexpr std::size_t kGroupSize = 16;  // GroupSearch: members per group, at most
 constexpr double kGroupReach = 0.75;    // members within this times p0's k-th distance
-constexpr double kGroupMargin = 1.15;   // members' k-th distance assumed below this times p0's
+constexpr double kGroupMargin = 1.05;   // members' k-th distance assumed below this times p0's
 // Scale selection: neighbourhood sizes of the noise estimate and of the curvature and density
 // estimates; seeds whose estimates are pooled (median); seeds whose choices a point takes the
 // geometric median of.
