@@ -202,7 +202,7 @@ class GroupSearch {
   // For every i in `group` (at most kGroupSize points), calls f(i, the k_of(i) nearest
   // neighbours of point i).
   template <class KOf, class F>
-  void run(std::span<const std::uint32_t> group, KOf k_of, F&& f) {
+  void run(std::span<const std::uint32_t> group, const KOf& k_of, F&& f) {
     if (group.empty()) return;
     const std::uint32_t i0 = group[group.size() / 2];
     const int k0 = k_of(i0);
@@ -319,7 +319,7 @@ struct Space {
 
 // Fills `out` (allocated) for every point; k_of(i) is the neighbourhood size of pos index i.
 template <class KOf>
-void estimate_all(const Space& space, const NormalOptions& options, KOf k_of,
+void estimate_all(const Space& space, const NormalOptions& options, const KOf& k_of,
                   SurfaceEstimates& out) {
   const std::size_t n = space.pos.size();
   static_assert(kGrain % kGroupSize == 0);  // groups do not depend on the blocks
