@@ -4,9 +4,11 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <exception>
 #include <memory>
 
 #include "speclink/core/error.h"
+#include "speclink/core/parallel.h"
 #include "speclink/io/conf.h"
 #include "speclink/io/las.h"
 #include "speclink/io/pcd.h"
@@ -142,9 +144,7 @@ PointCloud read_conf_scans(const std::filesystem::path& path, const ReadOptions&
               "mesh '" + m.name + "' not merged: only bmesh entries are scans to merge" +
                   (here ? "" : " (and no file of that name is here)"));
   }
-  std::vector<PointCloud> parts;
-  parts.reserve(conf.scans.size());
-  std::uint64_t in_file = 0;
+  std::vector<Format> formats;
   for (const ConfEntry& e : conf.scans) {
     std::error_code ec;
     if (!std::filesystem::is_regular_file(e.file, ec))
@@ -154,8 +154,26 @@ PointCloud read_conf_scans(const std::filesystem::path& path, const ReadOptions&
       throw FileError(
           name, at_line(e.line),
           "scan file '" + e.file.string() + "' is a .conf; a .conf file cannot list another .conf");
-    SourceInfo part;
-    parts.push_back(read_single(format, e.file, options, part));
+    formats.push_back(format);
+  }
+  // The scans are read in parallel; their warnings, and the first failure, go in the .conf's
+  // order, whatever the schedule.
+  const std::size_t scans = conf.scans.size();
+  std::vector<PointCloud> parts(scans);
+  std::vector<SourceInfo> part_info(scans);
+  std::vector<std::exception_ptr> failed(scans);
+  parallel_for(scans, 1, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t s = begin; s < end; ++s) try {
+        parts[s] = read_single(formats[s], conf.scans[s].file, options, part_info[s]);
+      } catch (...) {
+        failed[s] = std::current_exception();
+      }
+  });
+  for (const std::exception_ptr& f : failed)
+    if (f) std::rethrow_exception(f);
+  std::uint64_t in_file = 0;
+  for (std::size_t s = 0; s < scans; ++s) {
+    SourceInfo& part = part_info[s];
     in_file += part.points_in_file;
     for (std::string& w : part.warnings)
       if (info.warnings.size() < SourceInfo::kMaxWarnings)
@@ -163,7 +181,7 @@ PointCloud read_conf_scans(const std::filesystem::path& path, const ReadOptions&
       else
         ++info.warnings_dropped;
     info.warnings_dropped += part.warnings_dropped;
-    info.scans_merged.push_back(e.file.string());
+    info.scans_merged.push_back(conf.scans[s].file.string());
   }
   PointCloud merged = merge_conf_scans(conf, std::move(parts));
   info.format = "conf";
