@@ -7,7 +7,7 @@
 //      normals (k = 20) oriented towards the scanners, SplatCloud::from_estimates
 //   2  the same with its holes filled (cloud/hole_fill.h, default options), BM_Watertight only;
 //      counters fill_points, fill_s
-//   3  the sphere of cloud 0 with 100k points, BM_Ratio only
+//   3  the sphere of cloud 0 with 100k points: BM_Ratio, BM_Shading and BM_Counts only
 // default SplatOptions. backend 0 = ours on the disks (SplatOptions::Surface::kDisks, the same
 // surface as the baseline), 1 = Embree discs, 2 = ours on the smooth surface (the default).
 //
@@ -256,6 +256,11 @@ Bench& bench(int cloud) {
   return *b[cloud];
 }
 
+const char* cloud_name(int cloud) {
+  static const char* names[4] = {"sphere", "bunny", "bunny_filled", "sphere100k"};
+  return names[cloud];
+}
+
 const char* label(int cloud, int backend) {
   static const char* names[4][3] = {
       {"sphere ours_disks", "sphere embree_discs", "sphere ours_smooth"},
@@ -357,8 +362,7 @@ void BM_Ratio(benchmark::State& bm) {
   bm.counters["smooth_vs_discs"] = seconds[1] / seconds[2];
   for (int b : {0, 1, 2})
     bm.counters[std::string(label(0, b) + 7) + "_ns"] = 1e9 * seconds[b] / double(traced);
-  static const char* clouds[4] = {"sphere", "bunny", "bunny_filled", "sphere100k"};
-  bm.SetLabel(clouds[bm.range(0)]);
+  bm.SetLabel(cloud_name(int(bm.range(0))));
 }
 BENCHMARK(BM_Ratio)->ArgsProduct({{0, 1, 3}, {1, 2}})->UseRealTime()->Unit(benchmark::kMillisecond);
 
@@ -498,9 +502,9 @@ void BM_Shading(benchmark::State& bm) {
   const char* names[5] = {"query_ns", "tested_ns", "rows_ns", "discs_ns", "scene_ns"};
   for (int part = 0; part < 5; ++part)
     bm.counters[names[part]] = 1e9 * seconds[part] / double(traced);
-  bm.SetLabel(int(bm.range(0)) == 0 ? "sphere" : "bunny");
+  bm.SetLabel(cloud_name(int(bm.range(0))));
 }
-BENCHMARK(BM_Shading)->Arg(0)->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Shading)->Arg(0)->Arg(1)->Arg(3)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 // Per hit of the first 20,000 outside rays that hit: clusters the query tested, whether the hit
 // cluster shades from them (shade_tested), the hit cluster's row (clusters, 64-byte lines of
@@ -544,9 +548,9 @@ void BM_Counts(benchmark::State& bm) {
   bm.counters["row_lines"] = row_lines / hits;
   bm.counters["covering_splats"] = covering / hits;
   bm.counters["covering_clusters"] = covering_clusters / hits;
-  bm.SetLabel(int(bm.range(0)) == 0 ? "sphere" : "bunny");
+  bm.SetLabel(cloud_name(int(bm.range(0))));
 }
-BENCHMARK(BM_Counts)->Arg(0)->Arg(1)->Iterations(1);
+BENCHMARK(BM_Counts)->Arg(0)->Arg(1)->Arg(3)->Iterations(1);
 
 // SplatCloud::closest_hits (traversals interleaved, SplatCloud::kInFlight at a time) against
 // closest_hit one ray after the other, each part on its own batch in turn, the clusters tested
@@ -584,7 +588,7 @@ void BM_Interleaved(benchmark::State& bm) {
   const char* names[3] = {"single_ns", "stream_ns", "group8_ns"};
   for (int part = 0; part < 3; ++part)
     bm.counters[names[part]] = 1e9 * seconds[part] / double(traced);
-  bm.SetLabel(int(bm.range(0)) == 0 ? "sphere" : "bunny");
+  bm.SetLabel(cloud_name(int(bm.range(0))));
 }
 BENCHMARK(BM_Interleaved)->Arg(0)->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);
 
