@@ -9,6 +9,7 @@
 #include <fstream>
 
 #include "speclink/core/error.h"
+#include "speclink/core/parallel.h"
 
 #include "speclink/cloud/reference_surface.h"
 #include "speclink/io/ply.h"
@@ -134,6 +135,45 @@ TEST(Conf, DragonShapedConfWithCameraAndMeshLines) {
   EXPECT_NEAR(conf.camera->translation.z, 0.787384, 1e-12);
   ASSERT_EQ(conf.meshes.size(), 1u);
   EXPECT_EQ(conf.meshes[0].line, 2u);
+  std::filesystem::remove_all(dir);
+}
+
+// The scans are read in parallel; warnings come in the .conf's order and, of several broken
+// scans, the first listed is the one reported, for any thread count.
+TEST(Conf, ParallelReadKeepsTheFileOrder) {
+  const auto dir = test::scratch_dir();
+  auto scan = [](int i) {  // three points, a header line the reader skips with a warning
+    return "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+           "property float z\nbye " +
+           std::to_string(i) + "\nend_header\n0 0 0\n1 0 0\n0 1 0\n";
+  };
+  std::ofstream good(dir / "good.conf"), bad(dir / "bad.conf");
+  for (int i = 0; i < 8; ++i) {
+    std::ofstream(dir / ("s" + std::to_string(i) + ".ply")) << scan(i);
+    good << "bmesh s" << i << ".ply 0 0 0 0 0 0 1\n";
+  }
+  std::ofstream(dir / "broken3.ply") << "ply\nformat ascii 1.0\nelement vertex 2\n";
+  std::ofstream(dir / "broken6.ply") << "ply\nformat ascii 1.0\nelement vertex x\n";
+  for (const char* f : {"s0", "s1", "s2", "broken3", "s4", "s5", "broken6", "s7"})
+    bad << "bmesh " << f << ".ply 0 0 0 0 0 0 1\n";
+  good.close();
+  bad.close();
+  for (const int threads : {1, 2, 4}) {
+    ThreadLimit limit(threads);
+    SourceInfo info;
+    const PointCloud c = read_cloud(dir / "good.conf", {}, &info);
+    ASSERT_EQ(c.size(), 24u);
+    ASSERT_EQ(info.warnings.size(), 8u);
+    for (int i = 0; i < 8; ++i)
+      EXPECT_NE(info.warnings[i].find("s" + std::to_string(i) + ".ply"), std::string::npos)
+          << threads << " threads: " << info.warnings[i];
+    try {
+      read_cloud(dir / "bad.conf");
+      ADD_FAILURE() << "bad.conf was read";
+    } catch (const FileError& e) {
+      EXPECT_NE(std::string(e.what()).find("broken3.ply"), std::string::npos) << e.what();
+    }
+  }
   std::filesystem::remove_all(dir);
 }
 
