@@ -184,8 +184,9 @@ void query(const KdTree& tree, const glm::dvec3& q, int k, const NormalOptions& 
 // exact answer when the triangle inequality shows that nothing outside the list can be nearer
 // (e + |p - p0| < R, e its k-th distance), and otherwise it gets its own tree query. So every
 // point's neighbourhood is KdTree::hybrid's. A member's neighbours come in the candidates' order,
-// not sorted by distance (the fits do not need an order, and the sort was a fifth of the time);
-// that order depends only on the group, so results are bitwise the same for any thread count.
+// not sorted by distance (the fits need no order, and sorting k = 300 neighbours per point would
+// cost a fifth of the estimate); that order depends only on the group, so results are bitwise
+// the same for any thread count.
 // Small neighbourhoods (k <= kLargeK) get plain queries, which are faster there.
 class GroupSearch {
  public:
