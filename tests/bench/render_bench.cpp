@@ -37,7 +37,8 @@
 //   render_bench [--out DIR] [--quick] [--only SCENE] [--methods A,B] [--max-seconds S]
 //                [--reference-spp N]
 //                [--convergence] [--cycles] [--ratios] [--point-limit] [--fixed-cost] [--reuse]
-// --reuse: read each reference from DIR where an earlier run wrote it (same size).
+// --reuse: read each reference from DIR where an earlier run wrote it (same size), and with
+// --cycles also the Cycles renders there.
 // --methods: only these (comma-separated: default, mis, connect, path-trace, light-trace).
 #include <algorithm>
 #include <chrono>
@@ -356,37 +357,57 @@ int cycles(const std::filesystem::path& dir, bool quick, bool reuse, int ref_spp
   std::vector<BenchScene> sc = scenes(width, height, "ball-sphere");
   const std::vector<std::uint8_t> floor =
       truth::interior_floor_mask(sc.front().world, sc.front().camera, sc.front().floor);
+  // The rest: every pixel that does not see the floor directly (the ball, what is seen through
+  // it, the floor's far edge and the black background).
+  std::vector<std::uint8_t> rest(floor.size());
+  for (std::size_t i = 0; i < rest.size(); ++i) rest[i] = !floor[i];
   std::vector<Row> rows, floor_rows;
   std::ofstream md(dir / "cycles.md");
   md << "Glass ball under the sphere light of radius 0.1 (" << width << " x " << height
      << "), against " << ref.how << " (its own rel. noise " << score(ref.a, ref, all).ref_noise
      << " over the whole image, " << score(ref.a, ref, floor).ref_noise
-     << " over the floor seen directly)\n\n"
+     << " over the floor seen directly, " << score(ref.a, ref, rest).ref_noise
+     << " over the rest)\n\n"
      << "| renderer | spp | seconds | rel. RMSE, whole image | rel. mean error | rel. RMSE, floor "
-        "| rel. mean error, floor |\n|---|---|---|---|---|---|---|\n";
+        "| rel. mean error, floor | rel. RMSE, the rest | rel. mean error, the rest |\n"
+        "|---|---|---|---|---|---|---|---|---|\n";
   const auto add = [&](const std::string& name, int spp, double seconds, const Image& im) {
     Row row{"ball-sphere", name, spp, seconds, score(im, ref, all), 0};
     Row floor_row{"ball-sphere", name, spp, seconds, score(im, ref, floor), 0};
+    const Score rest_score = score(im, ref, rest);
     rows.push_back(row);
     floor_rows.push_back(floor_row);
     char line[256];
-    std::snprintf(line, sizeof line, "| %s | %d | %.2f | %.4f | %+.4f | %.4f | %+.4f |\n",
-                  name.c_str(), spp, seconds, row.s.rel_rmse, row.s.rel_mean, floor_row.s.rel_rmse,
-                  floor_row.s.rel_mean);
+    std::snprintf(line, sizeof line,
+                  "| %s | %d | %.2f | %.4f | %+.4f | %.4f | %+.4f | %.4f | %+.4f |\n", name.c_str(),
+                  spp, seconds, row.s.rel_rmse, row.s.rel_mean, floor_row.s.rel_rmse,
+                  floor_row.s.rel_mean, rest_score.rel_rmse, rest_score.rel_mean);
     md << line;
     std::fprintf(stderr, "  %-22s %5d spp %8.2f s  rel. RMSE %.4f  mean %+.4f  floor %.4f %+.4f\n",
                  name.c_str(), spp, seconds, row.s.rel_rmse, row.s.rel_mean, floor_row.s.rel_rmse,
                  floor_row.s.rel_mean);
   };
+  // With --reuse, a Cycles render already in DIR (with its log's time) is read, not run again.
+  const auto cycles_render = [&](const std::filesystem::path& p, int spp, bool mnee) {
+    if (reuse && std::filesystem::exists(p)) {
+      std::ifstream in(p.string() + ".log");
+      std::string line;
+      double seconds = -1.0;
+      while (std::getline(in, line))
+        if (line.starts_with("seconds: ")) seconds = std::atof(line.c_str() + 9);
+      if (seconds >= 0.0) return seconds;
+    }
+    return run_cycles(p, spp, 3, mnee, 0.1, width, height);
+  };
   for (const int spp : {16, 64, 256, 1024}) {
     if (quick && spp > 256) break;
     const std::filesystem::path p = dir / ("cycles-pt-" + std::to_string(spp) + ".exr");
-    const double t = run_cycles(p, spp, 3, false, 0.1, width, height);
+    const double t = cycles_render(p, spp, false);
     if (t >= 0.0) add("cycles path tracing", spp, t, read_exr(p));
   }
   for (const int spp : {16, 64, 256}) {
     const std::filesystem::path p = dir / ("cycles-mnee-" + std::to_string(spp) + ".exr");
-    const double t = run_cycles(p, spp, 3, true, 0.1, width, height);
+    const double t = cycles_render(p, spp, true);
     if (t >= 0.0) add("cycles mnee", spp, t, read_exr(p));
   }
   for (const int spp : {1, 2, 4, 8, 16, 32, 64}) {
@@ -396,7 +417,10 @@ int cycles(const std::filesystem::path& dir, bool quick, bool reuse, int ref_spp
     RenderStats st;
     const Image im = render(sc.front().world, sc.front().camera, o, &st);
     add("speclink default", spp, st.seconds, im);
-    if (spp == 16) write_png(dir / "cycles-speclink-16.png", im);
+    if (spp == 16) {
+      write_png(dir / "cycles-speclink-16.png", im);
+      write_exr(dir / "cycles-speclink-16.exr", im);
+    }
   }
   for (const auto* set : {&rows, &floor_rows}) {
     md << "\nAt equal time, rel. RMSE of speclink / of Cycles path tracing, "
