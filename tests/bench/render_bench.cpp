@@ -410,7 +410,7 @@ int cycles(const std::filesystem::path& dir, bool quick, bool reuse, int ref_spp
     const double t = cycles_render(p, spp, true);
     if (t >= 0.0) add("cycles mnee", spp, t, read_exr(p));
   }
-  for (const int spp : {1, 2, 4, 8, 16, 32, 64}) {
+  for (const int spp : {1, 2, 4, 8, 16, 32, 64, 128, 256, 512}) {
     RenderOptions o = scene_options(sc.front());
     o.samples = spp;
     o.seed = 500 + std::uint64_t(spp);
