@@ -129,16 +129,22 @@ SETTLED = ("const v = window.speclinkView; return v && v.ready && !v.pending && 
            "v.solveCount > %d && v.solved.from.every((x, i) => x === v.from[i]);")
 
 
-def test_page_draws_the_scene_and_follows_a_drag(view, browser, scratch):
-    from selenium.webdriver.common.action_chains import ActionChains
-    from selenium.webdriver.common.by import By
-
+def open_page(view, browser):
+    """The server's scene, and the page's state once it has drawn it and solved (no error)."""
     status, scene = call(view, "GET", "/api/scene")
     assert status == 200
     browser.get(view.url)
     wait_for(browser, SETTLED % 0)
     state = browser.execute_script("return window.speclinkView;")
     assert state["error"] is None
+    return scene, state
+
+
+def test_page_draws_the_scene_and_follows_a_drag(view, browser, scratch):
+    from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.common.by import By
+
+    scene, state = open_page(view, browser)
     # The scene: every object drawn, analytic shapes and meshes as triangles.
     assert [(o["name"], o["kind"]) for o in state["objects"]] == [
         (o["name"], "points" if o["backend"] == "cloud" else "mesh") for o in scene["objects"]]
@@ -208,12 +214,7 @@ def test_meshes_and_clouds_are_drawn_with_their_solutions(name, browser, scratch
     scene_file = DATA_DIR / "scenes" / name
     v = View("--from", ",".join(map(str, FROM)), scene=scene_file)
     try:
-        status, scene = call(v, "GET", "/api/scene")
-        assert status == 200
-        browser.get(v.url)
-        wait_for(browser, SETTLED % 0)
-        state = browser.execute_script("return window.speclinkView;")
-        assert state["error"] is None
+        scene, state = open_page(v, browser)
         ball = scene["objects"][0]
         assert ball["backend"] == ("mesh" if "mesh" in name else "cloud")
         drawn = state["objects"][0]

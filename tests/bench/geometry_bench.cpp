@@ -261,13 +261,13 @@ const char* cloud_name(int cloud) {
   return names[cloud];
 }
 
-const char* label(int cloud, int backend) {
-  static const char* names[4][3] = {
-      {"sphere ours_disks", "sphere embree_discs", "sphere ours_smooth"},
-      {"bunny ours_disks", "bunny embree_discs", "bunny ours_smooth"},
-      {"bunny_filled ours_disks", "bunny_filled embree_discs", "bunny_filled ours_smooth"},
-      {"sphere100k ours_disks", "sphere100k embree_discs", "sphere100k ours_smooth"}};
-  return names[cloud][backend];
+const char* backend_name(int backend) {
+  static const char* names[3] = {"ours_disks", "embree_discs", "ours_smooth"};
+  return names[backend];
+}
+
+std::string label(int cloud, int backend) {
+  return std::string(cloud_name(cloud)) + " " + backend_name(backend);
 }
 
 void BM_Build(benchmark::State& bm) {
@@ -361,7 +361,7 @@ void BM_Ratio(benchmark::State& bm) {
   bm.counters["disks_vs_discs"] = seconds[1] / seconds[0];
   bm.counters["smooth_vs_discs"] = seconds[1] / seconds[2];
   for (int b : {0, 1, 2})
-    bm.counters[std::string(label(0, b) + 7) + "_ns"] = 1e9 * seconds[b] / double(traced);
+    bm.counters[std::string(backend_name(b)) + "_ns"] = 1e9 * seconds[b] / double(traced);
   bm.SetLabel(cloud_name(int(bm.range(0))));
 }
 BENCHMARK(BM_Ratio)->ArgsProduct({{0, 1, 3}, {1, 2}})->UseRealTime()->Unit(benchmark::kMillisecond);

@@ -315,6 +315,16 @@ int convergence(const std::filesystem::path& dir, bool quick, bool reuse, int re
 }
 
 // Runs scripts/cycles_ball.py in Blender; the render's seconds, or a negative number if it failed.
+// The render time scripts/cycles_ball.py printed in its log ("seconds: S"), or -1.
+double cycles_seconds(const std::filesystem::path& log) {
+  std::ifstream in(log);
+  std::string line;
+  double seconds = -1.0;
+  while (std::getline(in, line))
+    if (line.starts_with("seconds: ")) seconds = std::atof(line.c_str() + 9);
+  return seconds;
+}
+
 double run_cycles(const std::filesystem::path& out, int spp, int seed, bool mnee, double radius,
                   int width, int height) {
   const std::filesystem::path log = out.string() + ".log";
@@ -325,12 +335,7 @@ double run_cycles(const std::filesystem::path& out, int spp, int seed, bool mnee
                 "--width %d --height %d %s > '%s' 2>&1",
                 out.c_str(), spp, seed, radius, width, height, mnee ? "--mnee" : "", log.c_str());
   if (std::system(cmd) != 0) return -1.0;
-  std::ifstream in(log);
-  std::string line;
-  double seconds = -1.0;
-  while (std::getline(in, line))
-    if (line.starts_with("seconds: ")) seconds = std::atof(line.c_str() + 9);
-  return seconds;
+  return cycles_seconds(log);
 }
 
 // --cycles: the glass ball under the sphere light of radius 0.1 against Blender Cycles, over the
@@ -389,14 +394,9 @@ int cycles(const std::filesystem::path& dir, bool quick, bool reuse, int ref_spp
   };
   // With --reuse, a Cycles render already in DIR (with its log's time) is read, not run again.
   const auto cycles_render = [&](const std::filesystem::path& p, int spp, bool mnee) {
-    if (reuse && std::filesystem::exists(p)) {
-      std::ifstream in(p.string() + ".log");
-      std::string line;
-      double seconds = -1.0;
-      while (std::getline(in, line))
-        if (line.starts_with("seconds: ")) seconds = std::atof(line.c_str() + 9);
-      if (seconds >= 0.0) return seconds;
-    }
+    if (reuse && std::filesystem::exists(p))
+      if (const double seconds = cycles_seconds(p.string() + ".log"); seconds >= 0.0)
+        return seconds;
     return run_cycles(p, spp, 3, mnee, 0.1, width, height);
   };
   for (const int spp : {16, 64, 256, 1024}) {

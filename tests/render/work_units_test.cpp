@@ -244,43 +244,45 @@ void expect_same_bits(const Image& a, const Image& b) {
 
 // The glass ball's caustic: the pilot gives light tracing the focused caustic and photons, the
 // connections render the rest.
-TEST(RenderJob, UnitsInAnyOrderOnTwoJobsMakeRendersImageWithLightTracingAndConnections) {
+// A scene rendered at 2 spp by render() (planned by its pilot) and by units on two jobs.
+struct TwoWays {
+  RenderStats one, parts;
+  Image single, units;
+  std::size_t blocks = 0;
+};
+
+TwoWays render_two_ways(const char* scene, int width, int height) {
   Camera cam;
-  const LoadedScene s = small_scene("glass-ball-caustic.json", 40, 30, cam);
+  const LoadedScene s = small_scene(scene, width, height, cam);
   RenderOptions o;
   o.samples = 2;
-  RenderStats one, parts;
+  TwoWays r;
   RenderPlan plan;
-  const Image single = render(s.world, cam, o, &one, {}, &plan);
-  ASSERT_TRUE(plan.piloted);
-  ASSERT_GT(one.light_splats, 0u);   // light tracing landed photons in view
-  ASSERT_GT(one.caustic_paths, 0u);  // and connections found chains
-  std::size_t blocks = 0;
-  const Image units = render_by_units(s.world, cam, o, parts, blocks);
-  EXPECT_GT(blocks, 1u);
-  expect_same_bits(units, single);
-  EXPECT_EQ(parts.camera_samples, one.camera_samples);
-  EXPECT_EQ(parts.caustic_paths, one.caustic_paths);
-  EXPECT_EQ(parts.light_photons, one.light_photons);
+  r.single = render(s.world, cam, o, &r.one, {}, &plan);
+  EXPECT_TRUE(plan.piloted);
+  r.units = render_by_units(s.world, cam, o, r.parts, r.blocks);
+  return r;
+}
+
+TEST(RenderJob, UnitsInAnyOrderOnTwoJobsMakeRendersImageWithLightTracingAndConnections) {
+  const TwoWays r = render_two_ways("glass-ball-caustic.json", 40, 30);
+  ASSERT_GT(r.one.light_splats, 0u);   // light tracing landed photons in view
+  ASSERT_GT(r.one.caustic_paths, 0u);  // and connections found chains
+  EXPECT_GT(r.blocks, 1u);
+  expect_same_bits(r.units, r.single);
+  EXPECT_EQ(r.parts.camera_samples, r.one.camera_samples);
+  EXPECT_EQ(r.parts.caustic_paths, r.one.caustic_paths);
+  EXPECT_EQ(r.parts.light_photons, r.one.light_photons);
 }
 
 // A glass plane with a bumpy normal map under a sphere light: the pilot splits the tiles between
 // light tracing and MIS (connections and path-traced chains).
 TEST(RenderJob, UnitsInAnyOrderOnTwoJobsMakeRendersImageUnderASphereLight) {
-  Camera cam;
-  const LoadedScene s = small_scene("gaussian-glass-plane.json", 32, 24, cam);
-  RenderOptions o;
-  o.samples = 2;
-  RenderStats one, parts;
-  RenderPlan plan;
-  const Image single = render(s.world, cam, o, &one, {}, &plan);
-  ASSERT_TRUE(plan.piloted);
-  ASSERT_GT(one.caustic_traced + one.caustic_paths, 0u);
-  std::size_t blocks = 0;
-  const Image units = render_by_units(s.world, cam, o, parts, blocks);
-  expect_same_bits(units, single);
-  EXPECT_EQ(parts.caustic_traced, one.caustic_traced);
-  EXPECT_EQ(parts.caustic_searches, one.caustic_searches);
+  const TwoWays r = render_two_ways("gaussian-glass-plane.json", 32, 24);
+  ASSERT_GT(r.one.caustic_traced + r.one.caustic_paths, 0u);
+  expect_same_bits(r.units, r.single);
+  EXPECT_EQ(r.parts.caustic_traced, r.one.caustic_traced);
+  EXPECT_EQ(r.parts.caustic_searches, r.one.caustic_searches);
 }
 
 }  // namespace

@@ -39,7 +39,7 @@ using Method = NormalOptions::Method;
 
 // Per-block scratch, reused for every point of the block.
 struct Workspace {
-  std::vector<Neighbour> neighbours, own;
+  std::vector<Neighbour> neighbours;
   std::vector<glm::dvec3> offsets, own_offsets;
 };
 
@@ -535,11 +535,11 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
       // A merged cloud's seed looks among its 4 k_noise nearest for k_noise of its own scan
       // (below); the first k_model of them are the k_model nearest (sorted).
       // (KdTree's kNN set: faster than query()'s radius search for these sorted lists.)
-      tree.hybrid(pos[i], merged ? std::max(k_model, 4 * k_noise) : k_model, cap, ws.own);
-      ws.neighbours.assign(ws.own.begin(),
-                           ws.own.begin() + std::ptrdiff_t(std::min<std::size_t>(
-                                                ws.own.size(), std::size_t(k_model))));
-      fill_offsets(pos, i, ws.neighbours, ws.offsets);
+      tree.hybrid(pos[i], merged ? std::max(k_model, 4 * k_noise) : k_model, cap, ws.neighbours);
+      const std::span<const Neighbour> nearest =
+          std::span<const Neighbour>(ws.neighbours)
+              .first(std::min<std::size_t>(ws.neighbours.size(), k_model));
+      fill_offsets(pos, i, nearest, ws.offsets);
       const std::span<const glm::dvec3> all(ws.offsets);
       std::span<const glm::dvec3> inner = all.first(std::min<std::size_t>(all.size(), k_noise));
       if (merged) {
@@ -547,7 +547,7 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
         // scans add their offsets, which do not average out over a neighbourhood as noise does).
         const std::size_t scan = space.scan(i);
         ws.own_offsets.clear();
-        for (const Neighbour& nb : ws.own)
+        for (const Neighbour& nb : ws.neighbours)
           if (ws.own_offsets.size() < std::size_t(k_noise) && space.scan(nb.index) == scan)
             ws.own_offsets.push_back(pos[nb.index] - pos[i]);
         if (ws.own_offsets.size() >= 12) inner = ws.own_offsets;
@@ -555,11 +555,9 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
       JetStats stats;
       const JetFit jn = fit_jet(inner, fit_pca(inner, res, options.solver), JetOptions{}, &stats);
       if (jn.status == EstimateStatus::kOk && stats.dof >= 4.0) noise[s] = stats.residual_variance;
-      const JetFit jm = inner.data() == all.data() && inner.size() == all.size()
-                            ? jn
-                            : fit_jet(all, fit_pca(all, res, options.solver));
+      const JetFit jm = fit_jet(all, fit_pca(all, res, options.solver));
       if (jm.status == EstimateStatus::kOk) curv2[s] = jm.k1 * jm.k1 + jm.k2 * jm.k2;
-      const double r2 = ws.neighbours.empty() ? 0.0 : double(ws.neighbours.back().dist2);
+      const double r2 = nearest.empty() ? 0.0 : double(nearest.back().dist2);
       if (r2 > 0.0 && all.size() >= 3) density[s] = double(all.size()) / (std::numbers::pi * r2);
     }
   });
