@@ -1,5 +1,6 @@
 # `cmake --install build [--prefix P]`: the static library speclink::speclink with its public
-# headers and a package config (find_package(speclink) finds its dependencies too), and the CLI.
+# headers and a package config (find_package(speclink) finds its dependencies too), the PCL
+# module libspeclink_pcl.so beside it (speclink/io/pcl_module.h), and the CLI.
 # examples/cmake-consumer/ is a project that uses it; tests/install/consumer_test.cmake builds
 # and runs it against an installed tree.
 include(GNUInstallDirs)
@@ -7,7 +8,8 @@ include(CMakePackageConfigHelpers)
 
 set(SPECLINK_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/speclink)
 
-install(TARGETS speclink_lib EXPORT speclinkTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(TARGETS speclink_lib speclink_pcl EXPORT speclinkTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(TARGETS speclink RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 # Every header but those private to their area (scene/json_node.h: nlohmann's headers stay in
 # scene/ sources).

@@ -1,5 +1,6 @@
 # One static library (target speclink::speclink, file libspeclink.a). Sources are found by
-# glob, so a new concept file pair only needs to be created. Only io/pcd.cpp, cloud/pcl_baseline.cpp and cloud/hole_fill.cpp include PCL headers.
+# glob, so a new concept file pair only needs to be created. It includes no PCL header and does
+# not link PCL: the module below does, loaded on first use (speclink/io/pcl_module.h).
 file(GLOB_RECURSE speclink_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/speclink/*.cpp)
 add_library(speclink_lib STATIC ${speclink_sources})
 add_library(speclink::speclink ALIAS speclink_lib)
@@ -10,13 +11,32 @@ target_include_directories(speclink_lib PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT
 # libraries) are not exported.
 target_link_libraries(speclink_lib
   PUBLIC glm::glm Eigen3::Eigen TBB::tbb
-  PRIVATE embree OpenEXR::OpenEXR PNG::PNG ${PCL_LIBRARIES}
+  PRIVATE embree OpenEXR::OpenEXR PNG::PNG ${CMAKE_DL_LIBS}
   PRIVATE $<BUILD_INTERFACE:speclink_options> $<BUILD_INTERFACE:speclink_flann>
-          $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> $<INSTALL_INTERFACE:speclink::lz4>)
-target_include_directories(speclink_lib SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
-target_compile_definitions(speclink_lib PRIVATE ${PCL_DEFINITIONS})
+          $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> $<INSTALL_INTERFACE:speclink::lz4>
+  # An installed speclink::speclink links the module too (found in the process, not loaded;
+  # kept by a link feature that speclinkConfig.cmake defines, as no symbol of it is referenced);
+  # the CLI and the tests in this tree load it from build/lib when they need it.
+  INTERFACE $<INSTALL_INTERFACE:$<LINK_LIBRARY:SPECLINK_NO_AS_NEEDED,speclink::pcl>>)
 set_target_properties(speclink_lib PROPERTIES OUTPUT_NAME speclink POSITION_INDEPENDENT_CODE ON
                                               EXPORT_NAME speclink)
+
+# libspeclink_pcl.so: reading PCD files, PCL's normal estimation and Poisson reconstruction, the
+# only code that links PCL (lib/pcl_module/, speclink/io/pcl_module.h). The library dlopen()s it
+# on first use: from BINDIR/../LIBDIR beside an installed executable, or from build/lib here.
+add_library(speclink_pcl SHARED ${CMAKE_CURRENT_SOURCE_DIR}/pcl_module/speclink_pcl.cpp)
+add_library(speclink::pcl ALIAS speclink_pcl)
+target_include_directories(speclink_pcl PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(speclink_pcl SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(speclink_pcl PRIVATE ${PCL_DEFINITIONS})
+target_link_libraries(speclink_pcl PRIVATE ${PCL_LIBRARIES} $<BUILD_INTERFACE:speclink_options>)
+set_target_properties(speclink_pcl PROPERTIES EXPORT_NAME pcl CXX_VISIBILITY_PRESET hidden
+                                              LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+file(RELATIVE_PATH speclink_bin_to_lib /prefix/${CMAKE_INSTALL_BINDIR} /prefix/${CMAKE_INSTALL_LIBDIR})
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/speclink/io/pcl_module.cpp PROPERTIES
+  COMPILE_DEFINITIONS "SPECLINK_PCL_MODULE_RELATIVE=\"${speclink_bin_to_lib}\";SPECLINK_PCL_MODULE_BUILD=\"$<TARGET_FILE:speclink_pcl>\"")
+# Whatever links the library in this tree may read a PCD file: the module is built with it.
+add_dependencies(speclink_lib speclink_pcl)
 
 # The splat traversal and shading are compiled for the build machine's instruction set (Embree
 # dispatches to it at run time; plain x86-64 is SSE2): 5-10 % more splat throughput

@@ -156,17 +156,17 @@ TEST(Architecture, IncludesFollowTheLayerRule) {
                           << " is not needed any more: remove it";
 }
 
-// Third-party headers where docs/architecture.md puts them (PCL's cost ~10 s per translation
-// unit; Embree, FLANN, nlohmann, OpenEXR and libpng stay behind their files or area; MPI stays
-// out of the library), and the
-// splat layout private to the splat sources (geometry/splat_layout.h).
+// Third-party headers where docs/architecture.md puts them (PCL only in its module,
+// lib/pcl_module/, outside the library's sources; Embree, FLANN, nlohmann, OpenEXR and libpng stay
+// behind their files or area; MPI stays out of the library), and the splat layout private to the
+// splat sources (geometry/splat_layout.h).
 TEST(Architecture, HeavyAndPrivateHeadersStayInTheirFiles) {
   struct Confined {
     std::string prefix;                // what is included, e.g. "<pcl/"
     std::vector<std::string> allowed;  // files, or areas (ending in '/')
   };
   const std::vector<Confined> rules = {
-      {"<pcl/", {"io/pcd.cpp", "cloud/hole_fill.cpp", "cloud/pcl_baseline.cpp"}},
+      {"<pcl/", {}},  // lib/pcl_module/speclink_pcl.cpp, loaded on first use
       {"<flann/", {"cloud/kd_tree.cpp"}},
       {"<embree3/", {"geometry/"}},
       {"<nlohmann/", {"scene/"}},

@@ -4,6 +4,7 @@
 #include <string_view>
 
 #include "cli.h"
+#include "speclink/io/pcl_module.h"
 
 namespace {
 
@@ -47,7 +48,8 @@ int main(int argc, char** argv) {
     return 0;
   }
   if (name == "--version") {
-    std::printf("speclink 0.1.0\n");
+    // The PCL module is loaded on first use (speclink/io/pcl_module.h): say which one.
+    std::printf("speclink 0.1.0\nPCL module: %s\n", speclink::pcl_module::location().c_str());
     return 0;
   }
   for (const Command& c : kCommands) {

@@ -32,7 +32,7 @@ endmacro()
 set(prefix "${scratch}/prefix")
 run("cmake --install" "${CMAKE_COMMAND}" --install "${BUILD_DIR}" --prefix "${prefix}")
 foreach(f include/speclink/cloud/normals.h include/speclink/render/integrator.h
-          lib/libspeclink.a lib/cmake/speclink/speclinkConfig.cmake
+          lib/libspeclink.a lib/libspeclink_pcl.so lib/cmake/speclink/speclinkConfig.cmake
           lib/cmake/speclink/speclinkConfigVersion.cmake lib/cmake/speclink/speclinkTargets.cmake
           bin/speclink)
   if(NOT EXISTS "${prefix}/${f}")
@@ -48,8 +48,18 @@ run("configuring the consumer" "${CMAKE_COMMAND}" -S "${SOURCE_DIR}/examples/cma
     -B "${scratch}/build" -G "${GENERATOR}" -DCMAKE_BUILD_TYPE=${BUILD_TYPE}
     "-DCMAKE_PREFIX_PATH=${prefix}" -DCMAKE_FIND_USE_PACKAGE_REGISTRY=OFF)
 run("building the consumer" "${CMAKE_COMMAND}" --build "${scratch}/build")
-run("running the consumer" "${scratch}/build/consumer" "${SOURCE_DIR}/data/pcl/bun0.pcd")
+# A program linked to speclink::speclink has the PCL module linked in: it reads a PCD file with
+# $SPECLINK_PCL_MODULE naming no file, which the library would otherwise load.
+run("running the consumer" "${CMAKE_COMMAND}" -E env SPECLINK_PCL_MODULE=${scratch}/none.so
+    "${scratch}/build/consumer" "${SOURCE_DIR}/data/pcl/bun0.pcd")
 message(STATUS "${out}")
+set(consumer_out "${out}")
+# The installed CLI loads the installed module, not the build tree's.
+run("speclink --version" "${prefix}/bin/speclink" --version)
+if(NOT out MATCHES "PCL module: ${prefix}/lib/libspeclink_pcl.so")
+  fail("the installed speclink did not load ${prefix}/lib/libspeclink_pcl.so:\n${out}")
+endif()
+set(out "${consumer_out}")
 foreach(line "sphere normals: 4000 points, worst normal [0-9.]+ deg, worst curvature [0-9.]+ % \\(ok\\)"
              "mirror connection: .* \\(ok\\)" "bun0.pcd: [0-9]+ points")
   if(NOT out MATCHES "${line}")

@@ -1,8 +1,5 @@
 #include "speclink/cloud/hole_fill.h"
 
-#include <pcl/point_types.h>
-#include <pcl/surface/poisson.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -17,6 +14,8 @@
 
 #include "speclink/cloud/kd_tree.h"
 #include "speclink/cloud/shape_from_normals.h"
+#include "speclink/core/error.h"
+#include "speclink/io/pcl_module.h"
 
 namespace speclink {
 namespace {
@@ -126,40 +125,29 @@ HoleFill fill_holes(const PointCloud& cloud, const SurfaceEstimates& estimates,
   fill.depth = options.depth == 0 ? automatic : std::min(options.depth, automatic + 2);
 
   // The Poisson surface, in float coordinates about the centre.
-  pcl::PointCloud<pcl::PointNormal>::Ptr input(new pcl::PointCloud<pcl::PointNormal>);
-  input->resize(points.size());
+  const pcl_module::Api& pcl = pcl_module::api("filling holes (Poisson reconstruction)");
+  std::vector<float> input(6 * points.size());
   for (std::size_t i = 0; i < points.size(); ++i) {
     const glm::dvec3 p = points[i] - centre;
-    pcl::PointNormal& q = (*input)[i];
-    q.x = float(p.x);
-    q.y = float(p.y);
-    q.z = float(p.z);
-    q.normal_x = float(normals[i].x);
-    q.normal_y = float(normals[i].y);
-    q.normal_z = float(normals[i].z);
+    for (int c = 0; c < 3; ++c) {
+      input[6 * i + c] = float(p[c]);
+      input[6 * i + 3 + c] = float(normals[i][c]);
+    }
   }
-  pcl::Poisson<pcl::PointNormal> poisson;
-  poisson.setDepth(fill.depth);
-  poisson.setThreads(options.threads > 0 ? options.threads : 0);  // 0: all cores
-  poisson.setManifold(true);
-  poisson.setScale(float(kScale));
-  poisson.setInputCloud(input);
-  pcl::PointCloud<pcl::PointNormal> mesh_points;
-  std::vector<pcl::Vertices> polygons;
-  poisson.reconstruct(mesh_points, polygons);
-
-  const std::size_t nv = mesh_points.size();
+  pcl_module::PoissonMesh mesh;
+  if (const std::string e = pcl.poisson(input.data(), points.size(), fill.depth,
+                                        options.threads > 0 ? options.threads : 0,  // 0: all cores
+                                        float(kScale), mesh);
+      !e.empty())
+    throw Error(e);
+  const std::size_t nv = mesh.vertices.size() / 3;
   std::vector<glm::dvec3> vertex(nv);
   for (std::size_t i = 0; i < nv; ++i)
-    vertex[i] = centre + glm::dvec3(mesh_points[i].x, mesh_points[i].y, mesh_points[i].z);
-  std::vector<glm::uvec3> triangles;
-  for (const pcl::Vertices& poly : polygons) {
-    const auto& v = poly.vertices;
-    const auto valid = [nv](auto i) { return i >= 0 && std::size_t(i) < nv; };
-    for (std::size_t j = 2; j < v.size(); ++j)  // fans, in case a polygon is not a triangle
-      if (valid(v[0]) && valid(v[j - 1]) && valid(v[j]))
-        triangles.push_back({std::uint32_t(v[0]), std::uint32_t(v[j - 1]), std::uint32_t(v[j])});
-  }
+    vertex[i] = centre + glm::dvec3(mesh.vertices[3 * i], mesh.vertices[3 * i + 1],
+                                    mesh.vertices[3 * i + 2]);
+  std::vector<glm::uvec3> triangles(mesh.triangles.size() / 3);
+  for (std::size_t t = 0; t < triangles.size(); ++t)
+    triangles[t] = {mesh.triangles[3 * t], mesh.triangles[3 * t + 1], mesh.triangles[3 * t + 2]};
   fill.mesh_vertices = nv;
   fill.mesh_triangles = triangles.size();
 

@@ -1,43 +1,30 @@
 #include "speclink/cloud/pcl_baseline.h"
 
-#include <pcl/features/normal_3d_omp.h>
-#include <pcl/point_types.h>
-#include <pcl/search/kdtree.h>
-
-#include <chrono>
+#include "speclink/core/error.h"
+#include "speclink/io/pcl_module.h"
 
 namespace speclink {
 
 PclNormals pcl_normals(const PointCloud& cloud, int k, int threads) {
-  using Clock = std::chrono::steady_clock;
+  const pcl_module::Api& pcl = pcl_module::api("PCL's normal estimation");
   const Bounds b = compute_bounds(cloud);
   const glm::dvec3 centre = b.valid ? 0.5 * (b.min + b.max) : glm::dvec3(0.0);
-  pcl::PointCloud<pcl::PointXYZ>::Ptr input(new pcl::PointCloud<pcl::PointXYZ>);
-  input->resize(cloud.size());
+  std::vector<float> xyz(3 * cloud.size());
   for (std::size_t i = 0; i < cloud.size(); ++i) {
     const glm::dvec3 p = cloud.positions[i] - centre;
-    (*input)[i] = pcl::PointXYZ(float(p.x), float(p.y), float(p.z));
+    for (int c = 0; c < 3; ++c) xyz[3 * i + c] = float(p[c]);
   }
+  pcl_module::PclNormals result;
+  if (const std::string e = pcl.normals(xyz.data(), cloud.size(), k, threads, result); !e.empty())
+    throw Error(e);
   PclNormals out;
-  const auto t0 = Clock::now();
-  pcl::search::KdTree<pcl::PointXYZ>::Ptr tree(new pcl::search::KdTree<pcl::PointXYZ>);
-  tree->setInputCloud(input);
-  const auto t1 = Clock::now();
-  pcl::NormalEstimationOMP<pcl::PointXYZ, pcl::Normal> ne(threads);
-  ne.setInputCloud(input);
-  ne.setSearchMethod(tree);
-  ne.setKSearch(k);
-  pcl::PointCloud<pcl::Normal> normals;
-  ne.compute(normals);
-  const auto t2 = Clock::now();
-  out.tree_seconds = std::chrono::duration<double>(t1 - t0).count();
-  out.estimate_seconds = std::chrono::duration<double>(t2 - t1).count();
-  out.normal.resize(normals.size());
-  out.curvature.resize(normals.size());
-  for (std::size_t i = 0; i < normals.size(); ++i) {
-    out.normal[i] = glm::vec3(normals[i].normal_x, normals[i].normal_y, normals[i].normal_z);
-    out.curvature[i] = normals[i].curvature;
-  }
+  out.tree_seconds = result.tree_seconds;
+  out.estimate_seconds = result.estimate_seconds;
+  out.normal.resize(result.curvature.size());
+  for (std::size_t i = 0; i < out.normal.size(); ++i)
+    out.normal[i] =
+        glm::vec3(result.normal[3 * i], result.normal[3 * i + 1], result.normal[3 * i + 2]);
+  out.curvature = std::move(result.curvature);
   return out;
 }
 

@@ -1,5 +1,5 @@
 // PCL's normal estimation, run inside speclink for side-by-side comparisons (benchmarks and
-// `speclink accuracy`). The only file that includes PCL's feature headers.
+// `speclink accuracy`), through the PCL module (io/pcl_module.h).
 #pragma once
 
 #include <vector>

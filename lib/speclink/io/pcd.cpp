@@ -1,21 +1,16 @@
 #include "speclink/io/pcd.h"
 
-#include <pcl/PCLPointCloud2.h>
-#include <pcl/common/io.h>
-#include <pcl/console/print.h>
-#include <pcl/io/pcd_io.h>
-
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstring>
-#include <mutex>
 #include <set>
 #include <string>
 #include <vector>
 
 #include "speclink/core/error.h"
 #include "speclink/io/file_bytes.h"
+#include "speclink/io/pcl_module.h"
 
 namespace speclink {
 namespace {
@@ -307,8 +302,30 @@ void check_body(std::string_view bytes, const PcdHeader& h, const std::string& n
   }
 }
 
-// Reads field `f` of point `i` as double.
-double field_value(const pcl::PCLPointCloud2& blob, const pcl::PCLPointField& f,
+using pcl_module::FieldType;
+
+std::size_t field_size(FieldType t) {
+  switch (t) {
+    case FieldType::kInt8:
+    case FieldType::kUInt8:
+      return 1;
+    case FieldType::kInt16:
+    case FieldType::kUInt16:
+      return 2;
+    case FieldType::kInt32:
+    case FieldType::kUInt32:
+    case FieldType::kFloat32:
+      return 4;
+    case FieldType::kFloat64:
+    case FieldType::kInt64:
+    case FieldType::kUInt64:
+      return 8;
+  }
+  return 0;
+}
+
+// Reads element `element` of field `f` of the point at `row_offset` as double.
+double field_value(const pcl_module::PcdCloud& blob, const pcl_module::PcdField& f,
                    std::size_t row_offset, std::size_t element) {
   const std::uint8_t* p = blob.data.data() + row_offset + f.offset;
   auto get = [&](auto t) {
@@ -316,56 +333,53 @@ double field_value(const pcl::PCLPointCloud2& blob, const pcl::PCLPointField& f,
     std::memcpy(&v, p + element * sizeof(v), sizeof(v));
     return static_cast<double>(v);
   };
-  switch (f.datatype) {
-    case pcl::PCLPointField::INT8:
+  switch (f.type) {
+    case FieldType::kInt8:
       return get(std::int8_t{});
-    case pcl::PCLPointField::UINT8:
+    case FieldType::kUInt8:
       return get(std::uint8_t{});
-    case pcl::PCLPointField::INT16:
+    case FieldType::kInt16:
       return get(std::int16_t{});
-    case pcl::PCLPointField::UINT16:
+    case FieldType::kUInt16:
       return get(std::uint16_t{});
-    case pcl::PCLPointField::INT32:
+    case FieldType::kInt32:
       return get(std::int32_t{});
-    case pcl::PCLPointField::UINT32:
+    case FieldType::kUInt32:
       return get(std::uint32_t{});
-    case pcl::PCLPointField::INT64:
+    case FieldType::kInt64:
       return get(std::int64_t{});
-    case pcl::PCLPointField::UINT64:
+    case FieldType::kUInt64:
       return get(std::uint64_t{});
-    case pcl::PCLPointField::FLOAT64:
+    case FieldType::kFloat64:
       return get(double{});
-    default:
-      return get(float{});
+    case FieldType::kFloat32:
+      break;
   }
+  return get(float{});
 }
 
-ScalarType scalar_type(std::uint8_t datatype) {
-  switch (datatype) {
-    case pcl::PCLPointField::INT8:
+ScalarType scalar_type(FieldType type) {
+  switch (type) {
+    case FieldType::kInt8:
       return ScalarType::kInt8;
-    case pcl::PCLPointField::UINT8:
+    case FieldType::kUInt8:
       return ScalarType::kUInt8;
-    case pcl::PCLPointField::INT16:
+    case FieldType::kInt16:
       return ScalarType::kInt16;
-    case pcl::PCLPointField::UINT16:
+    case FieldType::kUInt16:
       return ScalarType::kUInt16;
-    case pcl::PCLPointField::INT32:
+    case FieldType::kInt32:
       return ScalarType::kInt32;
-    case pcl::PCLPointField::UINT32:
+    case FieldType::kUInt32:
       return ScalarType::kUInt32;
-    case pcl::PCLPointField::FLOAT64:
-    case pcl::PCLPointField::INT64:
-    case pcl::PCLPointField::UINT64:
+    case FieldType::kFloat64:
+    case FieldType::kInt64:
+    case FieldType::kUInt64:
       return ScalarType::kFloat64;
-    default:
-      return ScalarType::kFloat32;
+    case FieldType::kFloat32:
+      break;
   }
-}
-
-void quiet_pcl() {
-  static std::once_flag once;
-  std::call_once(once, [] { pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS); });
+  return ScalarType::kFloat32;
 }
 
 }  // namespace
@@ -383,19 +397,9 @@ PointCloud read_pcd(const std::filesystem::path& path, const ReadOptions& option
   const PcdHeader header = parse_header(bytes, name, options);
   check_body(bytes, header, name);
 
-  quiet_pcl();
-  pcl::PCLPointCloud2 blob;
-  Eigen::Vector4f origin;
-  Eigen::Quaternionf orientation;
-  int version = 0;
-  pcl::PCDReader reader;
-  int rc = -1;
-  try {
-    rc = reader.read(name, blob, origin, orientation, version, 0);
-  } catch (const std::exception& e) {
-    throw FileError(name, "", std::string("PCL's PCD reader failed: ") + e.what());
-  }
-  if (rc < 0) throw FileError(name, "", "PCL's PCD reader could not read the file");
+  const pcl_module::Api& pcl = pcl_module::api("reading a PCD file");
+  pcl_module::PcdCloud blob;
+  if (const std::string e = pcl.read_pcd(name, blob); !e.empty()) throw FileError(name, "", e);
   const std::size_t n_in = std::size_t{blob.width} * blob.height;
   // PCL's own reading of the header must agree with ours before its buffer is indexed.
   auto unexpected = [&](const std::string& what) {
@@ -408,18 +412,18 @@ PointCloud read_pcd(const std::filesystem::path& path, const ReadOptions& option
       (n_in > 0 && blob.data.size() < std::size_t{blob.row_step} * (blob.height - 1) +
                                           std::size_t{blob.point_step} * blob.width))
     throw unexpected("a buffer that does not match its layout");
-  for (const pcl::PCLPointField& f : blob.fields) {
-    const std::size_t size = pcl::getFieldSize(f.datatype);
+  for (const pcl_module::PcdField& f : blob.fields) {
+    const std::size_t size = field_size(f.type);
     if (size == 0 || f.offset + size * std::max<std::size_t>(f.count, 1) > blob.point_step)
       throw unexpected("field '" + f.name + "' outside its point");
   }
 
   // Map fields to the cloud's parts.
-  const pcl::PCLPointField *fx = nullptr, *fy = nullptr, *fz = nullptr;
-  const pcl::PCLPointField *fnx = nullptr, *fny = nullptr, *fnz = nullptr, *frgb = nullptr;
-  std::vector<std::pair<const pcl::PCLPointField*, std::size_t>> extra;  // field, element
+  const pcl_module::PcdField *fx = nullptr, *fy = nullptr, *fz = nullptr;
+  const pcl_module::PcdField *fnx = nullptr, *fny = nullptr, *fnz = nullptr, *frgb = nullptr;
+  std::vector<std::pair<const pcl_module::PcdField*, std::size_t>> extra;  // field, element
   PointCloud cloud;
-  for (const pcl::PCLPointField& f : blob.fields) {
+  for (const pcl_module::PcdField& f : blob.fields) {
     if (f.name == "x")
       fx = &f;
     else if (f.name == "y")
@@ -441,14 +445,14 @@ PointCloud read_pcd(const std::filesystem::path& path, const ReadOptions& option
         extra.emplace_back(&f, e);
         Channel c;
         c.name = f.count == 1 ? f.name : f.name + "_" + std::to_string(e);
-        c.type = scalar_type(f.datatype);
+        c.type = scalar_type(f.type);
         cloud.channels.push_back(std::move(c));
       }
     }
   }
   if (!fx || !fy || !fz) throw FileError(name, "", "fields lack x, y or z");
   const bool has_normals = fnx && fny && fnz;
-  cloud.position_type = scalar_type(fx->datatype);
+  cloud.position_type = scalar_type(fx->type);
   if (has_normals) cloud.normal_type = ScalarType::kFloat32;
   Channel *red = nullptr, *green = nullptr, *blue = nullptr, *alpha = nullptr;
   if (frgb) {
@@ -503,9 +507,9 @@ PointCloud read_pcd(const std::filesystem::path& path, const ReadOptions& option
   // coordinates, so there the default is the camera.
   if (organized || header.viewpoint != kDefaultViewpoint) {
     scan.sensor.kind = Sensor::Kind::kPoint;
-    scan.sensor.origin = glm::dvec3(origin.x(), origin.y(), origin.z());
-    scan.sensor.orientation =
-        glm::dquat(orientation.w(), orientation.x(), orientation.y(), orientation.z());
+    scan.sensor.origin = glm::dvec3(blob.origin[0], blob.origin[1], blob.origin[2]);
+    scan.sensor.orientation = glm::dquat(blob.orientation[0], blob.orientation[1],
+                                         blob.orientation[2], blob.orientation[3]);
   }
   scan.point_count = cloud.positions.size();
   cloud.scans.push_back(std::move(scan));
