@@ -1,6 +1,7 @@
 #include "speclink/cloud/normals.h"
 
 #include <algorithm>
+#include <array>
 #include <cfloat>
 #include <cmath>
 #include <limits>
@@ -26,6 +27,7 @@ constexpr int kLargeK = 32;
 constexpr std::size_t kGroupSize = 16;  // GroupSearch: members per group, at most
 constexpr double kGroupReach = 0.75;    // members within this times p0's k-th distance
 constexpr double kGroupMargin = 1.05;   // members' k-th distance assumed below this times p0's
+constexpr int kRings = 32;              // GroupSearch: candidate rings around p0
 // Scale selection: neighbourhood sizes of the noise estimate and of the curvature and density
 // estimates; seeds whose estimates are pooled (median); seeds whose choices a point takes the
 // geometric median of.
@@ -180,13 +182,15 @@ void query(const KdTree& tree, const glm::dvec3& q, int k, const NormalOptions& 
 // which gives its k-th neighbour distance d; the members within kGroupReach d of it share one
 // radius query around p0 with R = max over members of (kGroupMargin d' + |p - p0|), d' scaled
 // to the member's k. Each member takes its k nearest candidates by the tree's own float distance
-// (KdTree::dist2: ((dx*dx + dy*dy) + dz*dz) on float offsets from the tree's centre); that is its
-// exact answer when the triangle inequality shows that nothing outside the list can be nearer
-// (e + |p - p0| < R, e its k-th distance), and otherwise it gets its own tree query. So every
-// point's neighbourhood is KdTree::hybrid's. A member's neighbours come in the candidates' order,
-// not sorted by distance (the fits need no order, and sorting k = 300 neighbours per point would
-// cost a fifth of the estimate); that order depends only on the group, so results are bitwise
-// the same for any thread count.
+// (KdTree::dist2: ((dx*dx + dy*dy) + dz*dz) on float offsets from the tree's centre), looking
+// only at the candidates near enough to p0 to be within its expected k-th distance (the list is
+// kept in rings around p0) unless those hold fewer than k; that is its exact answer when the
+// triangle inequality shows that nothing outside the list can be nearer (e + |p - p0| < R, e its
+// k-th distance), and otherwise it gets its own tree query. So every point's neighbourhood is
+// KdTree::hybrid's. A member's neighbours come in the order of the selection, not sorted by
+// distance (the fits need no order, and sorting k = 300 neighbours per point would cost a fifth
+// of the estimate); that order depends only on the group, so results are bitwise the same for
+// any thread count.
 // Small neighbourhoods (k <= kLargeK) get plain queries, which are faster there.
 class GroupSearch {
  public:
@@ -232,6 +236,24 @@ class GroupSearch {
     if (members_.empty()) return;
     tree_.radius_unordered(pos_[i0], radius, candidates_);
     const std::size_t m = candidates_.size();
+    // The candidates in rings of equal area around p0 (a counting sort by their distance to
+    // it), so that a member looks only at those near enough to be among its nearest.
+    const float ring_scale = float(kRings) / float(radius * radius);
+    const bool ringed = ring_scale > 0.0f && std::isfinite(ring_scale);
+    std::array<std::uint32_t, kRings + 2> ring_end{};
+    ring_.resize(m);
+    for (std::size_t j = 0; j < m; ++j) {
+      const int r = ringed ? std::min(kRings, int(candidates_[j].dist2 * ring_scale)) : kRings;
+      ring_[j] = std::uint8_t(r);
+      ++ring_end[std::size_t(r) + 1];
+    }
+    for (int r = 0; r <= kRings; ++r) ring_end[std::size_t(r) + 1] += ring_end[std::size_t(r)];
+    sorted_.resize(m);
+    {
+      std::array<std::uint32_t, kRings + 2> next = ring_end;
+      for (std::size_t j = 0; j < m; ++j) sorted_[next[ring_[j]]++] = candidates_[j];
+    }
+    std::swap(candidates_, sorted_);
     cx_.resize(m), cy_.resize(m), cz_.resize(m), cd2_.resize(m);
     for (std::size_t j = 0; j < m; ++j) {
       const glm::vec3 c = local(pos_[candidates_[j].index]);
@@ -240,37 +262,35 @@ class GroupSearch {
     for (const std::uint32_t i : members_) {
       const std::size_t k = std::size_t(k_of(i));
       const glm::vec3 q = local(pos_[i]);
-      for (std::size_t j = 0; j < m; ++j) {  // FLANN's L2_3D: diff = query - point
-        const float dx = q.x - cx_[j], dy = q.y - cy_[j], dz = q.z - cz_[j];
-        float d2 = 0.0f;
-        d2 += dx * dx;
-        d2 += dy * dy;
-        d2 += dz * dz;
-        cd2_[j] = d2;
-      }
-      // The k-th smallest key: first among the candidates within about the expected k-th
-      // distance (kGroupMargin d'), which usually hold k; else among all within the cap.
+      // The k nearest: first among the candidates within about the expected k-th distance
+      // (kGroupMargin d'), which usually hold k; else among all within the cap. Those within
+      // `guess` of q are within sqrt(guess) + |q - p0| of p0 (a margin for float rounding).
       const double expected = kGroupMargin * d0 * std::sqrt(double(k) / double(k0));
       const float guess = std::min(cap2_, float(expected * expected));
-      std::uint64_t kth = ~std::uint64_t{0};  // every candidate within the cap, if fewer than k
-      for (const float bound : {guess, cap2_}) {
-        keys_.clear();
-        for (std::size_t j = 0; j < m; ++j)
-          if (cd2_[j] <= bound) keys_.push_back(neighbour_key(cd2_[j], candidates_[j].index));
-        if (keys_.size() >= k) {
-          std::nth_element(keys_.begin(), keys_.begin() + std::ptrdiff_t(k - 1), keys_.end());
-          kth = keys_[k - 1];
-          break;
-        }
-        if (bound == cap2_) break;
-      }
-      result_.clear();
-      for (std::size_t j = 0; j < m; ++j)
-        if (cd2_[j] <= cap2_ && neighbour_key(cd2_[j], candidates_[j].index) <= kth)
-          result_.push_back(Neighbour{candidates_[j].index, cd2_[j]});
-      // The k-th distance, or the cap when fewer are within it.
-      const double e = result_.size() == k ? std::sqrt(double(neighbour_of_key(kth).dist2)) : cap_;
       const double delta = std::sqrt(double(dist2(q, l0)));
+      const double reach = (std::sqrt(double(guess)) + delta) * (1.0 + 1e-4);
+      const std::size_t near =
+          ringed && reach < radius
+              ? ring_end[std::size_t(std::min(kRings, int(float(reach * reach) * ring_scale))) + 1]
+              : m;
+      auto distances = [&](std::size_t from, std::size_t to) {
+        for (std::size_t j = from; j < to; ++j) {  // FLANN's L2_3D: diff = query - point
+          const float dx = q.x - cx_[j], dy = q.y - cy_[j], dz = q.z - cz_[j];
+          float d2 = 0.0f;
+          d2 += dx * dx;
+          d2 += dy * dy;
+          d2 += dz * dz;
+          cd2_[j] = d2;
+        }
+      };
+      distances(0, near);
+      bool full = select_within(k, near, guess);
+      if (!full) {
+        distances(near, m);
+        full = select_within(k, m, cap2_);
+      }
+      // The k-th distance, or the cap when fewer are within it.
+      const double e = full ? std::sqrt(double(kth_dist2_)) : cap_;
       if (e + delta < radius * (1.0 - 1e-5)) {
         f(i, std::span<const Neighbour>(result_));
       } else {
@@ -281,6 +301,60 @@ class GroupSearch {
   }
 
  private:
+  // result_ = the k smallest (dist2, index) keys among the first m candidates with cd2_ <= bound,
+  // in no particular order, and kth_dist2_ their largest distance; false (result_ = every one of
+  // them) when fewer than k are. On a surface the candidates' squared distances are about
+  // uniform, so a histogram of kBuckets equal ranges of [0, bound] leaves only the bucket that
+  // holds the k-th for a selection by key (a selection over all of them was a seventh of the
+  // estimate). Buckets are monotone in the distance, so the set is the k smallest by key.
+  bool select_within(std::size_t k, std::size_t m, float bound) {
+    constexpr int kBuckets = 64;
+    const float scale = float(kBuckets) / bound;
+    result_.clear();
+    if (!(scale > 0.0f) || !std::isfinite(scale)) {  // an infinite or a vanishing bound
+      keys_.clear();
+      for (std::size_t j = 0; j < m; ++j)
+        if (cd2_[j] <= bound) keys_.push_back(neighbour_key(cd2_[j], candidates_[j].index));
+      if (keys_.size() < k) {
+        for (const std::uint64_t key : keys_) result_.push_back(neighbour_of_key(key));
+        return false;
+      }
+      std::nth_element(keys_.begin(), keys_.begin() + std::ptrdiff_t(k - 1), keys_.end());
+      for (std::size_t j = 0; j < k; ++j) result_.push_back(neighbour_of_key(keys_[j]));
+      kth_dist2_ = result_.back().dist2;
+      return true;
+    }
+    std::array<std::uint32_t, kBuckets + 1> count{};
+    bucket_.resize(m);
+    for (std::size_t j = 0; j < m; ++j) {
+      const float d2 = cd2_[j];
+      const int b = d2 <= bound ? std::min(kBuckets, int(d2 * scale)) : kBuckets + 1;
+      bucket_[j] = std::uint8_t(b);
+      if (b <= kBuckets) ++count[std::size_t(b)];
+    }
+    std::size_t below = 0;  // candidates in the buckets before `last`
+    int last = 0;
+    for (; last <= kBuckets && below + count[std::size_t(last)] < k; ++last)
+      below += count[std::size_t(last)];
+    if (last > kBuckets) {  // fewer than k within the bound
+      for (std::size_t j = 0; j < m; ++j)
+        if (bucket_[j] <= kBuckets) result_.push_back(Neighbour{candidates_[j].index, cd2_[j]});
+      return false;
+    }
+    keys_.clear();
+    for (std::size_t j = 0; j < m; ++j) {
+      if (bucket_[j] < last)
+        result_.push_back(Neighbour{candidates_[j].index, cd2_[j]});
+      else if (bucket_[j] == last)
+        keys_.push_back(neighbour_key(cd2_[j], candidates_[j].index));
+    }
+    const std::size_t need = k - below;  // 1..count[last]
+    std::nth_element(keys_.begin(), keys_.begin() + std::ptrdiff_t(need - 1), keys_.end());
+    for (std::size_t j = 0; j < need; ++j) result_.push_back(neighbour_of_key(keys_[j]));
+    kth_dist2_ = neighbour_of_key(keys_[need - 1]).dist2;
+    return true;
+  }
+
   // Offsets from the tree's centre as the tree stores them.
   glm::vec3 local(const glm::dvec3& p) const {
     return glm::vec3(float(p.x - centre_.x), float(p.y - centre_.y), float(p.z - centre_.z));
@@ -304,6 +378,9 @@ class GroupSearch {
   std::vector<std::uint32_t> members_;
   std::vector<std::uint64_t> keys_;
   std::vector<float> cx_, cy_, cz_, cd2_;
+  std::vector<std::uint8_t> bucket_, ring_;
+  std::vector<Neighbour> sorted_;
+  float kth_dist2_ = 0.0f;
 };
 
 // The points the fits run over: those a tree was built over, the order to visit them in, and
