@@ -28,7 +28,9 @@ add_library(speclink_pcl SHARED ${CMAKE_CURRENT_SOURCE_DIR}/pcl_module/speclink_
 add_library(speclink::pcl ALIAS speclink_pcl)
 target_include_directories(speclink_pcl PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_include_directories(speclink_pcl SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
-target_compile_definitions(speclink_pcl PRIVATE ${PCL_DEFINITIONS})
+# EIGEN_MALLOC_ALREADY_ALIGNED as in PCL's own build: under AddressSanitizer Eigen would align
+# its blocks by hand and free those PCL allocated (Poisson's mesh) at the wrong address.
+target_compile_definitions(speclink_pcl PRIVATE ${PCL_DEFINITIONS} EIGEN_MALLOC_ALREADY_ALIGNED=1)
 target_link_libraries(speclink_pcl PRIVATE ${PCL_LIBRARIES} $<BUILD_INTERFACE:speclink_options>)
 set_target_properties(speclink_pcl PROPERTIES EXPORT_NAME pcl CXX_VISIBILITY_PRESET hidden
                                               LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
