@@ -10,8 +10,10 @@
 
 #include "cli_run.h"
 #include "cloud/wild_clouds.h"
+#include "speclink/cloud/reference_surface.h"
 #include "speclink/cloud/surface_samples.h"
 #include "speclink/io/cloud_io.h"
+#include "speclink/io/ply.h"
 #include "test_paths.h"
 
 namespace speclink {
@@ -95,7 +97,27 @@ TEST(CliNormals, DefaultViewpointOfAMergedCloudIsNotASensor) {
                        "behind it; "),
             std::string::npos)
       << r.out;
-  EXPECT_GT(outward_share(read_cloud(out)), 0.99);
+  // Outward judged two ways: by the reconstruction the bunny was sampled from (the share of
+  // normals on the side of its interpolated vertex normal, 0.99 with the defaults), and by the
+  // direction from the centroid, which is not the surface's outside in the concave parts and
+  // under the ears (0.99 with the defaults; k = 8, whose normals are nearer the
+  // reconstruction's, gets 0.83 there).
+  const PointCloud estimated = read_cloud(out);
+  EXPECT_GT(outward_share(estimated), 0.98);
+  std::vector<glm::uvec3> triangles;
+  PointCloud mesh =
+      read_ply(test::data_dir() / "stanford-bunny" / "reconstruction" / "bun_zipper.ply", {},
+               nullptr, &triangles);
+  const ReferenceSurface zipper(std::move(mesh.positions), std::move(triangles), 0.005);
+  std::size_t near = 0, agree = 0;
+  for (std::size_t i = 0; i < estimated.size(); ++i) {
+    const auto c = zipper.closest(estimated.positions[i]);
+    if (!c) continue;
+    ++near;
+    agree += glm::dot(glm::dvec3(estimated.normals[i]), c->normal) > 0.0;
+  }
+  EXPECT_GT(near, 390u);
+  EXPECT_GE(double(agree) / double(near), 0.97);
   // Asking for the sensor of a cloud without one is an error naming the file.
   const CliRun sensor =
       run("normals " + quoted(in) + " -o " + quoted(out) + " --force --orient viewpoint");

@@ -485,12 +485,12 @@ JetFit fit(std::span<const glm::dvec3> offsets, const PcaFrame& frame, const Jet
   out.coeffs = {a, b, c, d, e, f};
   if (!stats) return out;
 
-  // Uncertainty: M2 in full, columns of M^-1 (d and e; all when weighted, for the trace).
+  // Uncertainty: M2 in full, columns of M^-1 (up to c; all when weighted, for the trace).
   double full2[P][P];
   for (int i = 0; i < P; ++i)
     for (int j = 0; j <= i; ++j) full2[i][j] = full2[j][i] = m2[i][j];
   double col[P][P];
-  const int columns = weighted ? P : 3;
+  const int columns = weighted ? P : 6;
   for (int j = 0; j < columns; ++j) {
     for (int i = 0; i < P; ++i) col[j][i] = i == j ? 1.0 : 0.0;
     ldlt_solve<P>(m, diag, col[j]);
@@ -522,6 +522,9 @@ JetFit fit(std::span<const glm::dvec3> offsets, const PcaFrame& frame, const Jet
     stats->dof = dof;
     stats->residual_variance = h2 * rss / dof;
     stats->tilt_variance = (quad(col[1]) + quad(col[2])) / h2;
+    // k1^2 + k2^2 = 4 a^2 + 2 b^2 + 4 c^2 at the frame's centre (d = e = 0), a = x3 / h ...
+    stats->curvature_variance =
+        (4.0 * quad(col[3]) + 2.0 * quad(col[4]) + 4.0 * quad(col[5])) / (h2 * h2);
   }
   return out;
 }

@@ -154,6 +154,11 @@ struct JetStats {
   // Variance of the normal's tilt (radians^2, summed over both tangent axes) per unit sigma^2
   // (1 / length^2): the (d, e) block of M^-1 M2 M^-1, unscaled.
   double tilt_variance = 0.0;
+  // What noise adds to the estimate of k1^2 + k2^2, per unit sigma^2 (1 / length^4):
+  // E[estimate] = k1^2 + k2^2 + sigma^2 curvature_variance, from the variances of the quadric's
+  // coefficients (4 var a + 2 var b + 4 var c for z = a u^2 + b uv + c v^2 + ..., exact where
+  // the fit's tilt d, e is 0).
+  double curvature_variance = 0.0;
 };
 
 // Weighted least-squares height-field fit over the points q + offsets[i] in the frame

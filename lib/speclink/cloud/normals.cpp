@@ -28,10 +28,13 @@ constexpr std::size_t kGroupSize = 16;  // GroupSearch: members per group, at mo
 constexpr double kGroupReach = 0.75;    // members within this times p0's k-th distance
 constexpr double kGroupMargin = 1.05;   // members' k-th distance assumed below this times p0's
 constexpr int kRings = 32;              // GroupSearch: candidate rings around p0
-// Scale selection: neighbourhood sizes of the noise estimate and of the curvature and density
-// estimates; seeds whose estimates are pooled (median); seeds whose choices a point takes the
-// geometric median of.
+// Scale selection: neighbourhood sizes of the noise estimate, of kJet's clean-surface check and
+// of the curvature and density estimates; how much smaller the check's residual must be to
+// replace the noise estimate; seeds whose estimates are pooled (median); seeds whose choices a
+// point takes the geometric median of.
 constexpr int kNoiseScale = 32;
+constexpr std::size_t kCleanScale = 20;
+constexpr double kCleanRatio = 10.0;
 constexpr int kModelScale = 64;
 constexpr int kSmoothSeeds = 16;
 constexpr int kSpreadSeeds = 8;
@@ -596,14 +599,27 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
   for (std::size_t s = 0; s < seeds; ++s) seed_pos[s] = pos[order[s * stride]];
   const KdTree seed_tree(seed_pos);
 
-  // 1. At every seed: noise variance (jet residual over kNoiseScale neighbours), squared
+  // 1. At every seed: noise variance (a jet's residual over kNoiseScale neighbours), squared
   // curvature k1^2 + k2^2 and density (jet and k-th neighbour distance over kModelScale).
+  // kJet's rule also corrects two biases of these estimates. On a clean surface the quadric's
+  // residual is its third-order terms, not noise (it chose 20-30 neighbours on noise-free
+  // paraboloids, saddles and tori, where 8 are best): where a cubic over the kCleanScale nearest
+  // leaves less than 1 / kCleanRatio of it, the cubic's residual is the noise. (Always taking
+  // the cubic's made its neighbourhoods smaller at the edges of a depth frame's box, and one of
+  // its normals wrong.) And noise adds sigma^2 JetStats::curvature_variance to the estimate of
+  // k1^2 + k2^2, which is taken off. kPca's rule keeps both estimates as they are, which its
+  // constant was calibrated on (the two corrections put it behind the best fixed k in 31 of 49
+  // `speclink accuracy` cases instead of 29).
+  const bool jet = options.method == Method::kJet;
   const int k_noise = std::clamp(kNoiseScale, so.k_min, so.k_max);
   const int k_model = std::max(k_noise, std::clamp(kModelScale, so.k_min, so.k_max));
-  std::vector<double> noise(seeds, -1.0), curv2(seeds, -1.0), density(seeds, -1.0);
+  std::vector<double> noise(seeds, -1.0), curv2(seeds, -1.0), curv_var(seeds, -1.0),
+      density(seeds, -1.0);
   const bool merged = space.cloud.scans.size() > 1 && !space.cloud.scan_of_point.empty();
   const double cap =
       options.radius > 0.0 ? options.radius : std::numeric_limits<double>::infinity();
+  JetOptions cubic;
+  cubic.degree = 3;
   parallel_for(seeds, kGrain, [&](std::size_t begin, std::size_t end) {
     Workspace ws;
     for (std::size_t s = begin; s < end; ++s) {
@@ -629,11 +645,25 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
             ws.own_offsets.push_back(pos[nb.index] - pos[i]);
         if (ws.own_offsets.size() >= 12) inner = ws.own_offsets;
       }
+      const PcaFrame frame = fit_pca(inner, res, options.solver);
       JetStats stats;
-      const JetFit jn = fit_jet(inner, fit_pca(inner, res, options.solver), JetOptions{}, &stats);
-      if (jn.status == EstimateStatus::kOk && stats.dof >= 4.0) noise[s] = stats.residual_variance;
-      const JetFit jm = fit_jet(all, fit_pca(all, res, options.solver));
-      if (jm.status == EstimateStatus::kOk) curv2[s] = jm.k1 * jm.k1 + jm.k2 * jm.k2;
+      const JetFit jn = fit_jet(inner, frame, JetOptions{}, &stats);
+      if (jn.status == EstimateStatus::kOk && stats.dof >= 4.0) {
+        noise[s] = stats.residual_variance;
+        const std::span<const glm::dvec3> near = inner.first(std::min(inner.size(), kCleanScale));
+        JetStats clean;
+        if (jet &&
+            fit_jet(near, fit_pca(near, res, options.solver), cubic, &clean).status ==
+                EstimateStatus::kOk &&
+            clean.dof >= 4.0 && kCleanRatio * clean.residual_variance < stats.residual_variance)
+          noise[s] = clean.residual_variance;
+      }
+      JetStats model;
+      const JetFit jm = fit_jet(all, fit_pca(all, res, options.solver), JetOptions{}, &model);
+      if (jm.status == EstimateStatus::kOk) {
+        curv2[s] = jm.k1 * jm.k1 + jm.k2 * jm.k2;
+        curv_var[s] = model.curvature_variance;
+      }
       const double r2 = nearest.empty() ? 0.0 : double(nearest.back().dist2);
       if (r2 > 0.0 && all.size() >= 3) density[s] = double(all.size()) / (std::numbers::pi * r2);
     }
@@ -644,7 +674,6 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
   // h* = C (sigma^2 / (rho kappa^4))^(1/8), k* = pi rho h*^2.
   NeighbourTable near_seeds;
   seed_tree.knn_self(kSmoothSeeds, SelfMatch::kInclude, near_seeds);
-  const bool jet = options.method == Method::kJet;
   const double c_h = jet ? so.jet_constant : so.pca_constant;
   std::vector<std::uint16_t> seed_k(seeds, std::uint16_t(so.k_min));
   parallel_for(seeds, kGrain, [&](std::size_t begin, std::size_t end) {
@@ -659,8 +688,11 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
     };
     for (std::size_t s = begin; s < end; ++s) {
       const auto near = near_seeds.indices(s);
-      const double sigma2 = median(noise, near), kappa2 = median(curv2, near),
-                   rho = median(density, near);
+      const double sigma2 = median(noise, near), rho = median(density, near);
+      // kJet: the squared curvature less what the noise adds to its estimate.
+      const double kappa2 =
+          median(curv2, near) -
+          (jet ? std::max(0.0, sigma2) * std::max(0.0, median(curv_var, near)) : 0.0);
       if (sigma2 < 0.0 || rho <= 0.0) continue;  // keep k_min
       double k = so.k_max;
       if (kappa2 > 0.0) {

@@ -118,9 +118,13 @@ SurfaceEstimates estimate_normals(const PointCloud& cloud, std::span<const std::
 // is the residual variance of a jet over 32 neighbours (in a cloud merged from several scans,
 // 32 of the seed's own scan: misregistered scans add their offsets to the residual, which do
 // not average out over a neighbourhood as sensor noise does), kappa^2 = k1^2 + k2^2 and rho come
-// from a jet over 64; each is replaced by its median over the 16 nearest seeds, and every point
-// takes the geometric median of the k* of its 8 nearest seeds. Noisy clouds get large
-// neighbourhoods, clean curved regions small ones (8 to 20 on noise-free tori and spheres).
+// from a jet over 64. For kJet, where a cubic over the 20 nearest of those 32 leaves a tenth of
+// the quadric's residual or less (a clean surface, whose quadric residual is its third-order
+// terms), the cubic's residual is sigma^2; and kappa^2 loses what sigma^2 adds to its estimate
+// (JetStats::curvature_variance). Each is replaced by its median over the 16 nearest seeds, and
+// every point takes the geometric median of the k* of its 8 nearest seeds. Noisy clouds get
+// large neighbourhoods, clean curved regions the smallest (8 on noise-free tori, spheres,
+// paraboloids and saddles).
 std::vector<std::uint16_t> select_scales(const PointCloud& cloud, const NormalOptions& options,
                                          const KdTree& tree);
 
