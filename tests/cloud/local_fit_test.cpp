@@ -440,6 +440,32 @@ TEST(LocalFitJet, StatsMatchMonteCarlo) {
   }
 }
 
+// What noise adds to the squared curvature's estimate, against Monte Carlo: on a plane (no
+// curvature) with Gaussian noise of sigma along its normal, the mean of k1^2 + k2^2 over the
+// trials is sigma^2 curvature_variance.
+TEST(LocalFitJet, CurvatureVarianceMatchesMonteCarlo) {
+  std::mt19937_64 rng(29);
+  const Quadric plane{0, 0, 0, 0, 0, 0, random_rotation(rng)};
+  const std::vector<glm::dvec3> clean = sample_quadric(plane, 64, 0.2, rng);
+  for (const double sigma : {1e-4, 1e-3}) {
+    std::normal_distribution<double> g(0.0, sigma);
+    double k2_sum = 0, predicted = 0;
+    const int trials = 4000;
+    for (int t = 0; t < trials; ++t) {
+      std::vector<glm::dvec3> off = clean;
+      for (glm::dvec3& o : off) o += g(rng) * plane.r[2];
+      JetStats stats;
+      const JetFit jet = fit_jet(off, frame_of(plane.r), JetOptions{}, &stats);
+      ASSERT_EQ(jet.status, EstimateStatus::kOk);
+      k2_sum += jet.k1 * jet.k1 + jet.k2 * jet.k2;
+      predicted += stats.curvature_variance * sigma * sigma;
+    }
+    SCOPED_TRACE(::testing::Message() << "sigma " << sigma);
+    EXPECT_GT(predicted, 0.0);
+    EXPECT_NEAR(k2_sum / trials, predicted / trials, 0.05 * predicted / trials);
+  }
+}
+
 TEST(LocalFitJet, CubicFitIsExactOnCubics) {
   // A cubic height field: the quadric is biased at a tilted point, the degree-3 jet is not.
   std::mt19937_64 rng(23);
