@@ -51,6 +51,28 @@ TEST(CliInfo, SingleFileJsonIsAnObject) {
   EXPECT_EQ(j["points"], 397);
 }
 
+// PCL is loaded only to read a PCD file (speclink/io/pcl_module.h): without its module a PLY
+// still reads, a PCD is an error naming the module and where it was looked for, and --version
+// says where it is.
+TEST(CliInfo, PclModuleIsLoadedOnlyForPcdFiles) {
+  const std::string missing = (test::scratch_dir() / "no-such-module.so").string();
+  const std::string env = "SPECLINK_PCL_MODULE=" + quoted(std::filesystem::path(missing)) + " ";
+  const CliRun ply = run_command(env + test::cli_path().string() + " info " +
+                                 data("stanford-bunny/scans/bun000.ply"));
+  EXPECT_EQ(ply.exit_code, 0) << ply.out;
+  const CliRun pcd = run_command(env + test::cli_path().string() + " info " + data("pcl/bun0.pcd"));
+  EXPECT_EQ(pcd.exit_code, 1) << pcd.out;
+  EXPECT_TRUE(contains(pcd.out, "reading a PCD file needs PCL")) << pcd.out;
+  EXPECT_TRUE(contains(pcd.out, "libspeclink_pcl.so")) << pcd.out;
+  EXPECT_TRUE(contains(pcd.out, missing)) << pcd.out;
+  const CliRun version = run_command(env + test::cli_path().string() + " --version");
+  EXPECT_EQ(version.exit_code, 0) << version.out;
+  EXPECT_TRUE(contains(version.out, "PCL module: not found")) << version.out;
+  const CliRun found = run("--version");
+  EXPECT_TRUE(contains(found.out, "PCL module: /")) << found.out;
+  EXPECT_TRUE(contains(found.out, "libspeclink_pcl.so")) << found.out;
+}
+
 TEST(CliInfo, BadFileNamesFileAndExitsNonZero) {
   const std::string bad = (test::test_data_dir() / "bad" / "pcd_ascii_short_line.pcd").string();
   const CliRun r = run("info " + bad);
