@@ -97,13 +97,14 @@ TEST(CliNormals, DefaultViewpointOfAMergedCloudIsNotASensor) {
                        "behind it; "),
             std::string::npos)
       << r.out;
-  // Outward judged two ways: by the reconstruction the bunny was sampled from (the share of
-  // normals on the side of its interpolated vertex normal, 0.99 with the defaults), and by the
-  // direction from the centroid, which is not the surface's outside in the concave parts and
-  // under the ears (0.99 with the defaults; k = 8, whose normals are nearer the
-  // reconstruction's, gets 0.83 there).
+  // Outward judged by the reconstruction the bunny was sampled from: the share of normals on the
+  // side of its interpolated vertex normal (0.99 with the defaults; inverted normals would give
+  // about 0.01). The direction from the centroid is no judge of outward here: the
+  // reconstruction's own normals point away from the centroid at only 79 % of these points (the
+  // concave parts, under the ears), the defaults' at 88 %, smoother normals at up to 99.7 %; it
+  // only tells the sensor's mistake (1.5 %) apart.
   const PointCloud estimated = read_cloud(out);
-  EXPECT_GT(outward_share(estimated), 0.98);
+  EXPECT_GT(outward_share(estimated), 0.5);
   std::vector<glm::uvec3> triangles;
   PointCloud mesh =
       read_ply(test::data_dir() / "stanford-bunny" / "reconstruction" / "bun_zipper.ply", {},

@@ -490,7 +490,7 @@ JetFit fit(std::span<const glm::dvec3> offsets, const PcaFrame& frame, const Jet
   for (int i = 0; i < P; ++i)
     for (int j = 0; j <= i; ++j) full2[i][j] = full2[j][i] = m2[i][j];
   double col[P][P];
-  const int columns = weighted ? P : 6;
+  const int columns = weighted || P == 10 ? P : 6;
   for (int j = 0; j < columns; ++j) {
     for (int i = 0; i < P; ++i) col[j][i] = i == j ? 1.0 : 0.0;
     ldlt_solve<P>(m, diag, col[j]);
@@ -525,6 +525,14 @@ JetFit fit(std::span<const glm::dvec3> offsets, const PcaFrame& frame, const Jet
     // k1^2 + k2^2 = 4 a^2 + 2 b^2 + 4 c^2 at the frame's centre (d = e = 0), a = x3 / h ...
     stats->curvature_variance =
         (4.0 * quad(col[3]) + 2.0 * quad(col[4]) + 4.0 * quad(col[5])) / (h2 * h2);
+    if constexpr (P == 10) {
+      stats->third_order = 0.0;
+      stats->third_order_variance = 0.0;
+      for (int j = 6; j < 10; ++j) {
+        stats->third_order += x[j] * x[j] / (h2 * h2);
+        stats->third_order_variance += quad(col[j]) / (h2 * h2 * h2);
+      }
+    }
   }
   return out;
 }

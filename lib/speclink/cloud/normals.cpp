@@ -38,6 +38,10 @@ constexpr double kCleanRatio = 10.0;
 constexpr int kModelScale = 64;
 constexpr int kSmoothSeeds = 16;
 constexpr int kSpreadSeeds = 8;
+// kJet's bias: kappa^4 plus this times the squared third-order terms where those exceed
+// kThirdOrderSignificance times what noise adds to their estimate.
+constexpr double kThirdOrderWeight = 4.0;
+constexpr double kThirdOrderSignificance = 3.0;
 constexpr std::size_t kMinSeeds = 16384;  // a cloud keeps this many seeds, or stride 4
 
 using Method = NormalOptions::Method;
@@ -609,12 +613,15 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
   // its normals wrong.) And noise adds sigma^2 JetStats::curvature_variance to the estimate of
   // k1^2 + k2^2, which is taken off. kPca's rule keeps both estimates as they are, which its
   // constant was calibrated on (the two corrections put it behind the best fixed k in 31 of 49
-  // `speclink accuracy` cases instead of 29).
+  // `speclink accuracy` cases instead of 29). kJet also measures the third-order terms its
+  // bias comes from (a cubic over kModelScale: JetStats::third_order): on detailed real surfaces
+  // (raw scans) kappa^2 undersold them (the bunny's scans chose 166 neighbours where 64 are
+  // best); where they stand out of their noise they are added to the bias.
   const bool jet = options.method == Method::kJet;
   const int k_noise = std::clamp(kNoiseScale, so.k_min, so.k_max);
   const int k_model = std::max(k_noise, std::clamp(kModelScale, so.k_min, so.k_max));
   std::vector<double> noise(seeds, -1.0), curv2(seeds, -1.0), curv_var(seeds, -1.0),
-      density(seeds, -1.0);
+      density(seeds, -1.0), third(seeds, -1.0), third_var(seeds, -1.0);
   const bool merged = space.cloud.scans.size() > 1 && !space.cloud.scan_of_point.empty();
   const double cap =
       options.radius > 0.0 ? options.radius : std::numeric_limits<double>::infinity();
@@ -659,7 +666,15 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
           noise[s] = clean.residual_variance;
       }
       JetStats model;
-      const JetFit jm = fit_jet(all, fit_pca(all, res, options.solver), JetOptions{}, &model);
+      const PcaFrame mframe = fit_pca(all, res, options.solver);
+      const JetFit jm = fit_jet(all, mframe, JetOptions{}, &model);
+      if (jet) {
+        JetStats t;
+        if (fit_jet(all, mframe, cubic, &t).status == EstimateStatus::kOk) {
+          third[s] = t.third_order;
+          third_var[s] = t.third_order_variance;
+        }
+      }
       if (jm.status == EstimateStatus::kOk) {
         curv2[s] = jm.k1 * jm.k1 + jm.k2 * jm.k2;
         curv_var[s] = model.curvature_variance;
@@ -695,8 +710,16 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
           (jet ? std::max(0.0, sigma2) * std::max(0.0, median(curv_var, near)) : 0.0);
       if (sigma2 < 0.0 || rho <= 0.0) continue;  // keep k_min
       double k = so.k_max;
-      if (kappa2 > 0.0) {
-        const double h = jet ? c_h * std::pow(sigma2 / (rho * kappa2 * kappa2), 1.0 / 8.0)
+      // kJet's bias strength: kappa^4 (its stand-in for the third derivatives) plus the
+      // measured third-order terms where they stand out of their noise.
+      double bias = std::max(0.0, kappa2) * std::max(0.0, kappa2);
+      if (jet) {
+        const double t2 = median(third, near);
+        const double t2_noise = std::max(0.0, sigma2) * std::max(0.0, median(third_var, near));
+        if (t2 > kThirdOrderSignificance * t2_noise) bias += kThirdOrderWeight * (t2 - t2_noise);
+      }
+      if (kappa2 > 0.0 || bias > 0.0) {
+        const double h = jet ? c_h * std::pow(sigma2 / (rho * bias), 1.0 / 8.0)
                              : c_h * std::pow(sigma2 / (rho * kappa2), 1.0 / 6.0);
         k = std::numbers::pi * rho * h * h;
       }

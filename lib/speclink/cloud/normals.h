@@ -120,11 +120,13 @@ SurfaceEstimates estimate_normals(const PointCloud& cloud, std::span<const std::
 // not average out over a neighbourhood as sensor noise does), kappa^2 = k1^2 + k2^2 and rho come
 // from a jet over 64. For kJet, where a cubic over the 20 nearest of those 32 leaves a tenth of
 // the quadric's residual or less (a clean surface, whose quadric residual is its third-order
-// terms), the cubic's residual is sigma^2; and kappa^2 loses what sigma^2 adds to its estimate
-// (JetStats::curvature_variance). Each is replaced by its median over the 16 nearest seeds, and
-// every point takes the geometric median of the k* of its 8 nearest seeds. Noisy clouds get
-// large neighbourhoods, clean curved regions the smallest (8 on noise-free tori, spheres,
-// paraboloids and saddles).
+// terms), the cubic's residual is sigma^2; kappa^2 loses what sigma^2 adds to its estimate
+// (JetStats::curvature_variance); and kappa^4 gains 4 t^2, t^2 the squared cubic coefficients
+// of a fit over the 64 less their noise, where t^2 is over three times that noise (detailed
+// real surfaces, whose third derivatives kappa^2 undersells). Each is replaced by its median over
+// the 16 nearest seeds, and every point takes the geometric median of the k* of its 8 nearest
+// seeds. Noisy clouds get large neighbourhoods, clean curved regions the smallest (8 on noise-free
+// tori, spheres, paraboloids and saddles).
 std::vector<std::uint16_t> select_scales(const PointCloud& cloud, const NormalOptions& options,
                                          const KdTree& tree);
 
