@@ -440,29 +440,37 @@ TEST(LocalFitJet, StatsMatchMonteCarlo) {
   }
 }
 
-// What noise adds to the squared curvature's estimate, against Monte Carlo: on a plane (no
-// curvature) with Gaussian noise of sigma along its normal, the mean of k1^2 + k2^2 over the
-// trials is sigma^2 curvature_variance.
+// What noise adds to the squared curvature's and the third-order terms' estimates, against
+// Monte Carlo: on a plane (neither) with Gaussian noise of sigma along its normal, the mean of
+// k1^2 + k2^2 over the trials is sigma^2 curvature_variance, that of a cubic fit's third_order
+// sigma^2 third_order_variance.
 TEST(LocalFitJet, CurvatureVarianceMatchesMonteCarlo) {
   std::mt19937_64 rng(29);
   const Quadric plane{0, 0, 0, 0, 0, 0, random_rotation(rng)};
   const std::vector<glm::dvec3> clean = sample_quadric(plane, 64, 0.2, rng);
   for (const double sigma : {1e-4, 1e-3}) {
     std::normal_distribution<double> g(0.0, sigma);
-    double k2_sum = 0, predicted = 0;
+    double k2_sum = 0, predicted = 0, t2_sum = 0, t2_predicted = 0;
     const int trials = 4000;
+    JetOptions cubic;
+    cubic.degree = 3;
     for (int t = 0; t < trials; ++t) {
       std::vector<glm::dvec3> off = clean;
       for (glm::dvec3& o : off) o += g(rng) * plane.r[2];
-      JetStats stats;
+      JetStats stats, stats3;
       const JetFit jet = fit_jet(off, frame_of(plane.r), JetOptions{}, &stats);
       ASSERT_EQ(jet.status, EstimateStatus::kOk);
       k2_sum += jet.k1 * jet.k1 + jet.k2 * jet.k2;
       predicted += stats.curvature_variance * sigma * sigma;
+      ASSERT_EQ(fit_jet(off, frame_of(plane.r), cubic, &stats3).status, EstimateStatus::kOk);
+      t2_sum += stats3.third_order;
+      t2_predicted += stats3.third_order_variance * sigma * sigma;
     }
     SCOPED_TRACE(::testing::Message() << "sigma " << sigma);
     EXPECT_GT(predicted, 0.0);
     EXPECT_NEAR(k2_sum / trials, predicted / trials, 0.05 * predicted / trials);
+    EXPECT_GT(t2_predicted, 0.0);
+    EXPECT_NEAR(t2_sum / trials, t2_predicted / trials, 0.05 * t2_predicted / trials);
   }
 }
 
@@ -484,6 +492,10 @@ TEST(LocalFitJet, CubicFitIsExactOnCubics) {
   EXPECT_NEAR(glm::length(j3.normal - glm::dvec3(0, 0, 1)), 0.0, 1e-12);
   EXPECT_NEAR(j3.coeffs[0], 0.3, 1e-12);
   EXPECT_GT(glm::length(j2.normal - glm::dvec3(0, 0, 1)), 1e-3);
+  // Its third-order terms: 0.5 u^3 + 0.2 u v^2.
+  JetStats stats;
+  ASSERT_EQ(fit_jet(off, frame_of(id), cubic, &stats).status, EstimateStatus::kOk);
+  EXPECT_NEAR(stats.third_order, 0.5 * 0.5 + 0.2 * 0.2, 1e-10);
   // Too few points for ten coefficients.
   const std::vector<glm::dvec3> nine(off.begin(), off.begin() + 9);
   EXPECT_EQ(fit_jet(nine, frame_of(id), cubic).status, EstimateStatus::kIllConditionedFit);
