@@ -492,10 +492,14 @@ TEST(LocalFitJet, CubicFitIsExactOnCubics) {
   EXPECT_NEAR(glm::length(j3.normal - glm::dvec3(0, 0, 1)), 0.0, 1e-12);
   EXPECT_NEAR(j3.coeffs[0], 0.3, 1e-12);
   EXPECT_GT(glm::length(j2.normal - glm::dvec3(0, 0, 1)), 1e-3);
-  // Its third-order terms: 0.5 u^3 + 0.2 u v^2.
-  JetStats stats;
-  ASSERT_EQ(fit_jet(off, frame_of(id), cubic, &stats).status, EstimateStatus::kOk);
-  EXPECT_NEAR(stats.third_order, 0.5 * 0.5 + 0.2 * 0.2, 1e-10);
+  // Its third-order terms 0.5 u^3 + 0.2 u v^2, whatever the frame's turn about the normal.
+  for (const double turn : {0.0, 0.4, 0.785398, 2.0}) {
+    const glm::dmat3 r(glm::dvec3(std::cos(turn), std::sin(turn), 0.0),
+                       glm::dvec3(-std::sin(turn), std::cos(turn), 0.0), glm::dvec3(0, 0, 1));
+    JetStats stats;
+    ASSERT_EQ(fit_jet(off, frame_of(r), cubic, &stats).status, EstimateStatus::kOk);
+    EXPECT_NEAR(stats.third_order, 0.5 * 0.5 + 0.2 * 0.2 / 3.0, 1e-10) << "turn " << turn;
+  }
   // Too few points for ten coefficients.
   const std::vector<glm::dvec3> nine(off.begin(), off.begin() + 9);
   EXPECT_EQ(fit_jet(nine, frame_of(id), cubic).status, EstimateStatus::kIllConditionedFit);

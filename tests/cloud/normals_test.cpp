@@ -228,6 +228,37 @@ TEST(Normals, EqualsPerPointFits) {
   }
 }
 
+// Per-point sizes that vary inside every group of the shared candidate lists (GroupSearch: a
+// member's expected k-th distance and reach scale with its own k), with and without a radius
+// cap: every point's neighbourhood is still the tree's k nearest.
+TEST(Normals, PerPointSizesEqualPerPointFits) {
+  const Sample s = sample(Surface::torus(), 4000, 0.002, Density::kNonUniform);
+  const KdTree tree(s.cloud.positions);
+  std::vector<std::uint16_t> k(s.cloud.size());
+  for (std::size_t i = 0; i < k.size(); ++i) k[i] = std::uint16_t(33 + (i * 37) % 260);
+  for (const double radius : {0.0, 0.3}) {
+    NormalOptions o = options(Method::kJet, 0);
+    o.radius = radius;
+    const SurfaceEstimates e = estimate_normals(s.cloud, k, o, tree);
+    std::vector<Neighbour> nb;
+    std::vector<glm::dvec3> off;
+    for (std::size_t i = 0; i < s.cloud.size(); ++i) {
+      const glm::dvec3 q = s.cloud.positions[i];
+      tree.hybrid(q, k[i], radius > 0 ? radius : INFINITY, nb);
+      off.clear();
+      for (const Neighbour& x : nb) off.push_back(s.cloud.positions[x.index] - q);
+      const double res = 8 * DBL_EPSILON * std::max({std::abs(q.x), std::abs(q.y), std::abs(q.z)});
+      const JetFit j = fit_jet(off, fit_pca(off, res));
+      glm::dvec3 n = j.normal;
+      if (n.z < 0) n = -n;
+      ASSERT_EQ(e.k_used[i], nb.size()) << "radius " << radius << " point " << i;
+      ASSERT_EQ(e.status[i], j.status) << "radius " << radius << " point " << i;
+      ASSERT_LT(glm::length(glm::dvec3(e.normal[i]) - n), 1e-6)
+          << "radius " << radius << " point " << i;
+    }
+  }
+}
+
 TEST(Normals, SphereCurvatureIsOneOverRadius) {
   const double r = 0.5;
   Sample s = sample(Surface::sphere(r), 20000);
@@ -541,7 +572,7 @@ TEST(NormalsAutoScale, LargeForNoiseSmallForCleanCurvature) {
   const double clean = mean_k(sample(Surface::torus(), 20000).cloud);
   const double noisy = mean_k(sample(Surface::torus(), 20000, 0.00125).cloud);
   const double noisier = mean_k(sample(Surface::torus(), 20000, 0.006).cloud);
-  EXPECT_LE(clean, 24);
+  EXPECT_LE(clean, 10);
   EXPECT_GT(noisy, 4 * clean);
   EXPECT_GT(noisier, 1.5 * noisy);
   // The same absolute noise on a small sphere and a large one (same density): the strongly

@@ -490,7 +490,7 @@ JetFit fit(std::span<const glm::dvec3> offsets, const PcaFrame& frame, const Jet
   for (int i = 0; i < P; ++i)
     for (int j = 0; j <= i; ++j) full2[i][j] = full2[j][i] = m2[i][j];
   double col[P][P];
-  const int columns = weighted || P == 10 ? P : 6;
+  const int columns = weighted || P == 10 ? P : 6;  // the quadric's: up to c
   for (int j = 0; j < columns; ++j) {
     for (int i = 0; i < P; ++i) col[j][i] = i == j ? 1.0 : 0.0;
     ldlt_solve<P>(m, diag, col[j]);
@@ -526,11 +526,14 @@ JetFit fit(std::span<const glm::dvec3> offsets, const PcaFrame& frame, const Jet
     stats->curvature_variance =
         (4.0 * quad(col[3]) + 2.0 * quad(col[4]) + 4.0 * quad(col[5])) / (h2 * h2);
     if constexpr (P == 10) {
+      // |D^3 w|^2 / 36 = c30^2 + c21^2 / 3 + c12^2 / 3 + c03^2, the same in any frame rotated
+      // about w (basis 6..9: u^3, u^2 v, u v^2, v^3; c = x / h^2).
+      constexpr double kWeight[4] = {1.0, 1.0 / 3.0, 1.0 / 3.0, 1.0};
       stats->third_order = 0.0;
       stats->third_order_variance = 0.0;
       for (int j = 6; j < 10; ++j) {
-        stats->third_order += x[j] * x[j] / (h2 * h2);
-        stats->third_order_variance += quad(col[j]) / (h2 * h2 * h2);
+        stats->third_order += kWeight[j - 6] * x[j] * x[j] / (h2 * h2);
+        stats->third_order_variance += kWeight[j - 6] * quad(col[j]) / (h2 * h2 * h2);
       }
     }
   }

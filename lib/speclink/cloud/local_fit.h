@@ -159,8 +159,10 @@ struct JetStats {
   // coefficients (4 var a + 2 var b + 4 var c for z = a u^2 + b uv + c v^2 + ..., exact where
   // the fit's tilt d, e is 0).
   double curvature_variance = 0.0;
-  // Degree 3 only: the sum of the squared cubic coefficients (u^3, u^2 v, u v^2, v^3 in world
-  // units, 1 / length^4), and what noise adds to its estimate per unit sigma^2 (1 / length^6).
+  // Degree 3 only: the squared size of the third derivatives, |D^3 w|^2 / 36 = c30^2 + c21^2 / 3
+  // + c12^2 / 3 + c03^2 for w = ... + c30 u^3 + c21 u^2 v + c12 u v^2 + c03 v^3 (world units,
+  // 1 / length^4; the same in any frame rotated about the normal), and what noise adds to its
+  // estimate per unit sigma^2 (1 / length^6).
   double third_order = 0.0, third_order_variance = 0.0;
 };
 

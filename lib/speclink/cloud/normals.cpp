@@ -40,7 +40,7 @@ constexpr int kSmoothSeeds = 16;
 constexpr int kSpreadSeeds = 8;
 // kJet's bias: kappa^4 plus this times the squared third-order terms where those exceed
 // kThirdOrderSignificance times what noise adds to their estimate.
-constexpr double kThirdOrderWeight = 4.0;
+constexpr double kThirdOrderWeight = 8.0;
 constexpr double kThirdOrderSignificance = 3.0;
 constexpr std::size_t kMinSeeds = 16384;  // a cloud keeps this many seeds, or stride 4
 
@@ -312,8 +312,8 @@ class GroupSearch {
   // in no particular order, and kth_dist2_ their largest distance; false (result_ = every one of
   // them) when fewer than k are. On a surface the candidates' squared distances are about
   // uniform, so a histogram of kBuckets equal ranges of [0, bound] leaves only the bucket that
-  // holds the k-th for a selection by key (a selection over all of them was a seventh of the
-  // estimate). Buckets are monotone in the distance, so the set is the k smallest by key.
+  // holds the k-th for a selection by key. Buckets are monotone in the distance, so the set is the
+  // k smallest by key.
   bool select_within(std::size_t k, std::size_t m, float bound) {
     constexpr int kBuckets = 64;
     const float scale = float(kBuckets) / bound;
@@ -605,18 +605,12 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
 
   // 1. At every seed: noise variance (a jet's residual over kNoiseScale neighbours), squared
   // curvature k1^2 + k2^2 and density (jet and k-th neighbour distance over kModelScale).
-  // kJet's rule also corrects two biases of these estimates. On a clean surface the quadric's
-  // residual is its third-order terms, not noise (it chose 20-30 neighbours on noise-free
-  // paraboloids, saddles and tori, where 8 are best): where a cubic over the kCleanScale nearest
-  // leaves less than 1 / kCleanRatio of it, the cubic's residual is the noise. (Always taking
-  // the cubic's made its neighbourhoods smaller at the edges of a depth frame's box, and one of
-  // its normals wrong.) And noise adds sigma^2 JetStats::curvature_variance to the estimate of
-  // k1^2 + k2^2, which is taken off. kPca's rule keeps both estimates as they are, which its
-  // constant was calibrated on (the two corrections put it behind the best fixed k in 31 of 49
-  // `speclink accuracy` cases instead of 29). kJet also measures the third-order terms its
-  // bias comes from (a cubic over kModelScale: JetStats::third_order): on detailed real surfaces
-  // (raw scans) kappa^2 undersold them (the bunny's scans chose 166 neighbours where 64 are
-  // best); where they stand out of their noise they are added to the bias.
+  // kJet also corrects these estimates (select_scales in normals.h): on a clean surface, where a
+  // cubic over the kCleanScale nearest leaves under 1 / kCleanRatio of the quadric's residual,
+  // that residual is the surface's third-order terms and the cubic's is the noise; the curvature
+  // loses what noise adds to its estimate; and the third-order terms (a cubic over kModelScale)
+  // join the bias where they stand out of their noise. kPca keeps the estimates as they are,
+  // which its constant is calibrated on.
   const bool jet = options.method == Method::kJet;
   const int k_noise = std::clamp(kNoiseScale, so.k_min, so.k_max);
   const int k_model = std::max(k_noise, std::clamp(kModelScale, so.k_min, so.k_max));
@@ -665,19 +659,17 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
             clean.dof >= 4.0 && kCleanRatio * clean.residual_variance < stats.residual_variance)
           noise[s] = clean.residual_variance;
       }
-      JetStats model;
+      JetStats model;  // kJet's noise terms; zero dof (k_model <= 6): none
       const PcaFrame mframe = fit_pca(all, res, options.solver);
-      const JetFit jm = fit_jet(all, mframe, JetOptions{}, &model);
-      if (jet) {
-        JetStats t;
-        if (fit_jet(all, mframe, cubic, &t).status == EstimateStatus::kOk) {
-          third[s] = t.third_order;
-          third_var[s] = t.third_order_variance;
-        }
-      }
+      const JetFit jm = fit_jet(all, mframe, JetOptions{}, jet ? &model : nullptr);
       if (jm.status == EstimateStatus::kOk) {
         curv2[s] = jm.k1 * jm.k1 + jm.k2 * jm.k2;
-        curv_var[s] = model.curvature_variance;
+        if (model.dof > 0.0) curv_var[s] = model.curvature_variance;
+      }
+      JetStats t;
+      if (jet && fit_jet(all, mframe, cubic, &t).status == EstimateStatus::kOk && t.dof > 0.0) {
+        third[s] = t.third_order;
+        third_var[s] = t.third_order_variance;
       }
       const double r2 = nearest.empty() ? 0.0 : double(nearest.back().dist2);
       if (r2 > 0.0 && all.size() >= 3) density[s] = double(all.size()) / (std::numbers::pi * r2);
@@ -685,8 +677,8 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
   });
 
   // 2. Medians over nearby seeds, then the neighbourhood that balances the variance of the
-  // normal, 8 sigma^2 / (pi rho h^4), against a bias growing like kappa^2 h^2:
-  // h* = C (sigma^2 / (rho kappa^4))^(1/8), k* = pi rho h*^2.
+  // normal, 8 sigma^2 / (pi rho h^4), against its bias (kPca: kappa h; kJet: sqrt(B) h^2):
+  // h* = C (sigma^2 / (rho kappa^2))^(1/6) or C (sigma^2 / (rho B))^(1/8), k* = pi rho h*^2.
   NeighbourTable near_seeds;
   seed_tree.knn_self(kSmoothSeeds, SelfMatch::kInclude, near_seeds);
   const double c_h = jet ? so.jet_constant : so.pca_constant;

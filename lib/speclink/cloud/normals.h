@@ -109,23 +109,23 @@ SurfaceEstimates estimate_normals(const PointCloud& cloud, std::span<const std::
 // Per-point neighbourhood sizes for options.method, as estimate_normals uses them when
 // options.k == 0 (docs/method.md section 3). A plug-in rule in the spirit of Mitra & Nguyen (2003):
 // the normal's error is noise variance, 8 sigma^2 / (pi rho h^4) for a fit over radius h at
-// density rho, plus a curvature bias, growing like kappa h for PCA and like kappa^2 h^2 for the
-// jet (whose quadric absorbs the first-order term; its bias really comes from third derivatives,
-// for which kappa^2 stands in, as for curvature that varies over about its own radius).
-// Minimising their sum gives
-//     PCA: h* = C (sigma^2 / (rho kappa^2))^(1/6),   jet: h* = C (sigma^2 / (rho kappa^4))^(1/8),
+// density rho, plus a bias, growing like kappa h for PCA and like sqrt(B) h^2 for the jet (whose
+// quadric absorbs the first-order term; its bias comes from the third derivatives, for which
+// B = kappa^4 stands in, as for curvature that varies over about its own radius, plus the
+// measured ones where they stand out of the noise). Minimising their sum gives
+//     PCA: h* = C (sigma^2 / (rho kappa^2))^(1/6),   jet: h* = C (sigma^2 / (rho B))^(1/8),
 // and k* = pi rho h*^2, clamped to [k_min, k_max]. At every seed_stride-th point (seeds) sigma^2
 // is the residual variance of a jet over 32 neighbours (in a cloud merged from several scans,
 // 32 of the seed's own scan: misregistered scans add their offsets to the residual, which do
 // not average out over a neighbourhood as sensor noise does), kappa^2 = k1^2 + k2^2 and rho come
-// from a jet over 64. For kJet, where a cubic over the 20 nearest of those 32 leaves a tenth of
-// the quadric's residual or less (a clean surface, whose quadric residual is its third-order
-// terms), the cubic's residual is sigma^2; kappa^2 loses what sigma^2 adds to its estimate
-// (JetStats::curvature_variance); and kappa^4 gains 4 t^2, t^2 the squared cubic coefficients
-// of a fit over the 64 less their noise, where t^2 is over three times that noise (detailed
-// real surfaces, whose third derivatives kappa^2 undersells). Each is replaced by its median over
-// the 16 nearest seeds, and every point takes the geometric median of the k* of its 8 nearest
-// seeds. Noisy clouds get large neighbourhoods, clean curved regions the smallest (8 on noise-free
+// from a jet over 64. For kJet three estimates are corrected: where a cubic over the 20 nearest
+// of those 32 leaves a tenth of the quadric's residual or less (a clean surface, whose quadric
+// residual is its third-order terms), the cubic's residual is sigma^2; kappa^2 loses what sigma^2
+// adds to its estimate (JetStats::curvature_variance); and B = kappa^4 + 8 (t^2 - n), t^2 =
+// |D^3 w|^2 / 36 of a cubic over the 64 (JetStats::third_order) and n what sigma^2 adds to it,
+// where t^2 > 3 n (detailed real surfaces). Each estimate is replaced by its median over the 16
+// nearest seeds, and every point takes the geometric median of the k* of its 8 nearest seeds.
+// Noisy clouds get large neighbourhoods, clean curved regions small ones (kJet: 8 on noise-free
 // tori, spheres, paraboloids and saddles).
 std::vector<std::uint16_t> select_scales(const PointCloud& cloud, const NormalOptions& options,
                                          const KdTree& tree);
