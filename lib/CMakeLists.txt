@@ -14,16 +14,18 @@ target_link_libraries(speclink_lib
   PRIVATE embree OpenEXR::OpenEXR PNG::PNG ${CMAKE_DL_LIBS}
   PRIVATE $<BUILD_INTERFACE:speclink_options> $<BUILD_INTERFACE:speclink_flann>
           $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> $<INSTALL_INTERFACE:speclink::lz4>
-  # An installed speclink::speclink links the module too (found in the process, not loaded;
-  # kept by a link feature that speclinkConfig.cmake defines, as no symbol of it is referenced);
-  # the CLI and the tests in this tree load it from build/lib when they need it.
-  INTERFACE $<INSTALL_INTERFACE:$<LINK_LIBRARY:SPECLINK_NO_AS_NEEDED,speclink::pcl>>)
+  # An installed speclink::speclink links the module too (found in the process, not loaded),
+  # kept under --as-needed although no symbol of it is referenced; the CLI, tests and
+  # benchmarks of this tree load it from build/lib when they need it.
+  INTERFACE $<INSTALL_INTERFACE:-Wl,--push-state,--no-as-needed>
+            $<INSTALL_INTERFACE:speclink::pcl> $<INSTALL_INTERFACE:-Wl,--pop-state>)
 set_target_properties(speclink_lib PROPERTIES OUTPUT_NAME speclink POSITION_INDEPENDENT_CODE ON
                                               EXPORT_NAME speclink)
 
 # libspeclink_pcl.so: reading PCD files, PCL's normal estimation and Poisson reconstruction, the
 # only code that links PCL (lib/pcl_module/, speclink/io/pcl_module.h). The library dlopen()s it
-# on first use: from BINDIR/../LIBDIR beside an installed executable, or from build/lib here.
+# on first use (the search order is in pcl_module.h): beside an installed executable
+# BINDIR/../LIBDIR, in this tree build/bin/../lib.
 add_library(speclink_pcl SHARED ${CMAKE_CURRENT_SOURCE_DIR}/pcl_module/speclink_pcl.cpp)
 add_library(speclink::pcl ALIAS speclink_pcl)
 target_include_directories(speclink_pcl PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -34,9 +36,9 @@ target_compile_definitions(speclink_pcl PRIVATE ${PCL_DEFINITIONS} EIGEN_MALLOC_
 target_link_libraries(speclink_pcl PRIVATE ${PCL_LIBRARIES} $<BUILD_INTERFACE:speclink_options>)
 set_target_properties(speclink_pcl PROPERTIES EXPORT_NAME pcl CXX_VISIBILITY_PRESET hidden
                                               LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
-file(RELATIVE_PATH speclink_bin_to_lib /prefix/${CMAKE_INSTALL_BINDIR} /prefix/${CMAKE_INSTALL_LIBDIR})
+file(RELATIVE_PATH speclink_bin_to_lib ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_LIBDIR})
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/speclink/io/pcl_module.cpp PROPERTIES
-  COMPILE_DEFINITIONS "SPECLINK_PCL_MODULE_RELATIVE=\"${speclink_bin_to_lib}\";SPECLINK_PCL_MODULE_BUILD=\"$<TARGET_FILE:speclink_pcl>\"")
+  COMPILE_DEFINITIONS "SPECLINK_PCL_MODULE_RELATIVE=\"${speclink_bin_to_lib}\"")
 # Whatever links the library in this tree may read a PCD file: the module is built with it.
 add_dependencies(speclink_lib speclink_pcl)
 

@@ -67,6 +67,10 @@ file(GLOB module_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp
 pybind11_add_module(speclink_python MODULE NO_EXTRAS ${module_sources})
 target_link_libraries(speclink_python PRIVATE speclink::speclink speclink_options)
 target_include_directories(speclink_python PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+# The build tree's PCL module (speclink/io/pcl_module.h), which the module is never installed
+# without.
+target_compile_definitions(speclink_python PRIVATE
+                           SPECLINK_PCL_MODULE_PATH="$<TARGET_FILE:speclink_pcl>")
 set_target_properties(speclink_python PROPERTIES OUTPUT_NAME _speclink
                                                  LIBRARY_OUTPUT_DIRECTORY ${package_dir})
 

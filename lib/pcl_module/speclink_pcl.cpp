@@ -33,7 +33,16 @@ static_assert(int(pm::FieldType::kInt8) == pcl::PCLPointField::INT8 &&
                   int(pm::FieldType::kUInt64) == pcl::PCLPointField::UINT64,
               "speclink's field types are PCL's");
 
-std::string read_pcd(const std::string& path, pm::PcdCloud& out) {
+// The message of a failure; a short fixed one (no allocation) when even that cannot be built.
+std::string failure(const char* what, const char* detail) noexcept {
+  try {
+    return std::string(what) + detail;
+  } catch (...) {
+    return std::string("PCL failed");
+  }
+}
+
+std::string read_pcd(const std::string& path, pm::PcdCloud& out) noexcept {
   static std::once_flag quiet;
   std::call_once(quiet, [] { pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS); });
   try {
@@ -50,8 +59,9 @@ std::string read_pcd(const std::string& path, pm::PcdCloud& out) {
     out.row_step = blob.row_step;
     out.fields.clear();
     for (const pcl::PCLPointField& f : blob.fields) {
-      if (pcl::getFieldSize(f.datatype) == 0)
-        return "PCL's PCD reader returned field '" + f.name + "' of an unknown type";
+      if (f.datatype < pcl::PCLPointField::INT8 || f.datatype > pcl::PCLPointField::UINT64 ||
+          pcl::getFieldSize(f.datatype) == 0)
+        return "PCL's PCD reader returned field '" + f.name + "' of a type speclink does not read";
       out.fields.push_back({f.name, f.offset, pm::FieldType(f.datatype), f.count});
     }
     out.data = std::move(blob.data);
@@ -62,11 +72,14 @@ std::string read_pcd(const std::string& path, pm::PcdCloud& out) {
     out.orientation[3] = orientation.z();
     return "";
   } catch (const std::exception& e) {
-    return std::string("PCL's PCD reader failed: ") + e.what();
+    return failure("PCL's PCD reader failed: ", e.what());
+  } catch (...) {
+    return failure("PCL's PCD reader failed", "");
   }
 }
 
-std::string normals(const float* xyz, std::size_t n, int k, int threads, pm::PclNormals& out) {
+std::string normals(const float* xyz, std::size_t n, int k, int threads,
+                    pm::PclNormals& out) noexcept {
   using Clock = std::chrono::steady_clock;
   try {
     pcl::PointCloud<pcl::PointXYZ>::Ptr input(new pcl::PointCloud<pcl::PointXYZ>);
@@ -96,12 +109,14 @@ std::string normals(const float* xyz, std::size_t n, int k, int threads, pm::Pcl
     }
     return "";
   } catch (const std::exception& e) {
-    return std::string("PCL's normal estimation failed: ") + e.what();
+    return failure("PCL's normal estimation failed: ", e.what());
+  } catch (...) {
+    return failure("PCL's normal estimation failed", "");
   }
 }
 
 std::string poisson(const float* xyz_normal, std::size_t n, int depth, int threads, float scale,
-                    pm::PoissonMesh& out) {
+                    pm::PoissonMesh& out) noexcept {
   try {
     pcl::PointCloud<pcl::PointNormal>::Ptr input(new pcl::PointCloud<pcl::PointNormal>);
     input->resize(n);
@@ -141,11 +156,13 @@ std::string poisson(const float* xyz_normal, std::size_t n, int depth, int threa
     }
     return "";
   } catch (const std::exception& e) {
-    return std::string("PCL's Poisson reconstruction failed: ") + e.what();
+    return failure("PCL's Poisson reconstruction failed: ", e.what());
+  } catch (...) {
+    return failure("PCL's Poisson reconstruction failed", "");
   }
 }
 
-constexpr pm::Api kApi{pm::kApiVersion, read_pcd, normals, poisson};
+constexpr pm::Api kApi{pm::kApiVersion, pm::kLayout, read_pcd, normals, poisson};
 
 }  // namespace
 

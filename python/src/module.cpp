@@ -10,12 +10,15 @@
 
 #include "bindings.h"
 #include "speclink/core/error.h"
+#include "speclink/io/pcl_module.h"
 
 namespace py = pybind11;
 
 PYBIND11_MODULE(_speclink, m) {
   m.doc() = "speclink's C++ library (use the speclink package, which wraps this module)";
   m.attr("__version__") = "0.1.0";
+  // PCL's module (reading PCD files) is the build tree's, which built this module.
+  speclink::pcl_module::add_search_path(SPECLINK_PCL_MODULE_PATH);
 
   // Held for the life of the process (never released: a static py::object would be released
   // after the interpreter has gone).

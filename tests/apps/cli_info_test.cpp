@@ -51,10 +51,10 @@ TEST(CliInfo, SingleFileJsonIsAnObject) {
   EXPECT_EQ(j["points"], 397);
 }
 
-// PCL is loaded only to read a PCD file (speclink/io/pcl_module.h): without its module a PLY
-// still reads, a PCD is an error naming the module and where it was looked for, and --version
-// says where it is.
-TEST(CliInfo, PclModuleIsLoadedOnlyForPcdFiles) {
+// Without PCL's module (speclink/io/pcl_module.h) a PLY still reads, a PCD is an error naming the
+// module and where it was looked for, and --version says it is not found (and where it is when
+// it is).
+TEST(CliInfo, WithoutThePclModuleOnlyPcdFilesFail) {
   const std::string missing = (test::scratch_dir() / "no-such-module.so").string();
   const std::string env = "SPECLINK_PCL_MODULE=" + quoted(std::filesystem::path(missing)) + " ";
   const CliRun ply = run_command(env + test::cli_path().string() + " info " +

@@ -6,16 +6,26 @@
 #include <cstdio>
 #include <filesystem>
 #include <string>
+#include <system_error>
 
 #include "speclink/core/error.h"
 #include "speclink/io/pcd.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  static const std::filesystem::path file = [] {
+  // The input's file, removed when the process exits.
+  struct TempFile {
+    std::filesystem::path path;
+    ~TempFile() {
+      std::error_code ec;
+      std::filesystem::remove(path, ec);
+    }
+  };
+  static const TempFile temp{[] {
     const std::filesystem::path base =
         std::filesystem::exists("/dev/shm") ? "/dev/shm" : std::filesystem::temp_directory_path();
     return base / ("speclink-pcd-fuzz-" + std::to_string(::getpid()) + ".pcd");
-  }();
+  }()};
+  const std::filesystem::path& file = temp.path;
   speclink::ReadOptions options;
   options.max_points = 1 << 20;
   try {

@@ -2,6 +2,7 @@
 
 #include <dlfcn.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <mutex>
@@ -33,8 +34,8 @@ void add_reason(std::string& tried, const std::string& where, const std::string&
 const Api* from_entry(void* symbol, const std::string& where, std::string& tried) {
   if (!symbol) return nullptr;
   const Api* a = reinterpret_cast<Entry>(symbol)();
-  if (!a || a->version != kApiVersion) {
-    add_reason(tried, where, "a module of another version");
+  if (!a || a->version != kApiVersion || a->layout != kLayout) {
+    add_reason(tried, where, "a module built from other sources (version or layout differs)");
     return nullptr;
   }
   return a;
@@ -49,9 +50,25 @@ const Api* open_module(const std::string& path, std::string& tried) {
     add_reason(tried, path, e ? e : "dlopen failed");
     return nullptr;
   }
+  dlerror();
   void* symbol = dlsym(handle, "speclink_pcl_module_v1");
-  if (!symbol) add_reason(tried, path, "no speclink_pcl_module_v1 in it");
-  return from_entry(symbol, path, tried);  // the handle stays open for the process's life
+  if (!symbol) {
+    const char* e = dlerror();
+    add_reason(tried, path, e ? e : "no speclink_pcl_module_v1 in it");
+  }
+  const Api* a = from_entry(symbol, path, tried);
+  if (!a) dlclose(handle);
+  return a;  // a loaded module stays open for the process's life
+}
+
+std::mutex& search_mutex() {
+  static std::mutex m;
+  return m;
+}
+
+std::vector<std::string>& search_paths() {
+  static std::vector<std::string> paths;
+  return paths;
 }
 
 Loaded load() {
@@ -68,6 +85,10 @@ Loaded load() {
     return l;
   }
   std::vector<std::string> candidates;
+  {
+    const std::lock_guard<std::mutex> lock(search_mutex());
+    candidates = search_paths();
+  }
   std::error_code ec;
   const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
   if (!ec)
@@ -75,7 +96,6 @@ Loaded load() {
         (exe.parent_path() / SPECLINK_PCL_MODULE_RELATIVE / SPECLINK_PCL_MODULE_NAME)
             .lexically_normal()
             .string());
-  candidates.push_back(SPECLINK_PCL_MODULE_BUILD);
   for (const std::string& c : candidates) {
     if (!std::filesystem::exists(c, ec)) {
       add_reason(l.tried, c, "no such file");
@@ -95,6 +115,11 @@ const Loaded& loaded_module() {
 }
 
 }  // namespace
+
+void add_search_path(std::string path) {
+  const std::lock_guard<std::mutex> lock(search_mutex());
+  search_paths().push_back(std::move(path));
+}
 
 std::string location() {
   const Loaded& loaded = loaded_module();

@@ -4,7 +4,7 @@
 // (cloud/hole_fill.cpp). They are the shared module libspeclink_pcl.so (lib/pcl_module/), the
 // only code that links PCL; the library loads it on first use, so that a process that needs none
 // of the three does not load PCL and the VTK, OpenNI and Boost libraries behind it (about 80
-// shared libraries, 0.11 s at every start of the CLI). The types cross the boundary as plain
+// shared libraries, a tenth of a second to relocate). The types cross the boundary as plain
 // structs: the module includes this header and PCL's, the library this header only.
 #pragma once
 
@@ -63,9 +63,10 @@ struct PoissonMesh {
 inline constexpr std::uint32_t kApiVersion = 1;
 
 // What the module offers. Each function returns "" on success, otherwise what went wrong
-// (PCL's exceptions do not cross the boundary).
+// (no exception crosses the boundary).
 struct Api {
   std::uint32_t version;  // kApiVersion
+  std::uint64_t layout;   // kLayout of the sources the module was built from
   std::string (*read_pcd)(const std::string& path, PcdCloud& out);
   std::string (*normals)(const float* xyz, std::size_t n, int k, int threads, PclNormals& out);
   // xyz_normal: 6 floats per point; threads 0: all cores.
@@ -73,11 +74,24 @@ struct Api {
                          float scale, PoissonMesh& out);
 };
 
-// The module's functions, loaded on the first call (thread-safe). Looked for, in order: in the
-// process already (a program linked to libspeclink_pcl.so, as find_package(speclink)'s
-// speclink::speclink is); at $SPECLINK_PCL_MODULE; beside the running executable in the
-// installed layout (BINDIR/../LIBDIR); in the build tree that built the library. Throws Error,
-// naming `purpose` (e.g. "reading a PCD file") and every place looked in, when none loads.
+// The sizes of the types above, so that a module built from other sources is refused rather
+// than called with structs of another layout.
+inline constexpr std::uint64_t kLayout =
+    std::uint64_t(sizeof(PcdField)) | std::uint64_t(sizeof(PcdCloud)) << 12 |
+    std::uint64_t(sizeof(PclNormals)) << 24 | std::uint64_t(sizeof(PoissonMesh)) << 36 |
+    std::uint64_t(sizeof(Api)) << 48;
+
+// Where to look for the module before the place beside the executable (a program that knows
+// where its module is, such as the Python module of the build tree). Call before the first use.
+void add_search_path(std::string path);
+
+// The module's functions, loaded on the first call (thread-safe; once per process: a failure is
+// not retried). Looked for, in order: in the process already (a program linked to
+// libspeclink_pcl.so, as find_package(speclink)'s speclink::speclink is); at
+// $SPECLINK_PCL_MODULE (the only place looked in when it is set); at the paths given to
+// add_search_path; beside the running executable (BINDIR/../LIBDIR of the install, which is
+// build/bin/../lib in the build tree). A module of another version or layout is refused. Throws
+// Error, naming `purpose` (e.g. "reading a PCD file") and every place looked in, when none loads.
 const Api& api(std::string_view purpose);
 
 // Where the module was loaded from (a path, or "linked into this program"), loading it if it was
