@@ -11,10 +11,10 @@ set(SPECLINK_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/speclink)
 install(TARGETS speclink_lib speclink_pcl EXPORT speclinkTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(TARGETS speclink RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-# Every header but those private to their area (scene/json_node.h: nlohmann's headers stay in
-# scene/ sources).
+# Every header but those private to the library (scene/json_node.h: nlohmann's headers stay in
+# scene/ sources; io/pcl_module.h: the boundary between the library and its PCL module).
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/lib/speclink DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
-        FILES_MATCHING PATTERN "*.h" PATTERN "json_node.h" EXCLUDE)
+        FILES_MATCHING PATTERN "*.h" PATTERN "json_node.h" EXCLUDE PATTERN "pcl_module.h" EXCLUDE)
 install(EXPORT speclinkTargets NAMESPACE speclink:: DESTINATION ${SPECLINK_CMAKE_DIR})
 
 configure_package_config_file(${CMAKE_CURRENT_LIST_DIR}/speclinkConfig.cmake.in

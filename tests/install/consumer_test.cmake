@@ -42,6 +42,9 @@ endforeach()
 if(EXISTS "${prefix}/include/speclink/scene/json_node.h")
   fail("the install has scene/json_node.h, a header private to scene/")
 endif()
+if(EXISTS "${prefix}/include/speclink/io/pcl_module.h")
+  fail("the install has io/pcl_module.h, the library's private boundary to its PCL module")
+endif()
 
 # Only the scratch prefix: no package registry, so nothing but the install can be found.
 run("configuring the consumer" "${CMAKE_COMMAND}" -S "${SOURCE_DIR}/examples/cmake-consumer"
