@@ -13,12 +13,10 @@ target_link_libraries(speclink_lib
   PUBLIC glm::glm Eigen3::Eigen TBB::tbb
   PRIVATE embree OpenEXR::OpenEXR PNG::PNG ${CMAKE_DL_LIBS}
   PRIVATE $<BUILD_INTERFACE:speclink_options> $<BUILD_INTERFACE:speclink_flann>
-          $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> $<INSTALL_INTERFACE:speclink::lz4>
-  # An installed speclink::speclink links the module too (found in the process, not loaded),
-  # kept under --as-needed although no symbol of it is referenced; the CLI, tests and
-  # benchmarks of this tree load it from build/lib when they need it.
-  INTERFACE $<INSTALL_INTERFACE:-Wl,--push-state,--no-as-needed>
-            $<INSTALL_INTERFACE:speclink::pcl> $<INSTALL_INTERFACE:-Wl,--pop-state>)
+          $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> $<INSTALL_INTERFACE:speclink::lz4>)
+# The module is not linked: the CLI, tests and benchmarks of this tree load it from build/lib
+# when they need it, an installed speclink::speclink's programs from the path its package
+# config registers (cmake/speclinkConfig.cmake.in).
 set_target_properties(speclink_lib PROPERTIES OUTPUT_NAME speclink POSITION_INDEPENDENT_CODE ON
                                               EXPORT_NAME speclink)
 

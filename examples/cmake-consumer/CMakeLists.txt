@@ -2,9 +2,8 @@
 #   cmake --install build --prefix /opt/speclink
 #   cmake -S examples/cmake-consumer -B consumer-build -DCMAKE_PREFIX_PATH=/opt/speclink
 #   cmake --build consumer-build && consumer-build/consumer data/pcl/bun0.pcd
-# speclink::speclink links the shared libspeclink_pcl.so (PCL behind PCD reading, hole filling and
-# the PCL baseline) from the install's LIBDIR: the build's RPATH names it; an installed program
-# needs that directory on its RPATH or library path.
+# A program that reads PCD files (or fills holes) loads the install's libspeclink_pcl.so, where
+# the package config says it is, when it first needs it.
 cmake_minimum_required(VERSION 3.25)
 # C as well as C++: speclink's dependency PCL loads VTK's config, which needs MPI::MPI_C.
 project(speclink_consumer LANGUAGES C CXX)

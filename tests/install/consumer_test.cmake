@@ -51,10 +51,10 @@ run("configuring the consumer" "${CMAKE_COMMAND}" -S "${SOURCE_DIR}/examples/cma
     -B "${scratch}/build" -G "${GENERATOR}" -DCMAKE_BUILD_TYPE=${BUILD_TYPE}
     "-DCMAKE_PREFIX_PATH=${prefix}" -DCMAKE_FIND_USE_PACKAGE_REGISTRY=OFF)
 run("building the consumer" "${CMAKE_COMMAND}" --build "${scratch}/build")
-# A program linked to speclink::speclink has the PCL module linked in: it reads a PCD file with
-# $SPECLINK_PCL_MODULE naming no file, which the library would otherwise load.
-run("running the consumer" "${CMAKE_COMMAND}" -E env SPECLINK_PCL_MODULE=${scratch}/none.so
-    "${scratch}/build/consumer" "${SOURCE_DIR}/data/pcl/bun0.pcd")
+# A program linked to speclink::speclink loads the installed PCL module when it reads a PCD file
+# (the path its package config registers; the build tree's is not compiled in, and none is
+# beside the consumer), and does not link it.
+run("running the consumer" "${scratch}/build/consumer" "${SOURCE_DIR}/data/pcl/bun0.pcd")
 message(STATUS "${out}")
 set(consumer_out "${out}")
 # The installed CLI loads the installed module, not the build tree's.

@@ -82,16 +82,18 @@ inline constexpr std::uint64_t kLayout =
     std::uint64_t(sizeof(Api)) << 48;
 
 // Where to look for the module before the place beside the executable (a program that knows
-// where its module is, such as the Python module of the build tree). Call before the first use.
+// where its module is: the build tree's Python module; a program built with
+// find_package(speclink), whose package config compiles in a call with the install's module).
+// Call before the first use.
 void add_search_path(std::string path);
 
 // The module's functions, loaded on the first call (thread-safe; once per process: a failure is
 // not retried). Looked for, in order: in the process already (a program linked to
-// libspeclink_pcl.so, as find_package(speclink)'s speclink::speclink is); at
-// $SPECLINK_PCL_MODULE (the only place looked in when it is set); at the paths given to
-// add_search_path; beside the running executable (BINDIR/../LIBDIR of the install, which is
-// build/bin/../lib in the build tree). A module of another version or layout is refused. Throws
-// Error, naming `purpose` (e.g. "reading a PCD file") and every place looked in, when none loads.
+// libspeclink_pcl.so); at $SPECLINK_PCL_MODULE (the only place looked in when it is set); at the
+// paths given to add_search_path; beside the running executable (BINDIR/../LIBDIR of the
+// install, which is build/bin/../lib in the build tree). A module of another version or layout
+// is refused. Throws Error, naming `purpose` (e.g. "reading a PCD file") and every place looked
+// in, when none loads.
 const Api& api(std::string_view purpose);
 
 // Where the module was loaded from (a path, or "linked into this program"), loading it if it was
