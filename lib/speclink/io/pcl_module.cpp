@@ -91,11 +91,16 @@ Loaded load() {
   }
   std::error_code ec;
   const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
-  if (!ec)
-    candidates.push_back(
-        (exe.parent_path() / SPECLINK_PCL_MODULE_RELATIVE / SPECLINK_PCL_MODULE_NAME)
-            .lexically_normal()
-            .string());
+  if (!ec) {
+    // The install's BINDIR/../LIBDIR, and the build tree's bin/../lib (the same directory unless
+    // LIBDIR is not "lib", e.g. lib/x86_64-linux-gnu under the prefix /usr).
+    for (const char* relative : {SPECLINK_PCL_MODULE_RELATIVE, "../lib"}) {
+      const std::string c =
+          (exe.parent_path() / relative / SPECLINK_PCL_MODULE_NAME).lexically_normal().string();
+      if (std::find(candidates.begin(), candidates.end(), c) == candidates.end())
+        candidates.push_back(c);
+    }
+  }
   for (const std::string& c : candidates) {
     if (!std::filesystem::exists(c, ec)) {
       add_reason(l.tried, c, "no such file");
