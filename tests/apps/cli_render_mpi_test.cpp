@@ -35,8 +35,12 @@ CliRun mpirun(int processes, const std::string& args, const std::string& env = "
   // Appended piecewise: g++ 12 warns (-Wrestrict, falsely) about the sum once inlined.
   std::string cmd = "env OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 ";
   cmd += "OMPI_MCA_mpi_yield_when_idle=1 ";
-  // Under make sanitize: full stacks, so that tests/lsan.supp can name Open MPI's leaks.
-  cmd += "ASAN_OPTIONS=${ASAN_OPTIONS:+$ASAN_OPTIONS:}fast_unwind_on_malloc=0 ";
+  // Under make sanitize: no leak check in the ranks. LeakSanitizer's stop-the-world tracer
+  // segfaults now and then at the exit of a process whose Open MPI threads are ending ("Tracer
+  // caught signal 11", google/sanitizers#1353), failing a run that leaked nothing; the same
+  // render is leak-checked as one process (the first run of each test). AddressSanitizer and
+  // UndefinedBehaviorSanitizer still check every rank.
+  cmd += "ASAN_OPTIONS=${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0 ";
   cmd += env;
   cmd += " timeout 300 ";
   cmd += kMpiexec;
