@@ -89,6 +89,11 @@ OptionTable option_table(RenderOptions& o, CommandOptions& c) {
             "estimator): photons followed chains that exist, which random seeds miss on "
             "detailed geometry such as raw scans. After the previous pixel's solutions, only "
             "the photons that left away from those solutions");
+  t.integer("--light-image-samples", "M", &o.light_image_samples, 0, 65536,
+            "the lights seen through mirrors and glass: chains solved from the eye to M points "
+            "of each sphere or quad light per sample per pixel (a point light's once per "
+            "chain), weighted against the camera paths that meet the light (default {default}, "
+            "0: the camera paths alone)");
   t.integer("--fresnel-seeds", "F", &o.fresnel_seeds, 0, 100'000,
             "random seeds per search of a chain that reflects off glass (default {default}: "
             "those carry the Fresnel factor, a few %)");
@@ -365,6 +370,13 @@ int run_render(Args& args) {
     std::printf("  light tracing: %s photons in %.2f s, %s landed where the camera sees them\n",
                 grouped(stats.light_photons).c_str(), stats.light_seconds,
                 grouped(stats.light_splats).c_str());
+  if (stats.light_image_families > 0)
+    std::printf(
+        "  lights seen through mirrors and glass: %s chain%s from the eye found in %.2f s; %s "
+        "solves, %s splats (--light-image-samples)\n",
+        grouped(stats.light_image_families).c_str(), stats.light_image_families == 1 ? "" : "s",
+        stats.light_image_seconds, grouped(stats.light_image_solves).c_str(),
+        grouped(stats.light_image_splats).c_str());
   if (stats.caustic_focus > 0)
     std::printf("  %s searches ran again with --focus-seeds at a focusing chain\n",
                 grouped(stats.caustic_focus).c_str());

@@ -56,14 +56,15 @@ def test_an_exception_in_progress_stops_the_render(caustic_scene):
     calls = []
 
     def stop(phase, done, total):
-        calls.append(done)
+        if phase == "rows":
+            calls.append(done)
         if phase == "rows" and done == 3:
             raise KeyboardInterrupt("stop here")
 
     with pytest.raises(KeyboardInterrupt, match="stop here"):
         speclink.render(caustic_scene, samples=1, width=16, height=64, light_paths=0,
                         progress=stop, threads=1)
-    assert len(calls) == 3  # one thread: nothing ran after the row that raised
+    assert calls == [1, 2, 3]  # one thread: no row ran after the row that raised
 
 
 def test_exr_round_trip(scratch):

@@ -205,6 +205,7 @@ Reference make_reference(const BenchScene& s, const std::vector<std::uint8_t>& m
     RenderOptions o = scene_options(s);
     o.caustics = CausticMethod::kPathTrace;
     o.light_paths = 0.0;
+    o.light_image_samples = 0;  // plain path tracing: the camera paths alone see the lights
     o.samples = spp;
     o.seed = 7;
     ref.a = render(s.world, s.camera, o);
@@ -565,6 +566,7 @@ int point_limit(const std::filesystem::path& dir, bool quick, int ref_spp) {
       RenderOptions o;
       o.caustics = CausticMethod::kPathTrace;
       o.light_paths = 0.0;
+      o.light_image_samples = 0;
       o.samples = std::max(1, ref_spp / 2);
       RenderStats sa, sb;
       o.seed = 21;
@@ -707,6 +709,9 @@ int main_impl(int argc, char** argv) {
         RenderOptions o = scene_options(s);
         o.caustics = m.caustics;
         o.light_paths = m.light_paths;
+        // Path tracing, the baseline, is plain: no light images either.
+        if (m.caustics == CausticMethod::kPathTrace && m.light_paths == 0.0)
+          o.light_image_samples = 0;
         o.samples = spp;
         o.seed = 1000 + std::uint64_t(spp);
         RenderStats st;

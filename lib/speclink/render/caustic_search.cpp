@@ -90,17 +90,17 @@ bool CausticSearch::focuses(const SearchResult& r, const glm::dvec3& x0,
   return false;
 }
 
-bool CausticSearch::chain_meets_light(const Connection& c, const glm::dvec3& x0,
-                                      const glm::dvec3& s) const {
+bool chain_meets_light(const RenderScene& scene, const Connection& c, const glm::dvec3& x0,
+                       const glm::dvec3& s) {
   glm::dvec3 from = x0;
   for (std::size_t i = 0; i <= c.vertices.size(); ++i) {
     const glm::dvec3 to = i < c.vertices.size() ? c.vertices[i].p : s;
     const glm::dvec3 d = to - from;
     const double len = glm::length(d);
     if (len > 0.0) {
-      const Ray ray{from, d / len, scene_->tnear(from), kInf};
+      const Ray ray{from, d / len, scene.tnear(from), kInf};
       // Up to just before the segment's end: s itself is on the target light.
-      if (scene_->hit_light(ray, len * (1.0 - 1e-9))) return true;
+      if (scene.hit_light(ray, len * (1.0 - 1e-9))) return true;
     }
     from = to;
   }
@@ -334,7 +334,7 @@ glm::dvec3 CausticSearch::irradiance(const glm::dvec3& x, const glm::dvec3& n, R
         const double cos0 = glm::dot(c->direction, n);
         const double det = std::abs(c->jacobian_det);
         if (!(cos0 > 0.0) || !(det > 0.0) || !std::isfinite(det)) continue;
-        if (scene_->area_lights() && chain_meets_light(*c, x, target)) continue;
+        if (scene_->area_lights() && chain_meets_light(*scene_, *c, x, target)) continue;
         double q = 1.0;
         const glm::dvec3 t = chain_throughput(world, *c, x, options_->glass_reflection, &q);
         double weight = f.weight * cos0;  // point light: intensity = emission, E = T I cos0 / det

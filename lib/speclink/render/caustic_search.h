@@ -60,8 +60,6 @@ class CausticSearch {
                              std::span<const glm::dvec3> warm_seeds, Rng& rng, RenderStats* stats,
                              const Connection* wanted = nullptr,
                              bool* found_wanted = nullptr) const;
-  // Whether a light lies on a connection's chain from x0 before its end s (on the target light).
-  bool chain_meets_light(const Connection& c, const glm::dvec3& x0, const glm::dvec3& s) const;
   // Whether a solution of r (a search from x0 to s) focuses by more than kFocusGain.
   bool focuses(const SearchResult& r, const glm::dvec3& x0, const glm::dvec3& s) const;
 
@@ -69,6 +67,10 @@ class CausticSearch {
   const CausticGuide* guide_;
   const RenderOptions* options_;
 };
+
+// Whether a light lies on a connection's chain from x0 before its end s (on the target light).
+bool chain_meets_light(const RenderScene& scene, const Connection& c, const glm::dvec3& x0,
+                       const glm::dvec3& s);
 
 // T of a connection from x0: the product of the tints and Fresnel transmittances of its
 // vertices. choice (optional): the probability q that path tracing makes the same Fresnel

@@ -251,12 +251,13 @@ std::optional<Integrator::DirectView> Integrator::direct_view(const Ray& ray) co
 
 glm::dvec3 Integrator::radiance(const Ray& camera, Rng& rng, Warm& warm, RenderStats& stats,
                                 const PixelSample* ps, std::span<const std::uint8_t> modes,
-                                bool first_caustics) const {
+                                bool first_caustics, const LightImages* images) const {
   const World& world = scene_.world();
   glm::dvec3 l(0.0), weight(1.0);
   Ray ray = camera;
   bool after_diffuse = false;
   int specular = 0, diffuse = 0;
+  std::uint32_t fresnel = 0;  // the events from the eye that reflected off glass
   const GlassChoice glass =
       options_.glass_reflection ? GlassChoice::kSample : GlassChoice::kRefract;
   for (;;) {
@@ -264,7 +265,17 @@ glm::dvec3 Integrator::radiance(const Ray& camera, Rng& rng, Warm& warm, RenderS
     ++stats.rays;
     const std::optional<LightHit> lh = scene_.hit_light(ray, hit ? hit->t : kInf);
     if (lh) {
-      if (!after_diffuse) l += weight * lh->radiance;
+      if (!after_diffuse) {
+        double w = 1.0;  // the light images' share of a chain from the eye (MIS)
+        if (images && specular > 0 && lh->radiance != glm::dvec3(0.0)) {
+          const glm::dvec3 s = ray.origin + lh->t * ray.dir;
+          SolveWorkspace ws;
+          w = images->camera_weight(lh->light, camera.dir, s,
+                                    light_normal(world.lights()[lh->light], s), specular, fresnel,
+                                    ws, stats);
+        }
+        l += weight * lh->radiance * w;
+      }
       break;
     }
     if (!hit) {
@@ -277,6 +288,8 @@ glm::dvec3 Integrator::radiance(const Ray& camera, Rng& rng, Warm& warm, RenderS
       const std::optional<Scattered> s =
           scatter_specular(*hit, m, ray.dir, glass, rng, scene_.tnear(hit->p));
       if (!s) break;
+      if (s->fresnel_reflected && !after_diffuse && specular <= 32)
+        fresnel |= std::uint32_t(1) << (specular - 1);
       ray = s->ray;
       weight *= s->weight;
       continue;

@@ -19,8 +19,10 @@
 //     direct light and its caustics (path-traced alone) from environment_irradiance;
 //   - optionally diffuse interreflection (diffuse_bounces).
 // Each light path is counted by exactly one technique: emission hit by a camera path counts
-// only before its first diffuse vertex, and so does the environment a camera path escapes to;
-// after it, direct light and caustics come from the estimators at the diffuse vertices.
+// only before its first diffuse vertex (after a specular chain from the eye, weighted against
+// the light images by the balance heuristic, render/light_images.h), and so does the environment a
+// camera path escapes to; after it, direct light and caustics come from the estimators at the
+// diffuse vertices.
 //
 // Materials: diffuse (albedo / pi, two-sided), mirror (albedo tint), dielectric (Fresnel; the
 // albedo tints each refraction, reflection is untinted). With `glass_reflection` (default)
@@ -42,6 +44,7 @@
 #include "speclink/render/caustic_search.h"
 #include "speclink/render/environment.h"
 #include "speclink/render/image.h"
+#include "speclink/render/light_images.h"
 #include "speclink/render/light_tracer.h"
 #include "speclink/render/path_tracer.h"
 #include "speclink/render/render_options.h"
@@ -104,10 +107,12 @@ class Integrator {
   // vertex: where the ray sees it directly, the kLightTraced lights' caustics are light
   // tracing's (render/light_tracer.h) and this counts none of them; kPathsOnly lights get no
   // connections. first_caustics false: no caustics at the first diffuse vertex at all (the
-  // planner's pilot measures them apart).
+  // planner's pilot measures them apart). images (optional): the light images
+  // (render/light_images.h) also count the lights seen through mirrors and glass; emission the
+  // ray meets after a specular chain from the eye is then weighted against them.
   glm::dvec3 radiance(const Ray& ray, Rng& rng, Warm& warm, RenderStats& stats,
                       const PixelSample* ps = nullptr, std::span<const std::uint8_t> modes = {},
-                      bool first_caustics = true) const;
+                      bool first_caustics = true, const LightImages* images = nullptr) const;
 
   // The first diffuse vertex of a camera path (Fresnel choices at glass sampled from rng), the
   // normal radiance() gathers on there, its albedo, the path's throughput to it and whether the

@@ -1,5 +1,7 @@
 #include "speclink/render/light_tracer.h"
 
+#include "speclink/render/light_images.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -133,10 +135,11 @@ bool LightCoverage::any(std::size_t li) const {
 
 LightTracer::LightTracer(const RenderScene& scene, const CameraModel& camera,
                          const RenderOptions& options, std::vector<std::uint64_t> photons,
-                         LightCoverage coverage)
+                         LightCoverage coverage, const LightImages* images)
     : scene_(&scene),
       camera_(&camera),
       options_(&options),
+      images_(images),
       directions_(scene),
       photons_(std::move(photons)),
       coverage_(std::move(coverage)) {
@@ -148,7 +151,7 @@ LightTracer::LightTracer(const RenderScene& scene, const CameraModel& camera,
 std::size_t LightTracer::blocks() const {
   std::size_t n = 0;
   for (const std::uint64_t p : photons_) n += std::size_t((p + kBlock - 1) / kBlock);
-  return n;
+  return n + (images_ ? images_->blocks() : 0);
 }
 
 double LightTracer::emission_pdf(std::size_t li, const glm::dvec3& y, const glm::dvec3& n_y,
@@ -260,7 +263,10 @@ void LightTracer::trace(LightFilm& film, RenderStats& stats,
                  add_splats(film, splats);
                  stats.light_photons += s.light_photons;
                  stats.light_splats += s.light_splats;
+                 stats.light_image_solves += s.light_image_solves;
+                 stats.light_image_splats += s.light_image_splats;
                  stats.rays += s.rays;
+                 stats.solver_rays += s.solver_rays;
                  if (blocks_done) blocks_done(1);
                });
 }
@@ -273,6 +279,9 @@ void LightTracer::trace_blocks(std::size_t begin, std::size_t end, const BlockDo
     for (std::size_t b = 0; b < std::size_t((photons_[li] + kBlock - 1) / kBlock) && i < end;
          ++b, ++i)
       if (i >= begin) order.emplace_back(li, b);
+  // Then the light images' blocks.
+  for (std::size_t b = 0; images_ && b < images_->blocks() && i < end; ++b, ++i)
+    if (i >= begin) order.emplace_back(kImages, b);
   struct Done {
     std::vector<LightSplat> splats;
     RenderStats stats;
@@ -282,7 +291,10 @@ void LightTracer::trace_blocks(std::size_t begin, std::size_t end, const BlockDo
       [&](std::size_t k) {
         DenormalsZeroScope denormals;
         Done d;
-        trace_block(order[k].first, order[k].second, d.splats, d.stats);
+        if (order[k].first == kImages)
+          images_->trace_block(order[k].second, d.splats, d.stats);
+        else
+          trace_block(order[k].first, order[k].second, d.splats, d.stats);
         return d;
       },
       [&](std::size_t k, Done&& d) { done(begin + k, std::move(d.splats), d.stats); });

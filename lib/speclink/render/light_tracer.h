@@ -26,6 +26,8 @@
 
 namespace speclink {
 
+class LightImages;
+
 // Directions from a point toward the casters: a mixture over their bounding spheres, each
 // chosen in proportion to the solid angle it subtends and sampled uniformly in its cone (the
 // whole sphere of directions from inside one). Every direction that can meet a caster first
@@ -113,9 +115,11 @@ class LightTracer {
  public:
   // photons[li]: the photons of light li; coverage: where their splats count (elsewhere a photon
   // landing is dropped: the camera-side techniques count those paths). A light without photons
-  // covers nothing.
+  // covers nothing. images (optional, outliving the tracer): the lights' images
+  // (render/light_images.h), whose blocks follow the photons' and add to the same film.
   LightTracer(const RenderScene& scene, const CameraModel& camera, const RenderOptions& options,
-              std::vector<std::uint64_t> photons, LightCoverage coverage);
+              std::vector<std::uint64_t> photons, LightCoverage coverage,
+              const LightImages* images = nullptr);
 
   std::uint64_t photons(std::size_t li) const { return li < photons_.size() ? photons_[li] : 0; }
   const LightCoverage& coverage() const { return coverage_; }
@@ -123,7 +127,8 @@ class LightTracer {
   // Traces every light's photons and adds their splats to the film. blocks_done(n), if given, is
   // called from the worker threads after every n finished blocks of kBlock photons.
   static constexpr std::size_t kBlock = 4096;
-  // The blocks of kBlock photons, numbered over the lights in order.
+  // The blocks of kBlock photons, numbered over the lights in order, then the light images'
+  // blocks.
   std::size_t blocks() const;
   void trace(LightFilm& film, RenderStats& stats,
              const std::function<void(std::size_t)>& blocks_done = {}) const;
@@ -145,7 +150,9 @@ class LightTracer {
 
   const RenderScene* scene_;
   const CameraModel* camera_;
+  static constexpr std::size_t kImages = ~std::size_t(0);  // trace_blocks: a light image block
   const RenderOptions* options_;
+  const LightImages* images_;
   CasterDirections directions_;
   std::vector<std::uint64_t> photons_;
   LightCoverage coverage_;

@@ -32,12 +32,15 @@ RenderJob::RenderJob(const World& world, const Camera& camera, const RenderOptio
       integrator_(world, options),
       setup_(guide_stats(integrator_, start_)),
       camera_model_(camera_),
+      light_images_(integrator_.scene(), camera_model_, integrator_.options()),
       // The plan (a pilot with light_paths auto), then light tracing: where it carries a light's
       // caustics decides what the camera paths count.
       plan_(plan_render(integrator_, camera_model_, integrator_.options())),
       light_tracer_(integrator_.scene(), camera_model_, integrator_.options(), plan_.photons,
-                    plan_.coverage) {
+                    plan_.coverage, &light_images_) {
   setup_.pilot_seconds = plan_.pilot_seconds;
+  setup_.light_image_families = light_images_.families();
+  setup_.light_image_seconds = light_images_.setup_seconds();
 }
 
 void RenderJob::render_rows(int y0, int y1, RenderStats& stats, const RowDone& done) const {
@@ -62,8 +65,9 @@ void RenderJob::render_rows(int y0, int y1, RenderStats& stats, const RowDone& d
                                Rng::mix(options.seed ^ 0x5851f42d4c957f2dull, pixel)};
           const glm::dvec2 jitter = options.stratified ? ps.point(kJitterDimension) : uniform2(rng);
           const Ray ray = camera_ray(camera_, x + jitter.x, double(y) + jitter.y);
-          const glm::dvec3 l = integrator_.radiance(
-              ray, rng, warm, local, options.stratified ? &ps : nullptr, coverage.at(x, int(y)));
+          const glm::dvec3 l =
+              integrator_.radiance(ray, rng, warm, local, options.stratified ? &ps : nullptr,
+                                   coverage.at(x, int(y)), true, &light_images_);
           if (finite(l)) sum += l;
           ++local.camera_samples;
         }

@@ -1,9 +1,10 @@
 // One render as work units that can run in any process, thread and order: light tracing's blocks
-// of photons and the camera pass's image rows. Building a job builds what every unit reads, the
-// same in every process for the same world and options: the integrator with its caustic guide,
-// the plan (render/planner.h: decided from counted rays, not time) and the light tracer.
-// render() runs a job in one process; render/work_units.h hands its units out and puts their
-// results together into the same image, bit for bit.
+// of photons and of the light images' samples, and the camera pass's image rows. Building a job
+// builds what every unit reads, the same in every process for the same world and options: the
+// integrator with its caustic guide, the light images' families, the plan (render/planner.h:
+// decided from counted rays, not time) and the light tracer. render() runs a job in one process;
+// render/work_units.h hands its units out and puts their results together into the same image, bit
+// for bit.
 #pragma once
 
 #include <chrono>
@@ -16,6 +17,7 @@
 #include "speclink/geometry/world.h"
 #include "speclink/render/camera.h"
 #include "speclink/render/integrator.h"
+#include "speclink/render/light_images.h"
 #include "speclink/render/light_tracer.h"
 #include "speclink/render/planner.h"
 #include "speclink/render/render_options.h"
@@ -34,6 +36,7 @@ class RenderJob {
   const Integrator& integrator() const { return integrator_; }
   const RenderPlan& plan() const { return plan_; }
   const LightTracer& light_tracer() const { return light_tracer_; }
+  const LightImages& light_images() const { return light_images_; }
   // What building the job measured: the guide's counts and seconds, the pilot's seconds.
   const RenderStats& setup_stats() const { return setup_; }
 
@@ -56,6 +59,7 @@ class RenderJob {
   Integrator integrator_;
   RenderStats setup_;
   CameraModel camera_model_;
+  LightImages light_images_;
   RenderPlan plan_;
   LightTracer light_tracer_;
 };

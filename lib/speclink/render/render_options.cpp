@@ -23,6 +23,8 @@ void RenderOptions::validate() const {
     throw std::invalid_argument("render: photon_skip must be >= 0 (infinity: off)");
   if (!(light_paths == kAutoLightPaths || (light_paths >= 0.0 && light_paths <= 1e6)))
     throw std::invalid_argument("render: light_paths must be auto (-1) or in 0..1e6");
+  if (light_image_samples < 0 || light_image_samples > 65536)
+    throw std::invalid_argument("render: light_image_samples must be in 0..65536");
   if (guide_photons < 0 || guide_resolution < 1 || guide_resolution > 1'000'000)
     throw std::invalid_argument("render: guide_photons must be >= 0, guide_resolution 1..1e6");
 }
@@ -43,6 +45,8 @@ void RenderStats::add(const RenderStats& o) {
   solver_rays += o.solver_rays;
   light_photons += o.light_photons;
   light_splats += o.light_splats;
+  light_image_solves += o.light_image_solves;
+  light_image_splats += o.light_image_splats;
 }
 
 }  // namespace speclink

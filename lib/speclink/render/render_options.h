@@ -105,6 +105,11 @@ struct RenderOptions {
   // diffuse bounces.
   static constexpr double kAutoLightPaths = -1.0;
   double light_paths = kAutoLightPaths;
+  // The lights seen through mirrors and glass (render/light_images.h): chains solved from the
+  // eye to this many points of each area light per camera sample per pixel (a point light's
+  // once per chain), splatted into the film and weighted against the camera paths that meet the
+  // light by the balance heuristic. 0: off (the camera paths alone).
+  int light_image_samples = 256;
   // Stratified samples (render/sampler.h): a pixel's samples take their jitter, each light's
   // direct sample and each caustic search's light point from patterns that cover the square
   // evenly across the pixel (one correlated multi-jittered pattern per pixel and use), at the
@@ -173,14 +178,18 @@ struct RenderStats {
   // planner weighs techniques by (render/planner.h).
   std::uint64_t rays = 0;
   std::uint64_t solver_rays = 0;
-  std::uint64_t light_photons = 0;  // light tracing: photons traced
-  std::uint64_t light_splats = 0;   // light tracing: photons that landed where the camera sees
-  std::uint64_t guide_landed = 0;   // render(): the guide's photons that landed
-  std::uint64_t guide_cells = 0;    // render(): the cells they marked, after dilation
-  std::uint64_t chain_kinds = 0;    // render(): kinds searched (events, Fresnel subsets)
-  double guide_seconds = 0.0;       // render(): time to build the guide
-  double light_seconds = 0.0;       // render(): time to trace the light paths
-  double pilot_seconds = 0.0;       // render(): time of the planner's pilot
+  std::uint64_t light_photons = 0;       // light tracing: photons traced
+  std::uint64_t light_splats = 0;        // light tracing: photons that landed where the camera sees
+  std::uint64_t light_image_solves = 0;  // light images (render/light_images.h): solves
+  std::uint64_t light_image_splats = 0;  // light images: chains splatted into the film
+  std::uint64_t guide_landed = 0;        // render(): the guide's photons that landed
+  std::uint64_t guide_cells = 0;         // render(): the cells they marked, after dilation
+  std::uint64_t chain_kinds = 0;         // render(): kinds searched (events, Fresnel subsets)
+  std::uint64_t light_image_families = 0;  // render(): chains from the eye to a light found
+  double light_image_seconds = 0.0;        // render(): time to find them
+  double guide_seconds = 0.0;              // render(): time to build the guide
+  double light_seconds = 0.0;              // render(): time to trace the light paths
+  double pilot_seconds = 0.0;              // render(): time of the planner's pilot
   double seconds = 0.0;
   void add(const RenderStats& o);
 };

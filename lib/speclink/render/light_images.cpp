@@ -1,0 +1,332 @@
+#include "speclink/render/light_images.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include <glm/geometric.hpp>
+
+#include "speclink/connect/search.h"
+#include "speclink/core/finite.h"
+#include "speclink/core/parallel.h"
+#include "speclink/core/rng.h"
+#include "speclink/geometry/denormals.h"
+#include "speclink/render/caustic_search.h"
+#include "speclink/render/lights.h"
+#include "speclink/render/sampler.h"
+#include "speclink/render/specular.h"
+
+namespace speclink {
+namespace {
+
+constexpr std::size_t kNone = ~std::size_t(0);
+// Seeds of the search for the families per kind of chain at most.
+constexpr int kFamilySeeds = 64, kMinFamilySeeds = 32;
+// Paths from the eye that find the kinds of chain to search.
+constexpr int kKindPaths = 4096;
+// Samples per light at most (the patterns count in 32 bits).
+constexpr std::size_t kMaxSamples = std::size_t(1) << 28;
+
+// The points of light l the families are searched to: its centre (a chain to a small light's
+// centre continues to every point of it), and for a quad four inner points besides.
+std::vector<glm::dvec3> family_targets(const Light& l) {
+  std::vector<glm::dvec3> t{l.centre()};
+  if (l.kind == Light::Kind::kQuad)
+    for (const double a : {0.25, 0.75})
+      for (const double b : {0.25, 0.75}) t.push_back(l.position + a * l.e1 + b * l.e2);
+  return t;
+}
+
+// A kind of chain (events, Fresnel reflections as TraceOptions::fresnel) by which paths from the
+// eye leave the casters, and how many of kKindPaths paths did.
+struct LeavingKind {
+  int events;
+  std::uint32_t mask;
+  int paths;
+  std::vector<glm::dvec3> directions;  // the first kFamilySeeds paths' directions at the eye
+};
+
+// The kinds, in order of first appearance: kKindPaths paths at random caster points, their
+// Fresnel choices sampled as the camera's are, up to max_depth events.
+std::vector<LeavingKind> leaving_kinds(const RenderScene& scene, const glm::dvec3& eye,
+                                       const RenderOptions& options) {
+  const World& world = scene.world();
+  const int max_events = std::min(options.max_depth, 32);
+  const GlassChoice glass = options.glass_reflection ? GlassChoice::kSample : GlassChoice::kRefract;
+  Rng rng(Rng::mix(options.seed, 0x6c62272e07bb0142ull));
+  std::vector<LeavingKind> kinds;
+  for (int i = 0; i < kKindPaths; ++i) {
+    const std::optional<glm::dvec3> dir = sample_seed(world, eye, scene.casters(), rng);
+    if (!dir) continue;
+    Ray ray{eye, *dir, scene.tnear(eye), std::numeric_limits<double>::infinity()};
+    std::uint32_t mask = 0;
+    for (int events = 0;; ++events) {
+      const std::optional<HitRecord> hit = world.scene().intersect(ray);
+      const bool on_caster =
+          hit && world.material_of(*hit).specular() && scene.is_caster(hit->object_id);
+      if (!on_caster) {
+        if (events == 0) break;
+        const auto known = std::find_if(kinds.begin(), kinds.end(), [&](const LeavingKind& k) {
+          return k.events == events && k.mask == mask;
+        });
+        if (known == kinds.end()) {
+          kinds.push_back({events, mask, 1, {*dir}});
+        } else {
+          ++known->paths;
+          if (known->directions.size() < std::size_t(kFamilySeeds))
+            known->directions.push_back(*dir);
+        }
+        break;
+      }
+      if (events == max_events) break;
+      const std::optional<Scattered> sc =
+          scatter_specular(*hit, world.material_of(*hit), ray.dir, glass, rng, scene.tnear(hit->p));
+      if (!sc) break;
+      if (sc->fresnel_reflected) mask |= std::uint32_t(1) << events;
+      ray = sc->ray;
+    }
+  }
+  return kinds;
+}
+
+}  // namespace
+
+LightImages::LightImages(const RenderScene& scene, const CameraModel& camera,
+                         const RenderOptions& options)
+    : scene_(&scene), camera_(&camera), options_(&options) {
+  const auto start = std::chrono::steady_clock::now();
+  const World& world = scene.world();
+  const std::vector<Light>& lights = world.lights();
+  of_light_.resize(lights.size());
+  samples_.assign(lights.size(), 0);
+  first_block_.assign(lights.size() + 1, 0);
+  if (!scene.casters().empty() && options.light_image_samples > 0) {
+    centre_ = CasterDirections(scene).centre();
+    const glm::dvec3& eye = camera.eye();
+    const std::vector<LeavingKind> kinds = leaving_kinds(scene, eye, options);
+    SearchOptions so;
+    so.solve = options.solve;
+    so.events = SearchOptions::Events::kExact;
+    so.casters = scene.casters();
+    // Seeded by the paths that left by the kind (they have its events and Fresnel choices; a
+    // rare kind can still show the light: the glass ball's image after four reflections inside
+    // it, 0.3 % of the paths), and random seeds up to kMinFamilySeeds in all.
+    // One search per light, kind and target, in parallel; their solutions merged in that order.
+    struct Job {
+      std::size_t light, kind;
+      glm::dvec3 target;
+      std::uint64_t stream;
+    };
+    std::vector<Job> jobs;
+    for (std::size_t li = 0; li < lights.size(); ++li) {
+      std::uint64_t stream = 0;
+      for (std::size_t k = 0; k < kinds.size(); ++k)
+        for (const glm::dvec3& target : family_targets(lights[li]))
+          jobs.push_back({li, k, target, stream++});
+    }
+    SolveWorkspace ws;
+    parallel_ordered(
+        jobs.size(),
+        [&](std::size_t j) {
+          DenormalsZeroScope denormals;
+          const Job& job = jobs[j];
+          const LeavingKind& kind = kinds[job.kind];
+          SearchOptions o = so;
+          o.solve.trace.max_events = kind.events;
+          o.solve.trace.fresnel = kind.mask;
+          o.rng_seed =
+              Rng::mix(Rng::mix(options.seed ^ 0x1e3779b97f4a7c15ull, job.light), job.stream);
+          o.seeds = std::max(0, kMinFamilySeeds - int(kind.directions.size()));
+          return find_connections(scene.tracer(), eye, job.target, o, kind.directions);
+        },
+        [&](std::size_t j, SearchResult&& r) {
+          DenormalsZeroScope denormals;
+          const std::size_t li = jobs[j].light;
+          const glm::dvec3& target = jobs[j].target;
+          SolveOptions solve = so.solve;
+          solve.trace.max_events = kinds[jobs[j].kind].events;
+          solve.trace.fresnel = kinds[jobs[j].kind].mask;
+          for (const Solution& sol : r.solutions) {
+            const Connection& c = sol.connection;
+            bool casters_only = !c.vertices.empty();
+            for (const PathVertex& v : c.vertices)
+              casters_only = casters_only && scene.is_caster(v.object_id);
+            if (!casters_only || !camera.raster(eye + c.direction)) continue;
+            const int events = int(c.vertices.size());
+            const std::uint32_t mask = fresnel_mask(c);
+            // A family found before (for another point of the light) that leads to this
+            // solution from its own direction is the same family.
+            Family* known = nullptr;
+            for (const std::size_t i : of_light_[li]) {
+              Family& f = families_[i];
+              if (known || f.events != events || f.mask != mask) continue;
+              for (const Anchor& a : f.anchors) {
+                const Connection again =
+                    solve_connection(scene.tracer(), eye, target, a.direction, solve, ws);
+                if (again.converged() && same_solution(again, c, so.distinct_angle)) {
+                  known = &f;
+                  break;
+                }
+              }
+            }
+            if (known) {
+              if (known->anchors.back().target != target)
+                known->anchors.push_back({target, c.direction});
+              continue;
+            }
+            of_light_[li].push_back(families_.size());
+            families_.push_back({li, events, mask, c.direction, {{target, c.direction}}});
+          }
+        });
+    for (std::size_t li = 0; li < lights.size(); ++li) {
+      const Light& l = lights[li];
+      const std::size_t f = of_light_[li].size();
+      samples_[li] =
+          f == 0 ? 0
+          : is_delta(l)
+              ? f
+              : std::max(f, std::min(kMaxSamples, std::size_t(options.light_image_samples) *
+                                                      std::size_t(options.samples)));
+    }
+  }
+  for (std::size_t li = 0; li < lights.size(); ++li)
+    first_block_[li + 1] = first_block_[li] + (samples_[li] + kBlock - 1) / kBlock;
+  setup_seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+std::size_t LightImages::families() const { return families_.size(); }
+
+std::size_t LightImages::blocks() const { return first_block_.back(); }
+
+std::size_t LightImages::nearest(std::size_t li, int events, std::uint32_t mask,
+                                 const glm::dvec3& dir) const {
+  std::size_t best = kNone;
+  double best_cos = -2.0;
+  if (li >= of_light_.size()) return best;
+  for (const std::size_t i : of_light_[li]) {
+    const Family& f = families_[i];
+    if (f.events != events || f.mask != mask) continue;
+    const double c = glm::dot(f.direction, dir);
+    if (c > best_cos) {
+      best_cos = c;
+      best = i;
+    }
+  }
+  return best;
+}
+
+std::size_t LightImages::family_samples(std::size_t index) const {
+  const Family& f = families_[index];
+  const std::vector<std::size_t>& fams = of_light_[f.light];
+  const std::size_t k = std::size_t(std::find(fams.begin(), fams.end(), index) - fams.begin());
+  const std::size_t n = fams.size(), m = samples_[f.light];
+  return (m - k + n - 1) / n;  // samples g < m with g % n == k
+}
+
+bool LightImages::solve(const Family& f, std::size_t index, const glm::dvec3& s,
+                        const glm::dvec3& nl, SolveWorkspace& ws, RenderStats& stats,
+                        Connection& out) const {
+  SolveOptions so = options_->solve;
+  so.trace.max_events = f.events;
+  so.trace.fresnel = f.mask;
+  const glm::dvec3& eye = camera_->eye();
+  const Anchor* near = &f.anchors.front();
+  for (const Anchor& a : f.anchors)
+    if (glm::length(a.target - s) < glm::length(near->target - s)) near = &a;
+  for (const Anchor* a : {near, &f.anchors.front()}) {
+    out = solve_connection(scene_->tracer(), eye, s, a->direction, so, ws);
+    ++stats.light_image_solves;
+    stats.solver_rays += std::uint64_t(out.ray_casts);
+    if (out.converged() && has_kind(out, std::size_t(f.events), f.mask)) break;
+    if (a == &f.anchors.front()) return false;
+  }
+  for (const PathVertex& v : out.vertices)
+    if (!scene_->is_caster(v.object_id)) return false;
+  if (nearest(f.light, f.events, f.mask, out.direction) != index) return false;
+  const Light& l = scene_->world().lights()[f.light];
+  if (!is_delta(l) && !(-glm::dot(out.final_dir, nl) > 0.0)) return false;
+  const double det = std::abs(out.jacobian_det);
+  if (!(det > 0.0) || !std::isfinite(det)) return false;
+  return !(scene_->area_lights() && chain_meets_light(*scene_, out, eye, s));
+}
+
+void LightImages::trace_block(std::size_t block, std::vector<LightSplat>& out,
+                              RenderStats& stats) const {
+  if (block >= blocks()) return;
+  const std::size_t li =
+      std::size_t(std::upper_bound(first_block_.begin(), first_block_.end(), block) -
+                  first_block_.begin()) -
+      1;
+  const Light& l = scene_->world().lights()[li];
+  const std::vector<std::size_t>& fams = of_light_[li];
+  const std::size_t n = fams.size(), m = samples_[li];
+  const std::size_t begin = (block - first_block_[li]) * kBlock, end = std::min(m, begin + kBlock);
+  const glm::dvec3& eye = camera_->eye();
+  const Camera& cam = camera_->camera();
+  const double camera_samples = double(options_->samples);
+  SolveWorkspace ws;
+  Connection c;
+  for (std::size_t g = begin; g < end; ++g) {
+    const std::size_t index = fams[g % n];
+    const std::uint32_t j = std::uint32_t(g / n);
+    const std::size_t mf = (m - g % n + n - 1) / n;
+    LightPoint lp{l.centre()};
+    if (!is_delta(l)) {
+      const PixelSample ps{j, std::uint32_t(mf),
+                           Rng::mix(options_->seed ^ 0x2545f4914f6cdd1dull, std::uint64_t(index))};
+      lp = sample_point_toward(l, centre_, ps.point(0));
+    }
+    if (!solve(families_[index], index, lp.p, lp.n, ws, stats, c)) continue;
+    const std::optional<glm::dvec2> px = camera_->raster(eye + c.direction);
+    if (!px) continue;
+    double q = 1.0;
+    const glm::dvec3 t = chain_throughput(scene_->world(), c, eye, options_->glass_reflection, &q);
+    const double ppsr = camera_->pixel_density(eye + c.direction, 1.0);
+    const double det = std::abs(c.jacobian_det);
+    double weight = ppsr / det;  // point light: T I ppsr / det
+    if (!is_delta(l)) {
+      const double cos_l = -glm::dot(c.final_dir, lp.n);
+      const double p_w = det / (lp.inverse_pdf * cos_l);
+      weight = ppsr / (double(mf) * p_w + camera_samples * q * ppsr);
+    }
+    const glm::dvec3 value = t * l.emission * weight;
+    if (!finite(value)) continue;
+    const int ix = std::min(int(px->x), cam.width - 1), iy = std::min(int(px->y), cam.height - 1);
+    out.push_back({std::uint32_t(iy) * std::uint32_t(cam.width) + std::uint32_t(ix), value});
+    ++stats.light_image_splats;
+  }
+}
+
+double LightImages::camera_weight(std::size_t li, const glm::dvec3& v0, const glm::dvec3& s,
+                                  const glm::dvec3& nl, int events, std::uint32_t mask,
+                                  SolveWorkspace& ws, RenderStats& stats) const {
+  if (li >= samples_.size() || samples_[li] == 0) return 1.0;
+  const std::size_t index = nearest(li, events, mask, v0);
+  if (index == kNone) return 1.0;
+  // The camera's chain, re-traced as a connection (its first trace ends at s).
+  SolveOptions so = options_->solve;
+  so.trace.max_events = events;
+  so.trace.fresnel = mask;
+  so.coarse_until = 0.0;
+  so.max_iterations = 2;
+  const glm::dvec3& eye = camera_->eye();
+  const Connection mine = solve_connection(scene_->tracer(), eye, s, v0, so, ws);
+  stats.solver_rays += std::uint64_t(mine.ray_casts);
+  if (!mine.converged() || !has_kind(mine, std::size_t(events), mask)) return 1.0;
+  Connection theirs;
+  if (!solve(families_[index], index, s, nl, ws, stats, theirs) ||
+      !same_solution(mine, theirs, SearchOptions{}.distinct_angle))
+    return 1.0;
+  double q = 1.0;
+  chain_throughput(scene_->world(), mine, eye, options_->glass_reflection, &q);
+  const double cos_l = -glm::dot(mine.final_dir, nl);
+  const double det = std::abs(mine.jacobian_det);
+  if (!(cos_l > 0.0) || !(det > 0.0) || !std::isfinite(det)) return 1.0;
+  const Light& l = scene_->world().lights()[li];
+  const double p_w = point_toward_pdf(l, centre_, nl) * det / cos_l;
+  const double camera = double(options_->samples) * q * camera_->pixel_density(eye + v0, 1.0);
+  return camera / (camera + double(family_samples(index)) * p_w);
+}
+
+}  // namespace speclink
