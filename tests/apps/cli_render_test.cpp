@@ -166,6 +166,47 @@ TEST(CliRender, DefaultsAreTheLibrarys) {
       << r.out;
 }
 
+// A sphere light seen in a mirror ball: the light images solve its image from the eye and say
+// so; --light-image-samples 0 leaves it to the camera paths, which at 2 samples per pixel mostly
+// miss it.
+TEST(CliRender, TheLightSeenInAMirrorIsSolvedFromTheEye) {
+  const auto dir = test::scratch_dir();
+  const auto scene = dir / "mirror.json";
+  write_text(scene, R"({
+  "materials": {"chrome": {"type": "mirror", "albedo": 0.8}},
+  "objects": [{"name": "ball", "type": "sphere", "material": "chrome", "center": [0, 0, 0],
+               "radius": 1}],
+  "lights": [{"type": "sphere", "center": [1.6, -3, 1.4], "radius": 0.05, "radiance": 400}],
+  "camera": {"eye": [0, -5, 0], "look_at": [0, 0, 0], "up": [0, 0, 1], "fov": 30,
+             "width": 24, "height": 18}
+})");
+  const std::string args = "render --scene " + quoted(scene) + " --samples 2 --out ";
+  const CliRun with = run(args + quoted(dir / "with.exr"));
+  ASSERT_EQ(with.exit_code, 0) << with.out;
+  EXPECT_TRUE(contains(with.out, "lights seen through mirrors and glass: 1 chain from the eye"))
+      << with.out;
+  const CliRun without = run(args + quoted(dir / "without.exr") + " --light-image-samples 0");
+  ASSERT_EQ(without.exit_code, 0) << without.out;
+  EXPECT_FALSE(contains(without.out, "lights seen through mirrors and glass")) << without.out;
+  // The light's image in the ball, summed over the pixels: the camera paths alone at 16,384
+  // samples per pixel (about 8,000 of them land on it: 1 % noise) agree with the light images
+  // at 2.
+  const CliRun many = run("render --scene " + quoted(scene) + " --samples 16384 --out " +
+                          quoted(dir / "many.exr") + " --light-image-samples 0");
+  ASSERT_EQ(many.exit_code, 0) << many.out;
+  const auto sum = [](const Image& im) {
+    double s = 0.0;
+    for (const glm::vec3& p : im.pixels) s += double(p.x);
+    return s;
+  };
+  const double light_images = sum(read_exr(dir / "with.exr"));
+  const double camera = sum(read_exr(dir / "many.exr"));
+  EXPECT_GT(camera, 1.0);
+  EXPECT_NEAR(light_images, camera, 0.05 * camera);
+  const CliRun bad = run(args + quoted(dir / "bad.exr") + " --light-image-samples -1");
+  EXPECT_NE(bad.exit_code, 0);
+}
+
 TEST(CliRender, WritesExrAndPngAndConnectionsAddTheCaustic) {
   const auto dir = test::scratch_dir();
   const auto scene = dir / "ball.json";

@@ -400,7 +400,7 @@ int cycles(const std::filesystem::path& dir, bool quick, bool reuse, int ref_spp
         return seconds;
     return run_cycles(p, spp, 3, mnee, 0.1, width, height);
   };
-  for (const int spp : {16, 64, 256, 1024}) {
+  for (const int spp : {16, 64, 256, 1024, 4096}) {
     if (quick && spp > 256) break;
     const std::filesystem::path p = dir / ("cycles-pt-" + std::to_string(spp) + ".exr");
     const double t = cycles_render(p, spp, false);
@@ -411,7 +411,7 @@ int cycles(const std::filesystem::path& dir, bool quick, bool reuse, int ref_spp
     const double t = cycles_render(p, spp, true);
     if (t >= 0.0) add("cycles mnee", spp, t, read_exr(p));
   }
-  for (const int spp : {1, 2, 4, 8, 16, 32, 64, 128, 256, 512}) {
+  for (const int spp : {1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1024}) {
     RenderOptions o = scene_options(sc.front());
     o.samples = spp;
     o.seed = 500 + std::uint64_t(spp);

@@ -199,21 +199,30 @@ std::size_t LightImages::families() const { return families_.size(); }
 
 std::size_t LightImages::blocks() const { return first_block_.back(); }
 
-std::size_t LightImages::nearest(std::size_t li, int events, std::uint32_t mask,
-                                 const glm::dvec3& dir) const {
-  std::size_t best = kNone;
-  double best_cos = -2.0;
-  if (li >= of_light_.size()) return best;
+std::vector<std::size_t> LightImages::by_nearness(std::size_t li, int events, std::uint32_t mask,
+                                                  const glm::dvec3& dir) const {
+  std::vector<std::pair<double, std::size_t>> order;
   for (const std::size_t i : of_light_[li]) {
     const Family& f = families_[i];
-    if (f.events != events || f.mask != mask) continue;
-    const double c = glm::dot(f.direction, dir);
-    if (c > best_cos) {
-      best_cos = c;
-      best = i;
-    }
+    if (f.events == events && f.mask == mask) order.emplace_back(-glm::dot(f.direction, dir), i);
   }
-  return best;
+  std::sort(order.begin(), order.end());
+  std::vector<std::size_t> out;
+  for (const auto& [d, i] : order) out.push_back(i);
+  return out;
+}
+
+bool LightImages::owns(std::size_t index, const Connection& c, const glm::dvec3& s,
+                       const glm::dvec3& nl, SolveWorkspace& ws, RenderStats& stats) const {
+  const Family& f = families_[index];
+  Connection other;
+  for (const std::size_t g : by_nearness(f.light, f.events, f.mask, c.direction)) {
+    if (g == index) return true;
+    if (solve(families_[g], s, nl, ws, stats, other) &&
+        same_solution(other, c, SearchOptions{}.distinct_angle))
+      return false;
+  }
+  return false;
 }
 
 std::size_t LightImages::family_samples(std::size_t index) const {
@@ -224,9 +233,8 @@ std::size_t LightImages::family_samples(std::size_t index) const {
   return (m - k + n - 1) / n;  // samples g < m with g % n == k
 }
 
-bool LightImages::solve(const Family& f, std::size_t index, const glm::dvec3& s,
-                        const glm::dvec3& nl, SolveWorkspace& ws, RenderStats& stats,
-                        Connection& out) const {
+bool LightImages::solve(const Family& f, const glm::dvec3& s, const glm::dvec3& nl,
+                        SolveWorkspace& ws, RenderStats& stats, Connection& out) const {
   SolveOptions so = options_->solve;
   so.trace.max_events = f.events;
   so.trace.fresnel = f.mask;
@@ -243,7 +251,6 @@ bool LightImages::solve(const Family& f, std::size_t index, const glm::dvec3& s,
   }
   for (const PathVertex& v : out.vertices)
     if (!scene_->is_caster(v.object_id)) return false;
-  if (nearest(f.light, f.events, f.mask, out.direction) != index) return false;
   const Light& l = scene_->world().lights()[f.light];
   if (!is_delta(l) && !(-glm::dot(out.final_dir, nl) > 0.0)) return false;
   const double det = std::abs(out.jacobian_det);
@@ -277,7 +284,9 @@ void LightImages::trace_block(std::size_t block, std::vector<LightSplat>& out,
                            Rng::mix(options_->seed ^ 0x2545f4914f6cdd1dull, std::uint64_t(index))};
       lp = sample_point_toward(l, centre_, ps.point(0));
     }
-    if (!solve(families_[index], index, lp.p, lp.n, ws, stats, c)) continue;
+    if (!solve(families_[index], lp.p, lp.n, ws, stats, c) ||
+        !owns(index, c, lp.p, lp.n, ws, stats))
+      continue;
     const std::optional<glm::dvec2> px = camera_->raster(eye + c.direction);
     if (!px) continue;
     double q = 1.0;
@@ -302,8 +311,6 @@ double LightImages::camera_weight(std::size_t li, const glm::dvec3& v0, const gl
                                   const glm::dvec3& nl, int events, std::uint32_t mask,
                                   SolveWorkspace& ws, RenderStats& stats) const {
   if (li >= samples_.size() || samples_[li] == 0) return 1.0;
-  const std::size_t index = nearest(li, events, mask, v0);
-  if (index == kNone) return 1.0;
   // The camera's chain, re-traced as a connection (its first trace ends at s).
   SolveOptions so = options_->solve;
   so.trace.max_events = events;
@@ -314,10 +321,16 @@ double LightImages::camera_weight(std::size_t li, const glm::dvec3& v0, const gl
   const Connection mine = solve_connection(scene_->tracer(), eye, s, v0, so, ws);
   stats.solver_rays += std::uint64_t(mine.ray_casts);
   if (!mine.converged() || !has_kind(mine, std::size_t(events), mask)) return 1.0;
+  // Its owner: the nearest family whose solve to s gives it (none: the camera's alone).
+  std::size_t index = kNone;
   Connection theirs;
-  if (!solve(families_[index], index, s, nl, ws, stats, theirs) ||
-      !same_solution(mine, theirs, SearchOptions{}.distinct_angle))
-    return 1.0;
+  for (const std::size_t g : by_nearness(li, events, mask, mine.direction))
+    if (solve(families_[g], s, nl, ws, stats, theirs) &&
+        same_solution(mine, theirs, SearchOptions{}.distinct_angle)) {
+      index = g;
+      break;
+    }
+  if (index == kNone) return 1.0;
   double q = 1.0;
   chain_throughput(scene_->world(), mine, eye, options_->glass_reflection, &q);
   const double cos_l = -glm::dot(mine.final_dir, nl);

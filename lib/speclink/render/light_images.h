@@ -12,18 +12,18 @@
 //   - samples: each area light gets light_image_samples x samples points, dealt to its families
 //     in turn; one solve from the family's direction (its anchor nearest the point) to a point
 //     y of the light (sample_point_toward from the casters' centre, pdf_A) gives a chain, which
-//     counts where it belongs to that family (of its kind, the family whose direction is
-//     nearest its own) and is splatted into the pixel its first direction falls in, weight
+//     counts where the family owns it (no family of its kind with a direction nearer the
+//     chain's gives it too) and is splatted into the pixel its first direction falls in, weight
 //       T L ppsr / (M_f p_w + N q ppsr),  p_w = pdf_A(y) |det J_perp| / cos_l,
 //     the balance heuristic against the camera's N samples per pixel (ppsr: the camera's pixels
 //     per steradian in that direction, q: the probability of the camera path's Fresnel choices,
 //     M_f the family's samples). A point light's chain is solved once per family:
 //     T I ppsr / |det J_perp| (the camera never hits a point light);
 //   - the camera side: a camera path that meets an area light after a chain from the eye
-//     counts its emission times N q ppsr / (N q ppsr + M_f p_w) where that chain's family,
-//     solved to the camera's light point, gives the same chain, and fully where it does not (a
-//     chain no family finds stays the camera's alone): the sum keeps the mean whichever chains
-//     the families miss.
+//     counts its emission times N q ppsr / (N q ppsr + M_f p_w) where a family, solved to the
+//     camera's light point, gives the same chain (the nearest such family owns it), and fully
+//     where none does (a chain no family finds stays the camera's alone): the sum keeps the
+//     mean whichever chains the families miss.
 // Samples are solved in fixed blocks (the light tracer's blocks follow its photons'), each from
 // its own pattern, so the splats do not depend on the thread count.
 #pragma once
@@ -80,14 +80,18 @@ class LightImages {
     std::vector<Anchor> anchors;  // a sample's solve starts at the one nearest its light point
   };
   // The chain from the family's anchor nearest s (then, if that fails, its first) to the light
-  // point s, if it converges to a chain of
-  // the family's kind that belongs to it, ends at the front of the light (normal nl) and
-  // touches only casters and no other light.
-  bool solve(const Family& f, std::size_t index, const glm::dvec3& s, const glm::dvec3& nl,
-             SolveWorkspace& ws, RenderStats& stats, Connection& out) const;
-  // The index of the family of light li and kind (events, mask) whose direction is nearest dir,
-  // or npos.
-  std::size_t nearest(std::size_t li, int events, std::uint32_t mask, const glm::dvec3& dir) const;
+  // point s, if it converges to a chain of the family's kind that ends at the front of the
+  // light (normal nl) and touches only casters and no other light. A function of s alone.
+  bool solve(const Family& f, const glm::dvec3& s, const glm::dvec3& nl, SolveWorkspace& ws,
+             RenderStats& stats, Connection& out) const;
+  // The families of light li and kind (events, mask), nearest dir first.
+  std::vector<std::size_t> by_nearness(std::size_t li, int events, std::uint32_t mask,
+                                       const glm::dvec3& dir) const;
+  // Whether family `index` owns chain c (solved by it to s): no family of its kind whose
+  // direction is nearer c's gives c when solved to s. Every chain some family gives has one
+  // owner, and only the owner's samples count it.
+  bool owns(std::size_t index, const Connection& c, const glm::dvec3& s, const glm::dvec3& nl,
+            SolveWorkspace& ws, RenderStats& stats) const;
   std::size_t family_samples(std::size_t index) const;  // M_f
 
   const RenderScene* scene_;
