@@ -400,7 +400,7 @@ int cycles(const std::filesystem::path& dir, bool quick, bool reuse, int ref_spp
         return seconds;
     return run_cycles(p, spp, 3, mnee, 0.1, width, height);
   };
-  for (const int spp : {16, 64, 256, 1024, 4096}) {
+  for (const int spp : {16, 64, 256, 1024, 4096, 8192}) {
     if (quick && spp > 256) break;
     const std::filesystem::path p = dir / ("cycles-pt-" + std::to_string(spp) + ".exr");
     const double t = cycles_render(p, spp, false);
