@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
-"""Plots render_bench's CSV: relative RMSE over the floor (the reference's own noise taken out)
-against render time, log-log, one panel per scene and one curve per caustic method, so that the
-methods are compared at equal time."""
+"""Plots render_bench's CSV: relative RMSE (the reference's own noise taken out) against render
+time, log-log, one panel per scene and one curve per method, so that the methods are compared at
+equal time. Third argument (optional): the y axis' label (default: over the floor)."""
 import csv
 import sys
 
@@ -11,10 +11,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 STYLE = {"default": ("C0", "D"), "mis": ("C4", "v"), "connect": ("C1", "o"),
-         "path-trace": ("C3", "s"), "light-trace": ("C2", "^")}
+         "path-trace": ("C3", "s"), "light-trace": ("C2", "^"),
+         "speclink default": ("C0", "D"), "cycles path tracing": ("C3", "s"),
+         "cycles mnee": ("C1", "o")}
 
 
-def main(src, dst):
+def main(src, dst, ylabel="relative RMSE over the floor"):
     rows = [r for r in csv.DictReader(open(src)) if float(r["rel_rmse"]) > 0.0]
     scenes = list(dict.fromkeys(r["scene"] for r in rows))
     fig, axes = plt.subplots(1, len(scenes), figsize=(4.6 * len(scenes), 4.4), squeeze=False)
@@ -33,10 +35,10 @@ def main(src, dst):
         ax.set_xlabel("render time (s, 2 threads); labels: spp")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
-    axes[0][0].set_ylabel("relative RMSE over the floor")
+    axes[0][0].set_ylabel(ylabel)
     fig.tight_layout()
     fig.savefig(dst, dpi=100)
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], sys.argv[2])
+    main(*sys.argv[1:4])

@@ -289,7 +289,8 @@ _RENDER = _speclink.render_defaults
 
 def render(scene, samples=_RENDER["samples"], *, seed=_RENDER["seed"],
            caustics=_RENDER["caustics"], light_paths="auto",
-           environment_paths=_RENDER["environment_paths"], width=None, height=None, threads=0,
+           environment_paths=_RENDER["environment_paths"],
+           light_image_samples=_RENDER["light_image_samples"], width=None, height=None, threads=0,
            progress=None):
     """Renders the scene's camera view with caustics, as ``speclink render``.
 
@@ -301,7 +302,9 @@ def render(scene, samples=_RENDER["samples"], *, seed=_RENDER["seed"],
     pixels photons per light, light tracing everywhere the camera sees directly (0: off).
     ``environment_paths``: with an "environment" in the scene, cosine-sampled paths per diffuse
     vertex beside one sky sample, followed through mirrors and glass for the sky's caustics.
-    ``width``, ``height``: override the camera's image size. ``progress``: called as
+    ``light_image_samples``: the lights seen through mirrors and glass, solved from the eye to
+    this many points of each sphere or quad light per sample per pixel (0: the camera paths
+    alone). ``width``, ``height``: override the camera's image size. ``progress``: called as
     ``progress(phase, done, total)`` with phase "light_paths" (photon blocks) then "rows";
     an exception it raises stops the render and is raised here, as is Ctrl-C.
     """
@@ -319,6 +322,7 @@ def render(scene, samples=_RENDER["samples"], *, seed=_RENDER["seed"],
         caustics=_text(caustics, "caustics", ("mis", "connect", "path-trace", "none")),
         light_paths=light_paths,
         environment_paths=_whole(environment_paths, "environment_paths", 1, 1024),
+        light_image_samples=_whole(light_image_samples, "light_image_samples", 0, 65536),
         width=0 if width is None else _whole(width, "width", 1, 16384),
         height=0 if height is None else _whole(height, "height", 1, 16384),
         threads=_whole(threads, "threads", 0, 4096), progress=progress,

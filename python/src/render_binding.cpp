@@ -80,7 +80,8 @@ CausticMethod caustic_method(const std::string& name) {
 
 py::array render_scene(const SceneHandle& scene, int samples, std::uint64_t seed,
                        const std::string& caustics, double light_paths, int environment_paths,
-                       int width, int height, int threads, py::object progress) {
+                       int light_image_samples, int width, int height, int threads,
+                       py::object progress) {
   const World& world = scene.loaded.world;
   RenderOptions options;
   if (samples < 1 || samples > 1'000'000)
@@ -121,6 +122,10 @@ py::array render_scene(const SceneHandle& scene, int samples, std::uint64_t seed
     throw py::value_error("environment_paths: " + std::to_string(environment_paths) +
                           ", expected 1 .. 1024");
   options.environment_paths = environment_paths;
+  if (light_image_samples < 0 || light_image_samples > 65536)
+    throw py::value_error("light_image_samples: " + std::to_string(light_image_samples) +
+                          ", expected 0 .. 65536");
+  options.light_image_samples = light_image_samples;
   // As `speclink render`: no caustic work where no chain can exist (an environment's caustics
   // need casters only).
   if (default_casters(world, TraceOptions{}).empty() ||
@@ -187,8 +192,9 @@ void bind_render(py::module_& m) {
       },
       py::arg("path"));
   m.def("render", &render_scene, py::arg("scene"), py::arg("samples"), py::arg("seed"),
-        py::arg("caustics"), py::arg("light_paths"), py::arg("environment_paths"), py::arg("width"),
-        py::arg("height"), py::arg("threads"), py::arg("progress"));
+        py::arg("caustics"), py::arg("light_paths"), py::arg("environment_paths"),
+        py::arg("light_image_samples"), py::arg("width"), py::arg("height"), py::arg("threads"),
+        py::arg("progress"));
   const RenderOptions d;
   py::dict defaults;
   defaults["samples"] = d.samples;
@@ -196,6 +202,7 @@ void bind_render(py::module_& m) {
   defaults["caustics"] = std::string(to_string(d.caustics));
   defaults["light_paths"] = d.light_paths;
   defaults["environment_paths"] = d.environment_paths;
+  defaults["light_image_samples"] = d.light_image_samples;
   m.attr("render_defaults") = defaults;
   m.attr("auto_light_paths") = RenderOptions::kAutoLightPaths;
 }

@@ -128,3 +128,26 @@ def test_an_environment_renders_as_the_cli_renders_it(scratch):
     assert dark.max() == 0  # no light and no sky: black
     with pytest.raises(ValueError, match="environment_paths: 0"):
         speclink.render(speclink.load_scene(path), environment_paths=0)
+
+
+def test_light_image_samples_are_the_clis(data_dir, scratch):
+    # A sphere light seen in a mirror ball: the light images, or the camera paths alone (0).
+    scene = {
+        "materials": {"chrome": {"type": "mirror", "albedo": 0.8}},
+        "objects": [{"name": "ball", "type": "sphere", "material": "chrome", "center": [0, 0, 0],
+                     "radius": 1}],
+        "lights": [{"type": "sphere", "center": [1.6, -3, 1.4], "radius": 0.05,
+                    "radiance": 400}],
+        "camera": {"eye": [0, -5, 0], "look_at": [0, 0, 0], "up": [0, 0, 1], "fov": 30,
+                   "width": 24, "height": 18},
+    }
+    path = scratch / "mirror.json"
+    path.write_text(json.dumps(scene))
+    for m in (0, 64):
+        exr = scratch / f"cli{m}.exr"
+        run_cli("render", "--scene", path, "--samples", 2, "--light-image-samples", m, "--out",
+                exr, "--quiet")
+        image = speclink.render(speclink.load_scene(path), samples=2, light_image_samples=m)
+        np.testing.assert_array_equal(image, speclink.read_exr(exr))
+    with pytest.raises(ValueError, match="light_image_samples: -1"):
+        speclink.render(speclink.load_scene(path), light_image_samples=-1)

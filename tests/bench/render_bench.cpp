@@ -315,6 +315,27 @@ int convergence(const std::filesystem::path& dir, bool quick, bool reuse, int re
   return 0;
 }
 
+// The rows as CSV, and scripts/plot_render.py's error-against-time plot beside it (a PNG, one
+// panel per scene, one curve per method; ylabel: what the error is over).
+void write_csv_and_plot(const std::filesystem::path& csv_path, const std::vector<Row>& rows,
+                        const std::string& ylabel) {
+  std::ofstream csv(csv_path);
+  csv << "scene,method,samples,seconds,photons,rel_rmse,rel_mean_error\n";
+  for (const Row& r : rows) {
+    char line[256];
+    std::snprintf(line, sizeof line, "%s,%s,%d,%.4f,%llu,%.6f,%.6f\n", r.scene.c_str(),
+                  r.method.c_str(), r.samples, r.seconds, (unsigned long long)r.photons,
+                  r.s.rel_rmse, r.s.rel_mean);
+    csv << line;
+  }
+  csv.close();
+  std::filesystem::path png = csv_path;
+  png.replace_extension(".png");
+  const std::string plot = "/usr/bin/python3 " SPECLINK_SOURCE_DIR "/scripts/plot_render.py '" +
+                           csv_path.string() + "' '" + png.string() + "' '" + ylabel + "'";
+  if (std::system(plot.c_str()) != 0) std::fprintf(stderr, "render_bench: plot failed\n");
+}
+
 // Runs scripts/cycles_ball.py in Blender; the render's seconds, or a negative number if it failed.
 // The render time scripts/cycles_ball.py printed in its log ("seconds: S"), or -1.
 double cycles_seconds(const std::filesystem::path& log) {
@@ -437,7 +458,18 @@ int cycles(const std::filesystem::path& dir, bool quick, bool reuse, int ref_spp
     }
     md << "\n";
   }
-  std::printf("render_bench: %s\n", (dir / "cycles.md").c_str());
+  // The plot: one panel for the whole image, one for the floor.
+  std::vector<Row> both;
+  for (Row r : rows) {
+    r.scene = "ball-sphere (whole image)";
+    both.push_back(r);
+  }
+  for (Row r : floor_rows) {
+    r.scene = "ball-sphere (floor)";
+    both.push_back(r);
+  }
+  write_csv_and_plot(dir / "cycles.csv", both, "relative RMSE against the Cycles reference");
+  std::printf("render_bench: %s, %s\n", (dir / "cycles.md").c_str(), (dir / "cycles.csv").c_str());
   return 0;
 }
 
@@ -744,22 +776,9 @@ int main_impl(int argc, char** argv) {
     md << "\n";
     md.flush();
   }
-  std::ofstream csv(out_dir / "render.csv");
-  csv << "scene,method,samples,seconds,photons,rel_rmse,rel_mean_error\n";
-  for (const Row& r : rows) {
-    char line[256];
-    std::snprintf(line, sizeof line, "%s,%s,%d,%.4f,%llu,%.6f,%.6f\n", r.scene.c_str(),
-                  r.method.c_str(), r.samples, r.seconds, (unsigned long long)r.photons,
-                  r.s.rel_rmse, r.s.rel_mean);
-    csv << line;
-  }
-  csv.close();
+  write_csv_and_plot(out_dir / "render.csv", rows, "relative RMSE over the floor");
   std::printf("render_bench: %s, %s\n", (out_dir / "render.csv").c_str(),
               (out_dir / "render.md").c_str());
-  const std::string plot = "/usr/bin/python3 " SPECLINK_SOURCE_DIR "/scripts/plot_render.py " +
-                           (out_dir / "render.csv").string() + " " +
-                           (out_dir / "render.png").string();
-  if (std::system(plot.c_str()) != 0) std::fprintf(stderr, "render_bench: plot failed\n");
   return 0;
 }
 
