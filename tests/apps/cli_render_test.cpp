@@ -194,14 +194,9 @@ TEST(CliRender, TheLightSeenInAMirrorIsSolvedFromTheEye) {
   const CliRun many = run("render --scene " + quoted(scene) + " --samples 16384 --out " +
                           quoted(dir / "many.exr") + " --light-image-samples 0");
   ASSERT_EQ(many.exit_code, 0) << many.out;
-  const auto sum = [](const Image& im) {
-    double s = 0.0;
-    for (const glm::vec3& p : im.pixels) s += double(p.x);
-    return s;
-  };
-  const double light_images = sum(read_exr(dir / "with.exr"));
-  const double camera = sum(read_exr(dir / "many.exr"));
-  EXPECT_GT(camera, 1.0);
+  const double light_images = total(read_exr(dir / "with.exr"));
+  const double camera = total(read_exr(dir / "many.exr"));
+  EXPECT_GT(camera, 3.0);  // over three channels of a white light
   EXPECT_NEAR(light_images, camera, 0.05 * camera);
   const CliRun bad = run(args + quoted(dir / "bad.exr") + " --light-image-samples -1");
   EXPECT_NE(bad.exit_code, 0);

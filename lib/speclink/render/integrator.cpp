@@ -11,6 +11,7 @@
 #include "speclink/core/finite.h"
 #include "speclink/core/parallel.h"
 #include "speclink/geometry/denormals.h"
+#include "speclink/render/light_images.h"
 #include "speclink/render/lights.h"
 #include "speclink/render/planner.h"
 #include "speclink/render/render_job.h"

@@ -44,7 +44,6 @@
 #include "speclink/render/caustic_search.h"
 #include "speclink/render/environment.h"
 #include "speclink/render/image.h"
-#include "speclink/render/light_images.h"
 #include "speclink/render/light_tracer.h"
 #include "speclink/render/path_tracer.h"
 #include "speclink/render/render_options.h"
@@ -53,6 +52,8 @@
 #include "speclink/render/specular.h"
 
 namespace speclink {
+
+class LightImages;  // render/light_images.h
 
 class Integrator {
  public:

@@ -90,6 +90,9 @@ std::vector<LeavingKind> leaving_kinds(const RenderScene& scene, const glm::dvec
   return kinds;
 }
 
+// The samples g < m with g % n == k: the k-th of n families' share of a light's m samples.
+std::size_t dealt(std::size_t m, std::size_t n, std::size_t k) { return (m - k + n - 1) / n; }
+
 }  // namespace
 
 LightImages::LightImages(const RenderScene& scene, const CameraModel& camera,
@@ -229,8 +232,7 @@ std::size_t LightImages::family_samples(std::size_t index) const {
   const Family& f = families_[index];
   const std::vector<std::size_t>& fams = of_light_[f.light];
   const std::size_t k = std::size_t(std::find(fams.begin(), fams.end(), index) - fams.begin());
-  const std::size_t n = fams.size(), m = samples_[f.light];
-  return (m - k + n - 1) / n;  // samples g < m with g % n == k
+  return dealt(samples_[f.light], fams.size(), k);
 }
 
 bool LightImages::solve(const Family& f, const glm::dvec3& s, const glm::dvec3& nl,
@@ -277,7 +279,7 @@ void LightImages::trace_block(std::size_t block, std::vector<LightSplat>& out,
   for (std::size_t g = begin; g < end; ++g) {
     const std::size_t index = fams[g % n];
     const std::uint32_t j = std::uint32_t(g / n);
-    const std::size_t mf = (m - g % n + n - 1) / n;
+    const std::size_t mf = dealt(m, n, g % n);
     LightPoint lp{l.centre()};
     if (!is_delta(l)) {
       const PixelSample ps{j, std::uint32_t(mf),
