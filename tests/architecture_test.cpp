@@ -158,8 +158,8 @@ TEST(Architecture, IncludesFollowTheLayerRule) {
 
 // Third-party headers where docs/architecture.md puts them (PCL only in its module,
 // lib/pcl_module/, outside the library's sources; Embree, FLANN, nlohmann, OpenEXR and libpng stay
-// behind their files or area; MPI stays out of the library), and the splat layout private to the
-// splat sources (geometry/splat_layout.h).
+// behind their files or area; MPI stays out of the library), and the private headers of the splat
+// sources (geometry/splat_layout.h) and of the PLY sources (io/ply_header.h).
 TEST(Architecture, HeavyAndPrivateHeadersStayInTheirFiles) {
   struct Confined {
     std::string prefix;                // what is included, e.g. "<pcl/"
@@ -178,6 +178,7 @@ TEST(Architecture, HeavyAndPrivateHeadersStayInTheirFiles) {
       {"geometry/splat_layout.h",
        {"geometry/splat_build.cpp", "geometry/splat_inspect.cpp", "geometry/splat_shading.cpp",
         "geometry/splat_traversal.cpp"}},
+      {"io/ply_header.h", {"io/ply.cpp", "io/ply_header.cpp", "io/ply_write.cpp"}},
   };
   for (const Include& inc : includes()) {
     for (const Confined& c : rules) {

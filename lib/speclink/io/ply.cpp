@@ -1,281 +1,32 @@
-// PLY reader and writer. One header parser, one body reader templated over a byte source
-// (AsciiSource or BinarySource<byte order>), and one writer.
+// The PLY reader: the header from ply_header.cpp, then one body reader templated over a byte
+// source (AsciiSource or BinarySource<byte order>). The writer is ply_write.cpp.
 #include "speclink/io/ply.h"
-
-#include <unistd.h>
 
 #include <algorithm>
 #include <bit>
-#include <cctype>
-#include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstring>
 #include <limits>
-#include <memory>
-#include <optional>
-#include <set>
 #include <string>
-#include <system_error>
-#include <type_traits>
 
 #include "speclink/core/error.h"
 #include "speclink/io/file_bytes.h"
+#include "speclink/io/ply_header.h"
 
 namespace speclink {
 
 namespace {
 
-// ---------------------------------------------------------------------------------------
-// Header
-
-struct PlyProperty {
-  std::string name;
-  ScalarType type = ScalarType::kFloat32;  // the item type of a list
-  ScalarType count_type = ScalarType::kUInt8;
-  bool is_list = false;
-};
-
-struct PlyElement {
-  std::string name;
-  std::uint64_t count = 0;
-  std::uint64_t line = 0;  // header line of the `element` keyword
-  std::vector<PlyProperty> properties;
-  bool has_list = false;
-  std::size_t min_row_bytes = 0;  // binary bytes of a row whose lists are all empty
-
-  const PlyProperty* find(std::string_view property) const {
-    for (const PlyProperty& p : properties)
-      if (p.name == property) return &p;
-    return nullptr;
-  }
-};
-
-struct PlyHeader {
-  PlyEncoding encoding = PlyEncoding::kAscii;
-  std::vector<PlyElement> elements;
-  bool cyberware = false;
-  std::optional<std::uint64_t> num_cols, num_rows;
-  std::size_t body_offset = 0;        // first byte after end_header's line end
-  std::uint64_t end_header_line = 0;  // the body's first line is the next one
-  // Header lines with an unknown keyword, skipped: the first few (line, keyword), and how many.
-  std::vector<std::pair<std::uint64_t, std::string>> unknown_lines;
-  std::uint64_t unknown_count = 0;
-};
-
-// Spaces within a line ('\n' ends rows and header lines).
-bool is_blank(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f'; }
-
-// The first words of a header line: no line has more than 5, so at most 6 are kept (bounded
-// work and memory for a binary "line" of any length).
-std::vector<std::string_view> split_words(std::string_view line) {
-  constexpr std::size_t kMaxWords = 6;
-  std::vector<std::string_view> words;
-  std::size_t i = 0;
-  while (i < line.size() && words.size() < kMaxWords) {
-    while (i < line.size() && is_blank(line[i])) ++i;
-    const std::size_t begin = i;
-    while (i < line.size() && !is_blank(line[i])) ++i;
-    if (i > begin) words.push_back(line.substr(begin, i - begin));
-  }
-  return words;
-}
-
-// "1 value", "3 values".
-std::string values_text(std::uint64_t n) {
-  return std::to_string(n) + (n == 1 ? " value" : " values");
-}
-
-// A token quoted for an error message, shortened and with unprintable bytes escaped.
-std::string quote_token(std::string_view token) {
-  constexpr std::size_t kMax = 32;
-  std::string s = "'";
-  for (std::size_t i = 0; i < token.size() && i < kMax; ++i) {
-    const unsigned char c = static_cast<unsigned char>(token[i]);
-    if (c >= 0x20 && c < 0x7f) {
-      s += static_cast<char>(c);
-    } else {
-      static constexpr char kHex[] = "0123456789abcdef";
-      s += "\\x";
-      s += kHex[c >> 4];
-      s += kHex[c & 15];
-    }
-  }
-  if (token.size() > kMax) s += "...";
-  return s + "'";
-}
-
-std::optional<std::uint64_t> parse_count(std::string_view word) {
-  std::uint64_t value = 0;
-  const auto [ptr, ec] = std::from_chars(word.data(), word.data() + word.size(), value);
-  if (ec != std::errc() || ptr != word.data() + word.size()) return std::nullopt;
-  return value;
-}
-
-// A keyword as a PLY writer could mean one: printable ASCII, starting with a letter.
-bool is_word(std::string_view word) {
-  if (word.empty() || !std::isalpha(static_cast<unsigned char>(word[0]))) return false;
-  for (char c : word)
-    if (static_cast<unsigned char>(c) <= 0x20 || static_cast<unsigned char>(c) >= 0x7f)
-      return false;
-  return true;
-}
-
-// Levenshtein distance, for words of a header line (short: bounded by the caller's use).
-std::size_t edit_distance(std::string_view a, std::string_view b) {
-  if (a.size() > 64 || b.size() > 64) return 64;
-  std::vector<std::size_t> row(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    std::size_t diagonal = row[0];
-    row[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const std::size_t up = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      diagonal = up;
-    }
-  }
-  return row[b.size()];
-}
-
-bool is_integer(ScalarType type) {
-  return type != ScalarType::kFloat32 && type != ScalarType::kFloat64;
-}
-
-PlyHeader parse_header(std::string_view bytes, const std::string& file) {
-  PlyHeader header;
-  std::uint64_t line_number = 0;
-  std::size_t pos = 0;
-  auto fail = [&](const std::string& message) {
-    throw FileError(file, at_line(line_number), message);
-  };
-  if (bytes.empty()) {
-    line_number = 1;
-    fail("empty file (expected a PLY header starting with 'ply')");
-  }
-  bool have_format = false;
-  PlyElement* element = nullptr;
-  // Names seen so far (views into `bytes`), for duplicate checks in O(log n).
-  std::set<std::string_view> element_names, property_names;
-  while (pos < bytes.size()) {
-    const std::size_t newline = bytes.find('\n', pos);
-    const std::size_t line_end = newline == std::string_view::npos ? bytes.size() : newline;
-    const std::string_view line = bytes.substr(pos, line_end - pos);
-    pos = newline == std::string_view::npos ? bytes.size() : newline + 1;
-    ++line_number;
-    const std::vector<std::string_view> words = split_words(line);
-
-    if (line_number == 1) {
-      if (words.size() != 1 || words[0] != "ply")
-        fail("not a PLY file (expected 'ply' on the first line)");
-      continue;
-    }
-    // A last line without its newline: the file was cut inside the header (whatever the cut
-    // left of the line, no end_header follows it).
-    if (newline == std::string_view::npos && !(words.size() == 1 && words[0] == "end_header"))
-      fail("missing end_header (the file ends inside the header)");
-    if (words.empty()) continue;
-    const std::string_view keyword = words[0];
-    if (keyword == "comment") continue;
-    if (keyword == "obj_info") {
-      if (words.size() >= 3 && (words[1] == "num_cols" || words[1] == "num_rows")) {
-        const std::optional<std::uint64_t> n = parse_count(words[2]);
-        if (!n)
-          fail("expected a count after 'obj_info " + std::string(words[1]) + "', found " +
-               quote_token(words[2]));
-        (words[1] == "num_cols" ? header.num_cols : header.num_rows) = *n;
-      } else if (words.size() >= 3 && words[1] == "is_cyberware_data") {
-        header.cyberware = words[2] == "1";
-      }
-      continue;
-    }
-    if (keyword == "format") {
-      if (have_format) fail("second 'format' line");
-      if (words.size() != 3) fail("expected 'format <encoding> 1.0'");
-      if (words[1] == "ascii") {
-        header.encoding = PlyEncoding::kAscii;
-      } else if (words[1] == "binary_little_endian") {
-        header.encoding = PlyEncoding::kBinaryLittleEndian;
-      } else if (words[1] == "binary_big_endian") {
-        header.encoding = PlyEncoding::kBinaryBigEndian;
-      } else {
-        fail("unknown format " + quote_token(words[1]) +
-             " (expected ascii, binary_little_endian or binary_big_endian)");
-      }
-      have_format = true;
-      continue;
-    }
-    if (keyword == "element") {
-      if (words.size() != 3) fail("expected 'element <name> <count>'");
-      const std::optional<std::uint64_t> count = parse_count(words[2]);
-      if (!count) fail("expected a non-negative element count, found " + quote_token(words[2]));
-      if (!element_names.insert(words[1]).second)
-        fail("second element named " + quote_token(words[1]));
-      property_names.clear();
-      PlyElement& e = header.elements.emplace_back();
-      e.name = std::string(words[1]);
-      e.count = *count;
-      e.line = line_number;
-      element = &e;
-      continue;
-    }
-    if (keyword == "property") {
-      if (!element) fail("'property' before any 'element'");
-      PlyProperty p;
-      std::string_view name;
-      if (words.size() >= 2 && words[1] == "list") {
-        if (words.size() != 5) fail("expected 'property list <count type> <item type> <name>'");
-        const std::optional<ScalarType> count_type = parse_ply_type(words[2]);
-        const std::optional<ScalarType> item_type = parse_ply_type(words[3]);
-        if (!count_type) fail("unknown property type " + quote_token(words[2]));
-        if (!item_type) fail("unknown property type " + quote_token(words[3]));
-        if (!is_integer(*count_type))
-          fail("list count type must be an integer type, found " + quote_token(words[2]));
-        p.is_list = true;
-        p.count_type = *count_type;
-        p.type = *item_type;
-        name = words[4];
-        element->has_list = true;
-        element->min_row_bytes += byte_size(p.count_type);
-      } else {
-        if (words.size() != 3) fail("expected 'property <type> <name>'");
-        const std::optional<ScalarType> type = parse_ply_type(words[1]);
-        if (!type) fail("unknown property type " + quote_token(words[1]));
-        p.type = *type;
-        name = words[2];
-        element->min_row_bytes += byte_size(p.type);
-      }
-      if (!property_names.insert(name).second)
-        fail("second property " + quote_token(name) + " in element " + quote_token(element->name));
-      p.name = std::string(name);
-      element->properties.push_back(std::move(p));
-      continue;
-    }
-    if (keyword == "end_header") {
-      if (!have_format) fail("no 'format' line before end_header");
-      header.body_offset = pos;
-      header.end_header_line = line_number;
-      return header;
-    }
-    const bool looks_like_data =
-        std::string_view("0123456789+-.").find(keyword[0]) != std::string_view::npos;
-    if (looks_like_data || !is_word(keyword))
-      fail("unknown header keyword " + quote_token(keyword) +
-           (looks_like_data ? " (is end_header missing?)" : ""));
-    // A misspelt element or property line would silently change the layout of the body.
-    for (const std::string_view known : {"element", "property"})
-      if (edit_distance(keyword, known) <= 2)
-        fail("unknown header keyword " + quote_token(keyword) + " (a misspelt '" +
-             std::string(known) + "'?)");
-    // Another writer's line (a Happy Buddha scan's 'bye'), which PCL skips too: skipped, with
-    // a warning.
-    if (header.unknown_lines.size() < SourceInfo::kMaxWarnings)
-      header.unknown_lines.emplace_back(line_number, std::string(keyword));
-    ++header.unknown_count;
-  }
-  fail("missing end_header (the file ends inside the header)");
-  return header;  // not reached
-}
+using ply_detail::byteswapped;
+using ply_detail::is_blank;
+using ply_detail::is_integer;
+using ply_detail::parse_header;
+using ply_detail::PlyElement;
+using ply_detail::PlyHeader;
+using ply_detail::PlyProperty;
+using ply_detail::quote_token;
+using ply_detail::values_text;
 
 // ---------------------------------------------------------------------------------------
 // Byte sources. Both offer the same operations, so that BodyReader is written once:
@@ -290,23 +41,6 @@ PlyHeader parse_header(std::string_view bytes, const std::string& file) {
 //   skip_rows(e)          skip the whole element at once if possible
 //   finish()              nothing but whitespace may follow the last element
 //   pos(), where(pos), row_where()  positions for messages
-
-template <class T>
-T byteswapped(T value) {
-  if constexpr (sizeof(T) == 1) {
-    return value;
-  } else {
-    using U = std::conditional_t<sizeof(T) == 2, std::uint16_t,
-                                 std::conditional_t<sizeof(T) == 4, std::uint32_t, std::uint64_t>>;
-    U u;
-    std::memcpy(&u, &value, sizeof u);
-    if constexpr (sizeof(T) == 2) u = __builtin_bswap16(u);
-    if constexpr (sizeof(T) == 4) u = __builtin_bswap32(u);
-    if constexpr (sizeof(T) == 8) u = __builtin_bswap64(u);
-    std::memcpy(&value, &u, sizeof u);
-    return value;
-  }
-}
 
 template <std::endian kOrder>
 class BinarySource {
@@ -1033,94 +767,6 @@ PointCloud read_ply_bytes(std::string_view bytes, const std::string& file,
   return cloud;
 }
 
-// ---------------------------------------------------------------------------------------
-// Writer
-
-// `v` rounded to the nearest Int and clamped to its range (NaN gives 0).
-template <class Int>
-Int to_integer(double v) {
-  if (std::isnan(v)) return 0;
-  const double lo = static_cast<double>(std::numeric_limits<Int>::min());
-  const double hi = static_cast<double>(std::numeric_limits<Int>::max());
-  return static_cast<Int>(std::clamp(std::nearbyint(v), lo, hi));
-}
-
-class RowWriter {
- public:
-  explicit RowWriter(PlyEncoding encoding) : encoding_(encoding) {}
-  std::string& buffer() { return out_; }
-
-  void put(ScalarType type, double v) {
-    switch (type) {
-      case ScalarType::kInt8:
-        return put_value(to_integer<std::int8_t>(v));
-      case ScalarType::kUInt8:
-        return put_value(to_integer<std::uint8_t>(v));
-      case ScalarType::kInt16:
-        return put_value(to_integer<std::int16_t>(v));
-      case ScalarType::kUInt16:
-        return put_value(to_integer<std::uint16_t>(v));
-      case ScalarType::kInt32:
-        return put_value(to_integer<std::int32_t>(v));
-      case ScalarType::kUInt32:
-        return put_value(to_integer<std::uint32_t>(v));
-      case ScalarType::kFloat32:
-        return put_value(static_cast<float>(v));
-      case ScalarType::kFloat64:
-        return put_value(v);
-    }
-  }
-  void end_row() {
-    if (encoding_ == PlyEncoding::kAscii) out_.back() = '\n';
-  }
-
- private:
-  template <class T>
-  void put_value(T v) {
-    if (encoding_ == PlyEncoding::kAscii) {
-      char buf[40];
-      std::to_chars_result r;
-      if constexpr (sizeof(T) == 1)
-        r = std::to_chars(buf, buf + sizeof buf, static_cast<int>(v));
-      else
-        r = std::to_chars(buf, buf + sizeof buf, v);  // shortest round-trip for floats
-      out_.append(buf, r.ptr);
-      out_ += ' ';
-      return;
-    }
-    if ((encoding_ == PlyEncoding::kBinaryBigEndian) != (std::endian::native == std::endian::big))
-      v = byteswapped(v);
-    char bytes[sizeof(T)];
-    std::memcpy(bytes, &v, sizeof v);
-    out_.append(bytes, sizeof v);
-  }
-
-  PlyEncoding encoding_;
-  std::string out_;
-};
-
-bool valid_property_name(std::string_view name) {
-  if (name.empty()) return false;
-  for (char c : name)
-    if (static_cast<unsigned char>(c) <= 0x20 || c == 0x7f) return false;
-  return true;
-}
-
-// Writes all of `data` to `fd`; false on error (errno set).
-bool write_all(int fd, std::string_view data) {
-  while (!data.empty()) {
-    const ssize_t n = ::write(fd, data.data(), data.size());
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      return false;
-    }
-    data.remove_prefix(static_cast<std::size_t>(n));
-  }
-  return true;
-}
-
-std::string errno_text(int error) { return std::generic_category().message(error); }
-
 }  // namespace
 
 PointCloud read_ply_buffer(std::string_view bytes, std::string_view name,
@@ -1133,66 +779,6 @@ PointCloud read_ply(const std::filesystem::path& path, const ReadOptions& option
                     std::vector<glm::uvec3>* triangles) {
   const FileBytes bytes(path);
   return read_ply_bytes(bytes.view(), path.string(), options, info, triangles);
-}
-
-void write_ply(const std::filesystem::path& path, const PointCloud& cloud, PlyEncoding encoding) {
-  const std::string file = path.string();
-  cloud.check_consistent();
-  const ScalarType position_type =
-      cloud.position_type == ScalarType::kFloat64 ? ScalarType::kFloat64 : ScalarType::kFloat32;
-  const ScalarType normal_type =
-      cloud.normal_type == ScalarType::kFloat64 ? ScalarType::kFloat64 : ScalarType::kFloat32;
-  std::vector<std::string_view> names = {"x", "y", "z"};
-  if (cloud.has_normals()) names.insert(names.end(), {"nx", "ny", "nz"});
-  for (const Channel& c : cloud.channels) {
-    if (!valid_property_name(c.name) ||
-        std::find(names.begin(), names.end(), c.name) != names.end()) {
-      throw FileError(file, "",
-                      "cannot write channel " + quote_token(c.name) +
-                          " (empty, has spaces, or repeats a property name)");
-    }
-    names.push_back(c.name);
-  }
-
-  AtomicFile atomic(path);
-  const int fd = atomic.fd();
-  auto fail = [&](int error) { throw FileError(file, "", "write failed: " + errno_text(error)); };
-
-  RowWriter rows(encoding);
-  std::string& out = rows.buffer();
-  out = "ply\nformat " + std::string(to_string(encoding)) +
-        " 1.0\ncomment written by speclink\nelement vertex " + std::to_string(cloud.size()) + "\n";
-  for (const char* axis : {"x", "y", "z"})
-    out += "property " + std::string(to_string(position_type)) + " " + axis + "\n";
-  if (cloud.has_normals()) {
-    for (const char* axis : {"nx", "ny", "nz"})
-      out += "property " + std::string(to_string(normal_type)) + " " + axis + "\n";
-  }
-  for (const Channel& c : cloud.channels)
-    out += "property " + std::string(to_string(c.type)) + " " + c.name + "\n";
-  out += "end_header\n";
-
-  constexpr std::size_t kFlushBytes = std::size_t{1} << 20;
-  for (std::size_t i = 0; i < cloud.size(); ++i) {
-    const glm::dvec3& p = cloud.positions[i];
-    rows.put(position_type, p.x);
-    rows.put(position_type, p.y);
-    rows.put(position_type, p.z);
-    if (cloud.has_normals()) {
-      const glm::vec3& n = cloud.normals[i];
-      rows.put(normal_type, n.x);
-      rows.put(normal_type, n.y);
-      rows.put(normal_type, n.z);
-    }
-    for (const Channel& c : cloud.channels) rows.put(c.type, c.values[i]);
-    rows.end_row();
-    if (out.size() >= kFlushBytes) {
-      if (!write_all(fd, out)) fail(errno);
-      out.clear();
-    }
-  }
-  if (!write_all(fd, out)) fail(errno);
-  atomic.commit();
 }
 
 }  // namespace speclink
