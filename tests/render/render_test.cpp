@@ -1,0 +1,271 @@
+// Whole renders through render(): determinism over thread counts and no NaN, the glass ball's
+// shadow lit by connections, the caustic guide's skipped searches, diffuse bounces, stratified
+// samples against independent ones, the camera's centre ray, and the options' ranges.
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <numbers>
+
+#include <gtest/gtest.h>
+
+#include "speclink/core/parallel.h"
+#include "speclink/render/integrator.h"
+
+namespace speclink {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+Light point_light(const glm::dvec3& p, double intensity) {
+  Light l;
+  l.kind = Light::Kind::kPoint;
+  l.position = p;
+  l.emission = glm::dvec3(intensity);
+  return l;
+}
+
+World glass_ball_scene_with_camera(Camera& cam) {
+  World w;
+  const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"});
+  const auto glass = w.add_material({Material::Kind::kDielectric, glm::dvec3(1.0), 1.5, "glass"});
+  w.add(AnalyticShape::quad({-4, -4, 0}, {8, 0, 0}, {0, 8, 0}), floor, "floor");
+  w.add(AnalyticShape::sphere({0, 0, 1.2}, 1.0), glass, "ball");
+  w.add_light(point_light({0.3, 0.2, 5.0}, 50.0));
+  w.commit();
+  cam.eye = {0, -6, 4};
+  cam.look_at = {0, 0, 0.6};
+  cam.up = {0, 0, 1};
+  cam.fov_deg = 40;
+  cam.width = 24;
+  cam.height = 16;
+  return w;
+}
+
+TEST(Render, SameImageForAnyThreadCountAndNoNaN) {
+  Camera cam;
+  const World w = glass_ball_scene_with_camera(cam);
+  RenderOptions o;
+  o.samples = 2;
+  o.connect_seeds = 4;
+  // The default plan: light tracing or mis per tile of the floor seen directly, mis elsewhere.
+  Image one, two;
+  RenderStats s1, s2;
+  {
+    ThreadLimit limit(1);
+    one = render(w, cam, o, &s1);
+  }
+  {
+    ThreadLimit limit(2);
+    two = render(w, cam, o, &s2);
+  }
+  ASSERT_EQ(one.pixels.size(), 24u * 16u);
+  EXPECT_EQ(one.pixels, two.pixels);
+  EXPECT_EQ(s1.camera_samples, 24u * 16u * 2u);
+  EXPECT_EQ(s1.caustic_paths, s2.caustic_paths);
+  EXPECT_GT(s1.caustic_paths, 0u);
+  double sum = 0.0;
+  for (const glm::vec3& p : one.pixels) {
+    for (int c = 0; c < 3; ++c) {
+      EXPECT_TRUE(std::isfinite(p[c]));
+      EXPECT_GE(p[c], 0.0f);
+    }
+    sum += p.x;
+  }
+  EXPECT_GT(sum, 0.0);
+}
+
+// Without caustics the floor under the ball is in the ball's shadow (glass blocks shadow
+// rays); with connections the focused light appears there.
+TEST(Render, ConnectionsLightTheShadowOfAGlassBall) {
+  Camera cam;
+  const World w = glass_ball_scene_with_camera(cam);
+  cam.eye = {0.15, -0.1, 0.001};  // unused: rays are built below
+  RenderOptions o;
+  o.connect_seeds = 8;
+  const glm::dvec3 x(0.15, -0.1, 0.0), n(0, 0, 1);
+  for (const CausticMethod m : {CausticMethod::kNone, CausticMethod::kConnect}) {
+    o.caustics = m;
+    const Integrator integ(w, o);
+    Rng rng(1);
+    RenderStats stats;
+    Integrator::Warm warm;
+    // A ray straight down onto x from just above it (inside the ball's shadow).
+    const Ray ray{
+        x + glm::dvec3(0, 0, 0.1), {0, 0, -1}, 0.0, std::numeric_limits<double>::infinity()};
+    const glm::dvec3 l = integ.radiance(ray, rng, warm, stats);
+    if (m == CausticMethod::kNone)
+      EXPECT_EQ(l, glm::dvec3(0.0));
+    else
+      EXPECT_GT(l.x, 0.0);
+  }
+}
+
+// The photon guide skips the searches at points no caustic reaches, and loses (almost)
+// nothing: the same caustic paths and the same image as searching everywhere.
+TEST(Render, CausticGuideSkipsSearchesWithoutLosingCaustics) {
+  Camera cam;
+  const World w = glass_ball_scene_with_camera(cam);
+  cam.width = 48;
+  cam.height = 32;
+  RenderOptions o;
+  o.samples = 2;
+  o.glass_reflection = false;  // the same chain kinds (refraction only) in both renders
+  o.photon_seeds = 0;          // which the guide's photons would add to (finding more)
+  o.light_paths = 0.0;         // the connections on every diffuse point
+  RenderStats guided, everywhere;
+  const Image a = render(w, cam, o, &guided);
+  o.guide_photons = 0;
+  const Image b = render(w, cam, o, &everywhere);
+  EXPECT_GT(guided.guide_landed, 100000u);
+  EXPECT_GT(guided.guide_cells, 0u);
+  EXPECT_EQ(everywhere.caustic_skipped, 0u);
+  // The same diffuse vertices; in this close-up of the ball a third of them is skipped (0.6 %
+  // searched in the bundled scene's wider view).
+  // Per diffuse vertex one search or skip per chain kind: the guide keeps only the kind its
+  // photons showed (two refractions), of the two searched without it.
+  EXPECT_EQ(guided.diffuse_vertices, everywhere.diffuse_vertices);
+  EXPECT_EQ(guided.chain_kinds, 1u);
+  EXPECT_EQ(everywhere.chain_kinds, 2u);
+  EXPECT_EQ(guided.caustic_searches + guided.caustic_skipped, guided.diffuse_vertices);
+  EXPECT_EQ(everywhere.caustic_searches, 2 * everywhere.diffuse_vertices);
+  EXPECT_GT(guided.caustic_skipped, 0.3 * double(guided.diffuse_vertices));
+  EXPECT_GT(everywhere.caustic_paths, 100u);
+  // The few paths lost (faint, near-grazing chains where photons are sparse) carry no visible
+  // energy.
+  EXPECT_GE(double(guided.caustic_paths), 0.95 * double(everywhere.caustic_paths));
+  EXPECT_LE(guided.caustic_paths, everywhere.caustic_paths);
+  double sa = 0.0, sb = 0.0;
+  for (std::size_t i = 0; i < a.pixels.size(); ++i) sa += a.pixels[i].x, sb += b.pixels[i].x;
+  EXPECT_NEAR(sa, sb, 1e-3 * sb);
+}
+
+// Diffuse interreflection: a lone plane cannot light itself, so a bounce adds exactly nothing;
+// a wall beside it adds light to the floor (and only adds).
+TEST(Render, DiffuseBouncesAddOnlyInterreflectedLight) {
+  Camera cam;
+  cam.eye = {0, -4, 2};
+  cam.look_at = {0, 0, 0};
+  cam.up = {0, 0, 1};
+  cam.width = 24;
+  cam.height = 16;
+  for (const bool wall : {false, true}) {
+    SCOPED_TRACE(wall);
+    World w;
+    const auto d = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.7), 1.0, "d"});
+    w.add(AnalyticShape::quad({-5, -5, 0}, {10, 0, 0}, {0, 10, 0}), d, "floor");
+    if (wall) w.add(AnalyticShape::quad({-5, 1, 0}, {10, 0, 0}, {0, 0, 5}), d, "wall");
+    w.add_light(point_light({0.5, -0.5, 2}, 20.0));
+    w.commit();
+    RenderOptions o;
+    o.samples = 4;
+    const Image direct = render(w, cam, o);
+    o.diffuse_bounces = 1;
+    const Image bounced = render(w, cam, o);
+    double sd = 0.0, sb = 0.0;
+    for (std::size_t i = 0; i < direct.pixels.size(); ++i) {
+      ASSERT_GE(bounced.pixels[i].x, direct.pixels[i].x) << i;
+      sd += direct.pixels[i].x;
+      sb += bounced.pixels[i].x;
+    }
+    if (wall)
+      EXPECT_GT(sb, 1.02 * sd);
+    else
+      EXPECT_EQ(sb, sd);
+  }
+}
+
+// A diffuse ball's soft shadow under a large sphere light and a quad light, seen from above:
+// images at 4 and 16 samples per pixel against a 1024-sample one. Stratified pixel samples
+// (the default) have a markedly smaller error than independent ones at the same count, and
+// the same mean.
+TEST(Render, StratifiedSamplesCutTheNoiseOfSoftShadows) {
+  World w;
+  const auto chalk = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.7), 1.0, "chalk"});
+  w.add(AnalyticShape::quad({-4, -4, 0}, {8, 0, 0}, {0, 8, 0}), chalk, "floor");
+  w.add(AnalyticShape::sphere({0, 0, 0.6}, 0.5), chalk, "ball");
+  Light sphere;
+  sphere.kind = Light::Kind::kSphere;
+  sphere.position = {1.0, 0.5, 2.5};
+  sphere.radius = 0.6;
+  sphere.emission = glm::dvec3(3.0);
+  w.add_light(sphere);
+  Light quad;
+  quad.kind = Light::Kind::kQuad;
+  quad.position = {-2.0, -1.0, 2.0};
+  quad.e1 = {0, 1.5, 0};
+  quad.e2 = {1.0, 0, 0};  // cross(e1, e2) = -z: faces the floor
+  quad.emission = glm::dvec3(2.0);
+  w.add_light(quad);
+  w.commit();
+  Camera cam;
+  cam.eye = {0, -0.5, 6};
+  cam.look_at = {0, 0, 0};
+  cam.up = {0, 1, 0};
+  cam.fov_deg = 50;
+  cam.width = 48;
+  cam.height = 36;
+  RenderOptions o;
+  o.caustics = CausticMethod::kNone;
+  o.samples = 1024;
+  o.seed = 5;
+  const Image ref = render(w, cam, o);
+  double ref_sum = 0.0;
+  for (const glm::vec3& p : ref.pixels) ref_sum += p.x;
+  for (const int spp : {4, 16}) {
+    SCOPED_TRACE(spp);
+    double mae[2] = {0, 0}, sum[2] = {0, 0};
+    for (const bool stratified : {true, false}) {
+      o.samples = spp;
+      o.stratified = stratified;
+      o.seed = 6;
+      const Image im = render(w, cam, o);
+      for (std::size_t i = 0; i < im.pixels.size(); ++i) {
+        mae[stratified] += std::abs(double(im.pixels[i].x) - double(ref.pixels[i].x));
+        sum[stratified] += im.pixels[i].x;
+      }
+    }
+    std::printf("soft shadows, %d spp: mean abs. error stratified %.4g, independent %.4g (%.2fx)\n",
+                spp, mae[1] / ref_sum, mae[0] / ref_sum, mae[0] / mae[1]);
+    EXPECT_LT(mae[1], 0.6 * mae[0]);
+    EXPECT_NEAR(sum[1], ref_sum, 0.01 * ref_sum);
+    EXPECT_NEAR(sum[0], ref_sum, 0.01 * ref_sum);
+  }
+}
+
+TEST(Render, CameraRayThroughTheImageCentreIsTheViewDirection) {
+  Camera cam;
+  cam.eye = {1, 2, 3};
+  cam.look_at = {4, 6, 3};
+  cam.up = {0, 0, 1};
+  cam.width = 64;
+  cam.height = 32;
+  cam.fov_deg = 60;
+  const Ray centre = camera_ray(cam, 32, 16);
+  EXPECT_LT(glm::length(centre.dir - glm::dvec3(0.6, 0.8, 0)), 1e-12);
+  // The top edge is fov / 2 above it, and up is up.
+  const Ray top = camera_ray(cam, 32, 0);
+  EXPECT_NEAR(std::acos(glm::dot(top.dir, centre.dir)), kPi / 6, 1e-12);
+  EXPECT_GT(top.dir.z, 0.0);
+  const Ray right = camera_ray(cam, 64, 16);
+  EXPECT_GT(glm::dot(right.dir, glm::dvec3(0.8, -0.6, 0)), 0.0);
+}
+
+TEST(Render, OptionsOutOfRangeAreRejected) {
+  Camera cam;
+  const World w = glass_ball_scene_with_camera(cam);
+  RenderOptions o;
+  o.samples = 0;
+  EXPECT_THROW(Integrator(w, o), std::invalid_argument);
+  o = RenderOptions{};
+  o.max_events = 0;
+  EXPECT_THROW(Integrator(w, o), std::invalid_argument);
+  o = RenderOptions{};
+  o.connect_seeds = -1;
+  EXPECT_THROW(Integrator(w, o), std::invalid_argument);
+  o = RenderOptions{};
+  o.fresnel_seeds = -1;
+  EXPECT_THROW(Integrator(w, o), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace speclink
