@@ -41,210 +41,37 @@
 // --cycles also the Cycles renders there.
 // --methods: only these (comma-separated: default, mis, connect, path-trace, light-trace).
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <map>
 #include <numbers>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "bench/render_scenes.h"
 #include "bench/render_truth.h"
 #include "speclink/io/file_bytes.h"
 #include "speclink/render/image.h"
 #include "speclink/render/integrator.h"
 #include "speclink/render/planner.h"
-#include "speclink/scene/scene_file.h"
 
 namespace speclink {
 namespace {
 
-struct BenchScene {
-  std::string name;
-  World world;
-  Camera camera;
-  bool point = false;
-  std::uint32_t floor = 0;
-  std::optional<truth::PointLightScene> truth;  // point lights: the photon-binning truth
-};
-
-World ball_world(double radius) {
-  World w;
-  const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"});
-  const auto glass = w.add_material({Material::Kind::kDielectric, glm::dvec3(1.0), 1.5, "glass"});
-  w.add(AnalyticShape::quad({-5, -5, 0}, {10, 0, 0}, {0, 10, 0}), floor, "floor");
-  w.add(AnalyticShape::sphere({0, 0, 2.2}, 1.0), glass, "ball");
-  Light l;
-  l.name = "key";
-  l.position = {0.3, 0.2, 5.0};
-  if (radius == 0.0) {
-    l.kind = Light::Kind::kPoint;
-    l.emission = glm::dvec3(50.0);
-  } else {
-    // The same power as the point light: I = L pi r^2.
-    l.kind = Light::Kind::kSphere;
-    l.radius = radius;
-    l.emission = glm::dvec3(50.0 / (std::numbers::pi * radius * radius));
-  }
-  w.add_light(l);
-  w.commit();
-  return w;
-}
-
-Camera ball_camera(int width, int height) {
-  Camera cam;
-  cam.eye = {0, -5, 1.5};
-  cam.look_at = {0, 0, 0.4};
-  cam.up = {0, 0, 1};
-  cam.fov_deg = 45;
-  cam.width = width;
-  cam.height = height;
-  return cam;
-}
-
-std::uint32_t object_named(const World& w, const std::string& name) {
-  for (std::uint32_t i = 0; i < w.object_count(); ++i)
-    if (w.object(i).name == name) return i;
-  return 0;
-}
-
-std::vector<BenchScene> scenes(int width, int height, const std::string& only) {
-  std::vector<BenchScene> out;
-  const auto want = [&](const std::string& n) { return only.empty() || only == n; };
-  for (const double radius : {0.1, 0.0}) {
-    const std::string name = radius > 0.0 ? "ball-sphere" : "ball-point";
-    if (!want(name)) continue;
-    BenchScene s{name, ball_world(radius), ball_camera(width, height), radius == 0.0};
-    if (s.point) {
-      truth::PointLightScene t;
-      t.caster = truth::PointLightScene::Caster::kGlassBall;
-      t.centre = {0, 0, 2.2};
-      t.radius = 1.0;
-      t.light = {0.3, 0.2, 5.0};
-      t.intensity = 50.0;
-      t.camera = s.camera;
-      s.truth = t;
-    }
-    out.push_back(std::move(s));
-  }
-  for (const auto& [name, file] : std::vector<std::pair<std::string, std::string>>{
-           {"ring", "mirror-ring.json"},
-           {"bunny-glass", "bunny-glass.json"},
-           {"bunny-mirror", "bunny-mirror-sphere-light.json"},
-           {"glints", "gaussian-mirror-plane.json"}}) {
-    if (!want(name)) continue;
-    LoadedScene loaded = load_scene(SPECLINK_DATA_DIR "/scenes/" + file);
-    BenchScene s{name, std::move(loaded.world)};
-    s.camera = *s.world.camera();
-    s.camera.width = width;
-    s.camera.height = height;
-    s.floor = object_named(s.world, "floor");
-    s.point = s.world.lights().front().kind == Light::Kind::kPoint;
-    if (name == "ring") {
-      truth::PointLightScene t;
-      t.caster = truth::PointLightScene::Caster::kMirrorRing;
-      t.centre = {0, 0, 0};
-      t.radius = 1.0;
-      t.height = 0.5;
-      t.tint = 0.95;
-      t.floor_half = 4.0;
-      t.light = {-3, 0, 1.5};
-      t.intensity = 30.0;
-      t.max_events = 1;
-      t.camera = s.camera;
-      s.truth = t;
-    }
-    out.push_back(std::move(s));
-  }
-  return out;
-}
-
-// The options every method of a scene shares (the ring and the glints: one reflection, as they
-// are rendered).
-RenderOptions scene_options(const BenchScene& s) {
-  RenderOptions o;
-  if (s.name == "ring" || s.name == "glints") o.max_events = 1;
-  return o;
-}
-
-struct Reference {
-  Image a, b;  // two independent halves
-  std::string how;
-  double seconds = 0.0;
-};
-
-Reference make_reference(const BenchScene& s, const std::vector<std::uint8_t>& mask,
-                         const std::filesystem::path& dir, bool reuse, int spp, bool quick) {
-  Reference ref;
-  const std::filesystem::path pa = dir / ("reference-" + s.name + "-a.exr");
-  const std::filesystem::path pb = dir / ("reference-" + s.name + "-b.exr");
-  const auto start = std::chrono::steady_clock::now();
-  if (reuse && std::filesystem::exists(pa) && std::filesystem::exists(pb)) {
-    ref.a = read_exr(pa);
-    ref.b = read_exr(pb);
-    if (ref.a.width == s.camera.width && ref.a.height == s.camera.height) {
-      ref.how = "read from " + pa.parent_path().string();
-      return ref;
-    }
-  }
-  if (s.truth) {
-    // Photon binning: 2 x 1e8 photons (2 x 1e7 quick), direct light by 16 x 16 points a pixel.
-    const std::uint64_t photons = quick ? 10'000'000 : 100'000'000;
-    const Image direct = truth::direct_by_supersampling(*s.truth, mask, 16);
-    ref.a = truth::caustic_by_photons(*s.truth, mask, photons, 11);
-    ref.b = truth::caustic_by_photons(*s.truth, mask, photons, 12);
-    for (std::size_t i = 0; i < direct.pixels.size(); ++i) {
-      ref.a.pixels[i] += direct.pixels[i];
-      ref.b.pixels[i] += direct.pixels[i];
-    }
-    ref.how = "photon binning, 2 x " + std::to_string(photons) + " photons";
-  } else {
-    RenderOptions o = scene_options(s);
-    o.caustics = CausticMethod::kPathTrace;
-    o.light_paths = 0.0;
-    o.light_image_samples = 0;  // plain path tracing: the camera paths alone see the lights
-    o.samples = spp;
-    o.seed = 7;
-    ref.a = render(s.world, s.camera, o);
-    o.seed = 8;
-    ref.b = render(s.world, s.camera, o);
-    ref.how = "path tracing, 2 x " + std::to_string(spp) + " spp";
-  }
-  ref.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  write_exr(pa, ref.a);
-  write_exr(pb, ref.b);
-  return ref;
-}
-
-struct Score {
-  double rel_rmse = 0.0, rel_mean = 0.0, ref_noise = 0.0;
-};
-
-double mean3(const glm::vec3& c) { return (double(c.x) + c.y + c.z) / 3.0; }
-
-Score score(const Image& im, const Reference& ref, const std::vector<std::uint8_t>& mask) {
-  double se = 0.0, ref_var = 0.0, sum = 0.0, sum_ref = 0.0;
-  std::size_t n = 0;
-  for (std::size_t i = 0; i < im.pixels.size(); ++i) {
-    if (!mask[i]) continue;
-    const double ra = mean3(ref.a.pixels[i]), rb = mean3(ref.b.pixels[i]);
-    const double r = 0.5 * (ra + rb), a = mean3(im.pixels[i]);
-    se += (a - r) * (a - r);
-    ref_var += 0.25 * (ra - rb) * (ra - rb);
-    sum += a;
-    sum_ref += r;
-    ++n;
-  }
-  Score s;
-  const double mean_ref = sum_ref / double(n);
-  s.rel_rmse = std::sqrt(std::max(0.0, (se - ref_var) / double(n))) / mean_ref;
-  s.ref_noise = std::sqrt(ref_var / double(n)) / mean_ref;
-  s.rel_mean = (sum - sum_ref) / sum_ref;
-  return s;
-}
+using render_bench::BenchScene;
+using render_bench::error_at;
+using render_bench::make_reference;
+using render_bench::mean3;
+using render_bench::object_named;
+using render_bench::Reference;
+using render_bench::Row;
+using render_bench::scene_options;
+using render_bench::scenes;
+using render_bench::Score;
+using render_bench::score;
+using render_bench::write_csv_and_plot;
 
 struct Method {
   std::string name;
@@ -252,33 +79,6 @@ struct Method {
   double light_paths;
   int first_spp;
 };
-
-struct Row {
-  std::string scene, method;
-  int samples = 0;
-  double seconds = 0.0;
-  Score s;
-  std::uint64_t photons = 0;
-};
-
-// The error of a method's series at time t, interpolated in log-log between its rows (nullopt
-// outside them).
-std::optional<double> error_at(const std::vector<Row>& rows, const std::string& scene,
-                               const std::string& method, double t) {
-  std::vector<const Row*> pts;
-  for (const Row& r : rows)
-    if (r.scene == scene && r.method == method && r.s.rel_rmse > 0.0) pts.push_back(&r);
-  std::sort(pts.begin(), pts.end(),
-            [](const Row* a, const Row* b) { return a->seconds < b->seconds; });
-  for (std::size_t i = 1; i < pts.size(); ++i)
-    if (pts[i - 1]->seconds <= t && t <= pts[i]->seconds) {
-      const double f =
-          std::log(t / pts[i - 1]->seconds) / std::log(pts[i]->seconds / pts[i - 1]->seconds);
-      return std::exp((1.0 - f) * std::log(pts[i - 1]->s.rel_rmse) +
-                      f * std::log(pts[i]->s.rel_rmse));
-    }
-  return std::nullopt;
-}
 
 int convergence(const std::filesystem::path& dir, bool quick, bool reuse, int ref_spp) {
   const int width = quick ? 80 : 160, height = quick ? 60 : 120;
@@ -315,28 +115,6 @@ int convergence(const std::filesystem::path& dir, bool quick, bool reuse, int re
   return 0;
 }
 
-// The rows as CSV, and scripts/plot_render.py's error-against-time plot beside it (a PNG, one
-// panel per scene, one curve per method; ylabel: what the error is over).
-void write_csv_and_plot(const std::filesystem::path& csv_path, const std::vector<Row>& rows,
-                        const std::string& ylabel) {
-  std::ofstream csv(csv_path);
-  csv << "scene,method,samples,seconds,photons,rel_rmse,rel_mean_error\n";
-  for (const Row& r : rows) {
-    char line[256];
-    std::snprintf(line, sizeof line, "%s,%s,%d,%.4f,%llu,%.6f,%.6f\n", r.scene.c_str(),
-                  r.method.c_str(), r.samples, r.seconds, (unsigned long long)r.photons,
-                  r.s.rel_rmse, r.s.rel_mean);
-    csv << line;
-  }
-  csv.close();
-  std::filesystem::path png = csv_path;
-  png.replace_extension(".png");
-  const std::string plot = "/usr/bin/python3 " SPECLINK_SOURCE_DIR "/scripts/plot_render.py '" +
-                           csv_path.string() + "' '" + png.string() + "' '" + ylabel + "'";
-  if (std::system(plot.c_str()) != 0) std::fprintf(stderr, "render_bench: plot failed\n");
-}
-
-// Runs scripts/cycles_ball.py in Blender; the render's seconds, or a negative number if it failed.
 // The render time scripts/cycles_ball.py printed in its log ("seconds: S"), or -1.
 double cycles_seconds(const std::filesystem::path& log) {
   std::ifstream in(log);
@@ -347,6 +125,7 @@ double cycles_seconds(const std::filesystem::path& log) {
   return seconds;
 }
 
+// Runs scripts/cycles_ball.py in Blender; the render's seconds, or a negative number if it failed.
 double run_cycles(const std::filesystem::path& out, int spp, int seed, bool mnee, double radius,
                   int width, int height) {
   const std::filesystem::path log = out.string() + ".log";
@@ -432,17 +211,63 @@ int cycles(const std::filesystem::path& dir, bool quick, bool reuse, int ref_spp
     const double t = cycles_render(p, spp, true);
     if (t >= 0.0) add("cycles mnee", spp, t, read_exr(p));
   }
+  Image longest;  // speclink's default at its most samples
   for (const int spp : {1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1024}) {
     RenderOptions o = scene_options(sc.front());
     o.samples = spp;
     o.seed = 500 + std::uint64_t(spp);
     RenderStats st;
-    const Image im = render(sc.front().world, sc.front().camera, o, &st);
-    add("speclink default", spp, st.seconds, im);
+    longest = render(sc.front().world, sc.front().camera, o, &st);
+    add("speclink default", spp, st.seconds, longest);
     if (spp == 16) {
-      write_png(dir / "cycles-speclink-16.png", im);
-      write_exr(dir / "cycles-speclink-16.exr", im);
+      write_png(dir / "cycles-speclink-16.png", longest);
+      write_exr(dir / "cycles-speclink-16.exr", longest);
     }
+  }
+  // Where the renderers differ: the focus (floor pixels above 10x the floor's mean in the
+  // reference) against the rest, and there speclink's default against speclink's own light
+  // tracing alone (camera paths and photons, no connection, no light image), which shares no
+  // estimator with it.
+  {
+    RenderOptions o = scene_options(sc.front());
+    o.caustics = CausticMethod::kPathTrace;
+    o.light_image_samples = 0;
+    o.samples = quick ? 256 : 4096;
+    o.seed = 900;
+    RenderStats st;
+    const Image traced = render(sc.front().world, sc.front().camera, o, &st);
+    double floor_sum = 0.0, floor_n = 0.0;
+    for (std::size_t i = 0; i < floor.size(); ++i)
+      if (floor[i]) {
+        floor_sum += 0.5 * (mean3(ref.a.pixels[i]) + mean3(ref.b.pixels[i]));
+        floor_n += 1.0;
+      }
+    std::vector<std::uint8_t> focus(floor.size()), off_focus(floor.size());
+    double se = 0.0, sum_traced = 0.0, sum_default = 0.0;
+    for (std::size_t i = 0; i < floor.size(); ++i) {
+      const double r = 0.5 * (mean3(ref.a.pixels[i]) + mean3(ref.b.pixels[i]));
+      focus[i] = floor[i] && r > 10.0 * floor_sum / floor_n;
+      off_focus[i] = !focus[i];
+      if (!focus[i]) continue;
+      const double d = mean3(longest.pixels[i]) - mean3(traced.pixels[i]);
+      se += d * d;
+      sum_traced += mean3(traced.pixels[i]);
+      sum_default += mean3(longest.pixels[i]);
+    }
+    const double n = double(std::count(focus.begin(), focus.end(), 1));
+    const Score in = score(longest, ref, focus), out = score(longest, ref, off_focus);
+    char line[640];
+    std::snprintf(line, sizeof line,
+                  "\nWhere speclink's default (its last row) and Cycles differ: in the focus (%.0f "
+                  "floor pixels above 10x the floor's mean), rel. RMSE %.4f and mean %+.4f "
+                  "(Cycles' own noise there %.4f); everywhere else, rel. RMSE %.4f and mean "
+                  "%+.4f. In the focus, speclink's default against speclink's light tracing alone "
+                  "(%d spp, %.0f s; no connection, no light image): rel. RMSE %.4f, sums %+.4f "
+                  "apart.\n",
+                  n, in.rel_rmse, in.rel_mean, in.ref_noise, out.rel_rmse, out.rel_mean, o.samples,
+                  st.seconds, std::sqrt(se / n) / (sum_traced / n),
+                  (sum_default - sum_traced) / sum_traced);
+    md << line;
   }
   for (const auto* set : {&rows, &floor_rows}) {
     md << "\nAt equal time, rel. RMSE of speclink / of Cycles path tracing, "
