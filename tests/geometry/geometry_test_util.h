@@ -11,6 +11,7 @@
 #include <glm/mat3x3.hpp>
 #include <glm/vec3.hpp>
 
+#include "speclink/cloud/surface_samples.h"
 #include "speclink/geometry/splat_cloud.h"
 
 namespace speclink::test {
@@ -50,6 +51,21 @@ inline glm::dvec3 tangent_of(const glm::dvec3& n, const glm::dvec3& hint) {
   if (glm::length(t) < 1e-6)
     t = glm::cross(n, std::abs(n.x) < 0.9 ? glm::dvec3(1, 0, 0) : glm::dvec3(0, 1, 0));
   return glm::normalize(t);
+}
+
+// Unit sphere samples with exact outward normals and S = I - n n^T.
+inline SplatCloud sphere_splats(std::size_t n, std::uint64_t seed,
+                                const SplatOptions& options = {}) {
+  std::vector<glm::dvec3> normals;
+  const PointCloud cloud =
+      sample_surface(Surface::sphere(1.0), n, 0.0, Density::kUniform, seed, &normals);
+  std::vector<std::array<float, 6>> shapes(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const glm::dvec3 v = normals[i];
+    shapes[i] = {float(1 - v.x * v.x), float(-v.x * v.y), float(-v.x * v.z),
+                 float(1 - v.y * v.y), float(-v.y * v.z), float(1 - v.z * v.z)};
+  }
+  return SplatCloud::build(cloud.positions, normals, shapes, options);
 }
 
 // A knife edge as splats: two faces 2 x 1 at +-15 degrees from the plane z = 0, meeting at the
