@@ -21,7 +21,9 @@
 // time), render.png (error against time, one panel per scene) and the last image of each method.
 //
 // --cycles: ball-sphere against Blender Cycles (scripts/cycles_ball.py: path tracing, and its
-// manifold next-event estimation) over the whole image, cycles.md; skipped without blender.
+// manifold next-event estimation) over the whole image, and where speclink and Cycles differ
+// (the focus against the rest; in the focus, speclink's default against its own light tracing
+// alone), cycles.md; skipped without blender.
 // --ratios: the planner's photon count against fixed ones (ratios.md).
 // --point-limit: the mirror bunny's point-light caustic against path tracing under sphere lights
 // of the same intensity shrinking toward the point (point-limit.md).
