@@ -103,9 +103,7 @@ Result run_unit(const RenderJob& job, const WorkUnit& unit, RenderStats& stats) 
     job.trace_light(unit.begin, unit.end,
                     [&](std::size_t, std::vector<LightSplat>&& splats, const RenderStats& s) {
                       r.splats.insert(r.splats.end(), splats.begin(), splats.end());
-                      stats.light_photons += s.light_photons;
-                      stats.light_splats += s.light_splats;
-                      stats.rays += s.rays;
+                      stats.add(s);
                     });
   } else {
     const std::size_t width = std::size_t(job.camera().width);

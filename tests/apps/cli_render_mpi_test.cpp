@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <regex>
 #include <sstream>
 #include <string>
 
@@ -64,6 +65,18 @@ std::string unwrapped(const std::string& text) {
   return s;
 }
 
+// The summary lines of light tracing and of the light images, their seconds left out: what the
+// processes counted, summed over them (photons, solves, splats).
+std::string light_counts(const std::string& out) {
+  static const std::regex seconds(R"re([0-9.]+ s\b)re");
+  std::istringstream lines(out);
+  std::string line, counts;
+  while (std::getline(lines, line))
+    if (line.starts_with("  light tracing:") || line.starts_with("  lights seen through"))
+      counts += std::regex_replace(line, seconds, "T s") + "\n";
+  return counts;
+}
+
 bool has_mpi() {
   const CliRun help = run("render --help");
   EXPECT_EQ(help.exit_code, 0);
@@ -92,6 +105,7 @@ void expect_same_files(const std::string& scene, const std::string& size,
     EXPECT_EQ(occurrences(many.out, "wrote "), 1u) << many.out;  // rank 0 alone
     EXPECT_TRUE(read_bytes(dir / (name + ".exr")) == exr) << "the EXR differs";
     EXPECT_TRUE(read_bytes(dir / (name + ".png")) == png) << "the PNG differs";
+    EXPECT_EQ(light_counts(many.out), light_counts(one.out)) << many.out;
   }
 }
 

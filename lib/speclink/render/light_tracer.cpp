@@ -261,12 +261,7 @@ void LightTracer::trace(LightFilm& film, RenderStats& stats,
   trace_blocks(0, blocks(),
                [&](std::size_t, std::vector<LightSplat>&& splats, const RenderStats& s) {
                  add_splats(film, splats);
-                 stats.light_photons += s.light_photons;
-                 stats.light_splats += s.light_splats;
-                 stats.light_image_solves += s.light_image_solves;
-                 stats.light_image_splats += s.light_image_splats;
-                 stats.rays += s.rays;
-                 stats.solver_rays += s.solver_rays;
+                 stats.add(s);
                  if (blocks_done) blocks_done(1);
                });
 }

@@ -148,9 +148,9 @@ class LightTracer {
   void trace_block(std::size_t li, std::size_t block, std::vector<LightSplat>& out,
                    RenderStats& stats) const;
 
+  static constexpr std::size_t kImages = ~std::size_t(0);  // trace_blocks: a light image block
   const RenderScene* scene_;
   const CameraModel* camera_;
-  static constexpr std::size_t kImages = ~std::size_t(0);  // trace_blocks: a light image block
   const RenderOptions* options_;
   const LightImages* images_;
   CasterDirections directions_;
