@@ -561,6 +561,28 @@ TEST(NormalsAutoScale, AtLeastAsGoodAsTheBestFixedK) {
   }
 }
 
+// A noisy torus (`speclink accuracy`'s 10k-point case at 0.6 % noise), where the jet's third-order
+// terms measured over 64 neighbours are drowned in the noise: measured again at the chosen sizes
+// they bring those down to where the default is at least as accurate as the best fixed k.
+TEST(NormalsAutoScale, ThirdOrderTermsAreMeasuredAtTheChosenSize) {
+  const Sample s = sample(Surface::torus(), 10000, 0.006);
+  const KdTree tree(s.cloud.positions);
+  double best = 1e9;
+  for (int k : {128, 256}) {
+    const double err =
+        rms_angle_deg(estimate_normals(s.cloud, options(Method::kJet, k), &tree), s.normal);
+    best = std::min(best, err);
+  }
+  const SurfaceEstimates e = estimate_normals(s.cloud, options(Method::kJet, 0), &tree);
+  const double err = rms_angle_deg(e, s.normal);
+  double mean_k = 0;
+  for (std::uint16_t k : e.k_used) mean_k += k;
+  mean_k /= double(e.size());
+  SCOPED_TRACE(::testing::Message() << "auto " << err << " deg (mean k " << mean_k
+                                    << "), best of k 128 and 256: " << best << " deg");
+  EXPECT_LE(err, best);
+}
+
 TEST(NormalsAutoScale, LargeForNoiseSmallForCleanCurvature) {
   auto mean_k = [](const PointCloud& c) {
     const std::vector<std::uint16_t> k =

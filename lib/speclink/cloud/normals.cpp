@@ -42,6 +42,9 @@ constexpr int kSpreadSeeds = 8;
 // kThirdOrderSignificance times what noise adds to their estimate.
 constexpr double kThirdOrderWeight = 8.0;
 constexpr double kThirdOrderSignificance = 3.0;
+// The same weight for the terms measured at the chosen sizes (step 2b).
+constexpr double kRefinedThirdOrderWeight = 24.0;
+constexpr std::size_t kRefineStride = 4;  // step 2b measures at every 4th seed
 constexpr std::size_t kMinSeeds = 16384;  // a cloud keeps this many seeds, or stride 4
 
 using Method = NormalOptions::Method;
@@ -683,9 +686,12 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
   seed_tree.knn_self(kSmoothSeeds, SelfMatch::kInclude, near_seeds);
   const double c_h = jet ? so.jet_constant : so.pca_constant;
   std::vector<std::uint16_t> seed_k(seeds, std::uint16_t(so.k_min));
-  parallel_for(seeds, kGrain, [&](std::size_t begin, std::size_t end) {
-    std::vector<double> v;
-    auto median = [&](const std::vector<double>& x, std::span<const std::uint32_t> near) {
+  // The size at a seed from the medians over its near seeds; third_of / third_var_of: the
+  // third-order terms measured and what noise adds to them, weighted by `weight` in the bias.
+  auto choose = [&](std::span<const std::uint32_t> near, std::vector<double>& v,
+                    const std::vector<double>& third_of, const std::vector<double>& third_var_of,
+                    double weight) {
+    auto median = [&](const std::vector<double>& x) {
       v.clear();
       for (std::uint32_t j : near)
         if (x[j] >= 0.0) v.push_back(x[j]);
@@ -693,31 +699,74 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
       std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
       return v[v.size() / 2];
     };
-    for (std::size_t s = begin; s < end; ++s) {
-      const auto near = near_seeds.indices(s);
-      const double sigma2 = median(noise, near), rho = median(density, near);
-      // kJet: the squared curvature less what the noise adds to its estimate.
-      const double kappa2 =
-          median(curv2, near) -
-          (jet ? std::max(0.0, sigma2) * std::max(0.0, median(curv_var, near)) : 0.0);
-      if (sigma2 < 0.0 || rho <= 0.0) continue;  // keep k_min
-      double k = so.k_max;
-      // kJet's bias strength: kappa^4 (its stand-in for the third derivatives) plus the
-      // measured third-order terms where they stand out of their noise.
-      double bias = std::max(0.0, kappa2) * std::max(0.0, kappa2);
-      if (jet) {
-        const double t2 = median(third, near);
-        const double t2_noise = std::max(0.0, sigma2) * std::max(0.0, median(third_var, near));
-        if (t2 > kThirdOrderSignificance * t2_noise) bias += kThirdOrderWeight * (t2 - t2_noise);
-      }
-      if (kappa2 > 0.0 || bias > 0.0) {
-        const double h = jet ? c_h * std::pow(sigma2 / (rho * bias), 1.0 / 8.0)
-                             : c_h * std::pow(sigma2 / (rho * kappa2), 1.0 / 6.0);
-        k = std::numbers::pi * rho * h * h;
-      }
-      seed_k[s] = std::uint16_t(std::clamp(k, double(so.k_min), double(so.k_max)) + 0.5);
+    const double sigma2 = median(noise), rho = median(density);
+    // kJet: the squared curvature less what the noise adds to its estimate.
+    const double kappa2 =
+        median(curv2) - (jet ? std::max(0.0, sigma2) * std::max(0.0, median(curv_var)) : 0.0);
+    if (sigma2 < 0.0 || rho <= 0.0) return std::uint16_t(so.k_min);
+    double k = so.k_max;
+    // kJet's bias strength: kappa^4 (its stand-in for the third derivatives) plus the
+    // measured third-order terms where they stand out of their noise.
+    double bias = std::max(0.0, kappa2) * std::max(0.0, kappa2);
+    if (jet) {
+      const double t2 = median(third_of);
+      const double t2_noise = std::max(0.0, sigma2) * std::max(0.0, median(third_var_of));
+      if (t2 > kThirdOrderSignificance * t2_noise) bias += weight * (t2 - t2_noise);
     }
+    if (kappa2 > 0.0 || bias > 0.0) {
+      const double h = jet ? c_h * std::pow(sigma2 / (rho * bias), 1.0 / 8.0)
+                           : c_h * std::pow(sigma2 / (rho * kappa2), 1.0 / 6.0);
+      k = std::numbers::pi * rho * h * h;
+    }
+    return std::uint16_t(std::clamp(k, double(so.k_min), double(so.k_max)) + 0.5);
+  };
+  parallel_for(seeds, kGrain, [&](std::size_t begin, std::size_t end) {
+    std::vector<double> v;
+    for (std::size_t s = begin; s < end; ++s)
+      seed_k[s] = choose(near_seeds.indices(s), v, third, third_var, kThirdOrderWeight);
   });
+  // 2b. kJet: where the sizes exceed kModelScale (a near seed's does), the third-order terms
+  // again, at every kRefineStride-th such seed over its own chosen size, and the sizes from
+  // their medians. Large sizes are chosen where
+  // noise dominates, and there the terms measured over kModelScale neighbours are drowned in
+  // it; over the chosen size they stand out (the second pass of a plug-in scale selection).
+  if (jet) {
+    std::vector<double> third_at(seeds, -1.0), third_var_at(seeds, -1.0);
+    std::vector<std::uint8_t> refined(seeds, 0);
+    parallel_for(seeds, kGrain, [&](std::size_t begin, std::size_t end) {
+      Workspace ws;
+      for (std::size_t s = begin; s < end; ++s) {
+        bool any = false;
+        for (std::uint32_t j : near_seeds.indices(s)) any |= seed_k[j] > k_model;
+        if (!any) continue;
+        refined[s] = 1;
+        if (s % kRefineStride != 0) continue;
+        const int kk = std::max<int>(k_model, seed_k[s]);
+        const std::size_t i = order[s * stride];
+        tree.hybrid(pos[i], kk, cap, ws.neighbours);
+        fill_offsets(pos, i, ws.neighbours, ws.offsets);
+        const PcaFrame frame = fit_pca(ws.offsets, resolution_of(pos[i]), options.solver);
+        JetStats t;
+        if (fit_jet(ws.offsets, frame, cubic, &t).status == EstimateStatus::kOk && t.dof > 0.0) {
+          third_at[s] = t.third_order;
+          third_var_at[s] = t.third_order_variance;
+        }
+      }
+    });
+    std::vector<std::uint16_t> k2(seed_k);
+    parallel_for(seeds, kGrain, [&](std::size_t begin, std::size_t end) {
+      std::vector<double> v;
+      for (std::size_t s = begin; s < end; ++s)
+        if (refined[s]) {
+          bool measured = false;
+          for (std::uint32_t j : near_seeds.indices(s)) measured |= third_at[j] >= 0.0;
+          if (measured)
+            k2[s] =
+                choose(near_seeds.indices(s), v, third_at, third_var_at, kRefinedThirdOrderWeight);
+        }
+    });
+    seed_k.swap(k2);
+  }
 
   // 3. Every point: the geometric median of the sizes chosen at its nearest seeds.
   std::vector<std::uint16_t> k(n);

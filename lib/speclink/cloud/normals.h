@@ -124,9 +124,11 @@ SurfaceEstimates estimate_normals(const PointCloud& cloud, std::span<const std::
 // adds to its estimate (JetStats::curvature_variance); and B = kappa^4 + 8 (t^2 - n), t^2 =
 // |D^3 w|^2 / 36 of a cubic over the 64 (JetStats::third_order) and n what sigma^2 adds to it,
 // where t^2 > 3 n (detailed real surfaces). Each estimate is replaced by its median over the 16
-// nearest seeds, and every point takes the geometric median of the k* of its 8 nearest seeds.
-// Noisy clouds get large neighbourhoods, clean curved regions small ones (kJet: 8 on noise-free
-// tori, spheres, paraboloids and saddles).
+// nearest seeds. kJet then measures t^2 again where those seeds chose more than 64: at every
+// 4th seed over its own k* (there noise drowns the terms measured over 64), and takes
+// B = kappa^4 + 24 (t^2 - n) from their medians. Every point takes the geometric median of the k*
+// of its 8 nearest seeds. Noisy clouds get large neighbourhoods, clean curved regions small ones
+// (kJet: 8 on noise-free tori, spheres, paraboloids and saddles).
 std::vector<std::uint16_t> select_scales(const PointCloud& cloud, const NormalOptions& options,
                                          const KdTree& tree);
 
