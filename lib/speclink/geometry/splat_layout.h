@@ -175,7 +175,7 @@ struct SplatCloud::Layout {
   // --- splat_shading.cpp (native)
   struct BlendSum;  // Blend's sums, four splats at a time in SIMD
   // Bit k set if the ball of splat 8 c + k may hold x (float, relative to origin_, widened).
-  unsigned covers_cluster(std::size_t c, const glm::vec3& x, float margin) const;
+  inline unsigned covers_cluster(std::size_t c, const glm::vec3& x, float margin) const;
   // The blend at x over splat i's cluster's row, or (tested complete, shade_tested) over the
   // clusters the ray tested: the same sums in the same order (ascending splat index).
   void blend(std::size_t i, const glm::dvec3& x, Blend& b, BlendCache* cache = nullptr,

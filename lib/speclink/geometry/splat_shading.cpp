@@ -84,7 +84,8 @@ NeighbourRow neighbours(const Layout& l, std::size_t c) {
 
 }  // namespace
 
-unsigned SplatCloud::Layout::covers_cluster(std::size_t c, const glm::vec3& x, float margin) const {
+inline unsigned SplatCloud::Layout::covers_cluster(std::size_t c, const glm::vec3& x,
+                                                   float margin) const {
   using V = float __attribute__((vector_size(4 * kClusterSize)));
   using M = int __attribute__((vector_size(4 * kClusterSize)));
   const HotCluster& h = clusters_[c];
@@ -105,42 +106,39 @@ unsigned SplatCloud::Layout::covers_cluster(std::size_t c, const glm::vec3& x, f
 
 // Blend's sums, lane k of each vector over the splats added at positions k mod 4; finish()
 // adds the lanes as (0 + 1) + (2 + 3). A splat adds nothing where q <= 0 (x outside its ball)
-// or q is NaN, as if skipped.
+// or q is NaN, as if skipped. The vectors are built from the four splats' records in registers
+// (a vector load of four separate scalar stores would wait for them to retire).
 struct SplatCloud::Layout::BlendSum {
   using D = double __attribute__((vector_size(32)));
   glm::dvec3 x;
   D w{}, wd{}, gw[3]{}, gwd[3]{}, bn[3]{}, jac[3][3]{};
-  alignas(32) double e[3][4], r2[4], n[3][4], sh[6][4];
-  int staged = 0;
+  const Splat* staged[4] = {};
+  int count = 0;
+  Splat inert;  // outside its ball at x: pads the last step
 
-  explicit BlendSum(const glm::dvec3& at) : x(at) {}
+  explicit BlendSum(const glm::dvec3& at) : x(at) {
+    inert.centre = at + glm::dvec3(2.0, 0.0, 0.0);
+    inert.normal = glm::vec3(0.0f);
+    inert.radius = 1.0f;
+  }
   void add(const Splat& s) {
-    const glm::dvec3 d = x - s.centre;
-    for (int a = 0; a < 3; ++a) {
-      e[a][staged] = d[a];
-      n[a][staged] = s.normal[a];
-    }
-    r2[staged] = double(s.radius) * double(s.radius);
-    for (int k = 0; k < 6; ++k) sh[k][staged] = s.shape[std::size_t(k)];
-    if (++staged == 4) step();
+    staged[count] = &s;
+    if (++count == 4) step();
   }
   void step() {
-    // By reference (a vector returned by value changes the ABI with and without AVX).
-    auto load = [](D& v, const double* p) { __builtin_memcpy(&v, p, sizeof(v)); };
-    D ex, ey, ez, rr, sxx, sxy, sxz, syy, syz, szz, nx, ny, nz;
-    load(ex, e[0]);
-    load(ey, e[1]);
-    load(ez, e[2]);
-    load(rr, r2);
-    load(sxx, sh[0]);
-    load(sxy, sh[1]);
-    load(sxz, sh[2]);
-    load(syy, sh[3]);
-    load(syz, sh[4]);
-    load(szz, sh[5]);
-    load(nx, n[0]);
-    load(ny, n[1]);
-    load(nz, n[2]);
+    const Splat &s0 = *staged[0], &s1 = *staged[1], &s2 = *staged[2], &s3 = *staged[3];
+    auto lanes = [&](auto get) { return D{get(s0), get(s1), get(s2), get(s3)}; };
+    const D ex = x.x - lanes([](const Splat& s) { return s.centre.x; });
+    const D ey = x.y - lanes([](const Splat& s) { return s.centre.y; });
+    const D ez = x.z - lanes([](const Splat& s) { return s.centre.z; });
+    const D rr = lanes([](const Splat& s) { return double(s.radius) * double(s.radius); });
+    const D nx = lanes([](const Splat& s) { return double(s.normal.x); });
+    const D ny = lanes([](const Splat& s) { return double(s.normal.y); });
+    const D nz = lanes([](const Splat& s) { return double(s.normal.z); });
+    D sh[6];
+    for (std::size_t m = 0; m < 6; ++m)
+      sh[m] = D{s0.shape[m], s1.shape[m], s2.shape[m], s3.shape[m]};
+    const D &sxx = sh[0], &sxy = sh[1], &sxz = sh[2], &syy = sh[3], &syz = sh[4], &szz = sh[5];
     const D q = 1.0 - ((ex * ex + ey * ey) + ez * ez) / rr;
     const auto valid = q > 0.0;
     const D zero{};
@@ -161,17 +159,11 @@ struct SplatCloud::Layout::BlendSum {
       for (int r = 0; r < 3; ++r)  // column a, row r: f_r g_a + w S_ar (glm::outerProduct)
         jac[a][r] += valid ? f[r] * g[a] + ww * S[a][r] : zero;
     }
-    staged = 0;
+    count = 0;
   }
   void finish(Blend& b) {
-    if (staged > 0) {
-      for (int k = staged; k < 4; ++k) {  // inert lanes: outside their ball
-        e[0][k] = 2.0;
-        e[1][k] = e[2][k] = 0.0;
-        r2[k] = 1.0;
-        for (int a = 0; a < 3; ++a) n[a][k] = 0.0;
-        for (int m = 0; m < 6; ++m) sh[m][k] = 0.0;
-      }
+    if (count > 0) {
+      for (int k = count; k < 4; ++k) staged[k] = &inert;
       step();
     }
     auto sum = [](const D& v) { return (v[0] + v[1]) + (v[2] + v[3]); };
