@@ -215,10 +215,12 @@ class Traversal {
       const float tf = tfar;
       t1 = t1 < tf ? t1 : tf + V{};
       const M hit = t0 <= t1;
+      unsigned mask = 0;
+      for (int k = 0; k < kW; ++k) mask |= unsigned(hit[k] & 1) << k;
       Entry found[kW];
       int count = 0;
-      for (int k = 0; k < kW; ++k) {
-        if (!hit[k]) continue;
+      for (; mask; mask &= mask - 1) {  // the children met, in slot order
+        const int k = __builtin_ctz(mask);
         const std::int32_t c = node.child[std::size_t(k)];
         const void* p = c >= 0 ? static_cast<const void*>(&nodes[std::size_t(c)])
                                : static_cast<const void*>(&clusters[std::size_t(~c)]);
