@@ -78,7 +78,7 @@ if(SPECLINK_BUILD_BENCH AND NOT SPECLINK_SANITIZE AND NOT SPECLINK_FUZZ)
     add_executable(${name} EXCLUDE_FROM_ALL ${src})
     add_dependencies(benchmarks ${name})
     target_link_libraries(${name} PRIVATE speclink::speclink speclink_options benchmark::benchmark
-                                          speclink_flann ${PCL_LIBRARIES})
+                                          speclink_flann ${PCL_LIBRARIES} embree)
     target_include_directories(${name} SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
     target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
     target_compile_definitions(${name} PRIVATE ${PCL_DEFINITIONS}

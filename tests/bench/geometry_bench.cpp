@@ -1,6 +1,10 @@
 // Splat clouds in Embree (geometry/splat_cloud.h, METHOD.md section 7): our user-geometry splats
 // with blended smooth shading and dn/dx against Embree's built-in
 // RTC_GEOMETRY_TYPE_ORIENTED_DISC_POINT on the same disks (flat, no self-hit handling), in one run.
+// The throughput baseline is plain rtcIntersect1 / rtcIntersect8 on Embree's own scene of the discs
+// (bench/embree_discs.h); ours is Scene::intersect on one scene of the cloud, as the renderer
+// holds it: on the smooth surface, and on the disks with SplatShading::kDisks (as the caustic
+// guide and the solver's coarse steps trace it).
 // Clouds (arg "cloud"):
 //   0  1M-point uniformly sampled unit sphere, exact normals, S = I - n n^T
 //   1  the merged Stanford bunny scans (data/stanford-bunny/scans/bun.conf, ~362k points), jet
@@ -8,8 +12,9 @@
 //   2  the same with its holes filled (cloud/hole_fill.h, default options), BM_Watertight only;
 //      counters fill_points, fill_s
 //   3  the sphere of cloud 0 with 100k points: BM_Ratio, BM_Shading and BM_Counts only
-// default SplatOptions. backend 0 = ours on the disks (SplatOptions::Surface::kDisks, the same
-// surface as the baseline), 1 = Embree discs, 2 = ours on the smooth surface (the default).
+// default SplatOptions. backend 0 = ours on the disks (the same surface as the baseline), 1 =
+// Embree's discs, 2 = ours on the smooth surface (the default). BM_Build and BM_Watertight build
+// and trace a scene of each (Embree's discs through Scene::add_embree_discs).
 //
 //   BM_Build/<cloud>/<backend>        build once (splat radii + overlap lists + BVH); counters
 //                                     build_s, splat_lists_s (ours: the SplatCloud part),
@@ -21,7 +26,8 @@
 //                                     ball), full HitRecord, batches of 16384 rays; 2 threads:
 //                                     tbb parallel_for over blocks of 256 rays of the batch
 //                                     (both backends the same way); real time per ray
-//   BM_Packets/<cloud>/<backend>/<width>  the same rays through Scene::intersect(span, span, w)
+//   BM_Packets/<cloud>/<backend>/<width>  the same rays through Scene::intersect(span, span, w);
+//                                     Embree's discs through rtcIntersect8
 //   BM_Ratio/<cloud>/<threads>        ours (disks, smooth) and Embree's discs interleaved batch
 //                                     by batch: throughput ratios disks_vs_discs and
 //                                     smooth_vs_discs, robust to the drift of a shared machine
@@ -57,6 +63,7 @@
 #include <glm/geometric.hpp>
 
 #include "bench/bench_util.h"
+#include "bench/embree_discs.h"
 #include "speclink/cloud/hole_fill.h"
 #include "speclink/cloud/kd_tree.h"
 #include "speclink/cloud/normals.h"
@@ -98,8 +105,9 @@ struct Bench {
   std::size_t fill_points = 0;  // bunny_filled: points added by fill_holes
   double fill_s = 0;
   std::vector<Ray> outside, inside;
-  std::vector<std::uint8_t> inside_bottom;   // bunny: the ray leaves the zipper mesh at the bottom
-  std::unique_ptr<SplatCloud> smooth_cloud;  // a copy of scene[2]'s, for BM_SmoothSurface
+  std::vector<std::uint8_t> inside_bottom;    // bunny: the ray leaves the zipper mesh at the bottom
+  std::unique_ptr<SplatCloud> smooth_cloud;   // a copy of scene[2]'s, for BM_SmoothSurface
+  std::unique_ptr<bench::EmbreeDiscs> discs;  // the throughput baseline
 
   // Builds both scenes from `cloud_of` (a callable returning the SplatCloud, timed).
   template <class Make>
@@ -110,6 +118,7 @@ struct Bench {
     splats = sc.size();
     const double cloud_bytes = double(sc.memory_bytes());
     SplatCloud copy = sc, smooth = sc;
+    discs = std::make_unique<bench::EmbreeDiscs>(sc);
     sc.set_surface(SplatOptions::Surface::kDisks);
     smooth.set_surface(SplatOptions::Surface::kSmooth);
     const Stopwatch t1;  // the copy for the disc baseline is not part of the build
@@ -270,6 +279,21 @@ std::string label(int cloud, int backend) {
   return std::string(cloud_name(cloud)) + " " + backend_name(backend);
 }
 
+// One closest hit of `backend` (0 ours on the disks, 1 Embree's discs, 2 ours on the smooth
+// surface); whether it hit. The caller sets flush-to-zero and denormals-are-zero.
+bool trace(const Bench& s, int backend, const Ray& ray) {
+  if (backend == 1) {
+    bench::EmbreeDiscs::Hit hit;
+    const bool found = s.discs->intersect(ray, hit);
+    benchmark::DoNotOptimize(hit);
+    return found;
+  }
+  const std::optional<HitRecord> h = s.scene[2]->intersect(
+      ray, backend == 0 ? Scene::SplatShading::kDisks : Scene::SplatShading::kAsBuilt);
+  benchmark::DoNotOptimize(h);
+  return h.has_value();
+}
+
 void BM_Build(benchmark::State& bm) {
   Bench& s = bench(int(bm.range(0)));
   const int b = int(bm.range(1));
@@ -286,29 +310,19 @@ void BM_ClosestHit(benchmark::State& bm) {
   Bench& s = bench(int(bm.range(0)));
   const int b = int(bm.range(1));
   const int threads = int(bm.range(2));
-  const Scene& scene = *s.scene[b];
   ThreadLimit limit(threads);
   std::size_t base = 0, hits = 0, traced = 0;
   std::vector<std::uint8_t> hit(kBatch);
   for (auto _ : bm) {
     const Ray* rays = s.outside.data() + base;
-    if (threads == 1) {
+    auto run = [&](std::size_t begin, std::size_t end) {
       DenormalsZeroScope denormals;
-      for (std::size_t i = 0; i < kBatch; ++i) {
-        const std::optional<HitRecord> h = scene.intersect(rays[i]);
-        benchmark::DoNotOptimize(h);
-        hit[i] = h.has_value();
-      }
-    } else {
-      parallel_for(kBatch, 256, [&](std::size_t begin, std::size_t end) {
-        DenormalsZeroScope denormals;
-        for (std::size_t i = begin; i < end; ++i) {
-          const std::optional<HitRecord> h = scene.intersect(rays[i]);
-          benchmark::DoNotOptimize(h);
-          hit[i] = h.has_value();
-        }
-      });
-    }
+      for (std::size_t i = begin; i < end; ++i) hit[i] = trace(s, b, rays[i]);
+    };
+    if (threads == 1)
+      run(0, kBatch);
+    else
+      parallel_for(kBatch, 256, run);
     for (std::uint8_t h : hit) hits += h;
     traced += kBatch;
     base += kBatch;
@@ -326,7 +340,8 @@ BENCHMARK(BM_ClosestHit)
     ->Unit(benchmark::kMillisecond);
 
 // Ours against Embree's discs interleaved in one loop: each round traces the same batch with
-// ours on the disks, Embree's discs and ours on the smooth surface, so that the drift of a
+// ours on the disks, Embree's discs (plain rtcIntersect1) and ours on the smooth surface (one
+// scene of the cloud for both of ours, trace()), so that the drift of a
 // shared machine (other tenants, memory bandwidth) hits all three alike. Counters: the
 // throughput ratios disks_vs_discs and smooth_vs_discs (>= 1: ours is faster) and the three
 // times per ray (wall). Threads 1 or 2 (tbb, blocks of 256 rays, as BM_ClosestHit).
@@ -339,19 +354,15 @@ void BM_Ratio(benchmark::State& bm) {
   for (auto _ : bm) {
     const Ray* rays = s.outside.data() + base;
     for (int b : {0, 1, 2}) {
-      const Scene& scene = *s.scene[b];
-      auto trace = [&](std::size_t begin, std::size_t end) {
+      auto run = [&](std::size_t begin, std::size_t end) {
         DenormalsZeroScope denormals;
-        for (std::size_t i = begin; i < end; ++i) {
-          const std::optional<HitRecord> h = scene.intersect(rays[i]);
-          benchmark::DoNotOptimize(h);
-        }
+        for (std::size_t i = begin; i < end; ++i) trace(s, b, rays[i]);
       };
       const Stopwatch t0;
       if (threads == 1)
-        trace(0, kBatch);
+        run(0, kBatch);
       else
-        parallel_for(kBatch, 256, trace);
+        parallel_for(kBatch, 256, run);
       seconds[b] += t0.seconds();
     }
     traced += kBatch;
@@ -410,9 +421,23 @@ void BM_Packets(benchmark::State& bm) {
   const Scene& scene = *s.scene[b];
   std::size_t base = 0, traced = 0;
   std::vector<std::optional<HitRecord>> hits(kBatch);
+  std::vector<bench::EmbreeDiscs::Hit> disc_hits(kBatch);
+  std::vector<std::uint8_t> disc_hit(kBatch);
   for (auto _ : bm) {
-    scene.intersect(std::span<const Ray>(s.outside.data() + base, kBatch), hits, width);
-    benchmark::DoNotOptimize(hits.data());
+    if (b == 1) {  // Embree's discs: plain rtcIntersect8 (width 8)
+      DenormalsZeroScope denormals;
+      bool found[8];
+      for (std::size_t i = 0; i < kBatch; i += 8) {
+        const int count = int(std::min<std::size_t>(8, kBatch - i));
+        s.discs->intersect8(s.outside.data() + base + i, count, disc_hits.data() + i, found);
+        for (int k = 0; k < count; ++k) disc_hit[i + std::size_t(k)] = found[k];
+      }
+      benchmark::DoNotOptimize(disc_hits.data());
+      benchmark::DoNotOptimize(disc_hit.data());
+    } else {
+      scene.intersect(std::span<const Ray>(s.outside.data() + base, kBatch), hits, width);
+      benchmark::DoNotOptimize(hits.data());
+    }
     traced += kBatch;
     base += kBatch;
     if (base + kBatch > s.outside.size()) base = 0;
@@ -465,8 +490,9 @@ std::size_t batch_start(const Bench& s, std::size_t k) {
 // the outside rays in turn: query_ns (SplatCloud::closest_hit alone), tested_ns (closest_hit
 // collecting the clusters it tested, then surface_hit shading from them where the hit cluster
 // allows it), rows_ns (closest_hit, then surface_hit from the neighbour rows), discs_ns (Embree's
-// discs through Scene::intersect, the baseline), scene_ns (ours through Scene::intersect: the
-// tested path plus Embree's dispatch of the user primitive and the record's fields).
+// discs, plain rtcIntersect1: the baseline), scene_ns (ours through Scene::intersect with
+// SplatShading::kDisks: the tested path plus Embree's dispatch of the user primitive and the
+// record's fields).
 void BM_Shading(benchmark::State& bm) {
   Bench& s = bench(int(bm.range(0)));
   SplatCloud cloud = *s.smooth_cloud;
@@ -480,7 +506,7 @@ void BM_Shading(benchmark::State& bm) {
       const Stopwatch t0;
       for (std::size_t i = 0; i < kBatch; ++i) {
         if (part >= 3) {
-          benchmark::DoNotOptimize(s.scene[part == 3 ? 1 : 0]->intersect(rays[i]));
+          trace(s, part == 3 ? 1 : 0, rays[i]);
           continue;
         }
         SplatCloud::Tested tested;
