@@ -279,6 +279,11 @@ std::string label(int cloud, int backend) {
   return std::string(cloud_name(cloud)) + " " + backend_name(backend);
 }
 
+// The first ray of batch k of the outside rays (whole batches only, cycling).
+std::size_t batch_start(const Bench& s, std::size_t k) {
+  return k % (s.outside.size() / kBatch) * kBatch;
+}
+
 // One closest hit of `backend` (0 ours on the disks, 1 Embree's discs, 2 ours on the smooth
 // surface); whether it hit. The caller sets flush-to-zero and denormals-are-zero.
 bool trace(const Bench& s, int backend, const Ray& ray) {
@@ -339,12 +344,15 @@ BENCHMARK(BM_ClosestHit)
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 
-// Ours against Embree's discs interleaved in one loop: each round traces the same batch with
-// ours on the disks, Embree's discs (plain rtcIntersect1) and ours on the smooth surface (one
-// scene of the cloud for both of ours, trace()), so that the drift of a
-// shared machine (other tenants, memory bandwidth) hits all three alike. Counters: the
-// throughput ratios disks_vs_discs and smooth_vs_discs (>= 1: ours is faster) and the three
-// times per ray (wall). Threads 1 or 2 (tbb, blocks of 256 rays, as BM_ClosestHit).
+// Ours against Embree's discs in turn: each round traces the same kStretch batches with ours on
+// the disks, then Embree's discs (plain rtcIntersect1), then ours on the smooth surface (one
+// scene of the cloud for both of ours, trace()), so that the drift of a shared machine (other
+// tenants, memory bandwidth) hits all three alike, while each runs long enough on its own for
+// its data to settle in the caches as it would alone (a switch after every batch charges each
+// for the other's evictions, the smaller footprint most). Counters: the throughput ratios
+// disks_vs_discs and smooth_vs_discs (>= 1: ours is faster) and the three times per ray (wall).
+// Threads 1 or 2 (tbb, blocks of 256 rays, as BM_ClosestHit).
+constexpr std::size_t kStretch = 16;
 void BM_Ratio(benchmark::State& bm) {
   Bench& s = bench(int(bm.range(0)));
   const int threads = int(bm.range(1));
@@ -352,22 +360,23 @@ void BM_Ratio(benchmark::State& bm) {
   double seconds[3] = {0, 0, 0};
   std::size_t base = 0, traced = 0;
   for (auto _ : bm) {
-    const Ray* rays = s.outside.data() + base;
     for (int b : {0, 1, 2}) {
-      auto run = [&](std::size_t begin, std::size_t end) {
-        DenormalsZeroScope denormals;
-        for (std::size_t i = begin; i < end; ++i) trace(s, b, rays[i]);
-      };
       const Stopwatch t0;
-      if (threads == 1)
-        run(0, kBatch);
-      else
-        parallel_for(kBatch, 256, run);
+      for (std::size_t k = 0; k < kStretch; ++k) {
+        const Ray* rays = s.outside.data() + batch_start(s, base + k);
+        auto run = [&](std::size_t begin, std::size_t end) {
+          DenormalsZeroScope denormals;
+          for (std::size_t i = begin; i < end; ++i) trace(s, b, rays[i]);
+        };
+        if (threads == 1)
+          run(0, kBatch);
+        else
+          parallel_for(kBatch, 256, run);
+      }
       seconds[b] += t0.seconds();
     }
-    traced += kBatch;
-    base += kBatch;
-    if (base + kBatch > s.outside.size()) base = 0;
+    traced += kStretch * kBatch;
+    base += kStretch;
   }
   bm.counters["disks_vs_discs"] = seconds[1] / seconds[0];
   bm.counters["smooth_vs_discs"] = seconds[1] / seconds[2];
@@ -481,18 +490,13 @@ BENCHMARK(BM_Watertight)
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond);
 
-// The first ray of batch k of the outside rays (whole batches only, cycling).
-std::size_t batch_start(const Bench& s, std::size_t k) {
-  return k % (s.outside.size() / kBatch) * kBatch;
-}
-
-// Where the time of a kDisks hit goes, per ray (wall, one thread), each part on its own batch of
-// the outside rays in turn: query_ns (SplatCloud::closest_hit alone), tested_ns (closest_hit
-// collecting the clusters it tested, then surface_hit shading from them where the hit cluster
-// allows it), rows_ns (closest_hit, then surface_hit from the neighbour rows), discs_ns (Embree's
-// discs, plain rtcIntersect1: the baseline), scene_ns (ours through Scene::intersect with
-// SplatShading::kDisks: the tested path plus Embree's dispatch of the user primitive and the
-// record's fields).
+// Where the time of a kDisks hit goes, per ray (wall, one thread), each part on the same
+// kStretch batches of the outside rays in turn (as BM_Ratio): query_ns (SplatCloud::closest_hit
+// alone), tested_ns (closest_hit collecting the clusters it tested, then surface_hit shading from
+// them where the hit cluster allows it), rows_ns (closest_hit, then surface_hit from the neighbour
+// rows), discs_ns (Embree's discs, plain rtcIntersect1: the baseline), scene_ns (ours through
+// Scene::intersect with SplatShading::kDisks: the tested path plus Embree's dispatch of the user
+// primitive and the record's fields).
 void BM_Shading(benchmark::State& bm) {
   Bench& s = bench(int(bm.range(0)));
   SplatCloud cloud = *s.smooth_cloud;
@@ -502,28 +506,30 @@ void BM_Shading(benchmark::State& bm) {
   for (auto _ : bm) {
     DenormalsZeroScope denormals;
     for (int part = 0; part < 5; ++part) {
-      const Ray* rays = s.outside.data() + batch_start(s, base + std::size_t(part));
       const Stopwatch t0;
-      for (std::size_t i = 0; i < kBatch; ++i) {
-        if (part >= 3) {
-          trace(s, part == 3 ? 1 : 0, rays[i]);
-          continue;
+      for (std::size_t k = 0; k < kStretch; ++k) {
+        const Ray* rays = s.outside.data() + batch_start(s, base + k);
+        for (std::size_t i = 0; i < kBatch; ++i) {
+          if (part >= 3) {
+            trace(s, part == 3 ? 1 : 0, rays[i]);
+            continue;
+          }
+          SplatCloud::Tested tested;
+          SplatCloud::Tested* t = part == 1 ? &tested : nullptr;
+          const std::optional<SplatCloud::SplatHit> h = cloud.closest_hit(rays[i], rays[i].tfar, t);
+          if (part == 0 || !h) {
+            benchmark::DoNotOptimize(h);
+            continue;
+          }
+          HitRecord rec;
+          cloud.surface_hit(h->splat, rays[i], h->t, rec, t);
+          benchmark::DoNotOptimize(rec);
         }
-        SplatCloud::Tested tested;
-        SplatCloud::Tested* t = part == 1 ? &tested : nullptr;
-        const std::optional<SplatCloud::SplatHit> h = cloud.closest_hit(rays[i], rays[i].tfar, t);
-        if (part == 0 || !h) {
-          benchmark::DoNotOptimize(h);
-          continue;
-        }
-        HitRecord rec;
-        cloud.surface_hit(h->splat, rays[i], h->t, rec, t);
-        benchmark::DoNotOptimize(rec);
       }
       seconds[part] += t0.seconds();
     }
-    traced += kBatch;
-    ++base;
+    traced += kStretch * kBatch;
+    base += kStretch;
   }
   const char* names[5] = {"query_ns", "tested_ns", "rows_ns", "discs_ns", "scene_ns"};
   for (int part = 0; part < 5; ++part)
