@@ -126,6 +126,9 @@ struct SplatCloud::Layout {
   // Smooth hits: Newton steps, and how far (in radii of the disk hit) the root may lie from it.
   static constexpr int kSmoothIterations = 16;
   static constexpr double kSmoothReach = 6.0;
+  // A Newton iterate after |f| <= kNearRoot r is likely within the tolerance: its blend sums the
+  // normals too (saves a pass over the candidates).
+  static constexpr double kNearRoot = 1e-6;
   static constexpr std::size_t kNone = std::size_t(-1);
 
   detail::BigVector<Splat> splats_;
@@ -177,9 +180,10 @@ struct SplatCloud::Layout {
   // Bit k set if the ball of splat 8 c + k may hold x (float, relative to origin_, widened).
   inline unsigned covers_cluster(std::size_t c, const glm::vec3& x, float margin) const;
   // The blend at x over splat i's cluster's row, or (tested complete, shade_tested) over the
-  // clusters the ray tested: the same sums in the same order (ascending splat index).
+  // clusters the ray tested: the same sums in the same order (ascending splat index). normals
+  // false: only f's sums (w, wd and their gradients; big_n and jac stay 0), for Newton steps.
   void blend(std::size_t i, const glm::dvec3& x, Blend& b, BlendCache* cache = nullptr,
-             const Tested* tested = nullptr) const;
+             const Tested* tested = nullptr, bool normals = true) const;
   bool in_ball(std::size_t a, const glm::dvec3& x) const;  // |x - p_a| <= r_a
   // A splat whose ball holds x, walking the neighbour rows from a; kNone if none is found.
   std::size_t find_ball(std::size_t a, const glm::dvec3& x) const;

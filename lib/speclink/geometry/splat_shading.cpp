@@ -107,16 +107,18 @@ inline unsigned SplatCloud::Layout::covers_cluster(std::size_t c, const glm::vec
 // Blend's sums, lane k of each vector over the splats added at positions k mod 4; finish()
 // adds the lanes as (0 + 1) + (2 + 3). A splat adds nothing where q <= 0 (x outside its ball)
 // or q is NaN, as if skipped. The vectors are built from the four splats' records in registers
-// (a vector load of four separate scalar stores would wait for them to retire).
+// (a vector load of four separate scalar stores would wait for them to retire). Without
+// `normals`, the sums of f only: the same operations for those, bit for bit.
 struct SplatCloud::Layout::BlendSum {
   using D = double __attribute__((vector_size(32)));
   glm::dvec3 x;
   D w{}, wd{}, gw[3]{}, gwd[3]{}, bn[3]{}, jac[3][3]{};
   const Splat* staged[4] = {};
   int count = 0;
+  bool normals = true;
   Splat inert;  // outside its ball at x: pads the last step
 
-  explicit BlendSum(const glm::dvec3& at) : x(at) {
+  BlendSum(const glm::dvec3& at, bool with_normals) : x(at), normals(with_normals) {
     inert.centre = at + glm::dvec3(2.0, 0.0, 0.0);
     inert.normal = glm::vec3(0.0f);
     inert.radius = 1.0f;
@@ -155,10 +157,13 @@ struct SplatCloud::Layout::BlendSum {
     for (int a = 0; a < 3; ++a) {
       gw[a] += g[a];
       gwd[a] += valid ? ww * f[a] + dist * g[a] : zero;
-      bn[a] += valid ? ww * f[a] : zero;
-      for (int r = 0; r < 3; ++r)  // column a, row r: f_r g_a + w S_ar (glm::outerProduct)
-        jac[a][r] += valid ? f[r] * g[a] + ww * S[a][r] : zero;
     }
+    if (normals)
+      for (int a = 0; a < 3; ++a) {
+        bn[a] += valid ? ww * f[a] : zero;
+        for (int r = 0; r < 3; ++r)  // column a, row r: f_r g_a + w S_ar (glm::outerProduct)
+          jac[a][r] += valid ? f[r] * g[a] + ww * S[a][r] : zero;
+      }
     count = 0;
   }
   void finish(Blend& b) {
@@ -179,8 +184,8 @@ struct SplatCloud::Layout::BlendSum {
 };
 
 void SplatCloud::Layout::blend(std::size_t i, const glm::dvec3& x, Blend& b, BlendCache* cache,
-                               const Tested* tested) const {
-  BlendSum sum(x);
+                               const Tested* tested, bool normals) const {
+  BlendSum sum(x, normals);
   // The candidates of an earlier call near x (Newton iterates): every splat whose ball reaches
   // within `slack` of x0, so every one whose ball holds x.
   if (cache && cache->anchor == i) {
@@ -332,6 +337,7 @@ void SplatCloud::Layout::surface_hit(std::size_t i, const Ray& ray, double t, Hi
   double t_prev = 0.0, f_prev = 0.0;
   bool have_prev = false, bracketed = false;
   double t_pos = 0.0, t_neg = 0.0;  // bracket: f(t_pos) > 0 > f(t_neg)
+  bool normals = false;             // b holds the normals' sums
   for (int it = 0; it < kSmoothIterations; ++it) {
     if (!in_ball(a, x)) {
       const std::size_t found = find_ball(a, x);
@@ -344,7 +350,10 @@ void SplatCloud::Layout::surface_hit(std::size_t i, const Ray& ray, double t, Hi
       }
       a = found;
     }
-    blend(a, x, b, &cache);
+    // The normals' sums only where this iterate is likely the root (the last f was small: Newton
+    // squares the error), else f's alone; the root's normals are summed below if they are not.
+    normals = have_prev && std::abs(f_prev) <= kNearRoot * r;
+    blend(a, x, b, &cache, nullptr, normals);
     if (!(b.w > 0.0)) break;
     const double f = b.wd / b.w;
     grad = (b.grad_wd - f * b.grad_w) / b.w;
@@ -389,6 +398,7 @@ void SplatCloud::Layout::surface_hit(std::size_t i, const Ray& ray, double t, Hi
   }
   const glm::dvec3 ng = grad / glen;
   hit.t = tk;
+  if (!normals) blend(a, x, b, &cache);  // the normals' sums at the root (candidates cached)
   shade_blend(a, x, b, &ng, hit);
 }
 
