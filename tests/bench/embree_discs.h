@@ -11,7 +11,6 @@
 
 #include <embree3/rtcore.h>
 
-#include "speclink/core/stopwatch.h"
 #include "speclink/geometry/hit_record.h"
 #include "speclink/geometry/splat_cloud.h"
 
@@ -19,7 +18,8 @@ namespace speclink::bench {
 
 class EmbreeDiscs {
  public:
-  // What one closest-hit query returns.
+  // What one closest-hit query returns; prim kMiss where the ray hit nothing.
+  static constexpr std::uint32_t kMiss = RTC_INVALID_GEOMETRY_ID;
   struct Hit {
     float t;
     std::uint32_t prim;
@@ -29,7 +29,6 @@ class EmbreeDiscs {
   explicit EmbreeDiscs(const SplatCloud& cloud) {
     device_ = rtcNewDevice(nullptr);
     if (!device_) throw std::runtime_error("EmbreeDiscs: rtcNewDevice failed");
-    const Stopwatch t0;
     scene_ = rtcNewScene(device_);
     RTCGeometry geom = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_ORIENTED_DISC_POINT);
     auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(
@@ -54,7 +53,6 @@ class EmbreeDiscs {
     rtcAttachGeometry(scene_, geom);
     rtcReleaseGeometry(geom);
     rtcCommitScene(scene_);
-    build_s_ = t0.seconds();
   }
   ~EmbreeDiscs() {
     if (scene_) rtcReleaseScene(scene_);
@@ -62,8 +60,6 @@ class EmbreeDiscs {
   }
   EmbreeDiscs(const EmbreeDiscs&) = delete;
   EmbreeDiscs& operator=(const EmbreeDiscs&) = delete;
-
-  double build_s() const { return build_s_; }
 
   // Closest hit of one ray (the caller sets flush-to-zero and denormals-are-zero).
   bool intersect(const Ray& ray, Hit& hit) const {
@@ -90,8 +86,8 @@ class EmbreeDiscs {
     return true;
   }
 
-  // Closest hits of up to 8 rays as one rtcIntersect8 packet; returns the number that hit.
-  int intersect8(const Ray* rays, int count, Hit* hits, bool* hit) const {
+  // Closest hits of up to 8 rays as one rtcIntersect8 packet (misses get prim kMiss).
+  void intersect8(const Ray* rays, int count, Hit* hits) const {
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
     alignas(32) int valid[8];
@@ -115,21 +111,15 @@ class EmbreeDiscs {
       rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
     }
     rtcIntersect8(valid, scene_, &context, &rh);
-    int found = 0;
-    for (int k = 0; k < count; ++k) {
-      hit[k] = rh.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID;
-      if (!hit[k]) continue;
-      hits[k] = {
-          rh.ray.tfar[k], rh.hit.primID[k], {rh.hit.Ng_x[k], rh.hit.Ng_y[k], rh.hit.Ng_z[k]}};
-      ++found;
-    }
-    return found;
+    for (int k = 0; k < count; ++k)
+      hits[k] = {rh.ray.tfar[k],
+                 rh.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID ? kMiss : rh.hit.primID[k],
+                 {rh.hit.Ng_x[k], rh.hit.Ng_y[k], rh.hit.Ng_z[k]}};
   }
 
  private:
   RTCDevice device_ = nullptr;
   RTCScene scene_ = nullptr;
-  double build_s_ = 0.0;
 };
 
 }  // namespace speclink::bench

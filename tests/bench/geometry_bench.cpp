@@ -28,8 +28,8 @@
 //                                     (both backends the same way); real time per ray
 //   BM_Packets/<cloud>/<backend>/<width>  the same rays through Scene::intersect(span, span, w);
 //                                     Embree's discs through rtcIntersect8
-//   BM_Ratio/<cloud>/<threads>        ours (disks, smooth) and Embree's discs interleaved batch
-//                                     by batch: throughput ratios disks_vs_discs and
+//   BM_Ratio/<cloud>/<threads>        ours (disks, smooth) and Embree's discs in turn, 16
+//                                     batches each: throughput ratios disks_vs_discs and
 //                                     smooth_vs_discs, robust to the drift of a shared machine
 //   BM_Shading/<cloud>                where a kDisks hit's time goes: the query alone, with
 //                                     shading from the clusters tested, with shading from the
@@ -431,18 +431,13 @@ void BM_Packets(benchmark::State& bm) {
   std::size_t base = 0, traced = 0;
   std::vector<std::optional<HitRecord>> hits(kBatch);
   std::vector<bench::EmbreeDiscs::Hit> disc_hits(kBatch);
-  std::vector<std::uint8_t> disc_hit(kBatch);
   for (auto _ : bm) {
     if (b == 1) {  // Embree's discs: plain rtcIntersect8 (width 8)
       DenormalsZeroScope denormals;
-      bool found[8];
-      for (std::size_t i = 0; i < kBatch; i += 8) {
-        const int count = int(std::min<std::size_t>(8, kBatch - i));
-        s.discs->intersect8(s.outside.data() + base + i, count, disc_hits.data() + i, found);
-        for (int k = 0; k < count; ++k) disc_hit[i + std::size_t(k)] = found[k];
-      }
+      for (std::size_t i = 0; i < kBatch; i += 8)
+        s.discs->intersect8(s.outside.data() + base + i, int(std::min<std::size_t>(8, kBatch - i)),
+                            disc_hits.data() + i);
       benchmark::DoNotOptimize(disc_hits.data());
-      benchmark::DoNotOptimize(disc_hit.data());
     } else {
       scene.intersect(std::span<const Ray>(s.outside.data() + base, kBatch), hits, width);
       benchmark::DoNotOptimize(hits.data());
