@@ -39,6 +39,27 @@ OptionTable option_table(RenderOptions& o, CommandOptions& c) {
          "the OpenEXR image (default {default}); the PNG gets the same name");
   t.integer("--samples", "N", &o.samples, 1, 1'000'000,
             "camera samples per pixel (default {default})");
+  t.add(
+      "--camera-split", "auto|K",
+      "K x --samples camera samples per pixel, the extra ones of direct light alone (the "
+      "caustics and the environment light stay the --samples ones'): behind glass a camera "
+      "sample costs a few rays and its caustics hundreds. auto (default): the plan's K per "
+      "8 x 8-pixel tile, from the pilot's variances and costs; 1: none; up to 64",
+      [&o](const std::string& s) {
+        if (s == "auto") {
+          o.camera_split = RenderOptions::kAutoSplit;
+          return;
+        }
+        const double k =
+            parse_number_in("--camera-split", s, 1.0, double(RenderOptions::kMaxSplit));
+        if (k != std::floor(k))
+          throw UsageError("--camera-split: '" + s + "' is not auto or a whole number");
+        o.camera_split = int(k);
+      },
+      [&o] {
+        return o.camera_split == RenderOptions::kAutoSplit ? std::string("auto")
+                                                           : std::to_string(o.camera_split);
+      });
   t.choice("--caustics", &o.caustics,
            "{default} (default: connect, and for sphere and quad lights also path-trace, each "
            "chain weighted by the balance heuristic: path tracing takes over at the caustics' "
@@ -342,6 +363,18 @@ int run_render(Args& args) {
     std::printf("  pilot: %s photons and %s camera samples in %.2f s\n",
                 grouped(plan.pilot_stats.light_photons).c_str(),
                 grouped(plan.pilot_camera_samples).c_str(), stats.pilot_seconds);
+  if (options.camera_split > 1)
+    std::printf(
+        "  camera split: %d x --samples camera samples per pixel, the extra %s of direct "
+        "light alone (--camera-split)\n",
+        options.camera_split, grouped(stats.split_samples).c_str());
+  else if (plan.split_tiles > 0)
+    std::printf(
+        "  camera split: %s of %s tiles take %.3g x --samples camera samples per pixel "
+        "on average, the extra %s of direct light alone (--camera-split)\n",
+        grouped(plan.split_tiles).c_str(), grouped(plan.split.size()).c_str(),
+        1.0 + double(plan.split_extra) / double(plan.split_tiles),
+        grouped(stats.split_samples).c_str());
   for (std::size_t li = 0; li < plan.lights.size(); ++li) {
     const LightPlan& lp = plan.lights[li];
     const std::string name = world.lights()[li].name.empty() ? "light " + std::to_string(li)

@@ -261,6 +261,17 @@ TEST(CliRender, WritesExrAndPngAndConnectionsAddTheCaustic) {
   const Image rim = read_exr(dir / "r.exr");
   EXPECT_NE(rim.pixels, c.pixels);
   EXPECT_NEAR(total(rim), total(c), 0.1 * total(c));
+
+  // A fixed camera split: 2 x 2 extra samples of direct light per pixel, said so; about as
+  // bright.
+  const CliRun split = run("render --scene " + quoted(scene) + " --out " + quoted(dir / "s.exr") +
+                           " --samples 2 --no-glass-reflection --light-paths 0 --camera-split 3");
+  ASSERT_EQ(split.exit_code, 0) << split.out;
+  EXPECT_TRUE(contains(split.out,
+                       "camera split: 3 x --samples camera samples per pixel, the extra 4,800 of "
+                       "direct light alone (--camera-split)"))
+      << split.out;
+  EXPECT_NEAR(total(read_exr(dir / "s.exr")), total(c), 0.1 * total(c));
 }
 
 // A scene with a sky map: the glass ball shows it, the command says what it does with it, and
@@ -341,6 +352,9 @@ TEST(CliRender, BadCommandLinesAndScenes) {
         Case{" --environment-paths 2000",
              "--environment-paths: '2000' is not an integer in [1, 1024]"},
         Case{" --photon-seeds -1", "--photon-seeds: '-1' is not an integer in [0, 1024]"},
+        Case{" --camera-split 0", "--camera-split: '0' is not a number in [1, 64]"},
+        Case{" --camera-split 65", "--camera-split: '65' is not a number in [1, 64]"},
+        Case{" --camera-split 2.5", "--camera-split: '2.5' is not auto or a whole number"},
         Case{" --width 16384 --height 16384",
              "the image is 16384 x 16384 = 268,435,456 pixels, more than "
              "speclink renders (67,108,864, 8192 x 8192)"}}) {

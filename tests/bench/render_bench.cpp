@@ -33,12 +33,15 @@
 // tracing's pilot, the camera pass's pilot) against its light tracing and camera pass, and the
 // plan (the first light's), at 1, 2, 4 and 16 spp (until a render takes longer than
 // --max-seconds), fixed-cost.md.
+// --split: the default with its camera split against the same without it (camera_split 1) on
+// the sphere-light scenes, over the whole image, the floor and the rest, split.md.
 //
 // Not a Google Benchmark program (each row is a whole render); it accepts and ignores
 // --benchmark_* flags so that scripts/run_benchmarks.sh can run it with the others.
 //   render_bench [--out DIR] [--quick] [--only SCENE] [--methods A,B] [--max-seconds S]
 //                [--reference-spp N]
-//                [--convergence] [--cycles] [--ratios] [--point-limit] [--fixed-cost] [--reuse]
+//                [--convergence] [--cycles] [--ratios] [--point-limit] [--fixed-cost] [--split]
+//                [--reuse]
 // --reuse: read each reference from DIR where an earlier run wrote it (same size), and with
 // --cycles also the Cycles renders there.
 // --methods: only these (comma-separated: default, mis, connect, path-trace, light-trace).
@@ -114,6 +117,95 @@ int convergence(const std::filesystem::path& dir, bool quick, bool reuse, int re
     }
   }
   std::printf("render_bench: %s\n", (dir / "convergence.md").c_str());
+  return 0;
+}
+
+// --split: the default with its camera split (RenderOptions::camera_split auto) against the same
+// without it (1) on the sphere-light scenes, at doubling spp until a render takes longer than
+// --max-seconds, scored against path tracing over the whole image, the floor seen directly and
+// the rest (what is seen in and through mirrors and glass, the lights, the background), and at
+// equal time; each row the root mean squared error over kSplitSeeds seeds; split.md, split.csv
+// and split.png (whole image).
+constexpr std::uint64_t kSplitSeeds = 3;
+int split_sweep(const std::filesystem::path& dir, bool quick, bool reuse, int ref_spp,
+                double max_seconds, const std::string& only) {
+  const int width = quick ? 80 : 160, height = quick ? 60 : 120;
+  std::ofstream md(dir / "split.md");
+  std::vector<Row> rows;
+  for (BenchScene& s : scenes(width, height, only)) {
+    if (s.point) continue;  // the photon truth covers the floor alone
+    const std::vector<std::uint8_t> all(std::size_t(width) * height, 1);
+    const std::vector<std::uint8_t> floor = truth::interior_floor_mask(s.world, s.camera, s.floor);
+    std::vector<std::uint8_t> rest(floor.size());
+    for (std::size_t i = 0; i < rest.size(); ++i) rest[i] = !floor[i];
+    const Reference ref = make_reference(s, all, dir, reuse, ref_spp, quick);
+    std::fprintf(stderr, "%s: reference %s (%.1f s)\n", s.name.c_str(), ref.how.c_str(),
+                 ref.seconds);
+    md << "\n### " << s.name << " (" << width << " x " << height << ", reference: " << ref.how
+       << "; its own rel. noise " << score(ref.a, ref, all).ref_noise << " whole, "
+       << score(ref.a, ref, rest).ref_noise << " rest)\n\n"
+       << "| camera split | spp | seconds | split samples (per render) | rel. RMSE, whole | rel. "
+          "mean, whole | "
+          "rel. RMSE, floor | rel. RMSE, rest | rel. mean, rest |\n"
+       << "|---|---|---|---|---|---|---|---|---|\n";
+    std::vector<Row> rest_rows, floor_rows;
+    for (const int split : {RenderOptions::kAutoSplit, 1}) {
+      const std::string name = split == 1 ? "no-split" : "default";
+      for (int spp = 1;; spp *= 2) {
+        // Over kSplitSeeds seeds: the mean squared errors (heavy-tailed pixels make one render's
+        // error a matter of luck), the mean time.
+        Row row{s.name, name, spp, 0.0, {}, 0}, rest_row = row, floor_row = row;
+        std::uint64_t split_samples = 0;
+        for (std::uint64_t seed = 0; seed < kSplitSeeds; ++seed) {
+          RenderOptions o = scene_options(s);
+          o.camera_split = split;
+          o.samples = spp;
+          o.seed = 1000 + std::uint64_t(spp) + 100000 * seed;
+          RenderStats st;
+          const Image im = render(s.world, s.camera, o, &st);
+          split_samples += st.split_samples;
+          for (auto [r, mask] : {std::pair{&row, &all}, {&rest_row, &rest}, {&floor_row, &floor}}) {
+            const Score sc = score(im, ref, *mask);
+            r->seconds += st.seconds / kSplitSeeds;
+            r->s.rel_rmse += sc.rel_rmse * sc.rel_rmse / kSplitSeeds;
+            r->s.rel_mean += sc.rel_mean / kSplitSeeds;
+          }
+        }
+        for (Row* r : {&row, &rest_row, &floor_row}) r->s.rel_rmse = std::sqrt(r->s.rel_rmse);
+        rows.push_back(row);
+        rest_rows.push_back(rest_row);
+        floor_rows.push_back(floor_row);
+        char line[256];
+        std::snprintf(
+            line, sizeof line, "| %s | %d | %.2f | %llu | %.4f | %+.4f | %.4f | %.4f | %+.4f |\n",
+            name.c_str(), spp, row.seconds, (unsigned long long)(split_samples / kSplitSeeds),
+            row.s.rel_rmse, row.s.rel_mean, floor_row.s.rel_rmse, rest_row.s.rel_rmse,
+            rest_row.s.rel_mean);
+        md << line;
+        std::fprintf(stderr, "  %-9s %5d spp %8.2f s  whole %.4f %+.4f  floor %.4f  rest %.4f\n",
+                     name.c_str(), spp, row.seconds, row.s.rel_rmse, row.s.rel_mean,
+                     floor_row.s.rel_rmse, rest_row.s.rel_rmse);
+        if (row.seconds > max_seconds || spp >= 1 << 16) break;
+      }
+    }
+    for (const auto& [what, series] :
+         {std::pair{"whole image", &rows}, {"floor", &floor_rows}, {"rest", &rest_rows}}) {
+      md << "\nAt equal time, " << what << ", rel. RMSE with the split / without:";
+      for (const double t : {2.0, 5.0, 10.0, 30.0, 60.0, 120.0}) {
+        const std::optional<double> a = error_at(*series, s.name, "default", t),
+                                    b = error_at(*series, s.name, "no-split", t);
+        if (a && b) {
+          char buf[64];
+          std::snprintf(buf, sizeof buf, " %.0f s: %.3f;", t, *a / *b);
+          md << buf;
+        }
+      }
+      md << "\n";
+    }
+    md.flush();
+  }
+  write_csv_and_plot(dir / "split.csv", rows, "relative RMSE over the whole image");
+  std::printf("render_bench: %s\n", (dir / "split.md").c_str());
   return 0;
 }
 
@@ -488,7 +580,7 @@ int fixed_cost(const std::filesystem::path& dir, bool quick, const std::string& 
 int main_impl(int argc, char** argv) {
   std::filesystem::path out_dir = "build/bench/render";
   bool quick = false, reuse = false, conv = false, cyc = false, ratio_sweep = false, limit = false,
-       fixed = false;
+       fixed = false, split = false;
   double max_seconds = 120.0;
   int ref_spp = 8192;
   std::string only, method_list;
@@ -510,6 +602,8 @@ int main_impl(int argc, char** argv) {
       limit = true;
     } else if (a == "--fixed-cost") {
       fixed = true;
+    } else if (a == "--split") {
+      split = true;
     } else if (a == "--only" && i + 1 < argc) {
       only = argv[++i];
     } else if (a == "--methods" && i + 1 < argc) {
@@ -525,7 +619,7 @@ int main_impl(int argc, char** argv) {
                    "usage: render_bench [--out DIR] [--quick] [--only SCENE] [--methods A,B]\n"
                    "                    [--max-seconds S]\n"
                    "                    [--reference-spp N] [--convergence] [--cycles] [--ratios]\n"
-                   "                    [--point-limit] [--fixed-cost] [--reuse]\n");
+                   "                    [--point-limit] [--fixed-cost] [--split] [--reuse]\n");
       return 2;
     }
   }
@@ -539,6 +633,7 @@ int main_impl(int argc, char** argv) {
   if (ratio_sweep) return ratios(out_dir, quick, reuse, ref_spp, only);
   if (limit) return point_limit(out_dir, quick, ref_spp);
   if (fixed) return fixed_cost(out_dir, quick, only, max_seconds);
+  if (split) return split_sweep(out_dir, quick, reuse, ref_spp, max_seconds, only);
   const int width = quick ? 80 : 160, height = quick ? 60 : 120;
   const std::vector<Method> methods = {
       {"default", CausticMethod::kMis, RenderOptions::kAutoLightPaths, 1},

@@ -1,7 +1,10 @@
 // The planner (render/planner.h): which technique carries each light's caustics per tile, and
-// how many photons, from a pilot; fixed and off settings; a plan is the same for any thread
-// count.
+// how many photons, from a pilot; where more camera samples pay (the camera split); fixed and
+// off settings; a plan is the same for any thread count.
 #include "speclink/render/planner.h"
+
+#include <cstdio>
+#include <optional>
 
 #include <gtest/gtest.h>
 
@@ -120,6 +123,7 @@ TEST(Planner, FixedAndOffSettingsNeedNoPilot) {
     const RenderPlan plan = plan_render(integ, CameraModel(cam), integ.options());
     EXPECT_EQ(plan.photons[0], 0u);
     EXPECT_FALSE(plan.coverage.any(0));
+    EXPECT_TRUE(plan.split.empty());  // no pilot: no camera split
   }
 }
 
@@ -190,6 +194,45 @@ TEST(Planner, ThePilotGrowsWithTheRenderAndStaysASmallShareOfIt) {
   }
 }
 
+// The camera split (RenderPlan::split): where the camera's own samples are noisy and cheap
+// beside what the render spends per sample, as through the glass ball's rim (its camera paths
+// reach the floor or miss it at random), the plan takes more of them; on the floor seen
+// directly under the point light, whose direct light has no noise, none. A fixed
+// --camera-split leaves the plan's empty.
+TEST(Planner, MoreCameraSamplesGoWhereTheyAreNoisyAndCheap) {
+  Camera cam;
+  const World w = ball_world(cam);
+  RenderOptions o;
+  o.samples = 16;
+  const Integrator integ(w, o);
+  const RenderPlan plan = plan_render(integ, CameraModel(cam), integ.options());
+  ASSERT_TRUE(plan.piloted);
+  ASSERT_EQ(plan.split.size(), std::size_t(plan.coverage.tiles_x() * plan.coverage.tiles_y()));
+  int through = 0, through_split = 0, floor = 0, floor_split = 0;
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = 0; x < cam.width; ++x) {
+      const int k = plan.split_at(x, y);
+      EXPECT_GE(k, 1);
+      EXPECT_LE(k, 16);
+      const std::optional<HitRecord> h = w.scene().intersect(camera_ray(cam, x + 0.5, y + 0.5));
+      if (h && w.material_of(*h).specular()) {
+        ++through;
+        through_split += k > 1;
+      } else if (h && y > 40) {  // the near floor, far from the ball's shadow
+        ++floor;
+        floor_split += k > 1;
+      }
+    }
+  std::printf("camera split: %d of %d pixels through the ball, %d of %d on the near floor\n",
+              through_split, through, floor_split, floor);
+  EXPECT_GT(through_split, through / 4);
+  EXPECT_EQ(floor_split, 0);
+  EXPECT_GT(plan.split_tiles, 0u);
+  o.camera_split = 4;
+  const Integrator fixed(w, o);
+  EXPECT_TRUE(plan_render(fixed, CameraModel(cam), fixed.options()).split.empty());
+}
+
 // At a few samples (a coarse pilot) and at many (a finer one).
 TEST(Planner, ThePlanDoesNotDependOnTheThreadCount) {
   Camera cam;
@@ -211,6 +254,7 @@ TEST(Planner, ThePlanDoesNotDependOnTheThreadCount) {
     EXPECT_EQ(one.photons, two.photons);
     EXPECT_EQ(one.pilot_tile, two.pilot_tile);
     EXPECT_EQ(one.pilot_pixels, two.pilot_pixels);
+    EXPECT_EQ(one.split, two.split);
     for (int y = 0; y < cam.height; ++y)
       for (int x = 0; x < cam.width; ++x)
         EXPECT_EQ(one.coverage.at(x, y)[0], two.coverage.at(x, y)[0]);

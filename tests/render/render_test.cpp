@@ -1,10 +1,13 @@
 // Whole renders through render(): determinism over thread counts and no NaN, the glass ball's
 // shadow lit by connections, the caustic guide's skipped searches, diffuse bounces, stratified
-// samples against independent ones, the camera's centre ray, and the options' ranges.
+// samples against independent ones, the camera split, the camera's centre ray, and the options'
+// ranges.
 #include <cmath>
 #include <cstdio>
 #include <limits>
 #include <numbers>
+#include <optional>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -232,6 +235,64 @@ TEST(Render, StratifiedSamplesCutTheNoiseOfSoftShadows) {
   }
 }
 
+// The camera split (RenderOptions::camera_split): K - 1 extra camera samples of direct light
+// alone per sample. Without caustics they are more samples of the same: the noise of what is
+// seen through the glass ball (its camera paths reach the floor, or miss it, at random through
+// the ball's rim) falls about K-fold in variance. With caustics the image keeps its mean (the
+// samples' caustics count over the samples, the direct light over all of them) and the extra
+// samples search no connections. Against references of many more samples without the split.
+TEST(Render, CameraSplitKeepsTheMeanAndCutsTheNoiseThroughGlass) {
+  Camera cam;
+  const World w = glass_ball_scene_with_camera(cam);
+  // The pixels whose centre sees the ball.
+  std::vector<std::uint8_t> ball(std::size_t(cam.width * cam.height), 0);
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = 0; x < cam.width; ++x) {
+      const std::optional<HitRecord> h = w.scene().intersect(camera_ray(cam, x + 0.5, y + 0.5));
+      ball[std::size_t(y * cam.width + x)] = h && w.material_of(*h).specular();
+    }
+  EXPECT_GE(std::count(ball.begin(), ball.end(), 1), 20);
+  for (const bool caustics : {false, true}) {
+    SCOPED_TRACE(caustics);
+    RenderOptions o;
+    if (!caustics) {
+      o.caustics = CausticMethod::kNone;
+      o.light_paths = 0.0;
+    }
+    o.samples = caustics ? 256 : 2048;
+    o.camera_split = 1;
+    o.seed = 3;
+    const Image ref = render(w, cam, o);
+    double ref_sum = 0.0;
+    for (const glm::vec3& p : ref.pixels) ref_sum += p.x;
+    double sq[2] = {0, 0}, sum[2] = {0, 0};
+    RenderStats stats[2];
+    for (const int k : {0, 1}) {
+      o.samples = 8;
+      o.camera_split = k ? 8 : 1;
+      o.seed = 4;
+      const Image im = render(w, cam, o, &stats[k]);
+      for (std::size_t i = 0; i < im.pixels.size(); ++i) {
+        sum[k] += im.pixels[i].x;
+        const double d = double(im.pixels[i].x) - double(ref.pixels[i].x);
+        if (ball[i]) sq[k] += d * d;
+      }
+    }
+    std::printf(
+        "camera split 8 at 8 spp%s: squared error over the ball %.4g against %.4g (%.2fx)\n",
+        caustics ? "" : ", no caustics", sq[1], sq[0], sq[0] / sq[1]);
+    EXPECT_EQ(stats[1].camera_samples, stats[0].camera_samples);
+    EXPECT_EQ(stats[1].split_samples, 7u * stats[1].camera_samples);
+    EXPECT_EQ(stats[0].split_samples, 0u);
+    EXPECT_EQ(stats[1].caustic_searches, stats[0].caustic_searches);
+    EXPECT_NEAR(sum[1], ref_sum, 0.02 * ref_sum);
+    EXPECT_NEAR(sum[0], ref_sum, 0.02 * ref_sum);
+    if (!caustics) {
+      EXPECT_LT(sq[1], 0.25 * sq[0]);
+    }
+  }
+}
+
 TEST(Render, CameraRayThroughTheImageCentreIsTheViewDirection) {
   Camera cam;
   cam.eye = {1, 2, 3};
@@ -265,6 +326,11 @@ TEST(Render, OptionsOutOfRangeAreRejected) {
   o = RenderOptions{};
   o.fresnel_seeds = -1;
   EXPECT_THROW(Integrator(w, o), std::invalid_argument);
+  for (const int split : {-1, RenderOptions::kMaxSplit + 1}) {
+    o = RenderOptions{};
+    o.camera_split = split;
+    EXPECT_THROW(Integrator(w, o), std::invalid_argument) << split;
+  }
 }
 
 }  // namespace

@@ -252,7 +252,9 @@ std::optional<Integrator::DirectView> Integrator::direct_view(const Ray& ray) co
 
 glm::dvec3 Integrator::radiance(const Ray& camera, Rng& rng, Warm& warm, RenderStats& stats,
                                 const PixelSample* ps, std::span<const std::uint8_t> modes,
-                                bool first_caustics, const LightImages* images) const {
+                                FirstVertexTerms first, const LightImages* images,
+                                glm::dvec3* split) const {
+  if (split) *split = glm::dvec3(0.0);
   const World& world = scene_.world();
   glm::dvec3 l(0.0), weight(1.0);
   Ray ray = camera;
@@ -305,12 +307,21 @@ glm::dvec3 Integrator::radiance(const Ray& camera, Rng& rng, Warm& warm, RenderS
     // lights' caustics are light tracing's).
     const LightModes here_modes = diffuse == 0 ? LightModes{modes, specular == 0} : LightModes{};
     glm::dvec3 e = direct_irradiance(hit->p, n, rng, here, &stats);
-    const bool caustics_here = diffuse > 0 || first_caustics;
-    if (environment_)
-      e += environment_irradiance(
+    const bool caustics_here = diffuse > 0 || first == FirstVertexTerms::kAll;
+    glm::dvec3 rest(0.0);  // the environment and the caustics (split)
+    if (environment_ && (diffuse > 0 || first != FirstVertexTerms::kDirect)) {
+      const glm::dvec3 env = environment_irradiance(
           hit->p, n, rng, caustics_here && options_.caustics != CausticMethod::kNone, here, &stats);
-    if (caustics_here) e += caustic_irradiance(hit->p, n, rng, warm, stats, here, here_modes);
+      e += env;
+      rest += env;
+    }
+    if (caustics_here) {
+      const glm::dvec3 c = caustic_irradiance(hit->p, n, rng, warm, stats, here, here_modes);
+      e += c;
+      rest += c;
+    }
     l += weight * m.albedo * e / kPi;
+    if (split && diffuse == 0) *split = weight * m.albedo * rest / kPi;
     if (++diffuse > options_.diffuse_bounces) break;
     // Cosine sampling: the weight albedo / pi * cos / pdf is the albedo.
     weight *= m.albedo;

@@ -103,17 +103,23 @@ class Integrator {
   };
   std::optional<DirectView> direct_view(const Ray& ray) const;
 
+  // What radiance() gathers at a camera path's first diffuse vertex: everything; everything but
+  // the caustics (the planner's pilot measures them apart); or direct light alone (the render's
+  // extra camera samples, RenderOptions::camera_split, leave the caustics and the environment
+  // to the full ones).
+  enum class FirstVertexTerms : std::uint8_t { kAll, kNoCaustics, kDirect };
   // Radiance along a camera ray (one sample); ps (optional) at its first diffuse vertex.
   // modes: the plan's flags per light for the ray's pixel (LightModes), at its first diffuse
   // vertex: where the ray sees it directly, the kLightTraced lights' caustics are light
   // tracing's (render/light_tracer.h) and this counts none of them; kPathsOnly lights get no
-  // connections. first_caustics false: no caustics at the first diffuse vertex at all (the
-  // planner's pilot measures them apart). images (optional): the light images
-  // (render/light_images.h) also count the lights seen through mirrors and glass; emission the
-  // ray meets after a specular chain from the eye is then weighted against them.
+  // connections. images (optional): the light images (render/light_images.h) also count the
+  // lights seen through mirrors and glass; emission the ray meets after a specular chain from
+  // the eye is then weighted against them. split (optional, with kAll): set to the part of the
+  // result that kDirect leaves out (the first vertex's caustics and environment light).
   glm::dvec3 radiance(const Ray& ray, Rng& rng, Warm& warm, RenderStats& stats,
                       const PixelSample* ps = nullptr, std::span<const std::uint8_t> modes = {},
-                      bool first_caustics = true, const LightImages* images = nullptr) const;
+                      FirstVertexTerms first = FirstVertexTerms::kAll,
+                      const LightImages* images = nullptr, glm::dvec3* split = nullptr) const;
 
   // The first diffuse vertex of a camera path (Fresnel choices at glass sampled from rng), the
   // normal radiance() gathers on there, its albedo, the path's throughput to it and whether the

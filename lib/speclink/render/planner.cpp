@@ -44,6 +44,8 @@ constexpr std::array<Layout, 8> kLayouts{
 constexpr int kFewPixels = 2;
 // Fewer of light tracing's pilot photons than this landed in a tile: its K is bounded below.
 constexpr double kFewLandings = 16.0;
+// The camera split the plan chooses per tile, at the most (its variances come from few samples).
+constexpr int kMaxAutoSplit = 16;
 
 double cost_of(const RenderStats& s) {
   return double(s.rays) + kSolverRayCost * double(s.solver_rays);
@@ -95,6 +97,9 @@ struct TileMoments {
   // behind mirrors and glass (summed over the pixels).
   int base_pixels = 0;
   double base_cost = 0.0, direct_var = 0.0, base_through = 0.0;
+  // Its variance per sample summed over every pilot pixel, and that of its direct light alone
+  // (without the first vertex's environment light: what the camera split's samples count).
+  double base_var = 0.0, direct_light_var = 0.0;
   // The base pilot's samples of the camera side's caustics behind mirrors and glass, and their
   // cost per light.
   int through_samples = 0;
@@ -265,7 +270,7 @@ std::vector<TileMoments> pilot_camera(const Integrator& integrator, const Camera
 struct BasePilot {
   struct Tile {
     int pixels = 0;
-    double cost = 0.0, direct_var = 0.0, through = 0.0;
+    double cost = 0.0, direct_var = 0.0, through = 0.0, var = 0.0, direct_light_var = 0.0;
     // The camera side's caustic at a first diffuse vertex behind mirrors and glass (one per
     // tile, the first the pattern meets), its cost per light, with connections.
     int through_samples = 0;
@@ -304,7 +309,7 @@ void pilot_base(const Integrator& integrator, const Camera& cam, int grid,
               std::uint64_t(y) * std::uint64_t(cam.width) + std::uint64_t(x);
           Rng rng(Rng::mix(options.seed ^ 0x3c6ef372fe94f82bULL, pixel));
           Rng view_rng(Rng::mix(options.seed ^ 0x510e527fade682d1ULL, pixel));
-          double base[2] = {0.0, 0.0}, cost = 0.0;
+          double base[2] = {0.0, 0.0}, direct_light[2] = {0.0, 0.0}, cost = 0.0;
           int through = 0;
           bool direct = true;
           for (int s = 0; s < 2; ++s) {
@@ -315,8 +320,12 @@ void pilot_base(const Integrator& integrator, const Camera& cam, int grid,
               const glm::dvec2 j = ps.point(kJitterDimension);
               const Ray ray = camera_ray(cam, x + j.x, y + j.y);
               RenderStats st;
-              base[s] +=
-                  channel_mean(integrator.radiance(ray, rng, warm, st, &ps, {}, false)) / kStrata;
+              glm::dvec3 env(0.0);  // the first vertex's environment light
+              const glm::dvec3 l =
+                  integrator.radiance(ray, rng, warm, st, &ps, {},
+                                      Integrator::FirstVertexTerms::kNoCaustics, nullptr, &env);
+              base[s] += channel_mean(l) / kStrata;
+              direct_light[s] += channel_mean(l - env) / kStrata;
               cost += 0.5 * (cost_of(st) + 1.0) / kStrata;  // per sample, its view ray included
               const bool seen_directly = integrator.direct_view(ray).has_value();
               direct = direct && seen_directly;
@@ -341,7 +350,11 @@ void pilot_base(const Integrator& integrator, const Camera& cam, int grid,
           b.cost += cost;
           b.through += through / (2.0 * kStrata);
           // One stratified mean's variance, as one sample's.
-          if (direct) b.direct_var += 0.5 * (base[0] - base[1]) * (base[0] - base[1]) * kStrata;
+          const double var = 0.5 * (base[0] - base[1]) * (base[0] - base[1]) * kStrata;
+          b.var += var;
+          b.direct_light_var += 0.5 * (direct_light[0] - direct_light[1]) *
+                                (direct_light[0] - direct_light[1]) * kStrata;
+          if (direct) b.direct_var += var;
         }
     }
   });
@@ -349,6 +362,8 @@ void pilot_base(const Integrator& integrator, const Camera& cam, int grid,
     pilot.tiles[t].pixels += added[t].pixels;
     pilot.tiles[t].cost += added[t].cost;
     pilot.tiles[t].direct_var += added[t].direct_var;
+    pilot.tiles[t].var += added[t].var;
+    pilot.tiles[t].direct_light_var += added[t].direct_light_var;
     pilot.tiles[t].through += added[t].through;
     pilot.tiles[t].through_samples += added[t].through_samples;
     pilot.tiles[t].through_cost.resize(lights, 0.0);
@@ -371,6 +386,8 @@ void add_base(const BasePilot& pilot, const Tiles& tiles, std::vector<TileMoment
     m.base_pixels += pilot.tiles[t].pixels;
     m.base_cost += pilot.tiles[t].cost;
     m.direct_var += pilot.tiles[t].direct_var;
+    m.base_var += pilot.tiles[t].var;
+    m.direct_light_var += pilot.tiles[t].direct_light_var;
     m.base_through += pilot.tiles[t].through;
     m.through_samples += pilot.tiles[t].through_samples;
     m.through_cost.resize(pilot.tiles[t].through_cost.size(), 0.0);
@@ -541,6 +558,65 @@ LightDecision decide_light(std::size_t li, const Tiles& tiles,
 
 }  // namespace
 
+namespace {
+
+// The camera split per planning tile (RenderOptions::camera_split). Uniformly more samples lower
+// the camera pass's summed variance E at the rate E / T of its cost T (E ~ 1 / N, T ~ N): V_c,
+// C_c per sample the caustics the plan leaves to the camera side (the caustic pilot's moments
+// of the technique chosen), V_b, C_b the rest (the base pilot's), E N = sum_t P_t (V_b + V_c)
+// and T / N = sum_t P_t (C_b + C_c) over the tiles' pixels P_t. A tile's direct light (variance
+// V_d per sample) over K N samples lowers it at the rate V_d / (K^2 N^2 C_b): more samples pay
+// there until that falls to E / T, at K = sqrt(V_d T / (C_b E)) / N. (Light tracing's photons
+// are set where their rate meets the camera pass's, so its E / T stands for the render's.)
+void plan_split(const Tiles& tiles, const std::vector<TileMoments>& moments,
+                const std::vector<std::vector<std::uint8_t>>& traced,
+                const std::vector<std::vector<std::uint8_t>>& paths_alone, int group,
+                RenderPlan& plan) {
+  const LightCoverage& cov = plan.coverage;
+  plan.split.assign(std::size_t(cov.tiles_x()) * std::size_t(cov.tiles_y()), 1);
+  std::vector<double> vd(tiles.count(), 0.0), cb(tiles.count(), 0.0);
+  double en = 0.0, tn = 0.0;  // E N and T / N
+  for (std::size_t t = 0; t < tiles.count(); ++t) {
+    const TileMoments& m = moments[t];
+    if (m.base_pixels == 0) continue;
+    vd[t] = m.direct_light_var / m.base_pixels;
+    cb[t] = m.base_cost / m.base_pixels;
+    double vc = 0.0, cc = 0.0;
+    for (std::size_t li = 0; m.pixels > 0 && li < m.lights.size(); ++li)
+      for (std::size_t k = 0; k < 2; ++k) {
+        if (k == 0 && traced[li][t]) continue;  // light tracing's
+        const CameraMoments& cm = m.lights[li];
+        const Moments& mo = (paths_alone[li][t] ? cm.paths : cm.connected)[k];
+        vc += mo.var;
+        cc += mo.cost;
+      }
+    if (m.pixels > 0) {
+      vc /= m.pixels;
+      cc /= m.pixels;
+    }
+    en += tiles.pixels(t) * (m.base_var / m.base_pixels + vc);
+    tn += tiles.pixels(t) * (cb[t] + cc);
+  }
+  if (!(en > 0.0) || !(tn > 0.0)) return;
+  for (std::size_t t = 0; t < tiles.count(); ++t) {
+    if (!(vd[t] > 0.0) || !(cb[t] > 0.0)) continue;
+    const double k = std::sqrt(vd[t] * tn / (cb[t] * en));
+    const auto split = std::uint8_t(std::clamp(std::lround(k), 1L, long(kMaxAutoSplit)));
+    if (split == 1) continue;
+    const int tx0 = tiles.x0(t) / LightCoverage::kTile, ty0 = tiles.y0(t) / LightCoverage::kTile;
+    for (int ty = ty0; ty < std::min(ty0 + group, cov.tiles_y()); ++ty)
+      for (int tx = tx0; tx < std::min(tx0 + group, cov.tiles_x()); ++tx)
+        plan.split[std::size_t(ty) * std::size_t(cov.tiles_x()) + std::size_t(tx)] = split;
+  }
+  for (const std::uint8_t k : plan.split)
+    if (k > 1) {
+      ++plan.split_tiles;
+      plan.split_extra += k - 1;
+    }
+}
+
+}  // namespace
+
 RenderPlan plan_render(const Integrator& integrator, const CameraModel& camera,
                        const RenderOptions& options) {
   const auto start = std::chrono::steady_clock::now();
@@ -646,7 +722,7 @@ RenderPlan plan_render(const Integrator& integrator, const CameraModel& camera,
   } else {
     for (TileMoments& m : moments) {
       m.base_pixels = m.through_samples = 0;
-      m.base_cost = m.direct_var = m.base_through = 0.0;
+      m.base_cost = m.direct_var = m.base_through = m.base_var = m.direct_light_var = 0.0;
       m.through_cost.clear();
     }
   }
@@ -673,16 +749,22 @@ RenderPlan plan_render(const Integrator& integrator, const CameraModel& camera,
   const double base_cost = base_cost_of(tiles, moments);
   for (const TileMoments& m : moments) plan.pilot_camera_samples += std::uint64_t(2 * m.pixels);
 
+  // Per light and planning tile: whether light tracing takes it, and kMis's paths alone.
+  std::vector<std::vector<std::uint8_t>> traced(lights), paths_alone(lights);
   for (std::size_t li = 0; li < lights; ++li) {
     LightPlan& lp = plan.lights[li];
     const LightDecision d = decide_light(li, tiles, moments, photon_moments[li], photons,
                                          paths_choice[li], samples, base_cost);
     double ratio = d.ratio;
+    traced[li].assign(tiles.count(), 0);
+    paths_alone[li].assign(tiles.count(), 0);
     for (std::size_t t = 0; t < tiles.count(); ++t) {
       const bool seen_directly = moments[t].seen[0] > 0;
       // No point seen directly: light tracing may take the tile (a point the pilot missed).
       const bool lt = ratio > 0.0 && (d.traced[t] || !seen_directly);
       const bool paths_only = d.paths_only[t];
+      traced[li][t] = lt;
+      paths_alone[li][t] = paths_only;
       const bool counted_paths_only =
           paths_only && (moments[t].seen[1] > 0 || (seen_directly && !lt));
       for_each_tile(t, [&](int tx, int ty) {
@@ -699,6 +781,8 @@ RenderPlan plan_render(const Integrator& integrator, const CameraModel& camera,
     lp.photons_per_sample = ratio;
     lp.photons = plan.photons[li] = std::uint64_t(std::llround(ratio * samples * pixels));
   }
+  if (options.camera_split == RenderOptions::kAutoSplit)
+    plan_split(tiles, moments, traced, paths_alone, layout.group, plan);
   plan.pilot_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return plan;

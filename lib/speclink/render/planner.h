@@ -42,6 +42,17 @@ struct RenderPlan {
   std::vector<std::uint64_t> photons;  // per light
   LightCoverage coverage;
   std::vector<LightPlan> lights;
+  // RenderOptions::camera_split per LightCoverage tile (row-major, coverage.tiles_x() wide):
+  // the camera samples per pixel there are split() x samples, the extra ones of direct light
+  // alone. Empty: 1 everywhere.
+  std::vector<std::uint8_t> split;
+  std::size_t split_tiles = 0;  // tiles split (K > 1)
+  std::size_t split_extra = 0;  // their K - 1, summed
+  int split_at(int px, int py) const {
+    if (split.empty()) return 1;
+    const int t = (py / LightCoverage::kTile) * coverage.tiles_x() + px / LightCoverage::kTile;
+    return split[std::size_t(t)];
+  }
   bool piloted = false;  // decided from a pilot (RenderOptions::light_paths < 0)
   // What the plan cost, in seconds and in counted rays (the solver's weighted by
   // kSolverRayCost): the caustic guide (built before the plan), light tracing's pilot, and the

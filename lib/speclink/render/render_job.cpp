@@ -57,21 +57,53 @@ void RenderJob::render_rows(int y0, int y1, RenderStats& stats, const RowDone& d
       const std::size_t y = std::size_t(y0) + row;
       Integrator::Warm warm;  // per row: the result does not depend on the rows around it
       for (int x = 0; x < width; ++x) {
-        glm::dvec3 sum(0.0);
         const std::uint64_t pixel = std::uint64_t(y) * std::uint64_t(width) + std::uint64_t(x);
+        const std::span<const std::uint8_t> modes = coverage.at(x, int(y));
+        const int split = options.camera_split != RenderOptions::kAutoSplit
+                              ? options.camera_split
+                              : plan_.split_at(x, int(y));
+        // Split: the samples' direct light and the extra samples' together, the samples' caustics
+        // and environment light (what the extra ones leave out) over the samples alone.
+        glm::dvec3 sum(0.0), base(0.0), rest(0.0);
         for (int s = 0; s < options.samples; ++s) {
           Rng rng(Rng::mix(options.seed, pixel * std::uint64_t(options.samples) + s));
           const PixelSample ps{std::uint32_t(s), std::uint32_t(options.samples),
                                Rng::mix(options.seed ^ 0x5851f42d4c957f2dull, pixel)};
           const glm::dvec2 jitter = options.stratified ? ps.point(kJitterDimension) : uniform2(rng);
           const Ray ray = camera_ray(camera_, x + jitter.x, double(y) + jitter.y);
-          const glm::dvec3 l =
-              integrator_.radiance(ray, rng, warm, local, options.stratified ? &ps : nullptr,
-                                   coverage.at(x, int(y)), true, &light_images_);
-          if (finite(l)) sum += l;
+          glm::dvec3 part(0.0);
+          const glm::dvec3 l = integrator_.radiance(
+              ray, rng, warm, local, options.stratified ? &ps : nullptr, modes,
+              Integrator::FirstVertexTerms::kAll, &light_images_, split > 1 ? &part : nullptr);
+          if (finite(l)) {
+            sum += l;
+            base += l - part;
+            rest += part;
+          }
           ++local.camera_samples;
         }
-        means[std::size_t(x)] = sum / double(options.samples);
+        if (split == 1) {
+          means[std::size_t(x)] = sum / double(options.samples);
+          continue;
+        }
+        // The extra samples: a stratified set of their own, with warm seeds of their own (they
+        // search connections only past a diffuse bounce), so the samples above are as without
+        // them.
+        const std::uint32_t extra = std::uint32_t(options.samples) * std::uint32_t(split - 1);
+        Integrator::Warm extra_warm;
+        for (std::uint32_t s = 0; s < extra; ++s) {
+          Rng rng(Rng::mix(options.seed ^ 0x1f83d9abfb41bd6bull, pixel * extra + s));
+          const PixelSample ps{s, extra, Rng::mix(options.seed ^ 0x9b05688c2b3e6c1full, pixel)};
+          const glm::dvec2 jitter = options.stratified ? ps.point(kJitterDimension) : uniform2(rng);
+          const Ray ray = camera_ray(camera_, x + jitter.x, double(y) + jitter.y);
+          const glm::dvec3 l =
+              integrator_.radiance(ray, rng, extra_warm, local, options.stratified ? &ps : nullptr,
+                                   modes, Integrator::FirstVertexTerms::kDirect, &light_images_);
+          if (finite(l)) base += l;
+          ++local.split_samples;
+        }
+        means[std::size_t(x)] =
+            base / (double(options.samples) * split) + rest / double(options.samples);
       }
       done(int(y), means);
     }

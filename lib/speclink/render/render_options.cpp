@@ -6,6 +6,8 @@ namespace speclink {
 
 void RenderOptions::validate() const {
   if (samples < 1) throw std::invalid_argument("render: samples must be >= 1");
+  if (camera_split < kAutoSplit || camera_split > kMaxSplit)
+    throw std::invalid_argument("render: camera_split must be auto (0) or in 1..64");
   if (max_depth < 0 || diffuse_bounces < 0)
     throw std::invalid_argument("render: depths must be >= 0");
   if (max_events < 1) throw std::invalid_argument("render: max_events must be >= 1");
@@ -31,6 +33,7 @@ void RenderOptions::validate() const {
 
 void RenderStats::add(const RenderStats& o) {
   camera_samples += o.camera_samples;
+  split_samples += o.split_samples;
   diffuse_vertices += o.diffuse_vertices;
   caustic_searches += o.caustic_searches;
   caustic_solves += o.caustic_solves;

@@ -46,7 +46,14 @@ struct EnumNames<ConnectEstimator> {
 };
 
 struct RenderOptions {
-  int samples = 16;         // per pixel, jittered
+  int samples = 16;  // per pixel, jittered
+  // Per pixel, (camera_split - 1) x samples more camera samples of direct light alone (the
+  // samples' caustics and environment light stay theirs): behind glass, where a camera sample
+  // costs a few rays and its caustic connections hundreds, the image there is mostly the noise
+  // of the camera paths. kAutoSplit: the plan's factor per tile, from the pilot's variances and
+  // costs (render/planner.h); 1: none; up to kMaxSplit.
+  static constexpr int kAutoSplit = 0, kMaxSplit = 64;
+  int camera_split = kAutoSplit;
   int max_depth = 8;        // specular bounces of a camera path before its diffuse vertex
   int diffuse_bounces = 0;  // indirect diffuse bounces (0: direct light and caustics only)
   CausticMethod caustics = CausticMethod::kMis;
@@ -162,6 +169,7 @@ struct LightModes {
 
 struct RenderStats {
   std::uint64_t camera_samples = 0;
+  std::uint64_t split_samples = 0;  // camera samples of direct light alone (camera_split)
   std::uint64_t diffuse_vertices = 0;
   std::uint64_t caustic_searches = 0;  // connection searches (per diffuse vertex, light, events)
   std::uint64_t caustic_solves = 0;    // solver runs in them
