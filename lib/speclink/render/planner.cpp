@@ -556,18 +556,15 @@ LightDecision decide_light(std::size_t li, const Tiles& tiles,
   return d;
 }
 
-}  // namespace
-
-namespace {
-
 // The camera split per planning tile (RenderOptions::camera_split). Uniformly more samples lower
-// the camera pass's summed variance E at the rate E / T of its cost T (E ~ 1 / N, T ~ N): V_c,
-// C_c per sample the caustics the plan leaves to the camera side (the caustic pilot's moments
-// of the technique chosen), V_b, C_b the rest (the base pilot's), E N = sum_t P_t (V_b + V_c)
-// and T / N = sum_t P_t (C_b + C_c) over the tiles' pixels P_t. A tile's direct light (variance
-// V_d per sample) over K N samples lowers it at the rate V_d / (K^2 N^2 C_b): more samples pay
-// there until that falls to E / T, at K = sqrt(V_d T / (C_b E)) / N. (Light tracing's photons
-// are set where their rate meets the camera pass's, so its E / T stands for the render's.)
+// the camera pass's summed variance E at the rate E / T of its cost T (E ~ 1 / S, T ~ S for S
+// samples): V_c, C_c per sample the caustics the plan leaves to the camera side (the caustic
+// pilot's moments of the technique chosen), V_b, C_b the rest (the base pilot's), E S = sum_t P_t
+// (V_b + V_c) and T / S = sum_t P_t (C_b + C_c) over the tiles' pixels P_t. A tile's direct
+// light (variance V_d per sample) over K S samples lowers it at the rate V_d / (K^2 S^2 C_b):
+// more samples pay there until that falls to E / T, at K = sqrt(V_d T / (C_b E)) / S. (Light
+// tracing's photons are set where their rate meets the camera pass's, so its E / T stands for
+// the render's.)
 void plan_split(const Tiles& tiles, const std::vector<TileMoments>& moments,
                 const std::vector<std::vector<std::uint8_t>>& traced,
                 const std::vector<std::vector<std::uint8_t>>& paths_alone, int group,
@@ -575,7 +572,7 @@ void plan_split(const Tiles& tiles, const std::vector<TileMoments>& moments,
   const LightCoverage& cov = plan.coverage;
   plan.split.assign(std::size_t(cov.tiles_x()) * std::size_t(cov.tiles_y()), 1);
   std::vector<double> vd(tiles.count(), 0.0), cb(tiles.count(), 0.0);
-  double en = 0.0, tn = 0.0;  // E N and T / N
+  double en = 0.0, tn = 0.0;  // E S and T / S
   for (std::size_t t = 0; t < tiles.count(); ++t) {
     const TileMoments& m = moments[t];
     if (m.base_pixels == 0) continue;
