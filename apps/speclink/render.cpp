@@ -42,9 +42,10 @@ OptionTable option_table(RenderOptions& o, CommandOptions& c) {
   t.add(
       "--camera-split", "auto|K",
       "K x --samples camera samples per pixel, the extra ones of direct light alone (the "
-      "caustics and the environment light stay the --samples ones'): behind glass a camera "
-      "sample costs a few rays and its caustics hundreds. auto (default): the plan's K per "
-      "8 x 8-pixel tile, from the pilot's variances and costs; 1: none; up to 64",
+      "caustics and the environment light stay the --samples ones'), where the camera's own "
+      "noise (through glass, in mirrors) is cheaper to lower than the caustics'. auto "
+      "(default): the plan's K per planning tile (8 x 8 pixels or more), from the pilot's "
+      "variances and costs, 1 without a pilot; 1: none; up to 64",
       [&o](const std::string& s) {
         if (s == "auto") {
           o.camera_split = RenderOptions::kAutoSplit;

@@ -252,6 +252,7 @@ TEST(Render, CameraSplitKeepsTheMeanAndCutsTheNoiseThroughGlass) {
       ball[std::size_t(y * cam.width + x)] = h && w.material_of(*h).specular();
     }
   EXPECT_GE(std::count(ball.begin(), ball.end(), 1), 20);
+  Image direct_ref;  // without caustics
   for (const bool caustics : {false, true}) {
     SCOPED_TRACE(caustics);
     RenderOptions o;
@@ -265,7 +266,18 @@ TEST(Render, CameraSplitKeepsTheMeanAndCutsTheNoiseThroughGlass) {
     const Image ref = render(w, cam, o);
     double ref_sum = 0.0;
     for (const glm::vec3& p : ref.pixels) ref_sum += p.x;
-    double sq[2] = {0, 0}, sum[2] = {0, 0};
+    if (!caustics) direct_ref = ref;
+    // With caustics: the pixels whose light is mostly the caustic (the ball's shadow), which the
+    // split must count over the samples alone, neither diluted nor counted twice.
+    std::vector<std::uint8_t> caustic(ref.pixels.size(), 0);
+    double ref_caustic = 0.0;
+    if (caustics)
+      for (std::size_t i = 0; i < ref.pixels.size(); ++i)
+        if (double(ref.pixels[i].x) > 2.0 * double(direct_ref.pixels[i].x) + 0.05) {
+          caustic[i] = 1;
+          ref_caustic += ref.pixels[i].x;
+        }
+    double sq[2] = {0, 0}, sum[2] = {0, 0}, sum_caustic[2] = {0, 0};
     RenderStats stats[2];
     for (const int k : {0, 1}) {
       o.samples = 8;
@@ -274,9 +286,20 @@ TEST(Render, CameraSplitKeepsTheMeanAndCutsTheNoiseThroughGlass) {
       const Image im = render(w, cam, o, &stats[k]);
       for (std::size_t i = 0; i < im.pixels.size(); ++i) {
         sum[k] += im.pixels[i].x;
+        if (caustic[i]) sum_caustic[k] += im.pixels[i].x;
         const double d = double(im.pixels[i].x) - double(ref.pixels[i].x);
         if (ball[i]) sq[k] += d * d;
       }
+    }
+    if (caustics) {
+      // There the samples are the same with and without the split (the extra ones add only
+      // the shadow's direct light, none), and both near the reference (at 8 spp the focus is
+      // noisy).
+      EXPECT_GE(std::count(caustic.begin(), caustic.end(), 1), 4);
+      EXPECT_NEAR(sum_caustic[1], sum_caustic[0], 0.01 * sum_caustic[0]);
+      EXPECT_NEAR(sum_caustic[0], ref_caustic, 0.1 * ref_caustic);
+      std::printf("caustic pixels: %.4g with the split, %.4g without, reference %.4g\n",
+                  sum_caustic[1], sum_caustic[0], ref_caustic);
     }
     std::printf(
         "camera split 8 at 8 spp%s: squared error over the ball %.4g against %.4g (%.2fx)\n",

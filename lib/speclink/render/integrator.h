@@ -114,8 +114,8 @@ class Integrator {
   // tracing's (render/light_tracer.h) and this counts none of them; kPathsOnly lights get no
   // connections. images (optional): the light images (render/light_images.h) also count the
   // lights seen through mirrors and glass; emission the ray meets after a specular chain from
-  // the eye is then weighted against them. split (optional, with kAll): set to the part of the
-  // result that kDirect leaves out (the first vertex's caustics and environment light).
+  // the eye is then weighted against them. split (optional): set to the part of the result
+  // that kDirect leaves out (the first vertex's caustics, with kAll, and environment light).
   glm::dvec3 radiance(const Ray& ray, Rng& rng, Warm& warm, RenderStats& stats,
                       const PixelSample* ps = nullptr, std::span<const std::uint8_t> modes = {},
                       FirstVertexTerms first = FirstVertexTerms::kAll,

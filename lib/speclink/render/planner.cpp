@@ -556,7 +556,8 @@ LightDecision decide_light(std::size_t li, const Tiles& tiles,
   return d;
 }
 
-// The camera split per planning tile (RenderOptions::camera_split). Uniformly more samples lower
+// The camera split per planning tile (RenderOptions::camera_split; docs/method.md section 2.5,
+// step 5). Uniformly more samples lower
 // the camera pass's summed variance E at the rate E / T of its cost T (E ~ 1 / S, T ~ S for S
 // samples): V_c, C_c per sample the caustics the plan leaves to the camera side (the caustic
 // pilot's moments of the technique chosen), V_b, C_b the rest (the base pilot's), E S = sum_t P_t
@@ -594,11 +595,12 @@ void plan_split(const Tiles& tiles, const std::vector<TileMoments>& moments,
     en += tiles.pixels(t) * (m.base_var / m.base_pixels + vc);
     tn += tiles.pixels(t) * (cb[t] + cc);
   }
-  if (!(en > 0.0) || !(tn > 0.0)) return;
+  // A non-finite pilot value (a sample's overflow) leaves the split off rather than guess.
+  if (!(en > 0.0) || !(tn > 0.0) || !std::isfinite(en) || !std::isfinite(tn)) return;
   for (std::size_t t = 0; t < tiles.count(); ++t) {
-    if (!(vd[t] > 0.0) || !(cb[t] > 0.0)) continue;
-    const double k = std::sqrt(vd[t] * tn / (cb[t] * en));
-    const auto split = std::uint8_t(std::clamp(std::lround(k), 1L, long(kMaxAutoSplit)));
+    if (!(vd[t] > 0.0) || !(cb[t] > 0.0) || !std::isfinite(vd[t])) continue;
+    const double k = std::min(std::sqrt(vd[t] * tn / (cb[t] * en)), double(kMaxAutoSplit));
+    const auto split = std::uint8_t(std::max(1L, std::lround(k)));
     if (split == 1) continue;
     const int tx0 = tiles.x0(t) / LightCoverage::kTile, ty0 = tiles.y0(t) / LightCoverage::kTile;
     for (int ty = ty0; ty < std::min(ty0 + group, cov.tiles_y()); ++ty)

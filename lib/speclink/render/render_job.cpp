@@ -55,7 +55,8 @@ void RenderJob::render_rows(int y0, int y1, RenderStats& stats, const RowDone& d
     std::vector<glm::dvec3> means(static_cast<std::size_t>(width));
     for (std::size_t row = begin; row < end; ++row) {
       const std::size_t y = std::size_t(y0) + row;
-      Integrator::Warm warm;  // per row: the result does not depend on the rows around it
+      Integrator::Warm warm;        // per row: the result does not depend on the rows around it
+      Integrator::Warm extra_warm;  // the camera split's extra samples' (below)
       for (int x = 0; x < width; ++x) {
         const std::uint64_t pixel = std::uint64_t(y) * std::uint64_t(width) + std::uint64_t(x);
         const std::span<const std::uint8_t> modes = coverage.at(x, int(y));
@@ -86,13 +87,13 @@ void RenderJob::render_rows(int y0, int y1, RenderStats& stats, const RowDone& d
           means[std::size_t(x)] = sum / double(options.samples);
           continue;
         }
-        // The extra samples: a stratified set of their own, with warm seeds of their own (they
-        // search connections only past a diffuse bounce), so the samples above are as without
-        // them.
+        // The extra samples (docs/method.md section 2.5, step 5): a stratified set of their own,
+        // with an RNG stream per pixel and warm seeds of their own (they search connections only
+        // past a diffuse bounce), so the samples above are as without them.
         const std::uint32_t extra = std::uint32_t(options.samples) * std::uint32_t(split - 1);
-        Integrator::Warm extra_warm;
+        const std::uint64_t stream = Rng::mix(options.seed ^ 0x1f83d9abfb41bd6bull, pixel);
         for (std::uint32_t s = 0; s < extra; ++s) {
-          Rng rng(Rng::mix(options.seed ^ 0x1f83d9abfb41bd6bull, pixel * extra + s));
+          Rng rng(Rng::mix(stream, s));
           const PixelSample ps{s, extra, Rng::mix(options.seed ^ 0x9b05688c2b3e6c1full, pixel)};
           const glm::dvec2 jitter = options.stratified ? ps.point(kJitterDimension) : uniform2(rng);
           const Ray ray = camera_ray(camera_, x + jitter.x, double(y) + jitter.y);

@@ -1,13 +1,15 @@
 #include "speclink/render/render_options.h"
 
 #include <stdexcept>
+#include <string>
 
 namespace speclink {
 
 void RenderOptions::validate() const {
   if (samples < 1) throw std::invalid_argument("render: samples must be >= 1");
   if (camera_split < kAutoSplit || camera_split > kMaxSplit)
-    throw std::invalid_argument("render: camera_split must be auto (0) or in 1..64");
+    throw std::invalid_argument("render: camera_split must be auto (0) or in 1.." +
+                                std::to_string(kMaxSplit));
   if (max_depth < 0 || diffuse_bounces < 0)
     throw std::invalid_argument("render: depths must be >= 0");
   if (max_events < 1) throw std::invalid_argument("render: max_events must be >= 1");

@@ -47,11 +47,8 @@ struct EnumNames<ConnectEstimator> {
 
 struct RenderOptions {
   int samples = 16;  // per pixel, jittered
-  // Per pixel, (camera_split - 1) x samples more camera samples of direct light alone (the
-  // samples' caustics and environment light stay theirs): behind glass, where a camera sample
-  // costs a few rays and its caustic connections hundreds, the image there is mostly the noise
-  // of the camera paths. kAutoSplit: the plan's factor per tile, from the pilot's variances and
-  // costs (render/planner.h); 1: none; up to kMaxSplit.
+  // (camera_split - 1) x samples more camera samples per pixel of direct light alone
+  // (docs/method.md section 2.5, step 5); kAutoSplit: the plan's per tile; 1: none.
   static constexpr int kAutoSplit = 0, kMaxSplit = 64;
   int camera_split = kAutoSplit;
   int max_depth = 8;        // specular bounces of a camera path before its diffuse vertex
