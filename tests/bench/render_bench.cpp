@@ -66,7 +66,7 @@ namespace speclink {
 namespace {
 
 using render_bench::BenchScene;
-using render_bench::error_at;
+using render_bench::equal_time_ratios;
 using render_bench::make_reference;
 using render_bench::mean3;
 using render_bench::object_named;
@@ -190,17 +190,10 @@ int split_sweep(const std::filesystem::path& dir, bool quick, bool reuse, int re
     }
     for (const auto& [what, series] :
          {std::pair{"whole image", &rows}, {"floor", &floor_rows}, {"rest", &rest_rows}}) {
-      md << "\nAt equal time, " << what << ", rel. RMSE with the split / without:";
-      for (const double t : {2.0, 5.0, 10.0, 30.0, 60.0, 120.0}) {
-        const std::optional<double> a = error_at(*series, s.name, "default", t),
-                                    b = error_at(*series, s.name, "no-split", t);
-        if (a && b) {
-          char buf[64];
-          std::snprintf(buf, sizeof buf, " %.0f s: %.3f;", t, *a / *b);
-          md << buf;
-        }
-      }
-      md << "\n";
+      md << "\nAt equal time, " << what << ", rel. RMSE with the split / without:"
+         << equal_time_ratios(*series, s.name, "default", "no-split",
+                              {2.0, 5.0, 10.0, 30.0, 60.0, 120.0})
+         << "\n";
     }
     md.flush();
   }
@@ -365,17 +358,10 @@ int cycles(const std::filesystem::path& dir, bool quick, bool reuse, int ref_spp
   }
   for (const auto* set : {&rows, &floor_rows}) {
     md << "\nAt equal time, rel. RMSE of speclink / of Cycles path tracing, "
-       << (set == &rows ? "whole image" : "floor") << ":";
-    for (const double t : {1.0, 2.0, 5.0, 10.0, 30.0, 60.0}) {
-      const std::optional<double> a = error_at(*set, "ball-sphere", "speclink default", t),
-                                  b = error_at(*set, "ball-sphere", "cycles path tracing", t);
-      if (a && b) {
-        char buf[64];
-        std::snprintf(buf, sizeof buf, " %.0f s: %.3f;", t, *a / *b);
-        md << buf;
-      }
-    }
-    md << "\n";
+       << (set == &rows ? "whole image" : "floor") << ":"
+       << equal_time_ratios(*set, "ball-sphere", "speclink default", "cycles path tracing",
+                            {1.0, 2.0, 5.0, 10.0, 30.0, 60.0})
+       << "\n";
   }
   // The plot: one panel for the whole image, one for the floor.
   std::vector<Row> both;
@@ -685,17 +671,9 @@ int main_impl(int argc, char** argv) {
     }
     // At equal time: the default against path tracing (area lights) or connections (point).
     const std::string base = s.point ? "connect" : "path-trace";
-    md << "\nAt equal time, rel. RMSE of the default / of " << base << ":";
-    for (const double t : {2.0, 5.0, 10.0, 30.0, 60.0, 120.0}) {
-      const std::optional<double> a = error_at(rows, s.name, "default", t),
-                                  b = error_at(rows, s.name, base, t);
-      if (a && b) {
-        char buf[64];
-        std::snprintf(buf, sizeof buf, " %.0f s: %.3f;", t, *a / *b);
-        md << buf;
-      }
-    }
-    md << "\n";
+    md << "\nAt equal time, rel. RMSE of the default / of " << base << ":"
+       << equal_time_ratios(rows, s.name, "default", base, {2.0, 5.0, 10.0, 30.0, 60.0, 120.0})
+       << "\n";
     md.flush();
   }
   write_csv_and_plot(out_dir / "render.csv", rows, "relative RMSE over the floor");

@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <initializer_list>
 #include <optional>
 #include <string>
 #include <vector>
@@ -232,6 +233,22 @@ inline std::optional<double> error_at(const std::vector<Row>& rows, const std::s
                       f * std::log(pts[i]->s.rel_rmse));
     }
   return std::nullopt;
+}
+
+// " T s: R;" for each time T at which both series have an error, R = a's error / b's.
+inline std::string equal_time_ratios(const std::vector<Row>& rows, const std::string& scene,
+                                     const std::string& a, const std::string& b,
+                                     std::initializer_list<double> times) {
+  std::string out;
+  for (const double t : times) {
+    const std::optional<double> ea = error_at(rows, scene, a, t), eb = error_at(rows, scene, b, t);
+    if (ea && eb) {
+      char buf[64];
+      std::snprintf(buf, sizeof buf, " %.0f s: %.3f;", t, *ea / *eb);
+      out += buf;
+    }
+  }
+  return out;
 }
 
 // The rows as CSV, and scripts/plot_render.py's error-against-time plot beside it (a PNG, one

@@ -566,9 +566,7 @@ LightDecision decide_light(std::size_t li, const Tiles& tiles,
 // more samples pay there until that falls to E / T, at K = sqrt(V_d T / (C_b E)) / S. (Light
 // tracing's photons are set where their rate meets the camera pass's, so its E / T stands for
 // the render's.)
-void plan_split(const Tiles& tiles, const std::vector<TileMoments>& moments,
-                const std::vector<std::vector<std::uint8_t>>& traced,
-                const std::vector<std::vector<std::uint8_t>>& paths_alone, int group,
+void plan_split(const Tiles& tiles, const std::vector<TileMoments>& moments, int group,
                 RenderPlan& plan) {
   const LightCoverage& cov = plan.coverage;
   plan.split.assign(std::size_t(cov.tiles_x()) * std::size_t(cov.tiles_y()), 1);
@@ -580,11 +578,12 @@ void plan_split(const Tiles& tiles, const std::vector<TileMoments>& moments,
     vd[t] = m.direct_light_var / m.base_pixels;
     cb[t] = m.base_cost / m.base_pixels;
     double vc = 0.0, cc = 0.0;
+    const int x0 = tiles.x0(t), y0 = tiles.y0(t);  // the coverage is the same over the tile
     for (std::size_t li = 0; m.pixels > 0 && li < m.lights.size(); ++li)
       for (std::size_t k = 0; k < 2; ++k) {
-        if (k == 0 && traced[li][t]) continue;  // light tracing's
+        if (k == 0 && cov.covers(li, x0, y0)) continue;  // light tracing's
         const CameraMoments& cm = m.lights[li];
-        const Moments& mo = (paths_alone[li][t] ? cm.paths : cm.connected)[k];
+        const Moments& mo = (cov.paths_only(li, x0, y0) ? cm.paths : cm.connected)[k];
         vc += mo.var;
         cc += mo.cost;
       }
@@ -748,22 +747,16 @@ RenderPlan plan_render(const Integrator& integrator, const CameraModel& camera,
   const double base_cost = base_cost_of(tiles, moments);
   for (const TileMoments& m : moments) plan.pilot_camera_samples += std::uint64_t(2 * m.pixels);
 
-  // Per light and planning tile: whether light tracing takes it, and kMis's paths alone.
-  std::vector<std::vector<std::uint8_t>> traced(lights), paths_alone(lights);
   for (std::size_t li = 0; li < lights; ++li) {
     LightPlan& lp = plan.lights[li];
     const LightDecision d = decide_light(li, tiles, moments, photon_moments[li], photons,
                                          paths_choice[li], samples, base_cost);
     double ratio = d.ratio;
-    traced[li].assign(tiles.count(), 0);
-    paths_alone[li].assign(tiles.count(), 0);
     for (std::size_t t = 0; t < tiles.count(); ++t) {
       const bool seen_directly = moments[t].seen[0] > 0;
       // No point seen directly: light tracing may take the tile (a point the pilot missed).
       const bool lt = ratio > 0.0 && (d.traced[t] || !seen_directly);
       const bool paths_only = d.paths_only[t];
-      traced[li][t] = lt;
-      paths_alone[li][t] = paths_only;
       const bool counted_paths_only =
           paths_only && (moments[t].seen[1] > 0 || (seen_directly && !lt));
       for_each_tile(t, [&](int tx, int ty) {
@@ -781,7 +774,7 @@ RenderPlan plan_render(const Integrator& integrator, const CameraModel& camera,
     lp.photons = plan.photons[li] = std::uint64_t(std::llround(ratio * samples * pixels));
   }
   if (options.camera_split == RenderOptions::kAutoSplit)
-    plan_split(tiles, moments, traced, paths_alone, layout.group, plan);
+    plan_split(tiles, moments, layout.group, plan);
   plan.pilot_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return plan;

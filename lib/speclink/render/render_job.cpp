@@ -63,9 +63,10 @@ void RenderJob::render_rows(int y0, int y1, RenderStats& stats, const RowDone& d
         const int split = options.camera_split != RenderOptions::kAutoSplit
                               ? options.camera_split
                               : plan_.split_at(x, int(y));
-        // Split: the samples' direct light and the extra samples' together, the samples' caustics
-        // and environment light (what the extra ones leave out) over the samples alone.
-        glm::dvec3 sum(0.0), base(0.0), rest(0.0);
+        // The samples' direct light and the extra samples' together, the samples' caustics and
+        // environment light (what the extra ones leave out) over the samples alone. Without a
+        // split rest stays 0 and base is the samples' sum.
+        glm::dvec3 base(0.0), rest(0.0);
         for (int s = 0; s < options.samples; ++s) {
           Rng rng(Rng::mix(options.seed, pixel * std::uint64_t(options.samples) + s));
           const PixelSample ps{std::uint32_t(s), std::uint32_t(options.samples),
@@ -77,15 +78,10 @@ void RenderJob::render_rows(int y0, int y1, RenderStats& stats, const RowDone& d
               ray, rng, warm, local, options.stratified ? &ps : nullptr, modes,
               Integrator::FirstVertexTerms::kAll, &light_images_, split > 1 ? &part : nullptr);
           if (finite(l)) {
-            sum += l;
             base += l - part;
             rest += part;
           }
           ++local.camera_samples;
-        }
-        if (split == 1) {
-          means[std::size_t(x)] = sum / double(options.samples);
-          continue;
         }
         // The extra samples (docs/method.md section 2.5, step 5): a stratified set of their own,
         // with an RNG stream per pixel and warm seeds of their own (they search connections only
