@@ -14,6 +14,8 @@
 #include <stdexcept>
 #include <system_error>
 
+#include "speclink/geometry/hit_record.h"
+
 namespace speclink::cli {
 
 Args::Args(std::span<char* const> argv) : items_(argv.begin(), argv.end()) {}
@@ -79,6 +81,9 @@ glm::dvec3 parse_point(std::string_view option, const std::string& text) {
   if (std::sscanf(text.c_str(), "%lf,%lf,%lf%c", &p.x, &p.y, &p.z, &tail) != 3 ||
       !std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
     throw UsageError(std::string(option) + ": '" + text + "' is not x,y,z (three finite numbers)");
+  if (!within_coordinate_range(p))
+    throw UsageError(std::string(option) + ": '" + text +
+                     "' is beyond +-1e15, the largest coordinate traced");
   return p;
 }
 

@@ -376,6 +376,8 @@ TEST(CliConnect, UsageErrorsNameTheOption) {
       {s + " --from 1,2", "--from: '1,2'"},
       {s + " --from 1,2,3x", "--from"},
       {s + " --from nan,0,0", "--from"},
+      {s + " --from 1e20,0,0", "--from: '1e20,0,0' is beyond +-1e15"},
+      {ok + " --to 0,0,-1e16", "--to: '0,0,-1e16' is beyond"},
       {ok + " --to 1,2", "--to"},
       {ok + " --bounces 0", "--bounces: '0'"},
       {ok + " --bounces 2.5", "--bounces"},

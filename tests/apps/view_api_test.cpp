@@ -92,6 +92,7 @@ TEST(ViewApi, MalformedAndHostileRequestsAreRefusedWithAMessage) {
       {R"({"from": [0, 0]})", "from: expected [x, y, z]"},
       {R"({"to": [0, 0, "1"]})", "to: expected three numbers"},
       {R"({"to": [0, 0, 1e999]})", "number overflow parsing '1e999'"},
+      {R"({"from": [1e20, 0, 0]})", "from: beyond +-1e15"},
       {R"({"bounces": 0})", "bounces: 0 is not in [1, 8]"},
       {R"({"bounces": 9})", "bounces: 9 is not in [1, 8]"},
       {R"({"bounces": 1.5})", "bounces: expected a whole number"},

@@ -165,6 +165,43 @@ TEST(SceneBasics, EmptyUncommittedAndMoved) {
   EXPECT_DOUBLE_EQ(hit->t, 4.0);
 }
 
+// Rays Embree cannot take (an origin beyond kMaxCoordinate, a NaN or zero direction, a NaN
+// tnear) meet nothing, one at a time and as packet lanes beside valid rays, which still hit.
+TEST(SceneBasics, UntraceableRaysMeetNothing) {
+  Scene scene;
+  scene.add(AnalyticShape::sphere({5, 0, 0}, 1.0));
+  scene.commit();
+  const double nan = std::nan("");
+  const Ray good{{0, 0, 0}, {1, 0, 0}};
+  const std::vector<Ray> bad = {{{-1e20, 0, 0}, {1, 0, 0}},
+                                {{0, 0, 0}, {nan, 0, 0}},
+                                {{0, 0, 0}, {0, 0, 0}},
+                                {{0, 0, 0}, {1, 0, 0}, nan},
+                                {{nan, 0, 0}, {1, 0, 0}}};
+  for (const Ray& r : bad) {
+    EXPECT_FALSE(traceable(r));
+    EXPECT_FALSE(scene.intersect(r));
+    EXPECT_FALSE(scene.occluded(r));
+  }
+  EXPECT_TRUE(traceable(good));
+  std::vector<Ray> mixed;
+  for (const Ray& r : bad) {
+    mixed.push_back(r);
+    mixed.push_back(good);
+  }
+  for (const int width : {1, 4, 8, 16}) {
+    std::vector<std::optional<HitRecord>> hits(mixed.size());
+    std::vector<std::uint8_t> blocked(mixed.size());
+    scene.intersect(mixed, hits, width);
+    scene.occluded(mixed, blocked, width);
+    for (std::size_t i = 0; i < mixed.size(); ++i) {
+      EXPECT_EQ(hits[i].has_value(), i % 2 == 1) << width << " " << i;
+      EXPECT_EQ(blocked[i], i % 2 == 1 ? 1 : 0) << width << " " << i;
+      if (hits[i]) EXPECT_DOUBLE_EQ(hits[i]->t, 4.0);
+    }
+  }
+}
+
 TEST(SceneBasics, FarFromTheOriginAnalyticHitsStayExact) {
   Scene scene;
   const glm::dvec3 c(2e5, -3e5, 1e5);

@@ -84,6 +84,35 @@ TEST(World, ObjectsNeedAMaterialAndSomethingToHit) {
   }
 }
 
+// Positions beyond kMaxCoordinate are refused (Embree's float rays are invalid there), naming
+// what is out of range; nothing is added.
+TEST(World, PositionsBeyondTheTracedRangeAreRefused) {
+  World w;
+  w.add_material(diffuse());
+  EXPECT_THROW(w.add(AnalyticShape::sphere({0, 0, 2e15}, 1.0), 0, "far"), std::invalid_argument);
+  TriangleMesh far = two_triangles();
+  far.positions[0].x = -1e16;
+  EXPECT_THROW(w.add(far, 0, "far mesh"), std::invalid_argument);
+  EXPECT_EQ(w.object_count(), 0u);
+  Light light;
+  light.name = "sun";
+  light.position = {0.0, 0.0, 1e20};
+  try {
+    w.add_light(light);
+    ADD_FAILURE() << "a light at 1e20 was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("'sun'"), std::string::npos) << e.what();
+  }
+  EXPECT_TRUE(w.lights().empty());
+  Camera cam;
+  cam.eye = {0.0, std::nan(""), 0.0};
+  EXPECT_THROW(w.set_camera(cam), std::invalid_argument);
+  EXPECT_FALSE(w.camera());
+  light.position = {0.0, 0.0, 1e15};  // the limit itself is traced
+  w.add_light(light);
+  EXPECT_EQ(w.lights().size(), 1u);
+}
+
 TEST(World, IdsBoundsAndScale) {
   World w;
   EXPECT_EQ(w.scale(), 1.0);  // empty

@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "speclink/geometry/hit_record.h"
 #include "speclink/geometry/tessellate.h"
 
 namespace speclink::view {
@@ -77,6 +78,8 @@ glm::dvec3 point_value(const json& j, const char* key) {
     p[i] = j[i].get<double>();
     if (!std::isfinite(p[i])) bad(std::string(key) + ": not a finite number");
   }
+  if (!within_coordinate_range(p))
+    bad(std::string(key) + ": beyond +-1e15, the largest coordinate traced");
   return p;
 }
 

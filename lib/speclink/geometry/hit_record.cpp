@@ -7,6 +7,18 @@
 
 namespace speclink {
 
+bool within_coordinate_range(const glm::dvec3& p) {
+  return std::abs(p.x) <= kMaxCoordinate && std::abs(p.y) <= kMaxCoordinate &&
+         std::abs(p.z) <= kMaxCoordinate;
+}
+
+bool traceable(const Ray& ray) {
+  const glm::dvec3& d = ray.dir;
+  return within_coordinate_range(ray.origin) && std::isfinite(d.x) && std::isfinite(d.y) &&
+         std::isfinite(d.z) && (d.x != 0.0 || d.y != 0.0 || d.z != 0.0) && !std::isnan(ray.tnear) &&
+         !std::isnan(ray.tfar);
+}
+
 glm::dmat3 tangent_shape_operator(const glm::dmat3& jacobian, double len, const glm::dvec3& n,
                                   const glm::dvec3& ng) {
   const glm::dmat3 left = glm::dmat3(1.0) - glm::outerProduct(n, n);

@@ -29,6 +29,17 @@ struct Ray {
   double tfar = std::numeric_limits<double>::infinity();
 };
 
+// The largest |coordinate| of any position the tracer takes: objects' bounds, lights, cameras,
+// connection end points (World and the scene file and command lines check theirs). Embree's
+// float rays are valid only below about 1.8e18, and a scene loses its precision far sooner.
+inline constexpr double kMaxCoordinate = 1e15;
+// Whether |c| <= kMaxCoordinate for every coordinate (false for NaN).
+bool within_coordinate_range(const glm::dvec3& p);
+// A ray Scene can trace: origin within range, direction finite and non-zero, tnear and tfar not
+// NaN. Scene::intersect / occluded treat any other ray as meeting nothing (no call to Embree,
+// whose rays must be valid).
+bool traceable(const Ray& ray);
+
 struct HitRecord {
   double t = 0.0;      // ray parameter, recomputed in double (never Embree's float t)
   glm::dvec3 p{0.0};   // hit point o + t d

@@ -382,8 +382,9 @@ struct Scene::Impl {
       alignas(64) int valid[N];
       alignas(64) typename P::RayHit rh;
       for (int k = 0; k < N; ++k) {
-        valid[k] = k < count ? -1 : 0;
-        fill_ray(rh.ray, k, k < count ? rays[base + k] : Ray{});
+        const bool on = k < count && traceable(rays[base + k]);
+        valid[k] = on ? -1 : 0;
+        fill_ray(rh.ray, k, on ? rays[base + k] : Ray{});
         rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
         rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
         if (k < count) lanes[k].ray = rays[base + k];
@@ -411,8 +412,9 @@ struct Scene::Impl {
       alignas(64) int valid[N];
       alignas(64) typename P::RayT r;
       for (int k = 0; k < N; ++k) {
-        valid[k] = k < count ? -1 : 0;
-        fill_ray(r, k, k < count ? rays[base + k] : Ray{});
+        const bool on = k < count && traceable(rays[base + k]);
+        valid[k] = on ? -1 : 0;
+        fill_ray(r, k, on ? rays[base + k] : Ray{});
         if (k < count) lanes[k].ray = rays[base + k];
       }
       TraceContext ctx;
@@ -519,7 +521,7 @@ bool Scene::has_smooth_splats() const { return impl_->smooth_splats; }
 
 std::optional<HitRecord> Scene::intersect(const Ray& ray, SplatShading shading) const {
   const Impl& m = *impl_;
-  if (!m.committed) return std::nullopt;
+  if (!m.committed || !traceable(ray)) return std::nullopt;
   DenormalsZeroScope denormals;
   Lane lane;
   lane.ray = ray;
@@ -548,7 +550,7 @@ std::optional<HitRecord> Scene::intersect(const Ray& ray, SplatShading shading) 
 
 bool Scene::occluded(const Ray& ray) const {
   const Impl& m = *impl_;
-  if (!m.committed) return false;
+  if (!m.committed || !traceable(ray)) return false;
   DenormalsZeroScope denormals;
   Lane lane;
   lane.ray = ray;

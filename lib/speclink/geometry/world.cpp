@@ -42,6 +42,32 @@ std::uint32_t World::add_material(Material material) {
   return std::uint32_t(materials_.size() - 1);
 }
 
+namespace {
+// Objects, lights and cameras within kMaxCoordinate (hit_record.h).
+void check_range(const Aabb& box, const std::string& what) {
+  if (!within_coordinate_range(box.min) || !within_coordinate_range(box.max))
+    throw std::invalid_argument(what + " reaches beyond +-1e15, the largest coordinate traced");
+}
+void check_range(const glm::dvec3& p, const std::string& what) {
+  if (!within_coordinate_range(p))
+    throw std::invalid_argument(what + " is beyond +-1e15, the largest coordinate traced");
+}
+}  // namespace
+
+void World::add_light(Light light) {
+  const std::string what = "light '" + light.name + "'";
+  check_range(light.position, what);
+  check_range(light.position + light.e1 + light.e2, what);
+  check_range(glm::dvec3(light.radius), what + "'s radius");
+  lights_.push_back(std::move(light));
+}
+
+void World::set_camera(const Camera& camera) {
+  check_range(camera.eye, "the camera's eye");
+  check_range(camera.look_at, "the camera's look_at");
+  camera_ = camera;
+}
+
 std::uint32_t World::finish_add(std::uint32_t id, WorldObject object, Sampler sampler) {
   bounds_ = objects_.empty() ? object.bounds : merge(bounds_, object.bounds);
   objects_.push_back(std::move(object));
@@ -54,6 +80,7 @@ std::uint32_t World::add(AnalyticShape shape, std::uint32_t material_id, std::st
     throw std::invalid_argument("object '" + name + "': material id out of range");
   WorldObject object{std::move(name), WorldObject::Backend::kAnalytic, material_id, shape.bounds(),
                      1};
+  check_range(object.bounds, "object '" + object.name + "'");
   Sampler sampler;
   sampler.shape = shape;
   const std::uint32_t id = scene_.add(std::move(shape), material_id);
@@ -68,6 +95,7 @@ std::uint32_t World::add(TriangleMesh mesh, std::uint32_t material_id, std::stri
   Aabb box{glm::dvec3(std::numeric_limits<double>::infinity()),
            glm::dvec3(-std::numeric_limits<double>::infinity())};
   for (const auto& p : mesh.positions) box = merge(box, {p, p});
+  check_range(box, "mesh '" + name + "'");
   Sampler sampler;
   sampler.points = mesh.positions;
   sampler.triangles = mesh.triangles;
@@ -100,6 +128,7 @@ std::uint32_t World::add(SplatCloud splats, std::uint32_t material_id, std::stri
     box = merge(box, {s.centre - glm::dvec3(s.radius), s.centre + glm::dvec3(s.radius)});
     sampler.points.push_back(s.centre);
   }
+  check_range(box, "cloud '" + name + "'");
   WorldObject object{std::move(name), WorldObject::Backend::kCloud, material_id, box,
                      splats.size()};
   const std::uint32_t id = scene_.add(std::move(splats), material_id);

@@ -76,8 +76,10 @@ class World {
   std::uint32_t add(AnalyticShape shape, std::uint32_t material_id, std::string name = {});
   std::uint32_t add(TriangleMesh mesh, std::uint32_t material_id, std::string name = {});
   std::uint32_t add(SplatCloud splats, std::uint32_t material_id, std::string name = {});
-  void add_light(Light light) { lights_.push_back(std::move(light)); }
-  void set_camera(const Camera& camera) { camera_ = camera; }
+  // Throw std::invalid_argument for a position beyond kMaxCoordinate (hit_record.h), as add
+  // does for an object whose bounds reach beyond it.
+  void add_light(Light light);
+  void set_camera(const Camera& camera);
 
   // Builds the BVH; required before tracing and before bounds()/scale() are final.
   void commit();

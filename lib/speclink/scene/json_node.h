@@ -22,6 +22,7 @@
 #include "speclink/core/enum_names.h"
 #include "speclink/core/error.h"
 #include "speclink/core/format.h"
+#include "speclink/geometry/hit_record.h"
 
 namespace speclink::scene_json {
 
@@ -135,9 +136,13 @@ class Node {
     for (std::size_t i = 0; i < n; ++i) v[i] = (*this)[i].number();
     return v;
   }
+  // Three numbers within +-kMaxCoordinate (geometry/hit_record.h).
   glm::dvec3 vec3() const {
     const std::vector<double> v = numbers(3);
-    return {v[0], v[1], v[2]};
+    const glm::dvec3 p(v[0], v[1], v[2]);
+    if (!within_coordinate_range(p))
+      fail("expected numbers within +-1e15 (the largest coordinate traced), got " + show(*j_));
+    return p;
   }
   // A non-zero vector.
   glm::dvec3 direction() const {
