@@ -30,6 +30,7 @@
 #include "speclink/core/parallel.h"
 #include "speclink/core/stopwatch.h"
 #include "speclink/io/cloud_io.h"
+#include "speclink/io/file_bytes.h"
 #include "speclink/io/ply.h"
 
 namespace speclink::cli {
@@ -207,8 +208,10 @@ std::string fmt(double v, const char* f = "%.4g") {
   return buf;
 }
 
+// Both tables are written through write_text_atomically (io/file_bytes.h): a failed write (a full
+// disk) throws naming the file and leaves no partial one.
 void write_csv(const std::filesystem::path& path, const std::vector<Row>& rows) {
-  std::ofstream f(path);
+  std::ostringstream f;
   f << "surface,density,noise_pct,method,k,mean_k,n,normal_rms_deg,normal_mean_deg,"
        "normal_p95_deg,normal_max_deg,invalid,mean_curv_rel_rms,mean_curv_rel_p95,gauss_curv_rel_"
        "rms,"
@@ -223,11 +226,11 @@ void write_csv(const std::filesystem::path& path, const std::vector<Row>& rows) 
       << (r.gauss_curv ? fmt(r.gauss_curv->rms, "%.6g") : "") << ',' << fmt(r.us_per_point, "%.4g")
       << '\n';
   }
-  if (!f) throw Error("cannot write " + path.string());
+  write_text_atomically(path, f.str());
 }
 
 void write_markdown(const std::filesystem::path& path, const std::vector<Row>& rows, int threads) {
-  std::ofstream f(path);
+  std::ostringstream f;
   f << "# speclink accuracy\n\n"
     << threads << " threads. Normal errors are unoriented angles in "
     << "degrees; curvature errors are relative to the largest true principal curvature "
@@ -242,12 +245,35 @@ void write_markdown(const std::filesystem::path& path, const std::vector<Row>& r
       << (r.mean_curv ? fmt(r.mean_curv->rms) : "-") << " | "
       << (r.gauss_curv ? fmt(r.gauss_curv->rms) : "-") << " | " << fmt(r.us_per_point, "%.3g")
       << " |\n";
-  if (!f) throw Error("cannot write " + path.string());
+  write_text_atomically(path, f.str());
+}
+
+// Runs python3 (Debian's, which carries python3-matplotlib; a python3 earlier on PATH may not)
+// with `args`, its output on stderr; its exit status, or -1 if it could not be started.
+int run_python(std::vector<std::string> args) {
+  const std::string python =
+      std::filesystem::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
+  args.insert(args.begin(), python);
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_adddup2(&actions, STDERR_FILENO, STDOUT_FILENO);
+  std::fflush(stdout);
+  pid_t pid = 0;
+  const int spawned = ::posix_spawnp(&pid, argv[0], &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  int status = 0;
+  if (spawned != 0 || ::waitpid(pid, &status, 0) != pid || !WIFEXITED(status)) return -1;
+  return WEXITSTATUS(status);
 }
 
 // The plot (scripts/plot_accuracy.py): error against time per point, a panel per surface and
-// noise level. Run with its output on stderr; false (with the reason in `why`) if there is no
-// plot.
+// noise level, drawn into a temporary file beside `png` and renamed into place. False (with
+// the reason in `why`) where there is nothing to draw it with (no script, no python3 with
+// matplotlib); throws Error naming `png` if the script fails otherwise (a full disk), leaving
+// no partial file.
 bool write_plot(const std::filesystem::path& csv, const std::filesystem::path& png,
                 std::string& why) {
   const std::filesystem::path script =
@@ -256,24 +282,24 @@ bool write_plot(const std::filesystem::path& csv, const std::filesystem::path& p
     why = script.string() + " not found";
     return false;
   }
-  // Debian's python3 carries python3-matplotlib; a python3 earlier on PATH may not.
-  const std::string python =
-      std::filesystem::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
-  const std::string script_arg = script.string(), csv_arg = csv.string(), png_arg = png.string();
-  char* argv[] = {const_cast<char*>(python.c_str()), const_cast<char*>(script_arg.c_str()),
-                  const_cast<char*>(csv_arg.c_str()), const_cast<char*>(png_arg.c_str()), nullptr};
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_adddup2(&actions, STDERR_FILENO, STDOUT_FILENO);
-  std::fflush(stdout);
-  pid_t pid = 0;
-  const int spawned = ::posix_spawnp(&pid, argv[0], &actions, nullptr, argv, environ);
-  posix_spawn_file_actions_destroy(&actions);
-  int status = 0;
-  if (spawned != 0 || ::waitpid(pid, &status, 0) != pid || !WIFEXITED(status) ||
-      WEXITSTATUS(status) != 0 || !std::filesystem::exists(png)) {
+  if (run_python({"-c", "import matplotlib"}) != 0) {
     why = "python3 with matplotlib not found";
     return false;
+  }
+  const std::filesystem::path temp = png.parent_path() / ("." + png.filename().string() + "." +
+                                                          std::to_string(::getpid()) + ".png");
+  const int status = run_python({script.string(), csv.string(), temp.string()});
+  std::error_code ec;
+  if (status != 0 || !std::filesystem::exists(temp, ec)) {
+    std::filesystem::remove(temp, ec);
+    throw Error(png.string() + ": " + script.filename().string() + " failed (exit status " +
+                std::to_string(status) + ", its message above); " + csv.filename().string() +
+                " and the table are written");
+  }
+  std::filesystem::rename(temp, png, ec);
+  if (ec) {
+    std::filesystem::remove(temp, ec);
+    throw Error("cannot write " + png.string() + " (" + ec.message() + ")");
   }
   return true;
 }
@@ -421,9 +447,18 @@ int run_accuracy(Args& args) {
   std::error_code ec;
   if (std::filesystem::exists(out_dir, ec) && !std::filesystem::is_directory(out_dir, ec))
     throw Error("-o " + out_dir.string() + ": exists and is not a directory (-o names a folder)");
-  std::filesystem::create_directories(out_dir, ec);
+  // A folder this run makes is removed again if the run fails before writing into it.
+  const bool made = std::filesystem::create_directories(out_dir, ec);
   if (ec)
     throw Error("-o " + out_dir.string() + ": cannot create the folder (" + ec.message() + ")");
+  struct RemoveIfEmpty {
+    std::filesystem::path dir;
+    bool armed;
+    ~RemoveIfEmpty() {
+      std::error_code e;
+      if (armed && std::filesystem::is_empty(dir, e) && !e) std::filesystem::remove(dir, e);
+    }
+  } cleanup{out_dir, made};
   const auto csv = out_dir / "accuracy.csv", md = out_dir / "accuracy.md",
              png = out_dir / "accuracy.png";
   for (const auto& p : {csv, md, png}) check_output(p, {}, force);

@@ -92,7 +92,13 @@ TEST(CliAccuracy, ScanInputsAreCheckedBeforeTheSweep) {
   const CliRun not_ply = run(base + "--scans " + quoted(conf) + " --reference " + quoted(conf));
   EXPECT_EQ(not_ply.exit_code, 2);
   EXPECT_TRUE(contains(not_ply.out, "is not a PLY mesh")) << not_ply.out;
-  EXPECT_FALSE(std::filesystem::exists(dir / "out" / "accuracy.csv"));
+  // The folder the failed runs made is gone; one that was there before stays.
+  EXPECT_FALSE(std::filesystem::exists(dir / "out"));
+  std::filesystem::create_directory(dir / "kept");
+  const CliRun kept = run("accuracy -o " + quoted(dir / "kept") + " --surfaces plane --n 100 " +
+                          "--scans " + quoted(conf) + " --reference " + quoted(scan));
+  EXPECT_EQ(kept.exit_code, 1);
+  EXPECT_TRUE(std::filesystem::is_directory(dir / "kept"));
 }
 
 TEST(CliAccuracy, OutputFolderThatIsAFileIsAClearError) {
