@@ -1,4 +1,5 @@
 // speclink normals IN -o OUT.ply: normals and curvature for a cloud, written as binary PLY.
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -53,8 +54,9 @@ OptionTable option_table(NormalOptions& o, CommandOptions& c) {
       [&o](const std::string& s) {
         char* end = nullptr;
         o.radius = std::strtod(s.c_str(), &end);
-        if (*end != 0 || !(o.radius >= 0) || !std::isfinite(o.radius))
-          throw UsageError("--radius: '" + s + "', expected a distance >= 0");
+        if (s.empty() || *end != 0 || !(o.radius > 0) || !std::isfinite(o.radius))
+          throw UsageError("--radius: '" + s +
+                           "', expected a distance > 0 (leave --radius out for no limit)");
       },
       [] { return std::string(); });
   t.add(
@@ -67,17 +69,21 @@ OptionTable option_table(NormalOptions& o, CommandOptions& c) {
       },
       [&o] { return std::string(to_string(o.method)); });
   t.add(
-      "--orient", "auto|viewpoint|mst|outward|none",
+      "--orient", "auto|sensor|viewpoint|mst|outward|none",
       "auto (default): towards the sensors when the input knows them (Stanford scans, .conf, a "
       "PCD VIEWPOINT other than PCL's default, any organized PCD); else towards the origin when "
       "the cloud is a camera's view from there (every point in front of PCL's default pose, "
       "z > 0, and one surface per line of sight); else outward. The output says which it used. "
-      "viewpoint: towards the sensors (an error if there are none); mst: Hoppe et al.'s "
+      "sensor: towards the sensors (an error if there are none); viewpoint: towards the point "
+      "--viewpoint gives; mst: Hoppe et al.'s "
       "propagation over a spanning tree; outward (for closed objects: mst, then each connected "
-      "piece turned to face away from its centroid); none",
+      "piece turned to face away from its centroid); none. The same names as a scene file's "
+      "\"orient\"",
       [&c](const std::string& s) {
-        if (s != "auto" && s != "viewpoint" && s != "mst" && s != "outward" && s != "none")
-          throw UsageError("--orient: '" + s + "', expected auto, viewpoint, mst, outward or none");
+        if (s != "auto" && s != "sensor" && s != "viewpoint" && s != "mst" && s != "outward" &&
+            s != "none")
+          throw UsageError("--orient: '" + s +
+                           "', expected auto, sensor, viewpoint, mst, outward or none");
         c.orient = s;
       },
       [] { return std::string("auto"); });
@@ -167,15 +173,26 @@ int run_normals(Args& args) {
   const std::string& k_text = command.k;
   const std::string method(to_string(options.method));
   const bool has_viewpoint = command.viewpoint.has_value();
-  std::string orient = command.orient;
+  std::string orient = command.orient;  // "": auto, or viewpoint with --viewpoint
   if (orient.empty()) orient = has_viewpoint ? "viewpoint" : "auto";
   const int threads = command.threads;
   const bool fill = command.fill, ascii = command.ascii, force = command.force;
   const ReadOptions& read_options = command.read;
   if (fill && orient == "none")
     throw UsageError(
-        "--fill-holes needs oriented normals; use --orient auto, viewpoint, mst or outward");
+        "--fill-holes needs oriented normals; use --orient auto, sensor, viewpoint, mst or "
+        "outward");
+  if (orient == "viewpoint" && !has_viewpoint)
+    throw UsageError(
+        "--orient viewpoint needs --viewpoint x,y,z (towards the sensors: --orient "
+        "sensor)");
+  if (has_viewpoint && orient != "viewpoint")
+    throw UsageError("--viewpoint goes with --orient viewpoint, not --orient " + orient);
   const std::filesystem::path in_path = inputs[0], out = out_path;
+  std::string out_ext = out.extension().string();
+  for (char& ch : out_ext) ch = char(std::tolower(static_cast<unsigned char>(ch)));
+  if (out_ext != ".ply")
+    throw UsageError("-o: '" + out_path + "' does not end in .ply (normals writes PLY)");
   check_output(out, in_path, force, "the input file");
 
   const ThreadLimit limit(threads);
@@ -200,15 +217,14 @@ int run_normals(Args& args) {
   if (orient == "auto") {
     orient_options.method = OrientOptions::Method::kAuto;
   } else if (orient == "viewpoint") {
-    if (has_viewpoint) {
-      orient_options.method = OrientOptions::Method::kViewpoint;
-      orient_options.viewpoint = *command.viewpoint;
-    } else {
-      if (!knows_sensors(cloud))
-        throw UsageError(in_path.string() +
-                         " has no sensor pose; give --viewpoint x,y,z or use --orient mst");
-      orient_options.method = OrientOptions::Method::kSensor;
-    }
+    orient_options.method = OrientOptions::Method::kViewpoint;
+    orient_options.viewpoint = *command.viewpoint;
+  } else if (orient == "sensor") {
+    if (!knows_sensors(cloud))
+      throw UsageError(in_path.string() +
+                       " has no sensor pose; give --orient viewpoint --viewpoint x,y,z or use "
+                       "--orient mst");
+    orient_options.method = OrientOptions::Method::kSensor;
   } else if (orient == "mst") {
     orient_options.method = OrientOptions::Method::kMst;
   } else if (orient == "outward") {

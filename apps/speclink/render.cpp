@@ -216,6 +216,13 @@ int run_render(Args& args) {
   if (exr_path.extension() != ".exr")
     throw UsageError("--out: '" + out + "' does not end in .exr (the PNG is written beside it)");
   const std::filesystem::path png_path = png_beside(exr_path);
+  if (!plan_png.empty()) {
+    if (std::filesystem::path(plan_png).extension() != ".png")
+      throw UsageError("--plan: '" + plan_png + "' does not end in .png (the plan is a PNG)");
+    if (same_file(plan_png, png_path))
+      throw UsageError("--plan: '" + plan_png +
+                       "' is the render's own PNG (beside --out); choose another name");
+  }
   if (mpi.root()) {
     check_output(exr_path, scene_path, force);
     check_output(png_path, scene_path, force);

@@ -121,7 +121,7 @@ TEST(CliNormals, DefaultViewpointOfAMergedCloudIsNotASensor) {
   EXPECT_GE(double(agree) / double(near), 0.97);
   // Asking for the sensor of a cloud without one is an error naming the file.
   const CliRun sensor =
-      run("normals " + quoted(in) + " -o " + quoted(out) + " --force --orient viewpoint");
+      run("normals " + quoted(in) + " -o " + quoted(out) + " --force --orient sensor");
   EXPECT_EQ(sensor.exit_code, 2);
   EXPECT_NE(sensor.out.find("bun0.pcd has no sensor pose"), std::string::npos) << sensor.out;
 }
@@ -185,7 +185,7 @@ TEST(CliNormals, OrientOutwardFacesEachPieceOut) {
   EXPECT_EQ(facing, ok);
   const CliRun bad = run("normals " + quoted(in) + " -o " + quoted(out) + " --orient inward");
   EXPECT_EQ(bad.exit_code, 2);
-  EXPECT_NE(bad.out.find("expected auto, viewpoint, mst, outward or none"), std::string::npos)
+  EXPECT_NE(bad.out.find("expected auto, sensor, viewpoint, mst, outward or none"), std::string::npos)
       << bad.out;
 }
 
@@ -244,6 +244,20 @@ TEST(CliNormals, RefusesToOverwriteAndRejectsBadOptions) {
   EXPECT_EQ(run("normals " + quoted(in) + " -o " + quoted(out) + " --method magic").exit_code, 2);
   EXPECT_EQ(run("normals " + quoted(in) + " -o " + quoted(out) + " --orient up").exit_code, 2);
   EXPECT_EQ(run("normals " + quoted(in)).exit_code, 2);
+  // Options whose value would be taken otherwise than meant: each a usage error saying why.
+  for (const auto& [extra, message] : std::vector<std::pair<std::string, std::string>>{
+           {" -o " + quoted(dir / "n.pcd"), "does not end in .ply (normals writes PLY)"},
+           {" -o " + quoted(out) + " --force --radius 0", "expected a distance > 0"},
+           {" -o " + quoted(out) + " --force --orient viewpoint", "needs --viewpoint x,y,z"},
+           {" -o " + quoted(out) + " --force --orient mst --viewpoint 0,0,1",
+            "--viewpoint goes with --orient viewpoint"}}) {
+    SCOPED_TRACE(extra);
+    const CliRun r = run("normals " + quoted(in) + extra);
+    EXPECT_EQ(r.exit_code, 2);
+    EXPECT_NE(r.out.find(message), std::string::npos) << r.out;
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir / "n.pcd"));
+  EXPECT_EQ(std::filesystem::file_size(out), size);
   const CliRun missing =
       run("normals " + quoted(dir / "nope.ply") + " -o " + quoted(dir / "x.ply"));
   EXPECT_EQ(missing.exit_code, 1);

@@ -355,6 +355,8 @@ TEST(CliRender, BadCommandLinesAndScenes) {
         Case{" --camera-split 0", "--camera-split: '0' is not a number in [1, 64]"},
         Case{" --camera-split 65", "--camera-split: '65' is not a number in [1, 64]"},
         Case{" --camera-split 2.5", "--camera-split: '2.5' is not auto or a whole number"},
+        Case{" --plan " + quoted(dir / "x.png"), "is the render's own PNG (beside --out)"},
+        Case{" --plan " + quoted(dir / "plan.txt"), "does not end in .png (the plan is a PNG)"},
         Case{" --width 16384 --height 16384",
              "the image is 16384 x 16384 = 268,435,456 pixels, more than "
              "speclink renders (67,108,864, 8192 x 8192)"}}) {
