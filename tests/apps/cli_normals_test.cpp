@@ -185,7 +185,8 @@ TEST(CliNormals, OrientOutwardFacesEachPieceOut) {
   EXPECT_EQ(facing, ok);
   const CliRun bad = run("normals " + quoted(in) + " -o " + quoted(out) + " --orient inward");
   EXPECT_EQ(bad.exit_code, 2);
-  EXPECT_NE(bad.out.find("expected auto, sensor, viewpoint, mst, outward or none"), std::string::npos)
+  EXPECT_NE(bad.out.find("expected auto, sensor, viewpoint, mst, outward or none"),
+            std::string::npos)
       << bad.out;
 }
 
