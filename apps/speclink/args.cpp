@@ -173,6 +173,10 @@ void check_output(const std::filesystem::path& p, const std::filesystem::path& i
   std::error_code ec;
   const fs::file_status status = fs::status(p, ec);
   if (fs::is_directory(status)) throw Error(p.string() + " is a directory; give a file name");
+  // Outputs are renamed into place (io/file_bytes.h): over a device or a pipe that would
+  // replace it with a file.
+  if (fs::exists(status) && !fs::is_regular_file(status))
+    throw Error(p.string() + " is not a regular file (a device, pipe or socket); give a file name");
   if (fs::exists(status) && !force) throw Error(p.string() + " exists; pass --force to overwrite");
   const fs::path dir = p.parent_path().empty() ? fs::path(".") : p.parent_path();
   const fs::file_status dir_status = fs::status(dir, ec);

@@ -191,8 +191,12 @@ int run_connect(Args& args) {
     }
     options.solve.trace.allowed_objects = allowed;
   }
-  if (default_casters(world, options.solve.trace).empty())
+  if (default_casters(world, options.solve.trace).empty()) {
+    if (!casters.empty())
+      throw UsageError("--casters: '" + casters +
+                       "' names no specular object (mirror or dielectric) to connect through");
     throw Error(scene_path + ": no specular object (mirror or dielectric) to connect through");
+  }
 
   SpecularTracer tracer(world);
   const SearchResult result = find_connections(tracer, x0, target, options);

@@ -363,8 +363,8 @@ TEST(CliConnect, CastersRestrictTheObjects) {
   // Only a diffuse object allowed: nothing specular left.
   const CliRun diffuse = run("connect --scene " + quoted(scene("slab-mirror.json")) +
                              " --from 0,0.73,0 --casters floor");
-  EXPECT_EQ(diffuse.exit_code, 1);
-  EXPECT_TRUE(contains(diffuse.out, "no specular object")) << diffuse.out;
+  EXPECT_EQ(diffuse.exit_code, 2);
+  EXPECT_TRUE(contains(diffuse.out, "--casters: 'floor' names no specular object")) << diffuse.out;
 }
 
 TEST(CliConnect, UsageErrorsNameTheOption) {

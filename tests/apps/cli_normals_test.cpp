@@ -1,4 +1,6 @@
 // `speclink normals` round trip on real scans: what it writes, in what order, oriented how.
+#include <sys/stat.h>
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -258,6 +260,13 @@ TEST(CliNormals, RefusesToOverwriteAndRejectsBadOptions) {
     EXPECT_NE(r.out.find(message), std::string::npos) << r.out;
   }
   EXPECT_FALSE(std::filesystem::exists(dir / "n.pcd"));
+  // A pipe (or a device) is not overwritten, even with --force.
+  const auto fifo = dir / "pipe.ply";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  const CliRun to_fifo = run("normals " + quoted(in) + " -o " + quoted(fifo) + " --force");
+  EXPECT_EQ(to_fifo.exit_code, 1);
+  EXPECT_NE(to_fifo.out.find("is not a regular file"), std::string::npos) << to_fifo.out;
+  EXPECT_TRUE(std::filesystem::is_fifo(fifo));
   EXPECT_EQ(std::filesystem::file_size(out), size);
   const CliRun missing =
       run("normals " + quoted(dir / "nope.ply") + " -o " + quoted(dir / "x.ply"));

@@ -135,6 +135,18 @@ TEST(AtomicFile, AFailedWriteLeavesTheOldFileAndNoTemporary) {
   }
   EXPECT_TRUE(fs::is_directory(blocked / "inside"));
   EXPECT_EQ(others(dir, {"out.txt", "blocked"}), std::vector<std::string>{});
+  // A pipe where the file should go stays a pipe (a rename would replace it, as it would a
+  // device such as /dev/full).
+  const fs::path fifo = dir / "pipe";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  try {
+    write_text_atomically(fifo, "x");
+    FAIL() << "expected a FileError";
+  } catch (const FileError& e) {
+    EXPECT_NE(e.message().find("not a regular file"), std::string::npos) << e.what();
+  }
+  EXPECT_TRUE(fs::is_fifo(fifo));
+  EXPECT_EQ(others(dir, {"out.txt", "blocked", "pipe"}), std::vector<std::string>{});
   // No directory to write in.
   try {
     write_text_atomically(dir / "none" / "out.txt", "x");

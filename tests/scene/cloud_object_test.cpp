@@ -127,6 +127,19 @@ TEST(CloudObject, ErrorsNameTheStep) {
   } catch (const std::invalid_argument& e) {
     EXPECT_EQ(std::string(e.what()).rfind("cannot build splats: ", 0), 0u) << e.what();
   }
+  // Points without normals: the error counts them by why, not as missing points.
+  PointCloud line;
+  for (int i = 0; i < 5; ++i) line.positions.push_back({0.1 * i, 0.0, 0.0});
+  CloudObjectOptions on_a_line;
+  on_a_line.splats = SplatOptions{};
+  try {
+    build_cloud_object(line, on_a_line);
+    ADD_FAILURE() << "no error";
+  } catch (const std::invalid_argument& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("0 of the 5 points have a normal"), std::string::npos) << what;
+    EXPECT_NE(what.find("5 collinear points"), std::string::npos) << what;
+  }
 }
 
 TEST(CloudObject, HoleFillingAppendsPointsAfterTheCloud) {

@@ -150,6 +150,18 @@ SplatCloud SplatCloud::from_estimates(const PointCloud& cloud, const SurfaceEsti
       s = estimates.shape[i];
     shapes.push_back(s);
   }
+  if (centres.size() < 2 && cloud.size() >= 2) {
+    // Say why (build's "need at least 2 points" would count the points without normals too).
+    const std::array<std::size_t, 5> counts = estimates.status_counts();
+    std::string why;
+    for (std::size_t k = 0; k < counts.size(); ++k)
+      if (counts[k] > 0 && !has_normal(EstimateStatus(k)))
+        why += (why.empty() ? "" : ", ") + std::to_string(counts[k]) + " " +
+               std::string(to_string(EstimateStatus(k)));
+    throw std::invalid_argument("SplatCloud: " + std::to_string(centres.size()) + " of the " +
+                                std::to_string(cloud.size()) +
+                                " points have a normal, a splat needs at least 2 (" + why + ")");
+  }
   SplatCloud out = build(centres, normals, shapes, options);
   for (std::uint32_t& s : out.layout_->source_) s = kept[s];
   return out;

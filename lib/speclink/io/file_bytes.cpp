@@ -78,6 +78,11 @@ AtomicFile::AtomicFile(const std::filesystem::path& path) : file_(path.string())
   std::error_code ec;
   if (!dir.empty() && !std::filesystem::is_directory(dir, ec))
     throw FileError(file_, "", "directory " + dir.string() + " does not exist");
+  // A rename over a device, pipe or socket would replace it with a file.
+  const std::filesystem::file_status st = std::filesystem::symlink_status(path, ec);
+  if (std::filesystem::exists(st) && !std::filesystem::is_regular_file(st) &&
+      !std::filesystem::is_symlink(st) && !std::filesystem::is_directory(st))
+    throw FileError(file_, "", "exists and is not a regular file (a device, pipe or socket)");
   temp_ = file_ + ".tmp-XXXXXX";
   fd_ = ::mkstemp(temp_.data());
   if (fd_ < 0) throw FileError(file_, "", "cannot write (" + errno_text(errno) + ")");

@@ -33,8 +33,9 @@ class FileBytes {
 // A file that replaces `path` atomically: written as a new temporary file beside it
 // (`path`.tmp-XXXXXX, mode 0644) and renamed over `path` by commit(), so that a failed write
 // leaves no partial file and touches no other file; destroyed uncommitted, it removes the
-// temporary file. Throws FileError naming `path` if its directory does not exist or the
-// temporary file cannot be made, written or renamed.
+// temporary file. Throws FileError naming `path` if its directory does not exist, `path` is a
+// device, pipe or socket (which the rename would replace), or the temporary file cannot be made,
+// written or renamed.
 class AtomicFile {
  public:
   explicit AtomicFile(const std::filesystem::path& path);
