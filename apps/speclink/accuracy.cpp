@@ -81,12 +81,18 @@ std::string usage() {
       "accuracy", "", "Normal and curvature accuracy on analytic surfaces, error against time.");
 }
 
-std::vector<std::string> split_list(const std::string& s) {
+// A comma-separated list of option `option`: empty for "", a usage error for an empty item
+// ("a,,b", "a,"), as the other commands' lists.
+std::vector<std::string> split_list(const char* option, const std::string& s) {
   std::vector<std::string> out;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ','))
-    if (!item.empty()) out.push_back(item);
+  if (s.empty()) return out;
+  std::size_t start = 0;
+  while (start <= s.size()) {
+    const std::size_t comma = std::min(s.find(',', start), s.size());
+    if (comma == start) throw UsageError(std::string(option) + ": '" + s + "' has an empty item");
+    out.push_back(s.substr(start, comma - start));
+    start = comma + 1;
+  }
   return out;
 }
 
@@ -400,11 +406,11 @@ int run_accuracy(Args& args) {
   option_table(c).parse(args);
   if (!args.positionals("accuracy").empty()) throw UsageError("accuracy takes no file arguments");
   const std::filesystem::path out_dir = c.out;
-  const auto surfaces = split_list(c.surfaces);
-  const auto noises = split_list(c.noise);
-  const auto densities = split_list(c.density);
-  const auto ks = split_list(c.k);
-  const auto methods = split_list(c.methods);
+  const auto surfaces = split_list("--surfaces", c.surfaces);
+  const auto noises = split_list("--noise", c.noise);
+  const auto densities = split_list("--density", c.density);
+  const auto ks = split_list("--k", c.k);
+  const auto methods = split_list("--methods", c.methods);
   const auto n = std::size_t(c.n);
   const int threads = c.threads;
   const std::uint64_t seed = c.seed;

@@ -15,7 +15,8 @@ struct Command {
 };
 
 constexpr Command kCommands[] = {
-    {"info", speclink::cli::run_info, "summarize point cloud files (PLY, PCD, XYZ/CSV, .conf)"},
+    {"info", speclink::cli::run_info,
+     "summarize point cloud files (PLY, PCD, LAS, XYZ/CSV/PTS text, .conf)"},
     {"normals", speclink::cli::run_normals,
      "estimate normals and curvature (PCA / jet, auto scale), write PLY"},
     {"accuracy", speclink::cli::run_accuracy,

@@ -1,5 +1,6 @@
 // speclink render --scene S.json: an OpenEXR image (and a PNG beside it) of the scene's camera
 // view, with caustics from specular connections (docs/method.md section 2).
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -148,8 +149,11 @@ OptionTable option_table(RenderOptions& o, CommandOptions& c) {
            "point clouds: the solver steps on the splat disks while its residual is above this "
            "fraction of the scene (default {default}), then on the smooth surface; 0: always on "
            "the smooth surface");
-  t.integer("--width", "W", &c.width, 1, 16384, "override the scene camera's image width");
-  t.integer("--height", "H", &c.height, 1, 16384, "override the scene camera's image height");
+  t.integer("--width", "W", &c.width, 1, 16384,
+            "override the scene camera's image width (alone: the height follows the scene's "
+            "aspect ratio)");
+  t.integer("--height", "H", &c.height, 1, 16384,
+            "override the scene camera's image height (alone: the width follows)");
   t.positive("--exposure", "E", &c.exposure,
              "PNG only: multiply before the sRGB curve (default {default})");
   t.integer("--seed", "S", &o.seed, 0, 0x7fffffffffffffffL,
@@ -236,6 +240,13 @@ int run_render(Args& args) {
                 ": no camera to render from (add \"camera\": {\"eye\": ..., "
                 "\"look_at\": ...}; see docs/scene-format.md)");
   Camera camera = *world.camera();
+  // One of the two alone keeps the scene camera's aspect ratio (the field of view is vertical:
+  // the picture is the same, at another resolution).
+  const double aspect = double(camera.width) / double(camera.height);
+  if (width_value && !height_value)
+    camera.height = int(std::clamp(std::lround(width_value / aspect), 1L, 16384L));
+  if (height_value && !width_value)
+    camera.width = int(std::clamp(std::lround(height_value * aspect), 1L, 16384L));
   if (width_value) camera.width = width_value;
   if (height_value) camera.height = height_value;
   // The image alone takes 12 bytes per pixel (and the EXR and PNG as much again).

@@ -65,6 +65,11 @@ TEST(CliAccuracy, RejectsBadLists) {
   EXPECT_EQ(run("accuracy -o '" + dir.string() + "' --k 2").exit_code, 2);
   EXPECT_EQ(run("accuracy -o '" + dir.string() + "' --noise x").exit_code, 2);
   EXPECT_EQ(run("accuracy -o '" + dir.string() + "' --methods magic").exit_code, 2);
+  for (const std::string list : {"plane,,sphere", "plane,", ",plane"}) {
+    const CliRun r = run("accuracy -o '" + dir.string() + "' --surfaces " + list);
+    EXPECT_EQ(r.exit_code, 2);
+    EXPECT_TRUE(contains(r.out, "--surfaces: '" + list + "' has an empty item")) << r.out;
+  }
   EXPECT_FALSE(std::filesystem::exists(dir / "accuracy.csv"));
 }
 
@@ -119,7 +124,7 @@ TEST(CliAccuracy, OutputFolderThatIsAFileIsAClearError) {
 TEST(CliAccuracy, NothingToComputeIsAUsageError) {
   const auto dir = test::scratch_dir() / "none";
   const std::string base = "accuracy -o " + quoted(dir) + " --n 100 ";
-  for (const char* args : {"--surfaces ''", "--k auto --methods pcl", "--methods ''", "--k ','",
+  for (const char* args : {"--surfaces ''", "--k auto --methods pcl", "--methods ''", "--k ''",
                            "--noise ''", "--density ''"}) {
     SCOPED_TRACE(args);
     const CliRun r = run(base + args);

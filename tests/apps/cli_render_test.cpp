@@ -243,6 +243,7 @@ TEST(CliRender, WritesExrAndPngAndConnectionsAddTheCaustic) {
   EXPECT_TRUE(contains(none.out, "caustics: off")) << none.out;
   const Image n = read_exr(dir / "n.exr");
   EXPECT_EQ(n.width, 20);
+  EXPECT_EQ(n.height, 15);  // the scene's 4:3 kept
   // The same view at full width without caustics: darker (the shadow stays black).
   const CliRun none_full =
       run("render --scene " + quoted(scene) + " --out " + quoted(dir / "nf.exr") +
