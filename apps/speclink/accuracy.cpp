@@ -2,6 +2,7 @@
 // normals and curvatures, sweeps neighbourhood size and method (speclink pca, jet, and PCL's
 // NormalEstimationOMP as a baseline in the same run), and reports error against time. With
 // --scans, the same on the raw Stanford scans against the zipper reconstruction's normals.
+#include <fcntl.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -255,8 +256,9 @@ void write_markdown(const std::filesystem::path& path, const std::vector<Row>& r
 }
 
 // Runs python3 (Debian's, which carries python3-matplotlib; a python3 earlier on PATH may not)
-// with `args`, its output on stderr; its exit status, or -1 if it could not be started.
-int run_python(std::vector<std::string> args) {
+// with `args`, its output on stderr (or, quiet, nowhere); its exit status, -1 if it could not be
+// started, -2 if a signal ended it.
+int run_python(std::vector<std::string> args, bool quiet = false) {
   const std::string python =
       std::filesystem::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
   args.insert(args.begin(), python);
@@ -265,14 +267,20 @@ int run_python(std::vector<std::string> args) {
   argv.push_back(nullptr);
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_adddup2(&actions, STDERR_FILENO, STDOUT_FILENO);
+  if (quiet) {
+    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
+    posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, "/dev/null", O_WRONLY, 0);
+  } else {
+    posix_spawn_file_actions_adddup2(&actions, STDERR_FILENO, STDOUT_FILENO);
+  }
   std::fflush(stdout);
   pid_t pid = 0;
   const int spawned = ::posix_spawnp(&pid, argv[0], &actions, nullptr, argv.data(), environ);
   posix_spawn_file_actions_destroy(&actions);
   int status = 0;
-  if (spawned != 0 || ::waitpid(pid, &status, 0) != pid || !WIFEXITED(status)) return -1;
-  return WEXITSTATUS(status);
+  if (spawned != 0 || ::waitpid(pid, &status, 0) != pid) return -1;
+  if (WIFSIGNALED(status)) return -2;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
 // The plot (scripts/plot_accuracy.py): error against time per point, a panel per surface and
@@ -288,7 +296,7 @@ bool write_plot(const std::filesystem::path& csv, const std::filesystem::path& p
     why = script.string() + " not found";
     return false;
   }
-  if (run_python({"-c", "import matplotlib"}) != 0) {
+  if (run_python({"-c", "import matplotlib"}, true) != 0) {
     why = "python3 with matplotlib not found";
     return false;
   }
@@ -298,9 +306,12 @@ bool write_plot(const std::filesystem::path& csv, const std::filesystem::path& p
   std::error_code ec;
   if (status != 0 || !std::filesystem::exists(temp, ec)) {
     std::filesystem::remove(temp, ec);
-    throw Error(png.string() + ": " + script.filename().string() + " failed (exit status " +
-                std::to_string(status) + ", its message above); " + csv.filename().string() +
-                " and the table are written");
+    const std::string how =
+        status == -2   ? "was killed by a signal"
+        : status == -1 ? "could not be run"
+                       : "failed (exit status " + std::to_string(status) + ", its message above)";
+    throw Error(png.string() + ": " + script.filename().string() + " " + how + "; " +
+                csv.filename().string() + " and the table are written");
   }
   std::filesystem::rename(temp, png, ec);
   if (ec) {
@@ -453,18 +464,28 @@ int run_accuracy(Args& args) {
   std::error_code ec;
   if (std::filesystem::exists(out_dir, ec) && !std::filesystem::is_directory(out_dir, ec))
     throw Error("-o " + out_dir.string() + ": exists and is not a directory (-o names a folder)");
-  // A folder this run makes is removed again if the run fails before writing into it.
-  const bool made = std::filesystem::create_directories(out_dir, ec);
+  // The folders this run makes (-o a/b/c where only a exists: b and c) are removed again if the
+  // run fails before writing into them.
+  std::filesystem::path first_made;
+  for (std::filesystem::path p = out_dir; !p.empty() && !std::filesystem::exists(p, ec);
+       p = p.parent_path()) {
+    first_made = p;
+    if (p == p.parent_path()) break;
+  }
+  std::filesystem::create_directories(out_dir, ec);
   if (ec)
     throw Error("-o " + out_dir.string() + ": cannot create the folder (" + ec.message() + ")");
   struct RemoveIfEmpty {
-    std::filesystem::path dir;
-    bool armed;
+    std::filesystem::path dir, top;  // remove dir and its parents up to top while empty
     ~RemoveIfEmpty() {
+      if (top.empty()) return;
       std::error_code e;
-      if (armed && std::filesystem::is_empty(dir, e) && !e) std::filesystem::remove(dir, e);
+      for (std::filesystem::path p = dir; !p.empty(); p = p.parent_path()) {
+        if (!std::filesystem::is_empty(p, e) || e || !std::filesystem::remove(p, e)) return;
+        if (p == top || p == p.parent_path()) return;
+      }
     }
-  } cleanup{out_dir, made};
+  } cleanup{out_dir, first_made};
   const auto csv = out_dir / "accuracy.csv", md = out_dir / "accuracy.md",
              png = out_dir / "accuracy.png";
   for (const auto& p : {csv, md, png}) check_output(p, {}, force);

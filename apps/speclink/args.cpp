@@ -81,6 +81,11 @@ glm::dvec3 parse_point(std::string_view option, const std::string& text) {
   if (std::sscanf(text.c_str(), "%lf,%lf,%lf%c", &p.x, &p.y, &p.z, &tail) != 3 ||
       !std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
     throw UsageError(std::string(option) + ": '" + text + "' is not x,y,z (three finite numbers)");
+  return p;
+}
+
+glm::dvec3 parse_position(std::string_view option, const std::string& text) {
+  const glm::dvec3 p = parse_point(option, text);
   if (!within_coordinate_range(p))
     throw UsageError(std::string(option) + ": '" + text +
                      "' is beyond +-1e15, the largest coordinate traced");

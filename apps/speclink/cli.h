@@ -43,6 +43,9 @@ class Args {
 
 // "x,y,z" -> a point; UsageError naming `option` unless three finite numbers.
 glm::dvec3 parse_point(std::string_view option, const std::string& text);
+// The same for a point that is traced (connect's and view's end points): also within
+// +-kMaxCoordinate (geometry/hit_record.h).
+glm::dvec3 parse_position(std::string_view option, const std::string& text);
 
 // Whole numbers in [lo, hi] and positive finite numbers; UsageError naming `option` otherwise.
 long parse_int(std::string_view option, const std::string& s, long lo, long hi);

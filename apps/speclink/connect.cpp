@@ -41,12 +41,13 @@ OptionTable option_table(SearchOptions& o, CommandOptions& c) {
   t.text("--scene", "S.json", &c.scene, "the scene file (docs/scene-format.md)", true);
   t.add(
       "--from", "x,y,z", "the start point of the paths",
-      [&c](const std::string& s) { c.from = parse_point("--from", s); },
+      [&c](const std::string& s) { c.from = parse_position("--from", s); },
       [] { return std::string(); });
   t.require_previous();
   t.add(
       "--to", "x,y,z", "the target point (default: the position of the scene's only light)",
-      [&c](const std::string& s) { c.to = parse_point("--to", s); }, [] { return std::string(); });
+      [&c](const std::string& s) { c.to = parse_position("--to", s); },
+      [] { return std::string(); });
   t.add(
       "--light", "N", "the target is light N's position / centre (0-based, file order)",
       [&c](const std::string& s) {

@@ -240,15 +240,11 @@ int run_render(Args& args) {
                 ": no camera to render from (add \"camera\": {\"eye\": ..., "
                 "\"look_at\": ...}; see docs/scene-format.md)");
   Camera camera = *world.camera();
-  // One of the two alone keeps the scene camera's aspect ratio (the field of view is vertical:
-  // the picture is the same, at another resolution).
-  const double aspect = double(camera.width) / double(camera.height);
-  if (width_value && !height_value)
-    camera.height = int(std::clamp(std::lround(width_value / aspect), 1L, 16384L));
-  if (height_value && !width_value)
-    camera.width = int(std::clamp(std::lround(height_value * aspect), 1L, 16384L));
-  if (width_value) camera.width = width_value;
-  if (height_value) camera.height = height_value;
+  try {
+    camera = with_image_size(camera, width_value, height_value);  // one alone keeps the aspect
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--width / --height: ") + e.what());
+  }
   // The image alone takes 12 bytes per pixel (and the EXR and PNG as much again).
   constexpr std::uint64_t kMaxPixels = 8192ull * 8192ull;
   const std::uint64_t pixels = std::uint64_t(camera.width) * std::uint64_t(camera.height);

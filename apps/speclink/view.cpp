@@ -35,11 +35,12 @@ OptionTable option_table(view::ServerOptions& o, CommandOptions& c) {
   t.integer("--port", "P", &o.port, 0, 65535, "the port (default {default}: a free one)");
   t.add(
       "--from", "x,y,z", "the start point at first (default: the middle of the scene's floor)",
-      [&c](const std::string& s) { c.from = parse_point("--from", s); },
+      [&c](const std::string& s) { c.from = parse_position("--from", s); },
       [] { return std::string(); });
   t.add(
       "--to", "x,y,z", "the target at first (default: the first light's centre)",
-      [&c](const std::string& s) { c.to = parse_point("--to", s); }, [] { return std::string(); });
+      [&c](const std::string& s) { c.to = parse_position("--to", s); },
+      [] { return std::string(); });
   t.add(
       "--time-limit", "S",
       "seconds a solve may take, 0 < S <= 600 (default {default}); past it no further seed "

@@ -5,6 +5,8 @@
 #include <cstdio>
 #include <cstring>
 
+#include "speclink/geometry/hit_record.h"
+
 namespace speclink::python {
 namespace {
 
@@ -86,6 +88,13 @@ glm::dvec3 point_from(py::handle object, const char* name) {
     throw py::value_error(std::string(name) + ": expected 3 numbers (x, y, z), got shape " +
                           shape_text(a));
   return points_from(a, name, false, true)[0];
+}
+
+glm::dvec3 position_from(py::handle object, const char* name) {
+  const glm::dvec3 p = point_from(object, name);
+  if (!within_coordinate_range(p))
+    throw py::value_error(std::string(name) + ": beyond +-1e15, the largest coordinate traced");
+  return p;
 }
 
 }  // namespace speclink::python

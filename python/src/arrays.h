@@ -31,6 +31,8 @@ std::vector<glm::dvec3> points_from(py::handle object, const char* name, bool em
 
 // A (3,)-like sequence of finite numbers.
 glm::dvec3 point_from(py::handle object, const char* name);
+// The same for a point that is traced: also within +-kMaxCoordinate (geometry/hit_record.h).
+glm::dvec3 position_from(py::handle object, const char* name);
 
 // Hands a vector to numpy, shape `shape` of element type E; T must be a whole number of Es
 // (glm::vec3 -> 3 floats).

@@ -103,9 +103,7 @@ py::array render_scene(const SceneHandle& scene, int samples, std::uint64_t seed
     throw Error(scene.name +
                 ": no camera to render from (add \"camera\": {\"eye\": ..., "
                 "\"look_at\": ...}; see docs/scene-format.md)");
-  Camera camera = *world.camera();
-  if (width) camera.width = width;
-  if (height) camera.height = height;
+  const Camera camera = with_image_size(*world.camera(), width, height);
   constexpr std::uint64_t kMaxPixels = 8192ull * 8192ull;
   const std::uint64_t pixels = std::uint64_t(camera.width) * std::uint64_t(camera.height);
   if (pixels > kMaxPixels)

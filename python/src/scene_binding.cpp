@@ -126,7 +126,7 @@ py::list connect(const SceneHandle& scene, py::handle x0_in, py::handle target_i
                  bool fresnel, std::optional<std::vector<std::string>> casters) {
   const World& world = scene.loaded.world;
   SearchOptions options;
-  const glm::dvec3 x0 = point_from(x0_in, "x0");
+  const glm::dvec3 x0 = position_from(x0_in, "x0");
   if (bounces < 1 || bounces > 64)
     throw py::value_error("bounces: " + std::to_string(bounces) + ", expected 1 .. 64");
   options.solve.trace.max_events = bounces;
@@ -148,7 +148,7 @@ py::list connect(const SceneHandle& scene, py::handle x0_in, py::handle target_i
   glm::dvec3 target;
   if (!target_in.is_none()) {
     if (light) throw py::value_error("give target or light, not both");
-    target = point_from(target_in, "target");
+    target = position_from(target_in, "target");
   } else if (light) {
     if (*light < 0 || std::size_t(*light) >= lights.size())
       throw py::value_error("light " + std::to_string(*light) + ": the scene has " +

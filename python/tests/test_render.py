@@ -43,6 +43,14 @@ def test_caustics_none_darkens_the_caustic(caustic_scene):
     assert with_caustic.sum() > without.sum()
 
 
+def test_one_side_keeps_the_scenes_aspect_ratio(caustic_scene):
+    # glass-ball-caustic.json's camera is 4:3, as the CLI's --width alone keeps it.
+    image = speclink.render(caustic_scene, samples=1, width=16, light_paths=0, caustics="none")
+    assert image.shape == (12, 16, 3)
+    with pytest.raises(ValueError, match="more than 16384; give both"):
+        speclink.render(caustic_scene, samples=1, height=16000)
+
+
 def test_progress_counts_every_row(caustic_scene):
     calls = []
     speclink.render(caustic_scene, samples=1, width=16, height=12, light_paths=0,

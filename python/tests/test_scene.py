@@ -124,6 +124,10 @@ def test_connect_bad_arguments():
             speclink.connect(scene, (3, 0.5, 0), **kwargs)
     with pytest.raises(ValueError, match=r"x0: \(nan, 0, 0\): coordinates must be finite"):
         speclink.connect(scene, (np.nan, 0, 0))
+    with pytest.raises(ValueError, match=r"x0: beyond \+-1e15"):
+        speclink.connect(scene, (1e20, 0, 0))
+    with pytest.raises(ValueError, match=r"target: beyond \+-1e15"):
+        speclink.connect(scene, (3, 0.5, 0), target=(0, 0, -1e16))
     with pytest.raises(ValueError, match=r"x0: expected 3 numbers \(x, y, z\), got shape \(2,\)"):
         speclink.connect(scene, (0, 0))
     diffuse = speclink.load_scene(

@@ -75,7 +75,8 @@ TEST(CliAccuracy, RejectsBadLists) {
 
 TEST(CliAccuracy, ScanInputsAreCheckedBeforeTheSweep) {
   const auto dir = test::scratch_dir();
-  const std::string base = "accuracy -o " + quoted(dir / "out") + " --surfaces plane --n 100 ";
+  const std::string base =
+      "accuracy -o " + quoted(dir / "out" / "sub") + " --surfaces plane --n 100 ";
   const auto conf = test::data_dir() / "stanford-bunny" / "scans" / "bun.conf";
   const auto scan = test::data_dir() / "stanford-bunny" / "scans" / "bun000.ply";
   // Both missing files are named, and the sweep has not started.
@@ -97,7 +98,7 @@ TEST(CliAccuracy, ScanInputsAreCheckedBeforeTheSweep) {
   const CliRun not_ply = run(base + "--scans " + quoted(conf) + " --reference " + quoted(conf));
   EXPECT_EQ(not_ply.exit_code, 2);
   EXPECT_TRUE(contains(not_ply.out, "is not a PLY mesh")) << not_ply.out;
-  // The folder the failed runs made is gone; one that was there before stays.
+  // The folders the failed runs made (out and out/sub) are gone; one that was there before stays.
   EXPECT_FALSE(std::filesystem::exists(dir / "out"));
   std::filesystem::create_directory(dir / "kept");
   const CliRun kept = run("accuracy -o " + quoted(dir / "kept") + " --surfaces plane --n 100 " +

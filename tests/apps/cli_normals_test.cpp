@@ -243,6 +243,13 @@ TEST(CliNormals, RefusesToOverwriteAndRejectsBadOptions) {
   EXPECT_NE(again.out.find("--force"), std::string::npos) << again.out;
   EXPECT_EQ(std::filesystem::file_size(out), size);
   EXPECT_EQ(run("normals " + quoted(in) + " -o " + quoted(in) + " --force").exit_code, 2);
+  // A .ply input named as the output is refused as the input, not for its extension.
+  const auto ply = dir / "in.ply";
+  std::filesystem::copy_file(out, ply);
+  const CliRun self = run("normals " + quoted(ply) + " -o " + quoted(ply) + " --force");
+  EXPECT_EQ(self.exit_code, 2);
+  EXPECT_NE(self.out.find("is the input file"), std::string::npos) << self.out;
+  EXPECT_EQ(std::filesystem::file_size(ply), size);
   EXPECT_EQ(run("normals " + quoted(in) + " -o " + quoted(out) + " --k 2").exit_code, 2);
   EXPECT_EQ(run("normals " + quoted(in) + " -o " + quoted(out) + " --method magic").exit_code, 2);
   EXPECT_EQ(run("normals " + quoted(in) + " -o " + quoted(out) + " --orient up").exit_code, 2);

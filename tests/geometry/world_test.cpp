@@ -108,9 +108,38 @@ TEST(World, PositionsBeyondTheTracedRangeAreRefused) {
   cam.eye = {0.0, std::nan(""), 0.0};
   EXPECT_THROW(w.set_camera(cam), std::invalid_argument);
   EXPECT_FALSE(w.camera());
+  // Every point a light is sampled at counts: a sphere's box, a quad's corners.
+  Light sphere;
+  sphere.kind = Light::Kind::kSphere;
+  sphere.position = {0.0, 0.0, 1e15 - 1e13};
+  sphere.radius = 1e14;
+  EXPECT_THROW(w.add_light(sphere), std::invalid_argument);
+  Light quad;
+  quad.kind = Light::Kind::kQuad;
+  quad.e1 = {2e15, 0.0, 0.0};
+  quad.e2 = {0.0, 1.0, 0.0};
+  EXPECT_THROW(w.add_light(quad), std::invalid_argument);
+  EXPECT_TRUE(w.lights().empty());
   light.position = {0.0, 0.0, 1e15};  // the limit itself is traced
   w.add_light(light);
   EXPECT_EQ(w.lights().size(), 1u);
+}
+
+// One side alone keeps the camera's aspect ratio; both or neither as given.
+TEST(World, ImageSizeKeepsTheAspectRatioOfOneSide) {
+  Camera cam;
+  cam.width = 640;
+  cam.height = 480;
+  EXPECT_EQ(with_image_size(cam, 40, 0).height, 30);
+  EXPECT_EQ(with_image_size(cam, 0, 30).width, 40);
+  EXPECT_EQ(with_image_size(cam, 1, 0).height, 1);  // at least one pixel
+  const Camera both = with_image_size(cam, 10, 90);
+  EXPECT_EQ(both.width, 10);
+  EXPECT_EQ(both.height, 90);
+  EXPECT_EQ(with_image_size(cam, 0, 0).width, 640);
+  cam.width = 2;
+  cam.height = 1000;
+  EXPECT_THROW(with_image_size(cam, 100, 0), std::invalid_argument);  // 50,000 rows
 }
 
 TEST(World, IdsBoundsAndScale) {

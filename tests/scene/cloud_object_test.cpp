@@ -137,7 +137,9 @@ TEST(CloudObject, ErrorsNameTheStep) {
     ADD_FAILURE() << "no error";
   } catch (const std::invalid_argument& e) {
     const std::string what = e.what();
-    EXPECT_NE(what.find("0 of the 5 points have a normal"), std::string::npos) << what;
+    EXPECT_NE(what.find("splats need at least 2 points with normals; 0 of the 5 have one"),
+              std::string::npos)
+        << what;
     EXPECT_NE(what.find("5 collinear points"), std::string::npos) << what;
   }
 }

@@ -14,8 +14,8 @@ bool within_coordinate_range(const glm::dvec3& p) {
 
 bool traceable(const Ray& ray) {
   const glm::dvec3& d = ray.dir;
-  return within_coordinate_range(ray.origin) && std::isfinite(d.x) && std::isfinite(d.y) &&
-         std::isfinite(d.z) && (d.x != 0.0 || d.y != 0.0 || d.z != 0.0) && !std::isnan(ray.tnear) &&
+  return within_coordinate_range(ray.origin) && within_coordinate_range(d) &&
+         (d.x != 0.0 || d.y != 0.0 || d.z != 0.0) && !std::isnan(ray.tnear) &&
          !std::isnan(ray.tfar);
 }
 

@@ -35,9 +35,9 @@ struct Ray {
 inline constexpr double kMaxCoordinate = 1e15;
 // Whether |c| <= kMaxCoordinate for every coordinate (false for NaN).
 bool within_coordinate_range(const glm::dvec3& p);
-// A ray Scene can trace: origin within range, direction finite and non-zero, tnear and tfar not
-// NaN. Scene::intersect / occluded treat any other ray as meeting nothing (no call to Embree,
-// whose rays must be valid).
+// A ray Scene can trace: origin and direction within range (so finite), the direction non-zero,
+// tnear and tfar not NaN. Scene::intersect / occluded treat any other ray as meeting nothing (no
+// call to Embree, whose rays must be valid).
 bool traceable(const Ray& ray);
 
 struct HitRecord {

@@ -158,9 +158,9 @@ SplatCloud SplatCloud::from_estimates(const PointCloud& cloud, const SurfaceEsti
       if (counts[k] > 0 && !has_normal(EstimateStatus(k)))
         why += (why.empty() ? "" : ", ") + std::to_string(counts[k]) + " " +
                std::string(to_string(EstimateStatus(k)));
-    throw std::invalid_argument("SplatCloud: " + std::to_string(centres.size()) + " of the " +
-                                std::to_string(cloud.size()) +
-                                " points have a normal, a splat needs at least 2 (" + why + ")");
+    throw std::invalid_argument("SplatCloud: splats need at least 2 points with normals; " +
+                                std::to_string(centres.size()) + " of the " +
+                                std::to_string(cloud.size()) + " have one (" + why + ")");
   }
   SplatCloud out = build(centres, normals, shapes, options);
   for (std::uint32_t& s : out.layout_->source_) s = kept[s];

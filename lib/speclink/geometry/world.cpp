@@ -54,11 +54,34 @@ void check_range(const glm::dvec3& p, const std::string& what) {
 }
 }  // namespace
 
+Camera with_image_size(Camera camera, int width, int height) {
+  constexpr long kMaxSide = 16384;
+  const double aspect = double(camera.width) / double(camera.height);
+  const auto follow = [&](double side, const char* which, const char* given, int value) {
+    const long v = std::max(1L, std::lround(side));
+    if (v > kMaxSide)
+      throw std::invalid_argument(std::string("the ") + which + " that keeps the camera's " +
+                                  std::to_string(camera.width) + " x " +
+                                  std::to_string(camera.height) + " aspect ratio at " + given +
+                                  " " + std::to_string(value) + " would be " + std::to_string(v) +
+                                  ", more than 16384; give both");
+    return int(v);
+  };
+  if (width > 0 && height <= 0) height = follow(width / aspect, "height", "width", width);
+  if (height > 0 && width <= 0) width = follow(height * aspect, "width", "height", height);
+  if (width > 0) camera.width = width;
+  if (height > 0) camera.height = height;
+  return camera;
+}
+
 void World::add_light(Light light) {
   const std::string what = "light '" + light.name + "'";
-  check_range(light.position, what);
-  check_range(light.position + light.e1 + light.e2, what);
-  check_range(glm::dvec3(light.radius), what + "'s radius");
+  // Every point the light can be sampled at: the sphere's box, the quad's corners.
+  check_range(light.position - glm::dvec3(light.radius), what);
+  check_range(light.position + glm::dvec3(light.radius), what);
+  for (const glm::dvec3& corner :
+       {light.position + light.e1, light.position + light.e2, light.position + light.e1 + light.e2})
+    check_range(corner, what);
   lights_.push_back(std::move(light));
 }
 

@@ -46,6 +46,12 @@ struct Camera {
   int width = 512, height = 512;
 };
 
+// `camera` at another image size: width and height as given, or one of them 0 to follow the
+// other at the camera's aspect ratio (the field of view is vertical: the same picture at
+// another resolution), both 0 for the camera's own. Throws std::invalid_argument when the
+// side that follows would be above 16384 (the renderers' limit on a side).
+Camera with_image_size(Camera camera, int width, int height);
+
 // What an object's seed points are drawn from, borrowed from the World (valid while it lives),
 // for drawing the scene (speclink view): the analytic shape, or a mesh's vertices and triangles,
 // or a cloud's splat centres (points without triangles).

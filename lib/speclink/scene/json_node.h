@@ -136,12 +136,15 @@ class Node {
     for (std::size_t i = 0; i < n; ++i) v[i] = (*this)[i].number();
     return v;
   }
-  // Three numbers within +-kMaxCoordinate (geometry/hit_record.h).
   glm::dvec3 vec3() const {
     const std::vector<double> v = numbers(3);
-    const glm::dvec3 p(v[0], v[1], v[2]);
+    return {v[0], v[1], v[2]};
+  }
+  // A point of the scene: three numbers within +-kMaxCoordinate (geometry/hit_record.h).
+  glm::dvec3 position() const {
+    const glm::dvec3 p = vec3();
     if (!within_coordinate_range(p))
-      fail("expected numbers within +-1e15 (the largest coordinate traced), got " + show(*j_));
+      fail("expected coordinates within +-1e15 (the largest traced), got " + show(*j_));
     return p;
   }
   // A non-zero vector.

@@ -108,7 +108,7 @@ Affine parse_transform(const Node& node) {
   }
   if (const auto t = node.get("translate")) {
     Affine tm;
-    tm.offset = t->vec3();
+    tm.offset = t->position();
     m = m.then(tm);
   }
   // Singular: |det| tiny relative to the product of the column lengths.
@@ -168,7 +168,7 @@ AnalyticShape parse_analytic(const Node& o, const std::string& type) {
     }
   };
   if (type == "sphere") {
-    const glm::dvec3 c = o["center"].vec3();
+    const glm::dvec3 c = o["center"].position();
     const double r = o["radius"].positive();
     return attempt([&] { return AnalyticShape::sphere(c, r); });
   }
@@ -179,13 +179,13 @@ AnalyticShape parse_analytic(const Node& o, const std::string& type) {
     if (!by_corner && !by_centre) o.fail("missing key 'corner' (or 'center' and 'size')");
     glm::dvec3 corner, e1, e2;
     if (by_corner) {
-      corner = o["corner"].vec3();
+      corner = o["corner"].position();
       e1 = o["e1"].direction();
       e2 = o["e2"].direction();
       if (!(glm::length(glm::cross(e1, e2)) > 1e-12 * glm::length(e1) * glm::length(e2)))
         o["e2"].fail("e1 and e2 are parallel: the quad has no area");
     } else {
-      const glm::dvec3 c = o["center"].vec3();
+      const glm::dvec3 c = o["center"].position();
       const Node size = o["size"];
       const std::vector<double> wh = size.numbers(2);
       if (!(wh[0] > 0.0 && wh[1] > 0.0))
@@ -197,13 +197,13 @@ AnalyticShape parse_analytic(const Node& o, const std::string& type) {
     return attempt([&] { return AnalyticShape::quad(corner, e1, e2); });
   }
   if (type == "disk") {
-    const glm::dvec3 c = o["center"].vec3();
+    const glm::dvec3 c = o["center"].position();
     const glm::dvec3 n = o["normal"].direction();
     const double r = o["radius"].positive();
     return attempt([&] { return AnalyticShape::disk(c, n, r); });
   }
   // cylinder
-  const glm::dvec3 c = o["center"].vec3();
+  const glm::dvec3 c = o["center"].position();
   const glm::dvec3 axis = o["axis"].direction();
   const double r = o["radius"].positive();
   const double hh = o["half_height"].positive();
@@ -571,18 +571,18 @@ void parse_lights(const Node& node, World& world) {
     if (type == "point") {
       l.object({"type", "name", "position", "intensity"});
       light.kind = Light::Kind::kPoint;
-      light.position = l["position"].vec3();
+      light.position = l["position"].position();
       if (l.has("intensity")) light.emission = l["intensity"].colour(0.0, kMaxEmission);
     } else if (type == "sphere") {
       l.object({"type", "name", "center", "radius", "radiance"});
       light.kind = Light::Kind::kSphere;
-      light.position = l["center"].vec3();
+      light.position = l["center"].position();
       light.radius = l["radius"].positive();
       if (l.has("radiance")) light.emission = l["radiance"].colour(0.0, kMaxEmission);
     } else {
       l.object({"type", "name", "corner", "e1", "e2", "radiance"});
       light.kind = Light::Kind::kQuad;
-      light.position = l["corner"].vec3();
+      light.position = l["corner"].position();
       light.e1 = l["e1"].direction();
       light.e2 = l["e2"].direction();
       if (!(glm::length(glm::cross(light.e1, light.e2)) >
@@ -634,8 +634,8 @@ void parse_camera(const Node& c, World& world) {
   c.object({"eye", "look_at", "up", "fov", "width", "height"});
   Camera cam;
   cam.up = {0.0, 0.0, 1.0};
-  cam.eye = c["eye"].vec3();
-  cam.look_at = c["look_at"].vec3();
+  cam.eye = c["eye"].position();
+  cam.look_at = c["look_at"].position();
   if (c.has("up")) cam.up = c["up"].direction();
   if (c.has("fov")) {
     cam.fov_deg = c["fov"].number();
