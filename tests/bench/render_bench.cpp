@@ -25,8 +25,9 @@
 // (the focus against the rest; in the focus, speclink's default against its own light tracing
 // alone), cycles.md; skipped without blender.
 // --ratios: the planner's photon count against fixed ones (ratios.md).
-// --point-limit: the mirror bunny's point-light caustic against path tracing under sphere lights
-// of the same intensity shrinking toward the point (point-limit.md).
+// --point-limit: both bunnies' point-light caustics against path tracing under sphere lights of
+// the same intensity shrinking toward the point, and its limit at r = 0 (point-limit.md; --only
+// bunny-mirror or bunny-glass for one).
 // --convergence: the default on ball-point at 16, 64 and 256 spp over three seeds (how its error
 // falls with samples; 1 / sqrt(N) gives 2x per 4x), convergence.md.
 // --fixed-cost: where the default's time goes before its first sample (the caustic guide, light
@@ -48,8 +49,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <numbers>
 #include <optional>
 #include <string>
@@ -424,95 +427,176 @@ int ratios(const std::filesystem::path& dir, bool quick, bool reuse, int ref_spp
   return 0;
 }
 
-// --point-limit: the mirror bunny under its point light (data/scenes/bunny-mirror.json), whose
-// caustic no path can reach, against the limit of path tracing under sphere lights of the same
-// intensity (radiance I / (pi r^2)) as r shrinks. The caustic over the floor mask is the render
-// minus the same light's direct light alone (--caustics none, no light paths); for the sphere
-// lights path tracing at --reference-spp in two halves gives its noise. point-limit.md.
-int point_limit(const std::filesystem::path& dir, bool quick, int ref_spp) {
+// --point-limit: both raw-scan bunnies under a point light, whose caustic no path can reach,
+// against the limit of path tracing under sphere lights of the same intensity (radiance
+// I / (pi r^2)) as r shrinks: the mirror bunny's own point light (data/scenes/bunny-mirror.json),
+// and the glass bunny's sphere light (bunny-glass.json) as a point of its intensity. The caustic
+// over the floor mask is the render minus the same light's direct light alone (--caustics none,
+// no light paths). Path tracing at --reference-spp in two halves gives each radius's caustic and
+// its noise; the limit is the weighted least-squares line through (r^2, caustic) at r = 0 (the
+// floor's mean caustic is even in r: a sphere light blurs the point light's caustic by a kernel
+// of radius proportional to r), with its standard error. point-limit.md.
+struct PointLimitScene {
+  const char* name;
+  const char* file;      // in data/scenes
+  const char* light;     // the light as the file states it, replaced for each variant
+  const char* position;  // the point's position, "[x, y, z]"
+  double intensity;      // W / sr
+};
+
+int point_limit(const std::filesystem::path& dir, bool quick, int ref_spp,
+                const std::string& only) {
   const int width = quick ? 80 : 160, height = quick ? 60 : 120;
-  const std::filesystem::path file = SPECLINK_DATA_DIR "/scenes/bunny-mirror.json";
-  const std::string text(FileBytes(file).view());  // throws FileError naming the file
-  const std::string point_light =
-      R"({"name": "key", "type": "point", "position": [-1.5, -2, 3], "intensity": 40})";
-  const std::size_t at = text.find(point_light);
-  if (at == std::string::npos) {
-    std::fprintf(stderr, "render_bench --point-limit: %s: its point light changed\n", file.c_str());
-    return 1;
-  }
+  const PointLimitScene limit_scenes[] = {
+      {"bunny-mirror", "bunny-mirror.json",
+       R"({"name": "key", "type": "point", "position": [-1.5, -2, 3], "intensity": 40})",
+       "[-1.5, -2, 3]", 40.0},
+      {"bunny-glass", "bunny-glass.json",
+       R"({"name": "key", "type": "sphere", "center": [-1.2, -1.0, 3.0], "radius": 0.15, )"
+       R"("radiance": 400})",
+       "[-1.2, -1.0, 3.0]", 400.0 * std::numbers::pi * 0.15 * 0.15},
+  };
+  const double radii[] = {0.3, 0.2, 0.15, 0.1, 0.075};
   std::ofstream md(dir / "point-limit.md");
-  md << "Mirror bunny (" << width << " x " << height
-     << "), floor caustic (render minus direct light) under a point light of intensity 40 and "
-        "under sphere lights of the same intensity\n\n"
-     << "| light | method | spp | seconds | floor caustic | +- (halves) | / point default |\n"
-     << "|---|---|---|---|---|---|---|\n";
-  double point_caustic = 0.0;
-  for (const double radius : {0.0, 0.15, 0.075}) {
-    std::fprintf(stderr, "point-limit: light radius %g\n", radius);
-    std::string variant = text;
-    if (radius > 0.0) {
-      char light[256];
-      std::snprintf(light, sizeof light,
-                    R"({"name": "key", "type": "sphere", "center": [-1.5, -2, 3], "radius": %g, )"
-                    R"("radiance": %.9g})",
-                    radius, 40.0 / (std::numbers::pi * radius * radius));
-      variant.replace(at, point_light.size(), light);
+  md << "Raw-scan bunnies (" << width << " x " << height
+     << "): the floor's mean caustic (render minus direct light) under a point light and under "
+        "sphere lights of the same intensity; path tracing "
+     << ref_spp
+     << " spp per radius in two halves (+- half their difference); the limit at r = 0 from the "
+        "weighted least-squares line in r^2 (+- its standard error)\n\n"
+     << "| scene | light | method | spp | seconds | floor caustic | +- | / point default |\n"
+     << "|---|---|---|---|---|---|---|---|\n";
+  for (const PointLimitScene& ps : limit_scenes) {
+    if (!only.empty() && only != ps.name) continue;
+    const std::filesystem::path file = std::filesystem::path(SPECLINK_DATA_DIR "/scenes") / ps.file;
+    const std::string text(FileBytes(file).view());  // throws FileError naming the file
+    const std::size_t at = text.find(ps.light);
+    if (at == std::string::npos) {
+      std::fprintf(stderr, "render_bench --point-limit: %s: its light changed\n", file.c_str());
+      return 1;
     }
-    LoadedScene loaded = load_scene_string(variant, file.parent_path(), file.filename().string());
-    Camera cam = *loaded.world.camera();
-    cam.width = width;
-    cam.height = height;
-    const std::vector<std::uint8_t> mask =
-        truth::interior_floor_mask(loaded.world, cam, object_named(loaded.world, "floor"));
-    const auto floor_mean = [&](const Image& im) {
-      double sum = 0.0;
-      std::size_t n = 0;
-      for (std::size_t i = 0; i < im.pixels.size(); ++i)
-        if (mask[i]) sum += mean3(im.pixels[i]), ++n;
-      return sum / double(std::max<std::size_t>(n, 1));
-    };
-    RenderOptions direct;
-    direct.caustics = CausticMethod::kNone;
-    direct.light_paths = 0.0;
-    direct.samples = 16;
-    const double d = floor_mean(render(loaded.world, cam, direct));
+    double point_caustic = 0.0;
     const auto add = [&](const char* light, const char* method, int spp, double seconds,
                          double caustic, double err) {
-      if (radius == 0.0 && std::string(method) == "default" && spp == 16) point_caustic = caustic;
-      char line[256];
+      char line[320];
       std::snprintf(
-          line, sizeof line, "| %s | %s | %d | %.1f | %.5f | %s | %s |\n", light, method, spp,
-          seconds, caustic, err > 0.0 ? std::to_string(err).substr(0, 7).c_str() : "",
+          line, sizeof line, "| %s | %s | %s | %s | %s | %.5f | %s | %s |\n", ps.name, light,
+          method, spp > 0 ? std::to_string(spp).c_str() : "",
+          seconds > 0.0 ? std::to_string(seconds).substr(0, 5).c_str() : "", caustic,
+          err > 0.0 ? std::to_string(err).substr(0, 7).c_str() : "",
           point_caustic > 0.0 ? std::to_string(caustic / point_caustic).substr(0, 5).c_str() : "");
       md << line;
       md.flush();
-      std::fprintf(stderr, "point-limit %s %s %d spp: %.1f s, floor caustic %.5f +- %.5f\n", light,
-                   method, spp, seconds, caustic, err);
+      std::fprintf(stderr, "point-limit %s %s %s %d spp: %.1f s, floor caustic %.5f +- %.5f\n",
+                   ps.name, light, method, spp, seconds, caustic, err);
     };
-    char light[32];
-    std::snprintf(light, sizeof light, radius > 0.0 ? "sphere r %g" : "point", radius);
-    if (radius == 0.0) {
-      for (const int spp : {16, 4}) {
+    std::vector<double> r2, c, sigma;
+    std::vector<double> lights = {0.0};
+    lights.insert(lights.end(), std::begin(radii), std::end(radii));
+    for (const double& radius : lights) {
+      char light[256];
+      if (radius > 0.0)
+        std::snprintf(light, sizeof light,
+                      R"({"name": "key", "type": "sphere", "center": %s, "radius": %g, )"
+                      R"("radiance": %.9g})",
+                      ps.position, radius, ps.intensity / (std::numbers::pi * radius * radius));
+      else
+        std::snprintf(light, sizeof light,
+                      R"({"name": "key", "type": "point", "position": %s, "intensity": %.9g})",
+                      ps.position, ps.intensity);
+      std::string variant = text;
+      variant.replace(at, std::strlen(ps.light), light);
+      LoadedScene loaded = load_scene_string(variant, file.parent_path(), file.filename().string());
+      Camera cam = *loaded.world.camera();
+      cam.width = width;
+      cam.height = height;
+      const std::vector<std::uint8_t> mask =
+          truth::interior_floor_mask(loaded.world, cam, object_named(loaded.world, "floor"));
+      const auto floor_mean = [&](const Image& im) {
+        double sum = 0.0;
+        std::size_t n = 0;
+        for (std::size_t i = 0; i < im.pixels.size(); ++i)
+          if (mask[i]) sum += mean3(im.pixels[i]), ++n;
+        return sum / double(std::max<std::size_t>(n, 1));
+      };
+      // Each light's renders get seeds of their own (nested spheres traced with the same
+      // random numbers would share their errors); the direct light alone in two halves too, so
+      // that each half's caustic carries its noise.
+      const std::uint64_t seed = 21 + 4 * std::uint64_t(&radius - lights.data());
+      RenderOptions direct;
+      direct.caustics = CausticMethod::kNone;
+      direct.light_paths = 0.0;
+      direct.samples = 32;
+      direct.seed = seed + 2;
+      const double da = floor_mean(render(loaded.world, cam, direct));
+      direct.seed = seed + 3;
+      const double db = floor_mean(render(loaded.world, cam, direct));
+      const double d = 0.5 * (da + db);
+      char name[32];
+      std::snprintf(name, sizeof name, radius > 0.0 ? "sphere r %g" : "point", radius);
+      if (radius == 0.0) {
+        for (const int spp : {16, 4}) {
+          RenderOptions o;
+          o.samples = quick ? spp / 4 : spp;
+          RenderStats st;
+          const double caustic = floor_mean(render(loaded.world, cam, o, &st)) - d;
+          if (point_caustic == 0.0) point_caustic = caustic;
+          add(name, "default", o.samples, st.seconds, caustic, 0.0);
+        }
+      } else {
         RenderOptions o;
-        o.samples = spp;
-        RenderStats st;
-        const double c = floor_mean(render(loaded.world, cam, o, &st)) - d;
-        add(light, "default", spp, st.seconds, c, 0.0);
+        o.caustics = CausticMethod::kPathTrace;
+        o.light_paths = 0.0;
+        o.light_image_samples = 0;
+        o.samples = std::max(1, ref_spp / 2);
+        RenderStats sa, sb;
+        o.seed = seed;
+        const double a = floor_mean(render(loaded.world, cam, o, &sa)) - da;
+        o.seed = seed + 1;
+        const double b = floor_mean(render(loaded.world, cam, o, &sb)) - db;
+        add(name, "path-trace", 2 * o.samples, sa.seconds + sb.seconds, 0.5 * (a + b),
+            0.5 * std::abs(a - b));
+        r2.push_back(radius * radius);
+        c.push_back(0.5 * (a + b));
+        sigma.push_back(0.5 * std::abs(a - b));
       }
-    } else {
-      RenderOptions o;
-      o.caustics = CausticMethod::kPathTrace;
-      o.light_paths = 0.0;
-      o.light_image_samples = 0;
-      o.samples = std::max(1, ref_spp / 2);
-      RenderStats sa, sb;
-      o.seed = 21;
-      const double a = floor_mean(render(loaded.world, cam, o, &sa)) - d;
-      o.seed = 22;
-      const double b = floor_mean(render(loaded.world, cam, o, &sb)) - d;
-      add(light, "path-trace", 2 * o.samples, sa.seconds + sb.seconds, 0.5 * (a + b),
-          0.5 * std::abs(a - b));
     }
+    // c = c0 + c2 r^2 by weighted least squares. Path tracing's noise under a sphere light of
+    // fixed intensity grows as 1 / r (a path meets it with probability ~ r^2 and carries its
+    // radiance ~ 1 / r^2), so sigma_i = s r_0 / r_i, with s^2 pooled from every radius's halves
+    // ((a - b)^2 / 4 estimates the variance of their mean) rather than one draw each. c0's
+    // standard error from those weights, scaled up by sqrt(chi^2 / (n - 2)) where the points
+    // scatter about the line more than their noise says (a misfit of the model, or a noise
+    // estimate drawn low).
+    const std::size_t n = r2.size();
+    double s2 = 0.0;
+    for (std::size_t i = 0; i < n; ++i) s2 += sigma[i] * sigma[i] * r2[i] / r2[0];
+    s2 /= double(n);
+    double sw = 0.0, sx = 0.0, sy = 0.0, sxx = 0.0, sxy = 0.0;
+    const auto weight = [&](std::size_t i) { return r2[i] / (r2[0] * s2); };
+    for (std::size_t i = 0; i < n; ++i) {
+      const double w = weight(i);
+      sw += w, sx += w * r2[i], sy += w * c[i], sxx += w * r2[i] * r2[i], sxy += w * r2[i] * c[i];
+    }
+    const double det = sw * sxx - sx * sx;
+    if (n < 3 || !(s2 > 0.0) || !(det > 0.0)) {
+      md << "\n(" << ps.name << ": no limit: " << n
+         << " radii with a noise estimate of zero or too few to fit)\n\n";
+      std::fprintf(stderr, "point-limit %s: no limit (noise estimate zero or too few radii)\n",
+                   ps.name);
+      continue;
+    }
+    const double c0 = (sxx * sy - sx * sxy) / det, c2 = (sw * sxy - sx * sy) / det;
+    double chi2 = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double res = c[i] - (c0 + c2 * r2[i]);
+      chi2 += weight(i) * res * res;
+    }
+    const double reduced = chi2 / double(n - 2);
+    const double se = std::sqrt(sxx / det * std::max(1.0, reduced));
+    char label[64];
+    std::snprintf(label, sizeof label, "limit of path tracing (chi^2/dof %.2f)", reduced);
+    add("r -> 0", label, 0, 0.0, c0, se);
   }
   std::printf("render_bench: %s\n", (dir / "point-limit.md").c_str());
   return 0;
@@ -617,7 +701,7 @@ int main_impl(int argc, char** argv) {
   if (conv) return convergence(out_dir, quick, reuse, ref_spp);
   if (cyc) return cycles(out_dir, quick, reuse, ref_spp);
   if (ratio_sweep) return ratios(out_dir, quick, reuse, ref_spp, only);
-  if (limit) return point_limit(out_dir, quick, ref_spp);
+  if (limit) return point_limit(out_dir, quick, ref_spp, only);
   if (fixed) return fixed_cost(out_dir, quick, only, max_seconds);
   if (split) return split_sweep(out_dir, quick, reuse, ref_spp, max_seconds, only);
   const int width = quick ? 80 : 160, height = quick ? 60 : 120;
