@@ -87,8 +87,7 @@ glm::dvec3 parse_point(std::string_view option, const std::string& text) {
 glm::dvec3 parse_position(std::string_view option, const std::string& text) {
   const glm::dvec3 p = parse_point(option, text);
   if (!within_coordinate_range(p))
-    throw UsageError(std::string(option) + ": '" + text +
-                     "' is beyond +-1e15, the largest coordinate traced");
+    throw UsageError(std::string(option) + ": '" + text + "' is beyond " + kCoordinateRangeText);
   return p;
 }
 

@@ -93,7 +93,7 @@ glm::dvec3 point_from(py::handle object, const char* name) {
 glm::dvec3 position_from(py::handle object, const char* name) {
   const glm::dvec3 p = point_from(object, name);
   if (!within_coordinate_range(p))
-    throw py::value_error(std::string(name) + ": beyond +-1e15, the largest coordinate traced");
+    throw py::value_error(std::string(name) + ": beyond " + kCoordinateRangeText);
   return p;
 }
 

@@ -78,8 +78,7 @@ glm::dvec3 point_value(const json& j, const char* key) {
     p[i] = j[i].get<double>();
     if (!std::isfinite(p[i])) bad(std::string(key) + ": not a finite number");
   }
-  if (!within_coordinate_range(p))
-    bad(std::string(key) + ": beyond +-1e15, the largest coordinate traced");
+  if (!within_coordinate_range(p)) bad(std::string(key) + ": beyond " + kCoordinateRangeText);
   return p;
 }
 

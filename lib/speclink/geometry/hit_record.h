@@ -33,6 +33,8 @@ struct Ray {
 // connection end points (World and the scene file and command lines check theirs). Embree's
 // float rays are valid only below about 1.8e18, and a scene loses its precision far sooner.
 inline constexpr double kMaxCoordinate = 1e15;
+// The range as the error messages name it.
+inline constexpr const char* kCoordinateRangeText = "+-1e15, the largest coordinate traced";
 // Whether |c| <= kMaxCoordinate for every coordinate (false for NaN).
 bool within_coordinate_range(const glm::dvec3& p);
 // A ray Scene can trace: origin and direction within range (so finite), the direction non-zero,

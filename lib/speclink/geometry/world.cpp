@@ -46,11 +46,11 @@ namespace {
 // Objects, lights and cameras within kMaxCoordinate (hit_record.h).
 void check_range(const Aabb& box, const std::string& what) {
   if (!within_coordinate_range(box.min) || !within_coordinate_range(box.max))
-    throw std::invalid_argument(what + " reaches beyond +-1e15, the largest coordinate traced");
+    throw std::invalid_argument(what + " reaches beyond " + kCoordinateRangeText);
 }
 void check_range(const glm::dvec3& p, const std::string& what) {
   if (!within_coordinate_range(p))
-    throw std::invalid_argument(what + " is beyond +-1e15, the largest coordinate traced");
+    throw std::invalid_argument(what + " is beyond " + kCoordinateRangeText);
 }
 }  // namespace
 

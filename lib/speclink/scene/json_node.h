@@ -144,7 +144,8 @@ class Node {
   glm::dvec3 position() const {
     const glm::dvec3 p = vec3();
     if (!within_coordinate_range(p))
-      fail("expected coordinates within +-1e15 (the largest traced), got " + show(*j_));
+      fail("expected coordinates within " + std::string(kCoordinateRangeText) + ", got " +
+           show(*j_));
     return p;
   }
   // A non-zero vector.
