@@ -1,8 +1,9 @@
 // The renderer's caustic methods against each other (docs/method.md section 2: with a small
 // spherical light, path tracing and connections must agree), their combination by multiple
 // importance sampling, the seeds that find what random ones miss (photons, focusing chains),
-// Fresnel reflection off glass, the representations of one scene, and splat hits whose shading
-// normal opposes the geometric one. The closed forms are integrator_test.cpp's.
+// refraction between media (closed forms), Fresnel reflection off glass, the representations of one
+// scene, and splat hits whose shading normal opposes the geometric one. The closed forms are
+// integrator_test.cpp's.
 #include "speclink/render/integrator.h"
 
 #include <cmath>
@@ -424,6 +425,103 @@ TEST(Integrator, FocusingChainsGetMoreSeedsAndKeepTheirTwins) {
   with_focus.caustic_irradiance_connect(axis + glm::dvec3(1.0, 0.0, -axis.z), n, rng_f, warm_f,
                                         focus_stats);
   EXPECT_EQ(focus_stats.caustic_focus, before);
+}
+
+// Radiance through glass whose two ends lie in different media (docs/method.md 1.7): the
+// irradiance a point light gives x0 through a chain is T I (n_0 / n_s)^2 cos / |det J_perp|,
+// by the conservation of etendue, and path tracing's camera-side refractions take the same
+// (n1 / n2)^2. Closed forms, one refraction (glass reflection off, so T = 1 - F = 0.96 at normal
+// incidence):
+//   - a point light at the centre of a glass ball (r 1, centre 1.2 above the floor) leaves it
+//     radially, unbent: the floor gets 0.96 I cos / d^2, the bare light's irradiance;
+//   - a floor 1 below a single glass sheet, a point light 1 above it: straight below the light
+//     E = 0.96 I / (h1 + h2 / n)^2 with the glass below the sheet (x0 in glass, the light in
+//     air) and 0.96 I / (h1 + n h2)^2 with the glass above it (the light in glass).
+// And path tracing with a small sphere light at the ball's centre agrees with the connections.
+TEST(Integrator, RefractionScalesRadianceByTheMediaAtBothEnds) {
+  const glm::dvec3 n(0, 0, 1);
+  RenderOptions o;
+  o.glass_reflection = false;
+  o.max_events = 1;
+  o.connect_seeds = 16;
+  o.reuse_solutions = false;
+  const glm::dvec3 centre(0, 0, 1.2);
+  const auto ball_world = [&](const Light& light) {
+    World w;
+    const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"});
+    const auto glass = w.add_material({Material::Kind::kDielectric, glm::dvec3(1.0), 1.5, "glass"});
+    w.add(AnalyticShape::quad({-4, -4, 0}, {8, 0, 0}, {0, 8, 0}), floor, "floor");
+    w.add(AnalyticShape::sphere(centre, 1.0), glass, "ball");
+    w.add_light(light);
+    w.commit();
+    return w;
+  };
+  {
+    SCOPED_TRACE("point light inside the ball");
+    const double intensity = 10.0;
+    const World w = ball_world(point_light(centre, intensity));
+    const Integrator integ(w, o);
+    for (const glm::dvec3 x :
+         {glm::dvec3(0.0, 0.0, 0.0), glm::dvec3(0.7, -0.3, 0.0), glm::dvec3(-1.5, 1.1, 0.0)}) {
+      SCOPED_TRACE(x.x);
+      Rng rng(3);
+      RenderStats stats;
+      Integrator::Warm warm;
+      const glm::dvec3 d = centre - x;
+      const double expected = 0.96 * intensity * d.z / std::pow(glm::length(d), 3.0);
+      const double e = integ.caustic_irradiance_connect(x, n, rng, warm, stats).y;
+      EXPECT_NEAR(e, expected, 1e-6 * expected);
+    }
+  }
+  for (const bool glass_below : {true, false}) {
+    SCOPED_TRACE(glass_below ? "floor under the sheet, in glass" : "light above it, in glass");
+    World w;
+    const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"});
+    const auto glass = w.add_material({Material::Kind::kDielectric, glm::dvec3(1.0), 1.5, "glass"});
+    w.add(AnalyticShape::quad({-4, -4, 0}, {8, 0, 0}, {0, 8, 0}), floor, "floor");
+    // The sheet's normal, cross(e1, e2), points out of the glass.
+    w.add(glass_below ? AnalyticShape::quad({-3, -3, 1}, {6, 0, 0}, {0, 6, 0})
+                      : AnalyticShape::quad({-3, -3, 1}, {0, 6, 0}, {6, 0, 0}),
+          glass, "sheet");
+    const double intensity = 10.0;
+    w.add_light(point_light({0, 0, 2}, intensity));
+    w.commit();
+    const Integrator integ(w, o);
+    Rng rng(4);
+    RenderStats stats;
+    Integrator::Warm warm;
+    const double h = glass_below ? 1.0 + 1.0 / 1.5 : 1.0 + 1.5;
+    const double expected = 0.96 * intensity / (h * h);
+    const double e = integ.caustic_irradiance_connect({0, 0, 0}, n, rng, warm, stats).y;
+    EXPECT_NEAR(e, expected, 1e-6 * expected);
+  }
+  {
+    SCOPED_TRACE("sphere light inside the ball: path tracing against connections");
+    Light l;
+    l.kind = Light::Kind::kSphere;
+    l.position = centre;
+    l.radius = 0.3;
+    l.emission = glm::dvec3(20.0);
+    const World w = ball_world(l);
+    const Integrator integ(w, o);
+    int lit = 0;
+    for (const glm::dvec3 x : {glm::dvec3(0.2, 0.1, 0.0), glm::dvec3(-1.0, 0.6, 0.0)}) {
+      SCOPED_TRACE(x.x);
+      Rng rng_c(5), rng_p(6);
+      RenderStats stats;
+      Integrator::Warm warm;
+      const Mean c = estimate(
+          2000, [&] { return integ.caustic_irradiance_connect(x, n, rng_c, warm, stats).y; });
+      const Mean p =
+          estimate(100000, [&] { return integ.caustic_irradiance_path_traced(x, n, rng_p).y; });
+      const double sigma = std::hypot(c.sigma, p.sigma);
+      if (p.mean > 10.0 * p.sigma) ++lit;
+      EXPECT_LT(sigma, 0.03 * p.mean);
+      EXPECT_NEAR(c.mean, p.mean, 4.0 * sigma)
+          << "connect " << c.mean << ", path traced " << p.mean;
+    }
+    EXPECT_EQ(lit, 2);
+  }
 }
 
 // With glass_reflection on (the default) connections also follow the light a glass ball

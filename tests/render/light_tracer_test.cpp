@@ -141,7 +141,9 @@ TEST(LightTracer, PointLightsMirrorImageOnTheFloorMatchesTheClosedForm) {
   EXPECT_NEAR(sum, sum_expected, 0.015 * sum_expected);
 }
 
-World ball_under_sphere_light(Camera& cam, bool blocker) {
+// The glass ball over the floor under a sphere light; blocker: a second, dim light in the
+// focused beam; inside: the light (radius 0.3) at the ball's centre instead, in the glass.
+World ball_under_sphere_light(Camera& cam, bool blocker, bool inside = false) {
   World w;
   const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"});
   const auto glass =
@@ -153,6 +155,11 @@ World ball_under_sphere_light(Camera& cam, bool blocker) {
   l.position = {0.3, 0.2, 4.5};
   l.radius = 0.6;
   l.emission = glm::dvec3(8.0);
+  if (inside) {
+    l.position = {0, 0, 1.2};
+    l.radius = 0.3;
+    l.emission = glm::dvec3(4.0);
+  }
   w.add_light(l);
   if (blocker) {  // a dim light in the focused beam: chains through it end there
     l.position = {0.05, 0.05, 0.12};
@@ -172,12 +179,15 @@ World ball_under_sphere_light(Camera& cam, bool blocker) {
 
 // The floor the camera sees directly: path tracing alone against path tracing with light
 // tracing carrying those pixels' caustics. Both unbiased, so their means agree within their
-// noise (estimated from two seeds each); counted twice the caustic would double.
+// noise (estimated from four seeds each); counted twice the caustic would double. With the light
+// inside the glass, the camera side's radiance scaling at one refraction (docs/method.md 1.7)
+// must meet the photons' power, which takes none: without it, 2.25x.
 TEST(LightTracer, AgreesWithPathTracingWhereTheCameraSeesTheFloor) {
-  for (const bool blocker : {false, true}) {
-    SCOPED_TRACE(blocker);
+  for (const int setup : {0, 1, 2}) {
+    const bool blocker = setup == 1, inside = setup == 2;
+    SCOPED_TRACE(inside ? "light inside the glass" : blocker ? "blocker" : "plain");
     Camera cam;
-    const World w = ball_under_sphere_light(cam, blocker);
+    const World w = ball_under_sphere_light(cam, blocker, inside);
     std::vector<std::uint8_t> mask(std::size_t(cam.width) * cam.height, 0);
     for (int y = 0; y < cam.height; ++y)
       for (int x = 0; x < cam.width; ++x) {
@@ -202,7 +212,7 @@ TEST(LightTracer, AgreesWithPathTracingWhereTheCameraSeesTheFloor) {
         RenderOptions o;
         o.caustics = t < 2 ? CausticMethod::kPathTrace : CausticMethod::kMis;
         o.light_paths = t == 0 ? 0.0 : t == 1 ? 64.0 : RenderOptions::kAutoLightPaths;
-        o.samples = t == 0 ? 1024 : 4;
+        o.samples = t == 0 ? (inside ? 256 : 1024) : 4;
         o.seed = 100 + 10 * std::uint64_t(t) + std::uint64_t(seed);
         m[seed] = floor_mean(render(w, cam, o));
         mean[t] += m[seed] / kSeeds;

@@ -119,8 +119,8 @@ void CausticGuide::trace_photons(const RenderScene& scene, const RenderOptions& 
             br.last = hit->p;
             const double tnear = scene.tnear(hit->p);
             if (fresnel_ && m.kind == Material::Kind::kDielectric && br.events < kMaxFresnel) {
-              const std::optional<Scattered> s =
-                  scatter_specular(*hit, m, br.ray.dir, GlassChoice::kReflect, rng, tnear);
+              const std::optional<Scattered> s = scatter_specular(
+                  *hit, m, br.ray.dir, GlassChoice::kReflect, rng, tnear, Transport::kPower);
               if (s && s->fresnel_reflected) {
                 Branch mirrored = br;
                 mirrored.ray = s->ray;
@@ -129,8 +129,8 @@ void CausticGuide::trace_photons(const RenderScene& scene, const RenderOptions& 
                 stack.push_back(mirrored);
               }
             }
-            const std::optional<Scattered> s =
-                scatter_specular(*hit, m, br.ray.dir, GlassChoice::kRefract, rng, tnear);
+            const std::optional<Scattered> s = scatter_specular(
+                *hit, m, br.ray.dir, GlassChoice::kRefract, rng, tnear, Transport::kPower);
             if (!s) break;
             br.ray = s->ray;
           }

@@ -51,9 +51,11 @@ glm::dvec3 chain_throughput(const World& world, const Connection& c, const glm::
         break;
       case SpecularEvent::kRefractIn:
       case SpecularEvent::kRefractOut: {
+        // eta = n1 / n2 from x0's side to the light's: the radiance reaching x0 is the light's
+        // scaled by eta^2 (Transport::kRadiance), with the chain's Fresnel transmittance.
         const double eta = v.event == SpecularEvent::kRefractIn ? 1.0 / m.ior : m.ior;
         const double f = fresnel_dielectric(std::abs(glm::dot(d, v.n)), eta);
-        t *= m.albedo * (1.0 - f);
+        t *= m.albedo * ((1.0 - f) * eta * eta);
         q *= 1.0 - f;
         break;
       }

@@ -73,8 +73,10 @@ bool chain_meets_light(const RenderScene& scene, const Connection& c, const glm:
                        const glm::dvec3& s);
 
 // T of a connection from x0: the product of the tints and Fresnel transmittances of its
-// vertices. choice (optional): the probability q that path tracing makes the same Fresnel
-// choices (1 without glass_reflection, where it always refracts).
+// vertices and of each refraction's radiance scaling eta^2 (eta = n1 / n2 towards the light;
+// over the chain (n_x0 / n_light)^2, 1 where both ends lie in one medium). choice (optional): the
+// probability q that path tracing makes the same Fresnel choices (1 without glass_reflection, where
+// it always refracts).
 glm::dvec3 chain_throughput(const World& world, const Connection& c, const glm::dvec3& x0,
                             bool glass_reflection, double* choice = nullptr);
 

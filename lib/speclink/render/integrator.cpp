@@ -109,8 +109,8 @@ glm::dvec3 Integrator::environment_irradiance(const glm::dvec3& x, const glm::dv
       if (!caustics || events >= options_.max_events) break;
       const Material& m = world.material_of(*hit);
       if (!m.specular()) break;
-      const std::optional<Scattered> sc =
-          scatter_specular(*hit, m, ray.dir, glass, rng, scene_.tnear(hit->p));
+      const std::optional<Scattered> sc = scatter_specular(
+          *hit, m, ray.dir, glass, rng, scene_.tnear(hit->p), Transport::kRadiance);
       if (!sc) break;
       ray = sc->ray;
       weight *= sc->weight;
@@ -232,7 +232,7 @@ std::optional<Integrator::FirstVertex> Integrator::first_vertex(const Ray& camer
     }
     if (specular >= options_.max_depth) return std::nullopt;
     const std::optional<Scattered> s =
-        scatter_specular(*hit, m, ray.dir, glass, rng, scene_.tnear(hit->p));
+        scatter_specular(*hit, m, ray.dir, glass, rng, scene_.tnear(hit->p), Transport::kRadiance);
     if (!s) return std::nullopt;
     ray = s->ray;
     weight *= s->weight;
@@ -288,8 +288,8 @@ glm::dvec3 Integrator::radiance(const Ray& camera, Rng& rng, Warm& warm, RenderS
     const Material& m = world.material_of(*hit);
     if (m.specular()) {
       if (++specular > options_.max_depth) break;
-      const std::optional<Scattered> s =
-          scatter_specular(*hit, m, ray.dir, glass, rng, scene_.tnear(hit->p));
+      const std::optional<Scattered> s = scatter_specular(
+          *hit, m, ray.dir, glass, rng, scene_.tnear(hit->p), Transport::kRadiance);
       if (!s) break;
       if (s->fresnel_reflected && !after_diffuse && specular <= 32)
         fresnel |= std::uint32_t(1) << (specular - 1);

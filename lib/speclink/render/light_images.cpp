@@ -81,7 +81,8 @@ std::vector<LeavingKind> leaving_kinds(const RenderScene& scene, const glm::dvec
       }
       if (events == max_events) break;
       const std::optional<Scattered> sc =
-          scatter_specular(*hit, world.material_of(*hit), ray.dir, glass, rng, scene.tnear(hit->p));
+          scatter_specular(*hit, world.material_of(*hit), ray.dir, glass, rng, scene.tnear(hit->p),
+                           Transport::kRadiance);
       if (!sc) break;
       if (sc->fresnel_reflected) mask |= std::uint32_t(1) << events;
       ray = sc->ray;

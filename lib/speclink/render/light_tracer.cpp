@@ -191,8 +191,8 @@ void LightTracer::trace_block(std::size_t li, std::size_t block, std::vector<Lig
       const Material& m = world.material_of(*hit);
       if (m.specular()) {
         if (events >= options_->max_events) break;
-        const std::optional<Scattered> s =
-            scatter_specular(*hit, m, ray.dir, glass, rng, scene_->tnear(hit->p));
+        const std::optional<Scattered> s = scatter_specular(
+            *hit, m, ray.dir, glass, rng, scene_->tnear(hit->p), Transport::kPower);
         if (!s) break;
         ray = s->ray;
         weight *= s->weight;

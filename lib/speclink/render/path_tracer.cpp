@@ -40,7 +40,7 @@ std::optional<TracedChain> CausticPathTracer::trace(const glm::dvec3& x, const g
     const Material& m = world.material_of(*hit);
     if (!m.specular()) return std::nullopt;
     const std::optional<Scattered> s =
-        scatter_specular(*hit, m, ray.dir, glass, rng, scene_->tnear(hit->p));
+        scatter_specular(*hit, m, ray.dir, glass, rng, scene_->tnear(hit->p), Transport::kRadiance);
     if (!s) return std::nullopt;
     ray = s->ray;
     weight *= s->weight;

@@ -20,7 +20,7 @@ double fresnel_dielectric(double cos_i, double eta) {
 
 std::optional<Scattered> scatter_specular(const HitRecord& hit, const Material& m,
                                           const glm::dvec3& v, GlassChoice choice, Rng& rng,
-                                          double tnear) {
+                                          double tnear, Transport transport) {
   const bool front = glm::dot(v, hit.ng) < 0.0;
   const glm::dvec3 ng = front ? hit.ng : -hit.ng;  // facing the incoming ray
   glm::dvec3 ns = glm::dot(hit.ns, hit.ng) >= 0.0 ? hit.ns : -hit.ns;
@@ -55,6 +55,7 @@ std::optional<Scattered> scatter_specular(const HitRecord& hit, const Material& 
     } else {
       out = eta * v + (eta * cos_i - std::sqrt(k)) * ns;
       if (glm::dot(out, ng) >= 0.0) return std::nullopt;
+      if (transport == Transport::kRadiance) s.weight *= eta * eta;
     }
   }
   s.ray = Ray{hit.p, glm::normalize(out), tnear, std::numeric_limits<double>::infinity()};

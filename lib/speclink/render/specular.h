@@ -25,6 +25,13 @@ enum class GlassChoice : std::uint8_t {
   kReflect,  // reflect, weight 1 (the guide's reflected branch)
 };
 
+// What a path carries through glass (Veach 1997, section 5.2). kRadiance: a camera path, which
+// gathers radiance; radiance crossing from index n2 into n1 (towards the camera) is scaled by
+// (n1 / n2)^2, so a refraction's weight takes eta^2 (eta = n1 / n2, 1 the camera's side). kPower:
+// a photon from a light, which carries power: no such factor. The two then agree wherever the
+// camera and the light lie in different media (a light inside glass, a floor under one sheet).
+enum class Transport : std::uint8_t { kRadiance, kPower };
+
 struct Scattered {
   Ray ray;                         // from the hit point, in the scattered direction
   glm::dvec3 weight{1.0};          // the BSDF weight of the event
@@ -39,6 +46,6 @@ struct Scattered {
 // out), as the connection tracer's PathEnd::kDegenerate. tnear: the new ray's offset.
 std::optional<Scattered> scatter_specular(const HitRecord& hit, const Material& m,
                                           const glm::dvec3& dir, GlassChoice choice, Rng& rng,
-                                          double tnear);
+                                          double tnear, Transport transport);
 
 }  // namespace speclink
