@@ -74,7 +74,8 @@ def read_cloud(path, *, reject_nonfinite=False, columns=None):
     ``scan_of_point``; ``source`` (format, encoding, warnings, ...).
     """
     cloud = _speclink.read_cloud(
-        _os.fspath(path), reject_nonfinite=bool(reject_nonfinite), columns=list(columns or [])
+        _os.fspath(path), reject_nonfinite=_flag(reject_nonfinite, "reject_nonfinite"),
+        columns=[] if columns is None else _names(columns, "columns", "column names"),
     )
     source = cloud.source
     for w in source["warnings"]:
@@ -106,10 +107,30 @@ def _text(value, name, choices):
     return value
 
 
-def _name(value, name):
-    if not isinstance(value, str):
-        raise TypeError(f"{name}: expected object names (strings), got {value!r}")
+def _scene(value):
+    if not isinstance(value, Scene):
+        raise TypeError(f"scene: expected a Scene (speclink.load_scene(path)), got {value!r}")
     return value
+
+
+def _flag(value, name):
+    if not isinstance(value, (bool, _np.bool_)):
+        raise TypeError(f"{name}: expected True or False, got {value!r}")
+    return bool(value)
+
+
+def _names(value, name, what="object names"):
+    if isinstance(value, (str, bytes)):
+        raise TypeError(f"{name}: expected a list of {what}, got the string {value!r} "
+                        f"(write [{value!r}])")
+    try:
+        items = list(value)
+    except TypeError:
+        raise TypeError(f"{name}: expected a list of {what}, got {value!r}") from None
+    for c in items:
+        if not isinstance(c, str):
+            raise TypeError(f"{name}: expected {what} (strings), got {c!r}")
+    return items
 
 
 class SurfaceEstimates:
@@ -273,13 +294,13 @@ def connect(scene, x0, target=None, *, light=None, bounces=_CONNECT["bounces"],
     objects that may carry specular vertices.
     """
     paths = _speclink.connect(
-        scene, x0, target,
+        _scene(scene), x0, target,
         light=None if light is None else _whole(light, "light", 0, 1_000_000),
         bounces=_whole(bounces, "bounces", 1, 64), seeds=_whole(seeds, "seeds", 1, 10_000_000),
         seed=_whole(seed, "seed", 0, 2**63 - 1), solver=_text(solver, "solver", ("lm", "gd")),
         tolerance=_number(tolerance, "tolerance"), loss=_text(loss, "loss", ("last", "min")),
-        tir=bool(tir), fresnel=bool(fresnel),
-        casters=None if casters is None else [_name(c, "casters") for c in casters],
+        tir=_flag(tir, "tir"), fresnel=_flag(fresnel, "fresnel"),
+        casters=None if casters is None else _names(casters, "casters"),
     )
     return [Path(p) for p in paths]
 
@@ -317,7 +338,7 @@ def render(scene, samples=_RENDER["samples"], *, seed=_RENDER["seed"],
         if not 0 <= light_paths <= 1e6:
             raise ValueError(f"light_paths: {light_paths}, expected 'auto' or a number in [0, 1e6]")
     return _speclink.render(
-        scene, samples=_whole(samples, "samples", 1, 1_000_000),
+        _scene(scene), samples=_whole(samples, "samples", 1, 1_000_000),
         seed=_whole(seed, "seed", 0, 2**63 - 1),
         caustics=_text(caustics, "caustics", ("mis", "connect", "path-trace", "none")),
         light_paths=light_paths,

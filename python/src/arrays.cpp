@@ -97,4 +97,22 @@ glm::dvec3 position_from(py::handle object, const char* name) {
   return p;
 }
 
+long whole_from(py::handle object, const char* name, long lo, long hi) {
+  const bool integer = !py::isinstance<py::bool_>(object) &&
+                       (py::isinstance<py::int_>(object) ||
+                        py::isinstance(object, py::module_::import("numpy").attr("integer")));
+  if (!integer)
+    throw py::type_error(std::string(name) + ": expected a whole number, got " +
+                         py::repr(object).cast<std::string>());
+  const py::int_ v(py::reinterpret_borrow<py::object>(object));
+  const py::int_ low(lo), high(hi);
+  const int below = PyObject_RichCompareBool(v.ptr(), low.ptr(), Py_LT);
+  const int above = PyObject_RichCompareBool(v.ptr(), high.ptr(), Py_GT);
+  if (below < 0 || above < 0) throw py::error_already_set();
+  if (below || above)
+    throw py::value_error(std::string(name) + ": " + py::repr(v).cast<std::string>() +
+                          ", expected " + std::to_string(lo) + " .. " + std::to_string(hi));
+  return v.cast<long>();
+}
+
 }  // namespace speclink::python

@@ -34,6 +34,10 @@ glm::dvec3 point_from(py::handle object, const char* name);
 // The same for a point that is traced: also within +-kMaxCoordinate (geometry/hit_record.h).
 glm::dvec3 position_from(py::handle object, const char* name);
 
+// A whole number (a Python or numpy integer, not a bool) in [lo, hi]: TypeError naming `name`
+// for other types, ValueError out of range.
+long whole_from(py::handle object, const char* name, long lo, long hi);
+
 // Hands a vector to numpy, shape `shape` of element type E; T must be a whole number of Es
 // (glm::vec3 -> 3 floats).
 template <class E, class T>

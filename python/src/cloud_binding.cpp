@@ -161,8 +161,8 @@ py::dict estimate(py::handle source, int k, const std::string& method, const std
   return out;
 }
 
-py::tuple knn(const KdTree& tree, py::handle queries, int k) {
-  if (k < 1) throw py::value_error("k: " + std::to_string(k) + ", expected k >= 1");
+py::tuple knn(const KdTree& tree, py::handle queries, py::handle k_in) {
+  const int k = int(whole_from(k_in, "k", 1, std::numeric_limits<int>::max()));
   if (tree.empty()) throw py::value_error("knn: the tree has no points");
   bool single = false;
   const std::vector<glm::dvec3> q = points_from(queries, "queries", true, true, &single);
@@ -172,7 +172,15 @@ py::tuple knn(const KdTree& tree, py::handle queries, int k) {
     tree.knn_batch(q, k, table);
     for (float& d : table.dist2) d = std::sqrt(d);  // +inf in unused slots stays +inf
   }
-  // Finite queries fill every row: k <= size() neighbours always exist.
+  // A finite query fills its row (k <= size() neighbours exist) unless its squared distances
+  // overflow the float distances (a query some 1e19 from the points): refused, not returned with
+  // empty slots that would read as point 4294967295 at distance inf.
+  for (std::size_t i = 0; i < table.rows(); ++i)
+    if (table.count[i] < table.k)
+      throw py::value_error("queries row " + std::to_string(i) +
+                            ": too far from the tree's points for its float distances (found " +
+                            std::to_string(table.count[i]) + " of " + std::to_string(table.k) +
+                            " neighbours)");
   const auto rows = py::ssize_t(q.size()), cols = py::ssize_t(table.k);
   std::vector<py::ssize_t> shape =
       single ? std::vector<py::ssize_t>{cols} : std::vector<py::ssize_t>{rows, cols};
@@ -299,8 +307,12 @@ void bind_cloud(py::module_& m) {
         py::arg("threads"));
 
   py::class_<KdTree>(m, "KdTree")
-      .def(py::init([](py::handle points, int leaf_size) {
-             std::vector<glm::dvec3> p = points_from(points, "points");
+      .def(py::init([](py::handle points, py::handle leaf_size_in) {
+             const int leaf_size = int(whole_from(leaf_size_in, "leaf_size", 1, 1 << 20));
+             // A Cloud (read_cloud) as estimate_normals takes it: its positions.
+             std::vector<glm::dvec3> p = py::isinstance<Cloud>(points)
+                                             ? points.cast<const Cloud&>().cloud.positions
+                                             : points_from(points, "points");
              py::gil_scoped_release release;
              return std::make_unique<KdTree>(p, leaf_size);
            }),

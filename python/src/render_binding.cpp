@@ -12,6 +12,7 @@
 #include <pybind11/pybind11.h>
 
 #include <atomic>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <mutex>
@@ -163,6 +164,14 @@ Image image_from(py::handle object) {
   const auto f = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(a);
   Image image(int(f.shape(1)), int(f.shape(0)));
   std::memcpy(image.pixels.data(), f.data(), image.pixels.size() * sizeof(glm::vec3));
+  // NaN, inf, or a value beyond float's range (inf once stored): refused, naming the pixel.
+  for (std::size_t i = 0; i < image.pixels.size(); ++i) {
+    const glm::vec3 v = image.pixels[i];
+    if (!(std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z)))
+      throw py::value_error("image: pixel (row " + std::to_string(i / std::size_t(image.width)) +
+                            ", column " + std::to_string(i % std::size_t(image.width)) +
+                            ") is not finite in float32 (NaN, inf or beyond 3.4e38)");
+  }
   return image;
 }
 

@@ -127,3 +127,8 @@ def test_reject_nonfinite_and_columns(scratch):
     with pytest.raises(speclink.FileError, match="points.xyz: line 3"):
         speclink.read_cloud(xyz, reject_nonfinite=True)
 
+    with pytest.raises(TypeError, match=r"columns: expected a list of column names, got the "
+                                        r"string 'xyz'"):
+        speclink.read_cloud(xyz, columns="xyz")
+    with pytest.raises(TypeError, match="reject_nonfinite: expected True or False, got 'yes'"):
+        speclink.read_cloud(xyz, reject_nonfinite="yes")

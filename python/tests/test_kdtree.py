@@ -73,7 +73,12 @@ def test_duplicates_are_all_returned():
 @pytest.mark.parametrize(
     "queries, k, error, message",
     [
-        (np.zeros((2, 3)), 0, ValueError, "k: 0, expected k >= 1"),
+        (np.zeros((2, 3)), 0, ValueError, "k: 0, expected 1 .. 2147483647"),
+        (np.zeros((2, 3)), 2.5, TypeError, "k: expected a whole number, got 2.5"),
+        (np.zeros((2, 3)), True, TypeError, "k: expected a whole number, got True"),
+        (np.zeros((2, 3)), 2**40, ValueError, "k: 1099511627776, expected 1 .. 2147483647"),
+        (np.array([[0.0, 0, 0], [1e300, 0, 0]]), 2, ValueError,
+         r"queries row 1: too far from the tree's points for its float distances"),
         (np.array([[0.0, np.nan, 0.0]]), 3, ValueError, r"queries: row 0 is \(0, nan, 0\)"),
         (np.zeros((2, 4)), 3, ValueError, r"expected shape \(N, 3\) or \(3,\), got \(2, 4\)"),
         (np.zeros((2, 3), dtype=complex), 3, TypeError, "got dtype complex128"),
@@ -88,7 +93,18 @@ def test_bad_queries(queries, k, error, message):
 def test_bad_trees():
     with pytest.raises(ValueError, match=r"points: no points"):
         speclink.KdTree(np.zeros((0, 3)))
-    with pytest.raises(ValueError, match="leaf size must be at least 1"):
+    with pytest.raises(ValueError, match=r"leaf_size: 0, expected 1 \.\. 1048576"):
         speclink.KdTree(np.eye(3), leaf_size=0)
+    with pytest.raises(TypeError, match="leaf_size: expected a whole number, got '8'"):
+        speclink.KdTree(np.eye(3), leaf_size="8")
     with pytest.raises(ValueError, match="float"):
         speclink.KdTree(np.array([[0.0, 0, 0], [1e300, 0, 0]]))
+
+
+def test_a_cloud_makes_the_tree_of_its_positions(data_dir):
+    cloud = speclink.read_cloud(data_dir / "stanford-bunny" / "scans" / "bun000.ply")
+    queries = cloud.positions[::50]
+    idx, dist = speclink.KdTree(cloud).knn(queries, 4)
+    want_idx, want_dist = speclink.KdTree(cloud.positions).knn(queries, 4)
+    np.testing.assert_array_equal(idx, want_idx)
+    np.testing.assert_array_equal(dist, want_dist)

@@ -84,6 +84,15 @@ def test_exr_round_trip(scratch):
         speclink.write_exr(scratch / "y.exr", image[..., :2])
     with pytest.raises(speclink.FileError, match="missing.exr"):
         speclink.read_exr(scratch / "missing.exr")
+    bad = image.copy()
+    bad[3, 1, 2] = np.nan
+    with pytest.raises(ValueError, match=r"image: pixel \(row 3, column 1\) is not finite"):
+        speclink.write_exr(scratch / "nan.exr", bad)
+    huge = image.astype(np.float64)
+    huge[0, 6, 0] = 1e300  # inf in float32
+    with pytest.raises(ValueError, match=r"image: pixel \(row 0, column 6\) is not finite"):
+        speclink.write_exr(scratch / "huge.exr", huge)
+    assert not (scratch / "nan.exr").exists() and not (scratch / "huge.exr").exists()
 
 
 def test_render_errors(caustic_scene):
@@ -105,6 +114,8 @@ def test_render_errors(caustic_scene):
     ]:
         with pytest.raises(error, match=message):
             speclink.render(caustic_scene, **kwargs)
+    with pytest.raises(TypeError, match=r"scene: expected a Scene \(speclink.load_scene\(path\)\)"):
+        speclink.render({"camera": {}})
 
 
 def test_an_environment_renders_as_the_cli_renders_it(scratch):

@@ -122,6 +122,18 @@ def test_connect_bad_arguments():
     ]:
         with pytest.raises(error, match=message):
             speclink.connect(scene, (3, 0.5, 0), **kwargs)
+    with pytest.raises(TypeError, match=r"casters: expected a list of object names, got the "
+                                        r"string 'chrome' \(write \['chrome'\]\)"):
+        speclink.connect(scene, (3, 0.5, 0), casters="chrome")
+    with pytest.raises(TypeError, match=r"casters: expected object names \(strings\), got 3"):
+        speclink.connect(scene, (3, 0.5, 0), casters=[3])
+    with pytest.raises(TypeError, match="tir: expected True or False, got 'no'"):
+        speclink.connect(scene, (3, 0.5, 0), tir="no")
+    with pytest.raises(TypeError, match="fresnel: expected True or False, got 0"):
+        speclink.connect(scene, (3, 0.5, 0), fresnel=0)
+    with pytest.raises(TypeError, match=r"scene: expected a Scene \(speclink.load_scene\(path\)\), "
+                                        r"got 'mirror.json'"):
+        speclink.connect("mirror.json", (3, 0.5, 0))
     with pytest.raises(ValueError, match=r"x0: \(nan, 0, 0\): coordinates must be finite"):
         speclink.connect(scene, (np.nan, 0, 0))
     with pytest.raises(ValueError, match=r"x0: beyond \+-1e15"):
