@@ -338,6 +338,11 @@ int run_render(Args& args) {
         100.0 * options.solve.coarse_until);
 
   const ThreadLimit limit(thread_count);
+  if (thread_count > max_threads() && !quiet)
+    std::printf(
+        "warning: --threads %d, but this process may run on %d core%s (its CPU affinity; under "
+        "mpirun, see --bind-to): it renders on %d\n",
+        thread_count, max_threads(), max_threads() == 1 ? "" : "s", max_threads());
   RenderStats stats;
   RenderPlan plan;
   Image image;

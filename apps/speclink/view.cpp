@@ -46,9 +46,10 @@ OptionTable option_table(view::ServerOptions& o, CommandOptions& c) {
       "seconds a solve may take, 0 < S <= 600 (default {default}); past it no further seed "
       "starts and the answer says so",
       [&o](const std::string& s) {
-        o.limits.time_limit = parse_number_in("--time-limit", s, 0.0, 600.0);
-        if (!(o.limits.time_limit > 0.0))
-          throw UsageError("--time-limit: '" + s + "' is not in (0, 600]");
+        // parse_positive first: its message names (0, ...), as the range is open at 0.
+        o.limits.time_limit = parse_positive("--time-limit", s);
+        if (!(o.limits.time_limit <= 600.0))
+          throw UsageError("--time-limit: '" + s + "' is not a number in (0, 600]");
       },
       [&o] { return format_number(o.limits.time_limit); });
   t.flag("--quiet", &c.quiet, "leave out the scene summary");

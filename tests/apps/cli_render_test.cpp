@@ -308,6 +308,22 @@ TEST(CliRender, EnvironmentMapLightsTheScene) {
       << missing.out;
 }
 
+// More --threads than the process may run on (its CPU affinity; mpirun binds processes to a
+// core): rendered on what it has, and said so.
+TEST(CliRender, SaysWhenItHasFewerCoresThanThreadsAsked) {
+  const auto dir = test::scratch_dir();
+  const auto scene = dir / "ball.json";
+  write_text(scene, kBallScene);
+  const CliRun r = run("render --scene " + quoted(scene) + " --out " + quoted(dir / "t.exr") +
+                       " --samples 1 --width 8 --threads 4096");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_TRUE(contains(r.out, "warning: --threads 4096, but this process may run on ")) << r.out;
+  const CliRun one = run("render --scene " + quoted(scene) + " --out " + quoted(dir / "o.exr") +
+                         " --samples 1 --width 8 --threads 1");
+  ASSERT_EQ(one.exit_code, 0) << one.out;
+  EXPECT_FALSE(contains(one.out, "warning: --threads")) << one.out;
+}
+
 TEST(CliRender, RefusesToOverwriteWithoutForce) {
   const auto dir = test::scratch_dir();
   const auto scene = dir / "ball.json";

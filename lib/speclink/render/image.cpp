@@ -73,8 +73,7 @@ Image read_exr(const std::filesystem::path& path) {
   } catch (const FileError&) {
     throw;
   } catch (const std::exception& e) {
-    throw FileError(path.string(), "file",
-                    std::string("not a readable OpenEXR image: ") + e.what());
+    throw FileError(path.string(), "", std::string("not a readable OpenEXR image: ") + e.what());
   }
 }
 
