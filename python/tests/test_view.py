@@ -283,6 +283,10 @@ def test_bad_requests_are_answered_4xx_with_a_message(view):
     # that rebinds its own name to 127.0.0.1).
     status, answer = call(view, "POST", "/api/solve", "{}", {"Content-Type": "text/plain"})
     assert status == 415 and "application/json" in answer["error"]
+    # Media types are case-insensitive: this one is JSON (a bad key, so no solve runs).
+    status, answer = call(view, "POST", "/api/solve", '{"form": 1}',
+                          {"Content-Type": "Application/JSON; charset=UTF-8"})
+    assert status == 400 and "unknown key 'form'" in answer["error"]
     status, answer = call(view, "GET", "/api/scene", None, {"Host": f"evil.example:{view.port}"})
     assert status == 403 and "unexpected Host 'evil.example" in answer["error"]
     assert call(view, "GET", "/api/scene", None, {"Host": f"localhost:{view.port}"})[0] == 200

@@ -88,6 +88,7 @@ TEST(ViewApi, MalformedAndHostileRequestsAreRefusedWithAMessage) {
       {"[1, 2, 3]", "expected a JSON object"},
       {"\"from\"", "expected a JSON object"},
       {R"({"form": [0, 0, 0]})", "unknown key 'form'"},
+      {R"({"from": [0, 0, 0], "seeds": 2, "from": [1, 1, 1]})", "duplicate key 'from'"},
       {R"({"from": "0,0,0"})", "from: expected [x, y, z]"},
       {R"({"from": [0, 0]})", "from: expected [x, y, z]"},
       {R"({"to": [0, 0, "1"]})", "to: expected three numbers"},
@@ -171,6 +172,28 @@ TEST(ViewApi, SolveAnswersTheImagePointsPathWithItsIterates) {
   ASSERT_EQ(b["solutions"].size(), 1u);
   EXPECT_TRUE(b["solutions"][0]["iterates"].empty());
   EXPECT_EQ(vec(b["solutions"][0]["vertices"][0]["position"]), p);
+}
+
+// The default start point is the floor straight below the scene's centre (the lowest surface
+// there), not the bounds' bottom a rounding margin below it; the bottom where nothing is there.
+TEST(ViewApi, DefaultStartIsOnTheFloorBelowTheCentre) {
+  World w;
+  const auto glass = w.add_material({Material::Kind::kDielectric, glm::dvec3(1.0), 1.5, "glass"});
+  const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"});
+  w.add(AnalyticShape::quad({-2, -2, 0}, {4, 0, 0}, {0, 4, 0}), floor, "floor");
+  w.add(AnalyticShape::sphere({0, 0, 1}, 0.5), glass, "ball");
+  w.commit();
+  const Defaults d = scene_defaults(w, 64);
+  EXPECT_LT(w.bounds().min.z, 0.0);
+  EXPECT_NEAR(d.from.x, 0.0, 1e-12);
+  EXPECT_NEAR(d.from.y, 0.0, 1e-12);
+  EXPECT_NEAR(d.from.z, 0.0, 1e-12);
+  World ball_only;
+  ball_only.add_material({Material::Kind::kDielectric, glm::dvec3(1.0), 1.5, "glass"});
+  ball_only.add(AnalyticShape::sphere({3, 0, 1}, 0.5), 0, "ball");
+  ball_only.add(AnalyticShape::sphere({-3, 0, 1}, 0.5), 0, "other");
+  ball_only.commit();
+  EXPECT_EQ(scene_defaults(ball_only, 64).from, glm::dvec3(0, 0, ball_only.bounds().min.z));
 }
 
 TEST(ViewApi, SceneHoldsEveryObjectWithinTheLimits) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <optional>
 #include <unordered_set>
 #include <vector>
 
@@ -107,7 +108,16 @@ Defaults scene_defaults(const World& world, int connect_seeds) {
   Defaults d;
   const Aabb& b = world.bounds();
   const glm::dvec3 centre = 0.5 * (b.min + b.max);
+  // The lowest surface straight below the centre (the floor), not the bounds' bottom, which
+  // lies a rounding margin below it; the bounds' bottom where nothing is there.
   d.from = {centre.x, centre.y, b.min.z};
+  Ray down{{centre.x, centre.y, b.max.z + 0.01 * world.scale()}, {0.0, 0.0, -1.0}};
+  for (int hits = 0; hits < 64; ++hits) {
+    const std::optional<HitRecord> h = world.scene().intersect(down);
+    if (!h) break;
+    d.from = h->p;
+    down.tnear = h->t + 1e-9 * world.scale();
+  }
   d.to = world.lights().empty() ? glm::dvec3(centre.x, centre.y, b.max.z + 0.5 * world.scale())
                                 : world.lights().front().centre();
   const SearchOptions o;
@@ -229,11 +239,25 @@ SolveRequest parse_solve_request(std::string_view body, const Defaults& defaults
   if (nesting(body, kMaxDepth) > kMaxDepth)
     bad("malformed request: nested deeper than " + std::to_string(kMaxDepth));
   json j;
+  // A key given twice is refused, as in scene files (nlohmann would keep the last).
+  int depth = 0;
+  std::unordered_set<std::string> keys;
+  std::string duplicate;
+  const json::parser_callback_t no_duplicates = [&](int, json::parse_event_t event, json& parsed) {
+    using E = json::parse_event_t;
+    if (event == E::object_start || event == E::array_start) ++depth;
+    if (event == E::object_end || event == E::array_end) --depth;
+    if (event == E::key && depth == 1 && !keys.insert(parsed.get<std::string>()).second &&
+        duplicate.empty())
+      duplicate = parsed.get<std::string>();
+    return true;
+  };
   try {
-    j = json::parse(body);
+    j = json::parse(body, no_duplicates);
   } catch (const json::exception& e) {
     bad(std::string("malformed JSON: ") + e.what());
   }
+  if (!duplicate.empty()) bad("duplicate key '" + duplicate + "'");
   if (!j.is_object()) bad("expected a JSON object");
   static const std::unordered_set<std::string> kKeys = {
       "from", "to", "bounces", "seeds", "seed", "solver", "tolerance", "fresnel", "iterates"};

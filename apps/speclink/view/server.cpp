@@ -1,6 +1,8 @@
 #include "view/server.h"
 
+#include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <cstdio>
 #include <fstream>
 #include <iterator>
@@ -101,7 +103,11 @@ struct Server::Impl {
     http.Post("/api/solve", [this](const httplib::Request& req, httplib::Response& res) {
       // Other sites' pages cannot post JSON here without a CORS preflight, which is not
       // answered; a form or text/plain post is refused.
-      if (!req.get_header_value("Content-Type").starts_with("application/json"))
+      // Media types are case-insensitive (RFC 9110 8.3.1): Application/JSON is JSON.
+      std::string type = req.get_header_value("Content-Type");
+      std::transform(type.begin(), type.end(), type.begin(),
+                     [](unsigned char c) { return char(std::tolower(c)); });
+      if (!type.starts_with("application/json"))
         return error(res, 415, "POST /api/solve takes Content-Type: application/json");
       SolveRequest request;
       try {
