@@ -45,6 +45,18 @@ constexpr double kThirdOrderSignificance = 3.0;
 // The same weight for the terms measured at the chosen sizes (step 2b).
 constexpr double kRefinedThirdOrderWeight = 24.0;
 constexpr std::size_t kRefineStride = 4;  // step 2b measures at every 4th seed
+// Step 2c (kJet, where a size reaches kGradientScale): the squared gradient of the mean
+// curvature over the seeds within about that size joins the bias with this weight where it
+// exceeds kGradientSignificance times what noise adds to it, and the kappa^4 stand-in keeps
+// kStandInShare of its weight there. Seeds whose kModelScale neighbourhood has its centroid
+// farther than kEdgeRatio times its radius from the seed (a boundary: a one-sided fit, whose
+// curvature extrapolates) are left out of the gradient and keep their sizes.
+constexpr double kGradientWeight = 100.0;
+constexpr double kGradientSignificance = 1.4;
+constexpr int kGradientScale = 128;
+constexpr double kStandInShare = 0.5;
+constexpr double kEdgeRatio = 0.15;
+constexpr int kGradientMinSeeds = 16, kGradientMaxSeeds = 256;
 constexpr std::size_t kMinSeeds = 16384;  // a cloud keeps this many seeds, or stride 4
 
 using Method = NormalOptions::Method;
@@ -619,6 +631,11 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
   const int k_model = std::max(k_noise, std::clamp(kModelScale, so.k_min, so.k_max));
   std::vector<double> noise(seeds, -1.0), curv2(seeds, -1.0), curv_var(seeds, -1.0),
       density(seeds, -1.0), third(seeds, -1.0), third_var(seeds, -1.0);
+  // kJet, step 2c: each seed's mean curvature along its normal (both from the jet over
+  // kModelScale; valid where the normal is non-zero) and whether that jet is one-sided.
+  std::vector<double> mean_curv(seeds, 0.0);
+  std::vector<glm::dvec3> seed_normal(seeds, glm::dvec3(0.0));
+  std::vector<std::uint8_t> at_edge(seeds, 1);
   const bool merged = space.cloud.scans.size() > 1 && !space.cloud.scan_of_point.empty();
   const double cap =
       options.radius > 0.0 ? options.radius : std::numeric_limits<double>::infinity();
@@ -668,6 +685,10 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
       if (jm.status == EstimateStatus::kOk) {
         curv2[s] = jm.k1 * jm.k1 + jm.k2 * jm.k2;
         if (model.dof > 0.0) curv_var[s] = model.curvature_variance;
+        if (jet) {
+          mean_curv[s] = 0.5 * (jm.k1 + jm.k2);
+          seed_normal[s] = jm.normal;
+        }
       }
       JetStats t;
       if (jet && fit_jet(all, mframe, cubic, &t).status == EstimateStatus::kOk && t.dof > 0.0) {
@@ -675,6 +696,8 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
         third_var[s] = t.third_order_variance;
       }
       const double r2 = nearest.empty() ? 0.0 : double(nearest.back().dist2);
+      if (r2 > 0.0 && mframe.status == EstimateStatus::kOk)
+        at_edge[s] = glm::length(mframe.centroid) > kEdgeRatio * std::sqrt(r2);
       if (r2 > 0.0 && all.size() >= 3) density[s] = double(all.size()) / (std::numbers::pi * r2);
     }
   });
@@ -686,11 +709,25 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
   seed_tree.knn_self(kSmoothSeeds, SelfMatch::kInclude, near_seeds);
   const double c_h = jet ? so.jet_constant : so.pca_constant;
   std::vector<std::uint16_t> seed_k(seeds, std::uint16_t(so.k_min));
+  // The pieces of a choice (the medians and the bias strength), for step 2c.
+  struct Choice {
+    double sigma2 = -1.0, rho = 0.0, kappa4 = 0.0, bias = 0.0;
+  };
+  // k* from sigma^2, rho and the bias strength.
+  auto size_of = [&](double sigma2, double rho, double kappa2, double bias) {
+    double k = so.k_max;
+    if (kappa2 > 0.0 || bias > 0.0) {
+      const double h = jet ? c_h * std::pow(sigma2 / (rho * bias), 1.0 / 8.0)
+                           : c_h * std::pow(sigma2 / (rho * kappa2), 1.0 / 6.0);
+      k = std::numbers::pi * rho * h * h;
+    }
+    return std::uint16_t(std::clamp(k, double(so.k_min), double(so.k_max)) + 0.5);
+  };
   // The size at a seed from the medians over its near seeds; third_of / third_var_of: the
   // third-order terms measured and what noise adds to them, weighted by `weight` in the bias.
   auto choose = [&](std::span<const std::uint32_t> near, std::vector<double>& v,
                     const std::vector<double>& third_of, const std::vector<double>& third_var_of,
-                    double weight) {
+                    double weight, Choice* parts = nullptr) {
     auto median = [&](const std::vector<double>& x) {
       v.clear();
       for (std::uint32_t j : near)
@@ -704,7 +741,6 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
     const double kappa2 =
         median(curv2) - (jet ? std::max(0.0, sigma2) * std::max(0.0, median(curv_var)) : 0.0);
     if (sigma2 < 0.0 || rho <= 0.0) return std::uint16_t(so.k_min);
-    double k = so.k_max;
     // kJet's bias strength: kappa^4 (its stand-in for the third derivatives) plus the
     // measured third-order terms where they stand out of their noise.
     double bias = std::max(0.0, kappa2) * std::max(0.0, kappa2);
@@ -713,17 +749,15 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
       const double t2_noise = std::max(0.0, sigma2) * std::max(0.0, median(third_var_of));
       if (t2 > kThirdOrderSignificance * t2_noise) bias += weight * (t2 - t2_noise);
     }
-    if (kappa2 > 0.0 || bias > 0.0) {
-      const double h = jet ? c_h * std::pow(sigma2 / (rho * bias), 1.0 / 8.0)
-                           : c_h * std::pow(sigma2 / (rho * kappa2), 1.0 / 6.0);
-      k = std::numbers::pi * rho * h * h;
-    }
-    return std::uint16_t(std::clamp(k, double(so.k_min), double(so.k_max)) + 0.5);
+    if (parts) *parts = {sigma2, rho, std::max(0.0, kappa2) * std::max(0.0, kappa2), bias};
+    return size_of(sigma2, rho, kappa2, bias);
   };
+  std::vector<Choice> parts(jet ? seeds : 0);
   parallel_for(seeds, kGrain, [&](std::size_t begin, std::size_t end) {
     std::vector<double> v;
     for (std::size_t s = begin; s < end; ++s)
-      seed_k[s] = choose(near_seeds.indices(s), v, third, third_var, kThirdOrderWeight);
+      seed_k[s] = choose(near_seeds.indices(s), v, third, third_var, kThirdOrderWeight,
+                         jet ? &parts[s] : nullptr);
   });
   // 2b. kJet: where the sizes exceed kModelScale (a near seed's does), the third-order terms
   // again, at every kRefineStride-th such seed over its own chosen size, and the sizes from
@@ -761,11 +795,87 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
           bool measured = false;
           for (std::uint32_t j : near_seeds.indices(s)) measured |= third_at[j] >= 0.0;
           if (measured)
-            k2[s] =
-                choose(near_seeds.indices(s), v, third_at, third_var_at, kRefinedThirdOrderWeight);
+            k2[s] = choose(near_seeds.indices(s), v, third_at, third_var_at,
+                           kRefinedThirdOrderWeight, &parts[s]);
         }
     });
-    seed_k.swap(k2);
+    seed_k.swap(k2);  // k2: the first pass's sizes
+
+    // 2c. Where the sizes reach kGradientScale, the bias from the gradient of the mean curvature
+    // (normals.h): a least-squares plane H = H0 + g . (u, v) in the seed's tangent plane over the
+    // seeds within about its size (kGradientMinSeeds to kGradientMaxSeeds of them, those at an
+    // edge left out), |g|^2 and what noise adds to it (the plane's residual variance times
+    // tr((X^T X)^-1)). A quadric fit over a neighbourhood symmetric about the point is tilted
+    // by the part of the third derivatives that is this gradient (the rest is orthogonal to the
+    // tilt), and the curvature measured at the seeds around it shows that part far above its
+    // noise where one cubic over the neighbourhood does not.
+    std::vector<double> grad(seeds, -1.0), grad_noise(seeds, -1.0);
+    parallel_for(seeds, kGrain, [&](std::size_t begin, std::size_t end) {
+      std::vector<Neighbour> nb;
+      for (std::size_t s = begin; s < end; ++s) {
+        const glm::dvec3 n0 = seed_normal[s];
+        if (n0 == glm::dvec3(0.0)) continue;
+        const int m = std::clamp(int(std::max(seed_k[s], k2[s])) / int(stride), kGradientMinSeeds,
+                                 kGradientMaxSeeds);
+        seed_tree.knn(seed_pos[s], m, nb);
+        glm::dvec3 t1, t2;
+        const glm::dvec3 a = std::abs(n0.x) > 0.9 ? glm::dvec3(0, 1, 0) : glm::dvec3(1, 0, 0);
+        t1 = glm::normalize(glm::cross(n0, a));
+        t2 = glm::cross(n0, t1);
+        // The seed's neighbours' curvature, signed along n0, and their tangent coordinates.
+        auto sample = [&](std::size_t j, double& u, double& w, double& hj) {
+          if (seed_normal[j] == glm::dvec3(0.0) || at_edge[j]) return false;
+          const glm::dvec3 d = seed_pos[j] - seed_pos[s];
+          u = glm::dot(d, t1), w = glm::dot(d, t2);
+          hj = glm::dot(seed_normal[j], n0) < 0.0 ? -mean_curv[j] : mean_curv[j];
+          return true;
+        };
+        double count = 0, su = 0, sv = 0, suu = 0, suv = 0, svv = 0, sh = 0, shu = 0, shv = 0;
+        for (const Neighbour& x : nb) {
+          double u, w, hj;
+          if (!sample(x.index, u, w, hj)) continue;
+          count += 1, su += u, sv += w, suu += u * u, suv += u * w, svv += w * w;
+          sh += hj, shu += hj * u, shv += hj * w;
+        }
+        if (count < 6) continue;
+        const double mu = su / count, mv = sv / count, mh = sh / count;
+        const double cuu = suu - count * mu * mu, cuv = suv - count * mu * mv,
+                     cvv = svv - count * mv * mv;
+        const double chu = shu - count * mh * mu, chv = shv - count * mh * mv;
+        const double det = cuu * cvv - cuv * cuv;
+        if (!(det > 0.0)) continue;
+        const double gu = (cvv * chu - cuv * chv) / det, gv = (cuu * chv - cuv * chu) / det;
+        double rss = 0.0;
+        for (const Neighbour& x : nb) {
+          double u, w, hj;
+          if (!sample(x.index, u, w, hj)) continue;
+          const double r = hj - mh - gu * (u - mu) - gv * (w - mv);
+          rss += r * r;
+        }
+        grad[s] = gu * gu + gv * gv;
+        grad_noise[s] = rss / (count - 3.0) * (cuu + cvv) / det;
+      }
+    });
+    parallel_for(seeds, kGrain, [&](std::size_t begin, std::size_t end) {
+      std::vector<double> g, gn;
+      for (std::size_t s = begin; s < end; ++s) {
+        const Choice& c = parts[s];
+        if (at_edge[s] || std::max(seed_k[s], k2[s]) < kGradientScale || c.sigma2 < 0.0 ||
+            c.rho <= 0.0)
+          continue;
+        double bias = c.bias - (1.0 - kStandInShare) * c.kappa4;
+        g.clear(), gn.clear();
+        for (std::uint32_t j : near_seeds.indices(s))
+          if (grad[j] >= 0.0) g.push_back(grad[j]), gn.push_back(grad_noise[j]);
+        if (!g.empty()) {
+          std::nth_element(g.begin(), g.begin() + g.size() / 2, g.end());
+          std::nth_element(gn.begin(), gn.begin() + gn.size() / 2, gn.end());
+          const double gm = g[g.size() / 2], gnm = gn[gn.size() / 2];
+          if (gm > kGradientSignificance * gnm) bias += kGradientWeight * (gm - gnm);
+        }
+        seed_k[s] = size_of(c.sigma2, c.rho, 0.0, bias);
+      }
+    });
   }
 
   // 3. Every point: the geometric median of the sizes chosen at its nearest seeds.
