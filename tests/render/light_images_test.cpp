@@ -1,5 +1,6 @@
 // The lights seen through mirrors and glass (render/light_images.h): a point light's image in a
-// flat mirror against its closed form (a virtual point light), and sphere lights seen in a
+// flat mirror against its closed form (a virtual point light), a point light inside a glass ball
+// against its closed form, and sphere lights seen in a
 // mirror ball and through a glass ball against the camera paths alone (both unbiased, so their
 // means agree; the light images' noise is far lower), independent of the thread count.
 #include "speclink/render/light_images.h"
@@ -87,6 +88,38 @@ double image_sum(const Image& im) {
   double s = 0.0;
   for (const glm::vec3& p : im.pixels) s += double(p.x);
   return s;
+}
+
+// A point light at the centre of a glass ball, seen from outside: its rays leave radially,
+// unbent, so the eye at distance D gets T I / D^2 (T = 0.96 at normal incidence; glass
+// reflection off), all in the pixel the centre projects to. The chain from the eye ends inside
+// the glass, a kind by which no eye path leaves the casters: searched because the light lies
+// inside glass.
+TEST(LightImages, APointLightInsideGlassIsSeenThroughIt) {
+  World w;
+  const auto glass = w.add_material({Material::Kind::kDielectric, glm::dvec3(1.0), 1.5, "glass"});
+  w.add(AnalyticShape::sphere({0, 0, 0}, 1.0), glass, "ball");
+  Light l;
+  l.kind = Light::Kind::kPoint;
+  l.position = {0.0, 0.0, 0.0};
+  l.emission = glm::dvec3(7.0);
+  w.add_light(l);
+  w.commit();
+  const Camera cam = front_camera(41, 31);
+  RenderOptions o;
+  o.glass_reflection = false;
+  const RenderScene scene(w, o.solve.trace);
+  const CameraModel model(cam);
+  const LightImages images(scene, model, o);
+  ASSERT_EQ(images.families(), 1u);
+  const Image im = render(w, cam, o);
+  const glm::dvec3 to = l.position - cam.eye;
+  const double expected =
+      0.96 * 7.0 * model.pixel_density(cam.eye + glm::normalize(to), 1.0) / glm::dot(to, to);
+  EXPECT_NEAR(image_sum(im), expected, 1e-6 * expected);
+  const std::optional<glm::dvec2> px = model.raster(l.position);
+  ASSERT_TRUE(px);
+  EXPECT_NEAR(im.at(int(px->x), int(px->y)).x, expected, 1e-6 * expected);
 }
 
 TEST(LightImages, SphereLightsInAndThroughBallsAgreeWithTheCameraPathsAlone) {

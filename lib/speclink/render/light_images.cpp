@@ -39,12 +39,14 @@ std::vector<glm::dvec3> family_targets(const Light& l) {
 }
 
 // A kind of chain (events, Fresnel reflections as TraceOptions::fresnel) by which paths from the
-// eye leave the casters, and how many of kKindPaths paths did.
+// eye leave the casters, and how many of kKindPaths paths did; or, inside_only, by which they
+// only travel inside glass (a light there, found by inside_glass, ends such a chain).
 struct LeavingKind {
   int events;
   std::uint32_t mask;
   int paths;
   std::vector<glm::dvec3> directions;  // the first kFamilySeeds paths' directions at the eye
+  bool inside_only = false;
 };
 
 // The kinds, in order of first appearance: kKindPaths paths at random caster points, their
@@ -61,34 +63,64 @@ std::vector<LeavingKind> leaving_kinds(const RenderScene& scene, const glm::dvec
     if (!dir) continue;
     Ray ray{eye, *dir, scene.tnear(eye), std::numeric_limits<double>::infinity()};
     std::uint32_t mask = 0;
+    int depth = 0;  // glass surfaces entered and not left
+    // Counts the path's kind; `leaves`: it leaves the casters after `events` (else it is inside
+    // glass there).
+    auto count = [&](int events, bool leaves) {
+      const auto known = std::find_if(kinds.begin(), kinds.end(), [&](const LeavingKind& k) {
+        return k.events == events && k.mask == mask;
+      });
+      if (known == kinds.end()) {
+        kinds.push_back({events, mask, 1, {*dir}, !leaves});
+        return;
+      }
+      ++known->paths;
+      known->inside_only = known->inside_only && !leaves;
+      if (known->directions.size() < std::size_t(kFamilySeeds)) known->directions.push_back(*dir);
+    };
     for (int events = 0;; ++events) {
       const std::optional<HitRecord> hit = world.scene().intersect(ray);
       const bool on_caster =
           hit && world.material_of(*hit).specular() && scene.is_caster(hit->object_id);
       if (!on_caster) {
-        if (events == 0) break;
-        const auto known = std::find_if(kinds.begin(), kinds.end(), [&](const LeavingKind& k) {
-          return k.events == events && k.mask == mask;
-        });
-        if (known == kinds.end()) {
-          kinds.push_back({events, mask, 1, {*dir}});
-        } else {
-          ++known->paths;
-          if (known->directions.size() < std::size_t(kFamilySeeds))
-            known->directions.push_back(*dir);
-        }
+        if (events > 0) count(events, true);
         break;
       }
       if (events == max_events) break;
+      const Material& m = world.material_of(*hit);
       const std::optional<Scattered> sc =
-          scatter_specular(*hit, world.material_of(*hit), ray.dir, glass, rng, scene.tnear(hit->p),
-                           Transport::kRadiance);
+          scatter_specular(*hit, m, ray.dir, glass, rng, scene.tnear(hit->p), Transport::kRadiance);
       if (!sc) break;
       if (sc->fresnel_reflected) mask |= std::uint32_t(1) << events;
+      const double before = glm::dot(ray.dir, hit->ng), after = glm::dot(sc->ray.dir, hit->ng);
+      if (m.kind == Material::Kind::kDielectric && (before < 0.0) == (after < 0.0))
+        depth += before < 0.0 ? 1 : -1;  // refracted: into the glass or out of it
       ray = sc->ray;
+      if (depth > 0) count(events + 1, false);
     }
   }
   return kinds;
+}
+
+// Whether p lies inside glass: an odd number of crossings of dielectric surfaces along at least
+// two of three rays from it (scans with holes can let one ray out).
+bool inside_glass(const World& world, const glm::dvec3& p) {
+  static constexpr glm::dvec3 kDirections[3] = {
+      {0.267, 0.535, 0.802}, {-0.802, 0.267, -0.535}, {0.535, -0.802, -0.267}};
+  int odd = 0;
+  for (const glm::dvec3& d : kDirections) {
+    Ray ray{p, glm::normalize(d), 0.0, std::numeric_limits<double>::infinity()};
+    int crossings = 0;
+    for (int hits = 0; hits < 256; ++hits) {
+      const std::optional<HitRecord> h = world.scene().intersect(ray);
+      if (!h) break;
+      if (world.material_of(*h).kind == Material::Kind::kDielectric) ++crossings;
+      ray.origin = h->p;
+      ray.tnear = 1e-9 * world.scale();
+    }
+    odd += crossings % 2;
+  }
+  return odd >= 2;
 }
 
 // The samples g < m with g % n == k: the k-th of n families' share of a light's m samples.
@@ -125,9 +157,12 @@ LightImages::LightImages(const RenderScene& scene, const CameraModel& camera,
     std::vector<Job> jobs;
     for (std::size_t li = 0; li < lights.size(); ++li) {
       std::uint64_t stream = 0;
-      for (std::size_t k = 0; k < kinds.size(); ++k)
+      const bool inside = inside_glass(world, lights[li].centre());
+      for (std::size_t k = 0; k < kinds.size(); ++k) {
+        if (kinds[k].inside_only && !inside) continue;
         for (const glm::dvec3& target : family_targets(lights[li]))
           jobs.push_back({li, k, target, stream++});
+      }
     }
     SolveWorkspace ws;
     parallel_ordered(

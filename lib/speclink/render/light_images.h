@@ -6,7 +6,9 @@
 // Solved from the eye, the chains land on the image wherever it is:
 //   - families: before rendering, paths from the eye at random caster points (Fresnel choices
 //     sampled, up to max_depth events) give the kinds of chain (events, Fresnel reflections)
-//     by which paths leave the casters; per light and kind a search from the eye to the light's
+//     by which paths leave the casters, and, for a light inside glass (an odd number of glass
+//     crossings on two of three rays from it), those by which they travel inside the glass;
+//     per light and kind a search from the eye to the light's
 //     centre (a quad's also to four inner points), seeded by those paths' directions and random
 //     seeds, finds the families, one per distinct solution in the image;
 //   - samples: each area light gets light_image_samples x samples points, dealt to its families
