@@ -50,14 +50,15 @@ struct LeavingKind {
 };
 
 // The kinds, in order of first appearance: kKindPaths paths at random caster points, their
-// Fresnel choices sampled as the camera's are, up to max_depth events.
+// Fresnel choices sampled as the camera's are, up to max_depth events; the leaving ones first,
+// then those only seen inside glass.
 std::vector<LeavingKind> leaving_kinds(const RenderScene& scene, const glm::dvec3& eye,
                                        const RenderOptions& options) {
   const World& world = scene.world();
   const int max_events = std::min(options.max_depth, 32);
   const GlassChoice glass = options.glass_reflection ? GlassChoice::kSample : GlassChoice::kRefract;
   Rng rng(Rng::mix(options.seed, 0x6c62272e07bb0142ull));
-  std::vector<LeavingKind> kinds;
+  std::vector<LeavingKind> kinds, inside;  // leaving the casters; travelling inside glass
   for (int i = 0; i < kKindPaths; ++i) {
     const std::optional<glm::dvec3> dir = sample_seed(world, eye, scene.casters(), rng);
     if (!dir) continue;
@@ -67,15 +68,15 @@ std::vector<LeavingKind> leaving_kinds(const RenderScene& scene, const glm::dvec
     // Counts the path's kind; `leaves`: it leaves the casters after `events` (else it is inside
     // glass there).
     auto count = [&](int events, bool leaves) {
-      const auto known = std::find_if(kinds.begin(), kinds.end(), [&](const LeavingKind& k) {
+      std::vector<LeavingKind>& list = leaves ? kinds : inside;
+      const auto known = std::find_if(list.begin(), list.end(), [&](const LeavingKind& k) {
         return k.events == events && k.mask == mask;
       });
-      if (known == kinds.end()) {
-        kinds.push_back({events, mask, 1, {*dir}, !leaves});
+      if (known == list.end()) {
+        list.push_back({events, mask, 1, {*dir}, !leaves});
         return;
       }
       ++known->paths;
-      known->inside_only = known->inside_only && !leaves;
       if (known->directions.size() < std::size_t(kFamilySeeds)) known->directions.push_back(*dir);
     };
     for (int events = 0;; ++events) {
@@ -99,6 +100,12 @@ std::vector<LeavingKind> leaving_kinds(const RenderScene& scene, const glm::dvec
       if (depth > 0) count(events + 1, false);
     }
   }
+  // Then the kinds seen only inside glass (searched for the lights there alone).
+  for (LeavingKind& k : inside)
+    if (std::none_of(kinds.begin(), kinds.end(), [&](const LeavingKind& l) {
+          return l.events == k.events && l.mask == k.mask;
+        }))
+      kinds.push_back(std::move(k));
   return kinds;
 }
 
