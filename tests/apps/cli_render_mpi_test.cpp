@@ -150,6 +150,21 @@ TEST_F(CliRenderMpi, AnErrorOnRankZeroEndsTheJob) {
   EXPECT_EQ(read_bytes(out), "keep");
 }
 
+// A usage error every rank meets alike, and --help: printed once, by rank 0.
+TEST_F(CliRenderMpi, RankZeroAlonePrintsUsageErrorsAndHelp) {
+  const auto dir = test::scratch_dir();
+  const CliRun bad = mpirun(2, "render --scene " +
+                                   quoted(test::data_dir() / "scenes" / "glass-ball-caustic.json") +
+                                   " --samples 0 --out " + quoted(dir / "x.exr"));
+  EXPECT_NE(bad.exit_code, 0) << bad.out;
+  EXPECT_NE(bad.exit_code, 124) << "timed out: " << bad.out;
+  EXPECT_EQ(occurrences(bad.out, "speclink render: --samples"), 1u) << bad.out;
+  const CliRun help = mpirun(2, "render --help");
+  EXPECT_EQ(help.exit_code, 0) << help.out;
+  EXPECT_EQ(occurrences(help.out, "usage: speclink render"), 1u) << help.out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "x.exr"));
+}
+
 TEST_F(CliRenderMpi, AnUnknownRootModeIsAnError) {
   const auto dir = test::scratch_dir();
   const CliRun r =
