@@ -389,6 +389,40 @@ TEST(KdTree, ConstructorRejectsBadInput) {
   EXPECT_THROW(KdTree{points}, std::invalid_argument);
 }
 
+// Float squared distances hold spans of 1e-15 .. 1e18: beyond, they overflow (a cloud 1e20 wide
+// lost a third of its neighbourhoods) or flush to 0 between neighbours (1e-30 wide: every
+// neighbour at distance 0). Refused with the span named; within the range the neighbours are the
+// same as at unit scale; coincident points (span 0) are a tree too.
+TEST(KdTree, SpansBeyondFloatDistancesAreRefused) {
+  const std::vector<glm::dvec3> unit = random_points(500, 0.0, 1.0, 12);
+  auto scaled = [&](double s) {
+    std::vector<glm::dvec3> p = unit;
+    for (glm::dvec3& x : p) x *= s;
+    return p;
+  };
+  for (const double s : {1e20, 1e-30}) {
+    SCOPED_TRACE(s);
+    try {
+      KdTree t(scaled(s));
+      ADD_FAILURE() << "accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("its float distances need a span within 1e-15 .. 1e+18"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+  std::vector<Neighbour> want, got;
+  KdTree(unit).knn(unit[7], 12, want);
+  for (const double s : {1e17, 1e-14}) {
+    SCOPED_TRACE(s);
+    const std::vector<glm::dvec3> p = scaled(s);
+    KdTree(p).knn(p[7], 12, got);
+    ASSERT_EQ(got.size(), want.size());
+    for (std::size_t i = 0; i < got.size(); ++i) EXPECT_EQ(got[i].index, want[i].index);
+  }
+  EXPECT_EQ(KdTree(std::vector<glm::dvec3>(5, glm::dvec3(1.0, 2.0, 3.0))).size(), 5u);
+}
+
 TEST(KdTree, FarFromOriginSameAsAtOrigin) {
   // Dyadic coordinates, so that the offset points and their centre are exact in double: the
   // stored float offsets, and hence all results, must be identical.

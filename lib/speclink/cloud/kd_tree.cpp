@@ -5,6 +5,7 @@
 #include <climits>
 #include <cmath>
 #include <cstddef>
+#include <cstdio>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -13,6 +14,7 @@
 #include <flann/algorithms/dist.h>
 #include <flann/algorithms/kdtree_single_index.h>
 #include <glm/common.hpp>
+#include <glm/geometric.hpp>
 
 #include "speclink/core/parallel.h"
 
@@ -495,6 +497,15 @@ KdTree::KdTree(std::span<const glm::dvec3> points, int leaf_size) {
       throw std::invalid_argument("KdTree: point " + std::to_string(i) + " is not finite");
     lo = glm::min(lo, p);
     hi = glm::max(hi, p);
+  }
+  const double span = glm::length(hi - lo);
+  if (span > kMaxSpan || (span > 0.0 && span < kMinSpan)) {
+    char what[160];
+    std::snprintf(what, sizeof what,
+                  "KdTree: the points span %.3g; its float distances need a span within %g .. "
+                  "%g (rescale the coordinates)",
+                  span, kMinSpan, kMaxSpan);
+    throw std::invalid_argument(what);
   }
   const glm::dvec3 centre = lo + 0.5 * (hi - lo);
   std::vector<float> coords(3 * points.size());

@@ -96,8 +96,11 @@ class KdTree {
   // An empty tree.
   KdTree();
   // Builds the tree over `points` (not kept; indices refer to it). Throws std::invalid_argument
-  // if a point is not finite or lies beyond float range of the centre, if there are more than
+  // if a point is not finite or lies beyond float range of the centre, if the points span (the
+  // box's diagonal) more than kMaxSpan or less than kMinSpan but more than 0 (the float squared
+  // distances would overflow, or underflow to 0 between neighbours), if there are more than
   // 2^31 - 1 points, or if leaf_size < 1.
+  static constexpr double kMaxSpan = 1e18, kMinSpan = 1e-15;
   explicit KdTree(std::span<const glm::dvec3> points, int leaf_size = kDefaultLeafSize);
   ~KdTree();
   KdTree(KdTree&& other) noexcept;
