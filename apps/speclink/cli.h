@@ -81,4 +81,8 @@ int run_connect(Args& args);
 int run_render(Args& args);
 int run_view(Args& args);
 
+// The rank a launcher (mpirun and the like; render_mpi.cpp) gave this process, from its
+// environment; 0 when none did.
+int launcher_rank();
+
 }  // namespace speclink::cli

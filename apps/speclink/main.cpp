@@ -1,6 +1,5 @@
 // speclink: specular light paths through point clouds, meshes and analytic shapes.
 #include <cstdio>
-#include <cstdlib>
 #include <exception>
 #include <string_view>
 
@@ -37,26 +36,13 @@ void print_usage(std::FILE* out) {
   std::fprintf(out, "\n'speclink COMMAND --help' shows a command's options.\n");
 }
 
-// The rank a launcher (Open MPI's mpirun, MPICH and Intel MPI's hydra, MVAPICH) gave this
-// process, from its environment; 0 when none did. Only rank 0 speaks for the job: the others'
-// standard output is silenced, and the usage errors every rank meets alike are printed by rank 0
-// alone (any other error still by the rank that meets it).
-int launcher_rank() {
-  for (const char* name : {"OMPI_COMM_WORLD_RANK", "PMI_RANK", "MV2_COMM_WORLD_RANK"}) {
-    const char* v = std::getenv(name);
-    if (!v || !*v) continue;
-    char* end = nullptr;
-    const long r = std::strtol(v, &end, 10);
-    if (*end == '\0' && r > 0 && r < (1L << 24)) return int(r);
-    if (*end == '\0') return 0;
-  }
-  return 0;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
-  const bool speaks = launcher_rank() == 0;
+  // Under mpirun only rank 0 speaks for the job: the others' standard output is silenced, and
+  // the usage errors every rank meets alike are printed by rank 0 alone (any other error still by
+  // the rank that meets it).
+  const bool speaks = speclink::cli::launcher_rank() == 0;
   if (!speaks && !std::freopen("/dev/null", "w", stdout)) return 1;
   if (argc < 2) {
     print_usage(stderr);

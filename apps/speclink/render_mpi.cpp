@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <exception>
+#include <initializer_list>
 #include <limits>
 #include <mutex>
 #include <string>
@@ -14,6 +15,7 @@
 #include <type_traits>
 #include <vector>
 
+#include "cli.h"
 #include "speclink/core/error.h"
 #include "speclink/core/parallel.h"
 #include "speclink/render/render_job.h"
@@ -26,20 +28,30 @@
 namespace speclink::cli {
 namespace {
 
-// The number of processes the launcher started, from its environment (Open MPI, MPICH and
-// Intel MPI's hydra, MVAPICH); 1 when none did.
-int launched_processes() {
-  for (const char* name : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "MV2_COMM_WORLD_SIZE"}) {
+// The first of a launcher's environment variables (Open MPI, MPICH and Intel MPI's hydra,
+// MVAPICH) that holds a whole number in [0, 2^24); `none` when none does.
+int launcher_value(std::initializer_list<const char*> names, int none) {
+  for (const char* name : names) {
     const char* v = std::getenv(name);
     if (!v || !*v) continue;
     char* end = nullptr;
     const long n = std::strtol(v, &end, 10);
-    if (*end == '\0' && n > 1 && n < (1L << 24)) return int(n);
+    if (*end == '\0' && n >= 0 && n < (1L << 24)) return int(n);
   }
-  return 1;
+  return none;
+}
+
+// The number of processes the launcher started; 1 when none did.
+int launched_processes() {
+  return std::max(1,
+                  launcher_value({"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "MV2_COMM_WORLD_SIZE"}, 1));
 }
 
 }  // namespace
+
+int launcher_rank() {
+  return launcher_value({"OMPI_COMM_WORLD_RANK", "PMI_RANK", "MV2_COMM_WORLD_RANK"}, 0);
+}
 
 std::string_view MpiRun::build_support() {
 #if SPECLINK_HAVE_MPI

@@ -111,7 +111,8 @@ std::vector<LeavingKind> leaving_kinds(const RenderScene& scene, const glm::dvec
 
 // Whether p lies inside glass: an odd number of crossings of dielectric surfaces along at least
 // two of three rays from it (scans with holes can let one ray out).
-bool inside_glass(const World& world, const glm::dvec3& p) {
+bool inside_glass(const RenderScene& scene, const glm::dvec3& p) {
+  const World& world = scene.world();
   static constexpr glm::dvec3 kDirections[3] = {
       {0.267, 0.535, 0.802}, {-0.802, 0.267, -0.535}, {0.535, -0.802, -0.267}};
   int odd = 0;
@@ -123,7 +124,7 @@ bool inside_glass(const World& world, const glm::dvec3& p) {
       if (!h) break;
       if (world.material_of(*h).kind == Material::Kind::kDielectric) ++crossings;
       ray.origin = h->p;
-      ray.tnear = 1e-9 * world.scale();
+      ray.tnear = scene.tnear(h->p);
     }
     odd += crossings % 2;
   }
@@ -164,7 +165,7 @@ LightImages::LightImages(const RenderScene& scene, const CameraModel& camera,
     std::vector<Job> jobs;
     for (std::size_t li = 0; li < lights.size(); ++li) {
       std::uint64_t stream = 0;
-      const bool inside = inside_glass(world, lights[li].centre());
+      const bool inside = inside_glass(scene, lights[li].centre());
       for (std::size_t k = 0; k < kinds.size(); ++k) {
         if (kinds[k].inside_only && !inside) continue;
         for (const glm::dvec3& target : family_targets(lights[li]))
