@@ -18,6 +18,7 @@ The long calls (reading, estimating, building trees, loading scenes, connecting,
 release the GIL and use every core, or ``threads`` of them.
 """
 
+import errno as _errno
 import json as _json
 import os as _os
 import warnings as _warnings
@@ -350,10 +351,15 @@ def render(scene, samples=_RENDER["samples"], *, seed=_RENDER["seed"],
     )
 
 
-def write_exr(path, image):
+def write_exr(path, image, *, overwrite=False):
     """Writes an (H, W, 3) linear-RGB image as OpenEXR (float R, G, B; what ``speclink render``
-    writes). Any real dtype; stored as float32."""
-    _speclink.write_exr(_os.fspath(path), image)
+    writes). Any real dtype; stored as float32. An existing file is a FileExistsError unless
+    ``overwrite`` is True; the file appears whole or not at all (written beside it, then
+    renamed)."""
+    path = _os.fspath(path)
+    if not _flag(overwrite, "overwrite") and _os.path.lexists(path):
+        raise FileExistsError(_errno.EEXIST, "exists; pass overwrite=True to replace it", path)
+    _speclink.write_exr(path, image)
 
 
 def read_exr(path):

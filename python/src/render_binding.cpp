@@ -15,6 +15,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <filesystem>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -27,6 +28,7 @@
 #include "speclink/connect/search.h"
 #include "speclink/core/error.h"
 #include "speclink/core/parallel.h"
+#include "speclink/io/file_bytes.h"
 #include "speclink/render/environment.h"
 #include "speclink/render/integrator.h"
 
@@ -183,7 +185,8 @@ void bind_render(py::module_& m) {
       [](const std::string& path, py::handle image) {
         const Image im = image_from(image);
         py::gil_scoped_release release;
-        write_exr(path, im);
+        // A temporary beside `path`, renamed over it once whole: a failed write leaves nothing.
+        write_atomically(path, [&](const std::filesystem::path& temp) { write_exr(temp, im); });
       },
       py::arg("path"), py::arg("image"));
   m.def(

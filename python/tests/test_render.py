@@ -80,6 +80,18 @@ def test_exr_round_trip(scratch):
     image = rng.uniform(0, 4, size=(5, 7, 3)).astype(np.float32)
     speclink.write_exr(scratch / "x.exr", image)
     np.testing.assert_array_equal(speclink.read_exr(scratch / "x.exr"), image)
+    # An existing file is kept unless asked; asked, it is replaced whole.
+    with pytest.raises(FileExistsError, match="overwrite=True"):
+        speclink.write_exr(scratch / "x.exr", 2 * image)
+    np.testing.assert_array_equal(speclink.read_exr(scratch / "x.exr"), image)
+    speclink.write_exr(scratch / "x.exr", 2 * image, overwrite=True)
+    np.testing.assert_array_equal(speclink.read_exr(scratch / "x.exr"), 2 * image)
+    with pytest.raises(TypeError, match="overwrite: expected True or False"):
+        speclink.write_exr(scratch / "z.exr", image, overwrite=1)
+    # A failed write leaves no file, nor a temporary one beside it.
+    with pytest.raises(speclink.FileError, match="no-such-dir"):
+        speclink.write_exr(scratch / "no-such-dir" / "w.exr", image)
+    assert sorted(p.name for p in scratch.iterdir()) == ["x.exr"]
     with pytest.raises(ValueError, match=r"image: expected shape \(H, W, 3\)"):
         speclink.write_exr(scratch / "y.exr", image[..., :2])
     with pytest.raises(speclink.FileError, match="missing.exr"):
