@@ -26,6 +26,9 @@ def main(src, dst):
         for j, surf in enumerate(surfaces):
             ax = axes[i][j]
             sel = [r for r in rows if r["surface"] == surf and r["noise_pct"] == noise]
+            if not sel:  # the raw scans have one noise level (their own)
+                ax.axis("off")
+                continue
             for method in colors:
                 for dens, style in (("uniform", "-"), ("nonuniform", "--"), ("raw", "-")):
                     pts = [r for r in sel if r["method"] == method and r["density"] == dens]

@@ -15,8 +15,12 @@
 
 #include "speclink/cloud/kd_tree.h"
 #include "speclink/cloud/local_fit.h"
+#include "speclink/cloud/reference_surface.h"
 #include "speclink/cloud/surface_samples.h"
 #include "speclink/core/parallel.h"
+#include "speclink/io/cloud_io.h"
+#include "speclink/io/ply.h"
+#include "test_paths.h"
 
 namespace speclink {
 namespace {
@@ -559,6 +563,59 @@ TEST(NormalsAutoScale, AtLeastAsGoodAsTheBestFixedK) {
       expect_well_formed(e);
     }
   }
+}
+
+// `speclink accuracy`'s raw-scan case: the ten Stanford bunny scans, each estimated alone, scored
+// on their points within 1 mm of the zipper reconstruction against its interpolated normals
+// (RMS, pooled). The default is at least as accurate as the best of k = 16 ... 128 (64; 8 and
+// 256 are far behind), which a size chosen at each seed alone, without the median over the
+// nearby seeds' sizes, is not (5.32 deg against 5.24).
+TEST(NormalsAutoScale, RawScansAtLeastAsGoodAsTheBestFixedK) {
+  std::vector<glm::uvec3> triangles;
+  PointCloud mesh =
+      read_ply(test::data_dir() / "stanford-bunny" / "reconstruction" / "bun_zipper.ply", {},
+               nullptr, &triangles);
+  const ReferenceSurface reference(std::move(mesh.positions), std::move(triangles), 0.001);
+  const PointCloud merged = read_cloud(test::data_dir() / "stanford-bunny" / "scans" / "bun.conf");
+  ASSERT_EQ(merged.scans.size(), 10u);
+  std::vector<PointCloud> scans(merged.scans.size());
+  std::vector<std::vector<glm::dvec3>> truth(scans.size());
+  std::vector<std::vector<bool>> scored(scans.size());
+  for (std::size_t i = 0; i < merged.size(); ++i) {
+    const std::size_t s = merged.scan_index(i);
+    const auto c = reference.closest(merged.positions[i]);
+    scans[s].positions.push_back(merged.positions[i]);
+    truth[s].push_back(c ? c->normal : glm::dvec3(0.0));
+    scored[s].push_back(c.has_value());
+  }
+  const std::vector<int> ks = {0, 16, 32, 64, 128};
+  std::vector<double> sum(ks.size(), 0.0);
+  std::size_t count = 0;
+  for (std::size_t s = 0; s < scans.size(); ++s) {
+    const KdTree tree(scans[s].positions);
+    for (std::size_t j = 0; j < ks.size(); ++j) {
+      const SurfaceEstimates e = estimate_normals(scans[s], options(Method::kJet, ks[j]), &tree);
+      for (std::size_t i = 0; i < e.size(); ++i) {
+        if (!scored[s][i]) continue;
+        ASSERT_TRUE(has_normal(e.status[i]));
+        const double c = std::min(1.0, std::abs(glm::dot(glm::dvec3(e.normal[i]), truth[s][i])));
+        const double deg = std::acos(c) * kDeg;
+        sum[j] += deg * deg;
+        count += j == 0;
+      }
+    }
+  }
+  ASSERT_GT(count, 300000u);
+  const double automatic = std::sqrt(sum[0] / double(count));
+  double best = 1e9;
+  int best_k = 0;
+  for (std::size_t j = 1; j < ks.size(); ++j) {
+    const double rms = std::sqrt(sum[j] / double(count));
+    std::printf("  raw scans: k = %d %.4f deg\n", ks[j], rms);
+    if (rms < best) best = rms, best_k = ks[j];
+  }
+  std::printf("  raw scans: auto %.4f deg, best fixed k = %d %.4f deg\n", automatic, best_k, best);
+  EXPECT_LE(automatic, best);
 }
 
 // A noisy torus (`speclink accuracy`'s 10k-point case at 0.6 % noise), where the jet's third-order

@@ -25,6 +25,7 @@ constexpr double kCleanRatio = 10.0;
 constexpr int kModelScale = 64;
 constexpr int kSmoothSeeds = 16;
 constexpr int kSpreadSeeds = 8;
+constexpr int kScaleSeeds = 64;  // seeds whose sizes each seed takes the median of (step 2d)
 // kJet's bias: kappa^4 plus this times the squared third-order terms where those exceed
 // kThirdOrderSignificance times what noise adds to their estimate.
 constexpr double kThirdOrderWeight = 8.0;
@@ -47,6 +48,13 @@ constexpr int kGradientMinSeeds = 16, kGradientMaxSeeds = 256;
 constexpr std::size_t kMinSeeds = 16384;  // a cloud keeps this many seeds, or stride 4
 
 using Method = NormalOptions::Method;
+
+// The median of sizes (sorted in place); of an even count, the geometric mean of the middle two.
+std::uint16_t geometric_median(std::vector<std::uint16_t>& v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t m = v.size();
+  return m % 2 ? v[m / 2] : std::uint16_t(std::lround(std::sqrt(double(v[m / 2 - 1]) * v[m / 2])));
+}
 
 }  // namespace
 
@@ -327,6 +335,24 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
     });
   }
 
+  // 2d. Every seed's size becomes the median of the sizes of its kScaleSeeds nearest seeds (its
+  // own included): the estimates behind one seed's size come from 32-64 points and are noisy,
+  // and the size they balance varies over the surface more slowly than that noise.
+  {
+    NeighbourTable wide;
+    seed_tree.knn_self(kScaleSeeds, SelfMatch::kInclude, wide);
+    std::vector<std::uint16_t> smoothed(seeds);
+    parallel_for(seeds, kGrain, [&](std::size_t begin, std::size_t end) {
+      std::vector<std::uint16_t> v;
+      for (std::size_t s = begin; s < end; ++s) {
+        v.clear();
+        for (std::uint32_t j : wide.indices(s)) v.push_back(seed_k[j]);
+        smoothed[s] = geometric_median(v);
+      }
+    });
+    seed_k.swap(smoothed);
+  }
+
   // 3. Every point: the geometric median of the sizes chosen at its nearest seeds.
   std::vector<std::uint16_t> k(n);
   parallel_for(n, kGrain, [&](std::size_t begin, std::size_t end) {
@@ -336,10 +362,7 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
       seed_tree.knn(pos[i], kSpreadSeeds, near);
       v.clear();
       for (const Neighbour& nb : near) v.push_back(seed_k[nb.index]);
-      std::sort(v.begin(), v.end());
-      const std::size_t m = v.size();
-      k[i] =
-          m % 2 ? v[m / 2] : std::uint16_t(std::lround(std::sqrt(double(v[m / 2 - 1]) * v[m / 2])));
+      k[i] = geometric_median(v);
     }
   });
   return k;
