@@ -49,7 +49,10 @@ def main(src, dst):
                                     "*", ms=9, color=colors[method])
             ax.set_xscale("log")
             ax.set_yscale("log")
-            ax.set_title(f"{surf}, noise {noise}%", fontsize=8)
+            raw = all(r["density"] == "raw" for r in sel)  # scans: their own noise
+            ax.set_title(f"{surf} (raw)" if raw else f"{surf}, noise {noise}%", fontsize=8)
+            if raw:
+                ax.set_xlabel("us / point", fontsize=7)
             ax.tick_params(which="both", labelsize=6)
             if i == len(noises) - 1:
                 ax.set_xlabel("us / point", fontsize=7)

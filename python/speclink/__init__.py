@@ -353,11 +353,13 @@ def render(scene, samples=_RENDER["samples"], *, seed=_RENDER["seed"],
 
 def write_exr(path, image, *, overwrite=False):
     """Writes an (H, W, 3) linear-RGB image as OpenEXR (float R, G, B; what ``speclink render``
-    writes). Any real dtype; stored as float32. An existing file is a FileExistsError unless
-    ``overwrite`` is True; the file appears whole or not at all (written beside it, then
-    renamed)."""
+    writes). Any real dtype; stored as float32. An existing file (or a link to one) is a
+    FileExistsError unless ``overwrite`` is True, a directory an IsADirectoryError; the file
+    appears whole or not at all (written beside it, then renamed over the path)."""
     path = _os.fspath(path)
-    if not _flag(overwrite, "overwrite") and _os.path.lexists(path):
+    if _os.path.isdir(path):
+        raise IsADirectoryError(_errno.EISDIR, "is a directory, expected a file path", path)
+    if not _flag(overwrite, "overwrite") and _os.path.exists(path):
         raise FileExistsError(_errno.EEXIST, "exists; pass overwrite=True to replace it", path)
     _speclink.write_exr(path, image)
 

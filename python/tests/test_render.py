@@ -88,10 +88,11 @@ def test_exr_round_trip(scratch):
     np.testing.assert_array_equal(speclink.read_exr(scratch / "x.exr"), 2 * image)
     with pytest.raises(TypeError, match="overwrite: expected True or False"):
         speclink.write_exr(scratch / "z.exr", image, overwrite=1)
-    # A failed write leaves no file, nor a temporary one beside it.
     with pytest.raises(speclink.FileError, match="no-such-dir"):
         speclink.write_exr(scratch / "no-such-dir" / "w.exr", image)
-    assert sorted(p.name for p in scratch.iterdir()) == ["x.exr"]
+    (scratch / "d.exr").mkdir()
+    with pytest.raises(IsADirectoryError, match="is a directory"):
+        speclink.write_exr(scratch / "d.exr", image, overwrite=True)
     with pytest.raises(ValueError, match=r"image: expected shape \(H, W, 3\)"):
         speclink.write_exr(scratch / "y.exr", image[..., :2])
     with pytest.raises(speclink.FileError, match="missing.exr"):

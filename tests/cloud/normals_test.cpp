@@ -567,9 +567,8 @@ TEST(NormalsAutoScale, AtLeastAsGoodAsTheBestFixedK) {
 
 // `speclink accuracy`'s raw-scan case: the ten Stanford bunny scans, each estimated alone, scored
 // on their points within 1 mm of the zipper reconstruction against its interpolated normals
-// (RMS, pooled). The default is at least as accurate as the best of k = 16 ... 128 (64; 8 and
-// 256 are far behind), which a size chosen at each seed alone, without the median over the
-// nearby seeds' sizes, is not (5.32 deg against 5.24).
+// (RMS, pooled). The default is at least as accurate as the best of k = 16 ... 128 (8 and 256
+// are far behind on these scans).
 TEST(NormalsAutoScale, RawScansAtLeastAsGoodAsTheBestFixedK) {
   std::vector<glm::uvec3> triangles;
   PointCloud mesh =

@@ -136,9 +136,9 @@ SurfaceEstimates estimate_normals(const PointCloud& cloud, std::span<const std::
 // (its large neighbourhoods tilt nothing), a paraboloid's does. Seeds whose 64 neighbours have
 // their centroid more than 0.15 of their radius away (an edge: one-sided jets, whose curvature
 // extrapolates) are left out of those planes and keep their sizes. Each seed's k* is then the
-// median of those of its 64 nearest seeds (the estimates behind one seed's size are noisy; the
-// size they balance varies more slowly), and every point takes the geometric median of the k*
-// of its 8 nearest seeds. Noisy clouds get large neighbourhoods, clean
+// median of those of its 64 nearest seeds that were sized (the estimates behind one seed's size
+// are noisy; the size they balance varies more slowly), and every point takes the geometric
+// median of the k* of its 8 nearest seeds. Noisy clouds get large neighbourhoods, clean
 // curved regions small ones (kJet: 8 on noise-free tori, spheres, paraboloids and saddles).
 std::vector<std::uint16_t> select_scales(const PointCloud& cloud, const NormalOptions& options,
                                          const KdTree& tree);

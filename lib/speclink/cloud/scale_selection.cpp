@@ -184,7 +184,7 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
   // third-order terms measured and what noise adds to them, weighted by `weight` in the bias.
   auto choose = [&](std::span<const std::uint32_t> near, std::vector<double>& v,
                     const std::vector<double>& third_of, const std::vector<double>& third_var_of,
-                    double weight, Choice* parts = nullptr) {
+                    double weight, Choice* parts = nullptr, std::uint8_t* sized = nullptr) {
     auto median = [&](const std::vector<double>& x) {
       v.clear();
       for (std::uint32_t j : near)
@@ -198,6 +198,7 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
     const double kappa2 =
         median(curv2) - (jet ? std::max(0.0, sigma2) * std::max(0.0, median(curv_var)) : 0.0);
     if (sigma2 < 0.0 || rho <= 0.0) return std::uint16_t(so.k_min);
+    if (sized) *sized = 1;
     // kJet's bias strength: kappa^4 (its stand-in for the third derivatives) plus the
     // measured third-order terms where they stand out of their noise.
     double bias = std::max(0.0, kappa2) * std::max(0.0, kappa2);
@@ -210,11 +211,12 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
     return size_of(sigma2, rho, kappa2, bias);
   };
   std::vector<Choice> parts(jet ? seeds : 0);
+  std::vector<std::uint8_t> sized(seeds, 0);  // the seed's near seeds gave noise and density
   parallel_for(seeds, kGrain, [&](std::size_t begin, std::size_t end) {
     std::vector<double> v;
     for (std::size_t s = begin; s < end; ++s)
       seed_k[s] = choose(near_seeds.indices(s), v, third, third_var, kThirdOrderWeight,
-                         jet ? &parts[s] : nullptr);
+                         jet ? &parts[s] : nullptr, &sized[s]);
   });
   // 2b. kJet: where the sizes exceed kModelScale (a near seed's does), the third-order terms
   // again, at every kRefineStride-th such seed over its own chosen size, and the sizes from
@@ -335,9 +337,10 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
     });
   }
 
-  // 2d. Every seed's size becomes the median of the sizes of its kScaleSeeds nearest seeds (its
-  // own included): the estimates behind one seed's size come from 32-64 points and are noisy,
-  // and the size they balance varies over the surface more slowly than that noise.
+  // 2d. Every seed's size becomes the (geometric) median of the sizes of its kScaleSeeds nearest
+  // seeds that were sized (its own included): the estimates behind one seed's size come from
+  // 32-64 points and are noisy, and the size they balance varies over the surface more slowly
+  // than that noise. A seed with no sized seed among them keeps its k_min.
   {
     NeighbourTable wide;
     seed_tree.knn_self(kScaleSeeds, SelfMatch::kInclude, wide);
@@ -346,8 +349,9 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
       std::vector<std::uint16_t> v;
       for (std::size_t s = begin; s < end; ++s) {
         v.clear();
-        for (std::uint32_t j : wide.indices(s)) v.push_back(seed_k[j]);
-        smoothed[s] = geometric_median(v);
+        for (std::uint32_t j : wide.indices(s))
+          if (sized[j]) v.push_back(seed_k[j]);
+        smoothed[s] = v.empty() ? seed_k[s] : geometric_median(v);
       }
     });
     seed_k.swap(smoothed);
