@@ -342,15 +342,16 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
   // 32-64 points and are noisy, and the size they balance varies over the surface more slowly
   // than that noise. A seed with no sized seed among them keeps its k_min.
   {
-    NeighbourTable wide;
-    seed_tree.knn_self(kScaleSeeds, SelfMatch::kInclude, wide);
+    // One query per seed, not a table (64 neighbours of every seed would be 0.5 KB each).
     std::vector<std::uint16_t> smoothed(seeds);
     parallel_for(seeds, kGrain, [&](std::size_t begin, std::size_t end) {
+      std::vector<Neighbour> near;
       std::vector<std::uint16_t> v;
       for (std::size_t s = begin; s < end; ++s) {
+        seed_tree.knn(seed_pos[s], kScaleSeeds, near);
         v.clear();
-        for (std::uint32_t j : wide.indices(s))
-          if (sized[j]) v.push_back(seed_k[j]);
+        for (const Neighbour& nb : near)
+          if (sized[nb.index]) v.push_back(seed_k[nb.index]);
         smoothed[s] = v.empty() ? seed_k[s] : geometric_median(v);
       }
     });
