@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 #include <glm/geometric.hpp>
 
+#include "render/integrator_scenes.h"
 #include "speclink/core/parallel.h"
 #include "speclink/render/integrator.h"
 
@@ -99,10 +100,7 @@ TEST(LightImages, APointLightInsideGlassIsSeenThroughIt) {
   World w;
   const auto glass = w.add_material({Material::Kind::kDielectric, glm::dvec3(1.0), 1.5, "glass"});
   w.add(AnalyticShape::sphere({0, 0, 0}, 1.0), glass, "ball");
-  Light l;
-  l.kind = Light::Kind::kPoint;
-  l.position = {0.0, 0.0, 0.0};
-  l.emission = glm::dvec3(7.0);
+  const Light l = test::point_light({0.0, 0.0, 0.0}, 7.0);
   w.add_light(l);
   w.commit();
   const Camera cam = front_camera(41, 31);

@@ -337,38 +337,39 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
     });
   }
 
+  // The geometric median of the sizes of the `count` seeds nearest x, those with only[j] set
+  // (null: all), or `fallback` where none is. One kNN per call, no table (64 neighbours of every
+  // seed would be 0.5 KB each).
+  auto size_near = [&](const glm::dvec3& x, int count, const std::vector<std::uint8_t>* only,
+                       std::uint16_t fallback, std::vector<Neighbour>& near,
+                       std::vector<std::uint16_t>& v) {
+    seed_tree.knn(x, count, near);
+    v.clear();
+    for (const Neighbour& nb : near)
+      if (!only || (*only)[nb.index]) v.push_back(seed_k[nb.index]);
+    return v.empty() ? fallback : geometric_median(v);
+  };
+
   // 2d. Every seed's size becomes the (geometric) median of the sizes of its kScaleSeeds nearest
   // seeds that were sized (its own included): the estimates behind one seed's size come from
   // 32-64 points and are noisy, and the size they balance varies over the surface more slowly
   // than that noise. A seed with no sized seed among them keeps its k_min.
-  {
-    // One query per seed, not a table (64 neighbours of every seed would be 0.5 KB each).
-    std::vector<std::uint16_t> smoothed(seeds);
-    parallel_for(seeds, kGrain, [&](std::size_t begin, std::size_t end) {
-      std::vector<Neighbour> near;
-      std::vector<std::uint16_t> v;
-      for (std::size_t s = begin; s < end; ++s) {
-        seed_tree.knn(seed_pos[s], kScaleSeeds, near);
-        v.clear();
-        for (const Neighbour& nb : near)
-          if (sized[nb.index]) v.push_back(seed_k[nb.index]);
-        smoothed[s] = v.empty() ? seed_k[s] : geometric_median(v);
-      }
-    });
-    seed_k.swap(smoothed);
-  }
+  std::vector<std::uint16_t> smoothed(seeds);
+  parallel_for(seeds, kGrain, [&](std::size_t begin, std::size_t end) {
+    std::vector<Neighbour> near;
+    std::vector<std::uint16_t> v;
+    for (std::size_t s = begin; s < end; ++s)
+      smoothed[s] = size_near(seed_pos[s], kScaleSeeds, &sized, seed_k[s], near, v);
+  });
+  seed_k.swap(smoothed);
 
   // 3. Every point: the geometric median of the sizes chosen at its nearest seeds.
   std::vector<std::uint16_t> k(n);
   parallel_for(n, kGrain, [&](std::size_t begin, std::size_t end) {
     std::vector<Neighbour> near;
     std::vector<std::uint16_t> v;
-    for (std::size_t i = begin; i < end; ++i) {
-      seed_tree.knn(pos[i], kSpreadSeeds, near);
-      v.clear();
-      for (const Neighbour& nb : near) v.push_back(seed_k[nb.index]);
-      k[i] = geometric_median(v);
-    }
+    for (std::size_t i = begin; i < end; ++i)
+      k[i] = size_near(pos[i], kSpreadSeeds, nullptr, std::uint16_t(so.k_min), near, v);
   });
   return k;
 }
