@@ -32,12 +32,13 @@ if(SPECLINK_BUILD_TESTS)
   endif()
   # Labels, for `ctest -L` / `-LE`: `statistical`, the tests that estimate by sampling (the
   # integrator's, the render loop's, the light tracer's and the environment's in renders, and
-  # the normals' accuracy sweep over noisy surfaces: minutes under the sanitizers), and `all_scenes`, the test that builds every example
+  # the normals' accuracy sweep over noisy surfaces and the scans and depth frames they are scored
+  # on: minutes under the sanitizers), and `all_scenes`, the test that builds every example
   # scene (the raw-scan bunnies' normals and splats). make sanitize leaves both out; make test
   # runs every test.
   # Each list is a --gtest_filter pattern.
   set(SPECLINK_STATISTICAL_TESTS
-      "Integrator.*:Render.*:LightTracer.*:EnvironmentRender.*:NormalsAutoScale.AtLeastAsGoodAsTheBestFixedK:NormalsAutoScale.RawScansAtLeastAsGoodAsTheBestFixedK")
+      "Integrator.*:Render.*:LightTracer.*:EnvironmentRender.*:NormalsAutoScale.AtLeastAsGoodAsTheBestFixedK:NormalsAutoScale.RawScansAtLeastAsGoodAsTheBestFixedK:NormalsAutoScale.DepthCameraPlane")
   set(SPECLINK_ALL_SCENES_TESTS "SceneFile.EveryExampleSceneLoads")
   # The unlabelled tests: one ctest test per GoogleTest test, or, under the sanitizers, one per
   # suite (tests/suite_tests.cmake: the same tests, a third fewer seconds spent starting them).

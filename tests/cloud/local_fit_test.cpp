@@ -499,6 +499,15 @@ TEST(LocalFitJet, CubicFitIsExactOnCubics) {
     JetStats stats;
     ASSERT_EQ(fit_jet(off, frame_of(r), cubic, &stats).status, EstimateStatus::kOk);
     EXPECT_NEAR(stats.third_order, 0.5 * 0.5 + 0.2 * 0.2 / 3.0, 1e-10) << "turn " << turn;
+    // Its coefficients in the turned frame are the same cubic.
+    const std::array<double, 4>& c = stats.third_coeffs;
+    for (const glm::dvec2 p :
+         {glm::dvec2(0.3, -0.2), glm::dvec2(-0.4, 0.1), glm::dvec2(0.2, 0.5)}) {
+      const double a = glm::dot(glm::dvec3(p, 0.0), r[0]), b = glm::dot(glm::dvec3(p, 0.0), r[1]);
+      EXPECT_NEAR(c[0] * a * a * a + c[1] * a * a * b + c[2] * a * b * b + c[3] * b * b * b,
+                  0.5 * p.x * p.x * p.x + 0.2 * p.x * p.y * p.y, 1e-10)
+          << "turn " << turn;
+    }
   }
   // Too few points for ten coefficients.
   const std::vector<glm::dvec3> nine(off.begin(), off.begin() + 9);

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstring>
 #include <numbers>
+#include <random>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -615,6 +616,64 @@ TEST(NormalsAutoScale, RawScansAtLeastAsGoodAsTheBestFixedK) {
   }
   std::printf("  raw scans: auto %.4f deg, best fixed k = %d %.4f deg\n", automatic, best_k, best);
   EXPECT_LE(automatic, best);
+}
+
+// A depth camera's view of a table: 320 x 240 pixels (focal length 285 px, baseline 7.5 cm,
+// Kinect's geometry at half its resolution), a plane 1.2 m away tilted 50 degrees from the line
+// of sight, depth from disparity rounded to 1/8 pixel as the sensor stores it, with
+// `disparity_noise` pixels of noise before the rounding. Returns the points and the plane's normal.
+std::vector<glm::dvec3> depth_camera_plane(double disparity_noise, glm::dvec3& normal) {
+  const double f = 285.0, bf = 0.075 * f, tilt = 50.0 / kDeg;
+  normal = glm::dvec3(0.0, -std::sin(tilt), -std::cos(tilt));
+  const double offset = 1.2 * normal.z;  // the plane through (0, 0, 1.2)
+  std::mt19937_64 rng(1);
+  std::normal_distribution<double> noise(0.0, disparity_noise);
+  std::vector<glm::dvec3> points;
+  for (int y = 0; y < 240; ++y)
+    for (int x = 0; x < 320; ++x) {
+      const glm::dvec3 ray((x - 159.5) / f, (y - 119.5) / f, 1.0);
+      const double z = offset / glm::dot(ray, normal);
+      const double disparity = std::round((bf / z + noise(rng)) * 8.0) / 8.0;
+      const double zq = bf / disparity;
+      if (zq > 0.4 && zq < 4.0)
+        points.push_back(glm::dvec3(glm::vec3(ray * zq)));  // float, as stored
+    }
+  return points;
+}
+
+// On depth levels (depth_quantized in scale_selection.cpp) the terraces' steps read as curvature
+// and third-order terms; the default tells them from a surface's by their coherence across seeds
+// and counts the rounding as noise, so on a plane it takes large neighbourhoods: with dithered
+// levels (0.1 pixel of noise) at least as accurate as the best fixed k of 16 ... 256, and on bare
+// levels (a neighbourhood within one terrace fits it exactly) within a few degrees.
+TEST(NormalsAutoScale, DepthCameraPlane) {
+  for (double disparity_noise : {0.1, 0.0}) {
+    glm::dvec3 normal;
+    PointCloud cloud;
+    cloud.positions = depth_camera_plane(disparity_noise, normal);
+    const KdTree tree(cloud.positions);
+    auto rms = [&](const SurfaceEstimates& e) {
+      double sum = 0.0;
+      for (std::size_t i = 0; i < e.size(); ++i) {
+        const double c = std::min(1.0, std::abs(glm::dot(glm::dvec3(e.normal[i]), normal)));
+        sum += std::acos(c) * kDeg * std::acos(c) * kDeg;
+      }
+      return std::sqrt(sum / double(e.size()));
+    };
+    double best = 1e9;
+    for (int k : {16, 64, 256})
+      best = std::min(best, rms(estimate_normals(cloud, options(Method::kJet, k), &tree)));
+    const SurfaceEstimates e = estimate_normals(cloud, options(Method::kJet, 0), &tree);
+    const double automatic = rms(e);
+    std::printf("  depth camera plane, disparity noise %.1f: auto %.4f deg, best fixed %.4f\n",
+                disparity_noise, automatic, best);
+    SCOPED_TRACE(::testing::Message() << "disparity noise " << disparity_noise << ": auto "
+                                      << automatic << " deg, best fixed k " << best << " deg");
+    if (disparity_noise > 0.0)
+      EXPECT_LE(automatic, best);
+    else
+      EXPECT_LT(automatic, 3.0);
+  }
 }
 
 // A noisy torus (`speclink accuracy`'s 10k-point case at 0.6 % noise), where the jet's third-order

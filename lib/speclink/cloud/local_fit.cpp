@@ -532,6 +532,7 @@ JetFit fit(std::span<const glm::dvec3> offsets, const PcaFrame& frame, const Jet
       stats->third_order = 0.0;
       stats->third_order_variance = 0.0;
       for (int j = 6; j < 10; ++j) {
+        stats->third_coeffs[j - 6] = x[j] / h2;
         stats->third_order += kWeight[j - 6] * x[j] * x[j] / (h2 * h2);
         stats->third_order_variance += kWeight[j - 6] * quad(col[j]) / (h2 * h2 * h2);
       }

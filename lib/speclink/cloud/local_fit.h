@@ -164,6 +164,9 @@ struct JetStats {
   // 1 / length^4; the same in any frame rotated about the normal), and what noise adds to its
   // estimate per unit sigma^2 (1 / length^6).
   double third_order = 0.0, third_order_variance = 0.0;
+  // Degree 3 only: c30, c21, c12, c03 (world units, 1 / length^2) in the fit's frame
+  // (JetFit::frame_u, frame_v, frame_w).
+  std::array<double, 4> third_coeffs{};
 };
 
 // Weighted least-squares height-field fit over the points q + offsets[i] in the frame

@@ -126,7 +126,15 @@ SurfaceEstimates estimate_normals(const PointCloud& cloud, std::span<const std::
 // where t^2 > 3 n (detailed real surfaces). Each estimate is replaced by its median over the 16
 // nearest seeds. kJet then measures t^2 again where those seeds chose more than 64: at every
 // 4th seed over its own k* (there noise drowns the terms measured over 64), and takes
-// B = kappa^4 + 24 (t^2 - n) from their medians. Where a seed's size reaches 128, kJet takes
+// B = kappa^4 + 24 (t^2 - n) from their medians. A kJet seed whose 64 neighbours lie on a few
+// depth levels (a depth camera's quantized depth, stored as one coordinate: along an axis within
+// 60 degrees of the normal, at most a third as many distinct values as points, and at least 2)
+// is on terraces, whose steps a fit reads as curvature and third-order terms that change from
+// seed to seed: there sigma^2 is at least step^2 / 12 (the levels' median gap along the
+// normal), kappa^2 and t^2 - n are at most the squared size of the mean of the near seeds'
+// shape operators and cubic tensors (less what their spread adds, but no less than it over the
+// number of seeds),
+// and the gradient term below is left out. Where a seed's size reaches 128, kJet takes
 // the bias from the gradient of the mean curvature H as well: a quadric fit over a neighbourhood
 // symmetric about the point is tilted by about h^2 |grad H| / 6 (the part of the third
 // derivatives that is grad(Laplacian w); the rest is orthogonal to the tilt), and a plane fitted

@@ -33,6 +33,7 @@ struct Space {
 struct Workspace {
   std::vector<Neighbour> neighbours;
   std::vector<glm::dvec3> offsets, own_offsets;
+  std::vector<double> levels;
 };
 
 // Offsets from point i to its neighbours, exact for nearby points far from the origin.

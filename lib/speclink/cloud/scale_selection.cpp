@@ -2,6 +2,7 @@
 // curvature, density and third-order terms measured at seeds, the bias-variance size from
 // them, and each point's size from its nearest seeds.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -49,6 +50,59 @@ constexpr std::size_t kMinSeeds = 16384;  // a cloud keeps this many seeds, or s
 
 using Method = NormalOptions::Method;
 
+// Whether a neighbourhood lies on a few depth levels, and their step along the normal n: a depth
+// camera's depth is quantized (in disparity) and stored as one coordinate, so along an axis
+// within 60 degrees of n (|n_axis| >= kQuantizedAxis) its points take at least 2 and at most
+// 1 / kQuantizedShare as many distinct values as there are points; the step is the median gap
+// between those values times |n_axis| (0: not on levels). Such a surface is a flight of
+// terraces, whose steps a fit reads as curvature and third-order terms that change from seed to
+// seed.
+constexpr double kQuantizedAxis = 0.5;
+constexpr std::size_t kQuantizedShare = 3;
+double depth_step(const std::vector<glm::dvec3>& pos, std::span<const Neighbour> nearest,
+                  const glm::dvec3& n, std::vector<double>& levels) {
+  double step = 0.0;
+  if (nearest.size() < 2 * kQuantizedShare) return step;
+  for (int a = 0; a < 3; ++a) {
+    if (std::abs(n[a]) < kQuantizedAxis) continue;
+    levels.clear();
+    for (const Neighbour& nb : nearest) levels.push_back(pos[nb.index][a]);
+    std::sort(levels.begin(), levels.end());
+    const std::size_t distinct =
+        std::size_t(std::unique(levels.begin(), levels.end()) - levels.begin());
+    if (distinct < 2 || distinct * kQuantizedShare > nearest.size()) continue;
+    for (std::size_t j = 0; j + 1 < distinct; ++j) levels[j] = levels[j + 1] - levels[j];
+    const auto mid = levels.begin() + (distinct - 1) / 2;
+    std::nth_element(levels.begin(), mid, levels.begin() + (distinct - 1));
+    step = std::max(step, *mid * std::abs(n[a]));
+  }
+  return step;
+}
+
+// A cubic height term c30 u^3 + c21 u^2 v + c12 u v^2 + c03 v^3 in the frame (u, v, w) as a
+// symmetric world tensor T (T(x, x, x) = the cubic at u = x.u, v = x.v), its 10 distinct entries
+// T_ijk, i <= j <= k, times `sign` (-1: taken along -w).
+using Cubic = std::array<double, 10>;
+constexpr std::array<int, 10> kCubicMultiplicity = {1, 3, 3, 3, 6, 3, 1, 3, 3, 1};
+Cubic world_cubic(const std::array<double, 4>& c, const glm::dvec3& u, const glm::dvec3& v,
+                  double sign) {
+  const double t[2][2][2] = {{{c[0], c[1] / 3.0}, {c[1] / 3.0, c[2] / 3.0}},
+                             {{c[1] / 3.0, c[2] / 3.0}, {c[2] / 3.0, c[3]}}};
+  const glm::dvec3 e[2] = {u, v};
+  Cubic out{};
+  int n = 0;
+  for (int i = 0; i < 3; ++i)
+    for (int j = i; j < 3; ++j)
+      for (int k = j; k < 3; ++k, ++n) {
+        double sum = 0.0;
+        for (int a = 0; a < 2; ++a)
+          for (int b = 0; b < 2; ++b)
+            for (int g = 0; g < 2; ++g) sum += t[a][b][g] * e[a][i] * e[b][j] * e[g][k];
+        out[n] = sign * sum;
+      }
+  return out;
+}
+
 // The median of sizes (sorted in place); of an even count, the geometric mean of the middle two.
 std::uint16_t geometric_median(std::vector<std::uint16_t>& v) {
   std::sort(v.begin(), v.end());
@@ -92,6 +146,9 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
   // kModelScale; valid where the normal is non-zero) and whether that jet is one-sided.
   std::vector<double> mean_curv(seeds, 0.0);
   std::vector<glm::dvec3> seed_normal(seeds, glm::dvec3(0.0));
+  std::vector<SymMat3> seed_shape(jet ? seeds : 0);
+  std::vector<Cubic> third_tensor(jet ? seeds : 0);
+  std::vector<std::uint8_t> quantized(seeds, 0);
   std::vector<std::uint8_t> at_edge(seeds, 1);
   const bool merged = space.cloud.scans.size() > 1 && !space.cloud.scan_of_point.empty();
   const double cap =
@@ -145,12 +202,23 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
         if (jet) {
           mean_curv[s] = 0.5 * (jm.k1 + jm.k2);
           seed_normal[s] = jm.normal;
+          seed_shape[s] = jm.shape;
         }
       }
       JetStats t;
-      if (jet && fit_jet(all, mframe, cubic, &t).status == EstimateStatus::kOk && t.dof > 0.0) {
+      const JetFit jt = jet ? fit_jet(all, mframe, cubic, &t) : JetFit{};
+      if (jet && jt.status == EstimateStatus::kOk && t.dof > 0.0) {
         third[s] = t.third_order;
         third_var[s] = t.third_order_variance;
+        third_tensor[s] = world_cubic(t.third_coeffs, jt.frame_u, jt.frame_v,
+                                      glm::dot(jt.frame_w, seed_normal[s]) < 0.0 ? -1.0 : 1.0);
+      }
+      if (jet && mframe.status == EstimateStatus::kOk) {
+        const double step = depth_step(pos, nearest, mframe.normal, ws.levels);
+        quantized[s] = step > 0.0;
+        // The levels' rounding is noise of at least step^2 / 12 (a neighbourhood within a
+        // terrace or two fits it exactly).
+        if (quantized[s]) noise[s] = std::max(noise[s], step * step / 12.0);
       }
       const double r2 = nearest.empty() ? 0.0 : double(nearest.back().dist2);
       if (r2 > 0.0 && mframe.status == EstimateStatus::kOk)
@@ -180,11 +248,49 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
     }
     return std::uint16_t(std::clamp(k, double(so.k_min), double(so.k_max)) + 0.5);
   };
-  // The size at a seed from the medians over its near seeds; third_of / third_var_of: the
-  // third-order terms measured and what noise adds to them, weighted by `weight` in the bias.
+  // The squared size of the mean of the seeds' tensors `entry(j)` (N distinct entries, each
+  // counted `mult` times in the squared norm) over the near seeds valid[j] >= 0 with a normal,
+  // each taken along the first seed's normal, less what their spread adds to it (an unbiased
+  // estimate of the squared mean where the seeds' errors are independent) but no less than the
+  // squared size over the count (positive, so a noise-free neighbourhood keeps a bias); infinity
+  // where fewer than two seeds count.
+  auto coherent = [&]<std::size_t N>(std::span<const std::uint32_t> near,
+                                     const std::vector<double>& valid, auto entry,
+                                     const std::array<int, N>& mult) {
+    const double none = std::numeric_limits<double>::infinity();
+    if (near.empty()) return none;
+    const glm::dvec3 n0 = seed_normal[near[0]];
+    if (n0 == glm::dvec3(0.0)) return none;
+    std::array<double, N> m{};
+    double sq = 0.0;
+    int count = 0;
+    for (std::uint32_t j : near) {
+      if (seed_normal[j] == glm::dvec3(0.0) || valid[j] < 0.0) continue;
+      const double sign = glm::dot(seed_normal[j], n0) < 0.0 ? -1.0 : 1.0;
+      const std::array<double, N> e = entry(j);
+      for (std::size_t c = 0; c < N; ++c) m[c] += sign * e[c], sq += mult[c] * e[c] * e[c];
+      ++count;
+    }
+    if (count < 2) return none;
+    double mean2 = 0.0;
+    for (std::size_t c = 0; c < N; ++c) m[c] /= count, mean2 += mult[c] * m[c] * m[c];
+    const double spread = (sq / count - mean2) * count / (count - 1.0);
+    return std::max(mean2 / count, mean2 - spread / count);
+  };
+  auto shape_entries = [&](std::uint32_t j) {
+    const SymMat3& a = seed_shape[j];
+    return std::array<double, 6>{a.xx, a.xy, a.xz, a.yy, a.yz, a.zz};
+  };
+  constexpr std::array<int, 6> kShapeMultiplicity = {1, 2, 2, 1, 2, 1};
+  // The size at a seed from the medians over its near seeds; third_of / third_var_of /
+  // tensor_of: the third-order terms measured, what noise adds to them and their tensors,
+  // weighted by `weight` in the bias. kJet, at a seed on depth levels (depth_quantized): the
+  // curvature and the third-order terms are at most the squared size of their near seeds' mean
+  // tensor (coherent): a surface's are alike from seed to seed, the terraces' steps' are not.
   auto choose = [&](std::span<const std::uint32_t> near, std::vector<double>& v,
                     const std::vector<double>& third_of, const std::vector<double>& third_var_of,
-                    double weight, Choice* parts = nullptr, std::uint8_t* sized = nullptr) {
+                    const std::vector<Cubic>& tensor_of, double weight, Choice* parts = nullptr,
+                    std::uint8_t* sized = nullptr) {
     auto median = [&](const std::vector<double>& x) {
       v.clear();
       for (std::uint32_t j : near)
@@ -195,8 +301,11 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
     };
     const double sigma2 = median(noise), rho = median(density);
     // kJet: the squared curvature less what the noise adds to its estimate.
-    const double kappa2 =
+    double kappa2 =
         median(curv2) - (jet ? std::max(0.0, sigma2) * std::max(0.0, median(curv_var)) : 0.0);
+    const bool terraced = jet && !near.empty() && quantized[near[0]];
+    if (terraced)
+      kappa2 = std::min(kappa2, coherent(near, curv2, shape_entries, kShapeMultiplicity));
     if (sigma2 < 0.0 || rho <= 0.0) return std::uint16_t(so.k_min);
     if (sized) *sized = 1;
     // kJet's bias strength: kappa^4 (its stand-in for the third derivatives) plus the
@@ -205,7 +314,15 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
     if (jet) {
       const double t2 = median(third_of);
       const double t2_noise = std::max(0.0, sigma2) * std::max(0.0, median(third_var_of));
-      if (t2 > kThirdOrderSignificance * t2_noise) bias += weight * (t2 - t2_noise);
+      if (t2 > kThirdOrderSignificance * t2_noise) {
+        double excess = t2 - t2_noise;
+        if (terraced)
+          excess =
+              std::min(excess, coherent(
+                                   near, third_of, [&](std::uint32_t j) { return tensor_of[j]; },
+                                   kCubicMultiplicity));
+        bias += weight * std::max(0.0, excess);
+      }
     }
     if (parts) *parts = {sigma2, rho, std::max(0.0, kappa2) * std::max(0.0, kappa2), bias};
     return size_of(sigma2, rho, kappa2, bias);
@@ -215,8 +332,8 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
   parallel_for(seeds, kGrain, [&](std::size_t begin, std::size_t end) {
     std::vector<double> v;
     for (std::size_t s = begin; s < end; ++s)
-      seed_k[s] = choose(near_seeds.indices(s), v, third, third_var, kThirdOrderWeight,
-                         jet ? &parts[s] : nullptr, &sized[s]);
+      seed_k[s] = choose(near_seeds.indices(s), v, third, third_var, third_tensor,
+                         kThirdOrderWeight, jet ? &parts[s] : nullptr, &sized[s]);
   });
   // 2b. kJet: where the sizes exceed kModelScale (a near seed's does), the third-order terms
   // again, at every kRefineStride-th such seed over its own chosen size, and the sizes from
@@ -225,6 +342,7 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
   // it; over the chosen size they stand out (the second pass of a plug-in scale selection).
   if (jet) {
     std::vector<double> third_at(seeds, -1.0), third_var_at(seeds, -1.0);
+    std::vector<Cubic> third_tensor_at(seeds);
     std::vector<std::uint8_t> refined(seeds, 0);
     parallel_for(seeds, kGrain, [&](std::size_t begin, std::size_t end) {
       Workspace ws;
@@ -240,9 +358,12 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
         fill_offsets(pos, i, ws.neighbours, ws.offsets);
         const PcaFrame frame = fit_pca(ws.offsets, resolution_of(pos[i]), options.solver);
         JetStats t;
-        if (fit_jet(ws.offsets, frame, cubic, &t).status == EstimateStatus::kOk && t.dof > 0.0) {
+        const JetFit jt = fit_jet(ws.offsets, frame, cubic, &t);
+        if (jt.status == EstimateStatus::kOk && t.dof > 0.0) {
           third_at[s] = t.third_order;
           third_var_at[s] = t.third_order_variance;
+          third_tensor_at[s] = world_cubic(t.third_coeffs, jt.frame_u, jt.frame_v,
+                                           glm::dot(jt.frame_w, seed_normal[s]) < 0.0 ? -1.0 : 1.0);
         }
       }
     });
@@ -254,7 +375,7 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
           bool measured = false;
           for (std::uint32_t j : near_seeds.indices(s)) measured |= third_at[j] >= 0.0;
           if (measured)
-            k2[s] = choose(near_seeds.indices(s), v, third_at, third_var_at,
+            k2[s] = choose(near_seeds.indices(s), v, third_at, third_var_at, third_tensor_at,
                            kRefinedThirdOrderWeight, &parts[s]);
         }
     });
@@ -263,7 +384,8 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
     // 2c. Where the sizes reach kGradientScale, the bias from the gradient of the mean curvature
     // (normals.h): a least-squares plane H = H0 + g . (u, v) in the seed's tangent plane over the
     // seeds within about its size (kGradientMinSeeds to kGradientMaxSeeds of them, those at an
-    // edge left out), |g|^2 and what noise adds to it (the plane's residual variance times
+    // edge left out; none at a seed on depth levels, whose neighbours' curvature is the
+    // terraces'), |g|^2 and what noise adds to it (the plane's residual variance times
     // tr((X^T X)^-1)). A quadric fit over a neighbourhood symmetric about the point is tilted
     // by the part of the third derivatives that is this gradient (the rest is orthogonal to the
     // tilt), and the curvature measured at the seeds around it shows that part far above its
@@ -326,7 +448,7 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
         g.clear(), gn.clear();
         for (std::uint32_t j : near_seeds.indices(s))
           if (grad[j] >= 0.0) g.push_back(grad[j]), gn.push_back(grad_noise[j]);
-        if (!g.empty()) {
+        if (!g.empty() && !quantized[s]) {
           std::nth_element(g.begin(), g.begin() + g.size() / 2, g.end());
           std::nth_element(gn.begin(), gn.begin() + gn.size() / 2, gn.end());
           const double gm = g[g.size() / 2], gnm = gn[gn.size() / 2];
