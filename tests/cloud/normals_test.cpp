@@ -641,11 +641,11 @@ std::vector<glm::dvec3> depth_camera_plane(double disparity_noise, glm::dvec3& n
   return points;
 }
 
-// On depth levels (depth_quantized in scale_selection.cpp) the terraces' steps read as curvature
+// On depth levels (depth_step in scale_selection.cpp) the terraces' steps read as curvature
 // and third-order terms; the default tells them from a surface's by their coherence across seeds
-// and counts the rounding as noise, so on a plane it takes large neighbourhoods: with dithered
-// levels (0.1 pixel of noise) at least as accurate as the best fixed k of 16 ... 256, and on bare
-// levels (a neighbourhood within one terrace fits it exactly) within a few degrees.
+// and counts the rounding as noise, so on a plane it takes large neighbourhoods: at least as
+// accurate as the best fixed k of 16 ... 256 on bare levels (a neighbourhood within a terrace or
+// two fits it exactly) and on levels dithered by 0.1 pixel of noise.
 TEST(NormalsAutoScale, DepthCameraPlane) {
   for (double disparity_noise : {0.1, 0.0}) {
     glm::dvec3 normal;
@@ -669,10 +669,7 @@ TEST(NormalsAutoScale, DepthCameraPlane) {
                 disparity_noise, automatic, best);
     SCOPED_TRACE(::testing::Message() << "disparity noise " << disparity_noise << ": auto "
                                       << automatic << " deg, best fixed k " << best << " deg");
-    if (disparity_noise > 0.0)
-      EXPECT_LE(automatic, best);
-    else
-      EXPECT_LT(automatic, 3.0);
+    EXPECT_LE(automatic, best);
   }
 }
 

@@ -51,32 +51,28 @@ constexpr std::size_t kMinSeeds = 16384;  // a cloud keeps this many seeds, or s
 using Method = NormalOptions::Method;
 
 // Whether a neighbourhood lies on a few depth levels, and their step along the normal n: a depth
-// camera's depth is quantized (in disparity) and stored as one coordinate, so along an axis
-// within 60 degrees of n (|n_axis| >= kQuantizedAxis) its points take at least 2 and at most
-// 1 / kQuantizedShare as many distinct values as there are points; the step is the median gap
-// between those values times |n_axis| (0: not on levels). Such a surface is a flight of
-// terraces, whose steps a fit reads as curvature and third-order terms that change from seed to
-// seed.
+// camera's depth is quantized (in disparity) and stored as z (a camera frame looks along +z: PCD
+// VIEWPOINT, Kinect and stereo frames), so where the surface faces the camera within 60 degrees
+// (|n.z| >= kQuantizedAxis) its points take at least 2 and at most 1 / kQuantizedShare as many
+// distinct z as there are points; the step is the median gap between those values times |n.z|
+// (0: not on levels). Such a surface is a flight of terraces, whose steps a fit reads as
+// curvature and third-order terms that change from seed to seed. (A scanner's raster, x or y
+// alike on a scan line, is not a depth level: only z is tested.)
 constexpr double kQuantizedAxis = 0.5;
 constexpr std::size_t kQuantizedShare = 3;
 double depth_step(const std::vector<glm::dvec3>& pos, std::span<const Neighbour> nearest,
                   const glm::dvec3& n, std::vector<double>& levels) {
-  double step = 0.0;
-  if (nearest.size() < 2 * kQuantizedShare) return step;
-  for (int a = 0; a < 3; ++a) {
-    if (std::abs(n[a]) < kQuantizedAxis) continue;
-    levels.clear();
-    for (const Neighbour& nb : nearest) levels.push_back(pos[nb.index][a]);
-    std::sort(levels.begin(), levels.end());
-    const std::size_t distinct =
-        std::size_t(std::unique(levels.begin(), levels.end()) - levels.begin());
-    if (distinct < 2 || distinct * kQuantizedShare > nearest.size()) continue;
-    for (std::size_t j = 0; j + 1 < distinct; ++j) levels[j] = levels[j + 1] - levels[j];
-    const auto mid = levels.begin() + (distinct - 1) / 2;
-    std::nth_element(levels.begin(), mid, levels.begin() + (distinct - 1));
-    step = std::max(step, *mid * std::abs(n[a]));
-  }
-  return step;
+  if (nearest.size() < 2 * kQuantizedShare || std::abs(n.z) < kQuantizedAxis) return 0.0;
+  levels.clear();
+  for (const Neighbour& nb : nearest) levels.push_back(pos[nb.index].z);
+  std::sort(levels.begin(), levels.end());
+  const std::size_t distinct =
+      std::size_t(std::unique(levels.begin(), levels.end()) - levels.begin());
+  if (distinct < 2 || distinct * kQuantizedShare > nearest.size()) return 0.0;
+  for (std::size_t j = 0; j + 1 < distinct; ++j) levels[j] = levels[j + 1] - levels[j];
+  const auto mid = levels.begin() + (distinct - 1) / 2;
+  std::nth_element(levels.begin(), mid, levels.begin() + (distinct - 1));
+  return *mid * std::abs(n.z);
 }
 
 // A cubic height term c30 u^3 + c21 u^2 v + c12 u v^2 + c03 v^3 in the frame (u, v, w) as a
@@ -340,6 +336,8 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
   // their medians. Large sizes are chosen where
   // noise dominates, and there the terms measured over kModelScale neighbours are drowned in
   // it; over the chosen size they stand out (the second pass of a plug-in scale selection).
+  // Seeds on depth levels keep the first pass's sizes: a fourth of their near seeds is too few
+  // to tell the terraces' terms from a surface's by their mean (choose).
   if (jet) {
     std::vector<double> third_at(seeds, -1.0), third_var_at(seeds, -1.0);
     std::vector<Cubic> third_tensor_at(seeds);
@@ -374,7 +372,7 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
         if (refined[s]) {
           bool measured = false;
           for (std::uint32_t j : near_seeds.indices(s)) measured |= third_at[j] >= 0.0;
-          if (measured)
+          if (measured && !quantized[s])
             k2[s] = choose(near_seeds.indices(s), v, third_at, third_var_at, third_tensor_at,
                            kRefinedThirdOrderWeight, &parts[s]);
         }
