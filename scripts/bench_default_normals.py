@@ -41,7 +41,7 @@ def main():
                                  check=True, capture_output=True, text=True)
             command = time.perf_counter() - t0
             stages = dict(re.findall(r"(tree \+ estimate|orient) ([0-9.]+) s", run.stdout))
-            mean_k = re.search(r"k=auto \(mean ([0-9.]+)\)", run.stdout).group(1)
+            mean_k = re.search(r"k=auto \(mean ([0-9.]+)[);]", run.stdout).group(1)
             pcd = o3d.io.read_point_cloud(out)
             points = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(pcd.points)))
             t0 = time.perf_counter()

@@ -272,12 +272,13 @@ int run_normals(Args& args) {
   std::size_t invalid = 0;
   for (std::size_t s = 1; s < counts.size(); ++s) invalid += counts[s];
   std::printf(
-      "normals: %s points (%s non-finite dropped), %s k=%s (mean %.1f), %s, "
+      "normals: %s points (%s non-finite dropped), %s k=%s (mean %.1f%s), %s, "
       "%s not ok [few %s, coincident %s, collinear %s, "
       "ill-conditioned %s]%s | "
       "read %.3f s, tree + estimate %.3f s, orient %.3f s, write %.3f s -> %s\n",
       grouped(report.points).c_str(), grouped(dropped).c_str(), method.c_str(), k_text.c_str(),
-      report.mean_k, describe_orientation(orient_options.method, report.orientation).c_str(),
+      report.mean_k, describe_depth_levels(report.depth_levels).c_str(),
+      describe_orientation(orient_options.method, report.orientation).c_str(),
       grouped(invalid).c_str(), grouped(counts[1]).c_str(), grouped(counts[2]).c_str(),
       grouped(counts[3]).c_str(), grouped(counts[4]).c_str(), notes.c_str(), read_s,
       report.estimate_seconds, report.orient_seconds, write_s, out.string().c_str());

@@ -57,6 +57,17 @@ def test_matches_the_cli_bit_for_bit(data_dir, scratch):
         np.testing.assert_array_equal(ours.astype(np.float64), cli.channels[name], err_msg=name)
 
 
+def test_depth_levels_share_of_a_quantized_depth_frame():
+    # A plane 1 m away whose z is rounded to 2 mm steps (a depth camera's quantized depth).
+    y, x = np.mgrid[0:200, 0:200] * 0.002
+    z = np.round((1.0 + 0.5 * y) / 0.002) * 0.002
+    frame = np.stack([x.ravel(), y.ravel(), z.ravel()], axis=1)
+    e = speclink.estimate_normals(frame, orient="none")
+    assert e.depth_levels > 0.9
+    assert speclink.estimate_normals(frame, k=16, orient="none").depth_levels == 0.0
+    assert speclink.estimate_normals(fibonacci_sphere(3000), orient="none").depth_levels == 0.0
+
+
 def test_invalid_estimates_are_nan_with_a_status():
     # Points on a line: no normal anywhere.
     line = np.stack([np.linspace(0, 1, 50), np.zeros(50), np.zeros(50)], axis=1)

@@ -128,6 +128,19 @@ TEST(CliNormals, DefaultViewpointOfAMergedCloudIsNotASensor) {
   EXPECT_NE(sensor.out.find("bun0.pcd has no sensor pose"), std::string::npos) << sensor.out;
 }
 
+// The default (k auto) says where it found a depth camera's quantized depth; a fixed k says
+// nothing of it.
+TEST(CliNormals, DefaultSaysWhereItFoundDepthLevels) {
+  const auto in = test::data_dir() / "pcl" / "table_scene_mug_stereo_textured.pcd";
+  const auto out = test::scratch_dir() / "table.ply";
+  const CliRun r = run("normals " + quoted(in) + " -o " + quoted(out));
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("; depth levels at "), std::string::npos) << r.out;
+  const CliRun fixed = run("normals " + quoted(in) + " -o " + quoted(out) + " --k 16 --force");
+  ASSERT_EQ(fixed.exit_code, 0) << fixed.out;
+  EXPECT_EQ(fixed.out.find("depth levels"), std::string::npos) << fixed.out;
+}
+
 // A camera-frame cloud without a sensor (a depth frame as a driver writes it): the default
 // orientation says it took it for a view from the origin and faces the camera.
 TEST(CliNormals, CameraFrameCloudFacesTheCamera) {

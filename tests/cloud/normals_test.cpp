@@ -664,6 +664,7 @@ TEST(NormalsAutoScale, DepthCameraPlane) {
     for (int k : {16, 64, 256})
       best = std::min(best, rms(estimate_normals(cloud, options(Method::kJet, k), &tree)));
     const SurfaceEstimates e = estimate_normals(cloud, options(Method::kJet, 0), &tree);
+    EXPECT_GT(e.depth_levels, 0.9);  // the plane's seeds, bar the far rows' single terraces
     const double automatic = rms(e);
     std::printf("  depth camera plane, disparity noise %.1f: auto %.4f deg, best fixed %.4f\n",
                 disparity_noise, automatic, best);
@@ -686,6 +687,7 @@ TEST(NormalsAutoScale, ThirdOrderTermsAreMeasuredAtTheChosenSize) {
     best = std::min(best, err);
   }
   const SurfaceEstimates e = estimate_normals(s.cloud, options(Method::kJet, 0), &tree);
+  EXPECT_EQ(e.depth_levels, 0.0);  // random samples in double: no repeated z
   const double err = rms_angle_deg(e, s.normal);
   double mean_k = 0;
   for (std::uint16_t k : e.k_used) mean_k += k;

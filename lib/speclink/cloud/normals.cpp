@@ -425,6 +425,7 @@ SurfaceEstimates scatter(const SurfaceEstimates& d, const Coincident& co) {
   for (std::uint32_t e : co.position_of) ++copies[e];
   SurfaceEstimates out;
   allocate(out, n, d.method);
+  out.depth_levels = d.depth_levels;
   parallel_for(n, 4096, [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
       const std::size_t e = co.position_of[i];
@@ -486,7 +487,8 @@ static void estimate_space(const Space& space, const NormalOptions& options,
         space, options, [k = options.k](std::size_t) { return k; }, out);
   else
     estimate_all(
-        space, options, [k = scales(space, options)](std::size_t i) { return int(k[i]); }, out);
+        space, options,
+        [k = scales(space, options, &out.depth_levels)](std::size_t i) { return int(k[i]); }, out);
 }
 
 SurfaceEstimates estimate_normals(const PointCloud& cloud, const NormalOptions& options,

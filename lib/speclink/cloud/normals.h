@@ -81,6 +81,9 @@ struct SurfaceEstimates {
   std::vector<std::array<float, 6>> shape;  // kJet only: S = dn/dx as xx xy xz yy yz zz
   std::vector<EstimateStatus> status;
   std::vector<std::uint16_t> k_used;  // neighbours (distinct positions) used, the point's included
+  // k = 0 with kJet: the share of the scale selection's seeds whose neighbourhood lies on a few
+  // depth levels (a depth camera's quantized z; select_scales), else 0.
+  double depth_levels = 0.0;
 
   std::size_t size() const { return status.size(); }
   bool has_curvature() const { return !k1.empty(); }

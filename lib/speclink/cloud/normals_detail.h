@@ -47,6 +47,8 @@ void query(const KdTree& tree, const glm::dvec3& q, int k, const NormalOptions& 
            std::vector<Neighbour>& out, bool sorted = true);
 
 // Neighbourhood sizes per pos index of `space` (see select_scales, normals.h): scale_selection.cpp.
-std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& options);
+// depth_levels (optional): the share of the seeds found on depth levels.
+std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& options,
+                                  double* depth_levels = nullptr);
 
 }  // namespace speclink::normals_detail

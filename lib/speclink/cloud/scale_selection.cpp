@@ -108,7 +108,8 @@ std::uint16_t geometric_median(std::vector<std::uint16_t>& v) {
 
 }  // namespace
 
-std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& options) {
+std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& options,
+                                  double* depth_levels) {
   const ScaleOptions& so = options.scale;
   const std::vector<glm::dvec3>& pos = space.pos;
   const KdTree& tree = space.tree;
@@ -222,6 +223,10 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
       if (r2 > 0.0 && all.size() >= 3) density[s] = double(all.size()) / (std::numbers::pi * r2);
     }
   });
+
+  if (depth_levels)
+    *depth_levels =
+        double(std::count(quantized.begin(), quantized.end(), std::uint8_t(1))) / double(seeds);
 
   // 2. Medians over nearby seeds, then the neighbourhood that balances the variance of the
   // normal, 8 sigma^2 / (pi rho h^4), against its bias (kPca: kappa h; kJet: sqrt(B) h^2):

@@ -71,6 +71,7 @@ CloudObject build_cloud_object(PointCloud cloud, const CloudObjectOptions& optio
   double k_sum = 0.0;
   for (std::uint16_t k : out.estimates.k_used) k_sum += k;
   r.mean_k = cloud.empty() ? 0.0 : k_sum / double(cloud.size());
+  r.depth_levels = out.estimates.depth_levels;
   r.status = out.estimates.status_counts();
 
   out.first_filled = cloud.size();
@@ -98,6 +99,12 @@ CloudObject build_cloud_object(PointCloud cloud, const CloudObjectOptions& optio
   }
   out.cloud = std::move(cloud);
   return out;
+}
+
+std::string describe_depth_levels(double share) {
+  std::string text;
+  if (share > 0.0) appendf(text, "; depth levels at %.0f %% of seeds", 100.0 * share);
+  return text;
 }
 
 std::string describe_orientation(OrientOptions::Method requested, const OrientReport& r) {
@@ -133,8 +140,9 @@ std::string describe(const CloudReport& r) {
             r.estimate_seconds);
   } else {
     const bool pca = r.method == NormalOptions::Method::kPca;
-    appendf(text, "normals estimated (%s, k %s, mean %.1f%s) in %.3f s", pca ? "pca" : "jet",
-            r.k ? std::to_string(r.k).c_str() : "auto", r.mean_k, pca ? ", no curvature" : "",
+    appendf(text, "normals estimated (%s, k %s, mean %.1f%s%s) in %.3f s", pca ? "pca" : "jet",
+            r.k ? std::to_string(r.k).c_str() : "auto", r.mean_k,
+            describe_depth_levels(r.depth_levels).c_str(), pca ? ", no curvature" : "",
             r.estimate_seconds);
   }
   text += ", " + describe_orientation(r.orient, r.orientation);

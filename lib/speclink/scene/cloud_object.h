@@ -59,8 +59,9 @@ struct CloudReport {
   std::size_t points = 0;  // the cloud's points (before hole filling)
   bool normals_from_file = false;
   NormalOptions::Method method = NormalOptions::Method::kJet;
-  int k = 0;            // requested: the estimate's k (0 = automatic) or the shape fit's
-  double mean_k = 0.0;  // neighbourhood size used, averaged over the points
+  int k = 0;                  // requested: the estimate's k (0 = automatic) or the shape fit's
+  double mean_k = 0.0;        // neighbourhood size used, averaged over the points
+  double depth_levels = 0.0;  // SurfaceEstimates::depth_levels
   OrientOptions::Method orient = OrientOptions::Method::kNone;  // requested (orientation.used:
                                                                 // what kAuto chose)
   OrientReport orientation;
@@ -96,6 +97,9 @@ CloudObject build_cloud_object(PointCloud cloud, const CloudObjectOptions& optio
 // The orientation for logs, e.g. "orient auto: viewpoint (a camera's view from the origin, 0.2 %
 // of the points hidden; 241020 flipped, 0 unoriented)".
 std::string describe_orientation(OrientOptions::Method requested, const OrientReport& report);
+// "; depth levels at N % of seeds" where the automatic scale found a depth camera's quantized z
+// (SurfaceEstimates::depth_levels > 0), else empty.
+std::string describe_depth_levels(double share);
 
 // One line for logs, e.g. "normals estimated (jet, k auto, mean 14.2) in 0.812 s, orient outward
 // (180000 flipped, 0 unoriented) in 0.210 s, 362272 splats (k 8, radius_scale 1.25, smooth
