@@ -58,13 +58,17 @@ def test_matches_the_cli_bit_for_bit(data_dir, scratch):
 
 
 def test_depth_levels_share_of_a_quantized_depth_frame():
-    # A plane 1 m away whose z is rounded to 2 mm steps (a depth camera's quantized depth).
-    y, x = np.mgrid[0:200, 0:200] * 0.002
-    z = np.round((1.0 + 0.5 * y) / 0.002) * 0.002
-    frame = np.stack([x.ravel(), y.ravel(), z.ravel()], axis=1)
-    e = speclink.estimate_normals(frame, orient="none")
-    assert e.depth_levels > 0.9
-    assert speclink.estimate_normals(frame, k=16, orient="none").depth_levels == 0.0
+    # A camera at the origin looking along +z at the plane z = 1 + 0.3 x + 0.4 y, its depth
+    # rounded to 2 mm steps (a depth camera's quantized depth) or kept exact.
+    v, u = np.mgrid[0:200, 0:200]
+    rays = np.stack([(u.ravel() - 99.5) / 285.0, (v.ravel() - 99.5) / 285.0,
+                     np.ones(u.size)], axis=1)
+    depth = 1.0 / (1.0 - 0.3 * rays[:, 0] - 0.4 * rays[:, 1])
+    levels = rays * (np.round(depth / 0.002) * 0.002)[:, None]
+    assert speclink.estimate_normals(levels, orient="none").depth_levels > 0.9
+    assert speclink.estimate_normals(levels, k=16, orient="none").depth_levels == 0.0
+    exact = rays * depth[:, None]
+    assert speclink.estimate_normals(exact, orient="none").depth_levels == 0.0
     assert speclink.estimate_normals(fibonacci_sphere(3000), orient="none").depth_levels == 0.0
 
 

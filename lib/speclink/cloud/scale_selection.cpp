@@ -57,7 +57,8 @@ using Method = NormalOptions::Method;
 // distinct z as there are points; the step is the median gap between those values times |n.z|
 // (0: not on levels). Such a surface is a flight of terraces, whose steps a fit reads as
 // curvature and third-order terms that change from seed to seed. (A scanner's raster, x or y
-// alike on a scan line, is not a depth level: only z is tested.)
+// alike on a scan line, is not a depth level: only z is tested. A height field sampled on an
+// x-y grid with z alike along its rows looks the same, and is taken for levels.)
 constexpr double kQuantizedAxis = 0.5;
 constexpr std::size_t kQuantizedShare = 3;
 double depth_step(const std::vector<glm::dvec3>& pos, std::span<const Neighbour> nearest,
@@ -215,7 +216,7 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
         quantized[s] = step > 0.0;
         // The levels' rounding is noise of at least step^2 / 12 (a neighbourhood within a
         // terrace or two fits it exactly).
-        if (quantized[s]) noise[s] = std::max(noise[s], step * step / 12.0);
+        if (quantized[s] && noise[s] >= 0.0) noise[s] = std::max(noise[s], step * step / 12.0);
       }
       const double r2 = nearest.empty() ? 0.0 : double(nearest.back().dist2);
       if (r2 > 0.0 && mframe.status == EstimateStatus::kOk)
@@ -251,16 +252,15 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
   };
   // The squared size of the mean of the seeds' tensors `entry(j)` (N distinct entries, each
   // counted `mult` times in the squared norm) over the near seeds valid[j] >= 0 with a normal,
-  // each taken along the first seed's normal, less what their spread adds to it (an unbiased
+  // each taken along seed `self`'s normal, less what their spread adds to it (an unbiased
   // estimate of the squared mean where the seeds' errors are independent) but no less than the
   // squared size over the count (positive, so a noise-free neighbourhood keeps a bias); infinity
   // where fewer than two seeds count.
-  auto coherent = [&]<std::size_t N>(std::span<const std::uint32_t> near,
+  auto coherent = [&]<std::size_t N>(std::size_t self, std::span<const std::uint32_t> near,
                                      const std::vector<double>& valid, auto entry,
                                      const std::array<int, N>& mult) {
     const double none = std::numeric_limits<double>::infinity();
-    if (near.empty()) return none;
-    const glm::dvec3 n0 = seed_normal[near[0]];
+    const glm::dvec3 n0 = seed_normal[self];
     if (n0 == glm::dvec3(0.0)) return none;
     std::array<double, N> m{};
     double sq = 0.0;
@@ -283,12 +283,13 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
     return std::array<double, 6>{a.xx, a.xy, a.xz, a.yy, a.yz, a.zz};
   };
   constexpr std::array<int, 6> kShapeMultiplicity = {1, 2, 2, 1, 2, 1};
-  // The size at a seed from the medians over its near seeds; third_of / third_var_of /
-  // tensor_of: the third-order terms measured, what noise adds to them and their tensors,
-  // weighted by `weight` in the bias. kJet, at a seed on depth levels (depth_quantized): the
-  // curvature and the third-order terms are at most the squared size of their near seeds' mean
-  // tensor (coherent): a surface's are alike from seed to seed, the terraces' steps' are not.
-  auto choose = [&](std::span<const std::uint32_t> near, std::vector<double>& v,
+  // The size at seed `self` from the medians over its near seeds; third_of / third_var_of /
+  // tensor_of: the third-order terms measured, what noise adds to them and their tensors (empty:
+  // none), weighted by `weight` in the bias. kJet, at a seed on depth levels (depth_step) with
+  // tensors: the curvature and the third-order terms are at most the squared size of their near
+  // seeds' mean tensor (coherent): a surface's are alike from seed to seed, the terraces' steps'
+  // are not.
+  auto choose = [&](std::size_t self, std::span<const std::uint32_t> near, std::vector<double>& v,
                     const std::vector<double>& third_of, const std::vector<double>& third_var_of,
                     const std::vector<Cubic>& tensor_of, double weight, Choice* parts = nullptr,
                     std::uint8_t* sized = nullptr) {
@@ -304,9 +305,9 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
     // kJet: the squared curvature less what the noise adds to its estimate.
     double kappa2 =
         median(curv2) - (jet ? std::max(0.0, sigma2) * std::max(0.0, median(curv_var)) : 0.0);
-    const bool terraced = jet && !near.empty() && quantized[near[0]];
+    const bool terraced = jet && quantized[self] && !tensor_of.empty();
     if (terraced)
-      kappa2 = std::min(kappa2, coherent(near, curv2, shape_entries, kShapeMultiplicity));
+      kappa2 = std::min(kappa2, coherent(self, near, curv2, shape_entries, kShapeMultiplicity));
     if (sigma2 < 0.0 || rho <= 0.0) return std::uint16_t(so.k_min);
     if (sized) *sized = 1;
     // kJet's bias strength: kappa^4 (its stand-in for the third derivatives) plus the
@@ -318,10 +319,10 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
       if (t2 > kThirdOrderSignificance * t2_noise) {
         double excess = t2 - t2_noise;
         if (terraced)
-          excess =
-              std::min(excess, coherent(
-                                   near, third_of, [&](std::uint32_t j) { return tensor_of[j]; },
-                                   kCubicMultiplicity));
+          excess = std::min(excess,
+                            coherent(
+                                self, near, third_of, [&](std::uint32_t j) { return tensor_of[j]; },
+                                kCubicMultiplicity));
         bias += weight * std::max(0.0, excess);
       }
     }
@@ -333,7 +334,7 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
   parallel_for(seeds, kGrain, [&](std::size_t begin, std::size_t end) {
     std::vector<double> v;
     for (std::size_t s = begin; s < end; ++s)
-      seed_k[s] = choose(near_seeds.indices(s), v, third, third_var, third_tensor,
+      seed_k[s] = choose(s, near_seeds.indices(s), v, third, third_var, third_tensor,
                          kThirdOrderWeight, jet ? &parts[s] : nullptr, &sized[s]);
   });
   // 2b. kJet: where the sizes exceed kModelScale (a near seed's does), the third-order terms
@@ -341,11 +342,11 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
   // their medians. Large sizes are chosen where
   // noise dominates, and there the terms measured over kModelScale neighbours are drowned in
   // it; over the chosen size they stand out (the second pass of a plug-in scale selection).
-  // Seeds on depth levels keep the first pass's sizes: a fourth of their near seeds is too few
-  // to tell the terraces' terms from a surface's by their mean (choose).
+  // Seeds on depth levels keep the first pass's choice (its bias terms, for step 2c too): a
+  // fourth of their near seeds is too few to tell the terraces' terms from a surface's by their
+  // mean (choose), so no tensors are kept here.
   if (jet) {
     std::vector<double> third_at(seeds, -1.0), third_var_at(seeds, -1.0);
-    std::vector<Cubic> third_tensor_at(seeds);
     std::vector<std::uint8_t> refined(seeds, 0);
     parallel_for(seeds, kGrain, [&](std::size_t begin, std::size_t end) {
       Workspace ws;
@@ -361,12 +362,9 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
         fill_offsets(pos, i, ws.neighbours, ws.offsets);
         const PcaFrame frame = fit_pca(ws.offsets, resolution_of(pos[i]), options.solver);
         JetStats t;
-        const JetFit jt = fit_jet(ws.offsets, frame, cubic, &t);
-        if (jt.status == EstimateStatus::kOk && t.dof > 0.0) {
+        if (fit_jet(ws.offsets, frame, cubic, &t).status == EstimateStatus::kOk && t.dof > 0.0) {
           third_at[s] = t.third_order;
           third_var_at[s] = t.third_order_variance;
-          third_tensor_at[s] = world_cubic(t.third_coeffs, jt.frame_u, jt.frame_v,
-                                           glm::dot(jt.frame_w, seed_normal[s]) < 0.0 ? -1.0 : 1.0);
         }
       }
     });
@@ -378,7 +376,7 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
           bool measured = false;
           for (std::uint32_t j : near_seeds.indices(s)) measured |= third_at[j] >= 0.0;
           if (measured && !quantized[s])
-            k2[s] = choose(near_seeds.indices(s), v, third_at, third_var_at, third_tensor_at,
+            k2[s] = choose(s, near_seeds.indices(s), v, third_at, third_var_at, {},
                            kRefinedThirdOrderWeight, &parts[s]);
         }
     });

@@ -103,7 +103,11 @@ CloudObject build_cloud_object(PointCloud cloud, const CloudObjectOptions& optio
 
 std::string describe_depth_levels(double share) {
   std::string text;
-  if (share > 0.0) appendf(text, "; depth levels at %.0f %% of seeds", 100.0 * share);
+  if (share > 0.0)
+    appendf(
+        text,
+        share < 0.01 ? "; depth levels at %.1f %% of seeds" : "; depth levels at %.0f %% of seeds",
+        100.0 * share);
   return text;
 }
 
