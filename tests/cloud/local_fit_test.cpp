@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <numbers>
 #include <random>
 #include <vector>
@@ -471,6 +472,62 @@ TEST(LocalFitJet, CurvatureVarianceMatchesMonteCarlo) {
     EXPECT_NEAR(k2_sum / trials, predicted / trials, 0.05 * predicted / trials);
     EXPECT_GT(t2_predicted, 0.0);
     EXPECT_NEAR(t2_sum / trials, t2_predicted / trials, 0.05 * t2_predicted / trials);
+  }
+}
+
+// JetStats::noise_correlation on a 16 x 16 grid of a tilted plane, against Monte Carlo (its
+// mean over the trials: one fit's is noisy): the fitted normal's tilt varies as much more than
+// the white-noise prediction from the residual variance (JetStats::tilt_variance times it) as it
+// says, about 1 for white noise and 8.6 for noise averaged over 3 x 3 grid points (each point's
+// correlated with its 24 nearest, the coefficients summing to 9, less what the fit absorbs).
+TEST(LocalFitJet, NoiseCorrelationMatchesMonteCarlo) {
+  std::mt19937_64 rng(31);
+  const glm::dmat3 r = random_rotation(rng);
+  constexpr int kSide = 16;
+  const double spacing = 1.0 / kSide;
+  std::normal_distribution<double> g(0.0, 1e-3);
+  for (const bool correlated : {false, true}) {
+    double c_sum = 0.0, tilt2 = 0.0, predicted = 0.0;
+    const int trials = 600;
+    JetOptions cubic;
+    cubic.degree = 3;
+    cubic.correlation_radius = 0.25;
+    for (int t = 0; t < trials; ++t) {
+      std::vector<double> white((kSide + 2) * (kSide + 2));
+      for (double& w : white) w = g(rng);
+      std::vector<glm::dvec3> off;
+      for (int y = 0; y < kSide; ++y)
+        for (int x = 0; x < kSide; ++x) {
+          double e = white[(y + 1) * (kSide + 2) + x + 1];
+          if (correlated) {
+            e = 0.0;
+            for (int dy = 0; dy < 3; ++dy)
+              for (int dx = 0; dx < 3; ++dx) e += white[(y + dy) * (kSide + 2) + x + dx] / 3.0;
+          }
+          const double u = (x - 7.5) * spacing, v = (y - 7.5) * spacing;
+          off.push_back(r * glm::dvec3(u, v, e));
+        }
+      JetStats stats;
+      const JetFit fit = fit_jet(off, frame_of(r), cubic, &stats);
+      ASSERT_EQ(fit.status, EstimateStatus::kOk);
+      c_sum += stats.noise_correlation;
+      const double tilt = std::acos(std::min(1.0, glm::dot(fit.normal, r[2])));
+      tilt2 += tilt * tilt;
+      predicted += stats.tilt_variance * stats.residual_variance;
+    }
+    const double c = c_sum / trials, inflation = tilt2 / predicted;
+    SCOPED_TRACE(::testing::Message()
+                 << (correlated ? "correlated" : "white") << ": noise_correlation " << c
+                 << ", tilt variance / white prediction " << inflation);
+    std::printf("  %s noise: noise_correlation %.3f, tilt variance / white prediction %.3f\n",
+                correlated ? "correlated" : "white", c, inflation);
+    if (correlated) {
+      EXPECT_GT(inflation, 5.0);
+      EXPECT_NEAR(c, inflation, 0.25 * inflation);
+    } else {
+      EXPECT_NEAR(inflation, 1.0, 0.15);
+      EXPECT_NEAR(c, 1.0, 0.15);
+    }
   }
 }
 

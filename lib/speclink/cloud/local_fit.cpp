@@ -406,6 +406,55 @@ void accumulate_quadric(std::span<const glm::dvec3> offsets, const glm::dvec3& f
   weight_sum = s[0];
 }
 
+// JetStats::noise_correlation of an unweighted fit in scaled coordinates (fu, fv, fw: the frame
+// over the radius h, so the radius is `radius` itself): coefficients x, M = L D L^T, residual sum
+// of squares rss. Model: noise of variance s^2 and correlation matrix R whose rows sum to c within
+// the radius (and R acts on the fit's smooth basis as c times the identity), so the residuals r =
+// (I - H) e, H the hat matrix of trace P, have covariance s^2 (R - c H): over the pairs a != b
+// within the radius, E[sum r_a r_b] = s^2 (n (c - 1) - c h), h = sum H_ab, and E[rss] = s^2 (n - c
+// P). Their ratio gives c; the coefficients vary as c s^2 against rss / (n - P) for white noise.
+template <int P>
+double noise_correlation(std::span<const glm::dvec3> offsets, const glm::dvec3& fu,
+                         const glm::dvec3& fv, const glm::dvec3& fw, const double (&x)[P],
+                         const double (&l)[P][P], const double (&diag)[P], double radius,
+                         double rss) {
+  const std::size_t n = offsets.size();
+  if (!(rss > 0.0) || n <= std::size_t(P)) return 1.0;
+  struct Point {
+    glm::dvec3 p;              // scaled
+    double r;                  // residual
+    double phi[P], solved[P];  // basis, M^-1 basis
+  };
+  std::vector<Point> pts(n);
+  for (std::size_t a = 0; a < n; ++a) {
+    Point& q = pts[a];
+    const double u = glm::dot(offsets[a], fu), v = glm::dot(offsets[a], fv);
+    q.p = glm::dvec3(u, v, glm::dot(offsets[a], fw));
+    basis_of<P>(u, v, q.phi);
+    q.r = q.p.z;
+    for (int i = 0; i < P; ++i) q.r -= x[i] * q.phi[i], q.solved[i] = q.phi[i];
+    ldlt_solve<P>(l, diag, q.solved);
+  }
+  const double r2 = radius * radius;
+  double cross = 0.0, hat = 0.0;
+  for (std::size_t a = 0; a < n; ++a)
+    for (std::size_t b = a + 1; b < n; ++b) {
+      const glm::dvec3 d = pts[a].p - pts[b].p;
+      if (glm::dot(d, d) > r2) continue;
+      double h = 0.0;
+      for (int i = 0; i < P; ++i) h += pts[a].phi[i] * pts[b].solved[i];
+      cross += 2.0 * pts[a].r * pts[b].r;
+      hat += 2.0 * h;
+    }
+  // c from E[cross] / E[rss] = (n (c - 1) - c h) / (n - c P); then s^2 = E[rss] / (n - c P), of
+  // which no more than 10x the white share (rss / (n - P)) is trusted.
+  const double m = double(n), ratio = cross / rss;
+  const double below = m + ratio * P - hat;
+  const double c = below > 0.0 ? std::clamp(m * (1.0 + ratio) / below, 0.0, m / P) : m / P;
+  const double left = std::max(m - c * P, 0.1 * (m - P));
+  return c * (m - P) / left;
+}
+
 template <int P>
 JetFit fit(std::span<const glm::dvec3> offsets, const PcaFrame& frame, const JetOptions& options,
            JetStats* stats) {
@@ -518,6 +567,9 @@ JetFit fit(std::span<const glm::dvec3> offsets, const PcaFrame& frame, const Jet
     rss += w * res * res;
   }
   const double dof = weight_sum - trace;
+  if (dof > 0.0 && !weighted && options.correlation_radius > 0.0)
+    stats->noise_correlation =
+        noise_correlation<P>(offsets, fu, fv, fw, x, m, diag, options.correlation_radius, rss);
   if (dof > 0.0) {
     stats->dof = dof;
     stats->residual_variance = h2 * rss / dof;

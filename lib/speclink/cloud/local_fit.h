@@ -120,6 +120,9 @@ struct JetOptions {
   // Fits whose smallest relative Cholesky pivot (1 - R^2 of a basis function regressed on the
   // others; 1 for orthogonal ones) falls below this are ill-conditioned.
   double min_pivot = 1e-6;
+  // > 0, unweighted fits with stats: JetStats::noise_correlation over the pairs of points closer
+  // than this fraction of the neighbourhood's radius (the largest |o_i|).
+  double correlation_radius = 0.0;
 };
 
 struct JetFit {
@@ -167,6 +170,16 @@ struct JetStats {
   // Degree 3 only: c30, c21, c12, c03 (world units, 1 / length^2) in the fit's frame
   // (JetFit::frame_u, frame_v, frame_w).
   std::array<double, 4> third_coeffs{};
+  // With JetOptions::correlation_radius (unweighted fits): how many times more the fit's
+  // coefficients vary than white noise of residual_variance would make them, from the residuals'
+  // correlation over the pairs within that radius: noise correlated over about that distance (a
+  // depth camera's, whose neighbouring pixels' depths are matched over shared windows and rounded
+  // to shared levels) both varies a fit more and is partly absorbed by it. Model: the noise's
+  // correlation coefficients sum to c within the radius, so the residuals (I - H) e, H the hat
+  // matrix, have covariance s^2 (R - c H); the pairs' products and the residual sum of squares
+  // give c and s^2, and this is c s^2 / residual_variance. About 1 for white noise; one fit's is
+  // a noisy estimate (take a median or a mean over several). 0 without.
+  double noise_correlation = 0.0;
 };
 
 // Weighted least-squares height-field fit over the points q + offsets[i] in the frame

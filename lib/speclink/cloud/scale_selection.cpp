@@ -34,6 +34,9 @@ constexpr double kThirdOrderSignificance = 3.0;
 // The same weight for the terms measured at the chosen sizes (step 2b).
 constexpr double kRefinedThirdOrderWeight = 24.0;
 constexpr std::size_t kRefineStride = 4;  // step 2b measures at every 4th seed
+// On depth levels: the noise's correlation is summed over the pairs within this fraction of the
+// kModelScale neighbourhood's radius (about each point's 8 nearest; JetStats::noise_correlation).
+constexpr double kCorrelationRadius = 0.35;
 // Step 2c (kJet, where a size reaches kGradientScale): the squared gradient of the mean
 // curvature over the seeds within about that size joins the bias with this weight where it
 // exceeds kGradientSignificance times what noise adds to it, and the kappa^4 stand-in keeps
@@ -203,20 +206,29 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
           seed_shape[s] = jm.shape;
         }
       }
+      const double step = jet && mframe.status == EstimateStatus::kOk
+                              ? depth_step(pos, nearest, mframe.normal, ws.levels)
+                              : 0.0;
+      quantized[s] = step > 0.0;
       JetStats t;
-      const JetFit jt = jet ? fit_jet(all, mframe, cubic, &t) : JetFit{};
+      JetOptions third_options = cubic;
+      if (quantized[s]) third_options.correlation_radius = kCorrelationRadius;
+      const JetFit jt = jet ? fit_jet(all, mframe, third_options, &t) : JetFit{};
       if (jet && jt.status == EstimateStatus::kOk && t.dof > 0.0) {
         third[s] = t.third_order;
         third_var[s] = t.third_order_variance;
         third_tensor[s] = world_cubic(t.third_coeffs, jt.frame_u, jt.frame_v,
                                       glm::dot(jt.frame_w, seed_normal[s]) < 0.0 ? -1.0 : 1.0);
       }
-      if (jet && mframe.status == EstimateStatus::kOk) {
-        const double step = depth_step(pos, nearest, mframe.normal, ws.levels);
-        quantized[s] = step > 0.0;
+      if (quantized[s] && noise[s] >= 0.0) {
         // The levels' rounding is noise of at least step^2 / 12 (a neighbourhood within a
-        // terrace or two fits it exactly).
-        if (quantized[s] && noise[s] >= 0.0) noise[s] = std::max(noise[s], step * step / 12.0);
+        // terrace or two fits it exactly), and the depth noise is correlated between neighbouring
+        // pixels (matched over shared windows, rounded to shared levels), which the jet over
+        // k_noise partly follows and which varies a fit's coefficients more than white noise
+        // of its residual variance would: at least the cubic's residual over k_model times its
+        // noise_correlation.
+        noise[s] = std::max(noise[s], step * step / 12.0);
+        if (t.dof > 0.0) noise[s] = std::max(noise[s], t.residual_variance * t.noise_correlation);
       }
       const double r2 = nearest.empty() ? 0.0 : double(nearest.back().dist2);
       if (r2 > 0.0 && mframe.status == EstimateStatus::kOk)
