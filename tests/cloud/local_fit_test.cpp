@@ -519,16 +519,42 @@ TEST(LocalFitJet, NoiseCorrelationMatchesMonteCarlo) {
     SCOPED_TRACE(::testing::Message()
                  << (correlated ? "correlated" : "white") << ": noise_correlation " << c
                  << ", tilt variance / white prediction " << inflation);
-    std::printf("  %s noise: noise_correlation %.3f, tilt variance / white prediction %.3f\n",
-                correlated ? "correlated" : "white", c, inflation);
     if (correlated) {
       EXPECT_GT(inflation, 5.0);
-      EXPECT_NEAR(c, inflation, 0.25 * inflation);
+      EXPECT_NEAR(c, inflation, 0.15 * inflation);  // c alone (no s^2 correction): 7.2
     } else {
       EXPECT_NEAR(inflation, 1.0, 0.15);
       EXPECT_NEAR(c, 1.0, 0.15);
     }
   }
+  // As scale selection uses it: 64 random points of a disk, pairs within 0.35 of its radius.
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  JetOptions cubic;
+  cubic.degree = 3;
+  cubic.correlation_radius = 0.35;
+  double c_sum = 0.0;
+  const int trials = 2000;
+  for (int t = 0; t < trials; ++t) {
+    std::vector<glm::dvec3> off;
+    while (off.size() < 64) {
+      const double u = unit(rng), v = unit(rng);
+      if (u * u + v * v <= 1.0) off.push_back(r * glm::dvec3(0.1 * u, 0.1 * v, g(rng)));
+    }
+    JetStats stats;
+    ASSERT_EQ(fit_jet(off, frame_of(r), cubic, &stats).status, EstimateStatus::kOk);
+    EXPECT_GE(stats.noise_correlation, 0.0);
+    EXPECT_LE(stats.noise_correlation, 10.0 * 64 / 10);
+    c_sum += stats.noise_correlation;
+  }
+  EXPECT_NEAR(c_sum / trials, 1.0, 0.2) << "64 points, white noise";
+  // A radius holding nearly every pair: cannot be told, 1.
+  cubic.correlation_radius = 2.0;
+  std::vector<glm::dvec3> off;
+  for (int k = 0; k < 64; ++k)
+    off.push_back(r * glm::dvec3(0.01 * (k % 8), 0.01 * (k / 8), g(rng)));
+  JetStats stats;
+  ASSERT_EQ(fit_jet(off, frame_of(r), cubic, &stats).status, EstimateStatus::kOk);
+  EXPECT_EQ(stats.noise_correlation, 1.0);
 }
 
 TEST(LocalFitJet, CubicFitIsExactOnCubics) {

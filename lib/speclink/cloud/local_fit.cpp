@@ -425,7 +425,8 @@ double noise_correlation(std::span<const glm::dvec3> offsets, const glm::dvec3& 
     double r;                  // residual
     double phi[P], solved[P];  // basis, M^-1 basis
   };
-  std::vector<Point> pts(n);
+  thread_local std::vector<Point> pts;
+  pts.resize(n);
   for (std::size_t a = 0; a < n; ++a) {
     Point& q = pts[a];
     const double u = glm::dot(offsets[a], fu), v = glm::dot(offsets[a], fv);
@@ -447,10 +448,13 @@ double noise_correlation(std::span<const glm::dvec3> offsets, const glm::dvec3& 
       hat += 2.0 * h;
     }
   // c from E[cross] / E[rss] = (n (c - 1) - c h) / (n - c P); then s^2 = E[rss] / (n - c P), of
-  // which no more than 10x the white share (rss / (n - P)) is trusted.
+  // which no more than 10x the white share (rss / (n - P)) is trusted. The pairs' hat entries
+  // sum to at most n - P (all pairs: exactly); where they take nearly all of it the radius holds
+  // most of what the fit absorbs, the ratio no longer tells c apart, and the answer is 1.
   const double m = double(n), ratio = cross / rss;
   const double below = m + ratio * P - hat;
-  const double c = below > 0.0 ? std::clamp(m * (1.0 + ratio) / below, 0.0, m / P) : m / P;
+  if (m - P - hat < 0.1 * (m - P) || !(below > 0.0)) return 1.0;
+  const double c = std::clamp(m * (1.0 + ratio) / below, 0.0, m / P);
   const double left = std::max(m - c * P, 0.1 * (m - P));
   return c * (m - P) / left;
 }

@@ -121,7 +121,9 @@ struct JetOptions {
   // others; 1 for orthogonal ones) falls below this are ill-conditioned.
   double min_pivot = 1e-6;
   // > 0, unweighted fits with stats: JetStats::noise_correlation over the pairs of points closer
-  // than this fraction of the neighbourhood's radius (the largest |o_i|).
+  // than this fraction of the neighbourhood's radius (the largest |o_i|). Meaningful well below
+  // the whole neighbourhood (a cubic over 64 points: up to about 0.4), where the pairs hold only
+  // part of what the fit absorbs.
   double correlation_radius = 0.0;
 };
 
@@ -177,8 +179,10 @@ struct JetStats {
   // to shared levels) both varies a fit more and is partly absorbed by it. Model: the noise's
   // correlation coefficients sum to c within the radius, so the residuals (I - H) e, H the hat
   // matrix, have covariance s^2 (R - c H); the pairs' products and the residual sum of squares
-  // give c and s^2, and this is c s^2 / residual_variance. About 1 for white noise; one fit's is
-  // a noisy estimate (take a median or a mean over several). 0 without.
+  // give c and s^2, and this is c s^2 / residual_variance, in [0, 10 n / P] for n points and P
+  // coefficients. About 1 for white noise; one fit's is a noisy estimate (take a median or a
+  // mean over several). 1 where it cannot be told: no residual, or a radius holding nearly all
+  // of what the fit absorbs. 0 without.
   double noise_correlation = 0.0;
 };
 

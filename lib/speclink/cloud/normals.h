@@ -133,10 +133,11 @@ SurfaceEstimates estimate_normals(const PointCloud& cloud, std::span<const std::
 // levels (a depth camera's quantized depth, stored as z: facing +z within 60 degrees, at most a
 // third as many distinct z as points, and at least 2) is on terraces, whose steps a fit reads as
 // curvature and third-order terms that change from seed to seed: there sigma^2 is at least step^2 /
-// 12 (the levels' median gap along the normal) and at least the cubic's residual over the 64 times
-// its JetStats::noise_correlation (over pairs within 0.35 of their radius: a depth camera's
-// noise is correlated between neighbouring pixels, which the jet over 32 partly follows and which
-// varies a fit as more white noise would), kappa^2 and t^2 - n are at most the squared size of
+// 12 (the levels' median gap along the normal) and at least the residual variance of the cubic
+// over the 64 nearest, times its JetStats::noise_correlation (over pairs within 0.35 of their
+// radius; not in merged clouds, whose noise is measured within each scan): a depth camera's noise
+// is correlated between neighbouring pixels, which the jet over 32 partly follows and which varies
+// a fit as stronger white noise would. There kappa^2 and t^2 - n are at most the squared size of
 // the mean of the near seeds' shape operators and cubic tensors (less what their spread adds, but
 // no less than it over the number of seeds), and the seed keeps the first pass's bias terms (no
 // second measurement) and takes no gradient term (below; its kappa^4 / 2 applies). Where a seed's

@@ -212,7 +212,7 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
       quantized[s] = step > 0.0;
       JetStats t;
       JetOptions third_options = cubic;
-      if (quantized[s]) third_options.correlation_radius = kCorrelationRadius;
+      if (quantized[s] && !merged) third_options.correlation_radius = kCorrelationRadius;
       const JetFit jt = jet ? fit_jet(all, mframe, third_options, &t) : JetFit{};
       if (jet && jt.status == EstimateStatus::kOk && t.dof > 0.0) {
         third[s] = t.third_order;
@@ -226,9 +226,11 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
         // pixels (matched over shared windows, rounded to shared levels), which the jet over
         // k_noise partly follows and which varies a fit's coefficients more than white noise
         // of its residual variance would: at least the cubic's residual over k_model times its
-        // noise_correlation.
+        // noise_correlation (not in a merged cloud, whose misregistered scans would read as
+        // correlated noise: its noise is measured within each scan).
         noise[s] = std::max(noise[s], step * step / 12.0);
-        if (t.dof > 0.0) noise[s] = std::max(noise[s], t.residual_variance * t.noise_correlation);
+        if (t.dof > 0.0 && !merged)
+          noise[s] = std::max(noise[s], t.residual_variance * t.noise_correlation);
       }
       const double r2 = nearest.empty() ? 0.0 : double(nearest.back().dist2);
       if (r2 > 0.0 && mframe.status == EstimateStatus::kOk)
