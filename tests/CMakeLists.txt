@@ -38,7 +38,7 @@ if(SPECLINK_BUILD_TESTS)
   # runs every test.
   # Each list is a --gtest_filter pattern.
   set(SPECLINK_STATISTICAL_TESTS
-      "Integrator.*:Render.*:LightTracer.*:EnvironmentRender.*:NormalsAutoScale.AtLeastAsGoodAsTheBestFixedK:NormalsAutoScale.RawScansAtLeastAsGoodAsTheBestFixedK:NormalsAutoScale.DepthCameraPlane")
+      "Integrator.*:Render.*:LightTracer.*:EnvironmentRender.*:NormalsAutoScale.AtLeastAsGoodAsTheBestFixedK:NormalsAutoScale.RawScansAtLeastAsGoodAsTheBestFixedK:NormalsAutoScale.DepthCameraPlane:NormalsAutoScale.DepthCameraCurves")
   set(SPECLINK_ALL_SCENES_TESTS "SceneFile.EveryExampleSceneLoads")
   # The unlabelled tests: one ctest test per GoogleTest test, or, under the sanitizers, one per
   # suite (tests/suite_tests.cmake: the same tests, a third fewer seconds spent starting them).

@@ -674,6 +674,85 @@ TEST(NormalsAutoScale, DepthCameraPlane) {
   }
 }
 
+// A depth camera's view of a small sphere (radius 2 cm) or a cylinder along y (radius 1.5 cm),
+// centred 0.5 m away: 640 x 480 pixels (focal length 570 px, baseline 7.5 cm), disparity rounded
+// to 1/8 pixel after `disparity_noise` pixels of Gaussian noise, averaged over 3 x 3 pixels where
+// `correlated` (as block matching correlates it). The surface's points facing the camera (|n.z| >
+// 0.2), with their normals.
+std::vector<glm::dvec3> depth_camera_curve(bool sphere, double disparity_noise, bool correlated,
+                                           std::vector<glm::dvec3>& normals) {
+  constexpr int kW = 640, kH = 480;
+  const double f = 570.0, bf = 0.075 * f, radius = sphere ? 0.02 : 0.015;
+  const glm::dvec3 centre(0.0, 0.0, 0.5);
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> g(0.0, 1.0);
+  std::vector<double> white((kW + 2) * (kH + 2));
+  for (double& w : white) w = g(rng);
+  std::vector<glm::dvec3> points;
+  normals.clear();
+  for (int y = 0; y < kH; ++y)
+    for (int x = 0; x < kW; ++x) {
+      const glm::dvec3 ray((x - 0.5 * (kW - 1)) / f, (y - 0.5 * (kH - 1)) / f, 1.0);
+      // The nearest root of |t ray - centre|^2 = radius^2 (the cylinder: in x and z only).
+      const glm::dvec3 mask = sphere ? glm::dvec3(1.0) : glm::dvec3(1.0, 0.0, 1.0);
+      const glm::dvec3 d = ray * mask, c = centre * mask;
+      const double a = glm::dot(d, d), b = glm::dot(d, c),
+                   disc = b * b - a * (glm::dot(c, c) - radius * radius);
+      if (disc <= 0.0) continue;
+      const double t = (b - std::sqrt(disc)) / a;
+      const glm::dvec3 n = glm::normalize((t * ray - centre) * mask);
+      if (std::abs(n.z) <= 0.2) continue;
+      double e = white[(y + 1) * (kW + 2) + x + 1];
+      if (correlated) {
+        e = 0.0;
+        for (int dy = 0; dy < 3; ++dy)
+          for (int dx = 0; dx < 3; ++dx) e += white[(y + dy) * (kW + 2) + x + dx] / 3.0;
+      }
+      const double disparity = std::round((bf / (t * ray.z) + disparity_noise * e) * 8.0) / 8.0;
+      points.push_back(glm::dvec3(glm::vec3(ray * (bf / disparity))));  // float, as stored
+      normals.push_back(n);
+    }
+  return points;
+}
+
+// Curved surfaces on depth levels, whose best fixed k is below the largest: the noise the
+// default counts there (the rounding, and the rest of the residual by its correlation) must not
+// take it past the curvature's scale. At least as accurate as the best fixed k of 64 ... 512.
+TEST(NormalsAutoScale, DepthCameraCurves) {
+  for (const bool sphere : {true, false})
+    for (const bool correlated : {false, true}) {
+      std::vector<glm::dvec3> truth;
+      PointCloud cloud;
+      cloud.positions = depth_camera_curve(sphere, 0.02, correlated, truth);
+      const KdTree tree(cloud.positions);
+      auto rms = [&](const SurfaceEstimates& e) {
+        double sum = 0.0;
+        for (std::size_t i = 0; i < e.size(); ++i) {
+          const double c = std::min(1.0, std::abs(glm::dot(glm::dvec3(e.normal[i]), truth[i])));
+          sum += std::acos(c) * kDeg * std::acos(c) * kDeg;
+        }
+        return std::sqrt(sum / double(e.size()));
+      };
+      double best = 1e9;
+      int best_k = 0;
+      for (int k : {64, 128, 256, 512}) {
+        const double err = rms(estimate_normals(cloud, options(Method::kJet, k), &tree));
+        if (err < best) best = err, best_k = k;
+      }
+      const SurfaceEstimates e = estimate_normals(cloud, options(Method::kJet, 0), &tree);
+      EXPECT_GT(e.depth_levels, 0.5);
+      const double automatic = rms(e);
+      std::printf("  depth camera %s%s: auto %.4f deg, best fixed k = %d %.4f\n",
+                  sphere ? "sphere" : "cylinder", correlated ? ", correlated noise" : "", automatic,
+                  best_k, best);
+      SCOPED_TRACE(::testing::Message()
+                   << (sphere ? "sphere" : "cylinder") << (correlated ? ", correlated" : "")
+                   << ": auto " << automatic << " deg, best fixed k " << best_k << " " << best);
+      EXPECT_LT(best_k, 512);
+      EXPECT_LE(automatic, best);
+    }
+}
+
 // A noisy torus (`speclink accuracy`'s 10k-point case at 0.6 % noise), where the jet's third-order
 // terms measured over 64 neighbours are drowned in the noise: measured again at the chosen sizes
 // they bring those down to where the default is at least as accurate as the best fixed k.

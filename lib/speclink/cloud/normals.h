@@ -133,27 +133,29 @@ SurfaceEstimates estimate_normals(const PointCloud& cloud, std::span<const std::
 // levels (a depth camera's quantized depth, stored as z: facing +z within 60 degrees, at most a
 // third as many distinct z as points, and at least 2) is on terraces, whose steps a fit reads as
 // curvature and third-order terms that change from seed to seed: there sigma^2 is at least step^2 /
-// 12 (the levels' median gap along the normal) and at least the residual variance of the cubic
-// over the 64 nearest, times its JetStats::noise_correlation (over pairs within 0.35 of their
-// radius; not in merged clouds, whose noise is measured within each scan): a depth camera's noise
-// is correlated between neighbouring pixels, which the jet over 32 partly follows and which varies
-// a fit as stronger white noise would. There kappa^2 and t^2 - n are at most the squared size of
-// the mean of the near seeds' shape operators and cubic tensors (less what their spread adds, but
-// no less than it over the number of seeds), and the seed keeps the first pass's bias terms (no
-// second measurement) and takes no gradient term (below; its kappa^4 / 2 applies). Where a seed's
-// size reaches 128, kJet takes the bias from the gradient of the mean curvature H as well: a
-// quadric fit over a neighbourhood symmetric about the point is tilted by about h^2 |grad H| / 6
-// (the part of the third derivatives that is grad(Laplacian w); the rest is orthogonal to the
-// tilt), and a plane fitted to the H of the seeds within about k* (jets over 64) gives |grad H|^2
-// and, from its residuals, what noise adds to it (g, m: medians over the 16 nearest seeds). There B
-// is as above with kappa^4 / 2 in place of kappa^4, plus 100 (g - m) where g > 1.4 m: a sphere's H
-// does not vary (its large neighbourhoods tilt nothing), a paraboloid's does. Seeds whose 64
-// neighbours have their centroid more than 0.15 of their radius away (an edge: one-sided jets,
-// whose curvature extrapolates) are left out of those planes and keep their sizes. Each seed's k*
-// is then the median of those of its 64 nearest seeds that were sized (the estimates behind one
-// seed's size are noisy; the size they balance varies more slowly), and every point takes the
-// geometric median of the k* of its 8 nearest seeds. Noisy clouds get large neighbourhoods, clean
-// curved regions small ones (kJet: 8 on noise-free tori, spheres, paraboloids and saddles).
+// 12 (the levels' median gap along the normal) and at least that plus the rest of the residual
+// variance of the cubic over the 64 nearest, times its JetStats::noise_correlation (over pairs
+// within 0.35 of their radius; not in merged clouds, whose noise is measured within each scan): a
+// depth camera's noise is correlated between neighbouring pixels, which the jet over 32 partly
+// follows and which varies a fit as stronger white noise would (the terraces' rounding, which a
+// fit over several averages out, is not multiplied). There kappa^2 and t^2 - n are at most the
+// squared size of the mean of the near seeds' shape operators and cubic tensors (less what their
+// spread adds, but no less than it over the number of seeds), and the seed keeps the first pass's
+// bias terms (no second measurement) and takes no gradient term (below; its kappa^4 / 2 applies).
+// Where a seed's size reaches 128, kJet takes the bias from the gradient of the mean curvature H as
+// well: a quadric fit over a neighbourhood symmetric about the point is tilted by about h^2 |grad
+// H| / 6 (the part of the third derivatives that is grad(Laplacian w); the rest is orthogonal to
+// the tilt), and a plane fitted to the H of the seeds within about k* (jets over 64) gives |grad
+// H|^2 and, from its residuals, what noise adds to it (g, m: medians over the 16 nearest seeds).
+// There B is as above with kappa^4 / 2 in place of kappa^4, plus 100 (g - m) where g > 1.4 m: a
+// sphere's H does not vary (its large neighbourhoods tilt nothing), a paraboloid's does. Seeds
+// whose 64 neighbours have their centroid more than 0.15 of their radius away (an edge: one-sided
+// jets, whose curvature extrapolates) are left out of those planes and keep their sizes. Each
+// seed's k* is then the median of those of its 64 nearest seeds that were sized (the estimates
+// behind one seed's size are noisy; the size they balance varies more slowly), and every point
+// takes the geometric median of the k* of its 8 nearest seeds. Noisy clouds get large
+// neighbourhoods, clean curved regions small ones (kJet: 8 on noise-free tori, spheres, paraboloids
+// and saddles).
 std::vector<std::uint16_t> select_scales(const PointCloud& cloud, const NormalOptions& options,
                                          const KdTree& tree);
 

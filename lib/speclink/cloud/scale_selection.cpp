@@ -221,16 +221,19 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
                                       glm::dot(jt.frame_w, seed_normal[s]) < 0.0 ? -1.0 : 1.0);
       }
       if (quantized[s] && noise[s] >= 0.0) {
-        // The levels' rounding is noise of at least step^2 / 12 (a neighbourhood within a
-        // terrace or two fits it exactly), and the depth noise is correlated between neighbouring
-        // pixels (matched over shared windows, rounded to shared levels), which the jet over
-        // k_noise partly follows and which varies a fit's coefficients more than white noise
-        // of its residual variance would: at least the cubic's residual over k_model times its
-        // noise_correlation (not in a merged cloud, whose misregistered scans would read as
-        // correlated noise: its noise is measured within each scan).
-        noise[s] = std::max(noise[s], step * step / 12.0);
+        // The levels' rounding is noise of at least q = step^2 / 12 (a neighbourhood within a
+        // terrace or two fits it exactly). The depth noise besides it is correlated between
+        // neighbouring pixels (matched over shared windows), which the jet over k_noise partly
+        // follows and which varies a fit's coefficients more than white noise of its residual
+        // variance would: at least q plus the rest of the cubic's residual over k_model times its
+        // noise_correlation (the terraces' own correlation is their rounding's, counted in q;
+        // not in a merged cloud, whose misregistered scans would read as correlated noise: its
+        // noise is measured within each scan).
+        const double q = step * step / 12.0;
+        noise[s] = std::max(noise[s], q);
         if (t.dof > 0.0 && !merged)
-          noise[s] = std::max(noise[s], t.residual_variance * t.noise_correlation);
+          noise[s] =
+              std::max(noise[s], q + t.noise_correlation * std::max(0.0, t.residual_variance - q));
       }
       const double r2 = nearest.empty() ? 0.0 : double(nearest.back().dist2);
       if (r2 > 0.0 && mframe.status == EstimateStatus::kOk)
