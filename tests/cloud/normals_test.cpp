@@ -13,6 +13,7 @@
 
 #include <gtest/gtest.h>
 #include <glm/geometric.hpp>
+#include <glm/gtc/matrix_transform.hpp>
 
 #include "speclink/cloud/kd_tree.h"
 #include "speclink/cloud/local_fit.h"
@@ -672,6 +673,44 @@ TEST(NormalsAutoScale, DepthCameraPlane) {
                                       << automatic << " deg, best fixed k " << best << " deg");
     EXPECT_LE(automatic, best);
   }
+}
+
+// A depth frame moved (as a scene's transform moves it) is on levels in its file's z: with
+// NormalOptions::file_from_cloud the default finds the same levels and the same normals (turned)
+// as accurate as in the camera's frame; without it the moved z repeats nowhere.
+TEST(NormalsAutoScale, DepthLevelsAreTheFilesZ) {
+  glm::dvec3 normal;
+  PointCloud camera;
+  camera.positions = depth_camera_plane(0.1, normal);
+  const glm::dmat3 turn = glm::dmat3(glm::rotate(glm::dmat4(1.0), 2.1, glm::dvec3(-1.0, 0.2, 0.1)));
+  const glm::dvec3 offset(0.3, -1.7, 0.46);
+  PointCloud moved;
+  for (const glm::dvec3& p : camera.positions) moved.positions.push_back(turn * p + offset);
+  NormalOptions o = options(Method::kJet, 0);
+  const SurfaceEstimates in_camera = estimate_normals(camera, o);
+  const SurfaceEstimates unknown = estimate_normals(moved, o);
+  o.file_from_cloud = glm::dmat4(glm::transpose(turn));
+  o.file_from_cloud[3] = glm::dvec4(-(glm::transpose(turn) * offset), 1.0);
+  const SurfaceEstimates in_file = estimate_normals(moved, o);
+  auto rms = [&](const SurfaceEstimates& e, const glm::dvec3& truth) {
+    double sum = 0.0;
+    for (std::size_t i = 0; i < e.size(); ++i) {
+      const double c = std::min(1.0, std::abs(glm::dot(glm::dvec3(e.normal[i]), truth)));
+      sum += std::acos(c) * kDeg * std::acos(c) * kDeg;
+    }
+    return std::sqrt(sum / double(e.size()));
+  };
+  const double camera_rms = rms(in_camera, normal), file_rms = rms(in_file, turn * normal),
+               unknown_rms = rms(unknown, turn * normal);
+  SCOPED_TRACE(::testing::Message()
+               << "RMS deg: camera's frame " << camera_rms << ", moved " << file_rms
+               << ", moved without the file's frame " << unknown_rms);
+  // The seeds follow a space-filling curve through the positions, so the moved cloud's differ.
+  EXPECT_GT(in_camera.depth_levels, 0.9);
+  EXPECT_NEAR(in_file.depth_levels, in_camera.depth_levels, 0.01);
+  EXPECT_LT(unknown.depth_levels, 0.01);
+  EXPECT_NEAR(file_rms, camera_rms, 0.03 * camera_rms);
+  EXPECT_GT(unknown_rms, 1.05 * file_rms);  // 1.07 against 0.98 deg
 }
 
 // A depth camera's view of a small sphere (radius 2 cm) or a cylinder along y (radius 1.5 cm),

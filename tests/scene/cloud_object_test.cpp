@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -87,6 +88,27 @@ TEST(CloudObject, UsesTheFilesNormalsAsTheyAre) {
   const CloudObject e = build_cloud_object(cloud, options);
   EXPECT_FALSE(e.report.normals_from_file);
   EXPECT_EQ(facing_out(e), 3000u);
+}
+
+// The default sizes read depth levels in the file's z (CloudObjectOptions::file_from_cloud, as
+// a scene's transform sets it): a tilted plane whose z is rounded to 2 mm steps, turned.
+TEST(CloudObject, FindsDepthLevelsInTheFilesFrame) {
+  const glm::dmat3 turn(glm::dvec3(0, 0, 1), glm::dvec3(1, 0, 0), glm::dvec3(0, 1, 0));
+  PointCloud cloud;
+  for (int y = 0; y < 120; ++y)
+    for (int x = 0; x < 120; ++x) {
+      const double u = 0.001 * x, v = 0.001 * y;
+      const glm::dvec3 file(u, v, double(float(std::round((0.5 + 0.3 * u) / 0.002) * 0.002)));
+      cloud.positions.push_back(turn * file);
+    }
+  CloudObjectOptions options;
+  options.orient = OrientOptions{};
+  options.orient->method = OrientOptions::Method::kNone;
+  EXPECT_LT(build_cloud_object(cloud, options).report.depth_levels, 0.01);
+  options.file_from_cloud = glm::dmat4(glm::transpose(turn));
+  const CloudObject o = build_cloud_object(cloud, options);
+  EXPECT_GT(o.report.depth_levels, 0.9);
+  EXPECT_NE(describe(o.report).find("; depth levels at "), std::string::npos) << describe(o.report);
 }
 
 TEST(CloudObject, DefaultOrientationFacesTheSensors) {

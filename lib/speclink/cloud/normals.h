@@ -27,6 +27,7 @@
 #include <vector>
 
 #include <glm/mat3x3.hpp>
+#include <glm/mat4x4.hpp>
 #include <glm/vec3.hpp>
 
 #include "speclink/cloud/kd_tree.h"
@@ -62,6 +63,11 @@ struct NormalOptions {
   ScaleOptions scale;   // used when k == 0
   JetOptions jet;       // used by kJet
   EigenSolver solver = EigenSolver::kAuto;
+  // The affine map from the cloud's coordinates to those of the file it was read from (a scene's
+  // transform undone): the automatic sizes' depth-levels test (select_scales) reads a depth
+  // camera's depth as the file's z, rounded to float as the files store it. Identity: the
+  // cloud's own z, unrounded.
+  glm::dmat4 file_from_cloud{1.0};
 };
 template <>
 struct EnumNames<NormalOptions::Method> {

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include <glm/geometric.hpp>
+#include <glm/mat4x4.hpp>
 
 #include "speclink/cloud/normals_detail.h"
 #include "speclink/core/parallel.h"
@@ -55,7 +56,8 @@ using Method = NormalOptions::Method;
 
 // Whether a neighbourhood lies on a few depth levels, and their step along the normal n: a depth
 // camera's depth is quantized (in disparity) and stored as z (a camera frame looks along +z: PCD
-// VIEWPOINT, Kinect and stereo frames), so where the surface faces the camera within 60 degrees
+// VIEWPOINT, Kinect and stereo frames; z in the file, where a scene moved the cloud), so where
+// the surface faces the camera within 60 degrees
 // (|n.z| >= kQuantizedAxis) its points take at least 2 and at most 1 / kQuantizedShare as many
 // distinct z as there are points; the step is the median gap between those values times |n.z|
 // (0: not on levels). Such a surface is a flight of terraces, whose steps a fit reads as
@@ -64,11 +66,23 @@ using Method = NormalOptions::Method;
 // x-y grid with z alike along its rows looks the same, and is taken for levels.)
 constexpr double kQuantizedAxis = 0.5;
 constexpr std::size_t kQuantizedShare = 3;
+// `file` maps the cloud's coordinates to the file's (NormalOptions::file_from_cloud): not the
+// identity, the depth is the file's z rounded to float (as stored; the map's rounding is far
+// below a float's), and the step is in the cloud's units.
 double depth_step(const std::vector<glm::dvec3>& pos, std::span<const Neighbour> nearest,
-                  const glm::dvec3& n, std::vector<double>& levels) {
-  if (nearest.size() < 2 * kQuantizedShare || std::abs(n.z) < kQuantizedAxis) return 0.0;
+                  const glm::dvec3& n, const glm::dmat4& file, std::vector<double>& levels) {
+  const bool own = file == glm::dmat4(1.0);
+  // The file's z axis in the cloud's coordinates, and its length (the map's scale).
+  const glm::dvec3 axis =
+      own ? glm::dvec3(0.0, 0.0, 1.0) : glm::dvec3(file[0][2], file[1][2], file[2][2]);
+  const double scale = glm::length(axis);
+  if (!(scale > 0.0)) return 0.0;
+  const double facing = std::abs(glm::dot(axis, n)) / scale;
+  if (nearest.size() < 2 * kQuantizedShare || facing < kQuantizedAxis) return 0.0;
   levels.clear();
-  for (const Neighbour& nb : nearest) levels.push_back(pos[nb.index].z);
+  for (const Neighbour& nb : nearest)
+    levels.push_back(own ? pos[nb.index].z
+                         : double(float(glm::dot(axis, pos[nb.index]) + file[3][2])));
   std::sort(levels.begin(), levels.end());
   const std::size_t distinct =
       std::size_t(std::unique(levels.begin(), levels.end()) - levels.begin());
@@ -76,7 +90,7 @@ double depth_step(const std::vector<glm::dvec3>& pos, std::span<const Neighbour>
   for (std::size_t j = 0; j + 1 < distinct; ++j) levels[j] = levels[j + 1] - levels[j];
   const auto mid = levels.begin() + (distinct - 1) / 2;
   std::nth_element(levels.begin(), mid, levels.begin() + (distinct - 1));
-  return *mid * std::abs(n.z);
+  return *mid * facing / scale;
 }
 
 // A cubic height term c30 u^3 + c21 u^2 v + c12 u v^2 + c03 v^3 in the frame (u, v, w) as a
@@ -206,9 +220,10 @@ std::vector<std::uint16_t> scales(const Space& space, const NormalOptions& optio
           seed_shape[s] = jm.shape;
         }
       }
-      const double step = jet && mframe.status == EstimateStatus::kOk
-                              ? depth_step(pos, nearest, mframe.normal, ws.levels)
-                              : 0.0;
+      const double step =
+          jet && mframe.status == EstimateStatus::kOk
+              ? depth_step(pos, nearest, mframe.normal, options.file_from_cloud, ws.levels)
+              : 0.0;
       quantized[s] = step > 0.0;
       JetStats t;
       JetOptions third_options = cubic;

@@ -60,7 +60,9 @@ CloudObject build_cloud_object(PointCloud cloud, const CloudObjectOptions& optio
     } else {
       r.method = options.estimate.method;
       r.k = options.estimate.k;
-      out.estimates = estimate_normals(cloud, options.estimate);
+      NormalOptions estimate = options.estimate;
+      estimate.file_from_cloud = options.file_from_cloud;  // depth levels in the file's z
+      out.estimates = estimate_normals(cloud, estimate);
       r.estimate_seconds = clock.lap();
       r.orientation = orient_normals(cloud, out.estimates, orient);
       r.orient_seconds = clock.lap();

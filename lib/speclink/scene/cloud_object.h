@@ -40,8 +40,9 @@ struct CloudObjectOptions {
   // The orientation. The default (nullopt): OrientOptions::Method::kAuto (the sensors, a camera
   // at the origin, or outward); normals from the file are kept as they are.
   std::optional<OrientOptions> orient;
-  // Where the cloud came from, for kAuto (OrientOptions::file_from_cloud): the affine map from
-  // the cloud's coordinates to its file's.
+  // Where the cloud came from, for kAuto (OrientOptions::file_from_cloud) and the depth-levels
+  // test of the automatic sizes (NormalOptions::file_from_cloud): the affine map from the
+  // cloud's coordinates to its file's.
   glm::dmat4 file_from_cloud{1.0};
   std::optional<HoleFillOptions> fill_holes;  // opt in; needs an orientation
   std::optional<SplatOptions> splats;         // nullopt: stop after the estimates
