@@ -277,7 +277,7 @@ int run_normals(Args& args) {
       "ill-conditioned %s]%s | "
       "read %.3f s, tree + estimate %.3f s, orient %.3f s, write %.3f s -> %s\n",
       grouped(report.points).c_str(), grouped(dropped).c_str(), method.c_str(), k_text.c_str(),
-      report.mean_k, describe_depth_levels(report.depth_levels).c_str(),
+      report.mean_k, describe_sizes(report.depth_levels, report.refit).c_str(),
       describe_orientation(orient_options.method, report.orientation).c_str(),
       grouped(invalid).c_str(), grouped(counts[1]).c_str(), grouped(counts[2]).c_str(),
       grouped(counts[3]).c_str(), grouped(counts[4]).c_str(), notes.c_str(), read_s,

@@ -148,6 +148,8 @@ class SurfaceEstimates:
     4 ill-conditioned fit (normal kept, no curvature). ``k_used`` uint16 (N,): neighbours used.
     ``depth_levels``: with k "auto" and the jet, the share of the scale selection's seeds whose
     neighbourhood lies on a few depth levels (a depth camera's quantized z), else 0.
+    ``refit``: with k "auto", the points fitted again over more neighbours because those at
+    their own size lay on a line, else 0.
     ``counts``: points per status; ``orient``: the orientation used ("sensor", "viewpoint",
     "mst", "outward", "none"), with ``flipped`` and ``unoriented`` counts;
     ``estimate_seconds`` and ``orient_seconds``: the library's time for each step.
@@ -155,7 +157,7 @@ class SurfaceEstimates:
 
     __slots__ = (
         "method", "normal", "variation", "k1", "k2", "dir1", "shape", "status", "k_used",
-        "counts", "mean_k", "depth_levels", "orient", "flipped", "unoriented", "components",
+        "counts", "mean_k", "depth_levels", "refit", "orient", "flipped", "unoriented", "components",
         "estimate_seconds", "orient_seconds",
     )
 

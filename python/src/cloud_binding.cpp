@@ -144,6 +144,7 @@ py::dict estimate(py::handle source, int k, const std::string& method, const std
   out["counts"] = e.status_counts();
   out["mean_k"] = n ? k_sum / double(n) : 0.0;
   out["depth_levels"] = e.depth_levels;
+  out["refit"] = e.refit;
   out["orient"] = std::string(to_string(report.used));
   out["flipped"] = report.flipped;
   out["unoriented"] = report.unoriented;

@@ -72,6 +72,22 @@ def test_depth_levels_share_of_a_quantized_depth_frame():
     assert speclink.estimate_normals(fibonacci_sphere(3000), orient="none").depth_levels == 0.0
 
 
+def test_refit_counts_neighbourhoods_on_a_line():
+    # A clean cylinder of radius 1 around z (automatic sizes: small) and a dense row along one of
+    # its straight lines: the row's 8 nearest lie on a line, so the default fits them again over
+    # more, and every row point gets the cylinder's normal there, (1, 0, 0).
+    rng = np.random.default_rng(3)
+    phi = rng.uniform(0, 2 * np.pi, 20000)
+    z = rng.uniform(-1, 1, 20000)
+    cylinder = np.stack([np.cos(phi), np.sin(phi), z], axis=1)
+    row = np.stack([np.ones(60), np.zeros(60), -0.03 + 0.001 * np.arange(60)], axis=1)
+    e = speclink.estimate_normals(np.vstack([cylinder, row]), orient="none")
+    assert e.refit > 0
+    assert np.all(e.valid[20000:])
+    assert np.all(np.abs(e.normal[20000:, 0]) > 0.999)
+    assert speclink.estimate_normals(np.vstack([cylinder, row]), k=8, orient="none").refit == 0
+
+
 def test_invalid_estimates_are_nan_with_a_status():
     # Points on a line: no normal anywhere.
     line = np.stack([np.linspace(0, 1, 50), np.zeros(50), np.zeros(50)], axis=1)

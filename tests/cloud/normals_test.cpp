@@ -836,6 +836,41 @@ TEST(NormalsAutoScale, LargeForNoiseSmallForCleanCurvature) {
   EXPECT_LT(mean_k(small.cloud), 0.8 * mean_k(large.cloud));
 }
 
+// A noise-free cylinder (automatic sizes: small) crossed by a dense row of points along one of
+// its straight lines, like one terrace of a noise-free depth frame: a row point's 8 nearest lie
+// on the row. The automatic sizes fit those again over more neighbours until they span the
+// surface; a fixed k keeps what was asked for; a cloud that is all one line stays collinear
+// (the doubling stops at k_max).
+TEST(NormalsAutoScale, NeighbourhoodsOnALineAreFittedAgainOverMore) {
+  PointCloud c = sample(Surface::cylinder(1.0, 1.0), 20000).cloud;
+  const std::size_t row = c.size();
+  for (int i = 0; i < 60; ++i) c.positions.push_back({1.0, 0.0, -0.03 + 0.001 * i});
+  const glm::vec3 truth(1.0f, 0.0f, 0.0f);
+  const SurfaceEstimates fixed = estimate_normals(c, options(Method::kJet, 8));
+  const SurfaceEstimates automatic = estimate_normals(c, options(Method::kJet, 0));
+  expect_well_formed(automatic);
+  std::size_t collinear_at_8 = 0;
+  for (std::size_t i = row; i < c.size(); ++i) {
+    collinear_at_8 += fixed.status[i] == EstimateStatus::kCollinear;
+    ASSERT_TRUE(has_normal(automatic.status[i])) << i;
+    EXPECT_GT(std::abs(glm::dot(automatic.normal[i], truth)), 0.999f) << i;
+    EXPECT_GT(automatic.k_used[i], 8) << i;
+  }
+  EXPECT_GE(collinear_at_8, 40u);  // the row's inner points, at k = 8
+  EXPECT_GT(automatic.refit, 0u);
+  EXPECT_LE(automatic.refit, c.size() - row);
+  EXPECT_EQ(fixed.refit, 0u);
+  std::size_t small = 0;  // the automatic sizes on the cylinder
+  for (std::size_t i = 0; i < row; ++i) small += automatic.k_used[i] <= 16;
+  EXPECT_GT(small, row / 2);
+  // One line only: no size spans a plane.
+  PointCloud line;
+  for (int i = 0; i < 300; ++i) line.positions.push_back({0.01 * i, 0.02 * i, 0.0});
+  const SurfaceEstimates on_line = estimate_normals(line, options(Method::kJet, 0));
+  for (std::size_t i = 0; i < line.size(); ++i)
+    EXPECT_EQ(on_line.status[i], EstimateStatus::kCollinear);
+}
+
 // Two scans of one clean surface, the second misregistered by a small offset along the normal:
 // as one unlabelled cloud the offset reads as noise; with scans, the noise is measured within
 // each scan and the neighbourhoods stay those of the clean surface.

@@ -426,6 +426,7 @@ SurfaceEstimates scatter(const SurfaceEstimates& d, const Coincident& co) {
   SurfaceEstimates out;
   allocate(out, n, d.method);
   out.depth_levels = d.depth_levels;
+  out.refit = d.refit;
   parallel_for(n, 4096, [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
       const std::size_t e = co.position_of[i];
@@ -479,16 +480,56 @@ std::array<std::size_t, 5> SurfaceEstimates::status_counts() const {
   return counts;
 }
 
+namespace {
+
+// Automatic sizes: a point whose neighbourhood at its size lies on a line (no normal: e.g. 8
+// neighbours along one terrace of a noise-free depth frame) is fitted again over twice as many,
+// up to k_max, until they span a plane: the smallest such doubling of its size (the bias grows
+// with the size). kJet's ill-conditioned quadrics keep their size and their PCA normal: over
+// more neighbours a quadric straddles the terraces, which tilts its normal (office1's wall:
+// 4.4 degrees RMS at 8 by PCA, 13.7 by the jet at 16). Returns how many points were fitted again.
+std::size_t refit_collinear(const Space& space, const NormalOptions& options,
+                            std::vector<std::uint16_t>& k, SurfaceEstimates& out) {
+  const int k_max = int(std::min<std::size_t>(std::size_t(options.scale.k_max), space.pos.size()));
+  std::vector<std::uint32_t> todo;
+  for (std::size_t i = 0; i < space.pos.size(); ++i)
+    if (out.status[space.out(i)] == EstimateStatus::kCollinear && k[i] < k_max)
+      todo.push_back(std::uint32_t(i));
+  const std::size_t refit = todo.size();
+  while (!todo.empty()) {
+    parallel_for(todo.size(), kGrain, [&](std::size_t begin, std::size_t end) {
+      std::vector<Neighbour> neighbours;
+      std::vector<glm::dvec3> offsets;
+      for (std::size_t t = begin; t < end; ++t) {
+        const std::size_t i = todo[t];
+        k[i] = std::uint16_t(std::min(2 * int(k[i]), k_max));
+        query(space.tree, space.pos[i], k[i], options, neighbours);
+        estimate_point(space.pos, i, space.out(i), neighbours, options, offsets, out);
+      }
+    });
+    std::erase_if(todo, [&](std::uint32_t i) {
+      // Within a radius cap the neighbourhood may stop growing: no further refits then.
+      return out.status[space.out(i)] != EstimateStatus::kCollinear || k[i] >= k_max ||
+             out.k_used[space.out(i)] < k[i];
+    });
+  }
+  return refit;
+}
+
+}  // namespace
+
 // Fixed k for every point, or per-point sizes selected over the same space (k == 0).
 static void estimate_space(const Space& space, const NormalOptions& options,
                            SurfaceEstimates& out) {
-  if (options.k > 0)
+  if (options.k > 0) {
     estimate_all(
         space, options, [k = options.k](std::size_t) { return k; }, out);
-  else
-    estimate_all(
-        space, options,
-        [k = scales(space, options, &out.depth_levels)](std::size_t i) { return int(k[i]); }, out);
+    return;
+  }
+  std::vector<std::uint16_t> k = scales(space, options, &out.depth_levels);
+  estimate_all(
+      space, options, [&k](std::size_t i) { return int(k[i]); }, out);
+  out.refit = refit_collinear(space, options, k, out);
 }
 
 SurfaceEstimates estimate_normals(const PointCloud& cloud, const NormalOptions& options,

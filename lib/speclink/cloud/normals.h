@@ -90,6 +90,9 @@ struct SurfaceEstimates {
   // k = 0 with kJet: the share of the scale selection's seeds whose neighbourhood lies on a few
   // depth levels (a depth camera's quantized z; select_scales), else 0.
   double depth_levels = 0.0;
+  // k = 0: the points fitted again over larger neighbourhoods because their own lay on a line
+  // (estimate_normals), else 0.
+  std::size_t refit = 0;
 
   std::size_t size() const { return status.size(); }
   bool has_curvature() const { return !k1.empty(); }
@@ -106,8 +109,11 @@ struct SurfaceEstimates {
 };
 
 // Estimates every point of `cloud`. `tree` must have been built over cloud.positions; when null
-// one is built. Throws std::invalid_argument for k < 0, k > 65535, a negative or NaN radius, or
-// a tree of the wrong size.
+// one is built. With automatic sizes (k = 0) a point whose neighbourhood at its size lies on a
+// line (kCollinear: e.g. 8 neighbours along one terrace of a noise-free depth frame) is fitted
+// again over twice as many, up to k_max, until they span a plane (the first such: the bias grows
+// with the size); SurfaceEstimates::refit counts them. Throws std::invalid_argument for k < 0, k >
+// 65535, a negative or NaN radius, or a tree of the wrong size.
 SurfaceEstimates estimate_normals(const PointCloud& cloud, const NormalOptions& options = {},
                                   const KdTree* tree = nullptr);
 

@@ -74,6 +74,7 @@ CloudObject build_cloud_object(PointCloud cloud, const CloudObjectOptions& optio
   for (std::uint16_t k : out.estimates.k_used) k_sum += k;
   r.mean_k = cloud.empty() ? 0.0 : k_sum / double(cloud.size());
   r.depth_levels = out.estimates.depth_levels;
+  r.refit = out.estimates.refit;
   r.status = out.estimates.status_counts();
 
   out.first_filled = cloud.size();
@@ -103,13 +104,14 @@ CloudObject build_cloud_object(PointCloud cloud, const CloudObjectOptions& optio
   return out;
 }
 
-std::string describe_depth_levels(double share) {
+std::string describe_sizes(double depth_levels, std::size_t refit) {
   std::string text;
-  if (share > 0.0)
-    appendf(
-        text,
-        share < 0.01 ? "; depth levels at %.1f %% of seeds" : "; depth levels at %.0f %% of seeds",
-        100.0 * share);
+  if (depth_levels > 0.0)
+    appendf(text,
+            depth_levels < 0.01 ? "; depth levels at %.1f %% of seeds"
+                                : "; depth levels at %.0f %% of seeds",
+            100.0 * depth_levels);
+  if (refit > 0) appendf(text, "; %zu refit over more neighbours", refit);
   return text;
 }
 
@@ -148,7 +150,7 @@ std::string describe(const CloudReport& r) {
     const bool pca = r.method == NormalOptions::Method::kPca;
     appendf(text, "normals estimated (%s, k %s, mean %.1f%s%s) in %.3f s", pca ? "pca" : "jet",
             r.k ? std::to_string(r.k).c_str() : "auto", r.mean_k,
-            describe_depth_levels(r.depth_levels).c_str(), pca ? ", no curvature" : "",
+            describe_sizes(r.depth_levels, r.refit).c_str(), pca ? ", no curvature" : "",
             r.estimate_seconds);
   }
   text += ", " + describe_orientation(r.orient, r.orientation);

@@ -63,6 +63,7 @@ struct CloudReport {
   int k = 0;                  // requested: the estimate's k (0 = automatic) or the shape fit's
   double mean_k = 0.0;        // neighbourhood size used, averaged over the points
   double depth_levels = 0.0;  // SurfaceEstimates::depth_levels
+  std::size_t refit = 0;      // SurfaceEstimates::refit
   OrientOptions::Method orient = OrientOptions::Method::kNone;  // requested (orientation.used:
                                                                 // what kAuto chose)
   OrientReport orientation;
@@ -98,9 +99,11 @@ CloudObject build_cloud_object(PointCloud cloud, const CloudObjectOptions& optio
 // The orientation for logs, e.g. "orient auto: viewpoint (a camera's view from the origin, 0.2 %
 // of the points hidden; 241020 flipped, 0 unoriented)".
 std::string describe_orientation(OrientOptions::Method requested, const OrientReport& report);
-// "; depth levels at N % of seeds" where the automatic scale found a depth camera's quantized z
-// (SurfaceEstimates::depth_levels > 0), else empty.
-std::string describe_depth_levels(double share);
+// What the automatic sizes found, for logs: "; depth levels at N % of seeds" where they found a
+// depth camera's quantized z (SurfaceEstimates::depth_levels > 0), "; M refit over more
+// neighbours" where points on a line were fitted again over larger ones (SurfaceEstimates::refit >
+// 0); else empty.
+std::string describe_sizes(double depth_levels, std::size_t refit);
 
 // One line for logs, e.g. "normals estimated (jet, k auto, mean 14.2) in 0.812 s, orient outward
 // (180000 flipped, 0 unoriented) in 0.210 s, 362272 splats (k 8, radius_scale 1.25, smooth
