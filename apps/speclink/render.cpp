@@ -395,6 +395,10 @@ int run_render(Args& args) {
         grouped(plan.split_tiles).c_str(), grouped(plan.split.size()).c_str(),
         1.0 + double(plan.split_extra) / double(plan.split_tiles),
         grouped(stats.split_samples).c_str());
+  if (options.camera_split == RenderOptions::kAutoSplit && stats.through_split_pixels > 0)
+    std::printf(
+        "  camera split: %s pixels that meet mirror or glass clouds first take %d x --samples\n",
+        grouped(stats.through_split_pixels).c_str(), plan.through_split);
   for (std::size_t li = 0; li < plan.lights.size(); ++li) {
     const LightPlan& lp = plan.lights[li];
     const std::string name = world.lights()[li].name.empty() ? "light " + std::to_string(li)

@@ -36,6 +36,8 @@
 // --max-seconds), fixed-cost.md.
 // --split: the default with its camera split against the same without it (camera_split 1) on
 // the sphere-light scenes, over the whole image, the floor and the rest, split.md.
+// --whole: the main tables scored over the whole image instead of the floor (sphere-light
+// scenes only: the point lights' photon truth covers the floor alone).
 //
 // Not a Google Benchmark program (each row is a whole render); it accepts and ignores
 // --benchmark_* flags so that scripts/run_benchmarks.sh can run it with the others.
@@ -650,7 +652,7 @@ int fixed_cost(const std::filesystem::path& dir, bool quick, const std::string& 
 int main_impl(int argc, char** argv) {
   std::filesystem::path out_dir = "build/bench/render";
   bool quick = false, reuse = false, conv = false, cyc = false, ratio_sweep = false, limit = false,
-       fixed = false, split = false;
+       fixed = false, split = false, whole = false;
   double max_seconds = 120.0;
   int ref_spp = 8192;
   std::string only, method_list;
@@ -674,6 +676,8 @@ int main_impl(int argc, char** argv) {
       fixed = true;
     } else if (a == "--split") {
       split = true;
+    } else if (a == "--whole") {
+      whole = true;
     } else if (a == "--only" && i + 1 < argc) {
       only = argv[++i];
     } else if (a == "--methods" && i + 1 < argc) {
@@ -689,7 +693,8 @@ int main_impl(int argc, char** argv) {
                    "usage: render_bench [--out DIR] [--quick] [--only SCENE] [--methods A,B]\n"
                    "                    [--max-seconds S]\n"
                    "                    [--reference-spp N] [--convergence] [--cycles] [--ratios]\n"
-                   "                    [--point-limit] [--fixed-cost] [--split] [--reuse]\n");
+                   "                    [--point-limit] [--fixed-cost] [--split] [--whole]\n"
+                   "                    [--reuse]\n");
       return 2;
     }
   }
@@ -715,13 +720,17 @@ int main_impl(int argc, char** argv) {
   std::vector<Row> rows;
   std::ofstream md(out_dir / "render.md");
   for (BenchScene& s : scenes(width, height, only)) {
-    const std::vector<std::uint8_t> mask = truth::interior_floor_mask(s.world, s.camera, s.floor);
+    if (whole && s.point) continue;  // the photon truth covers the floor alone
+    const std::vector<std::uint8_t> mask =
+        whole ? std::vector<std::uint8_t>(std::size_t(width) * height, 1)
+              : truth::interior_floor_mask(s.world, s.camera, s.floor);
     const Reference ref = make_reference(s, mask, out_dir, reuse, ref_spp, quick);
     std::fprintf(stderr, "%s: reference %s (%.1f s)\n", s.name.c_str(), ref.how.c_str(),
                  ref.seconds);
     const Score noise = score(ref.a, ref, mask);
     md << "\n### " << s.name << " (" << width << " x " << height << ", reference: " << ref.how
-       << "; its own rel. noise " << noise.ref_noise << ")\n\n"
+       << "; its own rel. noise " << noise.ref_noise << (whole ? "; the whole image" : "")
+       << ")\n\n"
        << "| method | spp | seconds | photons | rel. RMSE | rel. mean error |\n"
        << "|---|---|---|---|---|---|\n";
     for (const Method& m : methods) {
@@ -760,7 +769,8 @@ int main_impl(int argc, char** argv) {
        << "\n";
     md.flush();
   }
-  write_csv_and_plot(out_dir / "render.csv", rows, "relative RMSE over the floor");
+  write_csv_and_plot(out_dir / "render.csv", rows,
+                     whole ? "relative RMSE over the whole image" : "relative RMSE over the floor");
   std::printf("render_bench: %s, %s\n", (out_dir / "render.csv").c_str(),
               (out_dir / "render.md").c_str());
   return 0;

@@ -12,7 +12,9 @@
 #include <gtest/gtest.h>
 
 #include "speclink/core/parallel.h"
+#include "speclink/geometry/splat_cloud.h"
 #include "speclink/render/integrator.h"
+#include "speclink/render/planner.h"
 
 namespace speclink {
 namespace {
@@ -314,6 +316,104 @@ TEST(Render, CameraSplitKeepsTheMeanAndCutsTheNoiseThroughGlass) {
       EXPECT_LT(sq[1], 0.25 * sq[0]);
     }
   }
+}
+
+// The automatic split of the pixels that meet a mirror or glass point cloud first
+// (RenderPlan::through_split, chosen by probes at four fixed points of each pixel, none of the
+// samples): a chrome splat ball under a small sphere light, whose highlight a camera sample meets
+// at random. Those pixels take it (and only those: the same scene with an analytic ball, whose
+// light images solve the highlight, has none), the image keeps its mean, and the noise over the
+// ball falls against the same samples without a split.
+World cloud_ball_scene(Camera& cam, bool cloud) {
+  World w;
+  const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"});
+  const auto chrome = w.add_material({Material::Kind::kMirror, glm::dvec3(0.9), 1.0, "chrome"});
+  w.add(AnalyticShape::quad({-4, -4, 0}, {8, 0, 0}, {0, 8, 0}), floor, "floor");
+  const glm::dvec3 centre(0, 0, 1.2);
+  if (cloud) {
+    constexpr int kPoints = 20000;
+    std::vector<glm::dvec3> p(kPoints), n(kPoints);
+    for (int i = 0; i < kPoints; ++i) {  // a Fibonacci sphere
+      const double z = 1.0 - 2.0 * (i + 0.5) / kPoints, r = std::sqrt(1.0 - z * z);
+      const double phi = i * std::numbers::pi * (3.0 - std::sqrt(5.0));
+      n[i] = {r * std::cos(phi), r * std::sin(phi), z};
+      p[i] = centre + n[i];
+    }
+    w.add(SplatCloud::build(p, n, {}), chrome, "ball");
+  } else {
+    w.add(AnalyticShape::sphere(centre, 1.0), chrome, "ball");
+  }
+  Light l;
+  l.kind = Light::Kind::kSphere;
+  l.position = {-1.5, -2.0, 4.0};
+  l.radius = 0.1;
+  l.emission = glm::dvec3(400.0);
+  w.add_light(l);
+  w.commit();
+  cam.eye = {0, -6, 3};
+  cam.look_at = {0, 0, 1.0};
+  cam.up = {0, 0, 1};
+  cam.fov_deg = 30;
+  cam.width = 32;
+  cam.height = 24;
+  return w;
+}
+
+TEST(Render, PixelsThatMeetAMirrorCloudFirstTakeTheirOwnSplit) {
+  Camera cam;
+  const World w = cloud_ball_scene(cam, true);
+  std::uint64_t probed = 0;  // the pixels whose probes meet the ball first
+  std::vector<std::uint8_t> ball(std::size_t(cam.width * cam.height), 0);
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = 0; x < cam.width; ++x) {
+      bool any = false;
+      for (const glm::dvec2 at : {glm::dvec2(0.25, 0.25), glm::dvec2(0.75, 0.25),
+                                  glm::dvec2(0.25, 0.75), glm::dvec2(0.75, 0.75)}) {
+        const std::optional<HitRecord> h = w.scene().intersect(camera_ray(cam, x + at.x, y + at.y));
+        any = any || (h && w.material_of(*h).specular());
+      }
+      probed += any;
+      ball[std::size_t(y * cam.width + x)] = any;
+    }
+  ASSERT_GE(probed, 50u);
+  RenderOptions o;
+  o.samples = 512;
+  o.camera_split = 1;
+  o.seed = 3;
+  const Image ref = render(w, cam, o);
+  double ref_sum = 0.0;
+  for (const glm::vec3& p : ref.pixels) ref_sum += p.x;
+  double sq[2] = {0, 0}, sum[2] = {0, 0};
+  RenderStats stats[2];
+  RenderPlan plan;
+  for (const int k : {0, 1}) {
+    o.samples = 4;
+    o.camera_split = k ? RenderOptions::kAutoSplit : 1;
+    o.seed = 4;
+    const Image im = render(w, cam, o, &stats[k], {}, k ? &plan : nullptr);
+    for (std::size_t i = 0; i < im.pixels.size(); ++i) {
+      sum[k] += im.pixels[i].x;
+      const double d = double(im.pixels[i].x) - double(ref.pixels[i].x);
+      if (ball[i]) sq[k] += d * d;
+    }
+  }
+  std::printf("through split %d at %llu pixels: squared error over the ball %.4g against %.4g\n",
+              plan.through_split, (unsigned long long)stats[1].through_split_pixels, sq[1], sq[0]);
+  ASSERT_GT(plan.through_split, 1);
+  EXPECT_EQ(stats[1].through_split_pixels, probed);
+  EXPECT_EQ(stats[0].through_split_pixels, 0u);
+  EXPECT_NEAR(sum[1], ref_sum, 0.03 * ref_sum);
+  EXPECT_NEAR(sum[0], ref_sum, 0.03 * ref_sum);
+  EXPECT_LT(sq[1], 0.9 * sq[0]);
+  // The analytic ball: its highlight is the light images', no pixel takes a split of its own.
+  Camera cam2;
+  const World analytic = cloud_ball_scene(cam2, false);
+  RenderStats st;
+  RenderPlan plan2;
+  o.camera_split = RenderOptions::kAutoSplit;
+  render(analytic, cam2, o, &st, {}, &plan2);
+  EXPECT_EQ(plan2.through_split, 1);
+  EXPECT_EQ(st.through_split_pixels, 0u);
 }
 
 TEST(Render, CameraRayThroughTheImageCentreIsTheViewDirection) {

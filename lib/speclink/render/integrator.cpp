@@ -250,6 +250,13 @@ std::optional<Integrator::DirectView> Integrator::direct_view(const Ray& ray) co
   return DirectView{hit->p, n, m.albedo};
 }
 
+bool Integrator::meets_specular_cloud_first(const Ray& ray) const {
+  const World& world = scene_.world();
+  const std::optional<HitRecord> hit = world.scene().intersect(ray);
+  return hit && !scene_.hit_light(ray, hit->t) && world.material_of(*hit).specular() &&
+         world.object(hit->object_id).backend == WorldObject::Backend::kCloud;
+}
+
 glm::dvec3 Integrator::radiance(const Ray& camera, Rng& rng, Warm& warm, RenderStats& stats,
                                 const PixelSample* ps, std::span<const std::uint8_t> modes,
                                 FirstVertexTerms first, const LightImages* images,

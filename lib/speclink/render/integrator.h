@@ -102,6 +102,11 @@ class Integrator {
     glm::dvec3 x, n, albedo;
   };
   std::optional<DirectView> direct_view(const Ray& ray) const;
+  // Whether a camera ray meets a mirror or glass point cloud first (not a light, a diffuse
+  // surface or another shape): the light images (section 2.3 of docs/method.md) solve the lights
+  // seen in smooth mirrors and glass, while a raw scan's noisy normals split them into glints
+  // their seeds mostly miss, which only camera samples find.
+  bool meets_specular_cloud_first(const Ray& ray) const;
 
   // What radiance() gathers at a camera path's first diffuse vertex: everything; everything but
   // the caustics (the planner's pilot measures them apart); or direct light alone (the render's

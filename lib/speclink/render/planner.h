@@ -48,6 +48,11 @@ struct RenderPlan {
   std::vector<std::uint8_t> split;
   std::size_t split_tiles = 0;  // tiles split (K > 1)
   std::size_t split_extra = 0;  // their K - 1, summed
+  // The split of the pixels whose camera rays meet a mirror or glass point cloud first (RenderJob
+  // probes each pixel), where it exceeds their tile's: K from the direct light's variance and cost
+  // pooled over every pilot sample through mirrors and glass (one tile's few pilot pixels miss
+  // most glints of a light seen in a rough mirror). 1: none.
+  int through_split = 1;
   int split_at(int px, int py) const {
     if (split.empty()) return 1;
     const int t = (py / LightCoverage::kTile) * coverage.tiles_x() + px / LightCoverage::kTile;

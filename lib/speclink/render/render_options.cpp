@@ -36,6 +36,7 @@ void RenderOptions::validate() const {
 void RenderStats::add(const RenderStats& o) {
   camera_samples += o.camera_samples;
   split_samples += o.split_samples;
+  through_split_pixels += o.through_split_pixels;
   diffuse_vertices += o.diffuse_vertices;
   caustic_searches += o.caustic_searches;
   caustic_solves += o.caustic_solves;
