@@ -9,6 +9,7 @@
 #include "speclink/core/parallel.h"
 #include "speclink/geometry/denormals.h"
 #include "speclink/render/sampling.h"
+#include "speclink/render/through_split.h"
 
 namespace speclink {
 namespace {
@@ -44,11 +45,8 @@ constexpr std::array<Layout, 8> kLayouts{
 constexpr int kFewPixels = 2;
 // Fewer of light tracing's pilot photons than this landed in a tile: its K is bounded below.
 constexpr double kFewLandings = 16.0;
-// The camera split the plan chooses per tile, at the most (its variances come from few samples),
-// and for the pixels that meet mirror or glass point clouds first (pooled over the image's pilot
-// samples).
+// The camera split the plan chooses per tile, at the most (its variances come from few samples).
 constexpr int kMaxAutoSplit = 16;
-constexpr int kMaxThroughSplit = 255;
 
 double cost_of(const RenderStats& s) {
   return double(s.rays) + kSolverRayCost * double(s.solver_rays);
@@ -559,82 +557,6 @@ LightDecision decide_light(std::size_t li, const Tiles& tiles,
   return d;
 }
 
-// The pixels that meet mirror or glass point clouds first (RenderPlan::through_split): every pixel
-// probed at its centre, and of those that meet one, as many as `budget` (counted rays) allows, up
-// to all of them, kThroughSamples samples of direct light alone each (at least 2, jittered over the
-// pixel as the split's are; fewer pixels, evenly spread, where 2 each would exceed it): the
-// variance of one sample within a pixel, its cost, and the share of the pixels that meet mirrors
-// and glass first. A rough mirror's glints land in a few pixels at random, clustered, so one
-// tile's few pilot pixels, or every fourth pixel, miss most of them.
-constexpr int kThroughSamples = 16;
-constexpr double kThroughRaysPerSample = 4.0;  // the budget's guess before the pilot measures
-struct ThroughPilot {
-  double var = 0.0, cost = 0.0, share = 0.0;  // per sample; share of the pixels
-  int pixels = 0;                             // sampled
-  double pilot_cost = 0.0;                    // counted rays, probes included
-};
-
-ThroughPilot pilot_through(const Integrator& integrator, const Camera& cam,
-                           const RenderOptions& options, double budget) {
-  ThroughPilot out;
-  const std::size_t pixels = std::size_t(cam.width) * std::size_t(cam.height);
-  // Not even a probe per pixel and two samples for a tenth of them: none.
-  if (pixels == 0 || !(budget >= 1.8 * double(pixels))) return out;
-  std::vector<std::uint8_t> through(pixels, 0);
-  parallel_for(pixels, 256, [&](std::size_t begin, std::size_t end) {
-    DenormalsZeroScope denormals;
-    for (std::size_t p = begin; p < end; ++p) {
-      const int x = int(p % std::size_t(cam.width)), y = int(p / std::size_t(cam.width));
-      through[p] = integrator.meets_specular_cloud_first(camera_ray(cam, x + 0.5, y + 0.5));
-    }
-  });
-  std::vector<std::size_t> chosen;
-  for (std::size_t p = 0; p < pixels; ++p)
-    if (through[p]) chosen.push_back(p);
-  out.share = double(chosen.size()) / double(pixels);
-  out.pilot_cost = double(pixels);
-  if (chosen.empty()) return out;
-  const double per_pixel =
-      std::max(0.0, budget - out.pilot_cost) / (kThroughRaysPerSample * double(chosen.size()));
-  const int m = int(std::clamp(std::floor(per_pixel), 2.0, double(kThroughSamples)));
-  const std::size_t every =
-      per_pixel >= 2.0 ? 1 : std::size_t(std::ceil(2.0 / std::max(per_pixel, 1e-9)));
-  std::vector<std::size_t> sampled;
-  for (std::size_t k = 0; k < chosen.size(); k += every) sampled.push_back(chosen[k]);
-  if (sampled.size() < 2) return out;
-  std::vector<double> var(sampled.size(), 0.0), cost(sampled.size(), 0.0);
-  parallel_for(sampled.size(), 8, [&](std::size_t begin, std::size_t end) {
-    DenormalsZeroScope denormals;
-    for (std::size_t k = begin; k < end; ++k) {
-      const std::size_t p = sampled[k];
-      const int x = int(p % std::size_t(cam.width)), y = int(p / std::size_t(cam.width));
-      Rng rng(Rng::mix(options.seed ^ 0x2b992ddfa23249d6ULL, p));
-      Integrator::Warm warm;
-      double sum = 0.0, sum2 = 0.0, rays = 0.0;
-      for (int s = 0; s < m; ++s) {
-        const glm::dvec2 j = uniform2(rng);
-        RenderStats st;
-        const double l = channel_mean(
-            integrator.radiance(camera_ray(cam, x + j.x, double(y) + j.y), rng, warm, st, nullptr,
-                                {}, Integrator::FirstVertexTerms::kDirect, nullptr));
-        const double v = std::isfinite(l) ? l : 0.0;
-        sum += v;
-        sum2 += v * v;
-        rays += cost_of(st) + 1.0;  // its view ray included
-      }
-      var[k] = std::max(0.0, (sum2 - sum * sum / m) / (m - 1.0));
-      cost[k] = rays / m;
-    }
-  });
-  for (std::size_t k = 0; k < sampled.size(); ++k) {
-    out.var += var[k] / double(sampled.size());
-    out.cost += cost[k] / double(sampled.size());
-    out.pilot_cost += cost[k] * m;
-  }
-  out.pixels = int(sampled.size());
-  return out;
-}
-
 // The camera split per planning tile (RenderOptions::camera_split; docs/method.md section 2.5,
 // step 5). Uniformly more samples lower
 // the camera pass's summed variance E at the rate E / T of its cost T (E ~ 1 / S, T ~ S for S
@@ -694,29 +616,12 @@ void plan_split(const Tiles& tiles, const std::vector<TileMoments>& moments, int
       ++plan.split_tiles;
       plan.split_extra += k - 1;
     }
-  // The pixels that meet mirror or glass point clouds first (pilot_through): P of them, variance v
-  // and cost c per sample of their direct light. Their variance may be most of E, which their split
-  // then lowers, and with it the rate E / T that more samples must meet: K at the fixed point of K
-  // = sqrt(v T(K) / (c E(K))), E(K) = E_o + P v / K, T(K) = T / S + P (K - 1) c, E_o the variance
-  // over the pixels seen directly (the base pilot's, whose few samples through mirrors and glass,
-  // scaled to their tiles' pixels, would stand in for them by luck).
+  // The pixels that meet mirror or glass point clouds first (through_split.h), whose variance
+  // the base pilot's few samples through mirrors and glass, scaled to their tiles' pixels, would
+  // stand in for by luck: E_o is E S over the pixels seen directly.
   double pixels = 0.0;
   for (std::size_t t = 0; t < tiles.count(); ++t) pixels += tiles.pixels(t);
-  const double p_through = pixels * through.share, v = through.var, c = through.cost;
-  if (!(p_through > 0.0) || !(v > 0.0) || !(c > 0.0) || !std::isfinite(v)) return;
-  double k = 1.0;
-  for (int it = 0; it < 32; ++it) {
-    const double e = e_other + p_through * v / k;
-    const double next = std::clamp(std::sqrt(v * (tn + p_through * (k - 1.0) * c) / (c * e)), 1.0,
-                                   double(kMaxThroughSplit));
-    if (!std::isfinite(next)) return;
-    if (std::abs(next - k) < 0.01) {
-      k = next;
-      break;
-    }
-    k = next;
-  }
-  plan.through_split = int(std::lround(k));
+  plan.through_split = through_split(through, pixels * through.share, e_other, tn);
 }
 
 }  // namespace
