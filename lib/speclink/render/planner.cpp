@@ -48,10 +48,6 @@ constexpr double kFewLandings = 16.0;
 // The camera split the plan chooses per tile, at the most (its variances come from few samples).
 constexpr int kMaxAutoSplit = 16;
 
-double cost_of(const RenderStats& s) {
-  return double(s.rays) + kSolverRayCost * double(s.solver_rays);
-}
-
 // One estimator's pilot moments: summed pair variance, cost per evaluation, values, pixels.
 struct Moments {
   double var = 0.0, cost = 0.0, sum = 0.0;
@@ -156,7 +152,7 @@ PhotonPilot pilot_photons(const Integrator& integrator, const CameraModel& camer
   RenderStats st;
   lt.trace(pilot.film, st);
   stats.add(st);
-  pilot.cost = cost_of(st);
+  pilot.cost = counted_rays(st);
   return pilot;
 }
 
@@ -235,7 +231,7 @@ std::vector<TileMoments> pilot_camera(const Integrator& integrator, const Camera
                     v->x, v->n, rng, warm, sc, nullptr, LightModes{flags, true});
                 value[at(s, kind, li, paths)] =
                     channel_mean(v->weight * v->albedo * e) / std::numbers::pi;
-                cost[at(s, kind, li, paths)] = cost_of(sc);
+                cost[at(s, kind, li, paths)] = counted_rays(sc);
               }
             }
           }
@@ -327,7 +323,8 @@ void pilot_base(const Integrator& integrator, const Camera& cam, int grid,
                                       Integrator::FirstVertexTerms::kNoCaustics, nullptr, &env);
               base[s] += channel_mean(l) / kStrata;
               direct_light[s] += channel_mean(l - env) / kStrata;
-              cost += 0.5 * (cost_of(st) + 1.0) / kStrata;  // per sample, its view ray included
+              cost +=
+                  0.5 * (counted_rays(st) + 1.0) / kStrata;  // per sample, its view ray included
               const bool seen_directly = integrator.direct_view(ray).has_value();
               direct = direct && seen_directly;
               if (seen_directly) continue;
@@ -343,7 +340,7 @@ void pilot_base(const Integrator& integrator, const Camera& cam, int grid,
                 RenderStats sc;
                 integrator.caustic_irradiance(v->x, v->n, view_rng, warm, sc, nullptr,
                                               LightModes{flags, false});
-                b.through_cost[li] += cost_of(sc);
+                b.through_cost[li] += counted_rays(sc);
               }
             }
           }
@@ -668,7 +665,7 @@ RenderPlan plan_render(const Integrator& integrator, const CameraModel& camera,
   for (std::size_t li = 0; li < lights; ++li)
     photon_pilots.push_back(pilot_photons(integrator, camera, li, photons, plan.pilot_stats));
   plan.pilot_photon_seconds = seconds_since(photon_start);
-  plan.pilot_photon_cost = cost_of(plan.pilot_stats);
+  plan.pilot_photon_cost = counted_rays(plan.pilot_stats);
 
   // The camera pass per sample over the image without its first vertices' caustics, scaled
   // from the pilot's pixels.
@@ -742,7 +739,7 @@ RenderPlan plan_render(const Integrator& integrator, const CameraModel& camera,
   }
   // Half the pilot's share of the render for the pixels that meet mirror or glass point clouds
   // first.
-  const ThroughPilot through_pilot =
+  ThroughPilot through_pilot =
       options.camera_split == RenderOptions::kAutoSplit
           ? pilot_through(integrator, cam, options, 0.5 * kPilotShare * plan.render_cost_estimate)
           : ThroughPilot{};
@@ -793,6 +790,7 @@ RenderPlan plan_render(const Integrator& integrator, const CameraModel& camera,
   }
   if (options.camera_split == RenderOptions::kAutoSplit)
     plan_split(tiles, moments, layout.group, through_pilot, plan);
+  if (plan.through_split > 1) plan.through = std::move(through_pilot.pixels_through);
   plan.pilot_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return plan;

@@ -27,6 +27,11 @@ namespace speclink {
 // A ray cast by the connection solver costs about this many plain ray casts (its dual-number
 // trace and the re-intersection of each hit's plane); the planner counts costs in plain rays.
 constexpr double kSolverRayCost = 4.0;
+// A render's or a pilot's cost in counted rays: its rays plus its solver iterations at
+// kSolverRayCost each.
+inline double counted_rays(const RenderStats& s) {
+  return double(s.rays) + kSolverRayCost * double(s.solver_rays);
+}
 
 struct LightPlan {
   std::uint64_t photons = 0;
@@ -48,11 +53,12 @@ struct RenderPlan {
   std::vector<std::uint8_t> split;
   std::size_t split_tiles = 0;  // tiles split (K > 1)
   std::size_t split_extra = 0;  // their K - 1, summed
-  // The split of the pixels whose camera rays meet a mirror or glass point cloud first (RenderJob
-  // probes each pixel), where it exceeds their tile's: K from the direct light's variance and cost
-  // pooled over every pilot sample through mirrors and glass (one tile's few pilot pixels miss
-  // most glints of a light seen in a rough mirror). 1: none.
+  // The split of the pixels whose camera rays meet a mirror or glass point cloud first (`through`,
+  // per pixel, row-major: one of four fixed points of the pixel does; empty: none), where it
+  // exceeds their tile's: K from their own pilot's direct light variance and cost (one tile's few
+  // pilot pixels miss most glints of a light seen in a rough mirror). 1: none.
   int through_split = 1;
+  std::vector<std::uint8_t> through;
   int split_at(int px, int py) const {
     if (split.empty()) return 1;
     const int t = (py / LightCoverage::kTile) * coverage.tiles_x() + px / LightCoverage::kTile;

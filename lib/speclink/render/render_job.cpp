@@ -62,18 +62,13 @@ void RenderJob::render_rows(int y0, int y1, RenderStats& stats, const RowDone& d
         const std::span<const std::uint8_t> modes = coverage.at(x, int(y));
         int split = options.camera_split != RenderOptions::kAutoSplit ? options.camera_split
                                                                       : plan_.split_at(x, int(y));
-        // A pixel that meets a mirror or glass point cloud first takes the plan's split for those
-        // where it is larger: probed at four fixed points of the pixel (the choice depends on no
-        // sample, so each pixel's mean stays unbiased).
-        if (options.camera_split == RenderOptions::kAutoSplit && plan_.through_split > split) {
-          for (const glm::dvec2 at : {glm::dvec2(0.25, 0.25), glm::dvec2(0.75, 0.25),
-                                      glm::dvec2(0.25, 0.75), glm::dvec2(0.75, 0.75)})
-            if (integrator_.meets_specular_cloud_first(
-                    camera_ray(camera_, x + at.x, double(y) + at.y))) {
-              split = plan_.through_split;
-              ++local.through_split_pixels;
-              break;
-            }
+        // A pixel that meets a mirror or glass point cloud first (the plan's probes at four fixed
+        // points of it: the choice depends on no sample, so each pixel's mean stays unbiased) takes
+        // the plan's split for those where it is larger.
+        if (options.camera_split == RenderOptions::kAutoSplit && plan_.through_split > split &&
+            !plan_.through.empty() && plan_.through[pixel]) {
+          split = plan_.through_split;
+          ++local.through_split_pixels;
         }
         // The samples' direct light and the extra samples' together, the samples' caustics and
         // environment light (what the extra ones leave out) over the samples alone. Without a

@@ -18,8 +18,14 @@ namespace {
 constexpr int kThroughSamples = 16;
 constexpr double kThroughRaysPerSample = 4.0;  // the budget's guess before the pilot measures
 
-double cost_of(const RenderStats& s) {
-  return double(s.rays) + kSolverRayCost * double(s.solver_rays);
+// Whether one of the four fixed points of pixel (x, y) meets a mirror or glass point cloud first:
+// what decides a pixel's split, on no sample of it.
+bool meets_cloud_first(const Integrator& integrator, const Camera& cam, int x, int y) {
+  for (const glm::dvec2 at : {glm::dvec2(0.25, 0.25), glm::dvec2(0.75, 0.25),
+                              glm::dvec2(0.25, 0.75), glm::dvec2(0.75, 0.75)})
+    if (integrator.meets_specular_cloud_first(camera_ray(cam, x + at.x, double(y) + at.y)))
+      return true;
+  return false;
 }
 
 }  // namespace
@@ -28,21 +34,26 @@ ThroughPilot pilot_through(const Integrator& integrator, const Camera& cam,
                            const RenderOptions& options, double budget) {
   ThroughPilot out;
   const std::size_t pixels = std::size_t(cam.width) * std::size_t(cam.height);
-  // Not even a probe per pixel and two samples for a tenth of them: none.
-  if (pixels == 0 || !(budget >= 1.8 * double(pixels))) return out;
-  std::vector<std::uint8_t> through(pixels, 0);
+  const World& world = integrator.scene().world();
+  bool clouds = false;  // a mirror or glass point cloud to meet
+  for (std::uint32_t id = 0; id < world.object_count(); ++id)
+    clouds = clouds || (world.object(id).backend == WorldObject::Backend::kCloud &&
+                        world.material(world.object(id).material_id).specular());
+  // Not even four probes per pixel and two samples for a tenth of them: none.
+  if (!clouds || pixels == 0 || !(budget >= 4.8 * double(pixels))) return out;
+  std::vector<std::uint8_t>& through = out.pixels_through;
+  through.assign(pixels, 0);
   parallel_for(pixels, 256, [&](std::size_t begin, std::size_t end) {
     DenormalsZeroScope denormals;
-    for (std::size_t p = begin; p < end; ++p) {
-      const int x = int(p % std::size_t(cam.width)), y = int(p / std::size_t(cam.width));
-      through[p] = integrator.meets_specular_cloud_first(camera_ray(cam, x + 0.5, y + 0.5));
-    }
+    for (std::size_t p = begin; p < end; ++p)
+      through[p] = meets_cloud_first(integrator, cam, int(p % std::size_t(cam.width)),
+                                     int(p / std::size_t(cam.width)));
   });
   std::vector<std::size_t> chosen;
   for (std::size_t p = 0; p < pixels; ++p)
     if (through[p]) chosen.push_back(p);
   out.share = double(chosen.size()) / double(pixels);
-  out.pilot_cost = double(pixels);
+  out.pilot_cost = 4.0 * double(pixels);
   if (chosen.empty()) return out;
   const double per_pixel =
       std::max(0.0, budget - out.pilot_cost) / (kThroughRaysPerSample * double(chosen.size()));
@@ -51,7 +62,10 @@ ThroughPilot pilot_through(const Integrator& integrator, const Camera& cam,
       per_pixel >= 2.0 ? 1 : std::size_t(std::ceil(2.0 / std::max(per_pixel, 1e-9)));
   std::vector<std::size_t> sampled;
   for (std::size_t k = 0; k < chosen.size(); k += every) sampled.push_back(chosen[k]);
-  if (sampled.size() < 2) return out;
+  if (sampled.size() < 2) {
+    through.clear();
+    return out;
+  }
   std::vector<double> var(sampled.size(), 0.0), cost(sampled.size(), 0.0);
   parallel_for(sampled.size(), 8, [&](std::size_t begin, std::size_t end) {
     DenormalsZeroScope denormals;
@@ -70,7 +84,7 @@ ThroughPilot pilot_through(const Integrator& integrator, const Camera& cam,
         const double v = std::isfinite(l) ? l : 0.0;
         sum += v;
         sum2 += v * v;
-        rays += cost_of(st) + 1.0;  // its view ray included
+        rays += counted_rays(st) + 1.0;  // its view ray included
       }
       var[k] = std::max(0.0, (sum2 - sum * sum / m) / (m - 1.0));
       cost[k] = rays / m;

@@ -3,21 +3,26 @@
 // it gives. Private to the planner (render/planner.cpp).
 #pragma once
 
+#include <cstdint>
+#include <vector>
+
 #include "speclink/render/integrator.h"
 
 namespace speclink {
 
 // The pixels that meet mirror or glass point clouds first (RenderPlan::through_split): every pixel
-// probed at its centre, and of those that meet one, as many as `budget` (counted rays) allows, up
-// to all of them, kThroughSamples samples of direct light alone each (at least 2, jittered over the
-// pixel as the split's are; fewer pixels, evenly spread, where 2 each would exceed it): the
-// variance of one sample within a pixel, its cost, and the share of the pixels that meet mirrors
-// and glass first. A rough mirror's glints land in a few pixels at random, clustered, so one
-// tile's few pilot pixels, or every fourth pixel, miss most of them.
+// probed at four fixed points (1/4 and 3/4 across and down; none where the world has no mirror or
+// glass cloud), and of those that meet one, as many as `budget` (counted rays) allows, up to all of
+// them, kThroughSamples samples of direct light alone each (at least 2, jittered over the pixel as
+// the split's are; fewer pixels, evenly spread, where 2 each would exceed it): the variance of one
+// sample within a pixel, its cost, and the share of the pixels that meet mirrors and glass first. A
+// rough mirror's glints land in a few pixels at random, clustered, so one tile's few pilot pixels,
+// or every fourth pixel, miss most of them.
 struct ThroughPilot {
   double var = 0.0, cost = 0.0, share = 0.0;  // per sample; share of the pixels
   int pixels = 0;                             // sampled
   double pilot_cost = 0.0;                    // counted rays, probes included
+  std::vector<std::uint8_t> pixels_through;   // per pixel, row-major: meets one (empty: none)
 };
 
 ThroughPilot pilot_through(const Integrator& integrator, const Camera& cam,
