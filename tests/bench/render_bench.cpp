@@ -38,13 +38,16 @@
 // the sphere-light scenes, over the whole image, the floor and the rest, split.md.
 // --whole: the main tables scored over the whole image instead of the floor (sphere-light
 // scenes only: the point lights' photon truth covers the floor alone).
+// --scene FILE.json (repeatable): the main tables on these scene files instead of the six, over
+// the whole image (--whole implied), e.g. every bundled scene under a sphere or quad light;
+// scenes under a point light are skipped.
 //
 // Not a Google Benchmark program (each row is a whole render); it accepts and ignores
 // --benchmark_* flags so that scripts/run_benchmarks.sh can run it with the others.
 //   render_bench [--out DIR] [--quick] [--only SCENE] [--methods A,B] [--max-seconds S]
 //                [--reference-spp N]
 //                [--convergence] [--cycles] [--ratios] [--point-limit] [--fixed-cost] [--split]
-//                [--reuse]
+//                [--reuse] [--whole] [--scene FILE.json ...]
 // --reuse: read each reference from DIR where an earlier run wrote it (same size), and with
 // --cycles also the Cycles renders there.
 // --methods: only these (comma-separated: default, mis, connect, path-trace, light-trace).
@@ -656,6 +659,7 @@ int main_impl(int argc, char** argv) {
   double max_seconds = 120.0;
   int ref_spp = 8192;
   std::string only, method_list;
+  std::vector<std::filesystem::path> scene_files;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--out" && i + 1 < argc) {
@@ -678,6 +682,9 @@ int main_impl(int argc, char** argv) {
       split = true;
     } else if (a == "--whole") {
       whole = true;
+    } else if (a == "--scene" && i + 1 < argc) {
+      scene_files.emplace_back(argv[++i]);
+      whole = true;
     } else if (a == "--only" && i + 1 < argc) {
       only = argv[++i];
     } else if (a == "--methods" && i + 1 < argc) {
@@ -694,7 +701,7 @@ int main_impl(int argc, char** argv) {
                    "                    [--max-seconds S]\n"
                    "                    [--reference-spp N] [--convergence] [--cycles] [--ratios]\n"
                    "                    [--point-limit] [--fixed-cost] [--split] [--whole]\n"
-                   "                    [--reuse]\n");
+                   "                    [--reuse] [--scene FILE.json ...]\n");
       return 2;
     }
   }
@@ -719,7 +726,17 @@ int main_impl(int argc, char** argv) {
   };
   std::vector<Row> rows;
   std::ofstream md(out_dir / "render.md");
-  for (BenchScene& s : scenes(width, height, only)) {
+  std::vector<BenchScene> list;
+  if (scene_files.empty()) list = scenes(width, height, only);
+  for (const std::filesystem::path& f : scene_files) {
+    list.push_back(render_bench::scene_file(f, width, height));
+    if (list.back().point) {
+      std::fprintf(stderr, "%s: a point light, which path tracing cannot see: skipped\n",
+                   f.c_str());
+      list.pop_back();
+    }
+  }
+  for (BenchScene& s : list) {
     if (whole && s.point) continue;  // the photon truth covers the floor alone
     const std::vector<std::uint8_t> mask =
         whole ? std::vector<std::uint8_t>(std::size_t(width) * height, 1)

@@ -12,12 +12,15 @@
 #include <filesystem>
 #include <fstream>
 #include <initializer_list>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "bench/render_truth.h"
+#include "speclink/core/error.h"
 #include "speclink/io/file_bytes.h"
+#include "speclink/render/environment.h"
 #include "speclink/render/image.h"
 #include "speclink/render/integrator.h"
 #include "speclink/scene/scene_file.h"
@@ -31,6 +34,9 @@ struct BenchScene {
   bool point = false;
   std::uint32_t floor = 0;
   std::optional<truth::PointLightScene> truth;  // point lights: the photon-binning truth
+  // The scene file's "environment" (the glass bunny's sky), rendered by every method as the CLI
+  // renders it: null where the file has none.
+  std::shared_ptr<const Environment> environment;
 };
 
 inline World ball_world(double radius) {
@@ -73,6 +79,22 @@ inline std::uint32_t object_named(const World& w, const std::string& name) {
   return 0;
 }
 
+// A scene file as render_bench --scene reads it (any scene: its camera at width x height, its
+// environment; `point` where its first light is a point light, whose caustics path tracing
+// cannot see).
+inline BenchScene scene_file(const std::filesystem::path& file, int width, int height) {
+  LoadedScene loaded = load_scene(file);
+  BenchScene s{file.stem().string(), std::move(loaded.world)};
+  if (!s.world.camera()) throw Error(file.string() + ": render_bench --scene needs a camera");
+  s.camera = *s.world.camera();
+  s.camera.width = width;
+  s.camera.height = height;
+  s.floor = object_named(s.world, "floor");
+  s.point = s.world.lights().empty() || s.world.lights().front().kind == Light::Kind::kPoint;
+  if (loaded.environment) s.environment = make_environment(*loaded.environment);
+  return s;
+}
+
 inline std::vector<BenchScene> scenes(int width, int height, const std::string& only) {
   std::vector<BenchScene> out;
   const auto want = [&](const std::string& n) { return only.empty() || only == n; };
@@ -105,6 +127,7 @@ inline std::vector<BenchScene> scenes(int width, int height, const std::string& 
     s.camera.height = height;
     s.floor = object_named(s.world, "floor");
     s.point = s.world.lights().front().kind == Light::Kind::kPoint;
+    if (loaded.environment) s.environment = make_environment(*loaded.environment);
     if (name == "ring") {
       truth::PointLightScene t;
       t.caster = truth::PointLightScene::Caster::kMirrorRing;
@@ -128,6 +151,7 @@ inline std::vector<BenchScene> scenes(int width, int height, const std::string& 
 // are rendered).
 inline RenderOptions scene_options(const BenchScene& s) {
   RenderOptions o;
+  o.environment = s.environment;
   if (s.name == "ring" || s.name == "glints") o.max_events = 1;
   return o;
 }

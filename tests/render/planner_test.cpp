@@ -230,7 +230,8 @@ TEST(Planner, MoreCameraSamplesGoWhereTheyAreNoisyAndCheap) {
   EXPECT_GT(plan.split_tiles, 0u);
   // An analytic ball: the lights seen through it are the light images', no pixel takes a split
   // of its own (RenderPlan::through_split is for mirror and glass clouds).
-  EXPECT_EQ(plan.through_split, 1);
+  EXPECT_EQ(plan.through_split, 1.0);
+  EXPECT_TRUE(plan.through.empty());
   o.camera_split = 4;
   const Integrator fixed(w, o);
   EXPECT_TRUE(plan_render(fixed, CameraModel(cam), fixed.options()).split.empty());
@@ -259,6 +260,7 @@ TEST(Planner, ThePlanDoesNotDependOnTheThreadCount) {
     EXPECT_EQ(one.pilot_pixels, two.pilot_pixels);
     EXPECT_EQ(one.split, two.split);
     EXPECT_EQ(one.through_split, two.through_split);
+    EXPECT_EQ(one.through, two.through);
     for (int y = 0; y < cam.height; ++y)
       for (int x = 0; x < cam.width; ++x)
         EXPECT_EQ(one.coverage.at(x, y)[0], two.coverage.at(x, y)[0]);

@@ -2,6 +2,7 @@
 // shadow lit by connections, the caustic guide's skipped searches, diffuse bounces, stratified
 // samples against independent ones, the camera split, the camera's centre ray, and the options'
 // ranges.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -319,11 +320,12 @@ TEST(Render, CameraSplitKeepsTheMeanAndCutsTheNoiseThroughGlass) {
 }
 
 // The automatic split of the pixels that meet a mirror or glass point cloud first
-// (RenderPlan::through_split, chosen by probes at four fixed points of each pixel, none of the
-// samples): a chrome splat ball under a small sphere light, whose highlight a camera sample meets
-// at random. Those pixels take it (and only those: the same scene with an analytic ball, whose
-// light images solve the highlight, has none), the image keeps its mean, and the noise over the
-// ball falls against the same samples without a split.
+// (RenderPlan::through, chosen by probes at four fixed points of each pixel and by a pilot of
+// their own, none of the render's samples): a chrome splat ball under a small sphere light. Those
+// pixels and the ones beside them take it (and only those: the same scene with an analytic ball,
+// whose light images solve the highlight, has none), more where their pilot's samples vary, the
+// image keeps its mean, and the noise over the ball falls against the same samples without a
+// split.
 World cloud_ball_scene(Camera& cam, bool cloud) {
   World w;
   const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"});
@@ -397,11 +399,57 @@ TEST(Render, PixelsThatMeetAMirrorCloudFirstTakeTheirOwnSplit) {
       if (ball[i]) sq[k] += d * d;
     }
   }
-  std::printf("through split %d at %llu pixels: squared error over the ball %.4g against %.4g\n",
-              plan.through_split, (unsigned long long)stats[1].through_split_pixels, sq[1], sq[0]);
-  ASSERT_GT(plan.through_split, 1);
-  EXPECT_EQ(stats[1].through_split_pixels, probed);
+  std::printf(
+      "through split %.3g (up to %d) at %llu pixels: squared error over the ball %.4g "
+      "against %.4g\n",
+      plan.through_split, plan.through_split_max, (unsigned long long)stats[1].through_split_pixels,
+      sq[1], sq[0]);
+  ASSERT_GT(plan.through_split, 1.0);
+  ASSERT_EQ(plan.through.size(), ball.size());
+  // The probed pixels and those beside them (the ball's silhouette), and no other.
+  std::uint64_t beside = 0;
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = 0; x < cam.width; ++x) {
+      bool near = false;
+      for (int v = std::max(0, y - 1); v <= std::min(cam.height - 1, y + 1); ++v)
+        for (int u = std::max(0, x - 1); u <= std::min(cam.width - 1, x + 1); ++u)
+          near = near || ball[std::size_t(v * cam.width + u)];
+      const std::size_t i = std::size_t(y * cam.width + x);
+      EXPECT_EQ(plan.through[i] > 0, near) << x << ", " << y;
+      beside += near && !ball[i];
+    }
+  EXPECT_GT(beside, 0u);
+  EXPECT_GT(stats[1].through_split_pixels, 0u);
+  EXPECT_LE(stats[1].through_split_pixels, probed + beside);
   EXPECT_EQ(stats[0].through_split_pixels, 0u);
+  // Each pixel's split follows its pilot's variance: the ball's pixels that reflect the lit
+  // floor (its direct light varies with the point of the pixel and of the light) take more than
+  // those that reflect the black sky three pixels and more away from them, where nothing varies.
+  std::vector<std::uint8_t> lit(ball.size(), 0);
+  for (std::size_t i = 0; i < ball.size(); ++i) lit[i] = ball[i] && ref.pixels[i].x > 0.05f;
+  double k_lit = 0.0, n_lit = 0.0, k_dark = 0.0, n_dark = 0.0;
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = 0; x < cam.width; ++x) {
+      const std::size_t i = std::size_t(y * cam.width + x);
+      if (!ball[i]) continue;
+      if (lit[i]) {
+        k_lit += plan.through[i], n_lit += 1.0;
+        continue;
+      }
+      bool near = ref.pixels[i].x != 0.0f;
+      for (int dy = -3; dy <= 3; ++dy)
+        for (int dx = -3; dx <= 3; ++dx) {
+          const int u = x + dx, v = y + dy;
+          near = near || (u >= 0 && v >= 0 && u < cam.width && v < cam.height &&
+                          lit[std::size_t(v * cam.width + u)]);
+        }
+      if (!near) k_dark += plan.through[i], n_dark += 1.0;
+    }
+  std::printf("split %.3g at %g pixels that reflect the floor, %.3g at %g that reflect the sky\n",
+              k_lit / n_lit, n_lit, k_dark / n_dark, n_dark);
+  ASSERT_GE(n_lit, 20.0);
+  ASSERT_GE(n_dark, 10.0);
+  EXPECT_GT(k_lit / n_lit, 2.0 * k_dark / n_dark);
   EXPECT_NEAR(sum[1], ref_sum, 0.03 * ref_sum);
   EXPECT_NEAR(sum[0], ref_sum, 0.03 * ref_sum);
   EXPECT_LT(sq[1], 0.9 * sq[0]);
@@ -412,8 +460,92 @@ TEST(Render, PixelsThatMeetAMirrorCloudFirstTakeTheirOwnSplit) {
   RenderPlan plan2;
   o.camera_split = RenderOptions::kAutoSplit;
   render(analytic, cam2, o, &st, {}, &plan2);
-  EXPECT_EQ(plan2.through_split, 1);
+  EXPECT_EQ(plan2.through_split, 1.0);
+  EXPECT_TRUE(plan2.through.empty());
   EXPECT_EQ(st.through_split_pixels, 0u);
+}
+
+// A sphere light seen directly (a chrome ball beside it): the pixels its outline crosses are lit
+// by the share of their samples that land on it, which the plan's probes and the outline itself
+// find (their own split, RenderPlan::through), while the pixels deep inside it, where nothing
+// varies, take only the pilot's prior share; the image keeps its mean and the outline's error
+// falls against the same samples without a split.
+TEST(Render, PixelsOnALightsOutlineTakeTheirOwnSplit) {
+  World w;
+  const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.8), 1.0, "floor"});
+  w.add(AnalyticShape::quad({-4, -4, 0}, {8, 0, 0}, {0, 8, 0}), floor, "floor");
+  // A chrome ball beside it: with a mirror or glass in the world the plan has its pilot.
+  const auto chrome = w.add_material({Material::Kind::kMirror, glm::dvec3(0.9), 1.0, "chrome"});
+  w.add(AnalyticShape::sphere({1.6, 0.5, 0.4}, 0.4), chrome, "ball");
+  Light l;
+  l.kind = Light::Kind::kSphere;
+  l.position = {0.0, 0.0, 1.5};
+  l.radius = 0.8;
+  l.emission = glm::dvec3(50.0);
+  w.add_light(l);
+  w.commit();
+  Camera cam;
+  cam.eye = {0, -6, 2};
+  cam.look_at = {0, 0, 1.2};
+  cam.up = {0, 0, 1};
+  cam.fov_deg = 30;
+  cam.width = 64;
+  cam.height = 48;
+  // Each pixel's share of the light's disk, from 8 x 8 points of it.
+  std::vector<double> cover(std::size_t(cam.width * cam.height), 0.0);
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = 0; x < cam.width; ++x)
+      for (int j = 0; j < 64; ++j) {
+        const Ray r = camera_ray(cam, x + (j % 8 + 0.5) / 8.0, y + (j / 8 + 0.5) / 8.0);
+        const glm::dvec3 oc = r.origin - l.position;
+        const double b = glm::dot(oc, r.dir), c = glm::dot(oc, oc) - l.radius * l.radius;
+        cover[std::size_t(y * cam.width + x)] += (b * b - c > 0.0) / 64.0;
+      }
+  RenderOptions o;
+  o.samples = 1024;
+  o.camera_split = 1;
+  o.seed = 3;
+  const Image ref = render(w, cam, o);
+  double sq[2] = {0, 0}, sum[2] = {0, 0}, ref_sum = 0.0;
+  for (const glm::vec3& p : ref.pixels) ref_sum += p.x;
+  RenderPlan plan;
+  for (const int k : {0, 1}) {
+    o.samples = 64;  // a render dear enough for the probes (a 20th of it)
+    o.camera_split = k ? RenderOptions::kAutoSplit : 1;
+    o.seed = 4;
+    const Image im = render(w, cam, o, nullptr, {}, k ? &plan : nullptr);
+    for (std::size_t i = 0; i < im.pixels.size(); ++i) {
+      sum[k] += im.pixels[i].x;
+      const double d = double(im.pixels[i].x) - double(ref.pixels[i].x);
+      if (cover[i] > 0.0 && cover[i] < 1.0) sq[k] += d * d;
+    }
+  }
+  ASSERT_EQ(plan.through.size(), cover.size());
+  double k_edge = 0.0, n_edge = 0.0, k_inside = 0.0, n_inside = 0.0;
+  for (std::size_t i = 0; i < cover.size(); ++i) {
+    if (cover[i] > 0.05 && cover[i] < 0.95) {
+      EXPECT_GT(plan.through[i], 0) << i;
+      k_edge += plan.through[i], n_edge += 1.0;
+    }
+    // Whole within the disk, and so are the pixels three and fewer away (the pilot's window).
+    const int x = int(i % std::size_t(cam.width)), y = int(i / std::size_t(cam.width));
+    bool inside = true;
+    for (int v = y - 3; v <= y + 3; ++v)
+      for (int u = x - 3; u <= x + 3; ++u)
+        inside = inside && u >= 0 && v >= 0 && u < cam.width && v < cam.height &&
+                 cover[std::size_t(v * cam.width + u)] == 1.0;
+    if (inside) k_inside += plan.through[i], n_inside += 1.0;
+  }
+  std::printf(
+      "outline: %g pixels at K %.3g on average, %g inside at %.3g; squared error %.4g against "
+      "%.4g without the split\n",
+      n_edge, k_edge / n_edge, n_inside, k_inside / n_inside, sq[1], sq[0]);
+  ASSERT_GE(n_edge, 8.0);
+  ASSERT_GE(n_inside, 4.0);
+  EXPECT_GT(k_edge / n_edge, 4.0);
+  EXPECT_LT(k_inside / n_inside, k_edge / n_edge / 3.0);
+  EXPECT_NEAR(sum[1], ref_sum, 0.03 * ref_sum);
+  EXPECT_LT(sq[1], 0.5 * sq[0]);
 }
 
 TEST(Render, CameraRayThroughTheImageCentreIsTheViewDirection) {

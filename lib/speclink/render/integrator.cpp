@@ -257,6 +257,11 @@ bool Integrator::meets_specular_cloud_first(const Ray& ray) const {
          world.object(hit->object_id).backend == WorldObject::Backend::kCloud;
 }
 
+bool Integrator::meets_light_first(const Ray& ray) const {
+  const std::optional<HitRecord> hit = scene_.world().scene().intersect(ray);
+  return scene_.area_lights() && scene_.hit_light(ray, hit ? hit->t : kInf).has_value();
+}
+
 glm::dvec3 Integrator::radiance(const Ray& camera, Rng& rng, Warm& warm, RenderStats& stats,
                                 const PixelSample* ps, std::span<const std::uint8_t> modes,
                                 FirstVertexTerms first, const LightImages* images,

@@ -107,6 +107,9 @@ class Integrator {
   // seen in smooth mirrors and glass, while a raw scan's noisy normals split them into glints
   // their seeds mostly miss, which only camera samples find.
   bool meets_specular_cloud_first(const Ray& ray) const;
+  // Whether a camera ray meets a sphere or quad light first: a pixel on the edge of a light's
+  // image is lit by the share of its samples that land on the light, a bright, binary noise.
+  bool meets_light_first(const Ray& ray) const;
 
   // What radiance() gathers at a camera path's first diffuse vertex: everything; everything but
   // the caustics (the planner's pilot measures them apart); or direct light alone (the render's

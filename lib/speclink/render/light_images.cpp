@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include <glm/geometric.hpp>
 
@@ -317,7 +318,6 @@ void LightImages::trace_block(std::size_t block, std::vector<LightSplat>& out,
   const std::size_t begin = (block - first_block_[li]) * kBlock, end = std::min(m, begin + kBlock);
   const glm::dvec3& eye = camera_->eye();
   const Camera& cam = camera_->camera();
-  const double camera_samples = double(options_->samples);
   SolveWorkspace ws;
   Connection c;
   for (std::size_t g = begin; g < end; ++g) {
@@ -340,15 +340,16 @@ void LightImages::trace_block(std::size_t block, std::vector<LightSplat>& out,
     const double ppsr = camera_->pixel_density(eye + c.direction, 1.0);
     const double det = std::abs(c.jacobian_det);
     double weight = ppsr / det;  // point light: T I ppsr / det
+    const int ix = std::min(int(px->x), cam.width - 1), iy = std::min(int(px->y), cam.height - 1);
+    const std::uint32_t pixel = std::uint32_t(iy) * std::uint32_t(cam.width) + std::uint32_t(ix);
     if (!is_delta(l)) {
       const double cos_l = -glm::dot(c.final_dir, lp.n);
       const double p_w = det / (lp.inverse_pdf * cos_l);
-      weight = ppsr / (double(mf) * p_w + camera_samples * q * ppsr);
+      weight = ppsr / (double(mf) * p_w + camera_samples(pixel) * q * ppsr);
     }
     const glm::dvec3 value = t * l.emission * weight;
     if (!finite(value)) continue;
-    const int ix = std::min(int(px->x), cam.width - 1), iy = std::min(int(px->y), cam.height - 1);
-    out.push_back({std::uint32_t(iy) * std::uint32_t(cam.width) + std::uint32_t(ix), value});
+    out.push_back({pixel, value});
     ++stats.light_image_splats;
   }
 }
@@ -384,8 +385,21 @@ double LightImages::camera_weight(std::size_t li, const glm::dvec3& v0, const gl
   if (!(cos_l > 0.0) || !(det > 0.0) || !std::isfinite(det)) return 1.0;
   const Light& l = scene_->world().lights()[li];
   const double p_w = point_toward_pdf(l, centre_, nl) * det / cos_l;
-  const double camera = double(options_->samples) * q * camera_->pixel_density(eye + v0, 1.0);
+  double n = double(options_->samples);
+  if (!camera_samples_.empty())
+    if (const std::optional<glm::dvec2> px = camera_->raster(eye + v0)) {
+      const Camera& cam = camera_->camera();
+      const int ix = std::clamp(int(px->x), 0, cam.width - 1);
+      const int iy = std::clamp(int(px->y), 0, cam.height - 1);
+      n = camera_samples(std::uint32_t(iy) * std::uint32_t(cam.width) + std::uint32_t(ix));
+    }
+  const double camera = n * q * camera_->pixel_density(eye + v0, 1.0);
   return camera / (camera + double(family_samples(index)) * p_w);
+}
+
+double LightImages::camera_samples(std::uint32_t pixel) const {
+  return pixel < camera_samples_.size() ? double(camera_samples_[pixel])
+                                        : double(options_->samples);
 }
 
 }  // namespace speclink

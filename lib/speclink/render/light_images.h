@@ -17,7 +17,7 @@
 //     counts where the family owns it (no family of its kind with a direction nearer the
 //     chain's gives it too) and is splatted into the pixel its first direction falls in, weight
 //       T L ppsr / (M_f p_w + N q ppsr),  p_w = pdf_A(y) |det J_perp| / cos_l,
-//     the balance heuristic against the camera's N samples per pixel (ppsr: the camera's pixels
+//     the balance heuristic against the camera's N samples in that pixel (ppsr: the camera's pixels
 //     per steradian in that direction, q: the probability of the camera path's Fresnel choices,
 //     M_f the family's samples). A point light's chain is solved once per family:
 //     T I ppsr / |det J_perp| (the camera never hits a point light);
@@ -32,6 +32,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include <glm/vec3.hpp>
@@ -60,6 +61,13 @@ class LightImages {
   // Block b's splats (in sample order) and its solves in stats (light_image_solves,
   // light_image_splats).
   void trace_block(std::size_t block, std::vector<LightSplat>& out, RenderStats& stats) const;
+
+  // The camera samples per pixel that meet the lights (row-major; empty: options.samples in
+  // every pixel): N of the balance heuristic on both sides, pixel by pixel, where the camera split
+  // gives some pixels more (RenderJob sets it from the plan before anything is traced).
+  void set_camera_samples(std::vector<std::uint32_t> per_pixel) {
+    camera_samples_ = std::move(per_pixel);
+  }
 
   // The camera side's MIS weight for a camera path from the eye in direction v0 that meets area
   // light li at s (normal nl) after `events` specular events, `mask` of them Fresnel
@@ -95,6 +103,7 @@ class LightImages {
   bool owns(std::size_t index, const Connection& c, const glm::dvec3& s, const glm::dvec3& nl,
             SolveWorkspace& ws, RenderStats& stats) const;
   std::size_t family_samples(std::size_t index) const;  // M_f
+  double camera_samples(std::uint32_t pixel) const;     // N there
 
   const RenderScene* scene_;
   const CameraModel* camera_;
@@ -104,6 +113,7 @@ class LightImages {
   std::vector<std::vector<std::size_t>> of_light_;  // family indices per light
   std::vector<std::size_t> samples_;                // per light: 0 without families
   std::vector<std::size_t> first_block_;            // per light, and the total at the end
+  std::vector<std::uint32_t> camera_samples_;       // per pixel (set_camera_samples)
   double setup_seconds_ = 0.0;
 };
 

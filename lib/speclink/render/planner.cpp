@@ -616,9 +616,11 @@ void plan_split(const Tiles& tiles, const std::vector<TileMoments>& moments, int
   // The pixels that meet mirror or glass point clouds first (through_split.h), whose variance
   // the base pilot's few samples through mirrors and glass, scaled to their tiles' pixels, would
   // stand in for by luck: E_o is E S over the pixels seen directly.
-  double pixels = 0.0;
-  for (std::size_t t = 0; t < tiles.count(); ++t) pixels += tiles.pixels(t);
-  plan.through_split = through_split(through, pixels * through.share, e_other, tn);
+  ThroughSplit ts = through_split(through, e_other, tn);
+  if (ts.k.empty()) return;
+  plan.through = std::move(ts.k);
+  plan.through_split = ts.mean;
+  plan.through_split_max = ts.max;
 }
 
 }  // namespace
@@ -790,7 +792,6 @@ RenderPlan plan_render(const Integrator& integrator, const CameraModel& camera,
   }
   if (options.camera_split == RenderOptions::kAutoSplit)
     plan_split(tiles, moments, layout.group, through_pilot, plan);
-  if (plan.through_split > 1) plan.through = std::move(through_pilot.pixels_through);
   plan.pilot_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return plan;

@@ -53,11 +53,14 @@ struct RenderPlan {
   std::vector<std::uint8_t> split;
   std::size_t split_tiles = 0;  // tiles split (K > 1)
   std::size_t split_extra = 0;  // their K - 1, summed
-  // The split of the pixels whose camera rays meet a mirror or glass point cloud first (`through`,
-  // per pixel, row-major: one of four fixed points of the pixel does; empty: none), where it
-  // exceeds their tile's: K from their own pilot's direct light variance and cost (one tile's few
-  // pilot pixels miss most glints of a light seen in a rough mirror). 1: none.
-  int through_split = 1;
+  // The split of the pixels whose camera rays meet a mirror or glass point cloud first (one of
+  // four fixed points of the pixel does, or of a pixel beside it), where it exceeds their tile's:
+  // `through` per pixel, row-major (0: meets none; empty: none takes more than 1), from their own
+  // pilot's direct light variance and cost around each pixel (one tile's few pilot pixels miss most
+  // glints of a light seen in a rough mirror); through_split its mean over those pixels,
+  // through_split_max its largest (1: none).
+  double through_split = 1.0;
+  int through_split_max = 1;
   std::vector<std::uint8_t> through;
   int split_at(int px, int py) const {
     if (split.empty()) return 1;

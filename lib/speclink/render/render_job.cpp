@@ -38,9 +38,35 @@ RenderJob::RenderJob(const World& world, const Camera& camera, const RenderOptio
       plan_(plan_render(integrator_, camera_model_, integrator_.options())),
       light_tracer_(integrator_.scene(), camera_model_, integrator_.options(), plan_.photons,
                     plan_.coverage, &light_images_) {
+  // The light images weigh each pixel's chains against the camera samples that pixel takes.
+  if (light_images_.families() > 0) {
+    const std::size_t w = std::size_t(camera_.width), h = std::size_t(camera_.height);
+    std::vector<std::uint32_t> n(w * h);
+    bool split = false;
+    for (std::size_t y = 0; y < h; ++y)
+      for (std::size_t x = 0; x < w; ++x) {
+        const int k = split_at(int(x), int(y));
+        split = split || k > 1;
+        n[y * w + x] = std::uint32_t(options.samples) * std::uint32_t(k);
+      }
+    if (split) light_images_.set_camera_samples(std::move(n));
+  }
   setup_.pilot_seconds = plan_.pilot_seconds;
   setup_.light_image_families = light_images_.families();
   setup_.light_image_seconds = light_images_.setup_seconds();
+}
+
+int RenderJob::split_at(int x, int y, bool* own) const {
+  const RenderOptions& options = integrator_.options();
+  if (options.camera_split != RenderOptions::kAutoSplit) return options.camera_split;
+  const int tile = plan_.split_at(x, y);
+  // A pixel that meets a mirror or glass point cloud first (the plan's probes at four fixed
+  // points of it, and its pilot's samples: the choice depends on none of the render's, so each
+  // pixel's mean stays unbiased) takes its own split where it is larger.
+  const std::size_t pixel = std::size_t(y) * std::size_t(camera_.width) + std::size_t(x);
+  if (plan_.through.empty() || plan_.through[pixel] <= tile) return tile;
+  if (own) *own = true;
+  return plan_.through[pixel];
 }
 
 void RenderJob::render_rows(int y0, int y1, RenderStats& stats, const RowDone& done) const {
@@ -60,16 +86,9 @@ void RenderJob::render_rows(int y0, int y1, RenderStats& stats, const RowDone& d
       for (int x = 0; x < width; ++x) {
         const std::uint64_t pixel = std::uint64_t(y) * std::uint64_t(width) + std::uint64_t(x);
         const std::span<const std::uint8_t> modes = coverage.at(x, int(y));
-        int split = options.camera_split != RenderOptions::kAutoSplit ? options.camera_split
-                                                                      : plan_.split_at(x, int(y));
-        // A pixel that meets a mirror or glass point cloud first (the plan's probes at four fixed
-        // points of it: the choice depends on no sample, so each pixel's mean stays unbiased) takes
-        // the plan's split for those where it is larger.
-        if (options.camera_split == RenderOptions::kAutoSplit && plan_.through_split > split &&
-            !plan_.through.empty() && plan_.through[pixel]) {
-          split = plan_.through_split;
-          ++local.through_split_pixels;
-        }
+        bool own = false;
+        const int split = split_at(x, int(y), &own);
+        local.through_split_pixels += own;
         // The samples' direct light and the extra samples' together, the samples' caustics and
         // environment light (what the extra ones leave out) over the samples alone. Without a
         // split rest stays 0 and base is the samples' sum.

@@ -54,6 +54,11 @@ class RenderJob {
   void render_rows(int y0, int y1, RenderStats& stats, const RowDone& done) const;
 
  private:
+  // Pixel (x, y)'s camera split: --camera-split, or the plan's for its tile, or its own where it
+  // meets a mirror or glass cloud first and that is larger (RenderPlan::through); `own` says
+  // which of the last two.
+  int split_at(int x, int y, bool* own = nullptr) const;
+
   std::chrono::steady_clock::time_point start_;
   Camera camera_;
   Integrator integrator_;

@@ -3,7 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <numbers>
+#include <optional>
 #include <vector>
+
+#include <glm/geometric.hpp>
 
 #include "speclink/core/parallel.h"
 #include "speclink/geometry/denormals.h"
@@ -18,14 +22,62 @@ namespace {
 constexpr int kThroughSamples = 16;
 constexpr double kThroughRaysPerSample = 4.0;  // the budget's guess before the pilot measures
 
-// Whether one of the four fixed points of pixel (x, y) meets a mirror or glass point cloud first:
-// what decides a pixel's split, on no sample of it.
-bool meets_cloud_first(const Integrator& integrator, const Camera& cam, int x, int y) {
+// Whether one of the four fixed points of pixel (x, y) meets a mirror or glass point cloud (where
+// the world has one) or a sphere or quad light first: what decides a pixel's split, on no sample
+// of it.
+bool meets_first(const Integrator& integrator, const Camera& cam, int x, int y, bool clouds) {
   for (const glm::dvec2 at : {glm::dvec2(0.25, 0.25), glm::dvec2(0.75, 0.25),
-                              glm::dvec2(0.25, 0.75), glm::dvec2(0.75, 0.75)})
-    if (integrator.meets_specular_cloud_first(camera_ray(cam, x + at.x, double(y) + at.y)))
+                              glm::dvec2(0.25, 0.75), glm::dvec2(0.75, 0.75)}) {
+    const Ray ray = camera_ray(cam, x + at.x, double(y) + at.y);
+    if ((clouds && integrator.meets_specular_cloud_first(ray)) || integrator.meets_light_first(ray))
       return true;
+  }
   return false;
+}
+
+// Marks the pixels that the outline of a sphere or quad light's image crosses (as seen from the
+// eye, whatever stands in front of it; a step of at most half a pixel along it): a light that
+// covers a sliver of a pixel meets none of its four probes.
+void mark_light_outlines(const World& world, const Camera& cam, std::vector<std::uint8_t>& marks) {
+  const CameraModel model(cam);
+  const glm::dvec3 eye = cam.eye;
+  const double focal = 0.5 * cam.height / std::tan(0.5 * cam.fov_deg * std::numbers::pi / 180.0);
+  const auto mark = [&](const glm::dvec3& x) {
+    if (const std::optional<glm::dvec2> px = model.raster(x)) {
+      const int ix = std::clamp(int(px->x), 0, cam.width - 1);
+      const int iy = std::clamp(int(px->y), 0, cam.height - 1);
+      marks[std::size_t(iy) * std::size_t(cam.width) + std::size_t(ix)] = 1;
+    }
+  };
+  const auto steps = [&](double angle) {  // along an outline `angle` long, as seen from the eye
+    return int(std::clamp(std::ceil(2.0 * angle * focal), 8.0, 1e6));
+  };
+  for (const Light& l : world.lights()) {
+    if (l.kind == Light::Kind::kSphere) {
+      const glm::dvec3 to = l.position - eye;
+      const double d = glm::length(to);
+      if (!(d > l.radius)) continue;  // the eye inside the light
+      const glm::dvec3 w = to / d;
+      const glm::dvec3 a = std::abs(w.x) < 0.9 ? glm::dvec3(1, 0, 0) : glm::dvec3(0, 1, 0);
+      const glm::dvec3 u = glm::normalize(glm::cross(w, a)), v = glm::cross(w, u);
+      const double alpha = std::asin(l.radius / d);
+      const int n = steps(2.0 * std::numbers::pi * alpha);
+      for (int i = 0; i < n; ++i) {
+        const double phi = 2.0 * std::numbers::pi * i / n;
+        mark(eye + std::cos(alpha) * w + std::sin(alpha) * (std::cos(phi) * u + std::sin(phi) * v));
+      }
+    } else if (l.kind == Light::Kind::kQuad) {
+      const glm::dvec3 c[4] = {l.position, l.position + l.e1, l.position + l.e1 + l.e2,
+                               l.position + l.e2};
+      for (int e = 0; e < 4; ++e) {
+        const glm::dvec3 a = c[e], b = c[(e + 1) % 4];
+        const double angle = std::acos(
+            std::clamp(glm::dot(glm::normalize(a - eye), glm::normalize(b - eye)), -1.0, 1.0));
+        const int n = steps(angle);
+        for (int i = 0; i <= n; ++i) mark(a + (b - a) * (double(i) / n));
+      }
+    }
+  }
 }
 
 }  // namespace
@@ -33,6 +85,8 @@ bool meets_cloud_first(const Integrator& integrator, const Camera& cam, int x, i
 ThroughPilot pilot_through(const Integrator& integrator, const Camera& cam,
                            const RenderOptions& options, double budget) {
   ThroughPilot out;
+  out.width = cam.width;
+  out.height = cam.height;
   const std::size_t pixels = std::size_t(cam.width) * std::size_t(cam.height);
   const World& world = integrator.scene().world();
   bool clouds = false;  // a mirror or glass point cloud to meet
@@ -40,19 +94,34 @@ ThroughPilot pilot_through(const Integrator& integrator, const Camera& cam,
     clouds = clouds || (world.object(id).backend == WorldObject::Backend::kCloud &&
                         world.material(world.object(id).material_id).specular());
   // Not even four probes per pixel and two samples for a tenth of them: none.
-  if (!clouds || pixels == 0 || !(budget >= 4.8 * double(pixels))) return out;
+  if ((!clouds && !integrator.scene().area_lights()) || pixels == 0 ||
+      !(budget >= 4.8 * double(pixels)))
+    return out;
   std::vector<std::uint8_t>& through = out.pixels_through;
   through.assign(pixels, 0);
   parallel_for(pixels, 256, [&](std::size_t begin, std::size_t end) {
     DenormalsZeroScope denormals;
     for (std::size_t p = begin; p < end; ++p)
-      through[p] = meets_cloud_first(integrator, cam, int(p % std::size_t(cam.width)),
-                                     int(p / std::size_t(cam.width)));
+      through[p] = meets_first(integrator, cam, int(p % std::size_t(cam.width)),
+                               int(p / std::size_t(cam.width)), clouds);
   });
+  if (integrator.scene().area_lights()) mark_light_outlines(world, cam, through);
+  // And the pixels beside them: a cloud's or a light's silhouette (a thin part, the bottom where
+  // it meets the floor) covers parts of pixels whose four probes all miss it, and a glint or the
+  // light's edge seen there is as rare and as bright as inside.
+  const int w = cam.width, h = cam.height;
+  std::vector<std::uint8_t> probed = through;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      if (!probed[std::size_t(y) * std::size_t(w) + std::size_t(x)]) continue;
+      for (int v = std::max(0, y - 1); v <= std::min(h - 1, y + 1); ++v)
+        for (int u = std::max(0, x - 1); u <= std::min(w - 1, x + 1); ++u)
+          through[std::size_t(v) * std::size_t(w) + std::size_t(u)] = 1;
+    }
   std::vector<std::size_t> chosen;
   for (std::size_t p = 0; p < pixels; ++p)
     if (through[p]) chosen.push_back(p);
-  out.share = double(chosen.size()) / double(pixels);
+  out.count = chosen.size();
   out.pilot_cost = 4.0 * double(pixels);
   if (chosen.empty()) return out;
   const double per_pixel =
@@ -90,31 +159,89 @@ ThroughPilot pilot_through(const Integrator& integrator, const Camera& cam,
       cost[k] = rays / m;
     }
   });
-  for (std::size_t k = 0; k < sampled.size(); ++k) {
-    out.var += var[k] / double(sampled.size());
-    out.cost += cost[k] / double(sampled.size());
-    out.pilot_cost += cost[k] * m;
-  }
-  out.pixels = int(sampled.size());
+  for (std::size_t k = 0; k < sampled.size(); ++k) out.pilot_cost += cost[k] * m;
+  out.sampled.assign(sampled.begin(), sampled.end());
+  out.var = std::move(var);
+  out.cost = std::move(cost);
   return out;
 }
 
-int through_split(const ThroughPilot& pilot, double p_through, double e_other, double ts) {
-  const double v = pilot.var, c = pilot.cost;
-  if (!(p_through > 0.0) || !(v > 0.0) || !(c > 0.0) || !std::isfinite(v)) return 1;
-  double k = 1.0;
-  for (int it = 0; it < 32; ++it) {
-    const double e = e_other + p_through * v / k;
-    const double next = std::clamp(std::sqrt(v * (ts + p_through * (k - 1.0) * c) / (c * e)), 1.0,
-                                   double(kMaxThroughSplit));
-    if (!std::isfinite(next)) return 1;
-    if (std::abs(next - k) < 0.01) {
-      k = next;
-      break;
-    }
-    k = next;
+ThroughSplit through_split(const ThroughPilot& pilot, double e_other, double ts) {
+  ThroughSplit out;
+  const std::size_t n = pilot.sampled.size();
+  if (n == 0 || pilot.count == 0 || !(ts > 0.0) || !std::isfinite(e_other)) return out;
+  double v_mean = 0.0, c_mean = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    v_mean += pilot.var[i] / double(n);
+    c_mean += pilot.cost[i] / double(n);
   }
-  return int(std::lround(k));
+  if (!(v_mean > 0.0) || !(c_mean > 0.0) || !std::isfinite(v_mean)) return out;
+  // Each pixel's v and c: its window's sampled pixels (summed-area tables) and the prior.
+  const int w = pilot.width, h = pilot.height;
+  const std::size_t stride = std::size_t(w) + 1;
+  std::vector<double> sv(stride * std::size_t(h + 1), 0.0), sc(sv.size(), 0.0), sn(sv.size(), 0.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t p = pilot.sampled[i];
+    const std::size_t at = (p / std::size_t(w) + 1) * stride + p % std::size_t(w) + 1;
+    sv[at] = pilot.var[i];
+    sc[at] = pilot.cost[i];
+    sn[at] = 1.0;
+  }
+  for (int y = 1; y <= h; ++y)
+    for (int x = 1; x <= w; ++x) {
+      const std::size_t a = std::size_t(y) * stride + std::size_t(x);
+      for (std::vector<double>* t : {&sv, &sc, &sn})
+        (*t)[a] += (*t)[a - 1] + (*t)[a - stride] - (*t)[a - stride - 1];
+    }
+  const auto box = [&](const std::vector<double>& t, int x0, int y0, int x1, int y1) {
+    return t[std::size_t(y1) * stride + std::size_t(x1)] -
+           t[std::size_t(y0) * stride + std::size_t(x1)] -
+           t[std::size_t(y1) * stride + std::size_t(x0)] +
+           t[std::size_t(y0) * stride + std::size_t(x0)];
+  };
+  std::vector<std::uint32_t> at;  // the pixels that meet one
+  std::vector<double> v, c;       // theirs
+  at.reserve(pilot.count);
+  for (std::size_t p = 0; p < pilot.pixels_through.size(); ++p) {
+    if (!pilot.pixels_through[p]) continue;
+    const int x = int(p % std::size_t(w)), y = int(p / std::size_t(w));
+    const int x0 = std::max(0, x - kThroughWindow), x1 = std::min(w, x + kThroughWindow + 1);
+    const int y0 = std::max(0, y - kThroughWindow), y1 = std::min(h, y + kThroughWindow + 1);
+    const double k = box(sn, x0, y0, x1, y1);
+    at.push_back(std::uint32_t(p));
+    v.push_back((box(sv, x0, y0, x1, y1) + kThroughPrior * v_mean) / (k + kThroughPrior));
+    c.push_back((box(sc, x0, y0, x1, y1) + kThroughPrior * c_mean) / (k + kThroughPrior));
+  }
+  std::vector<double> k(at.size(), 1.0);
+  const auto settle = [&](double lambda) {  // each K at lambda, and sqrt(T / E) they give
+    double e = e_other, t = ts;
+    for (std::size_t i = 0; i < at.size(); ++i) {
+      k[i] = std::clamp(lambda * std::sqrt(v[i] / c[i]), 1.0, double(kMaxThroughSplit));
+      e += v[i] / k[i];
+      t += (k[i] - 1.0) * c[i];
+    }
+    return std::sqrt(t / e);
+  };
+  double lambda = settle(0.0);
+  for (int it = 0; it < 64; ++it) {
+    const double next = settle(lambda);
+    if (!std::isfinite(next)) return out;
+    const bool done = std::abs(next - lambda) <= 1e-4 * lambda;
+    lambda = next;
+    if (done) break;
+  }
+  settle(lambda);
+  out.k.assign(pilot.pixels_through.size(), 0);
+  double sum = 0.0;
+  for (std::size_t i = 0; i < at.size(); ++i) {
+    const int ki = int(std::max(1L, std::lround(k[i])));
+    out.k[at[i]] = std::uint8_t(ki);
+    out.max = std::max(out.max, ki);
+    sum += ki;
+  }
+  out.mean = sum / double(at.size());
+  if (out.max == 1) out.k.clear();
+  return out;
 }
 
 }  // namespace speclink

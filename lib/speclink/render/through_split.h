@@ -10,30 +10,44 @@
 
 namespace speclink {
 
-// The pixels that meet mirror or glass point clouds first (RenderPlan::through_split): every pixel
+// The pixels that meet mirror or glass point clouds first (RenderPlan::through): every pixel
 // probed at four fixed points (1/4 and 3/4 across and down; none where the world has no mirror or
-// glass cloud), and of those that meet one, as many as `budget` (counted rays) allows, up to all of
-// them, kThroughSamples samples of direct light alone each (at least 2, jittered over the pixel as
-// the split's are; fewer pixels, evenly spread, where 2 each would exceed it): the variance of one
-// sample within a pixel, its cost, and the share of the pixels that meet mirrors and glass first. A
-// rough mirror's glints land in a few pixels at random, clustered, so one tile's few pilot pixels,
-// or every fourth pixel, miss most of them.
+// glass cloud); those where one meets such a cloud first and the pixels beside them (a cloud's
+// silhouette covers parts of pixels whose probes miss it); and of those, as many as `budget`
+// (counted rays) allows, up to all of them, kThroughSamples samples of direct light alone each (at
+// least 2, jittered over the pixel as the split's are; fewer pixels, evenly spread, where 2 each
+// would exceed it): the variance of one sample within each pixel sampled and its cost. A rough
+// mirror's glints land in a few pixels at random, clustered, so one tile's few pilot pixels, or
+// every fourth pixel, miss most of them.
 struct ThroughPilot {
-  double var = 0.0, cost = 0.0, share = 0.0;  // per sample; share of the pixels
-  int pixels = 0;                             // sampled
-  double pilot_cost = 0.0;                    // counted rays, probes included
-  std::vector<std::uint8_t> pixels_through;   // per pixel, row-major: meets one (empty: none)
+  int width = 0, height = 0;
+  std::vector<std::uint8_t> pixels_through;  // per pixel, row-major: one of them (empty: none)
+  std::size_t count = 0;                     // of them
+  std::vector<std::uint32_t> sampled;        // the pixels sampled (row-major indices)
+  std::vector<double> var, cost;             // theirs, per sample (cost in counted rays)
+  double pilot_cost = 0.0;                   // counted rays, probes included
 };
 
 ThroughPilot pilot_through(const Integrator& integrator, const Camera& cam,
                            const RenderOptions& options, double budget);
 
-// Their K, within 1 .. kMaxThroughSplit: P of them (p_through), v and c from the pilot, their
-// variance may be most of E, which their split then lowers, and with it the rate E / T that more
-// samples must meet: the fixed point of K = sqrt(v T(K) / (c E(K))), E(K) = E_o + P v / K,
-// T(K) = T / S + P (K - 1) c, given E_o (e_other: E S over the pixels seen directly) and T / S
-// (ts). 1 where the pilot saw none or nothing varies.
+// Their splits, per pixel (row-major; 0 where a pixel meets none, and empty where every one's
+// would be 1). Each pixel's variance v and cost c per sample are its pilot's, averaged over the
+// sampled pixels of the (2 kThroughWindow + 1)^2 pixels around it and shrunk towards the mean of
+// all of them by kThroughPrior pixels' weight (a pixel the pilot missed, or saw no glint in,
+// still takes the mean's share). Their variance may be most of E, which their split then lowers,
+// and with it the rate E / T that more samples must meet: each pixel's K = lambda sqrt(v / c),
+// within 1 .. kMaxThroughSplit, at the fixed point lambda = sqrt(T / E) of
+// E = E_o + sum v / K and T = T / S + sum (K - 1) c over them, given E_o (e_other: E S over the
+// pixels seen directly) and T / S (ts); where no bound binds, d (E T) / dK = 0 at every pixel.
 constexpr int kMaxThroughSplit = 255;
-int through_split(const ThroughPilot& pilot, double p_through, double e_other, double ts);
+constexpr int kThroughWindow = 2;
+constexpr double kThroughPrior = 2.0;
+struct ThroughSplit {
+  std::vector<std::uint8_t> k;  // per pixel
+  double mean = 1.0;            // over the pixels that meet one
+  int max = 1;
+};
+ThroughSplit through_split(const ThroughPilot& pilot, double e_other, double ts);
 
 }  // namespace speclink
