@@ -397,9 +397,8 @@ int run_render(Args& args) {
         grouped(stats.split_samples).c_str());
   if (options.camera_split == RenderOptions::kAutoSplit && stats.through_split_pixels > 0)
     std::printf(
-        "  camera split: %s pixels that meet mirror or glass clouds or lights first take %.3g x "
-        "--samples "
-        "on average (up to %d, by their pilot's variance)\n",
+        "  camera split: %s pixels that meet rough mirrors or glass (clouds, normal maps) or "
+        "lights first take %.3g x --samples on average (up to %d, by their pilot's variance)\n",
         grouped(stats.through_split_pixels).c_str(), plan.through_split, plan.through_split_max);
   for (std::size_t li = 0; li < plan.lights.size(); ++li) {
     const LightPlan& lp = plan.lights[li];

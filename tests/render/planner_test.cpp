@@ -4,11 +4,13 @@
 #include "speclink/render/planner.h"
 
 #include <cstdio>
+#include <memory>
 #include <optional>
 
 #include <gtest/gtest.h>
 
 #include "speclink/core/parallel.h"
+#include "speclink/geometry/normal_map.h"
 
 namespace speclink {
 namespace {
@@ -264,6 +266,35 @@ TEST(Planner, ThePlanDoesNotDependOnTheThreadCount) {
     for (int y = 0; y < cam.height; ++y)
       for (int x = 0; x < cam.width; ++x)
         EXPECT_EQ(one.coverage.at(x, y)[0], two.coverage.at(x, y)[0]);
+  }
+}
+
+// The pixels that take a split of their own (RenderPlan::through) are those that meet a rough
+// mirror or glass first: a point cloud or a normal-mapped surface, whose glints the light images
+// miss. A smooth mirror quad is not one; the same quad with a fractal normal map is, whatever its
+// backend.
+TEST(Planner, ANormalMappedMirrorIsRoughAndASmoothOneIsNot) {
+  for (const bool mapped : {false, true}) {
+    World w;
+    const auto chrome = w.add_material({Material::Kind::kMirror, glm::dvec3(0.9), 1.0, "chrome"});
+    const AnalyticShape quad = AnalyticShape::quad({-1, -1, 0}, {2, 0, 0}, {0, 2, 0});
+    const std::uint32_t id =
+        w.add(mapped ? quad.with_normal_map(std::make_shared<NormalMap>(FractalNoise{})) : quad,
+              chrome, "plane");
+    Light l;
+    l.kind = Light::Kind::kSphere;
+    l.position = {0, 0, 3};
+    l.radius = 0.1;
+    w.add_light(l);
+    w.commit();
+    EXPECT_EQ(w.object(id).normal_mapped, mapped);
+    const Integrator integ(w, RenderOptions{});
+    const Ray down{{0.02, 0.03, 2.0}, {0.0, 0.0, -1.0}, 0.0, 1e9};
+    EXPECT_EQ(integ.meets_rough_specular_first(down), mapped);
+    const Ray up{{0.02, 0.03, 2.0}, {0.0, 0.0, 1.0}, 0.0, 1e9};  // to the light
+    EXPECT_FALSE(integ.meets_rough_specular_first(up));
+    EXPECT_TRUE(integ.meets_light_first(up));
+    EXPECT_FALSE(integ.meets_light_first(down));
   }
 }
 

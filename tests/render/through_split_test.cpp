@@ -1,4 +1,4 @@
-// The split of the pixels that meet mirror or glass clouds first (render/through_split.h) from a
+// The split of the pixels that meet rough mirrors or glass or lights first (through_split.h) from a
 // hand-made pilot: against the closed form where every pixel's v and c are the same, the square
 // root law between pixels of different noise, the pixels where nothing varies, the bounds, and
 // that the fixed point is one (E T does not fall when K moves either way).

@@ -101,8 +101,12 @@ std::uint32_t World::finish_add(std::uint32_t id, WorldObject object, Sampler sa
 std::uint32_t World::add(AnalyticShape shape, std::uint32_t material_id, std::string name) {
   if (material_id >= materials_.size())
     throw std::invalid_argument("object '" + name + "': material id out of range");
-  WorldObject object{std::move(name), WorldObject::Backend::kAnalytic, material_id, shape.bounds(),
-                     1};
+  WorldObject object{std::move(name),
+                     WorldObject::Backend::kAnalytic,
+                     material_id,
+                     shape.bounds(),
+                     1,
+                     shape.normal_map() != nullptr};
   check_range(object.bounds, "object '" + object.name + "'");
   Sampler sampler;
   sampler.shape = shape;
@@ -132,8 +136,8 @@ std::uint32_t World::add(TriangleMesh mesh, std::uint32_t material_id, std::stri
   }
   if (!(total > 0.0)) throw std::invalid_argument("mesh '" + name + "' has zero area");
   for (double& a : sampler.area_cdf) a /= total;
-  WorldObject object{std::move(name), WorldObject::Backend::kMesh, material_id, box,
-                     mesh.triangles.size()};
+  WorldObject object{std::move(name),       WorldObject::Backend::kMesh, material_id, box,
+                     mesh.triangles.size(), mesh.normal_map != nullptr};
   const std::uint32_t id = scene_.add(std::move(mesh), material_id);
   return finish_add(id, std::move(object), std::move(sampler));
 }

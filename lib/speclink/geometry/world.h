@@ -68,6 +68,7 @@ struct WorldObject {
   std::uint32_t material_id = 0;
   Aabb bounds;
   std::size_t primitive_count = 1;  // triangles, splats, 1 for an analytic shape
+  bool normal_mapped = false;       // a shape or mesh with a normal map (geometry/normal_map.h)
 };
 
 class World {

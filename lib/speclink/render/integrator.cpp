@@ -250,11 +250,12 @@ std::optional<Integrator::DirectView> Integrator::direct_view(const Ray& ray) co
   return DirectView{hit->p, n, m.albedo};
 }
 
-bool Integrator::meets_specular_cloud_first(const Ray& ray) const {
+bool Integrator::meets_rough_specular_first(const Ray& ray) const {
   const World& world = scene_.world();
   const std::optional<HitRecord> hit = world.scene().intersect(ray);
-  return hit && !scene_.hit_light(ray, hit->t) && world.material_of(*hit).specular() &&
-         world.object(hit->object_id).backend == WorldObject::Backend::kCloud;
+  if (!hit || scene_.hit_light(ray, hit->t) || !world.material_of(*hit).specular()) return false;
+  const WorldObject& o = world.object(hit->object_id);
+  return o.backend == WorldObject::Backend::kCloud || o.normal_mapped;
 }
 
 bool Integrator::meets_light_first(const Ray& ray) const {

@@ -613,7 +613,7 @@ void plan_split(const Tiles& tiles, const std::vector<TileMoments>& moments, int
       ++plan.split_tiles;
       plan.split_extra += k - 1;
     }
-  // The pixels that meet mirror or glass point clouds first (through_split.h), whose variance
+  // The pixels that meet rough mirrors or glass or lights first (through_split.h), whose variance
   // the base pilot's few samples through mirrors and glass, scaled to their tiles' pixels, would
   // stand in for by luck: E_o is E S over the pixels seen directly.
   ThroughSplit ts = through_split(through, e_other, tn);
@@ -739,7 +739,7 @@ RenderPlan plan_render(const Integrator& integrator, const CameraModel& camera,
     pilot_base(integrator, cam, base_grid, options, base_pilot);
     plan.pilot_camera_cost += base_pilot.cost - before;
   }
-  // Half the pilot's share of the render for the pixels that meet mirror or glass point clouds
+  // Half the pilot's share of the render for the pixels that meet rough mirrors or glass or lights
   // first.
   ThroughPilot through_pilot =
       options.camera_split == RenderOptions::kAutoSplit

@@ -53,7 +53,8 @@ struct RenderPlan {
   std::vector<std::uint8_t> split;
   std::size_t split_tiles = 0;  // tiles split (K > 1)
   std::size_t split_extra = 0;  // their K - 1, summed
-  // The split of the pixels whose camera rays meet a mirror or glass point cloud first (one of
+  // The split of the pixels whose camera rays meet a rough mirror or glass (a point cloud or a
+  // normal-mapped surface) or a sphere or quad light first (one of
   // four fixed points of the pixel does, or of a pixel beside it), where it exceeds their tile's:
   // `through` per pixel, row-major (0: meets none; empty: none takes more than 1), from their own
   // pilot's direct light variance and cost around each pixel (one tile's few pilot pixels miss most

@@ -60,7 +60,7 @@ int RenderJob::split_at(int x, int y, bool* own) const {
   const RenderOptions& options = integrator_.options();
   if (options.camera_split != RenderOptions::kAutoSplit) return options.camera_split;
   const int tile = plan_.split_at(x, y);
-  // A pixel that meets a mirror or glass point cloud first (the plan's probes at four fixed
+  // A pixel that meets a rough mirror or glass or a light first (the plan's probes at four fixed
   // points of it, and its pilot's samples: the choice depends on none of the render's, so each
   // pixel's mean stays unbiased) takes its own split where it is larger.
   const std::size_t pixel = std::size_t(y) * std::size_t(camera_.width) + std::size_t(x);

@@ -167,7 +167,7 @@ struct LightModes {
 struct RenderStats {
   std::uint64_t camera_samples = 0;
   std::uint64_t split_samples = 0;  // camera samples of direct light alone (camera_split)
-  // Pixels that took RenderPlan::through_split (they meet a mirror or glass point cloud first).
+  // Pixels that took their own split (RenderPlan::through: rough mirrors or glass, lights).
   std::uint64_t through_split_pixels = 0;
   std::uint64_t diffuse_vertices = 0;
   std::uint64_t caustic_searches = 0;  // connection searches (per diffuse vertex, light, events)

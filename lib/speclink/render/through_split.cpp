@@ -22,14 +22,14 @@ namespace {
 constexpr int kThroughSamples = 16;
 constexpr double kThroughRaysPerSample = 4.0;  // the budget's guess before the pilot measures
 
-// Whether one of the four fixed points of pixel (x, y) meets a mirror or glass point cloud (where
-// the world has one) or a sphere or quad light first: what decides a pixel's split, on no sample
-// of it.
-bool meets_first(const Integrator& integrator, const Camera& cam, int x, int y, bool clouds) {
+// Whether one of the four fixed points of pixel (x, y) meets a rough mirror or glass (a point
+// cloud or a normal-mapped surface, where the world has one) or a sphere or quad light first: what
+// decides a pixel's split, on no sample of it.
+bool meets_first(const Integrator& integrator, const Camera& cam, int x, int y, bool rough) {
   for (const glm::dvec2 at : {glm::dvec2(0.25, 0.25), glm::dvec2(0.75, 0.25),
                               glm::dvec2(0.25, 0.75), glm::dvec2(0.75, 0.75)}) {
     const Ray ray = camera_ray(cam, x + at.x, double(y) + at.y);
-    if ((clouds && integrator.meets_specular_cloud_first(ray)) || integrator.meets_light_first(ray))
+    if ((rough && integrator.meets_rough_specular_first(ray)) || integrator.meets_light_first(ray))
       return true;
   }
   return false;
@@ -89,12 +89,14 @@ ThroughPilot pilot_through(const Integrator& integrator, const Camera& cam,
   out.height = cam.height;
   const std::size_t pixels = std::size_t(cam.width) * std::size_t(cam.height);
   const World& world = integrator.scene().world();
-  bool clouds = false;  // a mirror or glass point cloud to meet
-  for (std::uint32_t id = 0; id < world.object_count(); ++id)
-    clouds = clouds || (world.object(id).backend == WorldObject::Backend::kCloud &&
-                        world.material(world.object(id).material_id).specular());
+  bool rough = false;  // a rough mirror or glass to meet: a point cloud or a normal-mapped surface
+  for (std::uint32_t id = 0; id < world.object_count(); ++id) {
+    const WorldObject& o = world.object(id);
+    rough = rough || ((o.backend == WorldObject::Backend::kCloud || o.normal_mapped) &&
+                      world.material(o.material_id).specular());
+  }
   // Not even four probes per pixel and two samples for a tenth of them: none.
-  if ((!clouds && !integrator.scene().area_lights()) || pixels == 0 ||
+  if ((!rough && !integrator.scene().area_lights()) || pixels == 0 ||
       !(budget >= 4.8 * double(pixels)))
     return out;
   std::vector<std::uint8_t>& through = out.pixels_through;
@@ -103,7 +105,7 @@ ThroughPilot pilot_through(const Integrator& integrator, const Camera& cam,
     DenormalsZeroScope denormals;
     for (std::size_t p = begin; p < end; ++p)
       through[p] = meets_first(integrator, cam, int(p % std::size_t(cam.width)),
-                               int(p / std::size_t(cam.width)), clouds);
+                               int(p / std::size_t(cam.width)), rough);
   });
   if (integrator.scene().area_lights()) mark_light_outlines(world, cam, through);
   // And the pixels beside them: a cloud's or a light's silhouette (a thin part, the bottom where

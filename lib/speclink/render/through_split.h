@@ -1,4 +1,5 @@
-// The camera split of the pixels that meet a mirror or glass point cloud first
+// The camera split of the pixels that meet a rough mirror or glass (a point cloud or a
+// normal-mapped surface) or a light first
 // (RenderPlan::through_split; docs/method.md section 2.5, step 6): their own pilot and the split
 // it gives. Private to the planner (render/planner.cpp).
 #pragma once
@@ -10,10 +11,12 @@
 
 namespace speclink {
 
-// The pixels that meet mirror or glass point clouds first (RenderPlan::through): every pixel
-// probed at four fixed points (1/4 and 3/4 across and down; none where the world has no mirror or
-// glass cloud); those where one meets such a cloud first and the pixels beside them (a cloud's
-// silhouette covers parts of pixels whose probes miss it); and of those, as many as `budget`
+// The pixels that meet rough mirrors or glass or lights first (RenderPlan::through): every pixel
+// probed at four fixed points (1/4 and 3/4 across and down; none where the world has no rough
+// mirror or glass and no sphere or quad light); those where one meets such a surface or a light
+// first, those a light's outline crosses (a light that covers a sliver of a pixel meets none of
+// its probes), and the pixels beside them all (a silhouette covers parts of pixels whose probes
+// miss it); and of those, as many as `budget`
 // (counted rays) allows, up to all of them, kThroughSamples samples of direct light alone each (at
 // least 2, jittered over the pixel as the split's are; fewer pixels, evenly spread, where 2 each
 // would exceed it): the variance of one sample within each pixel sampled and its cost. A rough
