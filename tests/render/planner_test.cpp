@@ -290,11 +290,10 @@ TEST(Planner, ANormalMappedMirrorIsRoughAndASmoothOneIsNot) {
     EXPECT_EQ(w.object(id).normal_mapped, mapped);
     const Integrator integ(w, RenderOptions{});
     const Ray down{{0.02, 0.03, 2.0}, {0.0, 0.0, -1.0}, 0.0, 1e9};
-    EXPECT_EQ(integ.meets_rough_specular_first(down), mapped);
+    using Met = Integrator::FirstMet;
+    EXPECT_EQ(integ.first_met(down), mapped ? Met::kRoughSpecular : Met::kOther);
     const Ray up{{0.02, 0.03, 2.0}, {0.0, 0.0, 1.0}, 0.0, 1e9};  // to the light
-    EXPECT_FALSE(integ.meets_rough_specular_first(up));
-    EXPECT_TRUE(integ.meets_light_first(up));
-    EXPECT_FALSE(integ.meets_light_first(down));
+    EXPECT_EQ(integ.first_met(up), Met::kLight);
   }
 }
 

@@ -69,6 +69,8 @@ struct WorldObject {
   Aabb bounds;
   std::size_t primitive_count = 1;  // triangles, splats, 1 for an analytic shape
   bool normal_mapped = false;       // a shape or mesh with a normal map (geometry/normal_map.h)
+  // Normals that vary below a pixel: a point cloud's (a raw scan's noise) or a normal map's.
+  bool rough() const { return backend == Backend::kCloud || normal_mapped; }
 };
 
 class World {

@@ -250,17 +250,13 @@ std::optional<Integrator::DirectView> Integrator::direct_view(const Ray& ray) co
   return DirectView{hit->p, n, m.albedo};
 }
 
-bool Integrator::meets_rough_specular_first(const Ray& ray) const {
+Integrator::FirstMet Integrator::first_met(const Ray& ray) const {
   const World& world = scene_.world();
   const std::optional<HitRecord> hit = world.scene().intersect(ray);
-  if (!hit || scene_.hit_light(ray, hit->t) || !world.material_of(*hit).specular()) return false;
-  const WorldObject& o = world.object(hit->object_id);
-  return o.backend == WorldObject::Backend::kCloud || o.normal_mapped;
-}
-
-bool Integrator::meets_light_first(const Ray& ray) const {
-  const std::optional<HitRecord> hit = scene_.world().scene().intersect(ray);
-  return scene_.area_lights() && scene_.hit_light(ray, hit ? hit->t : kInf).has_value();
+  if (scene_.area_lights() && scene_.hit_light(ray, hit ? hit->t : kInf)) return FirstMet::kLight;
+  if (hit && world.material_of(*hit).specular() && world.object(hit->object_id).rough())
+    return FirstMet::kRoughSpecular;
+  return FirstMet::kOther;
 }
 
 glm::dvec3 Integrator::radiance(const Ray& camera, Rng& rng, Warm& warm, RenderStats& stats,

@@ -102,15 +102,14 @@ class Integrator {
     glm::dvec3 x, n, albedo;
   };
   std::optional<DirectView> direct_view(const Ray& ray) const;
-  // Whether a camera ray meets a rough mirror or glass first, a point cloud or a normal-mapped
-  // shape or mesh (not a light, a diffuse surface or another shape): the light images (section
-  // 2.3 of docs/method.md) solve the lights seen in smooth mirrors and glass, while a raw scan's
-  // noisy normals or a normal map split them into glints their seeds mostly miss, which only
-  // camera samples find.
-  bool meets_rough_specular_first(const Ray& ray) const;
-  // Whether a camera ray meets a sphere or quad light first: a pixel on the edge of a light's
-  // image is lit by the share of its samples that land on the light, a bright, binary noise.
-  bool meets_light_first(const Ray& ray) const;
+  // What a camera ray meets first, one trace: a sphere or quad light (a pixel on the edge of a
+  // light's image is lit by the share of its samples that land on the light, a bright, binary
+  // noise), a rough mirror or glass (WorldObject::rough: the light images, section 2.3 of
+  // docs/method.md, solve the lights seen in smooth mirrors and glass, while a raw scan's noisy
+  // normals or a normal map split them into glints their seeds mostly miss, which only camera
+  // samples find), or something else.
+  enum class FirstMet : std::uint8_t { kOther, kRoughSpecular, kLight };
+  FirstMet first_met(const Ray& ray) const;
 
   // What radiance() gathers at a camera path's first diffuse vertex: everything; everything but
   // the caustics (the planner's pilot measures them apart); or direct light alone (the render's

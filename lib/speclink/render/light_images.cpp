@@ -317,7 +317,6 @@ void LightImages::trace_block(std::size_t block, std::vector<LightSplat>& out,
   const std::size_t n = fams.size(), m = samples_[li];
   const std::size_t begin = (block - first_block_[li]) * kBlock, end = std::min(m, begin + kBlock);
   const glm::dvec3& eye = camera_->eye();
-  const Camera& cam = camera_->camera();
   SolveWorkspace ws;
   Connection c;
   for (std::size_t g = begin; g < end; ++g) {
@@ -340,8 +339,7 @@ void LightImages::trace_block(std::size_t block, std::vector<LightSplat>& out,
     const double ppsr = camera_->pixel_density(eye + c.direction, 1.0);
     const double det = std::abs(c.jacobian_det);
     double weight = ppsr / det;  // point light: T I ppsr / det
-    const int ix = std::min(int(px->x), cam.width - 1), iy = std::min(int(px->y), cam.height - 1);
-    const std::uint32_t pixel = std::uint32_t(iy) * std::uint32_t(cam.width) + std::uint32_t(ix);
+    const std::uint32_t pixel = camera_->pixel_index(*px);
     if (!is_delta(l)) {
       const double cos_l = -glm::dot(c.final_dir, lp.n);
       const double p_w = det / (lp.inverse_pdf * cos_l);
@@ -387,12 +385,8 @@ double LightImages::camera_weight(std::size_t li, const glm::dvec3& v0, const gl
   const double p_w = point_toward_pdf(l, centre_, nl) * det / cos_l;
   double n = double(options_->samples);
   if (!camera_samples_.empty())
-    if (const std::optional<glm::dvec2> px = camera_->raster(eye + v0)) {
-      const Camera& cam = camera_->camera();
-      const int ix = std::clamp(int(px->x), 0, cam.width - 1);
-      const int iy = std::clamp(int(px->y), 0, cam.height - 1);
-      n = camera_samples(std::uint32_t(iy) * std::uint32_t(cam.width) + std::uint32_t(ix));
-    }
+    if (const std::optional<glm::dvec2> px = camera_->raster(eye + v0))
+      n = camera_samples(camera_->pixel_index(*px));
   const double camera = n * q * camera_->pixel_density(eye + v0, 1.0);
   return camera / (camera + double(family_samples(index)) * p_w);
 }

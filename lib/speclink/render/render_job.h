@@ -55,8 +55,8 @@ class RenderJob {
 
  private:
   // Pixel (x, y)'s camera split: --camera-split, or the plan's for its tile, or its own where it
-  // meets a mirror or glass cloud first and that is larger (RenderPlan::through); `own` says
-  // which of the last two.
+  // meets a rough mirror or glass or a light first and that is larger (RenderPlan::through); `own`
+  // says which of the last two.
   int split_at(int x, int y, bool* own = nullptr) const;
 
   std::chrono::steady_clock::time_point start_;

@@ -22,16 +22,14 @@ namespace {
 constexpr int kThroughSamples = 16;
 constexpr double kThroughRaysPerSample = 4.0;  // the budget's guess before the pilot measures
 
-// Whether one of the four fixed points of pixel (x, y) meets a rough mirror or glass (a point
-// cloud or a normal-mapped surface, where the world has one) or a sphere or quad light first: what
-// decides a pixel's split, on no sample of it.
-bool meets_first(const Integrator& integrator, const Camera& cam, int x, int y, bool rough) {
+// Whether one of the four fixed points of pixel (x, y) meets a rough mirror or glass or a sphere or
+// quad light first (Integrator::first_met): what decides a pixel's split, on no sample of it.
+bool meets_first(const Integrator& integrator, const Camera& cam, int x, int y) {
   for (const glm::dvec2 at : {glm::dvec2(0.25, 0.25), glm::dvec2(0.75, 0.25),
-                              glm::dvec2(0.25, 0.75), glm::dvec2(0.75, 0.75)}) {
-    const Ray ray = camera_ray(cam, x + at.x, double(y) + at.y);
-    if ((rough && integrator.meets_rough_specular_first(ray)) || integrator.meets_light_first(ray))
+                              glm::dvec2(0.25, 0.75), glm::dvec2(0.75, 0.75)})
+    if (integrator.first_met(camera_ray(cam, x + at.x, double(y) + at.y)) !=
+        Integrator::FirstMet::kOther)
       return true;
-  }
   return false;
 }
 
@@ -41,16 +39,11 @@ bool meets_first(const Integrator& integrator, const Camera& cam, int x, int y, 
 void mark_light_outlines(const World& world, const Camera& cam, std::vector<std::uint8_t>& marks) {
   const CameraModel model(cam);
   const glm::dvec3 eye = cam.eye;
-  const double focal = 0.5 * cam.height / std::tan(0.5 * cam.fov_deg * std::numbers::pi / 180.0);
   const auto mark = [&](const glm::dvec3& x) {
-    if (const std::optional<glm::dvec2> px = model.raster(x)) {
-      const int ix = std::clamp(int(px->x), 0, cam.width - 1);
-      const int iy = std::clamp(int(px->y), 0, cam.height - 1);
-      marks[std::size_t(iy) * std::size_t(cam.width) + std::size_t(ix)] = 1;
-    }
+    if (const std::optional<glm::dvec2> px = model.raster(x)) marks[model.pixel_index(*px)] = 1;
   };
   const auto steps = [&](double angle) {  // along an outline `angle` long, as seen from the eye
-    return int(std::clamp(std::ceil(2.0 * angle * focal), 8.0, 1e6));
+    return int(std::clamp(std::ceil(2.0 * angle * model.focal()), 8.0, 1e6));
   };
   for (const Light& l : world.lights()) {
     if (l.kind == Light::Kind::kSphere) {
@@ -90,11 +83,9 @@ ThroughPilot pilot_through(const Integrator& integrator, const Camera& cam,
   const std::size_t pixels = std::size_t(cam.width) * std::size_t(cam.height);
   const World& world = integrator.scene().world();
   bool rough = false;  // a rough mirror or glass to meet: a point cloud or a normal-mapped surface
-  for (std::uint32_t id = 0; id < world.object_count(); ++id) {
-    const WorldObject& o = world.object(id);
-    rough = rough || ((o.backend == WorldObject::Backend::kCloud || o.normal_mapped) &&
-                      world.material(o.material_id).specular());
-  }
+  for (std::uint32_t id = 0; id < world.object_count(); ++id)
+    rough = rough ||
+            (world.object(id).rough() && world.material(world.object(id).material_id).specular());
   // Not even four probes per pixel and two samples for a tenth of them: none.
   if ((!rough && !integrator.scene().area_lights()) || pixels == 0 ||
       !(budget >= 4.8 * double(pixels)))
@@ -105,7 +96,7 @@ ThroughPilot pilot_through(const Integrator& integrator, const Camera& cam,
     DenormalsZeroScope denormals;
     for (std::size_t p = begin; p < end; ++p)
       through[p] = meets_first(integrator, cam, int(p % std::size_t(cam.width)),
-                               int(p / std::size_t(cam.width)), rough);
+                               int(p / std::size_t(cam.width)));
   });
   if (integrator.scene().area_lights()) mark_light_outlines(world, cam, through);
   // And the pixels beside them: a cloud's or a light's silhouette (a thin part, the bottom where
