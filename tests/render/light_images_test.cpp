@@ -2,7 +2,8 @@
 // flat mirror against its closed form (a virtual point light), a point light inside a glass ball
 // against its closed form, and sphere lights seen in a
 // mirror ball and through a glass ball against the camera paths alone (both unbiased, so their
-// means agree; the light images' noise is far lower), independent of the thread count.
+// means agree; the light images' noise is far lower), independent of the thread count; and the
+// second-order image beside a grazing reflection in the bundled mirror torus.
 #include "speclink/render/light_images.h"
 
 #include <cmath>
@@ -13,6 +14,8 @@
 #include "render/integrator_scenes.h"
 #include "speclink/core/parallel.h"
 #include "speclink/render/integrator.h"
+#include "speclink/scene/scene_file.h"
+#include "test_paths.h"
 
 namespace speclink {
 namespace {
@@ -155,6 +158,39 @@ TEST(LightImages, SphereLightsInAndThroughBallsAgreeWithTheCameraPathsAlone) {
     EXPECT_LT(std::sqrt(var[2]), (glass ? 0.5 : 0.25) * std::sqrt(var[1]))
         << var[1] << " " << var[2];
   }
+}
+
+// The bundled mirror torus at 160 x 120: its small light's image after one reflection is a
+// streak in column 97 (rows 44-45), where the reflection grazes the tube, and the image after two
+// reflections lies right below it, in pixel (97, 46), under 1 % of that pixel's area. The
+// random paths from the eye seed no search into it (the camera paths alone found it once in
+// 64 samples a pixel, at 300x the pixel's mean), so the search seeds a ring around every smooth
+// family for the next order's kind.
+TEST(LightImages, TheNextOrdersImageBesideAGrazingReflectionIsFound) {
+  const LoadedScene s = load_scene(test::data_dir() / "scenes" / "torus-mirror.json");
+  Camera cam = *s.world.camera();
+  cam.width = 160;
+  cam.height = 120;
+  RenderOptions o;
+  o.samples = 4;
+  const RenderScene scene(s.world, o.solve.trace);
+  const CameraModel model(cam);
+  const LightImages images(scene, model, o);
+  EXPECT_GE(images.families(), 7u);
+  double below = 0.0, streak = 0.0;
+  RenderStats stats;
+  for (std::size_t b = 0; b < images.blocks(); ++b) {
+    std::vector<LightSplat> splats;
+    images.trace_block(b, splats, stats);
+    for (const LightSplat& sp : splats) {
+      if (sp.pixel == 46u * 160u + 97u) below += sp.value.x;
+      if (sp.pixel == 45u * 160u + 97u) streak += sp.value.x;
+    }
+  }
+  EXPECT_GT(streak, 0.0);
+  // About 6 of the pixel's 8.9 (path tracing, 8192 samples); the rest is chains that meet the
+  // light after three or more reflections, the camera's.
+  EXPECT_GT(below, 2.0) << streak;
 }
 
 TEST(LightImages, TheImageDoesNotDependOnTheThreadCount) {

@@ -1,7 +1,8 @@
 // The split of the pixels that meet rough mirrors or glass or lights first (through_split.h) from a
 // hand-made pilot: against the closed form where every pixel's v and c are the same, the square
 // root law between pixels of different noise, the pixels where nothing varies, the bounds, and
-// that the fixed point is one (E T does not fall when K moves either way).
+// that the fixed point is one (E T does not fall when K moves either way); and the pilot's variance
+// where a light covers a sliver of a pixel.
 #include "speclink/render/through_split.h"
 
 #include <cmath>
@@ -11,6 +12,12 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <glm/geometric.hpp>
+
+#include "speclink/geometry/analytic.h"
+#include "speclink/geometry/world.h"
+#include "speclink/render/camera.h"
+#include "speclink/render/integrator.h"
 
 namespace speclink {
 namespace {
@@ -162,6 +169,55 @@ TEST(ThroughSplit, TheFixedPointMinimisesETimesT) {
         if (group == 0 || (group == 1) == (column[i] < 20)) moved[i] *= f;
       EXPECT_GT(e_times_t(moved, v, c, e_other, ts), best) << group << " " << f;
     }
+}
+
+// A sphere light whose image covers a few % of a pixel: the pilot's two samples there nearly
+// always miss it, yet its variance is at least that of the light seen over the pixel's points,
+// L^2 f (1 - f) for the share f it covers (here read on a 32 x 32 grid, nothing in front).
+TEST(ThroughPilot, ALightCoveringASliverOfAPixelReadsItsVariance) {
+  World w;
+  const auto floor = w.add_material({Material::Kind::kDiffuse, glm::dvec3(0.5), 1.0, "floor"});
+  w.add(AnalyticShape::quad({-4, -4, 0}, {8, 0, 0}, {0, 8, 0}), floor, "floor");
+  Camera cam;
+  cam.eye = {0, -6, 2};
+  cam.look_at = {0, 0, 1};
+  cam.up = {0, 0, 1};
+  cam.fov_deg = 30;
+  cam.width = 32;
+  cam.height = 24;
+  // Centred on pixel (20, 6)'s right edge, a tenth of a pixel across.
+  const Ray at = camera_ray(cam, 21.0, 6.5);
+  Light l;
+  l.kind = Light::Kind::kSphere;
+  l.position = at.origin + 6.0 * at.dir;
+  l.radius = 0.1 * 6.0 * std::tan(0.5 * 30.0 * 3.14159265358979 / 180.0) / 12.0;
+  l.emission = glm::dvec3(1000.0);
+  w.add_light(l);
+  w.commit();
+  double f = 0.0;
+  for (int j = 0; j < 32 * 32; ++j) {
+    const Ray r = camera_ray(cam, 20.0 + (j % 32 + 0.5) / 32.0, 6.0 + (j / 32 + 0.5) / 32.0);
+    const glm::dvec3 oc = r.origin - l.position;
+    const double b = glm::dot(oc, r.dir), c = glm::dot(oc, oc) - l.radius * l.radius;
+    f += (b * b - c > 0.0) / 1024.0;
+  }
+  ASSERT_GT(f, 0.002);
+  ASSERT_LT(f, 0.05);
+  const double expected = 1000.0 * 1000.0 * f * (1.0 - f);
+  for (const std::uint64_t seed : {1u, 2u, 3u}) {
+    RenderOptions o;
+    o.seed = seed;
+    const Integrator integrator(w, o);
+    // The least budget with which the pilot runs: the probes, and a few samples per pixel.
+    const ThroughPilot p = pilot_through(integrator, cam, o, 4.8 * 32 * 24 + 10.0);
+    bool found = false;
+    for (std::size_t i = 0; i < p.sampled.size(); ++i)
+      if (p.sampled[i] == 6u * 32u + 20u) {
+        found = true;
+        EXPECT_GT(p.var[i], 0.5 * expected) << "seed " << seed << ", f " << f;
+      }
+    EXPECT_TRUE(found);
+  }
 }
 
 }  // namespace

@@ -4,12 +4,14 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <optional>
 
 #include <glm/geometric.hpp>
 
 #include "speclink/connect/search.h"
 #include "speclink/core/finite.h"
+#include "speclink/core/frame.h"
 #include "speclink/core/parallel.h"
 #include "speclink/core/rng.h"
 #include "speclink/geometry/denormals.h"
@@ -26,6 +28,10 @@ constexpr std::size_t kNone = ~std::size_t(0);
 constexpr int kFamilySeeds = 64, kMinFamilySeeds = 32;
 // Paths from the eye that find the kinds of chain to search.
 constexpr int kKindPaths = 4096;
+// The later rounds of the family search: seeds on each ring (1, 2 and 4 pixels) around a family
+// found in the round before, and the rounds at most.
+constexpr int kRingSeeds = 8;
+constexpr int kFamilyRounds = 4;
 // Samples per light at most (the patterns count in 32 bits).
 constexpr std::size_t kMaxSamples = std::size_t(1) << 28;
 
@@ -174,59 +180,102 @@ LightImages::LightImages(const RenderScene& scene, const CameraModel& camera,
       }
     }
     SolveWorkspace ws;
-    parallel_ordered(
-        jobs.size(),
-        [&](std::size_t j) {
-          DenormalsZeroScope denormals;
-          const Job& job = jobs[j];
-          const LeavingKind& kind = kinds[job.kind];
-          SearchOptions o = so;
-          o.solve.trace.max_events = kind.events;
-          o.solve.trace.fresnel = kind.mask;
-          o.rng_seed =
-              Rng::mix(Rng::mix(options.seed ^ 0x1e3779b97f4a7c15ull, job.light), job.stream);
-          o.seeds = std::max(0, kMinFamilySeeds - int(kind.directions.size()));
-          return find_connections(scene.tracer(), eye, job.target, o, kind.directions);
-        },
-        [&](std::size_t j, SearchResult&& r) {
-          DenormalsZeroScope denormals;
-          const std::size_t li = jobs[j].light;
-          const glm::dvec3& target = jobs[j].target;
-          SolveOptions solve = so.solve;
-          solve.trace.max_events = kinds[jobs[j].kind].events;
-          solve.trace.fresnel = kinds[jobs[j].kind].mask;
-          for (const Solution& sol : r.solutions) {
-            const Connection& c = sol.connection;
-            bool casters_only = !c.vertices.empty();
-            for (const PathVertex& v : c.vertices)
-              casters_only = casters_only && scene.is_caster(v.object_id);
-            if (!casters_only || !camera.raster(eye + c.direction)) continue;
-            const int events = int(c.vertices.size());
-            const std::uint32_t mask = fresnel_mask(c);
-            // A family found before (for another point of the light) that leads to this
-            // solution from its own direction is the same family.
-            Family* known = nullptr;
-            for (const std::size_t i : of_light_[li]) {
-              Family& f = families_[i];
-              if (known || f.events != events || f.mask != mask) continue;
-              for (const Anchor& a : f.anchors) {
-                const Connection again =
-                    solve_connection(scene.tracer(), eye, target, a.direction, solve, ws);
-                if (again.converged() && same_solution(again, c, so.distinct_angle)) {
-                  known = &f;
-                  break;
+    // Round 0: the kinds' own paths and random seeds. Each later round: rings around the
+    // smooth families (no rough object in the chain) the round before found, as seeds for the
+    // kinds of one more event (where a chain grazes a smooth mirror, the next order's image lies
+    // a pixel or two beside it, small, and few random paths take that kind there: on the mirror
+    // torus one such image held most of a 64 spp render's squared error), until a round finds
+    // none. Rough surfaces' glints are many and tiny; their pixels take the camera split.
+    std::vector<std::size_t> from(lights.size(), 0), to(lights.size(), 0);  // the last round's
+    for (int round = 0; round < kFamilyRounds; ++round) {
+      if (round > 0) {
+        bool any = false;
+        for (std::size_t li = 0; li < lights.size(); ++li) {
+          from[li] = to[li];
+          to[li] = of_light_[li].size();
+          any = any || to[li] > from[li];
+        }
+        if (!any) break;
+      }
+      parallel_ordered(
+          jobs.size(),
+          [&](std::size_t j) {
+            DenormalsZeroScope denormals;
+            const Job& job = jobs[j];
+            const LeavingKind& kind = kinds[job.kind];
+            SearchOptions o = so;
+            o.solve.trace.max_events = kind.events;
+            o.solve.trace.fresnel = kind.mask;
+            o.rng_seed =
+                Rng::mix(Rng::mix(options.seed ^ 0x1e3779b97f4a7c15ull, job.light), job.stream);
+            std::vector<glm::dvec3> seeds;
+            if (round == 0) {
+              seeds = kind.directions;
+              o.seeds = std::max(0, kMinFamilySeeds - int(seeds.size()));
+            } else {
+              const double pixel = 1.0 / camera.focal();
+              for (std::size_t q = from[job.light]; q < to[job.light]; ++q) {
+                const Family& f = families_[of_light_[job.light][q]];
+                if (!f.smooth || kind.events != f.events + 1) continue;
+                glm::dvec3 b1, b2;
+                orthonormal_basis(f.direction, b1, b2);
+                seeds.push_back(f.direction);
+                for (const double rho : {1.0, 2.0, 4.0})
+                  for (int k = 0; k < kRingSeeds; ++k) {
+                    const double phi =
+                        2.0 * std::numbers::pi * (k + 0.5 * (rho == 2.0)) / kRingSeeds;
+                    seeds.push_back(glm::normalize(
+                        f.direction + rho * pixel * (std::cos(phi) * b1 + std::sin(phi) * b2)));
+                  }
+              }
+              o.seeds = 0;
+              if (seeds.empty()) return SearchResult{};
+            }
+            return find_connections(scene.tracer(), eye, job.target, o, seeds);
+          },
+          [&](std::size_t j, SearchResult&& r) {
+            DenormalsZeroScope denormals;
+            const std::size_t li = jobs[j].light;
+            const glm::dvec3& target = jobs[j].target;
+            SolveOptions solve = so.solve;
+            solve.trace.max_events = kinds[jobs[j].kind].events;
+            solve.trace.fresnel = kinds[jobs[j].kind].mask;
+            for (const Solution& sol : r.solutions) {
+              const Connection& c = sol.connection;
+              bool casters_only = !c.vertices.empty();
+              for (const PathVertex& v : c.vertices)
+                casters_only = casters_only && scene.is_caster(v.object_id);
+              if (!casters_only || !camera.raster(eye + c.direction)) continue;
+              const int events = int(c.vertices.size());
+              const std::uint32_t mask = fresnel_mask(c);
+              // A family found before (for another point of the light) that leads to this
+              // solution from its own direction is the same family.
+              Family* known = nullptr;
+              for (const std::size_t i : of_light_[li]) {
+                Family& f = families_[i];
+                if (known || f.events != events || f.mask != mask) continue;
+                for (const Anchor& a : f.anchors) {
+                  const Connection again =
+                      solve_connection(scene.tracer(), eye, target, a.direction, solve, ws);
+                  if (again.converged() && same_solution(again, c, so.distinct_angle)) {
+                    known = &f;
+                    break;
+                  }
                 }
               }
+              if (known) {
+                if (known->anchors.back().target != target)
+                  known->anchors.push_back({target, c.direction});
+                continue;
+              }
+              of_light_[li].push_back(families_.size());
+              bool smooth = true;
+              for (const PathVertex& v : c.vertices)
+                smooth = smooth && !world.object(v.object_id).rough();
+              families_.push_back({li, events, mask, c.direction, {{target, c.direction}}, smooth});
             }
-            if (known) {
-              if (known->anchors.back().target != target)
-                known->anchors.push_back({target, c.direction});
-              continue;
-            }
-            of_light_[li].push_back(families_.size());
-            families_.push_back({li, events, mask, c.direction, {{target, c.direction}}});
-          }
-        });
+          });
+    }
     for (std::size_t li = 0; li < lights.size(); ++li) {
       const Light& l = lights[li];
       const std::size_t f = of_light_[li].size();

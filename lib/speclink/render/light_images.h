@@ -88,6 +88,7 @@ class LightImages {
     std::uint32_t mask;
     glm::dvec3 direction;         // at the eye, to the first target it was found for
     std::vector<Anchor> anchors;  // a sample's solve starts at the one nearest its light point
+    bool smooth = true;           // its chain touches no rough object (WorldObject::rough)
   };
   // The chain from the family's anchor nearest s (then, if that fails, its first) to the light
   // point s, if it converges to a chain of the family's kind that ends at the front of the

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <numbers>
 #include <optional>
 #include <vector>
@@ -13,6 +14,7 @@
 #include "speclink/geometry/denormals.h"
 #include "speclink/render/camera.h"
 #include "speclink/render/light_tracer.h"
+#include "speclink/render/lights.h"
 #include "speclink/render/planner.h"
 #include "speclink/render/sampling.h"
 
@@ -21,6 +23,7 @@ namespace {
 
 constexpr int kThroughSamples = 16;
 constexpr double kThroughRaysPerSample = 4.0;  // the budget's guess before the pilot measures
+constexpr int kCoverage = 8;  // points per side of a pixel where its lights' coverage is read
 
 // Whether one of the four fixed points of pixel (x, y) meets a rough mirror or glass or a sphere or
 // quad light first (Integrator::first_met): what decides a pixel's split, on no sample of it.
@@ -128,6 +131,27 @@ ThroughPilot pilot_through(const Integrator& integrator, const Camera& cam,
     through.clear();
     return out;
   }
+  // The variance of the emission a sample of pixel (x, y) sees directly, over a grid of
+  // kCoverage^2 points and nothing in front of the lights: a light that covers a sliver of the
+  // pixel is missed by most of the pilot's few samples, which then read no variance there.
+  const bool lights = integrator.scene().area_lights();
+  const auto lights_seen_variance = [&](int x, int y) {
+    if (!lights) return 0.0;
+    double s1 = 0.0, s2 = 0.0;
+    for (int a = 0; a < kCoverage; ++a)
+      for (int b = 0; b < kCoverage; ++b) {
+        const Ray ray =
+            camera_ray(cam, x + (a + 0.5) / kCoverage, double(y) + (b + 0.5) / kCoverage);
+        if (const std::optional<LightHit> lh =
+                intersect_lights(world.lights(), ray, std::numeric_limits<double>::infinity())) {
+          const double l = channel_mean(lh->radiance);
+          s1 += l;
+          s2 += l * l;
+        }
+      }
+    constexpr double n = double(kCoverage) * kCoverage;
+    return std::max(0.0, s2 / n - (s1 / n) * (s1 / n));
+  };
   std::vector<double> var(sampled.size(), 0.0), cost(sampled.size(), 0.0);
   parallel_for(sampled.size(), 8, [&](std::size_t begin, std::size_t end) {
     DenormalsZeroScope denormals;
@@ -148,7 +172,7 @@ ThroughPilot pilot_through(const Integrator& integrator, const Camera& cam,
         sum2 += v * v;
         rays += counted_rays(st) + 1.0;  // its view ray included
       }
-      var[k] = std::max(0.0, (sum2 - sum * sum / m) / (m - 1.0));
+      var[k] = std::max({0.0, (sum2 - sum * sum / m) / (m - 1.0), lights_seen_variance(x, y)});
       cost[k] = rays / m;
     }
   });
