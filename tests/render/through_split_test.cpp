@@ -171,7 +171,7 @@ TEST(ThroughSplit, TheFixedPointMinimisesETimesT) {
     }
 }
 
-// A sphere light whose image covers a few % of a pixel: the pilot's two samples there nearly
+// A sphere light whose image covers a few % of a pixel: the pilot's few samples there nearly
 // always miss it, yet its variance is at least that of the light seen over the pixel's points,
 // L^2 f (1 - f) for the share f it covers (here read on a 32 x 32 grid, nothing in front).
 TEST(ThroughPilot, ALightCoveringASliverOfAPixelReadsItsVariance) {
@@ -208,15 +208,23 @@ TEST(ThroughPilot, ALightCoveringASliverOfAPixelReadsItsVariance) {
     RenderOptions o;
     o.seed = seed;
     const Integrator integrator(w, o);
-    // The least budget with which the pilot runs: the probes, and a few samples per pixel.
-    const ThroughPilot p = pilot_through(integrator, cam, o, 4.8 * 32 * 24 + 10.0);
-    bool found = false;
-    for (std::size_t i = 0; i < p.sampled.size(); ++i)
-      if (p.sampled[i] == 6u * 32u + 20u) {
-        found = true;
-        EXPECT_GT(p.var[i], 0.5 * expected) << "seed " << seed << ", f " << f;
+    // The least budget with which the pilot probes and samples, and none (a render too short for
+    // probes: the lights' outlines alone, unsampled, their variance from the grid).
+    for (const double budget : {4.8 * 32 * 24 + 10.0, 0.0}) {
+      const ThroughPilot p = pilot_through(integrator, cam, o, budget);
+      bool found = false;
+      for (std::size_t i = 0; i < p.sampled.size(); ++i)
+        if (p.sampled[i] == 6u * 32u + 20u) {
+          found = true;
+          EXPECT_GT(p.var[i], 0.5 * expected) << "seed " << seed << ", f " << f;
+          EXPECT_GT(p.cost[i], 0.0);
+        }
+      EXPECT_TRUE(found) << budget;
+      if (budget == 0.0) {
+        EXPECT_EQ(p.pilot_cost, 0.0);
+        EXPECT_LT(p.count, 32u);  // the outline and the pixels beside it, not the image
       }
-    EXPECT_TRUE(found);
+    }
   }
 }
 

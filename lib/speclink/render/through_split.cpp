@@ -89,48 +89,6 @@ ThroughPilot pilot_through(const Integrator& integrator, const Camera& cam,
   for (std::uint32_t id = 0; id < world.object_count(); ++id)
     rough = rough ||
             (world.object(id).rough() && world.material(world.object(id).material_id).specular());
-  // Not even four probes per pixel and two samples for a tenth of them: none.
-  if ((!rough && !integrator.scene().area_lights()) || pixels == 0 ||
-      !(budget >= 4.8 * double(pixels)))
-    return out;
-  std::vector<std::uint8_t>& through = out.pixels_through;
-  through.assign(pixels, 0);
-  parallel_for(pixels, 256, [&](std::size_t begin, std::size_t end) {
-    DenormalsZeroScope denormals;
-    for (std::size_t p = begin; p < end; ++p)
-      through[p] = meets_first(integrator, cam, int(p % std::size_t(cam.width)),
-                               int(p / std::size_t(cam.width)));
-  });
-  if (integrator.scene().area_lights()) mark_light_outlines(world, cam, through);
-  // And the pixels beside them: a cloud's or a light's silhouette (a thin part, the bottom where
-  // it meets the floor) covers parts of pixels whose four probes all miss it, and a glint or the
-  // light's edge seen there is as rare and as bright as inside.
-  const int w = cam.width, h = cam.height;
-  std::vector<std::uint8_t> probed = through;
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) {
-      if (!probed[std::size_t(y) * std::size_t(w) + std::size_t(x)]) continue;
-      for (int v = std::max(0, y - 1); v <= std::min(h - 1, y + 1); ++v)
-        for (int u = std::max(0, x - 1); u <= std::min(w - 1, x + 1); ++u)
-          through[std::size_t(v) * std::size_t(w) + std::size_t(u)] = 1;
-    }
-  std::vector<std::size_t> chosen;
-  for (std::size_t p = 0; p < pixels; ++p)
-    if (through[p]) chosen.push_back(p);
-  out.count = chosen.size();
-  out.pilot_cost = 4.0 * double(pixels);
-  if (chosen.empty()) return out;
-  const double per_pixel =
-      std::max(0.0, budget - out.pilot_cost) / (kThroughRaysPerSample * double(chosen.size()));
-  const int m = int(std::clamp(std::floor(per_pixel), 2.0, double(kThroughSamples)));
-  const std::size_t every =
-      per_pixel >= 2.0 ? 1 : std::size_t(std::ceil(2.0 / std::max(per_pixel, 1e-9)));
-  std::vector<std::size_t> sampled;
-  for (std::size_t k = 0; k < chosen.size(); k += every) sampled.push_back(chosen[k]);
-  if (sampled.size() < 2) {
-    through.clear();
-    return out;
-  }
   // The variance of the emission a sample of pixel (x, y) sees directly, over a grid of
   // kCoverage^2 points and nothing in front of the lights: a light that covers a sliver of the
   // pixel is missed by most of the pilot's few samples, which then read no variance there.
@@ -152,6 +110,59 @@ ThroughPilot pilot_through(const Integrator& integrator, const Camera& cam,
     constexpr double n = double(kCoverage) * kCoverage;
     return std::max(0.0, s2 / n - (s1 / n) * (s1 / n));
   };
+  if ((!rough && !lights) || pixels == 0) return out;
+  // Not even four probes per pixel and two samples for a tenth of them: the lights' outlines
+  // alone, with no sample, their variance from the grid and their cost the budget's guess.
+  const bool probes = budget >= 4.8 * double(pixels);
+  if (!probes && !lights) return out;
+  std::vector<std::uint8_t>& through = out.pixels_through;
+  through.assign(pixels, 0);
+  if (probes)
+    parallel_for(pixels, 256, [&](std::size_t begin, std::size_t end) {
+      DenormalsZeroScope denormals;
+      for (std::size_t p = begin; p < end; ++p)
+        through[p] = meets_first(integrator, cam, int(p % std::size_t(cam.width)),
+                                 int(p / std::size_t(cam.width)));
+    });
+  if (lights) mark_light_outlines(world, cam, through);
+  // And the pixels beside them: a cloud's or a light's silhouette (a thin part, the bottom where
+  // it meets the floor) covers parts of pixels whose four probes all miss it, and a glint or the
+  // light's edge seen there is as rare and as bright as inside.
+  const int w = cam.width, h = cam.height;
+  std::vector<std::uint8_t> probed = through;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      if (!probed[std::size_t(y) * std::size_t(w) + std::size_t(x)]) continue;
+      for (int v = std::max(0, y - 1); v <= std::min(h - 1, y + 1); ++v)
+        for (int u = std::max(0, x - 1); u <= std::min(w - 1, x + 1); ++u)
+          through[std::size_t(v) * std::size_t(w) + std::size_t(u)] = 1;
+    }
+  std::vector<std::size_t> chosen;
+  for (std::size_t p = 0; p < pixels; ++p)
+    if (through[p]) chosen.push_back(p);
+  out.count = chosen.size();
+  if (chosen.empty()) return out;
+  if (!probes) {
+    for (const std::size_t p : chosen) {
+      out.sampled.push_back(std::uint32_t(p));
+      out.var.push_back(
+          lights_seen_variance(int(p % std::size_t(cam.width)), int(p / std::size_t(cam.width))));
+      out.cost.push_back(kThroughRaysPerSample);
+    }
+    return out;
+  }
+  out.pilot_cost = 4.0 * double(pixels);
+  const double per_pixel =
+      std::max(0.0, budget - out.pilot_cost) / (kThroughRaysPerSample * double(chosen.size()));
+  const int m = int(std::clamp(std::floor(per_pixel), 2.0, double(kThroughSamples)));
+  const std::size_t every =
+      per_pixel >= 2.0 ? 1 : std::size_t(std::ceil(2.0 / std::max(per_pixel, 1e-9)));
+  std::vector<std::size_t> sampled;
+  for (std::size_t k = 0; k < chosen.size(); k += every) sampled.push_back(chosen[k]);
+  if (sampled.size() < 2) {
+    through.clear();
+    return out;
+  }
   std::vector<double> var(sampled.size(), 0.0), cost(sampled.size(), 0.0);
   parallel_for(sampled.size(), 8, [&](std::size_t begin, std::size_t end) {
     DenormalsZeroScope denormals;

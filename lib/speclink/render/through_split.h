@@ -21,7 +21,11 @@ namespace speclink {
 // least 2, jittered over the pixel as the split's are; fewer pixels, evenly spread, where 2 each
 // would exceed it): the variance of one sample within each pixel sampled and its cost. A rough
 // mirror's glints land in a few pixels at random, clustered, so one tile's few pilot pixels, or
-// every fourth pixel, miss most of them.
+// every fourth pixel, miss most of them. Where a sphere or quad light covers part of a pixel, its
+// variance is at least that of the emission seen over an 8 x 8 grid of the pixel's points (the
+// lights alone). With a budget too short for the probes (under 4.8 rays per pixel), the pixels a
+// light's outline crosses and those beside them alone, none sampled: their variance the grid's,
+// their cost the budget's guess (4 rays a sample), pilot_cost 0.
 struct ThroughPilot {
   int width = 0, height = 0;
   std::vector<std::uint8_t> pixels_through;  // per pixel, row-major: one of them (empty: none)
