@@ -175,22 +175,31 @@ TEST(LightImages, TheNextOrdersImageBesideAGrazingReflectionIsFound) {
   o.samples = 4;
   const RenderScene scene(s.world, o.solve.trace);
   const CameraModel model(cam);
-  const LightImages images(scene, model, o);
-  EXPECT_GE(images.families(), 7u);
-  double below = 0.0, streak = 0.0;
-  RenderStats stats;
-  for (std::size_t b = 0; b < images.blocks(); ++b) {
-    std::vector<LightSplat> splats;
-    images.trace_block(b, splats, stats);
-    for (const LightSplat& sp : splats) {
-      if (sp.pixel == 46u * 160u + 97u) below += sp.value.x;
-      if (sp.pixel == 45u * 160u + 97u) streak += sp.value.x;
+  double sums[2][2] = {};  // per thread count: the pixel below the streak, the streak
+  std::size_t families[2] = {};
+  for (const int threads : {1, 2}) {
+    ThreadLimit limit(threads);
+    const LightImages images(scene, model, o);
+    families[threads - 1] = images.families();
+    RenderStats stats;
+    for (std::size_t b = 0; b < images.blocks(); ++b) {
+      std::vector<LightSplat> splats;
+      images.trace_block(b, splats, stats);
+      for (const LightSplat& sp : splats) {
+        if (sp.pixel == 46u * 160u + 97u) sums[threads - 1][0] += sp.value.x;
+        if (sp.pixel == 45u * 160u + 97u) sums[threads - 1][1] += sp.value.x;
+      }
     }
   }
-  EXPECT_GT(streak, 0.0);
+  EXPECT_GE(families[0], 7u);
+  EXPECT_GT(sums[0][1], 0.0);
   // About 6 of the pixel's 8.9 (path tracing, 8192 samples); the rest is chains that meet the
   // light after three or more reflections, the camera's.
-  EXPECT_GT(below, 2.0) << streak;
+  EXPECT_GT(sums[0][0], 2.0) << sums[0][1];
+  // The rounds' searches run in parallel with the merge: the same families for any thread count.
+  EXPECT_EQ(families[0], families[1]);
+  EXPECT_EQ(sums[0][0], sums[1][0]);
+  EXPECT_EQ(sums[0][1], sums[1][1]);
 }
 
 TEST(LightImages, TheImageDoesNotDependOnTheThreadCount) {

@@ -32,6 +32,7 @@ constexpr int kKindPaths = 4096;
 // found in the round before, and the rounds at most.
 constexpr int kRingSeeds = 8;
 constexpr int kFamilyRounds = 4;
+constexpr int kMaxRingSeeds = 100;  // per search: the rings of the first 4 families
 // Samples per light at most (the patterns count in 32 bits).
 constexpr std::size_t kMaxSamples = std::size_t(1) << 28;
 
@@ -162,8 +163,9 @@ LightImages::LightImages(const RenderScene& scene, const CameraModel& camera,
     so.casters = scene.casters();
     // Seeded by the paths that left by the kind (they have its events and Fresnel choices; a
     // rare kind can still show the light: the glass ball's image after four reflections inside
-    // it, 0.3 % of the paths), and random seeds up to kMinFamilySeeds in all.
-    // One search per light, kind and target, in parallel; their solutions merged in that order.
+    // it, 0.3 % of the paths), and random seeds up to kMinFamilySeeds in all; then rounds of
+    // rings (below). One search per light, kind and target, in parallel; their solutions merged
+    // in that order.
     struct Job {
       std::size_t light, kind;
       glm::dvec3 target;
@@ -186,51 +188,54 @@ LightImages::LightImages(const RenderScene& scene, const CameraModel& camera,
     // a pixel or two beside it, small, and few random paths take that kind there: on the mirror
     // torus one such image held most of a 64 spp render's squared error), until a round finds
     // none. Rough surfaces' glints are many and tiny; their pixels take the camera split.
-    std::vector<std::size_t> from(lights.size(), 0), to(lights.size(), 0);  // the last round's
+    // Each job's seeds, made before its round runs (the searches run in parallel with the
+    // merge, which adds families): round 0 the kind's paths, later rounds the rings.
+    std::vector<std::vector<glm::dvec3>> job_seeds(jobs.size());
+    for (std::size_t j = 0; j < jobs.size(); ++j) job_seeds[j] = kinds[jobs[j].kind].directions;
+    const double pixel = 1.0 / camera.focal();
+    std::vector<std::size_t> from(lights.size(), 0);  // the families the last round found
     for (int round = 0; round < kFamilyRounds; ++round) {
       if (round > 0) {
         bool any = false;
-        for (std::size_t li = 0; li < lights.size(); ++li) {
-          from[li] = to[li];
-          to[li] = of_light_[li].size();
-          any = any || to[li] > from[li];
+        for (std::size_t j = 0; j < jobs.size(); ++j) {
+          const Job& job = jobs[j];
+          const LeavingKind& kind = kinds[job.kind];
+          std::vector<glm::dvec3>& seeds = job_seeds[j];
+          seeds.clear();
+          const std::vector<std::size_t>& fams = of_light_[job.light];
+          for (std::size_t q = from[job.light]; q < fams.size(); ++q) {
+            const Family& f = families_[fams[q]];
+            if (!f.smooth || kind.events != f.events + 1) continue;
+            if (seeds.size() + 1 + 3 * kRingSeeds > std::size_t(kMaxRingSeeds)) break;
+            glm::dvec3 b1, b2;
+            orthonormal_basis(f.direction, b1, b2);
+            seeds.push_back(f.direction);
+            for (const double rho : {1.0, 2.0, 4.0})
+              for (int k = 0; k < kRingSeeds; ++k) {
+                const double phi = 2.0 * std::numbers::pi * (k + 0.5 * (rho == 2.0)) / kRingSeeds;
+                seeds.push_back(glm::normalize(
+                    f.direction + rho * pixel * (std::cos(phi) * b1 + std::sin(phi) * b2)));
+              }
+          }
+          any = any || !seeds.empty();
         }
         if (!any) break;
       }
+      for (std::size_t li = 0; li < lights.size(); ++li) from[li] = of_light_[li].size();
       parallel_ordered(
           jobs.size(),
           [&](std::size_t j) {
             DenormalsZeroScope denormals;
             const Job& job = jobs[j];
             const LeavingKind& kind = kinds[job.kind];
+            const std::vector<glm::dvec3>& seeds = job_seeds[j];
+            if (round > 0 && seeds.empty()) return SearchResult{};
             SearchOptions o = so;
             o.solve.trace.max_events = kind.events;
             o.solve.trace.fresnel = kind.mask;
             o.rng_seed =
                 Rng::mix(Rng::mix(options.seed ^ 0x1e3779b97f4a7c15ull, job.light), job.stream);
-            std::vector<glm::dvec3> seeds;
-            if (round == 0) {
-              seeds = kind.directions;
-              o.seeds = std::max(0, kMinFamilySeeds - int(seeds.size()));
-            } else {
-              const double pixel = 1.0 / camera.focal();
-              for (std::size_t q = from[job.light]; q < to[job.light]; ++q) {
-                const Family& f = families_[of_light_[job.light][q]];
-                if (!f.smooth || kind.events != f.events + 1) continue;
-                glm::dvec3 b1, b2;
-                orthonormal_basis(f.direction, b1, b2);
-                seeds.push_back(f.direction);
-                for (const double rho : {1.0, 2.0, 4.0})
-                  for (int k = 0; k < kRingSeeds; ++k) {
-                    const double phi =
-                        2.0 * std::numbers::pi * (k + 0.5 * (rho == 2.0)) / kRingSeeds;
-                    seeds.push_back(glm::normalize(
-                        f.direction + rho * pixel * (std::cos(phi) * b1 + std::sin(phi) * b2)));
-                  }
-              }
-              o.seeds = 0;
-              if (seeds.empty()) return SearchResult{};
-            }
+            o.seeds = round == 0 ? std::max(0, kMinFamilySeeds - int(seeds.size())) : 0;
             return find_connections(scene.tracer(), eye, job.target, o, seeds);
           },
           [&](std::size_t j, SearchResult&& r) {

@@ -90,8 +90,9 @@ ThroughPilot pilot_through(const Integrator& integrator, const Camera& cam,
     rough = rough ||
             (world.object(id).rough() && world.material(world.object(id).material_id).specular());
   // The variance of the emission a sample of pixel (x, y) sees directly, over a grid of
-  // kCoverage^2 points and nothing in front of the lights: a light that covers a sliver of the
-  // pixel is missed by most of the pilot's few samples, which then read no variance there.
+  // kCoverage^2 points (a shadow ray to each light point met): a light that covers a sliver of
+  // the pixel is missed by most of the pilot's few samples, which then read no variance there.
+  // (A sliver narrower than the grid's 1/8 pixel can fall between its points.)
   const bool lights = integrator.scene().area_lights();
   const auto lights_seen_variance = [&](int x, int y) {
     if (!lights) return 0.0;
@@ -102,6 +103,9 @@ ThroughPilot pilot_through(const Integrator& integrator, const Camera& cam,
             camera_ray(cam, x + (a + 0.5) / kCoverage, double(y) + (b + 0.5) / kCoverage);
         if (const std::optional<LightHit> lh =
                 intersect_lights(world.lights(), ray, std::numeric_limits<double>::infinity())) {
+          Ray shadow = ray;
+          shadow.tfar = lh->t;
+          if (world.scene().occluded(shadow)) continue;
           const double l = channel_mean(lh->radiance);
           s1 += l;
           s2 += l * l;
@@ -141,8 +145,12 @@ ThroughPilot pilot_through(const Integrator& integrator, const Camera& cam,
   for (std::size_t p = 0; p < pixels; ++p)
     if (through[p]) chosen.push_back(p);
   out.count = chosen.size();
-  if (chosen.empty()) return out;
+  if (chosen.empty()) {
+    through.clear();
+    return out;
+  }
   if (!probes) {
+    DenormalsZeroScope denormals;
     for (const std::size_t p : chosen) {
       out.sampled.push_back(std::uint32_t(p));
       out.var.push_back(
