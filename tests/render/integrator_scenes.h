@@ -1,15 +1,18 @@
-// The integrator tests' shared pieces (integrator_test.cpp, integrator_caustic_test.cpp): a
-// point light, a glass ball over a floor under a sphere light, and the mean of one-sample
-// estimates with its standard error.
+// The render tests' shared pieces (integrator_test.cpp, integrator_caustic_test.cpp,
+// render_test.cpp, through_split_test.cpp): a point light, a glass ball over a floor under a
+// sphere light, the mean of one-sample estimates with its standard error, and the share of a
+// pixel a sphere light covers.
 #pragma once
 
 #include <algorithm>
 #include <cmath>
 
+#include <glm/geometric.hpp>
 #include <glm/vec3.hpp>
 
 #include "speclink/geometry/analytic.h"
 #include "speclink/geometry/world.h"
+#include "speclink/render/camera.h"
 
 namespace speclink::test {
 
@@ -19,6 +22,19 @@ inline Light point_light(const glm::dvec3& p, double intensity) {
   l.position = p;
   l.emission = glm::dvec3(intensity);
   return l;
+}
+
+// The share of pixel (x, y) whose camera rays meet sphere light l (nothing in front), from n x n
+// points of it.
+inline double sphere_light_share(const Camera& cam, const Light& l, int x, int y, int n) {
+  double share = 0.0;
+  for (int j = 0; j < n * n; ++j) {
+    const Ray r = camera_ray(cam, x + (j % n + 0.5) / n, y + (j / n + 0.5) / n);
+    const glm::dvec3 oc = r.origin - l.position;
+    const double b = glm::dot(oc, r.dir), c = glm::dot(oc, oc) - l.radius * l.radius;
+    share += (b * b - c > 0.0) / double(n * n);
+  }
+  return share;
 }
 
 // The mean and standard error of n one-sample estimates (x component).

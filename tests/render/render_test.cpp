@@ -12,6 +12,7 @@
 
 #include <gtest/gtest.h>
 
+#include "render/integrator_scenes.h"
 #include "speclink/core/parallel.h"
 #include "speclink/geometry/splat_cloud.h"
 #include "speclink/render/integrator.h"
@@ -495,12 +496,7 @@ TEST(Render, PixelsOnALightsOutlineTakeTheirOwnSplit) {
   std::vector<double> cover(std::size_t(cam.width * cam.height), 0.0);
   for (int y = 0; y < cam.height; ++y)
     for (int x = 0; x < cam.width; ++x)
-      for (int j = 0; j < 64; ++j) {
-        const Ray r = camera_ray(cam, x + (j % 8 + 0.5) / 8.0, y + (j / 8 + 0.5) / 8.0);
-        const glm::dvec3 oc = r.origin - l.position;
-        const double b = glm::dot(oc, r.dir), c = glm::dot(oc, oc) - l.radius * l.radius;
-        cover[std::size_t(y * cam.width + x)] += (b * b - c > 0.0) / 64.0;
-      }
+      cover[std::size_t(y * cam.width + x)] = test::sphere_light_share(cam, l, x, y, 8);
   RenderOptions o;
   o.samples = 1024;
   o.camera_split = 1;

@@ -14,6 +14,7 @@
 #include <gtest/gtest.h>
 #include <glm/geometric.hpp>
 
+#include "render/integrator_scenes.h"
 #include "speclink/geometry/analytic.h"
 #include "speclink/geometry/world.h"
 #include "speclink/render/camera.h"
@@ -194,13 +195,7 @@ TEST(ThroughPilot, ALightCoveringASliverOfAPixelReadsItsVariance) {
   l.emission = glm::dvec3(1000.0);
   w.add_light(l);
   w.commit();
-  double f = 0.0;
-  for (int j = 0; j < 32 * 32; ++j) {
-    const Ray r = camera_ray(cam, 20.0 + (j % 32 + 0.5) / 32.0, 6.0 + (j / 32 + 0.5) / 32.0);
-    const glm::dvec3 oc = r.origin - l.position;
-    const double b = glm::dot(oc, r.dir), c = glm::dot(oc, oc) - l.radius * l.radius;
-    f += (b * b - c > 0.0) / 1024.0;
-  }
+  const double f = test::sphere_light_share(cam, l, 20, 6, 32);
   ASSERT_GT(f, 0.002);
   ASSERT_LT(f, 0.05);
   const double expected = 1000.0 * 1000.0 * f * (1.0 - f);

@@ -10,12 +10,14 @@
 
 #include <glm/geometric.hpp>
 
+#include "speclink/core/frame.h"
 #include "speclink/core/parallel.h"
 #include "speclink/geometry/denormals.h"
 #include "speclink/render/camera.h"
 #include "speclink/render/light_tracer.h"
 #include "speclink/render/lights.h"
 #include "speclink/render/planner.h"
+#include "speclink/render/render_scene.h"
 #include "speclink/render/sampling.h"
 
 namespace speclink {
@@ -54,8 +56,8 @@ void mark_light_outlines(const World& world, const Camera& cam, std::vector<std:
       const double d = glm::length(to);
       if (!(d > l.radius)) continue;  // the eye inside the light
       const glm::dvec3 w = to / d;
-      const glm::dvec3 a = std::abs(w.x) < 0.9 ? glm::dvec3(1, 0, 0) : glm::dvec3(0, 1, 0);
-      const glm::dvec3 u = glm::normalize(glm::cross(w, a)), v = glm::cross(w, u);
+      glm::dvec3 u, v;
+      orthonormal_basis(w, u, v);
       const double alpha = std::asin(l.radius / d);
       const int n = steps(2.0 * std::numbers::pi * alpha);
       for (int i = 0; i < n; ++i) {
@@ -93,7 +95,8 @@ ThroughPilot pilot_through(const Integrator& integrator, const Camera& cam,
   // kCoverage^2 points (a shadow ray to each light point met): a light that covers a sliver of
   // the pixel is missed by most of the pilot's few samples, which then read no variance there.
   // (A sliver narrower than the grid's 1/8 pixel can fall between its points.)
-  const bool lights = integrator.scene().area_lights();
+  const RenderScene& scene = integrator.scene();
+  const bool lights = scene.area_lights();
   const auto lights_seen_variance = [&](int x, int y) {
     if (!lights) return 0.0;
     double s1 = 0.0, s2 = 0.0;
@@ -101,11 +104,9 @@ ThroughPilot pilot_through(const Integrator& integrator, const Camera& cam,
       for (int b = 0; b < kCoverage; ++b) {
         const Ray ray =
             camera_ray(cam, x + (a + 0.5) / kCoverage, double(y) + (b + 0.5) / kCoverage);
-        if (const std::optional<LightHit> lh =
-                intersect_lights(world.lights(), ray, std::numeric_limits<double>::infinity())) {
-          Ray shadow = ray;
-          shadow.tfar = lh->t;
-          if (world.scene().occluded(shadow)) continue;
+        const std::optional<LightHit> lh =
+            scene.hit_light(ray, std::numeric_limits<double>::infinity());
+        if (lh && scene.visible(ray.origin, ray.origin + lh->t * ray.dir)) {
           const double l = channel_mean(lh->radiance);
           s1 += l;
           s2 += l * l;
